@@ -1,0 +1,452 @@
+"""Safe checkpoints: safetensors weights + JSON metadata, written atomically, loaded strictly.
+
+A model checkpoint is a directory holding
+
+* ``model.safetensors``: every parameter and buffer (including the input
+  scaling ``obs_offset`` / ``obs_scale``), float32;
+* ``model.json``: format version, kind, network spec, input spec, action
+  table, training config, metrics and the SHA-256 of the weights file (so a
+  half-replaced pair is detected).
+
+Nothing is ever unpickled: no ``torch.load``, no ``pickle``. Every problem
+found on loading raises one :class:`daac.errors.DaacInputError` naming the
+file and the problem.
+
+Training-state checkpoints (for resume) use the same primitives; see
+:func:`save_training_state`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import safetensors.numpy
+import safetensors.torch
+import torch
+
+from daac.agents.networks import DuelingNet, build_network
+from daac.errors import DaacInputError
+
+FORMAT_VERSION = 1
+MODEL_WEIGHTS = "model.safetensors"
+MODEL_META = "model.json"
+REQUIRED_META_KEYS: tuple[str, ...] = (
+    "format_version",
+    "kind",
+    "network",
+    "weights",
+    "input",
+    "actions",
+    "config",
+    "metrics",
+)
+STATE_META = "state.json"
+STATE_FORMAT_VERSION = 1
+
+
+# -- atomic writes ---------------------------------------------------------------------------
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Persist a rename in ``directory`` (POSIX; a no-op where directories can't be opened)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` via a temp file in the same dir, fsync, ``os.replace``.
+
+    Readers see the old file or the new one, never a partial one; on error the
+    temp file is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> Path:
+    """Atomically write ``obj`` as indented JSON (NaN/inf rejected)."""
+    text = json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def sha256_bytes(data: bytes) -> str:
+    """Hex SHA-256 of ``data``."""
+    return hashlib.sha256(data).hexdigest()
+
+
+# -- reading helpers -------------------------------------------------------------------------
+
+
+def _read_bytes(path: Path, what: str) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise DaacInputError(f"missing {what}", file=path) from None
+    except OSError as exc:
+        raise DaacInputError(f"cannot read {what}: {exc.strerror}", file=path) from None
+
+
+def read_json(path: str | Path, what: str = "JSON file") -> dict[str, Any]:
+    """A JSON object from ``path``; any problem is a DaacInputError naming the file."""
+    path = Path(path)
+    raw = _read_bytes(path, what)
+    try:
+        obj = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise DaacInputError(f"not UTF-8 text: {exc.reason}", file=path) from None
+    except json.JSONDecodeError as exc:
+        raise DaacInputError(
+            f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", file=path
+        ) from None
+    if not isinstance(obj, dict):
+        raise DaacInputError(
+            f"top level is a JSON {type(obj).__name__}", file=path, expected="a JSON object"
+        )
+    return obj
+
+
+def _parse_safetensors_torch(raw: bytes, path: Path) -> dict[str, torch.Tensor]:
+    try:
+        return safetensors.torch.load(raw)
+    except Exception as exc:  # safetensors raises SafetensorError and others
+        raise DaacInputError(f"not a valid safetensors file: {exc}", file=path) from None
+
+
+def _parse_safetensors_numpy(raw: bytes, path: Path) -> dict[str, np.ndarray]:
+    try:
+        return safetensors.numpy.load(raw)
+    except Exception as exc:
+        raise DaacInputError(f"not a valid safetensors file: {exc}", file=path) from None
+
+
+def _shape(t: torch.Tensor | tuple[int, ...]) -> str:
+    dims = tuple(t.shape) if isinstance(t, torch.Tensor) else tuple(t)
+    return "(" + ", ".join(str(d) for d in dims) + ")"
+
+
+def check_tensors(
+    expected: Mapping[str, torch.Tensor], found: Mapping[str, torch.Tensor], path: Path
+) -> None:
+    """Names, shapes, dtypes and finiteness of ``found`` against ``expected``.
+
+    Raises:
+        DaacInputError: naming ``path``, the tensor and both shapes on a mismatch.
+    """
+    missing = [k for k in expected if k not in found]
+    extra = [k for k in found if k not in expected]
+    if missing:
+        raise DaacInputError(
+            f"tensor {missing[0]!r} is missing"
+            + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""),
+            file=path,
+            expected=f"the tensors of the network spec: {', '.join(expected)}",
+        )
+    if extra:
+        raise DaacInputError(
+            f"unexpected tensor {extra[0]!r}"
+            + (f" (and {len(extra) - 1} more)" if len(extra) > 1 else ""),
+            file=path,
+            expected=f"only the tensors of the network spec: {', '.join(expected)}",
+        )
+    for name, want in expected.items():
+        got = found[name]
+        if tuple(got.shape) != tuple(want.shape):
+            raise DaacInputError(
+                f"tensor {name!r} has shape {_shape(got)} in the file but the network spec "
+                f"needs {_shape(want)}",
+                file=path,
+            )
+        if got.dtype != want.dtype:
+            raise DaacInputError(
+                f"tensor {name!r} has dtype {got.dtype}", file=path, expected=str(want.dtype)
+            )
+        if got.is_floating_point() and not bool(torch.isfinite(got).all()):
+            raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=path)
+
+
+# -- model checkpoints -----------------------------------------------------------------------
+
+
+def _jsonable(obj: Any) -> Any:
+    """numpy scalars/arrays and tuples -> plain JSON types."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def model_tensors(model: torch.nn.Module) -> dict[str, torch.Tensor]:
+    """Parameters and persistent buffers as detached, contiguous CPU tensors."""
+    return {k: v.detach().cpu().contiguous().clone() for k, v in model.state_dict().items()}
+
+
+def save_checkpoint(
+    path_dir: str | Path, model: DuelingNet, meta: Mapping[str, Any] | None = None
+) -> Path:
+    """Write ``model.safetensors`` then ``model.json`` into ``path_dir``, each atomically.
+
+    ``meta`` may carry ``input`` (beams, fov, range clip, scaling, ...),
+    ``actions`` (the (v, w) table), ``config`` and ``metrics``; missing ones are
+    stored as null. ``format_version``, ``kind``, ``network`` and ``weights``
+    are filled in from the model. Returns the directory.
+    """
+    path_dir = Path(path_dir)
+    path_dir.mkdir(parents=True, exist_ok=True)
+    raw = safetensors.torch.save(model_tensors(model), metadata={"format": "pt"})
+    atomic_write_bytes(path_dir / MODEL_WEIGHTS, raw)
+    doc: dict[str, Any] = {
+        "format_version": FORMAT_VERSION,
+        "kind": model.kind,
+        "network": model.spec,
+        "weights": {"file": MODEL_WEIGHTS, "sha256": sha256_bytes(raw)},
+    }
+    user = dict(meta or {})
+    for key in ("input", "actions", "config", "metrics"):
+        doc[key] = _jsonable(user.pop(key, None))
+    for key in ("format_version", "kind", "network", "weights"):
+        user.pop(key, None)
+    doc.update(_jsonable(user))
+    atomic_write_json(path_dir / MODEL_META, doc)
+    return path_dir
+
+
+def _resolve_checkpoint_dir(path: str | Path) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        return p
+    if p.name in (MODEL_META, MODEL_WEIGHTS) or p.suffix in (".json", ".safetensors"):
+        if not p.parent.is_dir():
+            raise DaacInputError("no such checkpoint directory", file=p.parent)
+        return p.parent
+    raise DaacInputError(
+        "no such checkpoint directory or file",
+        file=p,
+        expected=f"a directory holding {MODEL_META} and {MODEL_WEIGHTS}",
+    )
+
+
+def load_checkpoint(
+    path_dir_or_file: str | Path, *, expect_kind: str | None = None
+) -> tuple[DuelingNet, dict[str, Any]]:
+    """Load and validate a model checkpoint; returns ``(model in eval mode, meta)``.
+
+    ``path_dir_or_file`` is the checkpoint directory or either file in it.
+    ``expect_kind`` ("goal", "avoid", "nav", "mlp") rejects other kinds.
+
+    Raises:
+        DaacInputError: naming the file and the problem (missing files, bad
+            JSON, missing keys, wrong format version or kind, unparsable
+            safetensors, checksum mismatch, tensor names/shapes/dtypes that do
+            not match the spec, non-finite weights).
+    """
+    d = _resolve_checkpoint_dir(path_dir_or_file)
+    meta_path, weights_path = d / MODEL_META, d / MODEL_WEIGHTS
+    meta = read_json(meta_path, what=f"checkpoint metadata {MODEL_META}")
+    missing = [k for k in REQUIRED_META_KEYS if k not in meta]
+    if missing:
+        raise DaacInputError(
+            f"missing key(s) {', '.join(repr(k) for k in missing)}",
+            file=meta_path,
+            expected="keys " + ", ".join(REQUIRED_META_KEYS),
+        )
+    version = meta["format_version"]
+    if version != FORMAT_VERSION:
+        newer = isinstance(version, int) and version > FORMAT_VERSION
+        raise DaacInputError(
+            f"unsupported format_version {version!r}"
+            + (" (written by a newer daac)" if newer else ""),
+            file=meta_path,
+            field="format_version",
+            expected=str(FORMAT_VERSION),
+        )
+    spec = meta["network"]
+    if not isinstance(spec, dict):
+        raise DaacInputError("network spec is not an object", file=meta_path, field="network")
+    kind = meta["kind"]
+    if spec.get("kind") != kind:
+        raise DaacInputError(
+            f"kind {kind!r} disagrees with network.kind {spec.get('kind')!r}",
+            file=meta_path,
+            field="kind",
+        )
+    if expect_kind is not None and kind != expect_kind:
+        raise DaacInputError(
+            f"this is a {kind!r} checkpoint", file=meta_path, field="kind", expected=expect_kind
+        )
+    weights = meta["weights"]
+    if not isinstance(weights, dict) or not isinstance(weights.get("sha256"), str):
+        raise DaacInputError(
+            "weights entry lacks a sha256", file=meta_path, field="weights",
+            expected='{"file": ..., "sha256": ...}',
+        )
+    raw = _read_bytes(weights_path, f"checkpoint weights {MODEL_WEIGHTS}")
+    tensors = _parse_safetensors_torch(raw, weights_path)
+    if sha256_bytes(raw) != weights["sha256"]:
+        raise DaacInputError(
+            f"checksum does not match weights.sha256 in {meta_path.name} "
+            "(the two files come from different saves)",
+            file=weights_path,
+        )
+    try:
+        model = build_network(spec)
+    except DaacInputError as exc:
+        raise DaacInputError(
+            exc.problem, file=meta_path, field=exc.field, expected=exc.expected, hint=exc.hint
+        ) from None
+    check_tensors(model.state_dict(), tensors, weights_path)
+    model.load_state_dict(tensors, strict=True)
+    for name in ("obs_offset", "obs_scale"):
+        if spec.get(name) is not None and not torch.equal(
+            getattr(model, name), torch.tensor(spec[name], dtype=torch.float32)
+        ):
+            raise DaacInputError(
+                f"tensor {name!r} disagrees with network.{name} in {meta_path.name}",
+                file=weights_path,
+            )
+    model.eval()
+    return model, meta
+
+
+# -- optimizer state <-> safetensors + JSON -------------------------------------------------
+
+
+def flatten_optimizer_state(
+    state: Mapping[str, Any], prefix: str = "optim"
+) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """``optimizer.state_dict()`` -> (tensors named ``prefix.<param>.<key>``, JSON part)."""
+    tensors: dict[str, torch.Tensor] = {}
+    scalars: dict[str, dict[str, Any]] = {}
+    for pid, pstate in state["state"].items():
+        for key, value in pstate.items():
+            if isinstance(value, torch.Tensor):
+                tensors[f"{prefix}.{pid}.{key}"] = value.detach().cpu().contiguous().clone()
+            else:
+                scalars.setdefault(str(pid), {})[key] = _jsonable(value)
+    groups = _jsonable([dict(g) for g in state["param_groups"]])
+    return tensors, {"param_groups": groups, "scalars": scalars, "ids": list(state["state"])}
+
+
+def unflatten_optimizer_state(
+    tensors: Mapping[str, torch.Tensor], doc: Mapping[str, Any], prefix: str = "optim"
+) -> dict[str, Any]:
+    """Inverse of :func:`flatten_optimizer_state`."""
+    state: dict[int, dict[str, Any]] = {int(pid): {} for pid in doc["ids"]}
+    for name, value in tensors.items():
+        if not name.startswith(prefix + "."):
+            continue
+        pid, key = name[len(prefix) + 1 :].split(".", 1)
+        state[int(pid)][key] = value.clone()
+    for pid, extra in doc["scalars"].items():
+        state[int(pid)].update(extra)
+    groups = []
+    for g in doc["param_groups"]:
+        g = dict(g)
+        if isinstance(g.get("betas"), list):
+            g["betas"] = tuple(g["betas"])
+        groups.append(g)
+    return {"state": state, "param_groups": groups}
+
+
+# -- training state (resume) -----------------------------------------------------------------
+
+
+def save_training_state(
+    state_dir: str | Path,
+    *,
+    tag: str,
+    tensors: Mapping[str, torch.Tensor],
+    arrays: Mapping[str, np.ndarray],
+    meta: Mapping[str, Any],
+) -> Path:
+    """Write a training state: ``tensors-<tag>.safetensors``, ``arrays-<tag>.safetensors``
+    and then ``state.json`` (the commit point, naming both files with their SHA-256).
+
+    Files of older tags are deleted only after ``state.json`` is replaced, so a
+    kill at any moment leaves a complete, consistent state on disk.
+    """
+    state_dir = Path(state_dir)
+    state_dir.mkdir(parents=True, exist_ok=True)
+    t_name, a_name = f"tensors-{tag}.safetensors", f"arrays-{tag}.safetensors"
+    t_raw = safetensors.torch.save({k: v.contiguous() for k, v in tensors.items()})
+    a_raw = safetensors.numpy.save({k: np.ascontiguousarray(v) for k, v in arrays.items()})
+    atomic_write_bytes(state_dir / t_name, t_raw)
+    atomic_write_bytes(state_dir / a_name, a_raw)
+    doc = {
+        "format_version": STATE_FORMAT_VERSION,
+        "tensors": {"file": t_name, "sha256": sha256_bytes(t_raw)},
+        "arrays": {"file": a_name, "sha256": sha256_bytes(a_raw)},
+        **_jsonable(dict(meta)),
+    }
+    atomic_write_json(state_dir / STATE_META, doc)
+    for old in state_dir.glob("*.safetensors"):
+        if old.name not in (t_name, a_name):
+            with contextlib.suppress(OSError):
+                old.unlink()
+    return state_dir
+
+
+def load_training_state(
+    state_dir: str | Path,
+) -> tuple[dict[str, torch.Tensor], dict[str, np.ndarray], dict[str, Any]]:
+    """Read what :func:`save_training_state` wrote; returns (tensors, arrays, meta).
+
+    Raises:
+        DaacInputError: naming the file on a missing/corrupt/mismatched file.
+    """
+    state_dir = Path(state_dir)
+    meta_path = state_dir / STATE_META
+    meta = read_json(meta_path, what="training state")
+    for key in ("format_version", "tensors", "arrays"):
+        if key not in meta:
+            raise DaacInputError(f"missing key {key!r}", file=meta_path)
+    if meta["format_version"] != STATE_FORMAT_VERSION:
+        raise DaacInputError(
+            f"unsupported format_version {meta['format_version']!r}",
+            file=meta_path,
+            expected=str(STATE_FORMAT_VERSION),
+        )
+    loaded: list[Any] = []
+    for key, parse in (("tensors", _parse_safetensors_torch), ("arrays", _parse_safetensors_numpy)):
+        entry = meta[key]
+        path = state_dir / str(entry.get("file"))
+        raw = _read_bytes(path, f"training state {key}")
+        if sha256_bytes(raw) != entry.get("sha256"):
+            raise DaacInputError(f"checksum does not match {STATE_META}", file=path)
+        loaded.append(parse(raw, path))
+    return loaded[0], loaded[1], meta

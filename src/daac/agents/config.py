@@ -1,0 +1,338 @@
+"""DQN training configuration: one frozen dataclass, Table 2 presets, dict (de)serialisation.
+
+Table 2 of the paper fixes: Adam, learning rate 1e-5, replay 10000 (goal) /
+30000 (avoid), gamma 0.99, epsilon 1.0 -> 0.01, 250 / 500 steps per episode,
+6000 / 3000 training episodes. It leaves open (our choices, see each field):
+the epsilon schedule, batch size, warm-up, update frequency, target-network
+update, loss form beyond eq. (6), gradient clipping and the number of
+parallel environments.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from daac.errors import DaacInputError, did_you_mean
+from daac.sim import constants as C
+
+LossKind = Literal["huber", "mse"]
+EpsilonSchedule = Literal["linear", "exponential"]
+OptimizerImpl = Literal["fused", "foreach", "for-loop"]
+Vectorization = Literal["auto", "vector_entry_point", "sync"]
+
+GOAL_ENV_ID = "daac/GoalReaching-v0"
+AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Everything one DQN training run needs; the defaults are the paper's Goal network.
+
+    Units are in each field's comment; "Table 2" marks values taken from the
+    paper, "open" marks choices the paper leaves to the implementer.
+    """
+
+    # -- environment ------------------------------------------------------------------
+    env_id: str = GOAL_ENV_ID
+    """Gymnasium id; ``daac/*`` ids are registered by importing ``daac.envs``."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Extra keyword arguments for the environment constructor."""
+    num_envs: int = 1
+    """Parallel sub-environments (open; the paper trains one Gazebo robot)."""
+    vectorization: Vectorization = "auto"
+    """'auto': the id's vector entry point if it autoresets SAME_STEP, else a SyncVectorEnv;
+    'vector_entry_point' / 'sync' force one."""
+    total_episodes: int = 6000
+    """Training episodes, summed over all sub-envs (Table 2: 6000 goal / 3000 avoid)."""
+    max_episode_steps: int | None = C.GOAL_MAX_STEPS
+    """Decision steps (0.2 s each) before truncation (Table 2: 250 goal / 500 avoid);
+    passed to the env as ``max_episode_steps``; None keeps the env's own limit."""
+    max_env_steps: int | None = None
+    """Optional extra stop after this many env steps in total (not in the paper)."""
+
+    # -- Q-learning (sec. 2.2) ------------------------------------------------------
+    learning_rate: float = 1e-5
+    """Adam step size (Table 2: 1e-5)."""
+    buffer_size: int = 10000
+    """Replay capacity in transitions (Table 2 'experience memory': 10000 goal / 30000 avoid)."""
+    gamma: float = 0.99
+    """Discount factor (Table 2: 0.99), eq. (7)."""
+    batch_size: int = 64
+    """Minibatch size |M| of eq. (6) (open)."""
+    learning_starts: int = 1000
+    """Env steps (all sub-envs) collected before the first update (open)."""
+    train_freq: int = 1
+    """Env steps (summed over the vector) per round of updates (open)."""
+    gradient_steps: int = 1
+    """Gradient updates per round (open)."""
+    target_update_period: int = 1000
+    """Updates between target-network refreshes, eq. (7) theta_target (open)."""
+    tau: float = 1.0
+    """Target refresh weight: 1.0 copies (hard update), < 1 is Polyak averaging (open)."""
+    loss: LossKind = "mse"
+    """TD loss: 'mse' is eq. (6) as written; 'huber' is the usual robust variant."""
+    double_dqn: bool = False
+    """Double-DQN targets; off by default: the paper uses plain dueling DQN, eq. (7)."""
+    max_grad_norm: float | None = None
+    """Clip the gradient's global L2 norm to this; None = no clipping (eq. 6 has none)."""
+    optimizer_impl: OptimizerImpl = "fused"
+    """Adam kernel: 'fused' measured fastest on 2 CPU cores (~+25% vs 'for-loop')."""
+
+    # -- exploration (sec. 4.1, epsilon-greedy) --------------------------------------
+    epsilon_start: float = 1.0
+    """Initial exploration rate (Table 2: 1.0)."""
+    epsilon_end: float = 0.01
+    """Minimum exploration rate (Table 2: 0.01)."""
+    epsilon_schedule: EpsilonSchedule = "linear"
+    """Decay shape over finished episodes (open): 'linear' or 'exponential'."""
+    exploration_fraction: float = 0.25
+    """Fraction of ``total_episodes`` over which epsilon falls to ``epsilon_end``
+    (open; 0.25 x 6000 = 1500 goal episodes, where Fig. 6 levels off)."""
+
+    # -- network ----------------------------------------------------------------------
+    network: dict[str, Any] = field(default_factory=lambda: {"kind": "goal"})
+    """Network spec for ``build_network`` minus what the env fixes (num_actions, input size)."""
+
+    # -- run control ------------------------------------------------------------------
+    seed: int = 0
+    """Seeds the single numpy Generator that drives everything (env, epsilon, replay, torch)."""
+    torch_threads: int = 1
+    """``torch.set_num_threads``; 1 keeps runs bit-reproducible and leaves a core for envs."""
+    log_every_updates: int = 250
+    """Updates between rows of updates.csv / TensorBoard update scalars."""
+    checkpoint_every_updates: int = 10000
+    """Updates between training-state checkpoints (run_dir/state) for resume; 0 = only at end."""
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    def epsilon(self, episodes_done: int | float) -> float:
+        """Exploration rate after ``episodes_done`` finished episodes.
+
+        Starts at ``epsilon_start`` and reaches ``epsilon_end`` after
+        ``exploration_fraction * total_episodes`` episodes, then stays there.
+        """
+        horizon = self.exploration_fraction * self.total_episodes
+        if horizon <= 0:
+            return float(self.epsilon_end)
+        frac = min(max(float(episodes_done) / horizon, 0.0), 1.0)
+        if frac >= 1.0:
+            return float(self.epsilon_end)
+        if self.epsilon_schedule == "linear":
+            return float(self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start))
+        if self.epsilon_start <= 0 or self.epsilon_end <= 0:
+            raise ValueError("an exponential epsilon schedule needs epsilon_start, _end > 0")
+        return float(self.epsilon_start * (self.epsilon_end / self.epsilon_start) ** frac)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able dict; ``config_from_dict(c.to_dict()) == c``."""
+        return to_dict(self)
+
+
+def _validate(c: DQNConfig) -> None:
+    """Range checks; a bad value raises DaacInputError naming the field."""
+
+    def need(ok: bool, name: str, expected: str) -> None:
+        if not ok:
+            raise DaacInputError(
+                f"invalid value {getattr(c, name)!r}", field=name, expected=expected
+            )
+
+    need(c.num_envs >= 1, "num_envs", ">= 1")
+    need(
+        c.vectorization in typing.get_args(Vectorization),
+        "vectorization",
+        " | ".join(typing.get_args(Vectorization)),
+    )
+    need(c.total_episodes >= 1, "total_episodes", ">= 1")
+    need(c.max_episode_steps is None or c.max_episode_steps >= 1, "max_episode_steps", ">= 1")
+    need(c.max_env_steps is None or c.max_env_steps >= 1, "max_env_steps", ">= 1 or null")
+    need(c.learning_rate > 0 and math.isfinite(c.learning_rate), "learning_rate", "> 0")
+    need(c.buffer_size >= max(c.batch_size, c.num_envs), "buffer_size", ">= batch_size, num_envs")
+    need(0.0 <= c.gamma <= 1.0, "gamma", "in [0, 1]")
+    need(c.batch_size >= 1, "batch_size", ">= 1")
+    need(c.learning_starts >= 0, "learning_starts", ">= 0")
+    need(c.train_freq >= 1, "train_freq", ">= 1")
+    need(c.gradient_steps >= 1, "gradient_steps", ">= 1")
+    need(c.target_update_period >= 1, "target_update_period", ">= 1")
+    need(0.0 < c.tau <= 1.0, "tau", "in (0, 1]")
+    need(c.loss in typing.get_args(LossKind), "loss", "huber | mse")
+    need(c.max_grad_norm is None or c.max_grad_norm > 0, "max_grad_norm", "> 0 or null")
+    need(
+        c.optimizer_impl in typing.get_args(OptimizerImpl),
+        "optimizer_impl",
+        " | ".join(typing.get_args(OptimizerImpl)),
+    )
+    need(0.0 <= c.epsilon_end <= 1.0, "epsilon_end", "in [0, 1]")
+    need(0.0 <= c.epsilon_start <= 1.0, "epsilon_start", "in [0, 1]")
+    need(
+        c.epsilon_schedule in typing.get_args(EpsilonSchedule),
+        "epsilon_schedule",
+        "linear | exponential",
+    )
+    need(
+        c.epsilon_schedule != "exponential" or min(c.epsilon_start, c.epsilon_end) > 0,
+        "epsilon_schedule",
+        "'linear' when an epsilon endpoint is 0",
+    )
+    need(0.0 <= c.exploration_fraction <= 1.0, "exploration_fraction", "in [0, 1]")
+    need(isinstance(c.network, Mapping) and "kind" in c.network, "network", "a dict with 'kind'")
+    need(c.torch_threads >= 1, "torch_threads", ">= 1")
+    need(c.log_every_updates >= 1, "log_every_updates", ">= 1")
+    need(c.checkpoint_every_updates >= 0, "checkpoint_every_updates", ">= 0")
+
+
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(DQNConfig))
+
+
+def to_dict(config: DQNConfig) -> dict[str, Any]:
+    """The config as a plain JSON-able dict (deep copies of dict fields)."""
+    return dataclasses.asdict(config)
+
+
+def _check_type(name: str, value: Any, hint: Any, file: str | Path | None) -> Any:
+    """Coerce ``value`` to the field's annotated type or raise DaacInputError."""
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _check_type(name, value, inner[0], file)
+    if origin is Literal:
+        if value not in args:
+            raise DaacInputError(
+                f"invalid value {value!r}",
+                file=file,
+                field=name,
+                expected=" | ".join(map(str, args)),
+                hint=did_you_mean(str(value), map(str, args)),
+            )
+        return value
+    base = origin or hint
+    ok: bool
+    if base is bool:
+        ok = isinstance(value, bool)
+    elif base is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif base is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        value = float(value) if ok else value
+    elif base is dict:
+        ok = isinstance(value, Mapping)
+        value = dict(value) if ok else value
+    elif base is str:
+        ok = isinstance(value, str)
+    else:  # pragma: no cover - every field type is covered above
+        ok = True
+    if not ok:
+        raise DaacInputError(
+            f"wrong type {type(value).__name__}", file=file, field=name, expected=str(hint)
+        )
+    return value
+
+
+def config_from_dict(
+    data: Mapping[str, Any],
+    *,
+    base: DQNConfig | str | None = None,
+    file: str | Path | None = None,
+) -> DQNConfig:
+    """A config from a (partial) dict laid over ``base`` (a config or preset name).
+
+    Raises:
+        DaacInputError: unknown key (with a did-you-mean hint), wrong type or
+            out-of-range value; ``file`` is named in the message when given.
+    """
+    if isinstance(base, str):
+        if base not in PRESETS:
+            raise DaacInputError(
+                f"unknown preset {base!r}",
+                file=file,
+                field="preset",
+                expected=" | ".join(PRESETS),
+                hint=did_you_mean(base, PRESETS),
+            )
+        base = PRESETS[base]
+    base = base or DQNConfig()
+    hints = typing.get_type_hints(DQNConfig)
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in FIELD_NAMES:
+            raise DaacInputError(
+                f"unknown key {key!r}",
+                file=file,
+                field=str(key),
+                expected="one of " + ", ".join(FIELD_NAMES),
+                hint=did_you_mean(str(key), FIELD_NAMES),
+            )
+        values[key] = _check_type(key, value, hints[key], file)
+    try:
+        return dataclasses.replace(base, **values)
+    except DaacInputError as exc:
+        if file is None:
+            raise
+        raise DaacInputError(exc.problem, file=file, field=exc.field, expected=exc.expected) from exc
+
+
+# -- presets ------------------------------------------------------------------------------
+
+PAPER_GOAL = DQNConfig()
+"""Table 2, Goal network. Open choices: 1 env, batch 64, 1000 warm-up steps, one
+update per env step, hard target copy every 1000 updates, MSE loss (eq. 6), no
+clipping, linear epsilon decay over the first 25% (1500) of the 6000 episodes."""
+
+PAPER_AVOID = dataclasses.replace(
+    PAPER_GOAL,
+    env_id=AVOID_ENV_ID,
+    total_episodes=3000,  # Table 2
+    max_episode_steps=C.AVOID_MAX_STEPS,  # Table 2: 500
+    buffer_size=30000,  # Table 2
+    exploration_fraction=0.3,  # open: 900 episodes, where Fig. 7's curve stops rising fast
+    network={"kind": "avoid"},
+)
+"""Table 2, Avoidance network; the same open choices as PAPER_GOAL except epsilon
+decays over the first 30% (900) of the 3000 episodes."""
+
+FAST_GOAL = dataclasses.replace(
+    PAPER_GOAL,
+    num_envs=8,  # 8 batched envs: env steps are cheap, updates are not
+    learning_rate=3e-4,  # 30x the paper's: learns in far fewer updates
+    train_freq=4,  # one update per 4 env steps instead of 1: 4x fewer updates per episode
+    batch_size=128,  # bigger batches cost little for the small Goal net
+    target_update_period=500,  # faster lr -> refresh the target more often (in updates)
+    loss="huber",  # robust to the +10 reach reward at the larger lr
+    max_grad_norm=10.0,  # guards against rare large TD errors at the larger lr
+    total_episodes=3000,  # half the paper's episodes: Fig. 6 levels off by ~1500
+)
+"""Quicker Goal network: same net/reward/gamma/epsilon range as Table 2, ~8-10x fewer
+updates and 30x the learning rate. Not the paper's hyper-parameters."""
+
+FAST_AVOID = dataclasses.replace(
+    PAPER_AVOID,
+    num_envs=8,  # 8 batched envs: env steps are cheap, the 864->256 updates are not
+    learning_rate=1e-4,  # 10x the paper's
+    train_freq=4,  # one update per 4 env steps instead of 1
+    batch_size=64,  # Avoidance updates dominate run time; keep the batch small
+    learning_starts=5000,  # a more varied replay before the first update
+    target_update_period=1000,
+    loss="huber",
+    max_grad_norm=10.0,
+    total_episodes=2000,  # Fig. 7 levels off by ~2000 episodes
+)
+"""Quicker Avoidance network: same net/reward/gamma/epsilon range and replay size as
+Table 2, 4x fewer updates per env step and 10x the learning rate."""
+
+PRESETS: dict[str, DQNConfig] = {
+    "paper_goal": PAPER_GOAL,
+    "paper_avoid": PAPER_AVOID,
+    "fast_goal": FAST_GOAL,
+    "fast_avoid": FAST_AVOID,
+}

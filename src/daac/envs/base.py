@@ -1,0 +1,107 @@
+"""Shared machinery of the single daac Gymnasium envs (one robot, one TaskCore)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from daac.envs.config import TaskConfig
+from daac.envs.core import TaskCore
+from daac.sim.builtin import load_scenario
+from daac.sim.scenario import Scenario
+
+
+def resolve_scenario(scenario: str | Path | Scenario, noise_std: float | None) -> Scenario:
+    """A Scenario from a name, path or instance, with an optional lidar-noise override."""
+    sc = load_scenario(scenario)
+    if noise_std is not None:
+        sc = dataclasses.replace(sc, lidar=dataclasses.replace(sc.lidar, noise_std=noise_std))
+    return sc
+
+
+class DaacEnv(gym.Env):
+    """One robot doing one task in one scenario. Subclasses set the mode and spaces."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 5}
+    mode: ClassVar[int]
+    default_scenario: ClassVar[str]
+
+    def __init__(
+        self,
+        scenario: str | Path | Scenario | None = None,
+        render_mode: str | None = None,
+        noise_std: float | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std)
+        self.task = TaskConfig.from_kwargs(**self._task_defaults(), **task_kwargs)
+        self.core = TaskCore(self.scenario, 1, self.mode, self.task)
+        self.action_space = gym.spaces.Discrete(len(self.core.sim.action_table))
+        self.observation_space = self._make_space()
+        self.render_mode = render_mode
+        self._renderer: Any = None
+        self._trail: list[np.ndarray] = []
+        self._idx0 = np.zeros(1, dtype=np.int64)
+        self._act = np.zeros(1, dtype=np.int64)
+
+    def _task_defaults(self) -> dict[str, Any]:
+        return {}
+
+    def _make_space(self) -> gym.Space:
+        raise NotImplementedError
+
+    def _obs(self) -> Any:
+        raise NotImplementedError
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """New episode. ``options={"episode": k}`` picks listed episode k of a file scenario."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self.core.sim.seed_noise(self.np_random)
+        ep = None
+        if options and "episode" in options:
+            ep = np.array([int(options["episode"])])
+        self.core.reset(self._idx0, self.np_random, ep)
+        self._trail = [self.core.sim.pose[0].copy()]
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), self.core.info(0)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        core = self.core
+        if not 0 <= action < core.n_actions or int(action) != action:
+            raise ValueError(f"action must be an integer in [0, {core.n_actions}), got {action!r}")
+        self._act[0] = action
+        core.step(self._act, self.np_random)
+        if self.render_mode is not None:
+            self._trail.append(core.sim.pose[0].copy())
+        out = core.outcome[0]
+        terminated = bool(out == 1 or out == 2)
+        truncated = bool(out == 3)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), float(core.reward[0]), terminated, truncated, core.info(0)
+
+    def render(self) -> np.ndarray | None:
+        from daac.envs.render import Renderer
+
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, human=self.render_mode == "human")
+        frame = self._renderer.draw(self.core, 0, np.asarray(self._trail))
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

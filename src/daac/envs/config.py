@@ -1,0 +1,78 @@
+"""Task configuration: reward constants and episode caps (paper defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from daac.errors import DaacInputError, did_you_mean
+from daac.sim import constants as C
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Reward constants and caps of the three tasks (section 4.1, Table 2).
+
+    Attributes:
+        c_reach: goal-reached distance, metres (eq. 10).
+        r_reach: reward for reaching a goal (eq. 10).
+        c_p: progress scale (eq. 10).
+        c_t_goal: time penalty per step of the goal task (eq. 10).
+        r_crash: reward of a crash (eq. 12).
+        c_t_avoid: time penalty per step of the avoidance task (eq. 12).
+        c_danger: "danger" distance in metres; listed in 4.1 but used by no
+            equation. We only report ``info["danger"] = min_range < c_danger``.
+        max_episode_steps: step cap of the goal/avoid tasks (Table 2: 250 / 500);
+            None takes the scenario's ``max_steps_per_goal``. The navigation
+            task always caps each goal at the scenario's ``max_steps_per_goal``.
+    """
+
+    c_reach: float = C.C_REACH
+    r_reach: float = C.R_REACH
+    c_p: float = C.C_P
+    c_t_goal: float = C.C_T_GOAL
+    r_crash: float = C.R_CRASH
+    c_t_avoid: float = C.C_T_AVOID
+    c_danger: float = C.C_DANGER
+    max_episode_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.c_reach <= 0:
+            raise DaacInputError(f"must be > 0 m, got {self.c_reach}", field="c_reach")
+        if self.max_episode_steps is not None and self.max_episode_steps < 1:
+            raise DaacInputError(
+                f"must be >= 1, got {self.max_episode_steps}", field="max_episode_steps"
+            )
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: object) -> TaskConfig:
+        """Build from keyword arguments; an unknown key names the nearest valid one."""
+        names = [f.name for f in fields(cls)]
+        for k in kwargs:
+            if k not in names:
+                raise DaacInputError(
+                    f"unknown option '{k}'",
+                    field=k,
+                    expected=f"one of {', '.join(names)}",
+                    hint=did_you_mean(k, names),
+                )
+        return cls(**kwargs)  # type: ignore[arg-type]
+
+    def as_params(self) -> np.ndarray:
+        """The constants the kernel reads, in its fixed order."""
+        return np.array(
+            [
+                self.c_reach,
+                self.r_reach,
+                self.c_p,
+                self.c_t_goal,
+                self.r_crash,
+                self.c_t_avoid,
+                self.c_danger,
+            ],
+            dtype=np.float64,
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)

@@ -1,0 +1,96 @@
+"""Native vector envs: N robots in one TaskCore, one fused kernel call per step.
+
+Autoreset mode is SAME_STEP: when an episode ends, ``step`` returns the first
+observation of the next episode in its place, the true last observation in
+``infos["final_obs"]`` (a batched array, rows valid where ``infos["_final_obs"]``)
+and the last step's info in ``infos["final_info"]`` (masks alike). Rewards,
+terminations and truncations are those of the step that ended the episode.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from daac.envs.base import resolve_scenario
+from daac.envs.config import TaskConfig
+from daac.envs.core import TaskCore
+from daac.sim.scenario import Scenario
+
+
+class DaacVectorEnv(VectorEnv):
+    """N robots of one task. Subclasses set the mode, the single spaces and ``_obs``."""
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+        "render_modes": [],
+    }
+    mode: ClassVar[int]
+    default_scenario: ClassVar[str]
+    single_env: ClassVar[type]
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Path | Scenario | None = None,
+        noise_std: float | None = None,
+        render_mode: str | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError("the native vector env does not render; use the single env")
+        self.num_envs = int(num_envs)
+        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std)
+        defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
+        self.task = TaskConfig.from_kwargs(**{**defaults, **task_kwargs})
+        self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task)
+        self.single_action_space = gym.spaces.Discrete(len(self.core.sim.action_table))
+        self.action_space = gym.spaces.MultiDiscrete(
+            np.full(self.num_envs, self.single_action_space.n)
+        )
+        self.single_observation_space = self.single_env._make_space(self)  # type: ignore[arg-type]
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.render_mode = None
+        self._all = np.arange(self.num_envs)
+        self._np_random: np.random.Generator | None = None
+
+    def _obs(self) -> Any:
+        return self.single_env._batch_obs(self.core)
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset every robot. ``options={"episodes": [k0, k1, ...]}`` picks listed episodes."""
+        if seed is not None or self._np_random is None:
+            s = seed[0] if isinstance(seed, list) else seed
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(s)
+            self.core.sim.seed_noise(self._np_random)
+        ep = None
+        if options and "episodes" in options:
+            ep = np.asarray(options["episodes"], dtype=np.int64)
+        self.core.reset(self._all, self.np_random, ep)
+        return self._obs(), self.core.batch_info()
+
+    def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
+        core = self.core
+        core.step(core.check_actions(actions), self.np_random)
+        rewards = core.reward.copy()
+        terminated = core.terminated
+        truncated = core.truncated
+        infos = core.batch_info()
+        done = terminated | truncated
+        if done.any():
+            idx = np.flatnonzero(done)
+            final_info = {**infos, "episode_return": core.episode_return.copy()}
+            infos["final_obs"] = self._obs()
+            infos["_final_obs"] = done
+            infos["final_info"] = final_info
+            infos["_final_info"] = done
+            core.reset(idx, self.np_random)
+            infos.update(core.batch_info())
+        return self._obs(), rewards, terminated, truncated, infos

@@ -1,0 +1,49 @@
+"""One error type for bad user input: it names the file, the field and what was expected."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from pathlib import Path
+
+
+class DaacInputError(ValueError):
+    """Bad user input (a scenario, a map, a checkpoint, a CLI argument).
+
+    The message reads ``FILE: FIELD: PROBLEM (expected ...)`` so a user can fix
+    the input without reading a traceback. The CLI prints it and exits 2.
+    """
+
+    def __init__(
+        self,
+        problem: str,
+        *,
+        file: str | Path | None = None,
+        field: str | None = None,
+        expected: str | None = None,
+        hint: str | None = None,
+    ) -> None:
+        self.file = str(file) if file is not None else None
+        self.field = field
+        self.problem = problem
+        self.expected = expected
+        self.hint = hint
+        parts = [p for p in (self.file, field) if p]
+        msg = ": ".join([*parts, problem])
+        if expected:
+            msg += f" (expected {expected})"
+        if hint:
+            msg += f"; {hint}"
+        super().__init__(msg)
+
+
+def nearest(name: str, options: Iterable[str]) -> str | None:
+    """The closest valid key to a misspelt ``name``, or None if nothing is close."""
+    match = difflib.get_close_matches(name, list(options), n=1, cutoff=0.5)
+    return match[0] if match else None
+
+
+def did_you_mean(name: str, options: Iterable[str]) -> str | None:
+    """A 'did you mean' hint for a misspelt key, or None."""
+    best = nearest(name, options)
+    return f"did you mean '{best}'?" if best else None

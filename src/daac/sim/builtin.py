@@ -1,0 +1,229 @@
+"""Built-in scenarios by name, and the one resolver for names and paths.
+
+Generated: ``goal-training`` (Fig. 4), ``avoid-training`` (Fig. 5),
+``cluttered`` (benchmark worlds), ``turtlebot3-world`` (start/goal pairs on
+the real ROS map). Listed (YAML files shipped in ``daac/data/scenarios``):
+``open-corner`` (Fig. 8), ``three-goals`` (Fig. 9), ``turtlebot3-tour``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from daac.errors import DaacInputError, did_you_mean
+from daac.sim import constants as C
+from daac.sim.batch import BatchSim
+from daac.sim.occupancy import OccupancyGrid, builtin_map_path, load_ros_map
+from daac.sim.procedural import ClutteredConfig, RoomConfig, cluttered_episode, fill_rooms
+from daac.sim.scenario import Episode, Scenario
+from daac.sim.world import World
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+SCENARIO_DIR = DATA / "scenarios"
+
+
+@dataclass
+class GoalTraining(Scenario):
+    """Fig. 4: an empty unbounded world; robot at the origin facing +x, goal uniform
+    in the ``side`` x ``side`` square centred on it, at least ``min_distance`` away."""
+
+    name: str = "goal-training"
+    max_steps_per_goal: int = C.GOAL_MAX_STEPS
+    side: float = 10.0
+    min_distance: float = 0.5
+    world: World = field(default_factory=World)
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        g = self._goals(rng, 1)[0]
+        return Episode(self.world, (0.0, 0.0, 0.0), ((float(g[0]), float(g[1])),))
+
+    def _goals(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        g = rng.uniform(-self.side / 2, self.side / 2, size=(n, 2))
+        bad = np.hypot(g[:, 0], g[:, 1]) < self.min_distance
+        while bad.any():
+            g[bad] = rng.uniform(-self.side / 2, self.side / 2, size=(int(bad.sum()), 2))
+            bad = np.hypot(g[:, 0], g[:, 1]) < self.min_distance
+        return g
+
+    def reset_slots(
+        self,
+        sim: BatchSim,
+        idx: np.ndarray,
+        rng: np.random.Generator,
+        episode_index: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        for i in idx:
+            sim.set_world(int(i), self.world)
+        sim.pose[idx] = 0.0
+        return self._goals(rng, len(idx))[:, None, :], np.ones(len(idx), dtype=np.int64)
+
+
+@dataclass
+class AvoidTraining(Scenario):
+    """Fig. 5: a walled ~7 x 7 m room filled with small obstacles, re-drawn every
+    episode in a kernel; robot at the origin with a uniform random heading. No goal."""
+
+    name: str = "avoid-training"
+    max_steps_per_goal: int = C.AVOID_MAX_STEPS
+    room: RoomConfig = field(default_factory=RoomConfig)
+    max_goals: int = 0
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        sim = BatchSim(1, self.robot, self.lidar)
+        self.reset_slots(sim, np.zeros(1, dtype=np.int64), rng)
+        x, y, yaw = sim.pose[0]
+        return Episode(sim.world(0), (float(x), float(y), float(yaw)), ())
+
+    def reset_slots(
+        self,
+        sim: BatchSim,
+        idx: np.ndarray,
+        rng: np.random.Generator,
+        episode_index: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        r = self.room
+        sim.reserve(r.max_segments, r.num_circles)
+        u = rng.random((len(idx), r.uniforms_per_room))
+        fill_rooms(
+            np.ascontiguousarray(idx, dtype=np.int64),
+            u,
+            sim.segs,
+            sim.nseg,
+            sim.circs,
+            sim.ncirc,
+            sim.pose,
+            r.half_size,
+            r.num_boxes,
+            r.num_circles,
+            *r.box_size,
+            *r.circle_radius,
+            r.spawn_clear,
+            r.wall_margin,
+        )
+        sim.use_grid[idx] = False
+        sim.mark_world_changed(idx)
+        return np.zeros((len(idx), 0, 2)), np.zeros(len(idx), dtype=np.int64)
+
+
+@dataclass
+class Cluttered(Scenario):
+    """Seeded procedural benchmark worlds: a walled room, mixed clutter, one reachable goal."""
+
+    name: str = "cluttered"
+    max_steps_per_goal: int = 400
+    config: ClutteredConfig = field(default_factory=ClutteredConfig)
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        world, start, goals = cluttered_episode(self.config, rng)
+        return Episode(world, tuple(map(float, start)), tuple(map(tuple, goals.tolist())))
+
+
+@dataclass
+class MapPairs(Scenario):
+    """Start/goal pairs drawn on a ROS occupancy map: both with ``clearance`` metres
+    beyond the robot radius, in the same free region, ``min_distance`` apart."""
+
+    name: str = "turtlebot3-world"
+    max_steps_per_goal: int = 400
+    map_path: str = ""
+    clearance: float = 0.15
+    min_distance: float = 1.5
+
+    def __post_init__(self) -> None:
+        if self.grid is None:
+            self.grid = load_ros_map(self.map_path or builtin_map_path("turtlebot3_world"))
+        self.bounds_hint = self.world.extent()
+
+    @cached_property
+    def world(self) -> World:
+        return World(grid=self.grid)
+
+    @cached_property
+    def _free(self) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate points and the label of the free region each lies in."""
+        grid: OccupancyGrid = self.grid  # type: ignore[assignment]
+        pts = grid.free_points(0)
+        keep = self.world.clearance(pts) > self.robot.radius + self.clearance
+        pts = pts[keep]
+        return pts, _components(pts, grid.resolution)
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        pts, label = self._free
+        for _ in range(1000):
+            a, b = rng.integers(len(pts), size=2)
+            if label[a] == label[b] and np.hypot(*(pts[a] - pts[b])) >= self.min_distance:
+                yaw = float(rng.uniform(-np.pi, np.pi))
+                return Episode(
+                    self.world,
+                    (float(pts[a, 0]), float(pts[a, 1]), yaw),
+                    ((float(pts[b, 0]), float(pts[b, 1])),),
+                )
+        raise RuntimeError(f"{self.name}: found no start/goal pair; lower min_distance")
+
+
+def _components(pts: np.ndarray, res: float) -> np.ndarray:
+    """Label 4-connected clusters of lattice points spaced ``res`` apart."""
+    keys = {(round(x / res), round(y / res)): k for k, (x, y) in enumerate(pts)}
+    label = np.full(len(pts), -1, dtype=np.int64)
+    for k0, key0 in enumerate(keys):
+        if label[keys[key0]] >= 0:
+            continue
+        q = deque([key0])
+        label[keys[key0]] = k0
+        while q:
+            cx, cy = q.popleft()
+            for nb in ((cx + 1, cy), (cx - 1, cy), (cx, cy + 1), (cx, cy - 1)):
+                j = keys.get(nb)
+                if j is not None and label[j] < 0:
+                    label[j] = k0
+                    q.append(nb)
+    return label
+
+
+GENERATED: dict[str, Callable[..., Scenario]] = {
+    "goal-training": GoalTraining,
+    "avoid-training": AvoidTraining,
+    "cluttered": Cluttered,
+    "turtlebot3-world": MapPairs,
+}
+
+
+def scenario_names() -> list[str]:
+    """Every built-in scenario name."""
+    return sorted([*GENERATED, *(p.stem for p in SCENARIO_DIR.glob("*.yaml"))])
+
+
+def load_scenario(name_or_path: str | Path, **overrides: object) -> Scenario:
+    """A scenario by built-in name or YAML path; ``overrides`` set generated ones' fields."""
+    if isinstance(name_or_path, Scenario):
+        return name_or_path
+    key = str(name_or_path)
+    if key in GENERATED:
+        try:
+            return GENERATED[key](**overrides)
+        except TypeError as e:
+            raise DaacInputError(str(e), field=key, expected="valid scenario options") from None
+    if overrides:
+        raise DaacInputError(
+            f"options {sorted(overrides)} only apply to generated scenarios", field=key
+        )
+    from daac.sim.scenario_file import load_scenario_file
+
+    packaged = SCENARIO_DIR / f"{key}.yaml"
+    if packaged.is_file():
+        return load_scenario_file(packaged)
+    path = Path(key)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return load_scenario_file(path)
+    raise DaacInputError(
+        f"unknown scenario '{key}'",
+        field="scenario",
+        expected=f"a YAML path or one of {', '.join(scenario_names())}",
+        hint=did_you_mean(key, scenario_names()),
+    )

@@ -1,0 +1,1 @@
+"""Plots and animations of recorded runs and episodes (never re-simulate)."""

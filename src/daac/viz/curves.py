@@ -1,0 +1,86 @@
+"""Learning curves like the paper's Figs. 6 and 7, drawn from a run's episodes.csv.
+
+Raw return per training episode plus its moving average (window 10, as in
+sec. 4.1). Uses matplotlib's object API with the Agg canvas: no pyplot, no
+global backend switch, never a window.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from daac.errors import DaacInputError
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over the last ``window`` values (fewer at the start), same length."""
+    values = np.asarray(values, dtype=np.float64)
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    if values.size == 0:
+        return values
+    csum = np.cumsum(np.insert(values, 0, 0.0))
+    idx = np.arange(1, values.size + 1)
+    lo = np.maximum(idx - window, 0)
+    return (csum[idx] - csum[lo]) / (idx - lo)
+
+
+def read_returns(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(episode numbers, returns) from ``run_dir/episodes.csv``.
+
+    Raises:
+        DaacInputError: the file is missing or lacks the episode/return columns.
+    """
+    path = Path(run_dir) / "episodes.csv"
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except FileNotFoundError:
+        raise DaacInputError("missing episode log", file=path) from None
+    if rows and not {"episode", "return"} <= set(rows[0]):
+        raise DaacInputError(
+            "no 'episode'/'return' columns", file=path, expected="episodes.csv from daac train"
+        )
+    try:
+        episodes = np.asarray([float(r["episode"]) for r in rows if r.get("return")])
+        returns = np.asarray([float(r["return"]) for r in rows if r.get("return")])
+    except ValueError as exc:
+        raise DaacInputError(f"unreadable number: {exc}", file=path) from None
+    return episodes, returns
+
+
+def plot_curves(
+    run_dir: str | Path,
+    out_png: str | Path,
+    window: int = 10,
+    *,
+    title: str | None = None,
+) -> Path:
+    """Draw return vs episode (raw and ``window``-episode moving average) into ``out_png``."""
+    episodes, returns = read_returns(run_dir)
+    fig = Figure(figsize=(7.0, 4.0), dpi=120)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(episodes, returns, color="tab:blue", alpha=0.35, linewidth=0.8, label="return")
+    ax.plot(
+        episodes,
+        moving_average(returns, window),
+        color="tab:red",
+        linewidth=1.6,
+        label=f"moving average ({window})",
+    )
+    ax.set_xlabel("episode")
+    ax.set_ylabel("total reward")
+    ax.set_title(title or Path(run_dir).name)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out

@@ -1,0 +1,210 @@
+"""Model checkpoints: round trip, atomic writes, and one clear error per broken input."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+import safetensors.torch
+import torch
+
+from daac.agents.checkpoint import (
+    MODEL_META,
+    MODEL_WEIGHTS,
+    atomic_write_bytes,
+    flatten_optimizer_state,
+    load_checkpoint,
+    save_checkpoint,
+    unflatten_optimizer_state,
+)
+from daac.agents.networks import AvoidNet, GoalNet, NavNet
+from daac.errors import DaacInputError
+
+META = {"input": {"beams": 108}, "actions": [[0.4, 0.0]], "config": {"lr": 1e-5}, "metrics": {}}
+
+
+def _saved(tmp_path: Path, net: torch.nn.Module | None = None) -> Path:
+    torch.manual_seed(0)
+    return save_checkpoint(tmp_path / "ckpt", net or AvoidNet(), META)
+
+
+def _edit_meta(d: Path, fn: Any) -> None:
+    meta = json.loads((d / MODEL_META).read_text())
+    fn(meta)
+    (d / MODEL_META).write_text(json.dumps(meta))
+
+
+def test_round_trip_gives_identical_q_and_keeps_scaling(tmp_path: Path) -> None:
+    torch.manual_seed(1)
+    net = AvoidNet(obs_scale=[3.0] * 108, obs_offset=0.5)
+    d = save_checkpoint(tmp_path / "a", net, META)
+    loaded, meta = load_checkpoint(d, expect_kind="avoid")
+    assert torch.equal(loaded.obs_scale, net.obs_scale)
+    assert torch.equal(loaded.obs_offset, net.obs_offset)
+    obs = torch.rand(5, 108) * 4
+    q0, v0 = net.q_and_v(obs)
+    q1, v1 = loaded.q_and_v(obs)
+    assert torch.equal(q0, q1) and torch.equal(v0, v1)
+    assert meta["kind"] == "avoid" and meta["input"] == {"beams": 108}
+    assert meta["network"] == net.spec
+    assert not loaded.training
+
+
+@pytest.mark.parametrize("which", [MODEL_META, MODEL_WEIGHTS])
+def test_load_accepts_either_file(tmp_path: Path, which: str) -> None:
+    d = _saved(tmp_path, GoalNet())
+    model, _ = load_checkpoint(d / which)
+    assert isinstance(model, GoalNet)
+
+
+def test_nav_round_trip(tmp_path: Path) -> None:
+    torch.manual_seed(2)
+    net = NavNet()
+    model, _ = load_checkpoint(save_checkpoint(tmp_path / "n", net, {}), expect_kind="nav")
+    obs = {"scan": torch.rand(2, 108), "goal": torch.rand(2, 2)}
+    assert torch.equal(model(obs), net(obs))
+
+
+def test_atomic_write_leaves_no_temp_files(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    save_checkpoint(d, AvoidNet(), META)  # overwrite in place
+    assert sorted(p.name for p in d.iterdir()) == [MODEL_META, MODEL_WEIGHTS]
+
+    target = tmp_path / "x.bin"
+    target.write_bytes(b"old")
+    with pytest.raises(TypeError):
+        atomic_write_bytes(target, "not bytes")  # type: ignore[arg-type]
+    assert target.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ckpt", "x.bin"]
+
+
+def test_no_pickle_anywhere() -> None:
+    src = Path(__file__).resolve().parents[1] / "src" / "daac" / "agents"
+    for f in src.glob("*.py"):
+        text = f.read_text().replace("safetensors.torch.load(", "")
+        assert "torch.load(" not in text and "pickle" not in text.replace("unpickle", ""), f
+
+
+def _expect(d: Path, file: str, match: str, **kw: Any) -> None:
+    with pytest.raises(DaacInputError, match=match) as info:
+        load_checkpoint(d, **kw)
+    assert file in str(info.value)
+
+
+def test_missing_directory(tmp_path: Path) -> None:
+    _expect(tmp_path / "nope", "nope", "no such checkpoint")
+
+
+def test_missing_files(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    (d / MODEL_WEIGHTS).unlink()
+    _expect(d, MODEL_WEIGHTS, "missing checkpoint weights")
+    (d / MODEL_META).unlink()
+    _expect(d, MODEL_META, "missing checkpoint metadata")
+
+
+def test_corrupt_json(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    (d / MODEL_META).write_text('{"format_version": 1,')
+    _expect(d, MODEL_META, "invalid JSON at line 1")
+    (d / MODEL_META).write_text("[1, 2]")
+    _expect(d, MODEL_META, "top level is a JSON list")
+
+
+def test_missing_keys(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    _edit_meta(d, lambda m: m.pop("network"))
+    _expect(d, MODEL_META, "missing key.*'network'")
+
+
+def test_wrong_format_version(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    _edit_meta(d, lambda m: m.update(format_version=99))
+    _expect(d, MODEL_META, "unsupported format_version 99 .written by a newer daac")
+
+
+def test_wrong_kind(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    _expect(d, MODEL_META, "this is a 'avoid' checkpoint.*expected goal", expect_kind="goal")
+
+
+def test_corrupt_safetensors(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    raw = bytearray((d / MODEL_WEIGHTS).read_bytes())
+    (d / MODEL_WEIGHTS).write_bytes(bytes(raw[:40]))
+    _expect(d, MODEL_WEIGHTS, "not a valid safetensors file")
+    (d / MODEL_WEIGHTS).write_bytes(b"\x00" * 7)
+    _expect(d, MODEL_WEIGHTS, "not a valid safetensors file")
+
+
+def test_checksum_mismatch_between_the_two_files(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    torch.manual_seed(5)
+    other = AvoidNet()
+    (d / MODEL_WEIGHTS).write_bytes(
+        safetensors.torch.save({k: v.contiguous() for k, v in other.state_dict().items()})
+    )
+    _expect(d, MODEL_WEIGHTS, "checksum does not match")
+
+
+def _rewrite_weights(d: Path, tensors: dict[str, torch.Tensor]) -> None:
+    """Replace the weights and fix up the checksum, so only the content is wrong."""
+    raw = safetensors.torch.save(tensors)
+    (d / MODEL_WEIGHTS).write_bytes(raw)
+    _edit_meta(d, lambda m: m["weights"].update(sha256=hashlib.sha256(raw).hexdigest()))
+
+
+def test_shape_mismatch_names_tensor_and_both_shapes(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    tensors = {k: v.contiguous() for k, v in AvoidNet(value=[128]).state_dict().items()}
+    _rewrite_weights(d, tensors)
+    _expect(d, MODEL_WEIGHTS, r"'value.0.weight' has shape \(128, 864\).*needs \(256, 864\)")
+
+
+def test_missing_and_extra_tensors(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    tensors = {k: v.contiguous() for k, v in AvoidNet().state_dict().items()}
+    del tensors["obs_scale"]
+    _rewrite_weights(d, tensors)
+    _expect(d, MODEL_WEIGHTS, "tensor 'obs_scale' is missing")
+    tensors["obs_scale"] = torch.ones(108)
+    tensors["extra"] = torch.zeros(3)
+    _rewrite_weights(d, tensors)
+    _expect(d, MODEL_WEIGHTS, "unexpected tensor 'extra'")
+
+
+def test_nan_weights_and_scaling_disagreement(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    tensors = {k: v.clone().contiguous() for k, v in AvoidNet().state_dict().items()}
+    tensors["value.0.bias"][0] = float("nan")
+    _rewrite_weights(d, tensors)
+    _expect(d, MODEL_WEIGHTS, "'value.0.bias' holds NaN")
+    tensors["value.0.bias"][0] = 0.0
+    tensors["obs_scale"] = torch.full((108,), 2.0)
+    _rewrite_weights(d, tensors)
+    _expect(d, MODEL_WEIGHTS, "'obs_scale' disagrees with network.obs_scale")
+
+
+def test_bad_network_spec(tmp_path: Path) -> None:
+    d = _saved(tmp_path)
+    _edit_meta(d, lambda m: m["network"].update(valu=[3]))
+    _expect(d, MODEL_META, "unknown key 'valu'")
+
+
+def test_optimizer_state_round_trip() -> None:
+    net = GoalNet()
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    net(torch.randn(4, 2)).sum().backward()
+    opt.step()
+    tensors, doc = flatten_optimizer_state(opt.state_dict())
+    doc = json.loads(json.dumps(doc))
+    opt2 = torch.optim.Adam(GoalNet().parameters(), lr=1e-3)
+    opt2.load_state_dict(unflatten_optimizer_state(tensors, doc))
+    a, b = opt.state_dict(), opt2.state_dict()
+    assert a["param_groups"] == b["param_groups"]
+    for pid in a["state"]:
+        for key, value in a["state"][pid].items():
+            assert torch.equal(value, b["state"][pid][key])

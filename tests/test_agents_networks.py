@@ -1,0 +1,100 @@
+"""Dueling networks: shapes, the dueling identity (eqs. 9, 11), scaling, specs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import torch
+
+from daac.agents.networks import (
+    AvoidNet,
+    GoalNet,
+    MLPNet,
+    NavNet,
+    build_network,
+    dueling_combine,
+)
+from daac.errors import DaacInputError
+
+
+def _nets() -> list[tuple[torch.nn.Module, object]]:
+    torch.manual_seed(0)
+    return [
+        (GoalNet(), torch.randn(7, 2) * 3),
+        (AvoidNet(), torch.rand(7, 108) * 4),
+        (NavNet(), {"scan": torch.rand(7, 108) * 4, "goal": torch.randn(7, 2)}),
+        (MLPNet(obs_dim=4, num_actions=3), torch.randn(7, 4)),
+    ]
+
+
+def test_avoid_conv_features_are_27_by_32() -> None:
+    net = AvoidNet()
+    assert net.feature_shape == (27, 32)
+    feats = net.features(net.scale(torch.rand(3, 108) * 4))
+    assert feats.shape == (3, 864)
+    assert net.value[0].in_features == 864 and net.advantage[0].in_features == 864
+
+
+@pytest.mark.parametrize("idx", range(4))
+def test_q_and_v_shapes_and_dueling_identity(idx: int) -> None:
+    net, obs = _nets()[idx]
+    q, v = net.q_and_v(obs)
+    assert q.shape == (7, net.num_actions) and v.shape == (7,)
+    assert torch.equal(net(obs), q)
+    # Q = V + A - mean(A): the mean over actions of Q is V.
+    torch.testing.assert_close(q.mean(dim=1), v, rtol=0, atol=1e-5)
+    h = net.features(net.scale(obs))
+    adv = net.advantage(h)
+    torch.testing.assert_close(q, v[:, None] + adv - adv.mean(1, keepdim=True))
+
+
+def test_dueling_combine_numbers() -> None:
+    v = torch.tensor([[1.0]])
+    a = torch.tensor([[1.0, 2.0, 3.0]])
+    assert dueling_combine(v, a).tolist() == [[0.0, 1.0, 2.0]]
+
+
+def test_scaling_is_inside_the_model() -> None:
+    net = GoalNet()
+    assert net.obs_scale.tolist() == pytest.approx([5.0, math.pi])
+    obs = torch.tensor([[2.5, math.pi / 2]])
+    torch.testing.assert_close(net.scale(obs), torch.tensor([[0.5, 0.5]]))
+    avoid = AvoidNet()
+    torch.testing.assert_close(avoid.scale(torch.full((1, 108), 2.0)), torch.full((1, 108), 0.5))
+    assert {"obs_offset", "obs_scale"} <= set(net.state_dict())
+
+
+@pytest.mark.parametrize("idx", range(4))
+def test_spec_is_json_and_rebuilds_the_same_network(idx: int) -> None:
+    net, obs = _nets()[idx]
+    spec = json.loads(json.dumps(net.spec))
+    twin = build_network(spec)
+    assert twin.spec == net.spec
+    twin.load_state_dict(net.state_dict())
+    assert torch.equal(twin(obs), net(obs))
+
+
+def test_configurable_widths() -> None:
+    net = AvoidNet(num_actions=4, beams=64, convs=[[8, 3, 2, 1]], value=[32], advantage=[16, 16])
+    assert net.feature_shape == (32, 8)
+    assert net(torch.rand(2, 64)).shape == (2, 4)
+    g = GoalNet(shared=[16], value=[8], advantage=[8])
+    assert g(torch.zeros(1, 2)).shape == (1, 5)
+
+
+def test_build_network_rejects_bad_specs() -> None:
+    with pytest.raises(DaacInputError, match="did you mean 'avoid'"):
+        build_network({"kind": "avod"})
+    with pytest.raises(DaacInputError, match="did you mean 'value'"):
+        build_network({"kind": "goal", "valeu": [3]})
+    with pytest.raises(DaacInputError, match="obs_dim must be 2"):
+        build_network({"kind": "goal", "obs_dim": 3})
+    with pytest.raises(DaacInputError, match="obs_scale needs 108"):
+        build_network({"kind": "avoid", "obs_scale": [1.0, 2.0]})
+
+
+def test_single_observation_gets_a_batch_axis() -> None:
+    net = GoalNet()
+    assert net(torch.tensor([1.0, 0.2])).shape == (1, 5)
