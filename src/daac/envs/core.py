@@ -20,9 +20,16 @@ _TERM_KEYS = tuple(f"reward_{name}" for name in K.TERM_NAMES)
 
 
 class TaskCore:
-    """N robots of one scenario doing one task (``mode``: goal, avoid or nav)."""
+    """N robots of one scenario doing one task (``mode``: goal, avoid or nav).
 
-    def __init__(self, scenario: Scenario, num: int, mode: int, task: TaskConfig) -> None:
+    ``parallel`` spreads the robots over numba's threads. Off by default: the
+    serial kernel already runs ~2e5 steps/s on one core and leaves the other
+    core to the learner; threaded kernels stall when the cores are contended.
+    """
+
+    def __init__(
+        self, scenario: Scenario, num: int, mode: int, task: TaskConfig, parallel: bool = False
+    ) -> None:
         if mode != K.MODE_AVOID and scenario.max_goals < 1:
             raise DaacInputError(
                 f"scenario '{scenario.name}' has no goals",
@@ -45,7 +52,9 @@ class TaskCore:
         self.terms = np.zeros((num, 5))
         self.outcome = np.zeros(num, dtype=np.int8)
         self.goal_obs = np.zeros((num, 2))
-        self._kernel = K.task_step_parallel if num >= K.PARALLEL_MIN else K.task_step_serial
+        self.parallel = parallel and num >= K.PARALLEL_MIN
+        self.sim.parallel = self.parallel
+        self._kernel = K.task_step_parallel if self.parallel else K.task_step_serial
         self.n_actions = len(self.sim.action_table)
 
     # -- episodes -----------------------------------------------------------------

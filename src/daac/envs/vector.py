@@ -24,7 +24,15 @@ from daac.sim.scenario import Scenario
 
 
 class DaacVectorEnv(VectorEnv):
-    """N robots of one task. Subclasses set the mode, the single spaces and ``_obs``."""
+    """N robots of one task. Subclasses set the mode, the single spaces and ``_obs``.
+
+    Args:
+        num_envs: robots stepped together.
+        scenario: built-in name, YAML path or Scenario (default: the task's training one).
+        noise_std: override of the lidar noise (metres; 0 turns it off).
+        parallel: spread robots over numba's threads (see ``TaskCore``).
+        **task_kwargs: ``TaskConfig`` fields (reward constants, ``max_episode_steps``).
+    """
 
     metadata: ClassVar[dict[str, Any]] = {
         "autoreset_mode": AutoresetMode.SAME_STEP,
@@ -40,6 +48,7 @@ class DaacVectorEnv(VectorEnv):
         scenario: str | Path | Scenario | None = None,
         noise_std: float | None = None,
         render_mode: str | None = None,
+        parallel: bool = False,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None:
@@ -48,7 +57,7 @@ class DaacVectorEnv(VectorEnv):
         self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std)
         defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
         self.task = TaskConfig.from_kwargs(**{**defaults, **task_kwargs})
-        self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task)
+        self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task, parallel)
         self.single_action_space = gym.spaces.Discrete(len(self.core.sim.action_table))
         self.action_space = gym.spaces.MultiDiscrete(
             np.full(self.num_envs, self.single_action_space.n)

@@ -49,10 +49,7 @@ class BatchSim:
         self.angles = lidar.angles.astype(np.float64)
         self.beams = K.beam_table(self.angles)
         self.action_table = np.ascontiguousarray(robot.action_array)
-        if grid is not None:
-            self._occ, self._gmeta = grid.kernel_arrays()
-        else:
-            self._occ, self._gmeta = K.EMPTY_GRID, K.EMPTY_GMETA
+        self._occ, self._gmeta = K.grid_arrays(grid)
         self.pose = np.zeros((num, 3))
         self.segs = np.zeros((num, seg_capacity, 4))
         self.nseg = np.zeros(num, dtype=np.int64)
@@ -64,6 +61,7 @@ class BatchSim:
         self.collided = np.zeros(num, dtype=np.bool_)
         self.clearance = np.full(num, lidar.range_max)
         self._worlds: list[World | None] = [None] * num
+        self.parallel = False  # use numba's threads for batches >= kernels._PARALLEL_MIN
         self.noise_table = np.zeros(1)
         self._off1 = np.zeros(1, dtype=np.int64)
         self._zero_off = np.zeros(num, dtype=np.int64)
@@ -145,7 +143,11 @@ class BatchSim:
         if len(idx) == 0:
             return
         off = self.noise_offsets(len(idx), rng)
-        fn = K.observe_parallel if len(idx) >= K._PARALLEL_MIN else K.observe_serial
+        fn = (
+            K.observe_parallel
+            if self.parallel and len(idx) >= K._PARALLEL_MIN
+            else (K.observe_serial)
+        )
         fn(
             idx,
             self.pose,
@@ -181,7 +183,7 @@ class BatchSim:
         acts = acts.astype(np.int64, copy=False)
         act = np.ones(self.num, dtype=np.bool_) if active is None else active
         off = self.noise_offsets(self.num, rng)
-        fn = K.step_parallel if self.num >= K._PARALLEL_MIN else K.step_serial
+        fn = K.step_parallel if self.parallel and self.num >= K._PARALLEL_MIN else K.step_serial
         fn(
             acts,
             self.action_table,

@@ -153,18 +153,36 @@ class MapPairs(Scenario):
         pts = pts[keep]
         return pts, _components(pts, grid.resolution)
 
-    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+    def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """n start/goal pairs as rows (sx, sy, yaw, gx, gy), drawn in vectorised batches."""
         pts, label = self._free
-        for _ in range(1000):
-            a, b = rng.integers(len(pts), size=2)
-            if label[a] == label[b] and np.hypot(*(pts[a] - pts[b])) >= self.min_distance:
-                yaw = float(rng.uniform(-np.pi, np.pi))
-                return Episode(
-                    self.world,
-                    (float(pts[a, 0]), float(pts[a, 1]), yaw),
-                    ((float(pts[b, 0]), float(pts[b, 1])),),
-                )
+        out = np.empty((0, 5))
+        for _ in range(100):
+            a, b = rng.integers(len(pts), size=(2, 8 * n))
+            ok = (label[a] == label[b]) & (np.hypot(*(pts[a] - pts[b]).T) >= self.min_distance)
+            yaw = rng.uniform(-np.pi, np.pi, size=8 * n)
+            rows = np.column_stack([pts[a], yaw, pts[b]])[ok]
+            out = np.vstack([out, rows])
+            if len(out) >= n:
+                return out[:n]
         raise RuntimeError(f"{self.name}: found no start/goal pair; lower min_distance")
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        sx, sy, yaw, gx, gy = self._draw(rng, 1)[0].tolist()
+        return Episode(self.world, (sx, sy, yaw), ((gx, gy),))
+
+    def reset_slots(
+        self,
+        sim: BatchSim,
+        idx: np.ndarray,
+        rng: np.random.Generator,
+        episode_index: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        rows = self._draw(rng, len(idx))
+        for i in idx:
+            sim.set_world(int(i), self.world)
+        sim.pose[idx] = rows[:, :3]
+        return rows[:, None, 3:5].copy(), np.ones(len(idx), dtype=np.int64)
 
 
 def _components(pts: np.ndarray, res: float) -> np.ndarray:

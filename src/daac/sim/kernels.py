@@ -2,8 +2,9 @@
 
 All geometry is float64. A world slot is the arrays a kernel sees for one
 robot: ``segs[i, :nseg[i]]`` (x0, y0, x1, y1), ``circs[i, :ncirc[i]]``
-(cx, cy, r) and, shared by every slot, an occupancy grid ``occ`` (H, W uint8,
-row 0 at the lowest y) with ``gmeta`` = (resolution, ox, oy, cos yaw, sin yaw);
+(cx, cy, r) and, shared by every slot, an occupancy grid given as ``occ`` =
+``chebyshev_free(occupied)`` (H, W uint8, 0 = occupied, row 0 at the lowest y)
+with ``gmeta`` = (resolution, ox, oy, cos yaw, sin yaw);
 ``use_grid[i]`` says whether slot ``i`` sees it.
 
 Each batched kernel exists twice around one per-robot function: a serial loop
@@ -19,7 +20,8 @@ import numba as nb
 import numpy as np
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-_PARALLEL_MIN = 16  # batches at least this big use the threaded kernels
+_PARALLEL_MIN = 16  # batches at least this big may use the threaded kernels
+CLEARANCE_CAP = 1.0  # metres: robot clearance is exact below this, reported as this above
 
 
 @nb.njit(**_JIT)
@@ -59,12 +61,72 @@ def ray_circle(ox: float, oy: float, dx: float, dy: float, cx: float, cy: float,
 
 
 @nb.njit(**_JIT)
+def chebyshev_free(occ: np.ndarray) -> np.ndarray:
+    """Per cell, the Chebyshev distance (in cells, capped at 255) to the nearest
+    occupied cell: 0 = occupied. Two-pass chamfer, exact for the L-inf metric.
+
+    The grid ray caster reads this instead of the bare occupancy: from a cell
+    at distance k, every cell within k - 1 is free, so the ray may jump to the
+    edge of that block at once (exact, and ~5x fewer steps in open space).
+    """
+    h, w = occ.shape
+    big = h + w + 1
+    d = np.empty((h, w), dtype=np.int64)
+    for iy in range(h):
+        for ix in range(w):
+            d[iy, ix] = 0 if occ[iy, ix] != 0 else big
+    for iy in range(h):
+        for ix in range(w):
+            v = d[iy, ix]
+            if v == 0:
+                continue
+            if ix > 0:
+                v = min(v, d[iy, ix - 1] + 1)
+            if iy > 0:
+                v = min(v, d[iy - 1, ix] + 1)
+                if ix > 0:
+                    v = min(v, d[iy - 1, ix - 1] + 1)
+                if ix < w - 1:
+                    v = min(v, d[iy - 1, ix + 1] + 1)
+            d[iy, ix] = v
+    for iy in range(h - 1, -1, -1):
+        for ix in range(w - 1, -1, -1):
+            v = d[iy, ix]
+            if v == 0:
+                continue
+            if ix < w - 1:
+                v = min(v, d[iy, ix + 1] + 1)
+            if iy < h - 1:
+                v = min(v, d[iy + 1, ix] + 1)
+                if ix < w - 1:
+                    v = min(v, d[iy + 1, ix + 1] + 1)
+                if ix > 0:
+                    v = min(v, d[iy + 1, ix - 1] + 1)
+            d[iy, ix] = v
+    out = np.empty((h, w), dtype=np.uint8)
+    for iy in range(h):
+        for ix in range(w):
+            out[iy, ix] = min(d[iy, ix], 255)
+    return out
+
+
+@nb.njit(**_JIT)
 def ray_grid(
-    ox: float, oy: float, dx: float, dy: float, occ: np.ndarray, gmeta: np.ndarray, tmax: float
+    ox: float,
+    oy: float,
+    dx: float,
+    dy: float,
+    free: np.ndarray,
+    gmeta: np.ndarray,
+    tmax: float,
 ) -> float:
     """Distance along the unit ray to the first occupied cell (cells as squares), or inf.
 
-    Amanatides-Woo traversal in the grid frame; cells outside the grid are free.
+    ``free`` is ``chebyshev_free`` of the grid. The ray walks from block to
+    block: in a cell at Chebyshev distance k from any obstacle it jumps to the
+    exit of the free (2k - 1)-cell square around it (k = 1 is the plain
+    Amanatides-Woo cell step). Every jump ends on a cell boundary, so the entry
+    distance of the first occupied cell is exact. Cells outside the grid are free.
     """
     res = gmeta[0]
     c = gmeta[3]
@@ -76,17 +138,16 @@ def ray_grid(
     gy = (-s * wx + c * wy) / res
     ux = c * dx + s * dy
     uy = -s * dx + c * dy
-    h, w = occ.shape
-    tlim = tmax / res
+    h, w = free.shape
     # clip the ray to the grid rectangle [0, w] x [0, h]
-    t0 = 0.0
-    t1 = tlim
+    t = 0.0
+    t1 = tmax / res
     if ux != 0.0:
         ta = (0.0 - gx) / ux
         tb = (w - gx) / ux
         if ta > tb:
             ta, tb = tb, ta
-        t0 = max(t0, ta)
+        t = max(t, ta)
         t1 = min(t1, tb)
     elif gx < 0.0 or gx >= w:
         return np.inf
@@ -95,57 +156,37 @@ def ray_grid(
         tb = (h - gy) / uy
         if ta > tb:
             ta, tb = tb, ta
-        t0 = max(t0, ta)
+        t = max(t, ta)
         t1 = min(t1, tb)
     elif gy < 0.0 or gy >= h:
         return np.inf
-    if t0 > t1:
+    if t > t1:
         return np.inf
-    px = gx + ux * t0
-    py = gy + uy * t0
-    ix = min(max(int(math.floor(px)), 0), w - 1)
-    iy = min(max(int(math.floor(py)), 0), h - 1)
-    # when entering on a boundary moving backwards, floor() picks the right cell already
-    if ux > 0.0:
-        stepx = 1
-        tdx = 1.0 / ux
-        tnx = t0 + (ix + 1 - px) / ux
-    elif ux < 0.0:
-        stepx = -1
-        tdx = -1.0 / ux
-        tnx = t0 + (ix - px) / ux
-    else:
-        stepx = 0
-        tdx = np.inf
-        tnx = np.inf
-    if uy > 0.0:
-        stepy = 1
-        tdy = 1.0 / uy
-        tny = t0 + (iy + 1 - py) / uy
-    elif uy < 0.0:
-        stepy = -1
-        tdy = -1.0 / uy
-        tny = t0 + (iy - py) / uy
-    else:
-        stepy = 0
-        tdy = np.inf
-        tny = np.inf
-    t = t0
+    inv_x = 1.0 / ux if ux != 0.0 else np.inf
+    inv_y = 1.0 / uy if uy != 0.0 else np.inf
     while t <= t1:
-        if occ[iy, ix] != 0:
+        # the cell the ray is in just after t (a tiny nudge along the ray picks the side)
+        tm = t + 1e-9
+        ix = int(math.floor(gx + ux * tm))
+        iy = int(math.floor(gy + uy * tm))
+        if ix < 0 or ix >= w or iy < 0 or iy >= h:
+            return np.inf
+        k = np.int64(free[iy, ix])
+        if k == 0:
             return t * res
-        if tnx < tny:
-            t = tnx
-            tnx += tdx
-            ix += stepx
-            if ix < 0 or ix >= w:
-                return np.inf
+        if ux > 0.0:
+            tx = (ix + k - gx) * inv_x
+        elif ux < 0.0:
+            tx = (ix - k + 1 - gx) * inv_x
         else:
-            t = tny
-            tny += tdy
-            iy += stepy
-            if iy < 0 or iy >= h:
-                return np.inf
+            tx = np.inf
+        if uy > 0.0:
+            ty = (iy + k - gy) * inv_y
+        elif uy < 0.0:
+            ty = (iy - k + 1 - gy) * inv_y
+        else:
+            ty = np.inf
+        t = min(tx, ty)
     return np.inf
 
 
@@ -168,7 +209,9 @@ def point_segment_distance(
 
 @nb.njit(**_JIT)
 def grid_distance(px: float, py: float, occ: np.ndarray, gmeta: np.ndarray, reach: float) -> float:
-    """Distance from a point to the nearest occupied cell within ``reach`` metres, else reach."""
+    """Distance from a point to the nearest occupied cell within ``reach`` metres, else reach.
+
+    ``occ`` is ``chebyshev_free`` of the grid (0 = occupied)."""
     res = gmeta[0]
     c = gmeta[3]
     s = gmeta[4]
@@ -178,17 +221,26 @@ def grid_distance(px: float, py: float, occ: np.ndarray, gmeta: np.ndarray, reac
     gy = (-s * wx + c * wy) / res
     h, w = occ.shape
     rc = reach / res
+    jx = int(math.floor(gx))
+    jy = int(math.floor(gy))
+    if 0 <= jx < w and 0 <= jy < h:
+        # an obstacle lies within Chebyshev k of this cell, none within k - 1
+        k = np.int64(occ[jy, jx])
+        if k >= 1 and k - 1 >= rc:
+            return reach
+        if k < 255:
+            rc = min(rc, (k + 1) * 1.4143)
     ix0 = max(int(math.floor(gx - rc)), 0)
     ix1 = min(int(math.floor(gx + rc)), w - 1)
     iy0 = max(int(math.floor(gy - rc)), 0)
     iy1 = min(int(math.floor(gy + rc)), h - 1)
-    best = rc
+    best = reach / res
     for iy in range(iy0, iy1 + 1):
         ddy = max(iy - gy, 0.0, gy - (iy + 1))
         if ddy >= best:
             continue
         for ix in range(ix0, ix1 + 1):
-            if occ[iy, ix] != 0:
+            if occ[iy, ix] == 0:
                 ddx = max(ix - gx, 0.0, gx - (ix + 1))
                 d = math.sqrt(ddx * ddx + ddy * ddy)
                 if d < best:
@@ -427,7 +479,7 @@ def observe_one(
         use_grid[i],
         occ,
         gmeta,
-        range_max + radius,
+        CLEARANCE_CAP + radius,
     )
     clearance[i] = c - radius
     collided[i] = c <= radius
@@ -586,7 +638,7 @@ def move_and_sense(
     true_scan,
 ) -> float:
     """One robot, one decision step: arc-integrate, re-scan, and return the clearance
-    between its disc and the nearest obstacle (<= 0 is a collision; capped at range_max)."""
+    between its disc and the nearest obstacle (<= 0 is a collision; capped at CLEARANCE_CAP)."""
     nx, ny, nyaw = integrate_arc(
         pose[i, 0], pose[i, 1], pose[i, 2], action_table[a, 0], action_table[a, 1], dt
     )
@@ -594,7 +646,16 @@ def move_and_sense(
     pose[i, 1] = ny
     pose[i, 2] = nyaw
     c = clearance_at(
-        nx, ny, segs[i], nseg[i], circs[i], ncirc[i], use_grid[i], occ, gmeta, range_max + radius
+        nx,
+        ny,
+        segs[i],
+        nseg[i],
+        circs[i],
+        ncirc[i],
+        use_grid[i],
+        occ,
+        gmeta,
+        CLEARANCE_CAP + radius,
     )
     cast_scan(
         nx,
@@ -699,7 +760,7 @@ def step_serial(
     """Move every active robot one decision step, check collision, re-scan.
 
     ``clearance`` receives the distance from the robot's surface to the nearest
-    obstacle (negative = overlap; capped at range_max); ``collided`` is clearance <= 0.
+    obstacle (negative = overlap; capped at CLEARANCE_CAP); ``collided`` is clearance <= 0.
     """
     for i in range(pose.shape[0]):
         _step_one(
@@ -794,13 +855,25 @@ def _clearance_points(points, segs, nseg, circs, ncirc, use_grid, occ, gmeta, re
         )
 
 
-EMPTY_GRID = np.zeros((1, 1), dtype=np.uint8)
+EMPTY_GRID = np.full((1, 1), 255, dtype=np.uint8)
 EMPTY_GMETA = np.array([1.0, 0.0, 0.0, 1.0, 0.0])
+
+
+def grid_arrays(grid) -> tuple[np.ndarray, np.ndarray]:
+    """(chebyshev_free, gmeta) of an OccupancyGrid, computed once per grid object."""
+    if grid is None:
+        return EMPTY_GRID, EMPTY_GMETA
+    cached = grid.__dict__.get("_kernel_free")
+    if cached is None:
+        occ, gmeta = grid.kernel_arrays()
+        cached = (chebyshev_free(occ), gmeta)
+        grid.__dict__["_kernel_free"] = cached  # frozen dataclass: cache beside its fields
+    return cached
 
 
 def clearance_batch(points: np.ndarray, world, reach: float = np.inf) -> np.ndarray:
     """Distance from each point (M, 2) to the nearest obstacle surface of ``world``."""
-    occ, gmeta = world.grid.kernel_arrays() if world.grid is not None else (EMPTY_GRID, EMPTY_GMETA)
+    occ, gmeta = grid_arrays(world.grid)
     out = np.empty(len(points))
     _clearance_points(
         np.ascontiguousarray(points, dtype=np.float64),
@@ -827,7 +900,7 @@ def scan_world(world, poses: np.ndarray, angles: np.ndarray, range_max: float) -
     """Exact noiseless scans (M, beams) of ``world`` from poses (M, 3): the reference path."""
     poses = np.ascontiguousarray(np.atleast_2d(poses), dtype=np.float64)
     m = len(poses)
-    occ, gmeta = world.grid.kernel_arrays() if world.grid is not None else (EMPTY_GRID, EMPTY_GMETA)
+    occ, gmeta = grid_arrays(world.grid)
     segs = np.broadcast_to(world.segments, (m, *world.segments.shape))
     circs = np.broadcast_to(world.circles, (m, *world.circles.shape))
     nseg = np.full(m, len(world.segments), dtype=np.int64)

@@ -112,6 +112,29 @@ class OccupancyGrid:
         (xmin, ymin), (xmax, ymax) = corners.min(axis=0), corners.max(axis=0)
         return (float(xmin), float(ymin), float(xmax), float(ymax))
 
+    def free_extent(self, pad: float = 0.5) -> tuple[float, float, float, float]:
+        """World-frame bounding box of the free cells, padded: the part worth looking at."""
+        rows = np.flatnonzero((~self.occupied).any(axis=1))
+        cols = np.flatnonzero((~self.occupied).any(axis=0))
+        if len(rows) == 0:
+            return self.extent()
+        r = self.resolution
+        box = (
+            np.array(
+                [
+                    [cols[0], rows[0]],
+                    [cols[-1] + 1, rows[0]],
+                    [cols[-1] + 1, rows[-1] + 1],
+                    [cols[0], rows[-1] + 1],
+                ],
+                dtype=np.float64,
+            )
+            * r
+        )
+        corners = self._to_world(box)
+        (xmin, ymin), (xmax, ymax) = corners.min(axis=0), corners.max(axis=0)
+        return (float(xmin) - pad, float(ymin) - pad, float(xmax) + pad, float(ymax) + pad)
+
     @cached_property
     def _kernel(self) -> tuple[np.ndarray, np.ndarray]:
         occ = np.ascontiguousarray(self.occupied, dtype=np.uint8)

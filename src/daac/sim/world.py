@@ -151,7 +151,7 @@ class World:
         return d
 
     def extent(self) -> tuple[float, float, float, float]:
-        """A bounding box (xmin, ymin, xmax, ymax) of everything in the world."""
+        """A bounding box (xmin, ymin, xmax, ymax) of the world's shapes and of a map's free part."""
         xs: list[float] = []
         ys: list[float] = []
         if len(self.segments):
@@ -162,7 +162,7 @@ class World:
             xs += [(c[:, 0] - c[:, 2]).min(), (c[:, 0] + c[:, 2]).max()]
             ys += [(c[:, 1] - c[:, 2]).min(), (c[:, 1] + c[:, 2]).max()]
         if self.grid is not None:
-            gx0, gy0, gx1, gy1 = self.grid.extent()
+            gx0, gy0, gx1, gy1 = self.grid.free_extent()
             xs += [gx0, gx1]
             ys += [gy0, gy1]
         if not xs:
