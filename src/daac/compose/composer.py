@@ -1,0 +1,92 @@
+"""The Navigation network (Fig. 3): two trained skills fused by a rule, no training.
+
+Any model with ``q_and_v(obs: np.ndarray) -> (Q (N, A), V (N,))`` on numpy
+arrays can be a skill (:class:`QModel`). :class:`TorchQModel` adapts the
+daac networks (or any torch module with the same ``q_and_v``); for a
+network without a value stream, wrap it so that ``V = max_a Q`` (the greedy
+state value) -- see docs/composition.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from daac.compose.rules import Rule
+from daac.sim import constants as C
+
+
+class QModel(Protocol):
+    """A trained skill: Q-values and state value for a batch of raw observations."""
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Q (N, A) and V (N,) as float arrays, for raw observations (N, ...)."""
+        ...
+
+
+class TorchQModel:
+    """Adapts a torch module with ``q_and_v(tensor) -> (Q, V)`` to :class:`QModel`."""
+
+    def __init__(self, module: torch.nn.Module) -> None:
+        self.module = module.eval()
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        with torch.inference_mode():
+            x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+            q, v = self.module.q_and_v(x)
+        return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
+
+
+@dataclass
+class Decision:
+    """One batch of decisions, with what explains them.
+
+    Attributes:
+        action: chosen action per robot (N,), eq. (17).
+        lam: weight of the Avoidance network w_o / w_g per robot (N,) (lambda of eq. 14).
+        v_o: the Avoidance network's value V_o (N,).
+        q_g, q_o: each skill's Q-values (N, A); q: the fused ones (N, A).
+    """
+
+    action: np.ndarray
+    lam: np.ndarray
+    v_o: np.ndarray
+    q_g: np.ndarray
+    q_o: np.ndarray
+    q: np.ndarray
+
+
+class Composer:
+    """Fuses a Goal and an Avoidance skill with a rule: ``Q = w_g Q_g + w_o Q_o``.
+
+    Args:
+        goal: skill on (d_g, phi_g).
+        avoid: skill on the lidar scan.
+        rule: DAAC, Q-decomposition, goal-only, avoid-only or fixed lambda.
+        d_l: eq. (18): ranges are clipped to this (metres) before the Avoidance
+            network sees them; None feeds the raw scan.
+    """
+
+    def __init__(self, goal: QModel, avoid: QModel, rule: Rule, d_l: float | None = C.D_L) -> None:
+        self.goal = goal
+        self.avoid = avoid
+        self.rule = rule
+        self.d_l = d_l
+
+    def decide(self, scan: np.ndarray, goal_obs: np.ndarray) -> Decision:
+        """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
+        scan = np.atleast_2d(np.asarray(scan, dtype=np.float32))
+        goal_obs = np.atleast_2d(np.asarray(goal_obs, dtype=np.float32))
+        if not (np.isfinite(scan).all() and np.isfinite(goal_obs).all()):
+            raise ValueError("scan and goal observations must be finite (got NaN or inf)")
+        seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)
+        q_o, v_o = self.avoid.q_and_v(seen)
+        q_g, _ = self.goal.q_and_v(goal_obs)
+        w_g, w_o = self.rule.weights(v_o, goal_obs[:, 0].astype(np.float64))
+        q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14)
+        action = np.argmax(q, axis=1)  # eq. (17)
+        lam = np.divide(w_o, w_g, out=np.full_like(w_o, np.inf), where=w_g != 0)
+        return Decision(action, lam, v_o, q_g, q_o, q)
