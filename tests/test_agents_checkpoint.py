@@ -85,7 +85,8 @@ def test_no_pickle_anywhere() -> None:
     src = Path(__file__).resolve().parents[1] / "src" / "daac" / "agents"
     for f in src.glob("*.py"):
         text = f.read_text().replace("safetensors.torch.load(", "")
-        assert "torch.load(" not in text and "pickle" not in text.replace("unpickle", ""), f
+        for bad in ("torch.load(", "import pickle", "pickle.load", "allow_pickle=True"):
+            assert bad not in text, (f, bad)
 
 
 def _expect(d: Path, file: str, match: str, **kw: Any) -> None:

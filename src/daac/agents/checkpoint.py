@@ -312,7 +312,9 @@ def load_checkpoint(
     weights = meta["weights"]
     if not isinstance(weights, dict) or not isinstance(weights.get("sha256"), str):
         raise DaacInputError(
-            "weights entry lacks a sha256", file=meta_path, field="weights",
+            "weights entry lacks a sha256",
+            file=meta_path,
+            field="weights",
             expected='{"file": ..., "sha256": ...}',
         )
     raw = _read_bytes(weights_path, f"checkpoint weights {MODEL_WEIGHTS}")

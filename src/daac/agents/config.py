@@ -95,6 +95,9 @@ class DQNConfig:
     exploration_fraction: float = 0.25
     """Fraction of ``total_episodes`` over which epsilon falls to ``epsilon_end``
     (open; 0.25 x 6000 = 1500 goal episodes, where Fig. 6 levels off)."""
+    exploration_steps: int | None = None
+    """If set, epsilon decays over this many env steps (all sub-envs) instead of episodes:
+    steadier when early episodes are short (the Avoidance robot crashes within ~65 steps)."""
 
     # -- network ----------------------------------------------------------------------
     network: dict[str, Any] = field(default_factory=lambda: {"kind": "goal"})
@@ -113,16 +116,20 @@ class DQNConfig:
     def __post_init__(self) -> None:
         _validate(self)
 
-    def epsilon(self, episodes_done: int | float) -> float:
-        """Exploration rate after ``episodes_done`` finished episodes.
+    def epsilon(self, episodes_done: int | float, env_steps: int | float = 0) -> float:
+        """Exploration rate after ``episodes_done`` finished episodes / ``env_steps`` steps.
 
         Starts at ``epsilon_start`` and reaches ``epsilon_end`` after
-        ``exploration_fraction * total_episodes`` episodes, then stays there.
+        ``exploration_fraction * total_episodes`` episodes (or, when
+        ``exploration_steps`` is set, after that many env steps), then stays there.
         """
-        horizon = self.exploration_fraction * self.total_episodes
+        if self.exploration_steps is not None:
+            done, horizon = float(env_steps), float(self.exploration_steps)
+        else:
+            done, horizon = float(episodes_done), self.exploration_fraction * self.total_episodes
         if horizon <= 0:
             return float(self.epsilon_end)
-        frac = min(max(float(episodes_done) / horizon, 0.0), 1.0)
+        frac = min(max(done / horizon, 0.0), 1.0)
         if frac >= 1.0:
             return float(self.epsilon_end)
         if self.epsilon_schedule == "linear":
@@ -183,6 +190,11 @@ def _validate(c: DQNConfig) -> None:
         "'linear' when an epsilon endpoint is 0",
     )
     need(0.0 <= c.exploration_fraction <= 1.0, "exploration_fraction", "in [0, 1]")
+    need(
+        c.exploration_steps is None or c.exploration_steps >= 0,
+        "exploration_steps",
+        ">= 0 or null",
+    )
     need(isinstance(c.network, Mapping) and "kind" in c.network, "network", "a dict with 'kind'")
     need(c.torch_threads >= 1, "torch_threads", ">= 1")
     need(c.log_every_updates >= 1, "log_every_updates", ">= 1")
@@ -279,7 +291,9 @@ def config_from_dict(
     except DaacInputError as exc:
         if file is None:
             raise
-        raise DaacInputError(exc.problem, file=file, field=exc.field, expected=exc.expected) from exc
+        raise DaacInputError(
+            exc.problem, file=file, field=exc.field, expected=exc.expected
+        ) from exc
 
 
 # -- presets ------------------------------------------------------------------------------
@@ -312,8 +326,10 @@ FAST_GOAL = dataclasses.replace(
     max_grad_norm=10.0,  # guards against rare large TD errors at the larger lr
     total_episodes=3000,  # half the paper's episodes: Fig. 6 levels off by ~1500
 )
-"""Quicker Goal network: same net/reward/gamma/epsilon range as Table 2, ~8-10x fewer
-updates and 30x the learning rate. Not the paper's hyper-parameters."""
+"""Quicker Goal network: same net/reward/gamma/epsilon range as Table 2; 4x fewer
+updates per env step, half the episodes, 30x the learning rate. Not the paper's
+hyper-parameters. A 1500-episode trial (143k env steps, 35k updates, 73 s) reached
+100% success by episode ~200 with returns ~16, the level of Fig. 6."""
 
 FAST_AVOID = dataclasses.replace(
     PAPER_AVOID,
@@ -322,13 +338,16 @@ FAST_AVOID = dataclasses.replace(
     train_freq=4,  # one update per 4 env steps instead of 1
     batch_size=64,  # Avoidance updates dominate run time; keep the batch small
     learning_starts=5000,  # a more varied replay before the first update
+    exploration_steps=150_000,  # by env steps: 900 short random episodes would be only ~60k
     target_update_period=1000,
     loss="huber",
     max_grad_norm=10.0,
-    total_episodes=2000,  # Fig. 7 levels off by ~2000 episodes
 )
-"""Quicker Avoidance network: same net/reward/gamma/epsilon range and replay size as
-Table 2, 4x fewer updates per env step and 10x the learning rate."""
+"""Quicker Avoidance network: same net/reward/gamma/epsilon range, replay size and
+3000 episodes as Table 2; 4x fewer updates per env step, 10x the learning rate,
+epsilon decayed over env steps. A 2000-episode trial (with exploration_steps=200k:
+177k env steps, 43k updates, 6 min) raised the mean episode length from 70 to 210
+steps and was still rising."""
 
 PRESETS: dict[str, DQNConfig] = {
     "paper_goal": PAPER_GOAL,

@@ -19,11 +19,20 @@ Files written in ``run_dir``: ``config.json``, ``episodes.csv``,
 ``updates.csv``, ``tb/`` (TensorBoard), ``state/`` (resume checkpoint),
 ``model/`` (final model checkpoint, see :mod:`daac.agents.checkpoint`) and
 ``result.json``.
+
+Resume: every ``checkpoint_every_updates`` updates the full training state
+(model, target, Adam state, replay, counters, both RNG states, every action
+taken so far) is written atomically to ``state/``. ``train(..., resume=True)``
+restores it, re-runs the logged actions from the recorded reset seed to put the
+(deterministic) envs back exactly where they were, cuts the CSV logs back to
+the checkpointed counters and carries on; TensorBoard events past the
+checkpoint are purged.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib
 import inspect
 import io
@@ -63,11 +72,18 @@ from daac.agents.replay import Batch, ReplayBuffer
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 
-EPISODE_FIELDS = ("episode", "env_steps", "return", "length", "epsilon", "wall_time")
+# "outcome" is the env's final_info["outcome"] (success | collision | timeout), "" if absent.
+EPISODE_FIELDS = ("episode", "env_steps", "return", "length", "epsilon", "wall_time", "outcome")
 UPDATE_FIELDS = ("update", "loss", "mean_q", "updates_per_s", "env_steps_per_s")
 # Config fields a resumed run may change (they do not alter what was already learned).
 RESUMABLE_CHANGES = frozenset(
-    {"total_episodes", "max_env_steps", "checkpoint_every_updates", "log_every_updates"}
+    {
+        "total_episodes",
+        "max_env_steps",
+        "checkpoint_every_updates",
+        "log_every_updates",
+        "torch_threads",
+    }
 )
 STATE_DIR, MODEL_DIR = "state", "model"
 
@@ -314,11 +330,15 @@ def _obs_equal(a: Any, b: Any) -> bool:
 
 
 def _find_attr(envs: VectorEnv, names: tuple[str, ...]) -> Any:
-    """First attribute in ``names`` found on the vector env or its first sub-env."""
+    """First attribute in ``names`` found on the vector env, its first sub-env or their
+    simulator (``.core.sim`` of the daac envs)."""
     holders: list[Any] = [envs, getattr(envs, "unwrapped", envs)]
     sub = getattr(envs, "envs", None)
     if sub:
         holders += [sub[0], sub[0].unwrapped]
+    for h in list(holders):
+        core = getattr(h, "core", None)
+        holders += [core, getattr(core, "sim", None)] if core is not None else []
     for h in holders:
         for n in names:
             value = getattr(h, n, None)
@@ -336,6 +356,9 @@ def input_spec(envs: VectorEnv, model: DuelingNet, env_id: str) -> dict[str, Any
         "obs_offset": [float(v) for v in model.obs_offset.tolist()],
         "obs_scale": [float(v) for v in model.obs_scale.tolist()],
     }
+    task = _find_attr(envs, ("task",))
+    if dataclasses.is_dataclass(task) and not isinstance(task, type):
+        spec["task"] = dataclasses.asdict(task)
     if model.kind in ("goal", "nav"):
         spec["goal"] = {"fields": ["d_g", "phi_g"], "units": ["m", "rad"]}
     if model.kind in ("avoid", "nav"):
@@ -448,6 +471,47 @@ class _CsvLog:
         self.fh.close()
 
 
+def _final_outcome(infos: Mapping[str, Any], i: int) -> str:
+    """``final_info["outcome"]`` of sub-env ``i`` (daac envs), or "" when not reported."""
+    final = infos.get("final_info")
+    if not isinstance(final, Mapping) or "outcome" not in final:
+        return ""
+    mask = final.get("_outcome", infos.get("_final_info"))
+    if mask is not None and not bool(np.asarray(mask)[i]):
+        return ""
+    return str(np.asarray(final["outcome"])[i])
+
+
+class _ActionLog:
+    """Every action taken, (vector steps, N), in a growing array (for env replay on resume)."""
+
+    def __init__(self, num_envs: int, num_actions: int) -> None:
+        self.dtype = np.uint8 if num_actions <= 256 else np.int32
+        self.data = np.zeros((1024, num_envs), dtype=self.dtype)
+        self.n = 0
+
+    def _reserve(self, rows: int) -> None:
+        if self.n + rows > len(self.data):
+            grown = np.zeros(
+                (max(2 * len(self.data), self.n + rows), self.data.shape[1]), self.dtype
+            )
+            grown[: self.n] = self.data[: self.n]
+            self.data = grown
+
+    def append(self, actions: np.ndarray) -> None:
+        self._reserve(1)
+        self.data[self.n] = actions
+        self.n += 1
+
+    def extend(self, rows: np.ndarray) -> None:
+        self._reserve(len(rows))
+        self.data[self.n : self.n + len(rows)] = rows
+        self.n += len(rows)
+
+    def array(self) -> np.ndarray:
+        return self.data[: self.n].copy()
+
+
 def _fmt(x: float) -> str:
     return f"{x:.10g}"
 
@@ -494,7 +558,9 @@ class _Trainer:
         opt_kw: dict[str, Any] = (
             {"fused": True} if impl == "fused" else {"foreach": impl == "foreach"}
         )
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, **opt_kw)
+        self.optimizer = torch.optim.Adam(
+            self.model.parameters(), lr=config.learning_rate, **opt_kw
+        )
         self.buffer = ReplayBuffer(config.buffer_size, _obs_shape(obs_space))
 
         # Counters (all saved in the training state).
@@ -511,7 +577,8 @@ class _Trainer:
         self.ep_return = np.zeros(self.num_envs, dtype=np.float64)
         self.ep_length = np.zeros(self.num_envs, dtype=np.int64)
         self.recent: deque[float] = deque(maxlen=100)
-        self.action_log: list[np.ndarray] = []
+        self.recent_outcomes: deque[str] = deque(maxlen=100)
+        self.action_log = _ActionLog(self.num_envs, self.num_actions)
         self.next_checkpoint = config.checkpoint_every_updates or 0
 
         self.obs: Any = None
@@ -525,13 +592,12 @@ class _Trainer:
         else:
             self.obs, _ = self.envs.reset(seed=self.reset_seed)
             self._write_config_json(resumes=[])
+        self._rate_mark = (time.perf_counter(), self.updates, self.env_steps)
         self.episode_log = _CsvLog(run_dir / "episodes.csv", EPISODE_FIELDS)
         self.update_log = _CsvLog(run_dir / "updates.csv", UPDATE_FIELDS)
         from torch.utils.tensorboard import SummaryWriter
 
-        self.tb = SummaryWriter(
-            str(run_dir / "tb"), purge_step=self.env_steps if resume else None
-        )
+        self.tb = SummaryWriter(str(run_dir / "tb"), purge_step=self.env_steps if resume else None)
 
     # -- setup ------------------------------------------------------------------------
     def _check_run_dir(self, resume: bool) -> None:
@@ -566,10 +632,7 @@ class _Trainer:
         """Restore model, target, optimizer, replay, RNGs, counters, envs and logs."""
         cfg_path = self.run_dir / "config.json"
         saved = read_json(cfg_path, what="run config")
-        try:
-            old = config_from_dict(saved.get("config", {}), file=cfg_path)
-        except DaacInputError:
-            raise
+        old = config_from_dict(saved.get("config", {}), file=cfg_path)
         changed = sorted(
             k
             for k, v in self.config.to_dict().items()
@@ -612,8 +675,9 @@ class _Trainer:
         self.ep_return = arrays["ep_return"].astype(np.float64).copy()
         self.ep_length = arrays["ep_length"].astype(np.int64).copy()
         self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
+        self.recent_outcomes = deque(map(str, c.get("recent_outcomes", [])), maxlen=100)
         log = arrays["action_log"].astype(np.int64)
-        self.action_log = [log[i] for i in range(log.shape[0])]
+        self.action_log.extend(log)
         saved_obs = (
             {k[4:]: v for k, v in arrays.items() if k.startswith("obs.")}
             if self.buffer.is_dict
@@ -653,7 +717,7 @@ class _Trainer:
         self.ep_return[:] = 0.0
         self.ep_length[:] = 0
         self.reset_seed = int(self.rng.integers(0, 2**31 - 1))
-        self.action_log = []
+        self.action_log = _ActionLog(self.num_envs, self.num_actions)
         obs, _ = self.envs.reset(seed=self.reset_seed)
         return obs
 
@@ -673,12 +737,7 @@ class _Trainer:
         replay = self.buffer.state_dict()
         arrays = {f"replay.{k}": v for k, v in replay["arrays"].items()}
         arrays.update(_obs_arrays(self.obs, "obs"))
-        log_dtype = np.uint8 if self.num_actions <= 256 else np.int32
-        arrays["action_log"] = (
-            np.stack(self.action_log).astype(log_dtype)
-            if self.action_log
-            else np.zeros((0, self.num_envs), dtype=log_dtype)
-        )
+        arrays["action_log"] = self.action_log.array()
         arrays["ep_return"] = self.ep_return.copy()
         arrays["ep_length"] = self.ep_length.copy()
         arrays["recent"] = np.asarray(list(self.recent), dtype=np.float64)
@@ -694,6 +753,7 @@ class _Trainer:
             "loss_sum": self.loss_sum,
             "q_sum": self.q_sum,
             "wall_time": self.wall_time(),
+            "recent_outcomes": list(self.recent_outcomes),
         }
         meta = {
             "counters": counters,
@@ -737,10 +797,8 @@ class _Trainer:
                 next_q = self.target(next_obs).max(dim=1).values
             target = rewards + cfg.gamma * not_done * next_q
         q = self.model(obs).gather(1, actions).squeeze(1)
-        if cfg.loss == "huber":
-            loss = F.smooth_l1_loss(q, target)
-        else:
-            loss = F.mse_loss(q, target)
+        loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
+        loss = loss_fn(q, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.max_grad_norm is not None:
@@ -826,11 +884,13 @@ class _Trainer:
                 if self.progress_enabled and now - last_draw > 0.25:
                     last_draw = now
                     r10 = list(self.recent)[-10:]
+                    outs = [o for o in self.recent_outcomes if o]
+                    succ = f" succ100 {outs.count('success') / len(outs):.0%}" if outs else ""
                     bar.update(
                         task,
                         completed=self.episodes,
-                        ret10=f"{np.mean(r10):.2f}" if r10 else "-",
-                        eps=f"{cfg.epsilon(self.episodes):.3f}",
+                        ret10=(f"{np.mean(r10):.2f}" if r10 else "-") + succ,
+                        eps=f"{cfg.epsilon(self.episodes, self.env_steps):.3f}",
                         ups=f"{self.last_rates[0]:.0f} upd/s {self.last_rates[1]:.0f} steps/s",
                     )
                 if callback is not None:
@@ -839,7 +899,7 @@ class _Trainer:
                             episodes=self.episodes,
                             env_steps=self.env_steps,
                             updates=self.updates,
-                            epsilon=cfg.epsilon(self.episodes),
+                            epsilon=cfg.epsilon(self.episodes, self.env_steps),
                             checkpointed=checkpointed,
                         )
                     )
@@ -852,7 +912,7 @@ class _Trainer:
         Returns True when a training-state checkpoint was written.
         """
         cfg = self.config
-        epsilon = cfg.epsilon(self.episodes)
+        epsilon = cfg.epsilon(self.episodes, self.env_steps)
         actions = self.select_actions(epsilon)
         t0 = time.perf_counter()
         next_obs, rewards, terminated, truncated, infos = self.envs.step(actions)
@@ -862,7 +922,7 @@ class _Trainer:
         self.buffer.add_batch(
             self.obs, actions, rewards, real_next_obs(next_obs, infos, done), terminated
         )
-        self.action_log.append(np.asarray(actions, dtype=np.int64))
+        self.action_log.append(actions)
         self.obs = next_obs
         self.vector_steps += 1
         self.env_steps += self.num_envs
@@ -872,11 +932,15 @@ class _Trainer:
             if self.episodes < cfg.total_episodes:
                 self.episodes += 1
                 ret, length = float(self.ep_return[i]), int(self.ep_length[i])
+                outcome = _final_outcome(infos, i)
                 self.recent.append(ret)
+                self.recent_outcomes.append(outcome)
                 self.episode_log.row(
                     (self.episodes, self.env_steps, _fmt(ret), length, _fmt(epsilon),
-                     f"{self.wall_time():.3f}")
+                     f"{self.wall_time():.3f}", outcome)
                 )  # fmt: skip
+                if outcome:
+                    self.tb.add_scalar("episode/success", outcome == "success", self.env_steps)
                 self.tb.add_scalar("episode/return", ret, self.env_steps)
                 self.tb.add_scalar("episode/length", length, self.env_steps)
                 self.tb.add_scalar("episode/epsilon", epsilon, self.env_steps)
@@ -1011,7 +1075,7 @@ __all__ = [
     "TrainResult",
     "make_vector_env",
     "network_spec_for",
-    "real_next_obs",
     "read_episodes_csv",
+    "real_next_obs",
     "train",
 ]

@@ -15,9 +15,9 @@ Every network:
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping, Sequence
-import inspect
 from typing import Any
 
 import torch
@@ -55,9 +55,7 @@ def _mlp(in_dim: int, widths: Sequence[int], out_dim: int | None) -> tuple[nn.Se
     return nn.Sequential(*layers), d
 
 
-def _conv_stack(
-    beams: int, convs: Sequence[Sequence[int]]
-) -> tuple[nn.Sequential, int, int]:
+def _conv_stack(beams: int, convs: Sequence[Sequence[int]]) -> tuple[nn.Sequential, int, int]:
     """1-D conv + ReLU layers over a (B, 1, beams) scan; returns (net, channels, length)."""
     layers: list[nn.Module] = []
     ch, length = 1, beams

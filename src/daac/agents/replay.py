@@ -136,7 +136,12 @@ class ReplayBuffer:
             if isinstance(self.obs_shape, Mapping)
             else list(self.obs_shape)
         )
-        scalars = {"capacity": self.capacity, "pos": self.pos, "size": self.size, "obs_shape": shape}
+        scalars = {
+            "capacity": self.capacity,
+            "pos": self.pos,
+            "size": self.size,
+            "obs_shape": shape,
+        }
         return {"arrays": arrays, "scalars": scalars}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
