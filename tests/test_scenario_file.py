@@ -512,8 +512,10 @@ def test_packaged_map_loads_relative_to_file() -> None:
     assert all(ep.world is scen.world for ep in scen.episodes)
     assert scen.grid.shape == (384, 384)
     assert scen.world.obstacles == (Circle((1.5, 1.5), 0.1),)
-    x0, y0, x1, y1 = scen.grid.extent()
+    # a map frames its free part (the arena), not the unknown border around it
+    x0, y0, x1, y1 = scen.grid.free_extent()
     assert scen.bounds_hint == pytest.approx((x0 - 0.5, y0 - 0.5, x1 + 0.5, y1 + 0.5))
+    assert x1 - x0 < 0.5 * (scen.grid.extent()[2] - scen.grid.extent()[0])
 
 
 @needs_map

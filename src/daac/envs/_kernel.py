@@ -137,7 +137,7 @@ def task_step_one(
         else:
             terms[i, 4] = v * math.cos(w) * dt
             terms[i, 1] = -c_t_avoid
-    if mode != MODE_AVOID and ist[i, 1] > 0:
+    if mode != MODE_AVOID and ist[i, 0] < ist[i, 1]:
         g = ist[i, 0]
         d, phi = goal_polar(pose[i, 0], pose[i, 1], pose[i, 2], goals[i, g, 0], goals[i, g, 1])
         r = reward_eq10(fst[i, 0], d, c_reach, r_reach, c_p, c_t_goal)

@@ -14,7 +14,7 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.errors import DaacInputError
 from daac.sim.batch import BatchSim
-from daac.sim.scenario import Scenario
+from daac.sim.scenario import Episode, Scenario
 
 _TERM_KEYS = tuple(f"reward_{name}" for name in K.TERM_NAMES)
 
@@ -73,6 +73,43 @@ class TaskCore:
         self.goals[idx, :k] = goals
         self.ist[idx] = 0
         self.ist[idx, 1] = ngoals
+        self.fst[idx] = 0.0
+        self.outcome[idx] = K.RUNNING
+        self.reward[idx] = 0.0
+        self.terms[idx] = 0.0
+        K.refresh_goal_obs(idx, self.sim.pose, self.goals, self.ist, self.fst, self.goal_obs)
+        self.sim.observe(idx, rng)
+        if (self.sim.clearance[idx] <= 0.0).any():
+            bad = int(idx[np.flatnonzero(self.sim.clearance[idx] <= 0.0)[0]])
+            raise DaacInputError(
+                f"episode starts in collision at pose {self.sim.pose[bad]}",
+                field=f"scenario '{self.scenario.name}' start",
+            )
+
+    def load_episodes(
+        self, idx: np.ndarray, episodes: list[Episode], rng: np.random.Generator
+    ) -> None:
+        """Start the given episodes (world, start, goals) in the slots ``idx`` and observe them.
+
+        Like :meth:`reset`, but the caller chooses each episode (the evaluation
+        runner draws them itself so an episode does not depend on batching).
+        """
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        if len(idx) != len(episodes):
+            raise ValueError(f"{len(idx)} slots but {len(episodes)} episodes")
+        goal_arrays = [np.asarray(ep.goals, dtype=np.float64).reshape(-1, 2) for ep in episodes]
+        k = max((len(g) for g in goal_arrays), default=0)
+        if k > self.goals.shape[1]:
+            grown = np.zeros((self.num, k, 2))
+            grown[:, : self.goals.shape[1]] = self.goals
+            self.goals = grown
+        self.goals[idx] = 0.0
+        self.ist[idx] = 0
+        for i, ep, g in zip(idx, episodes, goal_arrays, strict=True):
+            self.sim.set_world(int(i), ep.world)
+            self.sim.pose[i] = ep.start
+            self.goals[i, : len(g)] = g
+            self.ist[i, 1] = len(g)
         self.fst[idx] = 0.0
         self.outcome[idx] = K.RUNNING
         self.reward[idx] = 0.0

@@ -20,7 +20,13 @@ from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 from daac.sim.batch import BatchSim
 from daac.sim.occupancy import OccupancyGrid, builtin_map_path, load_ros_map
-from daac.sim.procedural import ClutteredConfig, RoomConfig, cluttered_episode, fill_rooms
+from daac.sim.procedural import (
+    ClutteredConfig,
+    RoomConfig,
+    cluttered_episode,
+    fill_rooms,
+    room_from_slot,
+)
 from daac.sim.scenario import Episode, Scenario
 from daac.sim.world import World
 
@@ -78,7 +84,10 @@ class AvoidTraining(Scenario):
         sim = BatchSim(1, self.robot, self.lidar)
         self.reset_slots(sim, np.zeros(1, dtype=np.int64), rng)
         x, y, yaw = sim.pose[0]
-        return Episode(sim.world(0), (float(x), float(y), float(yaw)), ())
+        world = room_from_slot(
+            sim.segs[0, : sim.nseg[0]], sim.circs[0, : sim.ncirc[0]], self.room.half_size
+        )
+        return Episode(world, (float(x), float(y), float(yaw)), ())
 
     def reset_slots(
         self,
@@ -151,7 +160,8 @@ class MapPairs(Scenario):
         pts = grid.free_points(0)
         keep = self.world.clearance(pts) > self.robot.radius + self.clearance
         pts = pts[keep]
-        return pts, _components(pts, grid.resolution)
+        cells = np.floor(grid._to_grid(pts) / grid.resolution).astype(np.int64)
+        return pts, _components(cells)
 
     def _draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """n start/goal pairs as rows (sx, sy, yaw, gx, gy), drawn in vectorised batches."""
@@ -185,10 +195,10 @@ class MapPairs(Scenario):
         return rows[:, None, 3:5].copy(), np.ones(len(idx), dtype=np.int64)
 
 
-def _components(pts: np.ndarray, res: float) -> np.ndarray:
-    """Label 4-connected clusters of lattice points spaced ``res`` apart."""
-    keys = {(round(x / res), round(y / res)): k for k, (x, y) in enumerate(pts)}
-    label = np.full(len(pts), -1, dtype=np.int64)
+def _components(cells: np.ndarray) -> np.ndarray:
+    """Label 4-connected clusters of grid cells given by their integer indices (M, 2)."""
+    keys = {(int(a), int(b)): k for k, (a, b) in enumerate(cells)}
+    label = np.full(len(cells), -1, dtype=np.int64)
     for k0, key0 in enumerate(keys):
         if label[keys[key0]] >= 0:
             continue

@@ -164,13 +164,11 @@ def ray_grid(
         return np.inf
     inv_x = 1.0 / ux if ux != 0.0 else np.inf
     inv_y = 1.0 / uy if uy != 0.0 else np.inf
+    # the entry cell (a tiny nudge along the ray picks the side of a boundary)
+    tm = t + 1e-9
+    ix = min(max(int(math.floor(gx + ux * tm)), 0), w - 1)
+    iy = min(max(int(math.floor(gy + uy * tm)), 0), h - 1)
     while t <= t1:
-        # the cell the ray is in just after t (a tiny nudge along the ray picks the side)
-        tm = t + 1e-9
-        ix = int(math.floor(gx + ux * tm))
-        iy = int(math.floor(gy + uy * tm))
-        if ix < 0 or ix >= w or iy < 0 or iy >= h:
-            return np.inf
         k = np.int64(free[iy, ix])
         if k == 0:
             return t * res
@@ -186,7 +184,20 @@ def ray_grid(
             ty = (iy - k + 1 - gy) * inv_y
         else:
             ty = np.inf
-        t = min(tx, ty)
+        # leave the block through the nearer side: that index moves by k, the other is
+        # read off the exit point but kept inside the block (rounding cannot undo progress)
+        if tx < ty:
+            t = tx
+            jy = int(math.floor(gy + uy * t))
+            iy = min(max(jy, iy - k + 1), iy + k - 1)
+            ix = ix + k if ux > 0.0 else ix - k
+        else:
+            t = ty
+            jx = int(math.floor(gx + ux * t))
+            ix = min(max(jx, ix - k + 1), ix + k - 1)
+            iy = iy + k if uy > 0.0 else iy - k
+        if ix < 0 or ix >= w or iy < 0 or iy >= h:
+            return np.inf
     return np.inf
 
 
@@ -437,10 +448,14 @@ def integrate_arc(
         nyaw = yaw
     else:
         nyaw = yaw + w * dt
-        r = v / w
-        nx = x + r * (math.sin(nyaw) - math.sin(yaw))
-        ny = y - r * (math.cos(nyaw) - math.cos(yaw))
+        # the chord 2 r sin(w dt / 2) along the mid-arc heading: no cancellation as w -> 0
+        half = 0.5 * w * dt
+        chord = 2.0 * (v / w) * math.sin(half)
+        nx = x + chord * math.cos(yaw + half)
+        ny = y + chord * math.sin(yaw + half)
     nyaw = math.atan2(math.sin(nyaw), math.cos(nyaw))
+    if nyaw == -math.pi:  # atan2's range is [-pi, pi]; headings live in (-pi, pi]
+        nyaw = math.pi
     return nx, ny, nyaw
 
 

@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 from daac.sim.kernels import clearance_batch
-from daac.sim.world import Box, Circle, Obstacle, Wall, World
+from daac.sim.world import Box, Circle, Obstacle, Polygon, Wall, World
 
 _U_PER_OBSTACLE = 6  # uniforms one candidate obstacle consumes
 
@@ -138,7 +138,7 @@ def fill_rooms(
 
 
 def room_world(cfg: RoomConfig, rng: np.random.Generator) -> World:
-    """One avoid-training room as a World (the same draw the kernel makes)."""
+    """One avoid-training room as a World of shapes (the same draw the kernel makes)."""
     segs = np.zeros((1, cfg.max_segments, 4))
     circs = np.zeros((1, cfg.num_circles, 3))
     nseg = np.zeros(1, dtype=np.int64)
@@ -161,8 +161,16 @@ def room_world(cfg: RoomConfig, rng: np.random.Generator) -> World:
         cfg.spawn_clear,
         cfg.wall_margin,
     )
-    w = World.from_arrays(segs[0, : nseg[0]], circs[0, : ncirc[0]])
-    return w
+    return room_from_slot(segs[0, : nseg[0]], circs[0, : ncirc[0]], cfg.half_size)
+
+
+def room_from_slot(segs: np.ndarray, circs: np.ndarray, half: float) -> World:
+    """The World a ``fill_rooms`` slot holds: 4 walls (the bounds), boxes as 4-edge groups."""
+    boxes = [
+        Polygon(tuple(map(tuple, segs[k : k + 4, :2].tolist()))) for k in range(4, len(segs), 4)
+    ]
+    discs = [Circle((float(x), float(y)), float(r)) for x, y, r in circs]
+    return World(obstacles=(*boxes, *discs), bounds=(-half, -half, half, half))
 
 
 @dataclass(frozen=True)

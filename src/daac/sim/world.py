@@ -151,7 +151,7 @@ class World:
         return d
 
     def extent(self) -> tuple[float, float, float, float]:
-        """A bounding box (xmin, ymin, xmax, ymax) of the world's shapes and of a map's free part."""
+        """A bounding box (xmin, ymin, xmax, ymax) of the shapes and of a map's free part."""
         xs: list[float] = []
         ys: list[float] = []
         if len(self.segments):
