@@ -191,8 +191,9 @@ def test_avoid_training_rooms(seed: int) -> None:
     segs = world.segments
     circles = world.circles
     geoms = shapely.linestrings(segs.reshape(-1, 2, 2))
-    # fill_rooms writes the 4 walls, then 4 edges per box: the boxes as solids
-    boxes = shapely.polygons(segs[4:, :2].reshape(-1, 4, 2))
+    # the boxes (polygons) as solids; the walls are the world's bounds
+    boxes = shapely.polygons([o.vertices() for o in world.obstacles if not isinstance(o, Circle)])
+    assert world.bounds == (-cfg.half_size, -cfg.half_size, cfg.half_size, cfg.half_size)
     h = cfg.half_size
     poses = free_poses((-h, -h, h, h), boxes, circles, 250, np.random.default_rng(100 + seed))
     scan = scan_world(world, poses, LIDAR.angles, LIDAR.range_max)
