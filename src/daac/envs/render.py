@@ -12,6 +12,7 @@ import matplotlib.patches as mpatches
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from daac.sim.world import Circle, World
@@ -75,9 +76,12 @@ def draw_scan(
     hit = scan < range_max - 1e-9
     for sel, alpha in ((hit, 0.45), (~hit, 0.12)):
         if sel.any():
-            xs = np.stack([np.full(sel.sum(), x), ex[sel]])
-            ys = np.stack([np.full(sel.sum(), y), ey[sel]])
-            ax.plot(xs, ys, color=RAY, lw=0.6, alpha=alpha, zorder=3)
+            segs = np.zeros((int(sel.sum()), 2, 2))
+            segs[:, 0] = (x, y)
+            segs[:, 1, 0], segs[:, 1, 1] = ex[sel], ey[sel]
+            ax.add_collection(
+                LineCollection(segs, colors=RAY, linewidths=0.6, alpha=alpha, zorder=3)
+            )
     ax.scatter(ex[hit], ey[hit], s=3, color="#d62828", zorder=4)
 
 

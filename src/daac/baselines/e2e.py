@@ -1,0 +1,33 @@
+"""The end-to-end baseline: one dueling DQN trained directly on ``daac/Navigation-v0``.
+
+This is the single "double-task" agent the paper argues is hard to train
+(section 1): it sees the scan and the goal together and learns both skills
+from one combined reward (``daac.envs.rewards.reward_navigation``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from daac.agents.networks import DuelingNet
+
+
+class E2EPolicy:
+    """Greedy actions of a trained :class:`~daac.agents.networks.NavNet`."""
+
+    name = "e2e"
+
+    def __init__(self, model: DuelingNet) -> None:
+        self.model = model.eval()
+        self.last: dict[str, np.ndarray] = {}
+
+    def reset(self, num: int) -> None:
+        self.last = {}
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        with torch.inference_mode():
+            x = {k: torch.as_tensor(np.asarray(obs[k], dtype=np.float32)) for k in ("scan", "goal")}
+            q, v = self.model.q_and_v(x)
+        self.last = {"v": v.numpy().astype(np.float64), "q": q.numpy().astype(np.float64)}
+        return q.argmax(dim=1).numpy().astype(np.int64)

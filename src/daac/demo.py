@@ -1,0 +1,93 @@
+"""``daac demo``: the composed DAAC agent, with the shipped weights, drives the paper's scenarios.
+
+It runs DAAC through the three successive goals of Fig. 9 and, beside QD,
+out of the open corner of Fig. 8; prints the metrics; and writes the
+trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
+one folder. No training; about half a minute on 2 cores (most of it drawing).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from daac.eval.factory import make_policy
+from daac.eval.metrics import summarize
+from daac.eval.runner import EpisodeResult, run_episodes
+from daac.eval.trace import save_trace
+
+
+def _row(r: EpisodeResult) -> str:
+    return (
+        f"{r.scenario:12s} {r.policy:5s} {r.outcome:9s} goals {r.goals_reached}/{r.num_goals}"
+        f"  steps {r.steps:4d}  path {r.path_length:5.2f} m  SPL {r.spl:.2f}"
+        f"  min clearance {r.min_clearance:.2f} m"
+    )
+
+
+def run_demo(
+    out_dir: str | Path = "demo-out",
+    seed: int = 0,
+    gif: bool = True,
+    weights_dir: str | Path | None = None,
+) -> dict[str, object]:
+    """Run the demo and write its pictures; returns the metrics it printed."""
+    from daac.viz.animation import save_gif
+    from daac.viz.timeline import plot_timeline
+    from daac.viz.trajectories import plot_trajectories
+
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    daac = make_policy("daac", weights_dir=weights_dir)
+    qd = make_policy("qd", weights_dir=weights_dir)
+
+    three = run_episodes("three-goals", daac, seed=seed, batch=1, record=True)[0]
+    corner = [
+        run_episodes("open-corner", p, seed=seed, batch=1, record=True)[0] for p in (daac, qd)
+    ]
+    corner_seeds = {
+        p.name: summarize(run_episodes("open-corner", p, episodes=10, seed=seed))
+        for p in (daac, qd)
+    }
+
+    print("Danger-aware adaptive composition (shipped goal + avoid networks)\n")
+    for r in (three, *corner):
+        print(_row(r))
+    print("\nopen-corner over 10 lidar-noise seeds:")
+    for name, s in corner_seeds.items():
+        print(
+            f"  {name:5s} success {s['success_rate']:.0%}  collision {s['collision_rate']:.0%}"
+            f"  timeout {s['timeout_rate']:.0%}"
+        )
+
+    files = [
+        plot_trajectories(
+            [three],
+            out / "three-goals-trajectory.png",
+            title="three-goals (Fig. 9): DAAC, coloured by lambda",
+        ),
+        plot_timeline(
+            three,
+            out / "three-goals-lambda-timeline.png",
+            title="three-goals: lambda, V_o and actions",
+        ),
+        plot_trajectories(
+            corner,
+            out / "open-corner-daac-vs-qd.png",
+            title="open-corner (Fig. 8): DAAC vs QD",
+            color_by=None,
+        ),
+    ]
+    for r in (three, *corner):
+        files.append(save_trace(r, out / "traces" / f"{r.scenario}__{r.policy}.npz"))
+    if gif:
+        files.append(save_gif(three, out / "three-goals.gif", fps=10, max_frames=120))
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    for f in files:
+        print(f"  {Path(f).relative_to(out) if Path(f).is_relative_to(out) else f}")
+    return {
+        "three-goals": three.to_dict(),
+        "open-corner": [r.to_dict() for r in corner],
+        "open-corner-10-seeds": corner_seeds,
+    }

@@ -1,0 +1,273 @@
+"""The benchmark: every policy on every suite, one comparison table.
+
+Suites (:data:`SUITES`):
+
+* ``open-corner`` (Fig. 8, listed): its one episode repeated 10 times; the
+  repeats differ only by the lidar noise (one noise Generator, seed 0).
+* ``three-goals`` (Fig. 9, listed): likewise, 10 noisy repeats.
+* ``turtlebot3-world`` (generated): 50 start/goal pairs on the real ROS map.
+* ``cluttered`` (generated): 200 procedural rooms with seed 100000. Episode k
+  is drawn from ``np.random.default_rng([100000, k])``; training never uses
+  the ``cluttered`` scenario and its Generators are seeded with a single
+  integer, so these worlds are disjoint from anything a skill was trained on.
+
+Results depend on the seeds and on ``batch`` (the lidar noise is drawn slot
+by slot from one Generator); a run is reproducible for a fixed seed and batch.
+
+Outputs in ``out_dir``: ``results.json`` (every summary and episode),
+``results.csv`` (one row per policy x suite), ``results.md`` (one markdown
+table: success / collision / SPL per suite and the mean decision time),
+``success.png`` (grouped bars), and for the suites marked ``trace`` one
+recorded episode per policy under ``traces/`` (``SUITE__POLICY.npz``) plus
+``traces/SUITE.png`` with every policy's trajectory overlaid. The traced
+episode is run k = 0 of the suite, alone (batch 1), so its noise differs from
+the batched run's.
+
+Each suite's episodes are drawn once (:func:`~daac.eval.runner.frozen_episodes`)
+and shared by every policy, so all policies face the same worlds. Policies
+run with torch limited to one thread (see ``run_episodes``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from daac.eval._atomic import atomic_open
+from daac.eval.metrics import SUMMARY_KEYS, json_safe, summarize
+from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, with_noise
+from daac.eval.trace import save_trace
+
+if TYPE_CHECKING:
+    from daac.eval.policy import Policy
+
+
+@dataclass(frozen=True)
+class Suite:
+    """One benchmark suite.
+
+    Attributes:
+        name: column name in the table.
+        scenario: built-in scenario name or YAML path.
+        episodes: runs (listed: repeats cycling through the list; generated: draws).
+        seed: noise seed, and the episode seed of generated scenarios.
+        trace: also record one episode per policy for pictures.
+        noise_std: lidar noise override in metres (None: the scenario's, 0.01 m).
+    """
+
+    name: str
+    scenario: str
+    episodes: int
+    seed: int = 0
+    trace: bool = False
+    noise_std: float | None = None
+
+
+CLUTTERED_SEED = 100000  # disjoint from training seeds (see the module docstring)
+
+SUITES: dict[str, Suite] = {
+    s.name: s
+    for s in (
+        Suite("open-corner", "open-corner", episodes=10, seed=0, trace=True),
+        Suite("three-goals", "three-goals", episodes=10, seed=0, trace=True),
+        Suite("turtlebot3-world", "turtlebot3-world", episodes=50, seed=0),
+        Suite("cluttered", "cluttered", episodes=200, seed=CLUTTERED_SEED),
+    )
+}
+
+CSV_KEYS: tuple[str, ...] = ("policy", "suite", "scenario", *SUMMARY_KEYS)
+
+
+def _suite_list(suites: Mapping[str, Suite] | Sequence[Suite]) -> list[Suite]:
+    return list(suites.values()) if isinstance(suites, Mapping) else list(suites)
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def run_bench(
+    policies: Mapping[str, Policy],
+    out_dir: str | Path,
+    suites: Mapping[str, Suite] | Sequence[Suite] = SUITES,
+    batch: int = 64,
+    progress: bool = True,
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Run every policy on every suite and write the result files to ``out_dir``.
+
+    Args:
+        policies: label -> policy (the label names the table row).
+        out_dir: folder for results.{json,csv,md}, success.png and traces/.
+        suites: the suites to run (default :data:`SUITES`).
+        batch: robots stepped together.
+        progress: show a rich progress bar (on stderr).
+
+    Returns:
+        The table: ``{policy label: {suite name: summary dict}}``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    suite_list = _suite_list(suites)
+    table: dict[str, dict[str, dict[str, float]]] = {label: {} for label in policies}
+    episodes: dict[str, dict[str, list[dict[str, Any]]]] = {label: {} for label in policies}
+    traced: dict[str, list[EpisodeResult]] = {}
+
+    # Each suite's episodes are drawn once and shared by every policy.
+    scenarios = {
+        s.name: with_noise(frozen_episodes(s.scenario, s.episodes, s.seed), s.noise_std)
+        for s in suite_list
+    }
+    bar, tick = _progress_bar(progress)
+    with bar:
+        for label, policy in policies.items():
+            for suite in suite_list:
+                sc = scenarios[suite.name]
+                task_id = bar.add_task(f"{label} / {suite.name}", total=suite.episodes)
+
+                def cb(done: int, total: int, _t: Any = task_id) -> None:
+                    tick(_t, done)
+
+                res = run_episodes(
+                    sc, policy, episodes=suite.episodes, seed=suite.seed, batch=batch, progress=cb
+                )
+                res = [_relabel(r, label) for r in res]
+                table[label][suite.name] = summarize(res)
+                episodes[label][suite.name] = [r.to_dict() for r in res]
+                if suite.trace:
+                    rec = run_episodes(
+                        sc, policy, episodes=1, seed=suite.seed, batch=1, record=True
+                    )[0]
+                    rec = _relabel(rec, label)
+                    save_trace(rec, out / "traces" / f"{_slug(suite.name)}__{_slug(label)}.npz")
+                    traced.setdefault(suite.name, []).append(rec)
+
+    _write_json(out / "results.json", suite_list, table, episodes)
+    _write_csv(out / "results.csv", suite_list, table)
+    with atomic_open(out / "results.md", "w") as fh:
+        fh.write(markdown_table(table, [s.name for s in suite_list]))
+    plot_success(table, [s.name for s in suite_list], out / "success.png")
+    if traced:
+        from daac.viz.trajectories import plot_trajectories
+
+        for name, recs in traced.items():
+            plot_trajectories(recs, out / "traces" / f"{_slug(name)}.png", title=name)
+    return table
+
+
+def _relabel(r: EpisodeResult, label: str) -> EpisodeResult:
+    r.policy = label
+    if r.trace is not None:
+        r.trace.policy = label
+    return r
+
+
+def _progress_bar(enabled: bool) -> tuple[Any, Any]:
+    """A rich Progress (or a silent stand-in) and a ``tick(task, completed)`` function."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        disable=not enabled,
+    )
+
+    def tick(task: Any, completed: int) -> None:
+        bar.update(task, completed=completed)
+
+    return bar, tick
+
+
+def _write_json(
+    path: Path,
+    suites: list[Suite],
+    table: dict[str, dict[str, dict[str, float]]],
+    episodes: dict[str, dict[str, list[dict[str, Any]]]],
+) -> None:
+    doc = {
+        "suites": {s.name: asdict(s) for s in suites},
+        "table": table,
+        "episodes": episodes,
+    }
+    with atomic_open(path, "w") as fh:
+        json.dump(json_safe(doc), fh, indent=1, allow_nan=False)
+        fh.write("\n")
+
+
+def _write_csv(
+    path: Path, suites: list[Suite], table: dict[str, dict[str, dict[str, float]]]
+) -> None:
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(CSV_KEYS))
+        w.writeheader()
+        for label, row in table.items():
+            for s in suites:
+                summ = row[s.name]
+                w.writerow({"policy": label, "suite": s.name, "scenario": s.scenario, **summ})
+
+
+def _fmt_rate(x: float) -> str:
+    return "-" if not np.isfinite(x) else f"{100 * x:.0f}%"
+
+
+def markdown_table(
+    table: Mapping[str, Mapping[str, Mapping[str, float]]], suites: Sequence[str]
+) -> str:
+    """One markdown table: a row per policy; success / collision / SPL per suite; decision ms."""
+    head = ["policy"]
+    for s in suites:
+        head += [f"{s} success", f"{s} collision", f"{s} SPL"]
+    head.append("decision ms")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, row in table.items():
+        cells = [label]
+        ms, weights = [], []
+        for s in suites:
+            summ = row.get(s, {})
+            cells += [
+                _fmt_rate(summ.get("success_rate", np.nan)),
+                _fmt_rate(summ.get("collision_rate", np.nan)),
+                "-" if not np.isfinite(summ.get("spl", np.nan)) else f"{summ['spl']:.2f}",
+            ]
+            if np.isfinite(summ.get("mean_decision_ms", np.nan)):
+                ms.append(summ["mean_decision_ms"])
+                weights.append(summ.get("episodes", 1))
+        cells.append(f"{np.average(ms, weights=weights):.3f}" if ms else "-")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_success(
+    table: Mapping[str, Mapping[str, Mapping[str, float]]],
+    suites: Sequence[str],
+    out_png: str | Path,
+) -> Path:
+    """Grouped bars of the success rate: one group per suite, one bar per policy."""
+    from daac.viz._common import new_figure, save_figure
+
+    labels = list(table)
+    fig = new_figure(max(5.0, 1.6 * len(suites) + 2), 3.8)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / max(1, len(labels))
+    x = np.arange(len(suites))
+    for k, label in enumerate(labels):
+        vals = [table[label].get(s, {}).get("success_rate", np.nan) for s in suites]
+        ax.bar(x + (k - (len(labels) - 1) / 2) * width, vals, width, label=label)
+    ax.set_xticks(x)
+    ax.set_xticklabels(suites)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("success rate")
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return save_figure(fig, out_png)

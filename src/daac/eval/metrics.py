@@ -1,0 +1,114 @@
+"""Summary metrics of a set of episodes, and the ``daac eval --json`` file.
+
+The JSON file has the shape (DESIGN.md, "Command line")::
+
+    {"summary": {"episodes": ..., "success_rate": ..., ...},
+     "episodes": [{"scenario": ..., "index": ..., "outcome": ..., ...}, ...]}
+
+Rates are fractions in [0, 1]; lengths metres; speeds m/s; times ms. An
+empty result list summarises to ``episodes = 0`` and null metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from daac.eval._atomic import atomic_open
+from daac.eval.runner import EpisodeResult
+
+SUMMARY_KEYS: tuple[str, ...] = (
+    "episodes",
+    "success_rate",
+    "collision_rate",
+    "timeout_rate",
+    "spl",
+    "mean_path_length",
+    "mean_steps",
+    "mean_decision_ms",
+    "mean_min_clearance",
+    "mean_speed",
+    "goal_rate",
+    "mean_return",
+)
+EPISODE_KEYS: tuple[str, ...] = (
+    "scenario",
+    "index",
+    "outcome",
+    "goals_reached",
+    "steps",
+    "path_length",
+    "spl",
+)
+
+
+def summarize(results: Sequence[EpisodeResult]) -> dict[str, float]:
+    """Aggregate metrics of ``results``.
+
+    Keys: ``episodes``; ``success_rate`` / ``collision_rate`` / ``timeout_rate``
+    (fractions, summing to 1); ``spl`` (mean SPL); ``mean_path_length`` (m);
+    ``mean_steps``; ``mean_decision_ms`` (policy wall time per robot decision,
+    ms); ``mean_min_clearance`` (m); ``mean_speed`` (m/s); ``goal_rate``
+    (goals reached / goals given); ``mean_return``.
+    """
+    n = len(results)
+    if n == 0:
+        return {k: (0 if k == "episodes" else math.nan) for k in SUMMARY_KEYS}
+
+    def mean(key: str) -> float:
+        return float(np.mean([getattr(r, key) for r in results]))
+
+    outcomes = [r.outcome for r in results]
+    goals = sum(r.num_goals for r in results)
+    return {
+        "episodes": n,
+        "success_rate": outcomes.count("success") / n,
+        "collision_rate": outcomes.count("collision") / n,
+        "timeout_rate": outcomes.count("timeout") / n,
+        "spl": mean("spl"),
+        "mean_path_length": mean("path_length"),
+        "mean_steps": mean("steps"),
+        "mean_decision_ms": mean("decision_ms"),
+        "mean_min_clearance": mean("min_clearance"),
+        "mean_speed": mean("mean_speed"),
+        "goal_rate": sum(r.goals_reached for r in results) / goals if goals else math.nan,
+        "mean_return": mean("episode_return"),
+    }
+
+
+def json_safe(x: Any) -> Any:
+    """NaN/inf -> None (strict JSON), numpy scalars -> Python, recursively."""
+    if isinstance(x, dict):
+        return {str(k): json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def results_document(
+    results: Sequence[EpisodeResult], summary: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """``{"summary": ..., "episodes": [...]}`` as plain JSON-able data (no traces)."""
+    summary = summarize(results) if summary is None else summary
+    return json_safe({"summary": summary, "episodes": [r.to_dict() for r in results]})
+
+
+def write_json(
+    path: str | Path, results: Sequence[EpisodeResult], summary: dict[str, Any] | None = None
+) -> Path:
+    """Write the eval JSON file atomically (temp file in the same folder, then os.replace)."""
+    doc = results_document(results, summary)
+    path = Path(path)
+    with atomic_open(path, "w") as fh:
+        json.dump(doc, fh, indent=2, allow_nan=False)
+        fh.write("\n")
+    return path

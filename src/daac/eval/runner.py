@@ -1,0 +1,449 @@
+"""The episode runner: one policy, one scenario, many episodes, batched.
+
+Which episodes run:
+
+* a listed (file) scenario runs each of its episodes once; with
+  ``episodes=N`` it runs N episodes cycling through the list (run k uses
+  listed episode ``k % len(list)``), so repeats of one episode differ only
+  by the lidar noise;
+* a generated scenario (``cluttered``, ``turtlebot3-world``,
+  ``goal-training``) draws ``episodes`` episodes (default
+  :data:`DEFAULT_GENERATED_EPISODES`); episode k comes from
+  ``scenario.episode(k, np.random.default_rng([seed, k]))``, so which
+  world, start and goals episode k has depends only on ``(seed, k)``, never
+  on the batch size or on the other episodes.
+
+The runner drives one :class:`~daac.envs.core.TaskCore` in navigation mode
+with up to ``batch`` slots. Each step the policy sees
+``{"scan": float32 (n, beams), "goal": float32 (n, 2)}`` for the n slots
+still running an episode; a slot whose episode ends is recorded and gets
+the next pending episode. Rows of the policy's batch are therefore not tied
+to one robot for ever: policies must be stateless between calls (all
+policies of this package are).
+
+Randomness: the lidar noise comes from one ``numpy.random.Generator``
+seeded by ``seed`` and shared by all slots, so with noise on the results
+depend on ``seed`` *and* on ``batch`` (the slots draw their noise in turn).
+With noise off (``noise_std=0``) and a deterministic policy, episode k is
+the same whatever the batch size.
+
+A goal sequence succeeds only if every goal is reached without a collision
+(the kernel's outcome). ``shortest`` is the sum of straight-line distances
+start -> g1 -> g2 -> ..., a lower bound of the geodesic (obstacles only make
+the real shortest path longer), used for SPL (Anderson et al., 2018):
+``success * shortest / max(path_length, shortest)``. Because a goal counts as
+reached within ``c_reach`` (0.3 m) of it, a straight run can be up to
+``c_reach`` per goal shorter than ``shortest``; SPL is then 1.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from daac.envs import _kernel as K
+from daac.envs.config import TaskConfig
+from daac.envs.core import TaskCore
+from daac.errors import DaacInputError
+from daac.eval.trace import Trace, WorldGeometry
+from daac.sim.builtin import load_scenario
+from daac.sim.scenario import Episode, ListedScenario, Scenario
+
+if TYPE_CHECKING:
+    from daac.eval.policy import Policy
+
+DEFAULT_GENERATED_EPISODES = 100
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class EpisodeResult:
+    """How one episode went.
+
+    Attributes:
+        scenario: scenario name.
+        index: run index k (0-based) within this call.
+        seed: the run's seed (noise, and the episode draws of generated scenarios).
+        policy: the policy's name.
+        outcome: ``success`` (every goal, no collision), ``collision`` or ``timeout``.
+        goals_reached / num_goals: goals reached in order, and how many there were.
+        steps: decisions taken (each lasts dt = 0.2 s).
+        path_length: distance driven, metres.
+        spl: success weighted by path length (Anderson et al., 2018).
+        shortest: straight-line length start -> g1 -> g2 ..., metres (a lower
+            bound of the geodesic).
+        min_clearance: smallest gap between the robot disc and an obstacle over
+            the episode, metres (capped at 1 m by the simulator; <= 0 on a collision).
+        mean_speed: path_length / (steps * dt), m/s.
+        decision_ms: mean wall time of the policy's ``act()`` per robot decision
+            (a batched call's time divided by its batch size), milliseconds.
+        episode_return: sum of the navigation rewards.
+        episode: which listed episode ran (``index % len(list)``); equals
+            ``index`` for generated scenarios.
+        start: start pose (x, y, yaw); goals: the goals in order.
+        trace: the recording when run with ``record=True``, else None.
+    """
+
+    scenario: str
+    index: int
+    seed: int
+    policy: str
+    outcome: str
+    goals_reached: int
+    num_goals: int
+    steps: int
+    path_length: float
+    spl: float
+    shortest: float
+    min_clearance: float
+    mean_speed: float
+    decision_ms: float
+    episode_return: float = 0.0
+    episode: int = 0
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    goals: tuple[tuple[float, float], ...] = ()
+    trace: Trace | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "success"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields (no trace)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "trace"}
+        d["start"] = [float(v) for v in self.start]
+        d["goals"] = [[float(x), float(y)] for x, y in self.goals]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], trace: Trace | None = None) -> EpisodeResult:
+        """Inverse of :meth:`to_dict` (unknown keys are ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)} - {"trace"}
+        kw = {k: v for k, v in d.items() if k in names}
+        if "start" in kw:
+            kw["start"] = tuple(float(v) for v in kw["start"])
+        if "goals" in kw:
+            kw["goals"] = tuple((float(x), float(y)) for x, y in kw["goals"])
+        return cls(**kw, trace=trace)
+
+
+def shortest_length(start: Sequence[float], goals: Sequence[Sequence[float]]) -> float:
+    """Straight-line length start -> g1 -> g2 -> ... (metres)."""
+    pts = np.vstack(
+        [np.asarray(start[:2], dtype=np.float64), np.asarray(goals, float).reshape(-1, 2)]
+    )
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum())
+
+
+def spl(success: bool, shortest: float, path_length: float) -> float:
+    """Success weighted by (normalised inverse) path length, one episode."""
+    if not success:
+        return 0.0
+    denom = max(path_length, shortest)
+    return float(shortest / denom) if denom > 0 else 1.0
+
+
+def with_noise(scenario: Scenario, noise_std: float | None) -> Scenario:
+    """The scenario with its lidar noise std (metres) replaced, if ``noise_std`` is given."""
+    if noise_std is None:
+        return scenario
+    lidar = dataclasses.replace(scenario.lidar, noise_std=float(noise_std))
+    return dataclasses.replace(scenario, lidar=lidar)
+
+
+def frozen_episodes(
+    scenario: str | Path | Scenario, episodes: int, seed: int = 0
+) -> ListedScenario:
+    """A generated scenario's first ``episodes`` draws for ``seed``, as a listed scenario.
+
+    Episode k is ``scenario.episode(k, np.random.default_rng([seed, k]))``, exactly
+    what :func:`run_episodes` would draw, so running the frozen scenario with the
+    same seed and batch gives identical results; it only saves re-drawing the
+    worlds when several policies run the same episodes (the benchmark does this).
+    A listed scenario is returned unchanged.
+    """
+    sc = load_scenario(scenario)
+    if isinstance(sc, ListedScenario) or sc.num_episodes is not None:
+        return sc  # type: ignore[return-value]
+    eps = tuple(sc.episode(k, np.random.default_rng([seed, k])) for k in range(episodes))
+    return ListedScenario(
+        name=sc.name,
+        max_steps_per_goal=sc.max_steps_per_goal,
+        robot=sc.robot,
+        lidar=sc.lidar,
+        grid=sc.grid,
+        max_goals=max([sc.max_goals, *(len(e.goals) for e in eps)]),
+        bounds_hint=sc.bounds_hint,
+        description=sc.description,
+        episodes=eps,
+    )
+
+
+@contextlib.contextmanager
+def limit_torch_threads(n: int | None) -> Iterator[None]:
+    """Run the block with torch limited to ``n`` intra-op threads (if torch is loaded).
+
+    The skill networks are small: one thread is as fast as several on an idle
+    machine and many times faster when the cores are shared (threads spin-wait).
+    ``None`` leaves torch alone. The previous setting is restored afterwards.
+    """
+    torch = sys.modules.get("torch")
+    if n is None or torch is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+class _Recorder:
+    """Per-slot buffers of one episode's time series (record=True only)."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list[np.ndarray]] = {}
+        self.last: dict[str, list[np.ndarray]] = {}
+
+    def add(self, key: str, value: Any) -> None:
+        self.rows.setdefault(key, []).append(np.array(value))
+
+    def add_last(self, key: str, value: Any) -> None:
+        self.last.setdefault(key, []).append(np.array(value))
+
+    def arrays(self, key: str, dtype: Any = None) -> np.ndarray:
+        return np.asarray(self.rows.get(key, []), dtype=dtype)
+
+
+def run_episodes(
+    scenario: str | Path | Scenario,
+    policy: Policy,
+    *,
+    episodes: int | None = None,
+    seed: int = 0,
+    batch: int = 64,
+    record: bool = False,
+    noise_std: float | None = None,
+    progress: Progress | None = None,
+    task: TaskConfig | None = None,
+    torch_threads: int | None = 1,
+) -> list[EpisodeResult]:
+    """Run ``policy`` on episodes of ``scenario``; results sorted by run index.
+
+    Args:
+        scenario: a built-in name, a YAML path or a Scenario.
+        policy: any :class:`~daac.eval.policy.Policy`.
+        episodes: how many runs (None: each listed episode once, or
+            DEFAULT_GENERATED_EPISODES draws for a generated scenario).
+        seed: seeds the lidar noise and, for generated scenarios, the episodes.
+        batch: at most this many robots run at once.
+        record: keep a :class:`~daac.eval.trace.Trace` of every episode.
+        noise_std: override the scenario's lidar noise std (metres; 0 = off).
+        progress: called as ``progress(done, total)`` after each finished episode.
+        task: reward/goal constants (default: the paper's TaskConfig).
+        torch_threads: torch intra-op threads while the policy runs (restored
+            afterwards; see :func:`limit_torch_threads`); None leaves torch alone.
+
+    Raises:
+        DaacInputError: the scenario has no goals (``avoid-training``) or bad arguments.
+    """
+    sc = with_noise(load_scenario(scenario), noise_std)
+    if sc.max_goals < 1:
+        raise DaacInputError(
+            f"scenario '{sc.name}' has no goals to navigate to",
+            field="scenario",
+            expected="a scenario whose episodes have goals (avoid-training only trains "
+            "the Avoidance network)",
+        )
+    if batch < 1:
+        raise DaacInputError(f"batch must be >= 1, got {batch}", field="batch")
+    if episodes is not None and episodes < 0:
+        raise DaacInputError(f"episodes must be >= 0, got {episodes}", field="episodes")
+    listed = sc.num_episodes
+    if listed is not None and listed < 1:
+        raise DaacInputError(f"scenario '{sc.name}' lists no episodes", field="episodes")
+    total = episodes if episodes is not None else (listed or DEFAULT_GENERATED_EPISODES)
+    if total == 0:
+        return []
+    task = task or TaskConfig()
+
+    def get(k: int) -> tuple[int, Episode]:
+        if listed is not None:
+            j = k % listed
+            return j, sc.episode(j, np.random.default_rng([seed, j]))
+        return k, sc.episode(k, np.random.default_rng([seed, k]))
+
+    n = min(batch, total)
+    core = TaskCore(sc, n, K.MODE_NAV, task)
+    sim = core.sim
+    noise_rng = np.random.default_rng(seed)
+    sim.seed_noise(noise_rng)
+    policy.reset(n)
+    dt = float(sim.robot.dt)
+
+    run_of = np.full(n, -1, dtype=np.int64)  # run index in each slot
+    which = np.zeros(n, dtype=np.int64)  # listed episode index in each slot
+    eps: list[Episode | None] = [None] * n
+    min_clear = np.zeros(n)
+    dec_ms = np.zeros(n)
+    recs: list[_Recorder | None] = [None] * n
+    active = np.zeros(n, dtype=bool)
+    actions = np.zeros(n, dtype=np.int64)
+    results: list[EpisodeResult] = []
+    next_k = 0
+
+    def start(slots: np.ndarray) -> None:
+        nonlocal next_k
+        drawn = []
+        for i in slots:
+            j, ep = get(next_k)
+            run_of[i], which[i], eps[i] = next_k, j, ep
+            drawn.append(ep)
+            next_k += 1
+        core.load_episodes(slots, drawn, noise_rng)
+        active[slots] = True
+        min_clear[slots] = sim.clearance[slots]
+        dec_ms[slots] = 0.0
+        if record:
+            for i in slots:
+                r = _Recorder()
+                _record_state(r, core, int(i))
+                recs[i] = r
+
+    def finish(i: int) -> EpisodeResult:
+        ep = eps[i]
+        assert ep is not None
+        steps = int(core.ist[i, 2])
+        path = float(core.fst[i, 1])
+        short = shortest_length(ep.start, ep.goals)
+        outcome = K.OUTCOMES[int(core.outcome[i])]
+        res = EpisodeResult(
+            scenario=sc.name,
+            index=int(run_of[i]),
+            seed=int(seed),
+            policy=str(getattr(policy, "name", type(policy).__name__)),
+            outcome=outcome,
+            goals_reached=int(core.ist[i, 0]),
+            num_goals=len(ep.goals),
+            steps=steps,
+            path_length=path,
+            spl=spl(outcome == "success", short, path),
+            shortest=short,
+            min_clearance=float(min_clear[i]),
+            mean_speed=path / (steps * dt) if steps else 0.0,
+            decision_ms=float(dec_ms[i] / steps) if steps else 0.0,
+            episode_return=float(core.fst[i, 2]),
+            episode=int(which[i]),
+            start=tuple(float(v) for v in ep.start),  # type: ignore[arg-type]
+            goals=tuple((float(x), float(y)) for x, y in ep.goals),
+        )
+        rec = recs[i]
+        if rec is not None:
+            res.trace = _make_trace(rec, ep, res, core, task)
+            recs[i] = None
+        return res
+
+    with limit_torch_threads(torch_threads):
+        start(np.arange(min(n, total)))
+        while active.any():
+            idx = np.flatnonzero(active)
+            obs = {
+                "scan": sim.scan[idx].astype(np.float32),
+                "goal": core.goal_obs[idx].astype(np.float32),
+            }
+            t0 = time.perf_counter()
+            a = policy.act(obs)
+            elapsed_ms = (time.perf_counter() - t0) * 1e3
+            actions[:] = 0
+            actions[idx] = _check_actions(a, len(idx), core.n_actions, policy)
+            core.step(actions, noise_rng)
+            dec_ms[idx] += elapsed_ms / len(idx)
+            np.minimum(min_clear, sim.clearance, out=min_clear, where=active)
+            if record:
+                last = getattr(policy, "last", None) or {}
+                for j, i in enumerate(idx):
+                    rec = recs[i]
+                    assert rec is not None
+                    rec.add("action", actions[i])
+                    rec.add("reward", core.reward[i])
+                    _record_state(rec, core, int(i))
+                    for key, val in last.items():
+                        arr = np.asarray(val)
+                        if arr.ndim >= 1 and arr.shape[0] == len(idx) and arr.dtype.kind in "biuf":
+                            rec.add_last(key, arr[j])
+            done = idx[core.outcome[idx] != K.RUNNING]
+            if len(done) == 0:
+                continue
+            for i in done:
+                results.append(finish(int(i)))
+                if progress is not None:
+                    progress(len(results), total)
+            active[done] = False
+            refill = done[: max(0, total - next_k)]
+            if len(refill):
+                start(refill)
+            idle = done[len(refill) :]
+            # A finished slot without a new episode keeps being stepped (the kernel steps
+            # every slot); with no goals it never reads past its goal list.
+            core.ist[idle, 1] = 0
+    results.sort(key=lambda r: r.index)
+    return results
+
+
+def _check_actions(a: Any, n: int, n_actions: int, policy: Any) -> np.ndarray:
+    """The policy's actions as int64 (n,), or a ValueError naming the policy."""
+    acts = np.asarray(a)
+    name = getattr(policy, "name", type(policy).__name__)
+    if acts.shape != (n,) or acts.dtype.kind not in "iu":
+        raise ValueError(
+            f"policy '{name}' returned {acts.dtype} shape {acts.shape}; expected {n} integers"
+        )
+    if n and (acts.min() < 0 or acts.max() >= n_actions):
+        raise ValueError(f"policy '{name}' returned actions outside [0, {n_actions})")
+    return acts.astype(np.int64, copy=False)
+
+
+def _record_state(rec: _Recorder, core: TaskCore, i: int) -> None:
+    sim = core.sim
+    rec.add("pose", sim.pose[i])
+    rec.add("scan", sim.scan[i].astype(np.float32))
+    rec.add("goal", core.goal_obs[i].astype(np.float32))
+    rec.add("goal_index", core.ist[i, 0])
+    rec.add("clearance", sim.clearance[i])
+
+
+def _make_trace(
+    rec: _Recorder, ep: Episode, res: EpisodeResult, core: TaskCore, task: TaskConfig
+) -> Trace:
+    sim = core.sim
+    t = len(rec.rows.get("action", []))
+    return Trace(
+        pose=rec.arrays("pose", np.float64).reshape(t + 1, 3),
+        action=rec.arrays("action", np.int64).reshape(t),
+        scan=rec.arrays("scan", np.float32).reshape(t + 1, -1),
+        goal=rec.arrays("goal", np.float32).reshape(t + 1, 2),
+        goal_index=rec.arrays("goal_index", np.int64).reshape(t + 1),
+        reward=rec.arrays("reward", np.float64).reshape(t),
+        clearance=rec.arrays("clearance", np.float64).reshape(t + 1),
+        goals=np.asarray(ep.goals, dtype=np.float64).reshape(-1, 2),
+        world=WorldGeometry.from_world(ep.world),
+        policy_data={k: np.asarray(v) for k, v in rec.last.items() if len(v) == t},
+        dt=float(sim.robot.dt),
+        radius=float(sim.robot.radius),
+        angles=np.asarray(sim.angles, dtype=np.float64).copy(),
+        range_max=float(sim.lidar.range_max),
+        c_reach=float(task.c_reach),
+        scenario=res.scenario,
+        policy=res.policy,
+        outcome=res.outcome,
+        index=res.index,
+    )

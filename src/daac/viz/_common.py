@@ -1,0 +1,67 @@
+"""Shared helpers of the trace pictures: inputs, the Agg figure, atomic saving."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from daac.eval._atomic import atomic_path
+from daac.eval.trace import Trace
+
+LAM_FLOOR = 1e-3  # lambda = 0 (close to the goal) is drawn at this value on log axes
+LAM_CEIL = 1e3  # lambda = inf (avoid-only) is drawn at this value
+
+
+def as_trace(item: Any) -> Trace:
+    """A Trace from a Trace or an EpisodeResult recorded with ``record=True``."""
+    if isinstance(item, Trace):
+        return item
+    tr = getattr(item, "trace", None)
+    if isinstance(tr, Trace):
+        return tr
+    raise ValueError(
+        "expected a Trace or an EpisodeResult with a trace (run with record=True), "
+        f"got {type(item).__name__}"
+    )
+
+
+def as_traces(items: Any) -> list[Trace]:
+    """One or many traces as a non-empty list."""
+    seq: Sequence[Any] = [items] if not isinstance(items, (list, tuple)) else items
+    out = [as_trace(t) for t in seq]
+    if not out:
+        raise ValueError("no traces to draw")
+    return out
+
+
+def clip_lambda(lam: np.ndarray) -> np.ndarray:
+    """Lambda values drawable on a log scale: 0 -> LAM_FLOOR, inf -> LAM_CEIL."""
+    lam = np.nan_to_num(np.asarray(lam, dtype=np.float64), nan=LAM_CEIL, posinf=LAM_CEIL)
+    return np.clip(lam, LAM_FLOOR, LAM_CEIL)
+
+
+def new_figure(width: float, height: float, dpi: int = 100) -> Figure:
+    """A figure on the Agg canvas (no pyplot, no window, no global backend)."""
+    fig = Figure(figsize=(width, height), dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Figure, out: str | Path, dpi: int = 150) -> Path:
+    """Save ``fig`` as PNG atomically; returns the path."""
+    out = Path(out)
+    with atomic_path(out, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    return out
+
+
+def outcome_label(tr: Trace) -> str:
+    """``policy: outcome (k/n goals)`` for legends."""
+    reached = int(tr.goal_index[-1]) if len(tr.goal_index) else 0
+    name = tr.policy or "policy"
+    return f"{name}: {tr.outcome or '?'} ({reached}/{len(tr.goals)} goals)"

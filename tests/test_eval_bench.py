@@ -1,0 +1,106 @@
+"""The benchmark: suites, result files and the table."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from daac.eval.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
+
+
+class Seeker:
+    name = "seeker"
+
+    def __init__(self) -> None:
+        self.last: dict[str, np.ndarray] = {}
+
+    def reset(self, num: int) -> None:
+        pass
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        phi = obs["goal"][:, 1]
+        return np.select([phi > 0.3, phi < -0.3], [3, 4], 0).astype(np.int64)
+
+
+class Spin(Seeker):
+    name = "spin"
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.full(len(obs["goal"]), 3, dtype=np.int64)
+
+
+def test_default_suites() -> None:
+    assert list(SUITES) == ["open-corner", "three-goals", "turtlebot3-world", "cluttered"]
+    assert SUITES["open-corner"].episodes >= 10 and SUITES["three-goals"].episodes >= 10
+    assert SUITES["open-corner"].trace and SUITES["three-goals"].trace
+    assert SUITES["cluttered"].episodes >= 200
+    assert SUITES["cluttered"].seed == CLUTTERED_SEED == 100000
+    assert not SUITES["cluttered"].trace and not SUITES["turtlebot3-world"].trace
+
+
+def test_run_bench_writes_every_file(tmp_path: Path) -> None:
+    room = tmp_path / "room.yaml"
+    room.write_text(
+        "name: room\nworld:\n  bounds: [-1, -1, 5, 1]\n"
+        "episodes:\n  - start: [0, 0, 0]\n    goals: [[3, 0]]\n"
+        "max_steps_per_goal: 60\n"
+    )
+    suites = [
+        Suite("room", str(room), episodes=3, seed=0, trace=True),
+        Suite("clutter", "cluttered", episodes=4, seed=CLUTTERED_SEED),
+    ]
+    out = tmp_path / "bench"
+    table = run_bench({"seek": Seeker(), "spin": Spin()}, out, suites=suites, progress=False)
+
+    assert set(table) == {"seek", "spin"} and set(table["seek"]) == {"room", "clutter"}
+    assert table["seek"]["room"]["success_rate"] == 1.0
+    assert table["spin"]["room"]["timeout_rate"] == 1.0
+    assert table["seek"]["room"]["episodes"] == 3
+
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert [(r["policy"], r["suite"]) for r in rows] == [
+        ("seek", "room"),
+        ("seek", "clutter"),
+        ("spin", "room"),
+        ("spin", "clutter"),
+    ]
+    assert float(rows[0]["success_rate"]) == 1.0 and "spl" in rows[0]
+
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["table"]["spin"]["room"]["timeout_rate"] == 1.0
+    assert len(doc["episodes"]["seek"]["clutter"]) == 4
+    assert doc["episodes"]["spin"]["room"][0]["policy"] == "spin"
+    assert doc["suites"]["clutter"]["seed"] == CLUTTERED_SEED
+
+    md = (out / "results.md").read_text()
+    assert md.count("\n") == 4  # header, rule, two policies
+    assert "room success" in md and "clutter SPL" in md and "decision ms" in md
+    assert "| seek | 100% | 0% | " in md
+
+    assert (out / "success.png").stat().st_size > 1000
+    assert (out / "traces" / "room__seek.npz").is_file()
+    assert (out / "traces" / "room__spin.npz").is_file()
+    assert (out / "traces" / "room.png").is_file()
+    assert not list((out / "traces").glob("clutter*"))
+
+
+def test_every_policy_faces_the_same_generated_episodes(tmp_path: Path) -> None:
+    suites = [Suite("clutter", "cluttered", episodes=3, seed=5)]
+    run_bench({"a": Seeker(), "b": Spin()}, tmp_path, suites=suites, progress=False)
+    doc = json.loads((tmp_path / "results.json").read_text())
+    starts = {p: [e["start"] for e in doc["episodes"][p]["clutter"]] for p in ("a", "b")}
+    assert starts["a"] == starts["b"]
+
+
+def test_markdown_table_format() -> None:
+    table = {
+        "daac": {
+            "s": {"success_rate": 0.9, "collision_rate": 0.1, "spl": 0.8, "mean_decision_ms": 0.5}
+        }
+    }
+    md = markdown_table(table, ["s"])
+    assert md.splitlines()[0] == "| policy | s success | s collision | s SPL | decision ms |"
+    assert md.splitlines()[2] == "| daac | 90% | 10% | 0.80 | 0.500 |"
