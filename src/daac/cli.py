@@ -12,9 +12,110 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, did_you_mean
 
-POLICIES = ("daac", "qd", "goal", "avoid", "e2e", "dwa")
+POLICIES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from daac.demo import run_demo
+
+    run_demo(args.out, seed=args.seed, gif=not args.no_gif, weights_dir=args.weights)
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from daac.eval.factory import make_policy
+    from daac.eval.metrics import summarize, write_json
+    from daac.eval.runner import run_episodes
+    from daac.eval.trace import save_trace
+    from daac.sim.builtin import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    policy = make_policy(
+        args.policy,
+        weights_dir=args.weights,
+        robot=scenario.robot,
+        lidar=scenario.lidar,
+        d_close=args.d_g,
+        lam=args.lam,
+    )
+    results = run_episodes(
+        scenario,
+        policy,
+        episodes=args.episodes,
+        seed=args.seed,
+        batch=args.batch,
+        record=args.record is not None,
+        noise_std=args.noise,
+    )
+    summary = summarize(results)
+    if args.json:
+        write_json(args.json, results, summary)
+    if args.record:
+        for r in results:
+            save_trace(r, Path(args.record) / f"{r.scenario}__{r.policy}__{r.index:04d}.npz")
+    width = max(len(k) for k in summary)
+    print(f"{policy.name} on {scenario.name}:")
+    for k, v in summary.items():
+        print(f"  {k:{width}s} {v:.4g}" if isinstance(v, float) else f"  {k:{width}s} {v}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from daac.eval.bench import SUITES, run_bench
+    from daac.eval.factory import make_policy
+
+    names = args.policies or ["daac", "qd", "goal", "avoid", "e2e", "dwa"]
+    policies = {n: make_policy(n, weights_dir=args.weights) for n in names}
+    for k in args.suites or []:
+        if k not in SUITES:
+            raise DaacInputError(
+                f"unknown suite '{k}'",
+                field="--suites",
+                expected=" | ".join(SUITES),
+                hint=did_you_mean(k, SUITES),
+            )
+    suites = SUITES if not args.suites else {k: SUITES[k] for k in args.suites}
+    run_bench(policies, args.out, suites=suites, batch=args.batch, progress=not args.quiet)
+    print((Path(args.out) / "results.md").read_text())
+    print(f"results in {Path(args.out).resolve()}/")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from daac.eval.trace import load_trace
+    from daac.viz.animation import save_gif
+    from daac.viz.timeline import plot_timeline
+    from daac.viz.trajectories import plot_trajectories
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    traces = []
+    for p in args.traces:
+        if not Path(p).is_file():
+            raise DaacInputError(
+                "no such recorded episode",
+                file=p,
+                expected="a .npz written by `daac eval --record` or `daac demo`",
+            )
+        traces.append(load_trace(p))
+    stem = Path(args.traces[0]).stem
+    color = None if args.color == "none" else args.color
+    written = [plot_trajectories(traces, out / f"{stem}-trajectory.png", color_by=color)]
+    if not args.no_timeline:
+        written += [
+            plot_timeline(t, out / f"{Path(p).stem}-timeline.png")
+            for t, p in zip(traces, args.traces, strict=True)
+        ]
+    if args.gif:
+        written += [
+            save_gif(t, out / f"{Path(p).stem}.gif", fps=args.fps)
+            for t, p in zip(traces, args.traces, strict=True)
+        ]
+    for w in written:
+        print(w)
+    return 0
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -96,6 +197,45 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.add_argument("--no-plot", action="store_true", help="skip the learning-curve picture")
     t.set_defaults(func=_cmd_train)
+
+    d = sub.add_parser("demo", help="the main job: DAAC drives the paper's scenarios")
+    d.add_argument("--out", default="demo-out", help="output folder (default demo-out/)")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--weights", help="folder with goal/ and avoid/ checkpoints (default: shipped)")
+    d.add_argument("--no-gif", action="store_true", help="skip the animation")
+    d.set_defaults(func=_cmd_demo)
+
+    e = sub.add_parser("eval", help="run a policy on a scenario; metrics and JSON")
+    e.add_argument("scenario", help="built-in name or scenario YAML path")
+    e.add_argument("--policy", required=True, help=" | ".join(POLICIES))
+    e.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
+    e.add_argument("--episodes", type=int, help="runs (listed: repeats; generated: draws)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--batch", type=int, default=64, help="robots stepped together")
+    e.add_argument("--json", help="write {summary, episodes} here")
+    e.add_argument("--record", metavar="DIR", help="save each episode's trace (.npz) here")
+    e.add_argument("--noise", type=float, help="lidar noise std override, metres")
+    e.add_argument("--d-g", type=float, default=None, help="D_g of eq. (15) for daac, metres")
+    e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.set_defaults(func=_cmd_eval)
+
+    b = sub.add_parser("bench", help="every policy on every suite: one comparison table")
+    b.add_argument("--out", default="bench-out")
+    b.add_argument("--policies", nargs="+", choices=POLICIES)
+    b.add_argument("--suites", nargs="+", help="open-corner three-goals turtlebot3-world cluttered")
+    b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
+    b.add_argument("--batch", type=int, default=64)
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(func=_cmd_bench)
+
+    r = sub.add_parser("render", help="pictures / GIFs of recorded episodes (no re-simulation)")
+    r.add_argument("traces", nargs="+", help=".npz traces (overlaid in one picture)")
+    r.add_argument("--out", default="render-out")
+    r.add_argument("--gif", action="store_true", help="also write an animation per trace")
+    r.add_argument("--fps", type=int, default=10)
+    r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
+    r.add_argument("--no-timeline", action="store_true")
+    r.set_defaults(func=_cmd_render)
 
     pl = sub.add_parser("plot", help="plot learning curves (Figs. 6, 7) of training runs")
     pl.add_argument("what", choices=("curves",))

@@ -35,7 +35,7 @@ def make_policy(
     weights_dir: str | Path | None = None,
     robot: RobotConfig | None = None,
     lidar: LidarConfig | None = None,
-    d_close: float = D_G_DEFAULT,
+    d_close: float | None = None,
     lam: float = 1.0,
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
@@ -45,7 +45,7 @@ def make_policy(
         weights_dir: a folder holding goal/, avoid/ (and e2e/) checkpoints;
             None uses the weights shipped in the package.
         robot / lidar: the robot DWA plans for (default: the paper's Turtlebot2).
-        d_close: D_g of eq. (15) for ``daac``, metres.
+        d_close: D_g of eq. (15) for ``daac``, metres (None: ``D_G_DEFAULT``).
         lam: the constant lambda of ``fixed``.
     """
     if name not in POLICY_NAMES:
@@ -62,5 +62,5 @@ def make_policy(
         return E2EPolicy(model)
     goal, _ = load_weights("goal", weights_dir)
     avoid, _ = load_weights("avoid", weights_dir)
-    rule = composition_rule(name, d_close=d_close, lam=lam)
+    rule = composition_rule(name, d_close=D_G_DEFAULT if d_close is None else d_close, lam=lam)
     return ComposedPolicy(Composer(TorchQModel(goal), TorchQModel(avoid), rule), name=rule.name)

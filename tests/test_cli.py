@@ -1,0 +1,126 @@
+"""The ``daac`` command as a user types it (subprocesses)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+DAAC = [sys.executable, "-m", "daac.cli"]
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*DAAC, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_help_lists_every_command() -> None:
+    out = run("--help")
+    assert out.returncode == 0
+    for cmd in ("demo", "train", "eval", "bench", "render", "plot"):
+        assert cmd in out.stdout
+
+
+def test_eval_writes_the_design_json(tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    res = run(
+        "eval",
+        "three-goals",
+        "--policy",
+        "dwa",
+        "--episodes",
+        "2",
+        "--json",
+        str(out),
+        "--record",
+        str(tmp_path / "rec"),
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    for key in (
+        "episodes",
+        "success_rate",
+        "collision_rate",
+        "timeout_rate",
+        "spl",
+        "mean_path_length",
+        "mean_steps",
+        "mean_decision_ms",
+    ):
+        assert key in doc["summary"]
+    assert doc["summary"]["episodes"] == 2
+    ep = doc["episodes"][0]
+    for key in ("scenario", "index", "outcome", "goals_reached", "steps", "path_length", "spl"):
+        assert key in ep
+    assert ep["outcome"] in ("success", "collision", "timeout")
+    traces = sorted((tmp_path / "rec").glob("*.npz"))
+    assert len(traces) == 2
+    pic = run("render", str(traces[0]), "--out", str(tmp_path / "pics"), "--gif")
+    assert pic.returncode == 0, pic.stderr
+    assert any(p.suffix == ".gif" and p.stat().st_size > 0 for p in (tmp_path / "pics").iterdir())
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("eval", "three-goal", "--policy", "dwa"), "did you mean 'three-goals'"),
+        (("eval", "three-goals", "--policy", "daacc"), "did you mean 'daac'"),
+        (("eval", "three-goals", "--policy", "daac", "--weights", "/nonexistent/w"), "goal"),
+        (("eval", "avoid-training", "--policy", "dwa"), "no goals"),
+        (("render", "/nonexistent/trace.npz"), "trace.npz"),
+        (("train", "goal", "--set", "learning_rat=1e-3"), "did you mean 'learning_rate'"),
+    ],
+)
+def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], needle: str) -> None:
+    res = run(*args)
+    assert res.returncode == 2
+    assert needle in res.stderr
+    assert "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_bad_scenario_file_names_file_and_field(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "name: x\nworld: {obstacels: []}\nepisodes: [{start: [0, 0, 0], goals: [[1, 1]]}]\n"
+    )
+    res = run("eval", str(bad), "--policy", "dwa")
+    assert res.returncode == 2
+    assert "bad.yaml" in res.stderr and "obstacles" in res.stderr
+
+
+def test_train_then_plot_a_tiny_goal_run(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    res = run(
+        "train",
+        "goal",
+        "--episodes",
+        "20",
+        "--set",
+        "learning_starts=100",
+        "--quiet",
+        "--run-dir",
+        str(run_dir),
+    )
+    assert res.returncode == 0, res.stderr
+    assert (run_dir / "model" / "model.safetensors").is_file()
+    assert (run_dir / "model" / "model.json").is_file()
+    assert (run_dir / "curve.png").stat().st_size > 0
+    cfg = json.loads((run_dir / "config.json").read_text())
+    assert cfg["config"]["total_episodes"] == 20
+    assert cfg["config"]["learning_starts"] == 100
+    assert {"torch", "numpy", "gymnasium"} <= set(cfg["versions"])
+
+
+def test_demo_writes_its_pictures(tmp_path: Path) -> None:
+    res = run("demo", "--out", str(tmp_path / "demo"), "--no-gif")
+    assert res.returncode == 0, res.stderr
+    assert "three-goals" in res.stdout and "open-corner" in res.stdout
+    for name in (
+        "three-goals-trajectory.png",
+        "three-goals-lambda-timeline.png",
+        "open-corner-daac-vs-qd.png",
+    ):
+        assert (tmp_path / "demo" / name).stat().st_size > 0
