@@ -26,7 +26,10 @@ def test_paper_presets_are_table_2(name: str, memory: int, max_steps: int, episo
 def test_fast_presets_keep_the_task_and_network() -> None:
     for task in ("goal", "avoid"):
         fast, paper = PRESETS[f"fast_{task}"], PRESETS[f"paper_{task}"]
-        assert fast.env_id == paper.env_id and fast.network == paper.network
+        assert fast.env_id == paper.env_id
+        # same network kind and trunk; fast_avoid narrows the streams (864 -> 128)
+        assert fast.network["kind"] == paper.network["kind"]
+        assert fast.network.get("convs") == paper.network.get("convs")
         assert fast.gamma == paper.gamma and fast.max_episode_steps == paper.max_episode_steps
         assert fast.num_envs > 1 and fast.learning_rate > paper.learning_rate
 

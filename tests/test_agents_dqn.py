@@ -17,8 +17,9 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from daac.agents.checkpoint import load_checkpoint, load_training_state
-from daac.agents.config import DQNConfig
-from daac.agents.dqn import TrainProgress, real_next_obs, train
+from daac.agents.config import DQNConfig, config_from_dict
+from daac.agents.dqn import TrainProgress, real_next_obs, td_targets, train
+from daac.agents.replay import Batch
 from daac.errors import DaacInputError
 
 
@@ -78,6 +79,56 @@ gymnasium.register(
     entry_point=Corridor,
     vector_entry_point=_vector_corridor,
     max_episode_steps=40,
+)
+
+
+class Ticker(gymnasium.Env):
+    """Action-blind clock for hand-computed returns: obs (k, flag), reward 10**k from step k.
+
+    ``terminate_at`` ends the episode on reaching k = terminate_at (flag 1);
+    without it (flag 0) only the TimeLimit ends episodes, by truncation.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(self, terminate_at: int | None = None) -> None:
+        self.terminate_at = terminate_at
+        self.observation_space = spaces.Box(0.0, 100.0, shape=(2,), dtype=np.float32)
+        self.action_space = spaces.Discrete(2)
+        self.k = 0
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self.k, self.terminate_at is not None], dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        super().reset(seed=seed)
+        self.k = 0
+        return self._obs(), {}
+
+    def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
+        reward = 10.0**self.k
+        self.k += 1
+        return self._obs(), reward, self.k == self.terminate_at, False, {}
+
+
+def _vector_tickers(num_envs: int, max_episode_steps: int = 4) -> SyncVectorEnv:
+    """Even sub-envs terminate after 2 steps, odd ones are truncated after max_episode_steps."""
+    return SyncVectorEnv(
+        [
+            lambda i=i: gymnasium.wrappers.TimeLimit(
+                Ticker(terminate_at=2 if i % 2 == 0 else None), max_episode_steps
+            )
+            for i in range(num_envs)
+        ],
+        autoreset_mode=AutoresetMode.SAME_STEP,
+    )
+
+
+gymnasium.register(
+    "daac_test/VecTicker-v0",
+    entry_point=Ticker,
+    vector_entry_point=_vector_tickers,
+    max_episode_steps=4,
 )
 
 MLP = {"kind": "mlp", "shared": [32], "value": [32], "advantage": [32], "obs_scale": 6.0}
@@ -169,6 +220,110 @@ def test_truncated_transitions_are_bootstrapped_and_keep_their_true_successor(
     assert set(np.unique(step).tolist()) <= {-1.0, 0.0, 1.0}  # never the reset obs
 
 
+# -- n-step returns ---------------------------------------------------------------------------
+
+
+class _DoubledQ(torch.nn.Module):
+    """Q(s) = (k, 2k) for obs (k, flag): max_a Q = 2k, Q(s, 0) = k."""
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.stack([obs[:, 0], 2 * obs[:, 0]], dim=1)
+
+
+class _FlippedQ(_DoubledQ):
+    """Q(s) = (2k, k): prefers action 0."""
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return super().forward(obs).flip(1)
+
+
+def test_three_step_targets_by_hand(tmp_path: Path) -> None:
+    """n = 3, gamma = 0.5 on two Tickers (rewards 1, 10, 100, 1000 from steps 0..3), 4 vector
+    steps: env 0 terminates after 2 steps (twice), env 1 is truncated after 4."""
+    g = 0.5
+    cfg = _config(
+        env_id="daac_test/VecTicker-v0",
+        num_envs=2,
+        max_episode_steps=4,
+        max_env_steps=8,
+        gamma=g,
+        n_step=3,
+    )
+    result = train(cfg, tmp_path, progress=False)
+    assert result.updates == 0 and result.env_steps == 8
+    _, arrays, meta = load_training_state(tmp_path / "state")
+    assert meta["replay"]["size"] == 8 and not arrays["nstep.count"].any()  # all released
+    # (s = (k, flag), R, s', d, discount) in release order: oldest window first, then env.
+    expected = [
+        # vector step 1, env 0 terminates inside its window: d = 1, no bootstrap.
+        ((0, 1), 1 + g * 10, (2, 1), 1, g**2),
+        ((1, 1), 10, (2, 1), 1, g),
+        # vector step 2, env 1's first full window, bootstrapped from s_3 with g**3.
+        ((0, 0), 1 + g * 10 + g**2 * 100, (3, 0), 0, g**3),
+        # vector step 3, env 1 truncated: every window bootstraps from the final obs (4, 0).
+        ((1, 0), 10 + g * 100 + g**2 * 1000, (4, 0), 0, g**3),
+        ((0, 1), 1 + g * 10, (2, 1), 1, g**2),  # env 0's second episode terminates
+        ((2, 0), 100 + g * 1000, (4, 0), 0, g**2),
+        ((1, 1), 10, (2, 1), 1, g),
+        ((3, 0), 1000, (4, 0), 0, g),
+    ]
+    f32 = np.float32
+    assert arrays["replay.obs"].tolist() == [list(map(f32, e[0])) for e in expected]
+    assert arrays["replay.rewards"].tolist() == [f32(e[1]) for e in expected]
+    assert arrays["replay.next_obs"].tolist() == [list(map(f32, e[2])) for e in expected]
+    assert arrays["replay.terminated"].tolist() == [f32(e[3]) for e in expected]
+    assert arrays["replay.discount"].tolist() == [f32(e[4]) for e in expected]
+
+    batch = Batch(
+        obs=np.array(arrays["replay.obs"]),
+        actions=np.array(arrays["replay.actions"]),
+        rewards=np.array(arrays["replay.rewards"]),
+        next_obs=np.array(arrays["replay.next_obs"]),
+        terminated=np.array(arrays["replay.terminated"]),
+        discount=np.array(arrays["replay.discount"]),
+    )
+    # target = R + g**m (1 - d) max_a Q(s_{t+m}, a), with max_a Q(s) = 2k.
+    assert td_targets(batch, _DoubledQ()).tolist() == [
+        6, 10, 31 + g**3 * 2 * 3, 310 + g**3 * 2 * 4, 6, 600 + g**2 * 2 * 4, 10, 1000 + g * 2 * 4,
+    ]  # fmt: skip
+    # Double DQN: the online net picks the action, the target net values it: Q(s', 0) = k.
+    assert td_targets(batch, _DoubledQ(), online=_FlippedQ()).tolist() == [
+        6, 10, 31 + g**3 * 3, 310 + g**3 * 4, 6, 600 + g**2 * 4, 10, 1000 + g * 4,
+    ]  # fmt: skip
+
+
+def test_one_step_stores_plain_transitions(tmp_path: Path) -> None:
+    """n_step = 1 stores every transition as it comes, discount gamma (eq. 7 as written)."""
+    cfg = _config(env_id="daac_test/VecTicker-v0", num_envs=2, max_episode_steps=4, max_env_steps=8)
+    train(cfg, tmp_path, progress=False)
+    _, arrays, _ = load_training_state(tmp_path / "state")
+    assert arrays["replay.rewards"].tolist() == [1, 1, 10, 10, 1, 100, 10, 1000]
+    assert np.array_equal(arrays["replay.discount"], np.full(8, cfg.gamma, np.float32))
+    assert not arrays["nstep.count"].any()
+
+
+def test_n_step_is_validated() -> None:
+    for bad in (0, -2):
+        with pytest.raises(DaacInputError, match="n_step"):
+            DQNConfig(n_step=bad)
+        with pytest.raises(DaacInputError, match="n_step"):
+            config_from_dict({"n_step": bad})
+    with pytest.raises(DaacInputError, match="n_step"):
+        config_from_dict({"n_step": 2.5})
+    with pytest.raises(DaacInputError, match="n_step"):
+        DQNConfig(n_step=1.5)  # type: ignore[arg-type]
+    with pytest.raises(DaacInputError, match="n_step"):  # an episode end would overflow it
+        DQNConfig(num_envs=4, buffer_size=64, batch_size=32, n_step=17)
+    assert DQNConfig().n_step == 1 and config_from_dict({"n_step": 3}).n_step == 3
+
+
+def test_n_step_cannot_change_on_resume(tmp_path: Path) -> None:
+    cfg = _config(total_episodes=10)
+    train(cfg, tmp_path, progress=False)
+    with pytest.raises(DaacInputError, match="n_step"):
+        train(dataclasses.replace(cfg, n_step=3), tmp_path, resume=True, progress=False)
+
+
 # -- determinism and resume ------------------------------------------------------------------
 
 
@@ -191,18 +346,27 @@ class _Kill(Exception):
 
 
 @pytest.mark.parametrize(
-    ("env_id", "network"),
-    [("daac_test/Corridor-v0", MLP), ("daac_test/VecCorridor-v0", NAV)],
-    ids=["box-sync", "dict-vector-entry-point"],
+    ("env_id", "network", "n_step", "episodes"),
+    [
+        ("daac_test/Corridor-v0", MLP, 1, 120),
+        ("daac_test/VecCorridor-v0", NAV, 1, 120),
+        # 3-step returns learn faster: shorter episodes, so more of them for > 300 updates.
+        ("daac_test/Corridor-v0", MLP, 3, 200),
+        ("daac_test/VecCorridor-v0", NAV, 3, 200),
+    ],
+    ids=["box-sync", "dict-vector-entry-point", "box-sync-3step", "dict-vector-entry-point-3step"],
 )
-def test_resume_equals_straight_run(tmp_path: Path, env_id: str, network: dict) -> None:
+def test_resume_equals_straight_run(
+    tmp_path: Path, env_id: str, network: dict, n_step: int, episodes: int
+) -> None:
     kwargs = {"dict_obs": True} if network["kind"] == "nav" else {}
     cfg = _config(
         env_id=env_id,
         env_kwargs=kwargs,
         network=network,
-        total_episodes=120,
+        total_episodes=episodes,
         checkpoint_every_updates=100,
+        n_step=n_step,
     )
     straight = train(cfg, tmp_path / "straight", progress=False)
     assert straight.updates > 300
@@ -218,8 +382,10 @@ def test_resume_equals_straight_run(tmp_path: Path, env_id: str, network: dict) 
     with pytest.raises(_Kill):
         train(cfg, run, progress=False, callback=kill)
     assert any(p.checkpointed for p in seen)
-    _, _, meta = load_training_state(run / "state")
+    _, arrays, meta = load_training_state(run / "state")
     assert meta["counters"]["updates"] == 200
+    if n_step > 1:  # the checkpoint caught episodes mid-window: the resume must restore them
+        assert arrays["nstep.count"].any() and meta["nstep"]["n"] == n_step
     rows_before = len(_rows(run / "episodes.csv", ()))
     assert rows_before > meta["counters"]["episodes"]  # the kill left rows past the checkpoint
 
@@ -302,7 +468,8 @@ def test_network_must_fit_the_env(tmp_path: Path) -> None:
 # -- learning ------------------------------------------------------------------------------------
 
 
-def test_learns_the_corridor(tmp_path: Path) -> None:
+def _learn_corridor(tmp_path: Path, n_step: int = 1) -> list[float]:
+    """Train on a length-10 corridor, check that it learned, return the episode returns."""
     length = 10
     cfg = _config(
         total_episodes=300,
@@ -310,6 +477,7 @@ def test_learns_the_corridor(tmp_path: Path) -> None:
         max_episode_steps=30,
         learning_rate=3e-4,
         network={**MLP, "obs_scale": float(length)},
+        n_step=n_step,
     )
     result = train(cfg, tmp_path, progress=False)
     returns = [float(r["return"]) for r in _rows(tmp_path / "episodes.csv", ())]
@@ -325,3 +493,20 @@ def test_learns_the_corridor(tmp_path: Path) -> None:
         _, _, done, _, _ = env.step(a)
         steps += 1
     assert done and steps == length  # the greedy policy walks straight to the end
+    return returns
+
+
+def test_learns_the_corridor(tmp_path: Path) -> None:
+    _learn_corridor(tmp_path)
+
+
+def test_three_step_returns_learn_the_corridor_at_least_as_well(tmp_path: Path) -> None:
+    one = _learn_corridor(tmp_path / "n1", n_step=1)
+    three = _learn_corridor(tmp_path / "n3", n_step=3)  # the same checks as n = 1 ...
+
+    def first_good(returns: list[float]) -> int:  # first episode of a 30-episode mean > 0.75
+        return next(i for i in range(len(returns) - 29) if np.mean(returns[i : i + 30]) > 0.75)
+
+    # ... and at least as good: as high a final return, reached no later.
+    assert np.mean(three[-30:]) >= np.mean(one[-30:]) - 0.01
+    assert first_good(three) <= first_good(one)

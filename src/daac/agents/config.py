@@ -64,6 +64,9 @@ class DQNConfig:
     """Replay capacity in transitions (Table 2 'experience memory': 10000 goal / 30000 avoid)."""
     gamma: float = 0.99
     """Discount factor (Table 2: 0.99), eq. (7)."""
+    n_step: int = 1
+    """Bootstrap after n steps: target = sum_{k<n} gamma^k r_{t+k} + gamma^n (1-d) max_a
+    Q_target(s_{t+n}, a); 1 is eq. (7) as written (open; not in the paper)."""
     batch_size: int = 64
     """Minibatch size |M| of eq. (6) (open)."""
     learning_starts: int = 1000
@@ -164,6 +167,16 @@ def _validate(c: DQNConfig) -> None:
     need(c.learning_rate > 0 and math.isfinite(c.learning_rate), "learning_rate", "> 0")
     need(c.buffer_size >= max(c.batch_size, c.num_envs), "buffer_size", ">= batch_size, num_envs")
     need(0.0 <= c.gamma <= 1.0, "gamma", "in [0, 1]")
+    need(
+        isinstance(c.n_step, int) and not isinstance(c.n_step, bool) and c.n_step >= 1,
+        "n_step",
+        "an integer >= 1",
+    )
+    need(
+        c.n_step * c.num_envs <= c.buffer_size,
+        "n_step",
+        "<= buffer_size / num_envs (an episode end releases up to n_step rows per env)",
+    )
     need(c.batch_size >= 1, "batch_size", ">= 1")
     need(c.learning_starts >= 0, "learning_starts", ">= 0")
     need(c.train_freq >= 1, "train_freq", ">= 1")
@@ -333,25 +346,42 @@ hyper-parameters. A 1500-episode trial (143k env steps, 35k updates, 73 s) reach
 
 FAST_AVOID = dataclasses.replace(
     PAPER_AVOID,
-    num_envs=8,  # 8 batched envs: env steps are cheap, the 864->256 updates are not
-    learning_rate=1e-4,  # 10x the paper's
+    num_envs=16,  # 16 batched envs: env steps are cheap, the 864 -> 128 updates are not
+    learning_rate=5e-4,  # 50x the paper's: learns in far fewer updates
     train_freq=4,  # one update per 4 env steps instead of 1
     batch_size=64,  # Avoidance updates dominate run time; keep the batch small
-    learning_starts=5000,  # a more varied replay before the first update
-    exploration_steps=150_000,  # by env steps: 900 short random episodes would be only ~60k
-    target_update_period=1000,
-    loss="huber",
+    learning_starts=2000,
+    exploration_steps=60_000,  # by env steps: early episodes crash within ~65 steps
+    target_update_period=500,
+    loss="huber",  # robust to the -10 crash reward at the larger lr
     max_grad_norm=10.0,
+    double_dqn=True,  # less over-estimation at the larger lr
+    n_step=3,  # the crash penalty reaches back 3 steps per update
+    network={"kind": "avoid", "value": [128], "advantage": [128]},  # streams 864 -> 128
+    total_episodes=100_000,  # stopped by max_env_steps instead
+    max_env_steps=500_000,
 )
-"""Quicker Avoidance network: same net/reward/gamma/epsilon range, replay size and
-3000 episodes as Table 2; 4x fewer updates per env step, 10x the learning rate,
-epsilon decayed over env steps. A 2000-episode trial (with exploration_steps=200k:
-177k env steps, 43k updates, 6 min) raised the mean episode length from 70 to 210
-steps and was still rising."""
+"""Quicker Avoidance network: same conv trunk, reward, gamma, epsilon range and replay
+size as Table 2; streams of 128 instead of 256 (2x cheaper updates), 50x the learning
+rate, double DQN, 3-step returns, epsilon decayed over the first 60k env steps and a
+budget of 500k env steps (~125k updates)."""
+
+FAST_E2E = dataclasses.replace(
+    FAST_AVOID,
+    env_id="daac/Navigation-v0",
+    env_kwargs={"scenario": "cluttered"},
+    max_episode_steps=None,  # the scenario's max_steps_per_goal (400)
+    network={"kind": "nav", "value": [128], "advantage": [128]},
+    max_env_steps=650_000,  # = fast_goal (~140k) + fast_avoid (500k) env steps
+)
+"""The end-to-end baseline: one dueling DQN on daac/Navigation-v0 (scan + goal,
+combined reward) in procedural cluttered rooms, with the same algorithm settings as
+fast_avoid and the env-step budget of fast_goal and fast_avoid together."""
 
 PRESETS: dict[str, DQNConfig] = {
     "paper_goal": PAPER_GOAL,
     "paper_avoid": PAPER_AVOID,
     "fast_goal": FAST_GOAL,
     "fast_avoid": FAST_AVOID,
+    "fast_e2e": FAST_E2E,
 }

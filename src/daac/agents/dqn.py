@@ -10,6 +10,13 @@ true last observation is in ``infos["final_obs"]`` (mask ``infos["_final_obs"]``
 The stored successor is that final observation, and only ``terminated`` (not
 ``truncated``) stops bootstrapping, so time-limit truncation is bootstrapped.
 
+n-step returns (``config.n_step``, default 1 = eq. 7): an
+:class:`~daac.agents.replay.NStepAccumulator` in front of the replay holds each
+env's last n transitions and stores ``(s_t, a_t, sum_{k<m} gamma^k r_{t+k},
+s_{t+m}, d, gamma^m)`` with m = n, or the shorter windows left when an episode
+ends (terminated: d = 1; truncated: bootstrapped from the final observation).
+The TD target is ``R + discount * (1 - d) * max_a Q_target(s', a)``.
+
 One RNG path: a ``numpy.random.Generator`` from ``config.seed`` draws the
 torch seed, the env reset seed, the epsilon-greedy coins/actions and the
 replay indices. With ``torch_threads=1`` the same seed gives the same run bit
@@ -21,8 +28,8 @@ Files written in ``run_dir``: ``config.json``, ``episodes.csv``,
 ``result.json``.
 
 Resume: every ``checkpoint_every_updates`` updates the full training state
-(model, target, Adam state, replay, counters, both RNG states, every action
-taken so far) is written atomically to ``state/``. ``train(..., resume=True)``
+(model, target, Adam state, replay, n-step windows, counters, both RNG states,
+every action taken so far) is written atomically to ``state/``. ``train(..., resume=True)``
 restores it, re-runs the logged actions from the recorded reset seed to put the
 (deterministic) envs back exactly where they were, cuts the CSV logs back to
 the checkpointed counters and carries on; TensorBoard events past the
@@ -68,7 +75,7 @@ from daac.agents.checkpoint import (
 )
 from daac.agents.config import DQNConfig, config_from_dict
 from daac.agents.networks import DuelingNet, build_network
-from daac.agents.replay import Batch, ReplayBuffer
+from daac.agents.replay import Batch, NStepAccumulator, ReplayBuffer
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 
@@ -305,6 +312,29 @@ def real_next_obs(next_obs: Any, infos: Mapping[str, Any], done: np.ndarray) -> 
     for i in idx:
         out[i] = final[i]
     return out
+
+
+def td_targets(
+    batch: Batch, target: torch.nn.Module, online: torch.nn.Module | None = None
+) -> torch.Tensor:
+    """TD targets of eq. (7) with n-step returns: ``R + discount * (1 - d) * Q_target(s', a*)``.
+
+    ``batch.rewards`` holds ``R = sum_{k<m} gamma^k r_{t+k}`` and
+    ``batch.discount`` ``gamma^m`` (m = 1 for eq. 7 as written). ``a*`` is
+    ``argmax_a Q_target(s', a)``, or ``argmax_a Q_online(s', a)`` when
+    ``online`` is given (Double DQN).
+    """
+    next_obs = _to_torch(batch.next_obs)
+    rewards = torch.from_numpy(batch.rewards)
+    not_done = 1.0 - torch.from_numpy(batch.terminated)
+    discount = torch.from_numpy(batch.discount)
+    with torch.no_grad():
+        if online is not None:
+            best = online(next_obs).argmax(dim=1, keepdim=True)
+            next_q = target(next_obs).gather(1, best).squeeze(1)
+        else:
+            next_q = target(next_obs).max(dim=1).values
+        return rewards + discount * not_done * next_q
 
 
 def _is_object_array(x: Any) -> bool:
@@ -561,7 +591,10 @@ class _Trainer:
         self.optimizer = torch.optim.Adam(
             self.model.parameters(), lr=config.learning_rate, **opt_kw
         )
-        self.buffer = ReplayBuffer(config.buffer_size, _obs_shape(obs_space))
+        self.buffer = ReplayBuffer(config.buffer_size, _obs_shape(obs_space), gamma=config.gamma)
+        self.nstep = NStepAccumulator(
+            config.n_step, config.gamma, self.num_envs, _obs_shape(obs_space)
+        )
 
         # Counters (all saved in the training state).
         self.env_steps = 0
@@ -658,6 +691,11 @@ class _Trainer:
                     "scalars": meta["replay"],
                 }
             )
+            nstep = {k[6:]: v for k, v in arrays.items() if k[:6] == "nstep."}
+            if nstep:
+                self.nstep.load_state_dict({"arrays": nstep, "scalars": meta["nstep"]})
+            elif self.config.n_step > 1:  # states saved before n_step existed are 1-step
+                raise ValueError("it holds no n-step accumulator")
         except (RuntimeError, KeyError, ValueError) as exc:
             raise DaacInputError(
                 f"training state does not fit this run: {exc}", file=self.state_dir / "state.json"
@@ -714,6 +752,7 @@ class _Trainer:
             "checkpointed observation (did the environment change?); starting fresh episodes",
             stacklevel=2,
         )
+        self._store(self.nstep.flush(saved_obs))  # the abandoned episodes end by truncation
         self.ep_return[:] = 0.0
         self.ep_length[:] = 0
         self.reset_seed = int(self.rng.integers(0, 2**31 - 1))
@@ -736,6 +775,8 @@ class _Trainer:
         tensors["rng.torch"] = torch.get_rng_state()
         replay = self.buffer.state_dict()
         arrays = {f"replay.{k}": v for k, v in replay["arrays"].items()}
+        nstep = self.nstep.state_dict()
+        arrays.update({f"nstep.{k}": v for k, v in nstep["arrays"].items()})
         arrays.update(_obs_arrays(self.obs, "obs"))
         arrays["action_log"] = self.action_log.array()
         arrays["ep_return"] = self.ep_return.copy()
@@ -759,6 +800,7 @@ class _Trainer:
             "counters": counters,
             "optimizer": opt_doc,
             "replay": replay["scalars"],
+            "nstep": nstep["scalars"],
             "numpy_rng": self.rng.bit_generator.state,
             "reset_seed": self.reset_seed,
             "config": self.config.to_dict(),
@@ -782,20 +824,18 @@ class _Trainer:
             greedy = self.model(_to_torch(self.obs)).argmax(dim=1).numpy()
         return np.where(explore, random_actions, greedy)
 
+    def _store(self, transitions: Batch) -> None:
+        """Append what the n-step accumulator released to the replay."""
+        if len(transitions.actions):
+            t = transitions
+            self.buffer.add_batch(t.obs, t.actions, t.rewards, t.next_obs, t.terminated, t.discount)
+
     def td_update(self, batch: Batch) -> tuple[float, float]:
-        """One gradient step on eq. (6) with targets from eq. (7); returns (loss, mean Q)."""
+        """One gradient step on eq. (6) with n-step targets from eq. (7); returns (loss, mean Q)."""
         cfg = self.config
-        obs, next_obs = _to_torch(batch.obs), _to_torch(batch.next_obs)
+        target = td_targets(batch, self.target, self.model if cfg.double_dqn else None)
+        obs = _to_torch(batch.obs)
         actions = torch.from_numpy(batch.actions).unsqueeze(1)
-        rewards = torch.from_numpy(batch.rewards)
-        not_done = 1.0 - torch.from_numpy(batch.terminated)
-        with torch.no_grad():
-            if cfg.double_dqn:
-                best = self.model(next_obs).argmax(dim=1, keepdim=True)
-                next_q = self.target(next_obs).gather(1, best).squeeze(1)
-            else:
-                next_q = self.target(next_obs).max(dim=1).values
-            target = rewards + cfg.gamma * not_done * next_q
         q = self.model(obs).gather(1, actions).squeeze(1)
         loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
         loss = loss_fn(q, target)
@@ -918,10 +958,10 @@ class _Trainer:
         next_obs, rewards, terminated, truncated, infos = self.envs.step(actions)
         self.env_time += time.perf_counter() - t0
         terminated = np.asarray(terminated, dtype=bool)
-        done = terminated | np.asarray(truncated, dtype=bool)
-        self.buffer.add_batch(
-            self.obs, actions, rewards, real_next_obs(next_obs, infos, done), terminated
-        )
+        truncated = np.asarray(truncated, dtype=bool)
+        done = terminated | truncated
+        true_next = real_next_obs(next_obs, infos, done)
+        self._store(self.nstep.push(self.obs, actions, rewards, true_next, terminated, truncated))
         self.action_log.append(actions)
         self.obs = next_obs
         self.vector_steps += 1
@@ -1077,5 +1117,6 @@ __all__ = [
     "network_spec_for",
     "read_episodes_csv",
     "real_next_obs",
+    "td_targets",
     "train",
 ]

@@ -1,4 +1,4 @@
-"""Experience replay (sec. 2.2): a preallocated numpy ring buffer of (s, a, r, s', d).
+"""Experience replay (sec. 2.2): a preallocated numpy ring buffer of (s, a, r, s', d, discount).
 
 Observations are stored as float32, either one array or a dict of arrays (for
 ``gymnasium.spaces.Dict`` observations). ``add_batch`` takes one row per
@@ -6,6 +6,11 @@ sub-environment of a vector env; ``sample`` draws uniformly with replacement
 from the filled part using the caller's ``numpy.random.Generator`` (one RNG
 path). ``state_dict`` is plain numpy arrays plus JSON-able scalars, so a resume
 can store it with safetensors + JSON (no pickle).
+
+Each row carries the bootstrap weight ``discount`` of its TD target: ``gamma``
+for a one-step transition (eq. 7), ``gamma**m`` for an ``m``-step one.
+:class:`NStepAccumulator` sits in front of the buffer and turns the one-step
+transitions of a vector env into n-step ones (``DQNConfig.n_step``).
 """
 
 from __future__ import annotations
@@ -29,37 +34,55 @@ class Batch:
     rewards: np.ndarray  # (B,) float32
     next_obs: ObsArray
     terminated: np.ndarray  # (B,) float32, 1.0 = terminal: no bootstrap (eq. 7, d)
+    discount: np.ndarray  # (B,) float32, gamma**m for an m-step return: the bootstrap weight
+
+
+def _normalise_shape(obs_shape: ObsShape) -> ObsShape:
+    if isinstance(obs_shape, Mapping):
+        return {k: tuple(int(d) for d in v) for k, v in obs_shape.items()}
+    return tuple(int(d) for d in obs_shape)
+
+
+def _zeros(lead: tuple[int, ...], obs_shape: ObsShape) -> ObsArray:
+    """float32 zeros of shape ``(*lead, *obs_shape)`` (a dict of them for dict observations)."""
+    if isinstance(obs_shape, Mapping):
+        return {k: np.zeros((*lead, *s), dtype=np.float32) for k, s in obs_shape.items()}
+    return np.zeros((*lead, *obs_shape), dtype=np.float32)
+
+
+def _rows_of(obs: Any, idx: Any) -> ObsArray:
+    """``obs[idx]`` as float32 (per key for dict observations)."""
+    if isinstance(obs, Mapping):
+        return {k: np.asarray(v, dtype=np.float32)[idx] for k, v in obs.items()}
+    return np.asarray(obs, dtype=np.float32)[idx]
 
 
 class ReplayBuffer:
-    """Fixed-capacity FIFO of transitions; the oldest rows are overwritten first."""
+    """Fixed-capacity FIFO of transitions; the oldest rows are overwritten first.
 
-    def __init__(self, capacity: int, obs_shape: ObsShape) -> None:
+    ``gamma`` is the discount stored for rows that ``add_batch`` gets without
+    one (one-step transitions).
+    """
+
+    def __init__(self, capacity: int, obs_shape: ObsShape, *, gamma: float = 0.99) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be >= 1, got {capacity}")
         self.capacity = int(capacity)
+        self.gamma = float(gamma)
         self.is_dict = isinstance(obs_shape, Mapping)
-        if isinstance(obs_shape, Mapping):
-            self.obs_shape: ObsShape = {k: tuple(int(d) for d in v) for k, v in obs_shape.items()}
-            self.keys: list[str] = list(self.obs_shape)
-        else:
-            self.obs_shape = tuple(int(d) for d in obs_shape)
-            self.keys = []
+        self.obs_shape: ObsShape = _normalise_shape(obs_shape)
+        self.keys: list[str] = list(self.obs_shape) if isinstance(self.obs_shape, Mapping) else []
         self.obs = self._alloc()
         self.next_obs = self._alloc()
         self.actions = np.zeros(self.capacity, dtype=np.int64)
         self.rewards = np.zeros(self.capacity, dtype=np.float32)
         self.terminated = np.zeros(self.capacity, dtype=np.float32)
+        self.discount = np.zeros(self.capacity, dtype=np.float32)
         self.pos = 0  # next row to write
         self.size = 0  # rows filled
 
     def _alloc(self) -> ObsArray:
-        if isinstance(self.obs_shape, Mapping):
-            return {
-                k: np.zeros((self.capacity, *s), dtype=np.float32)
-                for k, s in self.obs_shape.items()
-            }
-        return np.zeros((self.capacity, *self.obs_shape), dtype=np.float32)
+        return _zeros((self.capacity,), self.obs_shape)
 
     def __len__(self) -> int:
         return self.size
@@ -78,12 +101,15 @@ class ReplayBuffer:
         rewards: np.ndarray,
         next_obs: Any,
         terminated: np.ndarray,
+        discount: np.ndarray | float | None = None,
     ) -> None:
         """Append N transitions (one per sub-env); arrays have a leading N axis.
 
         ``next_obs`` must be the true successor (the final obs for an episode
         that just ended, not the autoreset obs); ``terminated`` excludes
         truncation, so truncated transitions are still bootstrapped.
+        ``discount`` is each row's bootstrap weight (``gamma**m`` for an m-step
+        return); None stores ``self.gamma`` (one-step transitions).
         """
         actions = np.asarray(actions).reshape(-1)
         n = actions.shape[0]
@@ -95,6 +121,10 @@ class ReplayBuffer:
         self.actions[rows] = actions
         self.rewards[rows] = np.asarray(rewards, dtype=np.float32).reshape(-1)
         self.terminated[rows] = np.asarray(terminated, dtype=np.float32).reshape(-1)
+        if discount is None:
+            self.discount[rows] = self.gamma
+        else:
+            self.discount[rows] = np.asarray(discount, dtype=np.float32).reshape(-1)
         self.pos = int((self.pos + n) % self.capacity)
         self.size = int(min(self.size + n, self.capacity))
 
@@ -114,6 +144,7 @@ class ReplayBuffer:
             rewards=self.rewards[idx],
             next_obs=self._take(self.next_obs, idx),
             terminated=self.terminated[idx],
+            discount=self.discount[idx],
         )
 
     # -- persistence ------------------------------------------------------------------
@@ -124,6 +155,7 @@ class ReplayBuffer:
             "actions": self.actions[:n].copy(),
             "rewards": self.rewards[:n].copy(),
             "terminated": self.terminated[:n].copy(),
+            "discount": self.discount[:n].copy(),
         }
         for name, store in (("obs", self.obs), ("next_obs", self.next_obs)):
             if isinstance(store, dict):
@@ -145,7 +177,11 @@ class ReplayBuffer:
         return {"arrays": arrays, "scalars": scalars}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        """Restore from :meth:`state_dict` output; capacity and obs shape must match."""
+        """Restore from :meth:`state_dict` output; capacity and obs shape must match.
+
+        A state without ``discount`` (saved before n-step returns existed) holds
+        one-step transitions: their discount is ``self.gamma``.
+        """
         scalars, arrays = state["scalars"], state["arrays"]
         shape = scalars["obs_shape"]
         mine: Any = (
@@ -164,6 +200,7 @@ class ReplayBuffer:
         self.actions[:n] = arrays["actions"]
         self.rewards[:n] = arrays["rewards"]
         self.terminated[:n] = arrays["terminated"]
+        self.discount[:n] = arrays.get("discount", self.gamma)  # older states: all 1-step
         for name, store in (("obs", self.obs), ("next_obs", self.next_obs)):
             if isinstance(store, dict):
                 for k in self.keys:
@@ -172,3 +209,151 @@ class ReplayBuffer:
                 store[:n] = arrays[name]
         self.size = n
         self.pos = int(scalars["pos"])
+
+
+class NStepAccumulator:
+    """Turns the one-step transitions of N lock-step sub-envs into n-step ones.
+
+    Each env keeps a window of its last (at most n) transitions still waiting
+    for their n-step return. ``push`` adds one vector step and releases the
+    transitions that are now complete, ready for ``ReplayBuffer.add_batch``:
+
+    * a full window: ``(s_t, a_t, R, s_{t+n}, d=0, gamma**n)`` with
+      ``R = sum_{k<n} gamma**k r_{t+k}``;
+    * every pending window of an env whose episode just ended, each of its own
+      length ``m <= n``: ``(s_t, a_t, R^(m), s_{t+m}, d, gamma**m)`` where
+      ``s_{t+m}`` is the true final observation; ``d = 1`` on termination (no
+      bootstrap), ``d = 0`` on truncation (bootstrapped with ``gamma**m``).
+
+    With ``n = 1`` every push releases exactly the N pushed transitions, in env
+    order, with ``R = r`` and ``discount = gamma``.
+
+    The windows share one ring of n slots: the k-th push writes slot ``k % n``
+    for all envs, and env i's pending transitions are its newest ``count[i]``.
+    """
+
+    def __init__(self, n: int, gamma: float, num_envs: int, obs_shape: ObsShape) -> None:
+        if n < 1 or num_envs < 1:
+            raise ValueError(f"need n >= 1 and num_envs >= 1, got n={n}, num_envs={num_envs}")
+        self.n, self.gamma, self.num_envs = int(n), float(gamma), int(num_envs)
+        self.obs_shape = _normalise_shape(obs_shape)
+        self.obs = _zeros((self.n, self.num_envs), self.obs_shape)
+        self.actions = np.zeros((self.n, self.num_envs), dtype=np.int64)
+        self.rewards = np.zeros((self.n, self.num_envs), dtype=np.float64)
+        self.count = np.zeros(self.num_envs, dtype=np.int64)  # pending transitions per env
+        self.steps = 0  # pushes so far; the next one writes slot steps % n
+        # discounts[m] = gamma**m as stored in the replay (float32).
+        self.discounts = np.asarray([self.gamma**m for m in range(self.n + 1)], np.float32)
+
+    def pending(self) -> int:
+        """Transitions held back, waiting for their n-step return."""
+        return int(self.count.sum())
+
+    def push(
+        self,
+        obs: Any,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        next_obs: Any,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+    ) -> Batch:
+        """Add one step of every sub-env; return the transitions it completes.
+
+        ``next_obs`` is the true successor of each env (the final observation
+        where an episode ended, see ``dqn.real_next_obs``). Rows come out
+        oldest first, then by env index.
+        """
+        slot = self.steps % self.n
+        if isinstance(self.obs, dict):
+            for k, store in self.obs.items():
+                store[slot] = np.asarray(obs[k], dtype=np.float32)
+        else:
+            self.obs[slot] = np.asarray(obs, dtype=np.float32)
+        self.actions[slot] = np.asarray(actions).reshape(-1)
+        self.rewards[slot] = np.asarray(rewards, dtype=np.float64).reshape(-1)
+        self.steps += 1
+        self.count += 1
+        terminated = np.asarray(terminated, dtype=bool).reshape(-1)
+        done = terminated | np.asarray(truncated, dtype=bool).reshape(-1)
+        # emit[j, i]: release env i's window of length m = n - j (ending at this step).
+        length = np.arange(self.n, 0, -1)[:, None]
+        emit = ((length <= self.count) & done) | ((length == self.n) & (self.count == self.n))
+        out = self._release(emit, next_obs, terminated)
+        self.count = np.where(done, 0, np.minimum(self.count, self.n - 1))
+        return out
+
+    def flush(self, next_obs: Any) -> Batch:
+        """Release every pending window as truncated, bootstrapping from ``next_obs``.
+
+        For episodes abandoned mid-way (the envs restart): ``next_obs`` is each
+        env's current observation.
+        """
+        length = np.arange(self.n, 0, -1)[:, None]
+        out = self._release(length <= self.count, next_obs, np.zeros(self.num_envs, dtype=bool))
+        self.count[:] = 0
+        return out
+
+    def _window_returns(self) -> np.ndarray:
+        """(n, N): row m-1 is each env's discounted return over its last m rewards.
+
+        ``R^(1) = r_t`` and ``R^(m) = r_{t-m+1} + gamma R^(m-1)`` (rows past an
+        env's ``count`` mix in stale slots and are never released).
+        """
+        out = np.empty((self.n, self.num_envs), dtype=np.float64)
+        ret = self.rewards[(self.steps - 1) % self.n]
+        out[0] = ret
+        for m in range(2, self.n + 1):
+            ret = self.rewards[(self.steps - m) % self.n] + self.gamma * ret
+            out[m - 1] = ret
+        return out
+
+    def _release(self, emit: np.ndarray, next_obs: Any, terminated: np.ndarray) -> Batch:
+        rows, env = np.nonzero(emit)
+        length = self.n - rows
+        start = (self.steps - length) % self.n  # ring slot of s_t
+        obs: ObsArray = (
+            {k: v[start, env] for k, v in self.obs.items()}
+            if isinstance(self.obs, dict)
+            else self.obs[start, env]
+        )
+        return Batch(
+            obs=obs,
+            actions=self.actions[start, env],
+            rewards=self._window_returns()[length - 1, env].astype(np.float32),
+            next_obs=_rows_of(next_obs, env),
+            terminated=terminated[env].astype(np.float32),
+            discount=self.discounts[length],
+        )
+
+    # -- persistence ------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """``{"arrays": {name: ndarray}, "scalars": {...}}`` (the whole ring)."""
+        arrays: dict[str, np.ndarray] = {
+            "actions": self.actions.copy(),
+            "rewards": self.rewards.copy(),
+            "count": self.count.copy(),
+        }
+        if isinstance(self.obs, dict):
+            arrays.update({f"obs.{k}": v.copy() for k, v in self.obs.items()})
+        else:
+            arrays["obs"] = self.obs.copy()
+        return {"arrays": arrays, "scalars": {"n": self.n, "steps": self.steps}}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore from :meth:`state_dict` output; n, N and the obs shape must match."""
+        scalars, arrays = state["scalars"], state["arrays"]
+        if int(scalars["n"]) != self.n or arrays["count"].shape != (self.num_envs,):
+            raise ValueError(
+                f"n-step state has n={scalars['n']} for {arrays['count'].shape[0]} envs, "
+                f"this accumulator n={self.n} for {self.num_envs}"
+            )
+        if isinstance(self.obs, dict):
+            for k, store in self.obs.items():
+                store[...] = arrays[f"obs.{k}"]
+        else:
+            self.obs[...] = arrays["obs"]
+        self.actions[...] = arrays["actions"]
+        self.rewards[...] = arrays["rewards"]
+        self.count[...] = arrays["count"]
+        self.steps = int(scalars["steps"])

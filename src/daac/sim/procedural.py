@@ -29,16 +29,18 @@ class RoomConfig:
         box_size: (min, max) side of a box obstacle, metres.
         circle_radius: (min, max) radius of a disc obstacle, metres.
         spawn_clear: no obstacle comes closer than this to the spawn point (origin), metres.
-        wall_margin: obstacle centres stay this far inside the walls, metres.
+        wall_margin: obstacle centres stay this far inside the walls, metres: the
+            robot cannot stop or turn on the spot (its U-turn needs ~1 m), so an
+            obstacle close to a wall makes a pocket it cannot leave.
     """
 
     half_size: float = 3.5
     num_boxes: int = 4
     num_circles: int = 6
-    box_size: tuple[float, float] = (0.25, 0.6)
-    circle_radius: tuple[float, float] = (0.1, 0.3)
+    box_size: tuple[float, float] = (0.2, 0.5)
+    circle_radius: tuple[float, float] = (0.1, 0.25)
     spawn_clear: float = 0.7
-    wall_margin: float = 0.3
+    wall_margin: float = 0.8
 
     @property
     def uniforms_per_room(self) -> int:
