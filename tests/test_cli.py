@@ -68,7 +68,7 @@ def test_eval_writes_the_design_json(tmp_path: Path) -> None:
         (("eval", "three-goal", "--policy", "dwa"), "did you mean 'three-goals'"),
         (("eval", "three-goals", "--policy", "daacc"), "did you mean 'daac'"),
         (("eval", "three-goals", "--policy", "daac", "--weights", "/nonexistent/w"), "goal"),
-        (("eval", "avoid-training", "--policy", "dwa"), "no goals"),
+        (("eval", "open-corner", "--policy", "dwa", "--episodes", "-1"), "episodes"),
         (("render", "/nonexistent/trace.npz"), "trace.npz"),
         (("train", "goal", "--set", "learning_rat=1e-3"), "did you mean 'learning_rate'"),
     ],
@@ -79,6 +79,17 @@ def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], needle: s
     assert needle in res.stderr
     assert "Traceback" not in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_eval_on_avoid_training_runs_the_avoidance_task(tmp_path: Path) -> None:
+    out = tmp_path / "a.json"
+    res = run("eval", "avoid-training", "--policy", "avoid", "--episodes", "4", "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    assert doc["summary"]["episodes"] == 4
+    for ep in doc["episodes"]:
+        assert ep["outcome"] in ("success", "collision")  # survived 500 steps, or crashed
+        assert ep["steps"] == 500 or ep["outcome"] == "collision"
 
 
 def test_bad_scenario_file_names_file_and_field(tmp_path: Path) -> None:

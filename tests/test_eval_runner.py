@@ -240,9 +240,15 @@ def test_generated_default_and_zero_episodes() -> None:
     assert len(res) == 5 and all(r.outcome == "success" for r in res)
 
 
-def test_avoid_training_is_refused() -> None:
-    with pytest.raises(DaacInputError, match="avoid-training"):
-        run_episodes("avoid-training", GoalSeeker(), episodes=2)
+def test_avoid_training_runs_the_avoidance_task() -> None:
+    # driving straight in a 7 x 7 m room crashes into something well before 500 steps
+    res = run_episodes("avoid-training", Constant(0), episodes=4, seed=3)
+    assert [r.outcome for r in res] == ["collision"] * 4
+    assert all(r.steps < 500 and r.episode_return < 0 for r in res)
+    # a tight circle at the spawn point (clear for 0.7 m) survives the 500-step cap
+    res = run_episodes("avoid-training", Constant(3), episodes=4, seed=3)
+    assert all(r.outcome == "success" and r.steps == 500 for r in res)
+    assert all(r.spl == 0.0 for r in res)
 
 
 def test_bad_actions_are_reported(tmp_path: Path) -> None:

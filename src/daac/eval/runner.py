@@ -253,17 +253,17 @@ def run_episodes(
         torch_threads: torch intra-op threads while the policy runs (restored
             afterwards; see :func:`limit_torch_threads`); None leaves torch alone.
 
+    A scenario without goals (``avoid-training``) runs the obstacle-avoidance
+    task instead (eq. 12 rewards): an episode succeeds when it reaches the step
+    cap (Table 2: 500) without a collision; its SPL is 0.
+
     Raises:
-        DaacInputError: the scenario has no goals (``avoid-training``) or bad arguments.
+        DaacInputError: bad arguments.
     """
     sc = with_noise(load_scenario(scenario), noise_std)
-    if sc.max_goals < 1:
-        raise DaacInputError(
-            f"scenario '{sc.name}' has no goals to navigate to",
-            field="scenario",
-            expected="a scenario whose episodes have goals (avoid-training only trains "
-            "the Avoidance network)",
-        )
+    # A scenario without goals (avoid-training) runs the avoidance task: eq. (12)
+    # rewards, and an episode succeeds when it reaches the step cap without a crash.
+    mode = K.MODE_NAV if sc.max_goals >= 1 else K.MODE_AVOID
     if batch < 1:
         raise DaacInputError(f"batch must be >= 1, got {batch}", field="batch")
     if episodes is not None and episodes < 0:
@@ -283,7 +283,7 @@ def run_episodes(
         return k, sc.episode(k, np.random.default_rng([seed, k]))
 
     n = min(batch, total)
-    core = TaskCore(sc, n, K.MODE_NAV, task)
+    core = TaskCore(sc, n, mode, task)
     sim = core.sim
     noise_rng = np.random.default_rng(seed)
     sim.seed_noise(noise_rng)
@@ -326,6 +326,8 @@ def run_episodes(
         path = float(core.fst[i, 1])
         short = shortest_length(ep.start, ep.goals)
         outcome = K.OUTCOMES[int(core.outcome[i])]
+        if mode == K.MODE_AVOID and outcome == "timeout":
+            outcome = "success"  # survived every step of the episode
         res = EpisodeResult(
             scenario=sc.name,
             index=int(run_of[i]),
