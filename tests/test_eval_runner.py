@@ -11,7 +11,6 @@ import torch
 
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import DAAC, Composer, TorchQModel
-from daac.errors import DaacInputError
 from daac.eval.policy import ComposedPolicy, Policy
 from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, shortest_length, spl
 from daac.sim.builtin import load_scenario

@@ -330,14 +330,14 @@ decays over the first 30% (900) of the 3000 episodes."""
 
 FAST_GOAL = dataclasses.replace(
     PAPER_GOAL,
-    num_envs=8,  # 8 batched envs: env steps are cheap, updates are not
+    num_envs=16,  # 16 batched envs: env steps are cheap, updates are not
     learning_rate=3e-4,  # 30x the paper's: learns in far fewer updates
     train_freq=4,  # one update per 4 env steps instead of 1: 4x fewer updates per episode
     batch_size=128,  # bigger batches cost little for the small Goal net
     target_update_period=500,  # faster lr -> refresh the target more often (in updates)
     loss="huber",  # robust to the +10 reach reward at the larger lr
     max_grad_norm=10.0,  # guards against rare large TD errors at the larger lr
-    total_episodes=3000,  # half the paper's episodes: Fig. 6 levels off by ~1500
+    total_episodes=1500,  # a quarter of the paper's: 100% greedy success by then
 )
 """Quicker Goal network: same net/reward/gamma/epsilon range as Table 2; 4x fewer
 updates per env step, half the episodes, 30x the learning rate. Not the paper's
