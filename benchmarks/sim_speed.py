@@ -20,7 +20,7 @@ import gymnasium as gym
 import numba
 import numpy as np
 
-import daac.envs  # noqa: F401  (registers the ids)
+import daac.envs  # registers the ids
 from daac.sim.builtin import AvoidTraining
 from daac.sim.procedural import RoomConfig
 
