@@ -1,0 +1,51 @@
+"""The weights shipped in the package load and pass a reduced version of the quality bars.
+
+Seeds here were never used in training (training draws episodes from seeds 0..;
+these use 2026121x). Full bars: `make test-all` (slow) and docs/TRAINING.md.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from daac.agents.pretrained import SHIPPED, WEIGHTS_DIR, load_weights
+from daac.eval.factory import make_policy
+from daac.eval.metrics import summarize
+from daac.eval.runner import run_episodes
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_weights_load_with_their_provenance(name: str) -> None:
+    folder = WEIGHTS_DIR / name
+    _model, meta = load_weights(name)
+    assert meta["kind"] == SHIPPED[name]
+    assert sum(p.stat().st_size for p in folder.iterdir()) < 5 * 2**20  # a few MB at most
+    notes = (folder / "TRAINING.md").read_text()
+    assert "daac train" in notes and "seed" in notes
+    assert json.loads((folder / "model.json").read_text())["config"]["seed"] is not None
+
+
+def test_goal_network_reduced_bar() -> None:
+    res = run_episodes("goal-training", make_policy("goal"), episodes=100, seed=20261212)
+    s = summarize(res)
+    assert s["success_rate"] >= 0.99
+    ratio = sum(r.path_length for r in res) / sum(r.shortest for r in res)
+    assert ratio <= 1.25
+    assert max(r.steps for r in res) <= 250
+
+
+def test_avoidance_network_reduced_bar() -> None:
+    res = run_episodes("avoid-training", make_policy("avoid"), episodes=100, seed=20261213)
+    s = summarize(res)
+    assert s["success_rate"] >= 0.90  # 500 steps without a crash
+    speed = sum(r.path_length for r in res) / sum(r.steps * 0.2 for r in res)
+    assert speed >= 0.25
+    assert s["mean_return"] >= 10.0
+
+
+def test_e2e_network_drives() -> None:
+    res = run_episodes("cluttered", make_policy("e2e"), episodes=8, seed=20261214)
+    assert len(res) == 8 and all(np.isfinite(r.path_length) for r in res)
