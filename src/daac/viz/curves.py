@@ -60,8 +60,13 @@ def plot_curves(
     window: int = 10,
     *,
     title: str | None = None,
+    reference: tuple[float, float] | None = None,
 ) -> Path:
-    """Draw return vs episode (raw and ``window``-episode moving average) into ``out_png``."""
+    """Draw return vs episode (raw and ``window``-episode moving average) into ``out_png``.
+
+    ``reference`` = (return, episode): the level the paper reports and from when
+    (Fig. 6: ~16 after ~1,500 episodes; Fig. 7: ~10 after ~2,000), drawn dashed.
+    """
     episodes, returns = read_returns(run_dir)
     fig = Figure(figsize=(7.0, 4.0), dpi=120)
     FigureCanvasAgg(fig)
@@ -74,6 +79,16 @@ def plot_curves(
         linewidth=1.6,
         label=f"moving average ({window})",
     )
+    if reference is not None:
+        level, start = reference
+        ax.axhline(
+            level,
+            color="k",
+            linestyle="--",
+            linewidth=1.0,
+            label=f"paper: ~{level:g} after ~{start:g} episodes",
+        )
+        ax.axvline(start, color="k", linestyle=":", linewidth=0.8)
     ax.set_xlabel("episode")
     ax.set_ylabel("total reward")
     ax.set_title(title or Path(run_dir).name)
