@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from shapely import affinity
 
+from _shapes import shapely_shape as shape
 from daac.errors import DaacInputError
 from daac.sim.builtin import load_scenario, scenario_names
 from daac.sim.occupancy import OccupancyGrid
 from daac.sim.scenario import Episode, Scenario
-from daac.sim.world import Box, Circle, Obstacle, Polygon, Wall, World
+from daac.sim.world import Circle, Obstacle, World
 
 NAMES = (
     "goal-training",
@@ -27,21 +27,6 @@ NAMES = (
     "turtlebot3-tour",
 )
 GENERATED = ("goal-training", "avoid-training", "cluttered", "turtlebot3-world")
-
-
-def shape(o: Obstacle) -> shapely.Geometry:
-    """An obstacle as an exact shapely geometry (a disc as its centre: see ``blocks``)."""
-    if isinstance(o, Circle):
-        return shapely.Point(o.center)
-    if isinstance(o, Box):
-        w, h = o.size
-        g = affinity.rotate(shapely.box(-w / 2, -h / 2, w / 2, h / 2), o.yaw, (0, 0), True)
-        return affinity.translate(g, *o.center)
-    if isinstance(o, Polygon):
-        return shapely.Polygon(o.points)
-    if isinstance(o, Wall):
-        return shapely.LineString([o.start, o.end]).buffer(o.thickness / 2, cap_style="flat")
-    raise TypeError(o)
 
 
 def blocks(o: Obstacle, line: shapely.LineString) -> bool:

@@ -15,14 +15,14 @@ import pytest
 import shapely
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from shapely import affinity
 
+from _shapes import shapely_shape
 from daac.sim.batch import BatchSim
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import scan_world
 from daac.sim.occupancy import OccupancyGrid, builtin_map_path, load_ros_map
 from daac.sim.procedural import ClutteredConfig, RoomConfig, cluttered_episode, room_world
-from daac.sim.world import Box, Circle, Obstacle, Polygon, Wall, World
+from daac.sim.world import Box, Circle, Polygon, Wall, World
 
 TOL = 1e-6  # metres
 LIDAR = LidarConfig()
@@ -81,19 +81,6 @@ def reference_scan(
     origins, dirs, lines = rays(poses, lidar.angles, lidar.range_max)
     d = np.minimum(polygon_hits(origins, lines, geoms), circle_hits(origins, dirs, circles))
     return np.minimum(d, lidar.range_max).reshape(len(poses), lidar.beams)
-
-
-def shapely_shape(o: Obstacle) -> shapely.Geometry:
-    """A non-disc obstacle built with shapely's own constructors (not World's vertices)."""
-    if isinstance(o, Box):
-        w, h = o.size
-        g = affinity.rotate(shapely.box(-w / 2, -h / 2, w / 2, h / 2), o.yaw, (0, 0), True)
-        return affinity.translate(g, *o.center)
-    if isinstance(o, Polygon):
-        return shapely.Polygon(o.points)
-    if isinstance(o, Wall):
-        return shapely.LineString([o.start, o.end]).buffer(o.thickness / 2, cap_style="flat")
-    raise TypeError(o)
 
 
 def shapes_of(world: World) -> tuple[np.ndarray, np.ndarray]:

@@ -9,33 +9,18 @@ import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shapely import affinity
 
+from _shapes import shapely_shape
 from daac.sim import kernels as K
 from daac.sim.batch import BatchSim
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.occupancy import OccupancyGrid
 from daac.sim.procedural import ClutteredConfig, cluttered_episode
-from daac.sim.world import Box, Circle, Obstacle, Polygon, Wall, World
+from daac.sim.world import Box, Circle, Polygon, Wall, World
 
 TOL = 1e-9  # metres
 
 # ----------------------------------------------------------------------------- shapely mirror
-
-
-def shapely_shape(o: Obstacle) -> shapely.Geometry:
-    """The obstacle as a shapely geometry, built from its parameters with shapely's tools."""
-    if isinstance(o, Circle):
-        return shapely.Point(o.center)  # handled analytically: see Reference
-    if isinstance(o, Box):
-        w, h = o.size
-        g = affinity.rotate(shapely.box(-w / 2, -h / 2, w / 2, h / 2), o.yaw, (0, 0), True)
-        return affinity.translate(g, *o.center)
-    if isinstance(o, Polygon):
-        return shapely.Polygon(o.points)
-    if isinstance(o, Wall):
-        return shapely.LineString([o.start, o.end]).buffer(o.thickness / 2, cap_style="flat")
-    raise TypeError(o)
 
 
 class Reference:
