@@ -38,7 +38,9 @@ def test_goal_network_reduced_bar() -> None:
 
 
 def test_avoidance_network_reduced_bar() -> None:
-    res = run_episodes("avoid-training", make_policy("avoid"), episodes=100, seed=20261213)
+    # the network as trained: the raw 4 m scan (eq. 18 clipping is for composition)
+    avoid = make_policy("avoid", d_l=None)
+    res = run_episodes("avoid-training", avoid, episodes=100, seed=20261213)
     s = summarize(res)
     assert s["success_rate"] >= 0.90  # 500 steps without a crash
     speed = sum(r.path_length for r in res) / sum(r.steps * 0.2 for r in res)

@@ -39,6 +39,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         lidar=scenario.lidar,
         d_close=args.d_g,
         lam=args.lam,
+        d_l=args.d_l,
     )
     results = run_episodes(
         scenario,
@@ -181,6 +182,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _clip_distance(text: str) -> float | None:
+    """--d-l: a distance in metres, or 'none' for no clipping."""
+    if text.lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a distance or 'none'") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0 m, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="daac", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -217,6 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--noise", type=float, help="lidar noise std override, metres")
     e.add_argument("--d-g", type=float, default=None, help="D_g of eq. (15) for daac, metres")
     e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument(
+        "--d-l",
+        type=_clip_distance,
+        default=2.0,
+        help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan)",
+    )
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser("bench", help="every policy on every suite: one comparison table")

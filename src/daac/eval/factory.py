@@ -12,6 +12,7 @@ from daac.compose.composer import TorchQModel
 from daac.compose.rules import D_G_DEFAULT, Rule
 from daac.errors import DaacInputError, did_you_mean
 from daac.eval.policy import ComposedPolicy, Policy
+from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 
 POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
@@ -37,6 +38,7 @@ def make_policy(
     lidar: LidarConfig | None = None,
     d_close: float | None = None,
     lam: float = 1.0,
+    d_l: float | None = C.D_L,
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
 
@@ -47,6 +49,8 @@ def make_policy(
         robot / lidar: the robot DWA plans for (default: the paper's Turtlebot2).
         d_close: D_g of eq. (15) for ``daac``, metres (None: ``D_G_DEFAULT``).
         lam: the constant lambda of ``fixed``.
+        d_l: eq. (18) clip of the scan the Avoidance network sees, metres; None
+            feeds the raw scan (what the network was trained on).
     """
     if name not in POLICY_NAMES:
         raise DaacInputError(
@@ -63,4 +67,5 @@ def make_policy(
     goal, _ = load_weights("goal", weights_dir)
     avoid, _ = load_weights("avoid", weights_dir)
     rule = composition_rule(name, d_close=D_G_DEFAULT if d_close is None else d_close, lam=lam)
-    return ComposedPolicy(Composer(TorchQModel(goal), TorchQModel(avoid), rule), name=rule.name)
+    composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=d_l)
+    return ComposedPolicy(composer, name=rule.name)
