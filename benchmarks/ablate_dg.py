@@ -31,6 +31,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--values", type=float, nargs="+", default=[0.0, 0.3, 0.6, 1.0, 1.5, 2.0])
     ap.add_argument("--episodes", type=int, default=100, help="generated episodes per suite")
+    ap.add_argument(
+        "--d-l",
+        type=float,
+        nargs="+",
+        default=[2.0, 0.0],
+        help="eq. (18) clip distances to cross with D_g (0 = no clipping)",
+    )
     args = ap.parse_args()
     goal, _ = load_weights("goal")
     avoid, _ = load_weights("avoid")
@@ -43,19 +50,24 @@ def main() -> None:
         for name, seed, reps in SUITES
     }
     print(
-        "| D_g (m) | "
+        "| d_l (m) | D_g (m) | "
         + " | ".join(f"{n} success / collision" for n, _, _ in SUITES)
         + " | mean success |"
     )
-    print("|---" * (len(SUITES) + 2) + "|")
-    for d in args.values:
-        pol = ComposedPolicy(Composer(TorchQModel(goal), TorchQModel(avoid), DAAC(d_close=d)))
+    print("|---" * (len(SUITES) + 3) + "|")
+    for d_l, d in [(c, v) for c in args.d_l for v in args.values]:
+        rule = DAAC(d_close=d)
+        pol = ComposedPolicy(Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=d_l or None))
         cells, succ = [], []
         for sc, seed, n in frozen.values():
             s = summarize(run_episodes(sc, pol, episodes=n, seed=seed))
             cells.append(f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}")
             succ.append(s["success_rate"])
-        print(f"| {d:g} | " + " | ".join(cells) + f" | {sum(succ) / len(succ):.1%} |", flush=True)
+        clip = f"{d_l:g}" if d_l else "none"
+        print(
+            f"| {clip} | {d:g} | " + " | ".join(cells) + f" | {sum(succ) / len(succ):.1%} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -358,6 +358,7 @@ FAST_AVOID = dataclasses.replace(
     double_dqn=True,  # less over-estimation at the larger lr
     n_step=3,  # the crash penalty reaches back 3 steps per update
     network={"kind": "avoid", "value": [128], "advantage": [128]},  # streams 864 -> 128
+    env_kwargs={"crash_range": C.C_DANGER},  # a beam under c_danger = 0.5 m is a crash
     total_episodes=100_000,  # stopped by max_env_steps instead
     max_env_steps=500_000,
 )

@@ -122,6 +122,11 @@ def task_step_one(
     )
     clearance[i] = c
     crashed = c <= 0.0
+    if params[7] > 0.0:  # TaskConfig.crash_range: a beam closer than this is a crash too
+        for b in range(true_scan.shape[1]):
+            if true_scan[i, b] < params[7]:
+                crashed = True
+                break
     ist[i, 2] += 1
     ist[i, 3] += 1
     for k in range(5):

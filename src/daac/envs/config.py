@@ -22,7 +22,12 @@ class TaskConfig:
         r_crash: reward of a crash (eq. 12).
         c_t_avoid: time penalty per step of the avoidance task (eq. 12).
         c_danger: "danger" distance in metres; listed in 4.1 but used by no
-            equation. We only report ``info["danger"] = min_range < c_danger``.
+            equation. Reported as ``info["danger"] = min_range < c_danger``; our
+            reading of it for training is ``crash_range`` (see docs/design.md).
+        crash_range: also end the episode as a crash (R_crash) when any beam's
+            true range is below this, metres; 0 = only the disc touching counts
+            (the default, and always the rule of evaluation). The way gym-gazebo
+            Turtlebot envs detect crashes; ``fast_avoid`` trains with c_danger.
         max_episode_steps: step cap of the goal/avoid tasks (Table 2: 250 / 500);
             None takes the scenario's ``max_steps_per_goal``. The navigation
             task always caps each goal at the scenario's ``max_steps_per_goal``.
@@ -35,11 +40,14 @@ class TaskConfig:
     r_crash: float = C.R_CRASH
     c_t_avoid: float = C.C_T_AVOID
     c_danger: float = C.C_DANGER
+    crash_range: float = 0.0
     max_episode_steps: int | None = None
 
     def __post_init__(self) -> None:
         if self.c_reach <= 0:
             raise DaacInputError(f"must be > 0 m, got {self.c_reach}", field="c_reach")
+        if not self.crash_range >= 0:
+            raise DaacInputError(f"must be >= 0 m, got {self.crash_range}", field="crash_range")
         if self.max_episode_steps is not None and self.max_episode_steps < 1:
             raise DaacInputError(
                 f"must be >= 1, got {self.max_episode_steps}", field="max_episode_steps"
@@ -70,6 +78,7 @@ class TaskConfig:
                 self.r_crash,
                 self.c_t_avoid,
                 self.c_danger,
+                self.crash_range,
             ],
             dtype=np.float64,
         )

@@ -79,6 +79,7 @@ SUITES: dict[str, Suite] = {
         Suite("three-goals", "three-goals", episodes=10, seed=0, trace=True),
         Suite("turtlebot3-world", "turtlebot3-world", episodes=50, seed=0),
         Suite("cluttered", "cluttered", episodes=200, seed=CLUTTERED_SEED),
+        Suite("cluttered-dense", "cluttered-dense", episodes=200, seed=CLUTTERED_SEED),
     )
 }
 

@@ -21,6 +21,7 @@ from daac.sim import constants as C
 from daac.sim.batch import BatchSim
 from daac.sim.occupancy import OccupancyGrid, builtin_map_path, load_ros_map
 from daac.sim.procedural import (
+    DENSE,
     ClutteredConfig,
     RoomConfig,
     cluttered_episode,
@@ -214,10 +215,16 @@ def _components(cells: np.ndarray) -> np.ndarray:
     return label
 
 
+def ClutteredDense(**kw: object) -> Cluttered:
+    """The denser first benchmark design (``procedural.DENSE``)."""
+    return Cluttered(**{"name": "cluttered-dense", "config": DENSE, **kw})  # type: ignore[arg-type]
+
+
 GENERATED: dict[str, Callable[..., Scenario]] = {
     "goal-training": GoalTraining,
     "avoid-training": AvoidTraining,
     "cluttered": Cluttered,
+    "cluttered-dense": ClutteredDense,
     "turtlebot3-world": MapPairs,
 }
 

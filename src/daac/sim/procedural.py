@@ -187,15 +187,30 @@ class ClutteredConfig:
         min_goal_distance: straight-line start-to-goal distance, at least (metres).
         start_clearance: free space around start and goal beyond the robot radius, metres.
         robot_radius: the body the reachability check inflates obstacles by.
+        wall_margin: obstacle centres stay this far inside the room's walls, metres.
+        path_margin: a goal counts as reachable when a path keeps this much free
+            space beyond the robot radius (the robot cannot turn on the spot, so
+            a gap barely wider than its body is not a way through), metres.
+
+    The defaults are the ``cluttered`` benchmark; :data:`DENSE` is ``cluttered-dense``.
     """
 
     size: tuple[float, float] = (6.0, 9.0)
-    density: float = 0.25
-    radius: tuple[float, float] = (0.15, 0.5)
-    wall_fraction: float = 0.2
+    density: float = 0.2
+    radius: tuple[float, float] = (0.1, 0.35)
+    wall_fraction: float = 0.1
     min_goal_distance: float = 3.0
     start_clearance: float = 0.25
     robot_radius: float = 0.177
+    wall_margin: float = 0.6
+    path_margin: float = 0.1
+
+
+DENSE = ClutteredConfig(
+    density=0.25, radius=(0.15, 0.5), wall_fraction=0.2, wall_margin=0.3, path_margin=0.02
+)
+"""The first benchmark design, kept as ``cluttered-dense``: bigger obstacles, more thin
+walls, obstacles up to 0.3 m from the walls, gaps 0.04 m wider than the robot count."""
 
 
 def _connected(
@@ -242,7 +257,7 @@ def cluttered_episode(
         count = int(round(cfg.density * side * side))
         obs: list[Obstacle] = []
         for _k in range(count):
-            c = rng.uniform(-h + 0.3, h - 0.3, size=2)
+            c = rng.uniform(-h + cfg.wall_margin, h - cfg.wall_margin, size=2)
             r = rng.uniform(*cfg.radius)
             kind = rng.random()
             if kind < cfg.wall_fraction:
@@ -264,7 +279,7 @@ def cluttered_episode(
         if len(far) == 0:
             continue
         goal = far[0]
-        if not _connected(world, start, goal, cfg.robot_radius + 0.02, (-h, -h, h, h)):
+        if not _connected(world, start, goal, cfg.robot_radius + cfg.path_margin, (-h, -h, h, h)):
             continue
         yaw = rng.uniform(-np.pi, np.pi)
         return world, np.array([start[0], start[1], yaw]), goal[None, :]
