@@ -33,7 +33,14 @@ class Spin(Seeker):
 
 
 def test_default_suites() -> None:
-    assert list(SUITES) == ["open-corner", "three-goals", "turtlebot3-world", "cluttered"]
+    assert list(SUITES) == [
+        "open-corner",
+        "three-goals",
+        "turtlebot3-world",
+        "cluttered",
+        "cluttered-dense",
+    ]
+    assert SUITES["cluttered-dense"].episodes >= 200
     assert SUITES["open-corner"].episodes >= 10 and SUITES["three-goals"].episodes >= 10
     assert SUITES["open-corner"].trace and SUITES["three-goals"].trace
     assert SUITES["cluttered"].episodes >= 200

@@ -1095,17 +1095,21 @@ def train(
 
 
 def read_episodes_csv(run_dir: str | Path) -> dict[str, np.ndarray]:
-    """episodes.csv as a dict of column arrays (float64)."""
+    """episodes.csv as a dict of column arrays (float64; text columns such as outcome: str)."""
     path = Path(run_dir) / "episodes.csv"
     text = path.read_text(encoding="utf-8")
     rows = list(csv.reader(io.StringIO(text)))
     if not rows:
         return {k: np.zeros(0) for k in EPISODE_FIELDS}
     header, body = rows[0], [r for r in rows[1:] if r]
-    return {
-        name: np.asarray([float(r[i]) for r in body], dtype=np.float64)
-        for i, name in enumerate(header)
-    }
+    out: dict[str, np.ndarray] = {}
+    for i, name in enumerate(header):
+        column = [r[i] for r in body]
+        try:
+            out[name] = np.asarray([float(v) for v in column], dtype=np.float64)
+        except ValueError:  # a text column (outcome)
+            out[name] = np.asarray(column, dtype=str)
+    return out
 
 
 __all__ = [
