@@ -81,34 +81,39 @@ class FixedLambda:
         return np.ones(n), np.full(n, float(self.lam))
 
 
+class _ConstantWeights:
+    """A rule whose weights (w_g, w_o) never change."""
+
+    w_g: ClassVar[float]
+    w_o: ClassVar[float]
+
+    def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = np.shape(v_o)[0]
+        return np.full(n, self.w_g), np.full(n, self.w_o)
+
+
 @dataclass(frozen=True)
-class QDecomposition:
+class QDecomposition(_ConstantWeights):
     """Q-decomposition, eq. (13) with unit weights: lambda fixed at 1."""
 
     name: ClassVar[str] = "qd"
-
-    def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = np.shape(v_o)[0]
-        return np.ones(n), np.ones(n)
+    w_g: ClassVar[float] = 1.0
+    w_o: ClassVar[float] = 1.0
 
 
 @dataclass(frozen=True)
-class GoalOnly:
+class GoalOnly(_ConstantWeights):
     """Only the Goal network decides (it has never seen an obstacle)."""
 
     name: ClassVar[str] = "goal"
-
-    def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = np.shape(v_o)[0]
-        return np.ones(n), np.zeros(n)
+    w_g: ClassVar[float] = 1.0
+    w_o: ClassVar[float] = 0.0
 
 
 @dataclass(frozen=True)
-class AvoidOnly:
+class AvoidOnly(_ConstantWeights):
     """Only the Avoidance network decides (it never heads for the goal)."""
 
     name: ClassVar[str] = "avoid"
-
-    def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = np.shape(v_o)[0]
-        return np.zeros(n), np.ones(n)
+    w_g: ClassVar[float] = 0.0
+    w_o: ClassVar[float] = 1.0

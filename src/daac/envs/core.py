@@ -64,27 +64,7 @@ class TaskCore:
         """Start new episodes in the slots ``idx`` and observe them."""
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         goals, ngoals = self.scenario.reset_slots(self.sim, idx, rng, episode_index)
-        k = goals.shape[1]
-        if k > self.goals.shape[1]:
-            grown = np.zeros((self.num, k, 2))
-            grown[:, : self.goals.shape[1]] = self.goals
-            self.goals = grown
-        self.goals[idx] = 0.0
-        self.goals[idx, :k] = goals
-        self.ist[idx] = 0
-        self.ist[idx, 1] = ngoals
-        self.fst[idx] = 0.0
-        self.outcome[idx] = K.RUNNING
-        self.reward[idx] = 0.0
-        self.terms[idx] = 0.0
-        K.refresh_goal_obs(idx, self.sim.pose, self.goals, self.ist, self.fst, self.goal_obs)
-        self.sim.observe(idx, rng)
-        if (self.sim.clearance[idx] <= 0.0).any():
-            bad = int(idx[np.flatnonzero(self.sim.clearance[idx] <= 0.0)[0]])
-            raise DaacInputError(
-                f"episode starts in collision at pose {self.sim.pose[bad]}",
-                field=f"scenario '{self.scenario.name}' start",
-            )
+        self._begin(idx, goals, ngoals, rng)
 
     def load_episodes(
         self, idx: np.ndarray, episodes: list[Episode], rng: np.random.Generator
@@ -98,18 +78,26 @@ class TaskCore:
         if len(idx) != len(episodes):
             raise ValueError(f"{len(idx)} slots but {len(episodes)} episodes")
         goal_arrays = [np.asarray(ep.goals, dtype=np.float64).reshape(-1, 2) for ep in episodes]
-        k = max((len(g) for g in goal_arrays), default=0)
+        goals = np.zeros((len(idx), max((len(g) for g in goal_arrays), default=0), 2))
+        for j, (i, ep, g) in enumerate(zip(idx, episodes, goal_arrays, strict=True)):
+            self.sim.set_world(int(i), ep.world)
+            self.sim.pose[i] = ep.start
+            goals[j, : len(g)] = g
+        self._begin(idx, goals, np.array([len(g) for g in goal_arrays], dtype=np.int64), rng)
+
+    def _begin(
+        self, idx: np.ndarray, goals: np.ndarray, ngoals: np.ndarray, rng: np.random.Generator
+    ) -> None:
+        """Reset the task state of slots whose world and pose are in place; observe them."""
+        k = goals.shape[1]
         if k > self.goals.shape[1]:
             grown = np.zeros((self.num, k, 2))
             grown[:, : self.goals.shape[1]] = self.goals
             self.goals = grown
         self.goals[idx] = 0.0
+        self.goals[idx, :k] = goals
         self.ist[idx] = 0
-        for i, ep, g in zip(idx, episodes, goal_arrays, strict=True):
-            self.sim.set_world(int(i), ep.world)
-            self.sim.pose[i] = ep.start
-            self.goals[i, : len(g)] = g
-            self.ist[i, 1] = len(g)
+        self.ist[idx, 1] = ngoals
         self.fst[idx] = 0.0
         self.outcome[idx] = K.RUNNING
         self.reward[idx] = 0.0
