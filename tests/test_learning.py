@@ -44,7 +44,12 @@ def test_full_bars_of_the_shipped_weights() -> None:
     goal = run_episodes("goal-training", make_policy("goal"), episodes=1000, seed=31)
     assert summarize(goal)["success_rate"] >= 0.99
     assert sum(r.path_length for r in goal) / sum(r.shortest for r in goal) <= 1.25
-    avoid = run_episodes("avoid-training", make_policy("avoid", d_l=None), episodes=500, seed=32)
+    avoid = run_episodes(
+        "avoid-training",
+        make_policy("avoid", d_l=None, avoid_weights="avoid"),
+        episodes=500,
+        seed=32,
+    )
     s = summarize(avoid)
     assert s["success_rate"] >= 0.90 and s["mean_return"] >= 10.0
     assert sum(r.path_length for r in avoid) / sum(0.2 * r.steps for r in avoid) >= 0.25

@@ -39,7 +39,7 @@ def test_goal_network_reduced_bar() -> None:
 
 def test_avoidance_network_reduced_bar() -> None:
     # the network as trained: the raw 4 m scan (eq. 18 clipping is for composition)
-    avoid = make_policy("avoid", d_l=None)
+    avoid = make_policy("avoid", d_l=None, avoid_weights="avoid")
     res = run_episodes("avoid-training", avoid, episodes=100, seed=20261213)
     s = summarize(res)
     assert s["success_rate"] >= 0.90  # 500 steps without a crash

@@ -40,6 +40,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         d_close=args.d_g,
         lam=args.lam,
         d_l=args.d_l,
+        avoid_weights=args.avoid_weights,
     )
     results = run_episodes(
         scenario,
@@ -231,6 +232,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--noise", type=float, help="lidar noise std override, metres")
     e.add_argument("--d-g", type=float, default=None, help="D_g of eq. (15) for daac, metres")
     e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument(
+        "--avoid-weights",
+        default="avoid-margin",
+        choices=("avoid-margin", "avoid"),
+        help="avoidance network of composed policies (default avoid-margin)",
+    )
     e.add_argument(
         "--d-l",
         type=_clip_distance,

@@ -358,7 +358,6 @@ FAST_AVOID = dataclasses.replace(
     double_dqn=True,  # less over-estimation at the larger lr
     n_step=3,  # the crash penalty reaches back 3 steps per update
     network={"kind": "avoid", "value": [128], "advantage": [128]},  # streams 864 -> 128
-    env_kwargs={"crash_range": C.C_DANGER},  # a beam under c_danger = 0.5 m is a crash
     total_episodes=100_000,  # stopped by max_env_steps instead
     max_env_steps=500_000,
 )
@@ -366,6 +365,14 @@ FAST_AVOID = dataclasses.replace(
 size as Table 2; streams of 128 instead of 256 (2x cheaper updates), 50x the learning
 rate, double DQN, 3-step returns, epsilon decayed over the first 60k env steps and a
 budget of 500k env steps (~125k updates)."""
+
+FAST_AVOID_MARGIN = dataclasses.replace(
+    FAST_AVOID,
+    env_kwargs={"crash_range": C.C_DANGER},  # a beam under c_danger = 0.5 m is a crash
+)
+"""fast_avoid, but training counts a beam closer than c_danger = 0.5 m as a crash
+(our reading of section 4.1's c_danger): the skill keeps a berth from obstacles,
+which is what the composed navigator needs (docs/TRAINING.md)."""
 
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
@@ -384,5 +391,6 @@ PRESETS: dict[str, DQNConfig] = {
     "paper_avoid": PAPER_AVOID,
     "fast_goal": FAST_GOAL,
     "fast_avoid": FAST_AVOID,
+    "fast_avoid_margin": FAST_AVOID_MARGIN,
     "fast_e2e": FAST_E2E,
 }

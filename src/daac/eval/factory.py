@@ -39,6 +39,7 @@ def make_policy(
     d_close: float | None = None,
     lam: float = 1.0,
     d_l: float | None = C.D_L,
+    avoid_weights: str = "avoid-margin",
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
 
@@ -51,6 +52,10 @@ def make_policy(
         lam: the constant lambda of ``fixed``.
         d_l: eq. (18) clip of the scan the Avoidance network sees, metres; None
             feeds the raw scan (what the network was trained on).
+        avoid_weights: which shipped avoidance network composed policies use:
+            "avoid-margin" (trained with the c_danger crash margin; composes far
+            better) or "avoid" (trained on touching-only crashes; the better
+            skill alone). See docs/TRAINING.md.
     """
     if name not in POLICY_NAMES:
         raise DaacInputError(
@@ -65,7 +70,7 @@ def make_policy(
         model, _ = load_weights("e2e", weights_dir)
         return E2EPolicy(model)
     goal, _ = load_weights("goal", weights_dir)
-    avoid, _ = load_weights("avoid", weights_dir)
+    avoid, _ = load_weights(avoid_weights, weights_dir)
     rule = composition_rule(name, d_close=D_G_DEFAULT if d_close is None else d_close, lam=lam)
     composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=d_l)
     return ComposedPolicy(composer, name=rule.name)
