@@ -40,7 +40,7 @@ def main() -> None:
     )
     args = ap.parse_args()
     goal, _ = load_weights("goal")
-    avoid, _ = load_weights("avoid")
+    avoid, _ = load_weights("avoid-margin")  # what the composed policies use
     frozen = {
         name: (
             frozen_episodes(name, args.episodes, seed) if reps is None else name,

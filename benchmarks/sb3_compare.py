@@ -40,7 +40,9 @@ def first_hit(
 
 
 def ours(target: float, steps: int) -> dict[str, float]:
-    cfg = dataclasses.replace(PRESETS["fast_goal"], total_episodes=100_000, max_env_steps=steps)
+    # fast_goal as shipped (1500 episodes, ~140k env steps; epsilon decays over the first
+    # 375 episodes), capped at the same env-step budget as SB3
+    cfg = dataclasses.replace(PRESETS["fast_goal"], max_env_steps=steps)
     with tempfile.TemporaryDirectory() as d:
         r = train(cfg, d, progress=False)
         log = read_episodes_csv(d)
