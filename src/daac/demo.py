@@ -3,7 +3,8 @@
 It runs DAAC through the three successive goals of Fig. 9 and, beside QD,
 out of the open corner of Fig. 8; prints the metrics; and writes the
 trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
-one folder. No training; about half a minute on 2 cores (most of it drawing).
+one folder. No training; under 10 s on 2 cores once numba's kernels are cached.
+The composed policies use the shipped goal and avoid-margin networks.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def run_demo(
         for p in (daac, qd)
     }
 
-    print("Danger-aware adaptive composition (shipped goal + avoid networks)\n")
+    print("Danger-aware adaptive composition (shipped goal + avoid-margin networks)\n")
     for r in (three, *corner):
         print(_row(r))
     print("\nopen-corner over 10 lidar-noise seeds:")
