@@ -26,8 +26,8 @@ test-all: $(STAMP)  ## everything, including the long learning runs
 	$(VENV)/bin/pytest -q -n 2
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
-	$(VENV)/bin/ruff format --check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks docs/scripts
+	$(VENV)/bin/ruff format --check src tests benchmarks docs/scripts
 
 bench: $(STAMP)  ## simulator speed figures
 	$(PY) benchmarks/sim_speed.py

@@ -1,6 +1,6 @@
 """Draw every built-in scenario (one example episode each) into docs/img/scenario-NAME.png.
 
-    python docs/scripts/scenario_pictures.py
+python docs/scripts/scenario_pictures.py
 """
 
 from __future__ import annotations
