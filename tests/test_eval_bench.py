@@ -8,21 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _policies import Seeker
 from daac.eval.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
-
-
-class Seeker:
-    name = "seeker"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        phi = obs["goal"][:, 1]
-        return np.select([phi > 0.3, phi < -0.3], [3, 4], 0).astype(np.int64)
 
 
 class Spin(Seeker):

@@ -9,6 +9,7 @@ import pytest
 import torch
 from PIL import Image
 
+from _policies import Seeker
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import DAAC, Composer, QDecomposition, TorchQModel
 from daac.eval.policy import ComposedPolicy
@@ -19,20 +20,6 @@ from daac.viz.timeline import plot_timeline
 from daac.viz.trajectories import plot_trajectories, trajectory_labels
 
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-class Seeker:
-    name = "seeker"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        phi = obs["goal"][:, 1]
-        return np.select([phi > 0.3, phi < -0.3], [3, 4], 0).astype(np.int64)
 
 
 def _composed(rule: object) -> ComposedPolicy:
