@@ -409,18 +409,12 @@ def cast_scan(
         else:
             pc = math.atan2(-sy_ * cx + cy_ * cy, cy_ * cx + sy_ * cy)
             half = math.asin(r / dist)
-            ns = (
-                _beam_span(pc - half, pc + half, amin, inc, nbeams, spans)
-                if pc - half > -math.pi and pc + half <= math.pi
-                else _beam_span(
-                    math.atan2(math.sin(pc - half), math.cos(pc - half)),
-                    math.atan2(math.sin(pc + half), math.cos(pc + half)),
-                    amin,
-                    inc,
-                    nbeams,
-                    spans,
-                )
-            )
+            lo = pc - half
+            hi = pc + half
+            if lo <= -math.pi or hi > math.pi:  # wrap: _beam_span then sees the +-pi crossing
+                lo = math.atan2(math.sin(lo), math.cos(lo))
+                hi = math.atan2(math.sin(hi), math.cos(hi))
+            ns = _beam_span(lo, hi, amin, inc, nbeams, spans)
         for q in range(ns):
             for b in range(spans[q, 0], spans[q, 1] + 1):
                 dx = cy_ * bc[b] - sy_ * bs[b]
