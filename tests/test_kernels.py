@@ -145,7 +145,7 @@ def test_batch_sim_step_moves_by_integrate_arc_and_rescans() -> None:
 
 def test_batch_sim_serial_and_parallel_kernels_agree() -> None:
     world = World(obstacles=(Circle((1.5, 0.2), 0.4),), bounds=(-3.0, -3.0, 3.0, 3.0))
-    n = 2 * K._PARALLEL_MIN
+    n = 2 * K.PARALLEL_MIN
     rng = np.random.default_rng(3)
     big, small = sim_in(world, n), sim_in(world, 1)
     start = np.column_stack([rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(-3, 3, n)])

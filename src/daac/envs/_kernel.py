@@ -23,7 +23,6 @@ RUNNING, SUCCESS, COLLISION, TIMEOUT = 0, 1, 2, 3
 OUTCOMES = ("running", "success", "collision", "timeout")
 TERM_NAMES = ("progress", "time", "reach", "crash", "velocity")
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
-PARALLEL_MIN = 16
 
 
 @nb.njit(**_JIT)

@@ -14,6 +14,7 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.errors import DaacInputError
 from daac.sim.batch import BatchSim
+from daac.sim.kernels import PARALLEL_MIN
 from daac.sim.scenario import Episode, Scenario
 
 _TERM_KEYS = tuple(f"reward_{name}" for name in K.TERM_NAMES)
@@ -52,7 +53,7 @@ class TaskCore:
         self.terms = np.zeros((num, 5))
         self.outcome = np.zeros(num, dtype=np.int8)
         self.goal_obs = np.zeros((num, 2))
-        self.parallel = parallel and num >= K.PARALLEL_MIN
+        self.parallel = parallel and num >= PARALLEL_MIN
         self.sim.parallel = self.parallel
         self._kernel = K.task_step_parallel if self.parallel else K.task_step_serial
         self.n_actions = len(self.sim.action_table)

@@ -61,11 +61,10 @@ class BatchSim:
         self.collided = np.zeros(num, dtype=np.bool_)
         self.clearance = np.full(num, lidar.range_max)
         self._worlds: list[World | None] = [None] * num
-        self.parallel = False  # use numba's threads for batches >= kernels._PARALLEL_MIN
+        self.parallel = False  # use numba's threads for batches >= kernels.PARALLEL_MIN
         self.noise_table = np.zeros(1)
         self._off1 = np.zeros(1, dtype=np.int64)
         self._zero_off = np.zeros(num, dtype=np.int64)
-        self._all = np.arange(num)
 
     # -- worlds -----------------------------------------------------------------
     def reserve(self, segments: int, circles: int) -> None:
@@ -105,10 +104,11 @@ class BatchSim:
         """The world in slot ``i`` (rebuilt from the slot arrays if a kernel wrote it)."""
         w = self._worlds[i]
         if w is None:
-            w = World.from_arrays(self.segs[i, : self.nseg[i]], self.circs[i, : self.ncirc[i]])
-            if self.use_grid[i]:
-                w = World(obstacles=w.obstacles, grid=self.grid)
-                w.__dict__["segments"] = self.segs[i, : self.nseg[i]].copy()
+            w = World.from_arrays(
+                self.segs[i, : self.nseg[i]],
+                self.circs[i, : self.ncirc[i]],
+                self.grid if self.use_grid[i] else None,
+            )
             self._worlds[i] = w
         return w
 
@@ -145,7 +145,7 @@ class BatchSim:
         off = self.noise_offsets(len(idx), rng)
         fn = (
             K.observe_parallel
-            if self.parallel and len(idx) >= K._PARALLEL_MIN
+            if self.parallel and len(idx) >= K.PARALLEL_MIN
             else (K.observe_serial)
         )
         fn(
@@ -183,7 +183,7 @@ class BatchSim:
         acts = acts.astype(np.int64, copy=False)
         act = np.ones(self.num, dtype=np.bool_) if active is None else active
         off = self.noise_offsets(self.num, rng)
-        fn = K.step_parallel if self.parallel and self.num >= K._PARALLEL_MIN else K.step_serial
+        fn = K.step_parallel if self.parallel and self.num >= K.PARALLEL_MIN else K.step_serial
         fn(
             acts,
             self.action_table,

@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
-_PARALLEL_MIN = 16  # batches at least this big may use the threaded kernels
+PARALLEL_MIN = 16  # batches at least this big may use the threaded kernels
 CLEARANCE_CAP = 1.0  # metres: robot clearance is exact below this, reported as this above
 
 
@@ -917,7 +917,7 @@ def scan_world(world, poses: np.ndarray, angles: np.ndarray, range_max: float) -
     use_grid = np.full(m, world.grid is not None)
     true_scan = np.empty((m, len(angles)))
     scan = np.empty((m, len(angles)))
-    fn = observe_parallel if m >= _PARALLEL_MIN else observe_serial
+    fn = observe_parallel if m >= PARALLEL_MIN else observe_serial
     fn(
         np.arange(m),
         poses,

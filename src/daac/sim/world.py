@@ -170,10 +170,12 @@ class World:
         return (min(xs), min(ys), max(xs), max(ys))
 
     @staticmethod
-    def from_arrays(segments: np.ndarray, circles: np.ndarray) -> World:
-        """A world of bare segments (as thin polygons) and circles, e.g. from a kernel slot."""
+    def from_arrays(
+        segments: np.ndarray, circles: np.ndarray, grid: OccupancyGrid | None = None
+    ) -> World:
+        """A world of bare segments, circles and an optional grid, e.g. from a kernel slot."""
         obs: list[Obstacle] = [Circle((float(x), float(y)), float(r)) for x, y, r in circles]
-        world = World(obstacles=tuple(obs))
+        world = World(obstacles=tuple(obs), grid=grid)
         segs = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4).copy()
         segs.setflags(write=False)
         world.__dict__["segments"] = segs  # cached_property slot: the raw edges themselves
