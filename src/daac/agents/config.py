@@ -102,6 +102,18 @@ class DQNConfig:
     """If set, epsilon decays over this many env steps (all sub-envs) instead of episodes:
     steadier when early episodes are short (the Avoidance robot crashes within ~65 steps)."""
 
+    seek_prob: float = 0.0
+    """Share of steps where a Goal network heading for random waypoints picks the action
+    instead of the greedy network (behaviour only; ``daac.agents.seeker``; not in the
+    paper): the Avoidance replay then holds the head-on approaches a composed robot makes.
+    Epsilon-random actions still take precedence. 0 = plain epsilon-greedy."""
+    seek_weights: str = "goal"
+    """Shipped Goal network the waypoint seeker drives with (``seek_prob`` > 0)."""
+    seek_extent: float = 3.0
+    """Waypoints are uniform in [-seek_extent, seek_extent]^2 metres around the room centre."""
+    seek_reach: float = 0.5
+    """A robot within this many metres of its waypoint gets the next one."""
+
     # -- network ----------------------------------------------------------------------
     network: dict[str, Any] = field(default_factory=lambda: {"kind": "goal"})
     """Network spec for ``build_network`` minus what the env fixes (num_actions, input size)."""
@@ -190,6 +202,9 @@ def _validate(c: DQNConfig) -> None:
         "optimizer_impl",
         " | ".join(typing.get_args(OptimizerImpl)),
     )
+    need(0.0 <= c.seek_prob <= 1.0, "seek_prob", "in [0, 1]")
+    need(c.seek_extent > 0, "seek_extent", "> 0 (metres)")
+    need(c.seek_reach > 0, "seek_reach", "> 0 (metres)")
     need(0.0 <= c.epsilon_end <= 1.0, "epsilon_end", "in [0, 1]")
     need(0.0 <= c.epsilon_start <= 1.0, "epsilon_start", "in [0, 1]")
     need(
@@ -377,13 +392,14 @@ which is what the composed navigator needs (docs/TRAINING.md)."""
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id="daac/Navigation-v0",
-    env_kwargs={"scenario": "cluttered"},
+    env_kwargs={"scenario": "cluttered-dense"},  # the shipped e2e's world (TRAINING.md)
     max_episode_steps=None,  # the scenario's max_steps_per_goal (400)
     network={"kind": "nav", "value": [128], "advantage": [128]},
     max_env_steps=650_000,  # = fast_goal (~140k) + fast_avoid (500k) env steps
 )
 """The end-to-end baseline: one dueling DQN on daac/Navigation-v0 (scan + goal,
-combined reward) in procedural cluttered rooms, with the same algorithm settings as
+combined reward) in procedural ``cluttered-dense`` rooms (the first benchmark design,
+the one the shipped weights were trained in), with the same algorithm settings as
 fast_avoid and the env-step budget of fast_goal and fast_avoid together."""
 
 PRESETS: dict[str, DQNConfig] = {

@@ -76,6 +76,7 @@ from daac.agents.checkpoint import (
 from daac.agents.config import DQNConfig, config_from_dict
 from daac.agents.networks import DuelingNet, build_network
 from daac.agents.replay import Batch, NStepAccumulator, ReplayBuffer
+from daac.agents.seeker import WaypointSeeker
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 
@@ -615,6 +616,13 @@ class _Trainer:
         self.next_checkpoint = config.checkpoint_every_updates or 0
 
         self.obs: Any = None
+        self.seeker: WaypointSeeker | None = None
+        self.pose = np.zeros((self.num_envs, 3))
+        if config.seek_prob > 0:
+            from daac.agents.pretrained import load_weights
+
+            goal_net, _ = load_weights(config.seek_weights)
+            self.seeker = WaypointSeeker(goal_net, config.seek_extent, config.seek_reach)
         self.session_start = time.perf_counter()
         self.update_time = 0.0
         self.env_time = 0.0
@@ -623,7 +631,8 @@ class _Trainer:
         if resume:
             self._resume()
         else:
-            self.obs, _ = self.envs.reset(seed=self.reset_seed)
+            self.obs, infos = self.envs.reset(seed=self.reset_seed)
+            self._start_seeker(infos)
             self._write_config_json(resumes=[])
         self._rate_mark = (time.perf_counter(), self.updates, self.env_steps)
         self.episode_log = _CsvLog(run_dir / "episodes.csv", EPISODE_FIELDS)
@@ -633,6 +642,21 @@ class _Trainer:
         self.tb = SummaryWriter(str(run_dir / "tb"), purge_step=self.env_steps if resume else None)
 
     # -- setup ------------------------------------------------------------------------
+    def _start_seeker(self, infos: Mapping[str, Any]) -> None:
+        """New waypoints for fresh episodes (waypoint-seeking exploration only)."""
+        if self.seeker is not None:
+            self.pose = self._infos_pose(infos)
+            self.seeker.reset(self.num_envs, self.rng)
+
+    def _infos_pose(self, infos: Mapping[str, Any]) -> np.ndarray:
+        if "pose" not in infos:
+            raise DaacInputError(
+                f"{self.config.env_id} reports no info['pose']",
+                field="seek_prob",
+                expected="0 for environments without poses (seeking needs them)",
+            )
+        return np.asarray(infos["pose"], dtype=np.float64).reshape(self.num_envs, 3)
+
     def _check_run_dir(self, resume: bool) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         has_state = (self.state_dir / "state.json").exists()
@@ -714,6 +738,9 @@ class _Trainer:
         self.ep_length = arrays["ep_length"].astype(np.int64).copy()
         self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
         self.recent_outcomes = deque(map(str, c.get("recent_outcomes", [])), maxlen=100)
+        if self.seeker is not None:
+            self.seeker.waypoints = arrays["seek.waypoints"].astype(np.float64).copy()
+            self.pose = arrays["seek.pose"].astype(np.float64).copy()
         log = arrays["action_log"].astype(np.int64)
         self.action_log.extend(log)
         saved_obs = (
@@ -757,7 +784,8 @@ class _Trainer:
         self.ep_length[:] = 0
         self.reset_seed = int(self.rng.integers(0, 2**31 - 1))
         self.action_log = _ActionLog(self.num_envs, self.num_actions)
-        obs, _ = self.envs.reset(seed=self.reset_seed)
+        obs, infos = self.envs.reset(seed=self.reset_seed)
+        self._start_seeker(infos)
         return obs
 
     # -- checkpoints ------------------------------------------------------------------
@@ -782,6 +810,9 @@ class _Trainer:
         arrays["ep_return"] = self.ep_return.copy()
         arrays["ep_length"] = self.ep_length.copy()
         arrays["recent"] = np.asarray(list(self.recent), dtype=np.float64)
+        if self.seeker is not None:
+            arrays["seek.waypoints"] = self.seeker.waypoints.copy()
+            arrays["seek.pose"] = self.pose.copy()
         counters = {
             "env_steps": self.env_steps,
             "vector_steps": self.vector_steps,
@@ -815,9 +846,18 @@ class _Trainer:
 
     # -- learning ---------------------------------------------------------------------
     def select_actions(self, epsilon: float) -> np.ndarray:
-        """Epsilon-greedy over the N sub-envs; RNG draws do not depend on the network."""
+        """Epsilon-greedy over the N sub-envs, with waypoint seeking if ``seek_prob`` > 0.
+
+        RNG draws do not depend on the network.
+        """
         explore = self.rng.random(self.num_envs) < epsilon
         random_actions = self.rng.integers(0, self.num_actions, size=self.num_envs)
+        if self.seeker is not None:
+            seek = self.rng.random(self.num_envs) < self.config.seek_prob
+            random_actions = np.where(
+                explore | ~seek, random_actions, self.seeker.actions(self.pose)
+            )
+            explore = explore | seek
         if explore.all():
             return random_actions
         with torch.inference_mode():
@@ -961,6 +1001,9 @@ class _Trainer:
         truncated = np.asarray(truncated, dtype=bool)
         done = terminated | truncated
         true_next = real_next_obs(next_obs, infos, done)
+        if self.seeker is not None:
+            self.pose = self._infos_pose(infos)
+            self.seeker.update(self.pose, done, self.rng)
         self._store(self.nstep.push(self.obs, actions, rewards, true_next, terminated, truncated))
         self.action_log.append(actions)
         self.obs = next_obs

@@ -1,0 +1,82 @@
+"""Ablation of DAAC's open and tunable choices, on validation episodes only.
+
+    python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
+        [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100]
+
+Crosses every value given for the Avoidance network (a shipped name or a
+checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
+eq. (16) and D_g of eq. (15), and runs DAAC with the shipped Goal network on:
+cluttered rooms from seed 200000 (the benchmark uses 100000), turtlebot3-world
+pairs from seed 200001 (benchmark: 0), and 10 noise seeds of three-goals and
+open-corner. Prints one markdown row per combination: success / collision per
+suite and the mean success over the suites. ``D_G_DEFAULT`` and the shipped
+composition defaults were chosen from its output (docs/RESULTS.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+from pathlib import Path
+
+from daac.agents.checkpoint import load_checkpoint
+from daac.agents.networks import DuelingNet
+from daac.agents.pretrained import SHIPPED, load_weights
+from daac.compose import DAAC, Composer, TorchQModel
+from daac.eval.metrics import summarize
+from daac.eval.policy import ComposedPolicy
+from daac.eval.runner import frozen_episodes, run_episodes
+from daac.sim import constants as C
+
+SUITES = (
+    ("cluttered", 200_000, None),
+    ("turtlebot3-world", 200_001, None),
+    ("three-goals", 0, 10),
+    ("open-corner", 0, 10),
+)
+
+
+def avoid_net(spec: str) -> DuelingNet:
+    """A shipped Avoidance network by name, or one from a checkpoint folder."""
+    if spec in SHIPPED:
+        return load_weights(spec)[0]
+    return load_checkpoint(Path(spec), expect_kind="avoid")[0]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--avoid", nargs="+", default=["avoid-margin"], help="names or folders")
+    ap.add_argument("--d-l", type=float, nargs="+", default=[C.D_L], help="0 = raw scan")
+    ap.add_argument("--c-t", type=float, nargs="+", default=[C.C_T_COMPOSE])
+    ap.add_argument("--k-d", type=float, nargs="+", default=[C.K_D])
+    ap.add_argument("--d-g", type=float, nargs="+", default=[0.0, 0.3, 0.6, 1.0, 1.5, 2.0])
+    ap.add_argument("--episodes", type=int, default=100, help="generated episodes per suite")
+    args = ap.parse_args()
+    goal = TorchQModel(load_weights("goal")[0])
+    suites = [
+        (frozen_episodes(name, args.episodes, seed) if reps is None else name, seed, reps)
+        for name, seed, reps in SUITES
+    ]
+    head = ["avoid", "d_l (m)", "c_T", "k_D", "D_g (m)"]
+    print("| " + " | ".join(head + [f"{n} success / collision" for n, _, _ in SUITES]), end="")
+    print(" | mean success |")
+    print("|---" * (len(head) + len(SUITES) + 1) + "|")
+    for spec in args.avoid:
+        avoid = TorchQModel(avoid_net(spec))
+        for d_l, c_t, k_d, d_g in itertools.product(args.d_l, args.c_t, args.k_d, args.d_g):
+            rule = DAAC(k_d=k_d, c_t=c_t, d_close=d_g)
+            pol = ComposedPolicy(Composer(goal, avoid, rule, d_l=d_l or None))
+            cells, succ = [], []
+            for sc, seed, reps in suites:
+                n = args.episodes if reps is None else reps
+                s = summarize(run_episodes(sc, pol, episodes=n, seed=seed))
+                cells.append(f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}")
+                succ.append(s["success_rate"])
+            clip = f"{d_l:g}" if d_l else "none"
+            row = [spec, clip, f"{c_t:g}", f"{k_d:g}"]
+            print("| " + " | ".join([*row, f"{d_g:g}", *cells]), end="")
+            print(f" | {sum(succ) / len(succ):.1%} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
