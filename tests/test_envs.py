@@ -24,6 +24,7 @@ from daac.sim import kernels as K
 from daac.sim.scenario import Episode, ListedScenario
 from daac.sim.world import Box, World
 
+AVOID_ID = "daac/ObstacleAvoidance-v0"
 HAS_RENDER = importlib.util.find_spec("daac.envs.render") is not None
 TERMS = ("progress", "time", "reach", "crash", "velocity")
 INFO_KEYS = {"pose", "outcome", "goals_reached", "min_range", *(f"reward_{t}" for t in TERMS)}
@@ -347,3 +348,30 @@ def test_integral_actions_are_accepted(action: Any) -> None:
     env = GoalReachingEnv()
     env.reset(seed=0)
     env.step(action)
+
+
+@pytest.mark.parametrize("scenario", ["avoid-training", "cluttered-dense"])
+def test_lidar_range_is_the_eq18_clip_of_the_full_scan(scenario: str) -> None:
+    full = gym.make_vec(
+        AVOID_ID, num_envs=4, vectorization_mode="vector_entry_point",
+        scenario=scenario, noise_std=0.0,
+    )  # fmt: skip
+    short = gym.make_vec(
+        AVOID_ID, num_envs=4, vectorization_mode="vector_entry_point",
+        scenario=scenario, noise_std=0.0, lidar_range=2.0,
+    )  # fmt: skip
+    assert short.single_observation_space.high.max() == np.float32(2.0)
+    a, _ = full.reset(seed=5)
+    b, _ = short.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        np.testing.assert_allclose(b, np.minimum(a, 2.0), atol=1e-6)
+        acts = rng.integers(0, 5, size=4)
+        a, *_ = full.step(acts)
+        b, *_ = short.step(acts)
+    assert (a > 2.0).any()  # the comparison was not vacuous
+
+
+def test_lidar_range_is_validated() -> None:
+    with pytest.raises(DaacInputError, match="lidar_range"):
+        gym.make(AVOID_ID, lidar_range=5.0)

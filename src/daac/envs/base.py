@@ -11,16 +11,32 @@ import numpy as np
 
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
+from daac.errors import DaacInputError
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Scenario
 
 
-def resolve_scenario(scenario: str | Path | Scenario, noise_std: float | None) -> Scenario:
-    """A Scenario from a name, path or instance, with an optional lidar-noise override."""
+def resolve_scenario(
+    scenario: str | Path | Scenario, noise_std: float | None, lidar_range: float | None = None
+) -> Scenario:
+    """A Scenario from a name, path or instance, with optional lidar overrides.
+
+    ``lidar_range`` shortens the lidar's maximum range (metres): beams read at
+    most that, as the scan the Avoidance network sees under eq. (18)'s clip.
+    """
     sc = load_scenario(scenario)
+    lidar = sc.lidar
     if noise_std is not None:
-        sc = dataclasses.replace(sc, lidar=dataclasses.replace(sc.lidar, noise_std=noise_std))
-    return sc
+        lidar = dataclasses.replace(lidar, noise_std=noise_std)
+    if lidar_range is not None:
+        if not lidar.range_min < lidar_range <= lidar.range_max:
+            raise DaacInputError(
+                f"invalid value {lidar_range!r}",
+                field="lidar_range",
+                expected=f"in ({lidar.range_min}, {lidar.range_max}] metres",
+            )
+        lidar = dataclasses.replace(lidar, range_max=float(lidar_range))
+    return sc if lidar is sc.lidar else dataclasses.replace(sc, lidar=lidar)
 
 
 class DaacEnv(gym.Env):
@@ -35,11 +51,12 @@ class DaacEnv(gym.Env):
         scenario: str | Path | Scenario | None = None,
         render_mode: str | None = None,
         noise_std: float | None = None,
+        lidar_range: float | None = None,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std)
+        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std, lidar_range)
         self.task = TaskConfig.from_kwargs(**self._task_defaults(), **task_kwargs)
         self.core = TaskCore(self.scenario, 1, self.mode, self.task)
         self.action_space = gym.spaces.Discrete(len(self.core.sim.action_table))

@@ -30,6 +30,7 @@ class DaacVectorEnv(VectorEnv):
         num_envs: robots stepped together.
         scenario: built-in name, YAML path or Scenario (default: the task's training one).
         noise_std: override of the lidar noise (metres; 0 turns it off).
+        lidar_range: shorter lidar maximum range (metres), e.g. eq. (18)'s d_l.
         parallel: spread robots over numba's threads (see ``TaskCore``).
         **task_kwargs: ``TaskConfig`` fields (reward constants, ``max_episode_steps``).
     """
@@ -49,12 +50,13 @@ class DaacVectorEnv(VectorEnv):
         noise_std: float | None = None,
         render_mode: str | None = None,
         parallel: bool = False,
+        lidar_range: float | None = None,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None:
             raise ValueError("the native vector env does not render; use the single env")
         self.num_envs = int(num_envs)
-        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std)
+        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std, lidar_range)
         defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
         self.task = TaskConfig.from_kwargs(**{**defaults, **task_kwargs})
         self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task, parallel)
