@@ -7,10 +7,12 @@ Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
 eq. (16) and D_g of eq. (15), and runs DAAC with the shipped Goal network on:
 cluttered rooms from seed 200000 (the benchmark uses 100000), turtlebot3-world
-pairs from seed 200001 (benchmark: 0), and 10 noise seeds of three-goals and
-open-corner. Prints one markdown row per combination: success / collision per
-suite and the mean success over the suites. ``D_G_DEFAULT`` and the shipped
-composition defaults were chosen from its output (docs/RESULTS.md).
+pairs from seed 200001 (benchmark: 0), and 10 runs each of three-goals and
+open-corner with lidar noise from seeds 200002 / 200003 (benchmark: 0; the rooms
+themselves are the benchmark's, so those two suites are not held out). Prints
+one markdown row per combination: success / collision per suite and the mean
+success over the suites. The constants of the composition setups
+(``daac.eval.factory.SETUPS``) were chosen from its output (docs/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -31,8 +33,8 @@ from daac.sim import constants as C
 SUITES = (
     ("cluttered", 200_000, None),
     ("turtlebot3-world", 200_001, None),
-    ("three-goals", 0, 10),
-    ("open-corner", 0, 10),
+    ("three-goals", 200_002, 10),  # same room as the benchmark, other lidar-noise draws
+    ("open-corner", 200_003, 10),
 )
 
 

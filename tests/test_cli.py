@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from daac.eval.trace import load_trace
 
 DAAC = [sys.executable, "-m", "daac.cli"]
 
@@ -71,6 +74,9 @@ def test_eval_writes_the_design_json(tmp_path: Path) -> None:
         (("eval", "open-corner", "--policy", "dwa", "--episodes", "-1"), "episodes"),
         (("render", "/nonexistent/trace.npz"), "trace.npz"),
         (("train", "goal", "--set", "learning_rat=1e-3"), "did you mean 'learning_rate'"),
+        (("eval", "open-corner", "--policy", "daac", "--setup", "papr"), "did you mean 'paper'"),
+        (("eval", "open-corner", "--policy", "qd", "--avoid-weights", "avoid-sek"), "avoid-seek"),
+        (("bench", "--policies", "dwa-paper", "--suites", "open-corner"), "NAME-SETUP"),
     ],
 )
 def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], needle: str) -> None:
@@ -135,3 +141,28 @@ def test_demo_writes_its_pictures(tmp_path: Path) -> None:
         "open-corner-daac-vs-qd.png",
     ):
         assert (tmp_path / "demo" / name).stat().st_size > 0
+
+
+def test_eval_setup_and_overrides_reach_the_policy(tmp_path: Path) -> None:
+    """--setup paper and a --c-t override change DAAC's decisions (seen in the lambdas)."""
+    lams = {}
+    for name, extra in (("seek", ()), ("paper", ()), ("paper-ct", ("--c-t", "-5"))):
+        rec = tmp_path / name
+        setup = name.split("-")[0]
+        res = run(
+            "eval", "open-corner", "--policy", "daac", "--episodes", "1",
+            "--setup", setup, *extra, "--record", str(rec),
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        lams[name] = np.asarray(load_trace(next(rec.glob("*.npz"))).trace.policy_data["lam"])
+    assert not np.array_equal(lams["seek"][:5], lams["paper"][:5])
+    # c_T = -5 instead of 1 divides lambda by e^24 wherever D_g does not zero it
+    assert lams["paper"][0] > 0
+    np.testing.assert_allclose(lams["paper-ct"][:1], lams["paper"][:1] * np.exp(-24.0), rtol=1e-6)
+
+
+def test_cli_default_setup_is_the_factory_default() -> None:
+    from daac.eval.factory import DEFAULT_SETUP
+
+    res = run("eval", "--help")
+    assert f"{DEFAULT_SETUP} (default)" in res.stdout

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from daac.agents.checkpoint import load_checkpoint
 from daac.agents.config import PRESETS
 from daac.agents.dqn import train
 from daac.compose import Composer, GoalOnly, TorchQModel
-from daac.eval.factory import make_policy
+from daac.eval.factory import SETUPS, make_policy
 from daac.eval.metrics import summarize
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import run_episodes
@@ -46,7 +47,7 @@ def test_full_bars_of_the_shipped_weights() -> None:
     assert sum(r.path_length for r in goal) / sum(r.shortest for r in goal) <= 1.25
     avoid = run_episodes(
         "avoid-training",
-        make_policy("avoid", d_l=None, avoid_weights="avoid"),
+        make_policy("avoid", setup=replace(SETUPS["paper"], avoid_weights="avoid", d_l=None)),
         episodes=500,
         seed=32,
     )

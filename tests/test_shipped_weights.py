@@ -7,12 +7,13 @@ these use 2026121x). Full bars: `make test-all` (slow) and docs/TRAINING.md.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from daac.agents.pretrained import SHIPPED, WEIGHTS_DIR, load_weights
-from daac.eval.factory import make_policy
+from daac.eval.factory import SETUPS, make_policy
 from daac.eval.metrics import summarize
 from daac.eval.runner import run_episodes
 
@@ -39,7 +40,7 @@ def test_goal_network_reduced_bar() -> None:
 
 def test_avoidance_network_reduced_bar() -> None:
     # the network as trained: the raw 4 m scan (eq. 18 clipping is for composition)
-    avoid = make_policy("avoid", d_l=None, avoid_weights="avoid")
+    avoid = make_policy("avoid", setup=replace(SETUPS["paper"], avoid_weights="avoid", d_l=None))
     res = run_episodes("avoid-training", avoid, episodes=100, seed=20261213)
     s = summarize(res)
     assert s["success_rate"] >= 0.90  # 500 steps without a crash
@@ -51,3 +52,8 @@ def test_avoidance_network_reduced_bar() -> None:
 def test_e2e_network_drives() -> None:
     res = run_episodes("cluttered", make_policy("e2e"), episodes=8, seed=20261214)
     assert len(res) == 8 and all(np.isfinite(r.path_length) for r in res)
+
+
+def test_a_skill_fed_longer_scans_than_it_was_trained_on_warns() -> None:
+    with pytest.warns(UserWarning, match="trained on scans of at most 2 m"):
+        make_policy("daac", setup=replace(SETUPS["seek"], d_l=None))

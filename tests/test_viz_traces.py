@@ -95,3 +95,17 @@ def test_frame_indices() -> None:
     assert len(idx) == 200 and idx[0] == 0 and idx[-1] == 1000 and np.all(np.diff(idx) > 0)
     with pytest.raises(ValueError):
         frame_indices(5, 0)
+
+
+def test_traces_keep_the_composition_constants(tmp_path: Path) -> None:
+    from daac.eval.factory import SETUPS, make_policy
+    from daac.eval.runner import run_episodes
+    from daac.eval.trace import load_trace, save_trace
+
+    for setup in ("seek", "paper"):
+        res = run_episodes("open-corner", make_policy("daac", setup=setup), record=True)[0]
+        back = load_trace(save_trace(res, tmp_path / f"{setup}.npz")).trace
+        st = SETUPS[setup]
+        assert back.policy_params == {
+            "k_d": st.k_d, "c_t": st.c_t, "d_close": st.d_close, "d_l": st.d_l,
+        }  # fmt: skip

@@ -8,9 +8,12 @@ file, the field and what was expected, and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from daac.errors import DaacInputError, did_you_mean
 
@@ -37,10 +40,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         weights_dir=args.weights,
         robot=scenario.robot,
         lidar=scenario.lidar,
-        d_close=args.d_g,
+        setup=_setup_from_args(args),
         lam=args.lam,
-        d_l=args.d_l,
-        avoid_weights=args.avoid_weights,
     )
     results = run_episodes(
         scenario,
@@ -64,12 +65,28 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _setup_from_args(args: argparse.Namespace) -> Any:
+    """--setup, with any of --avoid-weights / --k-d / --c-t / --d-l / --d-g laid over it."""
+    from daac.eval.factory import setup_named
+
+    over = {
+        "avoid_weights": args.avoid_weights,
+        "k_d": args.k_d,
+        "c_t": args.c_t,
+        "d_close": args.d_g,
+    }
+    changes: dict[str, Any] = {k: v for k, v in over.items() if v is not None}
+    if args.d_l is not None:
+        changes["d_l"] = None if math.isinf(args.d_l) else args.d_l
+    return dataclasses.replace(setup_named(args.setup), **changes)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from daac.eval.bench import SUITES, run_bench
-    from daac.eval.factory import make_policy
+    from daac.eval.factory import BENCH_ROWS, policy_for_row
 
-    names = args.policies or ["daac", "qd", "goal", "avoid", "e2e", "dwa"]
-    policies = {n: make_policy(n, weights_dir=args.weights) for n in names}
+    names = args.policies or list(BENCH_ROWS)
+    policies = {n: policy_for_row(n, weights_dir=args.weights) for n in names}
     for k in args.suites or []:
         if k not in SUITES:
             raise DaacInputError(
@@ -183,10 +200,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _clip_distance(text: str) -> float | None:
-    """--d-l: a distance in metres, or 'none' for no clipping."""
+def _clip_distance(text: str) -> float:
+    """--d-l: a distance in metres, or 'none' (infinity: no clipping)."""
     if text.lower() == "none":
-        return None
+        return math.inf
     try:
         value = float(text)
     except ValueError:
@@ -230,25 +247,38 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", help="write {summary, episodes} here")
     e.add_argument("--record", metavar="DIR", help="save each episode's trace (.npz) here")
     e.add_argument("--noise", type=float, help="lidar noise std override, metres")
-    e.add_argument("--d-g", type=float, default=None, help="D_g of eq. (15) for daac, metres")
-    e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument(
+        "--setup",
+        default="seek",
+        help="avoidance network + DAAC constants of composed policies: seek (default) | paper"
+        " (daac.eval.factory.SETUPS)",
+    )
     e.add_argument(
         "--avoid-weights",
-        default="avoid-margin",
-        choices=("avoid-margin", "avoid"),
-        help="avoidance network of composed policies (default avoid-margin)",
+        help="avoidance network of composed policies: avoid-seek | avoid-margin | avoid"
+        " (default: the setup's)",
     )
+    e.add_argument("--k-d", type=float, help="k_D of eq. (16) for daac (default: the setup's)")
+    e.add_argument("--c-t", type=float, help="c_T of eq. (16) for daac (default: the setup's)")
+    e.add_argument("--d-g", type=float, help="D_g of eq. (15) for daac, metres (default: setup's)")
     e.add_argument(
         "--d-l",
         type=_clip_distance,
-        default=2.0,
-        help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan)",
+        default=None,
+        help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan;"
+        " default: the setup's)",
     )
+    e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser("bench", help="every policy on every suite: one comparison table")
     b.add_argument("--out", default="bench-out")
-    b.add_argument("--policies", nargs="+", choices=POLICIES)
+    b.add_argument(
+        "--policies",
+        nargs="+",
+        help="table rows: a policy name, or daac-paper / qd-paper for the paper setup"
+        " (default: daac qd goal avoid e2e dwa daac-paper qd-paper)",
+    )
     b.add_argument("--suites", nargs="+", help="open-corner three-goals turtlebot3-world cluttered")
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
     b.add_argument("--batch", type=int, default=64)

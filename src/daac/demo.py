@@ -4,7 +4,8 @@ It runs DAAC through the three successive goals of Fig. 9 and, beside QD,
 out of the open corner of Fig. 8; prints the metrics; and writes the
 trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
 one folder. No training; under 10 s on 2 cores once numba's kernels are cached.
-The composed policies use the shipped goal and avoid-margin networks.
+The composed policies use the default composition setup
+(``daac.eval.factory.SETUPS``): the shipped goal and avoid-seek networks.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from daac.eval.factory import make_policy
+from daac.eval.factory import DEFAULT_SETUP, SETUPS, make_policy
 from daac.eval.metrics import summarize
 from daac.eval.runner import EpisodeResult, run_episodes
 from daac.eval.trace import save_trace
@@ -52,7 +53,13 @@ def run_demo(
         for p in (daac, qd)
     }
 
-    print("Danger-aware adaptive composition (shipped goal + avoid-margin networks)\n")
+    st = SETUPS[DEFAULT_SETUP]
+    clip = f"scan clipped at {st.d_l:g} m" if st.d_l else "raw scan"
+    print(
+        f"Danger-aware adaptive composition, setup '{DEFAULT_SETUP}': shipped goal +"
+        f" {st.avoid_weights} networks, k_D {st.k_d:g}, c_T {st.c_t:g}, D_g {st.d_close:g} m,"
+        f" {clip}\n"
+    )
     for r in (three, *corner):
         print(_row(r))
     print("\nopen-corner over 10 lidar-noise seeds:")

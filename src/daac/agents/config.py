@@ -389,6 +389,19 @@ FAST_AVOID_MARGIN = dataclasses.replace(
 (our reading of section 4.1's c_danger): the skill keeps a berth from obstacles,
 which is what the composed navigator needs (docs/TRAINING.md)."""
 
+FAST_AVOID_SEEK = dataclasses.replace(
+    FAST_AVOID,
+    # the e2e baseline's training world, seen through a lidar of eq. (18)'s d_l = 2 m
+    env_kwargs={"scenario": "cluttered-dense", "lidar_range": C.D_L},
+    seek_prob=0.6,  # 60% of steps: a Goal network heading for random waypoints
+)
+"""fast_avoid in procedural cluttered-dense rooms (the world the e2e baseline trains in),
+with waypoint-seeking exploration: the replay holds the head-on approaches a composed
+robot makes (``daac.agents.seeker``), and a 2 m lidar, so the scan it learns on is
+the one eq. (18) feeds it at composition time. Touching-only crashes, eq. (12)
+reward, same network and budget (500k env steps). The Avoidance network the default composition
+setup uses (docs/TRAINING.md, docs/RESULTS.md)."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id="daac/Navigation-v0",
@@ -408,5 +421,6 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_goal": FAST_GOAL,
     "fast_avoid": FAST_AVOID,
     "fast_avoid_margin": FAST_AVOID_MARGIN,
+    "fast_avoid_seek": FAST_AVOID_SEEK,
     "fast_e2e": FAST_E2E,
 }

@@ -16,7 +16,13 @@ from daac.errors import DaacInputError, did_you_mean
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "data" / "weights"
 # shipped name -> network kind stored in its model.json
-SHIPPED: dict[str, str] = {"goal": "goal", "avoid": "avoid", "avoid-margin": "avoid", "e2e": "nav"}
+SHIPPED: dict[str, str] = {
+    "goal": "goal",
+    "avoid": "avoid",
+    "avoid-margin": "avoid",
+    "avoid-seek": "avoid",
+    "e2e": "nav",
+}
 
 
 def weights_path(name: str, weights_dir: str | Path | None = None) -> Path:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 from daac.agents.pretrained import load_weights
@@ -15,13 +17,65 @@ from daac.eval.policy import ComposedPolicy, Policy
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 
+# DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
+SEEK_K_D: float = 1.0
+SEEK_C_T: float = 5.0  # V_o of this skill tops out at ~7 in open space (0.07 reward / (1 - gamma))
+SEEK_D_L: float | None = C.D_L  # the skill was trained on a 2 m lidar
+SEEK_D_G: float = 1.0
+
 POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
 
 
-def composition_rule(name: str, *, d_close: float = D_G_DEFAULT, lam: float = 1.0) -> Rule:
+@dataclass(frozen=True)
+class Setup:
+    """What a composed policy is made of: an Avoidance network and the constants that suit it.
+
+    c_T is in units of V_o, whose scale depends on how the skill was trained
+    (reward scale, crash test, training rooms), so the eq. (16) constants travel
+    with the network they were chosen for (docs/RESULTS.md, "Composition setups").
+
+    Attributes:
+        avoid_weights: shipped Avoidance network name (or its folder under --weights).
+        k_d: eq. (16) decay factor.
+        c_t: eq. (16) threshold, units of V_o.
+        d_l: eq. (18) clip of the Avoidance network's scan, metres; None = raw scan.
+        d_close: eq. (15) D_g, metres.
+    """
+
+    avoid_weights: str
+    k_d: float
+    c_t: float
+    d_l: float | None
+    d_close: float
+
+
+SETUPS: dict[str, Setup] = {
+    # The paper's eqs. (16)/(18) constants with the Fig. 5-room skill trained on
+    # the c_danger crash test; D_g from benchmarks/ablate_compose.py.
+    "paper": Setup("avoid-margin", k_d=C.K_D, c_t=C.C_T_COMPOSE, d_l=C.D_L, d_close=D_G_DEFAULT),
+    # The skill trained in cluttered rooms with waypoint-seeking exploration, with
+    # constants chosen on validation episodes by benchmarks/ablate_compose.py.
+    "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
+}
+DEFAULT_SETUP = "seek"
+
+
+def setup_named(name: str) -> Setup:
+    """A Setup by name; one clear error for an unknown one."""
+    if name not in SETUPS:
+        raise DaacInputError(
+            f"unknown setup '{name}'",
+            field="--setup",
+            expected=" | ".join(SETUPS),
+            hint=did_you_mean(name, SETUPS),
+        )
+    return SETUPS[name]
+
+
+def composition_rule(name: str, setup: Setup, *, lam: float = 1.0) -> Rule:
     """The rule behind a composed policy name."""
     rules: dict[str, Rule] = {
-        "daac": DAAC(d_close=d_close),
+        "daac": DAAC(k_d=setup.k_d, c_t=setup.c_t, d_close=setup.d_close),
         "qd": QDecomposition(),
         "goal": GoalOnly(),
         "avoid": AvoidOnly(),
@@ -36,10 +90,8 @@ def make_policy(
     weights_dir: str | Path | None = None,
     robot: RobotConfig | None = None,
     lidar: LidarConfig | None = None,
-    d_close: float | None = None,
+    setup: str | Setup = DEFAULT_SETUP,
     lam: float = 1.0,
-    d_l: float | None = C.D_L,
-    avoid_weights: str = "avoid-margin",
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
 
@@ -48,14 +100,9 @@ def make_policy(
         weights_dir: a folder holding goal/, avoid/ (and e2e/) checkpoints;
             None uses the weights shipped in the package.
         robot / lidar: the robot DWA plans for (default: the paper's Turtlebot2).
-        d_close: D_g of eq. (15) for ``daac``, metres (None: ``D_G_DEFAULT``).
+        setup: the Avoidance network and DAAC constants of composed policies, by
+            name (SETUPS) or as a Setup (``dataclasses.replace`` one to vary it).
         lam: the constant lambda of ``fixed``.
-        d_l: eq. (18) clip of the scan the Avoidance network sees, metres; None
-            feeds the raw scan (what the network was trained on).
-        avoid_weights: which shipped avoidance network composed policies use:
-            "avoid-margin" (trained with the c_danger crash margin; composes far
-            better) or "avoid" (trained on touching-only crashes; the better
-            skill alone). See docs/TRAINING.md.
     """
     if name not in POLICY_NAMES:
         raise DaacInputError(
@@ -69,8 +116,37 @@ def make_policy(
     if name == "e2e":
         model, _ = load_weights("e2e", weights_dir)
         return E2EPolicy(model)
+    st = setup_named(setup) if isinstance(setup, str) else setup
     goal, _ = load_weights("goal", weights_dir)
-    avoid, _ = load_weights(avoid_weights, weights_dir)
-    rule = composition_rule(name, d_close=D_G_DEFAULT if d_close is None else d_close, lam=lam)
-    composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=d_l)
+    avoid, meta = load_weights(st.avoid_weights, weights_dir)
+    trained = float(meta.get("input", {}).get("scan", {}).get("range_max", C.LIDAR_RANGE_MAX))
+    seen = C.LIDAR_RANGE_MAX if st.d_l is None else st.d_l
+    if seen > trained + 1e-9:
+        warnings.warn(
+            f"the {st.avoid_weights} network was trained on scans of at most {trained:g} m but"
+            f" will see up to {seen:g} m; clip them with d_l = {trained:g} (--d-l {trained:g})",
+            stacklevel=2,
+        )
+    rule = composition_rule(name, st, lam=lam)
+    composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=st.d_l)
     return ComposedPolicy(composer, name=rule.name)
+
+
+COMPOSED = ("daac", "qd", "goal", "avoid", "fixed")
+# Rows of `daac bench`: every policy with the default setup, then DAAC and QD with the paper's.
+BENCH_ROWS = ("daac", "qd", "goal", "avoid", "e2e", "dwa", "daac-paper", "qd-paper")
+
+
+def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
+    """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed one."""
+    name, _, setup = row.partition("-")
+    if setup and name not in COMPOSED:
+        raise DaacInputError(
+            f"unknown policy '{row}'",
+            field="--policies",
+            expected="a policy name, or NAME-SETUP for a composed policy (e.g. daac-paper)",
+        )
+    policy = make_policy(name, weights_dir=weights_dir, setup=setup or DEFAULT_SETUP)
+    if setup:
+        policy.name = row
+    return policy

@@ -8,6 +8,7 @@ robot. It may explain its last decision in ``last`` (arrays of shape (N,) or
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -17,7 +18,11 @@ from daac.compose import Composer
 
 @runtime_checkable
 class Policy(Protocol):
-    """A batched navigation controller."""
+    """A batched navigation controller.
+
+    It may also have ``params: dict[str, float]``, its constants (e.g. DAAC's
+    ``c_t``), which recorded traces keep beside the episode.
+    """
 
     name: str
     last: dict[str, np.ndarray]
@@ -38,6 +43,23 @@ class ComposedPolicy:
         self.composer = composer
         self.name = name or composer.rule.name
         self.last: dict[str, np.ndarray] = {}
+
+    @property
+    def params(self) -> dict[str, float]:
+        """The rule's numeric constants and d_l (recorded in traces; timelines draw c_T)."""
+        rule = self.composer.rule
+        out = (
+            {
+                f.name: float(getattr(rule, f.name))
+                for f in dataclasses.fields(rule)  # type: ignore[arg-type]
+                if isinstance(getattr(rule, f.name), int | float)
+            }
+            if dataclasses.is_dataclass(rule)
+            else {}
+        )
+        if self.composer.d_l is not None:
+            out["d_l"] = float(self.composer.d_l)
+        return out
 
     def reset(self, num: int) -> None:
         self.last = {}

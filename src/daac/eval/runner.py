@@ -350,7 +350,7 @@ def run_episodes(
         )
         rec = recs[i]
         if rec is not None:
-            res.trace = _make_trace(rec, ep, res, core, task)
+            res.trace = _make_trace(rec, ep, res, core, task, getattr(policy, "params", {}))
             recs[i] = None
         return res
 
@@ -424,7 +424,12 @@ def _record_state(rec: _Recorder, core: TaskCore, i: int) -> None:
 
 
 def _make_trace(
-    rec: _Recorder, ep: Episode, res: EpisodeResult, core: TaskCore, task: TaskConfig
+    rec: _Recorder,
+    ep: Episode,
+    res: EpisodeResult,
+    core: TaskCore,
+    task: TaskConfig,
+    params: dict[str, float],
 ) -> Trace:
     sim = core.sim
     t = len(rec.rows.get("action", []))
@@ -439,6 +444,7 @@ def _make_trace(
         goals=np.asarray(ep.goals, dtype=np.float64).reshape(-1, 2),
         world=WorldGeometry.from_world(ep.world),
         policy_data={k: np.asarray(v) for k, v in rec.last.items() if len(v) == t},
+        policy_params=dict(params),
         dt=float(sim.robot.dt),
         radius=float(sim.robot.radius),
         angles=np.asarray(sim.angles, dtype=np.float64).copy(),

@@ -122,6 +122,7 @@ class Trace:
         goals: (K, 2) goal positions in order.
         world: the world's geometry.
         policy_data: every array the policy left in ``policy.last``, T rows each.
+        policy_params: the policy's constants (``policy.params``, e.g. DAAC's k_d, c_t).
         dt: decision period (s); radius: robot radius (m); angles: beam angles (rad);
         range_max: lidar range (m); c_reach: goal-reached distance (m).
         scenario, policy, outcome, index: which episode this is and how it ended.
@@ -137,6 +138,7 @@ class Trace:
     goals: np.ndarray
     world: WorldGeometry
     policy_data: dict[str, np.ndarray] = field(default_factory=dict)
+    policy_params: dict[str, float] = field(default_factory=dict)
     dt: float = C.DT
     radius: float = C.ROBOT_RADIUS
     angles: np.ndarray = field(
@@ -207,6 +209,7 @@ def save_trace(result: EpisodeResult, path: str | Path) -> Path:
             "policy": tr.policy,
             "outcome": tr.outcome,
             "index": tr.index,
+            "policy_params": tr.policy_params,
         },
     }
     arrays["meta"] = np.array(json.dumps(meta))
@@ -241,6 +244,7 @@ def load_trace(path: str | Path) -> EpisodeResult:
         goals=data["goals"],
         world=geo,
         policy_data={k[len(_LAST) :]: v for k, v in data.items() if k.startswith(_LAST)},
+        policy_params={k: float(v) for k, v in tm.get("policy_params", {}).items()},
         dt=float(tm["dt"]),
         radius=float(tm["radius"]),
         angles=data["angles"],

@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 
-from daac.sim import constants as C
 from daac.viz._common import as_trace, clip_lambda, new_figure, outcome_label, save_figure
 
 ACTION_NAMES = ("straight", "left", "right", "sharp left", "sharp right")  # Table 1 order
@@ -38,8 +37,10 @@ def plot_timeline(trace: Any, out_png: str | Path, title: str | None = None) -> 
 
     if "v_o" in tr.policy_data and tr.steps:
         ax_v.plot(t, np.asarray(tr["v_o"]).reshape(tr.steps, -1)[:, 0], color="#2a9d8f", lw=1.4)
-        ax_v.axhline(C.C_T_COMPOSE, color="0.6", lw=0.8, ls="--", label="c_T")
-        ax_v.legend(loc="best", fontsize=7)
+        c_t = tr.policy_params.get("c_t")
+        if c_t is not None:  # DAAC's threshold, as the recorded policy used it
+            ax_v.axhline(c_t, color="0.6", lw=0.8, ls="--", label=f"c_T = {c_t:g}")
+            ax_v.legend(loc="best", fontsize=7)
     else:
         ax_v.text(0.5, 0.5, "no V_o recorded", ha="center", va="center", transform=ax_v.transAxes)
     ax_v.set_ylabel("V_o")
