@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, unknown_choice
 
 POLICIES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
 
@@ -89,12 +89,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     policies = {n: policy_for_row(n, weights_dir=args.weights) for n in names}
     for k in args.suites or []:
         if k not in SUITES:
-            raise DaacInputError(
-                f"unknown suite '{k}'",
-                field="--suites",
-                expected=" | ".join(SUITES),
-                hint=did_you_mean(k, SUITES),
-            )
+            raise unknown_choice("suite", k, SUITES, field="--suites")
     suites = SUITES if not args.suites else {k: SUITES[k] for k in args.suites}
     run_bench(policies, args.out, suites=suites, batch=args.batch, progress=not args.quiet)
     print((Path(args.out) / "results.md").read_text())

@@ -47,3 +47,16 @@ def did_you_mean(name: str, options: Iterable[str]) -> str | None:
     """A 'did you mean' hint for a misspelt key, or None."""
     best = nearest(name, options)
     return f"did you mean '{best}'?" if best else None
+
+
+def unknown_choice(
+    what: str, name: str, options: Iterable[str], *, field: str | None = None
+) -> DaacInputError:
+    """The error for a name that is not one of ``options`` (listed, with a did-you-mean)."""
+    opts = list(options)
+    return DaacInputError(
+        f"unknown {what} '{name}'",
+        field=field,
+        expected=" | ".join(opts),
+        hint=did_you_mean(name, opts),
+    )

@@ -12,7 +12,7 @@ from typing import Any
 
 from daac.agents.checkpoint import load_checkpoint
 from daac.agents.networks import DuelingNet
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, unknown_choice
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "data" / "weights"
 # shipped name -> network kind stored in its model.json
@@ -28,12 +28,7 @@ SHIPPED: dict[str, str] = {
 def weights_path(name: str, weights_dir: str | Path | None = None) -> Path:
     """Folder of the ``name`` weights: ``weights_dir/name`` if given, else the shipped ones."""
     if name not in SHIPPED:
-        raise DaacInputError(
-            f"unknown weights '{name}'",
-            field="weights",
-            expected=" | ".join(SHIPPED),
-            hint=did_you_mean(name, SHIPPED),
-        )
+        raise unknown_choice("weights", name, SHIPPED, field="weights")
     base = Path(weights_dir) if weights_dir is not None else WEIGHTS_DIR
     return base / name
 

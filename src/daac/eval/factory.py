@@ -12,7 +12,7 @@ from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
 from daac.compose.composer import TorchQModel
 from daac.compose.rules import D_G_DEFAULT, Rule
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, unknown_choice
 from daac.eval.policy import ComposedPolicy, Policy
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
@@ -63,12 +63,7 @@ DEFAULT_SETUP = "seek"
 def setup_named(name: str) -> Setup:
     """A Setup by name; one clear error for an unknown one."""
     if name not in SETUPS:
-        raise DaacInputError(
-            f"unknown setup '{name}'",
-            field="--setup",
-            expected=" | ".join(SETUPS),
-            hint=did_you_mean(name, SETUPS),
-        )
+        raise unknown_choice("setup", name, SETUPS, field="--setup")
     return SETUPS[name]
 
 
@@ -105,12 +100,7 @@ def make_policy(
         lam: the constant lambda of ``fixed``.
     """
     if name not in POLICY_NAMES:
-        raise DaacInputError(
-            f"unknown policy '{name}'",
-            field="--policy",
-            expected=" | ".join(POLICY_NAMES),
-            hint=did_you_mean(name, POLICY_NAMES),
-        )
+        raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
     if name == "dwa":
         return DWAPolicy(robot or RobotConfig(), lidar or LidarConfig())
     if name == "e2e":
