@@ -77,6 +77,7 @@ def test_eval_writes_the_design_json(tmp_path: Path) -> None:
         (("eval", "open-corner", "--policy", "daac", "--setup", "papr"), "did you mean 'paper'"),
         (("eval", "open-corner", "--policy", "qd", "--avoid-weights", "avoid-sek"), "avoid-seek"),
         (("bench", "--policies", "dwa-paper", "--suites", "open-corner"), "NAME-SETUP"),
+        (("bench", "--policies", "daac-papr", "--suites", "open-corner"), "--policies daac-papr"),
     ],
 )
 def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], needle: str) -> None:

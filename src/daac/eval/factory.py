@@ -136,6 +136,8 @@ def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
             field="--policies",
             expected="a policy name, or NAME-SETUP for a composed policy (e.g. daac-paper)",
         )
+    if setup and setup not in SETUPS:
+        raise unknown_choice("setup", setup, SETUPS, field=f"--policies {row}")
     policy = make_policy(name, weights_dir=weights_dir, setup=setup or DEFAULT_SETUP)
     if setup:
         policy.name = row
