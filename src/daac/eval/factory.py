@@ -32,7 +32,7 @@ class Setup:
 
     c_T is in units of V_o, whose scale depends on how the skill was trained
     (reward scale, crash test, training rooms), so the eq. (16) constants travel
-    with the network they were chosen for (docs/RESULTS.md, "Composition setups").
+    with the network they were chosen for (docs/RESULTS.md).
 
     Attributes:
         avoid_weights: shipped Avoidance network name (or its folder under --weights).
@@ -53,8 +53,9 @@ SETUPS: dict[str, Setup] = {
     # The paper's eqs. (16)/(18) constants with the Fig. 5-room skill trained on
     # the c_danger crash test; D_g from benchmarks/ablate_compose.py.
     "paper": Setup("avoid-margin", k_d=C.K_D, c_t=C.C_T_COMPOSE, d_l=C.D_L, d_close=D_G_DEFAULT),
-    # The skill trained in cluttered rooms with waypoint-seeking exploration, with
-    # constants chosen on validation episodes by benchmarks/ablate_compose.py.
+    # The skill trained in cluttered rooms on a 2 m lidar with waypoint-seeking
+    # exploration, with constants chosen on validation episodes by
+    # benchmarks/ablate_compose.py.
     "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
 }
 DEFAULT_SETUP = "seek"
