@@ -15,7 +15,7 @@ import pytest
 from daac.agents.pretrained import SHIPPED, WEIGHTS_DIR, load_weights
 from daac.eval.factory import SETUPS, make_policy
 from daac.eval.metrics import summarize
-from daac.eval.runner import run_episodes
+from daac.eval.runner import frozen_episodes, run_episodes
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -57,3 +57,15 @@ def test_e2e_network_drives() -> None:
 def test_a_skill_fed_longer_scans_than_it_was_trained_on_warns() -> None:
     with pytest.warns(UserWarning, match="trained on scans of at most 2 m"):
         make_policy("daac", setup=replace(SETUPS["seek"], d_l=None))
+
+
+def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
+    """40 rooms no benchmark or tuning run uses: DAAC ahead of QD, and most goals reached."""
+    eps = frozen_episodes("cluttered", 40, 300_000)
+    daac, qd = (
+        summarize(run_episodes(eps, make_policy(n), episodes=40, seed=300_000))
+        for n in ("daac", "qd")
+    )
+    assert daac["success_rate"] >= 0.75  # measured 0.85
+    assert daac["success_rate"] > qd["success_rate"]  # measured 0.70
+    assert daac["collision_rate"] < qd["collision_rate"]
