@@ -13,9 +13,12 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from daac.errors import DaacInputError, unknown_choice
+
+if TYPE_CHECKING:
+    from daac.eval.factory import Setup
 
 POLICIES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
 
@@ -65,7 +68,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _setup_from_args(args: argparse.Namespace) -> Any:
+def _setup_from_args(args: argparse.Namespace) -> Setup:
     """--setup, with any of --avoid-weights / --k-d / --c-t / --d-l / --d-g laid over it."""
     from daac.eval.factory import setup_named
 
