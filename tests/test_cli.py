@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _design import DESIGN_EPISODE, DESIGN_SUMMARY
 from daac.eval.trace import load_trace
 
 DAAC = [sys.executable, "-m", "daac.cli"]
@@ -42,21 +43,10 @@ def test_eval_writes_the_design_json(tmp_path: Path) -> None:
     )
     assert res.returncode == 0, res.stderr
     doc = json.loads(out.read_text())
-    for key in (
-        "episodes",
-        "success_rate",
-        "collision_rate",
-        "timeout_rate",
-        "spl",
-        "mean_path_length",
-        "mean_steps",
-        "mean_decision_ms",
-    ):
-        assert key in doc["summary"]
+    assert set(doc["summary"]) >= DESIGN_SUMMARY | {"mean_decision_ms"}  # issue 4 adds it
     assert doc["summary"]["episodes"] == 2
     ep = doc["episodes"][0]
-    for key in ("scenario", "index", "outcome", "goals_reached", "steps", "path_length", "spl"):
-        assert key in ep
+    assert set(ep) >= DESIGN_EPISODE
     assert ep["outcome"] in ("success", "collision", "timeout")
     traces = sorted((tmp_path / "rec").glob("*.npz"))
     assert len(traces) == 2

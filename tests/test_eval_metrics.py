@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from _design import DESIGN_EPISODE, DESIGN_SUMMARY
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import Composer, QDecomposition, TorchQModel
 from daac.eval import _atomic
@@ -17,17 +18,6 @@ from daac.eval.metrics import EPISODE_KEYS, SUMMARY_KEYS, summarize, write_json
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import EpisodeResult, run_episodes
 from daac.eval.trace import load_trace, save_trace
-
-DESIGN_SUMMARY = {
-    "episodes",
-    "success_rate",
-    "collision_rate",
-    "timeout_rate",
-    "spl",
-    "mean_path_length",
-    "mean_steps",
-}
-DESIGN_EPISODE = {"scenario", "index", "outcome", "goals_reached", "steps", "path_length", "spl"}
 
 
 def result(
