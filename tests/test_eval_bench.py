@@ -62,6 +62,7 @@ def test_run_bench_writes_every_file(tmp_path: Path) -> None:
         ("spin", "clutter"),
     ]
     assert float(rows[0]["success_rate"]) == 1.0 and "spl" in rows[0]
+    assert float(rows[0]["success_ci_hi"]) == 1.0 and float(rows[0]["collision_ci_lo"]) == 0.0
 
     doc = json.loads((out / "results.json").read_text())
     assert doc["table"]["spin"]["room"]["timeout_rate"] == 1.0
@@ -72,7 +73,7 @@ def test_run_bench_writes_every_file(tmp_path: Path) -> None:
     md = (out / "results.md").read_text()
     assert md.count("\n") == 4  # header, rule, two policies
     assert "room success" in md and "clutter SPL" in md and "decision ms" in md
-    assert "| seek | 100% | 0% | " in md
+    assert "| seek | 100% (44-100) | 0% (0-56) | " in md  # Wilson 95%: 3 of 3, 0 of 3
 
     assert (out / "success.png").stat().st_size > 1000
     assert (out / "traces" / "room__seek.npz").is_file()

@@ -64,6 +64,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     width = max(len(k) for k in summary)
     print(f"{policy.name} on {scenario.name}:")
     for k, v in summary.items():
+        if isinstance(v, list):  # a 95% interval [lo, hi]
+            v = "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
         print(f"  {k:{width}s} {v:.4g}" if isinstance(v, float) else f"  {k:{width}s} {v}")
     return 0
 

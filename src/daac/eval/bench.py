@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from daac.eval._atomic import atomic_open
-from daac.eval.metrics import SUMMARY_KEYS, json_safe, summarize
+from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, json_safe, summarize
 from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, with_noise
 from daac.eval.trace import save_trace
 
@@ -83,7 +83,9 @@ SUITES: dict[str, Suite] = {
     )
 }
 
-CSV_KEYS: tuple[str, ...] = ("policy", "suite", "scenario", *SUMMARY_KEYS)
+CI_COLUMNS: tuple[str, ...] = tuple(f"{k}_{end}" for k in CI_KEYS for end in ("lo", "hi"))
+"""results.csv spells each ``[lo, hi]`` interval as two columns: success_ci_lo, ..."""
+CSV_KEYS: tuple[str, ...] = ("policy", "suite", "scenario", *SUMMARY_KEYS, *CI_COLUMNS)
 
 
 def _suite_list(suites: Mapping[str, Suite] | Sequence[Suite]) -> list[Suite]:
@@ -213,18 +215,27 @@ def _write_csv(
         w.writeheader()
         for label, row in table.items():
             for s in suites:
-                summ = row[s.name]
+                summ = dict(row[s.name])
+                for k in CI_KEYS:
+                    lo, hi = summ.pop(k, (np.nan, np.nan))
+                    summ[f"{k}_lo"], summ[f"{k}_hi"] = lo, hi
                 w.writerow({"policy": label, "suite": s.name, "scenario": s.scenario, **summ})
 
 
-def _fmt_rate(x: float) -> str:
-    return "-" if not np.isfinite(x) else f"{100 * x:.0f}%"
+def _fmt_rate(x: float, ci: Sequence[float] | None = None) -> str:
+    """``90%``, or ``90% (83-95)`` with its 95% interval in percent."""
+    if not np.isfinite(x):
+        return "-"
+    if ci is None or not all(v is not None and np.isfinite(v) for v in ci):
+        return f"{100 * x:.0f}%"
+    return f"{100 * x:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})"
 
 
 def markdown_table(
     table: Mapping[str, Mapping[str, Mapping[str, float]]], suites: Sequence[str]
 ) -> str:
-    """One markdown table: a row per policy; success / collision / SPL per suite; decision ms."""
+    """One markdown table: a row per policy; success / collision (with their 95% Wilson
+    intervals, when the summary has them) / SPL per suite; decision ms."""
     head = ["policy"]
     for s in suites:
         head += [f"{s} success", f"{s} collision", f"{s} SPL"]
@@ -236,8 +247,8 @@ def markdown_table(
         for s in suites:
             summ = row.get(s, {})
             cells += [
-                _fmt_rate(summ.get("success_rate", np.nan)),
-                _fmt_rate(summ.get("collision_rate", np.nan)),
+                _fmt_rate(summ.get("success_rate", np.nan), summ.get("success_ci")),
+                _fmt_rate(summ.get("collision_rate", np.nan), summ.get("collision_ci")),
                 "-" if not np.isfinite(summ.get("spl", np.nan)) else f"{summ['spl']:.2f}",
             ]
             if np.isfinite(summ.get("mean_decision_ms", np.nan)):

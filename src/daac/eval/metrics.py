@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from daac.eval._atomic import atomic_open
+from daac.eval.intervals import wilson
 from daac.eval.runner import EpisodeResult
 
 SUMMARY_KEYS: tuple[str, ...] = (
@@ -36,6 +37,8 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "goal_rate",
     "mean_return",
 )
+CI_KEYS: tuple[str, ...] = ("success_ci", "collision_ci", "timeout_ci")
+"""95% Wilson intervals ``[lo, hi]`` of the three outcome rates (``daac.eval.intervals``)."""
 EPISODE_KEYS: tuple[str, ...] = (
     "scenario",
     "index",
@@ -47,18 +50,20 @@ EPISODE_KEYS: tuple[str, ...] = (
 )
 
 
-def summarize(results: Sequence[EpisodeResult]) -> dict[str, float]:
+def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     """Aggregate metrics of ``results``.
 
     Keys: ``episodes``; ``success_rate`` / ``collision_rate`` / ``timeout_rate``
     (fractions, summing to 1); ``spl`` (mean SPL); ``mean_path_length`` (m);
     ``mean_steps``; ``mean_decision_ms`` (policy wall time per robot decision,
     ms); ``mean_min_clearance`` (m); ``mean_speed`` (m/s); ``goal_rate``
-    (goals reached / goals given); ``mean_return``.
+    (goals reached / goals given); ``mean_return``; ``success_ci`` /
+    ``collision_ci`` / ``timeout_ci``: 95% Wilson intervals ``[lo, hi]`` of the rates.
     """
     n = len(results)
     if n == 0:
-        return {k: (0 if k == "episodes" else math.nan) for k in SUMMARY_KEYS}
+        empty: dict[str, Any] = {k: (0 if k == "episodes" else math.nan) for k in SUMMARY_KEYS}
+        return empty | {k: [math.nan, math.nan] for k in CI_KEYS}
 
     def mean(key: str) -> float:
         return float(np.mean([getattr(r, key) for r in results]))
@@ -78,6 +83,10 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, float]:
         "mean_speed": mean("mean_speed"),
         "goal_rate": sum(r.goals_reached for r in results) / goals if goals else math.nan,
         "mean_return": mean("episode_return"),
+        **{
+            f"{o}_ci": list(wilson(outcomes.count(o), n))
+            for o in ("success", "collision", "timeout")
+        },
     }
 
 
