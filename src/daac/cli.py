@@ -87,7 +87,7 @@ def _setup_from_args(args: argparse.Namespace) -> Setup:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from daac.eval.bench import SUITES, run_bench
+    from daac.bench import SUITES, run_bench
     from daac.eval.factory import BENCH_ROWS, policy_for_row
 
     names = args.policies or list(BENCH_ROWS)

@@ -43,7 +43,6 @@ import dataclasses
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -53,7 +52,7 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
-from daac.eval.trace import Trace, WorldGeometry
+from daac.records import EpisodeResult, Trace, WorldGeometry
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
 
@@ -62,77 +61,6 @@ if TYPE_CHECKING:
 
 DEFAULT_GENERATED_EPISODES = 100
 Progress = Callable[[int, int], None]
-
-
-@dataclass
-class EpisodeResult:
-    """How one episode went.
-
-    Attributes:
-        scenario: scenario name.
-        index: run index k (0-based) within this call.
-        seed: the run's seed (noise, and the episode draws of generated scenarios).
-        policy: the policy's name.
-        outcome: ``success`` (every goal, no collision), ``collision`` or ``timeout``.
-        goals_reached / num_goals: goals reached in order, and how many there were.
-        steps: decisions taken (each lasts dt = 0.2 s).
-        path_length: distance driven, metres.
-        spl: success weighted by path length (Anderson et al., 2018).
-        shortest: straight-line length start -> g1 -> g2 ..., metres (a lower
-            bound of the geodesic).
-        min_clearance: smallest gap between the robot disc and an obstacle over
-            the episode, metres (capped at 1 m by the simulator; <= 0 on a collision).
-        mean_speed: path_length / (steps * dt), m/s.
-        decision_ms: mean wall time of the policy's ``act()`` per robot decision
-            (a batched call's time divided by its batch size), milliseconds.
-        episode_return: sum of the navigation rewards.
-        episode: which listed episode ran (``index % len(list)``); equals
-            ``index`` for generated scenarios.
-        start: start pose (x, y, yaw); goals: the goals in order.
-        trace: the recording when run with ``record=True``, else None.
-    """
-
-    scenario: str
-    index: int
-    seed: int
-    policy: str
-    outcome: str
-    goals_reached: int
-    num_goals: int
-    steps: int
-    path_length: float
-    spl: float
-    shortest: float
-    min_clearance: float
-    mean_speed: float
-    decision_ms: float
-    episode_return: float = 0.0
-    episode: int = 0
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    goals: tuple[tuple[float, float], ...] = ()
-    trace: Trace | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def success(self) -> bool:
-        return self.outcome == "success"
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready fields (no trace)."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "trace"}
-        d["start"] = [float(v) for v in self.start]
-        d["goals"] = [[float(x), float(y)] for x, y in self.goals]
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any], trace: Trace | None = None) -> EpisodeResult:
-        """Inverse of :meth:`to_dict` (unknown keys are ignored)."""
-        names = {f.name for f in dataclasses.fields(cls)} - {"trace"}
-        kw = {k: v for k, v in d.items() if k in names}
-        if "start" in kw:
-            kw["start"] = tuple(float(v) for v in kw["start"])
-        if "goals" in kw:
-            kw["goals"] = tuple((float(x), float(y)) for x, y in kw["goals"])
-        return cls(**kw, trace=trace)
 
 
 def shortest_length(start: Sequence[float], goals: Sequence[Sequence[float]]) -> float:
@@ -246,7 +174,7 @@ def run_episodes(
             DEFAULT_GENERATED_EPISODES draws for a generated scenario).
         seed: seeds the lidar noise and, for generated scenarios, the episodes.
         batch: at most this many robots run at once.
-        record: keep a :class:`~daac.eval.trace.Trace` of every episode.
+        record: keep a :class:`~daac.records.Trace` of every episode.
         noise_std: override the scenario's lidar noise std (metres; 0 = off).
         progress: called as ``progress(done, total)`` after each finished episode.
         task: reward/goal constants (default: the paper's TaskConfig).

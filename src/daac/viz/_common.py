@@ -11,7 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from daac.eval._atomic import atomic_path
-from daac.eval.trace import Trace
+from daac.records import Trace
 
 LAM_FLOOR = 1e-3  # lambda = 0 (close to the goal) is drawn at this value on log axes
 LAM_CEIL = 1e3  # lambda = inf (avoid-only) is drawn at this value

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from _policies import Seeker
-from daac.eval.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
+from daac.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
 
 
 class Spin(Seeker):

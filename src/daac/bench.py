@@ -1,5 +1,8 @@
 """The benchmark: every policy on every suite, one comparison table.
 
+An application on top of ``daac.eval`` (runs, metrics, trace files) and
+``daac.viz`` (pictures), like ``daac.demo`` (docs/design.md, "Layers").
+
 Suites (:data:`SUITES`):
 
 * ``open-corner`` (Fig. 8, listed): its one episode repeated 10 times; the
