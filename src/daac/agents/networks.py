@@ -27,6 +27,7 @@ from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 
 Obs = torch.Tensor | Mapping[str, torch.Tensor]
+ObsShape = tuple[int, ...] | dict[str, tuple[int, ...]]  # per-env shape; a dict for Dict spaces
 
 # Input scales (not in the paper; chosen so typical inputs land in about [-1, 1]).
 GOAL_DIST_SCALE: float = 5.0  # metres; sec. 4.1 goals lie in a 10 x 10 m square around the start
@@ -122,6 +123,15 @@ class DuelingNet(nn.Module):
         """A JSON-able description; ``build_network(spec)`` rebuilds this architecture."""
         raise NotImplementedError
 
+    @classmethod
+    def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
+        """The spec entries an env with this observation shape fixes (input size, actions).
+
+        Raises:
+            DaacInputError: this network cannot read such observations.
+        """
+        return {"num_actions": int(num_actions)}
+
     # -- shared ---------------------------------------------------------------------
     def scale(self, obs: Obs) -> torch.Tensor:
         """Raw observation -> scaled (B, D) network input, ``(obs - offset) / scale``."""
@@ -191,6 +201,12 @@ class MLPNet(DuelingNet):
         """JSON-able architecture description."""
         return {**self._common_spec(), "obs_dim": self.obs_dim, "shared": list(self.shared_widths)}
 
+    @classmethod
+    def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
+        """Action count and ``obs_dim``, the flattened observation size."""
+        shape = _flat_shape(obs_shape, cls.kind)
+        return {"num_actions": int(num_actions), "obs_dim": math.prod(shape)}
+
 
 class GoalNet(MLPNet):
     """Goal network (Fig. 1, eq. 9): input (d_g [m], phi_g [rad]) -> Q over the actions.
@@ -215,6 +231,16 @@ class GoalNet(MLPNet):
         if int(obs_dim) != 2:
             raise ValueError(f"GoalNet takes (d_g, phi_g): obs_dim must be 2, got {obs_dim}")
         super().__init__(2, num_actions, shared, value, advantage, obs_offset, obs_scale)
+
+    @classmethod
+    def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
+        """Action count; the observation must be (d_g, phi_g)."""
+        if obs_shape != (2,):
+            raise DaacInputError(
+                f"a goal network needs a (2,) observation, the env gives {obs_shape}",
+                field="network.kind",
+            )
+        return {"num_actions": int(num_actions)}
 
 
 class _ScanConv(nn.Module):
@@ -281,6 +307,11 @@ class AvoidNet(DuelingNet):
     def spec(self) -> dict[str, Any]:
         """JSON-able architecture description."""
         return {**self._common_spec(), "beams": self.beams, "convs": [list(c) for c in self.convs]}
+
+    @classmethod
+    def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
+        """Action count and ``beams``, the scan length."""
+        return {"num_actions": int(num_actions), "beams": int(_flat_shape(obs_shape, cls.kind)[0])}
 
 
 class NavNet(DuelingNet):
@@ -355,6 +386,16 @@ class NavNet(DuelingNet):
             "shared": list(self.shared_widths),
         }
 
+    @classmethod
+    def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
+        """Action count and ``beams``; the observation must be Dict(scan, goal)."""
+        if not isinstance(obs_shape, dict) or set(obs_shape) != {"scan", "goal"}:
+            raise DaacInputError(
+                f"a nav network needs a Dict(scan, goal) observation, the env gives {obs_shape}",
+                field="network.kind",
+            )
+        return {"num_actions": int(num_actions), "beams": int(obs_shape["scan"][0])}
+
 
 NETWORKS: dict[str, type[DuelingNet]] = {
     "goal": GoalNet,
@@ -362,6 +403,36 @@ NETWORKS: dict[str, type[DuelingNet]] = {
     "nav": NavNet,
     "mlp": MLPNet,
 }
+
+
+def _flat_shape(obs_shape: ObsShape, kind: str) -> tuple[int, ...]:
+    if isinstance(obs_shape, dict):
+        raise DaacInputError(
+            f"a {kind} network needs an array observation, the env gives {obs_shape}",
+            field="network.kind",
+        )
+    return obs_shape
+
+
+def network_spec_for(
+    network: Mapping[str, Any], obs_shape: ObsShape, num_actions: int
+) -> dict[str, Any]:
+    """Complete a config's partial network spec with what the env fixes (its class says what).
+
+    Raises:
+        DaacInputError: the spec contradicts the env (input size, action count).
+    """
+    spec = dict(network)
+    cls = NETWORKS.get(str(spec.get("kind")), DuelingNet)  # build_network reports unknown kinds
+    fixed = cls.env_fields(obs_shape, num_actions)
+    for key, value in fixed.items():
+        if key in spec and spec[key] != value:
+            raise DaacInputError(
+                f"network.{key} = {spec[key]!r} but the environment needs {value!r}",
+                field=f"network.{key}",
+            )
+        spec[key] = value
+    return spec
 
 
 def build_network(spec: Mapping[str, Any]) -> DuelingNet:

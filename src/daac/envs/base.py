@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
@@ -37,6 +38,24 @@ def resolve_scenario(
             )
         lidar = dataclasses.replace(lidar, range_max=float(lidar_range))
     return sc if lidar is sc.lidar else dataclasses.replace(sc, lidar=lidar)
+
+
+def describe_inputs(mode: int, task: TaskConfig, scenario: Scenario) -> dict[str, Any]:
+    """What a task's observation holds, for model.json: the task constants, the goal fields
+    (goal and nav tasks) and the lidar layout (avoid and nav tasks)."""
+    spec: dict[str, Any] = {"task": dataclasses.asdict(task)}
+    if mode in (K.MODE_GOAL, K.MODE_NAV):
+        spec["goal"] = {"fields": ["d_g", "phi_g"], "units": ["m", "rad"]}
+    if mode in (K.MODE_AVOID, K.MODE_NAV):
+        lidar = scenario.lidar
+        scan: dict[str, Any] = {
+            f: getattr(lidar, f) for f in ("beams", "fov", "range_min", "range_max", "noise_std")
+        }
+        scan["source"] = "environment lidar config"
+        scan["units"] = "m; fov in rad"
+        scan["range_clip"] = float(lidar.range_max)  # ranges seen in training lie below this
+        spec["scan"] = scan
+    return spec
 
 
 class DaacEnv(gym.Env):
@@ -69,6 +88,15 @@ class DaacEnv(gym.Env):
 
     def _task_defaults(self) -> dict[str, Any]:
         return {}
+
+    @property
+    def action_table(self) -> np.ndarray:
+        """(A, 2) table of (v m/s, w rad/s) per discrete action (Table 1 by default)."""
+        return np.asarray(self.scenario.robot.action_array, dtype=np.float64)
+
+    def input_spec(self) -> dict[str, Any]:
+        """What the observation holds (task constants, goal fields, lidar), for model.json."""
+        return describe_inputs(self.mode, self.task, self.scenario)
 
     def _make_space(self) -> gym.Space:
         raise NotImplementedError

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from daac.envs.base import resolve_scenario
+from daac.envs.base import describe_inputs, resolve_scenario
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.sim.scenario import Scenario
@@ -72,6 +72,15 @@ class DaacVectorEnv(VectorEnv):
 
     def _obs(self) -> Any:
         return self.single_env._batch_obs(self.core)
+
+    @property
+    def action_table(self) -> np.ndarray:
+        """(A, 2) table of (v m/s, w rad/s) per discrete action (Table 1 by default)."""
+        return np.asarray(self.scenario.robot.action_array, dtype=np.float64)
+
+    def input_spec(self) -> dict[str, Any]:
+        """What the observation holds (task constants, goal fields, lidar), for model.json."""
+        return describe_inputs(self.mode, self.task, self.scenario)
 
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None

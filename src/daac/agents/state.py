@@ -1,0 +1,431 @@
+"""Resume: the training-state checkpoint (safetensors + JSON) and putting a run back.
+
+Every ``checkpoint_every_updates`` updates the trainer writes its full state
+(model, target, Adam state, replay, n-step windows, counters, both RNG states,
+every action taken so far) atomically to ``run_dir/state``. On resume the
+state is loaded, the config is checked against the run's ``config.json``
+(only ``RESUMABLE_CHANGES`` may differ) and the logged actions are re-run from
+the recorded reset seed, which puts the deterministic envs back exactly where
+they were (:func:`replay_envs`).
+
+Tensor and array names carry a prefix per owner (``model.``, ``target.``,
+``replay.``, ``nstep.``, ``obs.``); :func:`add_prefix` / :func:`strip_prefix`
+are the one place that builds and reads them.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
+
+import numpy as np
+import torch
+from gymnasium.vector import VectorEnv
+
+from daac.agents.checkpoint import (
+    atomic_write_json,
+    flatten_optimizer_state,
+    load_training_state,
+    model_tensors,
+    read_json,
+    save_training_state,
+    unflatten_optimizer_state,
+)
+from daac.agents.config import DQNConfig, config_from_dict
+from daac.agents.replay import Batch, NStepAccumulator, ReplayBuffer
+from daac.agents.runlog import EPISODES_CSV, UPDATES_CSV, RunLog, cut_logs, git_commit, versions
+from daac.agents.seeker import WaypointSeeker
+from daac.errors import DaacInputError
+
+STATE_DIR = "state"
+# Config fields a resumed run may change (they do not alter what was already learned).
+RESUMABLE_CHANGES = frozenset(
+    {
+        "total_episodes",
+        "max_env_steps",
+        "checkpoint_every_updates",
+        "log_every_updates",
+        "torch_threads",
+    }
+)
+
+V = TypeVar("V")
+
+
+def add_prefix(prefix: str, items: Mapping[str, V]) -> dict[str, V]:
+    """``{"w": x}`` -> ``{"prefix.w": x}``: names of one owner inside a shared state file."""
+    return {f"{prefix}.{k}": v for k, v in items.items()}
+
+
+def strip_prefix(prefix: str, items: Mapping[str, V]) -> dict[str, V]:
+    """The entries named ``prefix.*``, with the prefix taken off (inverse of :func:`add_prefix`)."""
+    head = f"{prefix}."
+    return {k[len(head) :]: v for k, v in items.items() if k.startswith(head)}
+
+
+def obs_arrays(obs: Any, prefix: str) -> dict[str, np.ndarray]:
+    """A batched observation (array or dict of arrays) as named float32 arrays."""
+    if isinstance(obs, Mapping):
+        return add_prefix(prefix, {k: np.asarray(v, dtype=np.float32) for k, v in obs.items()})
+    return {prefix: np.asarray(obs, dtype=np.float32)}
+
+
+def obs_equal(a: Any, b: Any) -> bool:
+    """Two batched observations are the same (arrays or dicts of arrays)."""
+    if isinstance(a, Mapping):
+        return set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
+    return np.array_equal(np.asarray(a, dtype=np.float32), np.asarray(b, dtype=np.float32))
+
+
+class ActionLog:
+    """Every action taken, (vector steps, N), in a growing array (for env replay on resume)."""
+
+    def __init__(self, num_envs: int, num_actions: int) -> None:
+        self.dtype = np.uint8 if num_actions <= 256 else np.int32
+        self.data = np.zeros((1024, num_envs), dtype=self.dtype)
+        self.n = 0
+
+    def _reserve(self, rows: int) -> None:
+        if self.n + rows > len(self.data):
+            grown = np.zeros(
+                (max(2 * len(self.data), self.n + rows), self.data.shape[1]), self.dtype
+            )
+            grown[: self.n] = self.data[: self.n]
+            self.data = grown
+
+    def append(self, actions: np.ndarray) -> None:
+        self._reserve(1)
+        self.data[self.n] = actions
+        self.n += 1
+
+    def extend(self, rows: np.ndarray) -> None:
+        self._reserve(len(rows))
+        self.data[self.n : self.n + len(rows)] = rows
+        self.n += len(rows)
+
+    def array(self) -> np.ndarray:
+        return self.data[: self.n].copy()
+
+
+class Stateful(Protocol):
+    """Something with numpy ``state_dict()`` / ``load_state_dict()`` (replay, n-step windows)."""
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None: ...
+
+
+# -- the run directory ----------------------------------------------------------------------
+
+
+def check_run_dir(run_dir: Path, resume: bool) -> None:
+    """A fresh run needs an empty run_dir; a resumed one needs a training state in it.
+
+    Raises:
+        DaacInputError: the directory does not fit ``resume``.
+    """
+    run_dir.mkdir(parents=True, exist_ok=True)
+    state_json = run_dir / STATE_DIR / "state.json"
+    if resume and not state_json.exists():
+        raise DaacInputError(
+            "nothing to resume: no training state",
+            file=state_json,
+            hint="start the run without resume",
+        )
+    if not resume and (state_json.exists() or (run_dir / "episodes.csv").exists()):
+        raise DaacInputError(
+            "run directory already holds a run",
+            file=run_dir,
+            hint="pass resume=True to continue it, or choose a new directory",
+        )
+
+
+def check_resumable(config: DQNConfig, run_dir: Path) -> dict[str, Any]:
+    """The run's saved config.json, after checking ``config`` may continue it.
+
+    Raises:
+        DaacInputError: a field outside ``RESUMABLE_CHANGES`` differs.
+    """
+    cfg_path = run_dir / "config.json"
+    saved = read_json(cfg_path, what="run config")
+    old = config_from_dict(saved.get("config", {}), file=cfg_path).to_dict()
+    changed = sorted(
+        k for k, v in config.to_dict().items() if old[k] != v and k not in RESUMABLE_CHANGES
+    )
+    if changed:
+        raise DaacInputError(
+            f"config differs from the run being resumed in {', '.join(changed)}",
+            file=cfg_path,
+            hint="only " + ", ".join(sorted(RESUMABLE_CHANGES)) + " may change on resume",
+        )
+    return saved
+
+
+# -- saving and loading ---------------------------------------------------------------------
+
+
+def save_state(
+    state_dir: Path,
+    *,
+    tag: str,
+    modules: Mapping[str, torch.nn.Module],
+    optimizer: torch.optim.Optimizer,
+    stores: Mapping[str, Stateful],
+    arrays: Mapping[str, np.ndarray],
+    meta: Mapping[str, Any],
+) -> None:
+    """One atomic training-state checkpoint.
+
+    ``modules`` (e.g. model, target) and ``stores`` (replay, nstep) are saved
+    under their names as prefixes; the optimizer state, the torch RNG state,
+    the extra ``arrays`` and the JSON ``meta`` go with them.
+    """
+    opt_tensors, opt_doc = flatten_optimizer_state(optimizer.state_dict())
+    tensors: dict[str, torch.Tensor] = {}
+    for name, module in modules.items():
+        tensors.update(add_prefix(name, model_tensors(module)))
+    tensors.update(opt_tensors)
+    tensors["rng.torch"] = torch.get_rng_state()
+    all_arrays: dict[str, np.ndarray] = {}
+    doc: dict[str, Any] = dict(meta)
+    for name, store in stores.items():
+        state = store.state_dict()
+        all_arrays.update(add_prefix(name, state["arrays"]))
+        doc[name] = state["scalars"]
+    all_arrays.update(arrays)
+    doc["optimizer"] = opt_doc
+    save_training_state(state_dir, tag=tag, tensors=tensors, arrays=all_arrays, meta=doc)
+
+
+@dataclass(frozen=True)
+class LoadedState:
+    """A training-state checkpoint as read back: tensors, arrays and the JSON meta."""
+
+    state_dir: Path
+    tensors: dict[str, torch.Tensor]
+    arrays: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+    @classmethod
+    def read(cls, state_dir: Path) -> LoadedState:
+        tensors, arrays, meta = load_training_state(state_dir)
+        return cls(state_dir, tensors, arrays, meta)
+
+    def restore(
+        self,
+        modules: Mapping[str, torch.nn.Module],
+        optimizer: torch.optim.Optimizer,
+        stores: Mapping[str, Stateful],
+        optional: frozenset[str] = frozenset(),
+    ) -> None:
+        """Load modules, optimizer and stores (a store in ``optional`` may be absent);
+        then the torch RNG state.
+
+        Raises:
+            DaacInputError: the state does not fit (shapes, missing parts).
+        """
+        try:
+            for name, module in modules.items():
+                module.load_state_dict(strip_prefix(name, self.tensors))
+            opt_state = unflatten_optimizer_state(self.tensors, self.meta["optimizer"])
+            optimizer.load_state_dict(opt_state)
+            for name, store in stores.items():
+                arrays = strip_prefix(name, self.arrays)
+                if not arrays and name in optional:
+                    continue
+                store.load_state_dict({"arrays": arrays, "scalars": self.meta[name]})
+        except (RuntimeError, KeyError, ValueError) as exc:
+            raise self.misfit(exc) from None
+        torch.set_rng_state(self.tensors["rng.torch"])
+
+    def misfit(self, exc: BaseException | str) -> DaacInputError:
+        """The error for a state that does not fit this run."""
+        return DaacInputError(
+            f"training state does not fit this run: {exc}", file=self.state_dir / "state.json"
+        )
+
+    def obs(self, is_dict: bool) -> Any:
+        """The observation the envs showed at the checkpoint."""
+        return strip_prefix("obs", self.arrays) if is_dict else self.arrays["obs"]
+
+
+def replay_envs(envs: VectorEnv, reset_seed: int, log: np.ndarray, saved_obs: Any) -> Any | None:
+    """Bring the envs back to the checkpointed state by re-running the logged actions.
+
+    Environments are deterministic given the reset seed and the actions, so
+    this restores their exact state (pose, goal, RNG) without any env support
+    for saving state. Returns the observation, or None if it differs from the
+    saved one (e.g. the env code changed).
+    """
+    obs, _ = envs.reset(seed=reset_seed)
+    for actions in log:
+        obs, *_ = envs.step(actions)
+    return obs if obs_equal(obs, saved_obs) else None
+
+
+# -- the resume half of the trainer ---------------------------------------------------------
+
+# Counters saved in the training state (and restored as ints on resume).
+INT_COUNTERS = (
+    "env_steps", "vector_steps", "episodes", "updates", "update_credit", "update_rows",
+    "since_log", "next_checkpoint",
+)  # fmt: skip
+
+
+class ResumableRun:
+    """The resume half of :class:`daac.agents.dqn._Trainer`: config.json, the training-state
+    checkpoint and putting a run back where it was. The attributes are the trainer's."""
+
+    config: DQNConfig
+    run_dir: Path
+    state_dir: Path
+    envs: VectorEnv
+    spec: dict[str, Any]
+    num_envs: int
+    num_actions: int
+    model: torch.nn.Module
+    target: torch.nn.Module
+    optimizer: torch.optim.Optimizer
+    buffer: ReplayBuffer
+    nstep: NStepAccumulator
+    rng: np.random.Generator
+    reset_seed: int
+    obs: Any
+    seeker: WaypointSeeker | None
+    pose: np.ndarray
+    action_log: ActionLog
+    ep_return: np.ndarray
+    ep_length: np.ndarray
+    recent: deque[float]
+    recent_outcomes: deque[str]
+    episodes: int
+    updates: int
+    vector_steps: int
+    env_steps: int
+    update_rows: int
+    loss_sum: float
+    q_sum: float
+    wall_before: float
+    session_start: float
+    log: RunLog | None
+
+    def _store(self, transitions: Batch) -> None:
+        raise NotImplementedError  # the trainer's: n-step output -> replay
+
+    def _start_seeker(self, infos: Mapping[str, Any]) -> None:
+        raise NotImplementedError  # the trainer's: waypoints for fresh episodes
+
+    def _write_config_json(self, resumes: list[Any]) -> None:
+        atomic_write_json(
+            self.run_dir / "config.json",
+            {
+                "config": self.config.to_dict(),
+                "network_spec": self.spec,
+                "versions": versions(),
+                "git_commit": git_commit(),
+                "resumes": resumes,
+            },
+        )
+
+    # -- resume -----------------------------------------------------------------------
+    def _resume(self) -> None:
+        """Restore model, target, optimizer, replay, RNGs, counters, envs and logs."""
+        saved = check_resumable(self.config, self.run_dir)
+        state = LoadedState.read(self.state_dir)
+        arrays, meta = state.arrays, state.meta
+        # states saved before n_step existed hold no n-step windows: they are 1-step
+        state.restore(
+            {"model": self.model, "target": self.target},
+            self.optimizer,
+            {"replay": self.buffer, "nstep": self.nstep},
+            optional=frozenset({"nstep"}) if self.config.n_step == 1 else frozenset(),
+        )
+        self.rng.bit_generator.state = meta["numpy_rng"]
+        self.reset_seed = int(meta["reset_seed"])
+        c = meta["counters"]
+        for key in INT_COUNTERS:
+            setattr(self, key, int(c[key]))
+        self.loss_sum, self.q_sum = float(c["loss_sum"]), float(c["q_sum"])
+        self.wall_before = float(c["wall_time"])
+        self.ep_return = arrays["ep_return"].astype(np.float64).copy()
+        self.ep_length = arrays["ep_length"].astype(np.int64).copy()
+        self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
+        self.recent_outcomes = deque(map(str, c.get("recent_outcomes", [])), maxlen=100)
+        if self.seeker is not None:
+            self.seeker.waypoints = arrays["seek.waypoints"].astype(np.float64).copy()
+            self.pose = arrays["seek.pose"].astype(np.float64).copy()
+        log = arrays["action_log"].astype(np.int64)
+        self.action_log.extend(log)
+        saved_obs = state.obs(self.buffer.is_dict)
+        obs = replay_envs(self.envs, self.reset_seed, log, saved_obs)
+        self.obs = obs if obs is not None else self._abandon_episodes(len(log), saved_obs)
+        kept = cut_logs(self.run_dir, {EPISODES_CSV: self.episodes, UPDATES_CSV: self.update_rows})
+        n_ep, n_up = kept[EPISODES_CSV], kept[UPDATES_CSV]
+        if n_ep != self.episodes or n_up != self.update_rows:
+            warnings.warn(
+                f"{self.run_dir}: CSV logs hold fewer rows than the checkpoint counted "
+                f"(episodes {n_ep}/{self.episodes}, updates {n_up}/{self.update_rows})",
+                stacklevel=2,
+            )
+        resumes = list(saved.get("resumes", []))
+        resumes.append({"at_updates": self.updates, "at_env_steps": self.env_steps})
+        self._write_config_json(resumes)
+
+    def _abandon_episodes(self, replayed: int, saved_obs: Any) -> Any:
+        """Env replay did not reproduce the checkpoint: end its episodes, start fresh ones."""
+        warnings.warn(
+            f"{self.run_dir}: replaying {replayed} logged env steps did not reproduce the "
+            "checkpointed observation (did the environment change?); starting fresh episodes",
+            stacklevel=3,
+        )
+        self._store(self.nstep.flush(saved_obs))  # the abandoned episodes end by truncation
+        self.ep_return[:] = 0.0
+        self.ep_length[:] = 0
+        self.reset_seed = int(self.rng.integers(0, 2**31 - 1))
+        self.action_log = ActionLog(self.num_envs, self.num_actions)
+        obs, infos = self.envs.reset(seed=self.reset_seed)
+        self._start_seeker(infos)
+        return obs
+
+    def wall_time(self) -> float:
+        """Seconds of training, summed over this and earlier sessions."""
+        return self.wall_before + (time.perf_counter() - self.session_start)
+
+    def save_state(self) -> None:
+        """Atomic training-state checkpoint in run_dir/state (after syncing the CSV logs)."""
+        if self.log is not None:
+            self.log.sync()
+        arrays = obs_arrays(self.obs, "obs")
+        arrays["action_log"] = self.action_log.array()
+        arrays["ep_return"] = self.ep_return.copy()
+        arrays["ep_length"] = self.ep_length.copy()
+        arrays["recent"] = np.asarray(list(self.recent), dtype=np.float64)
+        if self.seeker is not None:
+            arrays["seek.waypoints"] = self.seeker.waypoints.copy()
+            arrays["seek.pose"] = self.pose.copy()
+        counters: dict[str, Any] = {key: getattr(self, key) for key in INT_COUNTERS}
+        counters.update(
+            loss_sum=self.loss_sum,
+            q_sum=self.q_sum,
+            wall_time=self.wall_time(),
+            recent_outcomes=list(self.recent_outcomes),
+        )
+        save_state(
+            self.state_dir,
+            tag=f"u{self.updates}-s{self.vector_steps}",
+            modules={"model": self.model, "target": self.target},
+            optimizer=self.optimizer,
+            stores={"replay": self.buffer, "nstep": self.nstep},
+            arrays=arrays,
+            meta={
+                "counters": counters,
+                "numpy_rng": self.rng.bit_generator.state,
+                "reset_seed": self.reset_seed,
+                "config": self.config.to_dict(),
+            },
+        )
