@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -82,3 +83,39 @@ def test_epsilon_by_env_steps() -> None:
 
 def test_zero_exploration_fraction_is_greedy_at_once() -> None:
     assert DQNConfig(exploration_fraction=0.0).epsilon(0) == 0.01
+
+
+@pytest.mark.parametrize(
+    ("data", "field", "expected"),
+    [
+        ({"num_envs": True}, "num_envs", "a whole number"),  # a bool is not an integer
+        ({"batch_size": 32.0}, "batch_size", "a whole number"),
+        ({"learning_rate": "3e-4"}, "learning_rate", "a number"),  # YAML 1.1 reads 3e-4 as text
+        ({"double_dqn": 1}, "double_dqn", "true or false"),
+        ({"network": None}, "network", "a mapping"),
+        ({"max_episode_steps": 0}, "max_episode_steps", ">= 1 or null"),
+        ({"gamma": 1.5}, "gamma", "in [0, 1]"),
+        ({"tau": 0.0}, "tau", "in (0, 1]"),
+        ({"max_grad_norm": -1.0}, "max_grad_norm", "> 0 or null"),
+        ({"learning_rate": float("nan")}, "learning_rate", "> 0"),
+        ({"optimizer_impl": "fusd"}, "optimizer_impl", "fused | foreach | for-loop"),
+        ({"buffer_size": 16}, "buffer_size", ">= batch_size, num_envs"),
+        ({"network": {"beams": 3}}, "network", "a dict with 'kind'"),
+    ],
+)
+def test_each_bad_field_is_one_daac_error(data: dict, field: str, expected: str) -> None:
+    with pytest.raises(DaacInputError) as info:
+        config_from_dict(data, file="train.yaml")
+    err = info.value
+    assert (err.file, err.field, err.expected) == ("train.yaml", field, expected)
+
+
+def test_constructor_and_replace_raise_daac_errors() -> None:
+    with pytest.raises(DaacInputError, match="did you mean 'seek_prob'") as info:
+        DQNConfig(seek_pro=0.5)  # type: ignore[call-arg]
+    assert info.value.field == "seek_pro"
+    with pytest.raises(DaacInputError, match="epsilon_end") as info:
+        dataclasses.replace(PRESETS["fast_goal"], epsilon_end=2.0)
+    assert info.value.expected == "in [0, 1]"
+    c = dataclasses.replace(PRESETS["fast_goal"], gamma=1)  # an int where a float goes
+    assert isinstance(c.gamma, float) and c.gamma == 1.0

@@ -1,4 +1,4 @@
-"""DQN training configuration: one frozen dataclass, Table 2 presets, dict (de)serialisation.
+"""DQN training configuration: one frozen pydantic dataclass, Table 2 presets, dict I/O.
 
 Table 2 of the paper fixes: Adam, learning rate 1e-5, replay 10000 (goal) /
 30000 (avoid), gamma 0.99, epsilon 1.0 -> 0.01, 250 / 500 steps per episode,
@@ -6,18 +6,29 @@ Table 2 of the paper fixes: Adam, learning rate 1e-5, replay 10000 (goal) /
 the epsilon schedule, batch size, warm-up, update frequency, target-network
 update, loss form beyond eq. (6), gradient clipping and the number of
 parallel environments.
+
+Validation is pydantic's (strict types: ``"8"`` is not a number, ``True`` not
+an integer; range constraints in the annotations); every failure, whether from
+``DQNConfig(...)``, ``dataclasses.replace`` or :func:`config_from_dict`, is one
+:class:`~daac.errors.DaacInputError` naming the field and what was expected.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import functools
 import types
 import typing
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+
+import annotated_types as at
+from pydantic import ConfigDict, Field, ValidationError, model_validator
+from pydantic.dataclasses import dataclass
+from pydantic.fields import FieldInfo
+from pydantic_core import ErrorDetails, PydanticCustomError
 
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
@@ -27,11 +38,126 @@ EpsilonSchedule = Literal["linear", "exponential"]
 OptimizerImpl = Literal["fused", "foreach", "for-loop"]
 Vectorization = Literal["auto", "vector_entry_point", "sync"]
 
+Count = Annotated[int, Field(ge=1)]
+NonNegative = Annotated[int, Field(ge=0)]
+Fraction = Annotated[float, Field(ge=0, le=1)]
+Positive = Annotated[float, Field(gt=0)]
+
 GOAL_ENV_ID = "daac/GoalReaching-v0"
 AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
 
 
-@dataclass(frozen=True)
+# -- pydantic errors as DaacInputError ----------------------------------------------------------
+
+
+def _invalid(name: str, value: Any, expected: str) -> PydanticCustomError:
+    """A cross-field failure that keeps our wording (and the field's name) through pydantic."""
+    ctx = {"problem": f"invalid value {value!r}", "field": name, "expected": expected}
+    return PydanticCustomError("daac", "{problem}", ctx)
+
+
+def _unwrap(tp: Any) -> tuple[Any, list[Any], bool]:
+    """(base type, range constraints, may be None) of a field annotation."""
+    meta: list[Any] = []
+    optional = False
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            for m in tp.__metadata__:
+                meta += m.metadata if isinstance(m, FieldInfo) else [m]
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            optional = optional or len(args) < len(typing.get_args(tp))
+            tp = args[0]
+        else:
+            return tp, meta, optional
+
+
+_TYPE_TEXT = {int: "a whole number", float: "a number", bool: "true or false", str: "text"}
+
+
+def _expected_type(tp: Any) -> str:
+    """A field's type as a user reads it: ``a whole number or null``."""
+    base, _, optional = _unwrap(tp)
+    text = _TYPE_TEXT.get(base) or ("a mapping" if typing.get_origin(base) is dict else str(base))
+    return text + (" or null" if optional else "")
+
+
+def _bounds(tp: Any, metadata: list[Any]) -> str:
+    """A field's range constraints as a user reads them: ``>= 1``, ``in [0, 1]``, ``in (0, 1]``."""
+    _, inner, optional = _unwrap(tp)
+    metadata = metadata + inner
+    lo = next((m for m in metadata if isinstance(m, at.Ge | at.Gt)), None)
+    hi = next((m for m in metadata if isinstance(m, at.Le)), None)
+    text = "a finite number"
+    if lo is not None:
+        closed = isinstance(lo, at.Ge)
+        lo_v = lo.ge if isinstance(lo, at.Ge) else lo.gt
+        if hi is not None:
+            text = f"in {'[' if closed else '('}{lo_v:g}, {hi.le:g}]"
+        else:
+            text = f"{'>=' if closed else '>'} {lo_v:g}"
+    return text + (" or null" if optional else "")
+
+
+def _to_daac_error(err: ErrorDetails) -> DaacInputError:
+    """One pydantic error on a DQNConfig field as a DaacInputError."""
+    kind, value, ctx = err["type"], err.get("input"), dict(err.get("ctx") or {})
+    if kind == "daac":
+        return DaacInputError(ctx["problem"], field=ctx["field"], expected=ctx["expected"])
+    name = str(err["loc"][0]) if err["loc"] else ""
+    if kind == "unexpected_keyword_argument":
+        return DaacInputError(
+            f"unknown key {name!r}",
+            field=name,
+            expected="one of " + ", ".join(FIELD_NAMES),
+            hint=did_you_mean(name, FIELD_NAMES),
+        )
+    info = DQNConfig.__pydantic_fields__.get(name)
+    annotation, metadata = (info.annotation, list(info.metadata)) if info else (Any, [])
+    if kind == "literal_error":
+        options = [str(a) for a in typing.get_args(_unwrap(annotation)[0])]
+        return DaacInputError(
+            f"invalid value {value!r}",
+            field=name,
+            expected=" | ".join(options),
+            hint=did_you_mean(str(value), options),
+        )
+    if kind in ("greater_than", "greater_than_equal", "less_than_equal", "finite_number"):
+        return DaacInputError(
+            f"invalid value {value!r}", field=name, expected=_bounds(annotation, metadata)
+        )
+    return DaacInputError(
+        f"wrong type {type(value).__name__}", field=name, expected=_expected_type(annotation)
+    )
+
+
+_T = typing.TypeVar("_T", bound=type)
+
+
+def _daac_errors(cls: _T) -> _T:
+    """Make the constructor (and so ``dataclasses.replace``) raise DaacInputError.
+
+    Pydantic would wrap a ``ValueError`` (which DaacInputError is) raised inside
+    validation into its own ValidationError, so the translation sits around ``__init__``.
+    """
+    init = cls.__init__
+
+    @functools.wraps(init)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except ValidationError as exc:
+            errors = exc.errors(include_url=False)
+            raise _to_daac_error(errors[0]) from None
+
+    cls.__init__ = __init__  # type: ignore[misc]
+    return cls
+
+
+@_daac_errors
+@dataclass(frozen=True, config=ConfigDict(strict=True, extra="forbid"))
 class DQNConfig:
     """Everything one DQN training run needs; the defaults are the paper's Goal network.
 
@@ -44,74 +170,74 @@ class DQNConfig:
     """Gymnasium id; ``daac/*`` ids are registered by importing ``daac.envs``."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments for the environment constructor."""
-    num_envs: int = 1
+    num_envs: Count = 1
     """Parallel sub-environments (open; the paper trains one Gazebo robot)."""
     vectorization: Vectorization = "auto"
     """'auto': the id's vector entry point if it autoresets SAME_STEP, else a SyncVectorEnv;
     'vector_entry_point' / 'sync' force one."""
-    total_episodes: int = 6000
+    total_episodes: Count = 6000
     """Training episodes, summed over all sub-envs (Table 2: 6000 goal / 3000 avoid)."""
-    max_episode_steps: int | None = C.GOAL_MAX_STEPS
+    max_episode_steps: Count | None = C.GOAL_MAX_STEPS
     """Decision steps (0.2 s each) before truncation (Table 2: 250 goal / 500 avoid);
     passed to the env as ``max_episode_steps``; None keeps the env's own limit."""
-    max_env_steps: int | None = None
+    max_env_steps: Count | None = None
     """Optional extra stop after this many env steps in total (not in the paper)."""
 
     # -- Q-learning (sec. 2.2) ------------------------------------------------------
-    learning_rate: float = 1e-5
+    learning_rate: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 1e-5
     """Adam step size (Table 2: 1e-5)."""
     buffer_size: int = 10000
     """Replay capacity in transitions (Table 2 'experience memory': 10000 goal / 30000 avoid)."""
-    gamma: float = 0.99
+    gamma: Fraction = 0.99
     """Discount factor (Table 2: 0.99), eq. (7)."""
-    n_step: int = 1
+    n_step: Count = 1
     """Bootstrap after n steps: target = sum_{k<n} gamma^k r_{t+k} + gamma^n (1-d) max_a
     Q_target(s_{t+n}, a); 1 is eq. (7) as written (open; not in the paper)."""
-    batch_size: int = 64
+    batch_size: Count = 64
     """Minibatch size |M| of eq. (6) (open)."""
-    learning_starts: int = 1000
+    learning_starts: NonNegative = 1000
     """Env steps (all sub-envs) collected before the first update (open)."""
-    train_freq: int = 1
+    train_freq: Count = 1
     """Env steps (summed over the vector) per round of updates (open)."""
-    gradient_steps: int = 1
+    gradient_steps: Count = 1
     """Gradient updates per round (open)."""
-    target_update_period: int = 1000
+    target_update_period: Count = 1000
     """Updates between target-network refreshes, eq. (7) theta_target (open)."""
-    tau: float = 1.0
+    tau: Annotated[float, Field(gt=0, le=1)] = 1.0
     """Target refresh weight: 1.0 copies (hard update), < 1 is Polyak averaging (open)."""
     loss: LossKind = "mse"
     """TD loss: 'mse' is eq. (6) as written; 'huber' is the usual robust variant."""
     double_dqn: bool = False
     """Double-DQN targets; off by default: the paper uses plain dueling DQN, eq. (7)."""
-    max_grad_norm: float | None = None
+    max_grad_norm: Positive | None = None
     """Clip the gradient's global L2 norm to this; None = no clipping (eq. 6 has none)."""
     optimizer_impl: OptimizerImpl = "fused"
     """Adam kernel: 'fused' measured fastest on 2 CPU cores (~+25% vs 'for-loop')."""
 
     # -- exploration (sec. 4.1, epsilon-greedy) --------------------------------------
-    epsilon_start: float = 1.0
+    epsilon_start: Fraction = 1.0
     """Initial exploration rate (Table 2: 1.0)."""
-    epsilon_end: float = 0.01
+    epsilon_end: Fraction = 0.01
     """Minimum exploration rate (Table 2: 0.01)."""
     epsilon_schedule: EpsilonSchedule = "linear"
     """Decay shape over finished episodes (open): 'linear' or 'exponential'."""
-    exploration_fraction: float = 0.25
+    exploration_fraction: Fraction = 0.25
     """Fraction of ``total_episodes`` over which epsilon falls to ``epsilon_end``
     (open; 0.25 x 6000 = 1500 goal episodes, where Fig. 6 levels off)."""
-    exploration_steps: int | None = None
+    exploration_steps: NonNegative | None = None
     """If set, epsilon decays over this many env steps (all sub-envs) instead of episodes:
     steadier when early episodes are short (the Avoidance robot crashes within ~65 steps)."""
 
-    seek_prob: float = 0.0
+    seek_prob: Fraction = 0.0
     """Share of steps where a Goal network heading for random waypoints picks the action
     instead of the greedy network (behaviour only; ``daac.agents.seeker``; not in the
     paper): the Avoidance replay then holds the head-on approaches a composed robot makes.
     Epsilon-random actions still take precedence. 0 = plain epsilon-greedy."""
     seek_weights: str = "goal"
     """Shipped Goal network the waypoint seeker drives with (``seek_prob`` > 0)."""
-    seek_extent: float = 3.0
+    seek_extent: Positive = 3.0
     """Waypoints are uniform in [-seek_extent, seek_extent]^2 metres around the room centre."""
-    seek_reach: float = 0.5
+    seek_reach: Positive = 0.5
     """A robot within this many metres of its waypoint gets the next one."""
 
     # -- network ----------------------------------------------------------------------
@@ -121,15 +247,34 @@ class DQNConfig:
     # -- run control ------------------------------------------------------------------
     seed: int = 0
     """Seeds the single numpy Generator that drives everything (env, epsilon, replay, torch)."""
-    torch_threads: int = 1
+    torch_threads: Count = 1
     """``torch.set_num_threads``; 1 keeps runs bit-reproducible and leaves a core for envs."""
-    log_every_updates: int = 250
+    log_every_updates: Count = 250
     """Updates between rows of updates.csv / TensorBoard update scalars."""
-    checkpoint_every_updates: int = 10000
+    checkpoint_every_updates: NonNegative = 10000
     """Updates between training-state checkpoints (run_dir/state) for resume; 0 = only at end."""
 
-    def __post_init__(self) -> None:
-        _validate(self)
+    @model_validator(mode="after")
+    def _fit_together(self) -> DQNConfig:
+        """Checks across fields (single fields are checked by their annotations)."""
+        if self.buffer_size < max(self.batch_size, self.num_envs):
+            raise _invalid("buffer_size", self.buffer_size, ">= batch_size, num_envs")
+        if self.n_step * self.num_envs > self.buffer_size:
+            raise _invalid(
+                "n_step",
+                self.n_step,
+                "<= buffer_size / num_envs (an episode end releases up to n_step rows per env)",
+            )
+        if (
+            self.epsilon_schedule == "exponential"
+            and min(self.epsilon_start, self.epsilon_end) <= 0
+        ):
+            raise _invalid(
+                "epsilon_schedule", self.epsilon_schedule, "'linear' when an epsilon endpoint is 0"
+            )
+        if "kind" not in self.network:
+            raise _invalid("network", self.network, "a dict with 'kind'")
+        return self
 
     def epsilon(self, episodes_done: int | float, env_steps: int | float = 0) -> float:
         """Exploration rate after ``episodes_done`` finished episodes / ``env_steps`` steps.
@@ -158,125 +303,12 @@ class DQNConfig:
         return to_dict(self)
 
 
-def _validate(c: DQNConfig) -> None:
-    """Range checks; a bad value raises DaacInputError naming the field."""
-
-    def need(ok: bool, name: str, expected: str) -> None:
-        if not ok:
-            raise DaacInputError(
-                f"invalid value {getattr(c, name)!r}", field=name, expected=expected
-            )
-
-    need(c.num_envs >= 1, "num_envs", ">= 1")
-    need(
-        c.vectorization in typing.get_args(Vectorization),
-        "vectorization",
-        " | ".join(typing.get_args(Vectorization)),
-    )
-    need(c.total_episodes >= 1, "total_episodes", ">= 1")
-    need(c.max_episode_steps is None or c.max_episode_steps >= 1, "max_episode_steps", ">= 1")
-    need(c.max_env_steps is None or c.max_env_steps >= 1, "max_env_steps", ">= 1 or null")
-    need(c.learning_rate > 0 and math.isfinite(c.learning_rate), "learning_rate", "> 0")
-    need(c.buffer_size >= max(c.batch_size, c.num_envs), "buffer_size", ">= batch_size, num_envs")
-    need(0.0 <= c.gamma <= 1.0, "gamma", "in [0, 1]")
-    need(
-        isinstance(c.n_step, int) and not isinstance(c.n_step, bool) and c.n_step >= 1,
-        "n_step",
-        "an integer >= 1",
-    )
-    need(
-        c.n_step * c.num_envs <= c.buffer_size,
-        "n_step",
-        "<= buffer_size / num_envs (an episode end releases up to n_step rows per env)",
-    )
-    need(c.batch_size >= 1, "batch_size", ">= 1")
-    need(c.learning_starts >= 0, "learning_starts", ">= 0")
-    need(c.train_freq >= 1, "train_freq", ">= 1")
-    need(c.gradient_steps >= 1, "gradient_steps", ">= 1")
-    need(c.target_update_period >= 1, "target_update_period", ">= 1")
-    need(0.0 < c.tau <= 1.0, "tau", "in (0, 1]")
-    need(c.loss in typing.get_args(LossKind), "loss", "huber | mse")
-    need(c.max_grad_norm is None or c.max_grad_norm > 0, "max_grad_norm", "> 0 or null")
-    need(
-        c.optimizer_impl in typing.get_args(OptimizerImpl),
-        "optimizer_impl",
-        " | ".join(typing.get_args(OptimizerImpl)),
-    )
-    need(0.0 <= c.seek_prob <= 1.0, "seek_prob", "in [0, 1]")
-    need(c.seek_extent > 0, "seek_extent", "> 0 (metres)")
-    need(c.seek_reach > 0, "seek_reach", "> 0 (metres)")
-    need(0.0 <= c.epsilon_end <= 1.0, "epsilon_end", "in [0, 1]")
-    need(0.0 <= c.epsilon_start <= 1.0, "epsilon_start", "in [0, 1]")
-    need(
-        c.epsilon_schedule in typing.get_args(EpsilonSchedule),
-        "epsilon_schedule",
-        "linear | exponential",
-    )
-    need(
-        c.epsilon_schedule != "exponential" or min(c.epsilon_start, c.epsilon_end) > 0,
-        "epsilon_schedule",
-        "'linear' when an epsilon endpoint is 0",
-    )
-    need(0.0 <= c.exploration_fraction <= 1.0, "exploration_fraction", "in [0, 1]")
-    need(
-        c.exploration_steps is None or c.exploration_steps >= 0,
-        "exploration_steps",
-        ">= 0 or null",
-    )
-    need(isinstance(c.network, Mapping) and "kind" in c.network, "network", "a dict with 'kind'")
-    need(c.torch_threads >= 1, "torch_threads", ">= 1")
-    need(c.log_every_updates >= 1, "log_every_updates", ">= 1")
-    need(c.checkpoint_every_updates >= 0, "checkpoint_every_updates", ">= 0")
-
-
 FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(DQNConfig))
 
 
 def to_dict(config: DQNConfig) -> dict[str, Any]:
     """The config as a plain JSON-able dict (deep copies of dict fields)."""
     return dataclasses.asdict(config)
-
-
-def _check_type(name: str, value: Any, hint: Any, file: str | Path | None) -> Any:
-    """Coerce ``value`` to the field's annotated type or raise DaacInputError."""
-    origin = typing.get_origin(hint)
-    args = typing.get_args(hint)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        return _check_type(name, value, inner[0], file)
-    if origin is Literal:
-        if value not in args:
-            raise DaacInputError(
-                f"invalid value {value!r}",
-                file=file,
-                field=name,
-                expected=" | ".join(map(str, args)),
-                hint=did_you_mean(str(value), map(str, args)),
-            )
-        return value
-    base = origin or hint
-    ok: bool
-    if base is bool:
-        ok = isinstance(value, bool)
-    elif base is int:
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif base is float:
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        value = float(value) if ok else value
-    elif base is dict:
-        ok = isinstance(value, Mapping)
-        value = dict(value) if ok else value
-    elif base is str:
-        ok = isinstance(value, str)
-    else:  # pragma: no cover - every field type is covered above
-        ok = True
-    if not ok:
-        raise DaacInputError(
-            f"wrong type {type(value).__name__}", file=file, field=name, expected=str(hint)
-        )
-    return value
 
 
 def config_from_dict(
@@ -302,9 +334,7 @@ def config_from_dict(
             )
         base = PRESETS[base]
     base = base or DQNConfig()
-    hints = typing.get_type_hints(DQNConfig)
-    values: dict[str, Any] = {}
-    for key, value in data.items():
+    for key in data:
         if key not in FIELD_NAMES:
             raise DaacInputError(
                 f"unknown key {key!r}",
@@ -313,14 +343,13 @@ def config_from_dict(
                 expected="one of " + ", ".join(FIELD_NAMES),
                 hint=did_you_mean(str(key), FIELD_NAMES),
             )
-        values[key] = _check_type(key, value, hints[key], file)
     try:
-        return dataclasses.replace(base, **values)
+        return dataclasses.replace(base, **data)
     except DaacInputError as exc:
         if file is None:
             raise
         raise DaacInputError(
-            exc.problem, file=file, field=exc.field, expected=exc.expected
+            exc.problem, file=file, field=exc.field, expected=exc.expected, hint=exc.hint
         ) from exc
 
 
