@@ -114,10 +114,14 @@ def test_add_noise_clips_and_leaves_no_return_at_range_max() -> None:
     true = np.array([[0.0, 0.05, 1.0, hi - 1e-9, hi, hi]])
     table = np.array([0.0, 0.0, 0.5, 10.0, -10.0, 0.0])
     out = np.empty_like(true)
-    K.add_noise(0, true, out, lo, hi, 0.1, table, 0)
+    robot = K.RobotState(
+        np.zeros((1, 3)), out, true, np.zeros(1), np.zeros(1, dtype=np.bool_), np.zeros(1)
+    )
+    K.add_noise(0, robot, K.LidarParams(np.zeros((3, 6)), lo, hi, 0.1, table), 0)
     # 0 and 0.05 clip up to range_min, 1.0 gets + 0.05, a return near max clips down,
     # and beams with no return (true range = range_max) stay at range_max, noise or not
     assert out[0].tolist() == [lo, lo, 1.05, hi, hi, hi]
+    assert robot.min_range[0] == lo  # the scan's minimum, kept beside it
 
 
 def sim_in(world: World, num: int, noise_std: float = 0.0) -> BatchSim:

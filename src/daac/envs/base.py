@@ -128,12 +128,12 @@ class DaacEnv(gym.Env):
         core.step(self._act, self.np_random)
         if self.render_mode is not None:
             self._trail.append(core.sim.pose[0].copy())
-        out = core.outcome[0]
-        terminated = bool(out == 1 or out == 2)
-        truncated = bool(out == 3)
+        out = int(core.out.outcome[0])
+        terminated = out == K.SUCCESS or out == K.COLLISION
+        truncated = out == K.TIMEOUT
         if self.render_mode == "human":
             self.render()
-        return self._obs(), float(core.reward[0]), terminated, truncated, core.info(0)
+        return self._obs(), float(core.out.reward[0]), terminated, truncated, core.info(0)
 
     def render(self) -> np.ndarray | None:
         from daac.envs.render import Renderer

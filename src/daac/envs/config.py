@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-import numpy as np
-
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 
@@ -66,22 +64,6 @@ class TaskConfig:
                     hint=did_you_mean(k, names),
                 )
         return cls(**kwargs)  # type: ignore[arg-type]
-
-    def as_params(self) -> np.ndarray:
-        """The constants the kernel reads, in its fixed order."""
-        return np.array(
-            [
-                self.c_reach,
-                self.r_reach,
-                self.c_p,
-                self.c_t_goal,
-                self.r_crash,
-                self.c_t_avoid,
-                self.c_danger,
-                self.crash_range,
-            ],
-            dtype=np.float64,
-        )
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)

@@ -14,7 +14,7 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.errors import DaacInputError
 from daac.sim.batch import BatchSim
-from daac.sim.kernels import PARALLEL_MIN
+from daac.sim.kernels.state import PARALLEL_MIN
 from daac.sim.scenario import Episode, Scenario
 
 _TERM_KEYS = tuple(f"reward_{name}" for name in K.TERM_NAMES)
@@ -42,17 +42,12 @@ class TaskCore:
         self.task = task
         self.num = num
         self.sim: BatchSim = scenario.make_sim(num)
-        self.params = task.as_params()
         cap = task.max_episode_steps if mode != K.MODE_NAV else None
         self.max_steps = int(cap or scenario.max_steps_per_goal)
-        kgoals = max(scenario.max_goals, 1)
-        self.goals = np.zeros((num, kgoals, 2))
-        self.ist = np.zeros((num, 4), dtype=np.int64)
-        self.fst = np.zeros((num, 3))
-        self.reward = np.zeros(num)
-        self.terms = np.zeros((num, 5))
-        self.outcome = np.zeros(num, dtype=np.int8)
-        self.goal_obs = np.zeros((num, 2))
+        self.params = K.TaskParams.from_config(mode, task, self.max_steps)
+        self.state = K.TaskState.zeros(num, max(scenario.max_goals, 1))
+        self.out = K.TaskOutputs.zeros(num)
+        self._pack_task_args()
         self.parallel = parallel and num >= PARALLEL_MIN
         self.sim.parallel = self.parallel
         self._kernel = K.task_step_parallel if self.parallel else K.task_step_serial
@@ -94,16 +89,20 @@ class TaskCore:
         if k > self.goals.shape[1]:
             grown = np.zeros((self.num, k, 2))
             grown[:, : self.goals.shape[1]] = self.goals
-            self.goals = grown
-        self.goals[idx] = 0.0
-        self.goals[idx, :k] = goals
-        self.ist[idx] = 0
-        self.ist[idx, 1] = ngoals
-        self.fst[idx] = 0.0
+            self.state = self.state._replace(goals=grown)
+            self._pack_task_args()
+        st = self.state
+        st.goals[idx] = 0.0
+        st.goals[idx, :k] = goals
+        for counter in (st.goal_index, st.steps, st.goal_steps, st.d_prev):
+            counter[idx] = 0
+        st.path_length[idx] = 0.0
+        st.episode_return[idx] = 0.0
+        st.goal_count[idx] = ngoals
         self.outcome[idx] = K.RUNNING
         self.reward[idx] = 0.0
         self.terms[idx] = 0.0
-        K.refresh_goal_obs(idx, self.sim.pose, self.goals, self.ist, self.fst, self.goal_obs)
+        K.refresh_goal_obs(idx, self.sim.pose, *self._task_args[1:])
         self.sim.observe(idx, rng)
         if (self.sim.clearance[idx] <= 0.0).any():
             bad = int(idx[np.flatnonzero(self.sim.clearance[idx] <= 0.0)[0]])
@@ -118,40 +117,21 @@ class TaskCore:
         ``actions`` is an int64 array of shape (num,) already checked by the caller.
         """
         sim = self.sim
+        params, state, out = self._task_args
         off = sim.noise_offsets(self.num, rng)
-        self._kernel(
-            self.mode,
-            actions,
-            sim.action_table,
-            sim.robot.dt,
-            sim.robot.radius,
-            sim.pose,
-            sim.segs,
-            sim.nseg,
-            sim.circs,
-            sim.ncirc,
-            sim.use_grid,
-            sim._occ,
-            sim._gmeta,
-            sim.beams,
-            sim.lidar.range_max,
-            sim.lidar.range_min,
-            sim.lidar.noise_std,
-            sim.noise_table,
-            off,
-            sim.scan,
-            sim.true_scan,
-            sim.clearance,
-            self.goals,
-            self.ist,
-            self.fst,
-            self.params,
-            self.max_steps,
-            self.reward,
-            self.terms,
-            self.outcome,
-            self.goal_obs,
-        )
+        self._kernel(actions, off, params, *sim.kernel_args, state, out)
+
+    def _pack_task_args(self) -> None:
+        # the plain tuples the entry kernel takes, packed once (see BatchSim.kernel_args)
+        self._task_args = (tuple(self.params), tuple(self.state), tuple(self.out))
+
+    def park(self, idx: np.ndarray) -> None:
+        """Leave the slots ``idx`` without a new episode (e.g. at the end of an evaluation).
+
+        The kernel steps every slot; a parked slot has no goals, so it never
+        reads past its goal list. Its results stay readable until the next reset.
+        """
+        self.state.goal_count[idx] = 0
 
     def check_actions(self, actions: object) -> np.ndarray:
         """Actions as an int64 array of shape (num,), or a clear ValueError."""
@@ -162,15 +142,56 @@ class TaskCore:
             raise ValueError(f"actions must be in [0, {self.n_actions}), got {actions!r}")
         return acts.astype(np.int64, copy=False)
 
+    # -- named task state (the kernel's arrays themselves: read, do not write) -----
+    @property
+    def goals(self) -> np.ndarray:
+        """(N, K, 2) each slot's goals, zero-padded past ``goal_count``."""
+        return self.state.goals
+
+    @property
+    def goal_index(self) -> np.ndarray:
+        """(N,) goals reached so far, i.e. the index of the current goal."""
+        return self.state.goal_index
+
+    @property
+    def goal_count(self) -> np.ndarray:
+        """(N,) goals in each slot's episode."""
+        return self.state.goal_count
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(N,) decision steps taken this episode."""
+        return self.state.steps
+
     @property
     def path_length(self) -> np.ndarray:
         """Distance driven this episode, metres (N,)."""
-        return self.fst[:, 1]
+        return self.state.path_length
 
     @property
     def episode_return(self) -> np.ndarray:
         """Sum of rewards this episode (N,)."""
-        return self.fst[:, 2]
+        return self.state.episode_return
+
+    @property
+    def reward(self) -> np.ndarray:
+        """(N,) reward of the last step."""
+        return self.out.reward
+
+    @property
+    def terms(self) -> np.ndarray:
+        """(N, 5) the last reward's parts, columns ``TERM_NAMES``."""
+        return self.out.terms
+
+    @property
+    def outcome(self) -> np.ndarray:
+        """(N,) int8 outcome of the last step: RUNNING, SUCCESS, COLLISION or TIMEOUT."""
+        return self.out.outcome
+
+    @property
+    def goal_obs(self) -> np.ndarray:
+        """(N, 2) distance (m) and bearing (rad) of each slot's current goal."""
+        return self.out.goal_obs
 
     # -- views --------------------------------------------------------------------
     @property
@@ -183,31 +204,31 @@ class TaskCore:
 
     def info(self, i: int) -> dict[str, Any]:
         """The info dict of slot ``i`` (single env)."""
-        sim = self.sim
-        min_range = float(sim.scan[i].min())
-        info: dict[str, Any] = dict(zip(_TERM_KEYS, self.terms[i].tolist(), strict=True))
-        info["pose"] = sim.pose[i].copy()
-        info["outcome"] = K.OUTCOMES[self.outcome[i]]
-        info["goals_reached"] = int(self.ist[i, 0])
+        robot, st, out = self.sim.state, self.state, self.out
+        min_range = float(robot.min_range[i])
+        info: dict[str, Any] = dict(zip(_TERM_KEYS, out.terms[i].tolist(), strict=True))
+        info["pose"] = robot.pose[i].copy()
+        info["outcome"] = K.OUTCOMES[out.outcome[i]]
+        info["goals_reached"] = int(st.goal_index[i])
         info["min_range"] = min_range
-        info["clearance"] = float(sim.clearance[i])
+        info["clearance"] = float(robot.clearance[i])
         info["danger"] = min_range < self.task.c_danger
-        info["steps"] = int(self.ist[i, 2])
-        info["path_length"] = float(self.fst[i, 1])
+        info["steps"] = int(st.steps[i])
+        info["path_length"] = float(st.path_length[i])
         return info
 
     def batch_info(self) -> dict[str, Any]:
         """Per-slot info arrays (vector env); copies, safe to keep."""
         sim = self.sim
-        min_range = sim.scan.min(axis=1)
+        min_range = sim.min_range.copy()
         info: dict[str, Any] = {
             "pose": sim.pose.copy(),
             "outcome": np.asarray(K.OUTCOMES)[self.outcome],
-            "goals_reached": self.ist[:, 0].copy(),
+            "goals_reached": self.goal_index.copy(),
             "min_range": min_range,
             "clearance": sim.clearance.copy(),
             "danger": min_range < self.task.c_danger,
-            "steps": self.ist[:, 2].copy(),
+            "steps": self.steps.copy(),
             "path_length": self.path_length.copy(),
         }
         for k, name in enumerate(K.TERM_NAMES):

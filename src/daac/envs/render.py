@@ -151,7 +151,7 @@ class Renderer:
         ax.set_xticks([])
         ax.set_yticks([])
         draw_world(ax, world)
-        ngoals = int(core.ist[i, 1])
+        ngoals = int(core.goal_count[i])
         goals = core.goals[i, :ngoals]
         pts = np.vstack([trail[:, :2], goals]) if len(goals) else trail[:, :2]
         x0, y0, x1, y1 = frame_limits(world, pts, self.scenario.bounds_hint)
@@ -165,9 +165,9 @@ class Renderer:
             ax.plot(trail[:, 0], trail[:, 1], color=ROBOT, lw=1.2, alpha=0.8, zorder=4)
         draw_scan(ax, sim.pose[i], sim.scan[i], sim.angles, sim.lidar.range_max)
         if ngoals:
-            draw_goals(ax, goals, int(core.ist[i, 0]), core.task.c_reach)
+            draw_goals(ax, goals, int(core.goal_index[i]), core.task.c_reach)
         draw_robot(ax, sim.pose[i], sim.robot.radius)
-        ax.set_title(f"{self.scenario.name}  step {int(core.ist[i, 2])}", fontsize=9)
+        ax.set_title(f"{self.scenario.name}  step {int(core.steps[i])}", fontsize=9)
         self.fig.canvas.draw()
         if self.human:
             self.fig.canvas.flush_events()

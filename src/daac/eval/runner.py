@@ -250,8 +250,8 @@ def run_episodes(
     def finish(i: int) -> EpisodeResult:
         ep = eps[i]
         assert ep is not None
-        steps = int(core.ist[i, 2])
-        path = float(core.fst[i, 1])
+        steps = int(core.steps[i])
+        path = float(core.path_length[i])
         short = shortest_length(ep.start, ep.goals)
         outcome = K.OUTCOMES[int(core.outcome[i])]
         if mode == K.MODE_AVOID and outcome == "timeout":
@@ -262,7 +262,7 @@ def run_episodes(
             seed=int(seed),
             policy=str(getattr(policy, "name", type(policy).__name__)),
             outcome=outcome,
-            goals_reached=int(core.ist[i, 0]),
+            goals_reached=int(core.goal_index[i]),
             num_goals=len(ep.goals),
             steps=steps,
             path_length=path,
@@ -271,7 +271,7 @@ def run_episodes(
             min_clearance=float(min_clear[i]),
             mean_speed=path / (steps * dt) if steps else 0.0,
             decision_ms=float(dec_ms[i] / steps) if steps else 0.0,
-            episode_return=float(core.fst[i, 2]),
+            episode_return=float(core.episode_return[i]),
             episode=int(which[i]),
             start=tuple(float(v) for v in ep.start),  # type: ignore[arg-type]
             goals=tuple((float(x), float(y)) for x, y in ep.goals),
@@ -322,9 +322,7 @@ def run_episodes(
             if len(refill):
                 start(refill)
             idle = done[len(refill) :]
-            # A finished slot without a new episode keeps being stepped (the kernel steps
-            # every slot); with no goals it never reads past its goal list.
-            core.ist[idle, 1] = 0
+            core.park(idle)  # a finished slot without a new episode keeps being stepped
     results.sort(key=lambda r: r.index)
     return results
 
@@ -347,7 +345,7 @@ def _record_state(rec: _Recorder, core: TaskCore, i: int) -> None:
     rec.add("pose", sim.pose[i])
     rec.add("scan", sim.scan[i].astype(np.float32))
     rec.add("goal", core.goal_obs[i].astype(np.float32))
-    rec.add("goal_index", core.ist[i, 0])
+    rec.add("goal_index", core.goal_index[i])
     rec.add("clearance", sim.clearance[i])
 
 

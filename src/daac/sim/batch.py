@@ -47,24 +47,126 @@ class BatchSim:
         self.lidar = lidar
         self.grid = grid
         self.angles = lidar.angles.astype(np.float64)
-        self.beams = K.beam_table(self.angles)
-        self.action_table = np.ascontiguousarray(robot.action_array)
-        self._occ, self._gmeta = K.grid_arrays(grid)
-        self.pose = np.zeros((num, 3))
-        self.segs = np.zeros((num, seg_capacity, 4))
-        self.nseg = np.zeros(num, dtype=np.int64)
-        self.circs = np.zeros((num, circ_capacity, 3))
-        self.ncirc = np.zeros(num, dtype=np.int64)
-        self.use_grid = np.zeros(num, dtype=np.bool_)
-        self.scan = np.full((num, lidar.beams), lidar.range_max)
-        self.true_scan = np.full((num, lidar.beams), lidar.range_max)
-        self.collided = np.zeros(num, dtype=np.bool_)
-        self.clearance = np.full(num, lidar.range_max)
+        free, gmeta = K.grid_arrays(grid)
+        self.body = K.BodyParams(
+            action_table=np.ascontiguousarray(robot.action_array, dtype=np.float64),
+            dt=float(robot.dt),
+            radius=float(robot.radius),
+        )
+        self._lidar_params = K.LidarParams(
+            beams=K.beam_table(self.angles),
+            range_min=float(lidar.range_min),
+            range_max=float(lidar.range_max),
+            noise_std=float(lidar.noise_std),
+            noise_table=np.zeros(1),
+        )
+        self._slots = K.WorldSlots(
+            segs=np.zeros((num, seg_capacity, 4)),
+            nseg=np.zeros(num, dtype=np.int64),
+            circs=np.zeros((num, circ_capacity, 3)),
+            ncirc=np.zeros(num, dtype=np.int64),
+            use_grid=np.zeros(num, dtype=np.bool_),
+            free=free,
+            gmeta=gmeta,
+        )
+        self.state = K.RobotState(
+            pose=np.zeros((num, 3)),
+            scan=np.full((num, lidar.beams), lidar.range_max),
+            true_scan=np.full((num, lidar.beams), lidar.range_max),
+            clearance=np.full(num, lidar.range_max),
+            collided=np.zeros(num, dtype=np.bool_),
+            min_range=np.full(num, lidar.range_max),
+        )
+        self._refresh_kernel_args()
         self._worlds: list[World | None] = [None] * num
         self.parallel = False  # use numba's threads for batches >= kernels.PARALLEL_MIN
-        self.noise_table = np.zeros(1)
         self._off1 = np.zeros(1, dtype=np.int64)
         self._zero_off = np.zeros(num, dtype=np.int64)
+
+    # -- the kernel structures and named views of them (the arrays, not copies) -----
+    @property
+    def slots(self) -> K.WorldSlots:
+        """The world slots the kernels read (replaced when a slot has to grow)."""
+        return self._slots
+
+    @property
+    def lidar_params(self) -> K.LidarParams:
+        """The lidar as the kernels read it (replaced when the noise table is redrawn)."""
+        return self._lidar_params
+
+    def _refresh_kernel_args(self) -> None:
+        # the plain tuples entry kernels take (see daac.sim.kernels.state), packed once
+        # here instead of on every step: ~1.5 us of a ~12 us single-env step
+        self.kernel_args = (
+            tuple(self.body),
+            tuple(self.state),
+            tuple(self._slots),
+            tuple(self._lidar_params),
+        )
+
+    @property
+    def pose(self) -> np.ndarray:
+        """(num, 3) x, y (m), yaw (rad) of every robot."""
+        return self.state.pose
+
+    @property
+    def scan(self) -> np.ndarray:
+        """(num, beams) noisy, clipped ranges (what a policy sees), metres."""
+        return self.state.scan
+
+    @property
+    def true_scan(self) -> np.ndarray:
+        """(num, beams) exact ranges, metres."""
+        return self.state.true_scan
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """(num,) gap between each robot's disc and the nearest obstacle, metres."""
+        return self.state.clearance
+
+    @property
+    def collided(self) -> np.ndarray:
+        """(num,) True where the disc touches an obstacle."""
+        return self.state.collided
+
+    @property
+    def min_range(self) -> np.ndarray:
+        """(num,) the smallest range of each robot's ``scan``, metres."""
+        return self.state.min_range
+
+    @property
+    def segs(self) -> np.ndarray:
+        return self.slots.segs
+
+    @property
+    def nseg(self) -> np.ndarray:
+        return self.slots.nseg
+
+    @property
+    def circs(self) -> np.ndarray:
+        return self.slots.circs
+
+    @property
+    def ncirc(self) -> np.ndarray:
+        return self.slots.ncirc
+
+    @property
+    def use_grid(self) -> np.ndarray:
+        return self.slots.use_grid
+
+    @property
+    def beams(self) -> np.ndarray:
+        """The beam table: rows angle, cos, sin (robot frame)."""
+        return self.lidar_params.beams
+
+    @property
+    def action_table(self) -> np.ndarray:
+        """(actions, 2) rows v (m/s), w (rad/s)."""
+        return self.body.action_table
+
+    @property
+    def noise_table(self) -> np.ndarray:
+        return self.lidar_params.noise_table
 
     # -- worlds -----------------------------------------------------------------
     def reserve(self, segments: int, circles: int) -> None:
@@ -72,11 +174,12 @@ class BatchSim:
         if segments > self.segs.shape[1]:
             new = np.zeros((self.num, max(segments, 2 * self.segs.shape[1]), 4))
             new[:, : self.segs.shape[1]] = self.segs
-            self.segs = new
+            self._slots = self._slots._replace(segs=new)
         if circles > self.circs.shape[1]:
             new = np.zeros((self.num, max(circles, 2 * self.circs.shape[1]), 3))
             new[:, : self.circs.shape[1]] = self.circs
-            self.circs = new
+            self._slots = self._slots._replace(circs=new)
+        self._refresh_kernel_args()
 
     def set_world(self, i: int, world: World) -> None:
         """Load ``world`` into slot ``i`` (a no-op if it is already there)."""
@@ -122,7 +225,9 @@ class BatchSim:
         every step. Call it on every seeded reset so a seed fixes the trajectory.
         """
         if self.lidar.noise_std > 0.0:
-            self.noise_table = rng.standard_normal(NOISE_TABLE_SIZE + self.lidar.beams)
+            table = rng.standard_normal(NOISE_TABLE_SIZE + self.lidar.beams)
+            self._lidar_params = self._lidar_params._replace(noise_table=table)
+            self._refresh_kernel_args()
 
     def noise_offsets(self, n: int, rng: np.random.Generator | None) -> np.ndarray:
         """Per-robot window offsets into the noise table for one step (zeros if noise is off)."""
@@ -143,33 +248,9 @@ class BatchSim:
         if len(idx) == 0:
             return
         off = self.noise_offsets(len(idx), rng)
-        fn = (
-            K.observe_parallel
-            if self.parallel and len(idx) >= K.PARALLEL_MIN
-            else (K.observe_serial)
-        )
-        fn(
-            idx,
-            self.pose,
-            self.beams,
-            self.segs,
-            self.nseg,
-            self.circs,
-            self.ncirc,
-            self.use_grid,
-            self._occ,
-            self._gmeta,
-            self.lidar.range_max,
-            self.lidar.range_min,
-            self.lidar.noise_std,
-            self.noise_table,
-            off,
-            self.scan,
-            self.true_scan,
-            self.robot.radius,
-            self.clearance,
-            self.collided,
-        )
+        threaded = self.parallel and len(idx) >= K.PARALLEL_MIN
+        fn = K.observe_parallel if threaded else K.observe_serial
+        fn(idx, off, *self.kernel_args)
 
     def step(
         self, actions: np.ndarray, rng: np.random.Generator | None, active: np.ndarray | None = None
@@ -184,28 +265,4 @@ class BatchSim:
         act = np.ones(self.num, dtype=np.bool_) if active is None else active
         off = self.noise_offsets(self.num, rng)
         fn = K.step_parallel if self.parallel and self.num >= K.PARALLEL_MIN else K.step_serial
-        fn(
-            acts,
-            self.action_table,
-            self.robot.dt,
-            self.robot.radius,
-            self.pose,
-            act,
-            self.segs,
-            self.nseg,
-            self.circs,
-            self.ncirc,
-            self.use_grid,
-            self._occ,
-            self._gmeta,
-            self.beams,
-            self.lidar.range_max,
-            self.lidar.range_min,
-            self.lidar.noise_std,
-            self.noise_table,
-            off,
-            self.scan,
-            self.true_scan,
-            self.collided,
-            self.clearance,
-        )
+        fn(acts, act, off, *self.kernel_args)
