@@ -105,7 +105,7 @@ def run_bench(
     suites: Mapping[str, Suite] | Sequence[Suite] = SUITES,
     batch: int = 64,
     progress: bool = True,
-) -> dict[str, dict[str, dict[str, float]]]:
+) -> dict[str, dict[str, dict[str, Any]]]:
     """Run every policy on every suite and write the result files to ``out_dir``.
 
     Args:
@@ -121,7 +121,7 @@ def run_bench(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     suite_list = _suite_list(suites)
-    table: dict[str, dict[str, dict[str, float]]] = {label: {} for label in policies}
+    table: dict[str, dict[str, dict[str, Any]]] = {label: {} for label in policies}
     episodes: dict[str, dict[str, list[dict[str, Any]]]] = {label: {} for label in policies}
     traced: dict[str, list[EpisodeResult]] = {}
 
@@ -197,7 +197,7 @@ def _progress_bar(enabled: bool) -> tuple[Any, Any]:
 def _write_json(
     path: Path,
     suites: list[Suite],
-    table: dict[str, dict[str, dict[str, float]]],
+    table: dict[str, dict[str, dict[str, Any]]],
     episodes: dict[str, dict[str, list[dict[str, Any]]]],
 ) -> None:
     doc = {
@@ -211,7 +211,7 @@ def _write_json(
 
 
 def _write_csv(
-    path: Path, suites: list[Suite], table: dict[str, dict[str, dict[str, float]]]
+    path: Path, suites: list[Suite], table: dict[str, dict[str, dict[str, Any]]]
 ) -> None:
     with atomic_open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(CSV_KEYS))
@@ -235,7 +235,7 @@ def _fmt_rate(x: float, ci: Sequence[float] | None = None) -> str:
 
 
 def markdown_table(
-    table: Mapping[str, Mapping[str, Mapping[str, float]]], suites: Sequence[str]
+    table: Mapping[str, Mapping[str, Mapping[str, Any]]], suites: Sequence[str]
 ) -> str:
     """One markdown table: a row per policy; success / collision (with their 95% Wilson
     intervals, when the summary has them) / SPL per suite; decision ms."""
@@ -263,7 +263,7 @@ def markdown_table(
 
 
 def plot_success(
-    table: Mapping[str, Mapping[str, Mapping[str, float]]],
+    table: Mapping[str, Mapping[str, Mapping[str, Any]]],
     suites: Sequence[str],
     out_png: str | Path,
 ) -> Path:

@@ -84,6 +84,8 @@ class DuelingNet(nn.Module):
     """Base: scaling buffers, two dueling streams over ``features(x)``, Q/V outputs."""
 
     kind: str = "base"
+    obs_offset: torch.Tensor  # buffers (register_buffer), typed for the checker
+    obs_scale: torch.Tensor
 
     def __init__(
         self,

@@ -27,10 +27,18 @@ class QModel(Protocol):
         ...
 
 
+class _TorchSkill(Protocol):
+    """A torch module with ``q_and_v(tensor) -> (Q, V)`` (``daac.agents.networks.DuelingNet``)."""
+
+    def eval(self) -> _TorchSkill: ...
+
+    def q_and_v(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]: ...
+
+
 class TorchQModel:
     """Adapts a torch module with ``q_and_v(tensor) -> (Q, V)`` to :class:`QModel`."""
 
-    def __init__(self, module: torch.nn.Module) -> None:
+    def __init__(self, module: _TorchSkill) -> None:
         self.module = module.eval()
 
     def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -28,7 +28,10 @@ D_G_DEFAULT: float = 1.5  # metres; paper setup, benchmarks/ablate_compose.py (p
 class Rule(Protocol):
     """Weights of the two skills for a batch of states."""
 
-    name: str
+    @property
+    def name(self) -> str:
+        """Short name of the rule (a class constant or a field)."""
+        ...
 
     def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(w_g, w_o), each of shape (N,), for V_o (N,) and goal distances d_g (N,) in metres."""

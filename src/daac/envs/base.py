@@ -61,7 +61,8 @@ def describe_inputs(mode: int, task: TaskConfig, scenario: Scenario) -> dict[str
 class DaacEnv(gym.Env):
     """One robot doing one task in one scenario. Subclasses set the mode and spaces."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 5}
+    # gym.Env declares metadata an instance attribute; every env shares this one dict.
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 5}  # noqa: RUF012
     mode: ClassVar[int]
     default_scenario: ClassVar[str]
 

@@ -36,8 +36,8 @@ class NavigationEnv(DaacEnv):
 
     def _make_space(self) -> gym.Space:
         return gym.spaces.Dict(
-            {"scan": scan_space(self), "goal": GoalReachingEnv._make_space(self)}
-        )  # type: ignore[arg-type]
+            {"scan": scan_space(self), "goal": GoalReachingEnv._make_space(self)}  # type: ignore[arg-type]
+        )
 
     def _obs(self) -> dict[str, np.ndarray]:
         return {

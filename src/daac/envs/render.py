@@ -80,7 +80,7 @@ def draw_scan(
             segs[:, 0] = (x, y)
             segs[:, 1, 0], segs[:, 1, 1] = ex[sel], ey[sel]
             ax.add_collection(
-                LineCollection(segs, colors=RAY, linewidths=0.6, alpha=alpha, zorder=3)
+                LineCollection(list(segs), colors=RAY, linewidths=0.6, alpha=alpha, zorder=3)
             )
     ax.scatter(ex[hit], ey[hit], s=3, color="#d62828", zorder=4)
 
@@ -171,7 +171,7 @@ class Renderer:
         self.fig.canvas.draw()
         if self.human:
             self.fig.canvas.flush_events()
-        buf = np.asarray(self.fig.canvas.buffer_rgba())
+        buf = np.asarray(self.fig.canvas.buffer_rgba())  # type: ignore[attr-defined]  # Agg canvases
         return buf[..., :3].copy()
 
     def close(self) -> None:

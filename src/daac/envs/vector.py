@@ -35,13 +35,14 @@ class DaacVectorEnv(VectorEnv):
         **task_kwargs: ``TaskConfig`` fields (reward constants, ``max_episode_steps``).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {
+    # VectorEnv declares metadata an instance attribute; every env shares this one dict.
+    metadata: dict[str, Any] = {  # noqa: RUF012
         "autoreset_mode": AutoresetMode.SAME_STEP,
         "render_modes": [],
     }
     mode: ClassVar[int]
     default_scenario: ClassVar[str]
-    single_env: ClassVar[type]
+    single_env: ClassVar[type[Any]]  # its space and obs helpers are called on this vector env
 
     def __init__(
         self,

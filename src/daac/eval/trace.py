@@ -77,7 +77,7 @@ def load_trace(path: str | Path) -> EpisodeResult:
         raise ValueError(f"{path}: unknown trace format {meta.get('format')!r}")
     tm = meta["trace"]
     sizes = data["polygon_sizes"]
-    cuts = np.cumsum(sizes)[:-1] if len(sizes) else []
+    cuts = np.cumsum(sizes)[:-1]
     polygons = list(np.split(data["polygon_points"], cuts)) if len(sizes) else []
     geo = WorldGeometry(
         segments=data["segments"],

@@ -131,7 +131,8 @@ class Cluttered(Scenario):
 
     def episode(self, index: int, rng: np.random.Generator) -> Episode:
         world, start, goals = cluttered_episode(self.config, rng)
-        return Episode(world, tuple(map(float, start)), tuple(map(tuple, goals.tolist())))
+        x, y, yaw = (float(v) for v in start)
+        return Episode(world, (x, y, yaw), tuple(map(tuple, goals.tolist())))
 
 
 @dataclass
@@ -234,7 +235,7 @@ def scenario_names() -> list[str]:
     return sorted([*GENERATED, *(p.stem for p in SCENARIO_DIR.glob("*.yaml"))])
 
 
-def load_scenario(name_or_path: str | Path, **overrides: object) -> Scenario:
+def load_scenario(name_or_path: str | Path | Scenario, **overrides: object) -> Scenario:
     """A scenario by built-in name or YAML path; ``overrides`` set generated ones' fields."""
     if isinstance(name_or_path, Scenario):
         return name_or_path

@@ -77,7 +77,9 @@ def plot_trajectories(
         if norm is not None and color_by in tr.policy_data and len(xy) > 1:
             segs = np.stack([xy[:-1], xy[1:]], axis=1)
             lam = clip_lambda(tr[color_by]).reshape(len(segs), -1)[:, 0]  # type: ignore[index]
-            lc = LineCollection(segs, cmap="viridis", norm=norm, linewidths=2.2, linestyles=style)
+            lc = LineCollection(
+                list(segs), cmap="viridis", norm=norm, linewidths=2.2, linestyles=style
+            )
             lc.set_array(lam)
             lc.set_zorder(5)
             ax.add_collection(lc)
