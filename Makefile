@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)  ## the main job: the composed agent drives the paper's scenarios
 	$(VENV)/bin/daac demo
 
-test: $(STAMP)  ## the whole fast test suite (slow learning runs skipped)
+test: lint  ## lint, then the whole fast test suite (slow learning runs skipped)
 	$(VENV)/bin/pytest -q -m "not slow" -n 2
 
 test-all: $(STAMP)  ## everything, including the long learning runs
@@ -28,9 +28,10 @@ test-all: $(STAMP)  ## everything, including the long learning runs
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks docs/scripts
 	$(VENV)/bin/ruff format --check src tests benchmarks docs/scripts
+	$(VENV)/bin/mypy  # [tool.mypy] in pyproject.toml: the files, the options
 
 bench: $(STAMP)  ## simulator speed figures
 	$(PY) benchmarks/sim_speed.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis

@@ -20,9 +20,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-import daac.envs  # noqa: F401
 from daac.agents.config import PRESETS
 from daac.agents.dqn import read_episodes_csv, train
+from daac.envs import GOAL_ENV_ID
 
 
 def first_hit(
@@ -57,7 +57,7 @@ def sb3(target: float, steps: int) -> dict[str, float]:
     fast = PRESETS["fast_goal"]
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(gym.make("daac/GoalReaching-v0"))
+    env = Monitor(gym.make(GOAL_ENV_ID))
 
     class Log(BaseCallback):
         """Wall time, return and env steps of every finished episode."""

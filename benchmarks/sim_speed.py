@@ -20,7 +20,7 @@ import gymnasium as gym
 import numba
 import numpy as np
 
-import daac.envs  # registers the ids
+from daac.envs import AVOID_ENV_ID, ENV_IDS
 from daac.sim.builtin import AvoidTraining
 from daac.sim.procedural import RoomConfig
 
@@ -92,9 +92,9 @@ def main() -> None:
     room20 = AvoidTraining()  # 4 walls + 4 boxes = 20 edges, plus 6 discs
     room100 = AvoidTraining(room=RoomConfig(num_boxes=24, num_circles=0))  # 4 + 96 edges
     cases = [
-        ("avoid-training, 20 edges + 6 discs", "daac/ObstacleAvoidance-v0", room20, 200_000),
-        ("avoid-training, 100 edges", "daac/ObstacleAvoidance-v0", room100, 50_000),
-        ("turtlebot3-world (ROS map)", "daac/ObstacleAvoidance-v0", "turtlebot3-world", 50_000),
+        ("avoid-training, 20 edges + 6 discs", AVOID_ENV_ID, room20, 200_000),
+        ("avoid-training, 100 edges", AVOID_ENV_ID, room100, 50_000),
+        ("turtlebot3-world (ROS map)", AVOID_ENV_ID, "turtlebot3-world", 50_000),
     ]
     print(
         f"numba {numba.__version__}, threading layer: {numba.config.THREADING_LAYER}, "
@@ -110,7 +110,7 @@ def main() -> None:
                 kind = "threads" if parallel else "serial"
                 print(f"{name:38s} {n:5d} {kind:>8s} {rate:12,.0f} {target:10,d} {ok}")
                 results[f"{name} N={n} {kind}"] = rate
-    for env_id in daac.envs.ENV_IDS:
+    for env_id in ENV_IDS:
         us = single_step_us(env_id, 5000, args.repeats)
         ok = "ok" if us <= 20 else "ABOVE"
         print(f"single {env_id:31s} {'1':>5s} {us:10.1f} us {'<= 20 us':>10s} {ok}")

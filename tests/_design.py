@@ -1,5 +1,6 @@
-"""The JSON keys ../shared/DESIGN.md promises, spelt out here (not imported from daac)
-so that the tests pin the contract rather than the implementation."""
+"""The JSON keys docs/cli.md promises for ``daac eval --json`` and the bench results,
+spelt out here (not imported from daac) so that the tests pin the contract rather than
+the implementation."""
 
 DESIGN_SUMMARY = frozenset(
     {

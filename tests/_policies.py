@@ -14,8 +14,9 @@ class Seeker:
         self.last: dict[str, np.ndarray] = {}
 
     def reset(self, num: int) -> None:
-        pass
+        self.last = {}
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         phi = obs["goal"][:, 1]
+        self.last = {"phi": phi.copy()}  # an explanation array, as DAAC leaves lam and v_o
         return np.select([phi > 0.3, phi < -0.3], [3, 4], 0).astype(np.int64)

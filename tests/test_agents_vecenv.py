@@ -5,9 +5,9 @@ from __future__ import annotations
 import gymnasium
 import pytest
 
-import daac.envs  # noqa: F401  (registers the daac ids)
 from daac.agents.networks import AvoidNet, GoalNet, MLPNet, NavNet, network_spec_for
 from daac.agents.vecenv import StatesInputs, action_table, input_spec
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 
@@ -15,9 +15,9 @@ from daac.sim import constants as C
 @pytest.mark.parametrize(
     ("env_id", "parts"),
     [
-        ("daac/GoalReaching-v0", {"task", "goal"}),
-        ("daac/ObstacleAvoidance-v0", {"task", "scan"}),
-        ("daac/Navigation-v0", {"task", "goal", "scan"}),
+        (GOAL_ENV_ID, {"task", "goal"}),
+        (AVOID_ENV_ID, {"task", "scan"}),
+        (NAV_ENV_ID, {"task", "goal", "scan"}),
     ],
 )
 def test_daac_envs_state_their_inputs(env_id: str, parts: set[str]) -> None:

@@ -10,6 +10,9 @@ import numpy as np
 
 from _policies import Seeker
 from daac.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
+from daac.eval.intervals import wilson
+from daac.eval.runner import run_episodes
+from daac.sim.builtin import load_scenario
 
 
 class Spin(Seeker):
@@ -19,20 +22,31 @@ class Spin(Seeker):
         return np.full(len(obs["goal"]), 3, dtype=np.int64)
 
 
+VALIDATION_SEEDS = (200000, 200001)  # benchmarks/ablate_compose.py tunes on these
+
+
 def test_default_suites() -> None:
-    assert list(SUITES) == [
-        "open-corner",
-        "three-goals",
-        "turtlebot3-world",
-        "cluttered",
-        "cluttered-dense",
-    ]
-    assert SUITES["cluttered-dense"].episodes >= 200
-    assert SUITES["open-corner"].episodes >= 10 and SUITES["three-goals"].episodes >= 10
-    assert SUITES["open-corner"].trace and SUITES["three-goals"].trace
-    assert SUITES["cluttered"].episodes >= 200
-    assert SUITES["cluttered"].seed == CLUTTERED_SEED == 100000
-    assert not SUITES["cluttered"].trace and not SUITES["turtlebot3-world"].trace
+    """Every suite runs a built-in scenario the way the module docstring promises.
+
+    A listed suite (the paper's Figs. 8 and 9) repeats each of its episodes equally
+    often and is traced; a generated one draws enough episodes for a 95% interval
+    narrower than +-14 points, from a seed no tuning run uses, and is not traced.
+    """
+    kinds = set()
+    for s in SUITES.values():
+        sc = load_scenario(s.scenario)
+        listed = sc.num_episodes
+        kinds.add(listed is None)
+        if listed is not None:
+            assert s.episodes % listed == 0 and s.trace, s.name
+        else:
+            lo, hi = wilson(s.episodes // 2, s.episodes)
+            assert hi - lo < 0.28 and not s.trace, s.name
+            assert s.seed not in VALIDATION_SEEDS, s.name
+        episodes = run_episodes(sc, Seeker(), episodes=2, seed=s.seed, batch=2)
+        assert [r.scenario for r in episodes] == [sc.name] * 2
+    assert kinds == {True, False}
+    assert SUITES["cluttered"].seed == CLUTTERED_SEED
 
 
 def test_run_bench_writes_every_file(tmp_path: Path) -> None:

@@ -153,7 +153,12 @@ def test_eval_setup_and_overrides_reach_the_policy(tmp_path: Path) -> None:
 
 
 def test_cli_default_setup_is_the_factory_default() -> None:
-    from daac.eval.factory import DEFAULT_SETUP
+    """The parser's --setup default, and the help that names it, are the factory's."""
+    from daac.cli import _setup_from_args, build_parser
+    from daac.eval.factory import DEFAULT_SETUP, SETUPS
 
+    args = build_parser().parse_args(["eval", "three-goals", "--policy", "daac"])
+    assert args.setup == DEFAULT_SETUP
+    assert _setup_from_args(args) == SETUPS[DEFAULT_SETUP]  # no override laid over it
     res = run("eval", "--help")
     assert f"{DEFAULT_SETUP} (default)" in res.stdout

@@ -17,14 +17,22 @@ import yaml
 from gymnasium.utils.env_checker import check_env
 
 import daac.envs
-from daac.envs import ENV_IDS, GoalReachingEnv, NavigationEnv, ObstacleAvoidanceEnv
+from daac.envs import (
+    AVOID_ENV_ID,
+    ENV_IDS,
+    GOAL_ENV_ID,
+    NAV_ENV_ID,
+    GoalReachingEnv,
+    NavigationEnv,
+    ObstacleAvoidanceEnv,
+)
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 from daac.sim import kernels as K
 from daac.sim.scenario import Episode, ListedScenario
 from daac.sim.world import Box, World
 
-AVOID_ID = "daac/ObstacleAvoidance-v0"
+AVOID_ID = AVOID_ENV_ID
 HAS_RENDER = importlib.util.find_spec("daac.envs.render") is not None
 TERMS = ("progress", "time", "reach", "crash", "velocity")
 INFO_KEYS = {"pose", "outcome", "goals_reached", "min_range", *(f"reward_{t}" for t in TERMS)}
@@ -93,11 +101,17 @@ def test_env_checker_passes_with_rgb_array_rendering(env_id: str) -> None:
     env.close()
 
 
+def test_the_ids_users_type() -> None:
+    """The public env ids (README, Gymnasium's registry), spelt out once in the tests."""
+    assert ENV_IDS == ("daac/GoalReaching-v0", "daac/ObstacleAvoidance-v0", "daac/Navigation-v0")
+    assert all(i in gym.registry for i in ENV_IDS)
+
+
 def test_spaces_and_dtypes() -> None:
     lidar = daac.envs.ObstacleAvoidanceEnv().scenario.lidar
-    goal = gym.make("daac/GoalReaching-v0")
-    avoid = gym.make("daac/ObstacleAvoidance-v0")
-    nav = gym.make("daac/Navigation-v0")
+    goal = gym.make(GOAL_ENV_ID)
+    avoid = gym.make(AVOID_ENV_ID)
+    nav = gym.make(NAV_ENV_ID)
     for env in (goal, avoid, nav):
         assert env.action_space == gym.spaces.Discrete(5)
     g = goal.observation_space
@@ -321,7 +335,7 @@ def test_a_start_inside_an_obstacle_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(DaacInputError, match=r"episodes\[0\]\.start"):
         GoalReachingEnv(path)
     with pytest.raises(DaacInputError, match=r"episodes\[0\]\.start"):
-        gym.make("daac/Navigation-v0", scenario=path)
+        gym.make(NAV_ENV_ID, scenario=path)
 
 
 def test_a_start_touching_an_obstacle_is_an_error_on_reset() -> None:

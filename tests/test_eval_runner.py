@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from _policies import Seeker
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import DAAC, Composer, TorchQModel
 from daac.eval.policy import ComposedPolicy, Policy
@@ -18,25 +19,7 @@ from daac.sim.builtin import load_scenario
 STEP = 0.4 * 0.2  # metres per 'straight' decision (Table 1, dt = 0.2 s)
 
 
-class GoalSeeker:
-    """Turn towards the goal bearing, else drive straight (ignores the scan)."""
-
-    name = "seeker"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        self.last = {}
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        phi = obs["goal"][:, 1]
-        a = np.select([phi > 0.5, phi > 0.1, phi < -0.5, phi < -0.1], [3, 1, 4, 2], 0)
-        self.last = {"phi": phi.copy()}
-        return a.astype(np.int64)
-
-
-class Cautious(GoalSeeker):
+class Cautious(Seeker):
     """The goal-seeker, but it turns left whenever something is within 0.5 m ahead."""
 
     name = "cautious"
@@ -96,12 +79,12 @@ def key(r: EpisodeResult) -> tuple:
 
 
 def test_scripted_policies_are_policies() -> None:
-    assert isinstance(GoalSeeker(), Policy)
+    assert isinstance(Seeker(), Policy)
     assert isinstance(Constant(0), Policy)
 
 
 def test_goal_straight_ahead_is_reached_with_spl_one(tmp_path: Path) -> None:
-    (r,) = run_episodes(write_room(tmp_path), GoalSeeker())
+    (r,) = run_episodes(write_room(tmp_path), Seeker())
     # reached once within c_reach = 0.3 m of (3, 0): ceil(2.7 / 0.08) = 34 straight steps
     assert r.outcome == "success" and r.goals_reached == 1 and r.num_goals == 1
     assert r.steps == 34
@@ -149,7 +132,7 @@ def test_goal_sequence_and_trace(tmp_path: Path) -> None:
     path = write_room(
         tmp_path, episodes="  - start: [0.0, 0.0, 0.0]\n    goals: [[2.0, 0.0], [2.0, 0.7]]\n"
     )
-    (r,) = run_episodes(path, GoalSeeker(), record=True)
+    (r,) = run_episodes(path, Seeker(), record=True)
     assert r.outcome == "success" and r.goals_reached == 2
     assert r.shortest == pytest.approx(2.7)
     tr = r.trace
@@ -175,10 +158,10 @@ def test_listed_scenario_runs_each_episode_then_cycles(tmp_path: Path) -> None:
         for y, gx in ((-0.5, 2.0), (0.0, 3.0), (0.5, 4.0))
     )
     path = write_room(tmp_path, episodes=eps, noise=0.01)
-    once = run_episodes(path, GoalSeeker())
+    once = run_episodes(path, Seeker())
     assert [r.index for r in once] == [0, 1, 2] and [r.episode for r in once] == [0, 1, 2]
     assert [r.start[1] for r in once] == [-0.5, 0.0, 0.5]
-    many = run_episodes(path, GoalSeeker(), episodes=7, batch=3, record=True)
+    many = run_episodes(path, Seeker(), episodes=7, batch=3, record=True)
     assert [r.index for r in many] == list(range(7))
     assert [r.episode for r in many] == [0, 1, 2, 0, 1, 2, 0]
     # repeats differ only by the lidar noise: same path (the seeker ignores the scan) ...
@@ -192,7 +175,7 @@ def test_listed_scenario_runs_each_episode_then_cycles(tmp_path: Path) -> None:
 
 def test_generated_episode_k_depends_only_on_seed_and_k() -> None:
     runs = [
-        run_episodes("cluttered", GoalSeeker(), episodes=6, seed=7, batch=b, noise_std=0.0)
+        run_episodes("cluttered", Seeker(), episodes=6, seed=7, batch=b, noise_std=0.0)
         for b in (1, 4, 6)
     ]
     assert [key(r) for r in runs[0]] == [key(r) for r in runs[1]] == [key(r) for r in runs[2]]
@@ -201,7 +184,7 @@ def test_generated_episode_k_depends_only_on_seed_and_k() -> None:
         ep = sc.episode(r.index, np.random.default_rng([7, r.index]))
         assert r.start == pytest.approx(ep.start)
         np.testing.assert_allclose(r.goals, ep.goals)
-    other = run_episodes("cluttered", GoalSeeker(), episodes=6, seed=8, noise_std=0.0)
+    other = run_episodes("cluttered", Seeker(), episodes=6, seed=8, noise_std=0.0)
     assert [r.start for r in other] != [r.start for r in runs[0]]
 
 
@@ -234,8 +217,8 @@ def test_frozen_episodes_give_the_same_results() -> None:
 
 
 def test_generated_default_and_zero_episodes() -> None:
-    assert run_episodes("goal-training", GoalSeeker(), episodes=0) == []
-    res = run_episodes("goal-training", GoalSeeker(), episodes=5)
+    assert run_episodes("goal-training", Seeker(), episodes=0) == []
+    res = run_episodes("goal-training", Seeker(), episodes=5)
     assert len(res) == 5 and all(r.outcome == "success" for r in res)
 
 
@@ -263,7 +246,7 @@ def test_progress_is_reported(tmp_path: Path) -> None:
     calls: list[tuple[int, int]] = []
     run_episodes(
         write_room(tmp_path),
-        GoalSeeker(),
+        Seeker(),
         episodes=5,
         batch=2,
         progress=lambda d, t: calls.append((d, t)),

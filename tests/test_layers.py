@@ -26,12 +26,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),  # the one input-error type
     ("_io", "_yaml"),  # atomic writes and JSON-safe data; the strict YAML reader
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
-    ("sim",),  # numpy + numba: worlds, lidar, kinematics, scenarios
-    ("envs", "records"),  # the tasks and Gymnasium API; what an episode leaves behind
+    ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
+    ("envs", "records", "bridge"),  # tasks, Gymnasium API; episode records; ROS-agnostic bridge
     ("agents", "compose"),  # DQN training and checkpoints (torch); the composition rules
     ("baselines",),  # DWA, the end-to-end network (uses agents.networks)
     ("eval", "viz"),  # episode runner, metrics, policy factory; pictures of recordings
-    ("bench", "demo"),  # applications: the benchmark, the demo
+    ("bench", "demo", "ros"),  # applications: the benchmark, the demo, the ROS nodes
     ("cli",),  # the `daac` command (runs the applications)
 )
 # Imports waiting for a move that is under way; each entry names who removes it.

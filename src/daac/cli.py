@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from daac.errors import DaacInputError, unknown_choice
+from daac.eval.setups import BENCH_ROWS, DEFAULT_SETUP, POLICY_NAMES, SETUPS
 
 if TYPE_CHECKING:
-    from daac.eval.factory import Setup
+    from daac.eval.setups import Setup
 
-POLICIES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
+SKILLS = ("goal", "avoid", "e2e")  # what `daac train` trains: the two skills and the baseline
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -72,7 +73,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 def _setup_from_args(args: argparse.Namespace) -> Setup:
     """--setup, with any of --avoid-weights / --k-d / --c-t / --d-l / --d-g laid over it."""
-    from daac.eval.factory import setup_named
+    from daac.eval.setups import setup_named
 
     over = {
         "avoid_weights": args.avoid_weights,
@@ -88,7 +89,7 @@ def _setup_from_args(args: argparse.Namespace) -> Setup:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from daac.bench import SUITES, run_bench
-    from daac.eval.factory import BENCH_ROWS, policy_for_row
+    from daac.eval.factory import policy_for_row
 
     names = args.policies or list(BENCH_ROWS)
     policies = {n: policy_for_row(n, weights_dir=args.weights) for n in names}
@@ -167,11 +168,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.episodes is not None:
         overrides["total_episodes"] = args.episodes
     config = config_from_dict(overrides, base=preset, file=args.config)
-    want = {
-        "goal": "daac/GoalReaching-v0",
-        "avoid": "daac/ObstacleAvoidance-v0",
-        "e2e": "daac/Navigation-v0",
-    }[args.skill]
+    from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
+
+    want = dict(zip(SKILLS, (GOAL_ENV_ID, AVOID_ENV_ID, NAV_ENV_ID), strict=True))[args.skill]
     if config.env_id != want:
         raise DaacInputError(
             f"preset '{preset}' trains {config.env_id}, not the {args.skill} skill",
@@ -218,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     t = sub.add_parser("train", help="train a skill (goal, avoid) or the e2e baseline")
-    t.add_argument("skill", choices=("goal", "avoid", "e2e"))
+    t.add_argument("skill", choices=SKILLS)
     t.add_argument("--preset", help="fast_goal, fast_avoid, paper_goal, paper_avoid, ...")
     t.add_argument("--config", help="YAML file of DQNConfig fields laid over the preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one field")
@@ -239,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="run a policy on a scenario; metrics and JSON")
     e.add_argument("scenario", help="built-in name or scenario YAML path")
-    e.add_argument("--policy", required=True, help=" | ".join(POLICIES))
+    e.add_argument("--policy", required=True, help=" | ".join(POLICY_NAMES))
     e.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
     e.add_argument("--episodes", type=int, help="runs (listed: repeats; generated: draws)")
     e.add_argument("--seed", type=int, default=0)
@@ -247,11 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", help="write {summary, episodes} here")
     e.add_argument("--record", metavar="DIR", help="save each episode's trace (.npz) here")
     e.add_argument("--noise", type=float, help="lidar noise std override, metres")
+    setups = " | ".join(f"{n} (default)" if n == DEFAULT_SETUP else n for n in SETUPS)
     e.add_argument(
         "--setup",
-        default="seek",
-        help="avoidance network + DAAC constants of composed policies: seek (default) | paper"
-        " (daac.eval.factory.SETUPS)",
+        default=DEFAULT_SETUP,
+        help=f"avoidance network + DAAC constants of composed policies: {setups}"
+        " (daac.eval.setups.SETUPS)",
     )
     e.add_argument(
         "--avoid-weights",
@@ -277,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--policies",
         nargs="+",
         help="table rows: a policy name, or daac-paper / qd-paper for the paper setup"
-        " (default: daac qd goal avoid e2e dwa daac-paper qd-paper)",
+        f" (default: {' '.join(BENCH_ROWS)})",
     )
     b.add_argument("--suites", nargs="+", help="open-corner three-goals turtlebot3-world cluttered")
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")

@@ -30,6 +30,7 @@ from pydantic.dataclasses import dataclass
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 
@@ -42,9 +43,6 @@ Count = Annotated[int, Field(ge=1)]
 NonNegative = Annotated[int, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 Positive = Annotated[float, Field(gt=0)]
-
-GOAL_ENV_ID = "daac/GoalReaching-v0"
-AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
 
 
 # -- pydantic errors as DaacInputError ----------------------------------------------------------
@@ -433,7 +431,7 @@ setup uses (docs/TRAINING.md, docs/RESULTS.md)."""
 
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
-    env_id="daac/Navigation-v0",
+    env_id=NAV_ENV_ID,
     env_kwargs={"scenario": "cluttered-dense"},  # the shipped e2e's world (TRAINING.md)
     max_episode_steps=None,  # the scenario's max_steps_per_goal (400)
     network={"kind": "nav", "value": [128], "advantage": [128]},

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
+from gymnasium.spaces import Discrete
 
 from daac.agents import state as S
 from daac.agents.checkpoint import atomic_write_json, save_checkpoint
@@ -156,7 +157,9 @@ class _Trainer(S.ResumableRun):
     def _setup(self, config: DQNConfig, resume: bool) -> None:
         """Everything after the envs exist (split out so a failure closes the envs)."""
         self.num_envs = config.num_envs
-        self.num_actions = int(self.envs.single_action_space.n)
+        actions = self.envs.single_action_space
+        assert isinstance(actions, Discrete)  # make_vector_env refuses any other
+        self.num_actions = int(actions.n)
         shape = obs_shape(self.envs.single_observation_space)
 
         # One RNG path: everything random below comes from this Generator.
@@ -396,7 +399,7 @@ class _Trainer(S.ResumableRun):
         self.ep_length += 1
         for i in np.flatnonzero(done):
             if self.episodes < cfg.total_episodes:
-                self.log_episode(i, infos, epsilon)
+                self.log_episode(int(i), infos, epsilon)
             self.ep_return[i] = 0.0
             self.ep_length[i] = 0
 

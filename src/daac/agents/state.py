@@ -37,6 +37,7 @@ from daac.agents.checkpoint import (
     unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig, config_from_dict
+from daac.agents.networks import DuelingNet
 from daac.agents.replay import Batch, NStepAccumulator, ReplayBuffer
 from daac.agents.runlog import EPISODES_CSV, UPDATES_CSV, RunLog, cut_logs, git_commit, versions
 from daac.agents.seeker import WaypointSeeker
@@ -288,8 +289,8 @@ class ResumableRun:
     spec: dict[str, Any]
     num_envs: int
     num_actions: int
-    model: torch.nn.Module
-    target: torch.nn.Module
+    model: DuelingNet
+    target: DuelingNet
     optimizer: torch.optim.Optimizer
     buffer: ReplayBuffer
     nstep: NStepAccumulator

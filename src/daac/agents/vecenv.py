@@ -43,7 +43,7 @@ def _accepts_kwarg(fn: Any, name: str) -> bool:
 
 def _make_entry_point_env(config: DQNConfig, spec: EnvSpec) -> VectorEnv:
     kwargs = dict(config.env_kwargs)
-    creator = spec.vector_entry_point
+    creator: Any = spec.vector_entry_point  # a callable, or its "module:name"
     if isinstance(creator, str):
         creator = gymnasium.envs.registration.load_env_creator(creator)
     if config.max_episode_steps is not None:
@@ -126,7 +126,11 @@ def make_vector_env(config: DQNConfig) -> VectorEnv:
 def obs_shape(space: gymnasium.Space) -> ObsShape:
     """The per-env observation shape: a tuple, or a dict of tuples for a Dict space."""
     if isinstance(space, gymnasium.spaces.Dict):
-        return {k: tuple(s.shape) for k, s in space.spaces.items()}
+        return {k: _shape(s) for k, s in space.spaces.items()}
+    return _shape(space)
+
+
+def _shape(space: gymnasium.Space) -> tuple[int, ...]:
     if space.shape is None:
         raise DaacInputError(f"unsupported observation space {space}", field="env_id")
     return tuple(space.shape)

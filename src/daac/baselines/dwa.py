@@ -68,6 +68,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -120,20 +121,20 @@ class DWAConfig:
     oscillation_reset_dist: float = 1.0
 
     def __post_init__(self) -> None:
-        if not self.horizon > 0:
-            raise ValueError(f"horizon must be > 0 s, got {self.horizon}")
-        if not 0 < self.sample_dt <= self.horizon:
-            raise ValueError(f"sample_dt must be in (0, horizon] s, got {self.sample_dt}")
-        if not self.clearance_cap > 0:
-            raise ValueError(f"clearance_cap must be > 0 m, got {self.clearance_cap}")
-        if not self.safety_margin >= 0:
-            raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin}")
-        if not self.escape_angle > 0:
-            raise ValueError(f"escape_angle must be > 0 rad, got {self.escape_angle}")
-        if not self.brake_decel > 0:
-            raise ValueError(f"brake_decel must be > 0 m/s^2, got {self.brake_decel}")
-        if not (self.oscillation_reset_angle >= 0 and self.oscillation_reset_dist >= 0):
-            raise ValueError("oscillation_reset_angle and oscillation_reset_dist must be >= 0")
+        checks = (
+            ("horizon", self.horizon > 0, "> 0 s"),
+            ("sample_dt", 0 < self.sample_dt <= self.horizon, "in (0, horizon] s"),
+            ("clearance_cap", self.clearance_cap > 0, "> 0 m"),
+            ("safety_margin", self.safety_margin >= 0, ">= 0 m"),
+            ("escape_angle", self.escape_angle > 0, "> 0 rad"),
+            ("brake_decel", self.brake_decel > 0, "> 0 m/s^2"),
+            ("oscillation_reset_angle", self.oscillation_reset_angle >= 0, ">= 0 rad"),
+            ("oscillation_reset_dist", self.oscillation_reset_dist >= 0, ">= 0 m"),
+        )
+        for name, ok, expected in checks:
+            if not ok:
+                got = getattr(self, name)
+                raise DaacInputError(f"got {got}", field=f"dwa.{name}", expected=expected)
 
 
 def arc_poses(v: float, w: float, times: np.ndarray) -> np.ndarray:

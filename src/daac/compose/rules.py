@@ -22,7 +22,7 @@ from daac.sim import constants as C
 # Exponent bound of eq. (16): exp(60) ~ 1e26 is already "only avoidance counts",
 # and keeps lambda finite (and Q_DAAC free of inf/NaN) whatever V_o is.
 MAX_EXPONENT: float = 60.0
-D_G_DEFAULT: float = 1.5  # metres; paper setup, benchmarks/ablate_compose.py (paper: none)
+D_G_DEFAULT: float = C.D_G  # metres; paper setup, benchmarks/ablate_compose.py (paper: none)
 
 
 class Rule(Protocol):

@@ -1,6 +1,6 @@
 """Gymnasium environments of the paper; importing this module registers them.
 
-``gymnasium.make("daac/GoalReaching-v0")`` gives one robot;
+``gymnasium.make(GOAL_ENV_ID)`` (``"daac/GoalReaching-v0"``) gives one robot;
 ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``
 gives the native batched env (one kernel call steps all N; SAME_STEP autoreset).
 """
@@ -13,18 +13,18 @@ from daac.envs.goal_reaching import GoalReachingEnv, GoalReachingVectorEnv
 from daac.envs.navigation import NavigationEnv, NavigationVectorEnv
 from daac.envs.obstacle_avoidance import ObstacleAvoidanceEnv, ObstacleAvoidanceVectorEnv
 
-ENV_IDS = ("daac/GoalReaching-v0", "daac/ObstacleAvoidance-v0", "daac/Navigation-v0")
+GOAL_ENV_ID = "daac/GoalReaching-v0"
+AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
+NAV_ENV_ID = "daac/Navigation-v0"
+ENV_IDS = (GOAL_ENV_ID, AVOID_ENV_ID, NAV_ENV_ID)
 
 _SPECS = {
-    "daac/GoalReaching-v0": (
-        "goal_reaching:GoalReachingEnv",
-        "goal_reaching:GoalReachingVectorEnv",
-    ),
-    "daac/ObstacleAvoidance-v0": (
+    GOAL_ENV_ID: ("goal_reaching:GoalReachingEnv", "goal_reaching:GoalReachingVectorEnv"),
+    AVOID_ENV_ID: (
         "obstacle_avoidance:ObstacleAvoidanceEnv",
         "obstacle_avoidance:ObstacleAvoidanceVectorEnv",
     ),
-    "daac/Navigation-v0": ("navigation:NavigationEnv", "navigation:NavigationVectorEnv"),
+    NAV_ENV_ID: ("navigation:NavigationEnv", "navigation:NavigationVectorEnv"),
 }
 
 for _id, (_single, _vector) in _SPECS.items():
@@ -38,7 +38,10 @@ for _id, (_single, _vector) in _SPECS.items():
         )
 
 __all__ = [
+    "AVOID_ENV_ID",
     "ENV_IDS",
+    "GOAL_ENV_ID",
+    "NAV_ENV_ID",
     "GoalReachingEnv",
     "GoalReachingVectorEnv",
     "NavigationEnv",

@@ -25,7 +25,45 @@ from daac.sim import constants as C
 
 
 class GoalReachingEnv(DaacEnv):
-    """Goal reaching (section 3.1): observation (d_g, phi_g), reward eq. (10)."""
+    """Goal reaching (section 3.1): drive to a goal given only its distance and bearing.
+
+    ## Action Space
+    ``Discrete(5)``: the (v m/s, w rad/s) pairs of Table 1, each held dt = 0.2 s.
+
+    ## Observation Space
+    ``Box([0, -pi], [inf, pi], (2,), float32)``: the goal's distance d_g (m) and bearing
+    phi_g (rad, counter-clockwise from the heading) in the robot frame.
+
+    ## Rewards
+    Eq. (10): ``r_reach`` (10) on the step that ends within ``c_reach`` (0.3 m) of the goal,
+    else ``c_p`` (2) times the distance gained towards it minus ``c_t_goal`` (0.01).
+
+    ## Starting State
+    In ``goal-training`` (Fig. 4) the robot starts at the origin facing +x and the goal is
+    uniform in the 10 x 10 m square around it, drawn again if closer than 0.5 m. A file
+    scenario starts a listed episode: uniform over the list, or
+    ``reset(options={"episode": k})``.
+
+    ## Episode End
+    Terminates when the goal is reached, or on a collision in a world with obstacles.
+    Truncates after ``max_episode_steps`` (Table 2: 250).
+
+    ## Arguments
+    | argument | default | what |
+    |---|---|---|
+    | ``scenario`` | ``"goal-training"`` | built-in name, scenario YAML path or Scenario (docs/scenarios.md) |
+    | ``max_episode_steps`` | 250 | step cap (Table 2) |
+    | ``c_reach``, ``r_reach``, ``c_p``, ``c_t_goal`` | 0.3 m, 10, 2, 0.01 | the eq. (10) constants (``TaskConfig``) |
+    | ``crash_range`` | 0 m | also end as a crash when a beam reads below this; 0: only the disc touching |
+    | ``noise_std``, ``lidar_range`` | the scenario's | lidar noise std and range (m): only ``info["min_range"]`` sees them here |
+    | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
+
+    :class:`GoalReachingVectorEnv` (``gymnasium.make_vec(..., vectorization_mode=
+    "vector_entry_point")``) takes the same plus ``num_envs`` and ``parallel``.
+
+    ## Version History
+    * v0: the task of the paper (section 3.1, Fig. 4, Table 2).
+    """
 
     mode: ClassVar[int] = K.MODE_GOAL
     default_scenario: ClassVar[str] = "goal-training"

@@ -1,9 +1,12 @@
-"""Build any evaluated controller by name: daac, qd, goal, avoid, fixed, e2e, dwa."""
+"""Build any evaluated controller by name: daac, qd, goal, avoid, fixed, e2e, dwa.
+
+The names, the composition setups and the bench rows live in the torch-free
+:mod:`daac.eval.setups` (re-exported here).
+"""
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 from daac.agents.pretrained import load_weights
@@ -11,61 +14,33 @@ from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
 from daac.compose.composer import TorchQModel
-from daac.compose.rules import D_G_DEFAULT, Rule
+from daac.compose.rules import Rule
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.policy import ComposedPolicy, Policy
+from daac.eval.setups import (
+    BENCH_ROWS,
+    COMPOSED,
+    DEFAULT_SETUP,
+    POLICY_NAMES,
+    SETUPS,
+    Setup,
+    setup_named,
+)
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 
-# DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
-SEEK_K_D: float = 1.0
-SEEK_C_T: float = 5.0  # V_o of this skill tops out at ~7 in open space (0.07 reward / (1 - gamma))
-SEEK_D_L: float | None = C.D_L  # the skill was trained on a 2 m lidar
-SEEK_D_G: float = 1.0
-
-POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
-
-
-@dataclass(frozen=True)
-class Setup:
-    """What a composed policy is made of: an Avoidance network and the constants that suit it.
-
-    c_T is in units of V_o, whose scale depends on how the skill was trained
-    (reward scale, crash test, training rooms), so the eq. (16) constants travel
-    with the network they were chosen for (docs/RESULTS.md).
-
-    Attributes:
-        avoid_weights: shipped Avoidance network name (or its folder under --weights).
-        k_d: eq. (16) decay factor.
-        c_t: eq. (16) threshold, units of V_o.
-        d_l: eq. (18) clip of the Avoidance network's scan, metres; None = raw scan.
-        d_close: eq. (15) D_g, metres.
-    """
-
-    avoid_weights: str
-    k_d: float
-    c_t: float
-    d_l: float | None
-    d_close: float
-
-
-SETUPS: dict[str, Setup] = {
-    # The paper's eqs. (16)/(18) constants with the Fig. 5-room skill trained on
-    # the c_danger crash test; D_g from benchmarks/ablate_compose.py.
-    "paper": Setup("avoid-margin", k_d=C.K_D, c_t=C.C_T_COMPOSE, d_l=C.D_L, d_close=D_G_DEFAULT),
-    # The skill trained in cluttered rooms on a 2 m lidar with waypoint-seeking
-    # exploration, with constants chosen on validation episodes by
-    # benchmarks/ablate_compose.py.
-    "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
-}
-DEFAULT_SETUP = "seek"
-
-
-def setup_named(name: str) -> Setup:
-    """A Setup by name; one clear error for an unknown one."""
-    if name not in SETUPS:
-        raise unknown_choice("setup", name, SETUPS, field="--setup")
-    return SETUPS[name]
+__all__ = [
+    "BENCH_ROWS",
+    "COMPOSED",
+    "DEFAULT_SETUP",
+    "POLICY_NAMES",
+    "SETUPS",
+    "Setup",
+    "composition_rule",
+    "make_policy",
+    "policy_for_row",
+    "setup_named",
+]
 
 
 def composition_rule(name: str, setup: Setup, *, lam: float = 1.0) -> Rule:
@@ -121,11 +96,6 @@ def make_policy(
     rule = composition_rule(name, st, lam=lam)
     composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=st.d_l)
     return ComposedPolicy(composer, name=rule.name)
-
-
-COMPOSED = ("daac", "qd", "goal", "avoid", "fixed")
-# Rows of `daac bench`: every policy with the default setup, then DAAC and QD with the paper's.
-BENCH_ROWS = ("daac", "qd", "goal", "avoid", "e2e", "dwa", "daac-paper", "qd-paper")
 
 
 def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:

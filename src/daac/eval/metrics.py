@@ -1,6 +1,6 @@
 """Summary metrics of a set of episodes, and the ``daac eval --json`` file.
 
-The JSON file has the shape (DESIGN.md, "Command line")::
+The JSON file has the shape (docs/cli.md, "daac eval --json")::
 
     {"summary": {"episodes": ..., "success_rate": ..., ...},
      "episodes": [{"scenario": ..., "index": ..., "outcome": ..., ...}, ...]}

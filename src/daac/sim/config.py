@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.sim import constants as C
 
 
@@ -27,11 +28,13 @@ class RobotConfig:
 
     def __post_init__(self) -> None:
         if not self.radius > 0:
-            raise ValueError(f"robot.radius must be > 0 m, got {self.radius}")
+            raise DaacInputError(f"got {self.radius}", field="robot.radius", expected="> 0 m")
         if not self.dt > 0:
-            raise ValueError(f"robot.dt must be > 0 s, got {self.dt}")
+            raise DaacInputError(f"got {self.dt}", field="robot.dt", expected="> 0 s")
         if len(self.actions) == 0:
-            raise ValueError("robot.actions must hold at least one (v, w) pair")
+            raise DaacInputError(
+                "no actions", field="robot.actions", expected="at least one (v, w) pair"
+            )
 
     @property
     def action_array(self) -> np.ndarray:
@@ -64,16 +67,19 @@ class LidarConfig:
 
     def __post_init__(self) -> None:
         if self.beams < 1:
-            raise ValueError(f"lidar.beams must be >= 1, got {self.beams}")
+            raise DaacInputError(f"got {self.beams}", field="lidar.beams", expected=">= 1")
         if not 0 < self.fov <= 2 * np.pi:
-            raise ValueError(f"lidar.fov must be in (0, 2*pi] rad, got {self.fov}")
+            raise DaacInputError(f"got {self.fov}", field="lidar.fov", expected="in (0, 2*pi] rad")
         if not 0 <= self.range_min < self.range_max:
-            raise ValueError(
-                f"lidar range must satisfy 0 <= range_min < range_max, got "
-                f"[{self.range_min}, {self.range_max}]"
+            raise DaacInputError(
+                f"got [{self.range_min}, {self.range_max}]",
+                field="lidar.range",
+                expected="0 <= range_min < range_max (metres)",
             )
         if not self.noise_std >= 0:
-            raise ValueError(f"lidar.noise_std must be >= 0 m, got {self.noise_std}")
+            raise DaacInputError(
+                f"got {self.noise_std}", field="lidar.noise_std", expected=">= 0 m"
+            )
 
     @property
     def angles(self) -> np.ndarray:

@@ -56,3 +56,6 @@ AVOID_MAX_STEPS: int = 500
 K_D: float = 4.0  # eq. (16) decay factor
 C_T_COMPOSE: float = 1.0  # eq. (16) threshold c_T
 D_L: float = 2.0  # eq. (18) clip distance for the Avoidance network input, metres
+# Eq. (15) D_g, metres: the paper gives no value. Ours for the paper setup, chosen with
+# benchmarks/ablate_compose.py on validation episodes (docs/RESULTS.md).
+D_G: float = 1.5

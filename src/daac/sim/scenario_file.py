@@ -1,6 +1,6 @@
 """Scenario files: strict YAML -> :class:`ListedScenario`, and back.
 
-The format (see docs / DESIGN.md "Scenario files (YAML)")::
+The format (docs/scenarios.md, "File format")::
 
     name: open-corner
     world:

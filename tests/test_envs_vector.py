@@ -13,7 +13,10 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import daac.envs  # noqa: F401  (registers the ids)
 from daac.envs import (
+    AVOID_ENV_ID,
     ENV_IDS,
+    GOAL_ENV_ID,
+    NAV_ENV_ID,
     GoalReachingEnv,
     GoalReachingVectorEnv,
     NavigationEnv,
@@ -23,9 +26,9 @@ from daac.envs import (
 from daac.sim import constants as C
 
 NATIVE = {
-    "daac/GoalReaching-v0": GoalReachingVectorEnv,
-    "daac/ObstacleAvoidance-v0": ObstacleAvoidanceVectorEnv,
-    "daac/Navigation-v0": NavigationVectorEnv,
+    GOAL_ENV_ID: GoalReachingVectorEnv,
+    AVOID_ENV_ID: ObstacleAvoidanceVectorEnv,
+    NAV_ENV_ID: NavigationVectorEnv,
 }
 STRAIGHT = 0
 STEP = float(C.ACTIONS[STRAIGHT, 0] * C.DT)

@@ -50,8 +50,11 @@ def test_avoidance_network_reduced_bar() -> None:
 
 
 def test_e2e_network_drives() -> None:
+    """The shipped end-to-end network reaches goals in unseen rooms (bench: 92% on cluttered)."""
     res = run_episodes("cluttered", make_policy("e2e"), episodes=8, seed=20261214)
     assert len(res) == 8 and all(np.isfinite(r.path_length) for r in res)
+    assert sum(r.success for r in res) >= 4  # measured 7 of 8; a network that can't drive: ~0
+    assert np.mean([r.mean_speed for r in res]) > 0.1  # m/s; measured 0.23 (0.4 at most)
 
 
 def test_a_skill_fed_longer_scans_than_it_was_trained_on_warns() -> None:

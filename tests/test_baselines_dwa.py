@@ -10,9 +10,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import daac.envs  # noqa: F401  (registers the envs)
 from daac.baselines import DWAConfig, DWAPolicy
 from daac.baselines.dwa import arc_trajectories, free_arc_length, nearest_obstacle
+from daac.envs import NAV_ENV_ID
 from daac.eval.policy import Policy
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
@@ -230,7 +230,7 @@ def drive(env: gym.Env, choose: Callable[[dict], int]) -> tuple[dict, np.ndarray
 def test_closed_loop_around_a_box(tmp_path: Path) -> None:
     path = tmp_path / "box_room.yaml"
     path.write_text(BOX_ROOM)
-    env = gym.make("daac/Navigation-v0", scenario=str(path))
+    env = gym.make(NAV_ENV_ID, scenario=str(path))
     # the box really is in the way: driving straight crashes into it
     assert drive(env, lambda o: 0)[0]["outcome"] == "collision"
     sc = env.unwrapped.scenario

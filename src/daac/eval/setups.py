@@ -1,0 +1,66 @@
+"""The names a user picks from: policies, composition setups, bench rows (torch-free).
+
+:mod:`daac.eval.factory` builds the policies; this module only names them, so
+the command line can list the choices and defaults in ``--help`` without
+importing torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from daac.errors import unknown_choice
+from daac.sim import constants as C
+
+POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
+COMPOSED = ("daac", "qd", "goal", "avoid", "fixed")  # built from a goal and an avoid network
+# Rows of `daac bench`: every policy with the default setup, then DAAC and QD with the paper's.
+BENCH_ROWS = ("daac", "qd", "goal", "avoid", "e2e", "dwa", "daac-paper", "qd-paper")
+
+# DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
+SEEK_K_D: float = 1.0
+SEEK_C_T: float = 5.0  # V_o of this skill tops out at ~7 in open space (0.07 reward / (1 - gamma))
+SEEK_D_L: float | None = C.D_L  # the skill was trained on a 2 m lidar
+SEEK_D_G: float = 1.0
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a composed policy is made of: an Avoidance network and the constants that suit it.
+
+    c_T is in units of V_o, whose scale depends on how the skill was trained
+    (reward scale, crash test, training rooms), so the eq. (16) constants travel
+    with the network they were chosen for (docs/RESULTS.md).
+
+    Attributes:
+        avoid_weights: shipped Avoidance network name (or its folder under --weights).
+        k_d: eq. (16) decay factor.
+        c_t: eq. (16) threshold, units of V_o.
+        d_l: eq. (18) clip of the Avoidance network's scan, metres; None = raw scan.
+        d_close: eq. (15) D_g, metres.
+    """
+
+    avoid_weights: str
+    k_d: float
+    c_t: float
+    d_l: float | None
+    d_close: float
+
+
+SETUPS: dict[str, Setup] = {
+    # The paper's eqs. (16)/(18) constants with the Fig. 5-room skill trained on
+    # the c_danger crash test; D_g from benchmarks/ablate_compose.py.
+    "paper": Setup("avoid-margin", k_d=C.K_D, c_t=C.C_T_COMPOSE, d_l=C.D_L, d_close=C.D_G),
+    # The skill trained in cluttered rooms on a 2 m lidar with waypoint-seeking
+    # exploration, with constants chosen on validation episodes by
+    # benchmarks/ablate_compose.py.
+    "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
+}
+DEFAULT_SETUP = "seek"
+
+
+def setup_named(name: str) -> Setup:
+    """A Setup by name; one clear error for an unknown one."""
+    if name not in SETUPS:
+        raise unknown_choice("setup", name, SETUPS, field="--setup")
+    return SETUPS[name]
