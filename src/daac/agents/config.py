@@ -112,7 +112,7 @@ def _to_daac_error(err: ErrorDetails) -> DaacInputError:
             expected="one of " + ", ".join(FIELD_NAMES),
             hint=did_you_mean(name, FIELD_NAMES),
         )
-    info = DQNConfig.__pydantic_fields__.get(name)
+    info = DQNConfig.__pydantic_fields__.get(name)  # type: ignore[attr-defined]  # set by pydantic
     annotation, metadata = (info.annotation, list(info.metadata)) if info else (Any, [])
     if kind == "literal_error":
         options = [str(a) for a in typing.get_args(_unwrap(annotation)[0])]
@@ -140,7 +140,7 @@ def _daac_errors(cls: _T) -> _T:
     Pydantic would wrap a ``ValueError`` (which DaacInputError is) raised inside
     validation into its own ValidationError, so the translation sits around ``__init__``.
     """
-    init = cls.__init__
+    init = cls.__init__  # type: ignore[misc]  # the class's own (pydantic's) __init__
 
     @functools.wraps(init)
     def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
