@@ -163,14 +163,25 @@ def test_no_import_cycles_between_modules() -> None:
     assert not cycles, "import cycles:\n" + "\n".join(cycles)
 
 
+def _design_section(title: str) -> str:
+    return DESIGN.read_text().split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+
+
 def test_design_md_states_the_same_layers() -> None:
     """docs/design.md's tier lines (``    N  name, name  ...``) match LAYERS."""
-    text = DESIGN.read_text()
-    section = text.split("## Layers", 1)[1].split("\n## ", 1)[0]
+    section = _design_section("Layers")
     rows = re.findall(r"^ {4}(\d+)  +([a-z_]+(?:, [a-z_]+)*)", section, flags=re.MULTILINE)
     stated = tuple(tuple(names.split(", ")) for _, names in rows)
     assert [int(k) for k, _ in rows] == list(range(len(rows)))
     assert stated == LAYERS
+
+
+def test_design_md_module_map_matches_the_tree() -> None:
+    """Every module of src/daac is in docs/design.md's module map, and nothing else is."""
+    listed = set(re.findall(r"^ {4}([\w/]+\.py) ", _design_section("Module map"), re.MULTILINE))
+    actual = {p.relative_to(SRC).as_posix() for p in _sources() if p.name != "__init__.py"}
+    assert not actual - listed, f"add to docs/design.md's module map: {sorted(actual - listed)}"
+    assert not listed - actual, f"no such module (docs/design.md): {sorted(listed - actual)}"
 
 
 @pytest.mark.parametrize(
