@@ -1,6 +1,9 @@
-"""Shared test helper: a scripted goal-seeker Policy that ignores the scan."""
+"""Shared test helpers: a scripted goal-seeker Policy that ignores the scan; a random walk."""
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -20,3 +23,20 @@ class Seeker:
         phi = obs["goal"][:, 1]
         self.last = {"phi": phi.copy()}  # an explanation array, as DAAC leaves lam and v_o
         return np.select([phi > 0.3, phi < -0.3], [3, 4], 0).astype(np.int64)
+
+
+Step = tuple[int, float, bool, dict[str, Any]]  # action, reward, terminated, info
+
+
+def random_walk(env: Any, steps: int, seed: int) -> Iterator[Step]:
+    """``steps`` uniformly random actions in a reset single env: (action, reward, done, info).
+
+    The env is reset whenever an episode ends (terminated or truncated).
+    """
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        a = int(rng.integers(env.action_space.n))
+        _, reward, terminated, truncated, info = env.step(a)
+        yield a, float(reward), terminated, info
+        if terminated or truncated:
+            env.reset()

@@ -17,6 +17,7 @@ import yaml
 from gymnasium.utils.env_checker import check_env
 
 import daac.envs
+from _policies import random_walk
 from daac.envs import (
     AVOID_ENV_ID,
     ENV_IDS,
@@ -241,10 +242,8 @@ def test_a_start_a_hair_beyond_the_radius_is_not_a_collision(tmp_path: Path) -> 
 def test_avoid_training_clearance_is_shapely_distance_minus_radius() -> None:
     env = ObstacleAvoidanceEnv()
     env.reset(seed=4)
-    rng = np.random.default_rng(1)
     checked = 0
-    for _ in range(400):
-        *_, terminated, truncated, info = env.step(int(rng.integers(5)))
+    for *_, info in random_walk(env, 400, seed=1):
         world = env.core.sim.world(0)
         edges = shapely.multilinestrings(world.segments.reshape(-1, 2, 2))
         p = shapely.Point(info["pose"][:2])
@@ -255,8 +254,6 @@ def test_avoid_training_clearance_is_shapely_distance_minus_radius() -> None:
         assert info["clearance"] == pytest.approx(expected, abs=1e-9)
         assert (info["outcome"] == "collision") == (expected <= 0.0)
         checked += 1
-        if terminated or truncated:
-            env.reset()
     assert checked == 400
 
 

@@ -11,6 +11,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _policies import random_walk
 from daac.envs import GoalReachingEnv, NavigationEnv, ObstacleAvoidanceEnv
 from daac.envs.rewards import reward_eq10, reward_eq12, reward_navigation
 from daac.sim import constants as C
@@ -98,17 +99,12 @@ def test_goal_env_pays_eq10_on_every_step(tmp_path: Path) -> None:
 def test_avoid_env_pays_eq12_on_every_step() -> None:
     env = ObstacleAvoidanceEnv()
     env.reset(seed=2)
-    rng = np.random.default_rng(6)
     crashes = 0
-    for _ in range(600):
-        a = int(rng.integers(5))
-        _, reward, terminated, truncated, info = env.step(a)
+    for a, reward, _, info in random_walk(env, 600, seed=6):
         crashed = info["outcome"] == "collision"
         v, w = C.ACTIONS[a]
         assert reward == pytest.approx(reward_eq12(crashed, v, w, C.DT, *PAPER_12), abs=1e-12)
         crashes += crashed
-        if terminated or truncated:
-            env.reset()
     assert crashes > 0
 
 

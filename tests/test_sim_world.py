@@ -122,12 +122,17 @@ def sample(world: World, n: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], size=(n, 2))
 
 
-@pytest.mark.parametrize("name", sorted(WORLDS))
-def test_inside_obstacle_matches_shapely(name: str) -> None:
+def checked_points(name: str, seed: int) -> tuple[World, Reference, np.ndarray]:
+    """A named world, its shapely reference and 4000 points not too close to a surface."""
     world = WORLDS[name]()
     ref = Reference(world)
-    pts = sample(world, 4000, 1)
-    pts = pts[~ref.near_surface(pts)]
+    pts = sample(world, 4000, seed)
+    return world, ref, pts[~ref.near_surface(pts)]
+
+
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_inside_obstacle_matches_shapely(name: str) -> None:
+    world, ref, pts = checked_points(name, 1)
     inside = world.inside_obstacle(pts)
     np.testing.assert_array_equal(inside, ref.inside(pts))
     assert 0.05 < inside.mean() < 0.95
@@ -135,10 +140,7 @@ def test_inside_obstacle_matches_shapely(name: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(WORLDS))
 def test_clearance_matches_shapely(name: str) -> None:
-    world = WORLDS[name]()
-    ref = Reference(world)
-    pts = sample(world, 4000, 2)
-    pts = pts[~ref.near_surface(pts)]
+    world, ref, pts = checked_points(name, 2)
     inside = ref.inside(pts)
     d = world.clearance(pts)
     assert (d[inside] == 0.0).all()
