@@ -178,3 +178,15 @@ def test_save_trace_needs_a_trace(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="record=True"):
         save_trace(result("success"), tmp_path / "x.npz")
     assert not list(tmp_path.iterdir())
+
+
+def test_trace_world_of_bare_edges_keeps_them() -> None:
+    from daac.records import WorldGeometry
+    from daac.sim.world import World
+
+    segs = np.array([[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 1.0, 1.0]])
+    no_discs = np.zeros((0, 3))
+    back = WorldGeometry.from_world(World.from_arrays(segs, no_discs)).to_world()
+    assert back == World.from_arrays(segs, no_discs)
+    np.testing.assert_array_equal(back.segments, segs)
+    assert WorldGeometry(segments=segs[:1], circles=no_discs).to_world() != back

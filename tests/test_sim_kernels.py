@@ -152,6 +152,7 @@ def test_batch_sim_serial_and_parallel_kernels_agree() -> None:
     n = 2 * K.PARALLEL_MIN
     rng = np.random.default_rng(3)
     big, small = sim_in(world, n), sim_in(world, 1)
+    big.parallel = True  # n >= PARALLEL_MIN: big steps with the threaded kernel, small serially
     start = np.column_stack([rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(-3, 3, n)])
     acts = rng.integers(5, size=(10, n))
     big.pose[:] = start
@@ -164,6 +165,45 @@ def test_batch_sim_serial_and_parallel_kernels_agree() -> None:
         assert np.array_equal(small.pose[0], big.pose[i])
         assert np.array_equal(small.true_scan[0], big.true_scan[i])
         assert small.clearance[0] == big.clearance[i]
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_batch_sim_step_picks_the_kernel_it_says(
+    parallel: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    world = World(bounds=(-3.0, -3.0, 3.0, 3.0))
+    sim = sim_in(world, K.PARALLEL_MIN)
+    sim.parallel = parallel
+    ran: list[str] = []
+    for name in ("step_serial", "step_parallel"):
+        kernel = getattr(K, name)
+        monkeypatch.setattr(K, name, lambda *a, _k=kernel, _n=name: (ran.append(_n), _k(*a)))
+    sim.step(np.zeros(K.PARALLEL_MIN, dtype=np.int64), None)
+    assert ran == ["step_parallel" if parallel else "step_serial"]
+    assert np.all(sim.pose[:, 0] > 0.0)  # the kernel that ran moved every robot
+
+
+def test_step_parallel_matches_step_serial_with_noise_and_inactive_robots() -> None:
+    world = World(
+        obstacles=(Circle((1.5, 0.2), 0.4), Box((-1.0, 1.0), (0.6, 0.3), 0.4)),
+        bounds=(-3.0, -3.0, 3.0, 3.0),
+    )
+    n = 3 * K.PARALLEL_MIN
+    rng = np.random.default_rng(5)
+    serial, threaded = sim_in(world, n, noise_std=0.05), sim_in(world, n, noise_std=0.05)
+    start = np.column_stack([rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(-3, 3, n)])
+    for sim in (serial, threaded):
+        sim.seed_noise(np.random.default_rng(9))
+        sim.pose[:] = start
+    for _ in range(20):
+        acts = rng.integers(5, size=n)
+        active = rng.random(n) < 0.8
+        off = serial.noise_offsets(n, rng)
+        K.step_serial(acts, active, off, *serial.kernel_args)
+        K.step_parallel(acts, active, off, *threaded.kernel_args)
+    for name in ("pose", "scan", "true_scan", "clearance", "collided", "min_range"):
+        assert np.array_equal(getattr(serial, name), getattr(threaded, name)), name
+    assert not np.array_equal(serial.pose, start)
 
 
 @pytest.mark.parametrize(

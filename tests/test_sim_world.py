@@ -217,3 +217,41 @@ def test_robot_clearance_is_shapely_distance_minus_radius(seed: int) -> None:
     np.testing.assert_allclose(sim.clearance, expected, rtol=0, atol=TOL)
     np.testing.assert_array_equal(sim.collided, expected <= 0.0)
     assert sim.collided.any() and not sim.collided.all()
+
+
+# ----------------------------------------------------------------------------- bare edges
+
+
+def test_worlds_of_bare_edges_compare_by_their_edges() -> None:
+    walled = World(obstacles=(Box((1.0, 0.0), (0.4, 0.6)),), bounds=(-2.0, -2.0, 2.0, 2.0))
+    bare = World.from_arrays(walled.segments, walled.circles)
+    np.testing.assert_array_equal(bare.segments, walled.segments)
+    assert bare != World()  # the walls are part of the world, not a cache beside it
+    assert bare == World.from_arrays(walled.segments.copy(), walled.circles)
+    assert hash(bare) == hash(World.from_arrays(walled.segments.copy(), walled.circles))
+    moved = walled.segments.copy()
+    moved[0, 0] += 0.5
+    assert bare != World.from_arrays(moved, walled.circles)
+    assert World.from_arrays(moved, walled.circles).segments[0, 0] == moved[0, 0]
+    # a bare edge sees and stops the robot like the wall it came from; it has no inside
+    assert bare.clearance(np.array([[0.0, 0.0]]))[0] == pytest.approx(0.8)
+    assert not bare.inside_obstacle(np.array([[1.0, 0.0], [3.0, 0.0]])).any()
+
+
+def test_a_room_drawn_in_the_kernel_comes_back_with_its_shapes() -> None:
+    from daac.sim.builtin import AvoidTraining
+    from daac.sim.procedural import room_from_slot
+
+    sc = AvoidTraining()
+    sim = sc.make_sim(2)
+    sc.reset_slots(sim, np.arange(2), np.random.default_rng(0))
+    half = sc.room.half_size
+    for i in range(2):
+        world = sim.world(i)
+        segs, circs = sim.segs[i, : sim.nseg[i]], sim.circs[i, : sim.ncirc[i]]
+        assert world == room_from_slot(segs, circs, half)
+        assert sorted(map(tuple, world.segments)) == sorted(map(tuple, segs))  # same edges
+        boxes = [o for o in world.obstacles if isinstance(o, Polygon)]
+        assert boxes
+        inside = [b.vertices().mean(axis=0) for b in boxes] + [[half + 0.5, 0.0]]
+        assert world.inside_obstacle(np.array(inside)).all()  # boxes are solid, outside is wall

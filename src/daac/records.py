@@ -91,12 +91,7 @@ class WorldGeometry:
             world.segments, self.segments
         ):
             return world
-        bare = World.from_arrays(self.segments, self.circles)
-        if grid is None:
-            return bare
-        out = World(obstacles=bare.obstacles, grid=grid)
-        out.__dict__["segments"] = bare.segments  # cached_property slot, as BatchSim.world does
-        return out
+        return World.from_arrays(self.segments, self.circles, grid)
 
 
 @dataclass

@@ -6,6 +6,7 @@ nothing of goals or rewards: those belong to the tasks in ``daac.envs``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -79,6 +80,7 @@ class BatchSim:
         )
         self._refresh_kernel_args()
         self._worlds: list[World | None] = [None] * num
+        self._rebuild: list[Callable[[np.ndarray, np.ndarray], World] | None] = [None] * num
         self.parallel = False  # use numba's threads for batches >= kernels.PARALLEL_MIN
         self._off1 = np.zeros(1, dtype=np.int64)
         self._zero_off = np.zeros(num, dtype=np.int64)
@@ -197,21 +199,31 @@ class BatchSim:
         self.ncirc[i] = len(c)
         self.use_grid[i] = world.grid is not None
         self._worlds[i] = world
+        self._rebuild[i] = None
 
-    def mark_world_changed(self, idx: np.ndarray) -> None:
-        """Forget the cached World of slots a kernel rewrote in place."""
+    def mark_world_changed(
+        self, idx: np.ndarray, rebuild: Callable[[np.ndarray, np.ndarray], World] | None = None
+    ) -> None:
+        """Forget the cached World of slots a kernel rewrote in place.
+
+        ``rebuild(segments, circles)`` turns a slot's arrays back into the World
+        they came from (e.g. boxes and walls as shapes and bounds); without it
+        :meth:`world` returns the bare edges (``World.from_arrays``).
+        """
         for i in np.atleast_1d(idx):
             self._worlds[int(i)] = None
+            self._rebuild[int(i)] = rebuild
 
     def world(self, i: int) -> World:
         """The world in slot ``i`` (rebuilt from the slot arrays if a kernel wrote it)."""
         w = self._worlds[i]
         if w is None:
-            w = World.from_arrays(
-                self.segs[i, : self.nseg[i]],
-                self.circs[i, : self.ncirc[i]],
-                self.grid if self.use_grid[i] else None,
-            )
+            segs, circs = self.segs[i, : self.nseg[i]], self.circs[i, : self.ncirc[i]]
+            rebuild = self._rebuild[i]
+            if rebuild is not None:
+                w = rebuild(segs, circs)
+            else:
+                w = World.from_arrays(segs, circs, self.grid if self.use_grid[i] else None)
             self._worlds[i] = w
         return w
 

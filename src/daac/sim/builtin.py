@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
@@ -117,7 +117,7 @@ class AvoidTraining(Scenario):
             r.wall_margin,
         )
         sim.use_grid[idx] = False
-        sim.mark_world_changed(idx)
+        sim.mark_world_changed(idx, partial(room_from_slot, half=r.half_size))
         return np.zeros((len(idx), 0, 2)), np.zeros(len(idx), dtype=np.int64)
 
 

@@ -2,7 +2,7 @@
 
 A :class:`World` is what the lidar sees and the robot can hit. Shapes are
 reduced to two primitive arrays the kernels consume: line ``segments``
-(polygon edges, walls, bounds) and ``circles``. An occupancy grid, if any,
+(polygon edges, bare edges, bounds) and ``circles``. An occupancy grid, if any,
 is ray-cast cell by cell (see ``daac.sim.kernels``).
 """
 
@@ -100,16 +100,22 @@ class World:
         bounds: (xmin, ymin, xmax, ymax) of an enclosing zero-thickness wall,
             or None for an unbounded world.
         grid: an occupancy grid whose occupied (and unknown) cells are obstacles.
+        edges: bare line segments (x0, y0, x1, y1), metres: zero-thickness walls
+            the lidar sees and the robot hits, with no inside (what is left of
+            shapes known only by their edges, e.g. a kernel-written world slot).
     """
 
     obstacles: tuple[Obstacle, ...] = ()
     bounds: tuple[float, float, float, float] | None = None
     grid: OccupancyGrid | None = field(default=None, compare=False)
+    edges: tuple[tuple[float, float, float, float], ...] = ()
 
     @cached_property
     def segments(self) -> np.ndarray:
-        """All polygon edges and bound walls, (S, 4) float64 rows x0, y0, x1, y1."""
+        """All polygon edges, bare edges and bound walls, (S, 4) float64 rows x0, y0, x1, y1."""
         parts = [_edges(o.vertices()) for o in self.obstacles if not isinstance(o, Circle)]
+        if self.edges:
+            parts.append(np.array(self.edges, dtype=np.float64).reshape(-1, 4))
         if self.bounds is not None:
             x0, y0, x1, y1 = self.bounds
             parts.append(_edges(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)))
@@ -126,7 +132,8 @@ class World:
         return out
 
     def inside_obstacle(self, points: np.ndarray) -> np.ndarray:
-        """True where a point (M, 2) lies inside a shape, an occupied cell or outside bounds."""
+        """True where a point (M, 2) lies inside a shape, an occupied cell or outside bounds
+        (bare ``edges`` have no inside)."""
         pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
         inside = np.zeros(len(pts), dtype=bool)
         for o in self.obstacles:
@@ -173,10 +180,12 @@ class World:
     def from_arrays(
         segments: np.ndarray, circles: np.ndarray, grid: OccupancyGrid | None = None
     ) -> World:
-        """A world of bare segments, circles and an optional grid, e.g. from a kernel slot."""
-        obs: list[Obstacle] = [Circle((float(x), float(y)), float(r)) for x, y, r in circles]
-        world = World(obstacles=tuple(obs), grid=grid)
-        segs = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4).copy()
-        segs.setflags(write=False)
-        world.__dict__["segments"] = segs  # cached_property slot: the raw edges themselves
-        return world
+        """A world of bare edges (S, 4), circles (C, 3) and an optional grid, e.g. a kernel slot.
+
+        Its ``segments`` are the given rows, in order; the edges are part of
+        the world's identity (``==``, ``hash``) like any obstacle.
+        """
+        obs = tuple(Circle((float(x), float(y)), float(r)) for x, y, r in circles)
+        rows = np.asarray(segments, dtype=np.float64).reshape(-1, 4).tolist()
+        edges = tuple((x0, y0, x1, y1) for x0, y0, x1, y1 in rows)
+        return World(obstacles=obs, grid=grid, edges=edges)
