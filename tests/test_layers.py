@@ -24,7 +24,7 @@ DESIGN = ROOT / "docs" / "design.md"
 # Lowest tier first. Each name is a module or package directly under daac/.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),  # the one input-error type
-    ("_io", "_yaml"),  # atomic writes and JSON-safe data; the strict YAML reader
+    ("_io", "_yaml", "_json_safe"),  # atomic writes; the strict YAML reader; JSON-safe data
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
     ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
     ("envs", "records", "bridge"),  # tasks, Gymnasium API; episode records; ROS-agnostic bridge

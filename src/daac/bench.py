@@ -43,8 +43,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from daac._json_safe import json_safe
 from daac.eval._atomic import atomic_open
-from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, json_safe, summarize
+from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, summarize
 from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, with_noise
 from daac.eval.trace import save_trace
 

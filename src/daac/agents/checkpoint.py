@@ -32,6 +32,7 @@ import safetensors.numpy
 import safetensors.torch
 import torch
 
+from daac._json_safe import json_safe
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError
 
@@ -196,21 +197,6 @@ def check_tensors(
 # -- model checkpoints -----------------------------------------------------------------------
 
 
-def _jsonable(obj: Any) -> Any:
-    """numpy scalars/arrays and tuples -> plain JSON types."""
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def model_tensors(model: torch.nn.Module) -> dict[str, torch.Tensor]:
     """Parameters and persistent buffers as detached, contiguous CPU tensors."""
     return {k: v.detach().cpu().contiguous().clone() for k, v in model.state_dict().items()}
@@ -238,10 +224,10 @@ def save_checkpoint(
     }
     user = dict(meta or {})
     for key in ("input", "actions", "config", "metrics"):
-        doc[key] = _jsonable(user.pop(key, None))
+        doc[key] = json_safe(user.pop(key, None))
     for key in ("format_version", "kind", "network", "weights"):
         user.pop(key, None)
-    doc.update(_jsonable(user))
+    doc.update(json_safe(user))
     atomic_write_json(path_dir / MODEL_META, doc)
     return path_dir
 
@@ -359,8 +345,8 @@ def flatten_optimizer_state(
             if isinstance(value, torch.Tensor):
                 tensors[f"{prefix}.{pid}.{key}"] = value.detach().cpu().contiguous().clone()
             else:
-                scalars.setdefault(str(pid), {})[key] = _jsonable(value)
-    groups = _jsonable([dict(g) for g in state["param_groups"]])
+                scalars.setdefault(str(pid), {})[key] = json_safe(value)
+    groups = json_safe([dict(g) for g in state["param_groups"]])
     return tensors, {"param_groups": groups, "scalars": scalars, "ids": list(state["state"])}
 
 
@@ -413,7 +399,7 @@ def save_training_state(
         "format_version": STATE_FORMAT_VERSION,
         "tensors": {"file": t_name, "sha256": sha256_bytes(t_raw)},
         "arrays": {"file": a_name, "sha256": sha256_bytes(a_raw)},
-        **_jsonable(dict(meta)),
+        **json_safe(dict(meta)),
     }
     atomic_write_json(state_dir / STATE_META, doc)
     for old in state_dir.glob("*.safetensors"):

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from daac._json_safe import json_safe
 from daac.eval._atomic import atomic_open
 from daac.eval.intervals import wilson
 from daac.eval.runner import EpisodeResult
@@ -88,19 +89,6 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
             for o in ("success", "collision", "timeout")
         },
     }
-
-
-def json_safe(x: Any) -> Any:
-    """NaN/inf -> None (strict JSON), numpy scalars -> Python, recursively."""
-    if isinstance(x, dict):
-        return {str(k): json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [json_safe(v) for v in x]
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def results_document(
