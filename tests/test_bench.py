@@ -47,6 +47,7 @@ def test_default_suites() -> None:
         assert [r.scenario for r in episodes] == [sc.name] * 2
     assert kinds == {True, False}
     assert SUITES["cluttered"].seed == CLUTTERED_SEED
+    assert SUITES["bookstore"].scenario == "bookstore"  # the second real map
 
 
 def test_run_bench_writes_every_file(tmp_path: Path) -> None:

@@ -22,11 +22,12 @@ NAMES = (
     "avoid-training",
     "cluttered",
     "turtlebot3-world",
+    "bookstore",
     "open-corner",
     "three-goals",
     "turtlebot3-tour",
 )
-GENERATED = ("goal-training", "avoid-training", "cluttered", "turtlebot3-world")
+GENERATED = ("goal-training", "avoid-training", "cluttered", "turtlebot3-world", "bookstore")
 
 
 def blocks(o: Obstacle, line: shapely.LineString) -> bool:
@@ -200,8 +201,9 @@ def grid_regions(grid: OccupancyGrid, pts: np.ndarray) -> np.ndarray:
     return label[i, j]
 
 
-def test_turtlebot3_world_pairs_are_clear_apart_and_connected() -> None:
-    sc = load_scenario("turtlebot3-world")
+@pytest.mark.parametrize("name", ["turtlebot3-world", "bookstore"])
+def test_map_pairs_are_clear_apart_and_connected(name: str) -> None:
+    sc = load_scenario(name)
     eps = draw(sc, 100)
     starts = np.array([ep.start[:2] for ep in eps])
     goals = np.array([ep.goals[0] for ep in eps])
@@ -211,6 +213,19 @@ def test_turtlebot3_world_pairs_are_clear_apart_and_connected() -> None:
     assert (np.hypot(*(starts - goals).T) >= sc.min_distance).all()  # type: ignore[attr-defined]
     assert sc.grid is not None
     np.testing.assert_array_equal(grid_regions(sc.grid, starts), grid_regions(sc.grid, goals))
+
+
+def test_bookstore_is_the_shipped_bookstore_map() -> None:
+    sc = load_scenario("bookstore")
+    assert sc.grid is not None and sc.grid.source is not None
+    assert Path(sc.grid.source).parent.name == "bookstore"
+    assert sc.grid.shape == (384, 384) and sc.grid.resolution == pytest.approx(0.05)
+    assert sc.grid.origin == (-10.0, -10.0, 0.0)
+    assert sc.min_distance == 3.0  # type: ignore[attr-defined]
+    assert (Path(sc.grid.source).parent / "ATTRIBUTION.md").is_file()
+    # the episodes span the store, not one aisle
+    starts = np.array([ep.start[:2] for ep in draw(sc, 50)])
+    assert np.ptp(starts[:, 0]) > 8 and np.ptp(starts[:, 1]) > 8
 
 
 def write_map(folder: Path, rows: list[str], resolution: float, origin: list[float]) -> Path:

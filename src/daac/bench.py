@@ -9,6 +9,8 @@ Suites (:data:`SUITES`):
   repeats differ only by the lidar noise (one noise Generator, seed 0).
 * ``three-goals`` (Fig. 9, listed): likewise, 10 noisy repeats.
 * ``turtlebot3-world`` (generated): 50 start/goal pairs on the real ROS map.
+* ``bookstore`` (generated): 50 start/goal pairs on the AWS RoboMaker
+  Bookstore map (seed 0), >= 3 m apart.
 * ``cluttered`` (generated): 200 procedural rooms with seed 100000. Episode k
   is drawn from ``np.random.default_rng([100000, k])``; training never uses
   the ``cluttered`` scenario and its Generators are seeded with a single
@@ -84,6 +86,7 @@ SUITES: dict[str, Suite] = {
         Suite("turtlebot3-world", "turtlebot3-world", episodes=50, seed=0),
         Suite("cluttered", "cluttered", episodes=200, seed=CLUTTERED_SEED),
         Suite("cluttered-dense", "cluttered-dense", episodes=200, seed=CLUTTERED_SEED),
+        Suite("bookstore", "bookstore", episodes=50, seed=0),
     )
 }
 

@@ -279,7 +279,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="table rows: a policy name, or daac-paper / qd-paper for the paper setup"
         f" (default: {' '.join(BENCH_ROWS)})",
     )
-    b.add_argument("--suites", nargs="+", help="open-corner three-goals turtlebot3-world cluttered")
+    b.add_argument(
+        "--suites",
+        nargs="+",
+        help="open-corner three-goals turtlebot3-world cluttered cluttered-dense bookstore",
+    )
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
     b.add_argument("--batch", type=int, default=64)
     b.add_argument("--quiet", action="store_true")

@@ -1,8 +1,8 @@
 """Built-in scenarios by name, and the one resolver for names and paths.
 
 Generated: ``goal-training`` (Fig. 4), ``avoid-training`` (Fig. 5),
-``cluttered`` (benchmark worlds), ``turtlebot3-world`` (start/goal pairs on
-the real ROS map). Listed (YAML files shipped in ``daac/data/scenarios``):
+``cluttered`` (benchmark worlds), ``turtlebot3-world`` and ``bookstore``
+(start/goal pairs on real ROS maps). Listed (YAML files shipped in ``daac/data/scenarios``):
 ``open-corner`` (Fig. 8), ``three-goals`` (Fig. 9), ``turtlebot3-tour``.
 """
 
@@ -221,12 +221,25 @@ def ClutteredDense(**kw: object) -> Cluttered:
     return Cluttered(**{"name": "cluttered-dense", "config": DENSE, **kw})  # type: ignore[arg-type]
 
 
+def Bookstore(**kw: object) -> MapPairs:
+    """Start/goal pairs on the AWS RoboMaker Bookstore map (~15 x 15 m of shelves and
+    tables): pairs at least 3 m apart, 1000 steps (200 s) per goal for the longer trips."""
+    defaults: dict[str, object] = {
+        "name": "bookstore",
+        "map_path": str(builtin_map_path("bookstore")),
+        "min_distance": 3.0,
+        "max_steps_per_goal": 1000,
+    }
+    return MapPairs(**{**defaults, **kw})  # type: ignore[arg-type]
+
+
 GENERATED: dict[str, Callable[..., Scenario]] = {
     "goal-training": GoalTraining,
     "avoid-training": AvoidTraining,
     "cluttered": Cluttered,
     "cluttered-dense": ClutteredDense,
     "turtlebot3-world": MapPairs,
+    "bookstore": Bookstore,
 }
 
 
