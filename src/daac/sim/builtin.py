@@ -2,7 +2,8 @@
 
 Generated: ``goal-training`` (Fig. 4), ``avoid-training`` (Fig. 5),
 ``cluttered`` (benchmark worlds), ``turtlebot3-world`` and ``bookstore``
-(start/goal pairs on real ROS maps). Listed (YAML files shipped in ``daac/data/scenarios``):
+(start/goal pairs on real ROS maps), ``training-worlds`` (mixed avoidance
+training worlds). Listed (YAML files shipped in ``daac/data/scenarios``):
 ``open-corner`` (Fig. 8), ``three-goals`` (Fig. 9), ``turtlebot3-tour``.
 """
 
@@ -29,6 +30,7 @@ from daac.sim.procedural import (
     room_from_slot,
 )
 from daac.sim.scenario import Episode, Scenario
+from daac.sim.training_worlds import TrainingWorldsConfig, training_world
 from daac.sim.world import World
 
 DATA = Path(__file__).resolve().parent.parent / "data"
@@ -136,6 +138,21 @@ class Cluttered(Scenario):
 
 
 @dataclass
+class TrainingWorlds(Scenario):
+    """Avoidance training worlds of many kinds (``daac.sim.training_worlds``): corridors,
+    doorways, thin walls, dense clutter, U-shapes and crops of real maps. No goal."""
+
+    name: str = "training-worlds"
+    max_steps_per_goal: int = C.AVOID_MAX_STEPS
+    config: TrainingWorldsConfig = field(default_factory=TrainingWorldsConfig)
+    max_goals: int = 0
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        world, start, _ = training_world(self.config, rng)
+        return Episode(world, start, ())
+
+
+@dataclass
 class MapPairs(Scenario):
     """Start/goal pairs drawn on a ROS occupancy map: both with ``clearance`` metres
     beyond the robot radius, in the same free region, ``min_distance`` apart."""
@@ -240,6 +257,7 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "cluttered-dense": ClutteredDense,
     "turtlebot3-world": MapPairs,
     "bookstore": Bookstore,
+    "training-worlds": TrainingWorlds,
 }
 
 
