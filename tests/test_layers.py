@@ -28,7 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
     ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
     ("envs", "records", "bridge"),  # tasks, Gymnasium API; episode records; ROS-agnostic bridge
-    ("agents", "compose"),  # DQN training and checkpoints (torch); the composition rules
+    ("agents", "compose", "planning"),  # DQN (torch); composition rules; A* on map worlds
     ("baselines",),  # DWA, the end-to-end network (uses agents.networks)
     ("eval", "viz"),  # episode runner, metrics, policy factory; pictures of recordings
     ("bench", "demo", "ros"),  # applications: the benchmark, the demo, the ROS nodes

@@ -139,6 +139,8 @@ def run_bench(
         for label, policy in policies.items():
             for suite in suite_list:
                 sc = scenarios[suite.name]
+                if getattr(policy, "needs_map", False) and sc.grid is None:
+                    continue  # a planner row runs on the suites with a map only
                 task_id = bar.add_task(f"{label} / {suite.name}", total=suite.episodes)
 
                 def cb(done: int, total: int, _t: Any = task_id) -> None:
@@ -222,6 +224,8 @@ def _write_csv(
         w.writeheader()
         for label, row in table.items():
             for s in suites:
+                if s.name not in row:
+                    continue  # not run (a planner row on a suite without a map)
                 summ = dict(row[s.name])
                 for k in CI_KEYS:
                     lo, hi = summ.pop(k, (np.nan, np.nan))

@@ -39,6 +39,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from daac.sim.builtin import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.planner is not None:
+        from daac.eval.planned import require_map
+
+        require_map(scenario, args.planner)
     policy = make_policy(
         args.policy,
         weights_dir=args.weights,
@@ -46,6 +50,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         lidar=scenario.lidar,
         setup=_setup_from_args(args),
         lam=args.lam,
+        planner=args.planner,
     )
     results = run_episodes(
         scenario,
@@ -269,6 +274,12 @@ def build_parser() -> argparse.ArgumentParser:
         " default: the setup's)",
     )
     e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument(
+        "--planner",
+        choices=("astar",),
+        help="plan on the scenario's map (A*, inflated by the robot radius) and feed the"
+        " policy the path's waypoints (scenarios with a map only)",
+    )
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser("bench", help="every policy on every suite: one comparison table")
@@ -276,8 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--policies",
         nargs="+",
-        help="table rows: a policy name, or daac-paper / qd-paper for the paper setup"
-        f" (default: {' '.join(BENCH_ROWS)})",
+        help="table rows: a policy name, daac-paper / qd-paper for the paper setup, ROW+planner"
+        f" for ROW behind the A* planner (map suites only; default: {' '.join(BENCH_ROWS)})",
     )
     b.add_argument(
         "--suites",

@@ -16,6 +16,7 @@ from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDeco
 from daac.compose.composer import TorchQModel
 from daac.compose.rules import Rule
 from daac.errors import DaacInputError, unknown_choice
+from daac.eval.planned import with_planner
 from daac.eval.policy import ComposedPolicy, Policy
 from daac.eval.setups import (
     BENCH_ROWS,
@@ -63,6 +64,7 @@ def make_policy(
     lidar: LidarConfig | None = None,
     setup: str | Setup = DEFAULT_SETUP,
     lam: float = 1.0,
+    planner: str | None = None,
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
 
@@ -74,7 +76,14 @@ def make_policy(
         setup: the Avoidance network and DAAC constants of composed policies, by
             name (SETUPS) or as a Setup (``dataclasses.replace`` one to vary it).
         lam: the constant lambda of ``fixed``.
+        planner: ``"astar"`` puts the global planner of map worlds in front of
+            the policy (:class:`~daac.eval.planned.PlannedPolicy`); None: mapless.
     """
+    if planner is not None:
+        inner = make_policy(
+            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=setup, lam=lam
+        )
+        return with_planner(inner, planner)
     if name not in POLICY_NAMES:
         raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
     if name == "dwa":
@@ -99,7 +108,15 @@ def make_policy(
 
 
 def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
-    """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed one."""
+    """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed
+    one, either followed by ``+planner`` for the A* planner in front of it."""
+    base, plus, extra = row.partition("+")
+    if plus and extra == "planner":
+        return with_planner(policy_for_row(base, weights_dir), "astar")
+    if plus:
+        raise DaacInputError(
+            f"unknown policy '{row}'", field="--policies", expected="ROW or ROW+planner"
+        )
     name, _, setup = row.partition("-")
     if setup and name not in COMPOSED:
         raise DaacInputError(

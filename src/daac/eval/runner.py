@@ -19,7 +19,10 @@ with up to ``batch`` slots. Each step the policy sees
 still running an episode; a slot whose episode ends is recorded and gets
 the next pending episode. Rows of the policy's batch are therefore not tied
 to one robot for ever: policies must be stateless between calls (all
-policies of this package are).
+policies of this package are). ``obs["slot"]`` (n,) names each row's slot and
+``obs["pose"]`` (n, 3) is each robot's world pose, for map-aware wrappers
+(``--planner``, which also hears of each new episode's world through
+:func:`daac.eval.planned.begin_episodes`); the mapless policies ignore both.
 
 Randomness: the lidar noise comes from one ``numpy.random.Generator``
 seeded by ``seed`` and shared by all slots, so with noise on the results
@@ -53,6 +56,7 @@ from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
 from daac.records import EpisodeResult, Trace, WorldGeometry
+from daac.eval.planned import begin_episodes
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
 
@@ -239,6 +243,7 @@ def run_episodes(
             next_k += 1
         core.load_episodes(slots, drawn, noise_rng)
         active[slots] = True
+        begin_episodes(policy, slots, drawn)  # map-aware policies (the planner) see the world
         min_clear[slots] = sim.clearance[slots]
         dec_ms[slots] = 0.0
         if record:
@@ -289,6 +294,8 @@ def run_episodes(
             obs = {
                 "scan": sim.scan[idx].astype(np.float32),
                 "goal": core.goal_obs[idx].astype(np.float32),
+                "pose": sim.pose[idx].copy(),
+                "slot": idx.copy(),
             }
             t0 = time.perf_counter()
             a = policy.act(obs)

@@ -15,7 +15,18 @@ from daac.sim import constants as C
 POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
 COMPOSED = ("daac", "qd", "goal", "avoid", "fixed")  # built from a goal and an avoid network
 # Rows of `daac bench`: every policy with the default setup, then DAAC and QD with the paper's.
-BENCH_ROWS = ("daac", "qd", "goal", "avoid", "e2e", "dwa", "daac-paper", "qd-paper")
+# A row ROW+planner runs ROW behind the A* planner, on the suites with a map only.
+BENCH_ROWS = (
+    "daac",
+    "qd",
+    "goal",
+    "avoid",
+    "e2e",
+    "dwa",
+    "daac-paper",
+    "qd-paper",
+    "daac+planner",
+)
 
 # DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
 SEEK_K_D: float = 1.0

@@ -174,7 +174,8 @@ def _clutter(h: float, rng: np.random.Generator) -> list[Obstacle]:
             d = 1.5 * r * np.array([math.cos(a), math.sin(a)])
             obs.append(Wall(tuple(np.add(c, -d)), tuple(np.add(c, d)), thickness=0.05))
         elif kind < 0.6:
-            obs.append(Box(c, (2 * r, float(rng.uniform(0.5, 1.5)) * r), float(rng.uniform(0, 3.2))))
+            size = (2 * r, float(rng.uniform(0.5, 1.5)) * r)
+            obs.append(Box(c, size, float(rng.uniform(0, 3.2))))
         else:
             obs.append(Circle(c, r))
     return obs
@@ -191,7 +192,9 @@ def _u_shapes(h: float, rng: np.random.Generator) -> list[Obstacle]:
         t = float(rng.uniform(0.05, 0.15))
         c, s = math.cos(a), math.sin(a)
 
-        def p(u: float, v: float, cx: float = cx, cy: float = cy) -> tuple[float, float]:
+        def p(
+            u: float, v: float, cx: float = cx, cy: float = cy, c: float = c, s: float = s
+        ) -> tuple[float, float]:
             return (float(cx + c * u - s * v), float(cy + s * u + c * v))
 
         obs.append(Wall(p(0, -wide), p(0, wide), t))  # the closed end
@@ -242,9 +245,7 @@ def _map_crop(cfg: TrainingWorldsConfig, rng: np.random.Generator) -> tuple[Worl
     return World.from_arrays(np.vstack([segs, win]), np.zeros((0, 3))), pts
 
 
-def grid_segments(
-    occ: np.ndarray, resolution: float, origin_xy: tuple[float, float]
-) -> np.ndarray:
+def grid_segments(occ: np.ndarray, resolution: float, origin_xy: tuple[float, float]) -> np.ndarray:
     """Boundaries between occupied and free cells as segments (K, 4), runs merged.
 
     ``occ[i, j]`` covers ``[j, j+1) x [i, i+1)`` cells from ``origin_xy``; space
@@ -274,5 +275,5 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int, int]]:
     m[:, 1:-1] = mask
     d = np.diff(m, axis=1)
     rs, cs = np.nonzero(d == 1)
-    re, ce = np.nonzero(d == -1)
+    _, ce = np.nonzero(d == -1)
     return list(zip(rs.tolist(), cs.tolist(), ce.tolist(), strict=True))

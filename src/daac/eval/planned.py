@@ -1,0 +1,182 @@
+"""``--planner astar``: a global planner in front of any policy, on map worlds.
+
+As Nav2 pairs a global planner with a local controller, :class:`PlannedPolicy`
+plans each goal on the episode's map (``daac.planning``: the occupancy grid
+inflated by the robot radius, A*) and hands the wrapped policy (DAAC, the
+local controller) the path point ``lookahead`` metres ahead instead of the
+goal, replanning when the robot strays more than ``replan_distance`` from the
+path or its goal changes. The waypoint is the farthest path point within
+``lookahead`` whose straight line from the robot crosses no inflated cell (so
+it never lies across a corner). The controller sees it at its bearing and at
+the distance min(lookahead, path length left): eq. (15)'s D_g then fires only
+within D_g of the goal *along the path*, and there the Goal network follows
+the path round the last obstacle instead of heading straight at the goal.
+On a straight last stretch this is the goal observation itself. Where no
+path exists (an unreachable goal) the controller sees the goal unchanged.
+
+Contract with the runner (beyond :class:`~daac.eval.policy.Policy`):
+``obs["pose"]`` (N, 3) is each robot's world pose (a localised robot's
+estimate; the wrapped policy never sees it), ``obs["slot"]`` (N,) the slot of
+each row (default: row i is slot i), and the runner announces each new
+episode's world with :func:`begin_episodes`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from daac.errors import DaacInputError
+from daac.eval.policy import Policy
+from daac.planning import Costmap, PathFollower, PlannerConfig
+from daac.sim.scenario import Episode, Scenario
+from daac.sim.world import World
+
+PLANNERS = ("astar",)
+_GOAL_MOVED = 0.05  # metres: the goal obs now names another goal, plan again
+
+
+def begin_episodes(policy: object, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+    """Tell ``policy`` which episode each of ``slots`` now runs, if it wants to know."""
+    fn = getattr(policy, "begin_episodes", None)
+    if fn is not None:
+        fn(np.asarray(slots, dtype=np.int64), list(episodes))
+
+
+def require_map(scenario: Scenario, planner: str = "astar") -> None:
+    """One clear error when ``scenario`` has no map to plan on."""
+    if scenario.grid is None:
+        raise DaacInputError(
+            f"scenario '{scenario.name}' has no map to plan on",
+            field=f"--planner {planner}",
+            expected="a scenario whose world has a `map:` (turtlebot3-world, bookstore,"
+            " turtlebot3-tour or a YAML file with world.map)",
+        )
+
+
+class PlannedPolicy:
+    """``inner`` driven along A* paths on the episode's map (see the module docstring)."""
+
+    needs_map = True
+
+    def __init__(self, inner: Policy, config: PlannerConfig | None = None) -> None:
+        self.inner = inner
+        self.config = config or PlannerConfig()
+        self.name = f"{inner.name}+planner"
+        self.last: dict[str, np.ndarray] = {}
+        self._maps: dict[int, tuple[World, Costmap]] = {}
+        self.reset(0)
+
+    @property
+    def params(self) -> dict[str, float]:
+        out = dict(getattr(self.inner, "params", {}) or {})
+        out.update(
+            {
+                f"planner_{k}": float(v)
+                for k, v in vars(self.config).items()
+                if isinstance(v, int | float) and not isinstance(v, bool)
+            }
+        )
+        return out
+
+    def reset(self, num: int) -> None:
+        if num:
+            self.inner.reset(num)
+        self._world: list[World | None] = [None] * num
+        self._follow: list[PathFollower | None] = [None] * num
+        self._goal = np.full((num, 2), np.nan)
+        self.replans = np.zeros(num, dtype=np.int64)
+        self.last = {}
+
+    def episode_start(self, mask: np.ndarray) -> None:
+        fn = getattr(self.inner, "episode_start", None)
+        if fn is not None:
+            fn(mask)
+        for i in np.flatnonzero(mask):
+            self._follow[i] = None
+            self._goal[i] = np.nan
+            self.replans[i] = 0
+
+    def begin_episodes(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
+        for i, ep in zip(slots.tolist(), episodes, strict=True):
+            self._costmap(ep.world)  # build (and check) it now, not mid-episode
+            self._world[i] = ep.world
+            self._follow[i] = None
+            self._goal[i] = np.nan
+            self.replans[i] = 0
+
+    def _costmap(self, world: World) -> Costmap:
+        hit = self._maps.get(id(world))
+        if hit is not None and hit[0] is world:
+            return hit[1]
+        cm = Costmap(world, self.config)
+        if len(self._maps) >= 8:
+            self._maps.pop(next(iter(self._maps)))
+        self._maps[id(world)] = (world, cm)
+        return cm
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        if "pose" not in obs:
+            raise ValueError(f"policy '{self.name}' needs obs['pose'] (the robots' world poses)")
+        pose = np.asarray(obs["pose"], dtype=np.float64)
+        goal_obs = np.array(obs["goal"], dtype=np.float32, copy=True)
+        n = len(pose)
+        slots = np.asarray(obs.get("slot", np.arange(n)), dtype=np.int64)
+        if slots.shape != (n,) or (n and (slots.min() < 0 or slots.max() >= len(self._world))):
+            raise ValueError(
+                f"policy '{self.name}' was reset for {len(self._world)} robots;"
+                f" got rows for slots {slots.tolist()}"
+            )
+        waypoint = np.full((n, 2), np.nan)
+        cfg = self.config
+        for row, i in enumerate(slots.tolist()):
+            world = self._world[i]
+            if world is None:
+                continue
+            x, y, yaw = pose[row]
+            d, phi = float(obs["goal"][row, 0]), float(obs["goal"][row, 1])
+            goal = np.array([x + d * math.cos(yaw + phi), y + d * math.sin(yaw + phi)])
+            f = self._follow[i]
+            if f is None or not np.all(np.abs(goal - self._goal[i]) <= _GOAL_MOVED):
+                f = self._plan(i, world, pose[row], goal)
+            if f is None:
+                continue  # no path: the controller sees the goal itself
+            visible = self._costmap(world).visible
+            carrot, strayed, left = f.update(pose[row, :2], visible)
+            if strayed:
+                f = self._plan(i, world, pose[row], goal)
+                if f is None:
+                    continue
+                carrot, _, left = f.update(pose[row, :2], visible)
+            waypoint[row] = carrot
+            a = math.atan2(carrot[1] - y, carrot[0] - x) - yaw
+            goal_obs[row] = (min(cfg.lookahead, left), math.atan2(math.sin(a), math.cos(a)))
+        acts = self.inner.act({**obs, "goal": goal_obs})
+        self.last = {**(getattr(self.inner, "last", None) or {}), "waypoint": waypoint}
+        return acts
+
+    def _plan(self, i: int, world: World, pose: np.ndarray, goal: np.ndarray) -> Any:
+        path = self._costmap(world).plan(pose[:2], goal)
+        self._goal[i] = goal
+        self.replans[i] += 1
+        cfg = self.config
+        self._follow[i] = (
+            None if path is None else PathFollower(path, cfg.lookahead, cfg.replan_distance)
+        )
+        return self._follow[i]
+
+
+def with_planner(
+    policy: Policy, planner: str | None, config: PlannerConfig | None = None
+) -> Policy:
+    """``policy`` behind the named global planner (None: unchanged)."""
+    if planner is None:
+        return policy
+    if planner not in PLANNERS:
+        from daac.errors import unknown_choice
+
+        raise unknown_choice("planner", planner, PLANNERS, field="--planner")
+    return PlannedPolicy(policy, config)

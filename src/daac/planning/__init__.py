@@ -1,0 +1,11 @@
+"""Global planning on map worlds: an inflated costmap, A* and a lookahead path follower.
+
+Nav2 pairs a global planner with a local controller; here the planner feeds a
+mapless controller (DAAC) one waypoint at a time. Imports only ``daac.sim``.
+"""
+
+from daac.planning.astar import astar
+from daac.planning.costmap import Costmap, PlannerConfig
+from daac.planning.follow import PathFollower
+
+__all__ = ["Costmap", "PathFollower", "PlannerConfig", "astar"]

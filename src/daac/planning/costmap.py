@@ -1,0 +1,179 @@
+"""A planning costmap of a map world: lethal cells inflated by the robot radius, and a
+Nav2-style decaying cost beside them so paths keep off the walls when they can."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from daac.errors import DaacInputError
+from daac.planning.astar import astar
+from daac.sim import constants as C
+from daac.sim.kernels import clearance_batch
+from daac.sim.world import World
+
+CLEARANCE_REACH = 3.0
+"""Clearance is computed up to this far (metres); the cost beside walls is flat beyond it."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The global planner and path follower (``--planner astar``; docs/design.md).
+
+    Attributes:
+        robot_radius: the disc the map is inflated by, metres (Turtlebot2: 0.177).
+        inflation: lethal margin beyond the radius, metres: cells whose centre
+            is within ``robot_radius + inflation`` of an obstacle are never planned through.
+        cost_weight: extra per-metre cost right at the lethal boundary
+            (Nav2's inflation layer: 1 + weight * exp(-scaling * (d - r))).
+        cost_scaling: decay of that extra cost with distance, 1/m.
+        lookahead: the waypoint handed to the controller lies this far ahead
+            along the path, metres (a pure-pursuit carrot).
+        replan_distance: replan when the robot is farther than this from the
+            path, metres.
+        resolution: planning cell size, metres; None = the map's.
+        goal_tolerance: a goal inside the inflation is planned to the nearest
+            free cell within this distance, metres (c_reach: reaching it counts).
+    """
+
+    robot_radius: float = C.ROBOT_RADIUS
+    inflation: float = 0.05
+    cost_weight: float = 4.0
+    cost_scaling: float = 3.0
+    lookahead: float = 1.5
+    replan_distance: float = 0.5
+    resolution: float | None = None
+    goal_tolerance: float = C.C_REACH
+
+    def __post_init__(self) -> None:
+        positive = ("robot_radius", "lookahead", "replan_distance", "resolution")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None and f.name == "resolution":
+                continue
+            strict = f.name in positive
+            number = isinstance(v, int | float) and not isinstance(v, bool)
+            if not (number and math.isfinite(v) and (v > 0 if strict else v >= 0)):
+                raise DaacInputError(
+                    f"{v!r}",
+                    field=f"planner.{f.name}",
+                    expected="a finite number " + ("> 0" if strict else ">= 0"),
+                )
+
+    @property
+    def lethal_distance(self) -> float:
+        """Cells whose centre is at most this far from an obstacle are lethal, metres."""
+        return self.robot_radius + self.inflation
+
+
+class Costmap:
+    """Per-metre traversal costs on a world-frame lattice over a map world.
+
+    Attributes:
+        origin: (x, y) of the lower-left corner of cell [0, 0].
+        resolution: cell edge, metres.
+        clearance: (H, W) distance from each cell centre to the nearest obstacle.
+        cost: (H, W) per-metre cost, ``inf`` on lethal cells.
+    """
+
+    def __init__(self, world: World, config: PlannerConfig | None = None) -> None:
+        if world.grid is None:
+            raise DaacInputError(
+                "the world has no map to plan on",
+                field="planner",
+                expected="a scenario whose world has a `map:` (e.g. turtlebot3-world, bookstore)",
+            )
+        self.config = cfg = config or PlannerConfig()
+        self.resolution = res = float(cfg.resolution or world.grid.resolution)
+        x0, y0, x1, y1 = world.extent()
+        w = max(1, int(math.ceil((x1 - x0) / res)))
+        h = max(1, int(math.ceil((y1 - y0) / res)))
+        self.origin = (float(x0), float(y0))
+        jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+        pts = np.column_stack([x0 + (jj.ravel() + 0.5) * res, y0 + (ii.ravel() + 0.5) * res])
+        d = clearance_batch(pts, world, CLEARANCE_REACH)
+        d[world.inside_obstacle(pts)] = 0.0
+        self.clearance = d.reshape(h, w)
+        r = cfg.lethal_distance
+        extra = cfg.cost_weight * np.exp(-cfg.cost_scaling * (self.clearance - r))
+        self.cost = np.where(self.clearance <= r, np.inf, 1.0 + extra)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        h, w = self.cost.shape
+        return (h, w)
+
+    def cell(self, xy: np.ndarray) -> tuple[int, int]:
+        """The (row, column) of the cell holding world point ``xy``, clipped to the lattice."""
+        h, w = self.shape
+        j = int(np.clip(math.floor((xy[0] - self.origin[0]) / self.resolution), 0, w - 1))
+        i = int(np.clip(math.floor((xy[1] - self.origin[1]) / self.resolution), 0, h - 1))
+        return (i, j)
+
+    def centres(self, cells: np.ndarray) -> np.ndarray:
+        """World-frame centres (M, 2) of cells (M, 2) rows (i, j)."""
+        c = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+        return np.column_stack(
+            [
+                self.origin[0] + (c[:, 1] + 0.5) * self.resolution,
+                self.origin[1] + (c[:, 0] + 0.5) * self.resolution,
+            ]
+        )
+
+    def lethal_at(self, xy: np.ndarray) -> np.ndarray:
+        """True (M,) where world points (M, 2) fall in lethal cells."""
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        return np.array([not math.isfinite(self.cost[self.cell(p)]) for p in pts], dtype=bool)
+
+    def visible(self, a: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """True (M,) where the straight segment from ``a`` (x, y) to each of ``targets``
+        (M, 2) crosses no lethal cell (sampled every half cell; ``a``'s own cell is skipped,
+        so a robot inside the inflation can still see the way out)."""
+        t = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
+        a = np.asarray(a, dtype=np.float64)[:2]
+        if len(t) == 0:
+            return np.zeros(0, dtype=bool)
+        length = float(np.hypot(*(t - a).T).max())
+        k = max(2, int(math.ceil(2 * length / self.resolution)) + 1)
+        f = np.linspace(0.0, 1.0, k)[None, :, None]
+        pts = a + f * (t - a)[:, None, :]  # (M, k, 2)
+        h, w = self.shape
+        j = np.clip(np.floor((pts[..., 0] - self.origin[0]) / self.resolution), 0, w - 1)
+        i = np.clip(np.floor((pts[..., 1] - self.origin[1]) / self.resolution), 0, h - 1)
+        lethal = ~np.isfinite(self.cost[i.astype(np.intp), j.astype(np.intp)])
+        lethal &= ~((i == i[:, :1]) & (j == j[:, :1]))  # the start cell does not count
+        return ~lethal.any(axis=1)
+
+    def _free_goal(self, goal: tuple[int, int]) -> tuple[int, int] | None:
+        """The goal cell, or the nearest non-lethal cell within the goal tolerance."""
+        if math.isfinite(self.cost[goal]):
+            return goal
+        k = int(math.ceil(self.config.goal_tolerance / self.resolution))
+        i0, j0 = goal
+        h, w = self.shape
+        best, best_d = None, math.inf
+        for i in range(max(0, i0 - k), min(h, i0 + k + 1)):
+            for j in range(max(0, j0 - k), min(w, j0 + k + 1)):
+                dd = math.hypot(i - i0, j - j0) * self.resolution
+                ok = math.isfinite(self.cost[i, j]) and dd <= self.config.goal_tolerance
+                if ok and dd < best_d:
+                    best, best_d = (i, j), dd
+        return best
+
+    def plan(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """A world-frame path (M, 2) from ``start`` (x, y) to ``goal`` (x, y), or None.
+
+        The path runs through cell centres; its first point is the start and its
+        last the goal itself. None when no path avoids the lethal cells.
+        """
+        s = self.cell(np.asarray(start, dtype=np.float64))
+        g = self._free_goal(self.cell(np.asarray(goal, dtype=np.float64)))
+        if g is None:
+            return None
+        cells = astar(self.cost, s, g, self.resolution, self.clearance)
+        if len(cells) == 0:
+            return None
+        pts = self.centres(cells)
+        return np.vstack([np.asarray(start[:2], float), pts[1:-1], np.asarray(goal[:2], float)])
