@@ -219,13 +219,28 @@ def _map(name: str) -> OccupancyGrid:
 
 
 def _map_crop(cfg: TrainingWorldsConfig, rng: np.random.Generator) -> tuple[World, np.ndarray]:
-    """A window of a real map, rotated about its centre, as segments; and its free points."""
+    """A window of a random map round a random free point, at a random angle."""
     grid = _map(cfg.maps[int(rng.integers(len(cfg.maps)))])
     free = grid.free_points(0)
     centre = free[int(rng.integers(len(free)))]
+    angle = float(rng.uniform(-math.pi, math.pi))
+    return crop_map(grid, centre, angle, cfg.crop_half)
+
+
+def crop_map(
+    grid: OccupancyGrid, centre: np.ndarray, angle: float, half: float
+) -> tuple[World, np.ndarray]:
+    """The square window of ``grid`` of half side ``half`` round ``centre``, moved so the
+    centre is the origin and rotated by ``angle``: as segments (occupied-cell boundaries
+    and the window's own edges), and the window's free cell centres (M, 2) in that frame.
+
+    A map point p lands at ``R(angle) (p - centre)``. Needs a grid without origin yaw.
+    """
+    if grid.origin[2] != 0.0:
+        raise ValueError("crop_map needs a grid whose origin has no yaw")
+    free = grid.free_points(0)
     r = grid.resolution
     x0, y0, _ = grid.origin
-    half = cfg.crop_half
     j0 = max(0, int(math.floor((centre[0] - half - x0) / r)))
     i0 = max(0, int(math.floor((centre[1] - half - y0) / r)))
     n = int(math.ceil(2 * half / r))
@@ -233,9 +248,8 @@ def _map_crop(cfg: TrainingWorldsConfig, rng: np.random.Generator) -> tuple[Worl
     # cell-edge segments in the map frame, then shift the window centre to the origin
     segs = grid_segments(occ, r, (x0 + j0 * r, y0 + i0 * r))
     pts = free[np.all(np.abs(free - centre) < half - 0.2, axis=1)]
-    a = float(rng.uniform(-math.pi, math.pi))
-    c, s = math.cos(a), math.sin(a)
-    rot = np.array([[c, s], [-s, c]])  # row vectors: p @ rot rotates by +a
+    c, s = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, s], [-s, c]])  # row vectors: p @ rot rotates by +angle
     segs = np.hstack([(segs[:, :2] - centre) @ rot, (segs[:, 2:] - centre) @ rot])
     pts = (pts - centre) @ rot
     # the window's own edges, rotated: beyond them the crop is cut off, so wall it in
