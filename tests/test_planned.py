@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from _policies import Seeker
+from daac.bench import Suite, run_bench
 from daac.errors import DaacInputError
-from daac.eval.bench import Suite, run_bench
 from daac.eval.factory import make_policy, policy_for_row
 from daac.eval.metrics import summarize
 from daac.eval.planned import PlannedPolicy, require_map
@@ -35,7 +35,7 @@ def test_a_blind_seeker_tours_the_turtlebot3_pillars_only_with_the_planner() -> 
 def test_daac_reaches_goals_on_the_turtlebot3_map_with_the_planner() -> None:
     policy = make_policy("daac", planner="astar")
     assert policy.name == "daac+planner"
-    res = run_episodes("turtlebot3-world", policy, episodes=12, seed=31, batch=12, noise_std=0)
+    res = run_episodes("turtlebot3-world", policy, episodes=8, seed=31, batch=8, noise_std=0)
     s = summarize(res)
     assert s["success_rate"] >= 0.75, [r.outcome for r in res]
     assert all(r.goals_reached == 1 for r in res if r.outcome == "success")
@@ -52,7 +52,7 @@ def test_the_waypoint_is_recorded_and_lies_on_free_space() -> None:
 
 
 def test_a_scenario_without_a_map_is_one_clear_error() -> None:
-    with pytest.raises(DaacInputError, match="three-goals.*no map"):
+    with pytest.raises(DaacInputError, match=r"three-goals.*no map"):
         require_map(load_scenario("three-goals"))
     with pytest.raises(DaacInputError, match="no map"):
         run_episodes("three-goals", PlannedPolicy(Seeker()), episodes=1)

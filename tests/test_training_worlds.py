@@ -93,7 +93,7 @@ def test_training_worlds_scenario_runs_the_avoidance_env() -> None:
     rng = np.random.default_rng(0)
     ends = 0
     for _ in range(200):
-        obs, r, term, trunc, _ = env.step(rng.integers(5, size=4))
+        obs, _r, term, trunc, _ = env.step(rng.integers(5, size=4))
         ends += int((term | trunc).sum())
     assert ends > 0 and np.isfinite(obs).all()
     env.close()

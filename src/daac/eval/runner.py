@@ -55,8 +55,8 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
-from daac.records import EpisodeResult, Trace, WorldGeometry
 from daac.eval.planned import begin_episodes
+from daac.records import EpisodeResult, Trace, WorldGeometry
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
 
