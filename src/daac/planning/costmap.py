@@ -39,10 +39,10 @@ class PlannerConfig:
     """
 
     robot_radius: float = C.ROBOT_RADIUS
-    inflation: float = 0.05
+    inflation: float = 0.15  # benchmarks/ablate_planner.py on validation episodes
     cost_weight: float = 4.0
     cost_scaling: float = 3.0
-    lookahead: float = 1.5
+    lookahead: float = 2.0  # benchmarks/ablate_planner.py on validation episodes
     replan_distance: float = 0.5
     resolution: float | None = None
     goal_tolerance: float = C.C_REACH
