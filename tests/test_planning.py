@@ -114,7 +114,7 @@ def test_map_paths_avoid_inflated_cells(name: str) -> None:
 def test_a_path_goes_round_a_wall_not_through_it() -> None:
     from daac.sim.occupancy import OccupancyGrid
 
-    occ = np.zeros((60, 60), dtype=bool)
+    occ = np.zeros((80, 60), dtype=bool)
     occ[[0, -1], :] = occ[:, [0, -1]] = True  # walled in (outside the grid is free)
     occ[:45, 30] = True  # a wall from the bottom, open at the top
     world = World(grid=OccupancyGrid(occ, 0.05, (0.0, 0.0, 0.0)))
