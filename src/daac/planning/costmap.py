@@ -144,7 +144,7 @@ class Costmap:
         i = np.clip(np.floor((pts[..., 1] - self.origin[1]) / self.resolution), 0, h - 1)
         lethal = ~np.isfinite(self.cost[i.astype(np.intp), j.astype(np.intp)])
         lethal &= ~((i == i[:, :1]) & (j == j[:, :1]))  # the start cell does not count
-        return ~lethal.any(axis=1)
+        return np.asarray(~lethal.any(axis=1), dtype=bool)
 
     def _free_goal(self, goal: tuple[int, int]) -> tuple[int, int] | None:
         """The goal cell, or the nearest non-lethal cell within the goal tolerance."""

@@ -166,7 +166,8 @@ def _clutter(h: float, rng: np.random.Generator) -> list[Obstacle]:
     obs: list[Obstacle] = []
     count = int(round(float(rng.uniform(0.4, 0.6)) * 4 * h * h))
     for _ in range(count):
-        c = tuple(float(v) for v in rng.uniform(-h + 0.3, h - 0.3, size=2))
+        cx, cy = rng.uniform(-h + 0.3, h - 0.3, size=2)
+        c = (float(cx), float(cy))
         r = float(rng.uniform(0.08, 0.35))
         kind = rng.random()
         if kind < 0.2:
