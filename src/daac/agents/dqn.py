@@ -30,11 +30,9 @@ Files written in ``run_dir``: ``config.json``, ``episodes.csv``,
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +51,8 @@ from daac.agents.runlog import (
     UPDATE_FIELDS,
     ProgressBar,
     RunLog,
+    TrainProgress,
+    TrainResult,
     git_commit,
     read_episodes_csv,
     versions,
@@ -70,43 +70,6 @@ from daac.agents.vecenv import (
 from daac.errors import DaacInputError
 
 MODEL_DIR = "model"
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    """What a finished (or stopped) training run achieved; no evaluation episodes."""
-
-    run_dir: Path
-    model_dir: Path  # final model checkpoint (run_dir/model)
-    episodes: int
-    env_steps: int
-    updates: int
-    wall_time: float  # seconds, summed over resumed sessions
-    updates_per_s: float  # updates / wall_time
-    env_steps_per_s: float  # env steps / wall_time
-    update_time: float  # seconds spent in gradient updates (this session)
-    env_time: float  # seconds spent stepping envs (this session)
-    mean_return_last100: float  # NaN before the first episode ends
-    stopped_by: str  # "episodes" | "max_env_steps" | "max_updates"
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able dict."""
-        d = asdict(self)
-        d["run_dir"], d["model_dir"] = str(self.run_dir), str(self.model_dir)
-        if not math.isfinite(d["mean_return_last100"]):
-            d["mean_return_last100"] = None
-        return d
-
-
-@dataclass(frozen=True)
-class TrainProgress:
-    """Handed to ``train(..., callback=)`` after every vector step."""
-
-    episodes: int
-    env_steps: int
-    updates: int
-    epsilon: float
-    checkpointed: bool  # a training-state checkpoint was written in this step
 
 
 def td_targets(
@@ -449,13 +412,13 @@ class _Trainer(S.ResumableRun):
         )
         metrics = result.to_dict()
         del metrics["run_dir"], metrics["model_dir"]
-        offset = [float(v) for v in self.model.obs_offset.tolist()]
-        scale = [float(v) for v in self.model.obs_scale.tolist()]
+        net = self.model.spec
+        inputs = input_spec(self.envs, net["obs_offset"], net["obs_scale"], self.config.env_id)
         save_checkpoint(
             self.run_dir / MODEL_DIR,
             self.model,
             {
-                "input": input_spec(self.envs, offset, scale, self.config.env_id),
+                "input": inputs,
                 "actions": action_table(self.envs, self.num_actions),
                 "config": self.config.to_dict(),
                 "metrics": metrics,

@@ -7,7 +7,8 @@ recorded gets one CSV row, every recorded number one TensorBoard scalar at the
 dump's step (env steps). ``exclude="tensorboard"`` or ``exclude="csv"`` keeps
 a value out of one of them.
 
-Also here: the rich progress bar, the run metadata (versions, git commit) and
+Also here: what a run reports (:class:`TrainResult`, :class:`TrainProgress`), the rich
+progress bar, the run metadata (versions, git commit) and
 :func:`read_episodes_csv`.
 """
 
@@ -15,12 +16,13 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import platform
 import subprocess
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -173,6 +175,43 @@ def read_episodes_csv(run_dir: str | Path) -> dict[str, np.ndarray]:
         except ValueError:  # a text column (outcome)
             out[name] = np.asarray(column, dtype=str)
     return out
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a finished (or stopped) training run achieved; no evaluation episodes."""
+
+    run_dir: Path
+    model_dir: Path  # final model checkpoint (run_dir/model)
+    episodes: int
+    env_steps: int
+    updates: int
+    wall_time: float  # seconds, summed over resumed sessions
+    updates_per_s: float  # updates / wall_time
+    env_steps_per_s: float  # env steps / wall_time
+    update_time: float  # seconds spent in gradient updates (this session)
+    env_time: float  # seconds spent stepping envs (this session)
+    mean_return_last100: float  # NaN before the first episode ends
+    stopped_by: str  # "episodes" | "max_env_steps" | "max_updates"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict."""
+        d = asdict(self)
+        d["run_dir"], d["model_dir"] = str(self.run_dir), str(self.model_dir)
+        if not math.isfinite(d["mean_return_last100"]):
+            d["mean_return_last100"] = None
+        return d
+
+
+@dataclass(frozen=True)
+class TrainProgress:
+    """Handed to ``train(..., callback=)`` after every vector step."""
+
+    episodes: int
+    env_steps: int
+    updates: int
+    epsilon: float
+    checkpointed: bool  # a training-state checkpoint was written in this step
 
 
 # -- the console ----------------------------------------------------------------------------
