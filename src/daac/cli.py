@@ -146,10 +146,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
-    from daac.agents.config import PRESETS, config_from_dict
-    from daac.agents.dqn import train
+    from daac.agents.launch import build_config, default_preset, run_training
 
-    preset = args.preset or f"fast_{args.skill}"
+    preset = args.preset or default_preset(args.skill)
     overrides: dict[str, object] = {}
     if args.config:
         import yaml
@@ -172,19 +171,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         overrides["seed"] = args.seed
     if args.episodes is not None:
         overrides["total_episodes"] = args.episodes
-    config = config_from_dict(overrides, base=preset, file=args.config)
-    from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
-
-    want = dict(zip(SKILLS, (GOAL_ENV_ID, AVOID_ENV_ID, NAV_ENV_ID), strict=True))[args.skill]
-    if config.env_id != want:
-        raise DaacInputError(
-            f"preset '{preset}' trains {config.env_id}, not the {args.skill} skill",
-            field="--preset",
-            expected=", ".join(sorted(PRESETS)),
-        )
+    config = build_config(args.skill, preset, overrides, file=args.config)
     run_dir = Path(args.run_dir or f"runs/{args.skill}-{preset}-seed{config.seed}")
-    result = train(config, run_dir, resume=args.resume, progress=not args.quiet)
-    print(json.dumps(result.to_dict(), indent=2))
+    result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
+    print(json.dumps(result, indent=2))
     if not args.no_plot:
         from daac.viz.curves import plot_curves
 
@@ -192,6 +182,24 @@ def _cmd_train(args: argparse.Namespace) -> int:
         plot_curves(run_dir, out)
         print(f"learning curve: {out}")
     return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from daac.sweep.spec import load_spec
+
+    spec = load_spec(args.spec)
+    try:
+        from daac.sweep.ray_runner import run_sweep
+    except ImportError as exc:  # ray is an optional extra
+        raise DaacInputError(
+            f"daac sweep needs Ray Tune ({exc})", hint="pip install 'daac[ray]'"
+        ) from None
+    out = Path(args.out or f"sweeps/{Path(args.spec).stem}")
+    records = run_sweep(spec, out, address=args.address, progress=not args.quiet)
+    print((out / "sweep.md").read_text())
+    failed = [r["trial"] for r in records if r["status"] != "done"]
+    print(f"{len(records) - len(failed)}/{len(records)} trials done; records in {out}/sweep.json")
+    return 1 if failed else 0
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -308,6 +316,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
     r.add_argument("--no-timeline", action="store_true")
     r.set_defaults(func=_cmd_render)
+
+    sw = sub.add_parser("sweep", help="train seeds x constants on Ray Tune (docs/SWEEP.md)")
+    sw.add_argument("spec", help="sweep spec YAML (skill, preset, seeds, grid, set, eval)")
+    sw.add_argument("--out", help="output folder (default sweeps/SPEC-NAME); rerun to resume")
+    sw.add_argument("--address", help="join this Ray cluster (default: start Ray locally)")
+    sw.add_argument("--quiet", action="store_true", help="no Ray Tune progress output")
+    sw.set_defaults(func=_cmd_sweep)
 
     pl = sub.add_parser("plot", help="plot learning curves (Figs. 6, 7) of training runs")
     pl.add_argument("what", choices=("curves",))

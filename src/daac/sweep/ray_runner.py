@@ -1,0 +1,129 @@
+"""Run a sweep's trials on Ray Tune: locally (Ray started and stopped here) or on a cluster.
+
+Each Tune trial is one ``(grid combination, seed)`` (``spec.trials()``), run by
+``daac.sweep.trial.run_trial`` with ``cpus_per_trial`` CPUs. Tune's experiment state lives
+in ``OUT/ray/NAME``; run folders in ``OUT/runs/KEY``. A killed sweep started again with the
+same ``--out`` restores Tune's experiment (finished trials stay finished) and every
+unfinished trial resumes its run folder from its last checkpoint. A failing trial is
+recorded as ``failed`` with its error and the others carry on. ``OUT/sweep.json`` and
+``OUT/sweep.md`` are rewritten as trials finish. On a cluster (``address``) ``OUT`` must
+be a folder every node sees at the same path.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from daac.errors import DaacInputError
+from daac.sweep.procs import descendants, stop_pids
+from daac.sweep.records import collect, run_and_record, write_reports
+from daac.sweep.spec import SweepSpec
+
+OBJECT_STORE_BYTES = 100 * 1024**2
+"""A small object store: trials pass only file paths and a few numbers through Ray."""
+
+
+def _error_line(err: Any) -> str:
+    """The last line of a (Ray-wrapped) exception: ``DaacInputError: ...``."""
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    return lines[-1] if lines else type(err).__name__
+
+
+def _check_same_sweep(spec: SweepSpec, out: Path) -> None:
+    old = out / "sweep.json"
+    if not old.is_file():
+        return
+    keys = [r.get("trial") for r in json.loads(old.read_text()).get("trials", [])]
+    if keys and keys != [t["key"] for t in spec.trials()]:
+        raise DaacInputError(
+            "this folder holds another sweep (its trials differ from the spec's)",
+            file=old,
+            hint="choose a new --out for a changed spec",
+        )
+
+
+def run_sweep(
+    spec: SweepSpec, out: str | Path, *, address: str | None = None, progress: bool = True
+) -> list[dict[str, Any]]:
+    """Run (or resume) every trial of ``spec`` into ``out``; returns the sweep.json records.
+
+    Without ``address`` a local Ray instance is started on this machine and stopped at the
+    end (``ray.shutdown()``, then any process it left is ended by pid).
+    """
+    import ray
+    from ray import tune
+
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    _check_same_sweep(spec, out)
+    before = descendants()
+    t0 = time.perf_counter()
+    if address:
+        ray.init(address=address, log_to_driver=progress)
+    else:
+        ray.init(
+            num_cpus=os.cpu_count() or 1,
+            include_dashboard=False,
+            object_store_memory=OBJECT_STORE_BYTES,
+            log_to_driver=progress,
+        )
+    ray_pids = descendants() - before
+    try:
+        records = _fit(spec, out, tune, progress)
+    finally:
+        ray.shutdown()
+        if not address:
+            stop_pids(ray_pids | (descendants() - before))
+    wall = time.perf_counter() - t0
+    secs = [r["seconds"] for r in records if r["seconds"] is not None]
+    extra = {
+        "session_wall_time": wall,
+        "session_trial_seconds": sum(secs),
+        "slots": max(1, int((os.cpu_count() or 1) // spec.cpus_per_trial)),
+    }
+    write_reports(spec, out, records, extra)
+    return records
+
+
+def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str, Any]]:
+    """Tune's run of every trial (restored from OUT/ray/NAME when an earlier session died)."""
+    trials = spec.trials()
+    by_key = {t["key"]: t for t in trials}
+
+    def trainable(config: dict[str, Any]) -> None:
+        res = run_and_record(spec, out, by_key[config["trial"]])
+        tune.report({"seconds": float(res["seconds"]), "done": 1})
+
+    resources = tune.with_resources(trainable, {"cpu": spec.cpus_per_trial})
+    storage = out / "ray"
+    experiment = storage / spec.name
+    if tune.Tuner.can_restore(str(experiment)):
+        tuner = tune.Tuner.restore(
+            str(experiment), resources, resume_unfinished=True, resume_errored=True
+        )
+    else:
+        tuner = tune.Tuner(
+            resources,
+            param_space={"trial": tune.grid_search([t["key"] for t in trials])},
+            tune_config=tune.TuneConfig(
+                max_concurrent_trials=spec.max_concurrent,
+                trial_dirname_creator=lambda t: str(t.config["trial"]),
+                trial_name_creator=lambda t: str(t.config["trial"]),
+            ),
+            run_config=tune.RunConfig(
+                name=spec.name,
+                storage_path=str(storage),
+                failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+                verbose=1 if progress else 0,
+            ),
+        )
+    grid = tuner.fit()
+    tune_status: dict[str, tuple[str, str | None]] = {}
+    for res in grid:
+        err = None if res.error is None else _error_line(res.error)
+        tune_status[res.config["trial"]] = ("failed" if err else "done", err)
+    return collect(spec, out, tune_status)

@@ -1,0 +1,98 @@
+"""Each trial's status file (RUN/trial.json) and the sweep's records built from the run folders.
+
+The run folders are the truth: a trial writes ``trial.json`` (done, or failed with its
+error) when it ends and then refreshes OUT/sweep.json and OUT/sweep.md under a file lock,
+so the reports follow the sweep while it runs and survive a kill of the driver.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import traceback
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from daac.agents.checkpoint import atomic_write_json
+from daac.sweep import report
+from daac.sweep.spec import SweepSpec, config_label
+from daac.sweep.trial import run_dir_of, run_trial
+
+STATUS_FILE = "trial.json"
+
+
+def _read(path: Path) -> dict[str, Any] | None:
+    try:
+        return dict(json.loads(path.read_text()))
+    except (OSError, ValueError):
+        return None
+
+
+def record(
+    out: Path, trial: Mapping[str, Any], status_from_tune: tuple[str, str | None] | None = None
+) -> dict[str, Any]:
+    """sweep.json's record of one trial, from its run folder (and Tune's verdict if given)."""
+    run = run_dir_of(out, trial["key"])
+    mine = _read(run / STATUS_FILE) or {}
+    status, error = mine.get("status", "pending"), mine.get("error")
+    if status_from_tune is not None and status != "done":
+        status, error = status_from_tune[0], error or status_from_tune[1]
+    done = status == "done"
+    ev = _read(run / "eval.json") if done else None
+    return {
+        "trial": trial["key"],
+        "config": dict(trial["grid"]),
+        "label": config_label(trial["grid"]),
+        "seed": trial["seed"],
+        "run_dir": str(run),
+        "status": status,
+        "train": _read(run / "result.json") if done else None,
+        "eval": ev["summary"] if ev else None,
+        "error": error,
+        "seconds": mine.get("seconds"),
+    }
+
+
+def collect(
+    spec: SweepSpec, out: Path, tune_status: Mapping[str, tuple[str, str | None]] | None = None
+) -> list[dict[str, Any]]:
+    """Every trial's record, in ``spec.trials()`` order."""
+    ts = tune_status or {}
+    return [record(out, t, ts.get(t["key"])) for t in spec.trials()]
+
+
+def write_reports(
+    spec: SweepSpec,
+    out: Path,
+    records: list[dict[str, Any]] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> None:
+    """OUT/sweep.json and OUT/sweep.md, under OUT/.sweep.lock (trials write concurrently)."""
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / ".sweep.lock").open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        recs = collect(spec, out) if records is None else records
+        old = _read(out / "sweep.json") or {}
+        keep = {
+            k: old[k] for k in ("session_wall_time", "session_trial_seconds", "slots") if k in old
+        }
+        report.write_json(out / "sweep.json", spec, recs, extra={**keep, **(extra or {})})
+        report.write_markdown(out / "sweep.md", spec, recs)
+
+
+def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict[str, Any]:
+    """``run_trial`` plus its status file and a refresh of the reports; re-raises failures
+    (so Ray Tune marks the trial errored too)."""
+    run = run_dir_of(out, trial["key"])
+    try:
+        res = run_trial(spec, out, dict(trial))
+    except Exception as exc:
+        run.mkdir(parents=True, exist_ok=True)
+        line = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        atomic_write_json(run / STATUS_FILE, {"status": "failed", "error": line})
+        write_reports(spec, out)
+        raise
+    atomic_write_json(run / STATUS_FILE, {"status": "done", "seconds": res["seconds"]})
+    write_reports(spec, out)
+    return res

@@ -1,0 +1,302 @@
+"""The sweep file (docs/SWEEP.md): what to train, over which seeds and constants, and how to
+evaluate each trial. Every key is checked up front; a typo names the file, the key and the
+nearest valid one.
+
+    skill: avoid                  # goal | avoid | e2e
+    preset: fast_avoid            # any training preset
+    seeds: [0, 1, 2, 3]
+    grid: {lr: [0.001, 0.003]}    # optional: every combination x every seed
+    set: {total_episodes: 300}    # optional fixed overrides
+    eval: {scenario: avoid-training, episodes: 200, seed: 32}   # optional
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from daac.errors import DaacInputError, did_you_mean
+
+SKILLS = ("goal", "avoid", "e2e")
+DEFAULT_POLICY = {"goal": "goal", "avoid": "avoid", "e2e": "e2e"}
+"""The ``daac eval`` policy that runs a trial's network alone."""
+ALIASES = {"lr": "learning_rate"}
+"""Short names accepted in ``grid`` / ``set`` (the issue's example uses ``lr``)."""
+
+TOP_KEYS = (
+    "skill",
+    "preset",
+    "seeds",
+    "grid",
+    "set",
+    "eval",
+    "name",
+    "cpus_per_trial",
+    "max_concurrent",
+)
+EVAL_KEYS = ("scenario", "episodes", "seed", "policy", "d_l", "batch")
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """The named evaluation after each training run (``daac eval`` with these options)."""
+
+    scenario: str
+    episodes: int | None = None
+    seed: int = 0
+    policy: str | None = None  # default: the skill's network alone (DEFAULT_POLICY)
+    d_l: float | None = None  # eq. (18) scan clip, metres; None = the raw scan
+    batch: int = 64
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A checked sweep file."""
+
+    skill: str
+    preset: str
+    seeds: tuple[int, ...]
+    grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    set: dict[str, Any] = field(default_factory=dict)
+    eval: EvalSpec | None = None
+    name: str = "sweep"
+    cpus_per_trial: float = 1.0
+    max_concurrent: int | None = None
+    file: str | None = None
+
+    def combos(self) -> list[dict[str, Any]]:
+        """Every combination of the grid values (one empty dict without a grid)."""
+        keys, values = list(self.grid), self.grid.values()
+        return [dict(zip(keys, v, strict=True)) for v in itertools.product(*values)]
+
+    def trials(self) -> list[dict[str, Any]]:
+        """Every (grid combination, seed): ``{"key", "grid", "seed"}``, in a fixed order."""
+        return [
+            {"key": trial_key(c, s), "grid": c, "seed": s}
+            for c in self.combos()
+            for s in self.seeds
+        ]
+
+    def overrides(self, grid: Mapping[str, Any], seed: int) -> dict[str, Any]:
+        """Config fields of one trial: ``set``, then the grid values, then the seed."""
+        return {**self.set, **grid, "seed": int(seed)}
+
+
+def config_label(grid: Mapping[str, Any]) -> str:
+    """``lr=0.001,batch_size=64`` (or ``preset`` without a grid): the row label of sweep.md."""
+    if not grid:
+        return "preset"
+    return ",".join(f"{k}={json.dumps(v, sort_keys=True)}" for k, v in grid.items())
+
+
+def trial_key(grid: Mapping[str, Any], seed: int) -> str:
+    """A file-name-safe, unique, stable name of one trial: its run folder's name."""
+    safe = "".join(ch if ch.isalnum() or ch in "=.-_," else "_" for ch in config_label(grid))
+    return f"{safe}__seed{seed}"
+
+
+def _need(ok: bool, file: str, key: str, problem: str, expected: str) -> None:
+    if not ok:
+        raise DaacInputError(problem, file=file, field=key, expected=expected)
+
+
+def _check_keys(data: Mapping[str, Any], allowed: tuple[str, ...], file: str, where: str) -> None:
+    for k in data:
+        if k not in allowed:
+            raise DaacInputError(
+                f"unknown key {k!r}",
+                file=file,
+                field=f"{where}{k}",
+                expected="one of " + ", ".join(allowed),
+                hint=did_you_mean(str(k), allowed),
+            )
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _fields(mapping: Any, file: str, where: str) -> dict[str, Any]:
+    """Config overrides with aliases resolved and every key a training-config field."""
+    from daac.agents.launch import config_fields
+
+    _need(isinstance(mapping, Mapping), file, where, "not a mapping", "KEY: VALUE pairs")
+    fields = config_fields()
+    out: dict[str, Any] = {}
+    for k, v in mapping.items():
+        name = ALIASES.get(str(k), str(k))
+        if name == "seed":
+            raise DaacInputError(
+                "the seed is set per trial", file=file, field=f"{where}.seed", expected="seeds:"
+            )
+        if name not in fields:
+            raise DaacInputError(
+                f"unknown config key {k!r}",
+                file=file,
+                field=f"{where}.{k}",
+                expected="a training config field (daac/agents/config.py) or lr",
+                hint=did_you_mean(str(k), [*fields, *ALIASES]),
+            )
+        out[name] = v
+    return out
+
+
+def _eval_spec(data: Any, file: str) -> EvalSpec:
+    _need(isinstance(data, Mapping), file, "eval", "not a mapping", "scenario, episodes, seed")
+    _check_keys(data, EVAL_KEYS, file, "eval.")
+    _need("scenario" in data, file, "eval.scenario", "missing", "a scenario name or YAML path")
+    _need(isinstance(data["scenario"], str), file, "eval.scenario", "not a string", "a name")
+    episodes = data.get("episodes")
+    _need(
+        episodes is None or (_is_int(episodes) and episodes >= 1),
+        file,
+        "eval.episodes",
+        f"invalid value {episodes!r}",
+        "an integer >= 1",
+    )
+    seed = data.get("seed", 0)
+    _need(_is_int(seed), file, "eval.seed", f"invalid value {seed!r}", "an integer")
+    d_l = data.get("d_l")
+    if isinstance(d_l, str) and d_l.lower() == "none":
+        d_l = None
+    _need(
+        d_l is None or (isinstance(d_l, (int, float)) and d_l > 0),
+        file,
+        "eval.d_l",
+        f"invalid value {d_l!r}",
+        "metres > 0 or none",
+    )
+    policy = data.get("policy")
+    _need(policy is None or isinstance(policy, str), file, "eval.policy", "not a string", "a name")
+    batch = data.get("batch", 64)
+    _need(_is_int(batch) and batch >= 1, file, "eval.batch", f"invalid {batch!r}", "an int >= 1")
+    from daac.sim.builtin import load_scenario
+
+    try:
+        load_scenario(data["scenario"])
+    except DaacInputError as exc:
+        raise DaacInputError(
+            exc.problem, file=file, field="eval.scenario", expected=exc.expected, hint=exc.hint
+        ) from None
+    return EvalSpec(
+        scenario=data["scenario"],
+        episodes=episodes,
+        seed=int(seed),
+        policy=policy,
+        d_l=None if d_l is None or math.isinf(float(d_l)) else float(d_l),
+        batch=int(batch),
+    )
+
+
+def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
+    """A SweepSpec from parsed YAML; every training config of the sweep is built once to
+    catch bad values before Ray starts.
+
+    Raises:
+        DaacInputError: naming the file, the key and what was expected.
+    """
+    from daac.agents.launch import build_config, default_preset, preset_names
+
+    f = str(file)
+    _need(isinstance(data, Mapping), f, "(top level)", "not a mapping", "skill, preset, seeds, ...")
+    _check_keys(data, TOP_KEYS, f, "")
+    skill = data.get("skill")
+    if skill not in SKILLS:
+        raise DaacInputError(
+            f"invalid skill {skill!r}",
+            file=f,
+            field="skill",
+            expected=" | ".join(SKILLS),
+            hint=did_you_mean(str(skill), SKILLS),
+        )
+    preset = data.get("preset", default_preset(skill))
+    names = preset_names()
+    if preset not in names:
+        raise DaacInputError(
+            f"unknown preset {preset!r}",
+            file=f,
+            field="preset",
+            expected=" | ".join(names),
+            hint=did_you_mean(str(preset), names),
+        )
+    seeds = data.get("seeds", [0])
+    _need(
+        isinstance(seeds, list) and len(seeds) >= 1 and all(_is_int(s) for s in seeds),
+        f,
+        "seeds",
+        f"invalid value {seeds!r}",
+        "a list of integers",
+    )
+    _need(len(set(seeds)) == len(seeds), f, "seeds", "repeated seeds", "distinct integers")
+    grid_in = _fields(data.get("grid") or {}, f, "grid")
+    grid: dict[str, tuple[Any, ...]] = {}
+    for k, vals in grid_in.items():
+        _need(
+            isinstance(vals, list) and len(vals) >= 1,
+            f,
+            f"grid.{k}",
+            f"invalid value {vals!r}",
+            "a non-empty list of values",
+        )
+        grid[k] = tuple(vals)
+    fixed = _fields(data.get("set") or {}, f, "set")
+    both = sorted(set(grid) & set(fixed))
+    _need(not both, f, "grid", f"{both} in both grid and set", "each key in one of them")
+    cpus = data.get("cpus_per_trial", 1)
+    _need(
+        isinstance(cpus, (int, float)) and not isinstance(cpus, bool) and cpus > 0,
+        f,
+        "cpus_per_trial",
+        f"invalid value {cpus!r}",
+        "a number > 0",
+    )
+    conc = data.get("max_concurrent")
+    _need(
+        conc is None or (_is_int(conc) and conc >= 1),
+        f,
+        "max_concurrent",
+        f"invalid value {conc!r}",
+        "an integer >= 1",
+    )
+    name = data.get("name", "sweep")
+    _need(
+        isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum(),
+        f,
+        "name",
+        f"invalid value {name!r}",
+        "letters, digits, - and _",
+    )
+    spec = SweepSpec(
+        skill=skill,
+        preset=preset,
+        seeds=tuple(int(s) for s in seeds),
+        grid=grid,
+        set=fixed,
+        eval=_eval_spec(data["eval"], f) if data.get("eval") is not None else None,
+        name=name,
+        cpus_per_trial=float(cpus),
+        max_concurrent=conc,
+        file=f,
+    )
+    for t in spec.trials():  # bad values fail here, naming the file, not inside a Ray worker
+        build_config(skill, preset, spec.overrides(t["grid"], t["seed"]), file=f)
+    return spec
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and check a sweep YAML file."""
+    p = Path(path)
+    if not p.is_file():
+        raise DaacInputError("file not found", file=p, expected="a sweep spec YAML file")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise DaacInputError(f"not valid YAML: {exc}", file=p) from None
+    return parse_spec(data, p)

@@ -1,0 +1,165 @@
+"""`daac sweep` on a real local Ray instance: two trials, records and table, kill and resume.
+
+Ray is started by the sweep itself and must be gone when it ends; the test collects the
+pids of every process below the sweep while it runs and checks them after (killing any
+survivor by pid). The spec checks run without Ray.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from daac.errors import DaacInputError
+from daac.sweep.procs import alive, descendants, stop_pids
+from daac.sweep.report import markdown
+from daac.sweep.spec import load_spec, parse_spec
+
+SPEC = """\
+skill: goal
+preset: fast_goal
+seeds: [0, 1]
+max_concurrent: 1
+set:
+  total_episodes: 64
+  max_episode_steps: 30
+  learning_starts: 128
+  checkpoint_every_updates: 5
+eval: {scenario: goal-training, episodes: 4, seed: 3}
+"""
+
+
+def test_spec_errors_name_the_key(tmp_path: Path) -> None:
+    f = tmp_path / "s.yaml"
+    with pytest.raises(DaacInputError, match=r"s\.yaml: sedes: unknown key.*did you mean 'seeds'"):
+        f.write_text("skill: goal\nsedes: [0]\n")
+        load_spec(f)
+    with pytest.raises(DaacInputError, match=r"grid\.lrr: unknown config key.*'lr'"):
+        parse_spec({"skill": "goal", "grid": {"lrr": [1e-3]}}, "s.yaml")
+    with pytest.raises(DaacInputError, match=r"eval\.episdes.*did you mean 'episodes'"):
+        parse_spec({"skill": "goal", "eval": {"scenario": "goal-training", "episdes": 3}})
+    with pytest.raises(DaacInputError, match=r"learning_rate: invalid value"):
+        parse_spec({"skill": "goal", "grid": {"lr": [1e-3, -1.0]}})
+    with pytest.raises(DaacInputError, match=r"preset: .*trains daac/ObstacleAvoidance"):
+        parse_spec({"skill": "goal", "preset": "fast_avoid"})
+    with pytest.raises(DaacInputError, match=r"skill: invalid skill 'gaol'.*'goal'"):
+        parse_spec({"skill": "gaol"})
+
+
+def test_spec_expands_grid_times_seeds() -> None:
+    spec = parse_spec({"skill": "goal", "seeds": [0, 1, 2], "grid": {"lr": [1e-3, 3e-4]},
+                       "set": {"total_episodes": 10}})  # fmt: skip
+    trials = spec.trials()
+    assert len(trials) == 6 and len({t["key"] for t in trials}) == 6
+    assert spec.overrides(trials[4]["grid"], trials[4]["seed"]) == {
+        "total_episodes": 10,
+        "learning_rate": 3e-4,
+        "seed": 1,
+    }
+
+
+def test_markdown_groups_seeds_with_intervals() -> None:
+    spec = parse_spec({"skill": "goal", "seeds": [0, 1, 2], "grid": {"lr": [1e-3]}})
+    recs = [
+        {"config": {"learning_rate": 1e-3}, "status": "done", "trial": f"t{i}",
+         "train": {"mean_return_last100": r, "wall_time": 10.0}, "eval": None}
+        for i, r in enumerate((10.0, 12.0))
+    ]  # fmt: skip
+    recs.append({"config": {"learning_rate": 1e-3}, "status": "failed", "trial": "t2",
+                 "error": "boom"})  # fmt: skip
+    md = markdown(spec, recs)
+    # mean 11, std 1.414, t(1) = 12.706: 11 +- 12.706 * 1.414 / sqrt(2) = 11 +- 12.71
+    assert "| learning_rate=0.001 | 2/3 | 1 | 11 ± 1.4 [-1.706, 23.71] | 10 ± 0 [10, 10] |" in md
+    assert "`t2`: boom" in md
+
+
+def _sweep(spec: Path, out: Path) -> subprocess.Popen[bytes]:
+    env = dict(os.environ, RAY_DEDUP_LOGS="0", PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "daac.cli", "sweep", str(spec), "--out", str(out), "--quiet"]
+    return subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    )
+
+
+def _watch(proc: subprocess.Popen[bytes], until: object = None, timeout: float = 900) -> set[int]:
+    """Poll until the sweep exits (or ``until()`` holds); the pids seen below it meanwhile."""
+    seen: set[int] = set()
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < timeout:
+        seen |= descendants(proc.pid)
+        if until is not None and until():  # type: ignore[operator]
+            break
+        time.sleep(0.05)
+    return seen
+
+
+def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
+    pytest.importorskip("ray.tune")
+    spec = tmp_path / "goal.yaml"
+    spec.write_text(SPEC)
+    out = tmp_path / "out"
+    runs = out / "runs"
+
+    def second_trial_checkpointed() -> bool:
+        # trial 1 finished, trial 2 has a training-state checkpoint but has not finished
+        return (
+            (runs / "preset__seed0" / "trial.json").is_file()
+            and (runs / "preset__seed1" / "state" / "state.json").is_file()
+            and not (runs / "preset__seed1" / "trial.json").is_file()
+        )
+
+    first = _sweep(spec, out)
+    pids = _watch(first, until=second_trial_checkpointed)
+    assert first.poll() is None, first.communicate()[0].decode()[-3000:]
+    os.killpg(first.pid, signal.SIGKILL)  # the sweep's whole process group, by its id
+    first.wait(timeout=60)
+    stop_pids(pids, grace=20)  # Ray processes orphaned by the kill, stopped by pid
+    done_before = (runs / "preset__seed0" / "result.json").read_text()
+    partial = json.loads((out / "sweep.json").read_text())
+    assert [r["status"] for r in partial["trials"]] == ["done", "pending"]
+
+    second = _sweep(spec, out)
+    pids = _watch(second)
+    log = second.communicate(timeout=60)[0].decode()
+    assert second.returncode == 0, log[-3000:]
+    left = {p for p in pids if alive(p)}
+    stop_pids(left, grace=0)
+    assert not left, f"Ray processes left after the sweep ended: {sorted(left)}"
+
+    doc = json.loads((out / "sweep.json").read_text())
+    recs = doc["trials"]
+    assert [(r["seed"], r["status"]) for r in recs] == [(0, "done"), (1, "done")]
+    for r in recs:
+        assert Path(r["run_dir"]).is_dir() and r["config"] == {}
+        assert r["train"]["episodes"] == 64 and r["train"]["stopped_by"] == "episodes"
+        assert r["eval"]["episodes"] == 4 and len(r["eval"]["success_ci"]) == 2
+        assert (Path(r["run_dir"]) / "model" / "model.safetensors").is_file()
+    # the finished trial was not trained again; the killed one resumed from its checkpoint
+    assert (runs / "preset__seed0" / "result.json").read_text() == done_before
+    resumed = json.loads((runs / "preset__seed1" / "config.json").read_text())["resumes"]
+    assert len(resumed) == 1 and resumed[0]["at_updates"] > 0
+    md = (out / "sweep.md").read_text()
+    assert "| preset | 2/2 | 0 |" in md and "eval success" in md
+
+
+def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:
+    from daac.sweep.records import collect, run_and_record
+
+    spec = parse_spec(
+        {"skill": "goal", "seeds": [0, 1], "set": {"env_kwargs": {"no_such_option": 1}}}
+    )
+    with pytest.raises(Exception, match="no_such_option"):
+        run_and_record(spec, tmp_path, spec.trials()[0])
+    recs = collect(spec, tmp_path)
+    assert [r["status"] for r in recs] == ["failed", "pending"]
+    assert "no_such_option" in recs[0]["error"]
+    doc = json.loads((tmp_path / "sweep.json").read_text())
+    assert doc["trials"][0]["status"] == "failed"
+    assert "Failed trials" in (tmp_path / "sweep.md").read_text()
