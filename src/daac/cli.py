@@ -205,6 +205,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from daac.viz.curves import plot_curves
 
+    if len(args.runs) > 1 and not args.each:  # several seeds: their mean and a 95% band
+        from daac.viz.seed_curves import plot_seed_curves
+
+        out = Path(args.out or "curves.png")
+        print(plot_seed_curves(args.runs, out, window=args.window, x=args.x))
+        return 0
     for run in args.runs:
         out = Path(args.out) if args.out and len(args.runs) == 1 else Path(run) / "curve.png"
         plot_curves(run, out, window=args.window)
@@ -324,10 +330,22 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no Ray Tune progress output")
     sw.set_defaults(func=_cmd_sweep)
 
-    pl = sub.add_parser("plot", help="plot learning curves (Figs. 6, 7) of training runs")
+    pl = sub.add_parser(
+        "plot",
+        help="learning curves (Figs. 6, 7) of training runs; several: mean and 95% band",
+    )
     pl.add_argument("what", choices=("curves",))
     pl.add_argument("runs", nargs="+", help="run folders")
-    pl.add_argument("--out", help="output PNG (one run)")
+    pl.add_argument("--out", help="output PNG (one run; several: default curves.png)")
+    pl.add_argument(
+        "--each", action="store_true", help="several runs: one curve.png per run, no band"
+    )
+    pl.add_argument(
+        "--x",
+        choices=("episode", "env_steps", "wall_time"),
+        default="episode",
+        help="x axis of the band over several runs",
+    )
     pl.add_argument("--window", type=int, default=10, help="moving-average window (paper: 10)")
     pl.set_defaults(func=_cmd_plot)
     return p
