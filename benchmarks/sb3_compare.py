@@ -1,121 +1,201 @@
-"""Our DQN trainer vs Stable-Baselines3's DQN on daac/GoalReaching-v0: wall time to a return.
+"""Our fast trainer vs Stable-Baselines3 DQN: wall time to the same evaluation quality.
 
-    python benchmarks/sb3_compare.py [--target 15] [--steps 150000]
+    python benchmarks/sb3_compare.py [--envs goal avoid] [--seed 0] [--max-steps N]
 
-Both get the same network size (2 -> 64 -> 64 -> 5; SB3 has no dueling head),
-the same learning rate, batch, update ratio, target period and epsilon
-schedule (fast_goal), and 1 torch thread. Reported: wall time (s) until the
-mean return of the last 100 episodes first reaches --target, env steps then,
-and updates/s. SB3 steps a single env (its DQN is single-env by design).
+For each env both sides train until a greedy evaluation on fresh episodes passes the
+same bar (``daac.agents.quality``: the same episodes, seeds EVAL_SEED_BASE + k, the
+same test), checked every ``eval_every`` env steps:
+
+* goal  (daac/GoalReaching-v0): success >= 99.5% of 256 episodes, path <= 1.2 x straight;
+* avoid (daac/ObstacleAvoidance-v0): <= 6% crashes in 128 500-step episodes, >= 0.26 m/s.
+
+(The pqn_* presets' bars: the issue-3 bars with a margin.) Reported: training wall time
+until the first passing evaluation (evaluation time excluded on both sides), env steps
+then, and each SB3 grid point's figure.
+
+Fairness: SB3 gets its own settings, not ours. A small grid around SB3's documented DQN
+defaults (lr 1e-4, batch 32, train_freq 4, target every 10k steps, 1M replay) and the
+RL-Zoo's tuned classic-control settings (lr 4e-3 / 6.3e-4 / 1e-3, batch 64-128,
+train_freq 16 with 8 gradient steps, target every 250-600 steps, exploration 0.12-0.16
+of the budget, final epsilon 0.04-0.1), on 1 env as SB3 intends (``GRID`` below); its
+best point is the one with the least wall time to the bar (declared before the runs).
+SB3's MlpPolicy cannot take our 1-D conv trunk, so its avoid net is an MLP (256, 256)
+on the 108-beam scan, the RL-Zoo default width; the goal net is (64, 64) like ours.
+1 torch thread each, one run at a time.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import math
 import tempfile
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from daac.agents.config import PRESETS
-from daac.agents.dqn import read_episodes_csv, train
-from daac.envs import GOAL_ENV_ID
+import daac.envs  # noqa: F401
+from daac.agents.dqn import make_vector_env
+from daac.agents.launch import build_config, run_training
+from daac.agents.pqn import env_config
+from daac.agents.pqn_config import PQN_PRESETS
+from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
+
+ENVS = {
+    "goal": ("daac/GoalReaching-v0", "pqn_goal", [64, 64]),
+    "avoid": ("daac/ObstacleAvoidance-v0", "pqn_avoid", [256, 256]),
+}
+
+GRID: list[dict[str, Any]] = [
+    # SB3's own DQN defaults
+    {
+        "learning_rate": 1e-4,
+        "batch_size": 32,
+        "train_freq": 4,
+        "gradient_steps": 1,
+        "target_update_interval": 10_000,
+        "exploration_fraction": 0.1,
+        "exploration_final_eps": 0.05,
+        "learning_starts": 1000,
+    },
+    # RL-Zoo CartPole-like: many gradient steps per collection, frequent target copies
+    {
+        "learning_rate": 2.3e-3,
+        "batch_size": 64,
+        "train_freq": 256,
+        "gradient_steps": 128,
+        "target_update_interval": 10,
+        "exploration_fraction": 0.16,
+        "exploration_final_eps": 0.04,
+        "learning_starts": 1000,
+    },
+    # RL-Zoo MountainCar / LunarLander-like
+    {
+        "learning_rate": 6.3e-4,
+        "batch_size": 128,
+        "train_freq": 4,
+        "gradient_steps": -1,
+        "target_update_interval": 250,
+        "exploration_fraction": 0.12,
+        "exploration_final_eps": 0.1,
+        "learning_starts": 1000,
+    },
+    {
+        "learning_rate": 1e-3,
+        "batch_size": 128,
+        "train_freq": 16,
+        "gradient_steps": 8,
+        "target_update_interval": 600,
+        "exploration_fraction": 0.1,
+        "exploration_final_eps": 0.05,
+        "learning_starts": 1000,
+    },
+]
 
 
-def first_hit(
-    times: np.ndarray, returns: np.ndarray, steps: np.ndarray, target: float
-) -> tuple[float, float]:
-    """(wall time, env steps) when the mean of the last 100 returns first reaches target."""
-    if len(returns) < 100:
-        return float("nan"), float("nan")
-    roll = np.convolve(returns, np.ones(100) / 100, mode="valid")
-    hit = np.flatnonzero(roll >= target)
-    if len(hit) == 0:
-        return float("nan"), float("nan")
-    k = hit[0] + 99
-    return float(times[k]), float(steps[k])
-
-
-def ours(target: float, steps: int) -> dict[str, float]:
-    # fast_goal as shipped (1500 episodes, ~140k env steps; epsilon decays over the first
-    # 375 episodes), capped at the same env-step budget as SB3
-    cfg = dataclasses.replace(PRESETS["fast_goal"], max_env_steps=steps)
+def ours(env: str, seed: int, max_steps: int | None) -> dict[str, float]:
+    """The env's pqn preset, stopped by its own bar."""
+    over: dict[str, Any] = {"seed": seed}
+    if max_steps:
+        over["max_env_steps"] = max_steps
+    cfg = build_config(env, ENVS[env][1], over)
     with tempfile.TemporaryDirectory() as d:
-        r = train(cfg, d, progress=False)
-        log = read_episodes_csv(d)
-    t, n = first_hit(log["wall_time"], log["return"], log["env_steps"], target)
-    return {"time_s": t, "env_steps": n, "updates_per_s": r.updates_per_s}
+        r = run_training(cfg, d, progress=False)
+    hit = r["stopped_by"] == "quality"
+    return {
+        "time_s": r["wall_time"] - r["eval_time"] if hit else math.nan,
+        "env_steps": r["env_steps"] if hit else math.nan,
+        "wall_s": r["wall_time"],
+    }
 
 
-def sb3(target: float, steps: int) -> dict[str, float]:
+def sb3(env: str, seed: int, params: dict[str, Any], max_steps: int) -> dict[str, float]:
+    """SB3 DQN with ``params`` until the same evaluation passes (or ``max_steps``)."""
     from stable_baselines3 import DQN
     from stable_baselines3.common.callbacks import BaseCallback
 
-    fast = PRESETS["fast_goal"]
-    from stable_baselines3.common.monitor import Monitor
+    env_id, preset, arch = ENVS[env]
+    pq = PQN_PRESETS[preset]
+    eval_envs = make_vector_env(env_config(pq, pq.eval_episodes))
+    train_env = gym.make(env_id, max_episode_steps=pq.max_episode_steps)
 
-    env = Monitor(gym.make(GOAL_ENV_ID))
-
-    class Log(BaseCallback):
-        """Wall time, return and env steps of every finished episode."""
+    class Gate(BaseCallback):
+        """Every eval_every env steps: the shared greedy evaluation; stop once it passes."""
 
         def __init__(self) -> None:
             super().__init__()
+            self.next, self.k, self.eval_s = pq.eval_every, 0, 0.0
+            self.hit: tuple[float, int] | None = None
             self.t0 = time.perf_counter()
-            self.rows: list[tuple[float, float, int]] = []
 
         def _on_step(self) -> bool:
-            for info in self.locals.get("infos", []):
-                if "episode" in info:
-                    self.rows.append(
-                        (time.perf_counter() - self.t0, info["episode"]["r"], self.num_timesteps)
-                    )
+            if self.num_timesteps < self.next:
+                return True
+            self.next += pq.eval_every
+            t = time.perf_counter()
+
+            def act(obs: np.ndarray) -> np.ndarray:
+                return self.model.predict(obs, deterministic=True)[0]
+
+            res = greedy_episodes(eval_envs, act, EVAL_SEED_BASE + self.k, pq.max_episode_steps)
+            self.k += 1
+            self.eval_s += time.perf_counter() - t
+            if passes(pq.bar, res):
+                self.hit = (time.perf_counter() - self.t0 - self.eval_s, self.num_timesteps)
+                return False
             return True
 
     torch.set_num_threads(1)
     model = DQN(
         "MlpPolicy",
-        env,
-        learning_rate=fast.learning_rate,
-        buffer_size=fast.buffer_size,
-        learning_starts=fast.learning_starts,
-        batch_size=fast.batch_size,
-        train_freq=fast.train_freq,
-        gradient_steps=1,
-        gamma=fast.gamma,
-        target_update_interval=fast.target_update_period * fast.train_freq,
-        exploration_fraction=0.25,
-        exploration_final_eps=fast.epsilon_end,
-        max_grad_norm=fast.max_grad_norm,
-        policy_kwargs={"net_arch": [64, 64]},
-        seed=0,
+        train_env,
+        buffer_size=1_000_000,
+        gamma=0.99,
+        seed=seed,
         device="cpu",
-        stats_window_size=100,
+        policy_kwargs={"net_arch": arch},
+        verbose=0,
+        **params,
     )
-    cb = Log()
+    gate = Gate()
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=cb)
+    model.learn(total_timesteps=max_steps, callback=gate)
     wall = time.perf_counter() - t0
-    updates = max(0, (steps - fast.learning_starts) // fast.train_freq)
-    rows = np.asarray(cb.rows, dtype=np.float64).reshape(-1, 3)
-    t, n = first_hit(rows[:, 0], rows[:, 1], rows[:, 2], target)
-    return {"time_s": t, "env_steps": n, "updates_per_s": updates / wall}
+    eval_envs.close()
+    if gate.hit is None:
+        return {"time_s": math.nan, "env_steps": math.nan, "wall_s": wall}
+    return {"time_s": gate.hit[0], "env_steps": float(gate.hit[1]), "wall_s": wall}
+
+
+def _fmt(r: dict[str, float]) -> str:
+    if not math.isfinite(r["time_s"]):
+        return f"bar not reached (ran {r['wall_s']:.0f} s)"
+    return f"{r['time_s']:7.1f} s to the bar at {r['env_steps']:>10,.0f} env steps"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--target", type=float, default=15.0, help="mean return of 100 episodes")
-    ap.add_argument("--steps", type=int, default=150_000, help="env-step budget")
+    ap.add_argument("--envs", nargs="+", default=["goal", "avoid"], choices=list(ENVS))
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-steps", type=int, default=None, help="env-step cap, both sides")
+    ap.add_argument("--grid", type=int, nargs="*", help="SB3 grid points to run (default all)")
     args = ap.parse_args()
-    for name, fn in (("daac trainer (16 envs)", ours), ("stable-baselines3 DQN", sb3)):
-        r = fn(args.target, args.steps)
-        print(
-            f"{name:24s} time to return {args.target:g}: {r['time_s']:7.1f} s "
-            f"at {r['env_steps']:>8,.0f} env steps; {r['updates_per_s']:6.0f} updates/s"
-        )
+    for env in args.envs:
+        cap = args.max_steps or PQN_PRESETS[ENVS[env][1]].max_env_steps
+        mine = ours(env, args.seed, args.max_steps)
+        print(f"{env:5s} daac pqn preset        {_fmt(mine)}", flush=True)
+        best: dict[str, float] | None = None
+        for i, params in enumerate(GRID):
+            if args.grid is not None and i not in args.grid:
+                continue
+            r = sb3(env, args.seed, params, cap)
+            print(f"{env:5s} sb3 grid point {i}        {_fmt(r)}", flush=True)
+            if math.isfinite(r["time_s"]) and (best is None or r["time_s"] < best["time_s"]):
+                best = r
+        if best is not None and math.isfinite(mine["time_s"]):
+            print(f"{env:5s} speed-up over SB3's best: {best['time_s'] / mine['time_s']:.1f}x")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
 def test_help_lists_every_command() -> None:
     out = run("--help")
     assert out.returncode == 0
-    for cmd in ("demo", "train", "eval", "bench", "render", "plot"):
+    for cmd in ("demo", "train", "eval", "bench", "render", "plot", "sweep"):
         assert cmd in out.stdout
 
 
@@ -104,6 +104,8 @@ def test_train_then_plot_a_tiny_goal_run(tmp_path: Path) -> None:
     res = run(
         "train",
         "goal",
+        "--preset",
+        "fast_goal",
         "--episodes",
         "20",
         "--set",

@@ -54,8 +54,8 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
 
 
 def test_spec_expands_grid_times_seeds() -> None:
-    spec = parse_spec({"skill": "goal", "seeds": [0, 1, 2], "grid": {"lr": [1e-3, 3e-4]},
-                       "set": {"total_episodes": 10}})  # fmt: skip
+    spec = parse_spec({"skill": "goal", "preset": "fast_goal", "seeds": [0, 1, 2],
+                       "grid": {"lr": [1e-3, 3e-4]}, "set": {"total_episodes": 10}})  # fmt: skip
     trials = spec.trials()
     assert len(trials) == 6 and len({t["key"] for t in trials}) == 6
     assert spec.overrides(trials[4]["grid"], trials[4]["seed"]) == {
@@ -66,7 +66,9 @@ def test_spec_expands_grid_times_seeds() -> None:
 
 
 def test_markdown_groups_seeds_with_intervals() -> None:
-    spec = parse_spec({"skill": "goal", "seeds": [0, 1, 2], "grid": {"lr": [1e-3]}})
+    spec = parse_spec(
+        {"skill": "goal", "preset": "fast_goal", "seeds": [0, 1, 2], "grid": {"lr": [1e-3]}}
+    )
     recs = [
         {"config": {"learning_rate": 1e-3}, "status": "done", "trial": f"t{i}",
          "train": {"mean_return_last100": r, "wall_time": 10.0}, "eval": None}
@@ -153,7 +155,12 @@ def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:
     from daac.sweep.records import collect, run_and_record
 
     spec = parse_spec(
-        {"skill": "goal", "seeds": [0, 1], "set": {"env_kwargs": {"no_such_option": 1}}}
+        {
+            "skill": "goal",
+            "preset": "fast_goal",
+            "seeds": [0, 1],
+            "set": {"env_kwargs": {"no_such_option": 1}},
+        }
     )
     with pytest.raises(Exception, match="no_such_option"):
         run_and_record(spec, tmp_path, spec.trials()[0])

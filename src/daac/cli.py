@@ -332,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser(
         "plot",
-        help="learning curves (Figs. 6, 7) of training runs; several: mean and 95% band",
+        help="learning curves (Figs. 6, 7) of training runs; several: mean and 95%% band",
     )
     pl.add_argument("what", choices=("curves",))
     pl.add_argument("runs", nargs="+", help="run folders")

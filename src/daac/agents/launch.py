@@ -1,7 +1,9 @@
 """One way in for every training front end (``daac train``, ``daac sweep``): a preset name,
 config overrides and a run folder in, a finished run out.
 
-Keeps the command line and the sweep from knowing which trainer a preset uses.
+Two trainers sit behind the presets: the DQN + replay trainer (``daac.agents.dqn``; the
+paper's Table 2 presets and the earlier fast_* ones) and the fast Q(lambda) trainer
+(``daac.agents.pqn``; the pqn_* presets). Front ends never need to know which.
 """
 
 from __future__ import annotations
@@ -11,25 +13,36 @@ from pathlib import Path
 from typing import Any
 
 from daac.agents.config import FIELD_NAMES, PRESETS, DQNConfig, config_from_dict
-from daac.errors import DaacInputError
+from daac.agents.pqn_config import FIELD_NAMES as PQN_FIELDS
+from daac.agents.pqn_config import PQN_PRESETS, PQNConfig, pqn_config_from_dict
+from daac.errors import DaacInputError, unknown_choice
 
 SKILL_ENVS: dict[str, str] = {"goal": GOAL_ENV_ID, "avoid": AVOID_ENV_ID, "e2e": NAV_ENV_ID}
 """The env each skill trains on; a preset of another env is refused."""
 
+DEFAULT_PRESETS: dict[str, str] = {"goal": "pqn_goal", "avoid": "fast_avoid", "e2e": "fast_e2e"}
+"""What ``daac train SKILL`` uses without ``--preset`` (docs/TRAINING.md, "Fast presets")."""
+
+TrainConfig = DQNConfig | PQNConfig
+
 
 def preset_names() -> list[str]:
     """Every training preset."""
-    return list(PRESETS)
+    return [*PRESETS, *PQN_PRESETS]
 
 
-def config_fields() -> tuple[str, ...]:
-    """Every key a preset can be overridden with."""
-    return FIELD_NAMES
+def config_fields(preset: str | None = None) -> tuple[str, ...]:
+    """Every key ``preset`` can be overridden with (all trainers' keys without a preset)."""
+    if preset in PQN_PRESETS:
+        return PQN_FIELDS
+    if preset in PRESETS:
+        return FIELD_NAMES
+    return tuple(dict.fromkeys((*FIELD_NAMES, *PQN_FIELDS)))
 
 
 def default_preset(skill: str) -> str:
     """The preset ``daac train SKILL`` uses without ``--preset``."""
-    return f"fast_{skill}"
+    return DEFAULT_PRESETS[skill]
 
 
 def build_config(
@@ -38,29 +51,39 @@ def build_config(
     overrides: Mapping[str, Any],
     *,
     file: str | Path | None = None,
-) -> DQNConfig:
+) -> TrainConfig:
     """The config of ``preset`` (default: the skill's) with ``overrides`` laid over it.
 
     Raises:
         DaacInputError: unknown preset or key, a bad value, or a preset for another env.
     """
     name = preset or default_preset(skill)
-    config = config_from_dict(dict(overrides), base=name, file=file)
+    config: TrainConfig
+    if name in PQN_PRESETS:
+        config = pqn_config_from_dict(dict(overrides), base=name, file=file)
+    elif name in PRESETS:
+        config = config_from_dict(dict(overrides), base=name, file=file)
+    else:
+        raise unknown_choice("preset", name, preset_names(), field="preset")
     want = SKILL_ENVS[skill]
     if config.env_id != want:
         raise DaacInputError(
             f"preset '{name}' trains {config.env_id}, not the {skill} skill",
             file=file,
             field="preset",
-            expected=", ".join(sorted(PRESETS)),
+            expected=", ".join(sorted(preset_names())),
         )
     return config
 
 
 def run_training(
-    config: DQNConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True
+    config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True
 ) -> dict[str, Any]:
     """Train ``config`` into ``run_dir`` (resuming it if asked); the run's result as a dict."""
+    if isinstance(config, PQNConfig):
+        from daac.agents.pqn import train_pqn
+
+        return train_pqn(config, run_dir, resume=resume, progress=progress)
     from daac.agents.dqn import train
 
     return train(config, run_dir, resume=resume, progress=progress).to_dict()

@@ -123,12 +123,12 @@ def _is_int(x: Any) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-def _fields(mapping: Any, file: str, where: str) -> dict[str, Any]:
-    """Config overrides with aliases resolved and every key a training-config field."""
+def _fields(mapping: Any, file: str, where: str, preset: str) -> dict[str, Any]:
+    """Config overrides with aliases resolved and every key a field of the preset's config."""
     from daac.agents.launch import config_fields
 
     _need(isinstance(mapping, Mapping), file, where, "not a mapping", "KEY: VALUE pairs")
-    fields = config_fields()
+    fields = config_fields(preset)
     out: dict[str, Any] = {}
     for k, v in mapping.items():
         name = ALIASES.get(str(k), str(k))
@@ -141,7 +141,7 @@ def _fields(mapping: Any, file: str, where: str) -> dict[str, Any]:
                 f"unknown config key {k!r}",
                 file=file,
                 field=f"{where}.{k}",
-                expected="a training config field (daac/agents/config.py) or lr",
+                expected=f"a config field of preset {preset} or lr",
                 hint=did_you_mean(str(k), [*fields, *ALIASES]),
             )
         out[name] = v
@@ -235,7 +235,7 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         "a list of integers",
     )
     _need(len(set(seeds)) == len(seeds), f, "seeds", "repeated seeds", "distinct integers")
-    grid_in = _fields(data.get("grid") or {}, f, "grid")
+    grid_in = _fields(data.get("grid") or {}, f, "grid", preset)
     grid: dict[str, tuple[Any, ...]] = {}
     for k, vals in grid_in.items():
         _need(
@@ -246,7 +246,7 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
             "a non-empty list of values",
         )
         grid[k] = tuple(vals)
-    fixed = _fields(data.get("set") or {}, f, "set")
+    fixed = _fields(data.get("set") or {}, f, "set", preset)
     both = sorted(set(grid) & set(fixed))
     _need(not both, f, "grid", f"{both} in both grid and set", "each key in one of them")
     cpus = data.get("cpus_per_trial", 1)

@@ -1,0 +1,195 @@
+"""Configuration of the fast trainer (``daac.agents.pqn``) and its presets.
+
+The fast trainer is Q(lambda) over many vectorised envs without replay, in the style of
+PQN (Gallici et al. 2024, "Simplifying Deep Temporal Difference Learning"): collect
+``rollout_steps`` steps of ``num_envs`` envs with epsilon-greedy actions, compute
+lambda-returns from the Q-values the actor already computed, take ``epochs`` passes of
+``minibatches`` large-batch updates over the rollout, repeat. It stops at quality: every
+``eval_every`` env steps a greedy evaluation on fresh episodes is checked against the bar.
+
+The networks are the paper's (Figs. 1, 2; ``daac.agents.networks``), unchanged: PQN adds
+LayerNorm to make learning without a target network stable; here the bootstrap values
+come from the network as it was when the rollout was collected (a target refreshed once
+per rollout), which needs no new layers, so the shipped checkpoint format and every
+consumer of it stay as they are. Paper constants keep their Table 2 values (gamma 0.99,
+Adam, epsilon 1.0 -> its floor, 250 / 500 steps per episode); the rest is open, chosen
+for wall time to the issue-3 bars (docs/TRAINING.md, "Fast presets").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field
+
+from daac.errors import DaacInputError, did_you_mean
+from daac.sim import constants as C
+
+GOAL_ENV_ID = "daac/GoalReaching-v0"
+AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
+
+
+class QualityBar(BaseModel):
+    """When greedy evaluation episodes count as good enough to stop (None = not checked)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    min_success: float | None = None
+    """Fraction of episodes that must end in success (goal: reaching it)."""
+    max_collision: float | None = None
+    """Largest fraction of episodes that may end in a collision (avoid)."""
+    min_speed: float | None = None
+    """Smallest mean linear speed over the episodes, m/s (avoid)."""
+    max_path_ratio: float | None = None
+    """Largest summed path length / summed start-goal distance of the successful episodes
+    (goal; the issue-3 bar's ratio)."""
+
+
+class PQNConfig(BaseModel):
+    """Everything one fast-trainer run needs. Units in each field's comment."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    trainer: Literal["pqn"] = "pqn"
+    """Tells the run folders of this trainer from DQN ones."""
+    env_id: str = GOAL_ENV_ID
+    env_kwargs: dict[str, Any] = Field(default_factory=dict)
+    max_episode_steps: int | None = Field(C.GOAL_MAX_STEPS, ge=1)
+    """Decision steps before truncation (Table 2: 250 goal / 500 avoid)."""
+    num_envs: int = Field(128, ge=1)
+    """Envs stepped together; one rollout holds num_envs x rollout_steps transitions."""
+    rollout_steps: int = Field(16, ge=1)
+    epochs: int = Field(2, ge=1)
+    """Passes over each rollout."""
+    minibatches: int = Field(4, ge=1)
+    """Updates per pass; batch = num_envs x rollout_steps / minibatches."""
+    max_env_steps: int = Field(2_000_000, ge=1)
+    """Budget if the bar is not met first."""
+    learning_rate: float = Field(3e-4, gt=0)
+    """Adam step size (Adam: Table 2; the value is open)."""
+    gamma: float = Field(0.99, ge=0, le=1)
+    """Discount (Table 2: 0.99)."""
+    lam: float = Field(0.65, ge=0, le=1)
+    """lambda of the lambda-returns (PQN's default 0.65)."""
+    loss: Literal["huber", "mse"] = "huber"
+    max_grad_norm: float | None = Field(10.0, gt=0)
+    epsilon_start: float = Field(1.0, ge=0, le=1)
+    """Table 2: 1.0."""
+    epsilon_end: float = Field(0.05, ge=0, le=1)
+    """Floor of the exploration rate (Table 2: 0.01; PQN's 0.05 keeps rollouts diverse)."""
+    exploration_steps: int = Field(200_000, ge=0)
+    """Env steps over which epsilon falls linearly to epsilon_end."""
+    network: dict[str, Any] = Field(default_factory=lambda: {"kind": "goal"})
+    """Network spec for ``build_network`` minus what the env fixes."""
+    seed: int = 0
+    """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches)."""
+    torch_threads: int = Field(1, ge=1)
+    eval_every: int = Field(50_000, ge=1)
+    """Env steps between greedy evaluations against ``bar``."""
+    eval_episodes: int = Field(256, ge=1)
+    """Fresh episodes per evaluation (seeds apart from training's)."""
+    bar: QualityBar = QualityBar()
+    """Stop when an evaluation meets this; an empty bar never stops early."""
+    checkpoint_every: int = Field(64, ge=1)
+    """Rollouts between training-state checkpoints; the envs start fresh episodes there,
+    so it must span at least two of the longest episodes."""
+
+    @pydantic.model_validator(mode="after")
+    def _batch_fits(self) -> PQNConfig:
+        if (self.num_envs * self.rollout_steps) % self.minibatches:
+            raise ValueError("num_envs x rollout_steps must divide into minibatches")
+        if self.checkpoint_every * self.rollout_steps < 2 * (self.max_episode_steps or 0):
+            raise ValueError(
+                "checkpoint_every x rollout_steps must be >= 2 x max_episode_steps"
+                " (episodes restart at each checkpoint)"
+            )
+        return self
+
+    def epsilon(self, env_steps: int) -> float:
+        """Linear decay from epsilon_start to epsilon_end over ``exploration_steps``."""
+        if self.exploration_steps <= 0:
+            return float(self.epsilon_end)
+        frac = min(env_steps / self.exploration_steps, 1.0)
+        return float(self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict; ``pqn_config_from_dict(c.to_dict()) == c``."""
+        return self.model_dump(mode="json")
+
+
+FIELD_NAMES: tuple[str, ...] = tuple(PQNConfig.model_fields)
+
+
+def pqn_config_from_dict(
+    data: Mapping[str, Any], *, base: PQNConfig | str | None = None, file: str | Path | None = None
+) -> PQNConfig:
+    """A config from a (partial) dict laid over ``base`` (a config or preset name).
+
+    Raises:
+        DaacInputError: unknown key (did-you-mean), wrong type or out-of-range value.
+    """
+    if isinstance(base, str):
+        base = PQN_PRESETS[base]
+    base = base or PQNConfig()
+    for key in data:
+        if key not in FIELD_NAMES:
+            raise DaacInputError(
+                f"unknown key {key!r}",
+                file=file,
+                field=str(key),
+                expected="one of " + ", ".join(FIELD_NAMES),
+                hint=did_you_mean(str(key), FIELD_NAMES),
+            )
+    merged = {**base.model_dump(), **dict(data)}
+    try:
+        return PQNConfig.model_validate(merged)
+    except pydantic.ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"]) or "(config)"
+        raise DaacInputError(
+            f"invalid value {err.get('input')!r}", file=file, field=where, expected=err["msg"]
+        ) from None
+
+
+# -- presets ------------------------------------------------------------------------------
+
+PQN_GOAL = PQNConfig(
+    env_id=GOAL_ENV_ID,
+    max_episode_steps=C.GOAL_MAX_STEPS,  # Table 2: 250
+    num_envs=64,
+    rollout_steps=16,
+    epochs=2,
+    minibatches=2,  # batch 512: the 2-64-64 Goal net is cheap per sample
+    learning_rate=1e-3,
+    exploration_steps=60_000,
+    max_env_steps=600_000,
+    network={"kind": "goal"},  # Fig. 1 as in paper_goal
+    eval_every=40_000,
+    eval_episodes=256,
+    # issue-3 bar (>= 99%, path <= 1.25 x straight, over 1,000 episodes) with a margin
+    bar=QualityBar(min_success=0.995, max_path_ratio=1.2),
+)
+"""Fast Goal network: Fig. 1's net, 64 envs, Q(lambda) without replay, stopped at quality."""
+
+PQN_AVOID = PQNConfig(
+    env_id=AVOID_ENV_ID,
+    max_episode_steps=C.AVOID_MAX_STEPS,  # Table 2: 500
+    num_envs=128,
+    rollout_steps=16,
+    epochs=2,
+    minibatches=4,  # batch 512
+    learning_rate=5e-4,
+    exploration_steps=150_000,
+    max_env_steps=3_000_000,
+    network={"kind": "avoid", "value": [128], "advantage": [128]},  # = fast_avoid's streams
+    eval_every=100_000,
+    eval_episodes=128,
+    # issue-3 bar (<= 10% crashes over 500-step episodes, >= 0.25 m/s) with a margin
+    bar=QualityBar(max_collision=0.06, min_speed=0.26),
+)
+"""Fast Avoidance network: Fig. 2's conv trunk with fast_avoid's 128-wide streams."""
+
+PQN_PRESETS: dict[str, PQNConfig] = {"pqn_goal": PQN_GOAL, "pqn_avoid": PQN_AVOID}

@@ -1,0 +1,122 @@
+"""The fast Q(lambda) trainer: returns, a tiny run, stop at quality, resume bit for bit."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from daac.agents.checkpoint import load_checkpoint
+from daac.agents.launch import build_config, run_training
+from daac.agents.pqn import lambda_returns
+from daac.agents.pqn_config import PQN_PRESETS, QualityBar, pqn_config_from_dict
+from daac.agents.quality import passes
+from daac.errors import DaacInputError
+
+TINY = {
+    "num_envs": 8,
+    "rollout_steps": 8,
+    "minibatches": 2,
+    "max_env_steps": 1024,
+    "eval_every": 512,
+    "eval_episodes": 8,
+    "max_episode_steps": 40,
+    "checkpoint_every": 10,
+}
+
+
+def test_lambda_returns_by_hand() -> None:
+    g, lam = 0.9, 0.5
+    r = np.array([[1.0], [2.0], [3.0]], dtype=np.float32)
+    nq = np.array([[10.0], [20.0], [30.0]], dtype=np.float32)
+    no = np.zeros((3, 1), dtype=bool)
+    out = lambda_returns(r, nq, no, no, g, lam)[:, 0]
+    g2 = 3 + g * 30
+    g1 = 2 + g * ((1 - lam) * 20 + lam * g2)
+    g0 = 1 + g * ((1 - lam) * 10 + lam * g1)
+    assert out == pytest.approx([g0, g1, g2], rel=1e-6)
+    # a termination at t = 1: no bootstrap there, and t = 0 does not see past it
+    term = np.array([[False], [True], [False]])
+    out = lambda_returns(r, nq, term, term, g, lam)[:, 0]
+    assert out[1] == pytest.approx(2.0)
+    assert out[0] == pytest.approx(1 + g * ((1 - lam) * 10 + lam * 2.0))
+    # a truncation at t = 1 bootstraps from next_q (the final observation's value) only
+    out = lambda_returns(r, nq, no, term, g, lam)[:, 0]
+    assert out[1] == pytest.approx(2 + g * 20)
+    # lambda = 0 is the one-step target of eq. (7)
+    out = lambda_returns(r, nq, no, no, g, 0.0)[:, 0]
+    assert out == pytest.approx([1 + g * 10, 2 + g * 20, 3 + g * 30])
+
+
+def test_bar() -> None:
+    m = {"success": 0.995, "collision": 0.05, "speed": 0.27, "path_ratio": 1.1}
+    assert passes(QualityBar(min_success=0.99, max_path_ratio=1.25), m)
+    assert not passes(QualityBar(min_success=0.999), m)
+    assert not passes(QualityBar(max_collision=0.1, min_speed=0.3), m)
+    assert not passes(QualityBar(), m)  # an empty bar never stops a run
+
+
+def test_config_errors() -> None:
+    with pytest.raises(DaacInputError, match=r"lamb: unknown key.*did you mean 'lam'"):
+        pqn_config_from_dict({"lamb": 0.5})
+    with pytest.raises(DaacInputError, match=r"lam: invalid value 5"):
+        pqn_config_from_dict({"lam": 5}, base="pqn_goal")
+    with pytest.raises(DaacInputError, match=r"bar\.min_sucess"):
+        pqn_config_from_dict({"bar": {"min_sucess": 1}})
+    with pytest.raises(DaacInputError, match=r"preset 'pqn_avoid' trains"):
+        build_config("goal", "pqn_avoid", {})
+    for cfg in PQN_PRESETS.values():
+        assert pqn_config_from_dict(cfg.to_dict()) == cfg
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return [
+            {k: v for k, v in r.items() if k not in ("wall_time", "env_steps_per_s")}
+            for r in csv.DictReader(fh)
+        ]
+
+
+def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -> None:
+    cfg = build_config("goal", "pqn_goal", {**TINY, "bar": {"min_success": 0.0}})
+    res = run_training(cfg, tmp_path / "run", progress=False)
+    assert res["stopped_by"] == "quality" and res["env_steps"] == 512  # the first evaluation
+    model, meta = load_checkpoint(tmp_path / "run" / "model", expect_kind="goal")
+    assert meta["config"]["trainer"] == "pqn" and model(torch.zeros(3, 2)).shape == (3, 5)
+    evals = _rows(tmp_path / "run" / "evals.csv")
+    assert len(evals) == 1 and evals[0]["passed"] == "1"
+    assert len(_rows(tmp_path / "run" / "episodes.csv")) == res["episodes"] > 0
+    with pytest.raises(DaacInputError, match="already holds a run"):
+        run_training(cfg, tmp_path / "run", progress=False)
+
+
+class Killed(Exception):
+    pass
+
+
+def test_resume_after_a_kill_continues_bit_for_bit(tmp_path: Path) -> None:
+    cfg = build_config("avoid", "pqn_avoid", {**TINY, "seed": 3})
+    straight = run_training(cfg, tmp_path / "a", progress=False)
+    assert straight["stopped_by"] == "max_env_steps"
+
+    def kill(rollouts: int, checkpointed: bool) -> None:
+        if rollouts == 13:  # three rollouts after the checkpoint at 10
+            raise Killed
+
+    from daac.agents.pqn import train_pqn
+
+    with pytest.raises(Killed):
+        train_pqn(cfg, tmp_path / "b", progress=False, callback=kill)
+    assert not (tmp_path / "b" / "result.json").exists()
+    resumed = run_training(cfg, tmp_path / "b", resume=True, progress=False)
+    assert resumed["env_steps"] == straight["env_steps"] == 1024
+    a, _ = load_checkpoint(tmp_path / "a" / "model", expect_kind="avoid")
+    b, _ = load_checkpoint(tmp_path / "b" / "model", expect_kind="avoid")
+    for (k, va), vb in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        assert torch.equal(va, vb), k
+    for name in ("episodes.csv", "updates.csv", "evals.csv"):
+        assert _rows(tmp_path / "a" / name) == _rows(tmp_path / "b" / name), name
+    assert len(_rows(tmp_path / "a" / "episodes.csv")) > 0
