@@ -37,11 +37,11 @@ import numpy as np
 import torch
 
 import daac.envs  # noqa: F401
-from daac.agents.dqn import make_vector_env
 from daac.agents.launch import build_config, run_training
 from daac.agents.pqn import env_config
 from daac.agents.pqn_config import PQN_PRESETS
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
+from daac.agents.vecenv import make_vector_env
 
 ENVS = {
     "goal": ("daac/GoalReaching-v0", "pqn_goal", [64, 64]),

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from daac.eval.intervals import Z95, mean_interval, t975, wilson
 from daac.eval.metrics import summarize
 from daac.eval.runner import EpisodeResult
+from daac.stats import Z95, mean_interval, t975, wilson
 
 # Newcombe (1998), "Two-sided confidence intervals for the single proportion", Stat. Med.
 # 17:857-872, Table I, method 3 (Wilson score interval without continuity correction).

@@ -23,7 +23,7 @@ DESIGN = ROOT / "docs" / "design.md"
 
 # Lowest tier first. Each name is a module or package directly under daac/.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors",),  # the one input-error type
+    ("errors", "stats"),  # the one input-error type; confidence intervals (math + numpy)
     ("_io", "_yaml", "_json_safe"),  # atomic writes; the strict YAML reader; JSON-safe data
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
     ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
@@ -31,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("agents", "compose", "planning"),  # DQN (torch); composition rules; A* on map worlds
     ("baselines",),  # DWA, the end-to-end network (uses agents.networks)
     ("eval", "viz"),  # episode runner, metrics, policy factory; pictures of recordings
-    ("bench", "demo", "ros"),  # applications: the benchmark, the demo, the ROS nodes
+    ("bench", "demo", "ros", "sweep"),  # applications: benchmark, demo, ROS nodes, sweeps
     ("cli",),  # the `daac` command (runs the applications)
 )
 # Imports waiting for a move that is under way; each entry names who removes it.

@@ -54,18 +54,11 @@ from daac.agents.checkpoint import (
     unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig
-from daac.agents.dqn import (
-    EPISODE_FIELDS,
-    action_table,
-    git_commit,
-    input_spec,
-    make_vector_env,
-    network_spec_for,
-    versions,
-)
-from daac.agents.networks import build_network
+from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
+from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
+from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
 from daac.errors import DaacInputError
 
 UPDATE_FIELDS = ("rollout", "env_steps", "updates", "loss", "mean_q", "env_steps_per_s")
@@ -171,9 +164,8 @@ class _PQN:
         self.rng = np.random.default_rng(cfg.seed)
         torch.manual_seed(int(self.rng.integers(0, 2**63 - 1)))
         self.num_actions = int(self.envs.single_action_space.n)
-        self.spec = network_spec_for(
-            cfg.network, self.envs.single_observation_space, self.num_actions
-        )
+        shape = obs_shape(self.envs.single_observation_space)
+        self.spec = network_spec_for(cfg.network, shape, self.num_actions)
         self.model = build_network(self.spec)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.learning_rate, fused=True)
         self.env_steps = self.rollouts = self.updates = self.episodes = self.evals = 0
@@ -465,11 +457,13 @@ class _PQN:
             },
         }
         metrics = {k: v for k, v in result.items() if k not in ("run_dir", "model_dir")}
+        offset = [float(v) for v in self.model.obs_offset.tolist()]
+        scale = [float(v) for v in self.model.obs_scale.tolist()]
         save_checkpoint(
             self.run_dir / "model",
             self.model,
             {
-                "input": input_spec(self.envs, self.model, self.cfg.env_id),
+                "input": input_spec(self.envs, offset, scale, self.cfg.env_id),
                 "actions": action_table(self.envs, self.num_actions),
                 "config": self.cfg.to_dict(),
                 "metrics": metrics,

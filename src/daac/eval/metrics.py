@@ -21,8 +21,8 @@ import numpy as np
 
 from daac._json_safe import json_safe
 from daac.eval._atomic import atomic_open
-from daac.eval.intervals import wilson
 from daac.eval.runner import EpisodeResult
+from daac.stats import wilson
 
 SUMMARY_KEYS: tuple[str, ...] = (
     "episodes",
@@ -39,7 +39,7 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "mean_return",
 )
 CI_KEYS: tuple[str, ...] = ("success_ci", "collision_ci", "timeout_ci")
-"""95% Wilson intervals ``[lo, hi]`` of the three outcome rates (``daac.eval.intervals``)."""
+"""95% Wilson intervals ``[lo, hi]`` of the three outcome rates (``daac.stats``)."""
 EPISODE_KEYS: tuple[str, ...] = (
     "scenario",
     "index",

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from daac.eval._atomic import atomic_open
-from daac.eval.intervals import mean_interval
 from daac.eval.metrics import json_safe
+from daac.stats import mean_interval
 from daac.sweep.spec import SweepSpec, config_label
 
 COLUMNS: tuple[tuple[str, str, str], ...] = (

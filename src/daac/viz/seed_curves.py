@@ -3,7 +3,7 @@
 Each run's returns are smoothed with the trailing moving average of
 ``daac.viz.curves``, put on one x grid (episode, env step or wall second) by linear
 interpolation over the range every run covers, then averaged. The band is the 95%
-Student-t interval of the mean over the runs (``daac.eval.intervals``); faint lines
+Student-t interval of the mean over the runs (``daac.stats``); faint lines
 show each run.
 """
 
@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from daac.errors import DaacInputError
 from daac.eval._atomic import atomic_path
-from daac.eval.intervals import t975
+from daac.stats import t975
 from daac.viz.curves import moving_average
 
 XAxis = Literal["episode", "env_steps", "wall_time"]

@@ -1,4 +1,4 @@
-"""Confidence intervals for rates and means over seeds.
+"""Confidence intervals for rates and means over seeds (plain math, any layer may use it).
 
 ``wilson`` is the Wilson score interval for a binomial proportion (Wilson 1927;
 Newcombe 1998, method 3): unlike the normal ("Wald") interval it stays inside
