@@ -11,7 +11,8 @@ same test), checked every ``eval_every`` env steps:
 
 (The pqn_* presets' bars: the issue-3 bars with a margin.) Reported: training wall time
 until the first passing evaluation (evaluation time excluded on both sides), env steps
-then, and each SB3 grid point's figure.
+then, the process CPU time (evaluations included; the fairer figure on a shared machine,
+where wall time depends on the other load), and each SB3 grid point's figure.
 
 Fairness: SB3 gets its own settings, not ours. A small grid around SB3's documented DQN
 defaults (lr 1e-4, batch 32, train_freq 4, target every 10k steps, 1M replay) and the
@@ -101,6 +102,7 @@ def ours(env: str, seed: int, max_steps: int | None) -> dict[str, float]:
     if max_steps:
         over["max_env_steps"] = max_steps
     cfg = build_config(env, ENVS[env][1], over)
+    cpu0 = time.process_time()
     with tempfile.TemporaryDirectory() as d:
         r = run_training(cfg, d, progress=False)
     hit = r["stopped_by"] == "quality"
@@ -108,11 +110,15 @@ def ours(env: str, seed: int, max_steps: int | None) -> dict[str, float]:
         "time_s": r["wall_time"] - r["eval_time"] if hit else math.nan,
         "env_steps": r["env_steps"] if hit else math.nan,
         "wall_s": r["wall_time"],
+        "cpu_s": time.process_time() - cpu0,
     }
 
 
-def sb3(env: str, seed: int, params: dict[str, Any], max_steps: int) -> dict[str, float]:
-    """SB3 DQN with ``params`` until the same evaluation passes (or ``max_steps``)."""
+def sb3(
+    env: str, seed: int, params: dict[str, Any], max_steps: int, max_seconds: float
+) -> dict[str, float]:
+    """SB3 DQN with ``params`` until the same evaluation passes, or ``max_steps`` env steps
+    or ``max_seconds`` of training (evaluations excluded) have passed."""
     from stable_baselines3 import DQN
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -127,10 +133,12 @@ def sb3(env: str, seed: int, params: dict[str, Any], max_steps: int) -> dict[str
         def __init__(self) -> None:
             super().__init__()
             self.next, self.k, self.eval_s = pq.eval_every, 0, 0.0
-            self.hit: tuple[float, int] | None = None
+            self.hit: tuple[float, int, float] | None = None
             self.t0 = time.perf_counter()
 
         def _on_step(self) -> bool:
+            if self.num_timesteps % 1000 == 0 and time.process_time() - cpu0 > max_seconds:
+                return False  # CPU-time cap (evaluations included)
             if self.num_timesteps < self.next:
                 return True
             self.next += pq.eval_every
@@ -143,7 +151,11 @@ def sb3(env: str, seed: int, params: dict[str, Any], max_steps: int) -> dict[str
             self.k += 1
             self.eval_s += time.perf_counter() - t
             if passes(pq.bar, res):
-                self.hit = (time.perf_counter() - self.t0 - self.eval_s, self.num_timesteps)
+                self.hit = (
+                    time.perf_counter() - self.t0 - self.eval_s,
+                    self.num_timesteps,
+                    time.process_time() - cpu0,
+                )
                 return False
             return True
 
@@ -160,19 +172,38 @@ def sb3(env: str, seed: int, params: dict[str, Any], max_steps: int) -> dict[str
         **params,
     )
     gate = Gate()
+    cpu0 = time.process_time()
     t0 = time.perf_counter()
     model.learn(total_timesteps=max_steps, callback=gate)
     wall = time.perf_counter() - t0
     eval_envs.close()
+    cpu = time.process_time() - cpu0
     if gate.hit is None:
-        return {"time_s": math.nan, "env_steps": math.nan, "wall_s": wall}
-    return {"time_s": gate.hit[0], "env_steps": float(gate.hit[1]), "wall_s": wall}
+        return {
+            "time_s": math.nan,
+            "env_steps": math.nan,
+            "wall_s": wall,
+            "cpu_s": cpu,
+            "steps_run": float(model.num_timesteps),
+        }
+    return {
+        "time_s": gate.hit[0],
+        "env_steps": float(gate.hit[1]),
+        "wall_s": wall,
+        "cpu_s": gate.hit[2],
+    }
 
 
 def _fmt(r: dict[str, float]) -> str:
     if not math.isfinite(r["time_s"]):
-        return f"bar not reached (ran {r['wall_s']:.0f} s)"
-    return f"{r['time_s']:7.1f} s to the bar at {r['env_steps']:>10,.0f} env steps"
+        return (
+            f"bar not reached: stopped after {r['cpu_s']:.0f} CPU s, {r['wall_s']:.0f} s"
+            f" wall, {r.get('steps_run', math.nan):,.0f} env steps"
+        )
+    return (
+        f"{r['time_s']:7.1f} s wall ({r['cpu_s']:.0f} CPU s, evaluations included) to"
+        f" the bar at {r['env_steps']:>10,.0f} env steps"
+    )
 
 
 def main() -> None:
@@ -181,16 +212,20 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--max-steps", type=int, default=None, help="env-step cap, both sides")
     ap.add_argument("--grid", type=int, nargs="*", help="SB3 grid points to run (default all)")
+    ap.add_argument("--max-seconds", type=float, default=600.0, help="CPU-time cap of each SB3 run")
+    ap.add_argument("--skip-ours", action="store_true", help="only the SB3 grid")
     args = ap.parse_args()
     for env in args.envs:
         cap = args.max_steps or PQN_PRESETS[ENVS[env][1]].max_env_steps
-        mine = ours(env, args.seed, args.max_steps)
-        print(f"{env:5s} daac pqn preset        {_fmt(mine)}", flush=True)
+        mine = {"time_s": math.nan, "env_steps": math.nan, "wall_s": 0.0}
+        if not args.skip_ours:
+            mine = ours(env, args.seed, args.max_steps)
+            print(f"{env:5s} daac pqn preset        {_fmt(mine)}", flush=True)
         best: dict[str, float] | None = None
         for i, params in enumerate(GRID):
             if args.grid is not None and i not in args.grid:
                 continue
-            r = sb3(env, args.seed, params, cap)
+            r = sb3(env, args.seed, params, cap, args.max_seconds)
             print(f"{env:5s} sb3 grid point {i}        {_fmt(r)}", flush=True)
             if math.isfinite(r["time_s"]) and (best is None or r["time_s"] < best["time_s"]):
                 best = r

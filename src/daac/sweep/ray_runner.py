@@ -23,6 +23,8 @@ from daac.sweep.procs import descendants, stop_pids
 from daac.sweep.records import collect, run_and_record, write_reports
 from daac.sweep.spec import SweepSpec
 
+WORKER_NICENESS = 0
+"""Nice value of the local instance's workers (Ray's default is 15)."""
 OBJECT_STORE_BYTES = 100 * 1024**2
 """A small object store: trials pass only file paths and a few numbers through Ray."""
 
@@ -65,6 +67,9 @@ def run_sweep(
     if address:
         ray.init(address=address, log_to_driver=progress)
     else:
+        # Ray starts its workers at nice 15; on a machine shared with other work that
+        # starves the trials (here: ~1% CPU each), so the local instance runs them at 0.
+        os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
         ray.init(
             num_cpus=os.cpu_count() or 1,
             include_dashboard=False,
@@ -124,6 +129,9 @@ def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str
     grid = tuner.fit()
     tune_status: dict[str, tuple[str, str | None]] = {}
     for res in grid:
-        err = None if res.error is None else _error_line(res.error)
-        tune_status[res.config["trial"]] = ("failed" if err else "done", err)
+        key = (res.config or {}).get("trial")
+        if key is None:  # a trial an interrupted run never started
+            continue
+        if res.error is not None:  # "done" only ever comes from the trial's own trial.json
+            tune_status[key] = ("failed", _error_line(res.error))
     return collect(spec, out, tune_status)

@@ -36,7 +36,7 @@ def record(
     run = run_dir_of(out, trial["key"])
     mine = _read(run / STATUS_FILE) or {}
     status, error = mine.get("status", "pending"), mine.get("error")
-    if status_from_tune is not None and status != "done":
+    if status_from_tune is not None and status_from_tune[0] == "failed" and status != "done":
         status, error = status_from_tune[0], error or status_from_tune[1]
     done = status == "done"
     ev = _read(run / "eval.json") if done else None
