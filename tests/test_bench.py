@@ -10,9 +10,9 @@ import numpy as np
 
 from _policies import Seeker
 from daac.bench import CLUTTERED_SEED, SUITES, Suite, markdown_table, run_bench
-from daac.eval.intervals import wilson
 from daac.eval.runner import run_episodes
 from daac.sim.builtin import load_scenario
+from daac.stats import wilson
 
 
 class Spin(Seeker):

@@ -15,6 +15,7 @@ from typing import Any
 from daac.agents.config import FIELD_NAMES, PRESETS, DQNConfig, config_from_dict
 from daac.agents.pqn_config import FIELD_NAMES as PQN_FIELDS
 from daac.agents.pqn_config import PQN_PRESETS, PQNConfig, pqn_config_from_dict
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError, unknown_choice
 
 SKILL_ENVS: dict[str, str] = {"goal": GOAL_ENV_ID, "avoid": AVOID_ENV_ID, "e2e": NAV_ENV_ID}

@@ -38,6 +38,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -163,7 +164,9 @@ class _PQN:
         self.eval_envs = make_vector_env(env_config(cfg, cfg.eval_episodes))
         self.rng = np.random.default_rng(cfg.seed)
         torch.manual_seed(int(self.rng.integers(0, 2**63 - 1)))
-        self.num_actions = int(self.envs.single_action_space.n)
+        space = self.envs.single_action_space
+        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env checks it
+        self.num_actions = int(space.n)
         shape = obs_shape(self.envs.single_observation_space)
         self.spec = network_spec_for(cfg.network, shape, self.num_actions)
         self.model = build_network(self.spec)

@@ -57,43 +57,43 @@ class PQNConfig(BaseModel):
     """Tells the run folders of this trainer from DQN ones."""
     env_id: str = GOAL_ENV_ID
     env_kwargs: dict[str, Any] = Field(default_factory=dict)
-    max_episode_steps: int | None = Field(C.GOAL_MAX_STEPS, ge=1)
+    max_episode_steps: int | None = Field(default=C.GOAL_MAX_STEPS, ge=1)
     """Decision steps before truncation (Table 2: 250 goal / 500 avoid)."""
-    num_envs: int = Field(128, ge=1)
+    num_envs: int = Field(default=128, ge=1)
     """Envs stepped together; one rollout holds num_envs x rollout_steps transitions."""
-    rollout_steps: int = Field(16, ge=1)
-    epochs: int = Field(2, ge=1)
+    rollout_steps: int = Field(default=16, ge=1)
+    epochs: int = Field(default=2, ge=1)
     """Passes over each rollout."""
-    minibatches: int = Field(4, ge=1)
+    minibatches: int = Field(default=4, ge=1)
     """Updates per pass; batch = num_envs x rollout_steps / minibatches."""
-    max_env_steps: int = Field(2_000_000, ge=1)
+    max_env_steps: int = Field(default=2_000_000, ge=1)
     """Budget if the bar is not met first."""
-    learning_rate: float = Field(3e-4, gt=0)
+    learning_rate: float = Field(default=3e-4, gt=0)
     """Adam step size (Adam: Table 2; the value is open)."""
-    gamma: float = Field(0.99, ge=0, le=1)
+    gamma: float = Field(default=0.99, ge=0, le=1)
     """Discount (Table 2: 0.99)."""
-    lam: float = Field(0.65, ge=0, le=1)
+    lam: float = Field(default=0.65, ge=0, le=1)
     """lambda of the lambda-returns (PQN's default 0.65)."""
     loss: Literal["huber", "mse"] = "huber"
-    max_grad_norm: float | None = Field(10.0, gt=0)
-    epsilon_start: float = Field(1.0, ge=0, le=1)
+    max_grad_norm: float | None = Field(default=10.0, gt=0)
+    epsilon_start: float = Field(default=1.0, ge=0, le=1)
     """Table 2: 1.0."""
-    epsilon_end: float = Field(0.05, ge=0, le=1)
+    epsilon_end: float = Field(default=0.05, ge=0, le=1)
     """Floor of the exploration rate (Table 2: 0.01; PQN's 0.05 keeps rollouts diverse)."""
-    exploration_steps: int = Field(200_000, ge=0)
+    exploration_steps: int = Field(default=200_000, ge=0)
     """Env steps over which epsilon falls linearly to epsilon_end."""
     network: dict[str, Any] = Field(default_factory=lambda: {"kind": "goal"})
     """Network spec for ``build_network`` minus what the env fixes."""
     seed: int = 0
     """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches)."""
-    torch_threads: int = Field(1, ge=1)
-    eval_every: int = Field(50_000, ge=1)
+    torch_threads: int = Field(default=1, ge=1)
+    eval_every: int = Field(default=50_000, ge=1)
     """Env steps between greedy evaluations against ``bar``."""
-    eval_episodes: int = Field(256, ge=1)
+    eval_episodes: int = Field(default=256, ge=1)
     """Fresh episodes per evaluation (seeds apart from training's)."""
     bar: QualityBar = QualityBar()
     """Stop when an evaluation meets this; an empty bar never stops early."""
-    checkpoint_every: int = Field(64, ge=1)
+    checkpoint_every: int = Field(default=64, ge=1)
     """Rollouts between training-state checkpoints; the envs start fresh episodes there,
     so it must span at least two of the longest episodes."""
 

@@ -74,7 +74,7 @@ def write_reports(
         fcntl.flock(lock, fcntl.LOCK_EX)
         recs = collect(spec, out) if records is None else records
         old = _read(out / "sweep.json") or {}
-        keep = {
+        keep: dict[str, Any] = {
             k: old[k] for k in ("session_wall_time", "session_trial_seconds", "slots") if k in old
         }
         report.write_json(out / "sweep.json", spec, recs, extra={**keep, **(extra or {})})
