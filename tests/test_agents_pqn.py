@@ -120,3 +120,24 @@ def test_resume_after_a_kill_continues_bit_for_bit(tmp_path: Path) -> None:
     for name in ("episodes.csv", "updates.csv", "evals.csv"):
         assert _rows(tmp_path / "a" / name) == _rows(tmp_path / "b" / name), name
     assert len(_rows(tmp_path / "a" / "episodes.csv")) > 0
+
+
+@pytest.mark.slow
+def test_pqn_goal_reaches_a_reduced_bar(tmp_path: Path) -> None:
+    """The default goal preset stops at quality and then passes 200 unseen episodes."""
+    from daac.eval.factory import make_policy
+    from daac.eval.runner import run_episodes
+
+    res = run_training(build_config("goal", None, {}), tmp_path / "run", progress=False)
+    assert res["stopped_by"] == "quality"
+    weights = tmp_path / "w"
+    weights.mkdir()
+    (weights / "goal").symlink_to(tmp_path / "run" / "model")
+    from daac.agents.pretrained import weights_path
+
+    (weights / "avoid-seek").symlink_to(weights_path("avoid-seek"))
+    out = run_episodes(
+        "goal-training", make_policy("goal", weights_dir=weights), episodes=200, seed=7
+    )
+    assert sum(r.outcome == "success" for r in out) >= 196
+    assert sum(r.path_length for r in out) / sum(r.shortest for r in out) <= 1.25
