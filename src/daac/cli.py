@@ -1,4 +1,4 @@
-"""The ``daac`` command line: demo, train, eval, bench, render, plot.
+"""The ``daac`` command line: demo, train, eval, bench, render, plot, export.
 
 Every subcommand imports what it needs lazily (``daac --help`` stays fast).
 Bad input (a scenario, a checkpoint, an option) prints one line naming the
@@ -218,6 +218,25 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from daac.eval.export import export_navigator
+    from daac.eval.factory import setup_named
+
+    setup = setup_named(args.setup)
+    out = export_navigator(
+        args.out,
+        setup,
+        rule_name=args.rule,
+        lam=args.lam,
+        goal_weights=args.goal_weights,
+        avoid_weights=args.avoid_weights,
+        weights_dir=args.weights,
+        setup_name=args.setup,
+    )
+    print(f"navigator ({args.rule}, setup {args.setup}) written to {out}/")
+    return 0
+
+
 def _clip_distance(text: str) -> float:
     """--d-l: a distance in metres, or 'none' (infinity: no clipping)."""
     if text.lower() == "none":
@@ -322,6 +341,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
     r.add_argument("--no-timeline", action="store_true")
     r.set_defaults(func=_cmd_render)
+
+    x = sub.add_parser("export", help="write a composed policy as a torch-free navigator folder")
+    x.add_argument("--out", required=True, help="folder to write (daac.runtime.Navigator.load)")
+    x.add_argument("--setup", default="seek", help="seek (default) | paper: avoid net + constants")
+    x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
+    x.add_argument("--lam", type=float, default=1.0, help="lambda of --rule fixed")
+    x.add_argument("--goal-weights", default="goal", help="shipped name or checkpoint folder")
+    x.add_argument("--avoid-weights", help="shipped name or checkpoint folder (default: setup's)")
+    x.add_argument("--weights", help="folder the shipped names are looked up in")
+    x.set_defaults(func=_cmd_export)
 
     sw = sub.add_parser("sweep", help="train seeds x constants on Ray Tune (docs/SWEEP.md)")
     sw.add_argument("spec", help="sweep spec YAML (skill, preset, seeds, grid, set, eval)")

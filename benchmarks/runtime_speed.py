@@ -1,0 +1,146 @@
+"""daac.runtime against the torch policy: same actions, and how long a decision takes.
+
+    python benchmarks/runtime_speed.py [--random 100000] [--episodes 40] [--calls 3000]
+
+For every composition rule (daac, qd, goal, avoid, fixed; setup seek, plus
+daac with the paper setup) the policy is exported (`daac export`) and the
+Navigator's actions are compared with the torch ComposedPolicy's on
+``--random`` random observations (a quarter with every beam within 0.6 m) and
+on the observations recorded while the torch DAAC policy drove ``--episodes``
+cluttered and three-goals episodes. A disagreement is a *tie* when the torch
+fused Q-values of the two actions differ by at most ``TIE_RTOL`` of the row's
+largest |Q| (float32 rounding can then pick either).
+
+Then the median wall time of ``Navigator.act`` (batch 1) and ``act_batch``
+(batch 64) per backend (numpy, onnxruntime) beside the torch policy's
+``act`` (1 torch thread). Targets (issue 12): batch 1 <= 0.05 ms, batch 64 <= 0.2 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one core per decision
+
+import numpy as np
+import torch
+
+from daac.eval.export import export_navigator
+from daac.eval.factory import make_policy, setup_named
+from daac.eval.runner import run_episodes
+from daac.runtime import Navigator
+from daac.sim.builtin import load_scenario
+
+TIE_RTOL = 1e-4
+CASES = [("seek", r) for r in ("daac", "qd", "goal", "avoid", "fixed")] + [("paper", "daac")]
+
+
+class Recorder:
+    """Wraps a policy; keeps every observation it is asked about."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner, self.name, self.last = inner, "recorder", {}
+        self.scans: list[np.ndarray] = []
+        self.goals: list[np.ndarray] = []
+
+    def reset(self, num: int) -> None:
+        self.inner.reset(num)  # type: ignore[attr-defined]
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        self.scans.append(np.array(obs["scan"], np.float32))
+        self.goals.append(np.array(obs["goal"], np.float32))
+        return self.inner.act(obs)  # type: ignore[attr-defined]
+
+
+def random_obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
+    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))
+    goal = np.column_stack([rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)])
+    return scan, goal.astype(np.float32)
+
+
+def recorded_obs(episodes: int) -> tuple[np.ndarray, np.ndarray]:
+    rec = Recorder(make_policy("daac"))
+    for name, n in (("cluttered", episodes), ("three-goals", 4)):
+        run_episodes(load_scenario(name), rec, episodes=n, seed=7, batch=16)  # type: ignore[arg-type]
+    return np.concatenate(rec.scans), np.concatenate(rec.goals)
+
+
+def agreement(nav: Navigator, policy: object, scan: np.ndarray, goal: np.ndarray) -> str:
+    want = policy.composer.decide(scan, goal)  # type: ignore[attr-defined]
+    got = nav.decide(scan, goal)
+    diff = np.flatnonzero(got.action != want.action)
+    rows = np.arange(len(scan))
+    scale = np.maximum(1.0, np.abs(want.q).max(axis=1))
+    gap = np.abs(want.q[diff, got.action[diff]] - want.q[diff, want.action[diff]]) / scale[diff]
+    ties = int((gap <= TIE_RTOL).sum())
+    qerr = float(np.max(np.abs(got.q - want.q)[rows] / scale[:, None]))
+    share = 100.0 * (len(scan) - len(diff)) / len(scan)
+    worst = f", largest gap {gap.max():.1e}" if len(diff) else ""
+    return (
+        f"{share:8.4f}% same ({len(diff)} differ, {ties} of them ties{worst}); "
+        f"max |dQ|/max|Q| {qerr:.1e}"
+    )
+
+
+def median_ms(fn: object, calls: int, repeats: int = 5) -> float:
+    for _ in range(100):
+        fn()  # type: ignore[operator]
+    meds = []
+    for _ in range(repeats):
+        ts = []
+        for _ in range(calls // repeats):
+            t0 = time.perf_counter()
+            fn()  # type: ignore[operator]
+            ts.append(time.perf_counter() - t0)
+        meds.append(statistics.median(ts))
+    return statistics.median(meds) * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--random", type=int, default=100_000)
+    ap.add_argument("--episodes", type=int, default=40, help="cluttered episodes recorded")
+    ap.add_argument("--calls", type=int, default=3000)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    rs, rg = random_obs(args.random)
+    cs, cg = recorded_obs(args.episodes)
+    print(f"observations: {len(rs):,} random, {len(cs):,} recorded (cluttered, three-goals)")
+    tmp = Path(tempfile.mkdtemp(prefix="daac-runtime-"))
+    for setup, rule in CASES:
+        folder = export_navigator(
+            tmp / f"{setup}-{rule}", setup_named(setup), rule_name=rule, lam=0.5
+        )
+        policy = make_policy(rule, setup=setup, lam=0.5)
+        for backend in ("numpy", "onnxruntime"):
+            nav = Navigator.load(folder, backend=backend)
+            for label, (s, g) in (("random", (rs, rg)), ("recorded", (cs, cg))):
+                line = agreement(nav, policy, s, g)
+                print(f"{rule:6s} {setup:5s} {backend:11s} {label:8s} {line}")
+    print(f"\ndecision time, median ms ({os.cpu_count()} cores, shared with other work):")
+    print(f"{'':24s} {'batch 1':>9s} {'batch 64':>9s}")
+    folder = tmp / "seek-daac"
+    s1, g1 = rs[0], rg[0]
+    s64, g64 = rs[:64], rg[:64]
+    for backend in ("numpy", "onnxruntime"):
+        nav = Navigator.load(folder, backend=backend)
+        b1 = median_ms(lambda nav=nav: nav.act(s1, g1), args.calls)
+        b64 = median_ms(lambda nav=nav: nav.act_batch(s64, g64), args.calls // 4)
+        print(f"Navigator ({backend:11s}) {b1:9.4f} {b64:9.4f}")
+    pol = make_policy("daac")
+    o1 = {"scan": rs[:1], "goal": rg[:1]}
+    o64 = {"scan": s64, "goal": g64}
+    t1 = median_ms(lambda: pol.act(o1), args.calls)
+    t64 = median_ms(lambda: pol.act(o64), args.calls // 4)
+    print(f"{'torch ComposedPolicy':24s} {t1:9.4f} {t64:9.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,265 @@
+"""``daac export``: a composed policy as one torch-free folder for :mod:`daac.runtime`.
+
+The torch networks are walked layer by layer into plain lists of ops
+(``scale``, ``linear``, ``relu``, ``conv1d``, ``flatten``) whose arrays go to
+safetensors; the composition rule, the action table, the lidar layout the
+Avoidance network was trained on and the task constants go to
+``navigator.json``. README.md (:data:`FORMAT_README`) explains every field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from torch import nn
+
+from daac import __version__
+from daac.agents.checkpoint import load_checkpoint
+from daac.agents.networks import AvoidNet, DuelingNet, MLPNet
+from daac.agents.pretrained import SHIPPED, load_weights
+from daac.errors import DaacInputError, unknown_choice
+from daac.eval.factory import Setup, composition_rule
+from daac.runtime.bundle import FORMAT_NAME, FORMAT_VERSION, write_bundle
+from daac.runtime.onnx_graph import ONNX_FILE, build_onnx
+from daac.runtime.rules import MAX_EXPONENT, RULE_NAMES
+from daac.sim import constants as C
+from daac.sim.config import LidarConfig
+
+
+def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
+    """The ops of an nn.Sequential of Linear / ReLU / Conv1d layers."""
+    ops: list[dict[str, Any]] = []
+    for i, m in enumerate(seq):
+        names = {"weight": f"{prefix}.{i}.weight", "bias": f"{prefix}.{i}.bias"}
+        if isinstance(m, nn.Linear):
+            ops.append({"op": "linear", **names})
+        elif isinstance(m, nn.ReLU):
+            ops.append({"op": "relu"})
+        elif isinstance(m, nn.Conv1d):
+            if m.groups != 1 or m.dilation != (1,) or m.padding_mode != "zeros":
+                raise ValueError(f"{prefix}.{i}: only plain zero-padded Conv1d is exported")
+            ops.append(
+                {"op": "conv1d", **names, "stride": m.stride[0], "padding": int(m.padding[0])}
+            )
+        else:
+            raise ValueError(f"{prefix}.{i}: cannot export a {type(m).__name__} layer")
+    return ops
+
+
+def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The ``networks.<name>`` entry of navigator.json and the arrays it names."""
+    trunk: list[dict[str, Any]] = [{"op": "scale", "offset": "obs_offset", "scale": "obs_scale"}]
+    if isinstance(net, AvoidNet):
+        trunk += [*_sequential_ops(net.conv.net, "conv.net"), {"op": "flatten"}]
+        size = net.beams
+    elif isinstance(net, MLPNet):
+        trunk += _sequential_ops(net.shared, "shared")
+        size = net.obs_dim
+    else:
+        raise DaacInputError(
+            f"a {net.kind!r} network cannot be exported", expected="a goal or avoid network"
+        )
+    spec = {
+        "kind": net.kind,
+        "input_size": size,
+        "layers": trunk,
+        "value": _sequential_ops(net.value, "value"),
+        "advantage": _sequential_ops(net.advantage, "advantage"),
+        "combine": "dueling-mean",
+        "num_actions": net.num_actions,
+    }
+    arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in net.state_dict().items()}
+    return spec, arrays
+
+
+def _load(
+    which: str, ref: str, weights_dir: str | Path | None
+) -> tuple[DuelingNet, dict[str, Any]]:
+    """A network by shipped name or checkpoint folder."""
+    if ref in SHIPPED:
+        return load_weights(ref, weights_dir)
+    if Path(ref).exists():
+        return load_checkpoint(ref, expect_kind=which)
+    raise DaacInputError(
+        f"no such {which} weights '{ref}'",
+        field=f"--{which}-weights",
+        expected=f"a shipped name ({' | '.join(SHIPPED)}) or a checkpoint folder",
+    )
+
+
+def export_navigator(
+    out: str | Path,
+    setup: Setup,
+    *,
+    rule_name: str = "daac",
+    lam: float = 1.0,
+    goal_weights: str = "goal",
+    avoid_weights: str | None = None,
+    weights_dir: str | Path | None = None,
+    setup_name: str | None = None,
+    onnx: bool | str = True,
+) -> Path:
+    """Write the navigator folder of ``rule_name`` with ``setup``'s constants to ``out``.
+
+    Args:
+        out: destination folder (written atomically).
+        setup: Avoidance network and eqs. (15), (16), (18) constants.
+        rule_name: daac | qd | goal | avoid | fixed.
+        lam: lambda of ``fixed``.
+        goal_weights / avoid_weights: a shipped network name or a checkpoint
+            folder (default: ``goal`` and the setup's Avoidance network).
+        weights_dir: folder the shipped names are looked up in (default: the package's).
+        setup_name: recorded in ``source``.
+        onnx: also write networks.onnx if the onnx package is there (True),
+            insist on it ("require") or not (False).
+    """
+    if rule_name not in RULE_NAMES:
+        raise unknown_choice("rule", rule_name, RULE_NAMES, field="--rule")
+    goal, gmeta = _load("goal", goal_weights, weights_dir)
+    avoid_ref = avoid_weights or setup.avoid_weights
+    avoid, ameta = _load("avoid", avoid_ref, weights_dir)
+    rule = composition_rule(rule_name, setup, lam=lam)
+    if rule_name == "daac":
+        rule_json: dict[str, Any] = {
+            "name": "daac",
+            "k_d": setup.k_d,
+            "c_t": setup.c_t,
+            "d_close": setup.d_close,
+            "max_exponent": MAX_EXPONENT,
+        }
+    elif rule_name == "fixed":
+        rule_json = {"name": "fixed", "lam": float(lam)}
+    else:
+        w_g, w_o = rule.weights(np.zeros(1), np.zeros(1))
+        rule_json = {"name": rule_name, "w_g": float(w_g[0]), "w_o": float(w_o[0])}
+    scan = (ameta.get("input") or {}).get("scan") or {}
+    lidar = LidarConfig(
+        beams=avoid.beams,
+        fov=float(scan.get("fov", C.LIDAR_FOV)),
+        range_min=float(scan.get("range_min", C.LIDAR_RANGE_MIN)),
+        range_max=float(scan.get("range_max", C.LIDAR_RANGE_MAX)),
+    )
+    angles = lidar.angles
+    task = (gmeta.get("input") or {}).get("task") or {}
+    g_spec, g_arrays = network_spec(goal)
+    a_spec, a_arrays = network_spec(avoid)
+    meta: dict[str, Any] = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "rule": rule_json,
+        "d_l": setup.d_l,
+        "actions": np.asarray(gmeta.get("actions") or C.ACTIONS).tolist(),
+        "dt": C.DT,
+        "lidar": {
+            "beams": lidar.beams,
+            "fov": lidar.fov,
+            "angle_min": float(angles[0]),
+            "angle_max": float(angles[-1]),
+            "angle_increment": float(angles[1] - angles[0]),
+            "range_min": lidar.range_min,
+            "range_max": lidar.range_max,
+            "frame": "robot frame, radians, counter-clockwise, 0 = ahead; beam 0 rightmost",
+        },
+        "goal": {
+            "fields": ["d_g", "phi_g"],
+            "units": ["m", "rad"],
+            "phi_g": "bearing of the goal in the robot frame, counter-clockwise, in (-pi, pi]",
+        },
+        "task": {
+            "c_reach": float(task.get("c_reach", C.C_REACH)),
+            "robot_radius": C.ROBOT_RADIUS,
+        },
+        "networks": {"goal": g_spec, "avoid": a_spec},
+        "source": {
+            "daac_version": __version__,
+            "setup": setup_name,
+            "goal_weights": goal_weights,
+            "goal_sha256": (gmeta.get("weights") or {}).get("sha256"),
+            "avoid_weights": avoid_ref,
+            "avoid_sha256": (ameta.get("weights") or {}).get("sha256"),
+        },
+    }
+    if setup.d_l is not None and not math.isfinite(setup.d_l):
+        meta["d_l"] = None
+    arrays = {"goal": g_arrays, "avoid": a_arrays}
+    extra: dict[str, bytes] = {}
+    meta["onnx"] = None
+    if onnx:
+        try:
+            raw = build_onnx(meta["networks"], arrays)
+        except ImportError:
+            if onnx == "require":
+                raise DaacInputError(
+                    "the onnx package is not installed", field="--onnx", hint="pip install onnx"
+                ) from None
+        else:
+            extra[ONNX_FILE] = raw
+            meta["onnx"] = {"file": ONNX_FILE, "sha256": hashlib.sha256(raw).hexdigest()}
+    return write_bundle(out, meta, arrays, FORMAT_README, extra)
+
+
+FORMAT_README = """\
+# A DAAC navigator (format `daac-navigator`, version 1)
+
+Written by `daac export`; read by `daac.runtime.Navigator.load` (numpy only),
+or by any tool that follows this page.
+
+## Files
+
+* `navigator.json`: everything below.
+* `goal.safetensors`, `avoid.safetensors`: the arrays of each network, float32,
+  named as in `networks.<name>` (their SHA-256 is in `networks.<name>.sha256`).
+* `networks.onnx` (when `onnx` is not null): both networks as one ONNX graph
+  (opset 17) built from the same arrays: inputs `scan` (B, beams) -- already
+  clipped to `d_l` -- and `goal` (B, 2), outputs `q_g`, `q_o` (B, A) and `v_o` (B,).
+  The rule below is not in the graph.
+
+## Inputs
+
+* Goal network: `(d_g, phi_g)`: distance to the goal in metres and its bearing
+  in the robot frame in radians, counter-clockwise from ahead, in (-pi, pi].
+* Avoidance network: `lidar.beams` ranges in metres at the angles
+  `lidar.angle_min + i * lidar.angle_increment` (robot frame, counter-clockwise,
+  0 = ahead; beam 0 is the rightmost). It was trained on ranges in
+  `[lidar.range_min, lidar.range_max]`, a beam with no return reading
+  `range_max`. Before the network sees it, the scan is clipped to `d_l` metres
+  (eq. 18 of the paper; `null` = not clipped).
+
+## Networks (`networks.goal`, `networks.avoid`)
+
+`x` is the input, shape (B, input_size). The `layers` run in order, then the
+`value` stream gives V (B, 1) and the `advantage` stream A (B, A), both from
+the last layer's output, and `combine: dueling-mean` gives
+`Q = V + A - mean over actions of A`. Ops:
+
+* `scale`: `x = (x - arrays[offset]) / arrays[scale]` (per input element);
+* `linear`: `x = x @ arrays[weight].T + arrays[bias]`, weight shape (out, in);
+* `relu`: `x = max(x, 0)`;
+* `conv1d`: 1-D cross-correlation with zero padding `padding` and step `stride`,
+  weight (out_channels, in_channels, kernel), bias (out_channels); a (B, L)
+  input is read as one channel (B, 1, L); output (B, out_channels, L_out);
+* `flatten`: (B, C, L) -> (B, C * L), channel-major (element `c * L + l`).
+
+These are exactly torch's `nn.Linear`, `nn.ReLU`, `nn.Conv1d` and `flatten(1)`.
+
+## Decision (`rule`, eqs. 14-17)
+
+`V_o` is the Avoidance network's V; `Q = w_g * Q_g + w_o * Q_o`; the action is
+the argmax of Q (lowest index on a tie).
+
+* `daac`: `w_g = 1`; `w_o = 0` if `d_g <= d_close`, else
+  `exp(clip(-k_d * (V_o - c_t), -max_exponent, max_exponent))`;
+* `qd`, `goal`, `avoid`: the constants `w_g`, `w_o` given;
+* `fixed`: `w_g = 1`, `w_o = lam`.
+
+## Acting
+
+`actions[a] = [v, w]`: linear (m/s) and angular (rad/s, counter-clockwise)
+velocity of action `a`, held for `dt` seconds, after which the next decision is
+made. `task.c_reach` (metres) is the distance at which a goal counts as
+reached. `source` says which weights and constants the folder came from.
+"""

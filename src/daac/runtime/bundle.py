@@ -1,0 +1,189 @@
+"""The exported navigator folder: its file names, writing it atomically, reading it back.
+
+A folder written by ``daac export`` holds::
+
+    navigator.json      what everything means (format below; README.md spells it out)
+    goal.safetensors    Goal network arrays (float32), named as in navigator.json
+    avoid.safetensors   Avoidance network arrays (float32)
+    networks.onnx       both networks as one ONNX graph (if the onnx package was installed)
+    README.md           the format, for tools that are not daac
+
+Torch-free: numpy, safetensors and the standard library only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import safetensors.numpy
+
+from daac.errors import DaacInputError
+
+FORMAT_NAME = "daac-navigator"
+FORMAT_VERSION = 1
+META_FILE = "navigator.json"
+README_FILE = "README.md"
+NETWORK_FILES = {"goal": "goal.safetensors", "avoid": "avoid.safetensors"}
+REQUIRED_KEYS = ("format", "format_version", "rule", "actions", "dt", "lidar", "goal", "networks")
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def write_bundle(
+    out_dir: str | Path,
+    meta: Mapping[str, Any],
+    arrays: Mapping[str, Mapping[str, np.ndarray]],
+    readme: str,
+    extra: Mapping[str, bytes] | None = None,
+) -> Path:
+    """Write a navigator folder atomically: a reader sees the old folder or the whole new one.
+
+    Every file goes into a temporary sibling folder, is synced, and the folder
+    is renamed onto ``out_dir``. An existing ``out_dir`` is replaced only if it
+    is an earlier export (holds ``navigator.json``) or empty.
+
+    Args:
+        out_dir: destination folder.
+        meta: navigator.json content without the ``file``/``sha256`` entries of
+            ``meta["networks"][name]``, which are filled in here.
+        arrays: per network name (goal, avoid), its float32 arrays by name.
+        readme: text of README.md.
+        extra: more files by name (e.g. networks.onnx), written as they are.
+    """
+    out = Path(out_dir)
+    if out.exists() and (
+        not out.is_dir() or (any(out.iterdir()) and not (out / META_FILE).exists())
+    ):
+        raise DaacInputError(
+            "exists and is not an earlier export",
+            file=out,
+            expected="a new folder, an empty one, or one written by `daac export`",
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    try:
+        doc = json.loads(json.dumps(meta))  # a deep, JSON-only copy
+        for name, tensors in arrays.items():
+            raw = safetensors.numpy.save(
+                {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in tensors.items()},
+                metadata={"format": FORMAT_NAME},
+            )
+            _write_synced(tmp / NETWORK_FILES[name], raw)
+            doc["networks"][name]["file"] = NETWORK_FILES[name]
+            doc["networks"][name]["sha256"] = _sha256(raw)
+        text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+        _write_synced(tmp / META_FILE, text.encode("utf-8"))
+        _write_synced(tmp / README_FILE, readme.encode("utf-8"))
+        for name, data in (extra or {}).items():
+            _write_synced(tmp / name, data)
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
+            os.rmdir(old)
+            os.replace(out, old)
+        os.replace(tmp, out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        with contextlib.suppress(OSError):  # make the rename durable
+            fd = os.open(out.parent, os.O_RDONLY)
+            os.fsync(fd)
+            os.close(fd)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """navigator.json and each network's arrays, checked; one DaacInputError on any problem."""
+    d = Path(folder)
+    meta_path = d / META_FILE
+    if not d.is_dir():
+        raise DaacInputError(
+            "no such navigator folder", file=d, expected="a folder written by `daac export`"
+        )
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DaacInputError(
+            f"missing {META_FILE}", file=d, expected="a folder written by `daac export`"
+        ) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DaacInputError(f"unreadable JSON: {exc}", file=meta_path) from None
+    if not isinstance(meta, dict):
+        raise DaacInputError("top level is not a JSON object", file=meta_path)
+    missing = [k for k in REQUIRED_KEYS if k not in meta]
+    if missing:
+        raise DaacInputError(
+            f"missing key(s) {', '.join(missing)}",
+            file=meta_path,
+            expected="keys " + ", ".join(REQUIRED_KEYS),
+        )
+    if meta["format"] != FORMAT_NAME:
+        raise DaacInputError(
+            f"format is {meta['format']!r}", file=meta_path, field="format", expected=FORMAT_NAME
+        )
+    if meta["format_version"] != FORMAT_VERSION:
+        raise DaacInputError(
+            f"unsupported format_version {meta['format_version']!r}",
+            file=meta_path,
+            field="format_version",
+            expected=str(FORMAT_VERSION),
+        )
+    arrays: dict[str, dict[str, np.ndarray]] = {}
+    for name in NETWORK_FILES:
+        entry = meta["networks"].get(name) if isinstance(meta["networks"], dict) else None
+        if not isinstance(entry, dict) or not isinstance(entry.get("file"), str):
+            raise DaacInputError(
+                f"no {name} network",
+                file=meta_path,
+                field=f"networks.{name}",
+                expected='{"file": ..., "sha256": ..., "layers": [...], ...}',
+            )
+        path = d / entry["file"]
+        try:
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise DaacInputError(f"cannot read: {exc.strerror}", file=path) from None
+        if _sha256(raw) != entry.get("sha256"):
+            raise DaacInputError(
+                f"checksum does not match networks.{name}.sha256 in {META_FILE}", file=path
+            )
+        try:
+            tensors = safetensors.numpy.load(raw)
+        except Exception as exc:  # safetensors raises several types
+            raise DaacInputError(f"not a valid safetensors file: {exc}", file=path) from None
+        for key, arr in tensors.items():
+            if not np.isfinite(arr).all():
+                raise DaacInputError(f"array {key!r} holds NaN or inf", file=path)
+        arrays[name] = tensors
+    onnx = meta.get("onnx")
+    if onnx is not None:
+        path = d / str(onnx.get("file"))
+        if not path.is_file() or _sha256(path.read_bytes()) != onnx.get("sha256"):
+            raise DaacInputError(
+                f"missing, or its checksum does not match onnx.sha256 in {META_FILE}", file=path
+            )
+    for key in ("dt",):
+        if not (isinstance(meta[key], (int, float)) and math.isfinite(meta[key]) and meta[key] > 0):
+            raise DaacInputError(f"{key} must be a positive number", file=meta_path, field=key)
+    return meta, arrays

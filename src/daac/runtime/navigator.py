@@ -1,0 +1,264 @@
+"""The DAAC Navigation network (Fig. 3) without torch: load an exported folder, decide.
+
+from daac.runtime import Navigator
+nav = Navigator.load("nav-export")
+a = nav.act(scan, (d_g, phi_g))      # scan: the 108 ranges of nav.angles, metres
+v, w = nav.velocity(a)               # m/s, rad/s, held for nav.dt seconds
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from daac.errors import DaacInputError, unknown_choice
+from daac.runtime.bundle import META_FILE, read_bundle
+from daac.runtime.nets import CompiledNet, compile_network
+from daac.runtime.onnx_graph import OrtNetworks
+from daac.runtime.rules import RuntimeRule, rule_from_json
+
+BACKENDS = ("auto", "numpy", "onnxruntime")
+
+
+@dataclass
+class Decision:
+    """One batch of decisions and what explains them (the fields of daac.compose.Decision).
+
+    Attributes:
+        action: chosen action per robot (N,) int64, eq. (17).
+        lam: w_o / w_g per robot (N,) (lambda of eq. 14; inf when w_g = 0).
+        v_o: the Avoidance network's value (N,).
+        q_g, q_o, q: each skill's and the fused Q-values (N, A), float64.
+    """
+
+    action: np.ndarray
+    lam: np.ndarray
+    v_o: np.ndarray
+    q_g: np.ndarray
+    q_o: np.ndarray
+    q: np.ndarray
+
+
+@dataclass(frozen=True)
+class LidarLayout:
+    """The beams the Avoidance network reads: ``angle_min + i * angle_increment``, i < beams.
+
+    Angles are radians in the robot frame, counter-clockwise, 0 = ahead (beam 0
+    is the rightmost). ``range_min``/``range_max`` bound what it was trained on.
+    """
+
+    beams: int
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+
+    @property
+    def angles(self) -> np.ndarray:
+        return self.angle_min + self.angle_increment * np.arange(self.beams)
+
+    @property
+    def angle_max(self) -> float:
+        return self.angle_min + self.angle_increment * (self.beams - 1)
+
+
+def _layout(meta: dict[str, Any], file: Path) -> LidarLayout:
+    lidar = meta["lidar"]
+    try:
+        return LidarLayout(
+            beams=int(lidar["beams"]),
+            angle_min=float(lidar["angle_min"]),
+            angle_increment=float(lidar["angle_increment"]),
+            range_min=float(lidar["range_min"]),
+            range_max=float(lidar["range_max"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DaacInputError(
+            f"lidar entry is incomplete ({exc})",
+            file=file,
+            field="lidar",
+            expected="beams, angle_min, angle_increment, range_min, range_max",
+        ) from None
+
+
+class Navigator:
+    """Goal + Avoidance networks fused by a rule, on numpy float32.
+
+    Not thread-safe in the sense that one instance should be driven by one
+    thread at a time (it keeps no state between calls, but numpy buffers are
+    allocated per call).
+
+    Attributes:
+        goal_net, avoid_net: the compiled networks.
+        rule: the composition rule.
+        d_l: eq. (18) clip of the scan (metres) before the Avoidance network; None = raw.
+        lidar: the beam layout the Avoidance network expects.
+        actions: (A, 2) table of (v m/s, w rad/s); dt: seconds each is held.
+        task: task constants (c_reach, ...), for a driver deciding arrival.
+        meta: the whole navigator.json.
+    """
+
+    def __init__(
+        self,
+        goal_net: CompiledNet,
+        avoid_net: CompiledNet,
+        rule: RuntimeRule,
+        d_l: float | None,
+        lidar: LidarLayout,
+        actions: np.ndarray,
+        dt: float,
+        meta: dict[str, Any] | None = None,
+        onnx: OrtNetworks | None = None,
+    ) -> None:
+        self.goal_net, self.avoid_net, self.rule = goal_net, avoid_net, rule
+        self.onnx = onnx
+        self.backend = "onnxruntime" if onnx is not None else "numpy"
+        self.d_l = d_l
+        self.lidar = lidar
+        self.actions = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+        self.dt = float(dt)
+        self.meta = meta or {}
+        self.task: dict[str, Any] = dict(self.meta.get("task") or {})
+        self._clip = np.float32(d_l if d_l is not None else np.inf)
+        self._velocities = [(float(v), float(w)) for v, w in self.actions]
+        if goal_net.num_actions != len(self.actions) or avoid_net.num_actions != len(self.actions):
+            raise DaacInputError(
+                f"the networks output {goal_net.num_actions} and {avoid_net.num_actions} "
+                f"Q-values but the action table has {len(self.actions)} rows",
+                field="actions",
+            )
+        if avoid_net.input_size != lidar.beams:
+            raise DaacInputError(
+                f"the avoid network reads {avoid_net.input_size} beams, lidar.beams is "
+                f"{lidar.beams}",
+                field="lidar.beams",
+            )
+
+    @classmethod
+    def load(cls, folder: str | Path, backend: str = "auto") -> Navigator:
+        """Read a folder written by ``daac export``; one DaacInputError naming what is wrong.
+
+        Args:
+            folder: the exported folder.
+            backend: ``numpy``; ``onnxruntime`` (needs the package and the
+                folder's networks.onnx); ``auto`` (default): onnxruntime when both
+                are there -- it is faster (benchmarks/runtime_speed.py) -- else numpy.
+        """
+        folder = Path(folder)
+        if backend not in BACKENDS:
+            raise unknown_choice("backend", backend, BACKENDS, field="backend")
+        meta, arrays = read_bundle(folder)
+        file = folder / META_FILE
+        try:
+            goal = compile_network(meta["networks"]["goal"], arrays["goal"], "goal")
+            avoid = compile_network(meta["networks"]["avoid"], arrays["avoid"], "avoid")
+            rule = rule_from_json(meta["rule"])
+        except DaacInputError as exc:
+            raise DaacInputError(
+                exc.problem, file=file, field=exc.field, expected=exc.expected, hint=exc.hint
+            ) from None
+        d_l = meta.get("d_l")
+        if d_l is not None and not (isinstance(d_l, (int, float)) and d_l > 0):
+            raise DaacInputError(f"d_l is {d_l!r}", file=file, field="d_l", expected="> 0 or null")
+        actions = np.asarray(meta["actions"], dtype=np.float64)
+        onnx = None
+        has_onnx = meta.get("onnx") is not None
+        if backend == "onnxruntime" and not has_onnx:
+            raise DaacInputError(
+                "this export has no networks.onnx",
+                file=file,
+                field="onnx",
+                hint="re-export with the onnx package installed, or use backend='numpy'",
+            )
+        if backend != "numpy" and has_onnx:
+            try:
+                onnx = OrtNetworks(folder / meta["onnx"]["file"])
+            except ImportError:
+                if backend == "onnxruntime":
+                    raise DaacInputError(
+                        "onnxruntime is not installed",
+                        field="backend",
+                        hint="pip install onnxruntime",
+                    ) from None
+        return cls(goal, avoid, rule, d_l, _layout(meta, file), actions, meta["dt"], meta, onnx)
+
+    # -- decisions -------------------------------------------------------------------
+    @property
+    def num_actions(self) -> int:
+        return len(self.actions)
+
+    def decide(self, scans: np.ndarray, goals: np.ndarray) -> Decision:
+        """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
+        scans = np.asarray(scans, dtype=np.float32)
+        goals = np.asarray(goals, dtype=np.float32)
+        if scans.ndim == 1:
+            scans = scans[None]
+        if goals.ndim == 1:
+            goals = goals[None]
+        n = scans.shape[0]
+        if scans.shape != (n, self.lidar.beams) or goals.shape != (n, 2):
+            raise DaacInputError(
+                f"got scans of shape {scans.shape} and goals of shape {goals.shape}",
+                field="scan/goal",
+                expected=f"({n}, {self.lidar.beams}) ranges in metres and ({n}, 2) (d_g, phi_g)",
+            )
+        if not np.isfinite(scans.sum() + goals.sum()):
+            raise DaacInputError(
+                "scan or goal holds NaN or inf",
+                field="scan/goal",
+                expected="finite ranges (daac.bridge.scan_to_layout maps a LaserScan's inf/NaN)",
+            )
+        q_g, q_o, v_o = self._networks(np.minimum(scans, self._clip), goals)  # eq. (18)
+        v_o64 = v_o.astype(np.float64)
+        w_g, w_o = self.rule.weights(v_o64, goals[:, 0].astype(np.float64))
+        q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14), float64
+        action = np.argmax(q, axis=1)  # eq. (17)
+        lam = np.divide(w_o, w_g, out=np.full_like(w_o, np.inf), where=w_g != 0)
+        return Decision(action, lam, v_o64, q_g.astype(np.float64), q_o.astype(np.float64), q)
+
+    def _networks(
+        self, scans: np.ndarray, goals: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Q_g, Q_o, V_o) in float32 from clipped scans (N, beams) and goals (N, 2)."""
+        if self.onnx is not None:
+            return self.onnx.run(scans, goals)
+        q_o, v_o = self.avoid_net.q_and_v(scans)
+        q_g, _ = self.goal_net.q_and_v(goals)
+        return q_g, q_o, v_o
+
+    def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """Actions (N,) int64 for N robots."""
+        return self.decide(scans, goals).action.astype(np.int64)
+
+    def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
+        """The action index for one robot: a scan of ``lidar.beams`` ranges and (d_g, phi_g).
+
+        The same arithmetic as :meth:`decide` (float32 networks, float64
+        fusion), with the per-robot rule on Python floats.
+        """
+        scan = np.asarray(scan, dtype=np.float32)
+        d_g, phi_g = (float(v) for v in np.asarray(goal, dtype=np.float32).reshape(-1)[:2])
+        if scan.shape != (self.lidar.beams,) or np.size(goal) != 2:
+            return int(self.decide(scan, goal).action[0])  # the batched path explains the error
+        if not math.isfinite(float(scan.sum()) + d_g + phi_g):
+            return int(self.decide(scan, goal).action[0])
+        q_g, q_o, v_o = self._networks(
+            np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
+        )  # eq. (18)
+        w_g, w_o = self.rule.lam_one(float(v_o[0]), d_g)
+        q = w_g * q_g[0].astype(np.float64) + w_o * q_o[0].astype(np.float64)  # eq. (14)
+        return int(np.argmax(q))  # eq. (17)
+
+    def velocity(self, action: int) -> tuple[float, float]:
+        """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""
+        if not 0 <= int(action) < len(self._velocities):
+            raise DaacInputError(
+                f"action {action} is out of range",
+                field="action",
+                expected=f"0 .. {len(self._velocities) - 1}",
+            )
+        return self._velocities[int(action)]

@@ -1,0 +1,337 @@
+"""Dueling Q-networks on numpy, compiled from the layer lists of an exported folder.
+
+The layer list (``navigator.json``, ``networks.<name>``) is read once and
+turned into a few float32 matrix products, with every constant folded in at
+load time, so a decision costs a handful of numpy calls:
+
+* ``scale`` before a ``linear`` is folded into its weights and bias;
+* ``conv1d`` runs as one gather (im2col) and one matrix product on a
+  channels-last array; ``flatten`` (channel-major, as torch's) becomes a column
+  permutation of the next ``linear``;
+* the value and advantage streams run as one stream (stacked, then
+  block-diagonal weights), and the dueling combination ``Q = V + A - mean(A)``
+  (eqs. 8, 9, 11), being linear, is folded into the last layer, whose outputs
+  are ``[V, Q_1 .. Q_A]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from daac.errors import DaacInputError
+
+F32 = np.float32
+Step = Callable[[np.ndarray], np.ndarray]
+OPS = ("scale", "linear", "relu", "conv1d", "flatten")
+DENSE_MAX = 8  # robots: up to this batch a small first conv runs as one dense product
+DENSE_LIMIT = 200_000  # entries of that dense matrix (0.8 MB in float32)
+
+
+def _relu(x: np.ndarray) -> np.ndarray:
+    return np.maximum(x, 0.0, out=x)
+
+
+class _Linear:
+    """``x @ W + b`` with W stored (in, out), float32."""
+
+    def __init__(self, w_in_out: np.ndarray, b: np.ndarray) -> None:
+        self.w = np.ascontiguousarray(w_in_out, dtype=F32)
+        self.b = np.ascontiguousarray(b, dtype=F32)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y = x @ self.w
+        y += self.b
+        return y
+
+
+class _Conv1d:
+    """1-D convolution with zero padding on a channels-last (B, L, C) array.
+
+    Batches of at most ``DENSE_MAX`` robots run a small first conv as one
+    dense matrix product (a scale before it folded in); larger ones gather
+    patches (im2col) and multiply. With ``out_pad`` the output carries the
+    next conv's zero padding already, so that conv reads it as it is.
+    """
+
+    def __init__(
+        self,
+        w: np.ndarray,
+        b: np.ndarray,
+        length: int,
+        stride: int,
+        pad: int,
+        affine: tuple[np.ndarray, np.ndarray] | None,
+        in_padded: bool,
+    ) -> None:
+        out_ch, in_ch, k = w.shape
+        self.length, self.pad, self.in_ch, self.out_ch = length, pad, in_ch, out_ch
+        self.in_padded = in_padded
+        self.out_len = (length + 2 * pad - k) // stride + 1
+        if self.out_len < 1:
+            raise ValueError(f"conv1d shrinks {length} positions to nothing")
+        self.idx = (np.arange(self.out_len) * stride)[:, None] + np.arange(k)[None, :]
+        self.w64, self.b64, self.stride = w, b, stride
+        self.w = np.ascontiguousarray(w.transpose(2, 1, 0).reshape(k * in_ch, out_ch), dtype=F32)
+        self.b = np.ascontiguousarray(b, dtype=F32)
+        self.affine = None
+        if affine is not None:
+            self.affine = tuple(a.astype(F32) for a in affine)
+        self.out_pad = 0
+        self.dense: tuple[np.ndarray, np.ndarray] | None = None
+
+    def finish(self, out_pad: int) -> None:
+        """Fix the output padding and build the dense form if it is small."""
+        self.out_pad = out_pad
+        rows = self.out_len + 2 * out_pad
+        if self.in_padded or self.length * self.in_ch * rows * self.out_ch > DENSE_LIMIT:
+            return
+        # y[r, o] = b[o] + sum_{j, c} x_scaled[idx[r, j] - pad, c] * w[o, c, j]
+        mat = np.zeros((self.length, self.in_ch, rows, self.out_ch))
+        for r in range(self.out_len):
+            for j, src in enumerate(self.idx[r] - self.pad):
+                if 0 <= src < self.length:
+                    mat[src, :, r + out_pad, :] += self.w64[:, :, j].T
+        mat = mat.reshape(self.length * self.in_ch, rows * self.out_ch)
+        bias = np.zeros((rows, self.out_ch))
+        bias[out_pad : out_pad + self.out_len] = self.b64
+        bias = bias.reshape(-1)
+        if self.affine is not None:  # x_scaled = x * mul + add, per input element
+            mul = np.repeat(self.affine[0].astype(np.float64), self.in_ch)[:, None]
+            add = np.repeat(self.affine[1].astype(np.float64), self.in_ch)
+            bias = bias + add @ mat
+            mat = mat * mul
+        self.dense = (np.ascontiguousarray(mat, dtype=F32), np.ascontiguousarray(bias, dtype=F32))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        n = x.shape[0]
+        rows = self.out_len + 2 * self.out_pad
+        if self.dense is not None and n <= DENSE_MAX:
+            y = x.reshape(n, -1) @ self.dense[0]
+            y += self.dense[1]
+            return y.reshape(n, rows, self.out_ch)
+        if self.affine is not None:
+            x = x * self.affine[0] + self.affine[1]
+        if self.in_padded:
+            xp = x
+        else:
+            xp = np.zeros((n, self.length + 2 * self.pad, self.in_ch), dtype=F32)
+            xp[:, self.pad : self.pad + self.length] = x.reshape(n, self.length, self.in_ch)
+        y = xp[:, self.idx].reshape(n, self.out_len, -1) @ self.w
+        y += self.b
+        if self.out_pad:
+            yp = np.zeros((n, rows, self.out_ch), dtype=F32)
+            yp[:, self.out_pad : self.out_pad + self.out_len] = y
+            return yp
+        return y
+
+
+def _get(arrays: Mapping[str, np.ndarray], name: Any, where: str) -> np.ndarray:
+    if not isinstance(name, str) or name not in arrays:
+        raise DaacInputError(
+            f"{where} names array {name!r}, which the network file does not hold",
+            expected=", ".join(sorted(arrays)),
+        )
+    return np.asarray(arrays[name], dtype=np.float64)
+
+
+def _check_op(op: Any, where: str) -> str:
+    kind = op.get("op") if isinstance(op, dict) else None
+    if kind not in OPS:
+        raise DaacInputError(f"{where}: unknown op {kind!r}", expected=" | ".join(OPS))
+    return str(kind)
+
+
+class CompiledNet:
+    """One exported dueling network: ``q_and_v(x (B, D)) -> (Q (B, A), V (B,))`` in float32.
+
+    Args:
+        spec: the ``networks.<name>`` entry: ``layers`` (trunk), ``value`` and
+            ``advantage`` (streams), ``combine`` ("dueling-mean"), ``input_size``.
+        arrays: the network's arrays by name.
+        name: for error messages.
+    """
+
+    def __init__(
+        self, spec: Mapping[str, Any], arrays: Mapping[str, np.ndarray], name: str
+    ) -> None:
+        self.name = name
+        if spec.get("combine") != "dueling-mean":
+            raise DaacInputError(
+                f"combine is {spec.get('combine')!r}",
+                field=f"networks.{name}.combine",
+                expected="dueling-mean (Q = V + A - mean_a A)",
+            )
+        self.input_size = int(spec["input_size"])
+        self.steps: list[Step] = []
+        # What the trunk's output looks like: ("flat", D) or ("seq", L, C) channels-last.
+        shape: tuple[int, ...] = ("flat", self.input_size)  # type: ignore[assignment]
+        affine: tuple[np.ndarray, np.ndarray] | None = None  # pending x * mul + add
+        perm: np.ndarray | None = None  # pending column order of a flatten
+        where = f"networks.{name}.layers"
+        prev_conv: _Conv1d | None = None
+        only_relu_since = False
+        for i, op in enumerate(spec.get("layers", [])):
+            kind = _check_op(op, f"{where}[{i}]")
+            if kind not in ("relu", "conv1d"):
+                if prev_conv is not None:
+                    prev_conv.finish(out_pad=0)
+                    prev_conv = None
+                only_relu_since = False
+            if kind == "scale":
+                scale = _get(arrays, op.get("scale"), f"{where}[{i}]")
+                offset = _get(arrays, op.get("offset"), f"{where}[{i}]")
+                affine = (1.0 / scale, -offset / scale)
+            elif kind == "linear":
+                w, b = self._linear_arrays(op, arrays, f"{where}[{i}]", affine, perm)
+                affine = perm = None
+                self.steps.append(_Linear(w, b))
+                shape = ("flat", w.shape[1])  # type: ignore[assignment]
+            elif kind == "relu":
+                self._flush(affine)
+                affine = None
+                self.steps.append(_relu)
+            elif kind == "conv1d":
+                w = _get(arrays, op.get("weight"), f"{where}[{i}]")
+                b = _get(arrays, op.get("bias"), f"{where}[{i}]")
+                pad = int(op["padding"])
+                # the previous conv (through a relu) may already pad for this one
+                padded = prev_conv is not None and only_relu_since and pad > 0
+                if padded:
+                    prev_conv.finish(out_pad=pad)
+                elif prev_conv is not None:
+                    prev_conv.finish(out_pad=0)
+                conv = _Conv1d(w, b, int(shape[1]), int(op["stride"]), pad, affine, padded)
+                affine = None
+                self.steps.append(conv)
+                shape = ("seq", conv.out_len, conv.out_ch)  # type: ignore[assignment]
+                prev_conv, only_relu_since = conv, True
+                continue
+            else:  # flatten
+                if shape[0] == "seq":
+                    length, ch = shape[1], shape[2]
+                    ll, cc = np.meshgrid(np.arange(length), np.arange(ch), indexing="ij")
+                    perm = (cc * length + ll).reshape(-1)  # ours (l, c) -> torch's (c, l)
+                    n_flat = length * ch
+                    self.steps.append(lambda x, n=n_flat: x.reshape(x.shape[0], n))
+                    shape = ("flat", n_flat)  # type: ignore[assignment]
+        if prev_conv is not None:
+            prev_conv.finish(out_pad=0)
+        self._flush(affine)
+        self.head = self._fuse_heads(spec, arrays, perm)
+        self.num_actions = self.head.w.shape[1] - 1
+
+    # -- building ------------------------------------------------------------------
+    def _flush(self, affine: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """Apply a pending scale explicitly (nothing to fold it into)."""
+        if affine is None:
+            return
+        mul, add = (a.astype(F32) for a in affine)
+        if np.any(add != 0):
+            self.steps.append(lambda x: x * mul + add)
+        else:
+            self.steps.append(lambda x: x * mul)
+
+    @staticmethod
+    def _linear_arrays(
+        op: Mapping[str, Any],
+        arrays: Mapping[str, np.ndarray],
+        where: str,
+        affine: tuple[np.ndarray, np.ndarray] | None,
+        perm: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(W (in, out), b) in float64 with a pending scale and flatten order folded in."""
+        w = _get(arrays, op.get("weight"), where)  # torch layout (out, in)
+        b = _get(arrays, op.get("bias"), where)
+        if perm is not None:
+            w = w[:, perm]
+        if affine is not None:
+            mul, add = affine
+            b = b + w @ add
+            w = w * mul[None, :]
+        return w.T, b
+
+    def _fuse_heads(
+        self, spec: Mapping[str, Any], arrays: Mapping[str, np.ndarray], perm: np.ndarray | None
+    ) -> _Linear:
+        """Value and advantage streams as one stream whose last layer gives [V, Q]."""
+        streams = []
+        for key in ("value", "advantage"):
+            ops = spec.get(key, [])
+            kinds = [_check_op(op, f"networks.{self.name}.{key}[{i}]") for i, op in enumerate(ops)]
+            if not kinds or kinds[-1] != "linear" or set(kinds) - {"linear", "relu"}:
+                raise DaacInputError(
+                    f"the {key} stream must be linear/relu layers ending in a linear",
+                    field=f"networks.{self.name}.{key}",
+                )
+            streams.append(ops)
+        value, adv = streams
+        if [o["op"] for o in value] != [o["op"] for o in adv]:
+            raise DaacInputError(
+                "value and advantage streams of different shapes are not supported",
+                field=f"networks.{self.name}",
+            )
+        layers: list[tuple[np.ndarray, np.ndarray]] = []
+        for j, (ov, oa) in enumerate(zip(value, adv, strict=True)):
+            if ov["op"] == "relu":
+                layers.append((np.empty(0), np.empty(0)))
+                continue
+            p = perm if j == 0 else None
+            wv, bv = self._linear_arrays(ov, arrays, f"networks.{self.name}.value[{j}]", None, p)
+            wa, ba = self._linear_arrays(
+                oa, arrays, f"networks.{self.name}.advantage[{j}]", None, p
+            )
+            if j == 0:
+                w = np.concatenate([wv, wa], axis=1)  # both read the trunk's features
+            else:
+                w = np.zeros((wv.shape[0] + wa.shape[0], wv.shape[1] + wa.shape[1]))
+                w[: wv.shape[0], : wv.shape[1]] = wv
+                w[wv.shape[0] :, wv.shape[1] :] = wa
+            layers.append((w, np.concatenate([bv, ba])))
+        w_last, b_last = layers[-1]
+        n_act = w_last.shape[1] - 1
+        if w_last.shape[1] - n_act != 1 or n_act < 1:
+            raise DaacInputError(
+                "the value stream must end in 1 output", field=f"networks.{self.name}.value"
+            )
+        mix = np.zeros((n_act + 1, n_act + 1))  # [V, A] @ mix = [V, V + A - mean A]
+        mix[0, :] = 1.0
+        mix[1:, 1:] = np.eye(n_act) - 1.0 / n_act
+        layers[-1] = (w_last @ mix, b_last @ mix)
+        for w, b in layers[:-1]:
+            self.steps.append(_relu if w.size == 0 else _Linear(w, b))
+        return _Linear(*layers[-1])
+
+    # -- running -------------------------------------------------------------------
+    def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Q (B, A) and V (B,) for raw inputs (B, input_size)."""
+        h = np.asarray(x, dtype=F32)
+        for step in self.steps:
+            h = step(h)
+        out = self.head(h)
+        return out[:, 1:], out[:, 0]
+
+
+def compile_network(
+    spec: Mapping[str, Any], arrays: Mapping[str, np.ndarray], name: str
+) -> CompiledNet:
+    """A :class:`CompiledNet`; a layer list it cannot read is one DaacInputError."""
+    try:
+        return CompiledNet(spec, arrays, name)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        if isinstance(exc, DaacInputError):
+            raise
+        raise DaacInputError(
+            f"cannot build the {name} network: {exc}", field=f"networks.{name}"
+        ) from None
+
+
+def layer_names(spec: Mapping[str, Any]) -> Sequence[str]:
+    """Every array name a network spec refers to (for checks and docs)."""
+    names: list[str] = []
+    for key in ("layers", "value", "advantage"):
+        for op in spec.get(key, []):
+            names += [op[k] for k in ("weight", "bias", "scale", "offset") if k in op]
+    return names

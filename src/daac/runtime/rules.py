@@ -1,0 +1,122 @@
+"""Composition rules on numpy, read from an exported folder's ``rule`` entry.
+
+The same arithmetic as :mod:`daac.compose.rules` (whose package imports torch,
+so the runtime keeps its own copy; tests/test_runtime.py checks that both give
+the same weights): fused ``Q = w_g Q_g + w_o Q_o`` (eq. 14), action argmax (eq. 17).
+
+* ``daac`` (eqs. 15-16): ``w_g = 1``, ``w_o = 0`` if ``d_g <= d_close`` else
+  ``exp(clip(-k_d (V_o - c_t), -max_exponent, max_exponent))``;
+* ``qd``: (1, 1); ``goal``: (1, 0); ``avoid``: (0, 1); ``fixed``: (1, lam).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from daac.errors import DaacInputError, unknown_choice
+
+MAX_EXPONENT: float = 60.0  # same bound as daac.compose.rules.MAX_EXPONENT
+CONSTANT_WEIGHTS: dict[str, tuple[float, float]] = {
+    "qd": (1.0, 1.0),
+    "goal": (1.0, 0.0),
+    "avoid": (0.0, 1.0),
+}
+RULE_NAMES = ("daac", "qd", "goal", "avoid", "fixed")
+
+
+@dataclass(frozen=True)
+class RuntimeRule:
+    """A composition rule: ``weights(v_o, d_g) -> (w_g, w_o)``, arrays of shape (N,).
+
+    Attributes:
+        name: daac | qd | goal | avoid | fixed.
+        k_d, c_t, d_close, max_exponent: eqs. (15)-(16) constants (daac only).
+        lam: the constant lambda (fixed only).
+    """
+
+    name: str
+    k_d: float = 0.0
+    c_t: float = 0.0
+    d_close: float = 0.0
+    max_exponent: float = MAX_EXPONENT
+    lam: float = 1.0
+
+    def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w_g, w_o) in float64 for V_o (N,) and d_g (N,) metres."""
+        n = v_o.shape[0]
+        if self.name == "daac":
+            expo = (v_o.astype(np.float64) - self.c_t) * -self.k_d
+            # fmin maps a NaN V_o to the bound (the most dangerous value), as compose does
+            expo = np.fmax(np.fmin(expo, self.max_exponent), -self.max_exponent)
+            lam = np.exp(expo, out=expo)
+            lam[d_g <= self.d_close] = 0.0
+            return np.ones(n), lam
+        if self.name == "fixed":
+            return np.ones(n), np.full(n, self.lam)
+        w_g, w_o = CONSTANT_WEIGHTS[self.name]
+        return np.full(n, w_g), np.full(n, w_o)
+
+    def lam_one(self, v_o: float, d_g: float) -> tuple[float, float]:
+        """(w_g, w_o) of one robot, on Python floats (the fast path of Navigator.act)."""
+        if self.name == "daac":
+            if d_g <= self.d_close:
+                return 1.0, 0.0
+            expo = -self.k_d * (v_o - self.c_t)
+            expo = self.max_exponent if math.isnan(expo) else expo
+            return 1.0, math.exp(min(max(expo, -self.max_exponent), self.max_exponent))
+        if self.name == "fixed":
+            return 1.0, self.lam
+        return CONSTANT_WEIGHTS[self.name]
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``rule`` entry of navigator.json."""
+        if self.name == "daac":
+            return {
+                "name": "daac",
+                "k_d": self.k_d,
+                "c_t": self.c_t,
+                "d_close": self.d_close,
+                "max_exponent": self.max_exponent,
+            }
+        if self.name == "fixed":
+            return {"name": "fixed", "lam": self.lam}
+        w_g, w_o = CONSTANT_WEIGHTS[self.name]
+        return {"name": self.name, "w_g": w_g, "w_o": w_o}
+
+
+def _number(entry: Mapping[str, Any], key: str) -> float:
+    v = entry.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise DaacInputError(
+            f"rule.{key} is {v!r}", field=f"rule.{key}", expected="a finite number"
+        )
+    return float(v)
+
+
+def rule_from_json(entry: Any) -> RuntimeRule:
+    """The rule of a navigator.json ``rule`` entry; one DaacInputError if it is malformed."""
+    if not isinstance(entry, Mapping) or not isinstance(entry.get("name"), str):
+        raise DaacInputError(
+            "rule has no name", field="rule", expected='{"name": ' + "|".join(RULE_NAMES) + "}"
+        )
+    name = entry["name"]
+    if name not in RULE_NAMES:
+        raise unknown_choice("rule", name, RULE_NAMES, field="rule.name")
+    if name == "daac":
+        return RuntimeRule(
+            "daac",
+            k_d=_number(entry, "k_d"),
+            c_t=_number(entry, "c_t"),
+            d_close=_number(entry, "d_close"),
+            max_exponent=_number(entry, "max_exponent")
+            if "max_exponent" in entry
+            else MAX_EXPONENT,
+        )
+    if name == "fixed":
+        return RuntimeRule("fixed", lam=_number(entry, "lam"))
+    return RuntimeRule(name)

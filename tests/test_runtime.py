@@ -1,0 +1,198 @@
+"""daac.runtime: the exported navigator decides as the torch policy does, without torch."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from daac.compose import DAAC, AvoidOnly, FixedLambda, GoalOnly, QDecomposition
+from daac.compose.rules import MAX_EXPONENT
+from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.factory import make_policy, setup_named
+from daac.runtime import Navigator, RuntimeRule, rule_from_json
+from daac.runtime.rules import MAX_EXPONENT as RUNTIME_MAX_EXPONENT
+
+RULES = ("daac", "qd", "goal", "avoid", "fixed")
+BACKENDS = ("numpy", "onnxruntime")
+
+
+def _obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
+    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))  # close obstacles: high lambda
+    goal = np.column_stack([rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)])
+    return scan, goal.astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], Path]:
+    base = tmp_path_factory.mktemp("exports")
+    out = {}
+    for setup in ("seek", "paper"):
+        for rule in RULES if setup == "seek" else ("daac",):
+            out[(setup, rule)] = export_navigator(
+                base / f"{setup}-{rule}", setup_named(setup), rule_name=rule, lam=0.5
+            )
+    return out
+
+
+def test_import_is_torch_free(exports: dict[tuple[str, str], Path]) -> None:
+    code = (
+        "import sys, numpy as np\n"
+        "from daac.runtime import Navigator\n"
+        f"nav = Navigator.load({str(exports[('seek', 'daac')])!r})\n"
+        "a = nav.act(np.full(108, 2.0, np.float32), (3.0, 0.5))\n"
+        "bad = [m for m in ('torch', 'numba', 'gymnasium') if m in sys.modules]\n"
+        "print(nav.backend, a, bad)\n"
+        "sys.exit(1 if bad else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(("setup", "rule"), [("seek", r) for r in RULES] + [("paper", "daac")])
+def test_same_decisions_as_torch(
+    exports: dict[tuple[str, str], Path], setup: str, rule: str, backend: str
+) -> None:
+    nav = Navigator.load(exports[(setup, rule)], backend=backend)
+    assert nav.backend == backend
+    torch_policy = make_policy(rule, setup=setup, lam=0.5)
+    scan, goal = _obs(3000)
+    want = torch_policy.composer.decide(scan, goal)  # type: ignore[attr-defined]
+    got = nav.decide(scan, goal)
+    np.testing.assert_allclose(got.v_o, want.v_o, atol=1e-4, rtol=1e-5)
+    np.testing.assert_allclose(got.q_o, want.q_o, atol=1e-4, rtol=1e-5)
+    np.testing.assert_allclose(got.q_g, want.q_g, atol=1e-4, rtol=1e-5)
+    # lambda = exp(-k_D (V_o - c_T)) turns a float32 rounding of V_o into k_D times it
+    np.testing.assert_allclose(got.lam, want.lam, rtol=1e-3)
+    scale = np.maximum(1.0, np.abs(want.q).max(axis=1, keepdims=True))
+    np.testing.assert_allclose(got.q / scale, want.q / scale, atol=1e-3)
+    assert np.mean(got.action == want.action) >= 0.999
+    # the one-robot path gives the batched path's action
+    for i in range(0, 3000, 150):
+        assert nav.act(scan[i], goal[i]) == got.action[i]
+    assert nav.act_batch(scan[:7], goal[:7]).tolist() == got.action[:7].tolist()
+
+
+def test_rules_match_compose() -> None:
+    rng = np.random.default_rng(1)
+    v_o = np.concatenate([rng.normal(3, 10, 500), [np.nan, 1e9, -1e9, 5.0]])
+    d_g = rng.uniform(0, 3, len(v_o))
+    assert RUNTIME_MAX_EXPONENT == MAX_EXPONENT
+    pairs = [
+        (RuntimeRule("daac", k_d=1.0, c_t=5.0, d_close=1.0), DAAC(k_d=1.0, c_t=5.0, d_close=1.0)),
+        (RuntimeRule("daac", k_d=4.0, c_t=1.0, d_close=1.5), DAAC()),
+        (RuntimeRule("qd"), QDecomposition()),
+        (RuntimeRule("goal"), GoalOnly()),
+        (RuntimeRule("avoid"), AvoidOnly()),
+        (RuntimeRule("fixed", lam=0.3), FixedLambda(0.3)),
+    ]
+    for ours, theirs in pairs:
+        for a, b in zip(ours.weights(v_o, d_g), theirs.weights(v_o, d_g), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12)
+        assert rule_from_json(ours.to_json()) == ours
+        for i in range(0, len(v_o), 37):
+            one = ours.lam_one(float(v_o[i]), float(d_g[i]))
+            assert np.allclose(one, [w[i] for w in theirs.weights(v_o, d_g)], rtol=1e-12)
+
+
+def test_format_is_self_describing(exports: dict[tuple[str, str], Path]) -> None:
+    folder = exports[("seek", "daac")]
+    meta = json.loads((folder / "navigator.json").read_text())
+    assert meta["rule"] == {
+        "name": "daac",
+        "k_d": 1.0,
+        "c_t": 5.0,
+        "d_close": 1.0,
+        "max_exponent": MAX_EXPONENT,
+    }
+    assert meta["d_l"] == 2.0 and meta["dt"] == 0.2
+    assert meta["actions"][0] == [0.4, 0.0] and len(meta["actions"]) == 5
+    lidar = meta["lidar"]
+    assert lidar["beams"] == 108 and lidar["range_max"] == 2.0
+    assert np.isclose(lidar["angle_min"], -np.radians(135))
+    assert np.isclose(lidar["angle_increment"], np.radians(270 / 107))
+    readme = (folder / "README.md").read_text()
+    for word in ("conv1d", "dueling-mean", "angle_increment", "d_close", "networks.onnx"):
+        assert word in readme
+    # the README's recipe, followed literally on the arrays, gives the network's Q
+    from safetensors.numpy import load_file
+
+    arrays = load_file(str(folder / "goal.safetensors"))
+    spec = meta["networks"]["goal"]
+    x = np.array([[2.5, -0.7]], np.float32)
+
+    def run(ops: list[dict], h: np.ndarray) -> np.ndarray:
+        for op in ops:
+            if op["op"] == "scale":
+                h = (h - arrays[op["offset"]]) / arrays[op["scale"]]
+            elif op["op"] == "linear":
+                h = h @ arrays[op["weight"]].T + arrays[op["bias"]]
+            elif op["op"] == "relu":
+                h = np.maximum(h, 0)
+        return h
+
+    h = run(spec["layers"], x)
+    v, a = run(spec["value"], h), run(spec["advantage"], h)
+    q = v + a - a.mean(axis=1, keepdims=True)
+    q_nav, _ = Navigator.load(folder, backend="numpy").goal_net.q_and_v(x)
+    np.testing.assert_allclose(q, q_nav, atol=1e-5)
+
+
+def test_export_replaces_only_exports(tmp_path: Path) -> None:
+    out = tmp_path / "nav"
+    export_navigator(out, setup_named("seek"), rule_name="qd")
+    export_navigator(out, setup_named("seek"), rule_name="goal")  # replaces the earlier export
+    assert json.loads((out / "navigator.json").read_text())["rule"]["name"] == "goal"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["nav"]  # no temporary folder left
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "keep.txt").write_text("mine")
+    with pytest.raises(DaacInputError, match="not an earlier export"):
+        export_navigator(tmp_path / "other", setup_named("seek"))
+    assert (tmp_path / "other" / "keep.txt").read_text() == "mine"
+
+
+def test_bad_folders_and_inputs(exports: dict[tuple[str, str], Path], tmp_path: Path) -> None:
+    import shutil
+
+    with pytest.raises(DaacInputError, match="no such navigator folder"):
+        Navigator.load(tmp_path / "missing")
+    bad = tmp_path / "bad"
+    shutil.copytree(exports[("seek", "daac")], bad)
+    raw = bytearray((bad / "avoid.safetensors").read_bytes())
+    raw[-3] ^= 0xFF
+    (bad / "avoid.safetensors").write_bytes(bytes(raw))
+    with pytest.raises(DaacInputError, match=r"avoid.safetensors: checksum"):
+        Navigator.load(bad)
+    shutil.copy(exports[("seek", "daac")] / "avoid.safetensors", bad / "avoid.safetensors")
+    meta = json.loads((bad / "navigator.json").read_text())
+    meta["rule"]["name"] = "dac"
+    (bad / "navigator.json").write_text(json.dumps(meta))
+    with pytest.raises(
+        DaacInputError, match=r"navigator.json: rule.name: unknown rule 'dac'.*daac"
+    ):
+        Navigator.load(bad)
+    meta["rule"]["name"], meta["format_version"] = "daac", 9
+    (bad / "navigator.json").write_text(json.dumps(meta))
+    with pytest.raises(DaacInputError, match="format_version"):
+        Navigator.load(bad)
+
+    nav = Navigator.load(exports[("seek", "daac")])
+    with pytest.raises(DaacInputError, match=r"\(1, 108\)"):
+        nav.act(np.ones(100, np.float32), (1.0, 0.0))
+    scan = np.ones(108, np.float32)
+    scan[5] = np.nan
+    with pytest.raises(DaacInputError, match="NaN or inf"):
+        nav.act(scan, (1.0, 0.0))
+    with pytest.raises(DaacInputError, match="NaN or inf"):
+        nav.act(np.ones(108), (np.inf, 0.0))
+    with pytest.raises(DaacInputError, match="action 5 is out of range"):
+        nav.velocity(5)
+    assert nav.velocity(1) == (0.2, 0.2)
