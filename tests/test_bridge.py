@@ -1,0 +1,184 @@
+"""daac.bridge: LaserScan resampling, goal geometry, watchdog, successive goals (no ROS)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from daac.bridge import NavBridge, ScanAdapter, goal_polar, layout_scan, yaw_from_quaternion
+from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.factory import setup_named
+from daac.ros.sim_robot import SimRobot
+from daac.runtime import LidarLayout, Navigator
+
+LAYOUT = LidarLayout(108, -math.radians(135), math.radians(270 / 107), 0.06, 2.0)
+
+
+def scan_msg(angle_min: float, inc: float, ranges: np.ndarray, rmin=0.12, rmax=3.5):
+    n = len(ranges)
+    return SimpleNamespace(
+        angle_min=angle_min,
+        angle_max=angle_min + inc * (n - 1),
+        angle_increment=inc,
+        range_min=rmin,
+        range_max=rmax,
+        ranges=list(map(float, ranges)),
+    )
+
+
+@pytest.fixture(scope="module")
+def nav(tmp_path_factory: pytest.TempPathFactory) -> Navigator:
+    folder = tmp_path_factory.mktemp("nav") / "seek"
+    return Navigator.load(export_navigator(folder, setup_named("seek")))
+
+
+def test_own_layout_is_identity() -> None:
+    r = np.random.default_rng(0).uniform(0.06, 2.0, 108)
+    out = ScanAdapter(LAYOUT).convert(SimpleNamespace(**layout_scan(LAYOUT, r)))
+    np.testing.assert_allclose(out, r.astype(np.float32))
+
+
+def test_dense_360_lidar_keeps_a_thin_obstacle() -> None:
+    # an LDS-01-like lidar: 360 beams from 0 to 359 deg, 1 deg apart
+    ranges = np.full(360, np.inf)
+    ranges[37] = 0.5  # a thin pole at 37 deg (left of ahead), seen by one lidar beam only
+    ranges[360 - 90] = 1.2  # a wall point at -90 deg (right)
+    msg = scan_msg(0.0, math.radians(1.0), ranges)
+    out = ScanAdapter(LAYOUT).convert(msg)
+    i_pole = int(np.argmin(np.abs(LAYOUT.angles - math.radians(37))))
+    i_wall = int(np.argmin(np.abs(LAYOUT.angles + math.radians(90))))
+    assert out[i_pole] == pytest.approx(0.5)
+    assert out[i_wall] == pytest.approx(1.2)
+    others = np.delete(out, [i_pole, i_wall])
+    assert (others == 2.0).all()  # inf -> range_max 3.5 -> the network's 2 m
+    # the same lidar turning clockwise (negative increment) gives the same scan
+    cw = scan_msg(0.0, -math.radians(1.0), np.roll(ranges[::-1], 1))
+    np.testing.assert_array_equal(ScanAdapter(LAYOUT).convert(cw), out)
+    # mounted backwards: its 37 deg is the robot's -143 deg (outside the network's 270 deg)
+    # and its -90 deg the robot's +90 deg
+    back = ScanAdapter(LAYOUT, yaw_offset=math.pi).convert(msg)
+    i_left = int(np.argmin(np.abs(LAYOUT.angles - math.radians(90))))
+    assert back[i_left] == pytest.approx(1.2)
+    assert back.min() == pytest.approx(1.2) and (np.delete(back, i_left) == 2.0).all()
+
+
+def test_inf_nan_and_out_of_range_rules() -> None:
+    n = 271
+    inc = math.radians(1.0)
+    ranges = np.full(n, 1.5)
+    ranges[10] = -np.inf  # too close -> range_min of the scan (0.12)
+    ranges[100:104] = np.nan  # no measurement: neighbours decide
+    ranges[200] = 0.0  # a driver's "no measurement" below range_min
+    ranges[250] = 9.0  # above range_max -> range_max
+    msg = scan_msg(-math.radians(135), inc, ranges)
+    out = ScanAdapter(LAYOUT).convert(msg)
+    ang = LAYOUT.angles
+    near = lambda deg: int(np.argmin(np.abs(ang - math.radians(deg))))  # noqa: E731
+    assert out[near(10 - 135)] == pytest.approx(0.12)
+    assert out[near(101.5 - 135)] == pytest.approx(1.5)  # NaN left out of the pooling
+    assert out[near(200 - 135)] == pytest.approx(1.5)
+    assert out[near(250 - 135)] == pytest.approx(1.5)  # 9 -> 3.5 m, but 1.5 m beside it
+    # a whole sector of NaN takes the smaller neighbour
+    ranges = np.full(n, 1.8)
+    ranges[:135] = 0.9
+    ranges[120:150] = np.nan
+    out = ScanAdapter(LAYOUT).convert(scan_msg(-math.radians(135), inc, ranges))
+    assert out[near(135 - 135)] == pytest.approx(0.9)
+    assert np.isfinite(out).all()
+
+
+def test_refused_scans() -> None:
+    adapter = ScanAdapter(LAYOUT, field="/scan")
+    narrow = scan_msg(-math.radians(120), math.radians(1.0), np.ones(241))
+    with pytest.raises(DaacInputError, match=r"/scan.angle_min/angle_max: .*-120.0 .. 120.0 deg"):
+        adapter.convert(narrow)
+    mostly_nan = np.full(271, np.nan)
+    mostly_nan[:100] = 1.0
+    with pytest.raises(DaacInputError, match="no valid reading"):
+        adapter.convert(scan_msg(-math.radians(135), math.radians(1.0), mostly_nan))
+    bad_len = scan_msg(-math.radians(135), math.radians(1.0), np.ones(271))
+    bad_len.angle_max = math.radians(180)
+    with pytest.raises(DaacInputError, match="angle_max"):
+        adapter.convert(bad_len)
+    bad_inc = scan_msg(-math.radians(135), 0.0, np.ones(271))
+    with pytest.raises(DaacInputError, match="increment"):
+        adapter.convert(bad_inc)
+
+
+def test_geometry() -> None:
+    assert yaw_from_quaternion(0, 0, math.sin(0.6), math.cos(0.6)) == pytest.approx(1.2)
+    assert yaw_from_quaternion(0, 0, 1, 0) == pytest.approx(math.pi)
+    d, phi = goal_polar(1.0, 1.0, math.pi / 2, 0.0, 1.0)  # goal to the robot's left
+    assert d == pytest.approx(1.0) and phi == pytest.approx(math.pi / 2)
+
+
+def _feed(bridge: NavBridge, robot: SimRobot, now: float) -> None:
+    bridge.on_scan(SimpleNamespace(**robot.scan()), now)
+    bridge.on_odom(*robot.pose, now)
+
+
+def test_watchdog_and_goals(nav: Navigator) -> None:
+    robot = SimRobot("open-corner")
+    bridge = NavBridge(nav)
+    assert bridge.decide(0.0).reason == "waiting for scan"
+    _feed(bridge, robot, 0.0)
+    assert bridge.decide(0.1).reason == "no goal"
+    bridge.add_goal(*robot.goals[0])
+    cmd = bridge.decide(0.2)
+    assert cmd.reason == "drive" and not cmd.is_stop and cmd.lam is not None
+    bridge.on_odom(*robot.pose, 1.0)  # odometry goes on, the scan stops at t = 0
+    stale = bridge.decide(0.0 + bridge.scan_timeout + 0.01)
+    assert stale.is_stop and stale.reason == "stale scan"
+    _feed(bridge, robot, 2.0)
+    assert bridge.stale(2.0 + bridge.odom_timeout + 0.01) == "stale scan"
+    # a refused scan keeps the previous one and counts
+    with pytest.raises(DaacInputError):
+        bridge.on_scan(SimpleNamespace(**{**robot.scan(), "ranges": [math.nan] * 108}), 2.1)
+    assert bridge.refused_scans == 1 and bridge.scan_time == 2.0
+    # reaching: a pose on the goal stops and reports
+    bridge.on_odom(*robot.goals[0], 0.0, 2.1)
+    done = bridge.decide(2.1)
+    assert done.is_stop and done.reason == "goal reached"
+    assert done.events[0]["goal"] == list(robot.goals[0]) and done.events[0]["remaining"] == 0
+    assert bridge.decide(2.2).reason == "no goal"
+
+
+def drive(nav: Navigator, scenario: str, seed: int, steps: int) -> tuple[SimRobot, NavBridge]:
+    """The bridge drives the simulated robot through every goal, one decision per dt."""
+    robot = SimRobot(scenario, seed=seed)
+    bridge = NavBridge(nav)
+    for g in robot.goals:
+        bridge.add_goal(*g)
+    t = 0.0
+    for _ in range(steps):
+        _feed(bridge, robot, t)
+        cmd = bridge.decide(t)
+        if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
+            break
+        robot.step(cmd.v, cmd.w, nav.dt)
+        t += nav.dt
+    return robot, bridge
+
+
+@pytest.mark.parametrize("scenario", ["open-corner", "three-goals"])
+def test_bridge_drives_the_simulator_to_every_goal(nav: Navigator, scenario: str) -> None:
+    robot, bridge = drive(nav, scenario, seed=0, steps=1200)
+    assert not robot.collided
+    assert bridge.reached == len(robot.goals), (robot.pose, bridge.goals)
+    x, y, _ = robot.pose
+    assert math.dist((x, y), robot.goals[-1]) <= bridge.c_reach
+
+
+def test_sim_robot_integrates_commands() -> None:
+    robot = SimRobot("open-corner", noise_std=0.0)
+    x0, y0, yaw0 = robot.pose
+    robot.step(0.2, 0.0, 1.0)
+    x1, y1, yaw1 = robot.pose
+    assert math.dist((x0, y0), (x1, y1)) == pytest.approx(0.2)
+    assert yaw1 == pytest.approx(yaw0)
+    robot.step(0.0, 0.5, 1.0)
+    assert robot.pose[2] == pytest.approx(yaw0 + 0.5)
