@@ -6,7 +6,8 @@ PYTHON ?= python3
 # CPU wheel of torch (a plain `torch` would pull a multi-GB CUDA build).
 TORCH  := torch==2.13.0
 
-.PHONY: demo test test-all lint bench venv clean
+.PHONY: demo test test-all test-ros lint bench venv clean
+ROS_APT := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-nav-msgs
 
 venv: $(STAMP)
 
@@ -19,11 +20,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)  ## the main job: the composed agent drives the paper's scenarios
 	$(VENV)/bin/daac demo
 
-test: lint  ## lint, then the whole fast test suite (slow learning runs skipped)
-	$(VENV)/bin/pytest -q -m "not slow" -n 2
+test: lint  ## lint, then the whole fast test suite (slow learning runs and ROS skipped)
+	$(VENV)/bin/pytest -q -m "not slow and not ros" -n 2
 
-test-all: $(STAMP)  ## everything, including the long learning runs
-	$(VENV)/bin/pytest -q -n 2
+test-all: $(STAMP)  ## everything but ROS, including the long learning runs
+	$(VENV)/bin/pytest -q -m "not ros" -n 2
+
+test-ros: $(STAMP)  ## ROS 1 end to end on a real roscore (installs Debian's ROS 1 if missing)
+	command -v roscore >/dev/null && dpkg -s $(ROS_APT) >/dev/null 2>&1 || \
+		{ apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y $(ROS_APT); }
+	DAAC_REQUIRE_ROS=1 $(VENV)/bin/pytest -q -m ros -p no:xdist tests/test_ros1.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks docs/scripts

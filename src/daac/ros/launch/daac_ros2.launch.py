@@ -1,0 +1,50 @@
+"""ROS 2 launch file: the DAAC navigator node with its parameters.
+
+    ros2 launch daac_ros2.launch.py navigator:=/path/to/export scan:=/scan
+
+daac is a pip package, not an ament one, so the node runs as a process
+(``daac-ros2`` from the environment daac is installed in) rather than
+through ``launch_ros.actions.Node``; its ROS arguments are the same.
+Find this file with ``python -c "import daac.ros, pathlib;
+print(pathlib.Path(daac.ros.__file__).parent / 'launch')"``.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.substitutions import LaunchConfiguration
+
+ARGS = {
+    "navigator": ("default", "folder written by `daac export` (default: the shipped seek setup)"),
+    "backend": ("auto", "auto | numpy | onnxruntime"),
+    "scan": ("scan", "sensor_msgs/LaserScan topic"),
+    "odom": ("odom", "nav_msgs/Odometry topic"),
+    "goal": ("goal_pose", "geometry_msgs/PoseStamped goal topic"),
+    "cmd_vel": ("cmd_vel", "geometry_msgs/Twist output topic"),
+    "lidar_yaw": ("0.0", "the lidar's heading on the robot, radians"),
+    "queue_goals": ("true", "true: successive goals queue up; false: a new goal replaces them"),
+}
+
+
+def generate_launch_description() -> LaunchDescription:
+    params = {
+        "navigator": "navigator",
+        "backend": "backend",
+        "scan_topic": "scan",
+        "odom_topic": "odom",
+        "goal_topic": "goal",
+        "cmd_vel_topic": "cmd_vel",
+        "lidar_yaw": "lidar_yaw",
+        "queue_goals": "queue_goals",
+    }
+    cmd = ["daac-ros2", "--ros-args"]
+    for name, arg in params.items():
+        cmd += ["-p", [f"{name}:=", LaunchConfiguration(arg)]]
+    return LaunchDescription(
+        [
+            *(
+                DeclareLaunchArgument(k, default_value=v, description=doc)
+                for k, (v, doc) in ARGS.items()
+            ),
+            ExecuteProcess(cmd=cmd, output="screen", name="daac_navigator"),
+        ]
+    )

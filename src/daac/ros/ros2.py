@@ -1,0 +1,186 @@
+"""The DAAC navigator as a ROS 2 node (rclpy): ``daac-ros2`` or ``python -m daac.ros.ros2``.
+
+The same bridge as the ROS 1 node (:mod:`daac.ros.ros1`), with ROS 2's
+names: it subscribes ``scan`` (sensor_msgs/LaserScan, sensor-data QoS),
+``odom`` (nav_msgs/Odometry) and ``goal_pose`` (geometry_msgs/PoseStamped,
+what rviz2's "2D Goal Pose" and Nav2 use), and publishes ``cmd_vel``
+(geometry_msgs/Twist) every ``dt`` and ``~/status`` (std_msgs/String, JSON
+events). Topic names are relative, so a namespace or remapping
+(``--ros-args -r scan:=/front/scan``) applies.
+
+Parameters (``--ros-args -p name:=value``, or the launch file
+``daac/ros/launch/daac_ros2.launch.py``): navigator, backend, rate,
+watchdog_rate, scan_timeout, odom_timeout, c_reach (<= 0: the export's),
+lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
+ROS 2 parameters cannot be nested lists), goal_frame, and the topic names.
+
+Not run on this project's CI (no rclpy there): tests/test_ros2.py runs where
+rclpy imports. docs/ROBOT.md says what was tested where.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from typing import Any
+
+from daac.bridge import Command, NavBridge, yaw_from_quaternion
+from daac.errors import DaacInputError
+from daac.runtime import Navigator
+
+
+def make_node(**overrides: Any) -> Any:
+    """The rclpy Node (rclpy must be initialised); ``overrides`` set parameters (tests)."""
+    from geometry_msgs.msg import PoseStamped, Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+    from std_msgs.msg import String
+
+    class DaacNavigator(Node):  # type: ignore[misc]
+        def __init__(self) -> None:
+            super().__init__(
+                "daac_navigator",
+                parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+            )
+            d = self.declare_parameter
+            folder = d("navigator", "default").value
+            if not folder or folder == "default":
+                from daac.ros.ros1 import default_navigator
+
+                folder = str(default_navigator())
+            self.nav = Navigator.load(folder, backend=d("backend", "auto").value)
+            scan_topic = d("scan_topic", "scan").value
+            c_reach = float(d("c_reach", 0.0).value)
+            self.bridge = NavBridge(
+                self.nav,
+                scan_timeout=float(d("scan_timeout", 0.35).value),
+                odom_timeout=float(d("odom_timeout", 0.35).value),
+                c_reach=c_reach if c_reach > 0 else None,
+                yaw_offset=float(d("lidar_yaw", 0.0).value),
+                max_invalid=float(d("max_invalid", 0.25).value),
+                queue_goals=bool(d("queue_goals", True).value),
+                scan_field=scan_topic,
+            )
+            flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
+            for i in range(0, len(flat) - 1, 2):
+                self.bridge.add_goal(float(flat[i]), float(flat[i + 1]))
+            self.goal_frame = d("goal_frame", "").value
+            self.odom_frame = ""
+            self.lock = threading.Lock()
+            self.last = Command(0.0, 0.0, "start")
+            self.Twist, self.String = Twist, String
+            self.cmd_pub = self.create_publisher(Twist, d("cmd_vel_topic", "cmd_vel").value, 1)
+            self.status_pub = self.create_publisher(String, d("status_topic", "~/status").value, 20)
+            self.create_subscription(LaserScan, scan_topic, self.on_scan, qos_profile_sensor_data)
+            self.create_subscription(Odometry, d("odom_topic", "odom").value, self.on_odom, 1)
+            self.create_subscription(
+                PoseStamped, d("goal_topic", "goal_pose").value, self.on_goal, 10
+            )
+            rate = float(d("rate", 1.0 / self.nav.dt).value)
+            self.create_timer(1.0 / rate, self.on_decide)
+            self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), self.on_watchdog)
+            self.get_logger().info(
+                f"daac: navigator {folder} ({self.nav.rule.name}, {self.nav.backend}), "
+                f"{rate:g} Hz, scan {scan_topic}"
+            )
+
+        def now(self) -> float:
+            return float(self.get_clock().now().nanoseconds) * 1e-9
+
+        def status(self, event: dict[str, Any]) -> None:
+            self.status_pub.publish(self.String(data=json.dumps(event)))
+
+        def on_scan(self, msg: Any) -> None:
+            now = self.now()
+            try:
+                with self.lock:
+                    self.bridge.on_scan(msg, now)
+            except DaacInputError as exc:
+                self.get_logger().error(f"daac: scan refused: {exc}")
+                self.status({"event": "scan refused", "error": str(exc), "time": now})
+
+        def on_odom(self, msg: Any) -> None:
+            q, pos = msg.pose.pose.orientation, msg.pose.pose.position
+            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+            with self.lock:
+                self.odom_frame = msg.header.frame_id
+                self.bridge.on_odom(pos.x, pos.y, yaw, self.now())
+
+        def on_goal(self, msg: Any) -> None:
+            frame, want = msg.header.frame_id, self.goal_frame or self.odom_frame
+            if frame and want and frame.lstrip("/") != want.lstrip("/"):
+                self.get_logger().error(
+                    f"daac: goal refused: frame '{frame}', the robot's pose is in '{want}'"
+                )
+                self.status({"event": "goal refused", "frame": frame, "expected": want})
+                return
+            x, y = msg.pose.position.x, msg.pose.position.y
+            with self.lock:
+                self.bridge.add_goal(x, y)
+                pending = len(self.bridge.goals)
+            self.get_logger().info(f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending")
+            self.status({"event": "goal queued", "goal": [x, y], "pending": pending})
+
+        def publish(self, cmd: Command) -> None:
+            t = self.Twist()
+            t.linear.x, t.angular.z = float(cmd.v), float(cmd.w)
+            self.cmd_pub.publish(t)
+            if cmd.reason.startswith("stale") and cmd.reason != self.last.reason:
+                self.get_logger().warning(f"daac: watchdog: {cmd.reason}, velocity zeroed")
+                self.status({"event": "watchdog", "reason": cmd.reason, "time": self.now()})
+            self.last = cmd
+
+        def on_decide(self) -> None:
+            with self.lock:
+                cmd = self.bridge.decide(self.now())
+            self.publish(cmd)
+            for e in cmd.events:
+                self.get_logger().info(f"daac: goal {e['goal']} reached, {e['remaining']} to go")
+                self.status(e)
+            if cmd.reason == "drive":
+                self.get_logger().info(
+                    f"daac: action {cmd.action} (v {cmd.v:.2f}, w {cmd.w:+.2f}) "
+                    f"lambda {cmd.lam:.4g} d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}"
+                )
+
+        def on_watchdog(self) -> None:
+            with self.lock:
+                why = self.bridge.stale(self.now())
+            if why is not None and not self.last.is_stop:
+                self.publish(Command(0.0, 0.0, why))
+
+        def stop(self) -> None:
+            self.cmd_pub.publish(self.Twist())
+
+    return DaacNavigator()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the node until shutdown (Ctrl-C publishes a zero velocity first)."""
+    import rclpy
+
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        node = make_node()
+    except DaacInputError as exc:
+        print(f"daac-ros2: error: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.stop()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
