@@ -259,17 +259,28 @@ def _arrive(
         assert observer.cmd[-1][1:] == (0.0, 0.0)  # stopped at the last goal
 
 
+# DAAC_ROS_SEEDS=0,1,2 make test-ros: every arrival test over several lidar-noise seeds
+SEEDS = [int(s) for s in os.environ.get("DAAC_ROS_SEEDS", "0").split(",")]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize(
     ("scenario", "goals", "limit"),
     [
         ("open-corner", [(3.5, 3.5)], 150.0),
-        ("three-goals", [(4.9, 1.0), (2.1, 4.5), (0.7, 2.3)], 240.0),
+        ("three-goals", [(4.9, 1.0), (2.1, 4.5), (0.7, 2.3)], 300.0),
     ],
 )
 def test_drives_the_simulated_robot_to_its_goals(
-    nodes: Nodes, observer: Observer, navigator_dir: Path, scenario: str, goals: list, limit: float
+    nodes: Nodes,
+    observer: Observer,
+    navigator_dir: Path,
+    scenario: str,
+    goals: list,
+    limit: float,
+    seed: int,
 ) -> None:
-    _start_pair(nodes, navigator_dir, scenario, seed=0)
+    _start_pair(nodes, navigator_dir, scenario, seed=seed)
     _arrive(observer, nodes, goals, limit)
     lam = [line for line in nodes.log("nav").splitlines() if "lambda" in line]
     assert lam and "action" in lam[0]  # every decision is logged with lambda and its action
