@@ -196,3 +196,15 @@ def test_bad_folders_and_inputs(exports: dict[tuple[str, str], Path], tmp_path: 
     with pytest.raises(DaacInputError, match="action 5 is out of range"):
         nav.velocity(5)
     assert nav.velocity(1) == (0.2, 0.2)
+
+
+def test_cli_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from daac.cli import main
+
+    assert main(["export", "--out", str(tmp_path / "nav"), "--rule", "qd", "--setup", "paper"]) == 0
+    nav = Navigator.load(tmp_path / "nav")
+    assert nav.rule.name == "qd" and nav.meta["source"]["setup"] == "paper"
+    assert main(["export", "--out", str(tmp_path / "x"), "--rule", "daak"]) == 2
+    assert "--rule: unknown rule 'daak'" in capsys.readouterr().err
+    assert main(["export", "--out", str(tmp_path / "y"), "--goal-weights", "nope"]) == 2
+    assert "--goal-weights: no such goal weights 'nope'" in capsys.readouterr().err
