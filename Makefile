@@ -29,7 +29,7 @@ test-all: $(STAMP)  ## everything but ROS, including the long learning runs
 test-ros: $(STAMP)  ## ROS 1 end to end on a real roscore (installs Debian's ROS 1 if missing)
 	command -v roscore >/dev/null && dpkg -s $(ROS_APT) >/dev/null 2>&1 || \
 		{ apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y $(ROS_APT); }
-	DAAC_REQUIRE_ROS=1 $(VENV)/bin/pytest -q -m ros -p no:xdist tests/test_ros1.py
+	DAAC_REQUIRE_ROS=1 $(VENV)/bin/pytest -q -m ros -p no:xdist tests/test_ros_ros1.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks docs/scripts

@@ -220,7 +220,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from daac.eval.export import export_navigator
-    from daac.eval.factory import setup_named
+    from daac.eval.setups import setup_named
 
     setup = setup_named(args.setup)
     out = export_navigator(

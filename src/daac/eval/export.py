@@ -136,6 +136,10 @@ def export_navigator(
     else:
         w_g, w_o = rule.weights(np.zeros(1), np.zeros(1))
         rule_json = {"name": rule_name, "w_g": float(w_g[0]), "w_o": float(w_o[0])}
+    if not isinstance(avoid, AvoidNet):
+        raise DaacInputError(
+            f"'{avoid_ref}' is a {avoid.kind} network", field="--avoid-weights", expected="avoid"
+        )
     scan = (ameta.get("input") or {}).get("scan") or {}
     lidar = LidarConfig(
         beams=avoid.beams,

@@ -42,7 +42,7 @@ from daac.runtime import Navigator
 def default_navigator() -> Path:
     """Export the shipped default setup once into a cache folder (needs torch)."""
     from daac.eval.export import export_navigator
-    from daac.eval.factory import DEFAULT_SETUP, setup_named
+    from daac.eval.setups import DEFAULT_SETUP, setup_named
 
     out = Path(tempfile.gettempdir()) / f"daac-navigator-{DEFAULT_SETUP}"
     if not (out / "navigator.json").exists():

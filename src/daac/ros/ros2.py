@@ -14,7 +14,7 @@ watchdog_rate, scan_timeout, odom_timeout, c_reach (<= 0: the export's),
 lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
 ROS 2 parameters cannot be nested lists), goal_frame, and the topic names.
 
-Not run on this project's CI (no rclpy there): tests/test_ros2.py runs where
+Not run on this project's CI (no rclpy there): tests/test_ros_ros2.py runs where
 rclpy imports. docs/ROBOT.md says what was tested where.
 """
 

@@ -241,11 +241,12 @@ class Navigator:
         fusion), with the per-robot rule on Python floats.
         """
         scan = np.asarray(scan, dtype=np.float32)
-        d_g, phi_g = (float(v) for v in np.asarray(goal, dtype=np.float32).reshape(-1)[:2])
-        if scan.shape != (self.lidar.beams,) or np.size(goal) != 2:
-            return int(self.decide(scan, goal).action[0])  # the batched path explains the error
+        g = np.asarray(goal, dtype=np.float32)
+        if scan.shape != (self.lidar.beams,) or g.size != 2:
+            return int(self.decide(scan, g).action[0])  # the batched path explains the error
+        d_g, phi_g = float(g.flat[0]), float(g.flat[1])
         if not math.isfinite(float(scan.sum()) + d_g + phi_g):
-            return int(self.decide(scan, goal).action[0])
+            return int(self.decide(scan, g).action[0])
         q_g, q_o, v_o = self._networks(
             np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
         )  # eq. (18)

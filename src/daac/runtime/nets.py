@@ -34,6 +34,16 @@ def _relu(x: np.ndarray) -> np.ndarray:
     return np.maximum(x, 0.0, out=x)
 
 
+class _Flatten:
+    """(B, L, C) -> (B, L * C): a view, no copy."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return x.reshape(x.shape[0], self.size)
+
+
 class _Linear:
     """``x @ W + b`` with W stored (in, out), float32."""
 
@@ -199,10 +209,8 @@ class CompiledNet:
                 pad = int(op["padding"])
                 # the previous conv (through a relu) may already pad for this one
                 padded = prev_conv is not None and only_relu_since and pad > 0
-                if padded:
-                    prev_conv.finish(out_pad=pad)
-                elif prev_conv is not None:
-                    prev_conv.finish(out_pad=0)
+                if prev_conv is not None:
+                    prev_conv.finish(out_pad=pad if padded else 0)
                 conv = _Conv1d(w, b, int(shape[1]), int(op["stride"]), pad, affine, padded)
                 affine = None
                 self.steps.append(conv)
@@ -215,7 +223,7 @@ class CompiledNet:
                     ll, cc = np.meshgrid(np.arange(length), np.arange(ch), indexing="ij")
                     perm = (cc * length + ll).reshape(-1)  # ours (l, c) -> torch's (c, l)
                     n_flat = length * ch
-                    self.steps.append(lambda x, n=n_flat: x.reshape(x.shape[0], n))
+                    self.steps.append(_Flatten(n_flat))
                     shape = ("flat", n_flat)  # type: ignore[assignment]
         if prev_conv is not None:
             prev_conv.finish(out_pad=0)

@@ -9,6 +9,8 @@ Find this file with ``python -c "import daac.ros, pathlib;
 print(pathlib.Path(daac.ros.__file__).parent / 'launch')"``.
 """
 
+from typing import Any
+
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.substitutions import LaunchConfiguration
@@ -36,7 +38,7 @@ def generate_launch_description() -> LaunchDescription:
         "lidar_yaw": "lidar_yaw",
         "queue_goals": "queue_goals",
     }
-    cmd = ["daac-ros2", "--ros-args"]
+    cmd: list[Any] = ["daac-ros2", "--ros-args"]
     for name, arg in params.items():
         cmd += ["-p", [f"{name}:=", LaunchConfiguration(arg)]]
     return LaunchDescription(
