@@ -9,7 +9,7 @@ events). Topic names are relative, so a namespace or remapping
 (``--ros-args -r scan:=/front/scan``) applies.
 
 Parameters (``--ros-args -p name:=value``, or the launch file
-``daac/ros/launch/daac_ros2.launch.py``): navigator, backend, rate,
+``daac/ros/launch/daac_ros2_launch.py``): navigator, backend, rate,
 watchdog_rate, scan_timeout, odom_timeout, c_reach (<= 0: the export's),
 lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
 ROS 2 parameters cannot be nested lists), goal_frame, and the topic names.

@@ -1,6 +1,6 @@
 """ROS 2 launch file: the DAAC navigator node with its parameters.
 
-    ros2 launch daac_ros2.launch.py navigator:=/path/to/export scan:=/scan
+    ros2 launch daac_ros2_launch.py navigator:=/path/to/export scan:=/scan
 
 daac is a pip package, not an ament one, so the node runs as a process
 (``daac-ros2`` from the environment daac is installed in) rather than
