@@ -245,3 +245,35 @@ def test_closed_loop_around_a_box(tmp_path: Path) -> None:
     beside = np.abs(poses[:, 0] - 3.0) < 0.3  # passing the box (x in [2.7, 3.3])
     assert beside.any() and np.all(np.abs(poses[beside, 1] - 2.05) > 0.4 + sc.robot.radius)
     env.close()
+
+
+def test_episode_start_forgets_only_the_masked_slots() -> None:
+    pol = DWAPolicy(ROBOT, LIDAR)
+    pol.reset(3)
+    goal = np.array([[2.0, 1.5], [2.0, -1.5], [2.0, 1.5]], dtype=np.float32)
+    pol.act({"scan": empty_scan(3), "goal": goal})  # everyone turns: memory is set
+    assert np.all(pol._sign != 0)
+    pol.episode_start(np.array([False, True, False]))
+    assert pol._sign[1] == 0 and pol._sign[0] != 0 and pol._sign[2] != 0
+    assert np.isinf(pol._turned[1]) and np.isfinite(pol._turned[0])
+    with pytest.raises(ValueError, match="mask"):
+        pol.episode_start(np.ones(2, dtype=bool))
+
+
+def test_results_do_not_depend_on_the_batch_size() -> None:
+    """With noise off, episode k is the same at any --batch (issue 9 item 6).
+
+    Before the per-robot reset, a refilled slot inherited the previous
+    episode's oscillation memory and a shrinking batch wiped everyone's.
+    """
+    from daac.eval.runner import run_episodes
+
+    def run(batch: int) -> list[tuple]:
+        res = run_episodes(
+            "cluttered", DWAPolicy(ROBOT, LIDAR), episodes=10, seed=7, batch=batch, noise_std=0.0
+        )
+        return [(r.index, r.outcome, r.steps, round(r.path_length, 9)) for r in res]
+
+    alone = run(1)
+    assert run(3) == alone
+    assert run(10) == alone

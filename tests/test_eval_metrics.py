@@ -154,7 +154,7 @@ def test_trace_round_trip(tmp_path: Path) -> None:
     for k in ("pose", "action", "scan", "goal", "goal_index", "reward", "clearance", "goals"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
         assert getattr(a, k).dtype == getattr(b, k).dtype
-    assert set(a.policy_data) == set(b.policy_data) == {"lam", "v_o", "q_g", "q_o"}
+    assert set(a.policy_data) == set(b.policy_data) == {"lam", "v_o", "q_g", "q_o", "q"}
     for k in a.policy_data:
         np.testing.assert_array_equal(a.policy_data[k], b.policy_data[k])
     np.testing.assert_array_equal(a.world.segments, b.world.segments)

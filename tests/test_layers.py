@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_io", "_yaml", "_json_safe"),  # atomic writes; the strict YAML reader; JSON-safe data
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
     ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
-    ("envs", "records", "bridge"),  # tasks, Gymnasium API; episode records; ROS-agnostic bridge
+    ("envs", "records", "bridge", "safety"),  # tasks, Gym API; records; ROS bridge; shield
     ("agents", "compose", "planning"),  # DQN (torch); composition rules; A* on map worlds
     ("baselines",),  # DWA, the end-to-end network (uses agents.networks)
     ("eval", "viz"),  # episode runner, metrics, policy factory; pictures of recordings

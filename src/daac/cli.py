@@ -32,10 +32,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from daac.eval.factory import make_policy
+    from daac.eval.factory import COMPOSED, make_policy
     from daac.eval.metrics import summarize, write_json
     from daac.eval.runner import run_episodes
     from daac.eval.trace import save_trace
+    from daac.sim.action_sets import action_table
     from daac.sim.builtin import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -43,14 +44,22 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         from daac.eval.planned import require_map
 
         require_map(scenario, args.planner)
+    setup = _setup_from_args(args)
+    acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
+    if acts is not None:  # the robot drives with this action set
+        robot = dataclasses.replace(
+            scenario.robot, actions=action_table(acts, field="--action-set")
+        )
+        scenario = dataclasses.replace(scenario, robot=robot)
     policy = make_policy(
         args.policy,
         weights_dir=args.weights,
         robot=scenario.robot,
         lidar=scenario.lidar,
-        setup=_setup_from_args(args),
+        setup=setup,
         lam=args.lam,
         planner=args.planner,
+        shield=args.shield,
     )
     results = run_episodes(
         scenario,
@@ -97,6 +106,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from daac.eval.factory import policy_for_row
 
     names = args.policies or list(BENCH_ROWS)
+    if args.shield:  # every row also behind the shield
+        names += [f"{n}+shield" for n in names if not n.endswith("+shield")]
+        names = list(dict.fromkeys(names))
     policies = {n: policy_for_row(n, weights_dir=args.weights) for n in names}
     for k in args.suites or []:
         if k not in SUITES:
@@ -307,6 +319,10 @@ def build_parser() -> argparse.ArgumentParser:
         " default: the setup's)",
     )
     e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument("--shield", action="store_true", help="check every action (daac.safety)")
+    e.add_argument(
+        "--action-set", help="the robot's action set: table1 | spin-stop (default: the setup's)"
+    )
     e.add_argument(
         "--planner",
         choices=("astar",),
@@ -330,6 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
     b.add_argument("--batch", type=int, default=64)
+    b.add_argument("--shield", action="store_true", help="add a +shield row for every policy")
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=_cmd_bench)
 

@@ -185,8 +185,11 @@ class EpisodeResult:
             the episode, metres (capped at 1 m by the simulator; <= 0 on a collision).
         mean_speed: path_length / (steps * dt), m/s.
         decision_ms: mean wall time of the policy's ``act()`` per robot decision
-            (a batched call's time divided by its batch size), milliseconds.
+            (a batched call's time divided by its batch size, idle slots
+            included), milliseconds.
         episode_return: sum of the navigation rewards.
+        overrides: steps on which a safety shield replaced the policy's action
+            (the policy's ``last["override"]``; 0 without a shield).
         episode: which listed episode ran (``index % len(list)``); equals
             ``index`` for generated scenarios.
         start: start pose (x, y, yaw); goals: the goals in order.
@@ -208,6 +211,7 @@ class EpisodeResult:
     mean_speed: float
     decision_ms: float
     episode_return: float = 0.0
+    overrides: int = 0
     episode: int = 0
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     goals: tuple[tuple[float, float], ...] = ()

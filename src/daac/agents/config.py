@@ -442,6 +442,19 @@ combined reward) in procedural ``cluttered-dense`` rooms (the first benchmark de
 the one the shipped weights were trained in), with the same algorithm settings as
 fast_avoid and the env-step budget of fast_goal and fast_avoid together."""
 
+SPIN_STOP = {"action_set": "spin-stop"}  # daac.sim.action_sets: Table 1 + stop + spin in place
+
+FAST_GOAL_SPIN = dataclasses.replace(FAST_GOAL, env_kwargs=SPIN_STOP)
+"""fast_goal with the ``spin-stop`` action set (Table 1 + stop + rotate in place)."""
+
+FAST_AVOID_SEEK_SPIN = dataclasses.replace(
+    FAST_AVOID_SEEK,
+    env_kwargs={**FAST_AVOID_SEEK.env_kwargs, **SPIN_STOP},
+    max_env_steps=200_000,  # a short run on the shared CPU (fast_avoid_seek: 500k)
+)
+"""fast_avoid_seek with the ``spin-stop`` action set and 200k env steps. The waypoint
+seeker still drives with the Table 1 Goal network: its actions are the set's first five."""
+
 PRESETS: dict[str, DQNConfig] = {
     "paper_goal": PAPER_GOAL,
     "paper_avoid": PAPER_AVOID,
@@ -450,4 +463,6 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_margin": FAST_AVOID_MARGIN,
     "fast_avoid_seek": FAST_AVOID_SEEK,
     "fast_e2e": FAST_E2E,
+    "fast_goal_spin": FAST_GOAL_SPIN,
+    "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,
 }

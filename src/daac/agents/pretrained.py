@@ -34,9 +34,13 @@ def weights_path(name: str, weights_dir: str | Path | None = None) -> Path:
 
 
 def load_weights(
-    name: str, weights_dir: str | Path | None = None
+    name: str, weights_dir: str | Path | None = None, *, expect_actions: Any = None
 ) -> tuple[DuelingNet, dict[str, Any]]:
-    """Load and validate the ``name`` network (goal, avoid or e2e); one clear error if absent."""
+    """Load and validate the ``name`` network (goal, avoid or e2e); one clear error if absent.
+
+    ``expect_actions``: the env's (K, 2) action table; a checkpoint trained on
+    another is refused (:func:`daac.agents.checkpoint.check_action_table`).
+    """
     path = weights_path(name, weights_dir)
     if not path.exists():
         raise DaacInputError(
@@ -45,4 +49,4 @@ def load_weights(
             expected=f"a folder holding model.safetensors + model.json for the {name} network",
             hint="train one with `daac train " + name + "` or omit --weights for the shipped ones",
         )
-    return load_checkpoint(path, expect_kind=SHIPPED[name])
+    return load_checkpoint(path, expect_kind=SHIPPED[name], expect_actions=expect_actions)

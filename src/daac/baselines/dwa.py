@@ -297,6 +297,15 @@ class DWAPolicy:
         self._turned = np.full(num, np.inf)  # rad turned since it last changed
         self._moved = np.full(num, np.inf)  # m travelled since it last changed
 
+    def episode_start(self, mask: np.ndarray) -> None:
+        """Forget the turn-direction memory of the slots where ``mask`` (num,) is True."""
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != self._sign.shape:
+            raise ValueError(f"mask must be ({self._sign.shape[0]},) for reset({len(self._sign)})")
+        self._sign[m] = 0.0
+        self._turned[m] = np.inf
+        self._moved[m] = np.inf
+
     def obstacle_points(self, scan: np.ndarray) -> np.ndarray:
         """Robot-frame obstacle points (N, B, 2); ignored beams are placed 1e4 m away."""
         r = np.asarray(scan, dtype=np.float64)

@@ -21,6 +21,7 @@ class E2EPolicy:
     def __init__(self, model: DuelingNet) -> None:
         self.model = model.eval()
         self.last: dict[str, np.ndarray] = {}
+        self.actions: tuple[tuple[float, float], ...] | None = None  # its robot's (v, w) table
 
     def reset(self, num: int) -> None:
         self.last = {}

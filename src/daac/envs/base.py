@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -13,19 +14,28 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
+from daac.sim.action_sets import action_table
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Scenario
 
 
 def resolve_scenario(
-    scenario: str | Path | Scenario, noise_std: float | None, lidar_range: float | None = None
+    scenario: str | Path | Scenario,
+    noise_std: float | None,
+    lidar_range: float | None = None,
+    action_set: str | Sequence[Sequence[float]] | None = None,
 ) -> Scenario:
-    """A Scenario from a name, path or instance, with optional lidar overrides.
+    """A Scenario from a name, path or instance, with optional lidar / action overrides.
 
     ``lidar_range`` shortens the lidar's maximum range (metres): beams read at
     most that, as the scan the Avoidance network sees under eq. (18)'s clip.
+    ``action_set`` replaces the robot's action table (a name of
+    :data:`daac.sim.action_sets.ACTION_SETS` or (v, w) pairs).
     """
     sc = load_scenario(scenario)
+    if action_set is not None:
+        robot = dataclasses.replace(sc.robot, actions=action_table(action_set))
+        sc = dataclasses.replace(sc, robot=robot)
     lidar = sc.lidar
     if noise_std is not None:
         lidar = dataclasses.replace(lidar, noise_std=noise_std)
@@ -72,11 +82,14 @@ class DaacEnv(gym.Env):
         render_mode: str | None = None,
         noise_std: float | None = None,
         lidar_range: float | None = None,
+        action_set: str | Sequence[Sequence[float]] | None = None,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std, lidar_range)
+        self.scenario = resolve_scenario(
+            scenario or self.default_scenario, noise_std, lidar_range, action_set
+        )
         self.task = TaskConfig.from_kwargs(**self._task_defaults(), **task_kwargs)
         self.core = TaskCore(self.scenario, 1, self.mode, self.task)
         self.action_space = gym.spaces.Discrete(len(self.core.sim.action_table))

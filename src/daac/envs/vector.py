@@ -9,6 +9,7 @@ terminations and truncations are those of the step that ended the episode.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -31,6 +32,7 @@ class DaacVectorEnv(VectorEnv):
         scenario: built-in name, YAML path or Scenario (default: the task's training one).
         noise_std: override of the lidar noise (metres; 0 turns it off).
         lidar_range: shorter lidar maximum range (metres), e.g. eq. (18)'s d_l.
+        action_set: the robot's action table, a name (``daac.sim.action_sets``) or pairs.
         parallel: spread robots over numba's threads (see ``TaskCore``).
         **task_kwargs: ``TaskConfig`` fields (reward constants, ``max_episode_steps``).
     """
@@ -52,12 +54,15 @@ class DaacVectorEnv(VectorEnv):
         render_mode: str | None = None,
         parallel: bool = False,
         lidar_range: float | None = None,
+        action_set: str | Sequence[Sequence[float]] | None = None,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None:
             raise ValueError("the native vector env does not render; use the single env")
         self.num_envs = int(num_envs)
-        self.scenario = resolve_scenario(scenario or self.default_scenario, noise_std, lidar_range)
+        self.scenario = resolve_scenario(
+            scenario or self.default_scenario, noise_std, lidar_range, action_set
+        )
         defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
         self.task = TaskConfig.from_kwargs(**{**defaults, **task_kwargs})
         self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task, parallel)

@@ -37,6 +37,7 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "mean_speed",
     "goal_rate",
     "mean_return",
+    "override_rate",
 )
 CI_KEYS: tuple[str, ...] = ("success_ci", "collision_ci", "timeout_ci")
 """95% Wilson intervals ``[lo, hi]`` of the three outcome rates (``daac.stats``)."""
@@ -58,8 +59,10 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     (fractions, summing to 1); ``spl`` (mean SPL); ``mean_path_length`` (m);
     ``mean_steps``; ``mean_decision_ms`` (policy wall time per robot decision,
     ms); ``mean_min_clearance`` (m); ``mean_speed`` (m/s); ``goal_rate``
-    (goals reached / goals given); ``mean_return``; ``success_ci`` /
-    ``collision_ci`` / ``timeout_ci``: 95% Wilson intervals ``[lo, hi]`` of the rates.
+    (goals reached / goals given); ``mean_return``; ``override_rate`` (the
+    fraction of decisions a safety shield replaced: 0 without one);
+    ``success_ci`` / ``collision_ci`` / ``timeout_ci``: 95% Wilson intervals
+    ``[lo, hi]`` of the rates.
     """
     n = len(results)
     if n == 0:
@@ -84,6 +87,7 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "mean_speed": mean("mean_speed"),
         "goal_rate": sum(r.goals_reached for r in results) / goals if goals else math.nan,
         "mean_return": mean("episode_return"),
+        "override_rate": sum(r.overrides for r in results) / max(1, sum(r.steps for r in results)),
         **{
             f"{o}_ci": list(wilson(outcomes.count(o), n))
             for o in ("success", "collision", "timeout")

@@ -4,16 +4,35 @@ A policy sees what ``daac/Navigation-v0`` observes -- ``{"scan": (N, beams),
 "goal": (N, 2)}`` in metres / radians -- and returns one action index per
 robot. It may explain its last decision in ``last`` (arrays of shape (N,) or
 (N, A): e.g. ``lam``, ``v_o``, ``q_g``, ``q_o``) for recordings and pictures.
+
+Per-robot state (the SB3 ``episode_start`` contract). Row i of every ``act``
+call is always robot slot i of the ``num`` announced by ``reset(num)``: the
+runner passes all ``num`` rows every step, also for slots whose episode has
+ended (their actions are ignored). When slots start a new episode the runner
+calls ``episode_start(mask)`` with a (num,) bool mask, and a stateful policy
+forgets those slots' memory (e.g. DWA's oscillation rule) and nobody
+else's. ``episode_start`` is optional: a policy without it is stateless, and
+:func:`episode_start` is the one place that calls it.
+
+Action table: a policy may declare the robot's (v, w) table it was made for
+as ``actions`` ((K, 2) or None); the runner then drives a robot with that
+table (e.g. the ``spin`` setup's Table 1 + stop + rotate in place).
+
+Ranking (for the safety shield, :mod:`daac.safety`): a policy may rank its
+actions, higher = better, as ``rank() -> (N, K)`` or ``last["q"]`` (N, K)
+(composed policies: the fused Q of eq. 14; e2e: its Q). A policy without one
+gets the shield's fallback: the allowed action nearest to its own in (v, w).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from daac.compose import Composer
+if TYPE_CHECKING:  # the contract itself is torch-free
+    from daac.compose import Composer
 
 
 @runtime_checkable
@@ -32,17 +51,34 @@ class Policy(Protocol):
         ...
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """Actions (N,) int64 for the observations of N robots."""
+        """Actions (N,) int64 for the observations of N robots (N = ``num`` of reset)."""
         ...
+
+
+def episode_start(policy: object, mask: np.ndarray) -> None:
+    """Tell ``policy`` that the slots where ``mask`` (num,) is True begin a new episode.
+
+    Calls ``policy.episode_start(mask)`` if it has one; a policy without it is
+    stateless and needs nothing.
+    """
+    fn = getattr(policy, "episode_start", None)
+    if fn is not None:
+        fn(np.asarray(mask, dtype=bool))
 
 
 class ComposedPolicy:
     """A :class:`~daac.compose.Composer` as a Policy (daac, qd, goal, avoid, fixed lambda)."""
 
-    def __init__(self, composer: Composer, name: str | None = None) -> None:
+    def __init__(
+        self,
+        composer: Composer,
+        name: str | None = None,
+        actions: tuple[tuple[float, float], ...] | None = None,
+    ) -> None:
         self.composer = composer
         self.name = name or composer.rule.name
         self.last: dict[str, np.ndarray] = {}
+        self.actions = actions  # the (v, w) table its skills were trained on (None: any)
 
     @property
     def params(self) -> dict[str, float]:
@@ -66,5 +102,5 @@ class ComposedPolicy:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         d = self.composer.decide(obs["scan"], obs["goal"])
-        self.last = {"lam": d.lam, "v_o": d.v_o, "q_g": d.q_g, "q_o": d.q_o}
+        self.last = {"lam": d.lam, "v_o": d.v_o, "q_g": d.q_g, "q_o": d.q_o, "q": d.q}
         return d.action.astype(np.int64)

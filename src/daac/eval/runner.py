@@ -17,11 +17,15 @@ The runner drives one :class:`~daac.envs.core.TaskCore` in navigation mode
 with up to ``batch`` slots. Each step the policy sees
 ``{"scan": float32 (n, beams), "goal": float32 (n, 2)}`` for the n slots
 still running an episode; a slot whose episode ends is recorded and gets
-the next pending episode. Rows of the policy's batch are therefore not tied
-to one robot for ever: policies must be stateless between calls (all
-policies of this package are). ``obs["slot"]`` (n,) names each row's slot and
-``obs["pose"]`` (n, 3) is each robot's world pose, for map-aware wrappers
-(``--planner``, which also hears of each new episode's world through
+the next pending episode. The policy always sees all n rows (row i = slot
+i; a slot with no episode left repeats its last observation and its action
+is ignored), and ``episode_start(mask)`` (:func:`daac.eval.policy.episode_start`)
+tells it which slots just began a new episode, so a stateful policy (DWA's
+oscillation memory) never carries one episode's memory into another and its
+results do not depend on ``batch``.
+``obs["slot"]`` (n,) names each row's slot (``arange(n)``) and ``obs["pose"]``
+(n, 3) is each robot's world pose, for map-aware wrappers (``--planner``,
+which also hears of each new episode's world through
 :func:`daac.eval.planned.begin_episodes`); the mapless policies ignore both.
 
 Randomness: the lidar noise comes from one ``numpy.random.Generator``
@@ -56,6 +60,7 @@ from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError
 from daac.eval.planned import begin_episodes
+from daac.eval.policy import episode_start
 from daac.records import EpisodeResult, Trace, WorldGeometry
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
@@ -81,6 +86,23 @@ def spl(success: bool, shortest: float, path_length: float) -> float:
         return 0.0
     denom = max(path_length, shortest)
     return float(shortest / denom) if denom > 0 else 1.0
+
+
+def with_actions(scenario: Scenario, policy: object) -> Scenario:
+    """The scenario's robot with the policy's action table, if it declares another one.
+
+    A policy made for another action set (``policy.actions``, e.g. the
+    ``spin`` setup's) drives a robot that has it; the world is unchanged.
+    """
+    acts = getattr(policy, "actions", None)
+    if acts is None:
+        return scenario
+    table = np.asarray(acts, dtype=np.float64).reshape(-1, 2)
+    mine = scenario.robot.action_array
+    if table.shape == mine.shape and np.array_equal(table, mine):
+        return scenario
+    robot = dataclasses.replace(scenario.robot, actions=tuple(map(tuple, table.tolist())))
+    return dataclasses.replace(scenario, robot=robot)
 
 
 def with_noise(scenario: Scenario, noise_std: float | None) -> Scenario:
@@ -192,7 +214,7 @@ def run_episodes(
     Raises:
         DaacInputError: bad arguments.
     """
-    sc = with_noise(load_scenario(scenario), noise_std)
+    sc = with_actions(with_noise(load_scenario(scenario), noise_std), policy)
     # A scenario without goals (avoid-training) runs the avoidance task: eq. (12)
     # rewards, and an episode succeeds when it reaches the step cap without a crash.
     mode = K.MODE_NAV if sc.max_goals >= 1 else K.MODE_AVOID
@@ -227,6 +249,7 @@ def run_episodes(
     eps: list[Episode | None] = [None] * n
     min_clear = np.zeros(n)
     dec_ms = np.zeros(n)
+    overrides = np.zeros(n, dtype=np.int64)
     recs: list[_Recorder | None] = [None] * n
     active = np.zeros(n, dtype=bool)
     actions = np.zeros(n, dtype=np.int64)
@@ -244,8 +267,12 @@ def run_episodes(
         core.load_episodes(slots, drawn, noise_rng)
         active[slots] = True
         begin_episodes(policy, slots, drawn)  # map-aware policies (the planner) see the world
+        fresh = np.zeros(n, dtype=bool)
+        fresh[slots] = True
+        episode_start(policy, fresh)
         min_clear[slots] = sim.clearance[slots]
         dec_ms[slots] = 0.0
+        overrides[slots] = 0
         if record:
             for i in slots:
                 r = _Recorder()
@@ -277,6 +304,7 @@ def run_episodes(
             mean_speed=path / (steps * dt) if steps else 0.0,
             decision_ms=float(dec_ms[i] / steps) if steps else 0.0,
             episode_return=float(core.episode_return[i]),
+            overrides=int(overrides[i]),
             episode=int(which[i]),
             start=tuple(float(v) for v in ep.start),  # type: ignore[arg-type]
             goals=tuple((float(x), float(y)) for x, y in ep.goals),
@@ -289,25 +317,34 @@ def run_episodes(
 
     with limit_torch_threads(torch_threads):
         start(np.arange(min(n, total)))
+        # every slot's latest observation while it ran an episode (idle slots keep theirs)
+        scan_obs = sim.scan.astype(np.float32)
+        goal_obs = core.goal_obs.astype(np.float32)
         while active.any():
             idx = np.flatnonzero(active)
+            scan_obs[idx] = sim.scan[idx]
+            goal_obs[idx] = core.goal_obs[idx]
             obs = {
-                "scan": sim.scan[idx].astype(np.float32),
-                "goal": core.goal_obs[idx].astype(np.float32),
-                "pose": sim.pose[idx].copy(),
-                "slot": idx.copy(),
+                "scan": scan_obs.copy(),
+                "goal": goal_obs.copy(),
+                "pose": sim.pose.copy(),
+                "slot": np.arange(n),
             }
             t0 = time.perf_counter()
             a = policy.act(obs)
             elapsed_ms = (time.perf_counter() - t0) * 1e3
+            acts = _check_actions(a, n, core.n_actions, policy)
             actions[:] = 0
-            actions[idx] = _check_actions(a, len(idx), core.n_actions, policy)
+            actions[idx] = acts[idx]
             core.step(actions, noise_rng)
-            dec_ms[idx] += elapsed_ms / len(idx)
+            dec_ms[idx] += elapsed_ms / n
+            over = (getattr(policy, "last", None) or {}).get("override")
+            if over is not None and np.shape(over) == (n,):
+                overrides[idx] += np.asarray(over, dtype=bool)[idx]
             np.minimum(min_clear, sim.clearance, out=min_clear, where=active)
             if record:
                 last = getattr(policy, "last", None) or {}
-                for j, i in enumerate(idx):
+                for i in idx:
                     rec = recs[i]
                     assert rec is not None
                     rec.add("action", actions[i])
@@ -315,8 +352,8 @@ def run_episodes(
                     _record_state(rec, core, int(i))
                     for key, val in last.items():
                         arr = np.asarray(val)
-                        if arr.ndim >= 1 and arr.shape[0] == len(idx) and arr.dtype.kind in "biuf":
-                            rec.add_last(key, arr[j])
+                        if arr.ndim >= 1 and arr.shape[0] == n and arr.dtype.kind in "biuf":
+                            rec.add_last(key, arr[i])
             done = idx[core.outcome[idx] != K.RUNNING]
             if len(done) == 0:
                 continue

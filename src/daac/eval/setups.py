@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from daac.errors import unknown_choice
 from daac.sim import constants as C
+from daac.sim.action_sets import DEFAULT_ACTION_SET
 
 POLICY_NAMES = ("daac", "qd", "goal", "avoid", "fixed", "e2e", "dwa")
 COMPOSED = ("daac", "qd", "goal", "avoid", "fixed")  # built from a goal and an avoid network
@@ -26,6 +27,9 @@ BENCH_ROWS = (
     "daac-paper",
     "qd-paper",
     "daac+planner",
+    "daac+shield",  # behind the safety shield (daac.safety)
+    "qd+shield",
+    "dwa-spin-stop",  # DWA over the spin-stop action set (daac.sim.action_sets)
 )
 
 # DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
@@ -49,6 +53,9 @@ class Setup:
         c_t: eq. (16) threshold, units of V_o.
         d_l: eq. (18) clip of the Avoidance network's scan, metres; None = raw scan.
         d_close: eq. (15) D_g, metres.
+        goal_weights: shipped Goal network name.
+        action_set: the robot action set both networks were trained on
+            (``daac.sim.action_sets``); the policy drives a robot with it.
     """
 
     avoid_weights: str
@@ -56,6 +63,8 @@ class Setup:
     c_t: float
     d_l: float | None
     d_close: float
+    goal_weights: str = "goal"
+    action_set: str = DEFAULT_ACTION_SET
 
 
 SETUPS: dict[str, Setup] = {

@@ -1,0 +1,98 @@
+"""Any Policy behind the shield: the policy proposes, the shield lets the action run or replaces it.
+
+Duck-typed over the Policy contract of :mod:`daac.eval.policy` (no import of it,
+so this stays torch-free and below ``eval`` in the layers).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from daac.safety.shield import Shield, ShieldConfig
+from daac.sim.config import LidarConfig, RobotConfig
+
+
+def policy_rank(policy: Any, n: int, k: int) -> np.ndarray | None:
+    """The policy's own ranking of the K actions (N, K), higher is better, or None.
+
+    In this order: ``policy.rank()`` if it has one, else ``policy.last["q"]``
+    (DAAC / QD: the fused Q of eq. 14; e2e: its Q), if shaped (N, K). None
+    means the shield falls back to the allowed action nearest the proposed
+    one (:class:`~daac.safety.shield.Shield`).
+    """
+    fn = getattr(policy, "rank", None)
+    q = fn() if callable(fn) else (getattr(policy, "last", None) or {}).get("q")
+    if q is None:
+        return None
+    q = np.asarray(q, dtype=np.float64)
+    return q if q.shape == (n, k) else None
+
+
+def _pairs(table: Any) -> tuple[tuple[float, float], ...]:
+    return tuple((float(v), float(w)) for v, w in np.asarray(table, dtype=np.float64))
+
+
+class ShieldedPolicy:
+    """``inner`` with every action checked by a :class:`Shield` before it runs.
+
+    ``last`` holds the inner policy's explanation plus, per robot (N,):
+    ``proposed`` (the inner policy's action), ``override`` (the shield
+    replaced it) and ``shield_fallback`` (no action was allowed; the longest
+    time to collision ran). Traces keep them; ``EpisodeResult.overrides``
+    counts the overridden steps. The inner policy is not told about an
+    override (a stateful inner policy remembers what it proposed).
+    """
+
+    def __init__(
+        self,
+        inner: Any,
+        robot: RobotConfig | None = None,
+        lidar: LidarConfig | None = None,
+        config: ShieldConfig | None = None,
+    ) -> None:
+        self.inner = inner
+        acts = getattr(inner, "actions", None)
+        if robot is None:  # the robot the inner policy drives
+            robot = RobotConfig() if acts is None else RobotConfig(actions=_pairs(acts))
+        self.shield = Shield(robot, lidar or LidarConfig(), config)
+        self.actions = robot.actions
+        self.name = f"{getattr(inner, 'name', type(inner).__name__)}+shield"
+        self.last: dict[str, np.ndarray] = {}
+
+    @property
+    def params(self) -> dict[str, float]:
+        """The inner policy's constants plus the shield's margin and horizon."""
+        out = dict(getattr(self.inner, "params", {}) or {})
+        out["shield_margin"] = float(self.shield.config.margin)
+        out["shield_horizon"] = float(self.shield.config.horizon)
+        return out
+
+    def reset(self, num: int) -> None:
+        self.inner.reset(num)
+        self.last = {}
+
+    def episode_start(self, mask: np.ndarray) -> None:
+        fn = getattr(self.inner, "episode_start", None)
+        if fn is not None:
+            fn(mask)
+
+    def begin_episodes(self, slots: np.ndarray, episodes: list[Any]) -> None:
+        """Passed on to a map-aware inner policy (the planner); the shield ignores it."""
+        fn = getattr(self.inner, "begin_episodes", None)
+        if fn is not None:
+            fn(slots, episodes)
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
+        scan = obs["scan"]  # the only thing the shield reads
+        n, k = len(proposed), len(self.shield.actions)
+        d = self.shield.decide(scan, proposed, policy_rank(self.inner, n, k))
+        self.last = {
+            **(getattr(self.inner, "last", None) or {}),
+            "proposed": proposed,
+            "override": d.override,
+            "shield_fallback": d.fallback,
+        }
+        return d.action

@@ -1,0 +1,218 @@
+"""The safety shield: scripted approaches to a wall and a too-narrow gap, geometry, scan only."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import daac.safety.policy as shield_policy_mod
+import daac.safety.shield as shield_mod
+from daac.eval.runner import run_episodes
+from daac.safety import Shield, ShieldConfig
+from daac.safety.policy import ShieldedPolicy, policy_rank
+from daac.sim.config import LidarConfig, RobotConfig
+from daac.sim.kernels import integrate_arc
+
+ROBOT = RobotConfig()
+LIDAR = LidarConfig()
+
+
+class Straight:
+    """Drives straight ahead whatever it sees (a4 = index 0 of Table 1)."""
+
+    name = "straight"
+
+    def __init__(self) -> None:
+        self.last: dict[str, np.ndarray] = {}
+
+    def reset(self, num: int) -> None:
+        pass
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.zeros(len(obs["scan"]), dtype=np.int64)
+
+
+def scenario(tmp: Path, name: str, obstacles: str, steps: int = 150) -> Path:
+    """A 6 x 3 m walled room, the robot at (0.6, 0) facing +x, obstacles ahead, noise on."""
+    path = tmp / f"{name}.yaml"
+    path.write_text(
+        f"name: {name}\n"
+        "world:\n  bounds: [0.0, -1.5, 6.0, 1.5]\n  obstacles:\n"
+        f"{obstacles}"
+        "episodes:\n  - start: [0.6, 0.0, 0.0]\n    goals: [[5.5, 0.0]]\n"
+        f"max_steps_per_goal: {steps}\n"
+    )
+    return path
+
+
+WALL = "    - wall: {from: [2.5, -1.5], to: [2.5, 1.5], thickness: 0.1}\n"
+# two boxes leaving a 0.30 m gap on the robot's line: narrower than its 0.354 m body
+GAP = (
+    "    - box: {center: [2.5, 0.9], size: [0.2, 1.5], yaw: 0.0}\n"
+    "    - box: {center: [2.5, -0.9], size: [0.2, 1.5], yaw: 0.0}\n"
+)
+
+
+@pytest.mark.parametrize("obstacles", [WALL, GAP], ids=["wall", "narrow-gap"])
+def test_head_on_approach_collides_without_the_shield_and_never_with_it(
+    tmp_path: Path, obstacles: str
+) -> None:
+    path = scenario(tmp_path, "approach", obstacles)
+    bare = run_episodes(path, Straight(), episodes=5, seed=3)
+    assert all(r.outcome == "collision" for r in bare)
+    shielded = run_episodes(path, ShieldedPolicy(Straight(), ROBOT, LIDAR), episodes=5, seed=3)
+    assert all(r.outcome != "collision" for r in shielded)
+    assert all(r.min_clearance > 0 for r in shielded)
+    assert all(r.overrides > 0 for r in shielded)  # it had to step in
+
+
+def wall_scan(distance: float, lidar: LidarConfig = LIDAR) -> np.ndarray:
+    """Ranges (1, beams) of an endless wall ``distance`` metres ahead, square to the heading."""
+    c = np.cos(lidar.angles)
+    with np.errstate(divide="ignore"):
+        r = np.where(c > 1e-9, distance / np.maximum(c, 1e-9), np.inf)
+    return np.minimum(r, lidar.range_max)[None]
+
+
+def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.002) -> np.ndarray:
+    """Allowed actions (K,) by dense sampling, and the signed slack of each (m)."""
+    cfg, robot = shield.config, shield.robot
+    ok = np.isfinite(scan) & (scan < LIDAR.range_max)
+    pts = np.stack([scan[ok] * np.cos(LIDAR.angles[ok]), scan[ok] * np.sin(LIDAR.angles[ok])], 1)
+
+    def clear(poses: list[tuple[float, float, float]]) -> float:
+        if len(pts) == 0:
+            return np.inf
+        c = np.array([p[:2] for p in poses])
+        return float(np.sqrt(((c[:, None] - pts[None]) ** 2).sum(-1)).min() - robot.radius)
+
+    slack = []
+    for v, w in shield.actions:
+        ts = np.arange(0, robot.dt + 1e-12, fine / max(abs(v), 1e-9))
+        step = [integrate_arc(0, 0, 0, v, w, t) for t in [*ts, robot.dt]]
+        end = step[-1]
+        best = -np.inf
+        for e in shield.escapes:
+            ve, we = shield.actions[e]
+            te = np.arange(0, cfg.horizon + 1e-12, fine / abs(ve))
+            path = [integrate_arc(*end, ve, we, t) for t in [*te, cfg.horizon]]
+            best = max(best, clear(path))
+        if shield.can_stay:
+            best = np.inf
+        slack.append(min(clear(step), best) - cfg.margin)
+    return np.array(slack)
+
+
+def test_allowed_matches_dense_brute_force() -> None:
+    shield = Shield(ROBOT, LIDAR)
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(60):
+        scan = rng.uniform(0.15, 4.0, LIDAR.beams)
+        scan[rng.random(LIDAR.beams) < 0.5] = LIDAR.range_max  # nothing there
+        slack = brute_allowed(scan, shield)
+        got = shield.decide(scan[None], np.zeros(1, dtype=np.int64)).allowed[0]
+        sure = np.abs(slack) > 0.012  # away from the sampling tolerance of the kernel
+        assert np.array_equal(got[sure], slack[sure] > 0)
+        checked += int(sure.sum())
+    assert checked > 200
+
+
+def test_wall_close_ahead_forbids_straight_and_allows_a_turn() -> None:
+    shield = Shield(ROBOT, LIDAR)
+    far = shield.decide(wall_scan(3.0), np.zeros(1, dtype=np.int64))
+    assert far.allowed.all() and not far.override[0]
+    near = shield.decide(wall_scan(0.6), np.zeros(1, dtype=np.int64))
+    assert not near.allowed[0, 0]  # straight leaves no room for a half turn
+    assert not near.override[0] or near.action[0] != 0
+
+
+def test_ranking_decides_among_allowed_actions_and_in_the_fallback() -> None:
+    shield = Shield(ROBOT, LIDAR)
+    scan = wall_scan(0.6)
+    allowed = shield.decide(scan, np.zeros(1, dtype=np.int64)).allowed[0]
+    assert allowed.any() and not allowed[0]
+    rank = np.zeros((1, 5))
+    best = int(np.flatnonzero(allowed)[-1])
+    rank[0, best] = 10.0
+    assert shield.decide(scan, np.zeros(1, dtype=np.int64), rank).action[0] == best
+    # inside a closed ring of returns 0.25 m away nothing is allowed; straight ahead
+    # touches first, and the ranking decides between the two mirror-image sharp turns
+    ring = np.full((1, LIDAR.beams), 0.25)
+    for turn in (3, 4):
+        rank = np.zeros((1, 5))
+        rank[0, 0] = 100.0  # the policy would drive straight on
+        rank[0, turn] = 1.0
+        d = shield.decide(ring, np.zeros(1, dtype=np.int64), rank)
+        assert d.fallback[0] and not d.allowed.any()
+        assert d.override[0] and d.action[0] == turn
+
+
+def test_stop_in_the_action_set_makes_any_clear_step_safe() -> None:
+    robot = RobotConfig(actions=((0.4, 0.0), (0.1, 0.3), (0.1, -0.3), (0.0, 0.0)))
+    shield = Shield(robot, LIDAR)
+    assert shield.can_stay and shield.escapes == [1, 2]  # the sharpest turns
+    d = shield.decide(wall_scan(0.45), np.zeros(1, dtype=np.int64))
+    assert d.allowed[0, 0] and d.allowed[0, 3]  # 8 cm more, then stop: still 0.19 m clear
+    d = shield.decide(wall_scan(0.27), np.zeros(1, dtype=np.int64))  # 8 cm on: 1.3 cm left
+    assert not d.allowed[0, 0] and d.allowed[0, 3] and d.action[0] != 0
+
+
+class Guarded(dict):  # type: ignore[type-arg]
+    """An observation dict that records which keys were read."""
+
+    def __init__(self, *a: object) -> None:
+        super().__init__(*a)
+        self.read: set[str] = set()
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        self.read.add(key)
+        return super().__getitem__(key)
+
+
+def test_the_shield_reads_nothing_but_the_scan() -> None:
+    """At run time it reads obs["scan"] only; its code imports neither envs, eval nor a map."""
+    pol = ShieldedPolicy(Straight(), ROBOT, LIDAR)
+    pol.reset(1)
+    obs = Guarded({"scan": wall_scan(0.6).astype(np.float32), "goal": np.zeros((1, 2))})
+    pol.act(obs)
+    assert obs.read == {"scan"}  # Straight reads "scan" for its length; the shield: scan only
+    for mod in (shield_mod, shield_policy_mod):
+        tree = ast.parse(inspect.getsource(mod))
+        imported = {
+            n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
+        } | {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        daac_mods = {m for m in imported if m.startswith("daac")}
+        assert daac_mods <= {"daac.sim.config", "daac.sim.kernels", "daac.safety.shield"}
+        assert "torch" not in imported
+    params = inspect.signature(Shield.decide).parameters
+    assert list(params) == ["self", "scan", "proposed", "rank"]
+
+
+def test_rank_comes_from_the_policy() -> None:
+    class Ranked(Straight):
+        def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+            self.last = {"q": np.arange(5.0)[None].repeat(len(obs["scan"]), 0)}
+            return super().act(obs)
+
+    pol = Ranked()
+    pol.act({"scan": wall_scan(1.0)})
+    assert policy_rank(pol, 1, 5) is not None
+    assert policy_rank(Straight(), 1, 5) is None
+    assert policy_rank(pol, 1, 7) is None  # wrong shape: no ranking
+
+
+def test_bad_config_and_inputs() -> None:
+    with pytest.raises(ValueError, match="margin"):
+        ShieldConfig(margin=-0.1)
+    with pytest.raises(ValueError, match="horizon"):
+        ShieldConfig(horizon=float("nan"))
+    shield = Shield(ROBOT, LIDAR)
+    with pytest.raises(ValueError, match="scan"):
+        shield.decide(np.zeros((1, 3)), np.zeros(1, dtype=np.int64))
+    with pytest.raises(ValueError, match="proposed"):
+        shield.decide(wall_scan(1.0), np.array([7]))
