@@ -30,7 +30,7 @@ from daac.eval.setups import (
 from daac.safety import ShieldConfig
 from daac.safety.policy import ShieldedPolicy
 from daac.sim import constants as C
-from daac.sim.action_sets import ACTION_SETS, DEFAULT_ACTION_SET, action_table
+from daac.sim.action_sets import ACTION_SETS, action_table
 from daac.sim.config import LidarConfig, RobotConfig
 
 __all__ = [
@@ -122,6 +122,9 @@ def make_policy(
     rule = composition_rule(name, st, lam=lam)
     composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=st.d_l)
     return ComposedPolicy(composer, name=rule.name, actions=robot.actions)
+
+
+SHIELD_SUFFIX = "+shield"
 
 
 def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
