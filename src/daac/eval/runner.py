@@ -101,7 +101,8 @@ def with_actions(scenario: Scenario, policy: object) -> Scenario:
     mine = scenario.robot.action_array
     if table.shape == mine.shape and np.array_equal(table, mine):
         return scenario
-    robot = dataclasses.replace(scenario.robot, actions=tuple(map(tuple, table.tolist())))
+    pairs = tuple((float(v), float(w)) for v, w in table)
+    robot = dataclasses.replace(scenario.robot, actions=pairs)
     return dataclasses.replace(scenario, robot=robot)
 
 

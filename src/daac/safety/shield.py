@@ -149,7 +149,10 @@ class Shield:
         for i, (p, t) in enumerate(firsts):  # pad by repeating the end pose
             first[i] = np.concatenate([p, np.repeat(p[-1:], s1 - len(p), axis=0)])
             t1[i] = np.concatenate([t, np.repeat(t[-1:], s1 - len(t))])
-        conts = [_path(*acts[e], cfg.horizon, cfg.sample_spacing) for e in esc]
+        conts = [
+            _path(float(acts[e, 0]), float(acts[e, 1]), cfg.horizon, cfg.sample_spacing)
+            for e in esc
+        ]
         s2 = max((len(t) for _, t in conts), default=1)
         cont = np.zeros((k, len(esc), s2, 2))
         t2 = np.zeros((len(esc), s2))
