@@ -6,7 +6,7 @@ PYTHON ?= python3
 # CPU wheel of torch (a plain `torch` would pull a multi-GB CUDA build).
 TORCH  := torch==2.13.0
 
-.PHONY: demo test test-all test-ros lint bench venv clean
+.PHONY: demo test test-all test-ros lint bench-sim venv clean
 ROS_APT := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-nav-msgs
 
 venv: $(STAMP)
@@ -36,7 +36,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests benchmarks docs/scripts
 	$(VENV)/bin/mypy  # [tool.mypy] in pyproject.toml: the files, the options
 
-bench: $(STAMP)  ## simulator speed figures
+bench-sim: $(STAMP)  ## simulator speed figures (not `daac bench`, the policy benchmark)
 	$(PY) benchmarks/sim_speed.py
 
 clean:

@@ -148,7 +148,10 @@ def test_info_keys_and_reward_terms_sum_to_the_reward(env_id: str) -> None:
         assert set(info) >= INFO_KEYS
         assert sum(info[f"reward_{t}"] for t in TERMS) == pytest.approx(reward, abs=1e-12)
         assert info["outcome"] in ("running", "success", "collision", "timeout")
-        assert (info["outcome"] != "running") == (terminated or truncated)
+        # gymnasium.make's TimeLimit (spec.max_episode_steps) caps the registered envs; the
+        # env itself does not know that cap, so its outcome still reads "running" then
+        by_wrapper = truncated and info["steps"] == env.spec.max_episode_steps
+        assert (info["outcome"] != "running") == (terminated or truncated) or by_wrapper
         assert info["pose"].shape == (3,) and -math.pi < info["pose"][2] <= math.pi
         assert info["min_range"] == pytest.approx(float(env.unwrapped.core.sim.scan[0].min()))
         if terminated or truncated:

@@ -11,9 +11,9 @@ import pytest
 import torch
 
 from _design import DESIGN_EPISODE, DESIGN_SUMMARY
+from daac import _io as _atomic
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import Composer, QDecomposition, TorchQModel
-from daac.eval import _atomic
 from daac.eval.metrics import EPISODE_KEYS, SUMMARY_KEYS, summarize, write_json
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import EpisodeResult, run_episodes

@@ -24,20 +24,23 @@ DESIGN = ROOT / "docs" / "design.md"
 # Lowest tier first. Each name is a module or package directly under daac/.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "stats"),  # the one input-error type; confidence intervals (math + numpy)
-    ("_io", "_yaml", "_json_safe"),  # atomic writes; the strict YAML reader; JSON-safe data
+    (
+        "_io",
+        "_yaml",
+        "_json_safe",
+        "argtypes",
+    ),  # atomic writes; YAML reader; JSON data; CLI numbers
     ("_schema_errors",),  # pydantic errors as DaacInputErrors
     ("sim", "runtime"),  # numpy + numba: worlds, lidar, scenarios; the torch-free Navigator
     ("envs", "records", "bridge", "safety"),  # tasks, Gym API; records; ROS bridge; shield
     ("agents", "compose", "planning"),  # DQN (torch); composition rules; A* on map worlds
     ("baselines",),  # DWA, the end-to-end network (uses agents.networks)
     ("eval", "viz"),  # episode runner, metrics, policy factory; pictures of recordings
-    ("bench", "demo", "ros", "sweep"),  # applications: benchmark, demo, ROS nodes, sweeps
+    ("bench", "demo", "ros", "sweep", "overrides"),  # applications; daac train configs
     ("cli",),  # the `daac` command (runs the applications)
 )
 # Imports waiting for a move that is under way; each entry names who removes it.
-PENDING: frozenset[tuple[str, str]] = frozenset(
-    {("viz", "daac.eval._atomic")}  # the atomic writes move down to daac._io (issue 8, item 2)
-)
+PENDING: frozenset[tuple[str, str]] = frozenset()
 TIER: dict[str, int] = {name: k for k, names in enumerate(LAYERS) for name in names}
 
 

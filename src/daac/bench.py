@@ -38,6 +38,8 @@ from __future__ import annotations
 import csv
 import json
 import re
+import sys
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -45,9 +47,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from daac._io import atomic_open, ensure_dir
 from daac._json_safe import json_safe
-from daac.eval._atomic import atomic_open
-from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, summarize
+from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, format_rate, summarize
 from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, with_noise
 from daac.eval.trace import save_trace
 
@@ -122,8 +124,7 @@ def run_bench(
     Returns:
         The table: ``{policy label: {suite name: summary dict}}``.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(out_dir)
     suite_list = _suite_list(suites)
     table: dict[str, dict[str, dict[str, Any]]] = {label: {} for label in policies}
     episodes: dict[str, dict[str, list[dict[str, Any]]]] = {label: {} for label in policies}
@@ -160,7 +161,11 @@ def run_bench(
                     save_trace(rec, out / "traces" / f"{_slug(suite.name)}__{_slug(label)}.npz")
                     traced.setdefault(suite.name, []).append(rec)
 
-    _write_json(out / "results.json", suite_list, table, episodes)
+    from daac.eval.provenance import provenance
+
+    prov = provenance(dict(policies), seed=None, noise_std=None, batch=batch)
+    prov["seed"] = prov["noise_std"] = "per suite (see suites)"
+    _write_json(out / "results.json", suite_list, table, episodes, prov)
     _write_csv(out / "results.csv", suite_list, table)
     with atomic_open(out / "results.md", "w") as fh:
         fh.write(markdown_table(table, [s.name for s in suite_list]))
@@ -180,6 +185,10 @@ def _relabel(r: EpisodeResult, label: str) -> EpisodeResult:
     return r
 
 
+#: Seconds between progress lines when stderr is not a terminal.
+LOG_EVERY_S = 10.0
+
+
 def _progress_bar(enabled: bool) -> tuple[Any, Any]:
     """A rich Progress (or a silent stand-in) and a ``tick(task, completed)`` function."""
     from rich.console import Console
@@ -194,6 +203,26 @@ def _progress_bar(enabled: bool) -> tuple[Any, Any]:
         disable=not enabled,
     )
 
+    if enabled and not bar.console.is_terminal:
+        # no live bar off a terminal (a log file, CI): a plain line every LOG_EVERY_S seconds
+        bar.disable = True
+        last = [time.monotonic()]
+
+        def tick_line(task: Any, completed: int) -> None:
+            bar.update(task, completed=completed)
+            t = bar.tasks[task]
+            now = time.monotonic()
+            if now - last[0] >= LOG_EVERY_S or completed == t.total:
+                last[0] = now
+                print(
+                    f"bench: {t.description} {completed}/{t.total:g} episodes"
+                    f" ({t.elapsed or 0:.0f} s)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+
+        return bar, tick_line
+
     def tick(task: Any, completed: int) -> None:
         bar.update(task, completed=completed)
 
@@ -205,11 +234,13 @@ def _write_json(
     suites: list[Suite],
     table: dict[str, dict[str, dict[str, Any]]],
     episodes: dict[str, dict[str, list[dict[str, Any]]]],
+    provenance: dict[str, Any],
 ) -> None:
     doc = {
         "suites": {s.name: asdict(s) for s in suites},
         "table": table,
         "episodes": episodes,
+        "provenance": provenance,
     }
     with atomic_open(path, "w") as fh:
         json.dump(json_safe(doc), fh, indent=1, allow_nan=False)
@@ -233,15 +264,6 @@ def _write_csv(
                 w.writerow({"policy": label, "suite": s.name, "scenario": s.scenario, **summ})
 
 
-def _fmt_rate(x: float, ci: Sequence[float] | None = None) -> str:
-    """``90%``, or ``90% (83-95)`` with its 95% interval in percent."""
-    if not np.isfinite(x):
-        return "-"
-    if ci is None or not all(v is not None and np.isfinite(v) for v in ci):
-        return f"{100 * x:.0f}%"
-    return f"{100 * x:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})"
-
-
 def markdown_table(
     table: Mapping[str, Mapping[str, Mapping[str, Any]]], suites: Sequence[str]
 ) -> str:
@@ -258,8 +280,8 @@ def markdown_table(
         for s in suites:
             summ = row.get(s, {})
             cells += [
-                _fmt_rate(summ.get("success_rate", np.nan), summ.get("success_ci")),
-                _fmt_rate(summ.get("collision_rate", np.nan), summ.get("collision_ci")),
+                format_rate(summ.get("success_rate", np.nan), summ.get("success_ci")),
+                format_rate(summ.get("collision_rate", np.nan), summ.get("collision_ci")),
                 "-" if not np.isfinite(summ.get("spl", np.nan)) else f"{summ['spl']:.2f}",
             ]
             if np.isfinite(summ.get("mean_decision_ms", np.nan)):

@@ -13,8 +13,9 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
+from daac import argtypes as A
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.setups import BENCH_ROWS, DEFAULT_SETUP, POLICY_NAMES, SETUPS
 
@@ -27,18 +28,30 @@ SKILLS = ("goal", "avoid", "e2e")  # what `daac train` trains: the two skills an
 def _cmd_demo(args: argparse.Namespace) -> int:
     from daac.demo import run_demo
 
-    run_demo(args.out, seed=args.seed, gif=not args.no_gif, weights_dir=args.weights)
+    run_demo(
+        args.out,
+        seed=args.seed,
+        gif=not args.no_gif,
+        weights_dir=args.weights,
+        goal_weights=args.goal_weights,
+        avoid_weights=args.avoid_weights,
+    )
     return 0
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from daac.eval.factory import COMPOSED, make_policy
-    from daac.eval.metrics import summarize, write_json
+    from daac._io import check_output_path, ensure_dir, safe_name
+    from daac.eval.factory import COMPOSED, load_user_policy, make_policy
+    from daac.eval.metrics import summarize, summary_lines, write_json
     from daac.eval.runner import run_episodes
     from daac.eval.trace import save_trace
     from daac.sim.action_sets import action_table
     from daac.sim.builtin import load_scenario
 
+    if args.json:
+        check_output_path(args.json)
+    if args.record:
+        ensure_dir(args.record, "--record folder")
     scenario = load_scenario(args.scenario)
     if args.planner is not None:
         from daac.eval.planned import require_map
@@ -51,15 +64,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             scenario.robot, actions=action_table(acts, field="--action-set")
         )
         scenario = dataclasses.replace(scenario, robot=robot)
-    policy = make_policy(
-        args.policy,
-        weights_dir=args.weights,
-        robot=scenario.robot,
-        lidar=scenario.lidar,
-        setup=setup,
-        lam=args.lam,
-        planner=args.planner,
-        shield=args.shield,
+    policy = (
+        load_user_policy(args.policy)
+        if ":" in args.policy
+        else make_policy(
+            args.policy,
+            weights_dir=args.weights,
+            robot=scenario.robot,
+            lidar=scenario.lidar,
+            setup=setup,
+            lam=args.lam,
+            planner=args.planner,
+            shield=args.shield,
+            goal_weights=args.goal_weights,
+        )
     )
     results = run_episodes(
         scenario,
@@ -72,17 +90,26 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     )
     summary = summarize(results)
     if args.json:
-        write_json(args.json, results, summary)
+        from daac.eval.provenance import provenance
+
+        where = {"scenario": args.scenario, "episodes": args.episodes, "batch": args.batch}
+        noise = args.noise if args.noise is not None else scenario.lidar.noise_std
+        prov = provenance(policy, seed=args.seed, noise_std=noise, setup=args.setup, **where)
+        write_json(args.json, results, summary, prov)
     if args.record:
         for r in results:
-            save_trace(r, Path(args.record) / f"{r.scenario}__{r.policy}__{r.index:04d}.npz")
-    width = max(len(k) for k in summary)
+            name = f"{safe_name(r.scenario)}__{safe_name(r.policy)}__{r.index:04d}.npz"
+            save_trace(r, Path(args.record) / name)
     print(f"{policy.name} on {scenario.name}:")
-    for k, v in summary.items():
-        if isinstance(v, list):  # a 95% interval [lo, hi]
-            v = "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
-        print(f"  {k:{width}s} {v:.4g}" if isinstance(v, float) else f"  {k:{width}s} {v}")
+    print(summary_lines(summary, note=_success_note(scenario)))
     return 0
+
+
+def _success_note(scenario: Any) -> str | None:
+    """What success means when it isn't 'every goal reached'."""
+    if getattr(scenario, "max_goals", 1) < 1:
+        return "success = survived to the step cap without a collision (no goals)"
+    return None
 
 
 def _setup_from_args(args: argparse.Namespace) -> Setup:
@@ -109,7 +136,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.shield:  # every row also behind the shield
         names += [f"{n}+shield" for n in names if not n.endswith("+shield")]
         names = list(dict.fromkeys(names))
-    policies = {n: policy_for_row(n, weights_dir=args.weights) for n in names}
+    mine = {"goal_weights": args.goal_weights, "avoid_weights": args.avoid_weights}
+    policies = {n: policy_for_row(n, weights_dir=args.weights, **mine) for n in names}
     for k in args.suites or []:
         if k not in SUITES:
             raise unknown_choice("suite", k, SUITES, field="--suites")
@@ -159,32 +187,34 @@ def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
     from daac.agents.launch import build_config, default_preset, run_training
+    from daac.overrides import check_skill, config_overrides, saved_run_config
 
     preset = args.preset or default_preset(args.skill)
-    overrides: dict[str, object] = {}
-    if args.config:
-        import yaml
-
-        path = Path(args.config)
-        if not path.is_file():
-            raise DaacInputError("file not found", file=path)
-        data = yaml.safe_load(path.read_text()) or {}
-        if not isinstance(data, dict):
-            raise DaacInputError("not a mapping of config keys", file=path)
-        overrides.update(data)
-    for item in args.set or []:
-        key, _, raw = item.partition("=")
-        if not _:
-            raise DaacInputError(f"'{item}' is not KEY=VALUE", field="--set")
-        import yaml
-
-        overrides[key.strip()] = yaml.safe_load(raw)
+    base = build_config(args.skill, preset, {})  # an unknown --preset fails here
+    seed = args.seed if args.seed is not None else base.seed
+    run_dir = Path(args.run_dir or f"runs/{args.skill}-{preset}-seed{seed}")
+    origin = f"preset '{preset}'"
+    base_doc = base.to_dict()
+    if args.resume:
+        # the run's own saved config (budget included) is the base; CLI flags the only changes
+        base_doc = saved_run_config(run_dir)
+        origin = f"the run in {run_dir}"
+    elif (run_dir / "state" / "state.json").exists() or (run_dir / "episodes.csv").exists():
+        raise DaacInputError(
+            "run directory already holds a run",
+            file=run_dir,
+            hint=f"continue it with `daac train {args.skill} --run-dir {run_dir} --resume`,"
+            " or choose a new --run-dir",
+        )
+    overrides = config_overrides(base_doc, args.config, args.set or [])
+    if args.resume:
+        overrides = {**base_doc, **overrides}
     if args.seed is not None:
         overrides["seed"] = args.seed
     if args.episodes is not None:
         overrides["total_episodes"] = args.episodes
     config = build_config(args.skill, preset, overrides, file=args.config)
-    run_dir = Path(args.run_dir or f"runs/{args.skill}-{preset}-seed{config.seed}")
+    check_skill(args.skill, config.env_id, getattr(config, "network", None) or {}, origin)
     result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
     print(json.dumps(result, indent=2))
     if not args.no_plot:
@@ -262,40 +292,124 @@ def _clip_distance(text: str) -> float:
     return value
 
 
+WEIGHTS_HELP = "a shipped name, a model folder (model.json + model.safetensors) or a training run"
+
+
+def _weights_args(p: argparse.ArgumentParser) -> None:
+    """--goal-weights / --avoid-weights: the user's own networks for composed policies."""
+    p.add_argument(
+        "--goal-weights",
+        metavar="NAME|DIR",
+        help=f"Goal network of composed policies: {WEIGHTS_HELP} folder (default: goal)",
+    )
+    p.add_argument(
+        "--avoid-weights",
+        metavar="NAME|DIR",
+        help="Avoidance network of composed policies: avoid-seek | avoid-margin | avoid,"
+        " a model folder or a training run folder (default: the setup's)",
+    )
+
+
+class _Lazy:
+    """Help text computed only when help is shown (its choices live in modules that are
+    slow to import, and ``daac CMD ...`` must not pay for them)."""
+
+    def __init__(self, make: Any) -> None:
+        self.make = make
+
+    def __str__(self) -> str:
+        return str(self.make())
+
+    def strip(self) -> str:  # argparse asks before formatting
+        return str(self).strip()
+
+
+def _preset_help() -> str:
+    from daac.agents.config import PRESETS
+
+    return "one of " + ", ".join(PRESETS) + " (default: fast_SKILL)"
+
+
+def _suites_help() -> str:
+    from daac.bench import SUITES
+
+    return " ".join(SUITES) + " (default: all)"
+
+
+class _Help(argparse.HelpFormatter):
+    """Help that shows each option's default (unless None/False or the help already says)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = str(action.help or "")
+        if (
+            action.option_strings
+            and action.default not in (None, False, argparse.SUPPRESS)
+            and "default" not in text
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with daac's one-line errors: ``daac: error: --seed: ... (see daac eval -h)``."""
+
+    def error(self, message: str) -> NoReturn:
+        message = (
+            message.replace("argument ", "", 1) if message.startswith("argument ") else message
+        )
+        self.exit(2, f"daac: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="daac", description=__doc__.splitlines()[0])
+    p = _Parser(
+        prog="daac",
+        description=__doc__.splitlines()[0],
+        formatter_class=_Help,
+    )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    t = sub.add_parser("train", help="train a skill (goal, avoid) or the e2e baseline")
+    t = sub.add_parser(
+        "train", formatter_class=_Help, help="train a skill (goal, avoid) or the e2e baseline"
+    )
     t.add_argument("skill", choices=SKILLS)
-    t.add_argument("--preset", help="fast_goal, fast_avoid, paper_goal, paper_avoid, ...")
+    t.add_argument("--preset", help=_Lazy(_preset_help))  # type: ignore[arg-type]
     t.add_argument("--config", help="YAML file of DQNConfig fields laid over the preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one field")
-    t.add_argument("--seed", type=int)
-    t.add_argument("--episodes", type=int, help="total training episodes")
+    t.add_argument("--seed", type=A.SEED, help="run seed (default: the preset's)")
+    t.add_argument("--episodes", type=A.COUNT, help="total training episodes")
     t.add_argument("--run-dir", help="output folder (default runs/SKILL-PRESET-seedS)")
     t.add_argument("--resume", action="store_true", help="continue a killed run in --run-dir")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.add_argument("--no-plot", action="store_true", help="skip the learning-curve picture")
     t.set_defaults(func=_cmd_train)
 
-    d = sub.add_parser("demo", help="the main job: DAAC drives the paper's scenarios")
+    d = sub.add_parser(
+        "demo", formatter_class=_Help, help="the main job: DAAC drives the paper's scenarios"
+    )
     d.add_argument("--out", default="demo-out", help="output folder (default demo-out/)")
-    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--seed", type=A.SEED, default=0, help="seed of the episodes")
     d.add_argument("--weights", help="folder with goal/ and avoid/ checkpoints (default: shipped)")
     d.add_argument("--no-gif", action="store_true", help="skip the animation")
+    _weights_args(d)
     d.set_defaults(func=_cmd_demo)
 
-    e = sub.add_parser("eval", help="run a policy on a scenario; metrics and JSON")
+    e = sub.add_parser(
+        "eval", formatter_class=_Help, help="run a policy on a scenario; metrics and JSON"
+    )
     e.add_argument("scenario", help="built-in name or scenario YAML path")
-    e.add_argument("--policy", required=True, help=" | ".join(POLICY_NAMES))
+    e.add_argument(
+        "--policy",
+        required=True,
+        help=" | ".join(POLICY_NAMES)
+        + " | MODULE:CALLABLE (your own Policy, see docs/composition.md)",
+    )
     e.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
-    e.add_argument("--episodes", type=int, help="runs (listed: repeats; generated: draws)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--batch", type=int, default=64, help="robots stepped together")
+    e.add_argument("--episodes", type=A.COUNT, help="runs (listed: repeats; generated: draws)")
+    e.add_argument("--seed", type=A.SEED, default=0, help="seed of the noise and the draws")
+    e.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
     e.add_argument("--json", help="write {summary, episodes} here")
     e.add_argument("--record", metavar="DIR", help="save each episode's trace (.npz) here")
-    e.add_argument("--noise", type=float, help="lidar noise std override, metres")
+    e.add_argument("--noise", type=A.real(0, 1), help="lidar noise std override, metres")
     setups = " | ".join(f"{n} (default)" if n == DEFAULT_SETUP else n for n in SETUPS)
     e.add_argument(
         "--setup",
@@ -303,14 +417,16 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"avoidance network + DAAC constants of composed policies: {setups}"
         " (daac.eval.setups.SETUPS)",
     )
+    _weights_args(e)
     e.add_argument(
-        "--avoid-weights",
-        help="avoidance network of composed policies: avoid-seek | avoid-margin | avoid"
-        " (default: the setup's)",
+        "--k-d",
+        type=A.real(0, lo_open=True),
+        help="k_D of eq. (16) for daac (default: the setup's)",
     )
-    e.add_argument("--k-d", type=float, help="k_D of eq. (16) for daac (default: the setup's)")
-    e.add_argument("--c-t", type=float, help="c_T of eq. (16) for daac (default: the setup's)")
-    e.add_argument("--d-g", type=float, help="D_g of eq. (15) for daac, metres (default: setup's)")
+    e.add_argument("--c-t", type=A.real(), help="c_T of eq. (16) for daac (default: the setup's)")
+    e.add_argument(
+        "--d-g", type=A.real(0), help="D_g of eq. (15) for daac, metres (default: setup's)"
+    )
     e.add_argument(
         "--d-l",
         type=_clip_distance,
@@ -318,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan;"
         " default: the setup's)",
     )
-    e.add_argument("--lam", type=float, default=1.0, help="lambda of --policy fixed")
+    e.add_argument("--lam", type=A.real(0, 1), default=1.0, help="lambda of --policy fixed")
     e.add_argument("--shield", action="store_true", help="check every action (daac.safety)")
     e.add_argument(
         "--action-set", help="the robot's action set: table1 | spin-stop (default: the setup's)"
@@ -331,7 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.set_defaults(func=_cmd_eval)
 
-    b = sub.add_parser("bench", help="every policy on every suite: one comparison table")
+    b = sub.add_parser(
+        "bench", formatter_class=_Help, help="every policy on every suite: one comparison table"
+    )
     b.add_argument("--out", default="bench-out")
     b.add_argument(
         "--policies",
@@ -339,22 +457,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="table rows: a policy name, daac-paper / qd-paper for the paper setup, ROW+planner"
         f" for ROW behind the A* planner (map suites only; default: {' '.join(BENCH_ROWS)})",
     )
-    b.add_argument(
-        "--suites",
-        nargs="+",
-        help="open-corner three-goals turtlebot3-world cluttered cluttered-dense bookstore",
-    )
+    b.add_argument("--suites", nargs="+", help=_Lazy(_suites_help))  # type: ignore[arg-type]
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
-    b.add_argument("--batch", type=int, default=64)
+    b.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
+    _weights_args(b)
     b.add_argument("--shield", action="store_true", help="add a +shield row for every policy")
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=_cmd_bench)
 
-    r = sub.add_parser("render", help="pictures / GIFs of recorded episodes (no re-simulation)")
+    r = sub.add_parser(
+        "render",
+        formatter_class=_Help,
+        help="pictures / GIFs of recorded episodes (no re-simulation)",
+    )
     r.add_argument("traces", nargs="+", help=".npz traces (overlaid in one picture)")
     r.add_argument("--out", default="render-out")
     r.add_argument("--gif", action="store_true", help="also write an animation per trace")
-    r.add_argument("--fps", type=int, default=10)
+    r.add_argument("--fps", type=A.integer(1, 100), default=10, help="frames a second")
     r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
     r.add_argument("--no-timeline", action="store_true")
     r.set_defaults(func=_cmd_render)
@@ -378,6 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser(
         "plot",
+        formatter_class=_Help,
         help="learning curves (Figs. 6, 7) of training runs; several: mean and 95%% band",
     )
     pl.add_argument("what", choices=("curves",))
@@ -392,7 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="episode",
         help="x axis of the band over several runs",
     )
-    pl.add_argument("--window", type=int, default=10, help="moving-average window (paper: 10)")
+    pl.add_argument("--window", type=A.COUNT, default=10, help="moving-average window (paper: 10)")
     pl.set_defaults(func=_cmd_plot)
     return p
 
@@ -409,6 +529,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("daac: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `daac ... | head`: the reader left; say nothing more
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -13,8 +13,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from daac._io import ensure_dir
 from daac.eval.factory import DEFAULT_SETUP, SETUPS, make_policy
-from daac.eval.metrics import summarize
+from daac.eval.metrics import format_rate, summarize
 from daac.eval.runner import EpisodeResult, run_episodes
 from daac.eval.trace import save_trace
 
@@ -32,17 +33,27 @@ def run_demo(
     seed: int = 0,
     gif: bool = True,
     weights_dir: str | Path | None = None,
+    goal_weights: str | Path | None = None,
+    avoid_weights: str | Path | None = None,
 ) -> dict[str, object]:
-    """Run the demo and write its pictures; returns the metrics it printed."""
+    """Run the demo and write its pictures; returns the metrics it printed.
+
+    ``goal_weights`` / ``avoid_weights``: the user's own networks (a shipped name,
+    a model folder or a training run folder; see ``make_policy``).
+    """
     from daac.viz.animation import save_gif
     from daac.viz.timeline import plot_timeline
     from daac.viz.trajectories import plot_trajectories
 
     t0 = time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    daac = make_policy("daac", weights_dir=weights_dir)
-    qd = make_policy("qd", weights_dir=weights_dir)
+    ensure_dir(out)
+    daac, qd = (
+        make_policy(
+            n, weights_dir=weights_dir, goal_weights=goal_weights, avoid_weights=avoid_weights
+        )
+        for n in ("daac", "qd")
+    )
 
     three = run_episodes("three-goals", daac, seed=seed, batch=1, record=True)[0]
     corner = [
@@ -56,18 +67,20 @@ def run_demo(
     st = SETUPS[DEFAULT_SETUP]
     clip = f"scan clipped at {st.d_l:g} m" if st.d_l else "raw scan"
     print(
-        f"Danger-aware adaptive composition, setup '{DEFAULT_SETUP}': shipped goal +"
-        f" {st.avoid_weights} networks, k_D {st.k_d:g}, c_T {st.c_t:g}, D_g {st.d_close:g} m,"
+        f"Danger-aware adaptive composition, setup '{DEFAULT_SETUP}':"
+        f" {goal_weights or 'shipped goal'} + {avoid_weights or st.avoid_weights} networks,"
+        f" k_D {st.k_d:g}, c_T {st.c_t:g}, D_g {st.d_close:g} m,"
         f" {clip}\n"
     )
     for r in (three, *corner):
         print(_row(r))
     print("\nopen-corner over 10 lidar-noise seeds:")
     for name, s in corner_seeds.items():
-        print(
-            f"  {name:5s} success {s['success_rate']:.0%}  collision {s['collision_rate']:.0%}"
-            f"  timeout {s['timeout_rate']:.0%}"
-        )
+        rates = [
+            f"{k} {format_rate(s[f'{k}_rate'], s.get(f'{k}_ci'))}"
+            for k in ("success", "collision", "timeout")
+        ]
+        print(f"  {name:5s} " + "  ".join(rates))
 
     files = [
         plot_trajectories(

@@ -21,8 +21,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -32,6 +30,8 @@ import safetensors.numpy
 import safetensors.torch
 import torch
 
+from daac._io import atomic_write_bytes as atomic_write_bytes
+from daac._io import atomic_write_json as atomic_write_json
 from daac._json_safe import json_safe
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError
@@ -53,50 +53,7 @@ STATE_META = "state.json"
 STATE_FORMAT_VERSION = 1
 
 
-# -- atomic writes ---------------------------------------------------------------------------
-
-
-def _fsync_dir(directory: Path) -> None:
-    """Persist a rename in ``directory`` (POSIX; a no-op where directories can't be opened)."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` via a temp file in the same dir, fsync, ``os.replace``.
-
-    Readers see the old file or the new one, never a partial one; on error the
-    temp file is removed.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-    return path
-
-
-def atomic_write_json(path: str | Path, obj: Any) -> Path:
-    """Atomically write ``obj`` as indented JSON (NaN/inf rejected)."""
-    text = json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
-    return atomic_write_bytes(path, text.encode("utf-8"))
+# -- atomic writes: daac._io (re-exported here for the trainer) ---------------------------
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -247,6 +204,43 @@ def _resolve_checkpoint_dir(path: str | Path) -> Path:
     )
 
 
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+
+
+def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], path: Path) -> None:
+    """``input`` is an object (or null) whose scan fields are numbers; ``actions`` is null or
+    one finite (v, w) pair per network output."""
+    inp = meta.get("input")
+    if inp is not None and not isinstance(inp, Mapping):
+        raise DaacInputError(f"got {inp!r}", file=path, field="input", expected="an object or null")
+    scan = (inp or {}).get("scan")
+    if scan is not None:
+        if not isinstance(scan, Mapping):
+            raise DaacInputError("is not an object", file=path, field="input.scan")
+        for key in ("beams", "fov", "range_min", "range_max", "range_clip", "noise_std"):
+            value = scan.get(key)
+            if value is not None and not _number(value):
+                raise DaacInputError(
+                    f"got {value!r}", file=path, field=f"input.scan.{key}", expected="a number"
+                )
+    actions = meta.get("actions")
+    if actions is None:
+        return
+    # a robot's (v, w) table, or plain action indices for envs without one (CartPole)
+    ok = isinstance(actions, list) and all(
+        _number(a) or (isinstance(a, list) and len(a) == 2 and all(_number(x) for x in a))
+        for a in actions
+    )
+    if not ok:
+        raise DaacInputError(
+            "is not a list of [v, w] pairs (or action numbers)",
+            file=path,
+            field="actions",
+            expected="[[v, w], ...]",
+        )
+
+
 def load_checkpoint(
     path_dir_or_file: str | Path,
     *,
@@ -318,6 +312,7 @@ def load_checkpoint(
             "(the two files come from different saves)",
             file=weights_path,
         )
+    _check_input_and_actions(meta, spec, meta_path)
     try:
         model = build_network(spec)
     except DaacInputError as exc:
@@ -439,6 +434,19 @@ def load_training_state(
     loaded: list[Any] = []
     for key, parse in (("tensors", _parse_safetensors_torch), ("arrays", _parse_safetensors_numpy)):
         entry = meta[key]
+        if not (
+            isinstance(entry, dict)
+            and isinstance(entry.get("file"), str)
+            and isinstance(entry.get("sha256"), str)
+            and Path(entry["file"]).name == entry["file"]
+        ):
+            raise DaacInputError(
+                f"got {entry!r}",
+                file=meta_path,
+                field=key,
+                expected='{"file": NAME in this folder, "sha256": HEX}',
+                hint="the training state is damaged; start a new run",
+            )
         path = state_dir / str(entry.get("file"))
         raw = _read_bytes(path, f"training state {key}")
         if sha256_bytes(raw) != entry.get("sha256"):

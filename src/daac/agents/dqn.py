@@ -303,7 +303,10 @@ class _Trainer(S.ResumableRun):
     ) -> TrainResult:
         cfg = self.config
         stopped_by = "episodes"
-        with ProgressBar(cfg.total_episodes, self.episodes, self.progress_enabled) as bar:
+        survive = cfg.env_id == "daac/ObstacleAvoidance-v0"  # success = survived the cap
+        with ProgressBar(
+            cfg.total_episodes, self.episodes, self.progress_enabled, survive=survive
+        ) as bar:
             while True:
                 if self.episodes >= cfg.total_episodes:
                     stopped_by = "episodes"

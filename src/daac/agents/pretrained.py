@@ -47,6 +47,70 @@ def load_weights(
             "no such weights folder",
             file=path,
             expected=f"a folder holding model.safetensors + model.json for the {name} network",
-            hint="train one with `daac train " + name + "` or omit --weights for the shipped ones",
+            hint=f"train one with `daac train {SHIPPED[name].replace('nav', 'e2e')}`"
+            " or omit --weights for the shipped ones",
         )
     return load_checkpoint(path, expect_kind=SHIPPED[name], expect_actions=expect_actions)
+
+
+def resolve_weights(
+    ref: str | Path,
+    *,
+    kind: str,
+    weights_dir: str | Path | None = None,
+    field: str = "weights",
+) -> Path:
+    """The checkpoint folder ``ref`` names: a shipped name, a model folder or a run folder.
+
+    Args:
+        ref: a shipped name (``goal``, ``avoid-seek``, ...; under ``weights_dir`` if
+            given), a folder holding model.json + model.safetensors, or a
+            ``daac train`` run folder (its ``model/`` is used).
+        kind: the network kind the caller needs (goal, avoid, nav); a shipped name
+            of another kind is refused here, a folder's kind when it loads.
+        field: the option named in errors (``--avoid-weights``).
+    """
+    text = str(ref)
+    if text in SHIPPED and not Path(text).exists():
+        if SHIPPED[text] != kind:
+            shipped = [n for n, k in SHIPPED.items() if k == kind]
+            raise DaacInputError(
+                f"'{text}' is a {SHIPPED[text]} network, not a {kind} one",
+                field=field,
+                expected=" | ".join(shipped) + ", a model folder or a training run folder",
+            )
+        return weights_path(text, weights_dir)
+    p = Path(text).expanduser()
+    for candidate in (p, p / "model"):
+        if (candidate / "model.json").is_file():
+            return candidate
+    shipped = [n for n, k in SHIPPED.items() if k == kind]
+    problem = "no such weights folder" if not p.exists() else "holds no model.json (nor model/)"
+    raise DaacInputError(
+        problem,
+        file=p,
+        field=field,
+        expected=f"a shipped {kind} network ({' | '.join(shipped)}), a model folder"
+        " (model.json + model.safetensors) or a `daac train` run folder",
+    )
+
+
+def load_weights_ref(
+    ref: str | Path,
+    *,
+    kind: str,
+    weights_dir: str | Path | None = None,
+    field: str = "weights",
+) -> tuple[DuelingNet, dict[str, Any]]:
+    """Load what :func:`resolve_weights` names, checking it is a ``kind`` network."""
+    path = resolve_weights(ref, kind=kind, weights_dir=weights_dir, field=field)
+    if not path.exists():
+        return load_weights(str(ref), weights_dir)  # the shipped-name error, with its hint
+    try:
+        return load_checkpoint(path, expect_kind=kind)
+    except DaacInputError as e:
+        if e.field != "kind":
+            raise
+        raise DaacInputError(
+            e.problem, file=e.file, field=f"kind ({field})", expected=e.expected
+        ) from None

@@ -20,6 +20,7 @@ import math
 import os
 import platform
 import subprocess
+import sys
 import time
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
@@ -217,10 +218,18 @@ class TrainProgress:
 # -- the console ----------------------------------------------------------------------------
 
 
+#: Seconds between progress lines when the console is not a terminal.
+LOG_EVERY_S = 10.0
+
+
 class ProgressBar:
     """A rich progress bar over episodes: recent return, success rate, epsilon, speed."""
 
-    def __init__(self, total_episodes: int, episodes: int, enabled: bool) -> None:
+    def __init__(
+        self, total_episodes: int, episodes: int, enabled: bool, *, survive: bool = False
+    ) -> None:
+        """``survive``: the task's success is surviving the step cap (obstacle avoidance), so
+        the bar counts episodes that ended without a collision as ``surv100``."""
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -245,6 +254,10 @@ class ProgressBar:
             "train", total=total_episodes, completed=episodes, ret10="-", eps="-", ups="-"
         )
         self.last_draw = 0.0
+        self.survive = survive
+        # off a terminal (a log file, CI) rich draws nothing live: print a line instead
+        self.lines = enabled and not self.bar.console.is_terminal
+        self.total = total_episodes
 
     def __enter__(self) -> ProgressBar:
         self.bar.__enter__()
@@ -265,12 +278,24 @@ class ProgressBar:
         if not self.enabled:
             return
         now = time.perf_counter()
-        if now - self.last_draw <= 0.25:
+        if now - self.last_draw <= (LOG_EVERY_S if self.lines else 0.25):
             return
         self.last_draw = now
         r10 = list(returns)[-10:]
         outs = [o for o in outcomes if o]
-        succ = f" succ100 {outs.count('success') / len(outs):.0%}" if outs else ""
+        if self.survive:
+            succ = f" surv100 {1 - outs.count('collision') / len(outs):.0%}" if outs else ""
+        else:
+            succ = f" succ100 {outs.count('success') / len(outs):.0%}" if outs else ""
+        if self.lines:
+            ret = f"{np.mean(r10):.2f}" if r10 else "-"
+            print(
+                f"train: episodes {episodes}/{self.total} ret10 {ret}{succ} eps {epsilon:.3f}"
+                f" {rates[0]:.0f} upd/s {rates[1]:.0f} steps/s",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
         self.bar.update(
             self.task,
             completed=episodes,

@@ -142,7 +142,8 @@ def check_run_dir(run_dir: Path, resume: bool) -> None:
         raise DaacInputError(
             "run directory already holds a run",
             file=run_dir,
-            hint="pass resume=True to continue it, or choose a new directory",
+            hint="continue it with `daac train SKILL --run-dir DIR --resume` (Python: resume=True),"
+            " or choose a new directory",
         )
 
 

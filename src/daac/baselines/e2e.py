@@ -22,6 +22,7 @@ class E2EPolicy:
         self.model = model.eval()
         self.last: dict[str, np.ndarray] = {}
         self.actions: tuple[tuple[float, float], ...] | None = None  # its robot's (v, w) table
+        self.weights: dict[str, str] = {}  # network -> sha256 of its weights (provenance)
 
     def reset(self, num: int) -> None:
         self.last = {}

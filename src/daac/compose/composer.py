@@ -9,6 +9,7 @@ state value) -- see docs/composition.md.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -16,6 +17,7 @@ import numpy as np
 import torch
 
 from daac.compose.rules import Rule
+from daac.errors import DaacInputError
 from daac.sim import constants as C
 
 
@@ -46,6 +48,23 @@ class TorchQModel:
             x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
             q, v = self.module.q_and_v(x)
         return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
+
+
+def _batch(name: str, x: np.ndarray) -> np.ndarray:
+    """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted)."""
+    try:
+        a = np.asarray(x, dtype=np.float32)
+    except (TypeError, ValueError):
+        raise DaacInputError(
+            f"got {type(x).__name__}", field=name, expected="a numeric array"
+        ) from None
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
+        raise DaacInputError(
+            f"has shape {a.shape}", field=name, expected="a non-empty batch of shape (N, k)"
+        )
+    return a
 
 
 @dataclass
@@ -79,6 +98,14 @@ class Composer:
     """
 
     def __init__(self, goal: QModel, avoid: QModel, rule: Rule, d_l: float | None = C.D_L) -> None:
+        if d_l is not None and (
+            isinstance(d_l, bool)
+            or not isinstance(d_l, int | float | np.floating)
+            or not (math.isfinite(d_l) and d_l > 0)
+        ):
+            raise DaacInputError(
+                f"got {d_l!r}", field="d_l", expected="a clip distance > 0 m (eq. 18), or None"
+            )
         self.goal = goal
         self.avoid = avoid
         self.rule = rule
@@ -86,15 +113,28 @@ class Composer:
 
     def decide(self, scan: np.ndarray, goal_obs: np.ndarray) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
-        scan = np.atleast_2d(np.asarray(scan, dtype=np.float32))
-        goal_obs = np.atleast_2d(np.asarray(goal_obs, dtype=np.float32))
+        scan, goal_obs = _batch("scan", scan), _batch("goal_obs", goal_obs)
+        if goal_obs.shape[1] != 2 or goal_obs.shape[0] != scan.shape[0]:
+            raise DaacInputError(
+                f"scan has shape {scan.shape} but goal_obs {goal_obs.shape}",
+                field="goal_obs",
+                expected=f"shape ({scan.shape[0]}, 2): one (d_g, phi_g) per scan row",
+            )
         if not (np.isfinite(scan).all() and np.isfinite(goal_obs).all()):
-            raise ValueError("scan and goal observations must be finite (got NaN or inf)")
+            raise DaacInputError(
+                "scan and goal observations must be finite (got NaN or inf)", field="scan"
+            )
         seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)
         q_o, v_o = self.avoid.q_and_v(seen)
         q_g, _ = self.goal.q_and_v(goal_obs)
         w_g, w_o = self.rule.weights(v_o, goal_obs[:, 0].astype(np.float64))
         q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14)
+        if not np.isfinite(q).all():  # argmax would silently pick action 0
+            raise DaacInputError(
+                "the skills' Q-values are NaN or infinite for these observations",
+                field="q",
+                expected="finite Q-values from both networks",
+            )
         action = np.argmax(q, axis=1)  # eq. (17)
         lam = np.divide(w_o, w_g, out=np.full_like(w_o, np.inf), where=w_g != 0)
         return Decision(action, lam, v_o, q_g, q_o, q)

@@ -12,17 +12,39 @@ A rule maps the Avoidance network's value ``V_o`` and the goal distance
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.sim import constants as C
 
 # Exponent bound of eq. (16): exp(60) ~ 1e26 is already "only avoidance counts",
 # and keeps lambda finite (and Q_DAAC free of inf/NaN) whatever V_o is.
 MAX_EXPONENT: float = 60.0
 D_G_DEFAULT: float = C.D_G  # metres; paper setup, benchmarks/ablate_compose.py (paper: none)
+
+
+def _check(
+    name: str,
+    value: object,
+    expected: str,
+    *,
+    lo: float | None = None,
+    lo_open: float | None = None,
+) -> None:
+    """A finite real ``value`` (>= lo, or > lo_open), else a DaacInputError naming ``name``."""
+    ok = (
+        isinstance(value, int | float | np.floating)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (lo is None or value >= lo)
+        and (lo_open is None or value > lo_open)
+    )
+    if not ok:
+        raise DaacInputError(f"got {value!r}", field=name, expected=expected)
 
 
 class Rule(Protocol):
@@ -67,6 +89,11 @@ class DAAC:
     d_close: float = D_G_DEFAULT
     name: ClassVar[str] = "daac"
 
+    def __post_init__(self) -> None:
+        _check("k_d", self.k_d, "a decay factor > 0 (eq. 16)", lo_open=0.0)
+        _check("c_t", self.c_t, "a finite threshold in units of V_o (eq. 16)")
+        _check("d_close", self.d_close, "a distance >= 0 m (D_g, eq. 15)", lo=0.0)
+
     def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lam = daac_lambda(v_o, d_g, self.k_d, self.c_t, self.d_close)
         return np.ones_like(lam), lam
@@ -78,6 +105,9 @@ class FixedLambda:
 
     lam: float = 1.0
     name: str = "fixed"
+
+    def __post_init__(self) -> None:
+        _check("lam", self.lam, "a weight >= 0 of the Avoidance network", lo=0.0)
 
     def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = np.shape(v_o)[0]

@@ -12,28 +12,36 @@ import gymnasium as gym
 from daac.envs.goal_reaching import GoalReachingEnv, GoalReachingVectorEnv
 from daac.envs.navigation import NavigationEnv, NavigationVectorEnv
 from daac.envs.obstacle_avoidance import ObstacleAvoidanceEnv, ObstacleAvoidanceVectorEnv
+from daac.sim import constants as C
 
 GOAL_ENV_ID = "daac/GoalReaching-v0"
 AVOID_ENV_ID = "daac/ObstacleAvoidance-v0"
 NAV_ENV_ID = "daac/Navigation-v0"
 ENV_IDS = (GOAL_ENV_ID, AVOID_ENV_ID, NAV_ENV_ID)
 
+# id: (single entry point, vector entry point, spec.max_episode_steps). The Navigation
+# task caps each goal at the scenario's max_steps_per_goal, so it has no one cap.
 _SPECS = {
-    GOAL_ENV_ID: ("goal_reaching:GoalReachingEnv", "goal_reaching:GoalReachingVectorEnv"),
-    AVOID_ENV_ID: (
-        "obstacle_avoidance:ObstacleAvoidanceEnv",
-        "obstacle_avoidance:ObstacleAvoidanceVectorEnv",
+    GOAL_ENV_ID: (
+        "_registered:goal_reaching",
+        "goal_reaching:GoalReachingVectorEnv",
+        C.GOAL_MAX_STEPS,
     ),
-    NAV_ENV_ID: ("navigation:NavigationEnv", "navigation:NavigationVectorEnv"),
+    AVOID_ENV_ID: (
+        "_registered:obstacle_avoidance",
+        "obstacle_avoidance:ObstacleAvoidanceVectorEnv",
+        C.AVOID_MAX_STEPS,
+    ),
+    NAV_ENV_ID: ("navigation:NavigationEnv", "navigation:NavigationVectorEnv", None),
 }
 
-for _id, (_single, _vector) in _SPECS.items():
+for _id, (_single, _vector, _cap) in _SPECS.items():
     if _id not in gym.registry:
-        # Episode caps live in the env itself (Table 2), so no TimeLimit wrapper.
         gym.register(
             _id,
             entry_point=f"daac.envs.{_single}",
             vector_entry_point=f"daac.envs.{_vector}",
+            max_episode_steps=_cap,
             disable_env_checker=False,
         )
 

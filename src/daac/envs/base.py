@@ -68,6 +68,33 @@ def describe_inputs(mode: int, task: TaskConfig, scenario: Scenario) -> dict[str
     return spec
 
 
+#: The env's own step cap when gymnasium's TimeLimit wrapper is the cap (never reached).
+UNCAPPED_STEPS = 10**9
+
+
+class ResetNeeded(DaacInputError, gym.error.ResetNeeded):
+    """``step()`` before ``reset()`` (Gymnasium's ResetNeeded, and a DaacInputError)."""
+
+    def __init__(self, problem: str) -> None:
+        DaacInputError.__init__(self, problem, field="step", hint="call env.reset() first")
+
+
+def check_action(action: Any, n: int) -> int:
+    """One discrete action as an int in [0, n); anything else is a DaacInputError."""
+    a = action
+    if isinstance(a, np.ndarray) and a.shape in ((), (1,)):
+        a = a.reshape(()).item()
+    elif isinstance(a, np.generic):
+        a = a.item()
+    if isinstance(a, float) and a.is_integer():
+        a = int(a)  # 3.0 is action 3
+    ok = isinstance(a, int) and not isinstance(a, bool) and 0 <= a < n
+    if not ok:
+        shown = f"an array of shape {action.shape}" if isinstance(action, np.ndarray) else repr(a)
+        raise DaacInputError(f"got {shown}", field="action", expected=f"an integer in [0, {n})")
+    return int(a)
+
+
 class DaacEnv(gym.Env):
     """One robot doing one task in one scenario. Subclasses set the mode and spaces."""
 
@@ -90,8 +117,14 @@ class DaacEnv(gym.Env):
         self.scenario = resolve_scenario(
             scenario or self.default_scenario, noise_std, lidar_range, action_set
         )
-        self.task = TaskConfig.from_kwargs(**self._task_defaults(), **task_kwargs)
-        self.core = TaskCore(self.scenario, 1, self.mode, self.task)
+        capped_outside = bool(task_kwargs.pop("time_limit_wrapper", False))
+        self.task = TaskConfig.from_kwargs(**{**self._task_defaults(), **task_kwargs})
+        core_task = self.task
+        if capped_outside:
+            # gymnasium.make's TimeLimit is the cap (see daac.envs._registered); self.task keeps
+            # the task's own cap, which is what model.json records
+            core_task = dataclasses.replace(self.task, max_episode_steps=UNCAPPED_STEPS)
+        self.core = TaskCore(self.scenario, 1, self.mode, core_task)
         self.action_space = gym.spaces.Discrete(len(self.core.sim.action_table))
         self.observation_space = self._make_space()
         self.render_mode = render_mode
@@ -99,6 +132,7 @@ class DaacEnv(gym.Env):
         self._trail: list[np.ndarray] = []
         self._idx0 = np.zeros(1, dtype=np.int64)
         self._act = np.zeros(1, dtype=np.int64)
+        self._needs_reset = True
 
     def _task_defaults(self) -> dict[str, Any]:
         return {}
@@ -129,6 +163,7 @@ class DaacEnv(gym.Env):
         if options and "episode" in options:
             ep = np.array([int(options["episode"])])
         self.core.reset(self._idx0, self.np_random, ep)
+        self._needs_reset = False
         self._trail = [self.core.sim.pose[0].copy()]
         if self.render_mode == "human":
             self.render()
@@ -136,9 +171,9 @@ class DaacEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         core = self.core
-        if not 0 <= action < core.n_actions or int(action) != action:
-            raise ValueError(f"action must be an integer in [0, {core.n_actions}), got {action!r}")
-        self._act[0] = action
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step()")
+        self._act[0] = check_action(action, core.n_actions)
         core.step(self._act, self.np_random)
         if self.render_mode is not None:
             self._trail.append(core.sim.pose[0].copy())

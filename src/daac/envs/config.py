@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
+
+import numpy as np
 
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
@@ -42,13 +45,28 @@ class TaskConfig:
     max_episode_steps: int | None = None
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "max_episode_steps":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+                raise DaacInputError(f"got {value!r}", field=f.name, expected="a number")
+            if not math.isfinite(value):
+                raise DaacInputError(
+                    f"{value!r} is not a finite number", field=f.name, expected="a finite number"
+                )
         if self.c_reach <= 0:
             raise DaacInputError(f"must be > 0 m, got {self.c_reach}", field="c_reach")
         if not self.crash_range >= 0:
             raise DaacInputError(f"must be >= 0 m, got {self.crash_range}", field="crash_range")
-        if self.max_episode_steps is not None and self.max_episode_steps < 1:
+        if not self.c_danger >= 0:
+            raise DaacInputError(f"must be >= 0 m, got {self.c_danger}", field="c_danger")
+        steps = self.max_episode_steps
+        if steps is not None and (
+            isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1
+        ):
             raise DaacInputError(
-                f"must be >= 1, got {self.max_episode_steps}", field="max_episode_steps"
+                f"got {steps!r}", field="max_episode_steps", expected="a whole number >= 1, or None"
             )
 
     @classmethod

@@ -134,12 +134,18 @@ class TaskCore:
         self.state.goal_count[idx] = 0
 
     def check_actions(self, actions: object) -> np.ndarray:
-        """Actions as an int64 array of shape (num,), or a clear ValueError."""
+        """Actions as an int64 array of shape (num,), or a clear DaacInputError."""
         acts = np.asarray(actions)
         if acts.shape != (self.num,) or acts.dtype.kind not in "iu":
-            raise ValueError(f"actions must be {self.num} integers, got {actions!r}")
+            raise DaacInputError(
+                f"actions must be {self.num} integers, got {actions!r}",
+                field="actions",
+                expected=f"an integer array of shape ({self.num},)",
+            )
         if acts.min() < 0 or acts.max() >= self.n_actions:
-            raise ValueError(f"actions must be in [0, {self.n_actions}), got {actions!r}")
+            raise DaacInputError(
+                f"actions must be in [0, {self.n_actions}), got {actions!r}", field="actions"
+            )
         return acts.astype(np.int64, copy=False)
 
     # -- named task state (the kernel's arrays themselves: read, do not write) -----
@@ -215,7 +221,15 @@ class TaskCore:
         info["danger"] = min_range < self.task.c_danger
         info["steps"] = int(st.steps[i])
         info["path_length"] = float(st.path_length[i])
+        info["is_success"] = bool(self._is_success(np.asarray([info["outcome"]]))[0])
         return info
+
+    def _is_success(self, outcome: np.ndarray) -> np.ndarray:
+        """SB3's ``is_success``, valid at episode end: every goal reached, or, for the
+        avoidance task, survived (no collision up to the step cap)."""
+        if self.mode == K.MODE_AVOID:
+            return outcome != "collision"
+        return outcome == "success"
 
     def batch_info(self) -> dict[str, Any]:
         """Per-slot info arrays (vector env); copies, safe to keep."""
@@ -231,6 +245,7 @@ class TaskCore:
             "steps": self.steps.copy(),
             "path_length": self.path_length.copy(),
         }
+        info["is_success"] = self._is_success(info["outcome"])
         for k, name in enumerate(K.TERM_NAMES):
             info[f"reward_{name}"] = self.terms[:, k].copy()
         return info

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from daac.envs.base import describe_inputs, resolve_scenario
+from daac.envs.base import ResetNeeded, describe_inputs, resolve_scenario
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.sim.scenario import Scenario
@@ -75,6 +75,7 @@ class DaacVectorEnv(VectorEnv):
         self.render_mode = None
         self._all = np.arange(self.num_envs)
         self._np_random: np.random.Generator | None = None
+        self._needs_reset = True
 
     def _obs(self) -> Any:
         return self.single_env._batch_obs(self.core)
@@ -100,10 +101,13 @@ class DaacVectorEnv(VectorEnv):
         if options and "episodes" in options:
             ep = np.asarray(options["episodes"], dtype=np.int64)
         self.core.reset(self._all, self.np_random, ep)
+        self._needs_reset = False
         return self._obs(), self.core.batch_info()
 
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
         core = self.core
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step()")
         core.step(core.check_actions(actions), self.np_random)
         rewards = core.reward.copy()
         terminated = core.terminated

@@ -6,14 +6,17 @@ The names, the composition setups and the bench rows live in the torch-free
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 from daac.agents.pretrained import load_weights
 from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
-from daac.compose.composer import TorchQModel
+from daac.compose.composer import QModel, TorchQModel
 from daac.compose.rules import Rule
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.planned import with_planner
@@ -29,7 +32,6 @@ from daac.eval.setups import (
 )
 from daac.safety import ShieldConfig
 from daac.safety.policy import ShieldedPolicy
-from daac.sim import constants as C
 from daac.sim.action_sets import ACTION_SETS, action_table
 from daac.sim.config import LidarConfig, RobotConfig
 
@@ -59,6 +61,63 @@ def composition_rule(name: str, setup: Setup, *, lam: float = 1.0) -> Rule:
     return rules[name]
 
 
+class _Absent:
+    """Stands in for a skill a rule gives zero weight (``goal`` needs no Avoidance network):
+    Q = 0 and V = 0 for every state."""
+
+    def __init__(self, num_actions: int) -> None:
+        self.num_actions = num_actions
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = len(obs)
+        return np.zeros((n, self.num_actions)), np.zeros(n)
+
+
+def check_actions(meta: dict, robot: RobotConfig, name: str) -> None:
+    """The network's action table (model.json ``actions``) is the robot's."""
+    actions = meta.get("actions")
+    if actions is None:
+        return
+    mine = [list(map(float, a)) for a in robot.actions]
+    theirs = [list(map(float, a)) if isinstance(a, list) else a for a in actions]
+    if theirs != mine:
+        raise DaacInputError(
+            f"the {name} network was trained on the actions {actions}, not the robot's {mine}",
+            field="actions",
+            expected="a network trained on the robot's action table (Table 1 by default)",
+        )
+
+
+def check_lidar(meta: dict, lidar: LidarConfig, name: str, d_l: float | None) -> None:
+    """Refuse a scan the Avoidance network can't take; warn when it differs from training."""
+    scan = (meta.get("input") or {}).get("scan") or {}
+    beams = (meta.get("network") or {}).get("beams", scan.get("beams"))
+    if beams is not None and int(beams) != lidar.beams:
+        raise DaacInputError(
+            f"the scenario's lidar has {lidar.beams} beams but the {name} network takes {beams}",
+            field="lidar.beams",
+            expected=f"a lidar of {beams} beams, or an Avoidance network trained on {lidar.beams}",
+        )
+    fov = scan.get("fov")
+    seen = lidar.range_max if d_l is None else min(d_l, lidar.range_max)
+    trained = scan.get("range_clip") or scan.get("range_max")
+    notes = []
+    if fov is not None and abs(float(fov) - lidar.fov) > 1e-6:
+        deg, was = math.degrees(lidar.fov), math.degrees(float(fov))
+        notes.append(f"a {deg:g} deg field of view (trained: {was:g})")
+    if trained is not None and seen > float(trained) + 1e-9:
+        cap = float(trained)
+        notes.append(
+            f"ranges up to {seen:g} m but was trained on scans of at most {cap:g} m"
+            f" (clip them with d_l = {cap:g}, --d-l {cap:g})"
+        )
+    if notes:
+        warnings.warn(
+            f"the {name} network will see {'; and '.join(notes)}; its decisions may be poor",
+            stacklevel=3,
+        )
+
+
 def make_policy(
     name: str,
     *,
@@ -69,6 +128,8 @@ def make_policy(
     lam: float = 1.0,
     planner: str | None = None,
     shield: bool | ShieldConfig = False,
+    goal_weights: str | Path | None = None,
+    avoid_weights: str | Path | None = None,
 ) -> Policy:
     """A Policy by name; composed ones load the goal and avoid weights (shipped by default).
 
@@ -76,27 +137,34 @@ def make_policy(
         name: one of POLICY_NAMES.
         weights_dir: a folder holding goal/, avoid/ (and e2e/) checkpoints;
             None uses the weights shipped in the package.
-        robot / lidar: the robot DWA plans for (default: the paper's Turtlebot2).
+        robot / lidar: the robot DWA plans for (default: the paper's Turtlebot2);
+            ``lidar`` is also checked against the Avoidance network (beam count).
         setup: the Avoidance network and DAAC constants of composed policies, by
             name (SETUPS) or as a Setup (``dataclasses.replace`` one to vary it).
         lam: the constant lambda of ``fixed``.
         shield: put the policy behind the safety shield (:mod:`daac.safety`;
             True = the default ShieldConfig) for ``robot`` and ``lidar``.
+        goal_weights / avoid_weights: the Goal / Avoidance network: a shipped
+            name, a model folder or a ``daac train`` run folder (default: the
+            setup's). ``goal`` needs no Avoidance network and ``avoid`` no Goal network.
     """
+    from daac.agents.pretrained import load_weights_ref
+
     st = setup_named(setup) if isinstance(setup, str) else setup
     if robot is None and name in COMPOSED:  # the robot the setup's skills were trained for
         robot = RobotConfig(actions=action_table(st.action_set))
     robot = robot or RobotConfig()
+    mine = {"goal_weights": goal_weights, "avoid_weights": avoid_weights}
     if shield is not False:
         inner = make_policy(
             name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
-            planner=planner,
+            planner=planner, **mine,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
         return ShieldedPolicy(inner, robot, lidar or LidarConfig(), config)
     if planner is not None:
         inner = make_policy(
-            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam
+            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam, **mine
         )
         return with_planner(inner, planner)
     if name not in POLICY_NAMES:
@@ -105,42 +173,67 @@ def make_policy(
         return DWAPolicy(robot, lidar or LidarConfig())
     table = robot.action_array  # checkpoints must match it
     if name == "e2e":
-        model, _ = load_weights("e2e", weights_dir, expect_actions=table)
+        model, meta = load_weights("e2e", weights_dir, expect_actions=table)
         e2e = E2EPolicy(model)
+        e2e.weights = {"e2e": _weights_id("e2e", meta)}
         e2e.actions = robot.actions
         return e2e
-    goal, _ = load_weights(st.goal_weights, weights_dir, expect_actions=table)
-    avoid, meta = load_weights(st.avoid_weights, weights_dir, expect_actions=table)
-    trained = float(meta.get("input", {}).get("scan", {}).get("range_max", C.LIDAR_RANGE_MAX))
-    seen = C.LIDAR_RANGE_MAX if st.d_l is None else st.d_l
-    if seen > trained + 1e-9:
-        warnings.warn(
-            f"the {st.avoid_weights} network was trained on scans of at most {trained:g} m but"
-            f" will see up to {seen:g} m; clip them with d_l = {trained:g} (--d-l {trained:g})",
-            stacklevel=2,
-        )
+    weights: dict[str, str] = {}
     rule = composition_rule(name, st, lam=lam)
-    composer = Composer(TorchQModel(goal), TorchQModel(avoid), rule, d_l=st.d_l)
-    return ComposedPolicy(composer, name=rule.name, actions=robot.actions)
+    n_actions = len((robot or RobotConfig()).actions)
+    goal: QModel = _Absent(n_actions)
+    avoid: QModel = _Absent(n_actions)
+    if name != "avoid":
+        net, meta = load_weights_ref(
+            goal_weights or st.goal_weights,
+            kind="goal",
+            weights_dir=weights_dir,
+            field="--goal-weights",
+        )
+        weights["goal"] = _weights_id(goal_weights or st.goal_weights, meta)
+        check_actions(meta, robot or RobotConfig(), str(goal_weights or st.goal_weights))
+        goal = TorchQModel(net)
+    if name != "goal":
+        ref = avoid_weights or st.avoid_weights
+        net, meta = load_weights_ref(
+            ref, kind="avoid", weights_dir=weights_dir, field="--avoid-weights"
+        )
+        check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
+        check_actions(meta, robot or RobotConfig(), str(ref))
+        weights["avoid"] = _weights_id(ref, meta)
+        avoid = TorchQModel(net)
+    composer = Composer(goal, avoid, rule, d_l=st.d_l)
+    policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions)
+    policy.weights = weights
+    policy.setup = setup if isinstance(setup, str) else None
+    return policy
 
 
-SHIELD_SUFFIX = "+shield"
+def _weights_id(ref: str | Path, meta: dict) -> str:
+    """``REF sha256:HEX``: which network a result used (provenance)."""
+    sha = (meta.get("weights") or {}).get("sha256", "?")
+    return f"{ref} sha256:{sha}"
 
 
-def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
-    """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed one.
-
-    ``ROW+planner`` puts the A* planner in front of it; a final ``+shield``
-    (``daac+shield``, ``qd-paper+shield``) puts it behind the safety shield.
-    """
+def policy_for_row(
+    row: str,
+    weights_dir: str | Path | None = None,
+    *,
+    goal_weights: str | Path | None = None,
+    avoid_weights: str | Path | None = None,
+) -> Policy:
+    """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed
+    one, either followed by ``+planner`` for the A* planner in front of it; a final
+    ``+shield`` puts it behind the safety shield."""
+    mine = {"goal_weights": goal_weights, "avoid_weights": avoid_weights}
     if row.endswith(SHIELD_SUFFIX) and len(row) > len(SHIELD_SUFFIX):
-        inner = policy_for_row(row[: -len(SHIELD_SUFFIX)], weights_dir)
+        inner = policy_for_row(row[: -len(SHIELD_SUFFIX)], weights_dir, **mine)
         shielded = ShieldedPolicy(inner)
         shielded.name = row
         return shielded
     base, plus, extra = row.partition("+")
     if plus and extra == "planner":
-        return with_planner(policy_for_row(base, weights_dir), "astar")
+        return with_planner(policy_for_row(base, weights_dir, **mine), "astar")
     if plus:
         raise DaacInputError(
             f"unknown policy '{row}'", field="--policies", expected="ROW or ROW+planner"
@@ -160,7 +253,68 @@ def policy_for_row(row: str, weights_dir: str | Path | None = None) -> Policy:
         return policy
     if setup and setup not in SETUPS:
         raise unknown_choice("setup", setup, SETUPS, field=f"--policies {row}")
-    policy = make_policy(name, weights_dir=weights_dir, setup=setup or DEFAULT_SETUP)
+    policy = make_policy(
+        name,
+        weights_dir=weights_dir,
+        setup=setup or DEFAULT_SETUP,
+        goal_weights=goal_weights,
+        avoid_weights=avoid_weights,
+    )
     if setup:
         policy.name = row
+    return policy
+
+
+def load_user_policy(spec: str) -> Policy:
+    """The policy ``MODULE:CALLABLE`` names (``daac eval --policy mypkg.nav:make``).
+
+    ``MODULE`` is an importable module (the current folder is searched first) or
+    a ``.py`` file; ``CALLABLE`` is called with no arguments and must return a
+    :class:`~daac.eval.policy.Policy` (``name``, ``last``, ``reset(num)``,
+    ``act(obs)``), e.g. a ``ComposedPolicy`` over your own skills
+    (docs/composition.md). A Policy object itself may be named instead.
+    """
+    import importlib
+    import importlib.util
+    import sys
+
+    module_name, _, attr = spec.partition(":")
+    expected = "MODULE:CALLABLE returning a Policy (e.g. mypkg.nav:make_policy)"
+    if not module_name or not attr:
+        raise DaacInputError(
+            f"'{spec}' is not MODULE:CALLABLE", field="--policy", expected=expected
+        )
+    if module_name.endswith(".py"):
+        path = Path(module_name)
+        if not path.is_file():
+            raise DaacInputError("no such Python file", file=path, field="--policy")
+        loader_spec = importlib.util.spec_from_file_location(path.stem, path)
+        assert loader_spec is not None and loader_spec.loader is not None
+        module = importlib.util.module_from_spec(loader_spec)
+        loader_spec.loader.exec_module(module)
+    else:
+        if "" not in sys.path and "." not in sys.path:
+            sys.path.insert(0, "")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as e:
+            if e.name is None or not module_name.startswith(e.name):
+                raise  # the user's module failed importing something else: show it
+            raise DaacInputError(
+                f"no module named '{module_name}'", field="--policy", expected=expected
+            ) from None
+    target = module
+    for part in attr.split("."):
+        if not hasattr(target, part):
+            raise DaacInputError(
+                f"module '{module_name}' has no '{attr}'", field="--policy", expected=expected
+            )
+        target = getattr(target, part)
+    policy = target if isinstance(target, Policy) else target() if callable(target) else target
+    if not isinstance(policy, Policy):
+        raise DaacInputError(
+            f"'{spec}' gave a {type(policy).__name__}, not a Policy",
+            field="--policy",
+            expected="an object with name, last, reset(num) and act(obs) (daac.eval.policy.Policy)",
+        )
     return policy

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from daac._io import atomic_open
 from daac._json_safe import json_safe
-from daac.eval._atomic import atomic_open
 from daac.eval.runner import EpisodeResult
 from daac.stats import wilson
 
@@ -95,19 +95,56 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     }
 
 
+def format_rate(x: float, ci: Sequence[float] | None = None) -> str:
+    """A rate as every daac output prints it: ``90%``, or ``90% (83-95)`` with its 95%
+    Wilson interval; ``-`` when there were no episodes."""
+    if not np.isfinite(x):
+        return "-"
+    if ci is None or not all(v is not None and np.isfinite(v) for v in ci):
+        return f"{100 * x:.0f}%"
+    return f"{100 * x:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})"
+
+
+def summary_lines(summary: dict[str, Any], note: str | None = None) -> str:
+    """The summary as indented ``key value`` lines: rates as :func:`format_rate` prints them
+    (with their intervals), other numbers to 4 significant digits."""
+    keys = [k for k in summary if k not in CI_KEYS]
+    width = max(len(k) for k in keys)
+    lines = []
+    for k in keys:
+        v = summary[k]
+        if k.endswith("_rate") and isinstance(v, float):
+            text = format_rate(v, summary.get(k.replace("_rate", "_ci")))
+        else:
+            text = f"{v:.4g}" if isinstance(v, float) else str(v)
+        lines.append(f"  {k:{width}s} {text}")
+    if note:
+        lines.append(f"  ({note})")
+    return "\n".join(lines)
+
+
 def results_document(
-    results: Sequence[EpisodeResult], summary: dict[str, Any] | None = None
+    results: Sequence[EpisodeResult],
+    summary: dict[str, Any] | None = None,
+    provenance: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """``{"summary": ..., "episodes": [...]}`` as plain JSON-able data (no traces)."""
+    """``{"summary": ..., "episodes": [...]}`` as plain JSON-able data (no traces), with
+    ``provenance`` (:mod:`daac.eval.provenance`) when given."""
     summary = summarize(results) if summary is None else summary
-    return json_safe({"summary": summary, "episodes": [r.to_dict() for r in results]})
+    doc: dict[str, Any] = {"summary": summary, "episodes": [r.to_dict() for r in results]}
+    if provenance is not None:
+        doc["provenance"] = provenance
+    return json_safe(doc)
 
 
 def write_json(
-    path: str | Path, results: Sequence[EpisodeResult], summary: dict[str, Any] | None = None
+    path: str | Path,
+    results: Sequence[EpisodeResult],
+    summary: dict[str, Any] | None = None,
+    provenance: dict[str, Any] | None = None,
 ) -> Path:
     """Write the eval JSON file atomically (temp file in the same folder, then os.replace)."""
-    doc = results_document(results, summary)
+    doc = results_document(results, summary, provenance)
     path = Path(path)
     with atomic_open(path, "w") as fh:
         json.dump(doc, fh, indent=2, allow_nan=False)

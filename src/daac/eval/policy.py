@@ -79,6 +79,8 @@ class ComposedPolicy:
         self.name = name or composer.rule.name
         self.last: dict[str, np.ndarray] = {}
         self.actions = actions  # the (v, w) table its skills were trained on (None: any)
+        self.weights: dict[str, str] = {}  # "goal"/"avoid" -> "REF sha256:..." (provenance)
+        self.setup: str | None = None  # the factory setup it was built with, if any
 
     @property
     def params(self) -> dict[str, float]:

@@ -179,6 +179,12 @@ class _Recorder:
         return np.asarray(self.rows.get(key, []), dtype=dtype)
 
 
+def _check_int(name: str, value: object, lo: int, expected: str) -> None:
+    """A whole number (not a bool) >= lo, else a DaacInputError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
+        raise DaacInputError(f"got {value!r}", field=name, expected=expected)
+
+
 def run_episodes(
     scenario: str | Path | Scenario,
     policy: Policy,
@@ -219,10 +225,10 @@ def run_episodes(
     # A scenario without goals (avoid-training) runs the avoidance task: eq. (12)
     # rewards, and an episode succeeds when it reaches the step cap without a crash.
     mode = K.MODE_NAV if sc.max_goals >= 1 else K.MODE_AVOID
-    if batch < 1:
-        raise DaacInputError(f"batch must be >= 1, got {batch}", field="batch")
-    if episodes is not None and episodes < 0:
-        raise DaacInputError(f"episodes must be >= 0, got {episodes}", field="episodes")
+    _check_int("seed", seed, 0, "a seed: a whole number >= 0")
+    _check_int("batch", batch, 1, "a whole number >= 1")
+    if episodes is not None:
+        _check_int("episodes", episodes, 0, "a whole number of runs >= 0, or None")
     listed = sc.num_episodes
     if listed is not None and listed < 1:
         raise DaacInputError(f"scenario '{sc.name}' lists no episodes", field="episodes")

@@ -11,12 +11,14 @@ Writes are atomic. The types and their time indexing live in
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from daac.eval._atomic import atomic_open
+from daac._io import atomic_open
+from daac.errors import DaacInputError
 from daac.records import CORE_ARRAYS, EpisodeResult, Trace, WorldGeometry
 
 __all__ = ["TRACE_FORMAT", "Trace", "WorldGeometry", "load_trace", "save_trace"]
@@ -69,12 +71,40 @@ def save_trace(result: EpisodeResult, path: str | Path) -> Path:
 
 
 def load_trace(path: str | Path) -> EpisodeResult:
-    """Read a file written by :func:`save_trace`: the EpisodeResult with its ``trace``."""
+    """Read a file written by :func:`save_trace`: the EpisodeResult with its ``trace``.
+
+    Raises:
+        DaacInputError: naming the file, for anything that is not such a trace.
+    """
+    expected = "a .npz trace written by `daac eval --record` or `daac demo`"
+    p = Path(path)
+    if not p.is_file():
+        raise DaacInputError("no such recorded episode", file=p, expected=expected)
+    if not zipfile.is_zipfile(p):
+        raise DaacInputError("not a .npz (zip) file", file=p, expected=expected)
+    try:
+        return _read_trace(p)
+    except DaacInputError:
+        raise
+    except (
+        OSError,
+        ValueError,
+        KeyError,
+        TypeError,
+        IndexError,
+        EOFError,
+        zipfile.BadZipFile,
+    ) as e:
+        reason = "not a daac trace" if isinstance(e, KeyError) else f"not a readable trace ({e})"
+        raise DaacInputError(reason, file=p, expected=expected) from None
+
+
+def _read_trace(path: Path) -> EpisodeResult:
     with np.load(Path(path), allow_pickle=False) as z:
         data = {k: z[k] for k in z.files}
     meta: dict[str, Any] = json.loads(str(data.pop("meta")))
     if meta.get("format") != TRACE_FORMAT:
-        raise ValueError(f"{path}: unknown trace format {meta.get('format')!r}")
+        raise DaacInputError(f"unknown trace format {meta.get('format')!r}", file=path)
     tm = meta["trace"]
     sizes = data["polygon_sizes"]
     cuts = np.cumsum(sizes)[:-1]

@@ -13,15 +13,16 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from PIL import Image
 
+from daac._yaml import read_yaml_mapping
 from daac.errors import DaacInputError, did_you_mean
 
 __all__ = ["OccupancyGrid", "builtin_map_path", "load_ros_map"]
@@ -30,6 +31,10 @@ _MAPS_DIR = Path(__file__).resolve().parent.parent / "data" / "maps"
 _REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _OPTIONAL_KEYS = ("mode",)
 _MODES = ("trinary", "scale", "raw")
+#: Largest map image, pixels (8192 x 8192: a 410 m square at Nav2's usual 5 cm cells). Decoding
+#: takes ~40 bytes a pixel, so the cap keeps a map under ~3 GB; bigger images are refused
+#: before decoding.
+MAX_MAP_PIXELS = 8192 * 8192
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: identity equality/hash; arrays don't compare as bool
@@ -234,27 +239,10 @@ def load_ros_map(path: str | Path) -> OccupancyGrid:
 
 
 def _read_yaml(yaml_path: Path) -> dict[Any, Any]:
-    """The YAML file's top-level mapping, or a DaacInputError saying why not."""
-    expected = "a ROS map_server map YAML file"
-    if not yaml_path.is_file():
-        problem = "is a directory" if yaml_path.is_dir() else "map YAML file not found"
-        raise DaacInputError(problem, file=yaml_path, expected=expected)
-    try:
-        meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or str(e)
-        raise DaacInputError(f"invalid YAML{where}: {problem}", file=yaml_path) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise DaacInputError(f"cannot read the file: {e}", file=yaml_path) from None
-    if not isinstance(meta, dict):
-        raise DaacInputError(
-            f"the file holds {type(meta).__name__}, not a mapping",
-            file=yaml_path,
-            expected="keys " + ", ".join(_REQUIRED_KEYS),
-        )
-    return meta
+    """The YAML file's top-level mapping (the package's one strict YAML reader)."""
+    return read_yaml_mapping(
+        yaml_path, what="map YAML file", expected="a mapping with keys " + ", ".join(_REQUIRED_KEYS)
+    )
 
 
 def _number(meta: dict[Any, Any], key: str, yaml_path: Path, expected: str) -> float:
@@ -356,7 +344,12 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             expected="a path relative to the YAML file's folder, or absolute",
         )
     try:
-        with Image.open(image_path) as img:
+        with warnings.catch_warnings():
+            # our own cap below replaces Pillow's DecompressionBombWarning
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            img_cm = Image.open(image_path)
+        with img_cm as img:
+            _check_image_size(img, image_path, yaml_path)
             img.load()
             if img.mode == "F":
                 raise ValueError("floating-point images are not supported")
@@ -366,6 +359,8 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             if img.mode == "L":
                 return np.asarray(img, dtype=np.float64), None
             rgba = np.asarray(img.convert("RGBA" if has_alpha else "RGB"), dtype=np.float64)
+    except DaacInputError:
+        raise
     except (OSError, ValueError, Image.DecompressionBombError) as e:
         raise DaacInputError(
             f"cannot read map image {str(image_path.absolute())!r}: {e}",
@@ -374,6 +369,50 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             expected="a PGM, PNG or BMP image",
         ) from None
     return rgba[..., :3].mean(axis=2), (rgba[..., 3] if has_alpha else None)
+
+
+def _check_image_size(img: Image.Image, image_path: Path, yaml_path: Path) -> None:
+    """Refuse an image over MAX_MAP_PIXELS, and a binary PGM with bytes after its pixels."""
+    w, h = img.size
+    if w * h > MAX_MAP_PIXELS:
+        raise DaacInputError(
+            f"map image {str(image_path.absolute())!r} is {w} x {h} pixels, too big to load",
+            file=yaml_path,
+            field="image",
+            expected=f"at most {MAX_MAP_PIXELS} pixels (8192 x 8192); crop or downsample it",
+        )
+    tiles = getattr(img, "tile", [])  # an ImageFile's decoder tiles (not in Pillow's stubs)
+    tile = tiles[0] if img.format == "PPM" and len(tiles) == 1 else None
+    if tile is None or tile[0] != "raw":
+        return  # ASCII PGM, or not a PGM/PPM
+    row = _RAW_ROW_BYTES.get(str(tile[3]))
+    if row is None:
+        return
+    expect = int(tile[2]) + row(w) * h
+    size = image_path.stat().st_size
+    if size != expect:
+        what = (
+            f"{size - expect} bytes after its {w} x {h} pixels"
+            if size > expect
+            else f"truncated: {size} of its {expect} bytes"
+        )
+        raise DaacInputError(
+            f"cannot read map image {str(image_path.absolute())!r}: {what}",
+            file=yaml_path,
+            field="image",
+            expected="a PGM file holding exactly its header and pixels",
+        )
+
+
+# bytes per row of the binary PGM/PPM/PBM raw modes Pillow decodes (by raw mode)
+_RAW_ROW_BYTES = {
+    "L": lambda w: w,
+    "I;16B": lambda w: 2 * w,
+    "I;32B": lambda w: 4 * w,
+    "RGB": lambda w: 3 * w,
+    "RGB;16B": lambda w: 6 * w,
+    "1;I": lambda w: (w + 7) // 8,
+}
 
 
 def _free_cells(shade: np.ndarray, alpha: np.ndarray | None, params: dict[str, Any]) -> np.ndarray:

@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from daac._io import atomic_open
 from daac._json_safe import json_safe
-from daac.eval._atomic import atomic_open
 from daac.stats import mean_interval
 from daac.sweep.spec import SweepSpec, config_label
 

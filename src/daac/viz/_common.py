@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from daac.eval._atomic import atomic_path
+from daac._io import atomic_path
 from daac.records import Trace
 
 LAM_FLOOR = 1e-3  # lambda = 0 (close to the goal) is drawn at this value on log axes

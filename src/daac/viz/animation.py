@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from matplotlib.animation import PillowWriter
 
+from daac._io import atomic_path
 from daac.envs.render import ROBOT, draw_goals, draw_robot, draw_scan, draw_world, frame_limits
-from daac.eval._atomic import atomic_path
 from daac.viz._common import as_trace, new_figure
 
 

@@ -14,14 +14,15 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from daac._io import atomic_path
 from daac.errors import DaacInputError
 
 
 def moving_average(values: np.ndarray, window: int) -> np.ndarray:
     """Trailing mean over the last ``window`` values (fewer at the start), same length."""
     values = np.asarray(values, dtype=np.float64)
-    if window < 1:
-        raise ValueError(f"window must be >= 1, got {window}")
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise DaacInputError(f"got {window!r}", field="window", expected="a whole number >= 1")
     if values.size == 0:
         return values
     csum = np.cumsum(np.insert(values, 0, 0.0))
@@ -39,18 +40,28 @@ def read_returns(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(run_dir) / "episodes.csv"
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            columns = set(reader.fieldnames or ())
     except FileNotFoundError:
         raise DaacInputError("missing episode log", file=path) from None
-    if rows and not {"episode", "return"} <= set(rows[0]):
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise DaacInputError(f"cannot read the episode log: {exc}", file=path) from None
+    if not {"episode", "return"} <= columns:
         raise DaacInputError(
             "no 'episode'/'return' columns", file=path, expected="episodes.csv from daac train"
         )
     try:
         episodes = np.asarray([float(r["episode"]) for r in rows if r.get("return")])
         returns = np.asarray([float(r["return"]) for r in rows if r.get("return")])
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise DaacInputError(f"unreadable number: {exc}", file=path) from None
+    if episodes.size == 0:
+        raise DaacInputError(
+            "no episodes logged yet", file=path, expected="at least one finished episode"
+        )
+    if not (np.isfinite(episodes).all() and np.isfinite(returns).all()):
+        raise DaacInputError("NaN or infinite episode/return values", file=path)
     return episodes, returns
 
 
@@ -96,6 +107,6 @@ def plot_curves(
     ax.legend(loc="lower right")
     fig.tight_layout()
     out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    with atomic_path(out, suffix=".png") as tmp:
+        fig.savefig(tmp)
     return out

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from daac._io import atomic_path
 from daac.errors import DaacInputError
-from daac.eval._atomic import atomic_path
 from daac.stats import t975
 from daac.viz.curves import moving_average
 

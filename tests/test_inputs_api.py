@@ -1,0 +1,178 @@
+"""Python API: bad input is one DaacInputError, and Gymnasium / SB3 conventions hold (issue 11)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import daac.envs  # noqa: F401  (registers the ids)
+from daac.compose import DAAC, Composer, FixedLambda, GoalOnly
+from daac.envs import GoalReachingEnv, GoalReachingVectorEnv, ObstacleAvoidanceEnv
+from daac.envs.config import TaskConfig
+from daac.errors import DaacInputError
+from daac.eval.factory import make_policy
+from daac.eval.runner import run_episodes
+
+GOAL_ID, AVOID_ID = "daac/GoalReaching-v0", "daac/ObstacleAvoidance-v0"
+
+
+@pytest.mark.parametrize("action", [np.array([1, 2]), None, "1", 1.5, True, -1, 5])
+def test_env_step_bad_action(action: object) -> None:
+    env = GoalReachingEnv()
+    env.reset(seed=0)
+    with pytest.raises(DaacInputError, match=r"action: got .*expected an integer in \[0, 5\)"):
+        env.step(action)
+
+
+def test_env_step_accepts_numpy_ints() -> None:
+    env = GoalReachingEnv()
+    env.reset(seed=0)
+    env.step(np.int64(2))
+    env.step(np.array(1))
+
+
+def test_step_before_reset_is_refused_single_and_vector() -> None:
+    with pytest.raises(gym.error.ResetNeeded):
+        GoalReachingEnv().step(0)
+    venv = GoalReachingVectorEnv(num_envs=3)
+    with pytest.raises(DaacInputError, match="reset"):
+        venv.step(np.zeros(3, dtype=np.int64))
+
+
+class _Q:
+    def __init__(self, a: int = 5, value: float = 0.0) -> None:
+        self.a, self.value = a, value
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = len(obs)
+        return np.full((n, self.a), self.value), np.full(n, self.value)
+
+
+@pytest.mark.parametrize(
+    ("scan", "goal"),
+    [
+        (np.ones((3, 108)), np.ones((1, 2))),  # a (3,108) scan with a (1,2) goal must not broadcast
+        (np.ones((0, 108)), np.ones((0, 2))),  # empty batch
+        (np.ones((2, 108)), np.ones((2, 3))),
+        (np.ones((2, 3, 4)), np.ones((2, 2))),
+        ("scan", np.ones((1, 2))),
+    ],
+)
+def test_composer_decide_wrong_shapes(scan: object, goal: object) -> None:
+    c = Composer(_Q(), _Q(), DAAC())
+    with pytest.raises(DaacInputError):
+        c.decide(scan, goal)  # type: ignore[arg-type]
+
+
+def test_nan_q_values_are_refused_not_action_0() -> None:
+    c = Composer(_Q(value=math.nan), _Q(), GoalOnly())
+    with pytest.raises(DaacInputError, match="NaN"):
+        c.decide(np.ones((1, 108)), np.ones((1, 2)))
+
+
+@pytest.mark.parametrize("d_l", [-1.0, 0.0, math.nan, math.inf])
+def test_composer_bad_d_l(d_l: float) -> None:
+    with pytest.raises(DaacInputError, match="d_l"):
+        Composer(_Q(), _Q(), DAAC(), d_l=d_l)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: DAAC(k_d=math.nan),
+        lambda: DAAC(c_t=math.inf),
+        lambda: DAAC(d_close=-1.0),
+        lambda: FixedLambda(math.nan),
+        lambda: FixedLambda(-1.0),
+    ],
+)
+def test_rule_constants_must_be_finite(make: object) -> None:
+    with pytest.raises(DaacInputError):
+        make()  # type: ignore[operator]
+
+
+@pytest.mark.parametrize(
+    "kw", [{"crash_range": math.inf}, {"c_reach": math.nan}, {"max_episode_steps": 2.5}]
+)
+def test_task_config_refuses_nan_inf(kw: dict) -> None:
+    with pytest.raises(DaacInputError, match=next(iter(kw))):
+        TaskConfig(**kw)
+
+
+@pytest.mark.parametrize("kw", [{"seed": -3}, {"seed": None}, {"episodes": 2.5}, {"batch": 0}])
+def test_run_episodes_bad_arguments(kw: dict) -> None:
+    with pytest.raises(DaacInputError, match=next(iter(kw))):
+        run_episodes("open-corner", make_policy("goal"), **kw)
+
+
+def test_goal_policy_needs_no_avoid_net(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    p = make_policy("goal", avoid_weights=tmp_path / "nothing-here")  # never loaded
+    assert p.act({"scan": np.ones((2, 108)), "goal": np.ones((2, 2))}).shape == (2,)
+
+
+def test_avoid_weights_of_the_wrong_kind() -> None:
+    with pytest.raises(DaacInputError, match=r"--avoid-weights.*'goal' is a goal network"):
+        make_policy("daac", avoid_weights="goal")
+
+
+def test_lidar_beams_checked_before_the_run() -> None:
+    from daac.sim.config import LidarConfig
+
+    with pytest.raises(DaacInputError, match="360 beams but the avoid-seek network takes 108"):
+        make_policy("daac", lidar=LidarConfig(beams=360))
+    with pytest.warns(UserWarning, match="field of view"):
+        make_policy("daac", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
+
+
+# -- Gymnasium / SB3 conventions -----------------------------------------------------------
+
+
+def _episode_length(env: gym.Env, action: int = 3) -> tuple[int, dict]:
+    env.reset(seed=0)
+    n = 0
+    while True:
+        n += 1
+        _, _, term, trunc, info = env.step(action)
+        if term or trunc:
+            return n, info
+
+
+def test_spec_max_episode_steps_is_set_at_registration() -> None:
+    assert gym.spec(GOAL_ID).max_episode_steps == 250
+    assert gym.spec(AVOID_ID).max_episode_steps == 500
+    assert gym.make(GOAL_ID).spec.max_episode_steps == 250
+
+
+def test_gym_make_max_episode_steps_truncates_at_n() -> None:
+    n, info = _episode_length(gym.make(GOAL_ID, max_episode_steps=400))
+    assert n == 400 and info["is_success"] is False  # circling (action 3) never reaches it
+    n, info = _episode_length(gym.make(AVOID_ID, max_episode_steps=40))
+    assert n == 40 and info["is_success"] is True  # survived = success
+
+
+def test_constructor_max_episode_steps() -> None:
+    assert _episode_length(GoalReachingEnv(max_episode_steps=400))[0] == 400
+    assert _episode_length(ObstacleAvoidanceEnv(max_episode_steps=30))[0] == 30
+
+
+def test_is_success_in_vector_infos() -> None:
+    venv = GoalReachingVectorEnv(num_envs=2, max_episode_steps=5)
+    venv.reset(seed=0)
+    for _ in range(5):
+        _, _, _, trunc, infos = venv.step(np.array([3, 3]))
+    assert trunc.all() and not infos["final_info"]["is_success"].any()
+
+
+def test_training_progress_off_a_terminal_is_lines_and_avoid_counts_survived(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from daac.agents.runlog import ProgressBar
+
+    with ProgressBar(10, 0, True, survive=True) as bar:
+        bar.last_draw = -1e9  # due now
+        bar.show(4, [1.0, 2.0], ["timeout", "collision", "timeout", "timeout"], 0.5, (10.0, 99.0))
+    err = capsys.readouterr().err
+    assert "train: episodes 4/10" in err and "surv100 75%" in err and "\x1b[" not in err
