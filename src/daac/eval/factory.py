@@ -209,6 +209,9 @@ def make_policy(
     return policy
 
 
+SHIELD_SUFFIX = "+shield"
+
+
 def _weights_id(ref: str | Path, meta: dict) -> str:
     """``REF sha256:HEX``: which network a result used (provenance)."""
     sha = (meta.get("weights") or {}).get("sha256", "?")
