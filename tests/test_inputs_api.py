@@ -108,11 +108,6 @@ def test_run_episodes_bad_arguments(kw: dict) -> None:
         run_episodes("open-corner", make_policy("goal"), **kw)
 
 
-def test_goal_policy_needs_no_avoid_net(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    p = make_policy("goal", avoid_weights=tmp_path / "nothing-here")  # never loaded
-    assert p.act({"scan": np.ones((2, 108)), "goal": np.ones((2, 2))}).shape == (2,)
-
-
 def test_avoid_weights_of_the_wrong_kind() -> None:
     with pytest.raises(DaacInputError, match=r"--avoid-weights.*'goal' is a goal network"):
         make_policy("daac", avoid_weights="goal")

@@ -101,13 +101,14 @@ def load_weights_ref(
     kind: str,
     weights_dir: str | Path | None = None,
     field: str = "weights",
+    expect_actions: Any = None,
 ) -> tuple[DuelingNet, dict[str, Any]]:
     """Load what :func:`resolve_weights` names, checking it is a ``kind`` network."""
     path = resolve_weights(ref, kind=kind, weights_dir=weights_dir, field=field)
     if not path.exists():
         return load_weights(str(ref), weights_dir)  # the shipped-name error, with its hint
     try:
-        return load_checkpoint(path, expect_kind=kind)
+        return load_checkpoint(path, expect_kind=kind, expect_actions=expect_actions)
     except DaacInputError as e:
         if e.field != "kind":
             raise

@@ -183,23 +183,26 @@ def make_policy(
     n_actions = len((robot or RobotConfig()).actions)
     goal: QModel = _Absent(n_actions)
     avoid: QModel = _Absent(n_actions)
-    if name != "avoid":
+    if True:  # both skills load (the runtime export and the traces compare both)
         net, meta = load_weights_ref(
             goal_weights or st.goal_weights,
             kind="goal",
             weights_dir=weights_dir,
             field="--goal-weights",
+            expect_actions=table,
         )
         weights["goal"] = _weights_id(goal_weights or st.goal_weights, meta)
-        check_actions(meta, robot or RobotConfig(), str(goal_weights or st.goal_weights))
         goal = TorchQModel(net)
-    if name != "goal":
+    if True:
         ref = avoid_weights or st.avoid_weights
         net, meta = load_weights_ref(
-            ref, kind="avoid", weights_dir=weights_dir, field="--avoid-weights"
+            ref,
+            kind="avoid",
+            weights_dir=weights_dir,
+            field="--avoid-weights",
+            expect_actions=table,
         )
         check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
-        check_actions(meta, robot or RobotConfig(), str(ref))
         weights["avoid"] = _weights_id(ref, meta)
         avoid = TorchQModel(net)
     composer = Composer(goal, avoid, rule, d_l=st.d_l)
