@@ -64,6 +64,7 @@ def test_eval_writes_the_design_json(tmp_path: Path) -> None:
         (("eval", "open-corner", "--policy", "dwa", "--episodes", "-1"), "episodes"),
         (("render", "/nonexistent/trace.npz"), "trace.npz"),
         (("train", "goal", "--set", "learning_rat=1e-3"), "did you mean 'learning_rate'"),
+        (("train", "goal", "--episodes", "5", "--run-dir", "/nonexistent/r"), "max_env_steps"),
         (("eval", "open-corner", "--policy", "daac", "--setup", "papr"), "did you mean 'paper'"),
         (("eval", "open-corner", "--policy", "qd", "--avoid-weights", "avoid-sek"), "avoid-seek"),
         (("bench", "--policies", "dwa-paper", "--suites", "open-corner"), "NAME-SETUP"),

@@ -212,6 +212,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides["seed"] = args.seed
     if args.episodes is not None:
+        if "total_episodes" not in base_doc:
+            raise DaacInputError(
+                f"preset '{preset}' has no episode budget: it stops at quality or after"
+                " max_env_steps",
+                field="--episodes",
+                expected=f"--set max_env_steps=N for '{preset}', or an episode-budget preset"
+                " (e.g. --preset fast_goal)",
+            )
         overrides["total_episodes"] = args.episodes
     config = build_config(args.skill, preset, overrides, file=args.config)
     check_skill(args.skill, config.env_id, getattr(config, "network", None) or {}, origin)

@@ -10,13 +10,11 @@ import math
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from daac.agents.pretrained import load_weights
 from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
-from daac.compose.composer import QModel, TorchQModel
+from daac.compose.composer import TorchQModel
 from daac.compose.rules import Rule
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.planned import with_planner
@@ -59,18 +57,6 @@ def composition_rule(name: str, setup: Setup, *, lam: float = 1.0) -> Rule:
         "fixed": FixedLambda(lam, name=f"fixed{lam:g}"),
     }
     return rules[name]
-
-
-class _Absent:
-    """Stands in for a skill a rule gives zero weight (``goal`` needs no Avoidance network):
-    Q = 0 and V = 0 for every state."""
-
-    def __init__(self, num_actions: int) -> None:
-        self.num_actions = num_actions
-
-    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = len(obs)
-        return np.zeros((n, self.num_actions)), np.zeros(n)
 
 
 def check_actions(meta: dict, robot: RobotConfig, name: str) -> None:
@@ -146,7 +132,7 @@ def make_policy(
             True = the default ShieldConfig) for ``robot`` and ``lidar``.
         goal_weights / avoid_weights: the Goal / Avoidance network: a shipped
             name, a model folder or a ``daac train`` run folder (default: the
-            setup's). ``goal`` needs no Avoidance network and ``avoid`` no Goal network.
+            setup's). Composed policies load both, whatever weight the rule gives each.
     """
     from daac.agents.pretrained import load_weights_ref
 
@@ -154,18 +140,18 @@ def make_policy(
     if robot is None and name in COMPOSED:  # the robot the setup's skills were trained for
         robot = RobotConfig(actions=action_table(st.action_set))
     robot = robot or RobotConfig()
-    mine = {"goal_weights": goal_weights, "avoid_weights": avoid_weights}
     if shield is not False:
         inner = make_policy(
             name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
-            planner=planner, **mine,
+            planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
         return ShieldedPolicy(inner, robot, lidar or LidarConfig(), config)
     if planner is not None:
         inner = make_policy(
-            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam, **mine
-        )
+            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
+            goal_weights=goal_weights, avoid_weights=avoid_weights,
+        )  # fmt: skip
         return with_planner(inner, planner)
     if name not in POLICY_NAMES:
         raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
@@ -180,31 +166,27 @@ def make_policy(
         return e2e
     weights: dict[str, str] = {}
     rule = composition_rule(name, st, lam=lam)
-    n_actions = len((robot or RobotConfig()).actions)
-    goal: QModel = _Absent(n_actions)
-    avoid: QModel = _Absent(n_actions)
-    if True:  # both skills load (the runtime export and the traces compare both)
-        net, meta = load_weights_ref(
-            goal_weights or st.goal_weights,
-            kind="goal",
-            weights_dir=weights_dir,
-            field="--goal-weights",
-            expect_actions=table,
-        )
-        weights["goal"] = _weights_id(goal_weights or st.goal_weights, meta)
-        goal = TorchQModel(net)
-    if True:
-        ref = avoid_weights or st.avoid_weights
-        net, meta = load_weights_ref(
-            ref,
-            kind="avoid",
-            weights_dir=weights_dir,
-            field="--avoid-weights",
-            expect_actions=table,
-        )
-        check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
-        weights["avoid"] = _weights_id(ref, meta)
-        avoid = TorchQModel(net)
+    # Both skills load, whatever the rule weighs them (traces and `daac export` keep both).
+    net, meta = load_weights_ref(
+        goal_weights or st.goal_weights,
+        kind="goal",
+        weights_dir=weights_dir,
+        field="--goal-weights",
+        expect_actions=table,
+    )
+    weights["goal"] = _weights_id(goal_weights or st.goal_weights, meta)
+    goal = TorchQModel(net)
+    ref = avoid_weights or st.avoid_weights
+    net, meta = load_weights_ref(
+        ref,
+        kind="avoid",
+        weights_dir=weights_dir,
+        field="--avoid-weights",
+        expect_actions=table,
+    )
+    check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
+    weights["avoid"] = _weights_id(ref, meta)
+    avoid = TorchQModel(net)
     composer = Composer(goal, avoid, rule, d_l=st.d_l)
     policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions)
     policy.weights = weights
