@@ -182,3 +182,53 @@ def test_sim_robot_integrates_commands() -> None:
     assert yaw1 == pytest.approx(yaw0)
     robot.step(0.0, 0.5, 1.0)
     assert robot.pose[2] == pytest.approx(yaw0 + 0.5)
+
+
+def _wall_ahead(dist: float, layout: LidarLayout) -> np.ndarray:
+    """Ranges on ``layout`` of an infinite wall ``dist`` metres ahead, across the heading."""
+    c = np.cos(layout.angles)
+    r = np.where(c > 1e-6, dist / np.maximum(c, 1e-6), np.inf)
+    return np.minimum(r, layout.range_max).astype(np.float32)
+
+
+def test_shield_filter_overrides_a_drive_into_a_wall_and_nothing_else(nav: Navigator) -> None:
+    from daac.ros.shielded import navigator_shield, shield_filter
+    from daac.runtime.navigator import Decision
+    from daac.safety import Shield
+    from daac.sim.config import LidarConfig, RobotConfig
+
+    filt = shield_filter(nav)
+    k = nav.num_actions
+    q = np.zeros((1, k))
+    q[0, 0] = 1.0  # the navigator wants straight ahead at full speed (a1)
+    d = Decision(np.array([0]), np.zeros(1), np.zeros(1), q, q, q)
+    open_scan = np.full(nav.lidar.beams, nav.lidar.range_max, dtype=np.float32)
+    assert filt(open_scan, d) == 0  # nothing in sight: the navigator's action runs
+    wall = _wall_ahead(0.3, nav.lidar)
+    chosen = filt(wall, d)
+    assert chosen != 0
+    # the same decision as a shield built by hand for the paper's robot and this lidar
+    lay = nav.lidar
+    ref = Shield(RobotConfig(), LidarConfig(range_max=lay.range_max, noise_std=0.0))
+    assert chosen == int(ref.decide(wall[None], d.action, d.q).action[0])
+    assert navigator_shield(nav).robot == RobotConfig()
+
+
+def test_bridge_with_the_shield_drives_open_corner(nav: Navigator) -> None:
+    from daac.ros.shielded import shield_filter
+
+    robot = SimRobot("open-corner", seed=0)
+    bridge = NavBridge(nav, shield=shield_filter(nav))
+    for g in robot.goals:
+        bridge.add_goal(*g)
+    t, shielded = 0.0, 0
+    for _ in range(1200):
+        _feed(bridge, robot, t)
+        cmd = bridge.decide(t)
+        shielded += cmd.shielded
+        if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
+            break
+        robot.step(cmd.v, cmd.w, nav.dt)
+        t += nav.dt
+    assert not robot.collided
+    assert bridge.reached == len(robot.goals)

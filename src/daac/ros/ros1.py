@@ -21,6 +21,7 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     queue_goals    true: goals queue up (Fig. 9); false: a new goal replaces them
     goals          [[x, y], ...] queued at start, in the odometry frame
     goal_frame     frame goals must be in (default: the odometry's frame_id)
+    shield         true: the safety shield (daac.safety) filters every action (false)
     scan_topic, odom_topic, goal_topic, cmd_vel_topic, status_topic
 """
 
@@ -36,6 +37,7 @@ from typing import Any
 from daac.bridge import Command, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
 from daac.ros._ros1 import import_rospy
+from daac.ros.shielded import shield_filter
 from daac.runtime import Navigator
 
 
@@ -74,6 +76,7 @@ class Ros1Navigator:
             max_invalid=float(p("max_invalid", 0.25)),
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
+            shield=shield_filter(self.nav) if bool(p("shield", False)) else None,
         )
         self.goal_frame: str = p("goal_frame", "")
         self.odom_frame = ""
