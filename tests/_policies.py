@@ -1,4 +1,4 @@
-"""Shared test helpers: a scripted goal-seeker Policy that ignores the scan; a random walk."""
+"""Shared test helpers: scripted Policies (straight ahead; a scan-blind goal-seeker); a walk."""
 
 from __future__ import annotations
 
@@ -6,6 +6,21 @@ from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+
+
+class Straight:
+    """Drives straight ahead whatever it sees (index 0 of Table 1); reads only the scan's length."""
+
+    name = "straight"
+
+    def __init__(self) -> None:
+        self.last: dict[str, np.ndarray] = {}
+
+    def reset(self, num: int) -> None:
+        pass
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.zeros(len(obs["scan"]), dtype=np.int64)
 
 
 class Seeker:

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from _design import DESIGN_EPISODE, DESIGN_SUMMARY
+from _policies import Straight
 from daac import _io as _atomic
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import Composer, QDecomposition, TorchQModel
@@ -41,19 +42,6 @@ def result(
     }
     base.update(kw)
     return EpisodeResult(**base)  # type: ignore[arg-type]
-
-
-class Straight:
-    name = "straight"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return np.zeros(len(obs["goal"]), dtype=np.int64)
 
 
 def test_summary_rates_and_means() -> None:

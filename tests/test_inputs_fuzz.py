@@ -8,11 +8,11 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from _policies import Straight
 from daac.agents.checkpoint import load_checkpoint
 from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
@@ -77,21 +77,6 @@ def _set(doc: Any, path: tuple, value: Any) -> Any:
         node = node[p]
     node[path[-1]] = value
     return doc
-
-
-class Straight:
-    """Always action 0 (drive straight)."""
-
-    name = "straight"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return np.zeros(len(obs["goal"]), dtype=np.int64)
 
 
 FUZZ = settings(

@@ -11,6 +11,7 @@ import pytest
 
 import daac.safety.policy as shield_policy_mod
 import daac.safety.shield as shield_mod
+from _policies import Straight
 from daac.eval.runner import run_episodes
 from daac.safety import Shield, ShieldConfig
 from daac.safety.policy import ShieldedPolicy, policy_rank
@@ -19,21 +20,6 @@ from daac.sim.kernels import integrate_arc
 
 ROBOT = RobotConfig()
 LIDAR = LidarConfig()
-
-
-class Straight:
-    """Drives straight ahead whatever it sees (a4 = index 0 of Table 1)."""
-
-    name = "straight"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return np.zeros(len(obs["scan"]), dtype=np.int64)
 
 
 def scenario(tmp: Path, name: str, obstacles: str, steps: int = 150) -> Path:

@@ -143,6 +143,8 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
         assert r["train"]["episodes"] == 64 and r["train"]["stopped_by"] == "episodes"
         assert r["eval"]["episodes"] == 4 and len(r["eval"]["success_ci"]) == 2
         assert (Path(r["run_dir"]) / "model" / "model.safetensors").is_file()
+        assert len(r["weights_sha256"]) == 64
+    assert doc["provenance"]["daac_version"] and doc["provenance"]["seeds"] == [0, 1]
     # the finished trial was not trained again; the killed one resumed from its checkpoint
     assert (runs / "preset__seed0" / "result.json").read_text() == done_before
     resumed = json.loads((runs / "preset__seed1" / "config.json").read_text())["resumes"]

@@ -60,3 +60,19 @@ def unknown_choice(
         expected=" | ".join(opts),
         hint=did_you_mean(name, opts),
     )
+
+
+def reject_unknown_keys(
+    keys: Iterable[object], known: Iterable[str], *, file: str | Path | None = None
+) -> None:
+    """Raise for the first of ``keys`` that is not ``known`` (listed, with a did-you-mean)."""
+    names = tuple(known)
+    for key in keys:
+        if key not in names:
+            raise DaacInputError(
+                f"unknown key {key!r}",
+                file=file,
+                field=str(key),
+                expected="one of " + ", ".join(names),
+                hint=did_you_mean(str(key), names),
+            )

@@ -31,7 +31,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys
 from daac.sim import constants as C
 
 LossKind = Literal["huber", "mse"]
@@ -332,15 +332,7 @@ def config_from_dict(
             )
         base = PRESETS[base]
     base = base or DQNConfig()
-    for key in data:
-        if key not in FIELD_NAMES:
-            raise DaacInputError(
-                f"unknown key {key!r}",
-                file=file,
-                field=str(key),
-                expected="one of " + ", ".join(FIELD_NAMES),
-                hint=did_you_mean(str(key), FIELD_NAMES),
-            )
+    reject_unknown_keys(data, FIELD_NAMES, file=file)
     try:
         return dataclasses.replace(base, **data)
     except DaacInputError as exc:

@@ -25,7 +25,7 @@ from typing import Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, reject_unknown_keys
 from daac.sim import constants as C
 
 GOAL_ENV_ID = "daac/GoalReaching-v0"
@@ -134,15 +134,7 @@ def pqn_config_from_dict(
     if isinstance(base, str):
         base = PQN_PRESETS[base]
     base = base or PQNConfig()
-    for key in data:
-        if key not in FIELD_NAMES:
-            raise DaacInputError(
-                f"unknown key {key!r}",
-                file=file,
-                field=str(key),
-                expected="one of " + ", ".join(FIELD_NAMES),
-                hint=did_you_mean(str(key), FIELD_NAMES),
-            )
+    reject_unknown_keys(data, FIELD_NAMES, file=file)
     merged = {**base.model_dump(), **dict(data)}
     try:
         return PQNConfig.model_validate(merged)

@@ -48,10 +48,17 @@ def record(
         "run_dir": str(run),
         "status": status,
         "train": _read(run / "result.json") if done else None,
+        "weights_sha256": _weights_sha256(run) if done else None,
         "eval": ev["summary"] if ev else None,
         "error": error,
         "seconds": mine.get("seconds"),
     }
+
+
+def _weights_sha256(run: Path) -> str | None:
+    """The sha256 of the trial's final network, as its model.json states it."""
+    meta = _read(run / "model" / "model.json") or {}
+    return (meta.get("weights") or {}).get("sha256")
 
 
 def collect(

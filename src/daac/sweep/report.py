@@ -35,8 +35,12 @@ def write_json(
     extra: dict[str, Any] | None = None,
 ) -> Path:
     """DIR/sweep.json, atomically; ``extra`` (e.g. the session's wall time) at the top."""
+    from daac.eval.provenance import provenance
+
     doc = {
         **(extra or {}),
+        # the code that ran; each trial's record names its own seed and weights (sha256)
+        "provenance": provenance({}, seed=None, noise_std=None, seeds=list(spec.seeds)),
         "spec": {
             "skill": spec.skill,
             "preset": spec.preset,
