@@ -6,23 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
+import _policies
 from daac.eval.crashes import breakdown, classify, turning_width
 from daac.eval.runner import run_episodes
 from daac.sim import constants as C
 
 
-class Straight:
-    name = "straight"
-
-    def __init__(self) -> None:
-        self.last: dict[str, np.ndarray] = {}
-
-    def reset(self, num: int) -> None:
-        pass
-
+class Straight(_policies.Straight):
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         self.last = {"lam": np.full(len(obs["scan"]), 2.0)}  # as if avoidance steered
-        return np.zeros(len(obs["scan"]), dtype=np.int64)
+        return super().act(obs)
 
 
 def room(tmp: Path, name: str, bounds: str, obstacles: str, goal: str) -> Path:
