@@ -1,0 +1,280 @@
+"""What each ``daac`` subcommand does, given its parsed arguments.
+
+Every command imports what it needs lazily (``daac --help`` stays fast).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from daac.errors import DaacInputError, unknown_choice
+from daac.eval.setups import BENCH_ROWS
+
+if TYPE_CHECKING:
+    from daac.eval.setups import Setup
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from daac.demo import run_demo
+
+    run_demo(
+        args.out,
+        seed=args.seed,
+        gif=not args.no_gif,
+        weights_dir=args.weights,
+        goal_weights=args.goal_weights,
+        avoid_weights=args.avoid_weights,
+    )
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from daac._io import check_output_path, ensure_dir, safe_name
+    from daac.eval.factory import COMPOSED, load_user_policy, make_policy
+    from daac.eval.metrics import summarize, summary_lines, write_json
+    from daac.eval.runner import run_episodes
+    from daac.eval.trace import save_trace
+    from daac.sim.action_sets import action_table
+    from daac.sim.builtin import load_scenario
+
+    if args.json:
+        check_output_path(args.json)
+    if args.record:
+        ensure_dir(args.record, "--record folder")
+    scenario = load_scenario(args.scenario)
+    if args.planner is not None:
+        from daac.eval.planned import require_map
+
+        require_map(scenario, args.planner)
+    setup = _setup_from_args(args)
+    acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
+    if acts is not None:  # the robot drives with this action set
+        robot = dataclasses.replace(
+            scenario.robot, actions=action_table(acts, field="--action-set")
+        )
+        scenario = dataclasses.replace(scenario, robot=robot)
+    policy = (
+        load_user_policy(args.policy)
+        if ":" in args.policy
+        else make_policy(
+            args.policy,
+            weights_dir=args.weights,
+            robot=scenario.robot,
+            lidar=scenario.lidar,
+            setup=setup,
+            lam=args.lam,
+            planner=args.planner,
+            shield=args.shield,
+            goal_weights=args.goal_weights,
+        )
+    )
+    results = run_episodes(
+        scenario,
+        policy,
+        episodes=args.episodes,
+        seed=args.seed,
+        batch=args.batch,
+        record=args.record is not None,
+        noise_std=args.noise,
+    )
+    summary = summarize(results)
+    if args.json:
+        from daac.eval.provenance import provenance
+
+        where = {"scenario": args.scenario, "episodes": args.episodes, "batch": args.batch}
+        noise = args.noise if args.noise is not None else scenario.lidar.noise_std
+        prov = provenance(policy, seed=args.seed, noise_std=noise, setup=args.setup, **where)
+        write_json(args.json, results, summary, prov)
+    if args.record:
+        for r in results:
+            name = f"{safe_name(r.scenario)}__{safe_name(r.policy)}__{r.index:04d}.npz"
+            save_trace(r, Path(args.record) / name)
+    print(f"{policy.name} on {scenario.name}:")
+    print(summary_lines(summary, note=_success_note(scenario)))
+    return 0
+
+
+def _success_note(scenario: Any) -> str | None:
+    """What success means when it isn't 'every goal reached'."""
+    if getattr(scenario, "max_goals", 1) < 1:
+        return "success = survived to the step cap without a collision (no goals)"
+    return None
+
+
+def _setup_from_args(args: argparse.Namespace) -> Setup:
+    """--setup, with any of --avoid-weights / --k-d / --c-t / --d-l / --d-g laid over it."""
+    from daac.eval.setups import setup_named
+
+    over = {
+        "avoid_weights": args.avoid_weights,
+        "k_d": args.k_d,
+        "c_t": args.c_t,
+        "d_close": args.d_g,
+    }
+    changes: dict[str, Any] = {k: v for k, v in over.items() if v is not None}
+    if args.d_l is not None:
+        changes["d_l"] = None if math.isinf(args.d_l) else args.d_l
+    return dataclasses.replace(setup_named(args.setup), **changes)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from daac.bench import SUITES, run_bench
+    from daac.eval.factory import policy_for_row
+
+    names = args.policies or list(BENCH_ROWS)
+    if args.shield:  # every row also behind the shield
+        names += [f"{n}+shield" for n in names if not n.endswith("+shield")]
+        names = list(dict.fromkeys(names))
+    mine = {"goal_weights": args.goal_weights, "avoid_weights": args.avoid_weights}
+    policies = {n: policy_for_row(n, weights_dir=args.weights, **mine) for n in names}
+    for k in args.suites or []:
+        if k not in SUITES:
+            raise unknown_choice("suite", k, SUITES, field="--suites")
+    suites = SUITES if not args.suites else {k: SUITES[k] for k in args.suites}
+    run_bench(policies, args.out, suites=suites, batch=args.batch, progress=not args.quiet)
+    print((Path(args.out) / "results.md").read_text())
+    print(f"results in {Path(args.out).resolve()}/")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from daac.eval.trace import load_trace
+    from daac.viz.animation import save_gif
+    from daac.viz.timeline import plot_timeline
+    from daac.viz.trajectories import plot_trajectories
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    traces = []
+    for p in args.traces:
+        if not Path(p).is_file():
+            raise DaacInputError(
+                "no such recorded episode",
+                file=p,
+                expected="a .npz written by `daac eval --record` or `daac demo`",
+            )
+        traces.append(load_trace(p))
+    stem = Path(args.traces[0]).stem
+    color = None if args.color == "none" else args.color
+    written = [plot_trajectories(traces, out / f"{stem}-trajectory.png", color_by=color)]
+    if not args.no_timeline:
+        written += [
+            plot_timeline(t, out / f"{Path(p).stem}-timeline.png")
+            for t, p in zip(traces, args.traces, strict=True)
+        ]
+    if args.gif:
+        written += [
+            save_gif(t, out / f"{Path(p).stem}.gif", fps=args.fps)
+            for t, p in zip(traces, args.traces, strict=True)
+        ]
+    for w in written:
+        print(w)
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    import json
+
+    from daac.agents.launch import build_config, default_preset, run_training
+    from daac.overrides import check_skill, config_overrides, saved_run_config
+
+    preset = args.preset or default_preset(args.skill)
+    base = build_config(args.skill, preset, {})  # an unknown --preset fails here
+    seed = args.seed if args.seed is not None else base.seed
+    run_dir = Path(args.run_dir or f"runs/{args.skill}-{preset}-seed{seed}")
+    origin = f"preset '{preset}'"
+    base_doc = base.to_dict()
+    if args.resume:
+        # the run's own saved config (budget included) is the base; CLI flags the only changes
+        base_doc = saved_run_config(run_dir)
+        origin = f"the run in {run_dir}"
+    elif (run_dir / "state" / "state.json").exists() or (run_dir / "episodes.csv").exists():
+        raise DaacInputError(
+            "run directory already holds a run",
+            file=run_dir,
+            hint=f"continue it with `daac train {args.skill} --run-dir {run_dir} --resume`,"
+            " or choose a new --run-dir",
+        )
+    overrides = config_overrides(base_doc, args.config, args.set or [])
+    if args.resume:
+        overrides = {**base_doc, **overrides}
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.episodes is not None:
+        if "total_episodes" not in base_doc:
+            raise DaacInputError(
+                f"preset '{preset}' has no episode budget: it stops at quality or after"
+                " max_env_steps",
+                field="--episodes",
+                expected=f"--set max_env_steps=N for '{preset}', or an episode-budget preset"
+                " (e.g. --preset fast_goal)",
+            )
+        overrides["total_episodes"] = args.episodes
+    config = build_config(args.skill, preset, overrides, file=args.config)
+    check_skill(args.skill, config.env_id, getattr(config, "network", None) or {}, origin)
+    result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
+    print(json.dumps(result, indent=2))
+    if not args.no_plot:
+        from daac.viz.curves import plot_curves
+
+        out = run_dir / "curve.png"
+        plot_curves(run_dir, out)
+        print(f"learning curve: {out}")
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from daac.sweep.spec import load_spec
+
+    spec = load_spec(args.spec)
+    try:
+        from daac.sweep.ray_runner import run_sweep
+    except ImportError as exc:  # ray is an optional extra
+        raise DaacInputError(
+            f"daac sweep needs Ray Tune ({exc})", hint="pip install 'daac[ray]'"
+        ) from None
+    out = Path(args.out or f"sweeps/{Path(args.spec).stem}")
+    records = run_sweep(spec, out, address=args.address, progress=not args.quiet)
+    print((out / "sweep.md").read_text())
+    failed = [r["trial"] for r in records if r["status"] != "done"]
+    print(f"{len(records) - len(failed)}/{len(records)} trials done; records in {out}/sweep.json")
+    return 1 if failed else 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from daac.viz.curves import plot_curves
+
+    if len(args.runs) > 1 and not args.each:  # several seeds: their mean and a 95% band
+        from daac.viz.seed_curves import plot_seed_curves
+
+        out = Path(args.out or "curves.png")
+        print(plot_seed_curves(args.runs, out, window=args.window, x=args.x))
+        return 0
+    for run in args.runs:
+        out = Path(args.out) if args.out and len(args.runs) == 1 else Path(run) / "curve.png"
+        plot_curves(run, out, window=args.window)
+        print(out)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from daac.eval.export import export_navigator
+    from daac.eval.setups import setup_named
+
+    setup = setup_named(args.setup)
+    out = export_navigator(
+        args.out,
+        setup,
+        rule_name=args.rule,
+        lam=args.lam,
+        goal_weights=args.goal_weights,
+        avoid_weights=args.avoid_weights,
+        weights_dir=args.weights,
+        setup_name=args.setup,
+    )
+    print(f"navigator ({args.rule}, setup {args.setup}) written to {out}/")
+    return 0
