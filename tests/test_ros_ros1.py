@@ -221,7 +221,9 @@ def nodes(roscore: dict[str, str], observer: Observer, tmp_path: Path) -> Iterat
     n.stop_all()
 
 
-def _start_pair(nodes: Nodes, nav: Path, scenario: str, seed: int, scan: str = "/scan") -> None:
+def _start_pair(
+    nodes: Nodes, nav: Path, scenario: str, seed: int, scan: str = "/scan", lockstep: bool = False
+) -> None:
     nodes.start(
         "sim",
         "-m",
@@ -230,6 +232,7 @@ def _start_pair(nodes: Nodes, nav: Path, scenario: str, seed: int, scan: str = "
         f"_scenario:={scenario}",
         f"_seed:={seed}",
         f"_scan_topic:={scan}",
+        f"_lockstep:={str(lockstep).lower()}",
     )
     nodes.start("nav", "-m", "daac.ros.ros1", "__name:=daac_navigator", f"_navigator:={nav}")
 
@@ -280,7 +283,10 @@ def test_drives_the_simulated_robot_to_its_goals(
     limit: float,
     seed: int,
 ) -> None:
-    _start_pair(nodes, navigator_dir, scenario, seed=seed)
+    # lockstep: the ROS run repeats the decision loop of `daac eval` (and of test_bridge.py's
+    # drive) step for step, so arrival does not hang on timer jitter; the watchdog test below
+    # runs the robot in real time
+    _start_pair(nodes, navigator_dir, scenario, seed=seed, lockstep=True)
     _arrive(observer, nodes, goals, limit)
     lam = [line for line in nodes.log("nav").splitlines() if "lambda" in line]
     assert lam and "action" in lam[0]  # every decision is logged with lambda and its action

@@ -28,7 +28,7 @@ preset: fast_goal
 seeds: [0, 1]
 max_concurrent: 1
 set:
-  total_episodes: 64
+  total_episodes: 240  # long enough that the kill lands while trial 2 trains, on a fast machine too
   max_episode_steps: 30
   learning_starts: 128
   checkpoint_every_updates: 5
@@ -140,7 +140,7 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     assert [(r["seed"], r["status"]) for r in recs] == [(0, "done"), (1, "done")]
     for r in recs:
         assert Path(r["run_dir"]).is_dir() and r["config"] == {}
-        assert r["train"]["episodes"] == 64 and r["train"]["stopped_by"] == "episodes"
+        assert r["train"]["episodes"] == 240 and r["train"]["stopped_by"] == "episodes"
         assert r["eval"]["episodes"] == 4 and len(r["eval"]["success_ci"]) == 2
         assert (Path(r["run_dir"]) / "model" / "model.safetensors").is_file()
         assert len(r["weights_sha256"]) == 64

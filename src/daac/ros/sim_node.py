@@ -10,6 +10,14 @@ Private parameters: scenario (open-corner), episode (0), seed (0), noise
 (lidar noise std override, metres), rate (physics steps per second, 20),
 scan_rate (10), odom_rate (20), publish_goals (false: else the episode's goals
 go to /move_base_simple/goal once a subscriber is there), and the topic names.
+
+``lockstep`` (false): instead of integrating in real time, the world advances
+exactly ``step_dt`` (0.2 s, the decision period) on each moving /cmd_vel, then
+draws and publishes the next scan and odometry at once (a stop command holds the
+world still; the timers republish the last scan and odometry without drawing
+new noise). Like Gazebo's lockstep, it makes a ROS run repeat ``daac eval``'s
+decision loop step for step, so an arrival test checks the plumbing, not the
+luck of timer jitter.
 """
 
 from __future__ import annotations
@@ -50,11 +58,20 @@ def main(argv: list[str] | None = None) -> int:
         p("goal_topic", "/move_base_simple/goal"), PoseStamped, queue_size=10
     )
 
+    lockstep = bool(p("lockstep", False))
+    step_dt = float(p("step_dt", 0.2))
+    last_scan = [robot.scan()] if lockstep else []  # lockstep: the scan of the current step
+
     def on_cmd(msg: Any) -> None:
         with lock:
             cmd[0], cmd[1] = msg.linear.x, msg.angular.z
+            if not lockstep or (cmd[0] == 0.0 and cmd[1] == 0.0):
+                return
+            robot.step(cmd[0], cmd[1], step_dt)
+            last_scan[0] = robot.scan()
+        publish_scan(None)
+        publish_odom(None)
 
-    rospy.Subscriber(p("cmd_vel_topic", "/cmd_vel"), Twist, on_cmd, queue_size=1)
     period = 1.0 / float(p("rate", 20.0))
 
     def physics(e: Any) -> None:
@@ -65,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def publish_scan(_e: Any) -> None:
         with lock:
-            s = robot.scan()
+            s = last_scan[0] if lockstep else robot.scan()
         m = LaserScan()
         m.header.stamp = rospy.Time.now()
         m.header.frame_id = "base_scan"
@@ -108,7 +125,9 @@ def main(argv: list[str] | None = None) -> int:
 
         return run
 
-    rospy.Timer(rospy.Duration(period), guarded(physics))
+    rospy.Subscriber(p("cmd_vel_topic", "/cmd_vel"), Twist, guarded(on_cmd), queue_size=1)
+    if not lockstep:
+        rospy.Timer(rospy.Duration(period), guarded(physics))
     rospy.Timer(rospy.Duration(1.0 / float(p("scan_rate", 10.0))), guarded(publish_scan))
     rospy.Timer(rospy.Duration(1.0 / float(p("odom_rate", 20.0))), guarded(publish_odom))
     rospy.loginfo(f"daac sim: {robot.scenario.name}, goals {robot.goals}")
