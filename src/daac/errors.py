@@ -50,12 +50,18 @@ def did_you_mean(name: str, options: Iterable[str]) -> str | None:
 
 
 def unknown_choice(
-    what: str, name: str, options: Iterable[str], *, field: str | None = None
+    what: str,
+    name: str,
+    options: Iterable[str],
+    *,
+    field: str | None = None,
+    file: str | Path | None = None,
 ) -> DaacInputError:
     """The error for a name that is not one of ``options`` (listed, with a did-you-mean)."""
     opts = list(options)
     return DaacInputError(
         f"unknown {what} '{name}'",
+        file=file,
         field=field,
         expected=" | ".join(opts),
         hint=did_you_mean(name, opts),

@@ -31,7 +31,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
-from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys
+from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys, unknown_choice
 from daac.sim import constants as C
 
 LossKind = Literal["huber", "mse"]
@@ -323,13 +323,7 @@ def config_from_dict(
     """
     if isinstance(base, str):
         if base not in PRESETS:
-            raise DaacInputError(
-                f"unknown preset {base!r}",
-                file=file,
-                field="preset",
-                expected=" | ".join(PRESETS),
-                hint=did_you_mean(base, PRESETS),
-            )
+            raise unknown_choice("preset", base, PRESETS, field="preset", file=file)
         base = PRESETS[base]
     base = base or DQNConfig()
     reject_unknown_keys(data, FIELD_NAMES, file=file)

@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, did_you_mean, unknown_choice
 
 SKILLS = ("goal", "avoid", "e2e")
 DEFAULT_POLICY = {"goal": "goal", "avoid": "avoid", "e2e": "e2e"}
@@ -219,13 +219,7 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
     preset = data.get("preset", default_preset(skill))
     names = preset_names()
     if preset not in names:
-        raise DaacInputError(
-            f"unknown preset {preset!r}",
-            file=f,
-            field="preset",
-            expected=" | ".join(names),
-            hint=did_you_mean(str(preset), names),
-        )
+        raise unknown_choice("preset", str(preset), names, field="preset", file=f)
     seeds = data.get("seeds", [0])
     _need(
         isinstance(seeds, list) and len(seeds) >= 1 and all(_is_int(s) for s in seeds),
