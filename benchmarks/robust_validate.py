@@ -1,0 +1,57 @@
+"""The composed half of the `robust` rule (docs/TRAINING.md, "A skill for composed robots
+on real maps"): DAAC with each setup on the composed *validation* episodes.
+
+    python benchmarks/robust_validate.py seek robust
+
+Suites (never the benchmark's seeds): 100 `cluttered` rooms of seed 200000, 50
+`turtlebot3-world` pairs of seed 200001, 50 `bookstore` pairs of seed 200004,
+episode k drawn from ``default_rng([seed, k])`` as ``daac eval SUITE --policy daac
+--setup S --episodes N --seed SEED`` draws it. Prints success / collision per suite
+and the mean success over the three suites (each suite weighs the same, as in
+benchmarks/ablate_compose.py); the rule makes the second setup the default only if
+its mean success is higher than the first's.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from daac.eval.factory import make_policy
+from daac.eval.metrics import summarize
+from daac.eval.runner import run_episodes
+
+SUITES = (
+    ("cluttered", 200_000, 100),
+    ("turtlebot3-world", 200_001, 50),
+    ("bookstore", 200_004, 50),
+)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("setups", nargs="+", help="setup names (daac.eval.setups.SETUPS)")
+    args = ap.parse_args()
+    cols = " | ".join(f"{n} ({k}, seed {s}) success / collision" for n, s, k in SUITES)
+    print(f"| setup | {cols} | mean success | pooled success |")
+    print("|---" * (3 + len(SUITES)) + "|")
+    means = {}
+    for name in args.setups:
+        policy = make_policy("daac", setup=name)
+        cells, rates, wins, total = [], [], 0, 0
+        for suite, seed, n in SUITES:
+            s = summarize(run_episodes(suite, policy, episodes=n, seed=seed))
+            cells.append(f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}")
+            rates.append(s["success_rate"])
+            wins += round(s["success_rate"] * n)
+            total += n
+        means[name] = sum(rates) / len(rates)
+        row = f"| {name} | {' | '.join(cells)} | {means[name]:.1%} | {wins / total:.1%} |"
+        print(row, flush=True)
+    if len(args.setups) >= 2:
+        a, b = args.setups[:2]
+        verdict = "becomes" if means[b] > means[a] else "does NOT become"
+        print(f"\n{b} {verdict} the default ({means[b]:.1%} vs {a} {means[a]:.1%})")
+
+
+if __name__ == "__main__":
+    main()
