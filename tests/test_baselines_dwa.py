@@ -14,6 +14,7 @@ from daac.baselines import DWAConfig, DWAPolicy
 from daac.baselines.dwa import arc_trajectories, free_arc_length, nearest_obstacle
 from daac.envs import NAV_ENV_ID
 from daac.eval.policy import Policy
+from daac.sim.action_sets import ACTION_SETS
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -277,3 +278,71 @@ def test_results_do_not_depend_on_the_batch_size() -> None:
     alone = run(1)
     assert run(3) == alone
     assert run(10) == alone
+
+
+SPIN = RobotConfig(actions=ACTION_SETS["spin-stop"])
+
+
+def test_standing_still_is_no_candidate() -> None:
+    """A wall between robot and goal used to park DWA over spin-stop for good: stop kept
+    the heading and the clearance for the whole horizon and outscored every arc."""
+    pol = DWAPolicy(SPIN, LIDAR)
+    a = pol.act(obs(wall_scan(1.0), 3.0, 0.0))
+    stop = SPIN.actions.index((0.0, 0.0))
+    assert not pol.last["admissible"][0, stop] and not pol.last["fallback"][0]
+    assert SPIN.action_array[a[0], 0] > 0  # an arc along the wall, not stop or a spin
+
+
+def test_standing_still_is_the_fallback() -> None:
+    robot = RobotConfig(actions=((0.2, 0.0), (0.0, 0.0)))
+    pol = DWAPolicy(robot, LIDAR)
+    a = pol.act(obs(wall_scan(0.4), 3.0, 0.0))  # driving on hits the wall within the horizon
+    assert pol.last["fallback"][0] and a[0] == 1
+
+
+def test_turning_in_place_is_the_recovery_and_keeps_its_direction() -> None:
+    v, w = SPIN.action_array[:, 0], SPIN.action_array[:, 1]
+    pol = DWAPolicy(SPIN, LIDAR)
+    a = pol.act(obs(wall_scan(0.3), 3.0, 0.3))  # boxed in: no arc is admissible
+    assert not pol.last["admissible"][0, v > 0].any()
+    assert v[a[0]] == 0 and w[a[0]] > 0  # the spin whose end pose faces the goal best
+    for phi in (-0.3, -1.0, 0.3, -0.3):  # the other spin now scores better: no dithering
+        a = pol.act(obs(wall_scan(0.3), 3.0, phi))
+        assert v[a[0]] == 0 and w[a[0]] > 0
+    a = pol.act(obs(empty_scan(), 3.0, 0.0))  # free again: it drives
+    assert a[0] == 0
+    pol.episode_start(np.array([True]))  # a new episode forgets the spin
+    a = pol.act(obs(wall_scan(0.3), 3.0, -0.3))
+    assert v[a[0]] == 0 and w[a[0]] < 0
+
+
+def test_table1_choices_are_unchanged_by_the_spin_rules() -> None:
+    """The moving-first tier and the moving-only escapes are no-ops for Table 1."""
+    rng = np.random.default_rng(11)
+    n = 300
+    scans = np.full((n, LIDAR.beams), LIDAR.range_max)
+    for i in range(n):
+        for _ in range(rng.integers(1, 5)):
+            b0, width = rng.integers(0, LIDAR.beams), rng.integers(3, 40)
+            scans[i, b0 : b0 + width] = rng.uniform(0.2, 2.0)
+    o = {
+        "scan": scans.astype(np.float32),
+        "goal": np.c_[rng.uniform(0.3, 5, n), rng.uniform(-np.pi, np.pi, n)].astype(np.float32),
+    }
+    # Table 1 with a stop appended: a stop that is never admissible changes nothing else
+    plus = RobotConfig(actions=(*ROBOT.actions, (0.0, 0.0)))
+    p1, p2 = DWAPolicy(ROBOT, LIDAR), DWAPolicy(plus, LIDAR)
+    for _ in range(3):
+        a1, a2 = p1.act(o), p2.act(o)
+        free = ~p1.last["fallback"]
+        np.testing.assert_array_equal(a1[free], a2[free])
+
+
+def test_dwa_over_spin_stop_drives_to_the_goal() -> None:
+    """It used to stand still from the first step (0% success, 0% collisions, path 0)."""
+    from daac.eval.factory import policy_for_row
+    from daac.eval.runner import run_episodes
+
+    results = run_episodes("open-corner", policy_for_row("dwa-spin-stop"), episodes=4, seed=0)
+    assert all(r.outcome != "collision" and r.path_length > 1.0 for r in results)
+    assert sum(r.outcome == "success" for r in results) >= 2

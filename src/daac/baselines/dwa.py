@@ -50,11 +50,31 @@ Design
   reckoning of its own commands; reset by :meth:`DWAPolicy.reset`). Without
   it, left/right dithering creeps straight into obstacles. It yields if it
   would leave no admissible action.
+* **Standing still is no candidate.** An action that neither moves nor turns
+  (v = w = 0, e.g. ``spin-stop``'s stop) traces no trajectory, so the objective
+  would score it with the current heading and the current clearance held for
+  the whole horizon: in front of any obstacle it outscores every arc around
+  it and the planner parks for good (DWA over ``spin-stop``: 0% success, 0%
+  collisions, path length 0). As in ROS's base_local_planner (a sample must
+  move at ``min_vel_trans`` or turn at ``min_vel_theta``), it is never
+  admissible: it is taken only in the fallback, where holding still is the
+  safest thing a robot can do.
+* **Turning in place is the recovery.** An in-place turn (v = 0, w != 0)
+  makes no progress either, and the heading term makes "face the goal" its
+  fixed point: with a wall between robot and goal it spun left and right on
+  the spot until the step budget ran out (DWA over ``spin-stop`` after the
+  stop fix: 0% success on open-corner and three-goals). So moving actions come
+  first: an in-place turn is chosen only when no moving action is admissible
+  (as ROS's rotate recovery runs when the local planner finds no valid
+  trajectory), and it keeps its direction until the robot moves again. For
+  the same reason the escape check uses the sharpest *moving* turns: an
+  in-place turn escapes anything, so it would let the planner into every
+  pocket. For a set that only moves (Table 1) neither rule changes a choice.
 * **Fallback.** If no action is admissible, take the one that stays clear the
   longest: an escapable one first, then the longest time to collision, then
-  the largest clearance before it. (Plain "largest clearance" is degenerate
-  here: when every long trajectory passes through an obstacle point, all
-  clearances equal -radius.)
+  standing still (where the set can), then the largest clearance before it.
+  (Plain "largest clearance" is degenerate here: when every long trajectory
+  passes through an obstacle point, all clearances equal -radius.)
 
 Like every DWA it is greedy and local: it remembers no places, so U-shaped
 traps can hold it until the step budget runs out.
@@ -255,6 +275,8 @@ class DWAPolicy:
         vmax = float(np.abs(acts[:, 0]).max())
         self._vel_term = acts[:, 0] / vmax if vmax > 0 else np.zeros(k)
         self._turn = np.sign(acts[:, 1])  # (K,) +1 left, 0 straight, -1 right
+        self._moves = np.abs(acts[:, 0]) > 1e-9  # (K,) drives somewhere
+        self._still = ~self._moves & (np.abs(acts[:, 1]) < 1e-9)  # (K,) stop
 
         # candidate trajectories (K, S, 3) and the samples within the first step
         self.traj = arc_trajectories(acts, config.horizon, config.sample_dt)
@@ -264,8 +286,10 @@ class DWAPolicy:
         self._end = self.traj[:, -1, :]  # (K, 3)
 
         # escapes: sharpest left / right turn from the pose after one step of each action
-        esc = [int(np.argmax(acts[:, 1]))] if acts[:, 1].max() > 0 else []
-        esc += [int(np.argmin(acts[:, 1]))] if acts[:, 1].min() < 0 else []
+        # (moving turns only: turning in place escapes anything, so it would admit every pocket)
+        moving = np.where(np.abs(acts[:, 0]) > 1e-9, acts[:, 1], 0.0)
+        esc = [int(np.argmax(moving))] if moving.max() > 0 else []
+        esc += [int(np.argmin(moving))] if moving.min() < 0 else []
         self.escapes = esc
         ds = max(vmax * config.sample_dt, 1e-3)  # arc length between escape samples
         paths = []
@@ -296,6 +320,7 @@ class DWAPolicy:
         self._sign = np.zeros(num)  # last non-zero turn direction taken
         self._turned = np.full(num, np.inf)  # rad turned since it last changed
         self._moved = np.full(num, np.inf)  # m travelled since it last changed
+        self._spin = np.zeros(num)  # direction of the in-place turn just taken (0: none)
 
     def episode_start(self, mask: np.ndarray) -> None:
         """Forget the turn-direction memory of the slots where ``mask`` (num,) is True."""
@@ -305,6 +330,7 @@ class DWAPolicy:
         self._sign[m] = 0.0
         self._turned[m] = np.inf
         self._moved[m] = np.inf
+        self._spin[m] = 0.0
 
     def obstacle_points(self, scan: np.ndarray) -> np.ndarray:
         """Robot-frame obstacle points (N, B, 2); ignored beams are placed 1e4 m away."""
@@ -342,7 +368,7 @@ class DWAPolicy:
         if self.escapes:
             esc_clear = clear_all[:, self._n_main :].reshape(n, *self._esc_shape)
             escapable &= (esc_clear.min(axis=3) > cfg.safety_margin).any(axis=2)
-        admissible = first_hit == s
+        admissible = (first_hit == s) & ~self._still[None, :]  # standing still: no candidate
         if cfg.braking_check:
             obstacles = self.obstacle_points(scan)
             dist = free_arc_length(obstacles, self.actions, self.robot.radius, self.lidar.range_max)
@@ -361,23 +387,30 @@ class DWAPolicy:
         )
 
         # preferences, dropped in this order when they would leave nothing to choose:
-        # the oscillation rule, then the escape check
+        # the oscillation rule, then the escape check, then moving
         locked = (self._turned < cfg.oscillation_reset_angle) & (
             self._moved < cfg.oscillation_reset_dist
         )
         steady = ~(locked[:, None] & (self._turn[None, :] * self._sign[:, None] < 0))
-        usable = admissible
+        # an in-place turn keeps its direction while it lasts (no dithering on the spot)
+        steady &= ~(~self._moves[None, :] & (self._turn[None, :] * self._spin[:, None] < 0))
         tiers = [escapable & steady, escapable] if cfg.escape_check else []
-        for tier in reversed([*tiers, steady]):
+        tiers.append(steady)
+        # ...and before them all, moving: turning in place is the recovery when no move is
+        # admissible (module docs)
+        moves = np.broadcast_to(self._moves, admissible.shape)
+        tiers = [*(moves & t for t in tiers), moves, *tiers]
+        usable = admissible
+        for tier in reversed(tiers):
             cand = admissible & tier
             usable = np.where(cand.any(axis=1, keepdims=True), cand, usable)
         score = np.where(usable, score, -np.inf)
         fallback = ~usable.any(axis=1)
 
-        # fallback: escapable first, then longest clear, then widest berth meanwhile
+        # fallback: escapable first, then longest clear, then standing still, then widest berth
         before = np.arange(s) < np.maximum(first_hit, 1)[..., None]
         berth = np.where(before, sample_clear, np.inf).min(axis=2)
-        escape = escapable * (s + 1.0) + first_hit + 0.5 * np.tanh(berth)
+        escape = escapable * (s + 1.0) + first_hit + 0.5 * self._still + 0.25 * np.tanh(berth)
         action = np.where(fallback, escape.argmax(axis=1), score.argmax(axis=1))
         self._remember(action)
         self.last = {
@@ -399,3 +432,4 @@ class DWAPolicy:
         self._turned = np.where(changed, 0.0, self._turned) + np.abs(w) * self.robot.dt
         self._moved = np.where(changed, 0.0, self._moved) + np.abs(v) * self.robot.dt
         self._sign = np.where(turn != 0, turn, self._sign)
+        self._spin = np.where(self._moves[action], 0.0, turn)
