@@ -184,4 +184,12 @@ PQN_AVOID = PQNConfig(
 )
 """Fast Avoidance network: Fig. 2's conv trunk with fast_avoid's 128-wide streams."""
 
-PQN_PRESETS: dict[str, PQNConfig] = {"pqn_goal": PQN_GOAL, "pqn_avoid": PQN_AVOID}
+PQN_GOAL_SPIN = PQN_GOAL.model_copy(update={"env_kwargs": {"action_set": "spin-stop"}})
+"""pqn_goal on the ``spin-stop`` action set (Table 1 + stop + rotate in place,
+``daac.sim.action_sets``): the Goal network of the ``spin`` setup."""
+
+PQN_PRESETS: dict[str, PQNConfig] = {
+    "pqn_goal": PQN_GOAL,
+    "pqn_avoid": PQN_AVOID,
+    "pqn_goal_spin": PQN_GOAL_SPIN,
+}
