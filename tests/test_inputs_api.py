@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -120,6 +121,59 @@ def test_lidar_beams_checked_before_the_run() -> None:
         make_policy("daac", lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):
         make_policy("daac", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
+
+
+# -- a rule that weighs one skill loads only that one ----------------------------------------
+
+
+def test_goal_policy_loads_no_avoidance_network() -> None:
+    from daac.sim.config import LidarConfig
+
+    # a missing or wrong-kind avoid net, or a lidar no Avoidance network takes: none matters
+    for bad in ("/no/such/avoid-net", "goal"):
+        policy = make_policy("goal", avoid_weights=bad, lidar=LidarConfig(beams=360))
+        assert policy.composer.avoid is None  # type: ignore[attr-defined]
+        assert set(policy.weights) == {"goal"}  # type: ignore[attr-defined]
+    with pytest.raises(DaacInputError, match="--avoid-weights"):  # daac does need it
+        make_policy("daac", avoid_weights="/no/such/avoid-net")
+
+
+def test_avoid_policy_loads_no_goal_network() -> None:
+    policy = make_policy("avoid", goal_weights="/no/such/goal-net")
+    assert policy.composer.goal is None  # type: ignore[attr-defined]
+    assert set(policy.weights) == {"avoid"}  # type: ignore[attr-defined]
+    with pytest.raises(DaacInputError, match="--goal-weights"):
+        make_policy("qd", goal_weights="/no/such/goal-net")
+
+
+def test_goal_only_without_avoid_net_decides_as_with_it() -> None:
+    both = make_policy("qd").composer  # type: ignore[attr-defined]
+    alone = make_policy("goal").composer  # type: ignore[attr-defined]
+    with_avoid = Composer(both.goal, both.avoid, GoalOnly(), d_l=alone.d_l)
+    rng = np.random.default_rng(0)
+    scan = rng.uniform(0.1, 4.0, (500, 108))
+    goal = np.column_stack([rng.uniform(0, 6, 500), rng.uniform(-np.pi, np.pi, 500)])
+    a, b = alone.decide(scan, goal), with_avoid.decide(scan, goal)
+    np.testing.assert_array_equal(a.action, b.action)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert np.isnan(a.v_o).all() and np.isnan(a.q_o).all()  # not computed, never made up
+
+
+def test_goal_policy_trace_has_no_avoid_arrays_and_renders(tmp_path: Path) -> None:
+    from daac.viz.timeline import plot_timeline
+
+    r = run_episodes("open-corner", make_policy("goal"), episodes=1, record=True)[0]
+    assert "v_o" not in r.trace.policy_data and "lam" in r.trace.policy_data
+    assert plot_timeline(r, tmp_path / "t.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("rule", [DAAC(), FixedLambda(0.5)])
+def test_composer_without_a_skill_its_rule_weighs(rule: object) -> None:
+    with pytest.raises(DaacInputError, match="weighs the avoid skill"):
+        Composer(_Q(), None, rule)  # type: ignore[arg-type]
+    with pytest.raises(DaacInputError, match="weighs the goal skill"):
+        Composer(None, _Q(), GoalOnly())
+    Composer(_Q(), None, FixedLambda(0.0)).decide(np.ones((2, 108)), np.ones((2, 2)))
 
 
 # -- Gymnasium / SB3 conventions -----------------------------------------------------------

@@ -113,6 +113,21 @@ def test_existing_run_hint_names_the_cli_flag(
     assert "resume=True" not in res.stderr
 
 
+@pytest.mark.parametrize(
+    ("policy", "flag", "skill"),
+    [("goal", "--avoid-weights", "avoid"), ("avoid", "--goal-weights", "goal")],
+)
+def test_one_skill_policy_ignores_the_other_weights(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, policy: str, flag: str, skill: str
+) -> None:
+    out = tmp_path / "r.json"
+    res = in_process(capsys, *EVAL, "--policy", policy, flag, "/no/such/net", "--json", str(out))
+    assert res.returncode == 0, res.stderr
+    assert f"note: --policy {policy} uses no {skill} network; {flag} is ignored" in res.stderr
+    weights = json.loads(out.read_text())["provenance"]["policies"][policy]["weights"]
+    assert set(weights) == {"goal", "avoid"} - {skill}
+
+
 def test_eval_policy_module_callable(tmp_path: Path) -> None:
     (tmp_path / "mine.py").write_text(
         "import numpy as np\n"

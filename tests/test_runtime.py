@@ -64,12 +64,26 @@ def test_same_decisions_as_torch(
     nav = Navigator.load(exports[(setup, rule)], backend=backend)
     assert nav.backend == backend
     torch_policy = make_policy(rule, setup=setup, lam=0.5)
+    composer = torch_policy.composer  # type: ignore[attr-defined]
     scan, goal = _obs(3000)
-    want = torch_policy.composer.decide(scan, goal)  # type: ignore[attr-defined]
+    want = composer.decide(scan, goal)
     got = nav.decide(scan, goal)
-    np.testing.assert_allclose(got.v_o, want.v_o, atol=1e-4, rtol=1e-5)
-    np.testing.assert_allclose(got.q_o, want.q_o, atol=1e-4, rtol=1e-5)
-    np.testing.assert_allclose(got.q_g, want.q_g, atol=1e-4, rtol=1e-5)
+    # The export always holds both networks; the torch policy builds only the skills its
+    # rule weighs (goal: no Avoidance network, avoid: no Goal network), so the skill it
+    # leaves out is compared with the torch policy that has only that skill.
+    assert (composer.avoid is None) == (rule == "goal")
+    assert (composer.goal is None) == (rule == "avoid")
+    q_o, v_o, q_g = want.q_o, want.v_o, want.q_g
+    if composer.avoid is None:
+        alone = make_policy("avoid", setup=setup).composer.decide(scan, goal)  # type: ignore[attr-defined]
+        q_o, v_o = alone.q_o, alone.v_o
+        assert np.isnan(want.q_o).all() and np.isnan(want.v_o).all()
+    if composer.goal is None:
+        q_g = make_policy("goal", setup=setup).composer.decide(scan, goal).q_g  # type: ignore[attr-defined]
+        assert np.isnan(want.q_g).all()
+    np.testing.assert_allclose(got.v_o, v_o, atol=1e-4, rtol=1e-5)
+    np.testing.assert_allclose(got.q_o, q_o, atol=1e-4, rtol=1e-5)
+    np.testing.assert_allclose(got.q_g, q_g, atol=1e-4, rtol=1e-5)
     # lambda = exp(-k_D (V_o - c_T)) turns a float32 rounding of V_o into k_D times it
     np.testing.assert_allclose(got.lam, want.lam, rtol=1e-3)
     scale = np.maximum(1.0, np.abs(want.q).max(axis=1, keepdims=True))

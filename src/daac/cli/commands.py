@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -72,6 +73,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             goal_weights=args.goal_weights,
         )
     )
+    loaded = getattr(policy, "weights", None)  # the networks it loaded (None: unknown)
+    for skill in ("goal", "avoid"):  # e.g. --policy goal loads no Avoidance network
+        if getattr(args, f"{skill}_weights") and loaded is not None and skill not in loaded:
+            flag = f"--{skill}-weights"
+            print(f"note: --policy {args.policy} uses no {skill} network; {flag} is ignored",
+                  file=sys.stderr)  # fmt: skip
     results = run_episodes(
         scenario,
         policy,

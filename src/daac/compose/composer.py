@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from daac.compose.rules import Rule
+from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError
 from daac.sim import constants as C
 
@@ -76,6 +76,8 @@ class Decision:
         lam: weight of the Avoidance network w_o / w_g per robot (N,) (lambda of eq. 14).
         v_o: the Avoidance network's value V_o (N,).
         q_g, q_o: each skill's Q-values (N, A); q: the fused ones (N, A).
+            A skill the composer was built without (its rule never weighs it)
+            reads NaN here, as does ``v_o`` without an Avoidance skill.
     """
 
     action: np.ndarray
@@ -90,14 +92,17 @@ class Composer:
     """Fuses a Goal and an Avoidance skill with a rule: ``Q = w_g Q_g + w_o Q_o``.
 
     Args:
-        goal: skill on (d_g, phi_g).
-        avoid: skill on the lidar scan.
+        goal: skill on (d_g, phi_g); None if the rule never weighs it (avoid-only).
+        avoid: skill on the lidar scan; None if the rule never weighs it
+            (goal-only, or a fixed lambda of 0).
         rule: DAAC, Q-decomposition, goal-only, avoid-only or fixed lambda.
         d_l: eq. (18): ranges are clipped to this (metres) before the Avoidance
             network sees them; None feeds the raw scan.
     """
 
-    def __init__(self, goal: QModel, avoid: QModel, rule: Rule, d_l: float | None = C.D_L) -> None:
+    def __init__(
+        self, goal: QModel | None, avoid: QModel | None, rule: Rule, d_l: float | None = C.D_L
+    ) -> None:
         if d_l is not None and (
             isinstance(d_l, bool)
             or not isinstance(d_l, int | float | np.floating)
@@ -106,6 +111,13 @@ class Composer:
             raise DaacInputError(
                 f"got {d_l!r}", field="d_l", expected="a clip distance > 0 m (eq. 18), or None"
             )
+        for skill, model, used in (("goal", goal, weighs_goal), ("avoid", avoid, weighs_avoid)):
+            if model is None and used(rule):
+                raise DaacInputError(
+                    f"the {rule.name!r} rule weighs the {skill} skill but none was given",
+                    field=skill,
+                    expected=f"a {skill} QModel (only a rule that never weighs it may omit it)",
+                )
         self.goal = goal
         self.avoid = avoid
         self.rule = rule
@@ -124,11 +136,23 @@ class Composer:
             raise DaacInputError(
                 "scan and goal observations must be finite (got NaN or inf)", field="scan"
             )
-        seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)
-        q_o, v_o = self.avoid.q_and_v(seen)
-        q_g, _ = self.goal.q_and_v(goal_obs)
+        n = scan.shape[0]
+        if self.avoid is not None:
+            seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)
+            q_o, v_o = self.avoid.q_and_v(seen)
+        if self.goal is not None:
+            q_g, _ = self.goal.q_and_v(goal_obs)
+        if self.avoid is None:  # a rule that never weighs it: no Q_o, no V_o
+            q_o, v_o = np.full_like(q_g, np.nan), np.full(n, np.nan)
+        if self.goal is None:
+            q_g = np.full_like(q_o, np.nan)
         w_g, w_o = self.rule.weights(v_o, goal_obs[:, 0].astype(np.float64))
-        q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14)
+        if self.goal is None:
+            q = w_o[:, None] * q_o
+        elif self.avoid is None:
+            q = w_g[:, None] * q_g
+        else:
+            q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14)
         if not np.isfinite(q).all():  # argmax would silently pick action 0
             raise DaacInputError(
                 "the skills' Q-values are NaN or infinite for these observations",

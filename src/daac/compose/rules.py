@@ -150,3 +150,16 @@ class AvoidOnly(_ConstantWeights):
     name: ClassVar[str] = "avoid"
     w_g: ClassVar[float] = 0.0
     w_o: ClassVar[float] = 1.0
+
+
+def weighs_goal(rule: Rule) -> bool:
+    """False only for a rule that gives the Goal skill weight 0 always (avoid-only)."""
+    return not (isinstance(rule, _ConstantWeights) and rule.w_g == 0.0)
+
+
+def weighs_avoid(rule: Rule) -> bool:
+    """False only for a rule that gives the Avoidance skill weight 0 always (goal-only,
+    a fixed lambda of 0): such a rule needs no Avoidance network."""
+    if isinstance(rule, _ConstantWeights):
+        return rule.w_o != 0.0
+    return not (isinstance(rule, FixedLambda) and rule.lam == 0.0)

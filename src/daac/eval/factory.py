@@ -15,7 +15,7 @@ from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
 from daac.compose.composer import TorchQModel
-from daac.compose.rules import Rule
+from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.planned import with_planner
 from daac.eval.policy import ComposedPolicy, Policy
@@ -132,7 +132,8 @@ def make_policy(
             True = the default ShieldConfig) for ``robot`` and ``lidar``.
         goal_weights / avoid_weights: the Goal / Avoidance network: a shipped
             name, a model folder or a ``daac train`` run folder (default: the
-            setup's). Composed policies load both, whatever weight the rule gives each.
+            setup's). A composed policy loads only the skills its rule weighs
+            (``goal``: no Avoidance network, ``avoid``: no Goal network).
     """
     from daac.agents.pretrained import load_weights_ref
 
@@ -166,27 +167,29 @@ def make_policy(
         return e2e
     weights: dict[str, str] = {}
     rule = composition_rule(name, st, lam=lam)
-    # Both skills load, whatever the rule weighs them (traces and `daac export` keep both).
-    net, meta = load_weights_ref(
-        goal_weights or st.goal_weights,
-        kind="goal",
-        weights_dir=weights_dir,
-        field="--goal-weights",
-        expect_actions=table,
-    )
-    weights["goal"] = _weights_id(goal_weights or st.goal_weights, meta)
-    goal = TorchQModel(net)
-    ref = avoid_weights or st.avoid_weights
-    net, meta = load_weights_ref(
-        ref,
-        kind="avoid",
-        weights_dir=weights_dir,
-        field="--avoid-weights",
-        expect_actions=table,
-    )
-    check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
-    weights["avoid"] = _weights_id(ref, meta)
-    avoid = TorchQModel(net)
+    # Only the skills the rule weighs load: `--policy goal` needs no Avoidance network
+    # (nor `--policy avoid` a Goal network), so a bad path to the other does not matter.
+    goal: TorchQModel | None = None
+    avoid: TorchQModel | None = None
+    if weighs_goal(rule):
+        ref = goal_weights or st.goal_weights
+        net, meta = load_weights_ref(
+            ref, kind="goal", weights_dir=weights_dir, field="--goal-weights", expect_actions=table
+        )
+        weights["goal"] = _weights_id(ref, meta)
+        goal = TorchQModel(net)
+    if weighs_avoid(rule):
+        ref = avoid_weights or st.avoid_weights
+        net, meta = load_weights_ref(
+            ref,
+            kind="avoid",
+            weights_dir=weights_dir,
+            field="--avoid-weights",
+            expect_actions=table,
+        )
+        check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
+        weights["avoid"] = _weights_id(ref, meta)
+        avoid = TorchQModel(net)
     composer = Composer(goal, avoid, rule, d_l=st.d_l)
     policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions)
     policy.weights = weights

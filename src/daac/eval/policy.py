@@ -104,5 +104,8 @@ class ComposedPolicy:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         d = self.composer.decide(obs["scan"], obs["goal"])
-        self.last = {"lam": d.lam, "v_o": d.v_o, "q_g": d.q_g, "q_o": d.q_o, "q": d.q}
+        has = {"v_o": self.composer.avoid, "q_g": self.composer.goal, "q_o": self.composer.avoid}
+        last = {"lam": d.lam, "v_o": d.v_o, "q_g": d.q_g, "q_o": d.q_o, "q": d.q}
+        # a skill the rule never weighs may be absent (goal-only: no V_o, Q_o)
+        self.last = {k: v for k, v in last.items() if has.get(k, True) is not None}
         return d.action.astype(np.int64)
