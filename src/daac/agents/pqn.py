@@ -43,6 +43,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from daac.agents import state_fields as fields
 from daac.agents.checkpoint import (
     atomic_write_bytes,
     atomic_write_json,
@@ -139,6 +140,10 @@ def lambda_returns(
         g = rewards[t] + gamma * np.where(done[t], boot[t], mixed)
         out[t] = g
     return out
+
+
+# Counters saved in the training state (whole numbers >= 0; restored on resume).
+PQN_COUNTERS = ("env_steps", "rollouts", "updates", "episodes", "evals", "next_eval", "reset_seed")
 
 
 class _PQN:
@@ -250,25 +255,20 @@ class _PQN:
                 f"config differs from the run being resumed in {changed}", file=path
             )
         tensors, arrays, meta = load_training_state(self.state_dir)
-        self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k[:6] == "model."})
-        self.opt.load_state_dict(unflatten_optimizer_state(tensors, meta["optimizer"]))
-        torch.set_rng_state(tensors["rng.torch"])
-        self.rng.bit_generator.state = meta["numpy_rng"]
-        c = meta["counters"]
-        for k in (
-            "env_steps",
-            "rollouts",
-            "updates",
-            "episodes",
-            "evals",
-            "next_eval",
-            "reset_seed",
-        ):
-            setattr(self, k, int(c[k]))
-        self.wall_before = float(c["wall_time"])
-        self.last_eval = {
-            k: (math.inf if v is None else float(v)) for k, v in (c.get("last_eval") or {}).items()
-        }
+        file = self.state_dir / "state.json"  # its JSON fields first, each checked
+        fields.restore_rng(self.rng, meta.get("numpy_rng"), file)
+        c = fields.section(meta, "counters", file)
+        for k, v in fields.wholes(c, PQN_COUNTERS, file, "counters.").items():
+            setattr(self, k, v)
+        self.wall_before = fields.real(c, "wall_time", file, prefix="counters.", lo=0.0)
+        # strict JSON holds an infinite path ratio as null
+        self.last_eval = fields.reals(c, "last_eval", file, prefix="counters.", null=math.inf)
+        try:
+            self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k[:6] == "model."})
+            self.opt.load_state_dict(unflatten_optimizer_state(tensors, meta["optimizer"]))
+            torch.set_rng_state(tensors["rng.torch"])
+        except (RuntimeError, KeyError, ValueError, TypeError) as exc:
+            raise fields.misfit(exc, file) from None
         self.recent.extend(float(x) for x in arrays["recent"])
         resumes = [*saved.get("resumes", []), {"at_env_steps": self.env_steps}]
         atomic_write_json(path, self._config_doc(resumes))

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from gymnasium.vector import VectorEnv
 
+from daac.agents import state_fields as fields
 from daac.agents.checkpoint import (
     atomic_write_json,
     flatten_optimizer_state,
@@ -241,15 +242,13 @@ class LoadedState:
                 if not arrays and name in optional:
                     continue
                 store.load_state_dict({"arrays": arrays, "scalars": self.meta[name]})
-        except (RuntimeError, KeyError, ValueError) as exc:
+        except (RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise self.misfit(exc) from None
         torch.set_rng_state(self.tensors["rng.torch"])
 
     def misfit(self, exc: BaseException | str) -> DaacInputError:
         """The error for a state that does not fit this run."""
-        return DaacInputError(
-            f"training state does not fit this run: {exc}", file=self.state_dir / "state.json"
-        )
+        return fields.misfit(exc, self.state_dir / "state.json")
 
     def obs(self, is_dict: bool) -> Any:
         """The observation the envs showed at the checkpoint."""
@@ -340,6 +339,18 @@ class ResumableRun:
         saved = check_resumable(self.config, self.run_dir)
         state = LoadedState.read(self.state_dir)
         arrays, meta = state.arrays, state.meta
+        # the JSON fields first: a hand-edited state.json fails before anything is loaded
+        file = self.state_dir / "state.json"
+        fields.restore_rng(self.rng, meta.get("numpy_rng"), file)
+        self.reset_seed = fields.whole(meta, "reset_seed", file)
+        c = fields.section(meta, "counters", file)
+        for key, value in fields.wholes(c, INT_COUNTERS, file, "counters.").items():
+            setattr(self, key, value)
+        self.loss_sum = fields.real(c, "loss_sum", file, prefix="counters.", null_is_nan=True)
+        self.q_sum = fields.real(c, "q_sum", file, prefix="counters.", null_is_nan=True)
+        self.wall_before = fields.real(c, "wall_time", file, prefix="counters.", lo=0.0)
+        outcomes = fields.strings(c, "recent_outcomes", file, prefix="counters.")
+        self.recent_outcomes = deque(outcomes, maxlen=100)
         # states saved before n_step existed hold no n-step windows: they are 1-step
         state.restore(
             {"model": self.model, "target": self.target},
@@ -347,17 +358,9 @@ class ResumableRun:
             {"replay": self.buffer, "nstep": self.nstep},
             optional=frozenset({"nstep"}) if self.config.n_step == 1 else frozenset(),
         )
-        self.rng.bit_generator.state = meta["numpy_rng"]
-        self.reset_seed = int(meta["reset_seed"])
-        c = meta["counters"]
-        for key in INT_COUNTERS:
-            setattr(self, key, int(c[key]))
-        self.loss_sum, self.q_sum = float(c["loss_sum"]), float(c["q_sum"])
-        self.wall_before = float(c["wall_time"])
         self.ep_return = arrays["ep_return"].astype(np.float64).copy()
         self.ep_length = arrays["ep_length"].astype(np.int64).copy()
         self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
-        self.recent_outcomes = deque(map(str, c.get("recent_outcomes", [])), maxlen=100)
         if self.seeker is not None:
             self.seeker.waypoints = arrays["seek.waypoints"].astype(np.float64).copy()
             self.pose = arrays["seek.pose"].astype(np.float64).copy()
