@@ -98,3 +98,35 @@ def test_build_network_rejects_bad_specs() -> None:
 def test_single_observation_gets_a_batch_axis() -> None:
     net = GoalNet()
     assert net(torch.tensor([1.0, 0.2])).shape == (1, 5)
+
+
+def test_layer_norm_option_keeps_the_paper_layers_and_round_trips() -> None:
+    from daac.agents.layernorm import ChannelNorm
+
+    plain = AvoidNet(value=[128], advantage=[128])
+    normed = AvoidNet(value=[128], advantage=[128], layer_norm=True)
+    assert "layer_norm" not in plain.spec  # specs (and checkpoints) without it are unchanged
+    assert normed.spec["layer_norm"] is True
+    kinds = [type(m).__name__ for m in normed.modules()]
+    assert kinds.count("ChannelNorm") == 2 and kinds.count("LayerNorm") == 4  # 2 in ChannelNorm
+    same = [(a.shape) for a in plain.parameters() if a.dim() > 1]
+    assert same == [(a.shape) for a in normed.parameters() if a.dim() > 1]  # the same layers
+    rebuilt = build_network(normed.spec)
+    rebuilt.load_state_dict(normed.state_dict())
+    x = torch.rand(7, 108) * 4
+    assert torch.equal(rebuilt(x), normed(x))
+    # channel norm: each beam position's channels have mean 0, variance 1 (before affine)
+    h = torch.randn(3, 16, 54) * 5 + 2
+    y = ChannelNorm(16)(h)
+    assert torch.allclose(y.mean(dim=1), torch.zeros(3, 54), atol=1e-5)
+    assert torch.allclose(y.var(dim=1, correction=0), torch.ones(3, 54), atol=1e-3)
+    with pytest.raises(DaacInputError, match="layer_norm"):
+        build_network({**normed.spec, "layer_norm": 1})
+
+
+def test_a_layer_norm_network_is_refused_by_export_with_one_error() -> None:
+    from daac.eval.export import network_spec
+
+    with pytest.raises(DaacInputError, match="LayerNorm"):
+        network_spec(AvoidNet(layer_norm=True))
+    network_spec(AvoidNet())  # the plain one exports

@@ -23,6 +23,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from daac.agents.layernorm import with_layer_norm
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 
@@ -269,6 +270,8 @@ class AvoidNet(DuelingNet):
     * value stream FC [256] -> 1, advantage stream FC [256] -> A
 
     Ranges are scaled by 1 / 4 m (the lidar's range_max) inside ``forward``.
+    ``layer_norm`` (off by default, not in the paper) puts a LayerNorm before every ReLU
+    (``daac.agents.layernorm``: what PQN needs without a target network).
     """
 
     kind = "avoid"
@@ -282,9 +285,11 @@ class AvoidNet(DuelingNet):
         advantage: Sequence[int] = (256,),
         obs_offset: Sequence[float] | float = 0.0,
         obs_scale: Sequence[float] | float = SCAN_SCALE,
+        layer_norm: bool = False,
     ) -> None:
         self.beams = int(beams)
         self.convs = [[int(x) for x in c] for c in convs]
+        self.layer_norm = bool(layer_norm)
         conv = _ScanConv(self.beams, self.convs)
         super().__init__(
             feature_dim=conv.out_dim,
@@ -295,6 +300,10 @@ class AvoidNet(DuelingNet):
             obs_scale=_floats(obs_scale, self.beams, "obs_scale"),
         )
         self.conv = conv
+        if self.layer_norm:
+            for name in ("value", "advantage"):
+                setattr(self, name, with_layer_norm(getattr(self, name)))
+            conv.net = with_layer_norm(conv.net)
 
     @property
     def feature_shape(self) -> tuple[int, int]:
@@ -308,7 +317,8 @@ class AvoidNet(DuelingNet):
     @property
     def spec(self) -> dict[str, Any]:
         """JSON-able architecture description."""
-        return {**self._common_spec(), "beams": self.beams, "convs": [list(c) for c in self.convs]}
+        spec = {**self._common_spec(), "beams": self.beams, "convs": [list(c) for c in self.convs]}
+        return {**spec, "layer_norm": True} if self.layer_norm else spec  # old specs unchanged
 
     @classmethod
     def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
@@ -458,7 +468,10 @@ def _check_sizes(spec: Mapping[str, Any]) -> None:
             )
 
     for key, value in spec.items():
-        if key in _FLOAT_KEYS:
+        if key == "layer_norm":
+            if not isinstance(value, bool):
+                raise DaacInputError(f"got {value!r}", field="network.layer_norm", expected="bool")
+        elif key in _FLOAT_KEYS:
             if value is None:
                 continue
             items = value if isinstance(value, list | tuple) else [value]

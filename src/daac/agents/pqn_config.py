@@ -188,8 +188,18 @@ PQN_GOAL_SPIN = PQN_GOAL.model_copy(update={"env_kwargs": {"action_set": "spin-s
 """pqn_goal on the ``spin-stop`` action set (Table 1 + stop + rotate in place,
 ``daac.sim.action_sets``): the Goal network of the ``spin`` setup."""
 
+PQN_AVOID_LN = PQN_AVOID.model_copy(
+    update={"network": {**PQN_AVOID.network, "layer_norm": True}}  # daac.agents.layernorm
+)
+"""pqn_avoid with a LayerNorm before every ReLU of the Avoidance network (PQN's fix for
+learning without a target network; Gallici et al. 2024). The layers keep Fig. 2's trunk
+and fast_avoid's streams; the norms are the one addition (docs/TRAINING.md says why).
+Without them pqn_avoid's greedy crash rate swung between 27% and 50% and never met the
+bar in 500k env steps; with them seeds 0-2 did at 400-500k."""
+
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn_goal": PQN_GOAL,
     "pqn_avoid": PQN_AVOID,
     "pqn_goal_spin": PQN_GOAL_SPIN,
+    "pqn_avoid_ln": PQN_AVOID_LN,
 }

@@ -22,6 +22,7 @@ from daac.envs.base import ResetNeeded, describe_inputs, resolve_scenario
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.sim.scenario import Scenario
+from daac.sim.world_pool import WorldPool, poolable
 
 
 class DaacVectorEnv(VectorEnv):
@@ -34,6 +35,9 @@ class DaacVectorEnv(VectorEnv):
         lidar_range: shorter lidar maximum range (metres), e.g. eq. (18)'s d_l.
         action_set: the robot's action table, a name (``daac.sim.action_sets``) or pairs.
         parallel: spread robots over numba's threads (see ``TaskCore``).
+        world_pool: draw this many episodes ahead in a background thread
+            (``daac.sim.world_pool``; generated scenarios such as ``cluttered``); 0 draws
+            each reset's world in place from the env's Generator.
         **task_kwargs: ``TaskConfig`` fields (reward constants, ``max_episode_steps``).
     """
 
@@ -55,6 +59,7 @@ class DaacVectorEnv(VectorEnv):
         parallel: bool = False,
         lidar_range: float | None = None,
         action_set: str | Sequence[Sequence[float]] | None = None,
+        world_pool: int = 0,
         **task_kwargs: Any,
     ) -> None:
         if render_mode is not None:
@@ -76,6 +81,24 @@ class DaacVectorEnv(VectorEnv):
         self._all = np.arange(self.num_envs)
         self._np_random: np.random.Generator | None = None
         self._needs_reset = True
+        self.world_pool = int(world_pool)
+        self._pool: WorldPool | None = None
+        if self.world_pool and not poolable(self.scenario):
+            WorldPool(self.scenario, 0, self.world_pool)  # raises the one clear error
+
+    def _start(self, idx: np.ndarray, episodes: np.ndarray | None = None) -> None:
+        """New episodes in slots ``idx``: from the pool if there is one, else drawn here."""
+        if self._pool is not None and episodes is None:
+            self.core.load_episodes(idx, self._pool.take(len(idx)), self.np_random)
+        else:
+            self.core.reset(idx, self.np_random, episodes)
+
+    def close(self, **kwargs: Any) -> None:
+        """Stop the world pool's thread, if any."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+        super().close(**kwargs)
 
     def _obs(self) -> Any:
         return self.single_env._batch_obs(self.core)
@@ -97,10 +120,15 @@ class DaacVectorEnv(VectorEnv):
             s = seed[0] if isinstance(seed, list) else seed
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(s)
             self.core.sim.seed_noise(self._np_random)
+            if self.world_pool:
+                if self._pool is not None:
+                    self._pool.close()
+                pool_seed = int(self._np_random.integers(2**63 - 1))
+                self._pool = WorldPool(self.scenario, pool_seed, self.world_pool)
         ep = None
         if options and "episodes" in options:
             ep = np.asarray(options["episodes"], dtype=np.int64)
-        self.core.reset(self._all, self.np_random, ep)
+        self._start(self._all, ep)
         self._needs_reset = False
         return self._obs(), self.core.batch_info()
 
@@ -121,6 +149,6 @@ class DaacVectorEnv(VectorEnv):
             infos["_final_obs"] = done
             infos["final_info"] = final_info
             infos["_final_info"] = done
-            core.reset(idx, self.np_random)
+            self._start(idx)
             infos.update(core.batch_info())
         return self._obs(), rewards, terminated, truncated, infos

@@ -53,6 +53,13 @@ def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
 def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The ``networks.<name>`` entry of navigator.json and the arrays it names."""
     trunk: list[dict[str, Any]] = [{"op": "scale", "offset": "obs_offset", "scale": "obs_scale"}]
+    if getattr(net, "layer_norm", False):
+        raise DaacInputError(
+            "a network with LayerNorm layers (network.layer_norm, e.g. preset pqn_avoid_ln) "
+            "cannot be exported: the runtime has no layer_norm op yet",
+            field="network.layer_norm",
+            expected="an Avoidance network without LayerNorm (fast_avoid, the shipped ones)",
+        )
     if isinstance(net, AvoidNet):
         trunk += [*_sequential_ops(net.conv.net, "conv.net"), {"op": "flatten"}]
         size = net.beams

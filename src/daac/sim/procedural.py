@@ -7,7 +7,6 @@ Generator, so a reset costs microseconds and the one RNG path is kept.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numba as nb
@@ -221,7 +220,7 @@ def _connected(
     bounds: tuple[float, float, float, float],
     res: float = 0.1,
 ) -> bool:
-    """Is there a path of cells with clearance > inflate from start to goal? (BFS)."""
+    """Is there a path of cells with clearance > inflate from start to goal? (flood fill)."""
     x0, y0, x1, y1 = bounds
     nx, ny = int((x1 - x0) / res) + 1, int((y1 - y0) / res) + 1
     xs = x0 + res * np.arange(nx)
@@ -230,20 +229,31 @@ def _connected(
     free = (clearance_batch(pts, world, inflate + 1.0) > inflate).reshape(ny, nx)
     s = (round((start[1] - y0) / res), round((start[0] - x0) / res))
     g = (round((goal[1] - y0) / res), round((goal[0] - x0) / res))
-    if not (free[s] and free[g]):
+    return bool(free[s] and free[g] and reaches(free, s[0], s[1], g[0], g[1]))
+
+
+@nb.njit(cache=True, nogil=True)
+def reaches(free: np.ndarray, sr: int, sc: int, gr: int, gc: int) -> bool:
+    """Does a 4-connected path of ``free`` cells join (sr, sc) to (gr, gc)? (flood fill)."""
+    ny, nx = free.shape
+    if not (free[sr, sc] and free[gr, gc]):
         return False
-    seen = np.zeros_like(free)
-    seen[s] = True
-    q = deque([s])
-    while q:
-        r, c = q.popleft()
-        if (r, c) == g:
+    seen = np.zeros((ny, nx), dtype=np.bool_)
+    stack = np.empty(ny * nx, dtype=np.int64)
+    seen[sr, sc] = True
+    stack[0] = sr * nx + sc
+    top = 1
+    while top > 0:
+        top -= 1
+        r, c = divmod(stack[top], nx)
+        if r == gr and c == gc:
             return True
         for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
             rr, cc = r + dr, c + dc
             if 0 <= rr < ny and 0 <= cc < nx and free[rr, cc] and not seen[rr, cc]:
                 seen[rr, cc] = True
-                q.append((rr, cc))
+                stack[top] = rr * nx + cc
+                top += 1
     return False
 
 
