@@ -9,7 +9,8 @@ same test), checked every ``eval_every`` env steps:
 * goal  (daac/GoalReaching-v0): success >= 99.5% of 256 episodes, path <= 1.2 x straight;
 * avoid (daac/ObstacleAvoidance-v0): <= 6% crashes in 128 500-step episodes, >= 0.26 m/s.
 
-(The pqn_* presets' bars: the issue-3 bars with a margin.) Reported: training wall time
+(The bars of the presets ours trains with, pqn_goal and pqn_avoid_ln: the issue-3 bars
+with a margin.) Reported: training wall time
 until the first passing evaluation (evaluation time excluded on both sides), env steps
 then, the process CPU time (evaluations included; the fairer figure on a shared machine,
 where wall time depends on the other load), and each SB3 grid point's figure.
@@ -46,7 +47,7 @@ from daac.agents.vecenv import make_vector_env
 
 ENVS = {
     "goal": ("daac/GoalReaching-v0", "pqn_goal", [64, 64]),
-    "avoid": ("daac/ObstacleAvoidance-v0", "pqn_avoid", [256, 256]),
+    "avoid": ("daac/ObstacleAvoidance-v0", "pqn_avoid_ln", [256, 256]),
 }
 
 GRID: list[dict[str, Any]] = [
@@ -214,6 +215,13 @@ def main() -> None:
     ap.add_argument("--grid", type=int, nargs="*", help="SB3 grid points to run (default all)")
     ap.add_argument("--max-seconds", type=float, default=600.0, help="CPU-time cap of each SB3 run")
     ap.add_argument("--skip-ours", action="store_true", help="only the SB3 grid")
+    ap.add_argument(
+        "--sb3-steps",
+        type=int,
+        default=None,
+        help="SB3's total_timesteps (its exploration_fraction is a share of it; default: the"
+        " env-step cap). E.g. 500000 for avoid, fast_avoid's budget, as a user would set it",
+    )
     args = ap.parse_args()
     for env in args.envs:
         cap = args.max_steps or PQN_PRESETS[ENVS[env][1]].max_env_steps
@@ -225,7 +233,7 @@ def main() -> None:
         for i, params in enumerate(GRID):
             if args.grid is not None and i not in args.grid:
                 continue
-            r = sb3(env, args.seed, params, cap, args.max_seconds)
+            r = sb3(env, args.seed, params, args.sb3_steps or cap, args.max_seconds)
             print(f"{env:5s} sb3 grid point {i}        {_fmt(r)}", flush=True)
             if math.isfinite(r["time_s"]) and (best is None or r["time_s"] < best["time_s"]):
                 best = r

@@ -141,3 +141,24 @@ def test_pqn_goal_reaches_a_reduced_bar(tmp_path: Path) -> None:
     )
     assert sum(r.outcome == "success" for r in out) >= 196
     assert sum(r.path_length for r in out) / sum(r.shortest for r in out) <= 1.25
+
+
+@pytest.mark.slow
+def test_default_avoid_preset_reaches_a_reduced_bar(tmp_path: Path) -> None:
+    """`daac train avoid`'s preset (pqn_avoid_ln) stops at quality; then 200 unseen rooms
+    of Fig. 5 (seed 43): >= 85% survive 500 steps at >= 0.25 m/s (issue 3: 90%, 0.25)."""
+    from daac.compose import AvoidOnly, Composer, TorchQModel
+    from daac.eval.policy import ComposedPolicy
+    from daac.eval.runner import run_episodes
+
+    class NoSkill:
+        def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return np.zeros((len(obs), 5)), np.zeros(len(obs))
+
+    res = run_training(build_config("avoid", None, {}), tmp_path / "run", progress=False)
+    assert res["stopped_by"] == "quality"
+    model, _ = load_checkpoint(tmp_path / "run" / "model", expect_kind="avoid")
+    pol = ComposedPolicy(Composer(NoSkill(), TorchQModel(model), AvoidOnly(), d_l=None))
+    out = run_episodes("avoid-training", pol, episodes=200, seed=43)
+    assert sum(r.outcome == "success" for r in out) >= 170
+    assert sum(r.path_length for r in out) / sum(0.2 * r.steps for r in out) >= 0.25

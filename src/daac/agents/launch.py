@@ -21,7 +21,7 @@ from daac.errors import DaacInputError, unknown_choice
 SKILL_ENVS: dict[str, str] = {"goal": GOAL_ENV_ID, "avoid": AVOID_ENV_ID, "e2e": NAV_ENV_ID}
 """The env each skill trains on; a preset of another env is refused."""
 
-DEFAULT_PRESETS: dict[str, str] = {"goal": "pqn_goal", "avoid": "fast_avoid", "e2e": "fast_e2e"}
+DEFAULT_PRESETS: dict[str, str] = {"goal": "pqn_goal", "avoid": "pqn_avoid_ln", "e2e": "fast_e2e"}
 """What ``daac train SKILL`` uses without ``--preset`` (docs/TRAINING.md, "Fast presets")."""
 
 TrainConfig = DQNConfig | PQNConfig

@@ -29,6 +29,13 @@ OBJECT_STORE_BYTES = 100 * 1024**2
 """A small object store: trials pass only file paths and a few numbers through Ray."""
 
 
+def slots(spec: SweepSpec) -> int:
+    """Trials that run at once on this machine: the CPUs over each trial's, at most
+    ``max_concurrent`` (the overhead figure divides the trials' time by this)."""
+    fit = max(1, int((os.cpu_count() or 1) // spec.cpus_per_trial))
+    return min(fit, spec.max_concurrent) if spec.max_concurrent else fit
+
+
 def _error_line(err: Any) -> str:
     """The last line of a (Ray-wrapped) exception: ``DaacInputError: ...``."""
     lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
@@ -88,7 +95,7 @@ def run_sweep(
     extra = {
         "session_wall_time": wall,
         "session_trial_seconds": sum(secs),
-        "slots": max(1, int((os.cpu_count() or 1) // spec.cpus_per_trial)),
+        "slots": slots(spec),
     }
     write_reports(spec, out, records, extra)
     return records
