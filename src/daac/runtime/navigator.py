@@ -240,19 +240,25 @@ class Navigator:
         The same arithmetic as :meth:`decide` (float32 networks, float64
         fusion), with the per-robot rule on Python floats.
         """
+        return int(np.argmax(self.q_one(scan, goal)))  # eq. (17)
+
+    def q_one(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> np.ndarray:
+        """The fused Q-values (A,) float64 of one robot (eq. 14), :meth:`act`'s fast path.
+
+        A shield ranks the allowed actions by them (``daac.safety.navigator``).
+        """
         scan = np.asarray(scan, dtype=np.float32)
         g = np.asarray(goal, dtype=np.float32)
         if scan.shape != (self.lidar.beams,) or g.size != 2:
-            return int(self.decide(scan, g).action[0])  # the batched path explains the error
+            return self.decide(scan, g).q[0]  # the batched path explains the error
         d_g, phi_g = float(g.flat[0]), float(g.flat[1])
         if not math.isfinite(float(scan.sum()) + d_g + phi_g):
-            return int(self.decide(scan, g).action[0])
+            return self.decide(scan, g).q[0]
         q_g, q_o, v_o = self._networks(
             np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
         )  # eq. (18)
         w_g, w_o = self.rule.lam_one(float(v_o[0]), d_g)
-        q = w_g * q_g[0].astype(np.float64) + w_o * q_o[0].astype(np.float64)  # eq. (14)
-        return int(np.argmax(q))  # eq. (17)
+        return w_g * q_g[0].astype(np.float64) + w_o * q_o[0].astype(np.float64)  # eq. (14)
 
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""

@@ -177,6 +177,7 @@ class Shield:
         vmax = max(float(np.abs(acts[:, 0]).max()), 1e-9)
         wmax = max(float(np.abs(acts[:, 1]).max()), 1e-9)
         self._vw = np.ascontiguousarray(acts / np.array([vmax, wmax]))
+        self._one: tuple[np.ndarray, ...] | None = None  # decide_one's buffers
 
     def decide(
         self, scan: np.ndarray, proposed: np.ndarray, rank: np.ndarray | None = None
@@ -208,6 +209,37 @@ class Shield:
             prop, r, has_rank, self._vw, action, allowed, ttc, fallback,
         )  # fmt: skip
         return ShieldDecision(action, action != prop, allowed, ttc, fallback)
+
+    def decide_one(self, scan: np.ndarray, proposed: int, rank: np.ndarray | None = None) -> int:
+        """The action that runs for one robot: :meth:`decide` at batch 1 without its overhead.
+
+        ``scan`` (beams,) float64 metres, ``rank`` (K,) or None. The same kernel
+        and the same result as ``decide(scan[None], [proposed], rank[None]).action[0]``;
+        the buffers are the shield's own, so one thread per Shield.
+        """
+        k = len(self.actions)
+        buf = self._one
+        if buf is None:
+            buf = self._one = (
+                np.empty((1, self.lidar.beams)), np.zeros(1, dtype=np.int64),
+                np.zeros((1, k)), np.empty(1, dtype=np.int64), np.empty((1, k), dtype=np.bool_),
+                np.empty((1, k)), np.empty(1, dtype=np.bool_),
+            )  # fmt: skip
+        sc, prop, r, action, allowed, ttc, fallback = buf
+        if scan.shape != (self.lidar.beams,) or not 0 <= proposed < k:
+            return int(self.decide(np.atleast_2d(scan), np.array([proposed]), rank).action[0])
+        sc[0] = scan
+        prop[0] = proposed
+        has_rank = rank is not None
+        if has_rank:
+            r[0] = rank
+        _shield_kernel(
+            sc, self._cos, self._sin, float(self.lidar.range_max), self._reach,
+            self._first, self._t1, self._cont, self._t2, bool(self.can_stay), float(self.never),
+            float(self.robot.radius), float(self.config.margin), BERTH_TOL, self._near_s,
+            prop, r, has_rank, self._vw, action, allowed, ttc, fallback,
+        )  # fmt: skip
+        return int(action[0])
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

@@ -1,0 +1,89 @@
+"""The shield in front of the torch-free runtime: an exported navigator whose actions are checked.
+
+``daac export`` writes what the shield needs (the action table, dt, the robot
+radius and the lidar layout the Avoidance network reads), so a robot's
+computer builds the same shield ``daac eval --shield`` uses from the folder
+alone: numpy + numba, no torch. The navigator proposes, the shield lets the
+action run or replaces it, ranking the allowed actions by the navigator's fused
+Q (eq. 14). The ROS nodes' ``shield`` parameter (``daac.ros.shielded``) and
+``benchmarks/shield_speed.py`` go through here.
+
+Imports: ``daac.runtime`` (tier 3) and this package only, so the runtime itself
+stays free of numba and the layers stay one-way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from daac.errors import DaacInputError
+from daac.runtime.navigator import Decision, Navigator
+from daac.safety.shield import Shield, ShieldConfig
+from daac.sim import constants as C
+from daac.sim.config import LidarConfig, RobotConfig
+
+
+def navigator_shield(nav: Navigator, config: ShieldConfig | None = None) -> Shield:
+    """A Shield for the robot and lidar layout of an exported navigator."""
+    lay = nav.lidar
+    lidar = LidarConfig(
+        beams=lay.beams,
+        fov=lay.angle_max - lay.angle_min,
+        range_min=lay.range_min,
+        range_max=lay.range_max,
+        noise_std=0.0,
+    )
+    if not np.allclose(lidar.angles, lay.angles, atol=1e-9):
+        raise DaacInputError(
+            "the shield needs a lidar layout centred on the heading",
+            field="lidar.angle_min",
+            expected=f"angle_min = -angle_max (got {lay.angle_min:g}, {lay.angle_max:g})",
+        )
+    robot = RobotConfig(
+        radius=float(nav.task.get("robot_radius", C.ROBOT_RADIUS)),
+        dt=nav.dt,
+        actions=tuple((float(v), float(w)) for v, w in nav.actions),
+    )
+    return Shield(robot, lidar, config)
+
+
+class ShieldedNavigator:
+    """A :class:`~daac.runtime.Navigator` with every action checked by the shield.
+
+    ``act`` / ``act_batch`` / ``decide`` mirror the navigator's; ``decide``
+    also returns the shield's :class:`~daac.safety.shield.ShieldDecision`.
+    """
+
+    def __init__(self, nav: Navigator, config: ShieldConfig | None = None) -> None:
+        self.nav = nav
+        self.shield = navigator_shield(nav, config)
+        self.actions = nav.actions
+        self.dt = nav.dt
+
+    @classmethod
+    def load(
+        cls, folder: str | Path, backend: str = "auto", config: ShieldConfig | None = None
+    ) -> ShieldedNavigator:
+        """Read a ``daac export`` folder (:meth:`Navigator.load`) and put the shield in front."""
+        return cls(Navigator.load(folder, backend), config)
+
+    def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
+        """The action that runs for one robot (the navigator's fast path, then the shield)."""
+        q = self.nav.q_one(scan, goal)
+        return self.shield.decide_one(np.asarray(scan, dtype=np.float64), int(np.argmax(q)), q)
+
+    def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:
+        """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
+        d = self.nav.decide(scans, goals)
+        sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
+        return d, self.shield.decide(sc, d.action, d.q).action
+
+    def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """Actions (N,) int64 that run for N robots."""
+        return self.decide(scans, goals)[1]
+
+    def velocity(self, action: int) -> tuple[float, float]:
+        """(v m/s, w rad/s) of an action index."""
+        return self.nav.velocity(action)

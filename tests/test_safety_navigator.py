@@ -1,0 +1,72 @@
+"""The shield in front of the torch-free runtime (daac.safety.navigator): same actions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from daac.eval.export import export_navigator
+from daac.eval.factory import make_policy, setup_named
+from daac.runtime import Navigator
+from daac.safety.navigator import ShieldedNavigator, navigator_shield
+from daac.sim.config import LidarConfig, RobotConfig
+
+
+@pytest.fixture(scope="module")
+def snav(tmp_path_factory: pytest.TempPathFactory) -> ShieldedNavigator:
+    folder = tmp_path_factory.mktemp("snav") / "seek"
+    return ShieldedNavigator.load(export_navigator(folder, setup_named("seek")), backend="numpy")
+
+
+def _scans(n: int, beams: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Scans with close clutter (so the shield has to act) and goals."""
+    rng = np.random.default_rng(seed)
+    scans = rng.uniform(0.15, 2.0, (n, beams)).astype(np.float32)
+    scans[rng.random((n, beams)) < 0.5] = 2.0
+    goals = np.stack([rng.uniform(0.3, 5, n), rng.uniform(-np.pi, np.pi, n)], 1)
+    return scans, goals.astype(np.float32)
+
+
+def test_act_agrees_with_the_batched_path_and_the_torch_policy(snav: ShieldedNavigator) -> None:
+    scans, goals = _scans(300, snav.nav.lidar.beams)
+    one = np.array([snav.act(s, g) for s, g in zip(scans, goals, strict=True)])
+    d, batch = snav.decide(scans, goals)
+    np.testing.assert_array_equal(one, batch)
+    assert np.mean(one != d.action) > 0.05  # the shield really overrode the navigator
+    torch_pol = make_policy("daac", shield=True)  # the eval path: torch networks + ShieldedPolicy
+    torch_pol.reset(len(scans))
+    ref = torch_pol.act({"scan": scans, "goal": goals})
+    # float32 networks on two backends: Q ties aside, the same actions
+    assert np.mean(ref == batch) > 0.99
+
+
+def test_navigator_shield_is_the_eval_shield(snav: ShieldedNavigator) -> None:
+    sh = navigator_shield(snav.nav)
+    assert sh.robot == RobotConfig()
+    np.testing.assert_allclose(sh.lidar.angles, LidarConfig().angles, atol=1e-9)
+
+
+def test_decide_one_equals_decide(snav: ShieldedNavigator) -> None:
+    sh = snav.shield
+    scans, _ = _scans(200, sh.lidar.beams, seed=1)
+    rng = np.random.default_rng(2)
+    rank = rng.normal(size=(len(scans), len(sh.actions)))
+    prop = rng.integers(0, len(sh.actions), len(scans))
+    ref = sh.decide(scans.astype(np.float64), prop, rank).action
+    got = [
+        sh.decide_one(s.astype(np.float64), int(p), r)
+        for s, p, r in zip(scans, prop, rank, strict=True)
+    ]
+    np.testing.assert_array_equal(ref, got)
+    ref0 = sh.decide(scans.astype(np.float64), prop).action
+    got0 = [sh.decide_one(s.astype(np.float64), int(p)) for s, p in zip(scans, prop, strict=True)]
+    np.testing.assert_array_equal(ref0, got0)
+
+
+def test_load_reads_an_export(tmp_path: Path) -> None:
+    folder = export_navigator(tmp_path / "x", setup_named("seek"))
+    s = ShieldedNavigator.load(folder)
+    assert isinstance(s.nav, Navigator)
+    assert s.velocity(0) == s.nav.velocity(0)
