@@ -151,6 +151,14 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     assert len(resumed) == 1 and resumed[0]["at_updates"] > 0
     md = (out / "sweep.md").read_text()
     assert "| preset | 2/2 | 0 |" in md and "eval success" in md
+    # timing of the second session: only its own trial counts towards the overhead
+    t1 = recs[1]
+    assert doc["session_started"] <= t1["started"] <= t1["finished"]
+    assert t1["finished"] - t1["started"] >= t1["seconds"] > 0
+    assert doc["session_trial_seconds"] == pytest.approx(t1["seconds"])
+    ideal = doc["session_trial_seconds"] / doc["slots"]
+    assert doc["overhead"] == pytest.approx(doc["session_wall_time"] / ideal - 1)
+    assert 0 < doc["ray_init_seconds"] < doc["session_wall_time"]
 
 
 def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:

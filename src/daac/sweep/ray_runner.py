@@ -70,7 +70,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     _check_same_sweep(spec, out)
     before = descendants()
-    t0 = time.perf_counter()
+    t0, started = time.perf_counter(), time.time()
     if address:
         ray.init(address=address, log_to_driver=progress)
     else:
@@ -84,6 +84,7 @@ def run_sweep(
             log_to_driver=progress,
         )
     ray_pids = descendants() - before
+    init_s = time.perf_counter() - t0
     try:
         records = _fit(spec, out, tune, progress)
     finally:
@@ -91,11 +92,19 @@ def run_sweep(
         if not address:
             stop_pids(ray_pids | (descendants() - before))
     wall = time.perf_counter() - t0
-    secs = [r["seconds"] for r in records if r["seconds"] is not None]
+    secs = [
+        r["seconds"]
+        for r in records
+        if r["seconds"] is not None and (r.get("started") or 0) >= started  # this session's
+    ]
+    ideal = sum(secs) / slots(spec)
     extra = {
         "session_wall_time": wall,
         "session_trial_seconds": sum(secs),
         "slots": slots(spec),
+        "overhead": wall / ideal - 1 if ideal > 0 else None,  # issue 10: <= 15%
+        "ray_init_seconds": init_s,
+        "session_started": started,
     }
     write_reports(spec, out, records, extra)
     return records

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import time
 import traceback
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,6 +21,17 @@ from daac.sweep.spec import SweepSpec, config_label
 from daac.sweep.trial import run_dir_of, run_trial
 
 STATUS_FILE = "trial.json"
+
+
+SESSION_KEYS = (
+    "session_wall_time",
+    "session_trial_seconds",
+    "slots",
+    "overhead",
+    "ray_init_seconds",
+    "session_started",
+)
+"""The last session's timing in sweep.json (written by the runner, kept by trial refreshes)."""
 
 
 def _read(path: Path) -> dict[str, Any] | None:
@@ -52,6 +64,8 @@ def record(
         "eval": ev["summary"] if ev else None,
         "error": error,
         "seconds": mine.get("seconds"),
+        "started": mine.get("started"),  # epoch seconds: where Ray's overhead sits
+        "finished": mine.get("finished"),
     }
 
 
@@ -82,7 +96,7 @@ def write_reports(
         recs = collect(spec, out) if records is None else records
         old = _read(out / "sweep.json") or {}
         keep: dict[str, Any] = {
-            k: old[k] for k in ("session_wall_time", "session_trial_seconds", "slots") if k in old
+            k: old[k] for k in SESSION_KEYS if k in old
         }
         report.write_json(out / "sweep.json", spec, recs, extra={**keep, **(extra or {})})
         report.write_markdown(out / "sweep.md", spec, recs)
@@ -92,6 +106,7 @@ def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict
     """``run_trial`` plus its status file and a refresh of the reports; re-raises failures
     (so Ray Tune marks the trial errored too)."""
     run = run_dir_of(out, trial["key"])
+    started = time.time()
     try:
         res = run_trial(spec, out, dict(trial))
     except Exception as exc:
@@ -100,6 +115,9 @@ def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict
         atomic_write_json(run / STATUS_FILE, {"status": "failed", "error": line})
         write_reports(spec, out)
         raise
-    atomic_write_json(run / STATUS_FILE, {"status": "done", "seconds": res["seconds"]})
+    atomic_write_json(
+        run / STATUS_FILE,
+        {"status": "done", "seconds": res["seconds"], "started": started, "finished": time.time()},
+    )
     write_reports(spec, out)
     return res
