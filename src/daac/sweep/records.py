@@ -95,9 +95,7 @@ def write_reports(
         fcntl.flock(lock, fcntl.LOCK_EX)
         recs = collect(spec, out) if records is None else records
         old = _read(out / "sweep.json") or {}
-        keep: dict[str, Any] = {
-            k: old[k] for k in SESSION_KEYS if k in old
-        }
+        keep: dict[str, Any] = {k: old[k] for k in SESSION_KEYS if k in old}
         report.write_json(out / "sweep.json", spec, recs, extra={**keep, **(extra or {})})
         report.write_markdown(out / "sweep.md", spec, recs)
 
