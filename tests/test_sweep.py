@@ -51,6 +51,10 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
         parse_spec({"skill": "goal", "preset": "fast_avoid"})
     with pytest.raises(DaacInputError, match=r"skill: invalid skill 'gaol'.*'goal'"):
         parse_spec({"skill": "gaol"})
+    with pytest.raises(DaacInputError, match=r"reuse_workers: invalid value 'yes please'"):
+        parse_spec({"skill": "goal", "reuse_workers": "yes please"})
+    assert parse_spec({"skill": "goal"}).reuse_workers is True
+    assert parse_spec({"skill": "goal", "reuse_workers": False}).reuse_workers is False
 
 
 def test_spec_expands_grid_times_seeds() -> None:
@@ -155,7 +159,9 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     t1 = recs[1]
     assert doc["session_started"] <= t1["started"] <= t1["finished"]
     assert t1["finished"] - t1["started"] >= t1["seconds"] > 0
-    assert doc["session_trial_seconds"] == pytest.approx(t1["seconds"])
+    this_session = [r["seconds"] for r in recs if r["started"] >= doc["session_started"]]
+    assert t1["seconds"] in this_session  # (Tune may re-run the finished first trial: a no-op)
+    assert doc["session_trial_seconds"] == pytest.approx(sum(this_session))
     ideal = doc["session_trial_seconds"] / doc["slots"]
     assert doc["overhead"] == pytest.approx(doc["session_wall_time"] / ideal - 1)
     assert 0 < doc["ray_init_seconds"] < doc["session_wall_time"]

@@ -132,6 +132,7 @@ def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str
             param_space={"trial": tune.grid_search([t["key"] for t in trials])},
             tune_config=tune.TuneConfig(
                 max_concurrent_trials=spec.max_concurrent,
+                reuse_actors=spec.reuse_workers,  # Ray 2.61's default is False
                 trial_dirname_creator=lambda t: str(t.config["trial"]),
                 trial_name_creator=lambda t: str(t.config["trial"]),
             ),

@@ -40,6 +40,7 @@ TOP_KEYS = (
     "name",
     "cpus_per_trial",
     "max_concurrent",
+    "reuse_workers",
 )
 EVAL_KEYS = ("scenario", "episodes", "seed", "policy", "d_l", "batch")
 
@@ -69,6 +70,9 @@ class SweepSpec:
     name: str = "sweep"
     cpus_per_trial: float = 1.0
     max_concurrent: int | None = None
+    reuse_workers: bool = True
+    """One Ray worker process runs trial after trial (Tune's ``reuse_actors``), so torch,
+    numba and daac are imported once per worker instead of once per trial."""
     file: str | None = None
 
     def combos(self) -> list[dict[str, Any]]:
@@ -259,6 +263,8 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         f"invalid value {conc!r}",
         "an integer >= 1",
     )
+    reuse = data.get("reuse_workers", True)
+    _need(isinstance(reuse, bool), f, "reuse_workers", f"invalid value {reuse!r}", "true or false")
     name = data.get("name", "sweep")
     _need(
         isinstance(name, str) and name.replace("-", "").replace("_", "").isalnum(),
@@ -277,6 +283,7 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         name=name,
         cpus_per_trial=float(cpus),
         max_concurrent=conc,
+        reuse_workers=reuse,
         file=f,
     )
     for t in spec.trials():  # bad values fail here, naming the file, not inside a Ray worker
