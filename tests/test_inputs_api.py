@@ -68,6 +68,12 @@ def test_composer_decide_wrong_shapes(scan: object, goal: object) -> None:
         c.decide(scan, goal)  # type: ignore[arg-type]
 
 
+def test_scan_of_another_beam_count_is_refused_not_a_torch_error() -> None:
+    composer = make_policy("daac").composer  # type: ignore[attr-defined]
+    with pytest.raises(DaacInputError, match=r"avoid network input: got shape \(2, 50\)"):
+        composer.decide(np.ones((2, 50)), np.ones((2, 2)))
+
+
 def test_nan_q_values_are_refused_not_action_0() -> None:
     c = Composer(_Q(value=math.nan), _Q(), GoalOnly())
     with pytest.raises(DaacInputError, match="NaN"):

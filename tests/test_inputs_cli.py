@@ -167,3 +167,28 @@ def test_help_lists_real_choices_and_defaults(capsys: pytest.CaptureFixture[str]
     assert "cluttered-dense" in bench and "(default: 64)" in bench
     train = in_process(capsys, "train", "--help").stdout
     assert "fast_avoid_seek" in train and "..." not in train
+
+
+def test_a_daac_warning_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """The 360 deg / 30 m lidar warning, as a CLI user sees it (not Python's file:line form)."""
+    from daac.sim.builtin import SCENARIO_DIR
+
+    text = (SCENARIO_DIR / "open-corner.yaml").read_text()
+    wide = tmp_path / "wide.yaml"
+    wide.write_text(text + "lidar: {fov_deg: 360, range: [0.06, 30]}\n")
+    res = in_process(capsys, "eval", str(wide), "--policy", "daac", "--episodes", "1")
+    assert res.returncode == 0, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert lines == [
+        "daac: warning: the avoid-seek network will see a 360 deg field of view (trained: 270);"
+        " its decisions may be poor"
+    ], res.stderr
+
+
+def test_export_help_shows_defaults_and_lam_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
+    res = in_process(capsys, "export", "--help")
+    assert (
+        res.returncode == 0
+        and "--lam LAM             lambda of --rule fixed (default: 1.0)" in res.stdout
+    )
+    one_line_error(in_process(capsys, "export", "--out", "x", "--lam", "nan"), "--lam", "finite")

@@ -131,3 +131,37 @@ def test_what_the_trainers_write_still_resumes(
     run = _edited(runs[trainer], tmp_path / "run", field, value)
     res = _resume(capsys, trainer, run, *more)
     assert res.returncode == 0, res.stderr
+
+
+def test_resume_without_preset_uses_the_runs_own_trainer(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, runs: dict[str, Path]
+) -> None:
+    """`daac train goal --run-dir DQN_RUN --resume` (no --preset): the default preset is a
+    PQN one, but the run is resumed by the trainer that made it."""
+    run = tmp_path / "run"
+    shutil.copytree(runs["dqn"], run)
+    args = ("train", "goal", "--run-dir", str(run), "--resume", "--episodes", "4")
+    res = in_process(capsys, *args, "--quiet", "--no-plot")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["episodes"] == 4
+
+
+@pytest.mark.parametrize(("trainer", "preset"), [("dqn", "pqn_goal"), ("pqn", "fast_goal")])
+def test_resume_with_the_other_trainers_preset(
+    capsys: pytest.CaptureFixture[str], runs: dict[str, Path], trainer: str, preset: str
+) -> None:
+    args = ("train", "goal", "--preset", preset, "--run-dir", str(runs[trainer]), "--resume")
+    one_line_error(in_process(capsys, *args), "config.json: --preset", f"'{preset}'")
+
+
+def test_nothing_to_resume_hints_a_runnable_command(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    from daac.cli import build_parser
+
+    res = in_process(capsys, "train", "goal", "--run-dir", str(tmp_path / "new"), "--resume")
+    one_line_error(res, "state.json: nothing to resume")
+    hint = res.stderr.split("`")[1]
+    assert hint == f"daac train goal --run-dir {tmp_path / 'new'}"
+    args = build_parser().parse_args(hint.split()[1:])  # the hint parses as a daac command
+    assert (args.skill, args.resume) == ("goal", False)

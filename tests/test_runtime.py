@@ -221,4 +221,29 @@ def test_cli_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["export", "--out", str(tmp_path / "x"), "--rule", "daak"]) == 2
     assert "--rule: unknown rule 'daak'" in capsys.readouterr().err
     assert main(["export", "--out", str(tmp_path / "y"), "--goal-weights", "nope"]) == 2
-    assert "--goal-weights: no such goal weights 'nope'" in capsys.readouterr().err
+    assert "nope: --goal-weights: no such weights folder" in capsys.readouterr().err
+
+
+def test_export_takes_run_folders_and_refuses_mixed_action_tables(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--goal/--avoid-weights take what eval takes (a run folder: its model/); the two
+    networks must share one action table."""
+    import shutil
+
+    from daac.agents.pretrained import weights_path
+    from daac.cli import main
+
+    run = tmp_path / "my-goal-run"
+    shutil.copytree(weights_path("goal"), run / "model")
+    assert main(["export", "--out", str(tmp_path / "nav"), "--goal-weights", str(run)]) == 0
+    assert Navigator.load(tmp_path / "nav").meta["source"]["goal_weights"] == str(run)
+    other = tmp_path / "avoid-other-table"
+    shutil.copytree(weights_path("avoid-seek"), other)
+    meta = json.loads((other / "model.json").read_text())
+    meta["actions"] = meta["actions"][::-1]  # the same five moves in another order
+    (other / "model.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    assert main(["export", "--out", str(tmp_path / "x"), "--avoid-weights", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "avoid-other-table/model.json: actions:" in err and "Traceback" not in err

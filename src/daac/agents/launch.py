@@ -46,6 +46,41 @@ def default_preset(skill: str) -> str:
     return DEFAULT_PRESETS[skill]
 
 
+RESUME_PRESETS: dict[str, dict[str, str]] = {
+    "dqn": {"goal": "fast_goal", "avoid": "fast_avoid", "e2e": "fast_e2e"},
+    "pqn": {"goal": "pqn_goal", "avoid": "pqn_avoid"},
+}
+"""A preset of each trainer per skill: what resumes a run when --preset is not given
+(its saved config is laid over the preset whole, so only the trainer matters)."""
+
+
+def resume_preset(skill: str, saved: Mapping[str, Any], preset: str | None, file: Path) -> str:
+    """The preset that resumes a run whose saved config is ``saved`` (``--preset`` if given).
+
+    Raises:
+        DaacInputError: ``preset`` belongs to the other trainer.
+    """
+    trainer = "pqn" if saved.get("trainer") == "pqn" else "dqn"
+    if preset is None:
+        if skill not in RESUME_PRESETS[trainer]:
+            raise DaacInputError(
+                f"the run was trained by the {trainer} trainer, which has no {skill} preset",
+                file=file,
+                field="config.trainer",
+            )
+        return RESUME_PRESETS[trainer][skill]
+    theirs = "pqn" if preset in PQN_PRESETS else "dqn"
+    if theirs != trainer:
+        raise DaacInputError(
+            f"the run was trained by the {trainer} trainer, but preset '{preset}' is a"
+            f" {theirs} one",
+            file=file,
+            field="--preset",
+            expected=f"a {trainer} preset, or no --preset (the run's own trainer)",
+        )
+    return preset
+
+
 def build_config(
     skill: str,
     preset: str | None,

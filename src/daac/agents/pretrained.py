@@ -74,8 +74,9 @@ def resolve_weights(
     if text in SHIPPED and not Path(text).exists():
         if SHIPPED[text] != kind:
             shipped = [n for n, k in SHIPPED.items() if k == kind]
+            have, want = (f"{'an' if k[0] in 'aeiou' else 'a'} {k}" for k in (SHIPPED[text], kind))
             raise DaacInputError(
-                f"'{text}' is a {SHIPPED[text]} network, not a {kind} one",
+                f"'{text}' is {have} network, not {want} one",
                 field=field,
                 expected=" | ".join(shipped) + ", a model folder or a training run folder",
             )

@@ -186,7 +186,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
-    from daac.agents.launch import build_config, default_preset, run_training
+    from daac.agents.launch import build_config, default_preset, resume_preset, run_training
     from daac.overrides import check_skill, config_overrides, saved_run_config
 
     preset = args.preset or default_preset(args.skill)
@@ -196,8 +196,17 @@ def _cmd_train(args: argparse.Namespace) -> int:
     origin = f"preset '{preset}'"
     base_doc = base.to_dict()
     if args.resume:
+        state = run_dir / "state" / "state.json"
+        if not state.is_file():
+            again = f" --preset {args.preset}" if args.preset else ""
+            raise DaacInputError(
+                "nothing to resume: no training state",
+                file=state,
+                hint=f"start the run with `daac train {args.skill}{again} --run-dir {run_dir}`",
+            )
         # the run's own saved config (budget included) is the base; CLI flags the only changes
         base_doc = saved_run_config(run_dir)
+        preset = resume_preset(args.skill, base_doc, args.preset, run_dir / "config.json")
         origin = f"the run in {run_dir}"
     elif (run_dir / "state" / "state.json").exists() or (run_dir / "episodes.csv").exists():
         raise DaacInputError(
@@ -278,7 +287,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         setup,
         rule_name=args.rule,
         lam=args.lam,
-        goal_weights=args.goal_weights,
+        goal_weights=args.goal_weights or "goal",
         avoid_weights=args.avoid_weights,
         weights_dir=args.weights,
         setup_name=args.setup,

@@ -194,7 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bench", formatter_class=_Help, help="every policy on every suite: one comparison table"
     )
-    b.add_argument("--out", default="bench-out")
+    b.add_argument("--out", default="bench-out", help="output folder (results.md, .json, .csv)")
     b.add_argument(
         "--policies",
         nargs="+",
@@ -206,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
     _weights_args(b)
     b.add_argument("--shield", action="store_true", help="add a +shield row for every policy")
-    b.add_argument("--quiet", action="store_true")
+    b.add_argument("--quiet", action="store_true", help="no progress output")
     b.set_defaults(func=_cmd_bench)
 
     r = sub.add_parser(
@@ -215,24 +215,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="pictures / GIFs of recorded episodes (no re-simulation)",
     )
     r.add_argument("traces", nargs="+", help=".npz traces (overlaid in one picture)")
-    r.add_argument("--out", default="render-out")
+    r.add_argument("--out", default="render-out", help="output folder")
     r.add_argument("--gif", action="store_true", help="also write an animation per trace")
     r.add_argument("--fps", type=A.integer(1, 100), default=10, help="frames a second")
     r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
-    r.add_argument("--no-timeline", action="store_true")
+    r.add_argument("--no-timeline", action="store_true", help="skip the timeline pictures")
     r.set_defaults(func=_cmd_render)
 
-    x = sub.add_parser("export", help="write a composed policy as a torch-free navigator folder")
+    x = sub.add_parser(
+        "export",
+        formatter_class=_Help,
+        help="write a composed policy as a torch-free navigator folder",
+    )
     x.add_argument("--out", required=True, help="folder to write (daac.runtime.Navigator.load)")
     x.add_argument("--setup", default="seek", help="seek (default) | paper: avoid net + constants")
     x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
-    x.add_argument("--lam", type=float, default=1.0, help="lambda of --rule fixed")
-    x.add_argument("--goal-weights", default="goal", help="shipped name or checkpoint folder")
-    x.add_argument("--avoid-weights", help="shipped name or checkpoint folder (default: setup's)")
+    x.add_argument("--lam", type=A.real(0), default=1.0, help="lambda of --rule fixed")
+    _weights_args(x)
     x.add_argument("--weights", help="folder the shipped names are looked up in")
     x.set_defaults(func=_cmd_export)
 
-    sw = sub.add_parser("sweep", help="train seeds x constants on Ray Tune (docs/SWEEP.md)")
+    sw = sub.add_parser(
+        "sweep", formatter_class=_Help, help="train seeds x constants on Ray Tune (docs/SWEEP.md)"
+    )
     sw.add_argument("spec", help="sweep spec YAML (skill, preset, seeds, grid, set, eval)")
     sw.add_argument("--out", help="output folder (default sweeps/SPEC-NAME); rerun to resume")
     sw.add_argument("--address", help="join this Ray cluster (default: start Ray locally)")

@@ -42,10 +42,20 @@ class TorchQModel:
 
     def __init__(self, module: _TorchSkill) -> None:
         self.module = module.eval()
+        offset = getattr(module, "obs_offset", None)  # daac networks: one entry per input
+        self.width = int(offset.numel()) if isinstance(offset, torch.Tensor) else None
 
     def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = np.asarray(obs, dtype=np.float32)
+        if self.width is not None and (a.ndim != 2 or a.shape[1] != self.width):
+            kind = getattr(self.module, "kind", "skill")
+            raise DaacInputError(
+                f"got shape {a.shape}",
+                field=f"{kind} network input",
+                expected=f"shape (N, {self.width}): what the network was trained on",
+            )
         with torch.inference_mode():
-            x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+            x = torch.as_tensor(a)
             q, v = self.module.q_and_v(x)
         return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
 

@@ -172,7 +172,7 @@ class DaacEnv(gym.Env):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         core = self.core
         if self._needs_reset:
-            raise ResetNeeded("call reset() before step()")
+            raise ResetNeeded("step() called before reset()")
         self._act[0] = check_action(action, core.n_actions)
         core.step(self._act, self.np_random)
         if self.render_mode is not None:

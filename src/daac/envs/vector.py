@@ -135,7 +135,7 @@ class DaacVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
         core = self.core
         if self._needs_reset:
-            raise ResetNeeded("call reset() before step()")
+            raise ResetNeeded("step() called before reset()")
         core.step(core.check_actions(actions), self.np_random)
         rewards = core.reward.copy()
         terminated = core.terminated

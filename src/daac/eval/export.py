@@ -18,9 +18,8 @@ import numpy as np
 from torch import nn
 
 from daac import __version__
-from daac.agents.checkpoint import load_checkpoint
 from daac.agents.networks import AvoidNet, DuelingNet, MLPNet
-from daac.agents.pretrained import SHIPPED, load_weights
+from daac.agents.pretrained import load_weights_ref
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.factory import Setup, composition_rule
 from daac.runtime.bundle import FORMAT_NAME, FORMAT_VERSION, write_bundle
@@ -84,17 +83,11 @@ def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]
 
 
 def _load(
-    which: str, ref: str, weights_dir: str | Path | None
+    which: str, ref: str, weights_dir: str | Path | None, actions: Any = None
 ) -> tuple[DuelingNet, dict[str, Any]]:
-    """A network by shipped name or checkpoint folder."""
-    if ref in SHIPPED:
-        return load_weights(ref, weights_dir)
-    if Path(ref).exists():
-        return load_checkpoint(ref, expect_kind=which)
-    raise DaacInputError(
-        f"no such {which} weights '{ref}'",
-        field=f"--{which}-weights",
-        expected=f"a shipped name ({' | '.join(SHIPPED)}) or a checkpoint folder",
+    """A network by shipped name, model folder or training run folder (as eval takes them)."""
+    return load_weights_ref(
+        ref, kind=which, weights_dir=weights_dir, field=f"--{which}-weights", expect_actions=actions
     )
 
 
@@ -128,7 +121,8 @@ def export_navigator(
         raise unknown_choice("rule", rule_name, RULE_NAMES, field="--rule")
     goal, gmeta = _load("goal", goal_weights, weights_dir)
     avoid_ref = avoid_weights or setup.avoid_weights
-    avoid, ameta = _load("avoid", avoid_ref, weights_dir)
+    actions = gmeta.get("actions") or C.ACTIONS  # both skills must share one action table
+    avoid, ameta = _load("avoid", avoid_ref, weights_dir, np.asarray(actions, dtype=np.float64))
     rule = composition_rule(rule_name, setup, lam=lam)
     if rule_name == "daac":
         rule_json: dict[str, Any] = {
@@ -163,7 +157,7 @@ def export_navigator(
         "format_version": FORMAT_VERSION,
         "rule": rule_json,
         "d_l": setup.d_l,
-        "actions": np.asarray(gmeta.get("actions") or C.ACTIONS).tolist(),
+        "actions": np.asarray(actions).tolist(),
         "dt": C.DT,
         "lidar": {
             "beams": lidar.beams,

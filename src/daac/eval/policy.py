@@ -95,8 +95,8 @@ class ComposedPolicy:
             if dataclasses.is_dataclass(rule)
             else {}
         )
-        if self.composer.d_l is not None:
-            out["d_l"] = float(self.composer.d_l)
+        if self.composer.d_l is not None and self.composer.avoid is not None:
+            out["d_l"] = float(self.composer.d_l)  # eq. (18) clips the Avoidance input only
         return out
 
     def reset(self, num: int) -> None:
