@@ -1,25 +1,27 @@
-"""Choose the shield's margin and horizon on validation episodes only (docs/shield.md).
+"""Choose the shield's margin and lead on validation episodes only (docs/shield.md).
 
-    python benchmarks/shield_validate.py [--policy daac] [--margins 0.02 0.05] \
-        [--horizons 1.5 3.0 5.236] [--episodes 100] [--out shield-validation.json]
+    python benchmarks/shield_validate.py [--policy daac] [--margins 0.02 0.04] \
+        [--leads 1 2 4] [--episodes 200] [--out shield-validation.json]
 
-Runs POLICY + shield for every (margin, horizon) on the validation suites of
-benchmarks/ablate_compose.py -- ``cluttered`` and ``cluttered-dense`` rooms
-from seed 200000 and ``turtlebot3-world`` pairs from seed 200001 (the
-benchmark uses 100000 and 0) -- prints one markdown row per pair and applies
-the rule declared in docs/shield.md before the runs:
+Runs POLICY + shield for every (margin, lead) on validation suites only --
+200 ``cluttered`` and 200 ``cluttered-dense`` rooms from seed 200000, 50
+``turtlebot3-world`` pairs from seed 200001 and 50 ``bookstore`` pairs from
+seed 200004 (the benchmark uses 100000 and 0) -- prints one markdown row per
+pair and applies the rule declared in docs/shield.md before the runs:
 
-1. keep the pairs whose collision rate is <= 0.5% on every validation suite;
-   if none, keep those with the fewest collisions over the suites;
-2. among them, the highest total success;
-3. ties: the smaller margin, then the shorter horizon.
+1. the fewest collisions summed over the suites, counting as equal every pair
+   within ``SLACK`` = 2 collisions of the fewest (one run's noise);
+2. among them, the most successes summed over the suites;
+3. ties: the smaller margin, then the shorter lead.
+
+The first shield's margin (and its horizon, now tier 3's) were chosen by the
+rule of docs/shield.md "The first shield" (git history of this file).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 from daac.eval.factory import make_policy
@@ -31,37 +33,28 @@ SUITES = (
     ("cluttered", 200_000, None),
     ("cluttered-dense", 200_000, None),
     ("turtlebot3-world", 200_001, 50),
+    ("bookstore", 200_004, 50),
 )
-COLLISION_TARGET = 0.005  # issue 9: DAAC + shield collisions <= 0.5% on every suite
+SLACK = 2  # collisions: pairs this close to the fewest count as equal
 
 
 def choose(rows: list[dict]) -> dict:
-    """The rule of the module docstring, applied to rows of {margin, horizon, suites}."""
+    """The rule of the module docstring, applied to rows of {margin, lead, suites}."""
 
-    def coll(r: dict) -> list[float]:
-        return [s["collision_rate"] for s in r["suites"].values()]
+    def total(r: dict, key: str) -> int:
+        return sum(s[key] for s in r["suites"].values())
 
-    keep = [r for r in rows if max(coll(r)) <= COLLISION_TARGET]
-    if not keep:
-        fewest = min(sum(s["collisions"] for s in r["suites"].values()) for r in rows)
-        keep = [r for r in rows if sum(s["collisions"] for s in r["suites"].values()) == fewest]
-    return max(
-        keep,
-        key=lambda r: (
-            sum(s["successes"] for s in r["suites"].values()),
-            -r["margin"],
-            -r["horizon"],
-        ),
-    )
+    fewest = min(total(r, "collisions") for r in rows)
+    keep = [r for r in rows if total(r, "collisions") <= fewest + SLACK]
+    return max(keep, key=lambda r: (total(r, "successes"), -r["margin"], -r["lead"]))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="daac")
-    ap.add_argument("--margins", type=float, nargs="+", default=[0.02, 0.05])
-    quarter = math.pi / 2 / 0.3  # a quarter circle of Table 1's sharpest turn (0.3 rad/s)
-    ap.add_argument("--horizons", type=float, nargs="+", default=[1.5, 3.0, quarter])
-    ap.add_argument("--episodes", type=int, default=100, help="generated rooms per suite")
+    ap.add_argument("--margins", type=float, nargs="+", default=[0.02, 0.04])
+    ap.add_argument("--leads", type=float, nargs="+", default=[1.0, 2.0, 4.0])
+    ap.add_argument("--episodes", type=int, default=200, help="generated rooms per suite")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--out", default="shield-validation.json")
     args = ap.parse_args()
@@ -70,13 +63,13 @@ def main() -> None:
         for name, seed, reps in SUITES
     ]
     rows = []
-    print("| margin m | horizon s | " + " | ".join(f"{n} succ / coll" for n, _, _ in SUITES) + " |")
+    print("| margin m | lead s | " + " | ".join(f"{n} succ / coll" for n, _, _ in SUITES) + " |")
     print("|---|---|" + "---|" * len(SUITES))
     for margin in args.margins:
-        for horizon in args.horizons:
-            cfg = ShieldConfig(margin=margin, horizon=horizon)
+        for lead in args.leads:
+            cfg = ShieldConfig(margin=margin, lead=lead)
             policy = make_policy(args.policy, shield=cfg)
-            row = {"margin": margin, "horizon": horizon, "suites": {}}
+            row = {"margin": margin, "lead": lead, "suites": {}}
             for name, sc, seed in suites:
                 res = run_episodes(sc, policy, seed=seed, batch=args.batch)
                 s = summarize(res)
@@ -93,9 +86,9 @@ def main() -> None:
                 f"{v['success_rate']:.1%} / {v['collision_rate']:.1%}"
                 for v in row["suites"].values()
             )
-            print(f"| {margin:g} | {horizon:.2f} | {cells} |", flush=True)
+            print(f"| {margin:g} | {lead:g} | {cells} |", flush=True)
     best = choose(rows)
-    print(f"\nchosen by the rule: margin {best['margin']:g} m, horizon {best['horizon']:.3f} s")
+    print(f"\nchosen by the rule: margin {best['margin']:g} m, lead {best['lead']:g} s")
     Path(args.out).write_text(json.dumps({"rows": rows, "chosen": best}, indent=2) + "\n")
 
 
