@@ -5,25 +5,36 @@
 Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
 as often as DAAC needs it), plus a worst case: random scans of returns
-0.06-4 m on every beam. Prints the median time of one ``act`` call (DAAC
-alone, DAAC + shield) and of ``Shield.decide`` alone, the median of
-``--repeats`` runs of ``--calls`` calls each. Target (issue 9): a decision
-with the shield <= 0.3 ms at batch 1.
+0.06-4 m on every beam. Prints the median time of one decision, the median
+of ``--repeats`` runs of ``--calls`` calls each:
+
+* the torch-free runtime (``daac export`` + ``daac.runtime.Navigator.act``,
+  numpy and onnxruntime where installed), alone and behind the shield
+  (``daac.safety.navigator.ShieldedNavigator.act``): what a robot runs;
+* the eval path (torch networks, ``make_policy("daac"[, shield=True]).act``);
+* ``Shield.decide`` / ``Shield.decide_one`` alone.
+
+Target (issue 9): a decision with the shield <= 0.3 ms at batch 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from daac.eval.factory import make_policy
+from daac.eval.export import export_navigator
+from daac.eval.factory import make_policy, setup_named
 from daac.eval.runner import frozen_episodes, run_episodes
+from daac.runtime import Navigator
 from daac.safety import Shield
+from daac.safety.navigator import ShieldedNavigator
 from daac.sim.config import LidarConfig, RobotConfig
 
 
@@ -56,11 +67,38 @@ def main() -> None:
     worst = rng.uniform(0.06, 4.0, scans.shape).astype(np.float32)
     shield = Shield(RobotConfig(), LidarConfig())
     daac, shielded = make_policy("daac"), make_policy("daac", shield=True)
-    print(f"{len(scans)} recorded decisions; margin {shield.config.margin:g} m,"
-          f" horizon {shield.config.horizon:.3f} s")  # fmt: skip
+    cfg = shield.config
+    print(f"{len(scans)} recorded decisions; margin {cfg.margin:g} m, lead {cfg.lead:g} s,"
+          f" tier-3 horizon {cfg.horizon:.3f} s")  # fmt: skip
+    folder = export_navigator(Path(tempfile.mkdtemp()) / "seek", setup_named("seek"))
+    backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
     for name, sc in (("recorded cluttered scans", scans), ("random scans (worst case)", worst)):
-        fb = shield.decide(sc.astype(np.float64), np.zeros(len(sc), dtype=np.int64)).fallback
-        print(f"\n{name}: no action allowed on {fb.mean():.1%} of them")
+        d = shield.decide(sc.astype(np.float64), np.zeros(len(sc), dtype=np.int64))
+        tiers = np.bincount(d.tier, minlength=4) / len(sc)
+        print(f"\n{name}: tier 1 (safe for ever) {tiers[1]:.1%}, tier 3 {tiers[3]:.1%},"
+              f" no action allowed {tiers[0]:.1%}")  # fmt: skip
+        sc64 = sc.astype(np.float64)
+        n1 = len(sc)
+        for backend in backends:
+            nav = Navigator.load(folder, backend=backend)
+            snav = ShieldedNavigator(nav)
+
+            def run_nav(j: int, nav: Navigator = nav, sc: np.ndarray = sc) -> object:
+                return nav.act(sc[j], goals[j])
+
+            def run_snav(j: int, snav: ShieldedNavigator = snav, sc: np.ndarray = sc) -> object:
+                return snav.act(sc[j], goals[j])
+
+            t_nav = median_ms(run_nav, n1, args.calls, args.repeats)
+            t_snav = median_ms(run_snav, n1, args.calls, args.repeats)
+            print(f"  runtime ({backend}), batch  1: Navigator.act {t_nav:.3f} ms,"
+                  f" ShieldedNavigator.act {t_snav:.3f} ms per decision")  # fmt: skip
+
+        def run_one(j: int, sc64: np.ndarray = sc64) -> object:
+            return shield.decide_one(sc64[j], 0)
+
+        t_one = median_ms(run_one, n1, args.calls, args.repeats)
+        print(f"  Shield.decide_one alone: {t_one:.3f} ms")
         for batch in (1, 64):
             n = len(sc) // batch
             obs = [

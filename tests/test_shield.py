@@ -11,8 +11,8 @@ import pytest
 
 import daac.safety.policy as shield_policy_mod
 import daac.safety.shield as shield_mod
-from _policies import Straight
-from daac.eval.runner import run_episodes
+from _policies import Seeker, Straight
+from daac.eval.runner import frozen_episodes, run_episodes
 from daac.safety import Shield, ShieldConfig
 from daac.safety.policy import ShieldedPolicy, policy_rank
 from daac.sim.config import LidarConfig, RobotConfig
@@ -64,48 +64,58 @@ def wall_scan(distance: float, lidar: LidarConfig = LIDAR) -> np.ndarray:
     return np.minimum(r, lidar.range_max)[None]
 
 
-def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.002) -> np.ndarray:
-    """Allowed actions (K,) by dense sampling, and the signed slack of each (m)."""
+def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.004) -> np.ndarray:
+    """Tier-1 slack (K,) by dense sampling: the step, a first leg of j whole steps, a full circle.
+
+    The circle is sampled along the arc (the kernel uses the ring's exact distance).
+    """
     cfg, robot = shield.config, shield.robot
     ok = np.isfinite(scan) & (scan < LIDAR.range_max)
     pts = np.stack([scan[ok] * np.cos(LIDAR.angles[ok]), scan[ok] * np.sin(LIDAR.angles[ok])], 1)
 
-    def clear(poses: list[tuple[float, float, float]]) -> float:
+    def clear(poses: np.ndarray) -> float:
         if len(pts) == 0:
             return np.inf
-        c = np.array([p[:2] for p in poses])
-        return float(np.sqrt(((c[:, None] - pts[None]) ** 2).sum(-1)).min() - robot.radius)
+        d = np.sqrt(((poses[:, None, :2] - pts[None]) ** 2).sum(-1)).min()
+        return float(d - robot.radius)
 
+    def arc(pose: tuple[float, ...], v: float, w: float, dur: float) -> np.ndarray:
+        ts = np.linspace(0.0, dur, max(2, int(np.ceil(abs(v) * dur / fine)) + 1))
+        return np.array([integrate_arc(*pose, v, w, float(t)) for t in ts])
+
+    j_max = round(cfg.lead / robot.dt)
     slack = []
     for v, w in shield.actions:
-        ts = np.arange(0, robot.dt + 1e-12, fine / max(abs(v), 1e-9))
-        step = [integrate_arc(0, 0, 0, v, w, t) for t in [*ts, robot.dt]]
-        end = step[-1]
-        best = -np.inf
-        for e in shield.escapes:
-            ve, we = shield.actions[e]
-            te = np.arange(0, cfg.horizon + 1e-12, fine / abs(ve))
-            path = [integrate_arc(*end, ve, we, t) for t in [*te, cfg.horizon]]
-            best = max(best, clear(path))
-        if shield.can_stay:
-            best = np.inf
-        slack.append(min(clear(step), best) - cfg.margin)
+        step = arc((0.0, 0.0, 0.0), v, w, robot.dt)
+        c_step, best = clear(step), -np.inf
+        for vp, wp in shield.actions:
+            leg = arc(tuple(step[-1]), vp, wp, robot.dt * j_max)
+            for j in range(j_max + 1):
+                upto = leg[: 1 + int(round(j * (len(leg) - 1) / max(j_max, 1)))] if j else leg[:1]
+                c_leg = clear(upto)
+                for e in shield.escapes:
+                    ve, we = shield.actions[e]
+                    circle = arc(tuple(upto[-1]), ve, we, 2 * np.pi / abs(we))
+                    best = max(best, min(c_leg, clear(circle)))
+        slack.append(min(c_step, best) - cfg.margin)
     return np.array(slack)
 
 
 def test_allowed_matches_dense_brute_force() -> None:
-    shield = Shield(ROBOT, LIDAR)
+    shield = Shield(ROBOT, LIDAR, ShieldConfig(lead=0.6))  # 3 steps of first leg: quick to check
     rng = np.random.default_rng(0)
-    checked = 0
-    for _ in range(60):
-        scan = rng.uniform(0.15, 4.0, LIDAR.beams)
-        scan[rng.random(LIDAR.beams) < 0.5] = LIDAR.range_max  # nothing there
+    checked, allowed = 0, 0
+    for _ in range(25):
+        scan = rng.uniform(0.3, 4.0, LIDAR.beams)
+        scan[rng.random(LIDAR.beams) < 0.6] = LIDAR.range_max  # nothing there
         slack = brute_allowed(scan, shield)
-        got = shield.decide(scan[None], np.zeros(1, dtype=np.int64)).allowed[0]
-        sure = np.abs(slack) > 0.012  # away from the sampling tolerance of the kernel
+        d = shield.decide(scan[None], np.zeros(1, dtype=np.int64))
+        got = d.allowed[0] if d.tier[0] == 1 else np.zeros(len(slack), dtype=bool)
+        sure = np.abs(slack) > 0.006  # away from the sampling tolerance of both
         assert np.array_equal(got[sure], slack[sure] > 0)
         checked += int(sure.sum())
-    assert checked > 200
+        allowed += int((slack[sure] > 0).sum())
+    assert checked > 80 and 10 < allowed < checked - 10  # both answers are checked
 
 
 def test_wall_close_ahead_forbids_straight_and_allows_a_turn() -> None:
@@ -176,7 +186,7 @@ def test_the_shield_reads_nothing_but_the_scan() -> None:
         assert daac_mods <= {"daac.sim.config", "daac.sim.kernels", "daac.safety.shield"}
         assert "torch" not in imported
     params = inspect.signature(Shield.decide).parameters
-    assert list(params) == ["self", "scan", "proposed", "rank"]
+    assert list(params) == ["self", "scan", "proposed", "rank", "plan"]
 
 
 def test_rank_comes_from_the_policy() -> None:
@@ -202,3 +212,42 @@ def test_bad_config_and_inputs() -> None:
         shield.decide(np.zeros((1, 3)), np.zeros(1, dtype=np.int64))
     with pytest.raises(ValueError, match="proposed"):
         shield.decide(wall_scan(1.0), np.array([7]))
+
+
+def test_once_an_action_is_allowed_a_noiseless_robot_never_collides() -> None:
+    """Recursive feasibility: the escapes end in a clear full circle, and what is left of an
+    escape after one step is an escape again. The first shield's quarter-circle escape was
+    clear for its horizon and then walled the robot in (dense rooms: 5 of these 60 collided
+    after the shield had allowed actions); now only a start with no allowed action can."""
+    sc = frozen_episodes("cluttered-dense", 60, 7)
+    pol = ShieldedPolicy(Seeker(), ROBOT, LIDAR)
+    res = run_episodes(sc, pol, seed=7, noise_std=0.0, record=True)
+    crashed = [r for r in res if r.outcome == "collision"]
+    assert len(crashed) <= 2
+    for r in crashed:
+        assert r.trace is not None
+        assert np.all(r.trace.policy_data["shield_fallback"])  # never had an allowed action
+    assert sum(r.success for r in res) >= 54
+
+
+def test_tier_two_follows_the_last_certified_escape() -> None:
+    """Lidar noise used to break the safe-for-ever chain: one beam read 2 cm short and every
+    escape looked blocked, so the robot drove on the quarter-turn check or the fallback.
+    Where no action is safe for ever, the rest of the escape the shield certified last runs
+    while the scan shows it collision-free (``keep`` = 0)."""
+    scan = wall_scan(0.75)  # a circle fits with 0.02 m to spare, not with 0.3 m
+    plan = Shield.new_plan(1)
+    first = Shield(ROBOT, LIDAR).decide(scan, np.zeros(1, dtype=np.int64), plan=plan)
+    assert first.tier[0] == 1 and plan[0, 0] >= 0  # certified: a plan is left
+    # the same scan, judged with a margin no escape meets: no action is safe for ever
+    strict = Shield(ROBOT, LIDAR, ShieldConfig(margin=0.3, keep=0.0))
+    fresh = strict.decide(scan, np.zeros(1, dtype=np.int64))
+    assert fresh.tier[0] != 1 and fresh.tier[0] != 2
+    nxt = int(plan[0, 0])
+    kept = strict.decide(scan, np.full(1, (nxt + 1) % 5, dtype=np.int64), plan=plan)
+    assert kept.tier[0] == 2 and kept.action[0] == nxt and kept.override[0]
+    assert plan[0, 0] >= 0  # what is left of the escape is still the plan
+    # a plan that the scan shows blocked is dropped
+    plan2 = plan.copy()
+    blocked = strict.decide(wall_scan(0.25), np.zeros(1, dtype=np.int64), plan=plan2)
+    assert blocked.tier[0] != 2 and plan2[0, 0] == -1

@@ -20,10 +20,13 @@ __all__ = ["navigator_shield", "shield_filter"]
 
 
 def shield_filter(nav: Navigator, config: ShieldConfig | None = None) -> ActionFilter:
-    """``NavBridge(shield=...)``: the shield's action for one scan and one decision."""
+    """``NavBridge(shield=...)``: the shield's action for one scan and one decision.
+
+    One robot: the shield keeps its tier-2 plan between calls (``Shield.decide_one``).
+    """
     shield = navigator_shield(nav, config)
 
     def run(scan: np.ndarray, d: Decision) -> int:
-        return int(shield.decide(scan[None], d.action, d.q).action[0])
+        return shield.decide_one(np.asarray(scan, dtype=np.float64), int(d.action[0]), d.q[0])
 
     return run

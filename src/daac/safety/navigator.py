@@ -52,8 +52,11 @@ def navigator_shield(nav: Navigator, config: ShieldConfig | None = None) -> Shie
 class ShieldedNavigator:
     """A :class:`~daac.runtime.Navigator` with every action checked by the shield.
 
-    ``act`` / ``act_batch`` / ``decide`` mirror the navigator's; ``decide``
-    also returns the shield's :class:`~daac.safety.shield.ShieldDecision`.
+    ``act`` (one robot) and ``act_batch`` / ``decide`` (N robots) mirror the
+    navigator's. The shield's tier-2 plan (the rest of the escape it last
+    certified, :class:`~daac.safety.shield.Shield`) is kept between calls, one
+    for ``act`` and one per row for the batch: call :meth:`reset` when a robot
+    starts anew (placed by hand, a new episode).
     """
 
     def __init__(self, nav: Navigator, config: ShieldConfig | None = None) -> None:
@@ -61,6 +64,12 @@ class ShieldedNavigator:
         self.shield = navigator_shield(nav, config)
         self.actions = nav.actions
         self.dt = nav.dt
+        self.plan = self.shield.new_plan(0)
+
+    def reset(self) -> None:
+        """Forget the plans (every robot starts anew)."""
+        self.shield.reset_one()
+        self.plan = self.shield.new_plan(0)
 
     @classmethod
     def load(
@@ -78,7 +87,9 @@ class ShieldedNavigator:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
         d = self.nav.decide(scans, goals)
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
-        return d, self.shield.decide(sc, d.action, d.q).action
+        if len(self.plan) != len(sc):
+            self.plan = self.shield.new_plan(len(sc))
+        return d, self.shield.decide(sc, d.action, d.q, plan=self.plan).action
 
     def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Actions (N,) int64 that run for N robots."""

@@ -60,6 +60,7 @@ class ShieldedPolicy:
         self.actions = robot.actions
         self.name = f"{getattr(inner, 'name', type(inner).__name__)}+shield"
         self.last: dict[str, np.ndarray] = {}
+        self.plan = self.shield.new_plan(0)  # each robot's escape left (Shield.decide's plan)
 
     @property
     def params(self) -> dict[str, float]:
@@ -72,8 +73,13 @@ class ShieldedPolicy:
     def reset(self, num: int) -> None:
         self.inner.reset(num)
         self.last = {}
+        self.plan = self.shield.new_plan(num)
 
     def episode_start(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        if len(self.plan) != len(mask):
+            self.plan = self.shield.new_plan(len(mask))
+        self.plan[mask] = self.shield.new_plan(int(mask.sum()))
         fn = getattr(self.inner, "episode_start", None)
         if fn is not None:
             fn(mask)
@@ -88,11 +94,14 @@ class ShieldedPolicy:
         proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
         scan = obs["scan"]  # the only thing the shield reads
         n, k = len(proposed), len(self.shield.actions)
-        d = self.shield.decide(scan, proposed, policy_rank(self.inner, n, k))
+        if len(self.plan) != n:  # a policy driven without reset: no plans yet
+            self.plan = self.shield.new_plan(n)
+        d = self.shield.decide(scan, proposed, policy_rank(self.inner, n, k), plan=self.plan)
         self.last = {
             **(getattr(self.inner, "last", None) or {}),
             "proposed": proposed,
             "override": d.override,
             "shield_fallback": d.fallback,
+            "shield_tier": d.tier,
         }
         return d.action

@@ -5,29 +5,38 @@ known kinematics (each action (v, w) is held for ``robot.dt``, the exact arc
 of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
 ``robot.radius``):
 
-* **Allowed.** Action k is allowed if the disc stays more than ``margin`` from
-  every scan return (a) along its own step and (b) along at least one
-  *escape* held for ``horizon`` seconds from the pose the step ends in. The
-  escapes are the sharpest left and right turns (Table 1: a4 / a5, a 0.33 m
-  radius: the least room a robot that cannot stop needs; a clear full
-  circle is clear for ever); if the set has an action with v = 0 (stop, rotate in place),
-  staying put is an escape too, safe for ever once (a) holds, so the horizon
-  does not matter then.
+* **Safe for ever (tier 1).** Action k is allowed if the disc stays more
+  than ``margin`` from every obstacle point (a) along its own step and (b)
+  along at least one *escape* from the pose the step ends in: one action of
+  the set held for 0 .. ``lead`` seconds (whole steps), then the sharpest left
+  or right turn held for ever, a full circle of radius v / w (Table 1: a4 /
+  a5, 0.33 m) checked exactly as the ring the disc sweeps. These escapes are
+  closed under one step (after the first step of an escape, the rest of it is
+  an escape again), so a robot that only runs tier-1 actions in a static
+  world, seen as before, has a tier-1 action at every step: the check is
+  recursively feasible. If the set has an action with v = 0 (stop, rotate in
+  place), staying put is an escape, safe for ever once (a) holds.
+* **Clear for a while (tier 2).** Where no action passes tier 1 (a robot
+  that cannot stop needs a free circle 1.05 m across somewhere within reach;
+  the TurtleBot3 map's pillar field has few), an action is allowed if (a)
+  holds and the sharpest left or right turn held for ``horizon`` seconds stays
+  ``margin`` clear (the earlier, finite check).
 * **Choice.** If the policy's action is allowed it runs unchanged; otherwise
   the best allowed action by the policy's own ranking (``rank`` (N, K),
   higher is better: DAAC's fused Q) or, without a ranking, the allowed
   action nearest to the policy's in (v / v_max, w / w_max). If no action is
-  allowed, the actions whose path (the step, then the best escape) touches a
-  return latest play the part of the allowed ones, and among them those
-  keeping the widest berth over the step and the escape's first second
-  (``BERTH_WINDOW``), within ``BERTH_TOL`` = 1 mm; the ranking decides the rest.
-* **Scan only.** Returns at or beyond ``range_max`` and non-finite ones are
-  "nothing there". Nothing else is read: no map, no pose, no memory between
-  decisions. What the lidar cannot see (the 90 degrees behind a 270 degree
-  scan, gaps between beams) is covered only by ``margin``.
+  allowed (tier 0), the actions whose path (the step, then the better
+  tier-2 turn) touches a point latest stand in for the allowed ones, and among
+  them those keeping the widest berth over the step and the turn's first
+  second (``BERTH_WINDOW``), within ``BERTH_TOL`` = 1 mm; then the ranking.
+* **Scan only.** The obstacle points are the scan's returns; returns at or
+  beyond ``range_max`` and non-finite ones are "nothing there". Nothing else
+  is read: no map, no pose; the only memory is tier 2's plan, the rest of an
+  escape the shield itself certified (an action sequence, not a map). What
+  a 270 degree lidar cannot see (behind the robot) is covered only by
+  ``margin``.
 
-The core is one numba kernel over a batch, torch-free (``daac.runtime`` reuses
-it). Imports: ``daac.sim`` only.
+The core is one numba kernel over a batch, torch-free. Imports: ``daac.sim`` only.
 """
 
 from __future__ import annotations
@@ -44,12 +53,14 @@ from daac.sim.kernels import integrate_arc
 # Chosen on validation episodes by benchmarks/shield_validate.py with the rule
 # declared in docs/shield.md (before the runs); never on the benchmark suites.
 SHIELD_MARGIN: float = 0.02  # metres
-# seconds each escape is held: a quarter circle of Table 1's sharpest turn (0.3 rad/s),
+SHIELD_LEAD: float = 2.0  # seconds: the longest first leg of a tier-1 escape (whole steps)
+SHIELD_KEEP: float = 0.0  # metres: tier 2 follows the last tier-1 escape while it stays this clear
+# seconds the tier-2 turn is held: a quarter circle of Table 1's sharpest turn (0.3 rad/s),
 # the least that turns a robot heading into a wall parallel to it (docs/shield.md)
 SHIELD_HORIZON: float = math.pi / 2 / 0.3
 SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
-BERTH_WINDOW: float = 1.0  # seconds of the escape the fallback's berth looks at
+BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
 
 @dataclass(frozen=True)
@@ -58,19 +69,31 @@ class ShieldConfig:
 
     Attributes:
         margin: metres; an action is allowed only if the disc keeps more than
-            this from every scan return along its step and an escape.
-        horizon: seconds each escape is held after the step.
+            this from every obstacle point along its step and an escape.
+        lead: seconds: the longest first leg of a tier-1 escape (one action
+            held for whole steps, ``round(lead / dt)`` of them at most) before
+            the sharpest turn's full circle.
+        keep: metres: where no action is safe for ever, the rest of the escape
+            that certified the last action (tier 2) runs while the disc keeps
+            more than this from every point along it.
+        horizon: seconds the sharpest turn is held in the tier-3 check.
         sample_spacing: metres between the checked disc centres along a path
             (at most this far apart; the sim's 0.2 s step is 8 cm at 0.4 m/s).
     """
 
     margin: float = SHIELD_MARGIN
+    lead: float = SHIELD_LEAD
+    keep: float = SHIELD_KEEP
     horizon: float = SHIELD_HORIZON
     sample_spacing: float = SAMPLE_SPACING
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"shield margin must be >= 0 m, got {self.margin}")
+        if not (math.isfinite(self.lead) and 0 <= self.lead <= 60):
+            raise ValueError(f"shield lead must be in [0, 60] s, got {self.lead}")
+        if not (math.isfinite(self.keep) and 0 <= self.keep <= self.margin):
+            raise ValueError(f"shield keep must be in [0, margin] m, got {self.keep}")
         if not (math.isfinite(self.horizon) and self.horizon >= 0):
             raise ValueError(f"shield horizon must be >= 0 s, got {self.horizon}")
         if not (math.isfinite(self.sample_spacing) and self.sample_spacing > 0):
@@ -84,18 +107,20 @@ class ShieldDecision:
     Attributes:
         action: the action that runs (N,) int64.
         override: True where it differs from the policy's (N,).
-        allowed: which actions passed the check (N, K).
-        ttc: time to danger of each action (N, K), s: how long the disc keeps
-            more than ``margin`` from every return along the action's step and
-            its best escape; ``dt + horizon`` (inf with a stationary escape)
-            for an allowed action.
+        allowed: which actions passed the check of the robot's tier (N, K).
+        tier: (N,) 1 = some action is safe for ever, 2 = none is but some is
+            clear for the horizon, 0 = none is allowed (the fallback ran).
+        berth: (N, K) metres, tier 1: the smallest clearance of the disc along
+            the action's step and its best escape; a bound (cut short) below
+            ``margin`` or once an escape beats it.
         fallback: True where no action was allowed (N,).
     """
 
     action: np.ndarray
     override: np.ndarray
     allowed: np.ndarray
-    ttc: np.ndarray
+    tier: np.ndarray
+    berth: np.ndarray
     fallback: np.ndarray
 
 
@@ -108,8 +133,18 @@ def _path(v: float, w: float, duration: float, spacing: float) -> tuple[np.ndarr
     return poses, times
 
 
+def _compose(base: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Poses ``local`` (..., 3) given in the frame of pose ``base`` (3,), in the outer frame."""
+    c, s = math.cos(base[2]), math.sin(base[2])
+    out = np.empty_like(local)
+    out[..., 0] = base[0] + c * local[..., 0] - s * local[..., 1]
+    out[..., 1] = base[1] + s * local[..., 0] + c * local[..., 1]
+    out[..., 2] = base[2] + local[..., 2]
+    return out
+
+
 def escape_actions(actions: np.ndarray) -> tuple[list[int], bool]:
-    """The moving escapes (sharpest left, sharpest right turn) and whether stopping is one.
+    """The circling escapes (sharpest left, sharpest right turn) and whether stopping is one.
 
     Holding the sharpest turn keeps a robot that cannot stop in the least
     room (a circle of radius v / w: Table 1's a4 / a5, 0.33 m), and a
@@ -141,13 +176,42 @@ class Shield:
         dt = float(robot.dt)
         esc, self.can_stay = escape_actions(acts)
         self.escapes = esc
+        self.prefix_steps = j_max = int(round(cfg.lead / dt))
 
-        firsts = [_path(v, w, dt, cfg.sample_spacing) for v, w in acts]
-        s1 = max(len(t) for _, t in firsts)
-        first = np.zeros((k, s1, 3))
+        # the step of every action, samples padded by repeating the end pose
+        firsts = [_path(v, w, dt, cfg.sample_spacing)[0] for v, w in acts]
+        s1 = max(len(p) for p in firsts)
+        first = np.stack([np.concatenate([p, np.repeat(p[-1:], s1 - len(p), 0)]) for p in firsts])
+        end = first[:, -1, :]  # (K, 3) pose after one step
+        # escapes' first legs: action p held j_max steps from each step's end, sampled per step
+        per = [max(1, math.ceil(abs(v) * dt / cfg.sample_spacing - 1e-9)) for v, _ in acts]
+        sp = max(1, j_max * max(per))
+        pre = np.zeros((k, k, sp, 2))
+        pre_j = np.zeros((k, sp), dtype=np.int64)  # > 0: this sample ends whole step j
+        pre_n = np.zeros(k, dtype=np.int64)
+        legs = np.zeros((k, j_max + 1, 3))  # pose after j steps of p, from the origin
+        for p, (v, w) in enumerate(acts):
+            n = j_max * per[p]
+            pre_n[p] = n
+            times = dt * np.arange(1, n + 1) / per[p]
+            local = np.array([integrate_arc(0.0, 0.0, 0.0, v, w, float(t)) for t in times])
+            if n:
+                pre[:, p, :n] = np.stack([_compose(end[a], local)[:, :2] for a in range(k)])
+                pre_j[p, per[p] - 1 : n : per[p]] = np.arange(1, j_max + 1)
+            legs[p] = [integrate_arc(0.0, 0.0, 0.0, v, w, dt * j) for j in range(j_max + 1)]
+        # centres of the escape circles after the step and j steps of p: (K, K, J + 1, E, 2)
+        ring_r = np.array([abs(acts[e, 0] / acts[e, 1]) for e in esc])
+        cen = np.zeros((k, k, j_max + 1, max(1, len(esc)), 2))
+        for a in range(k):
+            poses = _compose(end[a], legs)  # (K, J + 1, 3)
+            for i, e in enumerate(esc):
+                r_signed = acts[e, 0] / acts[e, 1]  # > 0 turns left
+                cen[a, :, :, i, 0] = poses[..., 0] - r_signed * np.sin(poses[..., 2])
+                cen[a, :, :, i, 1] = poses[..., 1] + r_signed * np.cos(poses[..., 2])
+        # tier 2: the sharpest turns held for ``horizon`` from each step's end, sampled
         t1 = np.zeros((k, s1))
-        for i, (p, t) in enumerate(firsts):  # pad by repeating the end pose
-            first[i] = np.concatenate([p, np.repeat(p[-1:], s1 - len(p), axis=0)])
+        for i, (v, w) in enumerate(acts):
+            t = _path(v, w, dt, cfg.sample_spacing)[1]
             t1[i] = np.concatenate([t, np.repeat(t[-1:], s1 - len(t))])
         conts = [
             _path(float(acts[e, 0]), float(acts[e, 1]), cfg.horizon, cfg.sample_spacing)
@@ -156,33 +220,51 @@ class Shield:
         s2 = max((len(t) for _, t in conts), default=1)
         cont = np.zeros((k, len(esc), s2, 2))
         t2 = np.zeros((len(esc), s2))
-        end = first[:, -1, :]  # (K, 3) pose after one step
-        c, s = np.cos(end[:, 2])[:, None], np.sin(end[:, 2])[:, None]
-        for j, (p, t) in enumerate(conts):
-            p = np.concatenate([p, np.repeat(p[-1:], s2 - len(p), axis=0)])
-            cont[:, j, :, 0] = end[:, 0:1] + c * p[:, 0] - s * p[:, 1]
-            cont[:, j, :, 1] = end[:, 1:2] + s * p[:, 0] + c * p[:, 1]
+        for j, (pp, t) in enumerate(conts):
+            pp = np.concatenate([pp, np.repeat(pp[-1:], s2 - len(pp), axis=0)])
+            for a in range(k):
+                cont[a, j] = _compose(end[a], pp)[:, :2]
             t2[j] = dt + np.concatenate([t, np.repeat(t[-1:], s2 - len(t))])
-        self._first = np.ascontiguousarray(first[..., :2])
-        self._cont = np.ascontiguousarray(cont)
-        self._t1, self._t2 = t1, t2
-        # escape samples within BERTH_WINDOW s of the step's end (the fallback's berth)
+        self._cont, self._t1, self._t2 = np.ascontiguousarray(cont), t1, t2
         self._near_s = int(np.sum(t2[0] <= dt + BERTH_WINDOW)) if len(esc) else 0
         self.never = math.inf if self.can_stay else dt + cfg.horizon
-        pts = np.concatenate([self._first.reshape(-1, 2), self._cont.reshape(-1, 2)])
-        # beyond this range no return can come within radius + margin of any checked centre
-        self._reach = float(np.hypot(pts[:, 0], pts[:, 1]).max()) + robot.radius + cfg.margin
+        self._first = np.ascontiguousarray(first[..., :2])
+        self._pre, self._pre_j, self._pre_n = np.ascontiguousarray(pre), pre_j, pre_n
+        self._cen, self._ring_r = np.ascontiguousarray(cen), np.ascontiguousarray(ring_r)
+        # beyond this range no point can come within radius + margin of any checked path
+        far = [np.hypot(first[..., 0], first[..., 1]).max()]
+        far.append(float(np.hypot(pre[..., 0], pre[..., 1]).max()))
+        far.append(float(np.hypot(cont[..., 0], cont[..., 1]).max(initial=0.0)))
+        if len(esc):
+            far.append(float((np.hypot(cen[..., 0], cen[..., 1]) + ring_r.max()).max()))
+        self._reach = float(max(far)) + robot.radius + cfg.margin
         self._cos = np.cos(lidar.angles)
         self._sin = np.sin(lidar.angles)
         vmax = max(float(np.abs(acts[:, 0]).max()), 1e-9)
         wmax = max(float(np.abs(acts[:, 1]).max()), 1e-9)
         self._vw = np.ascontiguousarray(acts / np.array([vmax, wmax]))
+        self._esc_act = np.array(esc if esc else [0], dtype=np.int64)
         self._one: tuple[np.ndarray, ...] | None = None  # decide_one's buffers
 
+    @property
+    def reach(self) -> float:
+        """Metres: obstacle points farther from the robot than this cannot matter."""
+        return self._reach
+
     def decide(
-        self, scan: np.ndarray, proposed: np.ndarray, rank: np.ndarray | None = None
+        self,
+        scan: np.ndarray,
+        proposed: np.ndarray,
+        rank: np.ndarray | None = None,
+        plan: np.ndarray | None = None,
     ) -> ShieldDecision:
-        """Shield the policy's ``proposed`` actions (N,) given scans (N, beams) in metres."""
+        """Shield the policy's ``proposed`` actions (N,) given scans (N, beams) in metres.
+
+        ``plan``: (N, 4) int64, each robot's
+        escape left from its last decision (row ``[-1, 0, 0, 0]``: none),
+        read and updated in place; :meth:`new_plan` makes one. Without it
+        every decision starts with no plan (tier 2 never runs).
+        """
         scan = np.ascontiguousarray(scan, dtype=np.float64)
         if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
             raise ValueError(f"scan must be (N, {self.lidar.beams}), got {scan.shape}")
@@ -200,22 +282,53 @@ class Shield:
             raise ValueError(f"rank must be ({n}, {k}), got {r.shape}")
         action = np.empty(n, dtype=np.int64)
         allowed = np.empty((n, k), dtype=np.bool_)
-        ttc = np.empty((n, k))
-        fallback = np.empty(n, dtype=np.bool_)
+        berth = np.empty((n, k))
+        tier = np.empty(n, dtype=np.int64)
+        if plan is None:
+            plan = self.new_plan(n)
+        elif plan.shape != (n, 4) or plan.dtype != np.int64 or not plan.flags.c_contiguous:
+            raise ValueError(f"plan must be a C-contiguous ({n}, 4) int64 array (Shield.new_plan)")
+        self._run(scan, prop, r, has_rank, plan, (action, allowed, berth, tier))
+        return ShieldDecision(action, action != prop, allowed, tier, berth, tier == 0)
+
+    @staticmethod
+    def new_plan(n: int) -> np.ndarray:
+        """Plans (N, 4) for N robots that have none yet (a new episode)."""
+        plan = np.zeros((n, 4), dtype=np.int64)
+        plan[:, 0] = -1
+        return plan
+
+    def _run(
+        self,
+        scan: np.ndarray,
+        prop: np.ndarray,
+        r: np.ndarray,
+        has_rank: bool,
+        plan: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        action, allowed, berth, tier = out
         _shield_kernel(
             scan, self._cos, self._sin, float(self.lidar.range_max), self._reach,
-            self._first, self._t1, self._cont, self._t2, bool(self.can_stay), float(self.never),
-            float(self.robot.radius), float(self.config.margin), BERTH_TOL, self._near_s,
-            prop, r, has_rank, self._vw, action, allowed, ttc, fallback,
+            self._first, self._pre, self._pre_j, self._pre_n, self._cen, self._ring_r,
+            self._t1, self._cont, self._t2, float(self.never), self._near_s,
+            bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
+            float(self.config.keep), BERTH_TOL, self._esc_act, plan, prop, r, has_rank, self._vw,
+            action, allowed, berth, tier,
         )  # fmt: skip
-        return ShieldDecision(action, action != prop, allowed, ttc, fallback)
 
-    def decide_one(self, scan: np.ndarray, proposed: int, rank: np.ndarray | None = None) -> int:
+    def decide_one(
+        self,
+        scan: np.ndarray,
+        proposed: int,
+        rank: np.ndarray | None = None,
+    ) -> int:
         """The action that runs for one robot: :meth:`decide` at batch 1 without its overhead.
 
-        ``scan`` (beams,) float64 metres, ``rank`` (K,) or None. The same kernel
-        and the same result as ``decide(scan[None], [proposed], rank[None]).action[0]``;
-        the buffers are the shield's own, so one thread per Shield.
+        ``scan`` (beams,) float64 metres, ``rank`` (K,) or None. The same
+        kernel and result as :meth:`decide`;
+        the buffers are the shield's own, so one thread per Shield, and so is
+        the one robot's plan (tier 2): :meth:`reset_one` at a new episode.
         """
         k = len(self.actions)
         buf = self._one
@@ -223,28 +336,29 @@ class Shield:
             buf = self._one = (
                 np.empty((1, self.lidar.beams)), np.zeros(1, dtype=np.int64),
                 np.zeros((1, k)), np.empty(1, dtype=np.int64), np.empty((1, k), dtype=np.bool_),
-                np.empty((1, k)), np.empty(1, dtype=np.bool_),
+                np.empty((1, k)), np.empty(1, dtype=np.int64), self.new_plan(1),
             )  # fmt: skip
-        sc, prop, r, action, allowed, ttc, fallback = buf
+        sc, prop, r, action, allowed, berth, tier, plan = buf
         if scan.shape != (self.lidar.beams,) or not 0 <= proposed < k:
-            return int(self.decide(np.atleast_2d(scan), np.array([proposed]), rank).action[0])
+            rk = None if rank is None else np.atleast_2d(rank)
+            return int(self.decide(np.atleast_2d(scan), np.array([proposed]), rk, plan).action[0])
         sc[0] = scan
         prop[0] = proposed
         has_rank = rank is not None
         if has_rank:
             r[0] = rank
-        _shield_kernel(
-            sc, self._cos, self._sin, float(self.lidar.range_max), self._reach,
-            self._first, self._t1, self._cont, self._t2, bool(self.can_stay), float(self.never),
-            float(self.robot.radius), float(self.config.margin), BERTH_TOL, self._near_s,
-            prop, r, has_rank, self._vw, action, allowed, ttc, fallback,
-        )  # fmt: skip
+        self._run(sc, prop, r, has_rank, plan, (action, allowed, berth, tier))
         return int(action[0])
+
+    def reset_one(self) -> None:
+        """Forget :meth:`decide_one`'s plan (a new episode, the robot moved by hand)."""
+        if self._one is not None:
+            self._one[-1][:] = self.new_plan(1)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _near2(px, py, ox, oy, m):  # pragma: no cover - compiled
-    """Squared distance from (px, py) to the nearest of the first m returns."""
+    """Squared distance from (px, py) to the nearest of the first m points."""
     best = np.inf
     for j in range(m):
         dx = px - ox[j]
@@ -253,13 +367,105 @@ def _near2(px, py, ox, oy, m):  # pragma: no cover - compiled
     return best
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _ring(cx, cy, rr, ox, oy, m):  # pragma: no cover - compiled
+    """Distance from the circle of centre (cx, cy), radius rr to the nearest of m points."""
+    best = np.inf
+    for j in range(m):
+        best = min(best, abs(math.hypot(ox[j] - cx, oy[j] - cy) - rr))
+    return best
+
+
+@nb.njit(cache=True, nogil=True)
+def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m, stop_at, floor):
+    """The best smallest clearance (m) of action a's step followed by one of its escapes.
+
+    Returns (berth, p, j, e): the escape is the first leg p held j steps, then
+    circle e. Returns as soon as an escape beats ``stop_at``; paths that cannot
+    beat ``floor`` or the best so far are cut short (so below those the value
+    is a bound, not exact).
+    """  # pragma: no cover - compiled
+    d2 = np.inf
+    for s in range(first.shape[1]):
+        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, m))
+    c_step = math.sqrt(d2) - radius
+    if can_stay:
+        return c_step, -1, 0, -1
+    n_esc = ring_r.shape[0]
+    if n_esc == 0:  # no escape: never allowed; the fallback weighs the step alone
+        return (c_step if floor == -np.inf else -np.inf), -1, 0, -1
+    if c_step <= floor:
+        return c_step, -1, 0, -1
+    best, bp, bj, be = -np.inf, -1, 0, -1
+    for e in range(n_esc):  # the circle straight from the step's end
+        c = _ring(cen[a, 0, 0, e, 0], cen[a, 0, 0, e, 1], ring_r[e], ox, oy, m)
+        c = min(c_step, c - radius)
+        if c > best:
+            best, bp, bj, be = c, 0, 0, e
+        if best > stop_at:
+            return best, bp, bj, be
+    for p in range(pre.shape[1]):  # a first leg of p, then a circle
+        cp = c_step
+        for s in range(pre_n[p]):
+            cp = min(cp, math.sqrt(_near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, m)) - radius)
+            if cp <= best or cp <= floor:
+                break
+            j = pre_j[p, s]
+            if j > 0:
+                for e in range(n_esc):
+                    c = _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, m)
+                    c = min(cp, c - radius)
+                    if c > best:
+                        best, bp, bj, be = c, p, j, e
+                    if best > stop_at:
+                        return best, bp, bj, be
+    return best, bp, bj, be
+
+
+@nb.njit(cache=True, nogil=True)
+def _plan_berth(a, p, j, e, first, pre, pre_j, pre_n, cen, ring_r, radius, ox, oy, m):
+    """The smallest clearance (m) of action a's step, then p held j steps, then circle e."""
+    d2 = np.inf
+    for s in range(first.shape[1]):
+        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, m))
+    if j > 0:
+        for s in range(pre_n[p]):
+            d2 = min(d2, _near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, m))
+            if pre_j[p, s] == j:
+                break
+    c = math.sqrt(d2) - radius
+    return min(c, _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, m) - radius)
+
+
+@nb.njit(cache=True, nogil=True)
+def _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, m):
+    """Tier 2: how long action a's step and its better sharpest turn stay ``safe2`` clear.
+
+    ``never`` if the step and one turn held for the horizon are clear.
+    """  # pragma: no cover - compiled
+    for s in range(first.shape[1]):
+        if _near2(first[a, s, 0], first[a, s, 1], ox, oy, m) <= safe2:
+            return t1[a, s]
+    t = 0.0
+    for e in range(cont.shape[1]):
+        te = never
+        for s in range(cont.shape[2]):
+            if _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, m) <= safe2:
+                te = t2[e, s]
+                break
+        t = max(t, te)
+        if t == never:
+            break
+    return t
+
+
 @nb.njit(cache=True, nogil=True)
 def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox, oy, m):
-    """(time to contact, berth) of action a's path: its step, then its best escape.
+    """(time to contact, berth) of action a's path: its step, then its better sharpest turn.
 
-    Time to contact: when the disc first touches a return (``never`` if it
+    Time to contact: when the disc first touches a point (``never`` if it
     does not within the horizon). Berth: the smallest clearance (m) over the
-    step and the first ``near_s`` samples of the escape. The best escape is
+    step and the first ``near_s`` samples of the turn. The better turn is
     the one with the later contact, then the wider berth.
     """  # pragma: no cover - compiled
     hit2 = radius * radius
@@ -286,26 +492,30 @@ def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox,
     return best_t, math.sqrt(best_d) - radius
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _shift(plan, i, a, p, j, e, esc_act):  # pragma: no cover - compiled
+    """Robot i runs action a with escape (p, j, e): what is left of the escape is its plan."""
+    if j > 0:
+        plan[i, 0], plan[i, 1], plan[i, 2], plan[i, 3] = p, p, j - 1, e
+    else:  # on the circle: its own action, the same circle from the next pose
+        plan[i, 0], plan[i, 1], plan[i, 2], plan[i, 3] = esc_act[e], esc_act[e], 0, e
+
+
 @nb.njit(cache=True, nogil=True)
 def _shield_kernel(
-    scan, cos, sin, range_max, reach, first, t1, cont, t2, can_stay, never,
-    radius, margin, tol, near_s, proposed, rank, has_rank, vw, action, allowed, ttc, fallback,
+    scan, cos, sin, range_max, reach, first, pre, pre_j, pre_n, cen, ring_r,
+    t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
+    has_rank, vw, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """Check every action of every robot and pick the one that runs (see :class:`Shield`).
-
-    ``ttc[i, a]``: how long the disc stays more than ``margin`` from every
-    return along action a's step and then its best escape (``never`` if the
-    whole horizon is clear, i.e. the action is allowed). Escapes are tried in
-    order and the first clear one settles the action.
-    """
+    """Check every action of every robot and pick the one that runs (see :class:`Shield`)."""
     n, beams = scan.shape
-    k, s1, _ = first.shape
-    e_n, s2 = cont.shape[1], cont.shape[2]
-    safe2 = (radius + margin) ** 2
+    k = first.shape[0]
     ox = np.empty(beams)
     oy = np.empty(beams)
     score = np.empty(k)
     hit = np.empty(k)
+    esc = np.empty((k, 3), dtype=np.int64)  # each action's tier-1 escape (p, j, e)
+    safe2 = (radius + margin) ** 2
     for i in range(n):
         m = 0
         for b in range(beams):  # the returns that can matter
@@ -315,33 +525,43 @@ def _shield_kernel(
                 oy[m] = rr * sin[b]
                 m += 1
         any_ok = False
-        for a in range(k):
-            t = never
-            for s in range(s1):
-                if _near2(first[a, s, 0], first[a, s, 1], ox, oy, m) <= safe2:
-                    t = t1[a, s]
-                    break
-            if t == never and not can_stay:
-                t = 0.0
-                for e in range(e_n):
-                    te = never
-                    for s in range(s2):
-                        if _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, m) <= safe2:
-                            te = t2[e, s]
-                            break
-                    t = max(t, te)
-                    if t == never:
-                        break
-            ttc[i, a] = t
-            allowed[i, a] = t == never
-            any_ok = any_ok or t == never
-        fallback[i] = not any_ok
+        for a in range(k):  # tier 1: safe for ever
+            c, ep, ej, ee = _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius,
+                                   ox, oy, m, margin, margin)  # fmt: skip
+            berth[i, a] = c
+            esc[a, 0], esc[a, 1], esc[a, 2] = ep, ej, ee
+            allowed[i, a] = c > margin
+            any_ok = any_ok or c > margin
+        tier[i] = 1
+        pa, pp, pj, pe = plan[i, 0], plan[i, 1], plan[i, 2], plan[i, 3]
+        plan[i, 0] = -1
+        if not any_ok and pa >= 0:  # tier 2: the last tier-1 escape, while it stays > keep clear
+            tier[i] = 2
+            c = _plan_berth(pa, pp, pj, pe, first, pre, pre_j, pre_n, cen, ring_r, radius,
+                            ox, oy, m)  # fmt: skip
+            for a in range(k):
+                allowed[i, a] = a == pa and c > keep
+            if c > keep:
+                any_ok = True
+                action[i] = pa
+                _shift(plan, i, pa, pp, pj, pe, esc_act)
+                continue
+        if not any_ok and not can_stay:  # tier 3: clear for the horizon
+            tier[i] = 3
+            for a in range(k):
+                ok = _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, m) == never
+                allowed[i, a] = ok
+                any_ok = any_ok or ok
+        if not any_ok:
+            tier[i] = 0
         p = proposed[i]
         if allowed[i, p]:
             action[i] = p
+            if tier[i] == 1 and not can_stay:
+                _shift(plan, i, p, esc[p, 0], esc[p, 1], esc[p, 2], esc_act)
             continue
-        # the allowed actions; if none, those whose path (step, then best escape) touches
-        # a return latest and, among those, keeps the widest berth (within ``tol``)
+        # the allowed actions; if none, those whose path (step, then better turn) touches
+        # a point latest and, among those, keeps the widest berth (within ``tol``)
         tl = 0.0
         if any_ok:
             for a in range(k):
@@ -380,3 +600,5 @@ def _shield_kernel(
                 if da < dp:
                     pick = a
         action[i] = pick
+        if tier[i] == 1 and not can_stay:
+            _shift(plan, i, pick, esc[pick, 0], esc[pick, 1], esc[pick, 2], esc_act)

@@ -1,0 +1,153 @@
+"""Why the shield let a recorded crash happen (a diagnosis with ground truth the shield never sees).
+
+    daac eval cluttered --policy daac --shield --seed 200000 --episodes 200 --record rec/cluttered
+    python benchmarks/shield_crashes.py rec/cluttered --seed 200000 [--list]
+
+For every collision among the traces, the world is rebuilt from the scenario
+and seed (``frozen_episodes``) and the shield's decisions are replayed:
+
+* ``fallback steps``: how many decisions before the crash had no action allowed;
+* the last decision with an allowed action (t*) is re-checked with what the
+  shield could not know: the exact noiseless 270 degree scan and an exact
+  360 degree scan at the same beam spacing. The cause is then
+  ``noise/beams`` (the recorded scan allowed an action the exact 270 degree
+  scan forbids), ``blind sector`` (the exact 270 scan allows it, the 360 scan
+  forbids it: the escape ran into what the lidar cannot see) or ``horizon``
+  (even the exact 360 scan allows it: the escape was clear for ``horizon``
+  seconds but the robot was in a dead end after it; the check is not
+  recursively feasible);
+* ``contact``: the bearing of the obstacle hit, robot frame (deg; beyond
+  +-135 is the blind sector), and the last action.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from daac.eval.runner import frozen_episodes
+from daac.eval.trace import load_trace
+from daac.safety import Shield, ShieldConfig
+from daac.sim.config import LidarConfig, RobotConfig
+from daac.sim.kernels.queries import scan_world
+
+
+def full_lidar(lidar: LidarConfig) -> LidarConfig:
+    """A 360 degree lidar with the same beam spacing (no noise)."""
+    step = lidar.fov / (lidar.beams - 1)
+    beams = int(round(2 * math.pi / step))
+    return LidarConfig(beams=beams, fov=2 * math.pi * (beams - 1) / beams,
+                       range_max=lidar.range_max, noise_std=0.0)  # fmt: skip
+
+
+def diagnose(tr, world, shield: Shield, shield360: Shield) -> dict:
+    fb = np.asarray(tr.policy_data.get("shield_fallback", np.zeros(len(tr.action), bool)))
+    steps = len(tr.action)
+    tail = 0
+    while tail < steps and fb[steps - 1 - tail]:
+        tail += 1
+    t_star = steps - 1 - tail  # the last decision with an allowed action
+    out = {"fallback_steps": tail, "t_star": t_star, "cause": "no allowed action ever"}
+    a_end = int(tr.action[-1])
+    # contact bearing from an exact 720-beam scan at the crash pose
+    ang = np.linspace(-math.pi, math.pi, 720, endpoint=False)
+    sc = scan_world(world, tr.pose[-1:], ang, 4.0)[0]
+    out["contact_deg"] = math.degrees(float(ang[int(np.argmin(sc))]))
+    out["last_action"] = a_end
+    tiers = tr.policy_data.get("shield_tier")
+    out["tiers"] = "".join(str(int(x)) for x in tiers[-40:]) if tiers is not None else ""
+    tiers = tr.policy_data.get("shield_tier")
+    if tiers is not None:  # where the safe-for-ever chain broke: the last tier-1 decision
+        t1s = np.flatnonzero(np.asarray(tiers) == 1)
+        out["break"] = _break(tr, world, shield, shield360, int(t1s[-1])) if len(t1s) else "never 1"
+    if t_star < 0:
+        return out
+    a = int(tr.action[t_star])
+    pose = tr.pose[t_star : t_star + 1]
+    rec = tr.scan[t_star].astype(np.float64)
+    ex270 = scan_world(world, pose, shield.lidar.angles, shield.lidar.range_max)
+    ex360 = scan_world(world, pose, shield360.lidar.angles, shield360.lidar.range_max)
+    ok_rec = shield.decide(rec[None], np.array([a])).allowed[0, a]
+    ok_270 = shield.decide(ex270, np.array([a])).allowed[0, a]
+    ok_360 = shield360.decide(ex360, np.array([a])).allowed[0, a]
+    out.update(allowed_recorded=bool(ok_rec), allowed_exact270=bool(ok_270),
+               allowed_exact360=bool(ok_360))  # fmt: skip
+    if not ok_rec:
+        out["cause"] = "replay differs"
+    elif not ok_270:
+        out["cause"] = "noise/beams"
+    elif not ok_360:
+        out["cause"] = "blind sector"
+    else:
+        out["cause"] = "horizon"
+    return out
+
+
+def _break(tr, world, shield: Shield, shield360: Shield, t1: int) -> str:
+    """Why the decision after t1 had no tier-1 action although t1 ran one."""
+    if t1 + 1 >= len(tr.action):
+        return "crash next"
+    pose = tr.pose[t1 + 1 : t1 + 2]
+    rec = tr.scan[t1 + 1].astype(np.float64)[None]
+    ex270 = scan_world(world, pose, shield.lidar.angles, shield.lidar.range_max)
+    ex360 = scan_world(world, pose, shield360.lidar.angles, shield360.lidar.range_max)
+    zero = np.zeros(1, dtype=np.int64)
+    tiers = [int(sh.decide(sc, zero).tier[0]) for sh, sc in
+             ((shield, rec), (shield, ex270), (shield360, ex360))]  # fmt: skip
+    if tiers[0] == 1:
+        return "replay differs"
+    if tiers[1] == 1:
+        return "noise"
+    if tiers[2] == 1:
+        return "blind sector"
+    return "world: tier 1 lost in exact 360 scan too"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dir")
+    ap.add_argument("--seed", type=int, required=True, help="the seed the traces were run with")
+    ap.add_argument("--margin", type=float, default=None)
+    ap.add_argument("--list", action="store_true")
+    args = ap.parse_args()
+    files = sorted(Path(args.dir).glob("*.npz"))
+    traces = [load_trace(f).trace for f in files]
+    crashes = [t for t in traces if t is not None and t.outcome == "collision"]
+    if not crashes:
+        print(f"{args.dir}: {len(files)} episodes, no collision")
+        return
+    n_eps = max(t.index for t in traces if t is not None) + 1
+    sc = frozen_episodes(crashes[0].scenario, n_eps, args.seed)
+    eps = sc.episodes
+    if len(eps) < n_eps:  # a listed scenario (three-goals, open-corner): repeats of its episodes
+        eps = tuple(eps[i % len(eps)] for i in range(n_eps))
+    cfg = ShieldConfig()
+    if args.margin is not None:
+        cfg = ShieldConfig(margin=args.margin)
+    lidar = LidarConfig(noise_std=0.0)
+    shield = Shield(RobotConfig(), lidar, cfg)
+    shield360 = Shield(RobotConfig(), full_lidar(lidar), cfg)
+    causes: Counter[str] = Counter()
+    breaks: Counter[str] = Counter()
+    for t in crashes:
+        ep = eps[t.index]
+        d = diagnose(t, ep.world, shield, shield360)
+        causes[d["cause"]] += 1
+        breaks[str(d.get("break"))] += 1
+        blind = abs(d["contact_deg"]) > 135
+        if args.list:
+            print(f"  #{t.index}: {d['cause']}, {d['fallback_steps']} fallback steps before,"
+                  f" contact {d['contact_deg']:+.0f} deg{' (blind)' if blind else ''},"
+                  f" last action a{d['last_action'] + 1}, tiers {d['tiers']},"
+                  f" tier 1 lost: {d.get('break')}")  # fmt: skip
+    print(f"{args.dir}: {len(files)} episodes, {len(crashes)} collisions: "
+          + ", ".join(f"{k} {v}" for k, v in causes.most_common())
+          + "; tier 1 lost: " + ", ".join(f"{k} {v}" for k, v in breaks.most_common()))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
