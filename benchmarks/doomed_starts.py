@@ -6,9 +6,10 @@ For each episode's start, a depth-first search over the robot's action
 sequences (each action held ``dt``, the exact arc, the disc checked every
 2 cm against the true world) looks for one that stays collision-free for
 ``--steps`` decisions; poses already reached (2 cm, 3 degree cells) are not
-expanded twice. A start with no such sequence is *doomed*: every policy
-collides there, whatever it sees, so the suite's collision rate cannot go
-below the doomed share for this action set.
+expanded again with as few steps left as a failed visit had (so the answer
+is exact up to that 2 cm / 3 degree merging). A start with no such sequence
+is *doomed*: every policy collides there, whatever it sees, so the suite's
+collision rate cannot go below the doomed share for this action set.
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ from daac.sim.kernels import integrate_arc
 from daac.sim.kernels.queries import clearance_batch
 
 
-def survives(world, start, robot: RobotConfig, steps: int, budget: int = 200_000) -> bool:
+def survives(world, start, robot: RobotConfig, steps: int, budget: int = 200_000) -> bool | None:
+    """True if some action sequence survives ``steps`` decisions; None if the search ran out."""
     acts = robot.action_array
-    seen: set[tuple[int, int, int]] = set()
+    failed: dict[tuple[int, int, int], int] = {}  # cell -> most steps left that failed from it
     nodes = 0
 
     def ok(pose: np.ndarray, v: float, w: float) -> np.ndarray | None:
@@ -37,18 +39,27 @@ def survives(world, start, robot: RobotConfig, steps: int, budget: int = 200_000
             return None
         return pts[-1]
 
-    def dfs(pose: np.ndarray, depth: int) -> bool:
+    def dfs(pose: np.ndarray, left: int) -> bool:
         nonlocal nodes
-        if depth == steps:
+        if left == 0:
             return True
         key = (round(pose[0] / 0.02), round(pose[1] / 0.02), round(pose[2] / math.radians(3)))
-        if key in seen or nodes > budget:
+        if failed.get(key, -1) >= left:
             return False
-        seen.add(key)
         nodes += 1
-        return any((nxt := ok(pose, v, w)) is not None and dfs(nxt, depth + 1) for v, w in acts)
+        if nodes > budget:
+            raise TimeoutError
+        for v, w in acts:
+            nxt = ok(pose, v, w)
+            if nxt is not None and dfs(nxt, left - 1):
+                return True
+        failed[key] = max(failed.get(key, -1), left)
+        return False
 
-    return dfs(np.asarray(start, dtype=np.float64), 0)
+    try:
+        return dfs(np.asarray(start, dtype=np.float64), steps)
+    except TimeoutError:
+        return None
 
 
 def main() -> None:
@@ -60,10 +71,12 @@ def main() -> None:
     args = ap.parse_args()
     sc = frozen_episodes(args.scenario, args.episodes, args.seed)
     robot = sc.robot or RobotConfig()
-    doomed = [i for i, ep in enumerate(sc.episodes[: args.episodes])
-              if not survives(ep.world, ep.start, robot, args.steps)]  # fmt: skip
-    print(f"{args.scenario} seed {args.seed}: {len(doomed)} of {args.episodes} starts doomed"
-          f" for {args.steps} steps: {doomed}")  # fmt: skip
+    found = [survives(ep.world, ep.start, robot, args.steps) for ep in sc.episodes[: args.episodes]]
+    doomed = [i for i, f in enumerate(found) if f is False]
+    unknown = [i for i, f in enumerate(found) if f is None]
+    tail = f"; search ran out: {unknown}" if unknown else ""
+    print(f"{args.scenario} seed {args.seed}: {len(doomed)} of {len(found)} starts doomed"
+          f" for {args.steps} steps: {doomed}{tail}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -251,3 +251,15 @@ def test_tier_two_follows_the_last_certified_escape() -> None:
     plan2 = plan.copy()
     blocked = strict.decide(wall_scan(0.25), np.zeros(1, dtype=np.int64), plan=plan2)
     assert blocked.tier[0] != 2 and plan2[0, 0] == -1
+
+
+def test_the_policy_keeps_one_plan_per_robot_and_clears_it_at_a_new_episode() -> None:
+    pol = ShieldedPolicy(Straight(), ROBOT, LIDAR)
+    pol.reset(3)
+    assert (pol.plan[:, 0] == -1).all()
+    scan = np.repeat(wall_scan(1.5), 3, axis=0).astype(np.float32)
+    pol.act({"scan": scan})
+    assert (pol.plan[:, 0] >= 0).all()  # each robot ran a tier-1 action: a plan is left
+    assert (pol.last["shield_tier"] == 1).all()
+    pol.episode_start(np.array([False, True, False]))
+    assert pol.plan[1, 0] == -1 and pol.plan[0, 0] >= 0 and pol.plan[2, 0] >= 0

@@ -39,10 +39,13 @@ class ShieldedPolicy:
 
     ``last`` holds the inner policy's explanation plus, per robot (N,):
     ``proposed`` (the inner policy's action), ``override`` (the shield
-    replaced it) and ``shield_fallback`` (no action was allowed; the longest
-    time to collision ran). Traces keep them; ``EpisodeResult.overrides``
-    counts the overridden steps. The inner policy is not told about an
-    override (a stateful inner policy remembers what it proposed).
+    replaced it), ``shield_fallback`` (no action was allowed) and
+    ``shield_tier`` (1 safe for ever, 2 the certified escape, 3 clear for the
+    horizon, 0 fallback). Traces keep them; ``EpisodeResult.overrides``
+    counts the overridden steps. ``plan`` (N, 4) is each robot's certified
+    escape (tier 2), cleared at ``reset`` and ``episode_start``. The inner
+    policy is not told about an override (a stateful inner policy remembers
+    what it proposed).
     """
 
     def __init__(
