@@ -67,10 +67,13 @@ class ShieldedPolicy:
 
     @property
     def params(self) -> dict[str, float]:
-        """The inner policy's constants plus the shield's margin and horizon."""
+        """The inner policy's constants plus the shield's margin, lead, keep and horizon."""
         out = dict(getattr(self.inner, "params", {}) or {})
-        out["shield_margin"] = float(self.shield.config.margin)
-        out["shield_horizon"] = float(self.shield.config.horizon)
+        cfg = self.shield.config
+        out["shield_margin"] = float(cfg.margin)
+        out["shield_lead"] = float(cfg.lead)
+        out["shield_keep"] = float(cfg.keep)
+        out["shield_horizon"] = float(cfg.horizon)
         return out
 
     def reset(self, num: int) -> None:
