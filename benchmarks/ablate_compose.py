@@ -1,11 +1,14 @@
 """Ablation of DAAC's open and tunable choices, on validation episodes only.
 
     python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
-        [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100]
+        [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100] \
+        [--goal goal] [--action-set table1]
 
 Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
-eq. (16) and D_g of eq. (15), and runs DAAC with the shipped Goal network on:
+eq. (16) and D_g of eq. (15), and runs DAAC with the Goal network (``--goal``,
+shipped ``goal`` by default) on a robot with the action set both were trained on
+(``--action-set``, Table 1 by default), on:
 cluttered rooms from seed 200000 (the benchmark uses 100000), turtlebot3-world
 pairs from seed 200001 (benchmark: 0), and 10 runs each of three-goals and
 open-corner with lidar noise from seeds 200002 / 200003 (benchmark: 0; the rooms
@@ -29,6 +32,7 @@ from daac.eval.metrics import summarize
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.sim import constants as C
+from daac.sim.action_sets import ACTION_SETS
 
 SUITES = (
     ("cluttered", 200_000, None),
@@ -38,11 +42,11 @@ SUITES = (
 )
 
 
-def avoid_net(spec: str) -> DuelingNet:
-    """A shipped Avoidance network by name, or one from a checkpoint folder."""
+def skill_net(spec: str, kind: str = "avoid", actions: object = None) -> DuelingNet:
+    """A shipped network by name, or one from a checkpoint folder, trained on ``actions``."""
     if spec in SHIPPED:
-        return load_weights(spec)[0]
-    return load_checkpoint(Path(spec), expect_kind="avoid")[0]
+        return load_weights(spec, expect_actions=actions)[0]
+    return load_checkpoint(Path(spec), expect_kind=kind, expect_actions=actions)[0]
 
 
 def main() -> None:
@@ -53,8 +57,11 @@ def main() -> None:
     ap.add_argument("--k-d", type=float, nargs="+", default=[C.K_D])
     ap.add_argument("--d-g", type=float, nargs="+", default=[0.0, 0.3, 0.6, 1.0, 1.5, 2.0])
     ap.add_argument("--episodes", type=int, default=100, help="generated episodes per suite")
+    ap.add_argument("--goal", default="goal", help="Goal network: a shipped name or a folder")
+    ap.add_argument("--action-set", default="table1", choices=sorted(ACTION_SETS))
     args = ap.parse_args()
-    goal = TorchQModel(load_weights("goal")[0])
+    actions = ACTION_SETS[args.action_set]
+    goal = TorchQModel(skill_net(args.goal, "goal", actions))
     suites = [
         (frozen_episodes(name, args.episodes, seed) if reps is None else name, seed, reps)
         for name, seed, reps in SUITES
@@ -64,10 +71,10 @@ def main() -> None:
     print(" | mean success |")
     print("|---" * (len(head) + len(SUITES) + 1) + "|")
     for spec in args.avoid:
-        avoid = TorchQModel(avoid_net(spec))
+        avoid = TorchQModel(skill_net(spec, "avoid", actions))
         for d_l, c_t, k_d, d_g in itertools.product(args.d_l, args.c_t, args.k_d, args.d_g):
             rule = DAAC(k_d=k_d, c_t=c_t, d_close=d_g)
-            pol = ComposedPolicy(Composer(goal, avoid, rule, d_l=d_l or None))
+            pol = ComposedPolicy(Composer(goal, avoid, rule, d_l=d_l or None), actions=actions)
             cells, succ = [], []
             for sc, seed, reps in suites:
                 n = args.episodes if reps is None else reps
