@@ -2,13 +2,15 @@
 
     python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
         [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100] \
-        [--goal goal] [--action-set table1]
+        [--goal goal] [--action-set table1] [--no-stop] [--hold-turn]
 
 Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
 eq. (16) and D_g of eq. (15), and runs DAAC with the Goal network (``--goal``,
 shipped ``goal`` by default) on a robot with the action set both were trained on
-(``--action-set``, Table 1 by default), on:
+(``--action-set``, Table 1 by default; ``--no-stop`` leaves its stop out of
+eq. (17)'s argmax, as ``Setup.may_stop = False`` does; ``--hold-turn`` keeps an
+in-place turn's direction until the robot moves, as ``Setup.hold_turn``), on:
 cluttered rooms from seed 200000 (the benchmark uses 100000), turtlebot3-world
 pairs from seed 200001 (benchmark: 0), and 10 runs each of three-goals and
 open-corner with lidar noise from seeds 200002 / 200003 (benchmark: 0; the rooms
@@ -59,8 +61,11 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100, help="generated episodes per suite")
     ap.add_argument("--goal", default="goal", help="Goal network: a shipped name or a folder")
     ap.add_argument("--action-set", default="table1", choices=sorted(ACTION_SETS))
+    ap.add_argument("--no-stop", action="store_true", help="eq. (17) never picks stop")
+    ap.add_argument("--hold-turn", action="store_true", help="in-place turns keep direction")
     args = ap.parse_args()
     actions = ACTION_SETS[args.action_set]
+    stop = tuple(i for i, a in enumerate(actions) if a == (0.0, 0.0)) if args.no_stop else ()
     goal = TorchQModel(skill_net(args.goal, "goal", actions))
     suites = [
         (frozen_episodes(name, args.episodes, seed) if reps is None else name, seed, reps)
@@ -74,7 +79,8 @@ def main() -> None:
         avoid = TorchQModel(skill_net(spec, "avoid", actions))
         for d_l, c_t, k_d, d_g in itertools.product(args.d_l, args.c_t, args.k_d, args.d_g):
             rule = DAAC(k_d=k_d, c_t=c_t, d_close=d_g)
-            pol = ComposedPolicy(Composer(goal, avoid, rule, d_l=d_l or None), actions=actions)
+            composer = Composer(goal, avoid, rule, d_l=d_l or None, exclude=stop)
+            pol = ComposedPolicy(composer, actions=actions, hold_turn=args.hold_turn)
             cells, succ = [], []
             for sc, seed, reps in suites:
                 n = args.episodes if reps is None else reps

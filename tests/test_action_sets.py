@@ -97,3 +97,138 @@ def test_the_runner_drives_the_robot_the_policy_declares() -> None:
     (r,) = run_episodes("open-corner", Stopper(), episodes=1, record=True)
     assert r.outcome == "timeout" and r.path_length == 0.0  # stopped in place, no crash
     assert r.trace is not None and np.allclose(r.trace.pose[-1], r.trace.pose[0])
+
+
+def test_the_spin_setup_resolves_to_skills_trained_on_spin_stop() -> None:
+    from daac.agents.pretrained import load_weights
+    from daac.eval.factory import policy_for_row
+    from daac.eval.setups import BENCH_ROWS, setup_named
+
+    st = setup_named("spin")
+    assert (st.goal_weights, st.avoid_weights, st.action_set) == (
+        "goal-spin",
+        "avoid-spin",
+        "spin-stop",
+    )
+    spin = np.asarray(ACTION_SETS["spin-stop"])
+    for name in ("goal-spin", "avoid-spin"):
+        net, meta = load_weights(name, expect_actions=spin)  # trained on spin-stop...
+        assert np.array_equal(meta["actions"], spin) and net.num_actions == len(spin)
+        with pytest.raises(DaacInputError, match="actions"):  # ...and refused on Table 1
+            load_weights(name, expect_actions=C.ACTIONS)
+    pol = make_policy("daac", setup="spin")
+    assert pol.actions == ACTION_SETS["spin-stop"] and set(pol.weights) == {"goal", "avoid"}
+    assert {"daac-spin", "daac-spin+shield"} <= set(BENCH_ROWS)
+    row = policy_for_row("daac-spin+shield")
+    assert row.name == "daac-spin+shield" and row.actions == ACTION_SETS["spin-stop"]
+    assert row.shield.can_stay  # type: ignore[attr-defined]  # its escape: stand still
+    with pytest.raises(DaacInputError, match="spin"):  # a typo names the nearest setup
+        setup_named("spn")
+
+
+def test_the_spin_skills_pass_reduced_bars() -> None:
+    """Unseen seeds (2026121x): the Goal skill alone reaches its goals on short paths and
+    the Avoidance skill alone survives its rooms while still driving."""
+    from daac.eval.metrics import summarize
+    from daac.eval.runner import run_episodes
+
+    res = run_episodes(
+        "goal-training", make_policy("goal", setup="spin"), episodes=100, seed=20261212
+    )
+    assert summarize(res)["success_rate"] >= 0.99
+    assert sum(r.path_length for r in res) / sum(r.shortest for r in res) <= 1.25
+    res = run_episodes(
+        "avoid-training", make_policy("avoid", setup="spin"), episodes=100, seed=20261213
+    )
+    s = summarize(res)
+    assert s["success_rate"] >= 0.90  # 500 steps without a crash
+    assert s["mean_speed"] >= 0.15  # m/s: it drives, not just stands or spins
+
+
+def test_a_setup_that_never_stops_leaves_stop_out_of_the_argmax(tmp_path: Path) -> None:
+    """may_stop=False: eq. (17) skips the stop, in torch and in the exported runtime alike."""
+    import dataclasses
+
+    from daac.eval.export import export_navigator
+    from daac.eval.setups import setup_named
+    from daac.runtime import Navigator
+
+    rng = np.random.default_rng(5)
+    n = 2000
+    scan = rng.uniform(0.06, 2.0, (n, 108)).astype(np.float32)
+    scan[: n // 2] = rng.uniform(0.06, 0.5, (n // 2, 108))  # close obstacles: high lambda
+    goal = np.c_[rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)].astype(np.float32)
+    stop = ACTION_SETS["spin-stop"].index((0.0, 0.0))
+    free = make_policy("daac", setup="spin").composer.decide(scan, goal)  # type: ignore[attr-defined]
+    never = dataclasses.replace(setup_named("spin"), may_stop=False)
+    composer = make_policy("daac", setup=never).composer  # type: ignore[attr-defined]
+    assert composer.exclude == (stop,)
+    want = composer.decide(scan, goal)
+    assert (free.action == stop).sum() > 0 and (want.action == stop).sum() == 0
+    others = free.action != stop  # where stop was not the best, nothing changes
+    np.testing.assert_array_equal(want.action[others], free.action[others])
+    assert np.isneginf(want.q[:, stop]).all()
+
+    folder = export_navigator(tmp_path / "nav", never, setup_name="spin")
+    nav = Navigator.load(folder, backend="numpy")
+    assert nav.meta["exclude_actions"] == [stop]
+    assert nav.meta["source"]["goal_weights"] == "goal-spin"  # the setup's own Goal network
+    got = nav.decide(scan, goal)
+    assert (got.action == stop).sum() == 0 and np.mean(got.action == want.action) >= 0.999
+    assert all(nav.act(scan[i], goal[i]) == got.action[i] for i in range(0, n, 100))
+    with pytest.raises(DaacInputError, match="exclude"):
+        composer.exclude = (99,)
+        composer.decide(scan[:1], goal[:1])
+
+
+class _TurnTowards:
+    """A Goal skill that prefers the in-place turn towards the goal's side (phi > 0: left),
+    or driving straight when the goal is straight ahead (|phi| < 0.05)."""
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.zeros((len(obs), 8))
+        phi = obs[:, 1]
+        q[:, 6] = np.where(phi > 0, 2.0, 1.0)  # (0, +0.6): left
+        q[:, 7] = np.where(phi > 0, 1.0, 2.0)  # (0, -0.6): right
+        q[:, 0] = np.where(np.abs(phi) < 0.05, 3.0, 0.0)
+        return q, q.max(axis=1)
+
+
+def test_held_turns_keep_their_direction_until_the_robot_moves() -> None:
+    from daac.compose import Composer, GoalOnly
+    from daac.eval.policy import ComposedPolicy, episode_start
+
+    def run(hold: bool, phis: list[float]) -> list[int]:
+        pol = ComposedPolicy(
+            Composer(_TurnTowards(), None, GoalOnly()),
+            actions=ACTION_SETS["spin-stop"],
+            hold_turn=hold,
+        )
+        pol.reset(1)
+        out = []
+        for phi in phis:
+            if np.isnan(phi):
+                episode_start(pol, np.array([True]))
+                continue
+            o = {"scan": np.full((1, 108), 4.0), "goal": np.array([[2.0, phi]])}
+            out.append(int(pol.act(o)[0]))
+        return out
+
+    flip = [0.1, -0.1, 0.1, -0.1]
+    assert run(False, flip) == [6, 7, 6, 7]  # memoryless: left, right, left on the spot
+    assert run(True, flip) == [6, 6, 6, 6]  # held: it keeps turning left
+    assert run(True, [0.1, 0.0, -0.1]) == [6, 0, 7]  # a move frees the other direction
+    assert run(True, [0.1, float("nan"), -0.1]) == [6, 7]  # so does a new episode
+    with pytest.raises(ValueError, match="in-place turns"):
+        ComposedPolicy(Composer(_TurnTowards(), None, GoalOnly()), actions=TABLE1, hold_turn=True)
+
+
+def test_export_refuses_a_setup_with_memory(tmp_path: Path) -> None:
+    import dataclasses
+
+    from daac.eval.export import export_navigator
+    from daac.eval.setups import setup_named
+
+    held = dataclasses.replace(setup_named("spin"), hold_turn=True)
+    with pytest.raises(DaacInputError, match="hold_turn"):
+        export_navigator(tmp_path / "nav", held)

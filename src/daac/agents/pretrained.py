@@ -22,6 +22,8 @@ SHIPPED: dict[str, str] = {
     "avoid-margin": "avoid",
     "avoid-seek": "avoid",
     "e2e": "nav",
+    "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
+    "avoid-spin": "avoid",
 }
 
 

@@ -85,9 +85,10 @@ class Decision:
         action: chosen action per robot (N,), eq. (17).
         lam: weight of the Avoidance network w_o / w_g per robot (N,) (lambda of eq. 14).
         v_o: the Avoidance network's value V_o (N,).
-        q_g, q_o: each skill's Q-values (N, A); q: the fused ones (N, A).
-            A skill the composer was built without (its rule never weighs it)
-            reads NaN here, as does ``v_o`` without an Avoidance skill.
+        q_g, q_o: each skill's Q-values (N, A); q: the fused ones (N, A), -inf
+            for the composer's ``exclude`` actions. A skill the composer was built
+            without (its rule never weighs it) reads NaN here, as does ``v_o``
+            without an Avoidance skill.
     """
 
     action: np.ndarray
@@ -108,10 +109,17 @@ class Composer:
         rule: DAAC, Q-decomposition, goal-only, avoid-only or fixed lambda.
         d_l: eq. (18): ranges are clipped to this (metres) before the Avoidance
             network sees them; None feeds the raw scan.
+        exclude: action indices eq. (17)'s argmax never picks (e.g. the stop of
+            the ``spin-stop`` set, on which a memoryless policy parks for good).
     """
 
     def __init__(
-        self, goal: QModel | None, avoid: QModel | None, rule: Rule, d_l: float | None = C.D_L
+        self,
+        goal: QModel | None,
+        avoid: QModel | None,
+        rule: Rule,
+        d_l: float | None = C.D_L,
+        exclude: tuple[int, ...] = (),
     ) -> None:
         if d_l is not None and (
             isinstance(d_l, bool)
@@ -132,6 +140,7 @@ class Composer:
         self.avoid = avoid
         self.rule = rule
         self.d_l = d_l
+        self.exclude = tuple(int(i) for i in exclude)
 
     def decide(self, scan: np.ndarray, goal_obs: np.ndarray) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
@@ -169,6 +178,14 @@ class Composer:
                 field="q",
                 expected="finite Q-values from both networks",
             )
+        if self.exclude:
+            if max(self.exclude) >= q.shape[1] or len(self.exclude) >= q.shape[1]:
+                raise DaacInputError(
+                    f"exclude {list(self.exclude)} but the skills have {q.shape[1]} actions",
+                    field="exclude",
+                    expected=f"indices below {q.shape[1]}, leaving at least one action",
+                )
+            q[:, list(self.exclude)] = -np.inf
         action = np.argmax(q, axis=1)  # eq. (17)
         lam = np.divide(w_o, w_g, out=np.full_like(w_o, np.inf), where=w_g != 0)
         return Decision(action, lam, v_o, q_g, q_o, q)

@@ -97,7 +97,7 @@ def export_navigator(
     *,
     rule_name: str = "daac",
     lam: float = 1.0,
-    goal_weights: str = "goal",
+    goal_weights: str | None = None,
     avoid_weights: str | None = None,
     weights_dir: str | Path | None = None,
     setup_name: str | None = None,
@@ -111,7 +111,7 @@ def export_navigator(
         rule_name: daac | qd | goal | avoid | fixed.
         lam: lambda of ``fixed``.
         goal_weights / avoid_weights: a shipped network name or a checkpoint
-            folder (default: ``goal`` and the setup's Avoidance network).
+            folder (default: the setup's two networks).
         weights_dir: folder the shipped names are looked up in (default: the package's).
         setup_name: recorded in ``source``.
         onnx: also write networks.onnx if the onnx package is there (True),
@@ -119,6 +119,14 @@ def export_navigator(
     """
     if rule_name not in RULE_NAMES:
         raise unknown_choice("rule", rule_name, RULE_NAMES, field="--rule")
+    if setup.hold_turn:
+        raise DaacInputError(
+            "this setup keeps the direction of in-place turns (hold_turn), a memory the"
+            " runtime Navigator does not have",
+            field="--setup",
+            expected="a setup with hold_turn False",
+        )
+    goal_weights = goal_weights or setup.goal_weights
     goal, gmeta = _load("goal", goal_weights, weights_dir)
     avoid_ref = avoid_weights or setup.avoid_weights
     actions = gmeta.get("actions") or C.ACTIONS  # both skills must share one action table
@@ -158,6 +166,10 @@ def export_navigator(
         "rule": rule_json,
         "d_l": setup.d_l,
         "actions": np.asarray(actions).tolist(),
+        # actions eq. (17) never picks (a setup with may_stop False: the set's stop)
+        "exclude_actions": [
+            i for i, (v, w) in enumerate(actions) if not setup.may_stop and v == 0.0 and w == 0.0
+        ],
         "dt": C.DT,
         "lidar": {
             "beams": lidar.beams,
@@ -254,7 +266,8 @@ These are exactly torch's `nn.Linear`, `nn.ReLU`, `nn.Conv1d` and `flatten(1)`.
 ## Decision (`rule`, eqs. 14-17)
 
 `V_o` is the Avoidance network's V; `Q = w_g * Q_g + w_o * Q_o`; the action is
-the argmax of Q (lowest index on a tie).
+the argmax of Q (lowest index on a tie) over the actions not listed in
+`exclude_actions` (a setup that never stands still leaves its stop out).
 
 * `daac`: `w_g = 1`; `w_o = 0` if `d_g <= d_close`, else
   `exp(clip(-k_d * (V_o - c_t), -max_exponent, max_exponent))`;

@@ -190,11 +190,18 @@ def make_policy(
         check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
         weights["avoid"] = _weights_id(ref, meta)
         avoid = TorchQModel(net)
-    composer = Composer(goal, avoid, rule, d_l=st.d_l)
-    policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions)
+    composer = Composer(goal, avoid, rule, d_l=st.d_l, exclude=stop_actions(robot, st))
+    policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions, hold_turn=st.hold_turn)
     policy.weights = weights
     policy.setup = setup if isinstance(setup, str) else None
     return policy
+
+
+def stop_actions(robot: RobotConfig, setup: Setup) -> tuple[int, ...]:
+    """The robot's stop actions (v = w = 0) if the setup leaves them out of eq. (17)."""
+    if setup.may_stop:
+        return ()
+    return tuple(i for i, (v, w) in enumerate(robot.actions) if v == 0.0 and w == 0.0)
 
 
 SHIELD_SUFFIX = "+shield"

@@ -67,13 +67,20 @@ def episode_start(policy: object, mask: np.ndarray) -> None:
 
 
 class ComposedPolicy:
-    """A :class:`~daac.compose.Composer` as a Policy (daac, qd, goal, avoid, fixed lambda)."""
+    """A :class:`~daac.compose.Composer` as a Policy (daac, qd, goal, avoid, fixed lambda).
+
+    ``hold_turn``: an in-place turn (v = 0, w != 0 in ``actions``) keeps its
+    direction until the robot moves: the opposite one is left out of eq. (17)'s
+    argmax. A memoryless policy in a static world otherwise settles into
+    left-right-left on the spot (docs/TRAINING.md, the spin-stop skills).
+    """
 
     def __init__(
         self,
         composer: Composer,
         name: str | None = None,
         actions: tuple[tuple[float, float], ...] | None = None,
+        hold_turn: bool = False,
     ) -> None:
         self.composer = composer
         self.name = name or composer.rule.name
@@ -81,6 +88,13 @@ class ComposedPolicy:
         self.actions = actions  # the (v, w) table its skills were trained on (None: any)
         self.weights: dict[str, str] = {}  # "goal"/"avoid" -> "REF sha256:..." (provenance)
         self.setup: str | None = None  # the factory setup it was built with, if any
+        self.hold_turn = hold_turn
+        table = np.asarray(actions if actions is not None else [], dtype=float).reshape(-1, 2)
+        # (K,) +1 / -1 for an in-place turn left / right, 0 for an action that moves
+        self._spin_sign = np.where(table[:, 0] == 0.0, np.sign(table[:, 1]), 0.0)
+        if hold_turn and not self._spin_sign.any():
+            raise ValueError("hold_turn needs an action table with in-place turns")
+        self._spin = np.zeros(0)  # (N,) direction of the in-place turn just taken
 
     @property
     def params(self) -> dict[str, float]:
@@ -101,9 +115,22 @@ class ComposedPolicy:
 
     def reset(self, num: int) -> None:
         self.last = {}
+        self._spin = np.zeros(num)
+
+    def episode_start(self, mask: np.ndarray) -> None:
+        """Forget the turn direction of the slots where ``mask`` is True (``hold_turn``)."""
+        if self._spin.shape == np.shape(mask):
+            self._spin[np.asarray(mask, dtype=bool)] = 0.0
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         d = self.composer.decide(obs["scan"], obs["goal"])
+        if self.hold_turn:
+            if self._spin.shape != d.action.shape:
+                self._spin = np.zeros(d.action.shape)
+            reverse = self._spin[:, None] * self._spin_sign[None, :] < 0  # (N, K)
+            d.q = np.where(reverse, -np.inf, d.q)
+            d.action = np.argmax(d.q, axis=1)
+            self._spin = self._spin_sign[d.action]
         has = {"v_o": self.composer.avoid, "q_g": self.composer.goal, "q_o": self.composer.avoid}
         last = {"lam": d.lam, "v_o": d.v_o, "q_g": d.q_g, "q_o": d.q_o, "q": d.q}
         # a skill the rule never weighs may be absent (goal-only: no V_o, Q_o)

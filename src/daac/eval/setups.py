@@ -30,6 +30,8 @@ BENCH_ROWS = (
     "daac+shield",  # behind the safety shield (daac.safety)
     "qd+shield",
     "dwa-spin-stop",  # DWA over the spin-stop action set (daac.sim.action_sets)
+    "daac-spin",  # the spin setup: skills trained on spin-stop (Table 1 + stop + spin)
+    "daac-spin+shield",
 )
 
 # DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
@@ -56,6 +58,10 @@ class Setup:
         goal_weights: shipped Goal network name.
         action_set: the robot action set both networks were trained on
             (``daac.sim.action_sets``); the policy drives a robot with it.
+        may_stop: whether eq. (17) may pick the set's stop action (v = w = 0);
+            False leaves it out (docs/TRAINING.md, the spin-stop skills).
+        hold_turn: an in-place turn keeps its direction until the robot moves
+            (``ComposedPolicy``; the exported runtime has no such memory).
     """
 
     avoid_weights: str
@@ -65,6 +71,8 @@ class Setup:
     d_close: float
     goal_weights: str = "goal"
     action_set: str = DEFAULT_ACTION_SET
+    may_stop: bool = True
+    hold_turn: bool = False
 
 
 SETUPS: dict[str, Setup] = {
@@ -75,6 +83,17 @@ SETUPS: dict[str, Setup] = {
     # exploration, with constants chosen on validation episodes by
     # benchmarks/ablate_compose.py.
     "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
+    # Both skills trained on the spin-stop action set (Table 1 + stop + rotate in place)
+    # by seek's recipe, with seek's constants (docs/TRAINING.md: the validation rule).
+    "spin": Setup(
+        "avoid-spin",
+        k_d=SEEK_K_D,
+        c_t=SEEK_C_T,
+        d_l=SEEK_D_L,
+        d_close=SEEK_D_G,
+        goal_weights="goal-spin",
+        action_set="spin-stop",
+    ),
 }
 DEFAULT_SETUP = "seek"
 

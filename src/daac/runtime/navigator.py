@@ -125,6 +125,18 @@ class Navigator:
         self.task: dict[str, Any] = dict(self.meta.get("task") or {})
         self._clip = np.float32(d_l if d_l is not None else np.inf)
         self._velocities = [(float(v), float(w)) for v, w in self.actions]
+        ex = self.meta.get("exclude_actions") or []  # never picked by eq. (17)
+        if not (
+            isinstance(ex, list)
+            and all(type(i) is int and 0 <= i < len(self.actions) for i in ex)
+            and len(set(ex)) < len(self.actions)
+        ):
+            raise DaacInputError(
+                f"exclude_actions is {ex!r}",
+                field="exclude_actions",
+                expected=f"a list of distinct action indices below {len(self.actions)}, not all",
+            )
+        self.exclude = [int(i) for i in ex]
         if goal_net.num_actions != len(self.actions) or avoid_net.num_actions != len(self.actions):
             raise DaacInputError(
                 f"the networks output {goal_net.num_actions} and {avoid_net.num_actions} "
@@ -216,6 +228,7 @@ class Navigator:
         v_o64 = v_o.astype(np.float64)
         w_g, w_o = self.rule.weights(v_o64, goals[:, 0].astype(np.float64))
         q = w_g[:, None] * q_g + w_o[:, None] * q_o  # eq. (14), float64
+        q[:, self.exclude] = -np.inf
         action = np.argmax(q, axis=1)  # eq. (17)
         lam = np.divide(w_o, w_g, out=np.full_like(w_o, np.inf), where=w_g != 0)
         return Decision(action, lam, v_o64, q_g.astype(np.float64), q_o.astype(np.float64), q)
@@ -258,7 +271,9 @@ class Navigator:
             np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
         )  # eq. (18)
         w_g, w_o = self.rule.lam_one(float(v_o[0]), d_g)
-        return w_g * q_g[0].astype(np.float64) + w_o * q_o[0].astype(np.float64)  # eq. (14)
+        q = w_g * q_g[0].astype(np.float64) + w_o * q_o[0].astype(np.float64)  # eq. (14)
+        q[self.exclude] = -np.inf  # never picked by eq. (17)
+        return q
 
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""
