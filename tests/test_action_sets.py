@@ -118,6 +118,10 @@ def test_the_spin_setup_resolves_to_skills_trained_on_spin_stop() -> None:
             load_weights(name, expect_actions=C.ACTIONS)
     pol = make_policy("daac", setup="spin")
     assert pol.actions == ACTION_SETS["spin-stop"] and set(pol.weights) == {"goal", "avoid"}
+    stop = ACTION_SETS["spin-stop"].index((0.0, 0.0))
+    assert pol.composer.exclude == (stop,) and pol.hold_turn  # type: ignore[attr-defined]
+    alone = make_policy("avoid", setup="spin")  # a skill alone runs as trained
+    assert alone.composer.exclude == () and not alone.hold_turn  # type: ignore[attr-defined]
     assert {"daac-spin", "daac-spin+shield"} <= set(BENCH_ROWS)
     row = policy_for_row("daac-spin+shield")
     assert row.name == "daac-spin+shield" and row.actions == ACTION_SETS["spin-stop"]
@@ -159,8 +163,9 @@ def test_a_setup_that_never_stops_leaves_stop_out_of_the_argmax(tmp_path: Path) 
     scan[: n // 2] = rng.uniform(0.06, 0.5, (n // 2, 108))  # close obstacles: high lambda
     goal = np.c_[rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)].astype(np.float32)
     stop = ACTION_SETS["spin-stop"].index((0.0, 0.0))
-    free = make_policy("daac", setup="spin").composer.decide(scan, goal)  # type: ignore[attr-defined]
-    never = dataclasses.replace(setup_named("spin"), may_stop=False)
+    plain = dataclasses.replace(setup_named("spin"), may_stop=True, hold_turn=False)
+    free = make_policy("daac", setup=plain).composer.decide(scan, goal)  # type: ignore[attr-defined]
+    never = dataclasses.replace(plain, may_stop=False)
     composer = make_policy("daac", setup=never).composer  # type: ignore[attr-defined]
     assert composer.exclude == (stop,)
     want = composer.decide(scan, goal)

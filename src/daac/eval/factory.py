@@ -190,8 +190,13 @@ def make_policy(
         check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
         weights["avoid"] = _weights_id(ref, meta)
         avoid = TorchQModel(net)
-    composer = Composer(goal, avoid, rule, d_l=st.d_l, exclude=stop_actions(robot, st))
-    policy = ComposedPolicy(composer, name=rule.name, actions=robot.actions, hold_turn=st.hold_turn)
+    # may_stop / hold_turn are choices of the composition: a skill alone runs as trained
+    fused = name not in ("goal", "avoid")
+    exclude = stop_actions(robot, st) if fused else ()
+    composer = Composer(goal, avoid, rule, d_l=st.d_l, exclude=exclude)
+    policy = ComposedPolicy(
+        composer, name=rule.name, actions=robot.actions, hold_turn=st.hold_turn and fused
+    )
     policy.weights = weights
     policy.setup = setup if isinstance(setup, str) else None
     return policy

@@ -34,6 +34,11 @@ BENCH_ROWS = (
     "daac-spin+shield",
 )
 
+# DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
+# by more than 5 points (benchmarks/ablate_compose.py --action-set spin-stop, docs/TRAINING.md)
+SPIN_K_D: float = 0.5
+SPIN_C_T: float = 6.0
+
 # DAAC constants of the "seek" setup (benchmarks/ablate_compose.py, docs/RESULTS.md)
 SEEK_K_D: float = 1.0
 SEEK_C_T: float = 5.0  # V_o of this skill tops out at ~7 in open space (0.07 reward / (1 - gamma))
@@ -62,6 +67,7 @@ class Setup:
             False leaves it out (docs/TRAINING.md, the spin-stop skills).
         hold_turn: an in-place turn keeps its direction until the robot moves
             (``ComposedPolicy``; the exported runtime has no such memory).
+            Both apply to the fused rules; ``goal`` / ``avoid`` run a skill as trained.
     """
 
     avoid_weights: str
@@ -84,15 +90,18 @@ SETUPS: dict[str, Setup] = {
     # benchmarks/ablate_compose.py.
     "seek": Setup("avoid-seek", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
     # Both skills trained on the spin-stop action set (Table 1 + stop + rotate in place)
-    # by seek's recipe, with seek's constants (docs/TRAINING.md: the validation rule).
+    # by seek's recipe; stop left out of eq. (17) and in-place turns held, with constants
+    # from the validation grid (docs/TRAINING.md: the declared rules).
     "spin": Setup(
         "avoid-spin",
-        k_d=SEEK_K_D,
-        c_t=SEEK_C_T,
+        k_d=SPIN_K_D,
+        c_t=SPIN_C_T,
         d_l=SEEK_D_L,
         d_close=SEEK_D_G,
         goal_weights="goal-spin",
         action_set="spin-stop",
+        may_stop=False,
+        hold_turn=True,
     ),
 }
 DEFAULT_SETUP = "seek"
