@@ -77,3 +77,28 @@ def test_prefix_helpers_round_trip_and_do_not_match_longer_names() -> None:
     assert strip_prefix("model", named) == tensors
     assert strip_prefix("target", named) == {"w": 3}
     assert strip_prefix("nstep", named) == {}
+
+
+def test_git_commit_says_when_the_code_was_edited(tmp_path: Path) -> None:
+    """Provenance (config.json, eval/bench JSON) must not label edited code with a clean sha."""
+    import subprocess
+
+    from daac.agents.runlog import git_commit
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", "-c", "user.name=t", "-c", "user.email=t@t", *args],
+            cwd=tmp_path, check=True, capture_output=True, text=True,
+        ).stdout.strip()  # fmt: skip
+
+    assert git_commit(tmp_path) is None  # not a repository
+    git("init", "-q")
+    (tmp_path / "a.py").write_text("x = 1\n")
+    git("add", "a.py")
+    git("commit", "-q", "-m", "a")
+    sha = git("rev-parse", "HEAD")
+    assert git_commit(tmp_path) == sha
+    (tmp_path / "new.py").write_text("untracked\n")
+    assert git_commit(tmp_path) == sha  # untracked files are not the code that ran
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == f"{sha}+dirty"

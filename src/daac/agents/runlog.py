@@ -311,21 +311,25 @@ class ProgressBar:
 # -- run metadata ---------------------------------------------------------------------------
 
 
-def git_commit() -> str | None:
-    """``git rev-parse HEAD`` of the source tree, or None where unavailable."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
+def git_commit(where: Path | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the source tree (``where``: default this package), with
+    ``+dirty`` if tracked files there differ from it; None where unavailable."""
+    cwd = where or Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> subprocess.CompletedProcess[str] | None:
+        try:
+            return subprocess.run(
+                ["git", *args], cwd=cwd, capture_output=True, text=True, timeout=5, check=False
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    out = git("rev-parse", "HEAD")
+    sha = out.stdout.strip() if out is not None and out.returncode == 0 else ""
+    if not sha:
         return None
-    sha = out.stdout.strip()
-    return sha if out.returncode == 0 and sha else None
+    changed = git("diff", "--quiet", "HEAD", "--", ".")  # a result of edited code says so
+    return f"{sha}+dirty" if changed is not None and changed.returncode == 1 else sha
 
 
 def versions() -> dict[str, str]:
