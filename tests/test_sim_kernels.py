@@ -219,3 +219,25 @@ def test_batch_sim_noise_needs_a_generator() -> None:
     sim = sim_in(World(), 1, noise_std=0.01)
     with pytest.raises(ValueError, match="Generator"):
         sim.step(np.array([0]), None)
+
+
+def test_world_to_grid_is_the_maps_own_transform() -> None:
+    """The kernels' one world -> grid transform (ray_grid, grid_distance) agrees with the
+    OccupancyGrid's numpy one on a rotated, shifted map, and so picks the same cells."""
+    from daac.sim.kernels.geometry import world_to_grid
+    from daac.sim.kernels.queries import grid_arrays
+    from daac.sim.occupancy import OccupancyGrid
+
+    rng = np.random.default_rng(0)
+    occ = rng.random((40, 60)) < 0.2
+    grid = OccupancyGrid(occ, resolution=0.05, origin=(-1.3, 0.7, 0.6))
+    _, gmeta = grid_arrays(grid)
+    pts = rng.uniform(-3, 3, (500, 2))
+    want = grid._to_grid(pts) / grid.resolution
+    got = np.array([world_to_grid(x, y, gmeta) for x, y in pts])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    j, i = np.floor(got[:, 0]).astype(int), np.floor(got[:, 1]).astype(int)
+    inside = (j >= 0) & (j < 60) & (i >= 0) & (i < 40)
+    hit = np.zeros(len(pts), bool)
+    hit[inside] = occ[i[inside], j[inside]]
+    np.testing.assert_array_equal(hit, grid.occupied_at(pts))

@@ -118,17 +118,24 @@ def chebyshev_free(occ: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(**JIT)
+def world_to_grid(px: float, py: float, gmeta: np.ndarray) -> tuple[float, float]:
+    """A world point in the grid frame: units of cells, origin at the lower-left corner of
+    cell [0, 0], axes along the map's (``gmeta`` = resolution, origin x, y, cos, sin of
+    its yaw; ``queries.grid_arrays``). The one world -> grid transform of the kernels."""
+    c = gmeta[3]
+    s = gmeta[4]
+    wx = px - gmeta[1]
+    wy = py - gmeta[2]
+    return (c * wx + s * wy) / gmeta[0], (-s * wx + c * wy) / gmeta[0]
+
+
+@nb.njit(**JIT)
 def grid_distance(px: float, py: float, occ: np.ndarray, gmeta: np.ndarray, reach: float) -> float:
     """Distance from a point to the nearest occupied cell within ``reach`` metres, else reach.
 
     ``occ`` is ``chebyshev_free`` of the grid (0 = occupied)."""
     res = gmeta[0]
-    c = gmeta[3]
-    s = gmeta[4]
-    wx = px - gmeta[1]
-    wy = py - gmeta[2]
-    gx = (c * wx + s * wy) / res
-    gy = (-s * wx + c * wy) / res
+    gx, gy = world_to_grid(px, py, gmeta)
     h, w = occ.shape
     rc = reach / res
     jx = int(math.floor(gx))

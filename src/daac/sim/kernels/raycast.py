@@ -12,7 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
-from daac.sim.kernels.geometry import ray_circle, ray_segment
+from daac.sim.kernels.geometry import ray_circle, ray_segment, world_to_grid
 from daac.sim.kernels.state import JIT, LidarParams, RobotState, WorldSlots
 
 
@@ -37,12 +37,8 @@ def ray_grid(
     res = gmeta[0]
     c = gmeta[3]
     s = gmeta[4]
-    # world -> grid frame (origin at the lower-left corner of cell [0, 0], units of cells)
-    wx = ox - gmeta[1]
-    wy = oy - gmeta[2]
-    gx = (c * wx + s * wy) / res
-    gy = (-s * wx + c * wy) / res
-    ux = c * dx + s * dy
+    gx, gy = world_to_grid(ox, oy, gmeta)  # cells, from the lower-left corner of cell [0, 0]
+    ux = c * dx + s * dy  # the ray's direction, rotated into the grid frame
     uy = -s * dx + c * dy
     h, w = free.shape
     # clip the ray to the grid rectangle [0, w] x [0, h]
