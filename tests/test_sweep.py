@@ -135,6 +135,8 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     pids = _watch(second)
     log = second.communicate(timeout=60)[0].decode()
     assert second.returncode == 0, log[-3000:]
+    for noise in ("Configuration for experiment", "View detailed results", "INFO"):
+        assert noise not in log, log[-3000:]  # --quiet: Tune's boxes and Ray's INFO lines
     left = {p for p in pids if alive(p)}
     stop_pids(left, grace=0)
     assert not left, f"Ray processes left after the sweep ended: {sorted(left)}"

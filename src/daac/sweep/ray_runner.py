@@ -12,7 +12,10 @@ be a folder every node sees at the same path.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import logging
 import os
 import time
 from pathlib import Path
@@ -71,8 +74,9 @@ def run_sweep(
     _check_same_sweep(spec, out)
     before = descendants()
     t0, started = time.perf_counter(), time.time()
+    level = logging.INFO if progress else logging.WARNING  # --quiet: no INFO lines either
     if address:
-        ray.init(address=address, log_to_driver=progress)
+        ray.init(address=address, log_to_driver=progress, logging_level=level)
     else:
         # Ray starts its workers at nice 15; on a machine shared with other work that
         # starves the trials (here: ~1% CPU each), so the local instance runs them at 0.
@@ -82,6 +86,7 @@ def run_sweep(
             include_dashboard=False,
             object_store_memory=OBJECT_STORE_BYTES,
             log_to_driver=progress,
+            logging_level=level,
         )
     ray_pids = descendants() - before
     init_s = time.perf_counter() - t0
@@ -143,7 +148,11 @@ def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str
                 verbose=1 if progress else 0,
             ),
         )
-    grid = tuner.fit()
+    # --quiet: Tune's output engine prints its configuration box and result paths whatever
+    # `verbose` says; they go nowhere (sweep.md and sweep.json hold the results)
+    quiet = contextlib.nullcontext() if progress else contextlib.redirect_stdout(io.StringIO())
+    with quiet:
+        grid = tuner.fit()
     tune_status: dict[str, tuple[str, str | None]] = {}
     for res in grid:
         key = (res.config or {}).get("trial")
