@@ -53,7 +53,7 @@ from daac.sim.kernels import integrate_arc
 # Chosen on validation episodes by benchmarks/shield_validate.py with the rule
 # declared in docs/shield.md (before the runs); never on the benchmark suites.
 SHIELD_MARGIN: float = 0.02  # metres
-SHIELD_LEAD: float = 4.0  # seconds: the longest first leg of a tier-1 escape (whole steps)
+SHIELD_LEAD: float = 8.0  # seconds: the longest first leg of a tier-1 escape (whole steps)
 SHIELD_KEEP: float = 0.0  # metres: tier 2 follows the last tier-1 escape while it stays this clear
 # seconds the tier-2 turn is held: a quarter circle of Table 1's sharpest turn (0.3 rad/s),
 # the least that turns a robot heading into a wall parallel to it (docs/shield.md)
