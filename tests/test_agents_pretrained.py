@@ -72,3 +72,34 @@ def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
     assert daac["success_rate"] >= 0.75  # measured 0.85
     assert daac["success_rate"] > qd["success_rate"]  # measured 0.70
     assert daac["collision_rate"] < qd["collision_rate"]
+
+
+def test_the_robust_setup_is_the_training_worlds_skill_with_the_seek_constants() -> None:
+    """`robust` = avoid-robust (trained on training-worlds) + seek's k_D, c_T, d_l, D_g
+    (declared in docs/TRAINING.md before the runs: not re-tuned), on Table 1's actions."""
+    from daac.eval.factory import policy_for_row, setup_named
+    from daac.sim.action_sets import action_table
+
+    robust, seek = setup_named("robust"), setup_named("seek")
+    assert robust.avoid_weights == "avoid-robust"
+    assert (robust.k_d, robust.c_t, robust.d_l, robust.d_close) == (
+        seek.k_d, seek.c_t, seek.d_l, seek.d_close,
+    )  # fmt: skip
+    meta = json.loads((WEIGHTS_DIR / "avoid-robust" / "model.json").read_text())
+    assert meta["config"]["env_kwargs"]["scenario"] == "training-worlds"
+    assert meta["input"]["scan"]["range_max"] == robust.d_l  # trained on the clipped scan
+    np.testing.assert_array_equal(meta["actions"], action_table(robust.action_set))
+    policy = policy_for_row("daac-robust")
+    assert policy.name == "daac-robust"
+    assert policy.weights["avoid"].startswith("avoid-robust sha256:")
+    assert policy.weights["avoid"].endswith(meta["weights"]["sha256"])
+    assert policy.weights["avoid"] != make_policy("daac").weights["avoid"]
+
+
+def test_the_robust_skill_drives_held_out_training_worlds() -> None:
+    """avoid-robust alone on 16 held-out training-worlds episodes (seed 20261215; the
+    selection run, 300 episodes of seed 300000, gave 50% survival: docs/TRAINING.md)."""
+    avoid = make_policy("avoid", setup="robust")
+    s = summarize(run_episodes("training-worlds", avoid, episodes=16, seed=20261215))
+    assert s["success_rate"] >= 0.25  # measured 7 of 16 (avoid-seek: 5 of 16)
+    assert s["mean_speed"] > 0.15  # m/s; measured 0.206

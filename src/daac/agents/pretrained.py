@@ -21,6 +21,7 @@ SHIPPED: dict[str, str] = {
     "avoid": "avoid",
     "avoid-margin": "avoid",
     "avoid-seek": "avoid",
+    "avoid-robust": "avoid",  # the `robust` setup's skill (training-worlds)
     "e2e": "nav",
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",

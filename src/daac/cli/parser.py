@@ -48,8 +48,8 @@ def _weights_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--avoid-weights",
         metavar="NAME|DIR",
-        help="Avoidance network of composed policies: avoid-seek | avoid-margin | avoid,"
-        " a model folder or a training run folder (default: the setup's)",
+        help="Avoidance network of composed policies: avoid-seek | avoid-robust | avoid-margin"
+        " | avoid, a model folder or a training run folder (default: the setup's)",
     )
 
 

@@ -32,6 +32,9 @@ BENCH_ROWS = (
     "dwa-spin-stop",  # DWA over the spin-stop action set (daac.sim.action_sets)
     "daac-spin",  # the spin setup: skills trained on spin-stop (Table 1 + stop + spin)
     "daac-spin+shield",
+    "daac-robust",  # the `robust` setup: the skill trained on training-worlds
+    "daac-robust+shield",
+    "daac-robust+planner",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
@@ -103,6 +106,10 @@ SETUPS: dict[str, Setup] = {
         may_stop=False,
         hold_turn=True,
     ),
+    # seek's recipe in the mixed training-worlds (corridors, doorways, thin walls,
+    # clutter, U-shapes, real-map crops), picked by the skill-level rule declared in
+    # docs/TRAINING.md; the seek constants, not re-tuned (declared before the runs).
+    "robust": Setup("avoid-robust", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
 }
 DEFAULT_SETUP = "seek"
 
