@@ -93,7 +93,7 @@ def test_the_robust_setup_is_the_training_worlds_skill_with_the_seek_constants()
     assert policy.name == "daac-robust"
     assert policy.weights["avoid"].startswith("avoid-robust sha256:")
     assert policy.weights["avoid"].endswith(meta["weights"]["sha256"])
-    assert policy.weights["avoid"] != make_policy("daac").weights["avoid"]
+    assert policy.weights["avoid"] != make_policy("daac", setup="seek").weights["avoid"]
 
 
 def test_the_robust_skill_drives_held_out_training_worlds() -> None:

@@ -35,7 +35,7 @@ def test_act_agrees_with_the_batched_path_and_the_torch_policy(snav: ShieldedNav
     d, batch = snav.decide(scans, goals)
     np.testing.assert_array_equal(one, batch)
     assert np.mean(one != d.action) > 0.05  # the shield really overrode the navigator
-    torch_pol = make_policy("daac", shield=True)  # the eval path: torch networks + ShieldedPolicy
+    torch_pol = make_policy("daac", setup="seek", shield=True)  # eval path: torch + ShieldedPolicy
     torch_pol.reset(len(scans))
     ref = torch_pol.act({"scan": scans, "goal": goals})
     # float32 networks on two backends: Q ties aside, the same actions

@@ -228,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a composed policy as a torch-free navigator folder",
     )
     x.add_argument("--out", required=True, help="folder to write (daac.runtime.Navigator.load)")
-    x.add_argument("--setup", default="seek", help=f"avoid net + constants: {setups}")
+    x.add_argument("--setup", default=DEFAULT_SETUP, help=f"avoid net + constants: {setups}")
     x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
     x.add_argument("--lam", type=A.real(0), default=1.0, help="lambda of --rule fixed")
     _weights_args(x)
