@@ -124,9 +124,17 @@ def test_layer_norm_option_keeps_the_paper_layers_and_round_trips() -> None:
         build_network({**normed.spec, "layer_norm": 1})
 
 
-def test_a_layer_norm_network_is_refused_by_export_with_one_error() -> None:
+def test_a_layer_norm_network_exports_a_layer_norm_op_per_norm() -> None:
     from daac.eval.export import network_spec
 
-    with pytest.raises(DaacInputError, match="LayerNorm"):
-        network_spec(AvoidNet(layer_norm=True))
-    network_spec(AvoidNet())  # the plain one exports
+    spec, arrays = network_spec(AvoidNet(value=[128], advantage=[128], layer_norm=True))
+    trunk = [o["op"] for o in spec["layers"]]
+    conv_ln_relu = ["conv1d", "layer_norm", "relu"]
+    assert trunk == ["scale", *conv_ln_relu, *conv_ln_relu, "flatten"]
+    assert [o["op"] for o in spec["value"]] == ["linear", "layer_norm", "relu", "linear"]
+    for op in spec["layers"] + spec["value"] + spec["advantage"]:
+        if op["op"] == "layer_norm":
+            assert op["eps"] == 1e-5 and op["weight"] in arrays and op["bias"] in arrays
+    assert arrays[spec["layers"][2]["weight"]].shape == (16,)  # the conv's channels
+    plain, _ = network_spec(AvoidNet())  # the plain one exports as before
+    assert "layer_norm" not in [o["op"] for o in plain["layers"]]

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -247,3 +248,105 @@ def test_export_takes_run_folders_and_refuses_mixed_action_tables(
     assert main(["export", "--out", str(tmp_path / "x"), "--avoid-weights", str(other)]) == 2
     err = capsys.readouterr().err
     assert "avoid-other-table/model.json: actions:" in err and "Traceback" not in err
+
+
+def _layer_norm_nets(seed: int = 0) -> tuple[Any, Any]:
+    """A LayerNorm AvoidNet and a GoalNet with random weights; the LNs' scale and shift
+    perturbed away from (1, 0) so a runtime that skips the affine part fails."""
+    import torch
+
+    from daac.agents.networks import AvoidNet, GoalNet
+
+    torch.manual_seed(seed)
+    avoid = AvoidNet(value=[128], advantage=[128], layer_norm=True).eval()
+    with torch.no_grad():
+        for m in avoid.modules():
+            if isinstance(m, torch.nn.LayerNorm):
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.normal_(0.0, 0.3)
+    return avoid, GoalNet().eval()
+
+
+@pytest.mark.parametrize("batch", [1, 3, 64])
+def test_layer_norm_avoid_net_runs_on_numpy_and_onnxruntime(batch: int, tmp_path: Path) -> None:
+    """The default preset's network (pqn_avoid_ln: LayerNorm before every ReLU) exports,
+    and both backends give torch's Q and V (batch 1 and 3 take the dense first conv)."""
+    import torch
+
+    from daac.eval.export import network_spec
+    from daac.runtime.nets import compile_network
+    from daac.runtime.onnx_graph import OrtNetworks, build_onnx
+
+    avoid, goal = _layer_norm_nets()
+    specs, arrays = {}, {}
+    for name, net in (("avoid", avoid), ("goal", goal)):
+        specs[name], arrays[name] = network_spec(net)
+    assert "layer_norm" in [o["op"] for o in specs["avoid"]["layers"]]
+    scan, goals = _obs(max(batch, 4), seed=batch)
+    scan, goals = scan[:batch], goals[:batch]
+    with torch.no_grad():
+        q_t, v_t = (t.numpy() for t in avoid.q_and_v(torch.from_numpy(scan)))
+        qg_t = goal(torch.from_numpy(goals)).numpy()
+    assert np.abs(v_t).max() > 0.05  # the outputs are not near zero (the test can fail)
+    net = compile_network(specs["avoid"], arrays["avoid"], "avoid")
+    q, v = net.q_and_v(scan)
+    np.testing.assert_allclose(q, q_t, atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(v, v_t, atol=1e-5, rtol=1e-5)
+    path = tmp_path / "n.onnx"
+    path.write_bytes(build_onnx(specs, arrays))
+    qg_o, q_o, v_o = OrtNetworks(path).run(scan, goals)
+    np.testing.assert_allclose(q_o, q_t, atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(v_o, v_t, atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(qg_o, qg_t, atol=1e-5, rtol=1e-5)
+
+
+def test_layer_norm_padding_and_grouped_stream_norm_matter() -> None:
+    """The runtime's two LN cases: a conv after a norm pads its own input (the previous
+    conv's zero output rows would not stay zero through the norm), and the fused
+    streams' norm is per stream (one norm over both would not match torch)."""
+    import torch
+
+    from daac.agents.networks import AvoidNet
+    from daac.eval.export import network_spec
+    from daac.runtime.nets import _Conv1d, _LayerNorm, compile_network
+
+    plain = compile_network(*network_spec(AvoidNet()), "avoid")
+    assert [(c.out_pad, c.in_padded) for c in plain.steps if isinstance(c, _Conv1d)] == [
+        (1, False),
+        (0, True),
+    ]  # without a norm the first conv pads for the second
+    avoid, _ = _layer_norm_nets(seed=1)
+    spec, arrays = network_spec(avoid)
+    net = compile_network(spec, arrays, "avoid")
+    convs = [(c.out_pad, c.in_padded) for c in net.steps if isinstance(c, _Conv1d)]
+    assert convs == [(0, False), (0, False)]
+    grouped = [s for s in net.steps if isinstance(s, _LayerNorm) and len(s.sizes) == 2]
+    assert len(grouped) == 1 and grouped[0].sizes == [128, 128]
+    scan, _ = _obs(8, seed=5)
+    with torch.no_grad():
+        q_t = avoid(torch.from_numpy(scan)).numpy()
+    grouped[0].sizes, grouped[0].equal = [256], True  # one norm over both streams: wrong
+    assert np.abs(net.q_and_v(scan)[0] - q_t).max() > 1e-3
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_layer_norm_checkpoint_exports_and_decides_as_torch(tmp_path: Path, backend: str) -> None:
+    """`daac export --avoid-weights <a pqn_avoid_ln model>`: the folder loads on both
+    backends and gives the torch network's Q_o and V_o."""
+    import torch
+
+    from daac.agents.checkpoint import save_checkpoint
+    from daac.sim import constants as C
+
+    avoid, _ = _layer_norm_nets(seed=2)
+    model = save_checkpoint(tmp_path / "ln-run" / "model", avoid, {"actions": C.ACTIONS})
+    setup = setup_named("seek")
+    out = export_navigator(tmp_path / "nav", setup, avoid_weights=str(model), onnx="require")
+    nav = Navigator.load(out, backend=backend)
+    scan, goal = _obs(64, seed=3)
+    got = nav.decide(scan, goal)
+    seen = np.minimum(scan, setup.d_l) if setup.d_l is not None else scan  # eq. (18) clip
+    with torch.no_grad():
+        q_t, v_t = (t.numpy() for t in avoid.q_and_v(torch.from_numpy(seen)))
+    np.testing.assert_allclose(got.v_o, v_t, atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(got.q_o, q_t, atol=1e-5, rtol=1e-5)

@@ -1,7 +1,7 @@
 """``daac export``: a composed policy as one torch-free folder for :mod:`daac.runtime`.
 
 The torch networks are walked layer by layer into plain lists of ops
-(``scale``, ``linear``, ``relu``, ``conv1d``, ``flatten``) whose arrays go to
+(``scale``, ``linear``, ``layer_norm``, ``relu``, ``conv1d``, ``flatten``) whose arrays go to
 safetensors; the composition rule, the action table, the lidar layout the
 Avoidance network was trained on and the task constants go to
 ``navigator.json``. README.md (:data:`FORMAT_README`) explains every field.
@@ -18,6 +18,7 @@ import numpy as np
 from torch import nn
 
 from daac import __version__
+from daac.agents.layernorm import ChannelNorm
 from daac.agents.networks import AvoidNet, DuelingNet, MLPNet
 from daac.agents.pretrained import load_weights_ref
 from daac.errors import DaacInputError, unknown_choice
@@ -29,12 +30,28 @@ from daac.sim import constants as C
 from daac.sim.config import LidarConfig
 
 
+def _layer_norm_op(norm: nn.LayerNorm, where: str) -> dict[str, Any]:
+    """A ``layer_norm`` op over the last (channel / feature) axis; ``where`` prefixes the keys."""
+    if len(norm.normalized_shape) != 1 or norm.weight is None or norm.bias is None:
+        raise ValueError(f"{where}: only a 1-D LayerNorm with weight and bias is exported")
+    return {
+        "op": "layer_norm",
+        "weight": f"{where}.weight",
+        "bias": f"{where}.bias",
+        "eps": float(norm.eps),
+    }
+
+
 def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
-    """The ops of an nn.Sequential of Linear / ReLU / Conv1d layers."""
+    """The ops of an nn.Sequential of Linear / ReLU / Conv1d / LayerNorm / ChannelNorm layers."""
     ops: list[dict[str, Any]] = []
     for i, m in enumerate(seq):
         names = {"weight": f"{prefix}.{i}.weight", "bias": f"{prefix}.{i}.bias"}
-        if isinstance(m, nn.Linear):
+        if isinstance(m, ChannelNorm):  # LayerNorm over the channels at each beam position
+            ops.append(_layer_norm_op(m.norm, f"{prefix}.{i}.norm"))
+        elif isinstance(m, nn.LayerNorm):
+            ops.append(_layer_norm_op(m, f"{prefix}.{i}"))
+        elif isinstance(m, nn.Linear):
             ops.append({"op": "linear", **names})
         elif isinstance(m, nn.ReLU):
             ops.append({"op": "relu"})
@@ -52,13 +69,6 @@ def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
 def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The ``networks.<name>`` entry of navigator.json and the arrays it names."""
     trunk: list[dict[str, Any]] = [{"op": "scale", "offset": "obs_offset", "scale": "obs_scale"}]
-    if getattr(net, "layer_norm", False):
-        raise DaacInputError(
-            "a network with LayerNorm layers (network.layer_norm, e.g. preset pqn_avoid_ln) "
-            "cannot be exported: the runtime has no layer_norm op yet",
-            field="network.layer_norm",
-            expected="an Avoidance network without LayerNorm (fast_avoid, the shipped ones)",
-        )
     if isinstance(net, AvoidNet):
         trunk += [*_sequential_ops(net.conv.net, "conv.net"), {"op": "flatten"}]
         size = net.beams
@@ -255,13 +265,18 @@ the last layer's output, and `combine: dueling-mean` gives
 
 * `scale`: `x = (x - arrays[offset]) / arrays[scale]` (per input element);
 * `linear`: `x = x @ arrays[weight].T + arrays[bias]`, weight shape (out, in);
+* `layer_norm`: LayerNorm over the channels with its own scale and shift:
+  `y = (x - mean) / sqrt(var + eps) * arrays[weight] + arrays[bias]`, mean and
+  (biased) variance over the last axis of a (B, D) input, and over the channel
+  axis, at each of the L positions, of a (B, C, L) conv map;
 * `relu`: `x = max(x, 0)`;
 * `conv1d`: 1-D cross-correlation with zero padding `padding` and step `stride`,
   weight (out_channels, in_channels, kernel), bias (out_channels); a (B, L)
   input is read as one channel (B, 1, L); output (B, out_channels, L_out);
 * `flatten`: (B, C, L) -> (B, C * L), channel-major (element `c * L + l`).
 
-These are exactly torch's `nn.Linear`, `nn.ReLU`, `nn.Conv1d` and `flatten(1)`.
+These are exactly torch's `nn.Linear`, `nn.LayerNorm` (on a conv map: applied to
+its (B, L, C) transpose), `nn.ReLU`, `nn.Conv1d` and `flatten(1)`.
 
 ## Decision (`rule`, eqs. 14-17)
 

@@ -8,8 +8,13 @@ load time, so a decision costs a handful of numpy calls:
 * ``conv1d`` runs as one gather (im2col) and one matrix product on a
   channels-last array; ``flatten`` (channel-major, as torch's) becomes a column
   permutation of the next ``linear``;
+* ``layer_norm`` normalises the last axis: the features of a (B, D) array,
+  the channels at each position of a channels-last (B, L, C) conv map; after
+  one, the next conv pads its own input (the previous conv's output padding
+  holds only through a relu: padding rows must stay zero after the norm);
 * the value and advantage streams run as one stream (stacked, then
-  block-diagonal weights), and the dueling combination ``Q = V + A - mean(A)``
+  block-diagonal weights; a layer norm there normalises each stream's half on
+  its own), and the dueling combination ``Q = V + A - mean(A)``
   (eqs. 8, 9, 11), being linear, is folded into the last layer, whose outputs
   are ``[V, Q_1 .. Q_A]``.
 """
@@ -25,13 +30,62 @@ from daac.errors import DaacInputError
 
 F32 = np.float32
 Step = Callable[[np.ndarray], np.ndarray]
-OPS = ("scale", "linear", "relu", "conv1d", "flatten")
+OPS = ("scale", "linear", "layer_norm", "relu", "conv1d", "flatten")
 DENSE_MAX = 8  # robots: up to this batch a small first conv runs as one dense product
 DENSE_LIMIT = 200_000  # entries of that dense matrix (0.8 MB in float32)
 
 
 def _relu(x: np.ndarray) -> np.ndarray:
     return np.maximum(x, 0.0, out=x)
+
+
+class _LayerNorm:
+    """LayerNorm over the last axis in groups of ``sizes`` units (one group: plain LN).
+
+    Groups are the value and advantage halves of the fused streams, each normalised
+    on its own, as torch normalises each stream. float32, biased variance (as torch).
+    """
+
+    def __init__(self, w: np.ndarray, b: np.ndarray, eps: float, sizes: Sequence[int]) -> None:
+        if sum(sizes) != w.shape[0] or w.shape != b.shape or w.ndim != 1:
+            raise ValueError(f"layer_norm weight {w.shape} / bias {b.shape} vs units {sizes}")
+        self.w = np.ascontiguousarray(w, dtype=F32)
+        self.b = np.ascontiguousarray(b, dtype=F32)
+        self.eps = F32(eps)
+        self.sizes = [int(n) for n in sizes]
+        self.equal = len(set(self.sizes)) == 1
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.equal:  # one reshape normalises every group at once
+            g = x.reshape(*x.shape[:-1], len(self.sizes), self.sizes[0])
+            xc = g - g.mean(axis=-1, keepdims=True)
+            var = np.mean(xc * xc, axis=-1, keepdims=True)
+            xc *= 1.0 / np.sqrt(var + self.eps)
+            y = xc.reshape(x.shape)
+        else:
+            parts, start = [], 0
+            for n in self.sizes:
+                part = x[..., start : start + n]
+                pc = part - part.mean(axis=-1, keepdims=True)
+                pc *= 1.0 / np.sqrt(np.mean(pc * pc, axis=-1, keepdims=True) + self.eps)
+                parts.append(pc)
+                start += n
+            y = np.concatenate(parts, axis=-1)
+        y *= self.w
+        y += self.b
+        return y
+
+
+def _layer_norm_arrays(
+    op: Mapping[str, Any], arrays: Mapping[str, np.ndarray], where: str
+) -> tuple[np.ndarray, np.ndarray, float]:
+    eps = op.get("eps")
+    if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not eps > 0:
+        raise DaacInputError(
+            f"{where}: eps is {eps!r}", field=f"{where}.eps", expected="a number > 0"
+        )
+    w = _get(arrays, op.get("weight"), where)
+    return w, _get(arrays, op.get("bias"), where), float(eps)
 
 
 class _Flatten:
@@ -185,7 +239,7 @@ class CompiledNet:
         only_relu_since = False
         for i, op in enumerate(spec.get("layers", [])):
             kind = _check_op(op, f"{where}[{i}]")
-            if kind not in ("relu", "conv1d"):
+            if kind not in ("relu", "conv1d"):  # e.g. a layer_norm: no padding ahead
                 if prev_conv is not None:
                     prev_conv.finish(out_pad=0)
                     prev_conv = None
@@ -199,6 +253,12 @@ class CompiledNet:
                 affine = perm = None
                 self.steps.append(_Linear(w, b))
                 shape = ("flat", w.shape[1])  # type: ignore[assignment]
+            elif kind == "layer_norm":
+                self._flush(affine)
+                affine = None
+                w, b, eps = _layer_norm_arrays(op, arrays, f"{where}[{i}]")
+                units = int(shape[-1])  # the channels of a (B, L, C) map, or the features
+                self.steps.append(_LayerNorm(w, b, eps, [units]))
             elif kind == "relu":
                 self._flush(affine)
                 affine = None
@@ -269,9 +329,9 @@ class CompiledNet:
         for key in ("value", "advantage"):
             ops = spec.get(key, [])
             kinds = [_check_op(op, f"networks.{self.name}.{key}[{i}]") for i, op in enumerate(ops)]
-            if not kinds or kinds[-1] != "linear" or set(kinds) - {"linear", "relu"}:
+            if not kinds or kinds[-1] != "linear" or set(kinds) - {"linear", "layer_norm", "relu"}:
                 raise DaacInputError(
-                    f"the {key} stream must be linear/relu layers ending in a linear",
+                    f"the {key} stream must be linear/layer_norm/relu layers ending in a linear",
                     field=f"networks.{self.name}.{key}",
                 )
             streams.append(ops)
@@ -281,10 +341,26 @@ class CompiledNet:
                 "value and advantage streams of different shapes are not supported",
                 field=f"networks.{self.name}",
             )
-        layers: list[tuple[np.ndarray, np.ndarray]] = []
+        layers: list[tuple[np.ndarray, np.ndarray] | Step] = []
+        halves: list[int] = []  # units of the value and advantage streams at this point
         for j, (ov, oa) in enumerate(zip(value, adv, strict=True)):
             if ov["op"] == "relu":
-                layers.append((np.empty(0), np.empty(0)))
+                layers.append(_relu)
+                continue
+            if ov["op"] == "layer_norm":
+                if not halves:
+                    raise DaacInputError(
+                        "a stream cannot start with a layer_norm", field=f"networks.{self.name}"
+                    )
+                wv, bv, ev = _layer_norm_arrays(ov, arrays, f"networks.{self.name}.value[{j}]")
+                wa, ba, ea = _layer_norm_arrays(oa, arrays, f"networks.{self.name}.advantage[{j}]")
+                if ev != ea:  # one eps per step keeps the fused norm one call
+                    raise DaacInputError(
+                        f"value and advantage layer_norm eps differ ({ev} vs {ea})",
+                        field=f"networks.{self.name}",
+                    )
+                w_ln, b_ln = np.concatenate([wv, wa]), np.concatenate([bv, ba])
+                layers.append(_LayerNorm(w_ln, b_ln, ev, halves))
                 continue
             p = perm if j == 0 else None
             wv, bv = self._linear_arrays(ov, arrays, f"networks.{self.name}.value[{j}]", None, p)
@@ -298,7 +374,10 @@ class CompiledNet:
                 w[: wv.shape[0], : wv.shape[1]] = wv
                 w[wv.shape[0] :, wv.shape[1] :] = wa
             layers.append((w, np.concatenate([bv, ba])))
-        w_last, b_last = layers[-1]
+            halves = [wv.shape[1], wa.shape[1]]
+        last = layers[-1]
+        assert isinstance(last, tuple)  # the streams end in a linear (checked above)
+        w_last, b_last = last
         n_act = w_last.shape[1] - 1
         if w_last.shape[1] - n_act != 1 or n_act < 1:
             raise DaacInputError(
@@ -307,10 +386,9 @@ class CompiledNet:
         mix = np.zeros((n_act + 1, n_act + 1))  # [V, A] @ mix = [V, V + A - mean A]
         mix[0, :] = 1.0
         mix[1:, 1:] = np.eye(n_act) - 1.0 / n_act
-        layers[-1] = (w_last @ mix, b_last @ mix)
-        for w, b in layers[:-1]:
-            self.steps.append(_relu if w.size == 0 else _Linear(w, b))
-        return _Linear(*layers[-1])
+        for layer in layers[:-1]:
+            self.steps.append(_Linear(*layer) if isinstance(layer, tuple) else layer)
+        return _Linear(w_last @ mix, b_last @ mix)
 
     # -- running -------------------------------------------------------------------
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

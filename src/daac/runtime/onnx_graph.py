@@ -62,6 +62,20 @@ def build_onnx(
                         "Gemm", [x, const(net, op["weight"]), const(net, op["bias"])], [y], transB=1
                     )
                 )
+            elif kind == "layer_norm":  # opset 17 LayerNormalization over the last axis
+                ln = [const(net, op["weight"]), const(net, op["bias"])]
+                eps = float(op["eps"])
+                if conv_map[0]:  # (B, C, L): normalise the channels at each position
+                    t, u = fresh(f"{net}_nlc"), fresh(f"{net}_ln")
+                    nodes.append(helper.make_node("Transpose", [x], [t], perm=[0, 2, 1]))
+                    nodes.append(
+                        helper.make_node("LayerNormalization", [t, *ln], [u], axis=-1, epsilon=eps)
+                    )
+                    nodes.append(helper.make_node("Transpose", [u], [y], perm=[0, 2, 1]))
+                else:
+                    nodes.append(
+                        helper.make_node("LayerNormalization", [x, *ln], [y], axis=-1, epsilon=eps)
+                    )
             elif kind == "relu":
                 nodes.append(helper.make_node("Relu", [x], [y]))
             elif kind == "conv1d":
@@ -71,6 +85,7 @@ def build_onnx(
                     axes = literal(np.array([1], np.int64), "axes")
                     nodes.append(helper.make_node("Unsqueeze", [x, axes], [src]))
                     conv_input[0] = True
+                conv_map[0] = True
                 p, s = int(op["padding"]), int(op["stride"])
                 w = np.asarray(arrays[net][op["weight"]])
                 nodes.append(
@@ -85,6 +100,7 @@ def build_onnx(
                 )
             elif kind == "flatten":
                 nodes.append(helper.make_node("Flatten", [x], [y], axis=1))
+                conv_map[0] = False
             else:
                 raise ValueError(f"op {kind!r} has no ONNX form")
             x = y
@@ -94,6 +110,7 @@ def build_onnx(
     for net, x in (("goal", "goal"), ("avoid", "scan")):
         spec = specs[net]
         conv_input = [False]
+        conv_map = [False]  # the current tensor is a (B, C, L) conv map
         h = run(net, list(spec["layers"]), x)
         v = run(net, list(spec["value"]), h)
         a = run(net, list(spec["advantage"]), h)
