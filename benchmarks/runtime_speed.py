@@ -1,6 +1,7 @@
 """daac.runtime against the torch policy: same actions, and how long a decision takes.
 
     python benchmarks/runtime_speed.py [--random 100000] [--episodes 40] [--calls 3000]
+    python benchmarks/runtime_speed.py --layer-norm [--calls 3000]
 
 For every composition rule (daac, qd, goal, avoid, fixed; setup seek, plus
 daac with the paper setup) the policy is exported (`daac export`) and the
@@ -14,6 +15,11 @@ largest |Q| (float32 rounding can then pick either).
 Then the median wall time of ``Navigator.act`` (batch 1) and ``act_batch``
 (batch 64) per backend (numpy, onnxruntime) beside the torch policy's
 ``act`` (1 torch thread). Targets (issue 12): batch 1 <= 0.05 ms, batch 64 <= 0.2 ms.
+
+``--layer-norm`` times only the Navigator with an Avoidance network of the
+``pqn_avoid_ln`` shape (Fig. 2 trunk, 128-wide streams, a LayerNorm before every
+ReLU; random weights) beside the same network without the norms (fast_avoid's
+shape), both exported with the seek setup.
 """
 
 from __future__ import annotations
@@ -103,13 +109,41 @@ def median_ms(fn: object, calls: int, repeats: int = 5) -> float:
     return statistics.median(meds) * 1e3
 
 
+def layer_norm_timing(calls: int) -> None:
+    """Decision time of a LayerNorm Avoidance network vs the same one without norms."""
+    from daac.agents.checkpoint import save_checkpoint
+    from daac.agents.networks import AvoidNet
+    from daac.sim import constants as C
+
+    tmp = Path(tempfile.mkdtemp(prefix="daac-runtime-ln-"))
+    s, g = random_obs(64)
+    print(f"decision time, median ms ({os.cpu_count()} cores, shared with other work):")
+    print(f"{'':34s} {'batch 1':>9s} {'batch 64':>9s}")
+    for label, ln in (("plain", False), ("layer_norm", True)):
+        torch.manual_seed(0)
+        net = AvoidNet(value=[128], advantage=[128], layer_norm=ln)
+        model = save_checkpoint(tmp / label, net, {"actions": C.ACTIONS})
+        folder = export_navigator(
+            tmp / f"nav-{label}", setup_named("seek"), avoid_weights=str(model)
+        )
+        for backend in ("numpy", "onnxruntime"):
+            nav = Navigator.load(folder, backend=backend)
+            b1 = median_ms(lambda nav=nav: nav.act(s[0], g[0]), calls)
+            b64 = median_ms(lambda nav=nav: nav.act_batch(s, g), calls // 4)
+            print(f"Navigator {label:10s} ({backend:11s}) {b1:9.4f} {b64:9.4f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--random", type=int, default=100_000)
     ap.add_argument("--episodes", type=int, default=40, help="cluttered episodes recorded")
     ap.add_argument("--calls", type=int, default=3000)
+    ap.add_argument("--layer-norm", action="store_true", help="LN vs plain decision time only")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.layer_norm:
+        layer_norm_timing(args.calls)
+        return
     rs, rg = random_obs(args.random)
     cs, cg = recorded_obs(args.episodes)
     print(f"observations: {len(rs):,} random, {len(cs):,} recorded (cluttered, three-goals)")
