@@ -350,3 +350,27 @@ def test_a_layer_norm_checkpoint_exports_and_decides_as_torch(tmp_path: Path, ba
         q_t, v_t = (t.numpy() for t in avoid.q_and_v(torch.from_numpy(seen)))
     np.testing.assert_allclose(got.v_o, v_t, atol=1e-5, rtol=1e-5)
     np.testing.assert_allclose(got.q_o, q_t, atol=1e-5, rtol=1e-5)
+
+
+def test_grouped_layer_norm_normalises_each_group_as_torch() -> None:
+    """Unequal groups (a value stream narrower than the advantage one) and one group."""
+    import torch
+
+    from daac.runtime.nets import _LayerNorm
+
+    rng = np.random.default_rng(4)
+    x = (rng.normal(2.0, 5.0, (6, 3 + 5))).astype(np.float32)
+    w, b = rng.uniform(0.5, 1.5, 8), rng.normal(0, 0.3, 8)
+    got = _LayerNorm(w, b, 1e-5, [3, 5])(x.copy())
+    tx, tw, tb = (torch.from_numpy(np.asarray(a, np.float32)) for a in (x, w, b))
+    want = torch.cat(
+        [
+            torch.nn.functional.layer_norm(tx[:, :3], (3,), tw[:3], tb[:3], 1e-5),
+            torch.nn.functional.layer_norm(tx[:, 3:], (5,), tw[3:], tb[3:], 1e-5),
+        ],
+        dim=1,
+    )
+    np.testing.assert_allclose(got, want.numpy(), atol=1e-5)
+    whole = torch.nn.functional.layer_norm(tx, (8,), tw, tb, 1e-5).numpy()
+    np.testing.assert_allclose(_LayerNorm(w, b, 1e-5, [8])(x.copy()), whole, atol=1e-5)
+    assert np.abs(got - whole).max() > 1e-2  # grouping changes the result

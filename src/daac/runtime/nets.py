@@ -21,6 +21,7 @@ load time, so a decision costs a handful of numpy calls:
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -57,23 +58,28 @@ class _LayerNorm:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if self.equal:  # one reshape normalises every group at once
-            g = x.reshape(*x.shape[:-1], len(self.sizes), self.sizes[0])
-            xc = g - g.mean(axis=-1, keepdims=True)
-            var = np.mean(xc * xc, axis=-1, keepdims=True)
-            xc *= 1.0 / np.sqrt(var + self.eps)
-            y = xc.reshape(x.shape)
+            y = self._norm(x.reshape(*x.shape[:-1], len(self.sizes), self.sizes[0]))
+            y = y.reshape(x.shape)
         else:
-            parts, start = [], 0
-            for n in self.sizes:
-                part = x[..., start : start + n]
-                pc = part - part.mean(axis=-1, keepdims=True)
-                pc *= 1.0 / np.sqrt(np.mean(pc * pc, axis=-1, keepdims=True) + self.eps)
-                parts.append(pc)
-                start += n
-            y = np.concatenate(parts, axis=-1)
+            bounds = itertools.pairwise(np.cumsum([0, *self.sizes]))
+            y = np.concatenate([self._norm(x[..., a:b]) for a, b in bounds], axis=-1)
         y *= self.w
         y += self.b
         return y
+
+    def _norm(self, g: np.ndarray) -> np.ndarray:
+        """(g - mean) / sqrt(var + eps) over the last axis, a new array (sums: no np.mean
+        overhead, which is most of the cost at batch 1)."""
+        inv_n = F32(1.0 / g.shape[-1])
+        mean = g.sum(axis=-1, keepdims=True)
+        mean *= inv_n
+        xc = g - mean
+        var = np.square(xc).sum(axis=-1, keepdims=True)
+        var *= inv_n
+        var += self.eps
+        np.sqrt(var, out=var)
+        xc /= var
+        return xc
 
 
 def _layer_norm_arrays(
