@@ -123,7 +123,7 @@ def test_avoid_weights_of_the_wrong_kind() -> None:
 def test_lidar_beams_checked_before_the_run() -> None:
     from daac.sim.config import LidarConfig
 
-    with pytest.raises(DaacInputError, match="360 beams but the avoid-robust network takes 108"):
+    with pytest.raises(DaacInputError, match="360 beams but the avoid-seek network takes 108"):
         make_policy("daac", lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):
         make_policy("daac", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))

@@ -180,7 +180,7 @@ def test_a_daac_warning_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
     assert lines == [
-        "daac: warning: the avoid-robust network will see a 360 deg field of view (trained: 270);"
+        "daac: warning: the avoid-seek network will see a 360 deg field of view (trained: 270);"
         " its decisions may be poor"
     ], res.stderr
 

@@ -32,9 +32,9 @@ BENCH_ROWS = (
     "dwa-spin-stop",  # DWA over the spin-stop action set (daac.sim.action_sets)
     "daac-spin",  # the spin setup: skills trained on spin-stop (Table 1 + stop + spin)
     "daac-spin+shield",
-    "daac-seek",  # the previous default setup (rows daac, qd, avoid: `robust`)
-    "daac-seek+shield",
-    "daac-seek+planner",
+    "daac-robust",  # the `robust` setup: the skill trained on training-worlds
+    "daac-robust+shield",
+    "daac-robust+planner",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
@@ -111,9 +111,11 @@ SETUPS: dict[str, Setup] = {
     # docs/TRAINING.md; the seek constants, not re-tuned (declared before the runs).
     "robust": Setup("avoid-robust", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
 }
-# `robust` won the declared composed validation (docs/TRAINING.md): 67.3% mean success
-# against seek's 66.7% (benchmarks/robust_validate.py seek robust).
-DEFAULT_SETUP = "robust"
+# `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
+# +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
+# seeds 200003 / 200002) 6/10 and 3/10 against seek's 10/10 and 10/10, so it is not
+# better and seek stays the default (docs/TRAINING.md, "robust").
+DEFAULT_SETUP = "seek"
 
 
 def setup_named(name: str) -> Setup:
