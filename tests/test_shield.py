@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import daac.safety.kernels as shield_kernels_mod
 import daac.safety.policy as shield_policy_mod
 import daac.safety.shield as shield_mod
 from _policies import Seeker, Straight
@@ -177,13 +178,18 @@ def test_the_shield_reads_nothing_but_the_scan() -> None:
     obs = Guarded({"scan": wall_scan(0.6).astype(np.float32), "goal": np.zeros((1, 2))})
     pol.act(obs)
     assert obs.read == {"scan"}  # Straight reads "scan" for its length; the shield: scan only
-    for mod in (shield_mod, shield_policy_mod):
+    for mod in (shield_mod, shield_kernels_mod, shield_policy_mod):
         tree = ast.parse(inspect.getsource(mod))
         imported = {
             n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
         } | {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
         daac_mods = {m for m in imported if m.startswith("daac")}
-        assert daac_mods <= {"daac.sim.config", "daac.sim.kernels", "daac.safety.shield"}
+        assert daac_mods <= {
+            "daac.sim.config",
+            "daac.sim.kernels",
+            "daac.safety.shield",
+            "daac.safety.kernels",
+        }
         assert "torch" not in imported
     params = inspect.signature(Shield.decide).parameters
     assert list(params) == ["self", "scan", "proposed", "rank", "plan"]
