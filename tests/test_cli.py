@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -165,3 +166,17 @@ def test_cli_default_setup_is_the_factory_default() -> None:
     assert _setup_from_args(args) == SETUPS[DEFAULT_SETUP]  # no override laid over it
     res = run("eval", "--help")
     assert f"{DEFAULT_SETUP} (default)" in res.stdout
+
+
+@pytest.mark.parametrize("cmd", ["eval", "bench", "demo", "export"])
+def test_weights_help_names_every_shipped_avoid_network(cmd: str) -> None:
+    """--avoid-weights' help is read from the shipped weights, so a new one is never left out."""
+    from daac.agents.pretrained import SHIPPED
+
+    res = run(cmd, "--help")
+    assert res.returncode == 0, res.stderr
+    # argparse wraps the help over lines, breaking after a hyphen too ("avoid-\n margin")
+    text = " ".join(re.sub(r"-\n\s+", "-", res.stdout).split())
+    for name, kind in SHIPPED.items():
+        listed = re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text) is not None
+        assert listed or kind != "avoid", f"{cmd} --help omits {name}"

@@ -48,8 +48,17 @@ def _weights_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--avoid-weights",
         metavar="NAME|DIR",
-        help="Avoidance network of composed policies: avoid-seek | avoid-robust | avoid-margin"
-        " | avoid, a model folder or a training run folder (default: the setup's)",
+        help=_Lazy(_avoid_weights_help),  # type: ignore[arg-type]
+    )
+
+
+def _avoid_weights_help() -> str:
+    from daac.agents.pretrained import SHIPPED
+
+    names = " | ".join(name for name, kind in SHIPPED.items() if kind == "avoid")
+    return (
+        f"Avoidance network of composed policies: {names}, a model folder or a training run"
+        " folder (default: the setup's)"
     )
 
 
