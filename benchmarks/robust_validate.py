@@ -8,8 +8,9 @@ Suites (never the benchmark's seeds): 100 `cluttered` rooms of seed 200000, 50
 episode k drawn from ``default_rng([seed, k])`` as ``daac eval SUITE --policy daac
 --setup S --episodes N --seed SEED`` draws it. Prints success / collision per suite
 and the mean success over the three suites (each suite weighs the same, as in
-benchmarks/ablate_compose.py); the rule makes the second setup the default only if
-its mean success is higher than the first's.
+benchmarks/ablate_compose.py). The rule declared for `robust` asked the second setup's
+mean success to be higher than the first's; the default was then decided with the fixed
+validation rooms as well (docs/TRAINING.md, "Default: kept at `seek`").
 """
 
 from __future__ import annotations
@@ -49,8 +50,11 @@ def main() -> None:
         print(row, flush=True)
     if len(args.setups) >= 2:
         a, b = args.setups[:2]
-        verdict = "becomes" if means[b] > means[a] else "does NOT become"
-        print(f"\n{b} {verdict} the default ({means[b]:.1%} vs {a} {means[a]:.1%})")
+        verdict = "passes" if means[b] > means[a] else "does NOT pass"
+        print(
+            f"\n{b} {verdict} this three-suite rule ({means[b]:.1%} vs {a} {means[a]:.1%});"
+            " it did not decide the default alone (docs/TRAINING.md, 'Default: kept at seek')"
+        )
 
 
 if __name__ == "__main__":
