@@ -269,3 +269,21 @@ def test_the_policy_keeps_one_plan_per_robot_and_clears_it_at_a_new_episode() ->
     assert (pol.last["shield_tier"] == 1).all()
     pol.episode_start(np.array([False, True, False]))
     assert pol.plan[1, 0] == -1 and pol.plan[0, 0] >= 0 and pol.plan[2, 0] >= 0
+
+
+def test_one_shield_method_resizes_the_plans_when_the_batch_changes() -> None:
+    """``Shield.plan_for``: the plans are kept while the batch size holds and start anew
+    (no plan) when it changes, the same for the policy's act and episode_start."""
+    plan = Shield.new_plan(2)
+    plan[:, 0] = 3
+    assert Shield.plan_for(plan, 2) is plan
+    fresh = Shield.plan_for(plan, 3)
+    assert fresh.shape == (3, 4) and (fresh[:, 0] == -1).all() and (plan[:, 0] == 3).all()
+    pol = ShieldedPolicy(Straight(), ROBOT, LIDAR)
+    pol.act({"scan": np.repeat(wall_scan(1.5), 2, axis=0).astype(np.float32)})  # no reset
+    assert pol.plan.shape == (2, 4) and (pol.plan[:, 0] >= 0).all()
+    kept = pol.plan
+    pol.episode_start(np.array([True, False]))
+    assert pol.plan is kept and pol.plan[0, 0] == -1 and pol.plan[1, 0] >= 0
+    pol.episode_start(np.array([False, False, False]))  # three robots now: none has a plan
+    assert pol.plan.shape == (3, 4) and (pol.plan[:, 0] == -1).all()

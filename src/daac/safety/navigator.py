@@ -87,8 +87,7 @@ class ShieldedNavigator:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
         d = self.nav.decide(scans, goals)
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
-        if len(self.plan) != len(sc):
-            self.plan = self.shield.new_plan(len(sc))
+        self.plan = self.shield.plan_for(self.plan, len(sc))
         return d, self.shield.decide(sc, d.action, d.q, plan=self.plan).action
 
     def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:

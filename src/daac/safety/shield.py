@@ -298,6 +298,16 @@ class Shield:
         plan[:, 0] = -1
         return plan
 
+    @staticmethod
+    def plan_for(plan: np.ndarray, n: int) -> np.ndarray:
+        """``plan`` itself if it holds N robots' plans, else N new ones.
+
+        The one place the tier-2 plans follow a change of batch size: a caller
+        that drives N robots without announcing them (no ``reset(N)``) starts
+        them with no plan; robots whose row is kept keep theirs.
+        """
+        return plan if len(plan) == n else Shield.new_plan(n)
+
     def _run(
         self,
         scan: np.ndarray,
