@@ -237,3 +237,62 @@ def test_export_refuses_a_setup_with_memory(tmp_path: Path) -> None:
     held = dataclasses.replace(setup_named("spin"), hold_turn=True)
     with pytest.raises(DaacInputError, match="hold_turn"):
         export_navigator(tmp_path / "nav", held)
+
+
+class _ForwardThenTurn:
+    """A Goal skill that always wants to drive straight (a1); its second choice is the
+    in-place turn towards the goal's side (phi > 0: left), its third the other turn."""
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.zeros((len(obs), 8))
+        phi = obs[:, 1]
+        q[:, 0] = 3.0
+        q[:, 6] = np.where(phi > 0, 2.0, 1.0)  # (0, +0.6): left
+        q[:, 7] = np.where(phi > 0, 1.0, 2.0)  # (0, -0.6): right
+        return q, q.max(axis=1)
+
+
+def test_a_held_turn_follows_the_action_the_shield_ran() -> None:
+    """Facing a wall, the shield replaces the policy's straight a1 by an in-place turn. The
+    held direction is the turn that ran: before, ``hold_turn`` remembered its own pick (a1,
+    no turn), so the next step's shield turned the other way, left-right on the spot."""
+    from daac.compose import Composer, GoalOnly
+    from daac.eval.policy import ComposedPolicy
+    from daac.safety.policy import ShieldedPolicy
+    from daac.sim.config import LidarConfig
+
+    robot = RobotConfig(actions=ACTION_SETS["spin-stop"])
+    lidar = LidarConfig()
+    c = np.cos(lidar.angles)
+    wall = np.where(c > 1e-9, 0.26 / np.maximum(c, 1e-9), np.inf)  # 0.26 m ahead
+    scan = np.minimum(wall, lidar.range_max)[None].astype(np.float32)
+
+    def run(hold: bool, phis: list[float]) -> list[int]:
+        inner = ComposedPolicy(
+            Composer(_ForwardThenTurn(), None, GoalOnly()), actions=robot.actions, hold_turn=hold
+        )
+        pol = ShieldedPolicy(inner, robot, lidar)
+        pol.reset(1)
+        out = []
+        for phi in phis:
+            out.append(int(pol.act({"scan": scan, "goal": np.array([[2.0, phi]])})[0]))
+            assert pol.last["override"][0]  # a1 never runs into the wall
+        return out
+
+    flip = [0.1, -0.1, 0.1]
+    assert run(False, flip) == [6, 7, 6]  # memoryless: left, right, left on the spot
+    assert run(True, flip) == [6, 6, 6]  # the turn the shield ran is held
+
+
+def test_the_spin_setup_behind_the_shield_does_not_depend_on_the_batch_size() -> None:
+    """Two memories per robot (the held turn, told what ran; the shield's plan), each
+    cleared at episode_start: with noise off, episode k is the same at any --batch."""
+    from daac.eval.runner import run_episodes
+
+    def run(batch: int) -> list[tuple]:
+        pol = make_policy("daac", setup="spin", shield=True)
+        res = run_episodes("cluttered", pol, episodes=6, seed=11, batch=batch, noise_std=0.0)
+        return [(r.index, r.outcome, r.steps, round(r.path_length, 9)) for r in res]
+
+    alone = run(1)
+    assert run(4) == alone

@@ -100,6 +100,12 @@ class PlannedPolicy:
             self._goal[i] = np.nan
             self.replans[i] = 0
 
+    def executed(self, actions: np.ndarray) -> None:
+        """Passed on to the inner policy (the policy contract's ``executed``)."""
+        fn = getattr(self.inner, "executed", None)
+        if fn is not None:
+            fn(actions)
+
     def begin_episodes(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
         for i, ep in zip(slots.tolist(), episodes, strict=True):
             self._costmap(ep.world)  # build (and check) it now, not mid-episode

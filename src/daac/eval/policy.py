@@ -14,6 +14,13 @@ forgets those slots' memory (e.g. DWA's oscillation rule) and nobody
 else's. ``episode_start`` is optional: a policy without it is stateless, and
 :func:`episode_start` is the one place that calls it.
 
+The action that ran: a wrapper that may replace a policy's actions (the
+safety shield, :mod:`daac.safety`) tells it what ran with
+``executed(actions)`` ((num,) int64, after each ``act``), so a policy whose
+memory is about the robot's motion (``hold_turn``) remembers the action that
+moved the robot, not its own pick. ``executed`` is optional too, and a
+wrapper passes it on to the policy it wraps.
+
 Action table: a policy may declare the robot's (v, w) table it was made for
 as ``actions`` ((K, 2) or None); the runner then drives a robot with that
 table (e.g. the ``spin`` setup's Table 1 + stop + rotate in place).
@@ -71,7 +78,8 @@ class ComposedPolicy:
 
     ``hold_turn``: an in-place turn (v = 0, w != 0 in ``actions``) keeps its
     direction until the robot moves: the opposite one is left out of eq. (17)'s
-    argmax. A memoryless policy in a static world otherwise settles into
+    argmax. The direction is that of the action that ran (``executed``: the
+    shield's when it replaced ours). A memoryless policy in a static world otherwise settles into
     left-right-left on the spot (docs/TRAINING.md, the spin-stop skills).
     """
 
@@ -121,6 +129,15 @@ class ComposedPolicy:
         """Forget the turn direction of the slots where ``mask`` is True (``hold_turn``)."""
         if self._spin.shape == np.shape(mask):
             self._spin[np.asarray(mask, dtype=bool)] = 0.0
+
+    def executed(self, actions: np.ndarray) -> None:
+        """The actions (N,) that ran (a shield may have replaced ours): ``hold_turn``'s memory.
+
+        A held turn is about the robot's motion: after the shield turned the robot
+        left in place, turning right next would be left-right-left on the spot.
+        """
+        if self.hold_turn:
+            self._spin = self._spin_sign[np.asarray(actions, dtype=np.int64)]
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         d = self.composer.decide(obs["scan"], obs["goal"])

@@ -43,9 +43,10 @@ class ShieldedPolicy:
     ``shield_tier`` (1 safe for ever, 2 the certified escape, 3 clear for the
     horizon, 0 fallback). Traces keep them; ``EpisodeResult.overrides``
     counts the overridden steps. ``plan`` (N, 4) is each robot's certified
-    escape (tier 2), cleared at ``reset`` and ``episode_start``. The inner
-    policy is not told about an override (a stateful inner policy remembers
-    what it proposed).
+    escape (tier 2), cleared at ``reset`` and ``episode_start``. After every
+    decision the inner policy is told the actions that ran (``executed``, if
+    it has one), so a memory of the robot's motion (``hold_turn``) follows
+    the shield's override.
     """
 
     def __init__(
@@ -83,8 +84,7 @@ class ShieldedPolicy:
 
     def episode_start(self, mask: np.ndarray) -> None:
         mask = np.asarray(mask, dtype=bool)
-        if len(self.plan) != len(mask):
-            self.plan = self.shield.new_plan(len(mask))
+        self.plan = self.shield.plan_for(self.plan, len(mask))
         self.plan[mask] = self.shield.new_plan(int(mask.sum()))
         fn = getattr(self.inner, "episode_start", None)
         if fn is not None:
@@ -96,13 +96,19 @@ class ShieldedPolicy:
         if fn is not None:
             fn(slots, episodes)
 
+    def executed(self, actions: np.ndarray) -> None:
+        """Tell the inner policy which actions ran (the policy contract's ``executed``)."""
+        fn = getattr(self.inner, "executed", None)
+        if fn is not None:
+            fn(actions)
+
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
         scan = obs["scan"]  # the only thing the shield reads
         n, k = len(proposed), len(self.shield.actions)
-        if len(self.plan) != n:  # a policy driven without reset: no plans yet
-            self.plan = self.shield.new_plan(n)
+        self.plan = self.shield.plan_for(self.plan, n)  # driven without reset: no plans yet
         d = self.shield.decide(scan, proposed, policy_rank(self.inner, n, k), plan=self.plan)
+        self.executed(d.action)
         self.last = {
             **(getattr(self.inner, "last", None) or {}),
             "proposed": proposed,
