@@ -25,16 +25,32 @@ def package_version() -> str | None:
         return None
 
 
+def _wrapped(policy: object, attr: str) -> Any:
+    """``policy.attr``, else that of the policy it wraps (``inner``: the shield, the planner)."""
+    seen: set[int] = set()
+    while policy is not None and id(policy) not in seen:
+        seen.add(id(policy))
+        value = getattr(policy, attr, None)
+        if value is not None:
+            return value
+        policy = getattr(policy, "inner", None)
+    return None
+
+
 def policy_provenance(policy: Policy) -> dict[str, Any]:
-    """A policy's name, constants (``params``) and networks (``weights``: name -> sha256)."""
+    """A policy's name, constants (``params``), networks (``weights``: name -> sha256) and setup.
+
+    A wrapper (``+shield``, ``+planner``) has no networks or setup of its own:
+    those of the policy it wraps are its (``inner``, followed down).
+    """
     out: dict[str, Any] = {"name": policy.name}
     params = getattr(policy, "params", None)
     if isinstance(params, Mapping):
         out["params"] = dict(params)
-    weights = getattr(policy, "weights", None)
+    weights = _wrapped(policy, "weights")
     if isinstance(weights, Mapping):
         out["weights"] = dict(weights)
-    setup = getattr(policy, "setup", None)
+    setup = _wrapped(policy, "setup")
     if setup is not None:
         out["setup"] = setup
     return out
