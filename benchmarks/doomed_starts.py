@@ -68,12 +68,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, required=True)
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--only", type=int, nargs="*", help="check only these episode indices")
     args = ap.parse_args()
     sc = frozen_episodes(args.scenario, args.episodes, args.seed)
     robot = sc.robot or RobotConfig()
-    found = [survives(ep.world, ep.start, robot, args.steps) for ep in sc.episodes[: args.episodes]]
-    doomed = [i for i, f in enumerate(found) if f is False]
-    unknown = [i for i, f in enumerate(found) if f is None]
+    idx = list(range(args.episodes)) if args.only is None else args.only
+    eps = sc.episodes
+    found = [survives(eps[i].world, eps[i].start, robot, args.steps) for i in idx]
+    doomed = [i for i, f in zip(idx, found, strict=True) if f is False]
+    unknown = [i for i, f in zip(idx, found, strict=True) if f is None]
     tail = f"; search ran out: {unknown}" if unknown else ""
     print(f"{args.scenario} seed {args.seed}: {len(doomed)} of {len(found)} starts doomed"
           f" for {args.steps} steps: {doomed}{tail}")  # fmt: skip

@@ -107,12 +107,44 @@ def _break(tr, world, shield: Shield, shield360: Shield, t1: int) -> str:
     return "world: tier 1 lost in exact 360 scan too"
 
 
+def lidar_variants(lidar: LidarConfig) -> dict[str, LidarConfig]:
+    """Exact lidars that each remove one thing the robot's scan cannot show (noise off)."""
+    fine = lidar.beams * 10 - 9  # 10 x the beams over the same field of view
+    return {
+        "exact 270": LidarConfig(beams=lidar.beams, fov=lidar.fov, range_max=lidar.range_max,
+                                 noise_std=0.0),
+        "exact 270, 10x beams": LidarConfig(beams=fine, fov=lidar.fov,
+                                            range_max=lidar.range_max, noise_std=0.0),
+        "exact 270, 10x beams, 8 m": LidarConfig(beams=fine, fov=lidar.fov, range_max=8.0,
+                                                 noise_std=0.0),
+        "exact 360": full_lidar(lidar),
+        "exact 360, 10x beams, 8 m": LidarConfig(
+            beams=1080, fov=2 * math.pi * 1079 / 1080, range_max=8.0, noise_std=0.0),
+    }  # fmt: skip
+
+
+def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
+    """At the last tier-1 decision t1, which exact lidar still finds the action run safe for
+    ever: the first variant that forbids it names what the robot's scan missed."""
+    a = int(tr.action[t1])
+    pose = tr.pose[t1 : t1 + 1]
+    verdict = []
+    for name, sh in shields.items():
+        sc = scan_world(world, pose, sh.lidar.angles, sh.lidar.range_max)
+        d = sh.decide(sc, np.array([a]))
+        verdict.append((name, bool(d.tier[0] == 1 and d.allowed[0, a])))
+    bad = [n for n, ok in verdict if not ok]
+    return f"a{a + 1} at t1 forbidden by: {', '.join(bad)}" if bad else "all exact lidars allow it"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dir")
     ap.add_argument("--seed", type=int, required=True, help="the seed the traces were run with")
     ap.add_argument("--margin", type=float, default=None)
     ap.add_argument("--list", action="store_true")
+    ap.add_argument("--why", action="store_true",
+                    help="at the last tier-1 decision, which exact lidar forbids the action run")
     args = ap.parse_args()
     files = sorted(Path(args.dir).glob("*.npz"))
     traces = [load_trace(f).trace for f in files]
@@ -131,6 +163,7 @@ def main() -> None:
     lidar = LidarConfig(noise_std=0.0)
     shield = Shield(RobotConfig(), lidar, cfg)
     shield360 = Shield(RobotConfig(), full_lidar(lidar), cfg)
+    variants = {k: Shield(RobotConfig(), v, cfg) for k, v in lidar_variants(lidar).items()}
     causes: Counter[str] = Counter()
     breaks: Counter[str] = Counter()
     for t in crashes:
@@ -144,6 +177,10 @@ def main() -> None:
                   f" contact {d['contact_deg']:+.0f} deg{' (blind)' if blind else ''},"
                   f" last action a{d['last_action'] + 1}, tiers {d['tiers']},"
                   f" tier 1 lost: {d.get('break')}")  # fmt: skip
+        tiers = t.policy_data.get("shield_tier")
+        t1s = np.flatnonzero(np.asarray(tiers) == 1) if tiers is not None else []
+        if args.why and len(t1s):
+            print(f"      {why_certified_wrong(t, ep.world, variants, int(t1s[-1]))}")
     print(f"{args.dir}: {len(files)} episodes, {len(crashes)} collisions: "
           + ", ".join(f"{k} {v}" for k, v in causes.most_common())
           + "; tier 1 lost: " + ", ".join(f"{k} {v}" for k, v in breaks.most_common()))  # fmt: skip
