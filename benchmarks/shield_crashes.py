@@ -143,8 +143,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, required=True, help="the seed the traces were run with")
     ap.add_argument("--margin", type=float, default=None)
     ap.add_argument("--list", action="store_true")
-    ap.add_argument("--why", action="store_true",
-                    help="at the last tier-1 decision, which exact lidar forbids the action run")
+    ap.add_argument(
+        "--why",
+        action="store_true",
+        help="at the last tier-1 decision, which exact lidar forbids the action run",
+    )
     args = ap.parse_args()
     files = sorted(Path(args.dir).glob("*.npz"))
     traces = [load_trace(f).trace for f in files]
