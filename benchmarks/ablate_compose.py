@@ -33,14 +33,20 @@ from daac.compose import DAAC, Composer, TorchQModel
 from daac.eval.metrics import summarize
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import frozen_episodes, run_episodes
+from daac.eval.validation import VALIDATION_SETS
 from daac.sim import constants as C
 from daac.sim.action_sets import ACTION_SETS
 
-SUITES = (
-    ("cluttered", 200_000, None),
-    ("turtlebot3-world", 200_001, None),
-    ("three-goals", 200_002, 10),  # same room as the benchmark, other lidar-noise draws
-    ("open-corner", 200_003, 10),
+# (set, its seed, repeats): None = --episodes generated episodes; three-goals and
+# open-corner are the benchmark's rooms with other lidar-noise draws
+SUITES = tuple(
+    (n, VALIDATION_SETS[n].seed, reps)
+    for n, reps in (
+        ("cluttered", None),
+        ("turtlebot3-world", None),
+        ("three-goals", VALIDATION_SETS["three-goals"].episodes),
+        ("open-corner", VALIDATION_SETS["open-corner"].episodes),
+    )
 )
 
 

@@ -18,34 +18,28 @@ from __future__ import annotations
 import argparse
 
 from daac.eval.factory import make_policy
-from daac.eval.metrics import summarize
-from daac.eval.runner import run_episodes
+from daac.eval.validation import VALIDATION_SETS, mean_success, validate
 
-SUITES = (
-    ("cluttered", 200_000, 100),
-    ("turtlebot3-world", 200_001, 50),
-    ("bookstore", 200_004, 50),
-)
+SETS = ("cluttered", "turtlebot3-world", "bookstore")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="setup names (daac.eval.setups.SETUPS)")
     args = ap.parse_args()
-    cols = " | ".join(f"{n} ({k}, seed {s}) success / collision" for n, s, k in SUITES)
+    sets = {n: VALIDATION_SETS[n] for n in SETS}
+    cols = " | ".join(
+        f"{n} ({v.episodes}, seed {v.seed}) success / collision" for n, v in sets.items()
+    )
     print(f"| setup | {cols} | mean success | pooled success |")
-    print("|---" * (3 + len(SUITES)) + "|")
+    print("|---" * (3 + len(sets)) + "|")
     means = {}
     for name in args.setups:
-        policy = make_policy("daac", setup=name)
-        cells, rates, wins, total = [], [], 0, 0
-        for suite, seed, n in SUITES:
-            s = summarize(run_episodes(suite, policy, episodes=n, seed=seed))
-            cells.append(f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}")
-            rates.append(s["success_rate"])
-            wins += round(s["success_rate"] * n)
-            total += n
-        means[name] = sum(rates) / len(rates)
+        summaries = validate(make_policy("daac", setup=name), SETS)
+        cells = [f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}" for s in summaries.values()]
+        wins = sum(round(s["success_rate"] * sets[n].episodes) for n, s in summaries.items())
+        total = sum(v.episodes for v in sets.values())
+        means[name] = mean_success(summaries)
         row = f"| {name} | {' | '.join(cells)} | {means[name]:.1%} | {wins / total:.1%} |"
         print(row, flush=True)
     if len(args.setups) >= 2:

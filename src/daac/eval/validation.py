@@ -1,0 +1,83 @@
+"""The validation episodes, where constants and setups are chosen (never the benchmark's).
+
+Every choice of this project (composition constants, the planner's, the shield's,
+which seed ships, which setup is the default) is made on these sets and then
+measured once on the benchmark (``daac.bench.SUITES``: noise seed 0, generated
+seeds 0 / 100000). Each set is what ``daac eval SCENARIO --episodes N --seed SEED``
+runs: a generated scenario draws episode k from ``default_rng([seed, k])``; the two
+listed rooms (Figs. 8-9) are the benchmark's own rooms with other lidar-noise draws,
+so only their noise is held out.
+
+:data:`DEFAULT_RULE` is the rule declared in docs/TRAINING.md ("Default: kept at
+``seek``") before any later recipe was run: a setup replaces the default only if DAAC's
+mean success over the five sets beats the default's by at least 5 points.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from daac.eval.metrics import summarize
+from daac.eval.runner import run_episodes
+
+if TYPE_CHECKING:
+    from daac.eval.policy import Policy
+
+
+@dataclass(frozen=True)
+class ValidationSet:
+    """One validation set: ``episodes`` runs of ``scenario`` from ``seed``."""
+
+    scenario: str
+    seed: int
+    episodes: int
+
+
+VALIDATION_SETS: dict[str, ValidationSet] = {
+    "cluttered": ValidationSet("cluttered", 200_000, 100),
+    "turtlebot3-world": ValidationSet("turtlebot3-world", 200_001, 50),
+    "three-goals": ValidationSet("three-goals", 200_002, 10),
+    "open-corner": ValidationSet("open-corner", 200_003, 10),
+    "bookstore": ValidationSet("bookstore", 200_004, 50),
+}
+"""The sets by name (the name is the scenario's; docs/TRAINING.md lists them)."""
+
+
+@dataclass(frozen=True)
+class DefaultRule:
+    """A challenger replaces the default setup if its mean success is ``margin`` higher."""
+
+    sets: tuple[str, ...] = tuple(VALIDATION_SETS)
+    margin: float = 0.05
+
+    def verdict(self, default_mean: float, challenger_mean: float) -> bool:
+        """True if the challenger wins (a tie within the margin keeps the default)."""
+        return challenger_mean >= default_mean + self.margin - 1e-12
+
+
+DEFAULT_RULE = DefaultRule()
+"""Declared in docs/TRAINING.md before the recipes it judges were run."""
+
+
+def validate(
+    policy: Policy, sets: Iterable[str] = VALIDATION_SETS, **run_kwargs: Any
+) -> dict[str, dict[str, Any]]:
+    """Run ``policy`` on each named set; ``{set: daac.eval.metrics.summarize(...)}``.
+
+    ``run_kwargs`` go to :func:`~daac.eval.runner.run_episodes` (``batch``, ``progress``, ...).
+    An unknown set name is a KeyError naming it: the names are code, not user input.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name in sets:
+        v = VALIDATION_SETS[name]
+        results = run_episodes(v.scenario, policy, episodes=v.episodes, seed=v.seed, **run_kwargs)
+        out[name] = summarize(results)
+    return out
+
+
+def mean_success(summaries: Mapping[str, Mapping[str, Any]]) -> float:
+    """The mean of the sets' success rates (each set weighs the same)."""
+    rates = [float(s["success_rate"]) for s in summaries.values()]
+    return sum(rates) / len(rates)

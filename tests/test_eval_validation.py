@@ -1,0 +1,38 @@
+"""The validation sets: held out from the benchmark, run as `daac eval` runs them."""
+
+from __future__ import annotations
+
+import pytest
+
+from daac.bench import SUITES
+from daac.eval.factory import make_policy
+from daac.eval.metrics import summarize
+from daac.eval.runner import run_episodes
+from daac.eval.validation import DEFAULT_RULE, VALIDATION_SETS, mean_success, validate
+
+
+def test_no_validation_set_reuses_a_benchmark_seed() -> None:
+    bench = {(s.scenario, s.seed) for s in SUITES.values()}
+    for name, v in VALIDATION_SETS.items():
+        assert (v.scenario, v.seed) not in bench, name
+    seeds = [v.seed for v in VALIDATION_SETS.values()]
+    assert len(set(seeds)) == len(seeds)
+
+
+def test_the_default_rule_needs_the_full_margin() -> None:
+    assert DEFAULT_RULE.sets == tuple(VALIDATION_SETS)
+    assert DEFAULT_RULE.verdict(0.80, 0.85)
+    assert not DEFAULT_RULE.verdict(0.80, 0.849)
+    assert not DEFAULT_RULE.verdict(0.80, 0.70)
+
+
+def test_validate_runs_each_set_as_daac_eval_does() -> None:
+    policy = make_policy("goal")
+    got = validate(policy, ["open-corner"])
+    v = VALIDATION_SETS["open-corner"]
+    want = summarize(run_episodes(v.scenario, policy, episodes=v.episodes, seed=v.seed))
+    timing = {"mean_decision_ms"}  # wall-clock, differs run to run
+    same = {k: v for k, v in got["open-corner"].items() if k not in timing}
+    assert same == {k: v for k, v in want.items() if k not in timing}
+    assert got["open-corner"]["episodes"] == v.episodes
+    assert mean_success(got) == pytest.approx(want["success_rate"])
