@@ -71,6 +71,11 @@ class PlannedPolicy:
         self.reset(0)
 
     @property
+    def actions(self) -> Any:
+        """The wrapped policy's action table (a shield in front checks these actions)."""
+        return getattr(self.inner, "actions", None)
+
+    @property
     def params(self) -> dict[str, float]:
         out = dict(getattr(self.inner, "params", {}) or {})
         out.update(

@@ -35,6 +35,9 @@ BENCH_ROWS = (
     "daac-robust",  # the `robust` setup: the skill trained on training-worlds
     "daac-robust+shield",
     "daac-robust+planner",
+    "daac+planner+shield",  # the planner's waypoints, the shield in front of the actions
+    "daac-robust+planner+shield",
+    "daac-spin+planner+shield",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
