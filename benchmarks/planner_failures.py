@@ -1,4 +1,4 @@
-"""Why a policy behind the planner failed: every collision and timeout of recorded traces, classified.
+"""Why a policy behind the planner failed: each collision and timeout of recorded traces.
 
     daac eval turtlebot3-world --policy daac --planner astar --shield --seed 200001 \\
         --episodes 50 --record rec/tb3
@@ -114,7 +114,8 @@ def main() -> None:
                     f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in figs.items()
                 )
                 print(f"  #{r.index} start {np.round(ep.start, 2).tolist()}: {cls} ({fig})")
-        print(f"{d}: {len(results)} episodes, " + ", ".join(f"{k} {v}" for k, v in outcomes.items()))
+        told = ", ".join(f"{k} {v}" for k, v in outcomes.items())
+        print(f"{d}: {len(results)} episodes, {told}")
         for cls, k in sorted(counts.items()):
             print(f"  {k:3d}  {cls}")
 

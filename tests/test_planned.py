@@ -106,3 +106,47 @@ def test_bench_rows_name_the_planner() -> None:
     assert policy_for_row("qd-paper+planner").name == "qd-paper+planner"
     with pytest.raises(DaacInputError, match="planner"):
         policy_for_row("daac+planer")
+
+
+def test_planner_rows_drive_the_inner_policys_action_set_and_shield_it() -> None:
+    from daac.sim.action_sets import action_table
+
+    spin = [tuple(a) for a in action_table("spin-stop")]
+    planned = policy_for_row("daac-spin+planner")
+    # before: the planner hid the action table, so a spin-stop policy drove a Table 1
+    # robot and the shield in front of it checked Table 1's actions
+    assert [tuple(a) for a in planned.actions] == spin
+    shielded = policy_for_row("daac-spin+planner+shield")
+    assert [tuple(a) for a in shielded.shield.actions] == spin
+    assert shielded.needs_map and make_policy("daac", planner="astar", shield=True).needs_map
+    for row in ("daac+planner+shield", "daac-robust+planner+shield", "daac-spin+planner+shield"):
+        assert policy_for_row(row).name == row
+
+
+class Recorder(Seeker):
+    """The seeker, keeping every goal observation it was handed."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: list[np.ndarray] = []
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        self.seen.append(np.array(obs["goal"], copy=True))
+        return super().act(obs)
+
+
+@pytest.mark.parametrize("told", ["path", "carrot"])
+def test_the_controller_is_told_the_path_or_the_carrot_distance(told: str) -> None:
+    inner = Recorder()
+    cfg = PlannerConfig(lookahead=1.0, waypoint_distance=told)
+    policy = PlannedPolicy(inner, cfg)
+    (r,) = run_episodes("turtlebot3-tour", policy, episodes=1, noise_std=0, record=True)
+    assert r.trace is not None
+    wp, pose = r.trace.policy_data["waypoint"], r.trace.pose[:-1]
+    d = np.array([g[0, 0] for g in inner.seen])
+    to_carrot = np.hypot(*(wp - pose[:, :2]).T)
+    if told == "path":
+        assert (d <= cfg.lookahead + 1e-6).all() and (d > to_carrot + 0.05).any()
+    else:
+        assert (d <= to_carrot + 1e-5).all()  # never farther than the carrot itself
+    assert r.trace.policy_data["replan"].sum() >= 4  # one plan per goal at least

@@ -89,6 +89,20 @@ def test_astar_climbs_out_of_the_inflation_when_it_starts_inside() -> None:
     assert (np.diff(clear[cells[: first_free + 1, 0], cells[: first_free + 1, 1]]) > 0).all()
 
 
+def test_astar_gets_out_of_a_lethal_gap_where_clearance_has_no_uphill() -> None:
+    # a robot in the middle of a narrow gap: every neighbour has less clearance, so
+    # "climb out" alone finds nothing (the bookstore's validation episode 48 lost its path)
+    cost = np.ones((9, 15))
+    clear = np.full((9, 15), 5.0)
+    cost[:, 3:12] = np.inf  # the gap's cells are all within the inflation
+    clear[:, 3:12] = np.array([0.3, 0.32, 0.34, 0.36, 0.4, 0.36, 0.34, 0.32, 0.3])[None, :]
+    assert len(astar(cost, (4, 7), (4, 0), clearance=clear)) == 0  # old rule: stuck
+    cells = astar(cost, (4, 7), (4, 0), clearance=clear, radius=0.2)
+    assert tuple(cells[-1]) == (4, 0)
+    assert (clear[cells[:, 0], cells[:, 1]] > 0.2).all()
+    assert len(astar(cost, (4, 7), (4, 0), clearance=clear, radius=0.5)) == 0  # disc too big
+
+
 @pytest.mark.parametrize("name", ["turtlebot3-world", "bookstore"])
 def test_map_paths_avoid_inflated_cells(name: str) -> None:
     sc = load_scenario(name)

@@ -32,6 +32,8 @@ import numpy as np
 from daac.errors import DaacInputError
 from daac.eval.policy import Policy
 from daac.planning import Costmap, PathFollower, PlannerConfig
+from daac.planning.follow import poses_to_path
+from daac.sim import constants as C
 from daac.sim.scenario import Episode, Scenario
 from daac.sim.world import World
 
@@ -94,6 +96,7 @@ class PlannedPolicy:
         self._follow: list[PathFollower | None] = [None] * num
         self._goal = np.full((num, 2), np.nan)
         self.replans = np.zeros(num, dtype=np.int64)
+        self._replanned = np.zeros(num, dtype=bool)
         self.last = {}
 
     def episode_start(self, mask: np.ndarray) -> None:
@@ -142,6 +145,7 @@ class PlannedPolicy:
                 f" got rows for slots {slots.tolist()}"
             )
         waypoint = np.full((n, 2), np.nan)
+        self._replanned = np.zeros(len(self._world), dtype=bool)
         cfg = self.config
         for row, i in enumerate(slots.tolist()):
             world = self._world[i]
@@ -164,20 +168,41 @@ class PlannedPolicy:
                 carrot, _, left = f.update(pose[row, :2], visible)
             waypoint[row] = carrot
             a = math.atan2(carrot[1] - y, carrot[0] - x) - yaw
-            goal_obs[row] = (min(cfg.lookahead, left), math.atan2(math.sin(a), math.cos(a)))
+            told = min(cfg.lookahead, left)
+            if cfg.waypoint_distance == "carrot":
+                told = min(told, math.hypot(carrot[0] - x, carrot[1] - y))
+            goal_obs[row] = (told, math.atan2(math.sin(a), math.cos(a)))
         acts = self.inner.act({**obs, "goal": goal_obs})
-        self.last = {**(getattr(self.inner, "last", None) or {}), "waypoint": waypoint}
+        self.last = {
+            **(getattr(self.inner, "last", None) or {}),
+            "waypoint": waypoint,
+            "replan": self._replanned[slots].copy(),
+        }
         return acts
 
     def _plan(self, i: int, world: World, pose: np.ndarray, goal: np.ndarray) -> Any:
-        path = self._costmap(world).plan(pose[:2], goal)
+        cm = self._costmap(world)
+        cfg = self.config
         self._goal[i] = goal
         self.replans[i] += 1
-        cfg = self.config
+        self._replanned[i] = True
+        poses = cm.plan_poses(pose, goal, self._actions()) if cfg.kinematic else None
+        if poses is not None:
+            pts, turning = poses_to_path(poses)
+            self._follow[i] = PathFollower(
+                pts, cfg.lookahead, cfg.replan_distance, turning, cfg.turn_limit
+            )
+            return self._follow[i]
+        path = cm.plan(pose[:2], goal)  # the grid path (or the fallback of the kinematic one)
         self._follow[i] = (
             None if path is None else PathFollower(path, cfg.lookahead, cfg.replan_distance)
         )
         return self._follow[i]
+
+    def _actions(self) -> np.ndarray:
+        acts = self.actions
+        table = C.ACTIONS if acts is None else acts
+        return np.asarray(table, dtype=np.float64).reshape(-1, 2)
 
 
 def with_planner(

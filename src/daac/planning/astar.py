@@ -29,6 +29,7 @@ def _search(
     gi: int,
     gj: int,
     res: float,
+    radius: float,
     di: np.ndarray,
     dj: np.ndarray,
 ) -> np.ndarray:
@@ -57,8 +58,11 @@ def _search(
                 continue
             c = cost[vi, vj]
             if not math.isfinite(c):
-                # a lethal cell is entered only to climb out of the inflation
-                if not (u_lethal and clear[vi, vj] > clear[ui, uj]):
+                # a lethal cell is entered only from another on the way out of the
+                # inflation: one the robot disc fits in (clearance beyond its radius),
+                # or, with no radius given, one of larger clearance
+                fits = clear[vi, vj] > radius if radius >= 0 else clear[vi, vj] > clear[ui, uj]
+                if not (u_lethal and fits):
                     continue
                 c = ESCAPE_COST
             # diagonal: never cut the corner of a lethal cell (unless climbing out of one)
@@ -96,6 +100,7 @@ def astar(
     goal: tuple[int, int],
     resolution: float = 1.0,
     clearance: np.ndarray | None = None,
+    radius: float | None = None,
 ) -> np.ndarray:
     """Least-cost 8-connected path of cells (M, 2) rows (i, j) from ``start`` to ``goal``.
 
@@ -127,4 +132,5 @@ def astar(
         return np.zeros((0, 2), dtype=np.int64)
     clear = np.zeros_like(c) if clearance is None else np.ascontiguousarray(clearance, np.float64)
     si, sj = int(start[0]), int(start[1])
-    return _search(c, clear, si, sj, int(goal[0]), int(goal[1]), float(resolution), _DI, _DJ)
+    r = -1.0 if radius is None else float(radius)
+    return _search(c, clear, si, sj, int(goal[0]), int(goal[1]), float(resolution), r, _DI, _DJ)

@@ -5,15 +5,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, unknown_choice
 from daac.planning.astar import astar
+from daac.planning.lattice import cost_to_go, hybrid_astar
 from daac.sim import constants as C
 from daac.sim.kernels import clearance_batch
 from daac.sim.world import World
 
+WAYPOINT_DISTANCES = ("path", "carrot")
 CLEARANCE_REACH = 3.0
 """Clearance is computed up to this far (metres); the cost beside walls is flat beyond it."""
 
@@ -36,6 +39,16 @@ class PlannerConfig:
         resolution: planning cell size, metres; None = the map's.
         goal_tolerance: a goal inside the inflation is planned to the nearest
             free cell within this distance, metres (c_reach: reaching it counts).
+        kinematic: plan with the robot's own actions and heading (hybrid A*,
+            :mod:`daac.planning.lattice`) instead of on the grid alone; the grid
+            path is the fallback when that search finds nothing.
+        turn_limit: on a kinematic path, the carrot lies at most this much
+            driven turning (radians) ahead of the robot's projection.
+        waypoint_distance: the distance the controller is told: ``"path"``,
+            min(lookahead, path length left), so eq. (15)'s D_g fires only near
+            the real goal; or ``"carrot"``, the straight distance to the carrot,
+            so D_g also fires where the carrot is drawn in (a corner cuts the
+            line of sight, a sharp turn) and the Goal network steers round it.
     """
 
     robot_radius: float = C.ROBOT_RADIUS
@@ -46,12 +59,26 @@ class PlannerConfig:
     replan_distance: float = 0.5
     resolution: float | None = None
     goal_tolerance: float = C.C_REACH
+    kinematic: bool = False
+    turn_limit: float = math.pi / 2  # a point past a quarter turn lies beside or behind
+    waypoint_distance: str = "path"
 
     def __post_init__(self) -> None:
         positive = ("robot_radius", "lookahead", "replan_distance", "resolution")
         for f in fields(self):
             v = getattr(self, f.name)
             if v is None and f.name == "resolution":
+                continue
+            if f.name == "waypoint_distance":
+                if v not in WAYPOINT_DISTANCES:
+                    raise unknown_choice("waypoint distance", v, WAYPOINT_DISTANCES,
+                                         field="planner.waypoint_distance")  # fmt: skip
+                continue
+            if f.name == "kinematic":
+                if not isinstance(v, bool):
+                    raise DaacInputError(
+                        f"{v!r}", field="planner.kinematic", expected="true or false"
+                    )
                 continue
             strict = f.name in positive
             number = isinstance(v, int | float) and not isinstance(v, bool)
@@ -99,6 +126,12 @@ class Costmap:
         r = cfg.lethal_distance
         extra = cfg.cost_weight * np.exp(-cfg.cost_scaling * (self.clearance - r))
         self.cost = np.where(self.clearance <= r, np.inf, 1.0 + extra)
+        self._to_go: dict[tuple[int, int], np.ndarray] = {}
+        # The kinematic planner's cost: only a cell the robot disc may touch is lethal
+        # (clearance within the radius plus half a cell diagonal, the sampling error);
+        # the inflation band keeps the decaying cost, continued, so a turn may cross it.
+        hard = cfg.robot_radius + res * math.sqrt(0.5)
+        self.kinematic_cost = np.where(self.clearance <= hard, np.inf, 1.0 + extra)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -172,8 +205,32 @@ class Costmap:
         g = self._free_goal(self.cell(np.asarray(goal, dtype=np.float64)))
         if g is None:
             return None
-        cells = astar(self.cost, s, g, self.resolution, self.clearance)
+        cells = astar(self.cost, s, g, self.resolution, self.clearance, self.config.robot_radius)
         if len(cells) == 0:
             return None
         pts = self.centres(cells)
         return np.vstack([np.asarray(start[:2], float), pts[1:-1], np.asarray(goal[:2], float)])
+
+    def plan_poses(self, start: np.ndarray, goal: np.ndarray, actions: np.ndarray) -> Any:
+        """A kinematic path of poses (M, 3) from ``start`` (x, y, theta) that the robot
+        can drive with ``actions`` (hybrid A*), ending at the goal; None if none was found."""
+        g = np.asarray(goal, dtype=np.float64)[:2]
+        gc = self.cell(g)
+        h2 = self._to_go.get(gc)
+        if h2 is None:
+            h2 = cost_to_go(
+                self.kinematic_cost, self.clearance, gc[0], gc[1], self.resolution,
+                self.config.robot_radius,
+            )  # fmt: skip
+            if len(self._to_go) >= 8:
+                self._to_go.pop(next(iter(self._to_go)))
+            self._to_go[gc] = h2
+        poses = hybrid_astar(
+            self.kinematic_cost, self.clearance, self.origin, self.resolution,
+            np.asarray(start, dtype=np.float64), g, actions,
+            radius=self.config.robot_radius, tolerance=self.config.goal_tolerance, heuristic=h2,
+        )  # fmt: skip
+        if poses is None:
+            return None
+        last = np.array([[g[0], g[1], poses[-1, 2]]])
+        return np.vstack([poses, last])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -19,12 +21,28 @@ class PathFollower:
     test (e.g. :meth:`~daac.planning.costmap.Costmap.visible`) the carrot is the
     farthest point within ``lookahead`` whose straight line from the robot is
     clear, so a carrot never lies across a corner the robot would cut.
+    ``turning`` (one value per path point, radians) is the driven turning
+    accumulated along a kinematic path; the carrot then lies no more than
+    ``turn_limit`` of it past the projection, so it is never handed out from
+    beyond the far side of a loop.
     """
 
-    def __init__(self, path: np.ndarray, lookahead: float, replan_distance: float) -> None:
+    def __init__(
+        self,
+        path: np.ndarray,
+        lookahead: float,
+        replan_distance: float,
+        turning: np.ndarray | None = None,
+        turn_limit: float = math.inf,
+    ) -> None:
         self.path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         if len(self.path) == 0:
             raise ValueError("empty path")
+        n = len(self.path)
+        self.turning = np.zeros(n) if turning is None else np.asarray(turning, np.float64)
+        if self.turning.shape != (n,):
+            raise ValueError(f"turning must have one value per path point ({n})")
+        self.turn_limit = float(turn_limit)
         seg = np.hypot(*np.diff(self.path, axis=0).T) if len(self.path) > 1 else np.zeros(0)
         self.s = np.concatenate([[0.0], np.cumsum(seg)])
         self.lookahead = float(lookahead)
@@ -51,6 +69,9 @@ class PathFollower:
 
     def _carrot(self, p: np.ndarray, visible: Visible | None) -> np.ndarray:
         target = min(self.s[self.k] + self.lookahead, self.s[-1])
+        over = np.flatnonzero(self.turning[self.k :] - self.turning[self.k] > self.turn_limit)
+        if len(over) and self.s[self.k + over[0] - 1] < target:
+            target = float(self.s[self.k + over[0] - 1])  # no farther than the turn limit
         end = np.array([np.interp(target, self.s, self.path[:, 0]),
                         np.interp(target, self.s, self.path[:, 1])])  # fmt: skip
         if visible is None:
@@ -62,3 +83,20 @@ class PathFollower:
         cand = cand[::step]
         ok = visible(p, cand)
         return cand[int(np.argmax(ok))].copy() if ok.any() else cand[-1].copy()
+
+
+def poses_to_path(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (M, 2) and accumulated driven turning (M,) of a kinematic path of poses (N, 3).
+
+    Turns in place (the point does not move) add no driven turning and
+    collapse into one point.
+    """
+    p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    pts, turn = [p[0, :2]], [0.0]
+    for a, b in itertools.pairwise(p):
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < 1e-9:
+            continue
+        d = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+        pts.append(b[:2])
+        turn.append(turn[-1] + abs(d))
+    return np.asarray(pts), np.asarray(turn)
