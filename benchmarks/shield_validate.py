@@ -16,6 +16,16 @@ pair and applies the rule declared in docs/shield.md before the runs:
 
 The first shield's margin (and its horizon, now tier 3's) were chosen by the
 rule of docs/shield.md "The first shield" (git history of this file).
+
+Session 3, the scan as points or as a polyline (``ShieldConfig.polyline``):
+
+    python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models points polyline
+
+runs both at the default margin and lead on the same episodes and applies the
+rule declared in docs/shield.md before the runs (:func:`choose_model`): the
+polyline becomes the default only if it has at least ``SLACK`` + 1 fewer
+collisions summed over the suites and at most ``SUCCESS_SLACK`` of the
+episodes fewer successes.
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ SUITES = (
     ("bookstore", 200_004, 50),
 )
 SLACK = 2  # collisions: pairs this close to the fewest count as equal
+SUCCESS_SLACK = 0.02  # session 3: the polyline may lose at most this share of successes
 
 
 def choose(rows: list[dict]) -> dict:
@@ -49,11 +60,31 @@ def choose(rows: list[dict]) -> dict:
     return max(keep, key=lambda r: (total(r, "successes"), -r["margin"], -r["lead"]))
 
 
+def choose_model(rows: list[dict]) -> str:
+    """Session 3's rule (docs/shield.md): "polyline" only if it beats "points" beyond the noise."""
+
+    def total(model: str, key: str) -> int:
+        (row,) = [r for r in rows if r["model"] == model]
+        return sum(s[key] for s in row["suites"].values())
+
+    episodes = sum(s["episodes"] for s in rows[0]["suites"].values())
+    fewer = total("points", "collisions") - total("polyline", "collisions")
+    lost = total("points", "successes") - total("polyline", "successes")
+    return "polyline" if fewer >= SLACK + 1 and lost <= SUCCESS_SLACK * episodes else "points"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="daac")
     ap.add_argument("--margins", type=float, nargs="+", default=[0.02, 0.04])
     ap.add_argument("--leads", type=float, nargs="+", default=[1.0, 2.0, 4.0])
+    ap.add_argument(
+        "--models",
+        nargs="+",
+        default=["points"],
+        choices=["points", "polyline"],
+        help="the scan as points and/or as a polyline (ShieldConfig.polyline)",
+    )
     ap.add_argument("--episodes", type=int, default=200, help="generated rooms per suite")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--out", default="shield-validation.json")
@@ -63,33 +94,39 @@ def main() -> None:
         for name, seed, reps in SUITES
     ]
     rows = []
-    print("| margin m | lead s | " + " | ".join(f"{n} succ / coll" for n, _, _ in SUITES) + " |")
-    print("|---|---|" + "---|" * len(SUITES))
-    for margin in args.margins:
-        for lead in args.leads:
-            cfg = ShieldConfig(margin=margin, lead=lead)
-            policy = make_policy(args.policy, shield=cfg)
-            row = {"margin": margin, "lead": lead, "suites": {}}
-            for name, sc, seed in suites:
-                res = run_episodes(sc, policy, seed=seed, batch=args.batch)
-                s = summarize(res)
-                row["suites"][name] = {
-                    "episodes": len(res),
-                    "success_rate": s["success_rate"],
-                    "collision_rate": s["collision_rate"],
-                    "successes": sum(r.success for r in res),
-                    "collisions": sum(r.outcome == "collision" for r in res),
-                    "override_rate": s["override_rate"],
-                }
-            rows.append(row)
-            cells = " | ".join(
-                f"{v['success_rate']:.1%} / {v['collision_rate']:.1%}"
-                for v in row["suites"].values()
-            )
-            print(f"| {margin:g} | {lead:g} | {cells} |", flush=True)
-    best = choose(rows)
-    print(f"\nchosen by the rule: margin {best['margin']:g} m, lead {best['lead']:g} s")
-    Path(args.out).write_text(json.dumps({"rows": rows, "chosen": best}, indent=2) + "\n")
+    head = " | ".join(f"{n} succ / coll" for n, _, _ in SUITES)
+    print(f"| scan | margin m | lead s | {head} |")
+    print("|---|---|---|" + "---|" * len(SUITES))
+    grid = [(mo, ma, le) for mo in args.models for ma in args.margins for le in args.leads]
+    for model, margin, lead in grid:
+        cfg = ShieldConfig(margin=margin, lead=lead, polyline=model == "polyline")
+        policy = make_policy(args.policy, shield=cfg)
+        row = {"model": model, "margin": margin, "lead": lead, "suites": {}}
+        for name, sc, seed in suites:
+            res = run_episodes(sc, policy, seed=seed, batch=args.batch)
+            s = summarize(res)
+            row["suites"][name] = {
+                "episodes": len(res),
+                "success_rate": s["success_rate"],
+                "collision_rate": s["collision_rate"],
+                "successes": sum(r.success for r in res),
+                "collisions": sum(r.outcome == "collision" for r in res),
+                "override_rate": s["override_rate"],
+            }
+        rows.append(row)
+        cells = " | ".join(
+            f"{v['success_rate']:.1%} / {v['collision_rate']:.1%}" for v in row["suites"].values()
+        )
+        print(f"| {model} | {margin:g} | {lead:g} | {cells} |", flush=True)
+    if len(args.models) == 2 and len(rows) == 2:
+        pick = choose_model(rows)
+        print(f"\nchosen by session 3's rule: the scan as {pick}")
+        out = {"rows": rows, "chosen_model": pick}
+    else:
+        best = choose([r for r in rows if r["model"] == args.models[0]])
+        print(f"\nchosen by the rule: margin {best['margin']:g} m, lead {best['lead']:g} s")
+        out = {"rows": rows, "chosen": best}
+    Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":
