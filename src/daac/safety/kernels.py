@@ -15,27 +15,53 @@ import numpy as np
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _near2(px, py, ox, oy, m):  # pragma: no cover - compiled
-    """Squared distance from (px, py) to the nearest of the first m points."""
+def _near2(px, py, ox, oy, dx, dy, m):  # pragma: no cover - compiled
+    """Squared distance from (px, py) to the nearest of the first m obstacle elements.
+
+    Element j is the segment from (ox, oy) to (ox + dx, oy + dy); a point where
+    dx = dy = 0.
+    """
     best = np.inf
     for j in range(m):
-        dx = px - ox[j]
-        dy = py - oy[j]
-        best = min(best, dx * dx + dy * dy)
+        ex = px - ox[j]
+        ey = py - oy[j]
+        sx, sy = dx[j], dy[j]
+        if sx != 0.0 or sy != 0.0:
+            t = min(1.0, max(0.0, (ex * sx + ey * sy) / (sx * sx + sy * sy)))
+            ex -= t * sx
+            ey -= t * sy
+        best = min(best, ex * ex + ey * ey)
     return best
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _ring(cx, cy, rr, ox, oy, m):  # pragma: no cover - compiled
-    """Distance from the circle of centre (cx, cy), radius rr to the nearest of m points."""
+def _ring(cx, cy, rr, ox, oy, dx, dy, m):  # pragma: no cover - compiled
+    """Distance from the circle of centre (cx, cy), radius rr to the nearest of m elements.
+
+    Along a segment the distance to the centre runs continuously over
+    [nearest, farther end], so the segment meets the circle iff rr lies in it.
+    """
     best = np.inf
     for j in range(m):
-        best = min(best, abs(math.hypot(ox[j] - cx, oy[j] - cy) - rr))
+        ex = ox[j] - cx
+        ey = oy[j] - cy
+        d0 = math.hypot(ex, ey)
+        sx, sy = dx[j], dy[j]
+        if sx == 0.0 and sy == 0.0:
+            best = min(best, abs(d0 - rr))
+            continue
+        d1 = math.hypot(ex + sx, ey + sy)
+        t = min(1.0, max(0.0, -(ex * sx + ey * sy) / (sx * sx + sy * sy)))
+        dn = math.hypot(ex + t * sx, ey + t * sy)
+        far = max(d0, d1)
+        best = min(best, 0.0 if dn <= rr <= far else min(abs(dn - rr), abs(far - rr)))
     return best
 
 
 @nb.njit(cache=True, nogil=True)
-def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m, stop_at, floor):
+def _berth(
+    a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, dx, dy, m, stop_at, floor
+):
     """The best smallest clearance (m) of action a's step followed by one of its escapes.
 
     Returns (berth, p, j, e): the escape is the first leg p held j steps, then
@@ -45,7 +71,7 @@ def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m
     """  # pragma: no cover - compiled
     d2 = np.inf
     for s in range(first.shape[1]):
-        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, m))
+        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, dx, dy, m))
     c_step = math.sqrt(d2) - radius
     if can_stay:
         return c_step, -1, 0, -1
@@ -56,7 +82,7 @@ def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m
         return c_step, -1, 0, -1
     best, bp, bj, be = -np.inf, -1, 0, -1
     for e in range(n_esc):  # the circle straight from the step's end
-        c = _ring(cen[a, 0, 0, e, 0], cen[a, 0, 0, e, 1], ring_r[e], ox, oy, m)
+        c = _ring(cen[a, 0, 0, e, 0], cen[a, 0, 0, e, 1], ring_r[e], ox, oy, dx, dy, m)
         c = min(c_step, c - radius)
         if c > best:
             best, bp, bj, be = c, 0, 0, e
@@ -65,13 +91,14 @@ def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m
     for p in range(pre.shape[1]):  # a first leg of p, then a circle
         cp = c_step
         for s in range(pre_n[p]):
-            cp = min(cp, math.sqrt(_near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, m)) - radius)
+            d2 = _near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, dx, dy, m)
+            cp = min(cp, math.sqrt(d2) - radius)
             if cp <= best or cp <= floor:
                 break
             j = pre_j[p, s]
             if j > 0:
                 for e in range(n_esc):
-                    c = _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, m)
+                    c = _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, dx, dy, m)
                     c = min(cp, c - radius)
                     if c > best:
                         best, bp, bj, be = c, p, j, e
@@ -81,34 +108,35 @@ def _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius, ox, oy, m
 
 
 @nb.njit(cache=True, nogil=True)
-def _plan_berth(a, p, j, e, first, pre, pre_j, pre_n, cen, ring_r, radius, ox, oy, m):
+def _plan_berth(a, p, j, e, first, pre, pre_j, pre_n, cen, ring_r, radius, ox, oy, dx, dy, m):
     """The smallest clearance (m) of action a's step, then p held j steps, then circle e."""
     d2 = np.inf
     for s in range(first.shape[1]):
-        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, m))
+        d2 = min(d2, _near2(first[a, s, 0], first[a, s, 1], ox, oy, dx, dy, m))
     if j > 0:
         for s in range(pre_n[p]):
-            d2 = min(d2, _near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, m))
+            d2 = min(d2, _near2(pre[a, p, s, 0], pre[a, p, s, 1], ox, oy, dx, dy, m))
             if pre_j[p, s] == j:
                 break
     c = math.sqrt(d2) - radius
-    return min(c, _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, m) - radius)
+    ring = _ring(cen[a, p, j, e, 0], cen[a, p, j, e, 1], ring_r[e], ox, oy, dx, dy, m)
+    return min(c, ring - radius)
 
 
 @nb.njit(cache=True, nogil=True)
-def _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, m):
+def _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, dx, dy, m):
     """Tier 2: how long action a's step and its better sharpest turn stay ``safe2`` clear.
 
     ``never`` if the step and one turn held for the horizon are clear.
     """  # pragma: no cover - compiled
     for s in range(first.shape[1]):
-        if _near2(first[a, s, 0], first[a, s, 1], ox, oy, m) <= safe2:
+        if _near2(first[a, s, 0], first[a, s, 1], ox, oy, dx, dy, m) <= safe2:
             return t1[a, s]
     t = 0.0
     for e in range(cont.shape[1]):
         te = never
         for s in range(cont.shape[2]):
-            if _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, m) <= safe2:
+            if _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, dx, dy, m) <= safe2:
                 te = t2[e, s]
                 break
         t = max(t, te)
@@ -118,7 +146,7 @@ def _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, m):
 
 
 @nb.njit(cache=True, nogil=True)
-def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox, oy, m):
+def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox, oy, dx, dy, m):
     """(time to contact, berth) of action a's path: its step, then its better sharpest turn.
 
     Time to contact: when the disc first touches a point (``never`` if it
@@ -129,7 +157,7 @@ def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox,
     hit2 = radius * radius
     d_step = np.inf
     for s in range(first.shape[1]):
-        d = _near2(first[a, s, 0], first[a, s, 1], ox, oy, m)
+        d = _near2(first[a, s, 0], first[a, s, 1], ox, oy, dx, dy, m)
         d_step = min(d_step, d)
         if d <= hit2:
             return t1[a, s], math.sqrt(d_step) - radius
@@ -139,7 +167,7 @@ def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox,
     for e in range(cont.shape[1]):
         te, de = never, d_step
         for s in range(cont.shape[2]):
-            d = _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, m)
+            d = _near2(cont[a, e, s, 0], cont[a, e, s, 1], ox, oy, dx, dy, m)
             if s < near_s:
                 de = min(de, d)
             if d <= hit2:
@@ -160,32 +188,75 @@ def _shift(plan, i, a, p, j, e, esc_act):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True)
+def _elements(scan, cos, sin, range_max, reach, link, ox, oy, dx, dy):  # pragma: no cover
+    """The obstacle elements of one scan; returns how many.
+
+    Points: the returns within ``reach`` (at or beyond ``range_max``, or not
+    finite: nothing there). If ``link`` > 0, the scan as a polyline
+    (``ShieldConfig.polyline``): two neighbouring returns closer than ``link``
+    are one surface (the segment between them, which stands in for both
+    points); otherwise the shadow behind the nearer one is closed along the
+    farther beam, from the nearer range out to the farther return (or
+    ``range_max``), since what the nearer beam hit may reach anywhere between
+    the two beams.
+    """
+    beams = scan.shape[0]
+    m = 0
+    covered_prev = False  # beam b is an end of the chord to beam b - 1
+    for b in range(beams):
+        rr = scan[b]
+        hit = np.isfinite(rr) and rr < range_max
+        covered_next = False
+        if link > 0.0 and b + 1 < beams:
+            r1 = scan[b + 1]
+            h1 = np.isfinite(r1) and r1 < range_max
+            if hit or h1:
+                near, fb, far = rr, b + 1, r1  # the nearer range, the farther beam, its range
+                if not hit or (h1 and r1 < rr):
+                    near, fb, far = r1, b, rr
+                if not (hit and h1):
+                    far = range_max
+                if near <= reach:
+                    gx = r1 * cos[b + 1] - rr * cos[b]
+                    gy = r1 * sin[b + 1] - rr * sin[b]
+                    if hit and h1 and gx * gx + gy * gy < link * link:  # one surface
+                        ox[m], oy[m], dx[m], dy[m] = rr * cos[b], rr * sin[b], gx, gy
+                        covered_next = True
+                    else:  # the shadow's edge, along the farther beam
+                        far = min(far, reach)
+                        ox[m], oy[m] = near * cos[fb], near * sin[fb]
+                        dx[m], dy[m] = (far - near) * cos[fb], (far - near) * sin[fb]
+                    m += 1
+        if hit and rr <= reach and not (covered_prev or covered_next):
+            ox[m], oy[m], dx[m], dy[m] = rr * cos[b], rr * sin[b], 0.0, 0.0
+            m += 1
+        covered_prev = covered_next
+    return m
+
+
+@nb.njit(cache=True, nogil=True)
 def shield_kernel(
-    scan, cos, sin, range_max, reach, first, pre, pre_j, pre_n, cen, ring_r,
+    scan, cos, sin, range_max, reach, link, first, pre, pre_j, pre_n, cen, ring_r,
     t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
     has_rank, vw, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
     """Check every action of every robot and pick the one that runs (see :class:`Shield`)."""
     n, beams = scan.shape
     k = first.shape[0]
-    ox = np.empty(beams)
-    oy = np.empty(beams)
+    ox = np.empty(2 * beams)
+    oy = np.empty(2 * beams)
+    dx = np.zeros(2 * beams)
+    dy = np.zeros(2 * beams)
     score = np.empty(k)
     hit = np.empty(k)
     esc = np.empty((k, 3), dtype=np.int64)  # each action's tier-1 escape (p, j, e)
     safe2 = (radius + margin) ** 2
     for i in range(n):
-        m = 0
-        for b in range(beams):  # the returns that can matter
-            rr = scan[i, b]
-            if np.isfinite(rr) and rr < range_max and rr <= reach:
-                ox[m] = rr * cos[b]
-                oy[m] = rr * sin[b]
-                m += 1
+        m = _elements(scan[i], cos, sin, range_max, reach, link, ox, oy, dx, dy)
         any_ok = False
         for a in range(k):  # tier 1: safe for ever
             c, ep, ej, ee = _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius,
-                                   ox, oy, m, margin, margin)  # fmt: skip
+                                   ox, oy, dx, dy, m, margin, margin)  # fmt: skip
             berth[i, a] = c
             esc[a, 0], esc[a, 1], esc[a, 2] = ep, ej, ee
             allowed[i, a] = c > margin
@@ -196,7 +267,7 @@ def shield_kernel(
         if not any_ok and pa >= 0:  # tier 2: the last tier-1 escape, while it stays > keep clear
             tier[i] = 2
             c = _plan_berth(pa, pp, pj, pe, first, pre, pre_j, pre_n, cen, ring_r, radius,
-                            ox, oy, m)  # fmt: skip
+                            ox, oy, dx, dy, m)  # fmt: skip
             for a in range(k):
                 allowed[i, a] = a == pa and c > keep
             if c > keep:
@@ -207,7 +278,7 @@ def shield_kernel(
         if not any_ok and not can_stay:  # tier 3: clear for the horizon
             tier[i] = 3
             for a in range(k):
-                ok = _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, m) == never
+                ok = _turn_ttc(a, first, t1, cont, t2, never, safe2, ox, oy, dx, dy, m) == never
                 allowed[i, a] = ok
                 any_ok = any_ok or ok
         if not any_ok:
@@ -229,7 +300,7 @@ def shield_kernel(
             t_max = -1.0
             for a in range(k):
                 hit[a], score[a] = _fallback_score(
-                    a, first, t1, cont, t2, can_stay, never, radius, near_s, ox, oy, m
+                    a, first, t1, cont, t2, can_stay, never, radius, near_s, ox, oy, dx, dy, m
                 )
                 t_max = max(t_max, hit[a])
             for a in range(k):

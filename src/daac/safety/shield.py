@@ -59,6 +59,8 @@ SHIELD_KEEP: float = 0.0  # metres: tier 2 follows the last tier-1 escape while 
 # the least that turns a robot heading into a wall parallel to it (docs/shield.md)
 SHIELD_HORIZON: float = math.pi / 2 / 0.3
 SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
+# the scan as a polyline (session 3; chosen by the rule declared in docs/shield.md)
+SHIELD_POLYLINE: bool = False
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
@@ -79,6 +81,11 @@ class ShieldConfig:
         horizon: seconds the sharpest turn is held in the tier-3 check.
         sample_spacing: metres between the checked disc centres along a path
             (at most this far apart; the sim's 0.2 s step is 8 cm at 0.4 m/s).
+        polyline: read the scan as a polyline, not as points: neighbouring
+            returns closer than the robot's width plus two margins (it could
+            not pass between them) are one surface, and the shadow behind a
+            nearer return is closed along the farther beam (docs/shield.md,
+            session 3: what the 108 beams miss between them).
     """
 
     margin: float = SHIELD_MARGIN
@@ -86,6 +93,7 @@ class ShieldConfig:
     keep: float = SHIELD_KEEP
     horizon: float = SHIELD_HORIZON
     sample_spacing: float = SAMPLE_SPACING
+    polyline: bool = SHIELD_POLYLINE
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.margin) and self.margin >= 0):
@@ -238,6 +246,8 @@ class Shield:
         if len(esc):
             far.append(float((np.hypot(cen[..., 0], cen[..., 1]) + ring_r.max()).max()))
         self._reach = float(max(far)) + robot.radius + cfg.margin
+        # two returns closer than this: the disc could not pass between them (polyline)
+        self.link = 2.0 * (float(robot.radius) + cfg.margin) if cfg.polyline else 0.0
         self._cos = np.cos(lidar.angles)
         self._sin = np.sin(lidar.angles)
         vmax = max(float(np.abs(acts[:, 0]).max()), 1e-9)
@@ -319,7 +329,7 @@ class Shield:
     ) -> None:
         action, allowed, berth, tier = out
         shield_kernel(
-            scan, self._cos, self._sin, float(self.lidar.range_max), self._reach,
+            scan, self._cos, self._sin, float(self.lidar.range_max), self._reach, self.link,
             self._first, self._pre, self._pre_j, self._pre_n, self._cen, self._ring_r,
             self._t1, self._cont, self._t2, float(self.never), self._near_s,
             bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
