@@ -19,9 +19,11 @@ rule of docs/shield.md "The first shield" (git history of this file).
 
 Session 3, the scan as points or as a polyline (``ShieldConfig.polyline``):
 
-    python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models points polyline
+    python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models points polyline \
+        --fresh 400
 
-runs both at the default margin and lead on the same episodes and applies the
+runs both at the default margin and lead on the same episodes, plus 400
+cluttered-dense rooms no diagnosis read, and applies the
 rule declared in docs/shield.md before the runs (:func:`choose_model`): the
 polyline becomes the default only if it has at least ``SLACK`` + 1 fewer
 collisions summed over the suites and at most ``SUCCESS_SLACK`` of the
@@ -31,6 +33,7 @@ episodes fewer successes.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -46,6 +49,7 @@ SUITES = (
     ("bookstore", 200_004, 50),
 )
 SLACK = 2  # collisions: pairs this close to the fewest count as equal
+FRESH_FROM = 600  # session 3's diagnosis read cluttered-dense rooms 0-599 at seed 200000
 SUCCESS_SLACK = 0.02  # session 3: the polyline may lose at most this share of successes
 
 
@@ -86,6 +90,13 @@ def main() -> None:
         help="the scan as points and/or as a polyline (ShieldConfig.polyline)",
     )
     ap.add_argument("--episodes", type=int, default=200, help="generated rooms per suite")
+    ap.add_argument(
+        "--fresh",
+        type=int,
+        default=0,
+        help="session 3: also N cluttered-dense rooms at seed 200000 drawn after"
+        " the 600 the diagnosis read (episodes 600 .. 600 + N - 1)",
+    )
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--out", default="shield-validation.json")
     args = ap.parse_args()
@@ -93,10 +104,14 @@ def main() -> None:
         (name, frozen_episodes(name, reps or args.episodes, seed), seed)
         for name, seed, reps in SUITES
     ]
+    if args.fresh:  # rooms no diagnosis has read
+        drawn = frozen_episodes("cluttered-dense", FRESH_FROM + args.fresh, 200_000)
+        fresh = dataclasses.replace(drawn, episodes=drawn.episodes[FRESH_FROM:])
+        suites.append(("cluttered-dense fresh", fresh, 200_000))
     rows = []
-    head = " | ".join(f"{n} succ / coll" for n, _, _ in SUITES)
+    head = " | ".join(f"{n} succ / coll" for n, _, _ in suites)
     print(f"| scan | margin m | lead s | {head} |")
-    print("|---|---|---|" + "---|" * len(SUITES))
+    print("|---|---|---|" + "---|" * len(suites))
     grid = [(mo, ma, le) for mo in args.models for ma in args.margins for le in args.leads]
     for model, margin, lead in grid:
         cfg = ShieldConfig(margin=margin, lead=lead, polyline=model == "polyline")
