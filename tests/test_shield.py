@@ -287,3 +287,63 @@ def test_one_shield_method_resizes_the_plans_when_the_batch_changes() -> None:
     assert pol.plan is kept and pol.plan[0, 0] == -1 and pol.plan[1, 0] >= 0
     pol.episode_start(np.array([False, False, False]))  # three robots now: none has a plan
     assert pol.plan.shape == (3, 4) and (pol.plan[:, 0] == -1).all()
+
+
+def test_polyline_joins_returns_the_disc_could_not_pass_between() -> None:
+    """Two returns 0.30 m apart (< 2 (radius + margin) = 0.394 m) are one surface: the
+    points let the disc's step end 0.15 m from the line between them (0.21 m from each
+    return), the polyline does not. A robot that can stop: only the step is checked."""
+    robot = RobotConfig(actions=((0.2, 0.0), (0.0, 0.0)))
+    x0 = 0.04 + 0.15  # the step ends at x = 0.04
+    theta = float(np.arctan2(0.15, x0))
+    lidar = LidarConfig(beams=2, fov=2 * theta, range_max=4.0, noise_std=0.0)
+    scan = np.full((1, 2), float(np.hypot(x0, 0.15)))
+    go = np.zeros(1, dtype=np.int64)
+    points = Shield(robot, lidar, ShieldConfig(margin=0.02)).decide(scan, go)
+    line = Shield(robot, lidar, ShieldConfig(margin=0.02, polyline=True)).decide(scan, go)
+    assert points.allowed[0, 0] and not line.allowed[0, 0] and line.action[0] == 1
+    # 0.40 m apart the disc could pass between them: no surface, each return's shadow only
+    wide = np.full((1, 2), float(np.hypot(x0, 0.20)))
+    lidar_w = LidarConfig(beams=2, fov=2 * float(np.arctan2(0.20, x0)), noise_std=0.0)
+    apart = Shield(robot, lidar_w, ShieldConfig(margin=0.02, polyline=True)).decide(wide, go)
+    assert apart.allowed[0, 0]
+
+
+def test_polyline_closes_the_shadow_along_the_farther_beam() -> None:
+    """A post 0.5 m out on the left beam (+15 deg), nothing on the right beam (-15 deg):
+    what the post belongs to may reach anywhere between the beams, up to the right beam's
+    ray. A 1.8 s arc to the right (radius 1 m) keeps 0.25 m from the post but crosses
+    that ray 0.52 m out: allowed on points, refused on the polyline."""
+    robot = RobotConfig(actions=((0.3, -0.3), (0.0, 0.0)), dt=1.8)  # the arc; stop
+    lidar = LidarConfig(beams=2, fov=np.radians(30), range_max=4.0, noise_std=0.0)
+    scan = np.array([[4.0, 0.5]])  # beam 0 at -15 deg: nothing; beam 1 at +15 deg: 0.5 m
+    post = 0.5 * np.array([np.cos(np.radians(15)), np.sin(np.radians(15))])
+    arc = np.array([integrate_arc(0.0, 0.0, 0.0, 0.3, -0.3, t) for t in np.linspace(0, 1.8, 91)])
+    assert np.hypot(arc[:, 0] - post[0], arc[:, 1] - post[1]).min() > 0.177 + 0.02 + 0.03
+    go = np.zeros(1, dtype=np.int64)
+    a, b = (Shield(robot, lidar, ShieldConfig(polyline=p)) for p in (False, True))
+    assert a.decide(scan, go).allowed[0, 0] and not b.decide(scan, go).allowed[0, 0]
+
+
+def test_polyline_only_adds_obstacles() -> None:
+    """The polyline's segments contain every return: where both judge a robot in tier 1,
+    the polyline allows a subset of the points' actions."""
+    sc = frozen_episodes("cluttered-dense", 12, 3)
+    from daac.sim.kernels.queries import scan_world
+
+    rng = np.random.default_rng(0)
+    scans = []
+    for ep in sc.episodes:
+        x0, y0, x1, y1 = ep.world.bounds
+        poses = np.column_stack(
+            [rng.uniform(x0, x1, 20), rng.uniform(y0, y1, 20), rng.uniform(-3, 3, 20)]
+        )
+        scans.append(scan_world(ep.world, poses, LIDAR.angles, LIDAR.range_max))
+    scan = np.concatenate(scans)
+    prop = np.zeros(len(scan), dtype=np.int64)
+    pts = Shield(ROBOT, LIDAR).decide(scan, prop)
+    line = Shield(ROBOT, LIDAR, ShieldConfig(polyline=True)).decide(scan, prop)
+    both = (pts.tier == 1) & (line.tier == 1)
+    assert both.sum() > 50
+    assert not (line.allowed[both] & ~pts.allowed[both]).any()
+    assert (line.allowed != pts.allowed).any()  # it does see more
