@@ -1,6 +1,6 @@
 """Decision time with the safety shield, at batch 1 and 64 (a benchmark, not a test).
 
-    python benchmarks/shield_speed.py [--calls 2000] [--repeats 5]
+    python benchmarks/shield_speed.py [--calls 2000] [--repeats 5] [--models points polyline]
 
 Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
@@ -13,6 +13,9 @@ of ``--repeats`` runs of ``--calls`` calls each:
   (``daac.safety.navigator.ShieldedNavigator.act``): what a robot runs;
 * the eval path (torch networks, ``make_policy("daac"[, shield=True]).act``);
 * ``Shield.decide`` / ``Shield.decide_one`` alone.
+
+``--models``: the scan as points (session 2) and/or as a polyline
+(``ShieldConfig.polyline``, session 3), each measured in turn in one run.
 
 Target (issue 9): a decision with the shield <= 0.3 ms at batch 1.
 """
@@ -33,7 +36,7 @@ from daac.eval.export import export_navigator
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.runtime import Navigator
-from daac.safety import Shield
+from daac.safety import Shield, ShieldConfig
 from daac.safety.navigator import ShieldedNavigator
 from daac.sim.config import LidarConfig, RobotConfig
 
@@ -56,6 +59,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--models", nargs="+", default=["points"], choices=["points", "polyline"])
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
@@ -65,13 +69,31 @@ def main() -> None:
     goals = np.concatenate([r.trace.goal[:-1] for r in res if r.trace]).astype(np.float32)
     rng = np.random.default_rng(0)
     worst = rng.uniform(0.06, 4.0, scans.shape).astype(np.float32)
-    shield = Shield(RobotConfig(), LidarConfig())
-    daac, shielded = make_policy("daac"), make_policy("daac", shield=True)
+    folder = export_navigator(Path(tempfile.mkdtemp()) / "seek", setup_named("seek"))
+    backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
+    daac = make_policy("daac")
+    for model in args.models:
+        config = ShieldConfig(polyline=model == "polyline")
+        print(f"\n=== the scan as {model}")
+        measure(config, daac, folder, backends, scans, goals, worst, args)
+
+
+def measure(
+    config: ShieldConfig,
+    daac: object,
+    folder: Path,
+    backends: list[str],
+    scans: np.ndarray,
+    goals: np.ndarray,
+    worst: np.ndarray,
+    args: argparse.Namespace,
+) -> None:
+    """Print the decision times of one shield configuration."""
+    shield = Shield(RobotConfig(), LidarConfig(), config)
+    shielded = make_policy("daac", shield=config)
     cfg = shield.config
     print(f"{len(scans)} recorded decisions; margin {cfg.margin:g} m, lead {cfg.lead:g} s,"
           f" tier-3 horizon {cfg.horizon:.3f} s")  # fmt: skip
-    folder = export_navigator(Path(tempfile.mkdtemp()) / "seek", setup_named("seek"))
-    backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
     for name, sc in (("recorded cluttered scans", scans), ("random scans (worst case)", worst)):
         d = shield.decide(sc.astype(np.float64), np.zeros(len(sc), dtype=np.int64))
         tiers = np.bincount(d.tier, minlength=4) / len(sc)
@@ -81,7 +103,7 @@ def main() -> None:
         n1 = len(sc)
         for backend in backends:
             nav = Navigator.load(folder, backend=backend)
-            snav = ShieldedNavigator(nav)
+            snav = ShieldedNavigator(nav, config)
 
             def run_nav(j: int, nav: Navigator = nav, sc: np.ndarray = sc) -> object:
                 return nav.act(sc[j], goals[j])
@@ -110,10 +132,10 @@ def main() -> None:
             ]
             prop = np.zeros(batch, dtype=np.int64)
             for pol in (daac, shielded):
-                pol.reset(batch)
+                pol.reset(batch)  # type: ignore[attr-defined]
 
             def run_daac(j: int, obs: list = obs) -> object:
-                return daac.act(obs[j])
+                return daac.act(obs[j])  # type: ignore[attr-defined]
 
             def run_shielded(j: int, obs: list = obs) -> object:
                 return shielded.act(obs[j])

@@ -374,3 +374,12 @@ def test_grouped_layer_norm_normalises_each_group_as_torch() -> None:
     whole = torch.nn.functional.layer_norm(tx, (8,), tw, tb, 1e-5).numpy()
     np.testing.assert_allclose(_LayerNorm(w, b, 1e-5, [8])(x.copy()), whole, atol=1e-5)
     assert np.abs(got - whole).max() > 1e-2  # grouping changes the result
+
+
+def test_both_backends_return_one_decision_type() -> None:
+    """The torch Composer and the torch-free Navigator fill the same Decision (one type)."""
+    from daac.compose import Decision as ComposeDecision
+    from daac.runtime import Decision as RuntimeDecision
+    from daac.runtime.decision import Decision
+
+    assert ComposeDecision is Decision is RuntimeDecision

@@ -10,7 +10,6 @@ state value) -- see docs/composition.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -18,6 +17,7 @@ import torch
 
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError
+from daac.runtime.decision import Decision
 from daac.sim import constants as C
 
 
@@ -75,28 +75,6 @@ def _batch(name: str, x: np.ndarray) -> np.ndarray:
             f"has shape {a.shape}", field=name, expected="a non-empty batch of shape (N, k)"
         )
     return a
-
-
-@dataclass
-class Decision:
-    """One batch of decisions, with what explains them.
-
-    Attributes:
-        action: chosen action per robot (N,), eq. (17).
-        lam: weight of the Avoidance network w_o / w_g per robot (N,) (lambda of eq. 14).
-        v_o: the Avoidance network's value V_o (N,).
-        q_g, q_o: each skill's Q-values (N, A); q: the fused ones (N, A), -inf
-            for the composer's ``exclude`` actions. A skill the composer was built
-            without (its rule never weighs it) reads NaN here, as does ``v_o``
-            without an Avoidance skill.
-    """
-
-    action: np.ndarray
-    lam: np.ndarray
-    v_o: np.ndarray
-    q_g: np.ndarray
-    q_o: np.ndarray
-    q: np.ndarray
 
 
 class Composer:

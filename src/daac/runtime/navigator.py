@@ -17,30 +17,12 @@ import numpy as np
 
 from daac.errors import DaacInputError, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
+from daac.runtime.decision import Decision
 from daac.runtime.nets import CompiledNet, compile_network
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
 BACKENDS = ("auto", "numpy", "onnxruntime")
-
-
-@dataclass
-class Decision:
-    """One batch of decisions and what explains them (the fields of daac.compose.Decision).
-
-    Attributes:
-        action: chosen action per robot (N,) int64, eq. (17).
-        lam: w_o / w_g per robot (N,) (lambda of eq. 14; inf when w_g = 0).
-        v_o: the Avoidance network's value (N,).
-        q_g, q_o, q: each skill's and the fused Q-values (N, A), float64.
-    """
-
-    action: np.ndarray
-    lam: np.ndarray
-    v_o: np.ndarray
-    q_g: np.ndarray
-    q_o: np.ndarray
-    q: np.ndarray
 
 
 @dataclass(frozen=True)
