@@ -117,10 +117,33 @@ def lidar_variants(lidar: LidarConfig) -> dict[str, LidarConfig]:
                                             range_max=lidar.range_max, noise_std=0.0),
         "exact 270, 10x beams, 8 m": LidarConfig(beams=fine, fov=lidar.fov, range_max=8.0,
                                                  noise_std=0.0),
-        "exact 360": full_lidar(lidar),
+        "exact 270 + the rear at its spacing": lidar,  # angles set in with_rear()
         "exact 360, 10x beams, 8 m": LidarConfig(
             beams=1080, fov=2 * math.pi * 1079 / 1080, range_max=8.0, noise_std=0.0),
     }  # fmt: skip
+
+
+def rear_angles(lidar: LidarConfig) -> np.ndarray:
+    """The 270 degree lidar's beam angles, continued at the same spacing round the back."""
+    step = lidar.fov / (lidar.beams - 1)
+    n = int((2 * math.pi - lidar.fov) / step - 1e-9)
+    rear = lidar.angles[-1] + step * np.arange(1, n + 1)  # past +fov/2, round the back
+    low = rear[rear > math.pi] - 2 * math.pi  # increasing angles (the ray kernels want them)
+    return np.concatenate([low, lidar.angles, rear[rear <= math.pi]])
+
+
+def with_rear(robot: RobotConfig, lidar: LidarConfig, cfg: ShieldConfig) -> Shield:
+    """A shield that reads the 270 degree beams plus rear beams at the same spacing.
+
+    The front beams are exactly the robot's, so a verdict that changes names
+    the blind sector alone (a 360 degree lidar's beams would also fall elsewhere).
+    """
+    ang = rear_angles(lidar)
+    sh = Shield(robot, LidarConfig(beams=len(ang), fov=lidar.fov, range_max=lidar.range_max,
+                                   noise_std=0.0), cfg)  # fmt: skip
+    sh._cos, sh._sin = np.cos(ang), np.sin(ang)
+    sh.angles = ang  # type: ignore[attr-defined]
+    return sh
 
 
 def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
@@ -130,7 +153,7 @@ def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
     pose = tr.pose[t1 : t1 + 1]
     verdict = []
     for name, sh in shields.items():
-        sc = scan_world(world, pose, sh.lidar.angles, sh.lidar.range_max)
+        sc = scan_world(world, pose, getattr(sh, "angles", sh.lidar.angles), sh.lidar.range_max)
         d = sh.decide(sc, np.array([a]))
         verdict.append((name, bool(d.tier[0] == 1 and d.allowed[0, a])))
     bad = [n for n, ok in verdict if not ok]
@@ -167,6 +190,7 @@ def main() -> None:
     shield = Shield(RobotConfig(), lidar, cfg)
     shield360 = Shield(RobotConfig(), full_lidar(lidar), cfg)
     variants = {k: Shield(RobotConfig(), v, cfg) for k, v in lidar_variants(lidar).items()}
+    variants["exact 270 + the rear at its spacing"] = with_rear(RobotConfig(), lidar, cfg)
     causes: Counter[str] = Counter()
     breaks: Counter[str] = Counter()
     for t in crashes:
