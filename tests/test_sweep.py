@@ -167,6 +167,15 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     ideal = doc["session_trial_seconds"] / doc["slots"]
     assert doc["overhead"] == pytest.approx(doc["session_wall_time"] / ideal - 1)
     assert 0 < doc["ray_init_seconds"] < doc["session_wall_time"]
+    ph = doc["phases"]  # seconds from the session's start, in the order they happen
+    order = ["ray_imported", "ray_started", "tune_imported", "first_trial_started"]
+    order += ["last_trial_finished", "tune_done", "ray_shutdown", "stopped"]
+    assert [ph[k] for k in order] == sorted(ph[k] for k in order), ph
+    assert ph["stopped"] == pytest.approx(doc["session_wall_time"])
+    assert ph["ray_started"] - ph["ray_imported"] == pytest.approx(doc["ray_init_seconds"])
+    assert (
+        recs[1]["eval"] == json.loads((runs / "preset__seed1" / "eval.json").read_text())["summary"]
+    )  # the summary kept in trial.json is eval.json's
 
 
 def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ import io
 import json
 import logging
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from daac.errors import DaacInputError
 from daac.sweep.procs import descendants, stop_pids
 from daac.sweep.records import collect, run_and_record, write_reports
 from daac.sweep.spec import SweepSpec
+from daac.sweep.trial import warm_up
 
 WORKER_NICENESS = 0
 """Nice value of the local instance's workers (Ray's default is 15)."""
@@ -58,29 +60,81 @@ def _check_same_sweep(spec: SweepSpec, out: Path) -> None:
         )
 
 
+def _import_tune(box: dict[str, Any]) -> None:
+    """``from ray import tune`` (pandas, pyarrow, ray.data: seconds), for a thread."""
+    try:
+        from ray import tune
+
+        box["tune"] = tune
+    except BaseException as exc:  # re-raised in the caller's thread
+        box["error"] = exc
+
+
+def _local_env() -> None:
+    """Environment of a local instance, set before Ray starts (a user's own values win)."""
+    # Ray starts its workers at nice 15; on a machine shared with other work that starves
+    # the trials (here: ~1% CPU each), so the local instance runs them at 0.
+    os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
+    # no usage-stats reporting (documented opt-out): nothing to send from a sweep
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    # Ray prestarts one idle worker per CPU when the driver connects; Tune's trials run in
+    # actors, which get workers of their own, so those would only compete for the CPU
+    # while the first trial's worker starts (RAY_enable_worker_prestart is already off).
+    os.environ.setdefault("RAY_prestart_worker_first_driver", "0")
+
+
+def _stop_monitor() -> None:
+    """SIGKILL the local instance's autoscaler monitor before ``ray.shutdown()``.
+
+    ``ray.shutdown()`` sends it SIGTERM after the GCS has gone and waits 1 s before killing
+    it anyway (measured here: it took the whole second); a single-machine sweep has nothing
+    for an autoscaler to do, so this saves that second. Private Ray API, hence the guard.
+    """
+    try:
+        from ray._private import worker
+
+        node: Any = worker._global_node
+        procs = node.all_processes.get("monitor", [])
+        for info in procs:
+            info.process.kill()
+            info.process.wait(timeout=5)
+    except Exception:  # a Ray without this table: ray.shutdown() does it the slow way
+        return
+
+
 def run_sweep(
     spec: SweepSpec, out: str | Path, *, address: str | None = None, progress: bool = True
 ) -> list[dict[str, Any]]:
     """Run (or resume) every trial of ``spec`` into ``out``; returns the sweep.json records.
 
     Without ``address`` a local Ray instance is started on this machine and stopped at the
-    end (``ray.shutdown()``, then any process it left is ended by pid).
+    end (``ray.shutdown()``, then any process it left is ended by pid). The session's wall
+    time runs from before ``import ray`` to the last Ray process stopped; ``phases`` in
+    sweep.json says where it went.
     """
-    import ray
-    from ray import tune
-
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     _check_same_sweep(spec, out)
     before = descendants()
     t0, started = time.perf_counter(), time.time()
+    phases: dict[str, float] = {}
+
+    def mark(name: str) -> None:
+        phases[name] = time.perf_counter() - t0
+
+    import ray
+
+    mark("ray_imported")
+    # Tune's import (pandas, pyarrow, ray.data) runs in a thread while ray.init() below
+    # waits for the processes it starts (GCS, raylet, agents): the two overlap.
+    box: dict[str, Any] = {}
+    importer = threading.Thread(target=_import_tune, args=(box,), daemon=True)
+    importer.start()
     level = logging.INFO if progress else logging.WARNING  # --quiet: no INFO lines either
     if address:
         ray.init(address=address, log_to_driver=progress, logging_level=level)
     else:
-        # Ray starts its workers at nice 15; on a machine shared with other work that
-        # starves the trials (here: ~1% CPU each), so the local instance runs them at 0.
-        os.environ.setdefault("RAY_worker_niceness", str(WORKER_NICENESS))
+        _local_env()
         ray.init(
             num_cpus=os.cpu_count() or 1,
             include_dashboard=False,
@@ -89,19 +143,29 @@ def run_sweep(
             logging_level=level,
         )
     ray_pids = descendants() - before
-    init_s = time.perf_counter() - t0
+    mark("ray_started")
+    init_s = phases["ray_started"] - phases["ray_imported"]
+    importer.join()
+    mark("tune_imported")
     try:
-        records = _fit(spec, out, tune, progress)
+        if "error" in box:
+            raise box["error"]
+        records = _fit(spec, out, box["tune"], progress)
+        mark("tune_done")
     finally:
+        if not address:
+            _stop_monitor()
         ray.shutdown()
+        mark("ray_shutdown")
         if not address:
             stop_pids(ray_pids | (descendants() - before))
     wall = time.perf_counter() - t0
-    secs = [
-        r["seconds"]
-        for r in records
-        if r["seconds"] is not None and (r.get("started") or 0) >= started  # this session's
-    ]
+    mine = [r for r in records if r["seconds"] is not None and (r.get("started") or 0) >= started]
+    if mine:  # when this session's trials ran, from the session's start
+        phases["first_trial_started"] = min(r["started"] for r in mine) - started
+        phases["last_trial_finished"] = max(r["finished"] for r in mine) - started
+    phases["stopped"] = wall
+    secs = [r["seconds"] for r in mine]
     ideal = sum(secs) / slots(spec)
     extra = {
         "session_wall_time": wall,
@@ -110,6 +174,7 @@ def run_sweep(
         "overhead": wall / ideal - 1 if ideal > 0 else None,  # issue 10: <= 15%
         "ray_init_seconds": init_s,
         "session_started": started,
+        "phases": phases,
     }
     write_reports(spec, out, records, extra)
     return records
@@ -121,6 +186,7 @@ def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str
     by_key = {t["key"]: t for t in trials}
 
     def trainable(config: dict[str, Any]) -> None:
+        warm_up(spec)  # outside the trial's own time
         res = run_and_record(spec, out, by_key[config["trial"]])
         tune.report({"seconds": float(res["seconds"]), "done": 1})
 

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from daac.agents.checkpoint import atomic_write_json
+from daac._io import atomic_write_json
 from daac.sweep import report
 from daac.sweep.spec import SweepSpec, config_label
 from daac.sweep.trial import run_dir_of, run_trial
@@ -30,6 +30,7 @@ SESSION_KEYS = (
     "overhead",
     "ray_init_seconds",
     "session_started",
+    "phases",
 )
 """The last session's timing in sweep.json (written by the runner, kept by trial refreshes)."""
 
@@ -51,7 +52,10 @@ def record(
     if status_from_tune is not None and status_from_tune[0] == "failed" and status != "done":
         status, error = status_from_tune[0], error or status_from_tune[1]
     done = status == "done"
-    ev = _read(run / "eval.json") if done else None
+    if done and "eval" in mine:  # the summary the trial kept (eval.json is ~1 KB/episode)
+        ev = {"summary": mine["eval"]} if mine["eval"] is not None else None
+    else:  # a trial.json from before the summary was kept in it
+        ev = _read(run / "eval.json") if done else None
     return {
         "trial": trial["key"],
         "config": dict(trial["grid"]),
@@ -115,7 +119,13 @@ def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict
         raise
     atomic_write_json(
         run / STATUS_FILE,
-        {"status": "done", "seconds": res["seconds"], "started": started, "finished": time.time()},
+        {
+            "status": "done",
+            "seconds": res["seconds"],
+            "started": started,
+            "finished": time.time(),
+            "eval": res["eval"],
+        },
     )
     write_reports(spec, out)
     return res

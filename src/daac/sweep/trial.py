@@ -69,6 +69,15 @@ def evaluate(run: Path, skill: str, ev: EvalSpec) -> dict[str, Any]:
     return dict(json.loads(out.read_text())["summary"])  # the JSON-safe form
 
 
+def warm_up(spec: SweepSpec) -> None:
+    """Import what a trial runs (torch, numba, the trainer, the evaluation) before its clock
+    starts, once per worker: the sweep counts this as Ray's overhead, not as a trial's time."""
+    from daac.agents import launch  # noqa: F401
+
+    if spec.eval is not None:
+        from daac.eval import factory, metrics, runner  # noqa: F401
+
+
 def run_trial(spec: SweepSpec, out: Path, trial: dict[str, Any]) -> dict[str, Any]:
     """Train and evaluate one trial; returns ``{"train": result.json, "eval": summary|None,
     "seconds": this call's wall time}``. Errors propagate (the runner records them)."""
