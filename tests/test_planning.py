@@ -164,3 +164,23 @@ def test_follower_hands_out_the_point_a_lookahead_ahead() -> None:
     # progress never runs backwards along the path
     _, _, left = f.update(np.array([0.0, 0.0]))
     assert left <= 0.5
+
+
+def test_from_inside_the_inflation_the_robot_sees_along_the_wall_not_through_it() -> None:
+    from daac.sim.occupancy import OccupancyGrid
+
+    occ = np.zeros((60, 100), dtype=bool)
+    occ[[0, -1], :] = occ[:, [0, -1]] = True
+    occ[10, 10:90] = True  # a long wall at y = 0.5 m
+    occ[10:50, 50] = True  # and one across, from it up to y = 2.5 m
+    world = World(grid=OccupancyGrid(occ, 0.05, (0.0, 0.0, 0.0)))
+    cm = Costmap(world, PlannerConfig())
+    robot = np.array([1.0, 0.8])  # 0.275 m from the wall: inside the 0.327 m inflation
+    assert not np.isfinite(cm.cost[cm.cell(robot)])
+    along, beyond = np.array([2.0, 0.8]), np.array([3.0, 0.8])  # the second past the cross wall
+    # before: every line from inside the inflation crossed lethal cells, so the carrot
+    # fell back to the nearest path point, a few cm from the robot, at any bearing
+    assert cm.visible(robot, np.array([along, beyond])).tolist() == [True, False]
+    assert not cm.visible(robot, np.array([[1.0, 0.3]]))[0]  # through the wall itself
+    free = np.array([1.0, 1.5])  # outside the inflation nothing changes
+    assert cm.visible(free, np.array([[2.0, 1.5], [2.0, 0.8]])).tolist() == [True, False]

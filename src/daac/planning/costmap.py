@@ -162,8 +162,13 @@ class Costmap:
 
     def visible(self, a: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """True (M,) where the straight segment from ``a`` (x, y) to each of ``targets``
-        (M, 2) crosses no lethal cell (sampled every half cell; ``a``'s own cell is skipped,
-        so a robot inside the inflation can still see the way out)."""
+        (M, 2) crosses no lethal cell (sampled every half cell).
+
+        From inside the inflation, where every line crosses lethal cells, a cell
+        blocks only if it is more than a cell's size closer to an obstacle than
+        ``a`` itself (and ``a``'s own cell never does): the robot sees along the
+        wall it is beside and the way out, not only the nearest path point.
+        """
         t = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
         a = np.asarray(a, dtype=np.float64)[:2]
         if len(t) == 0:
@@ -175,7 +180,9 @@ class Costmap:
         h, w = self.shape
         j = np.clip(np.floor((pts[..., 0] - self.origin[0]) / self.resolution), 0, w - 1)
         i = np.clip(np.floor((pts[..., 1] - self.origin[1]) / self.resolution), 0, h - 1)
-        lethal = ~np.isfinite(self.cost[i.astype(np.intp), j.astype(np.intp)])
+        own = float(self.clearance[self.cell(a)])
+        limit = min(self.config.lethal_distance, own - self.resolution)
+        lethal = self.clearance[i.astype(np.intp), j.astype(np.intp)] <= limit
         lethal &= ~((i == i[:, :1]) & (j == j[:, :1]))  # the start cell does not count
         return np.asarray(~lethal.any(axis=1), dtype=bool)
 
