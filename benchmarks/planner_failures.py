@@ -13,13 +13,18 @@ something the robot sees), first that applies:
 * ``no path``: the planner handed out no waypoint for most of the episode;
 * ``near goal``: the robot ended within ``NEAR_GOAL`` of the goal (eq. 15's
   D_g zone: the Goal network steering, the goal by a wall);
+* ``wedged``: the robot moved less than ``STUCK_M`` net over the last
+  quarter while the shield overrode over half of its steps (it holds the
+  robot against a wall);
+* ``loops``: it drove more than ``LOOPS`` times the planned path's length
+  (from the start) and is not there: it circles, the path not followed;
 * ``narrow passage``: where the robot spent the last quarter of the episode,
-  the map's free width across it (twice the clearance of the nearest path
-  point) is under the sharpest turn's swept width, 2 (v/w + r): a passage
-  the shield cannot certify with Table 1's turning circle;
-* ``shield holds``: the shield overrode over half of the last quarter's steps;
-* ``circling``: the robot moved less than ``STUCK_M`` net over the last quarter;
-* ``slow``: it was still making progress when time ran out.
+  the map's free width (twice the clearance there) is under the sharpest
+  turn's swept width, 2 (v/w + r);
+* ``slow``: anything else (still making progress when time ran out).
+
+With ``--doomed``, a collision whose start no action sequence survives for
+20 decisions (``benchmarks/doomed_starts.py``, the true map) is ``doomed start``.
 
 Per failure (``--list``): outcome, class, steps, the net motion of the last
 quarter, the shield override share, the final distance to the goal.
@@ -28,6 +33,7 @@ quarter, the shield override share, the final distance to the goal.
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -39,10 +45,15 @@ from daac.eval.trace import load_trace
 from daac.planning import Costmap, PlannerConfig
 from daac.records import EpisodeResult
 from daac.sim.action_sets import action_table
+from daac.sim.config import RobotConfig
+
+sys.path.insert(0, str(Path(__file__).parent))
+from doomed_starts import survives
 
 START_STEPS = 10  # decisions: a collision this early is the start pose's
 NEAR_GOAL = 1.0  # m: the seek setup's D_g
 STUCK_M = 0.5  # m of net motion over the last quarter
+LOOPS = 2.0  # driven / planned length
 
 
 def classify_failure(
@@ -72,16 +83,20 @@ def classify_failure(
     width = 2 * float(np.median([costmap.clearance[c] for c in cells]))
     sweep = turning_width(acts, t.radius)
     figs["free_width_m"] = width
+    driven = float(np.hypot(*np.diff(pose[:, :2], axis=0).T).sum())
+    planned = costmap.plan(pose[0, :2], goal)
+    length = float(np.hypot(*np.diff(planned, axis=0).T).sum()) if planned is not None else 0.0
+    figs["driven_over_planned"] = driven / length if length > 0 else float("nan")
     if wp is not None and np.mean(np.isnan(wp[:, 0])) > 0.5:
         return "timeout: no path", figs
     if dist < NEAR_GOAL:
         return "timeout: near goal", figs
+    if net < STUCK_M and share > 0.5:
+        return "timeout: wedged (shield holds)", figs
+    if length > 0 and driven > LOOPS * length:
+        return "timeout: loops", figs
     if width < sweep:
         return "timeout: narrow passage", figs
-    if share > 0.5:
-        return "timeout: shield holds", figs
-    if net < STUCK_M:
-        return "timeout: circling", figs
     return "timeout: slow", figs
 
 
@@ -91,6 +106,7 @@ def main() -> None:
     ap.add_argument("--scenario", required=True, help="the scenario the traces ran")
     ap.add_argument("--seed", type=int, required=True, help="the seed of the recorded eval")
     ap.add_argument("--action-set", default="table1", help="the robot's action set")
+    ap.add_argument("--doomed", action="store_true", help="mark collisions on doomed starts")
     ap.add_argument("--list", action="store_true", help="also print every failure")
     args = ap.parse_args()
     for d in args.dirs:
@@ -108,6 +124,10 @@ def main() -> None:
                 continue
             ep = sc.episodes[r.index]
             cls, figs = classify_failure(r, cm, acts)
+            if args.doomed and r.outcome == "collision":
+                robot = RobotConfig(actions=tuple(map(tuple, acts.tolist())))
+                if survives(ep.world, ep.start, robot, 20) is False:
+                    cls = "collision: doomed start"
             counts[cls] += 1
             if args.list:
                 fig = ", ".join(
