@@ -2,7 +2,7 @@
 
     python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
         [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100] \
-        [--goal goal] [--action-set table1] [--no-stop] [--hold-turn]
+        [--goal goal] [--action-set table1] [--no-stop] [--hold-turn] [--bookstore]
 
 Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
@@ -14,7 +14,9 @@ in-place turn's direction until the robot moves, as ``Setup.hold_turn``), on:
 cluttered rooms from seed 200000 (the benchmark uses 100000), turtlebot3-world
 pairs from seed 200001 (benchmark: 0), and 10 runs each of three-goals and
 open-corner with lidar noise from seeds 200002 / 200003 (benchmark: 0; the rooms
-themselves are the benchmark's, so those two suites are not held out). Prints
+themselves are the benchmark's, so those two suites are not held out); ``--bookstore``
+adds bookstore pairs from seed 200004 (benchmark: 0), the fifth validation set of the
+default-setup rule (docs/TRAINING.md). Prints
 one markdown row per combination: success / collision per suite and the mean
 success over the suites. The constants of the composition setups
 (``daac.eval.factory.SETUPS``) were chosen from its output (docs/RESULTS.md).
@@ -48,6 +50,7 @@ SUITES = tuple(
         ("open-corner", VALIDATION_SETS["open-corner"].episodes),
     )
 )
+BOOKSTORE = ("bookstore", 200_004, None)  # --bookstore: the default rule's fifth set
 
 
 def skill_net(spec: str, kind: str = "avoid", actions: object = None) -> DuelingNet:
@@ -69,18 +72,20 @@ def main() -> None:
     ap.add_argument("--action-set", default="table1", choices=sorted(ACTION_SETS))
     ap.add_argument("--no-stop", action="store_true", help="eq. (17) never picks stop")
     ap.add_argument("--hold-turn", action="store_true", help="in-place turns keep direction")
+    ap.add_argument("--bookstore", action="store_true", help="add bookstore pairs, seed 200004")
     args = ap.parse_args()
+    suite_list = (*SUITES, BOOKSTORE) if args.bookstore else SUITES
     actions = ACTION_SETS[args.action_set]
     stop = tuple(i for i, a in enumerate(actions) if a == (0.0, 0.0)) if args.no_stop else ()
     goal = TorchQModel(skill_net(args.goal, "goal", actions))
     suites = [
         (frozen_episodes(name, args.episodes, seed) if reps is None else name, seed, reps)
-        for name, seed, reps in SUITES
+        for name, seed, reps in suite_list
     ]
     head = ["avoid", "d_l (m)", "c_T", "k_D", "D_g (m)"]
-    print("| " + " | ".join(head + [f"{n} success / collision" for n, _, _ in SUITES]), end="")
+    print("| " + " | ".join(head + [f"{n} success / collision" for n, _, _ in suite_list]), end="")
     print(" | mean success |")
-    print("|---" * (len(head) + len(SUITES) + 1) + "|")
+    print("|---" * (len(head) + len(suite_list) + 1) + "|")
     for spec in args.avoid:
         avoid = TorchQModel(skill_net(spec, "avoid", actions))
         for d_l, c_t, k_d, d_g in itertools.product(args.d_l, args.c_t, args.k_d, args.d_g):

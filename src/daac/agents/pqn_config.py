@@ -197,9 +197,32 @@ and fast_avoid's streams; the norms are the one addition (docs/TRAINING.md says 
 Without them pqn_avoid's greedy crash rate swung between 27% and 50% and never met the
 bar in 500k env steps; with them seeds 0-2 did at 400-500k."""
 
+PQN_AVOID_SPIN = PQN_AVOID_LN.model_copy(
+    update={
+        "env_kwargs": {
+            "action_set": "spin-stop",  # Table 1 + stop + rotate in place
+            "scenario": "cluttered-dense",  # the seek recipe's rooms (fast_avoid_seek)
+            "lidar_range": C.D_L,  # the 2 m scan eq. (18) feeds it when composed
+        },
+        "max_env_steps": 500_000,  # one free core: ~5 min; fast_avoid_seek's budget
+    }
+)
+"""pqn_avoid_ln on the ``spin-stop`` action set, in the ``fast_avoid_seek`` recipe's
+cluttered-dense rooms with its 2 m lidar; eq. (12) as written. The bar (<= 6% crashes,
+>= 0.26 m/s) asks for driving, not only surviving."""
+
+PQN_AVOID_SPIN_MOVE = PQN_AVOID_SPIN.model_copy(
+    update={"env_kwargs": {**PQN_AVOID_SPIN.env_kwargs, "motion_weight": 2.0}}
+)
+"""pqn_avoid_spin with eq. (12)'s motion term weighted 2 (``TaskConfig.motion_weight``):
+under eq. (12) stop is only c_t + (1 - gamma) V below the best action, so the skill learns
+to wait; doubling the pay for v cos(w) dt widens that gap (docs/TRAINING.md)."""
+
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn_goal": PQN_GOAL,
     "pqn_avoid": PQN_AVOID,
     "pqn_goal_spin": PQN_GOAL_SPIN,
     "pqn_avoid_ln": PQN_AVOID_LN,
+    "pqn_avoid_spin": PQN_AVOID_SPIN,
+    "pqn_avoid_spin_move": PQN_AVOID_SPIN_MOVE,
 }

@@ -38,6 +38,7 @@ class TaskParams(NamedTuple):
     c_t_goal: float  # eq. (10)
     r_crash: float  # eq. (12)
     c_t_avoid: float  # eq. (12)
+    motion_weight: float  # eq. (12)'s motion term weight (TaskConfig.motion_weight)
     crash_range: float  # TaskConfig.crash_range: a beam closer than this is a crash too
     max_steps: int  # steps per episode (goal/avoid) or per goal (navigation)
 
@@ -51,6 +52,7 @@ class TaskParams(NamedTuple):
             c_t_goal=float(task.c_t_goal),
             r_crash=float(task.r_crash),
             c_t_avoid=float(task.c_t_avoid),
+            motion_weight=float(task.motion_weight),
             crash_range=float(task.crash_range),
             max_steps=int(max_steps),
         )
@@ -173,11 +175,11 @@ def task_step_one(
     outcome = RUNNING
     r = 0.0
     if p.mode == MODE_AVOID:
-        r = reward_eq12(crashed, v, w, dt, p.r_crash, p.c_t_avoid)
+        r = reward_eq12(crashed, v, w, dt, p.r_crash, p.c_t_avoid, p.motion_weight)
         if crashed:
             terms[i, CRASH] = p.r_crash
         else:
-            terms[i, VELOCITY] = v * math.cos(w) * dt
+            terms[i, VELOCITY] = p.motion_weight * v * math.cos(w) * dt
             terms[i, TIME] = -p.c_t_avoid
     if p.mode != MODE_AVOID and task.goal_index[i] < task.goal_count[i]:
         d, phi = _current_goal_polar(i, pose, task)

@@ -22,6 +22,10 @@ class TaskConfig:
         c_t_goal: time penalty per step of the goal task (eq. 10).
         r_crash: reward of a crash (eq. 12).
         c_t_avoid: time penalty per step of the avoidance task (eq. 12).
+        motion_weight: weight of eq. (12)'s motion term v cos(w) dt (the paper's is 1,
+            the default). Not in the paper: with stop in the action set, eq. (12)
+            prices standing still only c_t + (1 - gamma) V below the best action, so
+            a larger weight makes driving worth more than waiting (docs/TRAINING.md).
         c_danger: "danger" distance in metres; listed in 4.1 but used by no
             equation. Reported as ``info["danger"] = min_range < c_danger``; our
             reading of it for training is ``crash_range`` (see docs/design.md).
@@ -40,6 +44,7 @@ class TaskConfig:
     c_t_goal: float = C.C_T_GOAL
     r_crash: float = C.R_CRASH
     c_t_avoid: float = C.C_T_AVOID
+    motion_weight: float = C.MOTION_WEIGHT
     c_danger: float = C.C_DANGER
     crash_range: float = 0.0
     max_episode_steps: int | None = None
@@ -57,6 +62,12 @@ class TaskConfig:
                 )
         if self.c_reach <= 0:
             raise DaacInputError(f"must be > 0 m, got {self.c_reach}", field="c_reach")
+        if not self.motion_weight > 0:
+            raise DaacInputError(
+                f"must be > 0, got {self.motion_weight}",
+                field="motion_weight",
+                expected="a weight > 0 of eq. (12)'s motion term (1 = the paper's)",
+            )
         if not self.crash_range >= 0:
             raise DaacInputError(f"must be >= 0 m, got {self.crash_range}", field="crash_range")
         if not self.c_danger >= 0:

@@ -24,12 +24,21 @@ def reward_eq10(
 
 
 @nb.njit(cache=True, nogil=True)
-def reward_eq12(crashed: bool, v: float, w: float, dt: float, r_crash: float, c_t: float) -> float:
+def reward_eq12(
+    crashed: bool,
+    v: float,
+    w: float,
+    dt: float,
+    r_crash: float,
+    c_t: float,
+    motion_weight: float = 1.0,
+) -> float:
     """Eq. (12), obstacle avoidance: R_crash on a crash, else v cos(w) dt - c_t
-    (fast and straight is rewarded; every step costs c_t)."""
+    (fast and straight is rewarded; every step costs c_t). ``motion_weight`` scales
+    the motion term (not in the paper, whose weight is 1; ``TaskConfig.motion_weight``)."""
     if crashed:
         return r_crash
-    return v * math.cos(w) * dt - c_t
+    return motion_weight * v * math.cos(w) * dt - c_t
 
 
 @nb.njit(cache=True, nogil=True)

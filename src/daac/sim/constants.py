@@ -46,6 +46,7 @@ C_T_GOAL: float = 0.01  # c^g (written c_t^g in section 4.1)
 # Eq. (12) and section 4.1: obstacle-avoidance reward.
 R_CRASH: float = -10.0
 C_T_AVOID: float = 0.01  # c_t^o
+MOTION_WEIGHT: float = 1.0  # weight of eq. (12)'s v cos(w) dt: 1 as written
 C_DANGER: float = 0.5  # c_danger^o: listed in 4.1, used by no equation (see docs/design.md)
 
 # Table 2: episode caps.
