@@ -296,3 +296,24 @@ def test_the_spin_setup_behind_the_shield_does_not_depend_on_the_batch_size() ->
 
     alone = run(1)
     assert run(4) == alone
+
+
+def test_the_spin_avoid_presets_train_on_spin_stop_with_a_2m_lidar() -> None:
+    """pqn_avoid_spin(_move): the fast trainer's LayerNorm preset on spin-stop, in the seek
+    recipe's rooms and scan; only _move weights eq. (12)'s motion term (docs/TRAINING.md)."""
+    from daac.agents.pqn import env_config
+    from daac.agents.pqn_config import PQN_PRESETS
+    from daac.agents.vecenv import make_vector_env
+
+    plain, move = PQN_PRESETS["pqn_avoid_spin"], PQN_PRESETS["pqn_avoid_spin_move"]
+    assert plain.network == PQN_PRESETS["pqn_avoid_ln"].network
+    assert plain.env_kwargs.get("motion_weight", C.MOTION_WEIGHT) == 1.0
+    assert move.env_kwargs["motion_weight"] == 2.0
+    assert {k: v for k, v in move.env_kwargs.items() if k != "motion_weight"} == plain.env_kwargs
+    envs = make_vector_env(env_config(move, 2))
+    try:
+        assert envs.single_action_space.n == len(ACTION_SETS["spin-stop"])
+        assert envs.single_observation_space.high.max() == pytest.approx(C.D_L)
+        assert envs.unwrapped.task.motion_weight == 2.0
+    finally:
+        envs.close()

@@ -130,3 +130,37 @@ def test_navigation_env_adds_the_crash_to_eq10(tmp_path: Path) -> None:
         if terminated:
             break
     assert crashed and info["reward_crash"] == C.R_CRASH
+
+
+@pytest.mark.parametrize("weight", [1.0, 2.0, 0.5])
+def test_eq12_motion_weight_scales_the_motion_term_only(weight: float) -> None:
+    for crashed, v, w in [(False, 0.4, 0.0), (False, 0.1, 0.3), (False, 0.0, 0.6), (True, 0.4, 0.0)]:
+        expected = C.R_CRASH if crashed else weight * v * math.cos(w) * C.DT - C.C_T_AVOID
+        got = reward_eq12(crashed, v, w, C.DT, *PAPER_12, weight)
+        assert got == pytest.approx(expected, abs=1e-12)
+    assert reward_eq12(False, 0.4, 0.0, C.DT, *PAPER_12) == reward_eq12(
+        False, 0.4, 0.0, C.DT, *PAPER_12, C.MOTION_WEIGHT
+    )  # the default weight is eq. (12) as written
+
+
+def test_avoid_env_pays_the_weighted_motion_term() -> None:
+    """The fused kernel pays motion_weight * v cos(w) dt - c_t, stop and spins included."""
+    env = ObstacleAvoidanceEnv(action_set="spin-stop", motion_weight=2.0)
+    env.reset(seed=3)
+    table = env.scenario.robot.actions
+    seen_zero_v = False
+    for a, reward, _, info in random_walk(env, 300, seed=4):
+        crashed = info["outcome"] == "collision"
+        v, w = table[a]
+        seen_zero_v |= v == 0.0 and not crashed
+        want = reward_eq12(crashed, v, w, C.DT, *PAPER_12, 2.0)
+        assert reward == pytest.approx(want, abs=1e-12)
+    assert seen_zero_v  # stop / in-place turns were paid too
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), "2", True, None])
+def test_a_bad_motion_weight_is_one_clear_error(bad: object) -> None:
+    from daac.errors import DaacInputError
+
+    with pytest.raises(DaacInputError, match="motion_weight"):
+        ObstacleAvoidanceEnv(motion_weight=bad)
