@@ -134,7 +134,12 @@ def test_navigation_env_adds_the_crash_to_eq10(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("weight", [1.0, 2.0, 0.5])
 def test_eq12_motion_weight_scales_the_motion_term_only(weight: float) -> None:
-    for crashed, v, w in [(False, 0.4, 0.0), (False, 0.1, 0.3), (False, 0.0, 0.6), (True, 0.4, 0.0)]:
+    for crashed, v, w in [
+        (False, 0.4, 0.0),
+        (False, 0.1, 0.3),
+        (False, 0.0, 0.6),
+        (True, 0.4, 0.0),
+    ]:
         expected = C.R_CRASH if crashed else weight * v * math.cos(w) * C.DT - C.C_T_AVOID
         got = reward_eq12(crashed, v, w, C.DT, *PAPER_12, weight)
         assert got == pytest.approx(expected, abs=1e-12)
