@@ -146,7 +146,7 @@ def test_the_spin_skills_pass_reduced_bars() -> None:
     )
     s = summarize(res)
     assert s["success_rate"] >= 0.90  # 500 steps without a crash
-    assert s["mean_speed"] >= 0.15  # m/s: it drives, not just stands or spins
+    assert s["mean_speed"] >= 0.18  # m/s (the old avoid-spin: ~0.17): it drives, not only waits
 
 
 def test_a_setup_that_never_stops_leaves_stop_out_of_the_argmax(tmp_path: Path) -> None:
