@@ -25,6 +25,7 @@ SHIPPED: dict[str, str] = {
     "e2e": "nav",
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",
+    "avoid-spin-pqn": "avoid",  # pqn_avoid_spin_move: wins the skill rule, not the composed one
 }
 
 
