@@ -161,7 +161,8 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     t1 = recs[1]
     assert doc["session_started"] <= t1["started"] <= t1["finished"]
     assert t1["finished"] - t1["started"] >= t1["seconds"] > 0
-    this_session = [r["seconds"] for r in recs if r["started"] >= doc["session_started"]]
+    mine = [r for r in recs if r["started"] >= doc["session_started"]]
+    this_session = [r["seconds"] for r in mine]
     assert t1["seconds"] in this_session  # (Tune may re-run the finished first trial: a no-op)
     assert doc["session_trial_seconds"] == pytest.approx(sum(this_session))
     ideal = doc["session_trial_seconds"] / doc["slots"]
@@ -173,6 +174,11 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
     assert [ph[k] for k in order] == sorted(ph[k] for k in order), ph
     assert ph["stopped"] == pytest.approx(doc["session_wall_time"])
     assert ph["ray_started"] - ph["ray_imported"] == pytest.approx(doc["ray_init_seconds"])
+    warm = doc["session_warm_up_seconds"]  # the worker's imports before its first trial
+    assert 0 < warm == pytest.approx(sum(r["warm_up_seconds"] for r in mine))
+    assert doc["overhead_without_imports"] == pytest.approx(
+        (doc["session_wall_time"] - warm / doc["slots"]) / ideal - 1
+    )
     assert (
         recs[1]["eval"] == json.loads((runs / "preset__seed1" / "eval.json").read_text())["summary"]
     )  # the summary kept in trial.json is eval.json's

@@ -167,6 +167,7 @@ def run_sweep(
     phases["stopped"] = wall
     secs = [r["seconds"] for r in mine]
     ideal = sum(secs) / slots(spec)
+    warm = sum(r.get("warm_up_seconds") or 0.0 for r in mine)
     extra = {
         "session_wall_time": wall,
         "session_trial_seconds": sum(secs),
@@ -175,6 +176,12 @@ def run_sweep(
         "ray_init_seconds": init_s,
         "session_started": started,
         "phases": phases,
+        # the workers' one-time import of torch, numba and daac, which any way of running
+        # the trials pays: counted in `overhead`, left out of this one
+        "session_warm_up_seconds": warm,
+        "overhead_without_imports": (
+            (wall - warm / slots(spec)) / ideal - 1 if ideal > 0 else None
+        ),
     }
     write_reports(spec, out, records, extra)
     return records
@@ -186,8 +193,8 @@ def _fit(spec: SweepSpec, out: Path, tune: Any, progress: bool) -> list[dict[str
     by_key = {t["key"]: t for t in trials}
 
     def trainable(config: dict[str, Any]) -> None:
-        warm_up(spec)  # outside the trial's own time
-        res = run_and_record(spec, out, by_key[config["trial"]])
+        warm = warm_up(spec)  # outside the trial's own time
+        res = run_and_record(spec, out, by_key[config["trial"]], warm_up_seconds=warm)
         tune.report({"seconds": float(res["seconds"]), "done": 1})
 
     resources = tune.with_resources(trainable, {"cpu": spec.cpus_per_trial})

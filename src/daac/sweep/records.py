@@ -31,6 +31,8 @@ SESSION_KEYS = (
     "ray_init_seconds",
     "session_started",
     "phases",
+    "session_warm_up_seconds",
+    "overhead_without_imports",
 )
 """The last session's timing in sweep.json (written by the runner, kept by trial refreshes)."""
 
@@ -70,6 +72,7 @@ def record(
         "seconds": mine.get("seconds"),
         "started": mine.get("started"),  # epoch seconds: where Ray's overhead sits
         "finished": mine.get("finished"),
+        "warm_up_seconds": mine.get("warm_up_seconds"),
     }
 
 
@@ -104,9 +107,12 @@ def write_reports(
         report.write_markdown(out / "sweep.md", spec, recs)
 
 
-def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict[str, Any]:
+def run_and_record(
+    spec: SweepSpec, out: Path, trial: Mapping[str, Any], warm_up_seconds: float = 0.0
+) -> dict[str, Any]:
     """``run_trial`` plus its status file and a refresh of the reports; re-raises failures
-    (so Ray Tune marks the trial errored too)."""
+    (so Ray Tune marks the trial errored too). ``warm_up_seconds``: the worker's imports
+    just before this trial (``trial.warm_up``), kept in its status file."""
     run = run_dir_of(out, trial["key"])
     started = time.time()
     try:
@@ -125,6 +131,7 @@ def run_and_record(spec: SweepSpec, out: Path, trial: Mapping[str, Any]) -> dict
             "started": started,
             "finished": time.time(),
             "eval": res["eval"],
+            "warm_up_seconds": warm_up_seconds,
         },
     )
     write_reports(spec, out)

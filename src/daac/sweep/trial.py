@@ -69,13 +69,17 @@ def evaluate(run: Path, skill: str, ev: EvalSpec) -> dict[str, Any]:
     return dict(json.loads(out.read_text())["summary"])  # the JSON-safe form
 
 
-def warm_up(spec: SweepSpec) -> None:
+def warm_up(spec: SweepSpec) -> float:
     """Import what a trial runs (torch, numba, the trainer, the evaluation) before its clock
-    starts, once per worker: the sweep counts this as Ray's overhead, not as a trial's time."""
+    starts; returns the seconds it took (~0 once the worker has them). The sweep's
+    ``overhead`` counts this time; ``overhead_without_imports`` does not (a run without Ray
+    pays it too, once per process)."""
+    t0 = time.perf_counter()
     from daac.agents import launch  # noqa: F401
 
     if spec.eval is not None:
         from daac.eval import factory, metrics, runner  # noqa: F401
+    return time.perf_counter() - t0
 
 
 def run_trial(spec: SweepSpec, out: Path, trial: dict[str, Any]) -> dict[str, Any]:
