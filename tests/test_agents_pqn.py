@@ -93,6 +93,24 @@ def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -
         run_training(cfg, tmp_path / "run", progress=False)
 
 
+def test_bfloat16_updates_are_applied_and_learn(tmp_path: Path) -> None:
+    with pytest.raises(DaacInputError, match="update_dtype"):
+        pqn_config_from_dict({"update_dtype": "float16"}, base="pqn_goal")
+    nets = {}
+    for dtype in ("float32", "bfloat16"):
+        cfg = build_config("goal", "pqn_goal", {**TINY, "update_dtype": dtype})
+        res = run_training(cfg, tmp_path / dtype, progress=False)
+        assert res["updates"] > 0
+        rows = _rows(tmp_path / dtype / "updates.csv")
+        assert all(np.isfinite(float(r["loss"])) for r in rows)
+        nets[dtype] = load_checkpoint(tmp_path / dtype / "model", expect_kind="goal")[0]
+        assert load_checkpoint(tmp_path / dtype / "model")[1]["config"]["update_dtype"] == dtype
+    # same seed, same episodes: only the update's precision differs, and it shows
+    w32, w16 = (torch.cat([p.detach().flatten() for p in n.parameters()]) for n in nets.values())
+    assert not torch.equal(w32, w16)
+    assert float((w32 - w16).norm() / w32.norm()) < 0.5  # close, not unrelated
+
+
 class Killed(Exception):
     pass
 

@@ -346,13 +346,15 @@ class _PQN:
         x, a, y = torch.from_numpy(obs), torch.from_numpy(act), torch.from_numpy(g)
         size = len(act) // cfg.minibatches
         loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
+        bf16 = cfg.update_dtype == "bfloat16"
         losses, qs = [], []
         for _ in range(cfg.epochs):
             order = torch.from_numpy(self.rng.permutation(len(act)))
             for k in range(cfg.minibatches):
                 idx = order[k * size : (k + 1) * size]
-                q = self.model(x[idx]).gather(1, a[idx].unsqueeze(1)).squeeze(1)
-                loss = loss_fn(q, y[idx])
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                    q = self.model(x[idx]).gather(1, a[idx].unsqueeze(1)).squeeze(1)
+                    loss = loss_fn(q.float(), y[idx])
                 self.opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if cfg.max_grad_norm is not None:

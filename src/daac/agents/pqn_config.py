@@ -87,6 +87,11 @@ class PQNConfig(BaseModel):
     seed: int = 0
     """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches)."""
     torch_threads: int = Field(default=1, ge=1)
+    update_dtype: Literal["float32", "bfloat16"] = "float32"
+    """Precision of an update's forward pass and loss (``torch.autocast`` on the CPU);
+    weights, gradients and Adam stay float32. bfloat16 made a pqn_avoid_ln update ~1.5x
+    cheaper per CPU second here (benchmarks/pqn_update_speed.py); float32 is the default
+    because its effect on learning was measured on one run only (docs/PERFORMANCE.md)."""
     eval_every: int = Field(default=50_000, ge=1)
     """Env steps between greedy evaluations against ``bar``."""
     eval_episodes: int = Field(default=256, ge=1)
