@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import inspect
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -65,20 +66,48 @@ def wall_scan(distance: float, lidar: LidarConfig = LIDAR) -> np.ndarray:
     return np.minimum(r, lidar.range_max)[None]
 
 
+def obstacles(scan: np.ndarray, shield: Shield) -> Any:
+    """The scan's obstacles as shapely geometry, from the rule of ``ShieldConfig.polyline``:
+    the returns; if polyline, a segment between neighbours closer than 2 (radius + margin),
+    else each shadow's edge along the farther beam, out to its return (or range_max)."""
+    from shapely.geometry import LineString, MultiPoint
+    from shapely.ops import unary_union
+
+    rmax, ang = LIDAR.range_max, LIDAR.angles
+    hit = np.isfinite(scan) & (scan < rmax)
+    xy = np.stack([scan * np.cos(ang), scan * np.sin(ang)], 1)
+    parts: list[Any] = [MultiPoint(xy[hit])] if hit.any() else []
+    link = 2 * (shield.robot.radius + shield.config.margin)
+    for b in range(len(scan) - 1) if shield.config.polyline else ():
+        if not (hit[b] or hit[b + 1]):
+            continue
+        if hit[b] and hit[b + 1] and np.hypot(*(xy[b + 1] - xy[b])) < link:
+            parts.append(LineString([xy[b], xy[b + 1]]))
+            continue
+        near_b = b if not hit[b + 1] or (hit[b] and scan[b] <= scan[b + 1]) else b + 1
+        far_b = b + 1 if near_b == b else b
+        far = scan[far_b] if hit[far_b] else rmax
+        u = np.array([np.cos(ang[far_b]), np.sin(ang[far_b])])
+        parts.append(LineString([scan[near_b] * u, far * u]))
+    return unary_union(parts) if parts else None
+
+
 def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.004) -> np.ndarray:
     """Tier-1 slack (K,) by dense sampling: the step, a first leg of j whole steps, a full circle.
 
-    The circle is sampled along the arc (the kernel uses the ring's exact distance).
+    The disc centre's paths are polylines sampled every ``fine`` metres; their distance
+    to the obstacles (points and segments) is shapely's (the kernel: exact rings).
     """
+    from shapely.geometry import LineString
+
     cfg, robot = shield.config, shield.robot
-    ok = np.isfinite(scan) & (scan < LIDAR.range_max)
-    pts = np.stack([scan[ok] * np.cos(LIDAR.angles[ok]), scan[ok] * np.sin(LIDAR.angles[ok])], 1)
+    geom = obstacles(scan, shield)
 
     def clear(poses: np.ndarray) -> float:
-        if len(pts) == 0:
+        if geom is None:
             return np.inf
-        d = np.sqrt(((poses[:, None, :2] - pts[None]) ** 2).sum(-1)).min()
-        return float(d - robot.radius)
+        path = LineString(poses[:, :2]) if len(poses) > 1 else LineString([poses[0, :2]] * 2)
+        return float(path.distance(geom) - robot.radius)
 
     def arc(pose: tuple[float, ...], v: float, w: float, dur: float) -> np.ndarray:
         ts = np.linspace(0.0, dur, max(2, int(np.ceil(abs(v) * dur / fine)) + 1))
@@ -102,13 +131,18 @@ def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.004) -> np.n
     return np.array(slack)
 
 
-def test_allowed_matches_dense_brute_force() -> None:
-    shield = Shield(ROBOT, LIDAR, ShieldConfig(lead=0.6))  # 3 steps of first leg: quick to check
+@pytest.mark.parametrize("polyline", [False, True], ids=["points", "polyline"])
+def test_allowed_matches_dense_brute_force(polyline: bool) -> None:
+    # 3 steps of first leg: quick to check
+    shield = Shield(ROBOT, LIDAR, ShieldConfig(lead=0.6, polyline=polyline))
     rng = np.random.default_rng(0)
     checked, allowed = 0, 0
     for _ in range(25):
         scan = rng.uniform(0.3, 4.0, LIDAR.beams)
         scan[rng.random(LIDAR.beams) < 0.6] = LIDAR.range_max  # nothing there
+        if polyline:  # stretches of one surface too: a wall 1-3 m out over 30 beams
+            s0 = rng.integers(0, LIDAR.beams - 30)
+            scan[s0 : s0 + 30] = rng.uniform(1.0, 3.0) + np.linspace(0, rng.uniform(-0.5, 0.5), 30)
         slack = brute_allowed(scan, shield)
         d = shield.decide(scan[None], np.zeros(1, dtype=np.int64))
         got = d.allowed[0] if d.tier[0] == 1 else np.zeros(len(slack), dtype=bool)
@@ -299,7 +333,7 @@ def test_polyline_joins_returns_the_disc_could_not_pass_between() -> None:
     lidar = LidarConfig(beams=2, fov=2 * theta, range_max=4.0, noise_std=0.0)
     scan = np.full((1, 2), float(np.hypot(x0, 0.15)))
     go = np.zeros(1, dtype=np.int64)
-    points = Shield(robot, lidar, ShieldConfig(margin=0.02)).decide(scan, go)
+    points = Shield(robot, lidar, ShieldConfig(margin=0.02, polyline=False)).decide(scan, go)
     line = Shield(robot, lidar, ShieldConfig(margin=0.02, polyline=True)).decide(scan, go)
     assert points.allowed[0, 0] and not line.allowed[0, 0] and line.action[0] == 1
     # 0.40 m apart the disc could pass between them: no surface, each return's shadow only
@@ -341,8 +375,8 @@ def test_polyline_only_adds_obstacles() -> None:
         scans.append(scan_world(ep.world, poses, LIDAR.angles, LIDAR.range_max))
     scan = np.concatenate(scans)
     prop = np.zeros(len(scan), dtype=np.int64)
-    pts = Shield(ROBOT, LIDAR).decide(scan, prop)
-    line = Shield(ROBOT, LIDAR, ShieldConfig(polyline=True)).decide(scan, prop)
+    pts = Shield(ROBOT, LIDAR, ShieldConfig(polyline=False)).decide(scan, prop)
+    line = Shield(ROBOT, LIDAR).decide(scan, prop)  # the default
     both = (pts.tier == 1) & (line.tier == 1)
     assert both.sum() > 50
     assert not (line.allowed[both] & ~pts.allowed[both]).any()

@@ -29,8 +29,12 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
   tier-2 turn) touches a point latest stand in for the allowed ones, and among
   them those keeping the widest berth over the step and the turn's first
   second (``BERTH_WINDOW``), within ``BERTH_TOL`` = 1 mm; then the ranking.
-* **Scan only.** The obstacle points are the scan's returns; returns at or
-  beyond ``range_max`` and non-finite ones are "nothing there". Nothing else
+* **Scan only.** The obstacles are the scan's returns, read as a polyline
+  (``polyline``, the default): neighbouring returns closer than
+  2 (radius + margin) are joined by a segment (the disc could not pass
+  between them), and a nearer return's shadow is closed along the farther
+  beam; returns at or beyond ``range_max`` and non-finite ones are "nothing
+  there". Nothing else
   is read: no map, no pose; the only memory is tier 2's plan, the rest of an
   escape the shield itself certified (an action sequence, not a map). What
   a 270 degree lidar cannot see (behind the robot) is covered only by
@@ -60,7 +64,7 @@ SHIELD_KEEP: float = 0.0  # metres: tier 2 follows the last tier-1 escape while 
 SHIELD_HORIZON: float = math.pi / 2 / 0.3
 SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
 # the scan as a polyline (session 3; chosen by the rule declared in docs/shield.md)
-SHIELD_POLYLINE: bool = False
+SHIELD_POLYLINE: bool = True
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
