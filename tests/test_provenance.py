@@ -29,6 +29,7 @@ def test_wrapped_rows_carry_the_setup_and_weights_of_the_policy_they_wrap(
     )
     if row.endswith("+shield"):
         assert doc["params"]["shield_lead"] > 0 and doc["params"]["d_l"] == inner["params"]["d_l"]
+        assert doc["params"]["shield_polyline"] == 1.0
 
 
 def test_a_policy_without_networks_has_no_weights_field() -> None:

@@ -68,13 +68,14 @@ class ShieldedPolicy:
 
     @property
     def params(self) -> dict[str, float]:
-        """The inner policy's constants plus the shield's margin, lead, keep and horizon."""
+        """The inner policy's constants plus the shield's margin, lead, keep, horizon, polyline."""
         out = dict(getattr(self.inner, "params", {}) or {})
         cfg = self.shield.config
         out["shield_margin"] = float(cfg.margin)
         out["shield_lead"] = float(cfg.lead)
         out["shield_keep"] = float(cfg.keep)
         out["shield_horizon"] = float(cfg.horizon)
+        out["shield_polyline"] = float(cfg.polyline)  # 1: the scan read as a polyline
         return out
 
     def reset(self, num: int) -> None:
