@@ -27,7 +27,12 @@ cluttered-dense rooms no diagnosis read, and applies the
 rule declared in docs/shield.md before the runs (:func:`choose_model`): the
 polyline becomes the default only if it has at least ``SLACK`` + 1 fewer
 collisions summed over the suites and at most ``SUCCESS_SLACK`` of the
-episodes fewer successes.
+episodes fewer successes. Then how far a closed shadow edge reaches:
+
+    python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models polyline \
+        --shadows 0.5 1 2 --fresh 400
+
+(:func:`choose_shadow`, the rule declared in docs/shield.md).
 """
 
 from __future__ import annotations
@@ -77,6 +82,18 @@ def choose_model(rows: list[dict]) -> str:
     return "polyline" if fewer >= SLACK + 1 and lost <= SUCCESS_SLACK * episodes else "points"
 
 
+def choose_shadow(rows: list[dict]) -> dict:
+    """Session 3's shadow rule (docs/shield.md): the fewest collisions, within ``SLACK`` equal;
+    among them the most successes; ties: the longer shadow."""
+
+    def total(r: dict, key: str) -> int:
+        return sum(s[key] for s in r["suites"].values())
+
+    fewest = min(total(r, "collisions") for r in rows)
+    keep = [r for r in rows if total(r, "collisions") <= fewest + SLACK]
+    return max(keep, key=lambda r: (total(r, "successes"), r["shadow"]))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="daac")
@@ -90,6 +107,13 @@ def main() -> None:
         help="the scan as points and/or as a polyline (ShieldConfig.polyline)",
     )
     ap.add_argument("--episodes", type=int, default=200, help="generated rooms per suite")
+    ap.add_argument(
+        "--shadows",
+        type=float,
+        nargs="+",
+        default=[float("inf")],
+        help="session 3: metres a closed shadow edge reaches (polyline)",
+    )
     ap.add_argument(
         "--fresh",
         type=int,
@@ -112,11 +136,17 @@ def main() -> None:
     head = " | ".join(f"{n} succ / coll" for n, _, _ in suites)
     print(f"| scan | margin m | lead s | {head} |")
     print("|---|---|---|" + "---|" * len(suites))
-    grid = [(mo, ma, le) for mo in args.models for ma in args.margins for le in args.leads]
-    for model, margin, lead in grid:
-        cfg = ShieldConfig(margin=margin, lead=lead, polyline=model == "polyline")
+    grid = [
+        (mo, ma, le, sh)
+        for mo in args.models
+        for ma in args.margins
+        for le in args.leads
+        for sh in (args.shadows if mo == "polyline" else [float("inf")])
+    ]
+    for model, margin, lead, shadow in grid:
+        cfg = ShieldConfig(margin=margin, lead=lead, polyline=model == "polyline", shadow=shadow)
         policy = make_policy(args.policy, shield=cfg)
-        row = {"model": model, "margin": margin, "lead": lead, "suites": {}}
+        row = {"model": model, "margin": margin, "lead": lead, "shadow": shadow, "suites": {}}
         for name, sc, seed in suites:
             res = run_episodes(sc, policy, seed=seed, batch=args.batch)
             s = summarize(res)
@@ -132,8 +162,13 @@ def main() -> None:
         cells = " | ".join(
             f"{v['success_rate']:.1%} / {v['collision_rate']:.1%}" for v in row["suites"].values()
         )
-        print(f"| {model} | {margin:g} | {lead:g} | {cells} |", flush=True)
-    if len(args.models) == 2 and len(rows) == 2:
+        name = model if model == "points" else f"polyline, shadow {shadow:g} m"
+        print(f"| {name} | {margin:g} | {lead:g} | {cells} |", flush=True)
+    if len(args.shadows) > 1:
+        best = choose_shadow([r for r in rows if r["model"] == "polyline"])
+        print(f"\nchosen by session 3's shadow rule: shadow {best['shadow']:g} m")
+        out = {"rows": rows, "chosen_shadow": best}
+    elif len(args.models) == 2 and len(rows) == 2:
         pick = choose_model(rows)
         print(f"\nchosen by session 3's rule: the scan as {pick}")
         out = {"rows": rows, "chosen_model": pick}

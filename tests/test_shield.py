@@ -69,7 +69,8 @@ def wall_scan(distance: float, lidar: LidarConfig = LIDAR) -> np.ndarray:
 def obstacles(scan: np.ndarray, shield: Shield) -> Any:
     """The scan's obstacles as shapely geometry, from the rule of ``ShieldConfig.polyline``:
     the returns; if polyline, a segment between neighbours closer than 2 (radius + margin),
-    else each shadow's edge along the farther beam, out to its return (or range_max)."""
+    else each shadow's edge along the farther beam, out to its return (or range_max) but
+    at most ``shadow`` beyond the nearer one."""
     from shapely.geometry import LineString, MultiPoint
     from shapely.ops import unary_union
 
@@ -86,7 +87,7 @@ def obstacles(scan: np.ndarray, shield: Shield) -> Any:
             continue
         near_b = b if not hit[b + 1] or (hit[b] and scan[b] <= scan[b + 1]) else b + 1
         far_b = b + 1 if near_b == b else b
-        far = scan[far_b] if hit[far_b] else rmax
+        far = min(scan[far_b] if hit[far_b] else rmax, scan[near_b] + shield.config.shadow)
         u = np.array([np.cos(ang[far_b]), np.sin(ang[far_b])])
         parts.append(LineString([scan[near_b] * u, far * u]))
     return unary_union(parts) if parts else None
@@ -131,10 +132,14 @@ def brute_allowed(scan: np.ndarray, shield: Shield, fine: float = 0.004) -> np.n
     return np.array(slack)
 
 
-@pytest.mark.parametrize("polyline", [False, True], ids=["points", "polyline"])
-def test_allowed_matches_dense_brute_force(polyline: bool) -> None:
+@pytest.mark.parametrize(
+    ("polyline", "shadow"),
+    [(False, np.inf), (True, np.inf), (True, 0.3)],
+    ids=["points", "polyline", "polyline-shadow-0.3"],
+)
+def test_allowed_matches_dense_brute_force(polyline: bool, shadow: float) -> None:
     # 3 steps of first leg: quick to check
-    shield = Shield(ROBOT, LIDAR, ShieldConfig(lead=0.6, polyline=polyline))
+    shield = Shield(ROBOT, LIDAR, ShieldConfig(lead=0.6, polyline=polyline, shadow=shadow))
     rng = np.random.default_rng(0)
     checked, allowed = 0, 0
     for _ in range(25):

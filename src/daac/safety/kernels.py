@@ -188,7 +188,7 @@ def _shift(plan, i, a, p, j, e, esc_act):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True)
-def _elements(scan, cos, sin, range_max, reach, link, ox, oy, dx, dy):  # pragma: no cover
+def _elements(scan, cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy):  # pragma: no cover
     """The obstacle elements of one scan; returns how many.
 
     Points: the returns within ``reach`` (at or beyond ``range_max``, or not
@@ -197,8 +197,8 @@ def _elements(scan, cos, sin, range_max, reach, link, ox, oy, dx, dy):  # pragma
     are one surface (the segment between them, which stands in for both
     points); otherwise the shadow behind the nearer one is closed along the
     farther beam, from the nearer range out to the farther return (or
-    ``range_max``), since what the nearer beam hit may reach anywhere between
-    the two beams.
+    ``range_max``) but at most ``shadow`` metres beyond the nearer range, since
+    what the nearer beam hit may reach anywhere between the two beams.
     """
     beams = scan.shape[0]
     m = 0
@@ -223,7 +223,7 @@ def _elements(scan, cos, sin, range_max, reach, link, ox, oy, dx, dy):  # pragma
                         ox[m], oy[m], dx[m], dy[m] = rr * cos[b], rr * sin[b], gx, gy
                         covered_next = True
                     else:  # the shadow's edge, along the farther beam
-                        far = min(far, reach)
+                        far = min(far, near + shadow, reach)
                         ox[m], oy[m] = near * cos[fb], near * sin[fb]
                         dx[m], dy[m] = (far - near) * cos[fb], (far - near) * sin[fb]
                     m += 1
@@ -236,7 +236,7 @@ def _elements(scan, cos, sin, range_max, reach, link, ox, oy, dx, dy):  # pragma
 
 @nb.njit(cache=True, nogil=True)
 def shield_kernel(
-    scan, cos, sin, range_max, reach, link, first, pre, pre_j, pre_n, cen, ring_r,
+    scan, cos, sin, range_max, reach, link, shadow, first, pre, pre_j, pre_n, cen, ring_r,
     t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
     has_rank, vw, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
@@ -252,7 +252,7 @@ def shield_kernel(
     esc = np.empty((k, 3), dtype=np.int64)  # each action's tier-1 escape (p, j, e)
     safe2 = (radius + margin) ** 2
     for i in range(n):
-        m = _elements(scan[i], cos, sin, range_max, reach, link, ox, oy, dx, dy)
+        m = _elements(scan[i], cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy)
         any_ok = False
         for a in range(k):  # tier 1: safe for ever
             c, ep, ej, ee = _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius,

@@ -65,6 +65,8 @@ SHIELD_HORIZON: float = math.pi / 2 / 0.3
 SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
 # the scan as a polyline (session 3; chosen by the rule declared in docs/shield.md)
 SHIELD_POLYLINE: bool = True
+# metres a closed shadow edge reaches beyond the nearer return (inf: out to the farther one)
+SHIELD_SHADOW: float = math.inf
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
@@ -90,6 +92,8 @@ class ShieldConfig:
             not pass between them) are one surface, and the shadow behind a
             nearer return is closed along the farther beam (docs/shield.md,
             session 3: what the 108 beams miss between them).
+        shadow: metres a closed shadow edge reaches beyond the nearer return
+            (polyline; inf: out to the farther return or ``range_max``).
     """
 
     margin: float = SHIELD_MARGIN
@@ -98,6 +102,7 @@ class ShieldConfig:
     horizon: float = SHIELD_HORIZON
     sample_spacing: float = SAMPLE_SPACING
     polyline: bool = SHIELD_POLYLINE
+    shadow: float = SHIELD_SHADOW
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.margin) and self.margin >= 0):
@@ -108,6 +113,8 @@ class ShieldConfig:
             raise ValueError(f"shield keep must be in [0, margin] m, got {self.keep}")
         if not (math.isfinite(self.horizon) and self.horizon >= 0):
             raise ValueError(f"shield horizon must be >= 0 s, got {self.horizon}")
+        if not (self.shadow > 0):
+            raise ValueError(f"shield shadow must be > 0 m (inf: no limit), got {self.shadow}")
         if not (math.isfinite(self.sample_spacing) and self.sample_spacing > 0):
             raise ValueError(f"shield sample_spacing must be > 0 m, got {self.sample_spacing}")
 
@@ -334,6 +341,7 @@ class Shield:
         action, allowed, berth, tier = out
         shield_kernel(
             scan, self._cos, self._sin, float(self.lidar.range_max), self._reach, self.link,
+            float(self.config.shadow),
             self._first, self._pre, self._pre_j, self._pre_n, self._cen, self._ring_r,
             self._t1, self._cont, self._t2, float(self.never), self._near_s,
             bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
