@@ -6,7 +6,8 @@ Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
 as often as DAAC needs it), plus a worst case: random scans of returns
 0.06-4 m on every beam. Prints the median time of one decision, the median
-of ``--repeats`` runs of ``--calls`` calls each:
+of ``--repeats`` runs of ``--calls`` calls each (at batch 1 the calls cycle
+through the first ``--calls`` recorded decisions: 2028 covers them all):
 
 * the torch-free runtime (``daac export`` + ``daac.runtime.Navigator.act``,
   numpy and onnxruntime where installed), alone and behind the shield
@@ -60,6 +61,9 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--models", nargs="+", default=["points"], choices=["points", "polyline"])
+    ap.add_argument(
+        "--batches", type=int, nargs="+", default=[1, 64], help="batch sizes of the eval-path rows"
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
@@ -121,7 +125,7 @@ def measure(
 
         t_one = median_ms(run_one, n1, args.calls, args.repeats)
         print(f"  Shield.decide_one alone: {t_one:.3f} ms")
-        for batch in (1, 64):
+        for batch in args.batches:
             n = len(sc) // batch
             obs = [
                 {
