@@ -76,6 +76,7 @@ class ShieldedPolicy:
         out["shield_keep"] = float(cfg.keep)
         out["shield_horizon"] = float(cfg.horizon)
         out["shield_polyline"] = float(cfg.polyline)  # 1: the scan read as a polyline
+        out["shield_shadow"] = float(cfg.shadow)
         return out
 
     def reset(self, num: int) -> None:

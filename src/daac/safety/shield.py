@@ -65,8 +65,9 @@ SHIELD_HORIZON: float = math.pi / 2 / 0.3
 SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
 # the scan as a polyline (session 3; chosen by the rule declared in docs/shield.md)
 SHIELD_POLYLINE: bool = True
-# metres a closed shadow edge reaches beyond the nearer return (inf: out to the farther one)
-SHIELD_SHADOW: float = math.inf
+# metres a closed shadow edge reaches beyond the nearer return (inf: out to the farther one);
+# chosen by the rule declared in docs/shield.md on validation (grid 0.5, 1, 2, inf: its edge)
+SHIELD_SHADOW: float = 0.5
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
@@ -93,7 +94,7 @@ class ShieldConfig:
             nearer return is closed along the farther beam (docs/shield.md,
             session 3: what the 108 beams miss between them).
         shadow: metres a closed shadow edge reaches beyond the nearer return
-            (polyline; inf: out to the farther return or ``range_max``).
+            (polyline; inf: out to the farther return or ``range_max``, at most).
     """
 
     margin: float = SHIELD_MARGIN
