@@ -33,7 +33,7 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
   (``polyline``, the default): neighbouring returns closer than
   2 (radius + margin) are joined by a segment (the disc could not pass
   between them), and a nearer return's shadow is closed along the farther
-  beam; returns at or beyond ``range_max`` and non-finite ones are "nothing
+  beam for ``shadow`` metres; returns at or beyond ``range_max`` and non-finite ones are "nothing
   there". Nothing else
   is read: no map, no pose; the only memory is tier 2's plan, the rest of an
   escape the shield itself certified (an action sequence, not a map). What
