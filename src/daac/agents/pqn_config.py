@@ -91,7 +91,8 @@ class PQNConfig(BaseModel):
     """Precision of an update's forward pass and loss (``torch.autocast`` on the CPU);
     weights, gradients and Adam stay float32. bfloat16 made a pqn_avoid_ln update ~1.5x
     cheaper per CPU second here (benchmarks/pqn_update_speed.py); float32 is the default
-    because its effect on learning was measured on one run only (docs/PERFORMANCE.md)."""
+    because two bf16 runs stopped after 0.3M and 1.3M env steps (float32: 0.4-0.7M), too
+    few to tell noise from instability (docs/PERFORMANCE.md)."""
     eval_every: int = Field(default=50_000, ge=1)
     """Env steps between greedy evaluations against ``bar``."""
     eval_episodes: int = Field(default=256, ge=1)
