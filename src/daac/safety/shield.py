@@ -66,8 +66,8 @@ SAMPLE_SPACING: float = 0.02  # metres between checked disc centres along a path
 # the scan as a polyline (session 3; chosen by the rule declared in docs/shield.md)
 SHIELD_POLYLINE: bool = True
 # metres a closed shadow edge reaches beyond the nearer return (inf: out to the farther one);
-# chosen by the rule declared in docs/shield.md on validation (grid 0.5, 1, 2, inf: its edge)
-SHIELD_SHADOW: float = 0.5
+# chosen by the rule declared in docs/shield.md on validation (grid 0.25, 0.5, 1, 2, inf: its edge)
+SHIELD_SHADOW: float = 0.25
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
