@@ -1,7 +1,7 @@
 """The default-setup rule (docs/TRAINING.md, "Default: kept at `seek`"): DAAC with each
 setup on the five validation sets, and whether a challenger replaces the default.
 
-    python benchmarks/default_rule.py seek spin [robust ...]
+    python benchmarks/default_rule.py seek spin [robust ...] [seek:RUN/model ...]
 
 The first setup is the current default; each further setup is a challenger. Sets
 (``daac.eval.validation.VALIDATION_SETS``, never the benchmark's seeds): 100
@@ -9,15 +9,27 @@ The first setup is the current default; each further setup is a challenger. Sets
 `three-goals` and 10 `open-corner` runs with lidar-noise seeds 200002 / 200003, 50
 `bookstore` pairs of seed 200004. Prints success / collision per set, the mean
 success (each set weighs the same) and the verdict of the declared rule: a challenger
-wins only with a mean success at least 5 points above the default's.
+wins only with a mean success at least 5 points above the default's. ``SETUP:WEIGHTS``
+is that setup with another Avoidance network (a shipped name or a model/run folder),
+e.g. ``seek:runs/seek-seed3/model`` for a new seed of the default's skill.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
+from typing import Any
 
-from daac.eval.factory import make_policy
+from daac.eval.factory import make_policy, setup_named
 from daac.eval.validation import DEFAULT_RULE, VALIDATION_SETS, mean_success, validate
+
+
+def _setup(name: str) -> Any:
+    """``seek`` -> the named setup; ``seek:W`` -> it with Avoidance network ``W``."""
+    if ":" not in name:
+        return name
+    base, weights = name.split(":", 1)
+    return replace(setup_named(base), avoid_weights=weights)
 
 
 def main() -> None:
@@ -32,7 +44,7 @@ def main() -> None:
     print("|---" * (2 + len(sets)) + "|")
     means = {}
     for name in args.setups:
-        summaries = validate(make_policy("daac", setup=name), sets)
+        summaries = validate(make_policy("daac", setup=_setup(name)), sets)
         cells = [f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}" for s in summaries.values()]
         means[name] = mean_success(summaries)
         print(f"| {name} | {' | '.join(cells)} | {means[name]:.1%} |", flush=True)
