@@ -79,8 +79,9 @@ class ComposedPolicy:
     ``hold_turn``: an in-place turn (v = 0, w != 0 in ``actions``) keeps its
     direction until the robot moves: the opposite one is left out of eq. (17)'s
     argmax. The direction is that of the action that ran (``executed``: the
-    shield's when it replaced ours). A memoryless policy in a static world otherwise settles into
-    left-right-left on the spot (docs/TRAINING.md, the spin-stop skills).
+    shield's when it replaced ours). A memoryless policy in a static world
+    otherwise settles into left-right-left on the spot (docs/TRAINING.md, the
+    spin-stop skills).
     """
 
     def __init__(

@@ -33,12 +33,11 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
   (``polyline``, the default): neighbouring returns closer than
   2 (radius + margin) are joined by a segment (the disc could not pass
   between them), and a nearer return's shadow is closed along the farther
-  beam for ``shadow`` metres; returns at or beyond ``range_max`` and non-finite ones are "nothing
-  there". Nothing else
-  is read: no map, no pose; the only memory is tier 2's plan, the rest of an
-  escape the shield itself certified (an action sequence, not a map). What
-  a 270 degree lidar cannot see (behind the robot) is covered only by
-  ``margin``.
+  beam for ``shadow`` metres; returns at or beyond ``range_max`` and
+  non-finite ones are "nothing there". Nothing else is read: no map, no
+  pose; the only memory is tier 2's plan, the rest of an escape the shield
+  itself certified (an action sequence, not a map). What a 270 degree lidar
+  cannot see (behind the robot) is covered only by ``margin``.
 
 The core is one numba kernel over a batch, torch-free. Imports: ``daac.sim`` only.
 """

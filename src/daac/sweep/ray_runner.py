@@ -153,12 +153,16 @@ def run_sweep(
         records = _fit(spec, out, box["tune"], progress)
         mark("tune_done")
     finally:
+        live: set[int] = set()
         if not address:
             _stop_monitor()
+            # the workers the raylet started: once ray.shutdown() has stopped the raylet
+            # they are no longer below this process, so they are listed before it
+            live = descendants() - before
         ray.shutdown()
         mark("ray_shutdown")
         if not address:
-            stop_pids(ray_pids | (descendants() - before))
+            stop_pids(ray_pids | live | (descendants() - before))
     wall = time.perf_counter() - t0
     mine = [r for r in records if r["seconds"] is not None and (r.get("started") or 0) >= started]
     if mine:  # when this session's trials ran, from the session's start
