@@ -147,9 +147,7 @@ def make_policy(
             planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
-        shielded = ShieldedPolicy(inner, robot, lidar or LidarConfig(), config)
-        shielded.needs_map = getattr(inner, "needs_map", False)  # type: ignore[attr-defined]
-        return shielded
+        return ShieldedPolicy(inner, robot, lidar or LidarConfig(), config)
     if planner is not None:
         inner = make_policy(
             name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
@@ -235,7 +233,6 @@ def policy_for_row(
         inner = policy_for_row(row[: -len(SHIELD_SUFFIX)], weights_dir, **mine)
         shielded = ShieldedPolicy(inner)  # checks the inner policy's own action table
         shielded.name = row
-        shielded.needs_map = getattr(inner, "needs_map", False)  # type: ignore[attr-defined]
         return shielded
     base, plus, extra = row.partition("+")
     if plus and extra == "planner":

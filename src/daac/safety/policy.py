@@ -67,6 +67,11 @@ class ShieldedPolicy:
         self.plan = self.shield.new_plan(0)  # each robot's escape left (Shield.decide's plan)
 
     @property
+    def needs_map(self) -> bool:
+        """What the wrapped policy says: a ``+planner`` inside runs on map suites only."""
+        return bool(getattr(self.inner, "needs_map", False))
+
+    @property
     def params(self) -> dict[str, float]:
         """The inner policy's constants plus the shield's margin, lead, keep, horizon, polyline."""
         out = dict(getattr(self.inner, "params", {}) or {})
