@@ -11,7 +11,8 @@ The first setup is the current default; each further setup is a challenger. Sets
 success (each set weighs the same) and the verdict of the declared rule: a challenger
 wins only with a mean success at least 5 points above the default's. ``SETUP:WEIGHTS``
 is that setup with another Avoidance network (a shipped name or a model/run folder),
-e.g. ``seek:runs/seek-seed3/model`` for a new seed of the default's skill.
+e.g. ``seek:runs/seek-seed3/model`` for a new seed of the default's skill;
+``SETUP:goal=W`` swaps its Goal network instead (``avoid=W`` is the long form of the first).
 """
 
 from __future__ import annotations
@@ -25,10 +26,14 @@ from daac.eval.validation import DEFAULT_RULE, VALIDATION_SETS, mean_success, va
 
 
 def _setup(name: str) -> Any:
-    """``seek`` -> the named setup; ``seek:W`` -> it with Avoidance network ``W``."""
+    """``seek`` -> the named setup; ``seek:W`` / ``seek:avoid=W`` -> it with Avoidance
+    network ``W``; ``seek:goal=W`` -> it with Goal network ``W``."""
     if ":" not in name:
         return name
     base, weights = name.split(":", 1)
+    field, sep, value = weights.partition("=")
+    if sep and field in ("avoid", "goal"):
+        return replace(setup_named(base), **{f"{field}_weights": value})
     return replace(setup_named(base), avoid_weights=weights)
 
 
