@@ -27,6 +27,11 @@ shield never does), then sorted into the first class it fits (docs/shield.md,
 ``--bare DIR``: traces of the same episodes without the shield; each timeout
 is listed with how the unshielded policy ended that episode (a timeout where
 it collided is a crash the shield traded for a timeout).
+
+After the classes, each folder's timeouts and successes are compared over
+whole episodes (added after the first lists were read, docs/shield.md): the
+share of decisions the shield overrode and, of those, the share where it
+turned the robot the other way from the policy's pick (opposite signs of w).
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ import numpy as np
 
 from daac.eval.trace import load_trace
 from daac.records import Trace
+from daac.sim.action_sets import ACTION_SETS
 from daac.sim.kernels.queries import clearance_batch
 
 PROGRESS = 0.1  # metres: closer than the best by less than this is no progress
@@ -59,6 +65,17 @@ CLASSES = (
     "wandering",
     "other",
 )
+
+
+def _table(tr: Trace) -> np.ndarray:
+    """The action table the traced policy drove: ``spin-stop`` for a ``-spin`` setup, else Table 1.
+
+    (The largest action index in the trace tells the two apart.)
+    """
+    name = (
+        "spin-stop" if int(np.max(tr.action, initial=0)) >= len(ACTION_SETS["table1"]) else "table1"
+    )
+    return np.asarray(ACTION_SETS[name], dtype=np.float64)
 
 
 def stall_of(tr: Trace) -> dict[str, Any]:
@@ -113,6 +130,17 @@ def classify(d: dict[str, Any]) -> str:
     return "other"
 
 
+def overrides(traces: list[Trace], actions: np.ndarray) -> tuple[float, float]:
+    """(overridden share of the decisions, share of those turning against the policy's pick)."""
+    n = ov = opp = 0
+    for t in traces:
+        o = np.asarray(t.policy_data.get("override", np.zeros(len(t.action), bool)), dtype=bool)
+        prop = np.asarray(t.policy_data.get("proposed", t.action), dtype=np.int64)
+        w_run, w_prop = np.sign(actions[t.action, 1]), np.sign(actions[prop, 1])
+        n, ov, opp = n + len(o), ov + int(o.sum()), opp + int(np.sum(o & (w_run * w_prop < 0)))
+    return ov / max(n, 1), opp / max(ov, 1)
+
+
 def breakdown(dirs: list[str], bare: list[str] | None = None, show: bool = False) -> Counter[str]:
     """Print (and return) the classes of the timeouts in ``dirs``' traces."""
     counts: Counter[str] = Counter()
@@ -147,6 +175,17 @@ def breakdown(dirs: list[str], bare: list[str] | None = None, show: bool = False
         kinds = ", ".join(f"{c} {here[c]}" for c in CLASSES if here[c]) or "none"
         ends = ", ".join(f"{o} {v}" for o, v in sorted(outs.items()))
         print(f"{name} ({folder}): {len(traces)} episodes, {ends}; timeouts: {kinds}", flush=True)
+        if traces:
+            acts = _table(max(traces, key=lambda t: int(np.max(t.action, initial=0))))
+            for o in ("timeout", "success"):
+                share, back = overrides([t for t in traces if t.outcome == o], acts)
+                label = "successes" if o == "success" else "timeouts"
+                print(f"    {label}: overridden {share:.1%} of decisions, {back:.0%} of those"
+                      " turning against the policy's pick")  # fmt: skip
+        if bare:
+            alone = Counter(other.get(t.index, "?") for t in traces if t.outcome == "timeout")
+            print("    the timeouts without the shield: "
+                  + ", ".join(f"{o} {v}" for o, v in sorted(alone.items())))  # fmt: skip
     return counts
 
 
