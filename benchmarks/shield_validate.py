@@ -32,7 +32,15 @@ episodes fewer successes. Then how far a closed shadow edge reaches:
     python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models polyline \
         --shadows 0.5 1 2 --fresh 400
 
-(:func:`choose_shadow`, the rule declared in docs/shield.md).
+(:func:`choose_shadow`, the rule declared in docs/shield.md). Session 4, which
+allowed action replaces a forbidden pick (``ShieldConfig.rank`` / ``nearest``):
+
+    python benchmarks/shield_validate.py --margins 0.02 --leads 8 --models polyline \
+        --shadows 0.25 --choices fused goal nearest goal+nearest
+
+runs on the six sets of the timeout diagnosis (``SESSION4``: the five of
+``daac.eval.validation`` plus cluttered-dense 200) and 200 cluttered-dense rooms
+no diagnosis read (``FRESH4``), and applies :func:`choose_choice`.
 """
 
 from __future__ import annotations
@@ -53,6 +61,23 @@ SUITES = (
     ("turtlebot3-world", 200_001, 50),
     ("bookstore", 200_004, 50),
 )
+# session 4: (name, scenario, seed, episodes), the timeout diagnosis's sets (docs/shield.md)
+SESSION4 = (
+    ("three-goals", "three-goals", 200_002, 10),
+    ("bookstore", "bookstore", 200_004, 50),
+    ("turtlebot3-world", "turtlebot3-world", 200_001, 50),
+    ("open-corner", "open-corner", 200_003, 10),
+    ("cluttered", "cluttered", 200_000, 100),
+    ("cluttered-dense", "cluttered-dense", 200_000, 200),
+)
+FRESH4 = (1000, 200)  # cluttered-dense rooms 1000-1199 at seed 200000: read by no diagnosis
+CHOICES = {  # --choices: (ShieldConfig.rank, ShieldConfig.nearest)
+    "fused": ("fused", False),
+    "goal": ("goal", False),
+    "nearest": ("fused", True),
+    "goal+nearest": ("goal", True),
+}
+SUCCESS_GAIN = 7  # session 4: a candidate needs this many more successes (> 1% of 620)
 SLACK = 2  # collisions: pairs this close to the fewest count as equal
 FRESH_FROM = 600  # session 3's diagnosis read cluttered-dense rooms 0-599 at seed 200000
 SUCCESS_SLACK = 0.02  # session 3: the polyline may lose at most this share of successes
@@ -94,6 +119,32 @@ def choose_shadow(rows: list[dict]) -> dict:
     return max(keep, key=lambda r: (total(r, "successes"), r["shadow"]))
 
 
+def choose_choice(rows: list[dict]) -> str:
+    """Session 4's rule (docs/shield.md): a candidate replaces "fused" only with at most
+    ``SLACK`` more collisions and at least ``SUCCESS_GAIN`` more successes; among those the
+    most successes, then fewer collisions, then the simpler (the order of ``CHOICES``)."""
+
+    def total(r: dict, key: str) -> int:
+        return sum(s[key] for s in r["suites"].values())
+
+    (base,) = [r for r in rows if r["choice"] == "fused"]
+    ok = [
+        r
+        for r in rows
+        if r["choice"] != "fused"
+        and total(r, "collisions") <= total(base, "collisions") + SLACK
+        and total(r, "successes") >= total(base, "successes") + SUCCESS_GAIN
+    ]
+    if not ok:
+        return "fused"
+    order = list(CHOICES)
+    best = max(
+        ok,
+        key=lambda r: (total(r, "successes"), -total(r, "collisions"), -order.index(r["choice"])),
+    )
+    return str(best["choice"])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="daac")
@@ -121,6 +172,13 @@ def main() -> None:
         help="session 3: also N cluttered-dense rooms at seed 200000 drawn after"
         " the 600 the diagnosis read (episodes 600 .. 600 + N - 1)",
     )
+    ap.add_argument(
+        "--choices",
+        nargs="+",
+        choices=list(CHOICES),
+        help="session 4: which allowed action replaces a forbidden pick (ShieldConfig.rank /"
+        " nearest); runs on the SESSION4 sets plus the FRESH4 rooms",
+    )
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--out", default="shield-validation.json")
     args = ap.parse_args()
@@ -132,23 +190,43 @@ def main() -> None:
         drawn = frozen_episodes("cluttered-dense", FRESH_FROM + args.fresh, 200_000)
         fresh = dataclasses.replace(drawn, episodes=drawn.episodes[FRESH_FROM:])
         suites.append(("cluttered-dense fresh", fresh, 200_000))
+    if args.choices:
+        suites4 = [(name, frozen_episodes(sc, n, seed), seed, n) for name, sc, seed, n in SESSION4]
+        start, n = FRESH4
+        drawn = frozen_episodes("cluttered-dense", start + n, 200_000)
+        fresh = dataclasses.replace(drawn, episodes=drawn.episodes[start:])
+        suites4.append(("cluttered-dense fresh", fresh, 200_000, n))
+        suites = [(name, sc, seed) for name, sc, seed, _ in suites4]
+        counts = {name: n for name, _, _, n in suites4}
+    else:
+        counts = {}
     rows = []
     head = " | ".join(f"{n} succ / coll" for n, _, _ in suites)
     print(f"| scan | margin m | lead s | {head} |")
     print("|---|---|---|" + "---|" * len(suites))
     grid = [
-        (mo, ma, le, sh)
+        (mo, ma, le, sh, ch)
         for mo in args.models
         for ma in args.margins
         for le in args.leads
         for sh in (args.shadows if mo == "polyline" else [float("inf")])
+        for ch in (args.choices or ["fused"])
     ]
-    for model, margin, lead, shadow in grid:
-        cfg = ShieldConfig(margin=margin, lead=lead, polyline=model == "polyline", shadow=shadow)
+    for model, margin, lead, shadow, choice in grid:
+        rank, nearest = CHOICES[choice]
+        cfg = ShieldConfig(
+            margin=margin,
+            lead=lead,
+            polyline=model == "polyline",
+            shadow=shadow,
+            rank=rank,
+            nearest=nearest,
+        )
         policy = make_policy(args.policy, shield=cfg)
         row = {"model": model, "margin": margin, "lead": lead, "shadow": shadow, "suites": {}}
+        row["choice"] = choice
         for name, sc, seed in suites:
-            res = run_episodes(sc, policy, seed=seed, batch=args.batch)
+            res = run_episodes(sc, policy, seed=seed, batch=args.batch, episodes=counts.get(name))
             s = summarize(res)
             row["suites"][name] = {
                 "episodes": len(res),
@@ -163,8 +241,21 @@ def main() -> None:
             f"{v['success_rate']:.1%} / {v['collision_rate']:.1%}" for v in row["suites"].values()
         )
         name = model if model == "points" else f"polyline, shadow {shadow:g} m"
+        if args.choices:
+            name += f", {choice}"
         print(f"| {name} | {margin:g} | {lead:g} | {cells} |", flush=True)
-    if len(args.shadows) > 1:
+    if args.choices:
+
+        def total(r: dict, key: str) -> int:
+            return sum(s[key] for s in r["suites"].values())
+
+        for r in rows:
+            print(f"{r['choice']}: collisions {total(r, 'collisions')},"
+                  f" successes {total(r, 'successes')}")  # fmt: skip
+        pick = choose_choice(rows) if "fused" in args.choices else "(no fused row)"
+        print(f"\nchosen by session 4's rule: {pick}")
+        out = {"rows": rows, "chosen_choice": pick}
+    elif len(args.shadows) > 1:
         best = choose_shadow([r for r in rows if r["model"] == "polyline"])
         print(f"\nchosen by session 3's shadow rule: shadow {best['shadow']:g} m")
         out = {"rows": rows, "chosen_shadow": best}

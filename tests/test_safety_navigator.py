@@ -10,6 +10,7 @@ import pytest
 from daac.eval.export import export_navigator
 from daac.eval.factory import make_policy, setup_named
 from daac.runtime import Navigator
+from daac.safety import ShieldConfig
 from daac.safety.navigator import ShieldedNavigator, navigator_shield
 from daac.sim.config import LidarConfig, RobotConfig
 
@@ -39,6 +40,25 @@ def test_act_agrees_with_the_batched_path_and_the_torch_policy(snav: ShieldedNav
     torch_pol.reset(len(scans))
     ref = torch_pol.act({"scan": scans, "goal": goals})
     # float32 networks on two backends: Q ties aside, the same actions
+    assert np.mean(ref == batch) > 0.99
+
+
+@pytest.mark.parametrize("nearest", [False, True])
+def test_goal_rank_on_the_robot_matches_the_eval_policy(
+    snav: ShieldedNavigator, nearest: bool
+) -> None:
+    """``ShieldConfig(rank="goal")``: act, decide and the torch eval path run the same actions."""
+    cfg = ShieldConfig(rank="goal", nearest=nearest)
+    nav = ShieldedNavigator(snav.nav, cfg)
+    scans, goals = _scans(300, snav.nav.lidar.beams, seed=3)
+    one = np.array([nav.act(s, g) for s, g in zip(scans, goals, strict=True)])
+    _, batch = nav.decide(scans, goals)
+    np.testing.assert_array_equal(one, batch)
+    _, fused = ShieldedNavigator(snav.nav, ShieldConfig(nearest=nearest)).decide(scans, goals)
+    assert np.any(batch != fused)  # the ranking matters on these scans
+    torch_pol = make_policy("daac", setup="seek", shield=cfg)
+    torch_pol.reset(len(scans))
+    ref = torch_pol.act({"scan": scans, "goal": goals})
     assert np.mean(ref == batch) > 0.99
 
 

@@ -238,7 +238,7 @@ def _elements(scan, cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy):  
 def shield_kernel(
     scan, cos, sin, range_max, reach, link, shadow, first, pre, pre_j, pre_n, cen, ring_r,
     t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
-    has_rank, vw, action, allowed, berth, tier,
+    has_rank, nearest, vw, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
     """Check every action of every robot and pick the one that runs (see :class:`Shield`)."""
     n, beams = scan.shape
@@ -318,16 +318,19 @@ def shield_kernel(
                 continue
             if pick < 0:
                 pick = a
+                continue
+            da = (vw[a, 0] - vw[p, 0]) ** 2 + (vw[a, 1] - vw[p, 1]) ** 2
+            dp = (vw[pick, 0] - vw[p, 0]) ** 2 + (vw[pick, 1] - vw[p, 1]) ** 2
+            if nearest and abs(da - dp) > 1e-12:  # the least change to the pick first
+                if da < dp:
+                    pick = a
             elif has_rank:
                 if rank[i, a] > rank[i, pick] or (
                     np.isnan(rank[i, pick]) and not np.isnan(rank[i, a])
                 ):
                     pick = a
-            else:
-                da = (vw[a, 0] - vw[p, 0]) ** 2 + (vw[a, 1] - vw[p, 1]) ** 2
-                dp = (vw[pick, 0] - vw[p, 0]) ** 2 + (vw[pick, 1] - vw[p, 1]) ** 2
-                if da < dp:
-                    pick = a
+            elif da < dp:
+                pick = a
         action[i] = pick
         if tier[i] == 1 and not can_stay:
             _shift(plan, i, pick, esc[pick, 0], esc[pick, 1], esc[pick, 2], esc_act)

@@ -5,7 +5,8 @@ radius and the lidar layout the Avoidance network reads), so a robot's
 computer builds the same shield ``daac eval --shield`` uses from the folder
 alone: numpy + numba, no torch. The navigator proposes, the shield lets the
 action run or replaces it, ranking the allowed actions by the navigator's fused
-Q (eq. 14). The ROS nodes' ``shield`` parameter (``daac.ros.shielded``) and
+Q (eq. 14), or its Goal network's Q with ``ShieldConfig.rank = "goal"``. The ROS
+nodes' ``shield`` parameter (``daac.ros.shielded``) and
 ``benchmarks/shield_speed.py`` go through here.
 
 Imports: ``daac.runtime`` (tier 3) and this package only, so the runtime itself
@@ -79,16 +80,25 @@ class ShieldedNavigator:
         return cls(Navigator.load(folder, backend), config)
 
     def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
-        """The action that runs for one robot (the navigator's fast path, then the shield)."""
+        """The action that runs for one robot (the navigator's fast path, then the shield).
+
+        With ``ShieldConfig.rank = "goal"`` the allowed actions are ranked by the
+        Goal network's Q, which only the batched path returns.
+        """
+        sc = np.asarray(scan, dtype=np.float64)
+        if self.shield.config.rank == "goal":
+            d = self.nav.decide(scan, np.asarray(goal))
+            return self.shield.decide_one(sc, int(d.action[0]), d.q_g[0])
         q = self.nav.q_one(scan, goal)
-        return self.shield.decide_one(np.asarray(scan, dtype=np.float64), int(np.argmax(q)), q)
+        return self.shield.decide_one(sc, int(np.argmax(q)), q)
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
         d = self.nav.decide(scans, goals)
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
         self.plan = self.shield.plan_for(self.plan, len(sc))
-        return d, self.shield.decide(sc, d.action, d.q, plan=self.plan).action
+        rank = d.q_g if self.shield.config.rank == "goal" else d.q
+        return d, self.shield.decide(sc, d.action, rank, plan=self.plan).action
 
     def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Actions (N,) int64 that run for N robots."""

@@ -14,14 +14,20 @@ from daac.safety.shield import Shield, ShieldConfig
 from daac.sim.config import LidarConfig, RobotConfig
 
 
-def policy_rank(policy: Any, n: int, k: int) -> np.ndarray | None:
-    """The policy's own ranking of the K actions (N, K), higher is better, or None.
+def policy_rank(policy: Any, n: int, k: int, which: str = "fused") -> np.ndarray | None:
+    """The policy's ranking of the K actions (N, K), higher is better, or None.
 
-    In this order: ``policy.rank()`` if it has one, else ``policy.last["q"]``
+    ``which="goal"`` (``ShieldConfig.rank``): ``policy.last["q_g"]`` (DAAC / QD:
+    the Goal network's Q) if shaped (N, K). Otherwise, or without it, the
+    policy's own: ``policy.rank()`` if it has one, else ``policy.last["q"]``
     (DAAC / QD: the fused Q of eq. 14; e2e: its Q), if shaped (N, K). None
     means the shield falls back to the allowed action nearest the proposed
     one (:class:`~daac.safety.shield.Shield`).
     """
+    if which == "goal":
+        q_g = (getattr(policy, "last", None) or {}).get("q_g")
+        if q_g is not None and np.shape(q_g) == (n, k):
+            return np.asarray(q_g, dtype=np.float64)
     fn = getattr(policy, "rank", None)
     q = fn() if callable(fn) else (getattr(policy, "last", None) or {}).get("q")
     if q is None:
@@ -73,7 +79,7 @@ class ShieldedPolicy:
 
     @property
     def params(self) -> dict[str, float]:
-        """The inner policy's constants plus the shield's margin, lead, keep, horizon, polyline."""
+        """The inner policy's constants plus the shield's (margin, lead, ..., rank, nearest)."""
         out = dict(getattr(self.inner, "params", {}) or {})
         cfg = self.shield.config
         out["shield_margin"] = float(cfg.margin)
@@ -82,6 +88,8 @@ class ShieldedPolicy:
         out["shield_horizon"] = float(cfg.horizon)
         out["shield_polyline"] = float(cfg.polyline)  # 1: the scan read as a polyline
         out["shield_shadow"] = float(cfg.shadow)
+        out["shield_rank_goal"] = float(cfg.rank == "goal")  # 1: allowed actions ranked by Q_g
+        out["shield_nearest"] = float(cfg.nearest)  # 1: the allowed action nearest the pick first
         return out
 
     def reset(self, num: int) -> None:
@@ -114,7 +122,8 @@ class ShieldedPolicy:
         scan = obs["scan"]  # the only thing the shield reads
         n, k = len(proposed), len(self.shield.actions)
         self.plan = self.shield.plan_for(self.plan, n)  # driven without reset: no plans yet
-        d = self.shield.decide(scan, proposed, policy_rank(self.inner, n, k), plan=self.plan)
+        rank = policy_rank(self.inner, n, k, self.shield.config.rank)
+        d = self.shield.decide(scan, proposed, rank, plan=self.plan)
         self.executed(d.action)
         self.last = {
             **(getattr(self.inner, "last", None) or {}),

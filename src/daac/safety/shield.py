@@ -24,7 +24,8 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
 * **Choice.** If the policy's action is allowed it runs unchanged; otherwise
   the best allowed action by the policy's own ranking (``rank`` (N, K),
   higher is better: DAAC's fused Q) or, without a ranking, the allowed
-  action nearest to the policy's in (v / v_max, w / w_max). If no action is
+  action nearest to the policy's in (v / v_max, w / w_max). With
+  ``nearest`` the nearest comes first and the ranking breaks ties. If no action is
   allowed (tier 0), the actions whose path (the step, then the better
   tier-2 turn) touches a point latest stand in for the allowed ones, and among
   them those keeping the widest berth over the step and the turn's first
@@ -67,6 +68,11 @@ SHIELD_POLYLINE: bool = True
 # metres a closed shadow edge reaches beyond the nearer return (inf: out to the farther one);
 # chosen by the rule declared in docs/shield.md on validation (grid 0.25, 0.5, 1, 2, inf: its edge)
 SHIELD_SHADOW: float = 0.25
+# session 4: which ranking orders the allowed actions at an override, and whether the
+# allowed action nearest the policy's pick comes first (docs/shield.md, "Session 4")
+SHIELD_RANK: str = "fused"
+SHIELD_NEAREST: bool = False
+RANKS: tuple[str, ...] = ("fused", "goal")
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
 
@@ -94,6 +100,12 @@ class ShieldConfig:
             session 3: what the 108 beams miss between them).
         shadow: metres a closed shadow edge reaches beyond the nearer return
             (polyline; inf: out to the farther return or ``range_max``, at most).
+        rank: which of the policy's rankings orders the allowed actions when
+            its pick is forbidden: ``"fused"`` (its own: ``rank()`` or
+            ``last["q"]``, DAAC's fused Q of eq. 14) or ``"goal"`` (``last["q_g"]``,
+            the Goal network's Q; a policy without one keeps its own ranking).
+        nearest: the allowed action nearest the policy's pick in
+            (v / v_max, w / w_max) runs, the ranking only breaking ties.
     """
 
     margin: float = SHIELD_MARGIN
@@ -103,6 +115,8 @@ class ShieldConfig:
     sample_spacing: float = SAMPLE_SPACING
     polyline: bool = SHIELD_POLYLINE
     shadow: float = SHIELD_SHADOW
+    rank: str = SHIELD_RANK
+    nearest: bool = SHIELD_NEAREST
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.margin) and self.margin >= 0):
@@ -115,6 +129,8 @@ class ShieldConfig:
             raise ValueError(f"shield horizon must be >= 0 s, got {self.horizon}")
         if not (self.shadow > 0):
             raise ValueError(f"shield shadow must be > 0 m (inf: no limit), got {self.shadow}")
+        if self.rank not in RANKS:
+            raise ValueError(f"shield rank must be one of {RANKS}, got {self.rank!r}")
         if not (math.isfinite(self.sample_spacing) and self.sample_spacing > 0):
             raise ValueError(f"shield sample_spacing must be > 0 m, got {self.sample_spacing}")
 
@@ -345,7 +361,8 @@ class Shield:
             self._first, self._pre, self._pre_j, self._pre_n, self._cen, self._ring_r,
             self._t1, self._cont, self._t2, float(self.never), self._near_s,
             bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
-            float(self.config.keep), BERTH_TOL, self._esc_act, plan, prop, r, has_rank, self._vw,
+            float(self.config.keep), BERTH_TOL, self._esc_act, plan, prop, r, has_rank,
+            bool(self.config.nearest), self._vw,
             action, allowed, berth, tier,
         )  # fmt: skip
 
