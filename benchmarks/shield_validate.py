@@ -40,7 +40,9 @@ allowed action replaces a forbidden pick (``ShieldConfig.rank`` / ``nearest``):
 
 runs on the six sets of the timeout diagnosis (``SESSION4``: the five of
 ``daac.eval.validation`` plus cluttered-dense 200) and 200 cluttered-dense rooms
-no diagnosis read (``FRESH4``), and applies :func:`choose_choice`.
+no diagnosis read (``FRESH4``), and applies :func:`choose_choice`. The amended
+rule (docs/shield.md; the machine had no CPU for the first) runs
+``--choices goal nearest --sets4 three-goals turtlebot3-world bookstore``.
 """
 
 from __future__ import annotations
@@ -178,6 +180,12 @@ def main() -> None:
         choices=list(CHOICES),
         help="session 4: which allowed action replaces a forbidden pick (ShieldConfig.rank /"
         " nearest); runs on the SESSION4 sets plus the FRESH4 rooms",
+    )
+    ap.add_argument(
+        "--sets4",
+        nargs="+",
+        choices=[n for n, _, _, _ in SESSION4],
+        help="session 4, amended rule: only these SESSION4 sets, and no FRESH4 rooms",
     )
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--out", default="shield-validation.json")
