@@ -389,3 +389,11 @@ def test_lidar_range_is_the_eq18_clip_of_the_full_scan(scenario: str) -> None:
 def test_lidar_range_is_validated() -> None:
     with pytest.raises(DaacInputError, match="lidar_range"):
         gym.make(AVOID_ID, lidar_range=5.0)
+
+
+def test_a_misspelt_env_option_names_the_envs_own_keywords_too() -> None:
+    # the env's own keywords (lidar_range, action_set, ...) are in the hint, not only the task's
+    with pytest.raises(DaacInputError, match=r"lidar_rnge.*did you mean 'lidar_range'"):
+        gym.make(AVOID_ID, lidar_rnge=2.0)
+    with pytest.raises(DaacInputError, match=r"action_st.*did you mean 'action_set'"):
+        gym.make_vec(AVOID_ID, num_envs=2, vectorization_mode="vector_entry_point", action_st="x")

@@ -57,6 +57,60 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
     assert parse_spec({"skill": "goal", "reuse_workers": False}).reuse_workers is False
 
 
+def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) -> None:
+    """What used to pass the spec check and fail in every Ray worker after training."""
+
+    def refused(data: dict, pattern: str) -> None:
+        with pytest.raises(DaacInputError, match=pattern):
+            parse_spec(data, "s.yaml")
+
+    ev = {"scenario": "avoid-training"}
+    refused(
+        {"skill": "goal", "eval": {"scenario": "goal-training", "policy": "daak"}},
+        r"s\.yaml: eval\.policy: unknown policy 'daak'.*did you mean 'daac'",
+    )
+    refused(
+        {"skill": "avoid", "eval": {**ev, "policy": "goal"}},
+        r"eval\.policy: policy 'goal' does not run the avoid network.*daac \| qd \| avoid",
+    )
+    refused(
+        {
+            "skill": "goal",
+            "preset": "fast_goal",
+            "set": {"network": {"kind": "goal", "sharde": [32]}},
+        },
+        r"s\.yaml: set\.network\.sharde: unknown key.*'shared'",
+    )
+    refused(
+        {"skill": "goal", "grid": {"network": [{"kind": "goal"}, {"kind": "goal", "shard": [3]}]}},
+        r"grid\.network\.shard: .*grid point network=.*'shared'",
+    )
+    refused(
+        {"skill": "avoid", "set": {"env_kwargs": {"lidar_rnge": 2.0}}},
+        r"set\.env_kwargs\.lidar_rnge: unknown option.*did you mean 'lidar_range'",
+    )
+    # a spin-stop network cannot run on a Table 1 robot: refused before its training
+    refused(
+        {"skill": "avoid", "preset": "pqn_avoid_spin", "eval": ev},
+        r"eval\.scenario: scenario 'avoid-training' drives 5 actions.*has 8",
+    )
+    narrow = tmp_path / "narrow.yaml"  # a 54-beam lidar: neither 108-beam network takes it
+    narrow.write_text("name: narrow\nworld:\n  bounds: [-1, -1, 5, 1]\n"
+                      "episodes:\n  - start: [0, 0, 0]\n    goals: [[3, 0]]\n"
+                      "lidar: {beams: 54}\n")  # fmt: skip
+    refused(
+        {"skill": "avoid", "eval": {"scenario": str(narrow)}},
+        r"eval\.scenario: .*54 beams but the trained avoid network takes 108",
+    )
+    refused(
+        {"skill": "goal", "eval": {"scenario": str(narrow), "policy": "daac"}},
+        r"eval\.scenario: .*54 beams but the shipped avoid network takes 108",
+    )
+    # the same scenario is fine for a goal network alone, and a composed eval on Table 1
+    assert parse_spec({"skill": "goal", "eval": {"scenario": str(narrow)}}).eval is not None
+    assert parse_spec({"skill": "avoid", "eval": {**ev, "policy": "daac"}}).eval is not None
+
+
 def test_spec_expands_grid_times_seeds() -> None:
     spec = parse_spec({"skill": "goal", "preset": "fast_goal", "seeds": [0, 1, 2],
                        "grid": {"lr": [1e-3, 3e-4]}, "set": {"total_episodes": 10}})  # fmt: skip
@@ -185,16 +239,16 @@ def test_real_ray_sweep_records_table_kill_and_resume(tmp_path: Path) -> None:
 
 
 def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:
+    import dataclasses
+
     from daac.sweep.records import collect, run_and_record
 
-    spec = parse_spec(
-        {
-            "skill": "goal",
-            "preset": "fast_goal",
-            "seeds": [0, 1],
-            "set": {"env_kwargs": {"no_such_option": 1}},
-        }
-    )
+    bad = {"env_kwargs": {"no_such_option": 1}}
+    with pytest.raises(DaacInputError, match=r"set\.env_kwargs\.no_such_option"):
+        parse_spec({"skill": "goal", "preset": "fast_goal", "set": bad})  # refused up front
+    # a trial that fails anyway (here: past the spec check) is recorded, the others go on
+    spec = parse_spec({"skill": "goal", "preset": "fast_goal", "seeds": [0, 1]})
+    spec = dataclasses.replace(spec, set=bad)
     with pytest.raises(Exception, match="no_such_option"):
         run_and_record(spec, tmp_path, spec.trials()[0])
     recs = collect(spec, tmp_path)

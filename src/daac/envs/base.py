@@ -118,7 +118,8 @@ class DaacEnv(gym.Env):
             scenario or self.default_scenario, noise_std, lidar_range, action_set
         )
         capped_outside = bool(task_kwargs.pop("time_limit_wrapper", False))
-        self.task = TaskConfig.from_kwargs(**{**self._task_defaults(), **task_kwargs})
+        own = ("scenario", "noise_std", "lidar_range", "action_set")  # named in a typo's hint
+        self.task = TaskConfig.from_kwargs(own, **{**self._task_defaults(), **task_kwargs})
         core_task = self.task
         if capped_outside:
             # gymnasium.make's TimeLimit is the cap (see daac.envs._registered); self.task keeps

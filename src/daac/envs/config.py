@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -81,9 +82,10 @@ class TaskConfig:
             )
 
     @classmethod
-    def from_kwargs(cls, **kwargs: object) -> TaskConfig:
-        """Build from keyword arguments; an unknown key names the nearest valid one."""
-        names = [f.name for f in fields(cls)]
+    def from_kwargs(cls, env_options: Sequence[str] = (), /, **kwargs: object) -> TaskConfig:
+        """Build from keyword arguments; an unknown key names the nearest valid one among
+        these fields and ``env_options`` (the calling env's own keywords, e.g. lidar_range)."""
+        names = [*env_options, *(f.name for f in fields(cls))]
         for k in kwargs:
             if k not in names:
                 raise DaacInputError(

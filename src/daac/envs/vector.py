@@ -69,7 +69,8 @@ class DaacVectorEnv(VectorEnv):
             scenario or self.default_scenario, noise_std, lidar_range, action_set
         )
         defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
-        self.task = TaskConfig.from_kwargs(**{**defaults, **task_kwargs})
+        own = ("scenario", "noise_std", "lidar_range", "action_set", "world_pool", "parallel")
+        self.task = TaskConfig.from_kwargs(own, **{**defaults, **task_kwargs})
         self.core = TaskCore(self.scenario, self.num_envs, self.mode, self.task, parallel)
         self.single_action_space = gym.spaces.Discrete(len(self.core.sim.action_table))
         self.action_space = gym.spaces.MultiDiscrete(

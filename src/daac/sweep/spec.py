@@ -200,13 +200,14 @@ def _eval_spec(data: Any, file: str) -> EvalSpec:
 
 
 def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
-    """A SweepSpec from parsed YAML; every training config of the sweep is built once to
-    catch bad values before Ray starts.
+    """A SweepSpec from parsed YAML, checked whole before Ray starts: its keys and values,
+    every trial's training config, each distinct env and network (``daac.sweep.check``)
+    and the evaluation against them.
 
     Raises:
         DaacInputError: naming the file, the key and what was expected.
     """
-    from daac.agents.launch import build_config, default_preset, preset_names
+    from daac.agents.launch import default_preset, preset_names
 
     f = str(file)
     _need(isinstance(data, Mapping), f, "(top level)", "not a mapping", "skill, preset, seeds, ...")
@@ -286,8 +287,18 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         reuse_workers=reuse,
         file=f,
     )
-    for t in spec.trials():  # bad values fail here, naming the file, not inside a Ray worker
-        build_config(skill, preset, spec.overrides(t["grid"], t["seed"]), file=f)
+    from daac.sweep.check import Sweep, Trial, check_trials
+
+    trials = [Trial(t["grid"], spec.overrides(t["grid"], t["seed"])) for t in spec.trials()]
+    ev = spec.eval
+    check_trials(  # each trial's env + network built once here, not inside a Ray worker
+        Sweep(
+            skill, preset, f, trials,
+            policy=None if ev is None else ev.policy or DEFAULT_POLICY[skill],
+            scenario=None if ev is None else ev.scenario,
+            d_l=None if ev is None else ev.d_l,
+        )
+    )  # fmt: skip
     return spec
 
 

@@ -1,0 +1,221 @@
+"""Build what each trial of a sweep would build, without training, before Ray starts.
+
+``parse_spec`` checks the keys and values of the sweep file; this module builds each
+distinct trial's environment (one sub-env) and its network from the config that trial
+would train, and checks the evaluation against them: the ``eval.policy`` name, that the
+policy runs the network the sweep trains, and that the eval scenario's robot and lidar
+fit it. A mistake that would otherwise surface inside every Ray worker, after minutes of
+training, is one :class:`DaacInputError` naming the sweep file and the key the user wrote
+(``set.network.sharde``, ``grid.env_kwargs``, ``eval.scenario``, ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+from daac.errors import DaacInputError, did_you_mean, unknown_choice
+
+T = TypeVar("T")
+
+ENV_KEYS = ("env_id", "env_kwargs", "max_episode_steps", "vectorization")
+"""The config fields that decide what env (hence what network input and action table) a
+trial trains on; trials that agree on these and ``network`` are built once."""
+
+
+@dataclass(frozen=True)
+class TrialShape:
+    """What a trial's network would be: its spec, action table and input description."""
+
+    network: dict[str, Any]
+    actions: np.ndarray
+    input: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial as the sweep file gives it: its grid point and every config override."""
+
+    grid: Mapping[str, Any]
+    overrides: Mapping[str, Any]  # the file's ``set``, then the grid point, then the seed
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What the check needs of a sweep file (``daac.sweep.spec.SweepSpec`` gives it)."""
+
+    skill: str
+    preset: str
+    file: str | None
+    trials: Sequence[Trial]
+    policy: str | None = None  # the eval's policy; None: no eval
+    scenario: str | None = None
+    d_l: float | None = None
+
+
+def _refused(
+    sweep: Sweep, trial: Trial, key: str, sub: str | None, exc: Exception
+) -> DaacInputError:
+    """``exc`` (raised while building config field ``key``, at ``key.sub``) as an error on
+    the sweep file, at the key the user wrote (``grid.KEY``, ``set.KEY`` or ``preset``)."""
+    where = "grid" if key in trial.grid else "set" if key in trial.overrides else "preset"
+    field = where if where == "preset" else f"{where}.{key}.{sub}" if sub else f"{where}.{key}"
+    problem = exc.problem if isinstance(exc, DaacInputError) else str(exc)
+    if trial.grid:
+        point = ",".join(f"{k}={json.dumps(v, sort_keys=True)}" for k, v in trial.grid.items())
+        problem += f" (grid point {point})"
+    if where == "preset":
+        problem += f" (preset {sweep.preset}'s {key})"
+    expected = exc.expected if isinstance(exc, DaacInputError) else None
+    hint = exc.hint if isinstance(exc, DaacInputError) else None
+    return DaacInputError(problem, file=sweep.file, field=field, expected=expected, hint=hint)
+
+
+def _attempt(fn: Callable[[], T], sweep: Sweep, trial: Trial, key: str) -> T:
+    """``fn()``, its input errors re-raised against the sweep file's key for ``key``."""
+    try:
+        return fn()
+    except (DaacInputError, TypeError, ValueError) as exc:
+        sub = getattr(exc, "field", None)
+        if isinstance(sub, str) and sub.startswith(f"{key}."):
+            sub = sub[len(key) + 1 :]  # network.sharde -> sharde
+        raise _refused(sweep, trial, key, sub if sub and sub != key else None, exc) from None
+
+
+def build_shape(config: Any, sweep: Sweep, trial: Trial) -> TrialShape:
+    """Build ``config``'s env (one sub-env) and network once, then close the env."""
+    import gymnasium
+
+    from daac.agents.config import DQNConfig
+    from daac.agents.networks import build_network, network_spec_for
+    from daac.agents.pqn import env_config
+    from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
+
+    one = (
+        dataclasses.replace(config, num_envs=1)
+        if isinstance(config, DQNConfig)
+        else env_config(config, 1)
+    )
+    envs = _attempt(lambda: make_vector_env(one), sweep, trial, "env_kwargs")
+    try:
+        space = envs.single_action_space
+        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
+        n = int(space.n)
+        shape = obs_shape(envs.single_observation_space)
+        net = _attempt(lambda: network_spec_for(config.network, shape, n), sweep, trial, "network")
+        model = _attempt(lambda: build_network(net), sweep, trial, "network")
+        actions = np.asarray(action_table(envs, n), dtype=np.float64).reshape(n, -1)
+        inputs = input_spec(envs, model.spec["obs_offset"], model.spec["obs_scale"], one.env_id)
+    finally:
+        envs.close()
+    return TrialShape(network=model.spec, actions=actions, input=inputs)
+
+
+def _uses(policy: str, skill: str) -> bool:
+    """Whether ``daac eval --policy POLICY`` runs the network of ``skill``."""
+    from daac.compose.rules import weighs_avoid, weighs_goal
+    from daac.eval.factory import COMPOSED, composition_rule, setup_named
+
+    if policy in ("e2e", "dwa") or skill == "e2e":
+        return policy == skill
+    if policy not in COMPOSED:
+        return False
+    rule = composition_rule(policy, setup_named("seek"))
+    return weighs_goal(rule) if skill == "goal" else weighs_avoid(rule)
+
+
+def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape) -> None:
+    """The evaluation can run on the trained network: policy name, skill, robot and lidar."""
+    import warnings
+
+    from daac.agents.checkpoint import check_action_table, read_json
+    from daac.agents.pretrained import weights_path
+    from daac.eval.factory import POLICY_NAMES, check_lidar
+    from daac.sim.builtin import load_scenario
+
+    f, skill, d_l = sweep.file, sweep.skill, sweep.d_l
+    if policy not in POLICY_NAMES:
+        raise unknown_choice("policy", policy, POLICY_NAMES, field="eval.policy", file=f)
+    if not _uses(policy, skill):
+        users = [p for p in POLICY_NAMES if _uses(p, skill)]
+        raise DaacInputError(
+            f"policy '{policy}' does not run the {skill} network this sweep trains",
+            file=f,
+            field="eval.policy",
+            expected=" | ".join(users),
+            hint=did_you_mean(policy, users),
+        )
+    scenario = load_scenario(scenario_name)
+    robot = scenario.robot.action_array
+    if robot.shape != shape.actions.shape or not np.allclose(robot, shape.actions, atol=1e-9):
+        raise DaacInputError(
+            f"scenario '{scenario_name}' drives {len(robot)} actions {robot.tolist()} but the"
+            f" trained network has {len(shape.actions)}: {shape.actions.tolist()}",
+            file=f,
+            field="eval.scenario",
+            expected="a scenario whose robot has the action set the preset trains on",
+        )
+    metas = {f"trained {skill}": {"network": shape.network, "input": shape.input}}
+    for other in _beside(policy, skill):  # the shipped network the trial runs beside
+        path = weights_path(other) / "model.json"
+        metas[f"shipped {other}"] = meta = read_json(path, "model metadata")
+        try:
+            check_action_table(meta, robot, path)
+        except DaacInputError as exc:
+            raise DaacInputError(
+                f"policy '{policy}' runs the shipped {other} network beside the trained one,"
+                f" and on scenario '{scenario_name}': {exc.problem}",
+                file=f, field="eval.scenario", expected=exc.expected,
+            ) from None  # fmt: skip
+    for name, meta in metas.items():
+        if "beams" not in (meta.get("network") or {}):
+            continue  # a goal network reads no scan
+        try:
+            with warnings.catch_warnings():  # a range / fov note is for the worker to give
+                warnings.simplefilter("ignore")
+                check_lidar(meta, scenario.lidar, name, d_l)
+        except DaacInputError as exc:
+            raise DaacInputError(
+                f"scenario '{scenario_name}': {exc.problem}", file=f, field="eval.scenario",
+                expected=exc.expected,
+            ) from None  # fmt: skip
+
+
+def _beside(policy: str, skill: str) -> list[str]:
+    """The shipped networks (``goal``, ``avoid``) a composed policy runs beside the trial's
+    (``daac.sweep.trial`` links them into the trial's weights folder)."""
+    if skill == "e2e" or policy not in ("daac", "qd", "fixed", "goal", "avoid"):
+        return []
+    other = "avoid" if skill == "goal" else "goal"
+    return [other] if _uses(policy, other) else []
+
+
+def _env_key(config: Any) -> str:
+    data = {k: getattr(config, k, None) for k in (*ENV_KEYS, "network")}
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+def check_trials(sweep: Sweep) -> None:
+    """Build every trial's config, and each distinct env + network once; check the eval.
+
+    Raises:
+        DaacInputError: naming the sweep file and the key (``grid.lr``, ``set.network``,
+            ``eval.policy``, ...) of the first trial that could not run.
+    """
+    from daac.agents.launch import build_config
+
+    seen: set[str] = set()
+    for trial in sweep.trials:
+        config = build_config(sweep.skill, sweep.preset, trial.overrides, file=sweep.file)
+        key = _env_key(config)
+        if key in seen:
+            continue
+        seen.add(key)
+        shape = build_shape(config, sweep, trial)
+        if sweep.policy is not None and sweep.scenario is not None:
+            check_eval(sweep, sweep.policy, sweep.scenario, shape)
