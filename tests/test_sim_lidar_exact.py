@@ -17,6 +17,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from _shapes import shapely_shape
+from daac.errors import DaacInputError
 from daac.sim.batch import BatchSim
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import scan_world
@@ -435,3 +436,44 @@ def test_beam_zero_is_rightmost_and_last_beam_leftmost(
     assert angles_[0] == pytest.approx(-math.radians(135.0))
     assert angles_[-1] == pytest.approx(math.radians(135.0))
     assert (np.diff(angles_) > 0).all()
+
+
+# ----------------------------------------------------------------------------- beam angles
+
+
+def test_scan_world_takes_beam_angles_in_any_order_and_offset() -> None:
+    """The kernel needs increasing angles in [-pi, pi]; scan_world sorts, turns and says so."""
+    from types import SimpleNamespace
+
+    world = HAND_MADE["open"]
+    geoms, circles = shapes_of(world)
+    solids = np.array([g for g in geoms if g.geom_type == "Polygon"], dtype=object)
+    poses = free_poses((-4.0, -4.0, 4.0, 4.0), solids, circles, 60, np.random.default_rng(3))
+    fwd = scan_world(world, poses, LIDAR.angles, LIDAR.range_max)
+    np.testing.assert_array_equal(scan_world(world, poses, LIDAR.angles[::-1], 4.0), fwd[:, ::-1])
+    perm = np.random.default_rng(0).permutation(LIDAR.beams)
+    np.testing.assert_array_equal(scan_world(world, poses, LIDAR.angles[perm], 4.0), fwd[:, perm])
+    # a rear-facing lidar (its angles cross +-pi), written in [0, 2*pi): the old kernel call
+    # lost every beam past pi; now each one matches shapely's exact ranges
+    rear = np.linspace(0.6 * math.pi, 1.4 * math.pi, 73)
+    ref = reference_scan(
+        geoms, circles, poses, SimpleNamespace(angles=rear, range_max=4.0, beams=73)
+    )
+    assert (ref[:, rear > math.pi] < 4.0).mean() > 0.2  # the beams past pi do see something
+    assert_scans_match(scan_world(world, poses, rear, 4.0), ref)
+    assert_scans_match(scan_world(world, poses, rear - 2 * math.pi, 4.0), ref)
+
+
+@pytest.mark.parametrize(
+    ("angles", "problem"),
+    [
+        (np.array([0.4, 0.0, 0.1, 0.2]), "not evenly spaced: gap 0.2 rad after 0.2 rad"),
+        (np.array([0.2, 0.2, 0.2]), "not evenly spaced"),  # one direction three times
+        (np.linspace(-4.0, 4.0, 9), "span 8 rad"),  # more than one turn
+        (np.zeros((2, 3)), r"got shape \(2, 3\)"),
+        (np.array([0.0, np.nan]), r"got shape \(2,\)"),
+    ],
+)
+def test_scan_world_refuses_angles_the_kernel_cannot_cast(angles: np.ndarray, problem: str) -> None:
+    with pytest.raises(DaacInputError, match=rf"angles: .*{problem}.*evenly spaced"):
+        scan_world(HAND_MADE["open"], np.zeros(3), angles, 4.0)

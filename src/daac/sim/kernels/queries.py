@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numba as nb
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.sim.kernels.geometry import chebyshev_free, clearance_at
 from daac.sim.kernels.state import (
     JIT,
@@ -83,9 +84,66 @@ def beam_table(angles: Any) -> np.ndarray:
     return np.ascontiguousarray(np.stack([a, np.cos(a), np.sin(a)]))
 
 
+ANGLE_TOL = 1e-9
+"""Radians by which the gaps between sorted beam angles may differ (float rounding)."""
+
+
+def kernel_angles(angles: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """Beam angles in the form the ray-cast kernel needs, from any order and offset.
+
+    The kernel (``raycast.cast_scan``) finds the beams a shape can hit from the first
+    angle and the spacing alone, so it needs evenly spaced, increasing angles inside
+    [-pi, pi]. Returns (those angles, ``order``: the kernel's column of each given beam,
+    ``turn``: radians to add to each pose's yaw so they point where the given ones do).
+
+    Raises:
+        DaacInputError: angles that are not finite, not 1-D, not evenly spaced once
+            sorted, or that span more than one turn.
+    """
+    a = np.asarray(angles, dtype=np.float64)
+    expected = "a 1-D array of evenly spaced beam angles in radians (any order), one turn at most"
+    if a.ndim != 1 or a.size == 0 or not np.isfinite(a).all():
+        raise DaacInputError(f"got shape {a.shape}", field="angles", expected=expected)
+    order = np.argsort(a, kind="stable")
+    s = a[order]
+    if a.size > 1:
+        inc = (s[-1] - s[0]) / (a.size - 1)
+        gaps = np.diff(s)
+        if inc <= 0.0 or np.abs(gaps - inc).max() > ANGLE_TOL:
+            worst = int(np.argmax(np.abs(gaps - inc)))
+            raise DaacInputError(
+                f"the sorted angles are not evenly spaced: gap {gaps[worst]:.6g} rad after"
+                f" {s[worst]:.6g} rad, mean gap {inc:.6g} rad",
+                field="angles",
+                expected=expected,
+            )
+        if s[-1] - s[0] > 2 * np.pi + ANGLE_TOL:
+            raise DaacInputError(
+                f"the angles span {s[-1] - s[0]:.6g} rad", field="angles", expected=expected
+            )
+    turn = 0.0
+    if s[0] < -np.pi or s[-1] > np.pi:  # e.g. a rear lidar: centre it, turn the poses
+        turn = float((s[0] + s[-1]) / 2)
+        s = s - turn
+    return np.ascontiguousarray(s), np.argsort(order), turn
+
+
 def scan_world(world: World, poses: np.ndarray, angles: Any, range_max: float) -> np.ndarray:
-    """Exact noiseless scans (M, beams) of ``world`` from poses (M, 3): the reference path."""
-    poses = np.ascontiguousarray(np.atleast_2d(poses), dtype=np.float64)
+    """Exact noiseless scans (M, beams) of ``world`` from poses (M, 3): the reference path.
+
+    ``angles`` (robot frame, radians) must be evenly spaced once sorted and span one turn
+    at most; any order and any multiple of 2*pi are fine (``kernel_angles``). Column j of
+    the result is the range of ``angles[j]``.
+
+    Raises:
+        DaacInputError: bad ``angles`` (named, with what was expected) or poses not (M, 3).
+    """
+    poses = np.array(np.atleast_2d(poses), dtype=np.float64, order="C")
+    if poses.ndim != 2 or poses.shape[1] != 3:
+        raise DaacInputError(f"got shape {poses.shape}", field="poses", expected="(M, 3) x, y, yaw")
+    angles, column, turn = kernel_angles(angles)
+    if turn:
+        poses[:, 2] += turn
     m = len(poses)
     nbeams = len(angles)
     robot = RobotState(
@@ -112,4 +170,4 @@ def scan_world(world: World, poses: np.ndarray, angles: Any, range_max: float) -
         tuple(world_slots(world, m)),
         tuple(lidar),
     )
-    return robot.true_scan
+    return robot.true_scan[:, column]
