@@ -130,6 +130,15 @@ def test_demo_writes_its_pictures(tmp_path: Path) -> None:
     res = run("demo", "--out", str(tmp_path / "demo"), "--no-gif")
     assert res.returncode == 0, res.stderr
     assert "three-goals" in res.stdout and "open-corner" in res.stdout
+    # every DAAC run is shown again behind the shield, with its clearance beside DAAC's
+    rows = [ln for ln in res.stdout.splitlines() if " min clearance " in ln]
+    assert [ln.split()[:2] for ln in rows[:5]] == [
+        ["three-goals", "daac"], ["three-goals", "daac+shield"], ["open-corner", "daac"],
+        ["open-corner", "daac+shield"], ["open-corner", "qd"],
+    ]  # fmt: skip
+    assert [ln.split()[0] for ln in rows[5:8]] == ["daac", "daac+shield", "qd"]  # 10 seeds
+    assert "What --shield changed here: three-goals" in res.stdout
+    assert (tmp_path / "demo" / "traces" / "three-goals__daac+shield.npz").is_file()
     for name in (
         "three-goals-trajectory.png",
         "three-goals-lambda-timeline.png",

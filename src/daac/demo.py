@@ -3,7 +3,10 @@
 It runs DAAC through the three successive goals of Fig. 9 and, beside QD,
 out of the open corner of Fig. 8; prints the metrics; and writes the
 trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
-one folder. No training; under 10 s on 2 cores once numba's kernels are cached.
+one folder. Each run is printed again with DAAC behind the safety shield
+(``daac eval --shield``, docs/shield.md) beside it, so the output shows what the
+shield changes: its clearance, goals and the crashes over 10 seeds. No
+training; about 15 CPU s once numba's kernels are cached.
 The composed policies use the default composition setup
 (``daac.eval.factory.SETUPS``): the shipped goal and avoid-seek networks.
 """
@@ -16,16 +19,23 @@ from pathlib import Path
 from daac._io import ensure_dir
 from daac.eval.factory import DEFAULT_SETUP, SETUPS, make_policy
 from daac.eval.metrics import format_rate, summarize
+from daac.eval.policy import Policy
 from daac.eval.runner import EpisodeResult, run_episodes
 from daac.eval.trace import save_trace
+from daac.safety import ShieldConfig
 
 
 def _row(r: EpisodeResult) -> str:
     return (
-        f"{r.scenario:12s} {r.policy:5s} {r.outcome:9s} goals {r.goals_reached}/{r.num_goals}"
+        f"{r.scenario:12s} {r.policy:11s} {r.outcome:9s} goals {r.goals_reached}/{r.num_goals}"
         f"  steps {r.steps:4d}  path {r.path_length:5.2f} m  SPL {r.spl:.2f}"
-        f"  min clearance {r.min_clearance:.2f} m"
+        f"  min clearance {r.min_clearance:.3f} m"
     )
+
+
+def _clear(s: dict) -> str:
+    """The mean of the episodes' min clearances, metres."""
+    return f"{s['mean_min_clearance']:.3f} m (mean)"
 
 
 def run_demo(
@@ -48,20 +58,25 @@ def run_demo(
     t0 = time.perf_counter()
     out = Path(out_dir)
     ensure_dir(out)
-    daac, qd = (
-        make_policy(
-            n, weights_dir=weights_dir, goal_weights=goal_weights, avoid_weights=avoid_weights
-        )
-        for n in ("daac", "qd")
-    )
 
-    three = run_episodes("three-goals", daac, seed=seed, batch=1, record=True)[0]
+    def policy(name: str, shield: bool = False) -> Policy:
+        return make_policy(
+            name, weights_dir=weights_dir, goal_weights=goal_weights,
+            avoid_weights=avoid_weights, shield=shield,
+        )  # fmt: skip
+
+    daac, qd, shielded = policy("daac"), policy("qd"), policy("daac", shield=True)
+
+    three, three_shielded = (
+        run_episodes("three-goals", p, seed=seed, batch=1, record=True)[0] for p in (daac, shielded)
+    )
     corner = [
-        run_episodes("open-corner", p, seed=seed, batch=1, record=True)[0] for p in (daac, qd)
+        run_episodes("open-corner", p, seed=seed, batch=1, record=True)[0]
+        for p in (daac, shielded, qd)
     ]
     corner_seeds = {
         p.name: summarize(run_episodes("open-corner", p, episodes=10, seed=seed))
-        for p in (daac, qd)
+        for p in (daac, shielded, qd)
     }
 
     st = SETUPS[DEFAULT_SETUP]
@@ -72,7 +87,7 @@ def run_demo(
         f" k_D {st.k_d:g}, c_T {st.c_t:g}, D_g {st.d_close:g} m,"
         f" {clip}\n"
     )
-    for r in (three, *corner):
+    for r in (three, three_shielded, *corner):
         print(_row(r))
     print("\nopen-corner over 10 lidar-noise seeds:")
     for name, s in corner_seeds.items():
@@ -80,7 +95,21 @@ def run_demo(
             f"{k} {format_rate(s[f'{k}_rate'], s.get(f'{k}_ci'))}"
             for k in ("success", "collision", "timeout")
         ]
-        print(f"  {name:5s} " + "  ".join(rates))
+        print(f"  {name:11s} " + "  ".join(rates) + f"  min clearance {_clear(s)}")
+    print(
+        f"\n{shielded.name}: the same DAAC behind the safety shield (daac eval --shield):"
+        f" an action runs only if the robot keeps more than {ShieldConfig().margin:g} m"
+        " from every obstacle point of the scan along it and along an escape\n(docs/shield.md)."
+    )
+    plain, safe = corner_seeds[daac.name], corner_seeds[shielded.name]
+    print(
+        f"What --shield changed here: three-goals {three.goals_reached} -> "
+        f"{three_shielded.goals_reached} of {three.num_goals} goals, min clearance"
+        f" {three.min_clearance:.3f} -> {three_shielded.min_clearance:.3f} m; open-corner"
+        f" collisions {plain['collision_rate']:.0%} -> {safe['collision_rate']:.0%},"
+        f" mean min clearance {plain['mean_min_clearance']:.3f} ->"
+        f" {safe['mean_min_clearance']:.3f} m."
+    )
 
     files = [
         plot_trajectories(
@@ -96,11 +125,11 @@ def run_demo(
         plot_trajectories(
             corner,
             out / "open-corner-daac-vs-qd.png",
-            title="open-corner (Fig. 8): DAAC vs QD",
+            title="open-corner (Fig. 8): DAAC, DAAC behind the shield, QD",
             color_by=None,
         ),
     ]
-    for r in (three, *corner):
+    for r in (three, three_shielded, *corner):
         files.append(save_trace(r, out / "traces" / f"{r.scenario}__{r.policy}.npz"))
     if gif:
         files.append(save_gif(three, out / "three-goals.gif", fps=10, max_frames=120))
@@ -109,6 +138,7 @@ def run_demo(
         print(f"  {Path(f).relative_to(out) if Path(f).is_relative_to(out) else f}")
     return {
         "three-goals": three.to_dict(),
+        "three-goals-shield": three_shielded.to_dict(),
         "open-corner": [r.to_dict() for r in corner],
         "open-corner-10-seeds": corner_seeds,
     }
