@@ -138,3 +138,27 @@ def test_a_layer_norm_network_exports_a_layer_norm_op_per_norm() -> None:
     assert arrays[spec["layers"][2]["weight"]].shape == (16,)  # the conv's channels
     plain, _ = network_spec(AvoidNet())  # the plain one exports as before
     assert "layer_norm" not in [o["op"] for o in plain["layers"]]
+
+
+@pytest.mark.parametrize("kind", ["goal", "mlp"])
+def test_goal_and_mlp_nets_take_the_layer_norm_option(kind: str) -> None:
+    from daac.eval.export import network_spec
+
+    spec = {"kind": kind, "num_actions": 5} | ({"obs_dim": 3} if kind == "mlp" else {})
+    plain, normed = build_network(spec), build_network({**spec, "layer_norm": True})
+    assert "layer_norm" not in plain.spec and normed.spec["layer_norm"] is True
+    norms = [m for m in normed.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert [n.normalized_shape for n in norms] == [(64,)] * 4  # 2 shared + 1 per stream
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in plain.modules())
+    widths = [p.shape for p in plain.parameters() if p.dim() > 1]
+    assert widths == [p.shape for p in normed.parameters() if p.dim() > 1]  # the same layers
+    rebuilt = build_network(json.loads(json.dumps(normed.spec)))  # through model.json
+    rebuilt.load_state_dict(normed.state_dict())
+    x = torch.rand(6, 2 if kind == "goal" else 3)
+    assert torch.equal(rebuilt(x), normed(x))
+    with pytest.raises(RuntimeError, match="Missing key"):  # the plain layout cannot hold it
+        plain.load_state_dict(normed.state_dict())
+    ops, _ = network_spec(normed)  # the torch-free export runs the norms too
+    assert [o["op"] for o in ops["layers"]].count("layer_norm") == 2
+    with pytest.raises(DaacInputError, match=r"network\.layer_norm"):
+        build_network({**spec, "layer_norm": "yes"})

@@ -93,6 +93,26 @@ def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -
         run_training(cfg, tmp_path / "run", progress=False)
 
 
+def test_a_layer_norm_goal_net_is_a_config_value_its_checkpoint_records(tmp_path: Path) -> None:
+    import json
+
+    net = {"kind": "goal", "layer_norm": True}  # `daac train goal --set network.layer_norm=true`
+    cfg = build_config("goal", "pqn_goal", {**TINY, "network": net, "bar": {"min_success": 0.0}})
+    run_training(cfg, tmp_path / "run", progress=False)
+    model, meta = load_checkpoint(tmp_path / "run" / "model", expect_kind="goal")
+    assert meta["network"]["layer_norm"] is True and meta["config"]["network"] == net
+    assert sum(isinstance(m, torch.nn.LayerNorm) for m in model.modules()) == 4
+    # model.json without the flag no longer fits the weights: refused, naming a tensor
+    path = tmp_path / "run" / "model" / "model.json"
+    doc = json.loads(path.read_text())
+    del doc["network"]["layer_norm"]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(
+        DaacInputError, match=r"model\.safetensors: tensor 'value\.2\.weight' is missing"
+    ):
+        load_checkpoint(tmp_path / "run" / "model", expect_kind="goal")
+
+
 def test_bfloat16_updates_are_applied_and_learn(tmp_path: Path) -> None:
     with pytest.raises(DaacInputError, match="update_dtype"):
         pqn_config_from_dict({"update_dtype": "float16"}, base="pqn_goal")

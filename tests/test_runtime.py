@@ -383,3 +383,33 @@ def test_both_backends_return_one_decision_type() -> None:
     from daac.runtime.decision import Decision
 
     assert ComposeDecision is Decision is RuntimeDecision
+
+
+def test_a_layer_norm_goal_net_runs_on_numpy_and_onnxruntime(tmp_path: Path) -> None:
+    """The Goal network's layer_norm option exports: both backends give torch's Q."""
+    import torch
+
+    from daac.agents.networks import AvoidNet, GoalNet
+    from daac.eval.export import network_spec
+    from daac.runtime.nets import compile_network
+    from daac.runtime.onnx_graph import OrtNetworks, build_onnx
+
+    torch.manual_seed(4)
+    goal = GoalNet(layer_norm=True).eval()
+    with torch.no_grad():  # scale and shift away from (1, 0): a runtime skipping them fails
+        for m in goal.modules():
+            if isinstance(m, torch.nn.LayerNorm):
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.normal_(0.0, 0.3)
+    specs, arrays = {}, {}
+    for name, net in (("avoid", AvoidNet().eval()), ("goal", goal)):
+        specs[name], arrays[name] = network_spec(net)
+    assert [o["op"] for o in specs["goal"]["layers"]].count("layer_norm") == 2
+    scan, goals = _obs(5, seed=9)
+    with torch.no_grad():
+        qg_t = goal(torch.from_numpy(goals)).numpy()
+    q, _ = compile_network(specs["goal"], arrays["goal"], "goal").q_and_v(goals)
+    np.testing.assert_allclose(q, qg_t, atol=1e-5, rtol=1e-5)
+    path = tmp_path / "n.onnx"
+    path.write_bytes(build_onnx(specs, arrays))
+    np.testing.assert_allclose(OrtNetworks(path).run(scan, goals)[0], qg_t, atol=1e-5, rtol=1e-5)

@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from daac.agents.layernorm import with_layer_norm
+from daac.agents.network_sizes import check_sizes
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
 
@@ -85,6 +86,7 @@ class DuelingNet(nn.Module):
     """Base: scaling buffers, two dueling streams over ``features(x)``, Q/V outputs."""
 
     kind: str = "base"
+    layer_norm: bool = False
     obs_offset: torch.Tensor  # buffers (register_buffer), typed for the checker
     obs_scale: torch.Tensor
 
@@ -152,6 +154,18 @@ class DuelingNet(nn.Module):
         """Q-values (B, A) for raw observations."""
         return self.q_and_v(obs)[0]
 
+    def _normalise(self, owner: nn.Module, trunk: str) -> None:
+        """LayerNorm before every ReLU of both streams and of ``owner.trunk`` (off by
+        default, not in the paper; ``daac.agents.layernorm``: what PQN needs without a
+        target network). The layers stay the same; the spec then records ``layer_norm``."""
+        self.layer_norm = True
+        for mod, name in ((self, "value"), (self, "advantage"), (owner, trunk)):
+            setattr(mod, name, with_layer_norm(getattr(mod, name)))
+
+    def _with_norm(self, spec: dict[str, Any]) -> dict[str, Any]:
+        """``spec`` + ``layer_norm: true`` if set (specs and checkpoints without it unchanged)."""
+        return {**spec, "layer_norm": True} if self.layer_norm else spec
+
     def _common_spec(self) -> dict[str, Any]:
         return {
             "kind": self.kind,
@@ -167,7 +181,8 @@ class MLPNet(DuelingNet):
     """Generic dueling MLP over a flat vector observation (tests, CartPole, ...).
 
     Shared FC layers ``shared`` (ReLU), then value/advantage FC streams.
-    Scaling defaults to identity.
+    Scaling defaults to identity. ``layer_norm`` (off by default) puts a LayerNorm before
+    every ReLU, as the Avoidance network's option does.
     """
 
     kind = "mlp"
@@ -181,6 +196,7 @@ class MLPNet(DuelingNet):
         advantage: Sequence[int] = (64,),
         obs_offset: Sequence[float] | float = 0.0,
         obs_scale: Sequence[float] | float = 1.0,
+        layer_norm: bool = False,
     ) -> None:
         self.obs_dim = int(obs_dim)
         self.shared_widths = [int(w) for w in shared]
@@ -194,6 +210,8 @@ class MLPNet(DuelingNet):
             obs_scale=_floats(obs_scale, self.obs_dim, "obs_scale"),
         )
         self.shared = body
+        if layer_norm:
+            self._normalise(self, "shared")
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """Shared FC layers."""
@@ -202,7 +220,8 @@ class MLPNet(DuelingNet):
     @property
     def spec(self) -> dict[str, Any]:
         """JSON-able architecture description."""
-        return {**self._common_spec(), "obs_dim": self.obs_dim, "shared": list(self.shared_widths)}
+        spec = {**self._common_spec(), "obs_dim": self.obs_dim, "shared": list(self.shared_widths)}
+        return self._with_norm(spec)
 
     @classmethod
     def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
@@ -216,7 +235,7 @@ class GoalNet(MLPNet):
 
     Shared FC [64, 64] (ReLU), value stream FC [64] -> 1, advantage stream
     FC [64] -> A (widths are not in the paper; all configurable). Inputs are
-    scaled to (d_g / 5 m, phi_g / pi).
+    scaled to (d_g / 5 m, phi_g / pi). ``layer_norm``: as :class:`MLPNet`'s (default off).
     """
 
     kind = "goal"
@@ -230,10 +249,13 @@ class GoalNet(MLPNet):
         obs_offset: Sequence[float] | float = 0.0,
         obs_scale: Sequence[float] | float = (GOAL_DIST_SCALE, GOAL_ANGLE_SCALE),
         obs_dim: int = 2,
+        layer_norm: bool = False,
     ) -> None:
         if int(obs_dim) != 2:
             raise ValueError(f"GoalNet takes (d_g, phi_g): obs_dim must be 2, got {obs_dim}")
-        super().__init__(2, num_actions, shared, value, advantage, obs_offset, obs_scale)
+        super().__init__(
+            2, num_actions, shared, value, advantage, obs_offset, obs_scale, layer_norm
+        )
 
     @classmethod
     def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
@@ -271,7 +293,7 @@ class AvoidNet(DuelingNet):
 
     Ranges are scaled by 1 / 4 m (the lidar's range_max) inside ``forward``.
     ``layer_norm`` (off by default, not in the paper) puts a LayerNorm before every ReLU
-    (``daac.agents.layernorm``: what PQN needs without a target network).
+    (``DuelingNet._normalise``).
     """
 
     kind = "avoid"
@@ -289,7 +311,6 @@ class AvoidNet(DuelingNet):
     ) -> None:
         self.beams = int(beams)
         self.convs = [[int(x) for x in c] for c in convs]
-        self.layer_norm = bool(layer_norm)
         conv = _ScanConv(self.beams, self.convs)
         super().__init__(
             feature_dim=conv.out_dim,
@@ -300,10 +321,8 @@ class AvoidNet(DuelingNet):
             obs_scale=_floats(obs_scale, self.beams, "obs_scale"),
         )
         self.conv = conv
-        if self.layer_norm:
-            for name in ("value", "advantage"):
-                setattr(self, name, with_layer_norm(getattr(self, name)))
-            conv.net = with_layer_norm(conv.net)
+        if layer_norm:
+            self._normalise(conv, "net")
 
     @property
     def feature_shape(self) -> tuple[int, int]:
@@ -318,7 +337,7 @@ class AvoidNet(DuelingNet):
     def spec(self) -> dict[str, Any]:
         """JSON-able architecture description."""
         spec = {**self._common_spec(), "beams": self.beams, "convs": [list(c) for c in self.convs]}
-        return {**spec, "layer_norm": True} if self.layer_norm else spec  # old specs unchanged
+        return self._with_norm(spec)
 
     @classmethod
     def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
@@ -447,46 +466,6 @@ def network_spec_for(
     return spec
 
 
-#: Largest layer width, channel count, kernel, beam count or action count a spec may ask for
-#: (the paper's networks use 5 to 864); checked before anything is allocated.
-MAX_UNITS = 4096
-_FLOAT_KEYS = ("obs_offset", "obs_scale")
-
-
-def _check_sizes(spec: Mapping[str, Any]) -> None:
-    """Every size in ``spec`` is a whole number in [1, MAX_UNITS]; the input scaling is finite."""
-
-    def walk(value: Any, where: str) -> None:
-        if isinstance(value, list | tuple):
-            for i, v in enumerate(value):
-                walk(v, f"{where}[{i}]")
-        elif isinstance(value, bool) or not isinstance(value, int):
-            raise DaacInputError(f"got {value!r}", field=where, expected="a whole number")
-        elif not 1 <= value <= MAX_UNITS:
-            raise DaacInputError(
-                f"{value} is out of range", field=where, expected=f"a size in 1..{MAX_UNITS}"
-            )
-
-    for key, value in spec.items():
-        if key == "layer_norm":
-            if not isinstance(value, bool):
-                raise DaacInputError(f"got {value!r}", field="network.layer_norm", expected="bool")
-        elif key in _FLOAT_KEYS:
-            if value is None:
-                continue
-            items = value if isinstance(value, list | tuple) else [value]
-            ok = 0 < len(items) <= MAX_UNITS and all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in items
-            )
-            if not ok:
-                raise DaacInputError(
-                    "is not a list of finite numbers", field=f"network.{key}", expected="numbers"
-                )
-        elif value is not None:
-            walk(value, f"network.{key}")
-
-
 def build_network(spec: Mapping[str, Any]) -> DuelingNet:
     """Rebuild a network from its ``spec`` dict (as written by ``net.spec`` / model.json).
 
@@ -514,7 +493,7 @@ def build_network(spec: Mapping[str, Any]) -> DuelingNet:
                 expected=", ".join(params),
                 hint=did_you_mean(key, params),
             )
-    _check_sizes(spec)
+    check_sizes(spec)
     try:
         return cls(**spec)
     except (TypeError, ValueError) as exc:
