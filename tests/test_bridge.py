@@ -147,6 +147,24 @@ def test_watchdog_and_goals(nav: Navigator) -> None:
     assert bridge.decide(2.2).reason == "no goal"
 
 
+def test_goal_messages_are_queued_in_the_pose_frame_and_refused_in_another(nav: Navigator) -> None:
+    """The one goal handler both ROS nodes call (its frame rule, log line and status)."""
+    bridge = NavBridge(nav)
+    ok = bridge.on_goal(1.0, 2.0, "/odom", "odom")  # a ROS 1 leading slash is the same frame
+    assert not ok.refused and ok.log == "daac: goal (1.00, 2.00) queued, 1 pending"
+    assert ok.event == {"event": "goal queued", "goal": [1.0, 2.0], "pending": 1}
+    assert bridge.on_goal(3.0, 4.0, "", "odom").event["pending"] == 2  # no frame: the pose's
+    assert bridge.on_goal(5.0, 6.0, "map", "").event["pending"] == 3  # no odometry frame yet
+    bad = bridge.on_goal(7.0, 8.0, "map", "odom")
+    assert bad.refused and "frame 'map', the robot's pose in 'odom'" in bad.log
+    assert bad.event == {"event": "goal refused", "frame": "map", "expected": "odom"}
+    assert list(bridge.goals) == [(1.0, 2.0), (3.0, 4.0), (5.0, 6.0)]  # the refused one is not
+    one = NavBridge(nav, queue_goals=False)  # like move_base: a new goal replaces the pending
+    one.on_goal(1.0, 2.0, "odom", "odom")
+    assert one.on_goal(3.0, 4.0, "odom", "odom").event["pending"] == 1
+    assert list(one.goals) == [(3.0, 4.0)]
+
+
 def drive(nav: Navigator, scenario: str, seed: int, steps: int) -> tuple[SimRobot, NavBridge]:
     """The bridge drives the simulated robot through every goal, one decision per dt."""
     robot = SimRobot(scenario, seed=seed)

@@ -72,6 +72,16 @@ class Command:
         return self.v == 0.0 and self.w == 0.0
 
 
+@dataclass(frozen=True)
+class GoalReply:
+    """What :meth:`NavBridge.on_goal` made of a goal message: a node logs ``log`` (as an
+    error if ``refused``) and publishes ``event`` on its status topic."""
+
+    refused: bool
+    log: str
+    event: dict[str, Any]
+
+
 class NavBridge:
     """Scans + odometry + goals -> velocity commands, with a watchdog and successive goals.
 
@@ -136,6 +146,26 @@ class NavBridge:
 
     def clear_goals(self) -> None:
         self.goals.clear()
+
+    def on_goal(self, x: float, y: float, frame: str, pose_frame: str) -> GoalReply:
+        """Take a goal message at (x, y) in ``frame``: queued (``add_goal``) if it is in
+        ``pose_frame``, the frame of the pose the bridge drives by, else refused (the bridge
+        does no tf lookup). An empty frame on either side is taken as that frame; a leading
+        ``/`` (ROS 1 style) does not count. The reply is what a node logs and publishes."""
+        if frame and pose_frame and frame.lstrip("/") != pose_frame.lstrip("/"):
+            return GoalReply(
+                True,
+                f"daac: goal refused: it is in frame '{frame}', the robot's pose in"
+                f" '{pose_frame}' (send goals in the pose's frame, or set goal_frame)",
+                {"event": "goal refused", "frame": frame, "expected": pose_frame},
+            )
+        self.add_goal(x, y)
+        pending = len(self.goals)
+        return GoalReply(
+            False,
+            f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending",
+            {"event": "goal queued", "goal": [float(x), float(y)], "pending": pending},
+        )
 
     # -- outputs ----------------------------------------------------------------------
     def stale(self, now: float) -> str | None:

@@ -121,21 +121,12 @@ class Ros1Navigator:
             )
 
     def on_goal(self, msg: Any) -> None:
-        frame = msg.header.frame_id
-        want = self.goal_frame or self.odom_frame
-        if frame and want and frame.lstrip("/") != want.lstrip("/"):
-            self.rospy.logerr(
-                f"daac: goal refused: it is in frame '{frame}', the robot's pose in '{want}' "
-                "(send goals in the odometry frame, or set ~goal_frame)"
-            )
-            self.status({"event": "goal refused", "frame": frame, "expected": want})
-            return
-        x, y = msg.pose.position.x, msg.pose.position.y
+        p = msg.pose.position
         with self.lock:
-            self.bridge.add_goal(x, y)
-            pending = len(self.bridge.goals)
-        self.rospy.loginfo(f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending")
-        self.status({"event": "goal queued", "goal": [x, y], "pending": pending})
+            pose_frame = self.goal_frame or self.odom_frame
+            reply = self.bridge.on_goal(p.x, p.y, msg.header.frame_id, pose_frame)
+        (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
+        self.status(reply.event)
 
     def publish(self, cmd: Command) -> None:
         t = self.Twist()

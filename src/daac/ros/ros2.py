@@ -113,19 +113,12 @@ def make_node(**overrides: Any) -> Any:
                 self.bridge.on_odom(pos.x, pos.y, yaw, self.now())
 
         def on_goal(self, msg: Any) -> None:
-            frame, want = msg.header.frame_id, self.goal_frame or self.odom_frame
-            if frame and want and frame.lstrip("/") != want.lstrip("/"):
-                self.get_logger().error(
-                    f"daac: goal refused: frame '{frame}', the robot's pose is in '{want}'"
-                )
-                self.status({"event": "goal refused", "frame": frame, "expected": want})
-                return
-            x, y = msg.pose.position.x, msg.pose.position.y
+            p, log = msg.pose.position, self.get_logger()
             with self.lock:
-                self.bridge.add_goal(x, y)
-                pending = len(self.bridge.goals)
-            self.get_logger().info(f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending")
-            self.status({"event": "goal queued", "goal": [x, y], "pending": pending})
+                pose_frame = self.goal_frame or self.odom_frame
+                reply = self.bridge.on_goal(p.x, p.y, msg.header.frame_id, pose_frame)
+            (log.error if reply.refused else log.info)(reply.log)
+            self.status(reply.event)
 
         def publish(self, cmd: Command) -> None:
             t = self.Twist()
