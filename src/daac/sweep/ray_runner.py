@@ -19,6 +19,7 @@ import logging
 import os
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -78,9 +79,73 @@ def _local_env() -> None:
     # no usage-stats reporting (documented opt-out): nothing to send from a sweep
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     # Ray prestarts one idle worker per CPU when the driver connects; Tune's trials run in
-    # actors, which get workers of their own, so those would only compete for the CPU
-    # while the first trial's worker starts (RAY_enable_worker_prestart is already off).
+    # actors in placement groups and a prestarted worker is never given to those (checked:
+    # Ray 2.61 starts a new worker for them), so they would only compete for the CPU while
+    # the first trial's worker starts (RAY_enable_worker_prestart is already off).
     os.environ.setdefault("RAY_prestart_worker_first_driver", "0")
+
+
+@contextlib.contextmanager
+def _lean_start(log_monitor: bool) -> Iterator[None]:
+    """Inside: ``ray.init()`` starts a local instance without the processes a single-machine
+    sweep never uses (each measured, docs/SWEEP.md "Session 4").
+
+    Skipped: the autoscaler monitor (nothing to scale on one machine), the dashboard's API
+    server (``ray.init`` waits for it to register even with the dashboard off; it serves
+    only the state/job HTTP API and usage stats, which are off) and, when
+    ``log_monitor`` is False (``--quiet``: nothing is printed from the workers), the log
+    monitor. The raylet, GCS and their two agents start as usual. Ray has no public switch
+    for these, so this sets the private ``RayParams`` fields ``no_monitor`` /
+    ``include_log_monitor`` (``ray start --no-monitor`` sets the first) and skips
+    ``Node.start_api_server`` for this one call; a Ray without them starts everything, as
+    before. ``DAAC_RAY_FULL_START=1`` turns it off (e.g. to use ``ray list ...`` on a local
+    sweep).
+    """
+    if os.environ.get("DAAC_RAY_FULL_START") == "1":
+        yield
+        return
+    try:
+        from ray._private import node, parameter
+
+        params_init = parameter.RayParams.__init__
+        api_server = node.Node.start_api_server
+    except (ImportError, AttributeError):  # another Ray: the full start
+        yield
+        return
+
+    def lean_params(self: Any, *args: Any, **kwargs: Any) -> None:
+        params_init(self, *args, **kwargs)
+        self.no_monitor = True
+        if not log_monitor:
+            self.include_log_monitor = False
+
+    def no_api_server(self: Any, **kwargs: Any) -> None:
+        return None
+
+    parameter.RayParams.__init__ = lean_params  # type: ignore[method-assign]
+    node.Node.start_api_server = no_api_server  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        parameter.RayParams.__init__ = params_init  # type: ignore[method-assign]
+        node.Node.start_api_server = api_server  # type: ignore[method-assign]
+
+
+def start_local(num_cpus: int, progress: bool) -> None:
+    """``ray.init()`` of this sweep's local instance: ``num_cpus`` CPUs, no dashboard, a small
+    object store, the environment of ``_local_env`` and the lean start of ``_lean_start``
+    (worker output forwarded, and so the log monitor started, only with ``progress``)."""
+    import ray
+
+    _local_env()
+    with _lean_start(log_monitor=progress):
+        ray.init(
+            num_cpus=num_cpus,
+            include_dashboard=False,
+            object_store_memory=OBJECT_STORE_BYTES,
+            log_to_driver=progress,
+            logging_level=logging.INFO if progress else logging.WARNING,
+        )
 
 
 def _stop_monitor() -> None:
@@ -134,14 +199,7 @@ def run_sweep(
     if address:
         ray.init(address=address, log_to_driver=progress, logging_level=level)
     else:
-        _local_env()
-        ray.init(
-            num_cpus=os.cpu_count() or 1,
-            include_dashboard=False,
-            object_store_memory=OBJECT_STORE_BYTES,
-            log_to_driver=progress,
-            logging_level=level,
-        )
+        start_local(os.cpu_count() or 1, progress)
     ray_pids = descendants() - before
     mark("ray_started")
     init_s = phases["ray_started"] - phases["ray_imported"]
