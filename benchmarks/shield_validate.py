@@ -199,11 +199,16 @@ def main() -> None:
         fresh = dataclasses.replace(drawn, episodes=drawn.episodes[FRESH_FROM:])
         suites.append(("cluttered-dense fresh", fresh, 200_000))
     if args.choices:
-        suites4 = [(name, frozen_episodes(sc, n, seed), seed, n) for name, sc, seed, n in SESSION4]
-        start, n = FRESH4
-        drawn = frozen_episodes("cluttered-dense", start + n, 200_000)
-        fresh = dataclasses.replace(drawn, episodes=drawn.episodes[start:])
-        suites4.append(("cluttered-dense fresh", fresh, 200_000, n))
+        suites4 = [
+            (name, frozen_episodes(sc, n, seed), seed, n)
+            for name, sc, seed, n in SESSION4
+            if not args.sets4 or name in args.sets4
+        ]
+        if not args.sets4:
+            start, n = FRESH4
+            drawn = frozen_episodes("cluttered-dense", start + n, 200_000)
+            fresh = dataclasses.replace(drawn, episodes=drawn.episodes[start:])
+            suites4.append(("cluttered-dense fresh", fresh, 200_000, n))
         suites = [(name, sc, seed) for name, sc, seed, _ in suites4]
         counts = {name: n for name, _, _, n in suites4}
     else:
