@@ -129,14 +129,19 @@ def main() -> None:
     kind = KINDS[args.kind]
     with tempfile.TemporaryDirectory() as t:
         rows = [score(kind, w, Path(t)) for w in args.weights]
+    keys = ("rate", "mean_speed", "path_ratio") if kind.goal else ("rate", "mean_speed")
+    if not kind.goal:  # no goals: a path ratio means nothing
+        for r in rows:
+            del r["path_ratio"]
     print("\n| seed | network | rate (95% Wilson) | mean speed (m/s) | path / straight |")
     print("|---|---|---|---|---|")
     for i, r in enumerate(rows):
         lo, hi = r["rate_ci"]
+        ratio = f"{r['path_ratio']:.3f}" if kind.goal else "-"
         print(f"| {i} | {r['weights']} | {r['rate']:.1%} ({lo:.1%}-{hi:.1%}) |"
-              f" {r['mean_speed']:.3f} | {r['path_ratio']:.3f} |")  # fmt: skip
+              f" {r['mean_speed']:.3f} | {ratio} |")  # fmt: skip
     out: dict[str, Any] = {"kind": args.kind, "rows": rows}
-    for key in ("rate", "mean_speed", "path_ratio"):
+    for key in keys:
         m, s, lo, hi = mean_interval([r[key] for r in rows])
         out[f"over_seeds_{key}"] = {"mean": m, "std": s, "ci": [lo, hi]}
         print(f"over {len(rows)} seeds, {key}: {m:.4g} +- {s:.3g} (95% interval {lo:.4g}-{hi:.4g})")
