@@ -37,6 +37,7 @@ class Kind:
 
     argv: Callable[[str, Path], list[str]]
     goal: bool = False
+    speed_tie: bool = True  # Avoidance skills: within TIE of the best, the faster
 
 
 def _model_dir(w: str) -> str:
@@ -78,7 +79,7 @@ KINDS: dict[str, Kind] = {
     "avoid": Kind(_avoid(None, "none")),
     "avoid-margin": Kind(_avoid(None, "none")),
     "avoid-spin": Kind(_avoid("spin", "2")),
-    "e2e": Kind(_e2e),
+    "e2e": Kind(_e2e, speed_tie=False),
     "goal": Kind(_goal(None), goal=True),
     "goal-spin": Kind(_goal("spin"), goal=True),
 }
@@ -109,6 +110,8 @@ def pick(kind: Kind, rows: list[dict[str, Any]]) -> dict[str, Any]:
     if kind.goal:  # the Goal order: success, then path / straight, then the lower seed
         return min(rows, key=lambda r: (-r["rate"], r["path_ratio"]))
     best = max(r["rate"] for r in rows)
+    if not kind.speed_tie:  # e2e: the best success, then the lower seed
+        return next(r for r in rows if r["rate"] == best)
     close = [r for r in rows if r["rate"] >= best - TIE - 1e-12]
     return max(close, key=lambda r: r["mean_speed"])  # max keeps the first (lower) seed on ties
 
