@@ -23,7 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from goal_select import figures
+from goal_select import key as goal_key  # the Goal order: one place for its ratio and key
+
 from daac._io import atomic_open
+from daac.agents.pretrained import resolve_weights
 from daac.cli import main as daac
 from daac.stats import mean_interval
 
@@ -40,12 +44,6 @@ class Kind:
     speed_tie: bool = True  # Avoidance skills: within TIE of the best, the faster
 
 
-def _model_dir(w: str) -> str:
-    """A run folder's network is in ``model/``; anything else is passed as given."""
-    p = Path(w)
-    return str(p / "model") if (p / "model" / "model.json").is_file() else w
-
-
 def _avoid(setup: str | None, d_l: str) -> Callable[[str, Path], list[str]]:
     def argv(w: str, tmp: Path) -> list[str]:
         extra = ["--setup", setup] if setup else []
@@ -60,7 +58,7 @@ def _e2e(w: str, tmp: Path) -> list[str]:
     if w != "e2e":  # not the shipped network: a --weights folder holding e2e/
         folder = tmp / f"w{len(list(tmp.iterdir()))}"
         folder.mkdir()
-        (folder / "e2e").symlink_to(Path(_model_dir(w)).resolve())
+        (folder / "e2e").symlink_to(resolve_weights(w, kind="nav").resolve())
         weights = ["--weights", str(folder)]
     return ["eval", "cluttered", "--policy", "e2e", *weights,
             "--episodes", "200", "--seed", "200000"]  # fmt: skip
@@ -91,24 +89,23 @@ def score(kind: Kind, w: str, tmp: Path) -> dict[str, Any]:
     argv = [*kind.argv(w, tmp), "--json", str(out)]
     if daac(argv) != 0:
         raise SystemExit(f"seed_select: `daac {' '.join(argv)}` failed")
-    doc = json.loads(out.read_text())
-    s, eps = doc["summary"], doc["episodes"]
-    ok = [e for e in eps if e["outcome"] == "success"]
-    ratio = sum(e["path_length"] for e in ok) / max(sum(e["shortest"] for e in ok), 1e-9)
-    return {
+    s = json.loads(out.read_text())["summary"]
+    row = {
         "weights": w,
         "command": "daac " + " ".join(argv),
         "rate": s["success_rate"],
         "rate_ci": s["success_ci"],
         "mean_speed": s["mean_speed"],
-        "path_ratio": ratio,
     }
+    if kind.goal:  # only goal episodes have a path ratio
+        row["path_ratio"] = figures(out)[1]
+    return row
 
 
 def pick(kind: Kind, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The rule's pick among the new seeds (``rows`` in seed order)."""
     if kind.goal:  # the Goal order: success, then path / straight, then the lower seed
-        return min(rows, key=lambda r: (-r["rate"], r["path_ratio"]))
+        return min(rows, key=lambda r: goal_key(r["rate"], r["path_ratio"], rows.index(r)))
     best = max(r["rate"] for r in rows)
     if not kind.speed_tie:  # e2e: the best success, then the lower seed
         return next(r for r in rows if r["rate"] == best)
@@ -118,8 +115,10 @@ def pick(kind: Kind, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def passes_margin(kind: Kind, chosen: dict[str, Any], seed0: dict[str, Any]) -> bool:
     """Condition (1): 5 points above seed 0, or for Goal networks ranked above it."""
-    if kind.goal:
-        return (-chosen["rate"], chosen["path_ratio"]) < (-seed0["rate"], seed0["path_ratio"])
+    if kind.goal:  # seed 0 ranks first on a tie (seed -1, as goal_select.py does)
+        return goal_key(chosen["rate"], chosen["path_ratio"], 0) < goal_key(
+            seed0["rate"], seed0["path_ratio"], -1
+        )
     return chosen["rate"] >= seed0["rate"] + MARGIN - 1e-12
 
 
@@ -133,9 +132,6 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as t:
         rows = [score(kind, w, Path(t)) for w in args.weights]
     keys = ("rate", "mean_speed", "path_ratio") if kind.goal else ("rate", "mean_speed")
-    if not kind.goal:  # no goals: a path ratio means nothing
-        for r in rows:
-            del r["path_ratio"]
     print("\n| seed | network | rate (95% Wilson) | mean speed (m/s) | path / straight |")
     print("|---|---|---|---|---|")
     for i, r in enumerate(rows):
