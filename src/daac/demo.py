@@ -6,7 +6,7 @@ trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
 one folder. Each run is printed again with DAAC behind the safety shield
 (``daac eval --shield``, docs/shield.md) beside it, so the output shows what the
 shield changes: its clearance, goals and the crashes over 10 seeds. No
-training; about 15 CPU s once numba's kernels are cached.
+training; about 8-10 CPU s once numba's kernels are cached.
 The composed policies use the default composition setup
 (``daac.eval.factory.SETUPS``): the shipped goal and avoid-seek networks.
 """
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 from daac._io import ensure_dir
 from daac.eval.factory import DEFAULT_SETUP, SETUPS, make_policy
@@ -33,7 +34,7 @@ def _row(r: EpisodeResult) -> str:
     )
 
 
-def _clear(s: dict) -> str:
+def _clear(s: dict[str, Any]) -> str:
     """The mean of the episodes' min clearances, metres."""
     return f"{s['mean_min_clearance']:.3f} m (mean)"
 
