@@ -119,3 +119,57 @@ def test_constructor_and_replace_raise_daac_errors() -> None:
     assert info.value.expected == "in [0, 1]"
     c = dataclasses.replace(PRESETS["fast_goal"], gamma=1)  # an int where a float goes
     assert isinstance(c.gamma, float) and c.gamma == 1.0
+
+
+@pytest.mark.parametrize(
+    ("preset", "network", "expected"),
+    [
+        ("fast_goal", {"kind": "avoid"}, "'goal' | 'mlp' for daac/GoalReaching-v0"),
+        ("pqn_goal", {"kind": "avoid"}, "'goal' | 'mlp' for daac/GoalReaching-v0"),
+        ("fast_goal", {"kind": "nav"}, "'goal' | 'mlp' for daac/GoalReaching-v0"),
+        ("fast_avoid", {"kind": "goal"}, "'avoid' | 'mlp' for daac/ObstacleAvoidance-v0"),
+        ("pqn_avoid", {"kind": "nav"}, "'avoid' | 'mlp' for daac/ObstacleAvoidance-v0"),
+        ("fast_e2e", {"kind": "avoid"}, "'nav' for daac/Navigation-v0"),
+        ("fast_e2e", {"kind": "mlp"}, "'nav' for daac/Navigation-v0"),
+    ],
+)
+def test_a_network_kind_the_env_cannot_feed_is_refused(
+    preset: str, network: dict, expected: str
+) -> None:
+    """A goal config with kind avoid used to build a conv net over the 2 goal inputs."""
+    from daac.agents.pqn_config import PQN_PRESETS, pqn_config_from_dict
+
+    build = pqn_config_from_dict if preset in PQN_PRESETS else config_from_dict
+    with pytest.raises(DaacInputError) as err:
+        build({"network": network}, base=preset, file="my.yaml")
+    assert str(err.value) == (
+        f"my.yaml: network.kind: invalid value {network['kind']!r} (expected {expected})"
+    )
+    assert (err.value.file, err.value.field) == ("my.yaml", "network.kind")
+
+
+def test_kind_checks_hold_without_a_file_and_leave_other_envs_alone() -> None:
+    with pytest.raises(DaacInputError, match=r"^network\.kind: invalid value 'avoid'"):
+        DQNConfig(network={"kind": "avoid"})  # the default env is the Goal env
+    with pytest.raises(DaacInputError, match=r"network\.kind"):
+        dataclasses.replace(PRESETS["fast_avoid"], env_id="daac/GoalReaching-v0")
+    assert DQNConfig(network={"kind": "mlp"}).network == {"kind": "mlp"}  # a generic MLP fits
+    assert DQNConfig(env_id="CartPole-v1", network={"kind": "avoid"}).network["kind"] == "avoid"
+
+
+def test_a_skill_trains_its_own_network_kind() -> None:
+    """``daac train`` / ``daac sweep``: an MLP fits the Goal env but is not the goal skill."""
+    from daac.agents.launch import build_config
+
+    with pytest.raises(DaacInputError) as err:
+        build_config("goal", "pqn_goal", {"network": {"kind": "mlp"}}, file="s.yaml")
+    assert (err.value.file, err.value.field, err.value.expected) == (
+        "s.yaml",
+        "network.kind",
+        "'goal'",
+    )
+    bad = r"^preset: the run in r trains daac/GoalReaching-v0, not the avoid skill \(expected a"
+    goal_run = {"env_id": "daac/GoalReaching-v0", "network": {"kind": "goal"}}
+    with pytest.raises(DaacInputError, match=bad + r" preset of the skill: fast_avoid, fast_avo"):
+        build_config("avoid", "fast_avoid", goal_run, origin="the run in r")
+    assert build_config("e2e", None, {}).network["kind"] == "nav"

@@ -75,6 +75,20 @@ def test_train_config_file_with_a_yaml_error(
     one_line_error(in_process(capsys, "train", "goal", "--config", str(bad)), "bad.yaml", "line")
 
 
+def test_train_config_file_with_a_network_the_env_cannot_feed(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A goal config with kind avoid used to train a conv net over (d_g, phi_g)."""
+    bad = tmp_path / "net.yaml"
+    bad.write_text("network: {kind: avoid}\n")
+    for preset in ("pqn_goal", "fast_goal"):
+        res = in_process(capsys, "train", "goal", "--preset", preset, "--config", str(bad))
+        one_line_error(res, "net.yaml: network.kind: invalid value 'avoid'", "'goal' | 'mlp'")
+    bad.write_text("network: {kind: goal}\n")
+    res = in_process(capsys, "train", "e2e", "--config", str(bad))
+    one_line_error(res, "net.yaml: network.kind", "'nav' for daac/Navigation-v0")
+
+
 def test_render_refuses_files_that_are_not_traces(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

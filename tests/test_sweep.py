@@ -85,6 +85,15 @@ def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) 
         {"skill": "goal", "grid": {"network": [{"kind": "goal"}, {"kind": "goal", "shard": [3]}]}},
         r"grid\.network\.shard: .*grid point network=.*'shared'",
     )
+    # a conv net over the Goal env's 2 inputs, and an MLP where the goal skill needs Fig. 1's
+    refused(
+        {"skill": "goal", "preset": "pqn_goal", "set": {"network": {"kind": "avoid"}}},
+        r"s\.yaml: network\.kind: invalid value 'avoid' \(expected 'goal' \| 'mlp' for daac/Goal",
+    )
+    refused(
+        {"skill": "goal", "grid": {"network": [{"kind": "goal"}, {"kind": "mlp"}]}},
+        r"s\.yaml: network\.kind: network kind 'mlp' does not fit the goal skill.*'goal'",
+    )
     refused(
         {"skill": "avoid", "set": {"env_kwargs": {"lidar_rnge": 2.0}}},
         r"set\.env_kwargs\.lidar_rnge: unknown option.*did you mean 'lidar_range'",

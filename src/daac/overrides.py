@@ -19,13 +19,6 @@ from typing import Any
 from daac._yaml import parse_yaml, read_yaml_mapping
 from daac.errors import DaacInputError
 
-#: The env and network kind each ``daac train`` skill trains.
-SKILL_ENV = {
-    "goal": ("daac/GoalReaching-v0", "goal"),
-    "avoid": ("daac/ObstacleAvoidance-v0", "avoid"),
-    "e2e": ("daac/Navigation-v0", "nav"),
-}
-
 
 def parse_sets(items: Sequence[str]) -> list[tuple[list[str], Any]]:
     """``KEY=VALUE`` strings as (key path, parsed YAML value) pairs."""
@@ -105,21 +98,3 @@ def saved_run_config(run_dir: Path) -> dict[str, Any]:
             "holds no 'config' mapping", file=path, expected="config.json written by daac train"
         )
     return config
-
-
-def check_skill(skill: str, env_id: str, network: Mapping[str, Any], origin: str) -> None:
-    """The config trains the env and network kind of ``skill`` (not a conv net on 2 inputs)."""
-    want_env, want_kind = SKILL_ENV[skill]
-    if env_id != want_env:
-        raise DaacInputError(
-            f"{origin} trains {env_id}, not the {skill} skill",
-            field="--preset",
-            expected=f"a preset of {want_env}",
-        )
-    kind = network.get("kind") if isinstance(network, Mapping) else None
-    if kind != want_kind:
-        raise DaacInputError(
-            f"network kind {kind!r} does not fit the {skill} skill ({want_env})",
-            field="network.kind",
-            expected=repr(want_kind),
-        )

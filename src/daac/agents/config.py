@@ -30,6 +30,7 @@ from pydantic.dataclasses import dataclass
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from daac.agents.network_fit import kind_misfit
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys, unknown_choice
 from daac.sim import constants as C
@@ -272,6 +273,9 @@ class DQNConfig:
             )
         if "kind" not in self.network:
             raise _invalid("network", self.network, "a dict with 'kind'")
+        misfit = kind_misfit(self.env_id, self.network)
+        if misfit is not None:
+            raise _invalid("network.kind", self.network["kind"], misfit)
         return self
 
     def epsilon(self, episodes_done: int | float, env_steps: int | float = 0) -> float:

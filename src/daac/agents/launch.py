@@ -20,6 +20,8 @@ from daac.errors import DaacInputError, unknown_choice
 
 SKILL_ENVS: dict[str, str] = {"goal": GOAL_ENV_ID, "avoid": AVOID_ENV_ID, "e2e": NAV_ENV_ID}
 """The env each skill trains on; a preset of another env is refused."""
+SKILL_NETWORKS: dict[str, str] = {"goal": "goal", "avoid": "avoid", "e2e": "nav"}
+"""The network kind each skill trains (what eval, compose and export load it as)."""
 
 DEFAULT_PRESETS: dict[str, str] = {"goal": "pqn_goal", "avoid": "pqn_avoid_ln", "e2e": "fast_e2e"}
 """What ``daac train SKILL`` uses without ``--preset`` (docs/TRAINING.md, "Fast presets")."""
@@ -30,6 +32,12 @@ TrainConfig = DQNConfig | PQNConfig
 def preset_names() -> list[str]:
     """Every training preset."""
     return [*PRESETS, *PQN_PRESETS]
+
+
+def skill_presets(skill: str) -> list[str]:
+    """The presets that train ``skill``'s env, sorted."""
+    configs: dict[str, TrainConfig] = {**PRESETS, **PQN_PRESETS}
+    return sorted(name for name, c in configs.items() if c.env_id == SKILL_ENVS[skill])
 
 
 def config_fields(preset: str | None = None) -> tuple[str, ...]:
@@ -87,11 +95,15 @@ def build_config(
     overrides: Mapping[str, Any],
     *,
     file: str | Path | None = None,
+    origin: str | None = None,
 ) -> TrainConfig:
     """The config of ``preset`` (default: the skill's) with ``overrides`` laid over it.
 
+    ``origin`` names the base in errors (default ``preset 'NAME'``; a resumed run's folder).
+
     Raises:
-        DaacInputError: unknown preset or key, a bad value, or a preset for another env.
+        DaacInputError: unknown preset or key, a bad value, a preset for another env, or a
+            network kind the skill does not train (``network.kind``).
     """
     name = preset or default_preset(skill)
     config: TrainConfig
@@ -104,10 +116,18 @@ def build_config(
     want = SKILL_ENVS[skill]
     if config.env_id != want:
         raise DaacInputError(
-            f"preset '{name}' trains {config.env_id}, not the {skill} skill",
+            f"{origin or f'preset {name!r}'} trains {config.env_id}, not the {skill} skill",
             file=file,
             field="preset",
-            expected=", ".join(sorted(preset_names())),
+            expected="a preset of the skill: " + ", ".join(skill_presets(skill)),
+        )
+    kind = config.network.get("kind")
+    if kind != SKILL_NETWORKS[skill]:
+        raise DaacInputError(
+            f"network kind {kind!r} does not fit the {skill} skill ({want})",
+            file=file,
+            field="network.kind",
+            expected=repr(SKILL_NETWORKS[skill]),
         )
     return config
 

@@ -24,7 +24,9 @@ from typing import Any, Literal
 
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
+from daac.agents.network_fit import kind_misfit
 from daac.errors import DaacInputError, reject_unknown_keys
 from daac.sim import constants as C
 
@@ -112,6 +114,11 @@ class PQNConfig(BaseModel):
                 "checkpoint_every x rollout_steps must be >= 2 x max_episode_steps"
                 " (episodes restart at each checkpoint)"
             )
+        misfit = kind_misfit(self.env_id, self.network)
+        if misfit is not None:
+            problem = f"invalid value {self.network.get('kind')!r}"
+            ctx = {"problem": problem, "field": "network.kind", "expected": misfit}
+            raise PydanticCustomError("daac", "{problem}", ctx)
         return self
 
     def epsilon(self, env_steps: int) -> float:
@@ -146,6 +153,11 @@ def pqn_config_from_dict(
         return PQNConfig.model_validate(merged)
     except pydantic.ValidationError as exc:
         err = exc.errors()[0]
+        if err["type"] == "daac":  # a cross-field check that names its own field
+            ctx = dict(err.get("ctx") or {})
+            raise DaacInputError(
+                ctx["problem"], file=file, field=ctx["field"], expected=ctx["expected"]
+            ) from None
         where = ".".join(str(p) for p in err["loc"]) or "(config)"
         raise DaacInputError(
             f"invalid value {err.get('input')!r}", file=file, field=where, expected=err["msg"]

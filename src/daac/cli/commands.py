@@ -187,7 +187,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
     from daac.agents.launch import build_config, default_preset, resume_preset, run_training
-    from daac.overrides import check_skill, config_overrides, saved_run_config
+    from daac.overrides import config_overrides, saved_run_config
 
     preset = args.preset or default_preset(args.skill)
     base = build_config(args.skill, preset, {})  # an unknown --preset fails here
@@ -230,8 +230,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 " (e.g. --preset fast_goal)",
             )
         overrides["total_episodes"] = args.episodes
-    config = build_config(args.skill, preset, overrides, file=args.config)
-    check_skill(args.skill, config.env_id, getattr(config, "network", None) or {}, origin)
+    config = build_config(args.skill, preset, overrides, file=args.config, origin=origin)
     result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
     print(json.dumps(result, indent=2))
     if not args.no_plot:

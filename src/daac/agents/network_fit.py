@@ -1,0 +1,30 @@
+"""Which network kinds can read each daac env's observations, checked when a config is built.
+
+Without this check a Goal-env config with ``network.kind: avoid`` trains a conv net over
+the two goal inputs (a "2-beam scan"), and nothing says so; an Avoidance-env config with
+``kind: nav`` fails only once the env is built, deep in the trainer. Envs that are not
+daac's (CartPole, the tests' toy envs) are not checked here: their shape check is
+``network_spec_for``'s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
+
+ENV_NETWORKS: dict[str, tuple[str, ...]] = {
+    GOAL_ENV_ID: ("goal", "mlp"),  # (d_g, phi_g): Fig. 1's net, or a generic MLP
+    AVOID_ENV_ID: ("avoid", "mlp"),  # a 1-D scan: Fig. 2's conv net, or a generic MLP
+    NAV_ENV_ID: ("nav",),  # Dict(scan, goal): only the end-to-end net reads it
+}
+"""The network kinds (``daac.agents.networks.NETWORKS``) each daac env's observation fits."""
+
+
+def kind_misfit(env_id: str, network: Mapping[str, Any]) -> str | None:
+    """What ``network.kind`` should be for ``env_id`` (``'goal' | 'mlp'``), or None if it fits."""
+    kinds = ENV_NETWORKS.get(env_id)
+    if kinds is None or network.get("kind") in kinds:
+        return None
+    return " | ".join(repr(k) for k in kinds) + f" for {env_id}"
