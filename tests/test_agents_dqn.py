@@ -510,3 +510,21 @@ def test_three_step_returns_learn_the_corridor_at_least_as_well(tmp_path: Path) 
     # ... and at least as good: as high a final return, reached no later.
     assert np.mean(three[-30:]) >= np.mean(one[-30:]) - 0.01
     assert first_good(three) <= first_good(one)
+
+
+def test_a_layer_norm_nav_net_trains_and_its_model_json_records_it(tmp_path: Path) -> None:
+    """``daac train e2e --set network.layer_norm=true``: the DQN trainer's end-to-end net."""
+    cfg = _config(
+        env_id="daac_test/VecCorridor-v0",
+        env_kwargs={"dict_obs": True},
+        network={**NAV, "layer_norm": True},
+        total_episodes=40,
+    )
+    result = train(cfg, tmp_path, progress=False)
+    assert result.updates > 0
+    model, meta = load_checkpoint(result.model_dir, expect_kind="nav")
+    assert meta["network"]["layer_norm"] is True
+    assert meta["config"]["network"]["layer_norm"] is True
+    # streams 2, one conv, goal layer, shared layer
+    assert sum(isinstance(m, torch.nn.LayerNorm) for m in model.modules()) == 5
+    assert all(torch.isfinite(p).all() for p in model.parameters())

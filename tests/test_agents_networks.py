@@ -162,3 +162,45 @@ def test_goal_and_mlp_nets_take_the_layer_norm_option(kind: str) -> None:
     assert [o["op"] for o in ops["layers"]].count("layer_norm") == 2
     with pytest.raises(DaacInputError, match=r"network\.layer_norm"):
         build_network({**spec, "layer_norm": "yes"})
+
+
+def test_the_nav_net_takes_the_layer_norm_option_and_its_checkpoint_records_it(
+    tmp_path: object,
+) -> None:
+    """The e2e network: norms before every ReLU of conv, goal, shared layers and streams."""
+    from pathlib import Path
+
+    from daac.agents.checkpoint import load_checkpoint, save_checkpoint
+    from daac.agents.layernorm import ChannelNorm
+
+    spec = {"kind": "nav", "num_actions": 5, "value": [32], "advantage": [32]}
+    torch.manual_seed(3)
+    plain, normed = build_network(spec), build_network({**spec, "layer_norm": True})
+    assert "layer_norm" not in plain.spec and normed.spec["layer_norm"] is True
+    chans = [m.norm.normalized_shape for m in normed.modules() if isinstance(m, ChannelNorm)]
+    assert chans == [(16,), (32,)]  # the two convs, over their channels
+    flat = [m.normalized_shape for m in normed.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert flat == [(32,), (32,), (16,), (32,), (64,), (256,)]  # value, adv, convs, goal, shared
+    widths = [p.shape for p in plain.parameters() if p.dim() > 1]
+    assert widths == [p.shape for p in normed.parameters() if p.dim() > 1]  # the same layers
+    obs = {"scan": torch.rand(6, 108) * 4, "goal": torch.randn(6, 2)}
+    with torch.no_grad():
+        for p in normed.parameters():  # non-trivial norm scales, so the norms change Q
+            p.add_(0.1 * torch.randn_like(p))
+    rebuilt = build_network(json.loads(json.dumps(normed.spec)))
+    rebuilt.load_state_dict(normed.state_dict())
+    assert torch.equal(rebuilt(obs), normed(obs))
+    with pytest.raises(RuntimeError, match="Missing key"):
+        plain.load_state_dict(normed.state_dict())
+    # model.json records the flag; one whose flag does not fit the weights is refused
+    out = Path(str(tmp_path)) / "m"
+    save_checkpoint(out, normed)
+    model, meta = load_checkpoint(out, expect_kind="nav")
+    assert meta["network"]["layer_norm"] is True and torch.equal(model(obs), normed(obs))
+    doc = json.loads((out / "model.json").read_text())
+    del doc["network"]["layer_norm"]
+    (out / "model.json").write_text(json.dumps(doc))
+    with pytest.raises(DaacInputError, match=r"model\.safetensors: tensor '.*' is missing"):
+        load_checkpoint(out, expect_kind="nav")
+    with pytest.raises(DaacInputError, match=r"network\.layer_norm"):
+        build_network({**spec, "layer_norm": "yes"})

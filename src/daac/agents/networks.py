@@ -154,12 +154,12 @@ class DuelingNet(nn.Module):
         """Q-values (B, A) for raw observations."""
         return self.q_and_v(obs)[0]
 
-    def _normalise(self, owner: nn.Module, trunk: str) -> None:
-        """LayerNorm before every ReLU of both streams and of ``owner.trunk`` (off by
-        default, not in the paper; ``daac.agents.layernorm``: what PQN needs without a
-        target network). The layers stay the same; the spec then records ``layer_norm``."""
+    def _normalise(self, *trunks: tuple[nn.Module, str]) -> None:
+        """LayerNorm before every ReLU of both streams and of each ``owner.name`` in
+        ``trunks`` (off by default, not in the paper; ``daac.agents.layernorm``: what PQN
+        needs without a target network). The layers stay the same; the spec records it."""
         self.layer_norm = True
-        for mod, name in ((self, "value"), (self, "advantage"), (owner, trunk)):
+        for mod, name in ((self, "value"), (self, "advantage"), *trunks):
             setattr(mod, name, with_layer_norm(getattr(mod, name)))
 
     def _with_norm(self, spec: dict[str, Any]) -> dict[str, Any]:
@@ -211,7 +211,7 @@ class MLPNet(DuelingNet):
         )
         self.shared = body
         if layer_norm:
-            self._normalise(self, "shared")
+            self._normalise((self, "shared"))
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """Shared FC layers."""
@@ -322,7 +322,7 @@ class AvoidNet(DuelingNet):
         )
         self.conv = conv
         if layer_norm:
-            self._normalise(conv, "net")
+            self._normalise((conv, "net"))
 
     @property
     def feature_shape(self) -> tuple[int, int]:
@@ -353,7 +353,9 @@ class NavNet(DuelingNet):
     concatenated, passed through FC ``shared`` (default [256]) and then the
     value/advantage streams (default [256] each). ``obs_offset``/``obs_scale``
     cover the concatenation ``[scan..., d_g, phi_g]`` (scan / 4 m, d_g / 5 m,
-    phi_g / pi by default). Used by the end-to-end baseline, not by DAAC.
+    phi_g / pi by default). Used by the end-to-end baseline, not by DAAC. ``layer_norm``
+    (off by default, not in the paper): a LayerNorm before every ReLU of the conv stack,
+    the goal layers, the shared layers and both streams, as the Avoidance network's option.
     """
 
     kind = "nav"
@@ -369,6 +371,7 @@ class NavNet(DuelingNet):
         advantage: Sequence[int] = (256,),
         obs_offset: Sequence[float] | float = 0.0,
         obs_scale: Sequence[float] | float | None = None,
+        layer_norm: bool = False,
     ) -> None:
         self.beams = int(beams)
         self.convs = [[int(x) for x in c] for c in convs]
@@ -391,6 +394,8 @@ class NavNet(DuelingNet):
         self.conv = conv
         self.goal_net = goal_net
         self.shared = shared_net
+        if layer_norm:
+            self._normalise((conv, "net"), (self, "goal_net"), (self, "shared"))
 
     def flat_input(self, obs: Obs) -> torch.Tensor:
         """``[scan, goal]`` concatenated to (B, beams + 2)."""
@@ -409,13 +414,14 @@ class NavNet(DuelingNet):
     @property
     def spec(self) -> dict[str, Any]:
         """JSON-able architecture description."""
-        return {
+        spec = {
             **self._common_spec(),
             "beams": self.beams,
             "convs": [list(c) for c in self.convs],
             "goal_layers": list(self.goal_widths),
             "shared": list(self.shared_widths),
         }
+        return self._with_norm(spec)
 
     @classmethod
     def env_fields(cls, obs_shape: ObsShape, num_actions: int) -> dict[str, Any]:
