@@ -98,11 +98,18 @@ def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) 
         {"skill": "avoid", "set": {"env_kwargs": {"lidar_rnge": 2.0}}},
         r"set\.env_kwargs\.lidar_rnge: unknown option.*did you mean 'lidar_range'",
     )
-    # a spin-stop network cannot run on a Table 1 robot: refused before its training
+    # a composed eval of a trained action table no shipped network was trained on
+    own = {"env_kwargs": {"action_set": [[0.2, 0.0], [0.1, 0.5], [0.1, -0.5]]}}
     refused(
-        {"skill": "avoid", "preset": "pqn_avoid_spin", "eval": ev},
-        r"eval\.scenario: scenario 'avoid-training' drives 5 actions.*has 8",
+        {"skill": "goal", "set": own, "eval": {"scenario": "goal-training", "policy": "daac"}},
+        r"s\.yaml: eval\.policy: policy 'daac' runs a shipped network beside the trained one.*"
+        r"\(expected the trained skill's own policy, or an action set of table1 \| spin-stop\)",
     )
+    assert parse_spec({"skill": "goal", "set": own, "eval": {"scenario": "goal-training"}}).eval
+    # a spin-stop network drives its own actions (the robot's are Table 1's in every scenario)
+    assert parse_spec({"skill": "avoid", "preset": "pqn_avoid_spin", "eval": ev}).eval
+    spin_daac = {"skill": "avoid", "preset": "pqn_avoid_spin", "eval": {**ev, "policy": "daac"}}
+    assert parse_spec(spin_daac).eval is not None
     narrow = tmp_path / "narrow.yaml"  # a 54-beam lidar: neither 108-beam network takes it
     narrow.write_text("name: narrow\nworld:\n  bounds: [-1, -1, 5, 1]\n"
                       "episodes:\n  - start: [0, 0, 0]\n    goals: [[3, 0]]\n"
@@ -266,3 +273,46 @@ def test_a_failing_trial_is_recorded_with_its_error(tmp_path: Path) -> None:
     doc = json.loads((tmp_path / "sweep.json").read_text())
     assert doc["trials"][0]["status"] == "failed"
     assert "Failed trials" in (tmp_path / "sweep.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("skill", "preset", "policy", "cli"),
+    [
+        ("goal", "pqn_goal_spin", "goal", ("--setup", "spin")),
+        ("goal", "pqn_goal_spin", "daac", ("--setup", "spin")),
+        ("avoid", "pqn_avoid_spin", "daac", ("--setup", "spin")),
+        ("goal", "pqn_goal", "daac", ("--setup", "seek", "--avoid-weights", "avoid")),  # as before
+    ],
+)
+def test_a_trial_is_evaluated_on_its_own_action_set(
+    tmp_path: Path, skill: str, preset: str, policy: str, cli: tuple[str, ...]
+) -> None:
+    """A spin-stop trial used to be refused: every eval scenario's robot has Table 1's 5
+    actions. Here the trial's network is a shipped one (a finished run is not retrained):
+    the sweep's evaluation must be `daac eval` of that network on its action set, with the
+    shipped network of the same set beside it and that set's constants."""
+    import shutil
+
+    from daac.agents.pretrained import weights_path
+    from daac.cli import main
+    from daac.sweep.records import run_and_record
+    from daac.sweep.trial import run_dir_of
+
+    ev = {"scenario": "goal-training", "episodes": 4, "seed": 200000, "policy": policy, "d_l": 2.0}
+    spec = parse_spec({"skill": skill, "preset": preset, "eval": ev}, "s.yaml")
+    trial = spec.trials()[0]
+    run = run_dir_of(tmp_path, trial["key"])
+    run.mkdir(parents=True)
+    trained = {"pqn_goal_spin": "goal-spin", "pqn_avoid_spin": "avoid-spin", "pqn_goal": "goal"}
+    shutil.copytree(weights_path(trained[preset]), run / "model")
+    (run / "result.json").write_text("{}")
+    got = run_and_record(spec, tmp_path, trial)["eval"]
+    want = tmp_path / "want.json"
+    args = ["eval", "goal-training", "--policy", policy, "--episodes", "4", "--seed", "200000"]
+    assert main([*args, "--d-l", "2", *cli, "--json", str(want)]) == 0
+    expected = json.loads(want.read_text())["summary"]
+    timing = ("mean_decision_ms",)
+    assert {k: v for k, v in got.items() if k not in timing} == {
+        k: v for k, v in expected.items() if k not in timing
+    }
+    assert got["episodes"] == 4 and got["goal_rate"] > 0  # it drove to goals

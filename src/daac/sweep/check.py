@@ -137,6 +137,7 @@ def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape)
     from daac.agents.pretrained import weights_path
     from daac.eval.factory import POLICY_NAMES, check_lidar
     from daac.sim.builtin import load_scenario
+    from daac.sweep.robot import eval_set
 
     f, skill, d_l = sweep.file, sweep.skill, sweep.d_l
     if policy not in POLICY_NAMES:
@@ -150,22 +151,16 @@ def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape)
             expected=" | ".join(users),
             hint=did_you_mean(policy, users),
         )
-    scenario = load_scenario(scenario_name)
-    robot = scenario.robot.action_array
-    if robot.shape != shape.actions.shape or not np.allclose(robot, shape.actions, atol=1e-9):
-        raise DaacInputError(
-            f"scenario '{scenario_name}' drives {len(robot)} actions {robot.tolist()} but the"
-            f" trained network has {len(shape.actions)}: {shape.actions.tolist()}",
-            file=f,
-            field="eval.scenario",
-            expected="a scenario whose robot has the action set the preset trains on",
-        )
+    scenario = load_scenario(scenario_name)  # its robot drives the trained network's actions
+    beside = beside_skills(policy, skill)
+    shipped = eval_set(shape.actions, policy, bool(beside), f).shipped
     metas = {f"trained {skill}": {"network": shape.network, "input": shape.input}}
-    for other in _beside(policy, skill):  # the shipped network the trial runs beside
-        path = weights_path(other) / "model.json"
-        metas[f"shipped {other}"] = meta = read_json(path, "model metadata")
+    for other in beside:  # the shipped network the trial runs beside
+        name = shipped[other]
+        path = weights_path(name) / "model.json"
+        metas[f"shipped {name}"] = meta = read_json(path, "model metadata")
         try:
-            check_action_table(meta, robot, path)
+            check_action_table(meta, shape.actions, path)
         except DaacInputError as exc:
             raise DaacInputError(
                 f"policy '{policy}' runs the shipped {other} network beside the trained one,"
@@ -186,9 +181,10 @@ def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape)
             ) from None  # fmt: skip
 
 
-def _beside(policy: str, skill: str) -> list[str]:
-    """The shipped networks (``goal``, ``avoid``) a composed policy runs beside the trial's
-    (``daac.sweep.trial`` links them into the trial's weights folder)."""
+def beside_skills(policy: str, skill: str) -> list[str]:
+    """The skills (``goal``, ``avoid``) whose shipped network a composed policy runs beside
+    the trial's (``daac.sweep.trial`` links them into the trial's weights folder; which
+    network, per action set: ``daac.sweep.robot.EVAL_SETS``)."""
     if skill == "e2e" or policy not in ("daac", "qd", "fixed", "goal", "avoid"):
         return []
     other = "avoid" if skill == "goal" else "goal"

@@ -25,16 +25,17 @@ def run_dir_of(out: Path, key: str) -> Path:
     return out / "runs" / key
 
 
-def _weights_folder(run: Path, skill: str) -> Path:
-    """``RUN/weights`` with the trial's model as ``SKILL/`` and the shipped other skill beside
-    it (composed policies need both networks), as symlinks."""
+def _weights_folder(run: Path, skill: str, shipped: dict[str, str]) -> Path:
+    """``RUN/weights`` with the trial's model as ``SKILL/`` and the shipped network of the
+    other skill (``shipped[other]``) beside it as ``OTHER/`` (composed policies need both
+    networks), as symlinks."""
     from daac.agents.pretrained import weights_path
 
     folder = run / "weights"
     folder.mkdir(exist_ok=True)
     links = {WEIGHT_NAMES[skill]: run / "model"}
     for other in ("goal", "avoid"):
-        links.setdefault(other, weights_path(other))
+        links.setdefault(other, weights_path(shipped[other]))
     for name, target in links.items():
         link = folder / name
         if not link.exists():
@@ -46,19 +47,28 @@ def evaluate(run: Path, skill: str, ev: EvalSpec) -> dict[str, Any]:
     """``daac eval`` of the trial's network per ``ev``; the summary (also in RUN/eval.json)."""
     import dataclasses
 
+    from daac.agents.checkpoint import read_json
     from daac.eval.factory import make_policy, setup_named
     from daac.eval.metrics import summarize, write_json
     from daac.eval.runner import run_episodes
     from daac.sim.builtin import load_scenario
+    from daac.sweep.check import beside_skills
+    from daac.sweep.robot import eval_set, with_actions
 
     out = run / "eval.json"
     if out.is_file():
         return dict(json.loads(out.read_text())["summary"])
+    name = ev.policy or DEFAULT_POLICY[skill]
+    actions = read_json(run / "model" / "model.json", "model metadata")["actions"]
     scenario = load_scenario(ev.scenario)
-    setup = dataclasses.replace(setup_named("seek"), avoid_weights="avoid", d_l=ev.d_l)
+    scenario = dataclasses.replace(scenario, robot=with_actions(scenario.robot, actions))
+    chosen = eval_set(actions, name, bool(beside_skills(name, skill)), None)
+    setup = dataclasses.replace(
+        setup_named(chosen.setup), goal_weights="goal", avoid_weights="avoid", d_l=ev.d_l
+    )
     policy = make_policy(
-        ev.policy or DEFAULT_POLICY[skill],
-        weights_dir=_weights_folder(run, skill),
+        name,
+        weights_dir=_weights_folder(run, skill, chosen.shipped),
         robot=scenario.robot,
         lidar=scenario.lidar,
         setup=setup,
