@@ -24,12 +24,18 @@ best point is the one with the least wall time to the bar (declared before the r
 SB3's MlpPolicy cannot take our 1-D conv trunk, so its avoid net is an MLP (256, 256)
 on the 108-beam scan, the RL-Zoo default width; the goal net is (64, 64) like ours.
 1 torch thread each, one run at a time.
+
+Progress goes to stderr while a run trains (the result lines on stdout are unchanged): a
+line at each evaluation (its figures against the bar) and one every ``--progress`` CPU
+seconds between them, each with the run's elapsed CPU s and env steps, so a run of an
+hour at 11% of a core can be watched. ``--progress 0`` prints only the evaluations.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import time
 from typing import Any
@@ -39,9 +45,9 @@ import numpy as np
 import torch
 
 import daac.envs  # noqa: F401
-from daac.agents.launch import build_config, run_training
-from daac.agents.pqn import env_config
-from daac.agents.pqn_config import PQN_PRESETS
+from daac.agents.launch import build_config
+from daac.agents.pqn import env_config, train_pqn
+from daac.agents.pqn_config import PQN_PRESETS, PQNConfig, QualityBar
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.vecenv import make_vector_env
 
@@ -97,15 +103,76 @@ GRID: list[dict[str, Any]] = [
 ]
 
 
-def ours(env: str, seed: int, max_steps: int | None) -> dict[str, float]:
+def _bar_text(bar: QualityBar) -> str:
+    """The bar's set thresholds, as the progress lines print them."""
+    parts = [
+        f"success >= {bar.min_success:.1%}" if bar.min_success is not None else "",
+        f"collision <= {bar.max_collision:.1%}" if bar.max_collision is not None else "",
+        f"speed >= {bar.min_speed:.3f} m/s" if bar.min_speed is not None else "",
+        f"path <= {bar.max_path_ratio:.3f}" if bar.max_path_ratio is not None else "",
+    ]
+    return ", ".join(p for p in parts if p)
+
+
+class Progress:
+    """Progress lines of one run on stderr: at each evaluation, and every ``every`` CPU
+    seconds between them; each with the run's CPU seconds and env steps so far."""
+
+    def __init__(self, label: str, bar: QualityBar, every: float) -> None:
+        self.label, self.bar, self.every = label, bar, every
+        self.cpu0 = self.last = time.process_time()
+        self.quality = "no evaluation yet"
+        print(f"[{self.label}] training; bar: {_bar_text(bar)}", file=sys.stderr, flush=True)
+
+    def _line(self, steps: int, text: str) -> None:
+        self.last = time.process_time()
+        cpu = self.last - self.cpu0
+        print(
+            f"[{self.label}] {cpu:8.1f} CPU s {steps:>10,d} env steps  {text}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def evaluated(self, steps: int, k: int, res: dict[str, float]) -> None:
+        """Evaluation ``k`` (from 1) gave ``res`` (``greedy_episodes``'s figures)."""
+        verdict = "passes" if passes(self.bar, res) else "below the bar"
+        self.quality = (
+            f"eval {k}: success {res['success']:.1%} collision {res['collision']:.1%}"
+            f" speed {res['speed']:.3f} m/s path {res['path_ratio']:.3f} ({verdict})"
+        )
+        self._line(steps, self.quality)
+
+    def tick(self, steps: int) -> None:
+        """Called often; prints the last evaluation again once ``every`` CPU s have passed."""
+        if self.every > 0 and time.process_time() - self.last >= self.every:
+            self._line(steps, f"last {self.quality}")
+
+
+def ours(env: str, seed: int, max_steps: int | None, every: float) -> dict[str, float]:
     """The env's pqn preset, stopped by its own bar."""
     over: dict[str, Any] = {"seed": seed}
     if max_steps:
         over["max_env_steps"] = max_steps
     cfg = build_config(env, ENVS[env][1], over)
+    assert isinstance(cfg, PQNConfig)
+    per_rollout = cfg.num_envs * cfg.rollout_steps
+    progress = Progress(f"{env} daac", cfg.bar, every)
+    evals = 0
+
+    def evaluated(steps: int, res: dict[str, float]) -> None:
+        nonlocal evals
+        evals += 1
+        progress.evaluated(steps, evals, res)
+
     cpu0 = time.process_time()
     with tempfile.TemporaryDirectory() as d:
-        r = run_training(cfg, d, progress=False)
+        r = train_pqn(
+            cfg,
+            d,
+            progress=False,
+            callback=lambda rollouts, _: progress.tick(rollouts * per_rollout),
+            on_eval=evaluated,
+        )
     hit = r["stopped_by"] == "quality"
     return {
         "time_s": r["wall_time"] - r["eval_time"] if hit else math.nan,
@@ -116,10 +183,16 @@ def ours(env: str, seed: int, max_steps: int | None) -> dict[str, float]:
 
 
 def sb3(
-    env: str, seed: int, params: dict[str, Any], max_steps: int, max_seconds: float
+    env: str,
+    seed: int,
+    params: dict[str, Any],
+    max_steps: int,
+    max_seconds: float,
+    progress: Progress | None = None,
 ) -> dict[str, float]:
     """SB3 DQN with ``params`` until the same evaluation passes, or ``max_steps`` env steps
-    or ``max_seconds`` of training (evaluations excluded) have passed."""
+    or ``max_seconds`` of training (evaluations excluded) have passed. ``progress`` is told
+    of every evaluation and ticked every 1000 env steps."""
     from stable_baselines3 import DQN
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -138,8 +211,11 @@ def sb3(
             self.t0 = time.perf_counter()
 
         def _on_step(self) -> bool:
-            if self.num_timesteps % 1000 == 0 and time.process_time() - cpu0 > max_seconds:
-                return False  # CPU-time cap (evaluations included)
+            if self.num_timesteps % 1000 == 0:
+                if progress is not None:
+                    progress.tick(self.num_timesteps)
+                if time.process_time() - cpu0 > max_seconds:
+                    return False  # CPU-time cap (evaluations included)
             if self.num_timesteps < self.next:
                 return True
             self.next += pq.eval_every
@@ -151,6 +227,8 @@ def sb3(
             res = greedy_episodes(eval_envs, act, EVAL_SEED_BASE + self.k, pq.max_episode_steps)
             self.k += 1
             self.eval_s += time.perf_counter() - t
+            if progress is not None:
+                progress.evaluated(self.num_timesteps, self.k, res)
             if passes(pq.bar, res):
                 self.hit = (
                     time.perf_counter() - self.t0 - self.eval_s,
@@ -216,6 +294,12 @@ def main() -> None:
     ap.add_argument("--max-seconds", type=float, default=600.0, help="CPU-time cap of each SB3 run")
     ap.add_argument("--skip-ours", action="store_true", help="only the SB3 grid")
     ap.add_argument(
+        "--progress",
+        type=float,
+        default=60.0,
+        help="CPU seconds between progress lines on stderr (0: only at evaluations)",
+    )
+    ap.add_argument(
         "--sb3-steps",
         type=int,
         default=None,
@@ -227,13 +311,15 @@ def main() -> None:
         cap = args.max_steps or PQN_PRESETS[ENVS[env][1]].max_env_steps
         mine = {"time_s": math.nan, "env_steps": math.nan, "wall_s": 0.0}
         if not args.skip_ours:
-            mine = ours(env, args.seed, args.max_steps)
+            mine = ours(env, args.seed, args.max_steps, args.progress)
             print(f"{env:5s} daac pqn preset        {_fmt(mine)}", flush=True)
         best: dict[str, float] | None = None
         for i, params in enumerate(GRID):
             if args.grid is not None and i not in args.grid:
                 continue
-            r = sb3(env, args.seed, params, args.sb3_steps or cap, args.max_seconds)
+            bar = PQN_PRESETS[ENVS[env][1]].bar
+            watch = Progress(f"{env} sb3 grid {i}", bar, args.progress)
+            r = sb3(env, args.seed, params, args.sb3_steps or cap, args.max_seconds, watch)
             print(f"{env:5s} sb3 grid point {i}        {_fmt(r)}", flush=True)
             if math.isfinite(r["time_s"]) and (best is None or r["time_s"] < best["time_s"]):
                 best = r

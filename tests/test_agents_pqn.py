@@ -200,3 +200,19 @@ def test_default_avoid_preset_reaches_a_reduced_bar(tmp_path: Path) -> None:
     out = run_episodes("avoid-training", pol, episodes=200, seed=43)
     assert sum(r.outcome == "success" for r in out) >= 170
     assert sum(r.path_length for r in out) / sum(0.2 * r.steps for r in out) >= 0.25
+
+
+def test_on_eval_sees_every_evaluation_as_logged(tmp_path: Path) -> None:
+    """``train_pqn(on_eval=...)``: what benchmarks/sb3_compare.py prints progress from."""
+    from daac.agents.pqn import train_pqn
+
+    seen: list[tuple[int, dict[str, float]]] = []
+    cfg = build_config("goal", "pqn_goal", {**TINY, "bar": {"min_success": 2.0}})  # never met
+    res = train_pqn(cfg, tmp_path / "run", progress=False, on_eval=lambda s, r: seen.append((s, r)))
+    rows = _rows(tmp_path / "run" / "evals.csv")
+    assert res["stopped_by"] == "max_env_steps" and len(seen) == len(rows) == 2  # 1024 / 512
+    for (steps, figures), row in zip(seen, rows, strict=True):
+        assert steps == int(row["env_steps"])
+        assert figures["success"] == pytest.approx(float(row["success"]), rel=1e-5)
+        assert figures["speed"] == pytest.approx(float(row["speed"]), rel=1e-5)
+        assert figures["passed"] == float(row["passed"]) == 0.0

@@ -394,7 +394,11 @@ class _PQN:
         return res
 
     # -- the loop --------------------------------------------------------------------------
-    def run(self, callback: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
+    def run(
+        self,
+        callback: Callable[[int, bool], None] | None = None,
+        on_eval: Callable[[int, dict[str, float]], None] | None = None,
+    ) -> dict[str, Any]:
         cfg = self.cfg
         stopped_by = "max_env_steps"
         mark = (time.perf_counter(), self.env_steps)
@@ -419,6 +423,8 @@ class _PQN:
             if self.env_steps >= self.next_eval:
                 self.next_eval += cfg.eval_every
                 res = self.evaluate()
+                if on_eval is not None:
+                    on_eval(self.env_steps, res)
                 if self.progress:
                     print(
                         f"env steps {self.env_steps:>9,d}  {self.wall_time():7.1f} s  "
@@ -495,17 +501,20 @@ def train_pqn(
     resume: bool = False,
     progress: bool = True,
     callback: Callable[[int, bool], None] | None = None,
+    on_eval: Callable[[int, dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
     """Train per ``config`` into ``run_dir`` until the bar or the budget; result.json's dict.
 
     ``callback(rollouts, checkpointed)`` runs after every rollout; an exception raised
-    there stops the run without a final save, as a kill would.
+    there stops the run without a final save, as a kill would. ``on_eval(env_steps,
+    figures)`` runs after every greedy evaluation (``greedy_episodes``'s figures, plus
+    ``passed``), for progress lines.
     """
     threads = torch.get_num_threads()
     try:
         trainer = _PQN(config, Path(run_dir), resume, progress)
         try:
-            return trainer.run(callback)
+            return trainer.run(callback, on_eval)
         finally:
             trainer.close()
     finally:
