@@ -85,6 +85,44 @@ def _local_env() -> None:
     os.environ.setdefault("RAY_prestart_worker_first_driver", "0")
 
 
+LEAN_START_TESTED = "2.61"
+"""The Ray release (major.minor) ``_lean_start``'s private hooks were measured and tested on
+(tests/test_sweep_ray_start.py); pyproject.toml's ``ray`` extra pins it."""
+
+
+def _lean_hooks() -> tuple[Any, Any] | str:
+    """Ray's private ``parameter`` and ``node`` modules if they have what ``_lean_start``
+    sets (``RayParams(no_monitor=, include_log_monitor=)``, ``Node.start_api_server``),
+    else what is missing, in words."""
+    import inspect
+
+    try:
+        from ray._private import node, parameter
+    except ImportError as exc:
+        return f"no ray._private.node / .parameter ({exc})"
+    try:
+        fields = inspect.signature(parameter.RayParams.__init__).parameters
+    except (AttributeError, TypeError, ValueError):
+        return "no ray._private.parameter.RayParams"
+    missing = [f"RayParams({k}=)" for k in ("no_monitor", "include_log_monitor") if k not in fields]
+    if not callable(getattr(getattr(node, "Node", None), "start_api_server", None)):
+        missing.append("Node.start_api_server")
+    return ", ".join(missing) if missing else (parameter, node)
+
+
+def _full_start_warning(ray_version: str, missing: str) -> str:
+    """The one-line warning of a Ray whose private hooks ``_lean_start`` cannot find."""
+    return (
+        f"daac sweep: Ray {ray_version} lacks the private start-up hooks daac's lean local"
+        f" start sets ({missing}; tested on Ray {LEAN_START_TESTED}.x), so Ray starts in"
+        " full (its autoscaler monitor, dashboard API server and log monitor too). The"
+        " sweep runs the same trials, with a slower start (session 4: ray.init 2.2 s instead"
+        " of 1.4 s, docs/SWEEP.md);"
+        f" `pip install 'daac[ray]'` gets the tested Ray, DAAC_RAY_FULL_START=1 asks for the"
+        " full start without this warning"
+    )
+
+
 @contextlib.contextmanager
 def _lean_start(log_monitor: bool) -> Iterator[None]:
     """Inside: ``ray.init()`` starts a local instance without the processes a single-machine
@@ -98,20 +136,24 @@ def _lean_start(log_monitor: bool) -> Iterator[None]:
     for these, so this sets the private ``RayParams`` fields ``no_monitor`` /
     ``include_log_monitor`` (``ray start --no-monitor`` sets the first) and skips
     ``Node.start_api_server`` for this one call; a Ray without them starts everything, as
-    before. ``DAAC_RAY_FULL_START=1`` turns it off (e.g. to use ``ray list ...`` on a local
-    sweep).
+    before, with a warning that says so (``_full_start_warning``). ``DAAC_RAY_FULL_START=1``
+    turns it off (e.g. to use ``ray list ...`` on a local sweep).
     """
     if os.environ.get("DAAC_RAY_FULL_START") == "1":
         yield
         return
-    try:
-        from ray._private import node, parameter
+    hooks = _lean_hooks()
+    if isinstance(hooks, str):  # another Ray: the full start, said once
+        import warnings
 
-        params_init = parameter.RayParams.__init__
-        api_server = node.Node.start_api_server
-    except (ImportError, AttributeError):  # another Ray: the full start
+        import ray
+
+        warnings.warn(_full_start_warning(ray.__version__, hooks), RuntimeWarning, stacklevel=3)
         yield
         return
+    parameter, node = hooks
+    params_init = parameter.RayParams.__init__
+    api_server = node.Node.start_api_server
 
     def lean_params(self: Any, *args: Any, **kwargs: Any) -> None:
         params_init(self, *args, **kwargs)
