@@ -80,6 +80,36 @@ def test_seek_prob_is_validated() -> None:
         DQNConfig(seek_prob=1.5)
 
 
+@pytest.mark.parametrize("name", ["gaol", "avoid", "e2e"])
+def test_seek_weights_must_name_a_shipped_goal_network(name: str) -> None:
+    """An avoid network as the seeker used to fail deep in torch at the first step."""
+    from daac.agents.config import config_from_dict
+
+    with pytest.raises(DaacInputError) as err:
+        config_from_dict({"seek_weights": name}, base="fast_avoid_seek", file="c.yaml")
+    assert str(err.value) == (
+        f"c.yaml: seek_weights: invalid value {name!r}"
+        " (expected a shipped Goal network: goal | goal-spin)"
+    )
+
+
+def test_the_seekers_actions_must_begin_the_envs() -> None:
+    """goal-spin's 8 actions in a Table 1 env would pick moves the env does not have;
+    the Table 1 goal network in a spin-stop env picks its first five (the shipped recipe)."""
+    from daac.agents.seeker import load_seeker
+    from daac.sim.action_sets import ACTION_SETS
+
+    table1, spin = ACTION_SETS["table1"], ACTION_SETS["spin-stop"]
+    with pytest.raises(DaacInputError, match=r"^seek_weights: the Goal network 'goal-spin' dri"):
+        load_seeker("goal-spin", table1, 3.0, 0.5)
+    assert load_seeker("goal", spin, 3.0, 0.5).net.num_actions == 5
+    assert load_seeker("goal-spin", spin, 3.0, 0.5).net.num_actions == 8
+    with pytest.raises(DaacInputError, match=r"seek_weights: 'avoid' is an avoid network"):
+        load_seeker("avoid", table1, 3.0, 0.5)
+    with pytest.raises(DaacInputError, match=r"seek_prob: the env has no \(v, w\) action table"):
+        load_seeker("goal", [0, 1], 3.0, 0.5)
+
+
 class _Kill(Exception):
     pass
 

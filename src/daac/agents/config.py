@@ -31,6 +31,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
 from daac.agents.network_fit import kind_misfit
+from daac.agents.pretrained import SHIPPED
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys, unknown_choice
 from daac.sim import constants as C
@@ -273,6 +274,11 @@ class DQNConfig:
             )
         if "kind" not in self.network:
             raise _invalid("network", self.network, "a dict with 'kind'")
+        goals = [name for name, kind in SHIPPED.items() if kind == "goal"]
+        if self.seek_weights not in goals:
+            raise _invalid(
+                "seek_weights", self.seek_weights, "a shipped Goal network: " + " | ".join(goals)
+            )
         misfit = kind_misfit(self.env_id, self.network)
         if misfit is not None:
             raise _invalid("network.kind", self.network["kind"], misfit)

@@ -57,7 +57,7 @@ from daac.agents.runlog import (
     read_episodes_csv,
     versions,
 )
-from daac.agents.seeker import WaypointSeeker
+from daac.agents.seeker import WaypointSeeker, load_seeker
 from daac.agents.vecenv import (
     action_table,
     final_outcome,
@@ -168,10 +168,10 @@ class _Trainer(S.ResumableRun):
         self.seeker: WaypointSeeker | None = None
         self.pose = np.zeros((self.num_envs, 3))
         if config.seek_prob > 0:
-            from daac.agents.pretrained import load_weights
-
-            goal_net, _ = load_weights(config.seek_weights)
-            self.seeker = WaypointSeeker(goal_net, config.seek_extent, config.seek_reach)
+            table = action_table(self.envs, self.num_actions)
+            self.seeker = load_seeker(
+                config.seek_weights, table, config.seek_extent, config.seek_reach
+            )
         self.session_start = time.perf_counter()
         self.update_time = 0.0
         self.env_time = 0.0

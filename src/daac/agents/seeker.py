@@ -14,10 +14,14 @@ are unchanged.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 
 from daac.agents.networks import DuelingNet
+from daac.errors import DaacInputError
+from daac.sim import constants as C
 
 
 def goal_obs(pose: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
@@ -62,3 +66,37 @@ class WaypointSeeker:
             self.waypoints[renew] = rng.uniform(
                 -self.half_extent, self.half_extent, size=(len(renew), 2)
             )
+
+
+def load_seeker(name: str, env_actions: Any, half_extent: float, reach: float) -> WaypointSeeker:
+    """The seeker driving the shipped Goal network ``name`` in an env of ``env_actions``.
+
+    Raises:
+        DaacInputError: (``seek_weights``) ``name`` is not a Goal network, or its actions
+            are not the first ones of the env's (K, 2) table, so its picks would be other
+            moves, or none, in the env.
+    """
+    from daac.agents.pretrained import load_weights
+
+    net, meta = load_weights(name)
+    if net.kind != "goal":
+        raise DaacInputError(
+            f"'{name}' is {'an' if net.kind[0] in 'aeiou' else 'a'} {net.kind} network",
+            field="seek_weights",
+            expected="a shipped Goal network",
+        )
+    own = np.asarray(meta.get("actions") or C.ACTIONS, dtype=np.float64).reshape(-1, 2)
+    env = np.asarray(env_actions, dtype=np.float64)
+    if env.ndim != 2 or env.shape[1] != 2:
+        raise DaacInputError(
+            "the env has no (v, w) action table", field="seek_prob", expected="0 off daac envs"
+        )
+    if len(own) > len(env) or not np.allclose(own, env[: len(own)], atol=1e-9):
+        raise DaacInputError(
+            f"the Goal network '{name}' drives {own.tolist()}, which do not begin the env's"
+            f" actions {env.tolist()}",
+            field="seek_weights",
+            expected="a Goal network whose actions are the env's first ones ('goal': Table 1,"
+            " the first five of spin-stop too)",
+        )
+    return WaypointSeeker(net, half_extent, reach)
