@@ -12,6 +12,7 @@ import pytest
 
 import daac.safety.kernels as shield_kernels_mod
 import daac.safety.policy as shield_policy_mod
+import daac.safety.recovery as recovery_mod
 import daac.safety.shield as shield_mod
 from _policies import Seeker, Straight
 from daac.eval.runner import frozen_episodes, run_episodes
@@ -217,7 +218,7 @@ def test_the_shield_reads_nothing_but_the_scan() -> None:
     obs = Guarded({"scan": wall_scan(0.6).astype(np.float32), "goal": np.zeros((1, 2))})
     pol.act(obs)
     assert obs.read == {"scan"}  # Straight reads "scan" for its length; the shield: scan only
-    for mod in (shield_mod, shield_kernels_mod, shield_policy_mod):
+    for mod in (shield_mod, shield_kernels_mod, shield_policy_mod, recovery_mod):
         tree = ast.parse(inspect.getsource(mod))
         imported = {
             n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
@@ -228,6 +229,8 @@ def test_the_shield_reads_nothing_but_the_scan() -> None:
             "daac.sim.kernels",
             "daac.safety.shield",
             "daac.safety.kernels",
+            "daac.safety.recovery",
+            "daac.errors",  # the one error type (a leaf: imports nothing of daac)
         }
         assert "torch" not in imported
     params = inspect.signature(Shield.decide).parameters

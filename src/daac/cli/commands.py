@@ -70,6 +70,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             lam=args.lam,
             planner=args.planner,
             shield=args.shield,
+            shield_actions=args.shield_actions,
             goal_weights=args.goal_weights,
         )
     )

@@ -190,6 +190,11 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--lam", type=A.real(0, 1), default=1.0, help="lambda of --policy fixed")
     e.add_argument("--shield", action="store_true", help="check every action (daac.safety)")
     e.add_argument(
+        "--shield-actions",
+        help="with --shield: an action set extending the policy's whose extra actions only the"
+        " shield may run (recovery; e.g. spin-stop behind a Table 1 policy)",
+    )
+    e.add_argument(
         "--action-set", help="the robot's action set: table1 | spin-stop (default: the setup's)"
     )
     e.add_argument(

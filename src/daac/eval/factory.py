@@ -6,6 +6,7 @@ The names, the composition setups and the bench rows live in the torch-free
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -114,6 +115,7 @@ def make_policy(
     lam: float = 1.0,
     planner: str | None = None,
     shield: bool | ShieldConfig = False,
+    shield_actions: str | None = None,
     goal_weights: str | Path | None = None,
     avoid_weights: str | Path | None = None,
 ) -> Policy:
@@ -130,6 +132,10 @@ def make_policy(
         lam: the constant lambda of ``fixed``.
         shield: put the policy behind the safety shield (:mod:`daac.safety`;
             True = the default ShieldConfig) for ``robot`` and ``lidar``.
+        shield_actions: an action set extending the policy's (e.g. ``spin-stop``
+            behind a Table 1 policy) whose extra actions only the shield may run
+            (recovery: stop, rotate in place; docs/shield.md); the robot drives
+            with it. None: the policy's own actions.
         goal_weights / avoid_weights: the Goal / Avoidance network: a shipped
             name, a model folder or a ``daac train`` run folder (default: the
             setup's). A composed policy loads only the skills its rule weighs
@@ -147,7 +153,13 @@ def make_policy(
             planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
-        return ShieldedPolicy(inner, robot, lidar or LidarConfig(), config)
+        return ShieldedPolicy(
+            inner, shield_robot(robot, shield_actions), lidar or LidarConfig(), config
+        )
+    if shield_actions is not None:
+        raise DaacInputError(
+            "shield actions without the shield", field="--shield-actions", expected="--shield"
+        )
     if planner is not None:
         inner = make_policy(
             name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
@@ -212,6 +224,15 @@ def stop_actions(robot: RobotConfig, setup: Setup) -> tuple[int, ...]:
 SHIELD_SUFFIX = "+shield"
 
 
+def shield_robot(robot: RobotConfig, shield_actions: str | None) -> RobotConfig:
+    """The robot the shield drives: ``robot`` itself, or with the action set it may extend
+    the policy's with (recovery actions)."""
+    if shield_actions is None:
+        return robot
+    table = action_table(shield_actions, field="--shield-actions")
+    return dataclasses.replace(robot, actions=table)
+
+
 def _weights_id(ref: str | Path, meta: dict) -> str:
     """``REF sha256:HEX``: which network a result used (provenance)."""
     sha = (meta.get("weights") or {}).get("sha256", "?")
@@ -227,11 +248,17 @@ def policy_for_row(
 ) -> Policy:
     """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed
     one, either followed by ``+planner`` for the A* planner in front of it; a final
-    ``+shield`` puts it behind the safety shield."""
+    ``+shield`` puts it behind the safety shield, ``+shield-ACTIONSET`` behind the shield
+    with that set's extra actions as recovery (e.g. ``daac+shield-spin-stop``)."""
     mine = {"goal_weights": goal_weights, "avoid_weights": avoid_weights}
-    if row.endswith(SHIELD_SUFFIX) and len(row) > len(SHIELD_SUFFIX):
-        inner = policy_for_row(row[: -len(SHIELD_SUFFIX)], weights_dir, **mine)
-        shielded = ShieldedPolicy(inner)  # checks the inner policy's own action table
+    head, shield, acts = row.rpartition(SHIELD_SUFFIX)
+    if shield and head and (not acts or acts.startswith("-")):
+        inner = policy_for_row(head, weights_dir, **mine)
+        if not acts:  # ROW+shield: the inner policy's own action table
+            shielded = ShieldedPolicy(inner)
+        else:  # ROW+shield-ACTIONSET: the shield may also run that set's extra actions
+            table = action_table(acts[1:], field=f"--policies {row}")
+            shielded = ShieldedPolicy(inner, RobotConfig(actions=table))
         shielded.name = row
         return shielded
     base, plus, extra = row.partition("+")

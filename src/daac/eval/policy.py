@@ -137,8 +137,10 @@ class ComposedPolicy:
         A held turn is about the robot's motion: after the shield turned the robot
         left in place, turning right next would be left-right-left on the spot.
         """
-        if self.hold_turn:
-            self._spin = self._spin_sign[np.asarray(actions, dtype=np.int64)]
+        if self.hold_turn:  # an action outside our table (a shield's recovery) holds no turn
+            a = np.asarray(actions, dtype=np.int64)
+            inside = a < len(self._spin_sign)
+            self._spin = np.where(inside, self._spin_sign[np.where(inside, a, 0)], 0.0)
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         d = self.composer.decide(obs["scan"], obs["goal"])

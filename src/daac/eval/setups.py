@@ -38,6 +38,10 @@ BENCH_ROWS = (
     "daac+planner+shield",  # the planner's waypoints, the shield in front of the actions
     "daac-robust+planner+shield",
     "daac-spin+planner+shield",
+    # the Table 1 policy, and a shield that may also stop and rotate in place (recovery)
+    "daac+shield-spin-stop",
+    "qd+shield-spin-stop",
+    "daac+planner+shield-spin-stop",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from daac.safety.recovery import RecoveryRank, check_extends
 from daac.safety.shield import Shield, ShieldConfig
 from daac.sim.config import LidarConfig, RobotConfig
 
@@ -53,6 +54,14 @@ class ShieldedPolicy:
     decision the inner policy is told the actions that ran (``executed``, if
     it has one), so a memory of the robot's motion (``hold_turn``) follows
     the shield's override.
+
+    **Recovery actions**: ``robot``'s action table may extend the inner
+    policy's (``inner.actions`` first, in order; e.g. ``spin-stop`` behind a
+    Table 1 policy). The extra actions are the shield's only: the policy never
+    proposes them, they rank below every policy action, in-place turns first
+    in a held direction, stop last (:class:`~daac.safety.recovery.RecoveryRank`),
+    and ``actions`` (what the robot drives with) is the whole table. An index
+    outside the inner table reaches the inner ``executed`` as it is.
     """
 
     def __init__(
@@ -68,6 +77,12 @@ class ShieldedPolicy:
             robot = RobotConfig() if acts is None else RobotConfig(actions=_pairs(acts))
         self.shield = Shield(robot, lidar or LidarConfig(), config)
         self.actions = robot.actions
+        own = len(acts) if acts is not None else len(robot.actions)
+        self.recovery: RecoveryRank | None = None  # the shield's own extra actions, if any
+        if acts is not None and len(robot.actions) != own:
+            check_extends(np.asarray(acts, dtype=np.float64), robot.action_array, "shield actions")
+            self.recovery = RecoveryRank(robot.action_array, own)
+        self.n_policy = own  # the inner policy's actions: the first n_policy of the robot's
         self.name = f"{getattr(inner, 'name', type(inner).__name__)}+shield"
         self.last: dict[str, np.ndarray] = {}
         self.plan = self.shield.new_plan(0)  # each robot's escape left (Shield.decide's plan)
@@ -90,17 +105,22 @@ class ShieldedPolicy:
         out["shield_shadow"] = float(cfg.shadow)
         out["shield_rank_goal"] = float(cfg.rank == "goal")  # 1: allowed actions ranked by Q_g
         out["shield_nearest"] = float(cfg.nearest)  # 1: the allowed action nearest the pick first
+        out["shield_recovery"] = float(len(self.actions) - self.n_policy)  # extra actions
         return out
 
     def reset(self, num: int) -> None:
         self.inner.reset(num)
         self.last = {}
         self.plan = self.shield.new_plan(num)
+        if self.recovery is not None:
+            self.recovery.reset(num)
 
     def episode_start(self, mask: np.ndarray) -> None:
         mask = np.asarray(mask, dtype=bool)
         self.plan = self.shield.plan_for(self.plan, len(mask))
         self.plan[mask] = self.shield.new_plan(int(mask.sum()))
+        if self.recovery is not None:
+            self.recovery.forget(mask)
         fn = getattr(self.inner, "episode_start", None)
         if fn is not None:
             fn(mask)
@@ -120,10 +140,14 @@ class ShieldedPolicy:
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
         scan = obs["scan"]  # the only thing the shield reads
-        n, k = len(proposed), len(self.shield.actions)
+        n = len(proposed)
         self.plan = self.shield.plan_for(self.plan, n)  # driven without reset: no plans yet
-        rank = policy_rank(self.inner, n, k, self.shield.config.rank)
+        rank = policy_rank(self.inner, n, self.n_policy, self.shield.config.rank)
+        if self.recovery is not None:
+            rank = self.recovery.rank(rank, proposed)
         d = self.shield.decide(scan, proposed, rank, plan=self.plan)
+        if self.recovery is not None:
+            self.recovery.ran(d.action)
         self.executed(d.action)
         self.last = {
             **(getattr(self.inner, "last", None) or {}),
