@@ -152,16 +152,26 @@ def _fallback_score(a, first, t1, cont, t2, can_stay, never, radius, near_s, ox,
     Time to contact: when the disc first touches a point (``never`` if it
     does not within the horizon). Berth: the smallest clearance (m) over the
     step and the first ``near_s`` samples of the turn. The better turn is
-    the one with the later contact, then the wider berth.
+    the one with the later contact, then the wider berth. With ``can_stay``
+    there is no turn: an action that stays put gets ``never`` (a disc not in
+    contact cannot come into contact by staying, even where the scan says it
+    touches), a move whose step does not touch only its step's time, so where
+    nothing keeps the margin the robot stops or turns in place.
     """  # pragma: no cover - compiled
     hit2 = radius * radius
+    last = first.shape[1] - 1
+    # staying put (v = 0: the step ends where it starts) cannot bring a disc that is not in
+    # contact into contact, whatever a scan this close says (noise): with can_stay it wins
+    stays = can_stay and first[a, last, 0] == 0.0 and first[a, last, 1] == 0.0
     d_step = np.inf
     for s in range(first.shape[1]):
         d = _near2(first[a, s, 0], first[a, s, 1], ox, oy, dx, dy, m)
         d_step = min(d_step, d)
-        if d <= hit2:
+        if d <= hit2 and not stays:
             return t1[a, s], math.sqrt(d_step) - radius
-    if can_stay or cont.shape[1] == 0:
+    if can_stay:  # a move whose step does not touch: only its step's time
+        return (never if stays else t1[a, last]), math.sqrt(d_step) - radius
+    if cont.shape[1] == 0:
         return never, math.sqrt(d_step) - radius
     best_t, best_d = -1.0, -1.0
     for e in range(cont.shape[1]):
