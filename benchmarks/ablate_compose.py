@@ -2,7 +2,8 @@
 
     python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
         [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100] \
-        [--goal goal] [--action-set table1] [--no-stop] [--hold-turn] [--bookstore]
+        [--goal goal] [--action-set table1] [--no-stop] [--hold-turn] [--bookstore] \
+        [--dense] [--shield [ACTIONSET]]
 
 Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
@@ -16,10 +17,13 @@ pairs from seed 200001 (benchmark: 0), and 10 runs each of three-goals and
 open-corner with lidar noise from seeds 200002 / 200003 (benchmark: 0; the rooms
 themselves are the benchmark's, so those two suites are not held out); ``--bookstore``
 adds bookstore pairs from seed 200004 (benchmark: 0), the fifth validation set of the
-default-setup rule (docs/TRAINING.md). Prints
-one markdown row per combination: success / collision per suite and the mean
-success over the suites. The constants of the composition setups
-(``daac.eval.factory.SETUPS``) were chosen from its output (docs/RESULTS.md).
+default-setup rule (docs/TRAINING.md); ``--dense`` adds cluttered-dense rooms from seed
+200000 (the session-4 shield diagnosis set). ``--shield`` runs every combination behind
+the safety shield; ``--shield spin-stop`` behind the shield with that set's extra actions
+as recovery (docs/shield.md, "Session 5"). Prints one markdown row per combination:
+success / collision per suite, the mean success over the suites and the collisions summed.
+The constants of the composition setups (``daac.eval.factory.SETUPS``) were chosen from
+its output (docs/RESULTS.md).
 """
 
 from __future__ import annotations
@@ -33,11 +37,13 @@ from daac.agents.networks import DuelingNet
 from daac.agents.pretrained import SHIPPED, load_weights
 from daac.compose import DAAC, Composer, TorchQModel
 from daac.eval.metrics import summarize
-from daac.eval.policy import ComposedPolicy
+from daac.eval.policy import ComposedPolicy, Policy
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.eval.validation import VALIDATION_SETS
+from daac.safety.policy import ShieldedPolicy
 from daac.sim import constants as C
 from daac.sim.action_sets import ACTION_SETS
+from daac.sim.config import RobotConfig
 
 # (set, its seed, repeats): None = --episodes generated episodes; three-goals and
 # open-corner are the benchmark's rooms with other lidar-noise draws
@@ -51,6 +57,7 @@ SUITES = tuple(
     )
 )
 BOOKSTORE = ("bookstore", 200_004, None)  # --bookstore: the default rule's fifth set
+DENSE = ("cluttered-dense", 200_000, None)  # --dense: the shield diagnosis set
 
 
 def skill_net(spec: str, kind: str = "avoid", actions: object = None) -> DuelingNet:
@@ -73,8 +80,17 @@ def main() -> None:
     ap.add_argument("--no-stop", action="store_true", help="eq. (17) never picks stop")
     ap.add_argument("--hold-turn", action="store_true", help="in-place turns keep direction")
     ap.add_argument("--bookstore", action="store_true", help="add bookstore pairs, seed 200004")
+    ap.add_argument("--dense", action="store_true", help="add cluttered-dense, seed 200000")
+    ap.add_argument(
+        "--shield",
+        nargs="?",
+        const="",
+        default=None,
+        help="behind the shield; with an action set, its extra actions as recovery",
+    )
     args = ap.parse_args()
-    suite_list = (*SUITES, BOOKSTORE) if args.bookstore else SUITES
+    suite_list = (*SUITES, *((BOOKSTORE,) if args.bookstore else ()))
+    suite_list = (*suite_list, *((DENSE,) if args.dense else ()))
     actions = ACTION_SETS[args.action_set]
     stop = tuple(i for i, a in enumerate(actions) if a == (0.0, 0.0)) if args.no_stop else ()
     goal = TorchQModel(skill_net(args.goal, "goal", actions))
@@ -84,24 +100,29 @@ def main() -> None:
     ]
     head = ["avoid", "d_l (m)", "c_T", "k_D", "D_g (m)"]
     print("| " + " | ".join(head + [f"{n} success / collision" for n, _, _ in suite_list]), end="")
-    print(" | mean success |")
-    print("|---" * (len(head) + len(suite_list) + 1) + "|")
+    print(" | mean success | collisions |")
+    print("|---" * (len(head) + len(suite_list) + 2) + "|")
     for spec in args.avoid:
         avoid = TorchQModel(skill_net(spec, "avoid", actions))
         for d_l, c_t, k_d, d_g in itertools.product(args.d_l, args.c_t, args.k_d, args.d_g):
             rule = DAAC(k_d=k_d, c_t=c_t, d_close=d_g)
             composer = Composer(goal, avoid, rule, d_l=d_l or None, exclude=stop)
-            pol = ComposedPolicy(composer, actions=actions, hold_turn=args.hold_turn)
-            cells, succ = [], []
+            pol: Policy = ComposedPolicy(composer, actions=actions, hold_turn=args.hold_turn)
+            if args.shield is not None:
+                acts = ACTION_SETS[args.shield] if args.shield else actions
+                pol = ShieldedPolicy(pol, RobotConfig(actions=acts))
+            cells, succ, crashes = [], [], 0
             for sc, seed, reps in suites:
                 n = args.episodes if reps is None else reps
-                s = summarize(run_episodes(sc, pol, episodes=n, seed=seed))
+                results = run_episodes(sc, pol, episodes=n, seed=seed)
+                s = summarize(results)
                 cells.append(f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}")
                 succ.append(s["success_rate"])
+                crashes += sum(r.outcome == "collision" for r in results)
             clip = f"{d_l:g}" if d_l else "none"
             row = [spec, clip, f"{c_t:g}", f"{k_d:g}"]
             print("| " + " | ".join([*row, f"{d_g:g}", *cells]), end="")
-            print(f" | {sum(succ) / len(succ):.1%} |", flush=True)
+            print(f" | {sum(succ) / len(succ):.1%} | {crashes} |", flush=True)
 
 
 if __name__ == "__main__":
