@@ -250,3 +250,36 @@ def test_bridge_with_the_shield_drives_open_corner(nav: Navigator) -> None:
         t += nav.dt
     assert not robot.collided
     assert bridge.reached == len(robot.goals)
+
+
+def test_bridge_with_recovery_actions_turns_in_place_and_drives_open_corner(
+    nav: Navigator,
+) -> None:
+    """``shield_actions: spin-stop``: the bridge drives the shield's own in-place turns."""
+    from daac.errors import DaacInputError
+    from daac.ros.shielded import bridge_shield
+
+    with pytest.raises(DaacInputError, match="shield_actions"):
+        bridge_shield(nav, False, "spin-stop")
+    robot = SimRobot("open-corner", seed=0)
+    bridge = NavBridge(nav, **bridge_shield(nav, True, "spin-stop"))
+    for g in robot.goals:
+        bridge.add_goal(*g)
+    t, actions = 0.0, []
+    for _ in range(1200):
+        _feed(bridge, robot, t)
+        cmd = bridge.decide(t)
+        actions.append(cmd.action)
+        if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
+            break
+        robot.step(cmd.v, cmd.w, nav.dt)
+        t += nav.dt
+    assert not robot.collided
+    assert bridge.reached == len(robot.goals)
+    wall = _wall_ahead(0.2, nav.lidar)  # 2.3 cm from the disc: only turning in place is safe
+    filt = bridge_shield(nav, True, "spin-stop")["shield"]
+    q = np.zeros((1, nav.num_actions))
+    q[0, 0] = 1.0
+    from daac.runtime.navigator import Decision
+
+    assert filt(wall, Decision(np.array([0]), np.zeros(1), np.zeros(1), q, q, q)) in (6, 7)

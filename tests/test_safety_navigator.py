@@ -90,3 +90,36 @@ def test_load_reads_an_export(tmp_path: Path) -> None:
     s = ShieldedNavigator.load(folder)
     assert isinstance(s.nav, Navigator)
     assert s.velocity(0) == s.nav.velocity(0)
+
+
+def test_recovery_on_the_robot_matches_the_eval_policy(snav: ShieldedNavigator) -> None:
+    """``actions="spin-stop"`` behind a Table 1 export: act, decide and the torch eval path
+    run the same actions, some of them the shield's own (stop, rotate in place)."""
+    nav = ShieldedNavigator(snav.nav, actions="spin-stop")
+    assert len(nav.actions) == 8 and nav.velocity(6) == (0.0, 0.6)
+    scans, goals = _scans(300, snav.nav.lidar.beams, seed=5)
+    scans[::3] = np.minimum(scans[::3], 0.21)  # a wall 3 cm from the disc: nothing moves
+
+    def fresh(s: np.ndarray, g: np.ndarray) -> int:  # act is one robot: it holds its turn
+        nav.reset()
+        return nav.act(s, g)
+
+    one = np.array([fresh(s, g) for s, g in zip(scans, goals, strict=True)])
+    _, batch = nav.decide(scans, goals)
+    np.testing.assert_array_equal(one, batch)
+    assert np.isin(batch, [6, 7]).any() and batch.max() < 8
+    held = [nav.act(scans[i], goals[i]) for i in range(0, 300, 3)]  # one robot, wall after wall
+    assert len({a for a in held if a >= 5}) == 1  # it keeps turning the same way
+    torch_pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
+    torch_pol.reset(len(scans))
+    ref = torch_pol.act({"scan": scans, "goal": goals})
+    assert np.mean(ref == batch) > 0.99
+
+
+def test_recovery_table_must_extend_the_export(snav: ShieldedNavigator) -> None:
+    from daac.errors import DaacInputError
+
+    with pytest.raises(DaacInputError, match="shield_actions"):
+        ShieldedNavigator(snav.nav, actions=[[0.0, 0.0], [0.4, 0.0]])
+    with pytest.raises(DaacInputError, match="spin-stop"):  # a typo: the nearest set named
+        ShieldedNavigator(snav.nav, actions="spin-stp")

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -92,6 +92,9 @@ class NavBridge:
         yaw_offset: the lidar's heading in the robot frame, radians.
         max_invalid: share of network beams a scan may lack a valid reading for.
         shield: optional :data:`ActionFilter` run on every decision.
+        shield_actions: the (v, w) table the shield's action indices refer to
+            (default: the navigator's); a shield with recovery actions (stop,
+            rotate in place) indexes a longer one.
         queue_goals: a new goal joins the queue (True, Fig. 9's successive goals)
             or replaces every pending one (False, like move_base).
     """
@@ -106,6 +109,7 @@ class NavBridge:
         yaw_offset: float = 0.0,
         max_invalid: float = 0.25,
         shield: ActionFilter | None = None,
+        shield_actions: Sequence[tuple[float, float]] | None = None,
         queue_goals: bool = True,
         scan_field: str = "scan",
     ) -> None:
@@ -114,6 +118,7 @@ class NavBridge:
         self.scan_timeout, self.odom_timeout = float(scan_timeout), float(odom_timeout)
         self.c_reach = float(c_reach if c_reach is not None else nav.task.get("c_reach", 0.3))
         self.shield = shield
+        self.shield_actions = None if shield_actions is None else tuple(shield_actions)
         self.queue_goals = queue_goals
         self.scan: np.ndarray | None = None
         self.scan_time = -math.inf
@@ -214,7 +219,10 @@ class NavBridge:
             one = Decision(d.action, d.lam, d.v_o, d.q_g, d.q_o, d.q)
             chosen = int(self.shield(self.scan, one))
             shielded, action = chosen != action, chosen
-        v, w = self.nav.velocity(action)
+        if self.shield_actions is not None and action >= self.nav.num_actions:
+            v, w = self.shield_actions[action]  # a recovery action the navigator has not
+        else:
+            v, w = self.nav.velocity(action)
         return Command(
             v, w, "drive", action, float(d.lam[0]), d_g, phi_g, events, shielded=shielded
         )

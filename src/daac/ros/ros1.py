@@ -22,6 +22,8 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     goals          [[x, y], ...] queued at start, in the odometry frame
     goal_frame     frame goals must be in (default: the odometry's frame_id)
     shield         true: the safety shield (daac.safety) filters every action (false)
+    shield_actions with shield: an action set extending the export's whose extra actions
+                   only the shield runs (recovery: spin-stop = stop, rotate in place; "")
     scan_topic, odom_topic, goal_topic, cmd_vel_topic, status_topic
 """
 
@@ -37,7 +39,7 @@ from typing import Any
 from daac.bridge import Command, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
 from daac.ros._ros1 import import_rospy
-from daac.ros.shielded import shield_filter
+from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 
 
@@ -76,7 +78,7 @@ class Ros1Navigator:
             max_invalid=float(p("max_invalid", 0.25)),
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
-            shield=shield_filter(self.nav) if bool(p("shield", False)) else None,
+            **bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
         )
         self.goal_frame: str = p("goal_frame", "")
         self.odom_frame = ""

@@ -27,7 +27,7 @@ from typing import Any
 
 from daac.bridge import Command, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
-from daac.ros.shielded import shield_filter
+from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 
 
@@ -65,7 +65,9 @@ def make_node(**overrides: Any) -> Any:
                 max_invalid=float(d("max_invalid", 0.25).value),
                 queue_goals=bool(d("queue_goals", True).value),
                 scan_field=scan_topic,
-                shield=shield_filter(self.nav) if bool(d("shield", False).value) else None,
+                **bridge_shield(
+                    self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
+                ),
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):

@@ -15,19 +15,31 @@ stays free of numba and the layers stay one-way.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from daac.errors import DaacInputError
 from daac.runtime.navigator import Decision, Navigator
+from daac.safety.recovery import RecoveryRank, check_extends
 from daac.safety.shield import Shield, ShieldConfig
 from daac.sim import constants as C
+from daac.sim.action_sets import action_table
 from daac.sim.config import LidarConfig, RobotConfig
 
+ShieldActions = str | Sequence[Sequence[float]] | None
 
-def navigator_shield(nav: Navigator, config: ShieldConfig | None = None) -> Shield:
-    """A Shield for the robot and lidar layout of an exported navigator."""
+
+def navigator_shield(
+    nav: Navigator, config: ShieldConfig | None = None, actions: ShieldActions = None
+) -> Shield:
+    """A Shield for the robot and lidar layout of an exported navigator.
+
+    ``actions``: an action set (name or (v, w) table) extending the navigator's, whose
+    extra actions only the shield runs (recovery: stop, rotate in place); None: the
+    navigator's own.
+    """
     lay = nav.lidar
     lidar = LidarConfig(
         beams=lay.beams,
@@ -42,12 +54,31 @@ def navigator_shield(nav: Navigator, config: ShieldConfig | None = None) -> Shie
             field="lidar.angle_min",
             expected=f"angle_min = -angle_max (got {lay.angle_min:g}, {lay.angle_max:g})",
         )
+    own = tuple((float(v), float(w)) for v, w in nav.actions)
+    table = own if actions is None else action_table(actions, field="shield_actions")
+    check_extends(np.asarray(own), np.asarray(table), "shield_actions")
     robot = RobotConfig(
-        radius=float(nav.task.get("robot_radius", C.ROBOT_RADIUS)),
-        dt=nav.dt,
-        actions=tuple((float(v), float(w)) for v, w in nav.actions),
+        radius=float(nav.task.get("robot_radius", C.ROBOT_RADIUS)), dt=nav.dt, actions=table
     )
     return Shield(robot, lidar, config)
+
+
+def recovery_rank(nav: Navigator, shield: Shield) -> RecoveryRank | None:
+    """The ranking of the shield's extra actions, if its table extends the navigator's."""
+    n = len(nav.actions)
+    return RecoveryRank(shield.actions, n) if len(shield.actions) > n else None
+
+
+def recovery_decide(
+    shield: Shield, rec: RecoveryRank | None, scan: np.ndarray, proposed: int, q: np.ndarray
+) -> int:
+    """One robot's shielded action; with recovery actions, ranked and remembered by ``rec``."""
+    if rec is None:
+        return shield.decide_one(scan, proposed, q)
+    rank = rec.rank(np.asarray(q, dtype=np.float64)[None], np.array([proposed]))[0]
+    action = shield.decide_one(scan, proposed, rank)
+    rec.ran(np.array([action]))
+    return action
 
 
 class ShieldedNavigator:
@@ -58,26 +89,42 @@ class ShieldedNavigator:
     certified, :class:`~daac.safety.shield.Shield`) is kept between calls, one
     for ``act`` and one per row for the batch: call :meth:`reset` when a robot
     starts anew (placed by hand, a new episode).
+
+    ``actions`` (e.g. ``"spin-stop"`` for a Table 1 export): the shield may
+    also run that set's extra actions (recovery, docs/shield.md); ``actions``
+    and :meth:`velocity` are then the whole table, so an action index may be
+    one the navigator itself never picks.
     """
 
-    def __init__(self, nav: Navigator, config: ShieldConfig | None = None) -> None:
+    def __init__(
+        self, nav: Navigator, config: ShieldConfig | None = None, actions: ShieldActions = None
+    ) -> None:
         self.nav = nav
-        self.shield = navigator_shield(nav, config)
-        self.actions = nav.actions
+        self.shield = navigator_shield(nav, config, actions)
+        self.actions = self.shield.actions
         self.dt = nav.dt
         self.plan = self.shield.new_plan(0)
+        self._rec_one = recovery_rank(nav, self.shield)  # act's held turn
+        self._rec = recovery_rank(nav, self.shield)  # the batch's, one per row
 
     def reset(self) -> None:
-        """Forget the plans (every robot starts anew)."""
+        """Forget the plans and held turns (every robot starts anew)."""
         self.shield.reset_one()
         self.plan = self.shield.new_plan(0)
+        for rec in (self._rec_one, self._rec):
+            if rec is not None:
+                rec.reset(0)
 
     @classmethod
     def load(
-        cls, folder: str | Path, backend: str = "auto", config: ShieldConfig | None = None
+        cls,
+        folder: str | Path,
+        backend: str = "auto",
+        config: ShieldConfig | None = None,
+        actions: ShieldActions = None,
     ) -> ShieldedNavigator:
         """Read a ``daac export`` folder (:meth:`Navigator.load`) and put the shield in front."""
-        return cls(Navigator.load(folder, backend), config)
+        return cls(Navigator.load(folder, backend), config, actions)
 
     def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
         """The action that runs for one robot (the navigator's fast path, then the shield).
@@ -88,9 +135,9 @@ class ShieldedNavigator:
         sc = np.asarray(scan, dtype=np.float64)
         if self.shield.config.rank == "goal":
             d = self.nav.decide(scan, np.asarray(goal))
-            return self.shield.decide_one(sc, int(d.action[0]), d.q_g[0])
+            return recovery_decide(self.shield, self._rec_one, sc, int(d.action[0]), d.q_g[0])
         q = self.nav.q_one(scan, goal)
-        return self.shield.decide_one(sc, int(np.argmax(q)), q)
+        return recovery_decide(self.shield, self._rec_one, sc, int(np.argmax(q)), q)
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
@@ -98,12 +145,24 @@ class ShieldedNavigator:
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
         self.plan = self.shield.plan_for(self.plan, len(sc))
         rank = d.q_g if self.shield.config.rank == "goal" else d.q
-        return d, self.shield.decide(sc, d.action, rank, plan=self.plan).action
+        if self._rec is not None:
+            rank = self._rec.rank(rank, d.action)
+        action = self.shield.decide(sc, d.action, rank, plan=self.plan).action
+        if self._rec is not None:
+            self._rec.ran(action)
+        return d, action
 
     def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Actions (N,) int64 that run for N robots."""
         return self.decide(scans, goals)[1]
 
     def velocity(self, action: int) -> tuple[float, float]:
-        """(v m/s, w rad/s) of an action index."""
-        return self.nav.velocity(action)
+        """(v m/s, w rad/s) of an action index (of the shield's table: recovery included)."""
+        if not 0 <= int(action) < len(self.actions):
+            raise DaacInputError(
+                f"action {action} is out of range",
+                field="action",
+                expected=f"0 .. {len(self.actions) - 1}",
+            )
+        v, w = self.actions[int(action)]
+        return float(v), float(w)
