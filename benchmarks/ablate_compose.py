@@ -3,7 +3,7 @@
     python benchmarks/ablate_compose.py [--avoid avoid-margin runs/X/final] \
         [--d-l 2 0] [--c-t 1] [--k-d 4] [--d-g 0 0.3 0.6 1 1.5 2] [--episodes 100] \
         [--goal goal] [--action-set table1] [--no-stop] [--hold-turn] [--bookstore] \
-        [--dense] [--shield [ACTIONSET]]
+        [--dense] [--shield [ACTIONSET]] [--planner] [--maps-only]
 
 Crosses every value given for the Avoidance network (a shipped name or a
 checkpoint folder), the eq. (18) clip d_l (0 = raw scan), c_T and k_D of
@@ -20,7 +20,9 @@ adds bookstore pairs from seed 200004 (benchmark: 0), the fifth validation set o
 default-setup rule (docs/TRAINING.md); ``--dense`` adds cluttered-dense rooms from seed
 200000 (the session-4 shield diagnosis set). ``--shield`` runs every combination behind
 the safety shield; ``--shield spin-stop`` behind the shield with that set's extra actions
-as recovery (docs/shield.md, "Session 5"). Prints one markdown row per combination:
+as recovery (docs/shield.md, "Session 5"); ``--planner`` puts the A* planner in front
+(its waypoints are DAAC's goals) and ``--maps-only`` keeps the map suites only
+(turtlebot3-world, and bookstore with ``--bookstore``). Prints one markdown row per combination:
 success / collision per suite, the mean success over the suites and the collisions summed.
 The constants of the composition setups (``daac.eval.factory.SETUPS``) were chosen from
 its output (docs/RESULTS.md).
@@ -37,6 +39,7 @@ from daac.agents.networks import DuelingNet
 from daac.agents.pretrained import SHIPPED, load_weights
 from daac.compose import DAAC, Composer, TorchQModel
 from daac.eval.metrics import summarize
+from daac.eval.planned import with_planner
 from daac.eval.policy import ComposedPolicy, Policy
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.eval.validation import VALIDATION_SETS
@@ -88,9 +91,13 @@ def main() -> None:
         default=None,
         help="behind the shield; with an action set, its extra actions as recovery",
     )
+    ap.add_argument("--planner", action="store_true", help="the A* planner in front")
+    ap.add_argument("--maps-only", action="store_true", help="only the suites with a map")
     args = ap.parse_args()
     suite_list = (*SUITES, *((BOOKSTORE,) if args.bookstore else ()))
     suite_list = (*suite_list, *((DENSE,) if args.dense else ()))
+    if args.maps_only:
+        suite_list = tuple(x for x in suite_list if x[0] in ("turtlebot3-world", "bookstore"))
     actions = ACTION_SETS[args.action_set]
     stop = tuple(i for i, a in enumerate(actions) if a == (0.0, 0.0)) if args.no_stop else ()
     goal = TorchQModel(skill_net(args.goal, "goal", actions))
@@ -108,6 +115,8 @@ def main() -> None:
             rule = DAAC(k_d=k_d, c_t=c_t, d_close=d_g)
             composer = Composer(goal, avoid, rule, d_l=d_l or None, exclude=stop)
             pol: Policy = ComposedPolicy(composer, actions=actions, hold_turn=args.hold_turn)
+            if args.planner:
+                pol = with_planner(pol, "astar")
             if args.shield is not None:
                 acts = ACTION_SETS[args.shield] if args.shield else actions
                 pol = ShieldedPolicy(pol, RobotConfig(actions=acts))
