@@ -9,7 +9,7 @@ import pytest
 
 from _policies import Seeker, Straight
 from daac.errors import DaacInputError
-from daac.eval.factory import make_policy, policy_for_row
+from daac.eval.factory import make_policy, policy_for_row, setup_named
 from daac.eval.runner import run_episodes
 from daac.safety.policy import ShieldedPolicy
 from daac.safety.recovery import RecoveryRank, check_extends
@@ -139,3 +139,25 @@ def test_daac_behind_the_recovery_shield_is_seeded_and_batch_independent() -> No
     quiet = key(6, 0.0)
     assert quiet == key(2, 0.0)
     assert sum(o for _, _, o in quiet) > 0  # the shield stepped in: the memory was exercised
+
+
+def test_with_the_planner_d_g_at_the_lookahead_is_the_goal_network_alone() -> None:
+    """The declared D_g grid behind the planner chose D_g = 2 m; the planner tells the
+    controller min(lookahead, path left) <= 2 m, so eq. (15) keeps lambda at 0 and the row
+    that runs it is the Goal network's (docs/shield.md, "Session 5")."""
+    import dataclasses
+
+    from daac.eval.setups import BENCH_ROWS
+    from daac.planning import PlannerConfig
+
+    cfg = PlannerConfig()
+    assert cfg.waypoint_distance == "path" and cfg.lookahead == 2.0
+    row = "goal+planner+shield-spin-stop"
+    assert row in BENCH_ROWS
+    goal = policy_for_row(row)
+    assert goal.needs_map and len(goal.actions) == 8  # type: ignore[attr-defined]
+    st = dataclasses.replace(setup_named("seek"), d_close=cfg.lookahead)
+    daac = make_policy("daac", setup=st, planner="astar", shield=True, shield_actions="spin-stop")
+    a = run_episodes("turtlebot3-world", goal, episodes=4, seed=11)
+    b = run_episodes("turtlebot3-world", daac, episodes=4, seed=11)
+    assert [(r.outcome, r.steps) for r in a] == [(r.outcome, r.steps) for r in b]

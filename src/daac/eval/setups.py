@@ -42,6 +42,9 @@ BENCH_ROWS = (
     "daac+shield-spin-stop",
     "qd+shield-spin-stop",
     "daac+planner+shield-spin-stop",
+    # the Goal network alone on the planner's waypoints behind the recovery shield: what the
+    # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
+    "goal+planner+shield-spin-stop",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
