@@ -43,6 +43,8 @@ runs on the six sets of the timeout diagnosis (``SESSION4``: the five of
 no diagnosis read (``FRESH4``), and applies :func:`choose_choice`. The amended
 rule (docs/shield.md; the machine had no CPU for the first) runs
 ``--choices goal nearest --sets4 three-goals turtlebot3-world bookstore``.
+Session 5 runs the same choices behind the recovery shield (``--shield-actions
+spin-stop``) on all six ``SESSION4`` sets (docs/shield.md, "Session 5").
 """
 
 from __future__ import annotations
@@ -188,6 +190,10 @@ def main() -> None:
         help="session 4, amended rule: only these SESSION4 sets, and no FRESH4 rooms",
     )
     ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument(
+        "--shield-actions",
+        help="session 5: an action set whose extra actions the shield may run (spin-stop)",
+    )
     ap.add_argument("--out", default="shield-validation.json")
     args = ap.parse_args()
     suites = [
@@ -235,7 +241,7 @@ def main() -> None:
             rank=rank,
             nearest=nearest,
         )
-        policy = make_policy(args.policy, shield=cfg)
+        policy = make_policy(args.policy, shield=cfg, shield_actions=args.shield_actions)
         row = {"model": model, "margin": margin, "lead": lead, "shadow": shadow, "suites": {}}
         row["choice"] = choice
         for name, sc, seed in suites:
