@@ -1,6 +1,7 @@
 """Decision time with the safety shield, at batch 1 and 64 (a benchmark, not a test).
 
-    python benchmarks/shield_speed.py [--calls 2000] [--repeats 5] [--models points polyline]
+    python benchmarks/shield_speed.py [--calls 2000] [--repeats 5] [--models points polyline] \
+        [--shield-actions spin-stop]
 
 Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
@@ -17,6 +18,8 @@ through the first ``--calls`` recorded decisions: 2028 covers them all):
 
 ``--models``: the scan as points (session 2) and/or as a polyline
 (``ShieldConfig.polyline``, session 3), each measured in turn in one run.
+``--shield-actions spin-stop``: the shield may also stop and rotate in place
+behind the Table 1 policy (recovery actions, session 5).
 
 Target (issue 9): a decision with the shield <= 0.3 ms at batch 1.
 """
@@ -39,6 +42,7 @@ from daac.eval.runner import frozen_episodes, run_episodes
 from daac.runtime import Navigator
 from daac.safety import Shield, ShieldConfig
 from daac.safety.navigator import ShieldedNavigator
+from daac.sim.action_sets import ACTION_SETS
 from daac.sim.config import LidarConfig, RobotConfig
 
 
@@ -64,6 +68,7 @@ def main() -> None:
     ap.add_argument(
         "--batches", type=int, nargs="+", default=[1, 64], help="batch sizes of the eval-path rows"
     )
+    ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
@@ -93,8 +98,10 @@ def measure(
     args: argparse.Namespace,
 ) -> None:
     """Print the decision times of one shield configuration."""
-    shield = Shield(RobotConfig(), LidarConfig(), config)
-    shielded = make_policy("daac", shield=config)
+    acts = args.shield_actions
+    robot = RobotConfig() if acts is None else RobotConfig(actions=ACTION_SETS[acts])
+    shield = Shield(robot, LidarConfig(), config)
+    shielded = make_policy("daac", shield=config, shield_actions=acts)
     cfg = shield.config
     print(f"{len(scans)} recorded decisions; margin {cfg.margin:g} m, lead {cfg.lead:g} s,"
           f" tier-3 horizon {cfg.horizon:.3f} s")  # fmt: skip
@@ -107,7 +114,7 @@ def measure(
         n1 = len(sc)
         for backend in backends:
             nav = Navigator.load(folder, backend=backend)
-            snav = ShieldedNavigator(nav, config)
+            snav = ShieldedNavigator(nav, config, acts)
 
             def run_nav(j: int, nav: Navigator = nav, sc: np.ndarray = sc) -> object:
                 return nav.act(sc[j], goals[j])

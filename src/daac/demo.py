@@ -5,8 +5,10 @@ out of the open corner of Fig. 8; prints the metrics; and writes the
 trajectory pictures (coloured by lambda), the lambda timeline and a GIF into
 one folder. Each run is printed again with DAAC behind the safety shield
 (``daac eval --shield``, docs/shield.md) beside it, so the output shows what the
-shield changes: its clearance, goals and the crashes over 10 seeds. No
-training; about 8-10 CPU s once numba's kernels are cached.
+shield changes: its clearance, goals and the crashes over 10 seeds; and once
+more behind the shield with recovery actions (``--shield-actions spin-stop``:
+the shield may also stop and turn in place, the policy still picks among
+Table 1's five). No training; about 10-12 CPU s once numba's kernels are cached.
 The composed policies use the default composition setup
 (``daac.eval.factory.SETUPS``): the shipped goal and avoid-seek networks.
 """
@@ -25,10 +27,12 @@ from daac.eval.runner import EpisodeResult, run_episodes
 from daac.eval.trace import save_trace
 from daac.safety import ShieldConfig
 
+RECOVERY = "spin-stop"  # the action set whose stop and in-place turns the shield may add
+
 
 def _row(r: EpisodeResult) -> str:
     return (
-        f"{r.scenario:12s} {r.policy:11s} {r.outcome:9s} goals {r.goals_reached}/{r.num_goals}"
+        f"{r.scenario:12s} {r.policy:21s} {r.outcome:9s} goals {r.goals_reached}/{r.num_goals}"
         f"  steps {r.steps:4d}  path {r.path_length:5.2f} m  SPL {r.spl:.2f}"
         f"  min clearance {r.min_clearance:.3f} m"
     )
@@ -60,24 +64,26 @@ def run_demo(
     out = Path(out_dir)
     ensure_dir(out)
 
-    def policy(name: str, shield: bool = False) -> Policy:
+    def policy(name: str, shield: bool = False, actions: str | None = None) -> Policy:
         return make_policy(
             name, weights_dir=weights_dir, goal_weights=goal_weights,
-            avoid_weights=avoid_weights, shield=shield,
+            avoid_weights=avoid_weights, shield=shield, shield_actions=actions,
         )  # fmt: skip
 
     daac, qd, shielded = policy("daac"), policy("qd"), policy("daac", shield=True)
+    recovering = policy("daac", shield=True, actions=RECOVERY)
 
-    three, three_shielded = (
-        run_episodes("three-goals", p, seed=seed, batch=1, record=True)[0] for p in (daac, shielded)
+    three, three_shielded, three_recovering = (
+        run_episodes("three-goals", p, seed=seed, batch=1, record=True)[0]
+        for p in (daac, shielded, recovering)
     )
     corner = [
         run_episodes("open-corner", p, seed=seed, batch=1, record=True)[0]
-        for p in (daac, shielded, qd)
+        for p in (daac, shielded, recovering, qd)
     ]
     corner_seeds = {
         p.name: summarize(run_episodes("open-corner", p, episodes=10, seed=seed))
-        for p in (daac, shielded, qd)
+        for p in (daac, shielded, recovering, qd)
     }
 
     st = SETUPS[DEFAULT_SETUP]
@@ -88,7 +94,7 @@ def run_demo(
         f" k_D {st.k_d:g}, c_T {st.c_t:g}, D_g {st.d_close:g} m,"
         f" {clip}\n"
     )
-    for r in (three, three_shielded, *corner):
+    for r in (three, three_shielded, three_recovering, *corner):
         print(_row(r))
     print("\nopen-corner over 10 lidar-noise seeds:")
     for name, s in corner_seeds.items():
@@ -96,7 +102,7 @@ def run_demo(
             f"{k} {format_rate(s[f'{k}_rate'], s.get(f'{k}_ci'))}"
             for k in ("success", "collision", "timeout")
         ]
-        print(f"  {name:11s} " + "  ".join(rates) + f"  min clearance {_clear(s)}")
+        print(f"  {name:21s} " + "  ".join(rates) + f"  min clearance {_clear(s)}")
     print(
         f"\n{shielded.name}: the same DAAC behind the safety shield (daac eval --shield):"
         f" an action runs only if the robot keeps more than {ShieldConfig().margin:g} m"
@@ -110,6 +116,14 @@ def run_demo(
         f" collisions {plain['collision_rate']:.0%} -> {safe['collision_rate']:.0%},"
         f" mean min clearance {plain['mean_min_clearance']:.3f} ->"
         f" {safe['mean_min_clearance']:.3f} m."
+    )
+    rec = corner_seeds[recovering.name]
+    print(
+        f"{recovering.name}: the same shield, which may also stop and turn in place"
+        f" (--shield-actions {RECOVERY}; DAAC still picks among Table 1's five actions):"
+        f" three-goals {three_recovering.goals_reached} of {three.num_goals} goals, min"
+        f" clearance {three_recovering.min_clearance:.3f} m; open-corner collisions"
+        f" {rec['collision_rate']:.0%}, success {rec['success_rate']:.0%}."
     )
 
     files = [
@@ -126,11 +140,11 @@ def run_demo(
         plot_trajectories(
             corner,
             out / "open-corner-daac-vs-qd.png",
-            title="open-corner (Fig. 8): DAAC, DAAC behind the shield, QD",
+            title="open-corner (Fig. 8): DAAC, behind the shield (and its recovery), QD",
             color_by=None,
         ),
     ]
-    for r in (three, three_shielded, *corner):
+    for r in (three, three_shielded, three_recovering, *corner):
         files.append(save_trace(r, out / "traces" / f"{r.scenario}__{r.policy}.npz"))
     if gif:
         files.append(save_gif(three, out / "three-goals.gif", fps=10, max_frames=120))
@@ -140,6 +154,7 @@ def run_demo(
     return {
         "three-goals": three.to_dict(),
         "three-goals-shield": three_shielded.to_dict(),
+        "three-goals-shield-recovery": three_recovering.to_dict(),
         "open-corner": [r.to_dict() for r in corner],
         "open-corner-10-seeds": corner_seeds,
     }

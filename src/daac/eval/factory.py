@@ -153,9 +153,12 @@ def make_policy(
             planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
-        return ShieldedPolicy(
+        shielded = ShieldedPolicy(
             inner, shield_robot(robot, shield_actions), lidar or LidarConfig(), config
         )
+        if shield_actions is not None:  # as its bench row is named: daac+shield-spin-stop
+            shielded.name += f"-{shield_actions}"
+        return shielded
     if shield_actions is not None:
         raise DaacInputError(
             "shield actions without the shield", field="--shield-actions", expected="--shield"
