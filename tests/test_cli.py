@@ -132,13 +132,18 @@ def test_demo_writes_its_pictures(tmp_path: Path) -> None:
     assert "three-goals" in res.stdout and "open-corner" in res.stdout
     # every DAAC run is shown again behind the shield, with its clearance beside DAAC's
     rows = [ln for ln in res.stdout.splitlines() if " min clearance " in ln]
-    assert [ln.split()[:2] for ln in rows[:5]] == [
-        ["three-goals", "daac"], ["three-goals", "daac+shield"], ["open-corner", "daac"],
-        ["open-corner", "daac+shield"], ["open-corner", "qd"],
+    # ... and behind the shield with recovery actions (stop, turn in place)
+    rec = "daac+shield-spin-stop"
+    assert [ln.split()[:2] for ln in rows[:7]] == [
+        ["three-goals", "daac"], ["three-goals", "daac+shield"], ["three-goals", rec],
+        ["open-corner", "daac"], ["open-corner", "daac+shield"], ["open-corner", rec],
+        ["open-corner", "qd"],
     ]  # fmt: skip
-    assert [ln.split()[0] for ln in rows[5:8]] == ["daac", "daac+shield", "qd"]  # 10 seeds
+    assert [ln.split()[0] for ln in rows[7:11]] == ["daac", "daac+shield", rec, "qd"]  # 10 seeds
     assert "What --shield changed here: three-goals" in res.stdout
-    assert (tmp_path / "demo" / "traces" / "three-goals__daac+shield.npz").is_file()
+    assert f"{rec}: the same shield, which may also stop and turn in place" in res.stdout
+    for name in ("daac+shield", rec):
+        assert (tmp_path / "demo" / "traces" / f"three-goals__{name}.npz").is_file()
     for name in (
         "three-goals-trajectory.png",
         "three-goals-lambda-timeline.png",
