@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -165,26 +166,30 @@ def test_goal_messages_are_queued_in_the_pose_frame_and_refused_in_another(nav: 
     assert list(one.goals) == [(3.0, 4.0)]
 
 
-def drive(nav: Navigator, scenario: str, seed: int, steps: int) -> tuple[SimRobot, NavBridge]:
-    """The bridge drives the simulated robot through every goal, one decision per dt."""
+def drive(
+    nav: Navigator, scenario: str, seed: int, steps: int, **bridge_args: Any
+) -> tuple[SimRobot, NavBridge, list[Any]]:
+    """The bridge (``NavBridge(nav, **bridge_args)``) drives the simulated robot through
+    every goal, one decision per dt; the commands it sent."""
     robot = SimRobot(scenario, seed=seed)
-    bridge = NavBridge(nav)
+    bridge = NavBridge(nav, **bridge_args)
     for g in robot.goals:
         bridge.add_goal(*g)
-    t = 0.0
+    t, commands = 0.0, []
     for _ in range(steps):
         _feed(bridge, robot, t)
         cmd = bridge.decide(t)
+        commands.append(cmd)
         if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
             break
         robot.step(cmd.v, cmd.w, nav.dt)
         t += nav.dt
-    return robot, bridge
+    return robot, bridge, commands
 
 
 @pytest.mark.parametrize("scenario", ["open-corner", "three-goals"])
 def test_bridge_drives_the_simulator_to_every_goal(nav: Navigator, scenario: str) -> None:
-    robot, bridge = drive(nav, scenario, seed=0, steps=1200)
+    robot, bridge, _ = drive(nav, scenario, seed=0, steps=1200)
     assert not robot.collided
     assert bridge.reached == len(robot.goals), (robot.pose, bridge.goals)
     x, y, _ = robot.pose
@@ -235,19 +240,7 @@ def test_shield_filter_overrides_a_drive_into_a_wall_and_nothing_else(nav: Navig
 def test_bridge_with_the_shield_drives_open_corner(nav: Navigator) -> None:
     from daac.ros.shielded import shield_filter
 
-    robot = SimRobot("open-corner", seed=0)
-    bridge = NavBridge(nav, shield=shield_filter(nav))
-    for g in robot.goals:
-        bridge.add_goal(*g)
-    t, shielded = 0.0, 0
-    for _ in range(1200):
-        _feed(bridge, robot, t)
-        cmd = bridge.decide(t)
-        shielded += cmd.shielded
-        if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
-            break
-        robot.step(cmd.v, cmd.w, nav.dt)
-        t += nav.dt
+    robot, bridge, _ = drive(nav, "open-corner", 0, 1200, shield=shield_filter(nav))
     assert not robot.collided
     assert bridge.reached == len(robot.goals)
 
@@ -261,19 +254,7 @@ def test_bridge_with_recovery_actions_turns_in_place_and_drives_open_corner(
 
     with pytest.raises(DaacInputError, match="shield_actions"):
         bridge_shield(nav, False, "spin-stop")
-    robot = SimRobot("open-corner", seed=0)
-    bridge = NavBridge(nav, **bridge_shield(nav, True, "spin-stop"))
-    for g in robot.goals:
-        bridge.add_goal(*g)
-    t, actions = 0.0, []
-    for _ in range(1200):
-        _feed(bridge, robot, t)
-        cmd = bridge.decide(t)
-        actions.append(cmd.action)
-        if (cmd.reason == "goal reached" and not bridge.goals) or robot.collided:
-            break
-        robot.step(cmd.v, cmd.w, nav.dt)
-        t += nav.dt
+    robot, bridge, _ = drive(nav, "open-corner", 0, 1200, **bridge_shield(nav, True, "spin-stop"))
     assert not robot.collided
     assert bridge.reached == len(robot.goals)
     wall = _wall_ahead(0.2, nav.lidar)  # 2.3 cm from the disc: only turning in place is safe
