@@ -58,6 +58,7 @@ from daac.eval.factory import make_policy
 from daac.eval.metrics import summarize
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.safety import ShieldConfig
+from daac.safety.shield import SHIELD_MARGIN
 
 SUITES = (
     ("cluttered", 200_000, None),
@@ -147,6 +148,28 @@ def choose_choice(rows: list[dict]) -> str:
         key=lambda r: (total(r, "successes"), -total(r, "collisions"), -order.index(r["choice"])),
     )
     return str(best["choice"])
+
+
+def choose_margin(rows: list[dict], base_margin: float) -> float:
+    """Session 5's margin rule behind the recovery shield (docs/shield.md): session 4's
+    thresholds against ``base_margin``'s row; among those that pass the most successes, then
+    fewer collisions, then the smaller margin."""
+
+    def total(r: dict, key: str) -> int:
+        return sum(s[key] for s in r["suites"].values())
+
+    (base,) = [r for r in rows if r["margin"] == base_margin]
+    ok = [
+        r
+        for r in rows
+        if r is not base
+        and total(r, "collisions") <= total(base, "collisions") + SLACK
+        and total(r, "successes") >= total(base, "successes") + SUCCESS_GAIN
+    ]
+    if not ok:
+        return base_margin
+    best = max(ok, key=lambda r: (total(r, "successes"), -total(r, "collisions"), -r["margin"]))
+    return float(best["margin"])
 
 
 def main() -> None:
@@ -269,11 +292,16 @@ def main() -> None:
             return sum(s[key] for s in r["suites"].values())
 
         for r in rows:
-            print(f"{r['choice']}: collisions {total(r, 'collisions')},"
-                  f" successes {total(r, 'successes')}")  # fmt: skip
-        pick = choose_choice(rows) if "fused" in args.choices else "(no fused row)"
-        print(f"\nchosen by session 4's rule: {pick}")
-        out = {"rows": rows, "chosen_choice": pick}
+            print(f"{r['choice']}, margin {r['margin']:g} m: collisions"
+                  f" {total(r, 'collisions')}, successes {total(r, 'successes')}")  # fmt: skip
+        if len(args.margins) > 1:  # session 5: margins at one choice, against the default's
+            margin = choose_margin(rows, SHIELD_MARGIN)
+            print(f"\nchosen by session 5's margin rule: {margin:g} m")
+            out = {"rows": rows, "chosen_margin": margin}
+        else:
+            pick = choose_choice(rows) if "fused" in args.choices else "(no fused row)"
+            print(f"\nchosen by session 4's rule: {pick}")
+            out = {"rows": rows, "chosen_choice": pick}
     elif len(args.shadows) > 1:
         best = choose_shadow([r for r in rows if r["model"] == "polyline"])
         print(f"\nchosen by session 3's shadow rule: shadow {best['shadow']:g} m")

@@ -206,3 +206,24 @@ def test_export_help_shows_defaults_and_lam_is_checked(capsys: pytest.CaptureFix
         and "--lam LAM             lambda of --rule fixed (default: 1.0)" in res.stdout
     )
     one_line_error(in_process(capsys, "export", "--out", "x", "--lam", "nan"), "--lam", "finite")
+
+
+def test_shield_actions_rows_and_refusals(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """``bench --shield --shield-actions spin-stop`` adds ROW+shield-spin-stop rows (never a
+    second shield on a shielded row); ``--shield-actions`` without ``--shield`` is refused."""
+    out = tmp_path / "b"
+    res = in_process(
+        capsys, "bench", "--policies", "daac", "qd+shield", "--suites", "open-corner",
+        "--shield", "--shield-actions", "spin-stop", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    rows = json.loads((out / "results.json").read_text())["table"]
+    assert list(rows) == ["daac", "qd+shield", "daac+shield-spin-stop"]
+    bench = ("bench", "--policies", "daac", "--out", str(tmp_path / "c"))
+    for cmd in (bench, ("eval", "open-corner", "--policy", "daac")):
+        res = in_process(capsys, *cmd, "--shield-actions", "spin-stop")
+        one_line_error(res, "--shield-actions", "--shield")
+    res = in_process(capsys, *EVAL, "--policy", "daac", "--shield", "--shield-actions", "spin-stp")
+    one_line_error(res, "--shield-actions", "spin-stop")  # the nearest set named

@@ -134,8 +134,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from daac.eval.factory import policy_for_row
 
     names = args.policies or list(BENCH_ROWS)
-    if args.shield:  # every row also behind the shield
-        names += [f"{n}+shield" for n in names if not n.endswith("+shield")]
+    if args.shield_actions and not args.shield:
+        raise DaacInputError(
+            "shield actions without the shield", field="--shield-actions", expected="--shield"
+        )
+    if args.shield:  # every unshielded row also behind the shield (with its recovery actions)
+        suffix = "+shield" + (f"-{args.shield_actions}" if args.shield_actions else "")
+        names += [n + suffix for n in names if "+shield" not in n]
         names = list(dict.fromkeys(names))
     mine = {"goal_weights": args.goal_weights, "avoid_weights": args.avoid_weights}
     policies = {n: policy_for_row(n, weights_dir=args.weights, **mine) for n in names}

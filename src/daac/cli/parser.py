@@ -220,6 +220,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
     _weights_args(b)
     b.add_argument("--shield", action="store_true", help="add a +shield row for every policy")
+    b.add_argument(
+        "--shield-actions",
+        help="with --shield: the added rows' shield may also run this set's extra actions"
+        " (ROW+shield-spin-stop: recovery behind a Table 1 policy)",
+    )
     b.add_argument("--quiet", action="store_true", help="no progress output")
     b.set_defaults(func=_cmd_bench)
 
