@@ -41,6 +41,7 @@ BENCH_ROWS = (
     # the Table 1 policy, and a shield that may also stop and rotate in place (recovery)
     "daac+shield-spin-stop",
     "qd+shield-spin-stop",
+    "e2e+shield-spin-stop",  # the end-to-end network behind the same shield: composition vs e2e
     "daac+planner+shield-spin-stop",
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
