@@ -219,6 +219,8 @@ def main() -> None:
     )
     ap.add_argument("--out", default="shield-validation.json")
     args = ap.parse_args()
+    if args.choices and len(args.margins) > 1 and len(args.choices) > 1:
+        ap.error("compare several --margins at one --choices, or several choices at one margin")
     suites = [
         (name, frozen_episodes(name, reps or args.episodes, seed), seed)
         for name, seed, reps in SUITES

@@ -248,19 +248,34 @@ def test_bridge_with_the_shield_drives_open_corner(nav: Navigator) -> None:
 def test_bridge_with_recovery_actions_turns_in_place_and_drives_open_corner(
     nav: Navigator,
 ) -> None:
-    """``shield_actions: spin-stop``: the bridge drives the shield's own in-place turns."""
+    """``shield_actions: spin-stop``: the bridge sends the shield's own in-place turn where
+    nothing else is safe, holds its direction, forgets it when it stops; and drives
+    open-corner to its goal without a collision."""
     from daac.errors import DaacInputError
     from daac.ros.shielded import bridge_shield
 
     with pytest.raises(DaacInputError, match="shield_actions"):
         bridge_shield(nav, False, "spin-stop")
-    robot, bridge, _ = drive(nav, "open-corner", 0, 1200, **bridge_shield(nav, True, "spin-stop"))
-    assert not robot.collided
-    assert bridge.reached == len(robot.goals)
-    wall = _wall_ahead(0.2, nav.lidar)  # 2.3 cm from the disc: only turning in place is safe
-    filt = bridge_shield(nav, True, "spin-stop")["shield"]
-    q = np.zeros((1, nav.num_actions))
-    q[0, 0] = 1.0
-    from daac.runtime.navigator import Decision
+    assert bridge_shield(nav, False) is None
+    robot, bridge, _ = drive(
+        nav, "open-corner", 0, 1200, shield=bridge_shield(nav, True, "spin-stop")
+    )
+    assert not robot.collided and bridge.reached == len(robot.goals)
 
-    assert filt(wall, Decision(np.array([0]), np.zeros(1), np.zeros(1), q, q, q)) in (6, 7)
+    bridge = NavBridge(nav, shield=bridge_shield(nav, True, "spin-stop"))
+    lay = nav.lidar
+    wall = scan_msg(lay.angle_min, lay.angle_increment, _wall_ahead(0.2, lay), rmax=lay.range_max)
+    bridge.add_goal(3.0, 0.0)  # straight ahead, behind a wall 2.3 cm from the disc
+    turns = []
+    for k in range(3):
+        bridge.on_scan(wall, 0.2 * k)
+        bridge.on_odom(0.0, 0.0, 0.0, 0.2 * k)
+        cmd = bridge.decide(0.2 * k)
+        assert cmd.reason == "drive" and cmd.shielded and cmd.action in (6, 7)
+        assert cmd.v == 0.0 and abs(cmd.w) == pytest.approx(0.6)  # the shield's (v, w)
+        turns.append(cmd.w)
+    assert len(set(turns)) == 1  # the held direction
+    held = bridge.shield._rec.held  # type: ignore[union-attr]
+    assert held.shape == (1,) and held[0] != 0.0
+    assert bridge.decide(10.0).reason == "stale scan"  # the bridge stops the robot...
+    assert bridge.shield._rec.held.shape == (0,)  # type: ignore[union-attr]  # ...and it forgets

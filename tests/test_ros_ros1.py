@@ -222,7 +222,13 @@ def nodes(roscore: dict[str, str], observer: Observer, tmp_path: Path) -> Iterat
 
 
 def _start_pair(
-    nodes: Nodes, nav: Path, scenario: str, seed: int, scan: str = "/scan", lockstep: bool = False
+    nodes: Nodes,
+    nav: Path,
+    scenario: str,
+    seed: int,
+    scan: str = "/scan",
+    lockstep: bool = False,
+    nav_params: tuple[str, ...] = (),
 ) -> None:
     nodes.start(
         "sim",
@@ -234,7 +240,9 @@ def _start_pair(
         f"_scan_topic:={scan}",
         f"_lockstep:={str(lockstep).lower()}",
     )
-    nodes.start("nav", "-m", "daac.ros.ros1", "__name:=daac_navigator", f"_navigator:={nav}")
+    nodes.start(
+        "nav", "-m", "daac.ros.ros1", "__name:=daac_navigator", f"_navigator:={nav}", *nav_params
+    )
 
 
 def _arrive(
@@ -290,6 +298,16 @@ def test_drives_the_simulated_robot_to_its_goals(
     _arrive(observer, nodes, goals, limit)
     lam = [line for line in nodes.log("nav").splitlines() if "lambda" in line]
     assert lam and "action" in lam[0]  # every decision is logged with lambda and its action
+
+
+def test_the_shield_with_recovery_actions_drives_open_corner(
+    nodes: Nodes, observer: Observer, navigator_dir: Path
+) -> None:
+    """``_shield:=true _shield_actions:=spin-stop``: the node's parameters reach the bridge
+    (the shield may stop and turn in place) and the robot still arrives, without a crash."""
+    params = ("_shield:=true", "_shield_actions:=spin-stop")
+    _start_pair(nodes, navigator_dir, "open-corner", seed=0, lockstep=True, nav_params=params)
+    _arrive(observer, nodes, [(3.5, 3.5)], 150.0)
 
 
 def test_bad_scan_refused_and_watchdog(

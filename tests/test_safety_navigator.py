@@ -109,7 +109,7 @@ def test_recovery_on_the_robot_matches_the_eval_policy(snav: ShieldedNavigator) 
     np.testing.assert_array_equal(one, batch)
     assert np.isin(batch, [6, 7]).any() and batch.max() < 8
     held = [nav.act(scans[i], goals[i]) for i in range(0, 300, 3)]  # one robot, wall after wall
-    assert len({a for a in held if a >= 5}) == 1  # it keeps turning the same way
+    assert len(set(held)) == 1 and held[0] in (6, 7)  # it keeps turning the same way
     torch_pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
     torch_pol.reset(len(scans))
     ref = torch_pol.act({"scan": scans, "goal": goals})

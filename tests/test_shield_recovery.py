@@ -90,7 +90,8 @@ def test_recovery_ranks_below_every_policy_action_stop_last() -> None:
     assert r.shape == (2, 8)
     assert np.array_equal(r[:, :5], q)
     assert (r[:, 5:].max(axis=1) < np.nanmin(np.where(np.isfinite(q), q, np.nan), axis=1)).all()
-    # robot 0 prefers right (a5 = 1.0 > a4 = -3.0, a2 is -inf), robot 1 left (a2 8 > a3 7)
+    # robot 0 prefers right (its best right turn a3 = 2.0 beats its best left a4 = -3.0;
+    # a2 is -inf), robot 1 left (a2 = 8 beats a3 = 7)
     assert list(np.argsort(-r[0, 5:]) + 5) == [RIGHT, LEFT, STOP]
     assert list(np.argsort(-r[1, 5:]) + 5) == [LEFT, RIGHT, STOP]
     rr.ran(np.array([LEFT, 2]))  # robot 0 turned left in place; robot 1 drove
@@ -131,14 +132,30 @@ def test_daac_behind_the_recovery_shield_is_seeded_and_batch_independent() -> No
     order) the batch size changes nothing: the held turn is per robot."""
     pol = make_policy("daac", shield=True, shield_actions="spin-stop")
 
-    def key(batch: int, noise: float | None) -> list[tuple[str, int, int]]:
-        out = run_episodes("cluttered", pol, episodes=6, seed=7, batch=batch, noise_std=noise)
-        return [(r.outcome, r.steps, r.overrides) for r in out]
+    def key(batch: int, noise: float | None) -> list[tuple[str, int, int, int]]:
+        out = run_episodes(
+            "cluttered-dense", pol, episodes=8, seed=7, batch=batch, noise_std=noise, record=True
+        )
+        recovered = [int(np.sum(r.trace["action"] >= 5)) if r.trace else -1 for r in out]
+        return [(r.outcome, r.steps, r.overrides, k) for r, k in zip(out, recovered, strict=True)]
 
-    assert key(6, None) == key(6, None)
-    quiet = key(6, 0.0)
-    assert quiet == key(2, 0.0)
-    assert sum(o for _, _, o in quiet) > 0  # the shield stepped in: the memory was exercised
+    assert key(8, None) == key(8, None)
+    quiet = key(8, 0.0)
+    assert quiet == key(3, 0.0)
+    # several robots turned in place (the held turn was exercised in more than one slot)
+    assert sum(k > 0 for *_, k in quiet) >= 2
+
+
+def test_a_recovery_table_that_is_the_policys_own_is_no_recovery() -> None:
+    """``--setup spin --shield-actions spin-stop``: the spin policy already has those
+    actions, so there is nothing to recover with and the name says plain ``+shield``;
+    a table of the same length but other actions is refused."""
+    pol = make_policy("daac", setup="spin", shield=True, shield_actions="spin-stop")
+    assert isinstance(pol, ShieldedPolicy) and pol.recovery is None
+    assert pol.name == "daac+shield" and pol.params["shield_recovery"] == 0.0
+    other = tuple((v, -w) for v, w in TABLE1)  # Table 1 mirrored: same length, other turns
+    with pytest.raises(DaacInputError, match="do not extend the policy's"):
+        ShieldedPolicy(Table1(), RobotConfig(actions=other), LIDAR)
 
 
 def test_with_the_planner_d_g_at_the_lookahead_is_the_goal_network_alone() -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,7 +26,10 @@ from daac.runtime.navigator import Decision, Navigator
 # Seconds: a 5 Hz lidar (LDS-01) sends every 0.2 s; one late scan is tolerated.
 SCAN_TIMEOUT: float = 0.35
 ODOM_TIMEOUT: float = 0.35
-# A shield: (scan on the layout (beams,), the decision of one robot) -> action to run.
+# A shield: (scan on the layout (beams,), the decision of one robot) -> action to run. It
+# may carry ``actions``, the (v, w) table its indices refer to (a shield with recovery
+# actions returns indices beyond the navigator's), and ``reset()``, its memory of the
+# robot's motion, which the bridge clears whenever it stops the robot.
 ActionFilter = Callable[[np.ndarray, Decision], int]
 
 
@@ -91,10 +94,8 @@ class NavBridge:
         c_reach: metres at which a goal counts as reached (default: the export's task.c_reach).
         yaw_offset: the lidar's heading in the robot frame, radians.
         max_invalid: share of network beams a scan may lack a valid reading for.
-        shield: optional :data:`ActionFilter` run on every decision.
-        shield_actions: the (v, w) table the shield's action indices refer to
-            (default: the navigator's); a shield with recovery actions (stop,
-            rotate in place) indexes a longer one.
+        shield: optional :data:`ActionFilter` run on every decision (its
+            ``actions`` table, if it has one, turns its indices into velocities).
         queue_goals: a new goal joins the queue (True, Fig. 9's successive goals)
             or replaces every pending one (False, like move_base).
     """
@@ -109,7 +110,6 @@ class NavBridge:
         yaw_offset: float = 0.0,
         max_invalid: float = 0.25,
         shield: ActionFilter | None = None,
-        shield_actions: Sequence[tuple[float, float]] | None = None,
         queue_goals: bool = True,
         scan_field: str = "scan",
     ) -> None:
@@ -118,7 +118,8 @@ class NavBridge:
         self.scan_timeout, self.odom_timeout = float(scan_timeout), float(odom_timeout)
         self.c_reach = float(c_reach if c_reach is not None else nav.task.get("c_reach", 0.3))
         self.shield = shield
-        self.shield_actions = None if shield_actions is None else tuple(shield_actions)
+        table = getattr(shield, "actions", None)  # the shield's (v, w) table, if its own
+        self.shield_actions = None if table is None else tuple(map(tuple, table))
         self.queue_goals = queue_goals
         self.scan: np.ndarray | None = None
         self.scan_time = -math.inf
@@ -190,7 +191,7 @@ class NavBridge:
         events: list[dict[str, Any]] = []
         why = self.stale(now)
         if why is not None:
-            return Command(0.0, 0.0, why)
+            return self._halt(Command(0.0, 0.0, why))
         assert self.pose is not None and self.scan is not None
         x, y, yaw = self.pose
         while self.goals:
@@ -211,7 +212,8 @@ class NavBridge:
                 }
             )
         if not self.goals:
-            return Command(0.0, 0.0, "goal reached" if events else "no goal", events=events)
+            reason = "goal reached" if events else "no goal"
+            return self._halt(Command(0.0, 0.0, reason, events=events))
         d = self.nav.decide(self.scan[None], np.array([[d_g, phi_g]], dtype=np.float32))
         action = int(d.action[0])
         shielded = False
@@ -226,3 +228,10 @@ class NavBridge:
         return Command(
             v, w, "drive", action, float(d.lam[0]), d_g, phi_g, events, shielded=shielded
         )
+
+    def _halt(self, cmd: Command) -> Command:
+        """A stop: the shield's memory of the robot's motion (if it has one) is stale now."""
+        reset = getattr(self.shield, "reset", None)
+        if callable(reset):
+            reset()
+        return cmd

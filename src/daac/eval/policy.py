@@ -19,7 +19,10 @@ safety shield, :mod:`daac.safety`) tells it what ran with
 ``executed(actions)`` ((num,) int64, after each ``act``), so a policy whose
 memory is about the robot's motion (``hold_turn``) remembers the action that
 moved the robot, not its own pick. ``executed`` is optional too, and a
-wrapper passes it on to the policy it wraps.
+wrapper passes it on to the policy it wraps. Behind a shield with recovery
+actions (``--shield-actions``) an index may lie beyond the policy's own
+``actions``: an action only the shield runs (stop, rotate in place); a policy
+that indexes its table there must allow for it.
 
 Action table: a policy may declare the robot's (v, w) table it was made for
 as ``actions`` ((K, 2) or None); the runner then drives a robot with that

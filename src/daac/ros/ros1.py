@@ -78,7 +78,7 @@ class Ros1Navigator:
             max_invalid=float(p("max_invalid", 0.25)),
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
-            **bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
+            shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
         )
         self.goal_frame: str = p("goal_frame", "")
         self.odom_frame = ""

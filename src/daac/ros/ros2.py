@@ -65,7 +65,7 @@ def make_node(**overrides: Any) -> Any:
                 max_invalid=float(d("max_invalid", 0.25).value),
                 queue_goals=bool(d("queue_goals", True).value),
                 scan_field=scan_topic,
-                **bridge_shield(
+                shield=bridge_shield(
                     self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
                 ),
             )

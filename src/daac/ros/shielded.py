@@ -6,17 +6,13 @@ radius and the lidar layout the Avoidance network reads). It sees only the
 bridge's scan on that layout (no map, no pose) and ranks the allowed actions by
 the navigator's fused Q. With ``actions`` (the nodes' ``shield_actions``
 parameter, e.g. ``spin-stop``) it may also stop and rotate in place (recovery,
-docs/shield.md); give the bridge the same table (:func:`shield_table`) so it
-turns those indices into velocities.
+docs/shield.md); the filter carries that table, and the bridge drives by it.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from daac.bridge.core import ActionFilter
 from daac.errors import DaacInputError
 from daac.runtime.navigator import Decision, Navigator
 from daac.safety import ShieldConfig
@@ -27,34 +23,45 @@ from daac.safety.navigator import (
     recovery_rank,
 )
 
-__all__ = ["bridge_shield", "navigator_shield", "shield_filter", "shield_table"]
+__all__ = ["ShieldFilter", "bridge_shield", "navigator_shield", "shield_filter"]
+
+
+class ShieldFilter:
+    """``NavBridge(shield=...)``: the shield's action for one scan and one decision.
+
+    One robot: the shield keeps its tier-2 plan (``Shield.decide_one``) and, with
+    recovery actions, its held turn between calls; ``reset`` forgets both (the bridge
+    calls it whenever it stops the robot). ``actions`` is the (v, w) table its indices
+    refer to: the navigator's, plus the recovery actions (e.g. ``spin-stop``).
+    """
+
+    def __init__(
+        self, nav: Navigator, config: ShieldConfig | None = None, actions: ShieldActions = None
+    ) -> None:
+        self.shield = navigator_shield(nav, config, actions)
+        self.actions = self.shield.robot.actions
+        self._rec = recovery_rank(nav, self.shield)
+
+    def __call__(self, scan: np.ndarray, d: Decision) -> int:
+        sc = np.asarray(scan, dtype=np.float64)
+        q = d.q_g if self.shield.config.rank == "goal" else d.q
+        return recovery_decide(self.shield, self._rec, sc, int(d.action[0]), q[0])
+
+    def reset(self) -> None:
+        self.shield.reset_one()
+        if self._rec is not None:
+            self._rec.reset(0)
 
 
 def shield_filter(
     nav: Navigator, config: ShieldConfig | None = None, actions: ShieldActions = None
-) -> ActionFilter:
-    """``NavBridge(shield=...)``: the shield's action for one scan and one decision.
-
-    One robot: the shield keeps its tier-2 plan (``Shield.decide_one``) and, with
-    recovery actions, its held turn between calls.
-    """
-    shield = navigator_shield(nav, config, actions)
-    rec = recovery_rank(nav, shield)
-
-    def run(scan: np.ndarray, d: Decision) -> int:
-        sc = np.asarray(scan, dtype=np.float64)
-        return recovery_decide(shield, rec, sc, int(d.action[0]), d.q[0])
-
-    return run
+) -> ShieldFilter:
+    """The shield as the bridge's action filter (:class:`ShieldFilter`)."""
+    return ShieldFilter(nav, config, actions)
 
 
-def shield_table(nav: Navigator, actions: ShieldActions = None) -> tuple[tuple[float, float], ...]:
-    """The (v, w) table a :func:`shield_filter`'s action indices refer to."""
-    return navigator_shield(nav, None, actions).robot.actions
-
-
-def bridge_shield(nav: Navigator, on: bool, actions: str = "") -> dict[str, Any]:
-    """``NavBridge`` keywords for the nodes' ``shield`` / ``shield_actions`` parameters.
+def bridge_shield(nav: Navigator, on: bool, actions: str = "") -> ShieldFilter | None:
+    """The bridge's shield for the nodes' ``shield`` / ``shield_actions`` parameters.
 
     ``actions`` "" (the default): the navigator's own actions; a set name (``spin-stop``):
     recovery actions too. ``shield_actions`` without ``shield`` is refused.
@@ -65,6 +72,5 @@ def bridge_shield(nav: Navigator, on: bool, actions: str = "") -> dict[str, Any]
                 "shield_actions is set but shield is off", field="shield_actions",
                 expected="shield: true, or no shield_actions",
             )  # fmt: skip
-        return {"shield": None}
-    name = actions or None
-    return {"shield": shield_filter(nav, None, name), "shield_actions": shield_table(nav, name)}
+        return None
+    return ShieldFilter(nav, None, actions or None)

@@ -78,9 +78,10 @@ class ShieldedPolicy:
         self.shield = Shield(robot, lidar or LidarConfig(), config)
         self.actions = robot.actions
         own = len(acts) if acts is not None else len(robot.actions)
-        self.recovery: RecoveryRank | None = None  # the shield's own extra actions, if any
-        if acts is not None and len(robot.actions) != own:
+        if acts is not None:  # the robot's table is the policy's, or extends it
             check_extends(np.asarray(acts, dtype=np.float64), robot.action_array, "shield actions")
+        self.recovery: RecoveryRank | None = None  # the shield's own extra actions, if any
+        if len(robot.actions) != own:
             self.recovery = RecoveryRank(robot.action_array, own)
         self.n_policy = own  # the inner policy's actions: the first n_policy of the robot's
         self.name = f"{getattr(inner, 'name', type(inner).__name__)}+shield"
