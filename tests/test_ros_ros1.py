@@ -130,7 +130,7 @@ class Observer:
         self.state: dict[str, Any] = {}
         rospy.Subscriber("/cmd_vel", Twist, self._on_cmd)
         rospy.Subscriber("/scan", LaserScan, lambda m: self.scan_times.append(time.monotonic()))
-        rospy.Subscriber("/daac_navigator/status", String, self._on_status)
+        self.status_sub = rospy.Subscriber("/daac_navigator/status", String, self._on_status)
         rospy.Subscriber("/rosout_agg", Log, self._on_log)
         rospy.Subscriber("/rosout", Log, self._on_log)
         rospy.Subscriber("/daac_sim/state", String, self._on_state)
@@ -166,6 +166,9 @@ class Observer:
 
     def send_goals(self, goals: list[tuple[float, float]]) -> None:
         _wait(lambda: self.goal_pub.get_num_connections() > 0, 60, "the DAAC node's goal topic")
+        # its "goal queued" replies come on the status topic: a reply sent before this node
+        # hears the new DAAC node's status publisher is lost (each test starts a new node)
+        _wait(lambda: self.status_sub.get_num_connections() > 0, 60, "the DAAC node's status")
         _wait(lambda: bool(self.state), 60, "the simulator's state")
         for gx, gy in goals:
             g = self.PoseStamped()
