@@ -11,8 +11,6 @@ import math
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from daac.agents.pretrained import load_weights
 from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
@@ -33,7 +31,6 @@ from daac.eval.setups import (
 )
 from daac.safety import ShieldConfig
 from daac.safety.policy import ShieldedPolicy
-from daac.safety.recovery import check_extends
 from daac.sim.action_sets import ACTION_SETS, action_table
 from daac.sim.config import LidarConfig, RobotConfig
 
@@ -156,8 +153,9 @@ def make_policy(
             planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
-        shield_bot = shield_robot(inner, robot, shield_actions, "--shield-actions")
-        shielded = ShieldedPolicy(inner, shield_bot, lidar or LidarConfig(), config)
+        flag = "--shield-actions"
+        shield_bot = shield_robot(robot, shield_actions, flag)
+        shielded = ShieldedPolicy(inner, shield_bot, lidar or LidarConfig(), config, flag)
         if shielded.recovery is not None:  # as its bench row is named: daac+shield-spin-stop
             shielded.name += f"-{shield_actions}"
         return shielded
@@ -229,19 +227,13 @@ def stop_actions(robot: RobotConfig, setup: Setup) -> tuple[int, ...]:
 SHIELD_SUFFIX = "+shield"
 
 
-def shield_robot(
-    inner: Policy, robot: RobotConfig, shield_actions: str | None, field: str
-) -> RobotConfig:
+def shield_robot(robot: RobotConfig, shield_actions: str | None, field: str) -> RobotConfig:
     """The robot the shield drives: ``robot`` itself, or with the action set whose extra
-    actions the shield may add to ``inner``'s (recovery); one error naming ``field`` if
-    that set does not start with the policy's actions."""
+    actions the shield may run (recovery; ``ShieldedPolicy`` checks it extends the
+    policy's); an unknown set is one error naming ``field``."""
     if shield_actions is None:
         return robot
-    table = action_table(shield_actions, field=field)
-    own = getattr(inner, "actions", None)
-    if own is not None:
-        check_extends(np.asarray(own, dtype=np.float64), np.asarray(table), field)
-    return dataclasses.replace(robot, actions=table)
+    return dataclasses.replace(robot, actions=action_table(shield_actions, field=field))
 
 
 def _weights_id(ref: str | Path, meta: dict) -> str:
@@ -268,8 +260,9 @@ def policy_for_row(
         if not acts:  # ROW+shield: the inner policy's own action table
             shielded = ShieldedPolicy(inner)
         else:  # ROW+shield-ACTIONSET: the shield may also run that set's extra actions
-            robot = shield_robot(inner, RobotConfig(), acts[1:], f"--policies {row}")
-            shielded = ShieldedPolicy(inner, robot)
+            flag = f"--policies {row}"
+            robot = shield_robot(RobotConfig(), acts[1:], flag)
+            shielded = ShieldedPolicy(inner, robot, field=flag)
         shielded.name = row
         return shielded
     base, plus, extra = row.partition("+")

@@ -61,7 +61,8 @@ class ShieldedPolicy:
     proposes them, they rank below every policy action, in-place turns first
     in a held direction, stop last (:class:`~daac.safety.recovery.RecoveryRank`),
     and ``actions`` (what the robot drives with) is the whole table. An index
-    outside the inner table reaches the inner ``executed`` as it is.
+    outside the inner table reaches the inner ``executed`` as it is. A table that
+    does not start with the inner policy's is one error naming ``field``.
     """
 
     def __init__(
@@ -70,6 +71,7 @@ class ShieldedPolicy:
         robot: RobotConfig | None = None,
         lidar: LidarConfig | None = None,
         config: ShieldConfig | None = None,
+        field: str = "shield actions",
     ) -> None:
         self.inner = inner
         acts = getattr(inner, "actions", None)
@@ -79,7 +81,7 @@ class ShieldedPolicy:
         self.actions = robot.actions
         own = len(acts) if acts is not None else len(robot.actions)
         if acts is not None:  # the robot's table is the policy's, or extends it
-            check_extends(np.asarray(acts, dtype=np.float64), robot.action_array, "shield actions")
+            check_extends(np.asarray(acts, dtype=np.float64), robot.action_array, field)
         self.recovery: RecoveryRank | None = None  # the shield's own extra actions, if any
         if len(robot.actions) != own:
             self.recovery = RecoveryRank(robot.action_array, own)

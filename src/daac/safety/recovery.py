@@ -98,8 +98,8 @@ class RecoveryRank:
             self._spin[None, :] * side[:, None] > 0
         )
         order = np.where(self._stop[None, :], 0.0, order)
-        finite = np.where(np.isfinite(q), q, np.nan)
-        floor = np.nan_to_num(np.nanmin(finite, axis=1, initial=np.inf), posinf=0.0) - 10.0
+        low = np.where(np.isfinite(q), q, np.inf).min(axis=1)  # the worst finite policy rank
+        floor = np.where(np.isfinite(low), low, 0.0) - 10.0
         out = np.empty((n, self.k))
         out[:, : self.kp] = q
         out[:, self.kp :] = floor[:, None] - 4.0 + order[:, self.kp :]
