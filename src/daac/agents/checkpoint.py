@@ -33,6 +33,7 @@ import torch
 from daac._io import atomic_write_bytes as atomic_write_bytes
 from daac._io import atomic_write_json as atomic_write_json
 from daac._json_safe import json_safe
+from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError
 
@@ -249,7 +250,9 @@ def load_checkpoint(
 ) -> tuple[DuelingNet, dict[str, Any]]:
     """Load and validate a model checkpoint; returns ``(model in eval mode, meta)``.
 
-    ``path_dir_or_file`` is the checkpoint directory or either file in it.
+    ``path_dir_or_file`` is the checkpoint directory or either file in it; a
+    directory holding ``ensemble.json`` loads as the mean of its members
+    (:mod:`daac.agents.ensemble`), each member checked as below.
     ``expect_kind`` ("goal", "avoid", "nav", "mlp") rejects other kinds;
     ``expect_actions`` ((K, 2) (v, w) table of the env it will drive) rejects
     a checkpoint trained on another action table (see :func:`check_action_table`).
@@ -261,6 +264,17 @@ def load_checkpoint(
             not match the spec, non-finite weights).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
+    if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as their mean
+        file = d / ENSEMBLE_META
+        kind, paths = member_paths(read_json(file, what=f"ensemble {ENSEMBLE_META}"), file)
+        if expect_kind is not None and kind != expect_kind:
+            raise DaacInputError(
+                f"this is a {kind!r} ensemble", file=file, field="kind", expected=expect_kind
+            )
+        loaded = [
+            load_checkpoint(p, expect_kind=kind, expect_actions=expect_actions) for p in paths
+        ]
+        return combine_members(loaded, paths, file)
     meta_path, weights_path = d / MODEL_META, d / MODEL_WEIGHTS
     meta = read_json(meta_path, what=f"checkpoint metadata {MODEL_META}")
     missing = [k for k in REQUIRED_META_KEYS if k not in meta]

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from daac.agents.checkpoint import load_checkpoint
+from daac.agents.ensemble import ENSEMBLE_META
 from daac.agents.networks import DuelingNet
 from daac.errors import DaacInputError, unknown_choice
 
@@ -68,7 +69,8 @@ def resolve_weights(
 
     Args:
         ref: a shipped name (``goal``, ``avoid-seek``, ...; under ``weights_dir`` if
-            given), a folder holding model.json + model.safetensors, or a
+            given), a folder holding model.json + model.safetensors (or an
+            ensemble's ensemble.json), or a
             ``daac train`` run folder (its ``model/`` is used).
         kind: the network kind the caller needs (goal, avoid, nav); a shipped name
             of another kind is refused here, a folder's kind when it loads.
@@ -87,7 +89,7 @@ def resolve_weights(
         return weights_path(text, weights_dir)
     p = Path(text).expanduser()
     for candidate in (p, p / "model"):
-        if (candidate / "model.json").is_file():
+        if (candidate / "model.json").is_file() or (candidate / ENSEMBLE_META).is_file():
             return candidate
     shipped = [n for n, k in SHIPPED.items() if k == kind]
     problem = "no such weights folder" if not p.exists() else "holds no model.json (nor model/)"

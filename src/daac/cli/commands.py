@@ -299,3 +299,24 @@ def _cmd_export(args: argparse.Namespace) -> int:
     )
     print(f"navigator ({args.rule}, setup {args.setup}) written to {out}/")
     return 0
+
+
+def _cmd_ensemble(args: argparse.Namespace) -> int:
+    import shutil
+
+    from daac.agents.checkpoint import load_checkpoint
+    from daac.agents.ensemble import write_ensemble
+    from daac.agents.pretrained import resolve_weights
+    from daac.errors import DaacInputError
+
+    if len(args.members) < 2:
+        raise DaacInputError("one member", field="members", expected="two or more networks")
+    paths = [resolve_weights(m, kind=args.kind, field="members") for m in args.members]
+    out = write_ensemble(args.out, paths, args.kind)
+    try:  # every member checked as a checkpoint, and against the first one
+        load_checkpoint(out, expect_kind=args.kind)
+    except DaacInputError:
+        shutil.rmtree(out)
+        raise
+    print(f"{args.kind} ensemble of {len(paths)} networks written to {out}/")
+    return 0

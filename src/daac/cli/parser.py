@@ -10,6 +10,7 @@ from daac import argtypes as A
 from daac.cli.commands import (
     _cmd_bench,
     _cmd_demo,
+    _cmd_ensemble,
     _cmd_eval,
     _cmd_export,
     _cmd_plot,
@@ -253,6 +254,16 @@ def build_parser() -> argparse.ArgumentParser:
     _weights_args(x)
     x.add_argument("--weights", help="folder the shipped names are looked up in")
     x.set_defaults(func=_cmd_export)
+
+    en = sub.add_parser(
+        "ensemble",
+        formatter_class=_Help,
+        help="combine trained networks of one kind into one, the mean of their Q and V",
+    )
+    en.add_argument("--out", required=True, help="new folder (use it as --avoid-weights OUT)")
+    en.add_argument("--kind", default="avoid", choices=("goal", "avoid"), help="network kind")
+    en.add_argument("members", nargs="+", help=f"two or more: {WEIGHTS_HELP}")
+    en.set_defaults(func=_cmd_ensemble)
 
     sw = sub.add_parser(
         "sweep", formatter_class=_Help, help="train seeds x constants on Ray Tune (docs/SWEEP.md)"

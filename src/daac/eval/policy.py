@@ -106,7 +106,7 @@ class ComposedPolicy:
         self._spin_sign = np.where(table[:, 0] == 0.0, np.sign(table[:, 1]), 0.0)
         if hold_turn and not self._spin_sign.any():
             raise ValueError("hold_turn needs an action table with in-place turns")
-        self._spin = np.zeros(0)  # (N,) direction of the in-place turn just taken
+        self._spin: np.ndarray = np.zeros(0)  # (N,) direction of the in-place turn just taken
 
     @property
     def params(self) -> dict[str, float]:

@@ -1,0 +1,200 @@
+"""An ensemble of same-kind dueling networks: the mean of their Q and of their V.
+
+Several training seeds of one recipe make networks whose values differ most
+where each extrapolates, i.e. in states its training never reached (docs/TRAINING.md,
+"An ensemble of Avoidance networks"). The mean of K dueling networks is again
+eq. (8): V = mean_k V_k and A = mean_k (A_k - mean_a A_k), so Q = V + A is the mean
+of the members' Q, and a composition reads V_o from it unchanged (eqs. 14-18).
+
+On disk an ensemble is a folder holding ``ensemble.json``::
+
+    {"format_version": 1, "kind": "avoid", "combine": "mean", "members": ["m0", "m1"]}
+
+where each member is a model checkpoint folder (``model.json`` +
+``model.safetensors``), a path relative to the ensemble's folder.
+:func:`daac.agents.checkpoint.load_checkpoint` loads it like any checkpoint;
+:func:`write_ensemble` makes one from existing checkpoints.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from daac._io import atomic_write_json
+from daac.agents.networks import DuelingNet, Obs
+from daac.errors import DaacInputError, did_you_mean
+
+ENSEMBLE_META = "ensemble.json"
+ENSEMBLE_FORMAT_VERSION = 1
+COMBINE = ("mean",)
+_KEYS = ("format_version", "kind", "combine", "members")
+
+
+class EnsembleNet(DuelingNet):
+    """K dueling networks of one kind and action table, answered as their mean.
+
+    A DuelingNet to every caller (``q_and_v``, ``forward``, ``kind``,
+    ``num_actions``); it has no layers of its own, so it skips the base's
+    constructor and keeps the members in ``members``.
+    """
+
+    def __init__(self, members: Sequence[DuelingNet]) -> None:
+        nn.Module.__init__(self)
+        if not members:
+            raise ValueError("an ensemble needs at least one member")
+        kinds = {m.kind for m in members}
+        actions = {m.num_actions for m in members}
+        if len(kinds) > 1 or len(actions) > 1:
+            raise ValueError(f"members differ: kinds {kinds}, action counts {actions}")
+        self.members = nn.ModuleList(members)
+        self._nets: list[DuelingNet] = list(members)  # the same modules, typed
+        self.kind = members[0].kind
+        self.num_actions = members[0].num_actions
+        self.layer_norm = any(m.layer_norm for m in members)
+
+    def q_and_v(self, obs: Obs) -> tuple[torch.Tensor, torch.Tensor]:
+        """The members' mean Q (B, A) and mean V (B,)."""
+        qs, vs = zip(*(m.q_and_v(obs) for m in self._nets), strict=True)
+        return torch.stack(qs).mean(0), torch.stack(vs).mean(0)
+
+    @property
+    def spec(self) -> dict[str, Any]:
+        return {"kind": self.kind, "ensemble": [m.spec for m in self._nets]}
+
+
+def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
+    """The kind and the member folders an ``ensemble.json`` document names.
+
+    Raises:
+        DaacInputError: naming ``file`` and the field (unknown keys, a wrong
+            version, an unknown combine rule, no members, a member that is no folder).
+    """
+    for key in doc:
+        if key not in _KEYS:
+            raise DaacInputError(
+                f"unknown key {key!r}",
+                file=file,
+                field=key,
+                expected=", ".join(_KEYS),
+                hint=did_you_mean(key, _KEYS),
+            )
+    if doc.get("format_version") != ENSEMBLE_FORMAT_VERSION:
+        raise DaacInputError(
+            f"unsupported format_version {doc.get('format_version')!r}",
+            file=file,
+            field="format_version",
+            expected=str(ENSEMBLE_FORMAT_VERSION),
+        )
+    kind = doc.get("kind")
+    if not isinstance(kind, str):
+        raise DaacInputError("no network kind", file=file, field="kind", expected="e.g. avoid")
+    combine = doc.get("combine", "mean")
+    if combine not in COMBINE:
+        raise DaacInputError(
+            f"unknown combine rule {combine!r}", file=file, field="combine", expected="mean"
+        )
+    members = doc.get("members")
+    if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
+        raise DaacInputError(
+            "members is not a non-empty list of folder names",
+            file=file,
+            field="members",
+            expected='e.g. ["m0", "m1"]: checkpoint folders beside ensemble.json',
+        )
+    paths = [file.parent / m for m in members]
+    for m, p in zip(members, paths, strict=True):
+        if not p.is_dir():
+            raise DaacInputError(
+                f"member {m!r} is not a folder",
+                file=file,
+                field="members",
+                expected="checkpoint folders (model.json + model.safetensors) beside ensemble.json",
+            )
+    return kind, paths
+
+
+def combine_members(
+    loaded: Sequence[tuple[DuelingNet, dict[str, Any]]], paths: Sequence[Path], file: Path
+) -> tuple[EnsembleNet, dict[str, Any]]:
+    """The ensemble of loaded members and its meta: member 0's, plus ``ensemble``.
+
+    Every member must read the same input and drive the same action table, so
+    the meta's ``input`` / ``actions`` (what eval and export check) hold for all.
+    ``weights.sha256`` is the SHA-256 of the members' weight hashes in order
+    (one id per ensemble for provenance).
+
+    Raises:
+        DaacInputError: naming the member whose input or actions differ from member 0's.
+    """
+    nets = [net for net, _ in loaded]
+    metas = [meta for _, meta in loaded]
+    first = metas[0]
+    for path, meta in zip(paths[1:], metas[1:], strict=True):
+        for key in ("input", "actions"):
+            if meta.get(key) != first.get(key):
+                raise DaacInputError(
+                    f"this member's {key!r} field differs from the first member's"
+                    f" ({paths[0].name})",
+                    file=path / "model.json",
+                    field=key,
+                    expected="members trained on the same observations and action table",
+                )
+    try:
+        net = EnsembleNet(nets)
+    except ValueError as exc:
+        raise DaacInputError(str(exc), file=file, field="members") from None
+    shas = [str((m.get("weights") or {}).get("sha256")) for m in metas]
+    meta = dict(first)
+    meta["ensemble"] = {
+        "members": [p.name for p in paths],
+        "sha256": shas,
+        "metrics": [m.get("metrics") for m in metas],
+    }
+    meta["weights"] = {
+        "file": ENSEMBLE_META,
+        "sha256": hashlib.sha256("\n".join(shas).encode()).hexdigest(),
+    }
+    net.eval()
+    return net, meta
+
+
+def write_ensemble(out: str | Path, members: Sequence[str | Path], kind: str) -> Path:
+    """Copy the checkpoint folders ``members`` into ``out/m0``, ``out/m1``, ... and write
+    ``out/ensemble.json`` last, so a reader never sees an ensemble with missing members.
+
+    ``out`` must not exist yet (the folder is built beside it and moved into place).
+
+    Raises:
+        DaacInputError: ``out`` exists, or a member is no checkpoint folder.
+    """
+    out = Path(out)
+    if out.exists():
+        raise DaacInputError("already exists", file=out, expected="a new folder")
+    names = [f"m{i}" for i in range(len(members))]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    try:
+        for name, src in zip(names, members, strict=True):
+            src = Path(src)
+            if not (src / "model.json").is_file():
+                raise DaacInputError(
+                    "holds no model.json", file=src, expected="a model checkpoint folder"
+                )
+            (tmp / name).mkdir()
+            for f in ("model.json", "model.safetensors"):
+                shutil.copyfile(src / f, tmp / name / f)
+        doc = {"format_version": ENSEMBLE_FORMAT_VERSION, "kind": kind, "combine": "mean"}
+        atomic_write_json(tmp / ENSEMBLE_META, {**doc, "members": names})
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out

@@ -1,0 +1,120 @@
+"""Ensembles of networks (daac.agents.ensemble): the mean of the members, loaded like any
+checkpoint, refused with one error naming the file and the field when malformed."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+import torch
+
+from daac.agents.checkpoint import load_checkpoint
+from daac.agents.ensemble import ENSEMBLE_META, write_ensemble
+from daac.agents.pretrained import weights_path
+from daac.errors import DaacInputError
+from daac.eval.factory import make_policy
+from daac.eval.runner import run_episodes
+
+A, B = weights_path("avoid-seek"), weights_path("avoid-robust")  # same input and actions
+
+
+@pytest.fixture
+def ens(tmp_path: Path) -> Path:
+    return write_ensemble(tmp_path / "ens", [A, B], "avoid")
+
+
+def test_mean_of_members(ens: Path) -> None:
+    net, meta = load_checkpoint(ens, expect_kind="avoid")
+    a, _ = load_checkpoint(A)
+    b, _ = load_checkpoint(B)
+    x = torch.rand(16, 108) * 2.0
+    q, v = net.q_and_v(x)
+    qa, va = a.q_and_v(x)
+    qb, vb = b.q_and_v(x)
+    assert torch.allclose(q, (qa + qb) / 2) and torch.allclose(v, (va + vb) / 2)
+    # eq. (8) again: Q - V is the mean centred advantage, so it averages to zero over actions
+    assert torch.allclose((q - v[:, None]).mean(1), torch.zeros(16), atol=1e-5)
+    assert meta["ensemble"]["members"] == ["m0", "m1"]
+    assert meta["weights"]["sha256"] not in meta["ensemble"]["sha256"]  # its own id
+    assert meta["input"] == load_checkpoint(A)[1]["input"]
+
+
+def test_composed_policy_runs_on_an_ensemble(ens: Path) -> None:
+    """--avoid-weights takes an ensemble folder; it drives differently from either member."""
+    runs = {
+        w: run_episodes(
+            "cluttered", make_policy("daac", avoid_weights=w), episodes=6, seed=5, record=True
+        )
+        for w in (str(ens), str(A), str(B))
+    }
+    paths = {w: [r.trace.pose.tobytes() for r in rs] for w, rs in runs.items()}
+    assert paths[str(ens)] != paths[str(A)] and paths[str(ens)] != paths[str(B)]
+    again = run_episodes("cluttered", make_policy("daac", avoid_weights=str(ens)), episodes=6,
+                         seed=5, record=True)  # fmt: skip
+    assert [r.trace.pose.tobytes() for r in again] == paths[str(ens)]
+
+
+def _edit(ens: Path, **changes: object) -> None:
+    doc = json.loads((ens / ENSEMBLE_META).read_text())
+    doc.update(changes)
+    (ens / ENSEMBLE_META).write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize(
+    ("changes", "needles"),
+    [
+        ({"memebrs": ["m0"]}, ("memebrs", "did you mean 'members'")),
+        ({"format_version": 2}, ("format_version", "expected 1")),
+        ({"combine": "max"}, ("combine", "mean")),
+        ({"members": []}, ("members",)),
+        ({"members": ["m0", "nope"]}, ("'nope' is not a folder",)),
+        ({"kind": "goal"}, ("'goal' ensemble", "kind")),
+    ],
+)
+def test_bad_ensemble_json(ens: Path, changes: dict[str, object], needles: tuple[str, ...]) -> None:
+    _edit(ens, **changes)
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(ens, expect_kind="avoid")
+    text = str(e.value)
+    assert ENSEMBLE_META in text
+    for n in needles:
+        assert n in text, text
+
+
+def test_bad_member_named(ens: Path) -> None:
+    """A member of another action table, or with broken weights: the error names that member."""
+    shutil.rmtree(ens / "m1")
+    shutil.copytree(weights_path("avoid-spin"), ens / "m1")
+    with pytest.raises(DaacInputError, match=r"m1/model\.json: actions"):
+        load_checkpoint(ens)
+    shutil.rmtree(ens / "m1")
+    shutil.copytree(A, ens / "m1")
+    raw = bytearray((ens / "m1" / "model.safetensors").read_bytes())
+    raw[-8:] = b"\x00" * 8
+    (ens / "m1" / "model.safetensors").write_bytes(bytes(raw))
+    with pytest.raises(DaacInputError, match=r"m1/model\.safetensors"):
+        load_checkpoint(ens)
+
+
+def test_write_refuses_an_existing_folder(ens: Path) -> None:
+    with pytest.raises(DaacInputError, match="already exists"):
+        write_ensemble(ens, [A, B], "avoid")
+
+
+def test_cli(tmp_path: Path) -> None:
+    from test_inputs_cli import DAAC, one_line_error
+
+    def run(*a: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([*DAAC, *a], capture_output=True, text=True, cwd=tmp_path)
+
+    ok = run("ensemble", "--out", "e", "avoid-seek", "avoid-robust")
+    assert ok.returncode == 0 and (tmp_path / "e" / ENSEMBLE_META).is_file(), ok.stderr
+    one_line_error(run("ensemble", "--out", "f", "avoid-seek"), "members", "two or more")
+    one_line_error(run("ensemble", "--out", "g", "avoid-seek", "goal"), "members", "goal network")
+    one_line_error(run("ensemble", "--out", "h", "avoid-seek", "avoid-spin"), "m1", "actions")
+    assert not (tmp_path / "h").exists()  # a refused ensemble leaves nothing behind
+    ev = run("eval", "open-corner", "--policy", "daac", "--avoid-weights", "e", "--episodes", "1")
+    assert ev.returncode == 0, ev.stderr
