@@ -33,6 +33,7 @@ import torch
 from daac._io import atomic_write_bytes as atomic_write_bytes
 from daac._io import atomic_write_json as atomic_write_json
 from daac._json_safe import json_safe
+from daac.agents.action_table import check_action_table
 from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError
@@ -255,7 +256,8 @@ def load_checkpoint(
     (:mod:`daac.agents.ensemble`), each member checked as below.
     ``expect_kind`` ("goal", "avoid", "nav", "mlp") rejects other kinds;
     ``expect_actions`` ((K, 2) (v, w) table of the env it will drive) rejects
-    a checkpoint trained on another action table (see :func:`check_action_table`).
+    a checkpoint trained on another action table
+    (:func:`daac.agents.action_table.check_action_table`).
 
     Raises:
         DaacInputError: naming the file and the problem (missing files, bad
@@ -467,44 +469,3 @@ def load_training_state(
             raise DaacInputError(f"checksum does not match {STATE_META}", file=path)
         loaded.append(parse(raw, path))
     return loaded[0], loaded[1], meta
-
-
-def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Path) -> None:
-    """One error naming both tables if the checkpoint's action table is not the env's.
-
-    A checkpoint without a table (``actions`` null) of the env's size is
-    accepted as Table 1 only if the env's table is Table 1's size.
-    """
-    env = np.asarray(env_actions, dtype=np.float64).reshape(-1, 2)
-    stored = meta.get("actions")
-    try:
-        ckpt = np.asarray(stored, dtype=np.float64).reshape(-1, 2) if stored is not None else None
-    except (TypeError, ValueError):
-        raise DaacInputError(
-            f"malformed action table {stored!r}", file=file, field="actions",
-            expected="a list of [v m/s, w rad/s] pairs",
-        ) from None  # fmt: skip
-    num = (
-        meta.get("network", {}).get("num_actions")
-        if isinstance(meta.get("network"), dict)
-        else None
-    )
-    same = (
-        ckpt.shape == env.shape and bool(np.allclose(ckpt, env, atol=1e-9))
-        if ckpt is not None
-        else num in (None, len(env))
-    )
-    if not same:
-        raise DaacInputError(
-            f"the checkpoint's action table {_table_text(ckpt)} differs from the env's"
-            f" {_table_text(env)}",
-            file=file,
-            field="actions",
-            expected="a checkpoint trained on the env's action set (--action-set / robot.actions)",
-        )
-
-
-def _table_text(table: np.ndarray | None) -> str:
-    if table is None:
-        return "(none recorded)"
-    return "[" + ", ".join(f"({v:g}, {w:g})" for v, w in table) + "]"

@@ -44,7 +44,7 @@ def load_weights(
     """Load and validate the ``name`` network (goal, avoid or e2e); one clear error if absent.
 
     ``expect_actions``: the env's (K, 2) action table; a checkpoint trained on
-    another is refused (:func:`daac.agents.checkpoint.check_action_table`).
+    another is refused (:func:`daac.agents.action_table.check_action_table`).
     """
     path = weights_path(name, weights_dir)
     if not path.exists():

@@ -133,7 +133,8 @@ def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape)
     """The evaluation can run on the trained network: policy name, skill, robot and lidar."""
     import warnings
 
-    from daac.agents.checkpoint import check_action_table, read_json
+    from daac.agents.action_table import check_action_table
+    from daac.agents.checkpoint import read_json
     from daac.agents.pretrained import weights_path
     from daac.eval.factory import POLICY_NAMES, check_lidar
     from daac.sim.builtin import load_scenario
