@@ -5,6 +5,8 @@ The torch networks are walked layer by layer into plain lists of ops
 safetensors; the composition rule, the action table, the lidar layout the
 Avoidance network was trained on and the task constants go to
 ``navigator.json``. README.md (:data:`FORMAT_README`) explains every field.
+An ensemble (:class:`~daac.agents.ensemble.EnsembleNet`) is written as its members'
+layer lists under ``members`` (format version 2, :mod:`daac.runtime.ensemble`).
 """
 
 from __future__ import annotations
@@ -18,12 +20,13 @@ import numpy as np
 from torch import nn
 
 from daac import __version__
+from daac.agents.ensemble import EnsembleNet
 from daac.agents.layernorm import ChannelNorm
 from daac.agents.networks import AvoidNet, DuelingNet, MLPNet
 from daac.agents.pretrained import load_weights_ref
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.factory import Setup, composition_rule
-from daac.runtime.bundle import FORMAT_NAME, FORMAT_VERSION, write_bundle
+from daac.runtime.bundle import FORMAT_NAME, format_version, write_bundle
 from daac.runtime.onnx_graph import ONNX_FILE, build_onnx
 from daac.runtime.rules import MAX_EXPONENT, RULE_NAMES
 from daac.sim import constants as C
@@ -67,7 +70,49 @@ def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
 
 
 def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The ``networks.<name>`` entry of navigator.json and the arrays it names."""
+    """The ``networks.<name>`` entry of navigator.json and the arrays it names.
+
+    An ensemble's entry is ``{"combine": "mean", "members": [entry, ...], ...}`` whose
+    member ``k`` names its arrays ``members.<k>.<name>`` (the EnsembleNet's own
+    state-dict names), all in one file.
+    """
+    if isinstance(net, EnsembleNet):
+        members, arrays = [], {}
+        for k, member in enumerate(net.members):
+            if isinstance(member, EnsembleNet) or not isinstance(member, DuelingNet):
+                raise DaacInputError(
+                    "an ensemble of ensembles cannot be exported", expected="plain members"
+                )
+            spec, own = _single_spec(member)
+            prefix = f"members.{k}."
+            members.append(_prefixed(spec, prefix))
+            arrays.update({prefix + key: arr for key, arr in own.items()})
+        entry = {
+            "kind": net.kind,
+            "input_size": members[0]["input_size"],
+            "num_actions": net.num_actions,
+            "combine": "mean",
+            "members": members,
+        }
+        return entry, arrays
+    return _single_spec(net)
+
+
+def _prefixed(spec: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """``spec`` with every array name its ops hold prefixed by ``prefix``."""
+    out = dict(spec)
+    for key in ("layers", "value", "advantage"):
+        out[key] = [
+            {k: prefix + v if k in _ARRAY_KEYS else v for k, v in op.items()} for op in spec[key]
+        ]
+    return out
+
+
+_ARRAY_KEYS = ("weight", "bias", "scale", "offset")
+
+
+def _single_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """One network's entry and arrays."""
     trunk: list[dict[str, Any]] = [{"op": "scale", "offset": "obs_offset", "scale": "obs_scale"}]
     if isinstance(net, AvoidNet):
         trunk += [*_sequential_ops(net.conv.net, "conv.net"), {"op": "flatten"}]
@@ -90,6 +135,13 @@ def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]
     }
     arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in net.state_dict().items()}
     return spec, arrays
+
+
+def _members(meta: dict[str, Any]) -> list[dict[str, Any]] | None:
+    ens = meta.get("ensemble")
+    if not isinstance(ens, dict):
+        return None
+    return [{"name": n, "sha256": h} for n, h in zip(ens["members"], ens["sha256"], strict=True)]
 
 
 def _load(
@@ -155,13 +207,18 @@ def export_navigator(
     else:
         w_g, w_o = rule.weights(np.zeros(1), np.zeros(1))
         rule_json = {"name": rule_name, "w_g": float(w_g[0]), "w_o": float(w_o[0])}
-    if not isinstance(avoid, AvoidNet):
+    scan_nets = list(avoid.members) if isinstance(avoid, EnsembleNet) else [avoid]
+    beams = {n.beams for n in scan_nets if isinstance(n, AvoidNet)}
+    if len(beams) != 1 or not all(isinstance(n, AvoidNet) for n in scan_nets):
         raise DaacInputError(
-            f"'{avoid_ref}' is a {avoid.kind} network", field="--avoid-weights", expected="avoid"
+            f"'{avoid_ref}' is a {avoid.kind} network"
+            + (" (or an ensemble of other networks)" if len(scan_nets) > 1 else ""),
+            field="--avoid-weights",
+            expected="avoid networks reading one scan layout",
         )
     scan = (ameta.get("input") or {}).get("scan") or {}
     lidar = LidarConfig(
-        beams=avoid.beams,
+        beams=beams.pop(),
         fov=float(scan.get("fov", C.LIDAR_FOV)),
         range_min=float(scan.get("range_min", C.LIDAR_RANGE_MIN)),
         range_max=float(scan.get("range_max", C.LIDAR_RANGE_MAX)),
@@ -172,7 +229,7 @@ def export_navigator(
     a_spec, a_arrays = network_spec(avoid)
     meta: dict[str, Any] = {
         "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
+        "format_version": format_version({"goal": g_spec, "avoid": a_spec}),
         "rule": rule_json,
         "d_l": setup.d_l,
         "actions": np.asarray(actions).tolist(),
@@ -210,6 +267,8 @@ def export_navigator(
             "avoid_sha256": (ameta.get("weights") or {}).get("sha256"),
         },
     }
+    if isinstance(avoid, EnsembleNet):  # its members' folder names and weight hashes, in order
+        meta["source"]["avoid_members"] = _members(ameta)
     if setup.d_l is not None and not math.isfinite(setup.d_l):
         meta["d_l"] = None
     arrays = {"goal": g_arrays, "avoid": a_arrays}

@@ -4,9 +4,15 @@ A folder written by ``daac export`` holds::
 
     navigator.json      what everything means (format below; README.md spells it out)
     goal.safetensors    Goal network arrays (float32), named as in navigator.json
-    avoid.safetensors   Avoidance network arrays (float32)
+    avoid.safetensors   Avoidance network arrays (float32; an ensemble's members all in it)
     networks.onnx       both networks as one ONNX graph (if the onnx package was installed)
     README.md           the format, for tools that are not daac
+
+Versions: 1 holds one network per skill; 2 adds ensembles (a ``networks.<name>``
+entry with ``members``, :mod:`daac.runtime.ensemble`). ``daac export`` writes the
+lowest version that describes the folder, so a version-1 reader still runs every
+single-network export and refuses an ensemble by its ``format_version`` (it could
+not run all members).
 
 Torch-free: numpy, safetensors and the standard library only.
 """
@@ -30,7 +36,9 @@ import safetensors.numpy
 from daac.errors import DaacInputError
 
 FORMAT_NAME = "daac-navigator"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # the newest version this reader reads
+FORMAT_VERSIONS = (1, 2)
+ENSEMBLE_VERSION = 2  # the first version with ensembles (networks.<name>.members)
 META_FILE = "navigator.json"
 README_FILE = "README.md"
 NETWORK_FILES = {"goal": "goal.safetensors", "avoid": "avoid.safetensors"}
@@ -46,6 +54,11 @@ def _write_synced(path: Path, data: bytes) -> None:
         fh.write(data)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def format_version(networks: Mapping[str, Mapping[str, Any]]) -> int:
+    """The lowest format version that describes these ``networks`` entries."""
+    return ENSEMBLE_VERSION if any("members" in e for e in networks.values()) else 1
 
 
 def write_bundle(
@@ -82,6 +95,8 @@ def write_bundle(
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
     try:
         doc = json.loads(json.dumps(meta))  # a deep, JSON-only copy
+        if doc.get("format_version", 0) < format_version(doc["networks"]):
+            raise ValueError("an ensemble needs format_version 2 (bundle.format_version)")
         for name, tensors in arrays.items():
             raw = safetensors.numpy.save(
                 {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in tensors.items()},
@@ -142,12 +157,15 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
         raise DaacInputError(
             f"format is {meta['format']!r}", file=meta_path, field="format", expected=FORMAT_NAME
         )
-    if meta["format_version"] != FORMAT_VERSION:
+    version = meta["format_version"]
+    if type(version) is not int or version not in FORMAT_VERSIONS:
+        newer = type(version) is int and version > FORMAT_VERSION
         raise DaacInputError(
-            f"unsupported format_version {meta['format_version']!r}",
+            f"unsupported format_version {version!r}",
             file=meta_path,
             field="format_version",
-            expected=str(FORMAT_VERSION),
+            expected=" or ".join(map(str, FORMAT_VERSIONS)),
+            hint="written by a newer daac: upgrade this one" if newer else None,
         )
     arrays: dict[str, dict[str, np.ndarray]] = {}
     for name in NETWORK_FILES:
@@ -158,6 +176,13 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
                 file=meta_path,
                 field=f"networks.{name}",
                 expected='{"file": ..., "sha256": ..., "layers": [...], ...}',
+            )
+        if "members" in entry and version < ENSEMBLE_VERSION:
+            raise DaacInputError(
+                f"an ensemble (members) in a version-{version} folder",
+                file=meta_path,
+                field=f"networks.{name}.members",
+                expected=f"format_version {ENSEMBLE_VERSION} or later for an ensemble",
             )
         path = d / entry["file"]
         try:

@@ -18,7 +18,7 @@ import numpy as np
 from daac.errors import DaacInputError, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
-from daac.runtime.nets import CompiledNet, compile_network
+from daac.runtime.ensemble import Network, compile_entry
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
@@ -75,7 +75,8 @@ class Navigator:
     allocated per call).
 
     Attributes:
-        goal_net, avoid_net: the compiled networks.
+        goal_net, avoid_net: the compiled networks (an ensemble is a
+            :class:`~daac.runtime.ensemble.MeanNet`: its members' mean Q and V).
         rule: the composition rule.
         d_l: eq. (18) clip of the scan (metres) before the Avoidance network; None = raw.
         lidar: the beam layout the Avoidance network expects.
@@ -86,8 +87,8 @@ class Navigator:
 
     def __init__(
         self,
-        goal_net: CompiledNet,
-        avoid_net: CompiledNet,
+        goal_net: Network,
+        avoid_net: Network,
         rule: RuntimeRule,
         d_l: float | None,
         lidar: LidarLayout,
@@ -148,13 +149,21 @@ class Navigator:
         meta, arrays = read_bundle(folder)
         file = folder / META_FILE
         try:
-            goal = compile_network(meta["networks"]["goal"], arrays["goal"], "goal")
-            avoid = compile_network(meta["networks"]["avoid"], arrays["avoid"], "avoid")
+            nets = {
+                name: compile_entry(entry, arrays[name], name, str(folder / entry["file"]))
+                for name in ("goal", "avoid")
+                for entry in [meta["networks"][name]]
+            }
             rule = rule_from_json(meta["rule"])
-        except DaacInputError as exc:
+        except DaacInputError as exc:  # an array's error names its file, the rest navigator.json
             raise DaacInputError(
-                exc.problem, file=file, field=exc.field, expected=exc.expected, hint=exc.hint
+                exc.problem,
+                file=exc.file or file,
+                field=exc.field,
+                expected=exc.expected,
+                hint=exc.hint,
             ) from None
+        goal, avoid = nets["goal"], nets["avoid"]
         d_l = meta.get("d_l")
         if d_l is not None and not (isinstance(d_l, (int, float)) and d_l > 0):
             raise DaacInputError(f"d_l is {d_l!r}", file=file, field="d_l", expected="> 0 or null")

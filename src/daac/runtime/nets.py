@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, nearest
 
 F32 = np.float32
 Step = Callable[[np.ndarray], np.ndarray]
@@ -83,15 +83,15 @@ class _LayerNorm:
 
 
 def _layer_norm_arrays(
-    op: Mapping[str, Any], arrays: Mapping[str, np.ndarray], where: str
+    op: Mapping[str, Any], arrays: Mapping[str, np.ndarray], where: str, units: int
 ) -> tuple[np.ndarray, np.ndarray, float]:
     eps = op.get("eps")
     if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not eps > 0:
         raise DaacInputError(
             f"{where}: eps is {eps!r}", field=f"{where}.eps", expected="a number > 0"
         )
-    w = _get(arrays, op.get("weight"), where)
-    return w, _get(arrays, op.get("bias"), where), float(eps)
+    w = _get(arrays, op.get("weight"), f"{where}.weight", (units,))
+    return w, _get(arrays, op.get("bias"), f"{where}.bias", (units,)), float(eps)
 
 
 class _Flatten:
@@ -198,13 +198,32 @@ class _Conv1d:
         return y
 
 
-def _get(arrays: Mapping[str, np.ndarray], name: Any, where: str) -> np.ndarray:
+class ArrayError(DaacInputError):
+    """An array a layer names is missing from the network's file or has the wrong shape
+    (:func:`compile_network` names that file)."""
+
+
+def _get(
+    arrays: Mapping[str, np.ndarray], name: Any, where: str, shape: Sequence[int | None] = ()
+) -> np.ndarray:
+    """Array ``name`` in float64; ``shape`` (None = any size) is checked when given."""
     if not isinstance(name, str) or name not in arrays:
-        raise DaacInputError(
-            f"{where} names array {name!r}, which the network file does not hold",
-            expected=", ".join(sorted(arrays)),
+        near = nearest(name, arrays) if isinstance(name, str) else None
+        raise ArrayError(
+            f"names array {name!r}, which the network file does not hold",
+            field=where,
+            expected=f"one of its {len(arrays)} arrays",
+            hint=f"nearest: {near!r}" if near else None,
         )
-    return np.asarray(arrays[name], dtype=np.float64)
+    arr = np.asarray(arrays[name], dtype=np.float64)
+    if shape and (
+        arr.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, arr.shape))
+    ):
+        want = ", ".join("*" if n is None else str(n) for n in shape)
+        raise ArrayError(
+            f"array {name!r} has shape {tuple(arr.shape)}", field=where, expected=f"({want})"
+        )
+    return arr
 
 
 def _check_op(op: Any, where: str) -> str:
@@ -251,27 +270,33 @@ class CompiledNet:
                     prev_conv = None
                 only_relu_since = False
             if kind == "scale":
-                scale = _get(arrays, op.get("scale"), f"{where}[{i}]")
-                offset = _get(arrays, op.get("offset"), f"{where}[{i}]")
+                size = (int(shape[-1]),) if shape[0] == "flat" else (None, None)
+                scale = _get(arrays, op.get("scale"), f"{where}[{i}].scale", size)
+                offset = _get(arrays, op.get("offset"), f"{where}[{i}].offset", size)
                 affine = (1.0 / scale, -offset / scale)
             elif kind == "linear":
-                w, b = self._linear_arrays(op, arrays, f"{where}[{i}]", affine, perm)
+                if shape[0] != "flat":
+                    raise DaacInputError(
+                        "a linear reads a conv map", field=f"{where}[{i}]", expected="a flatten first"
+                    )
+                w, b = self._linear_arrays(op, arrays, f"{where}[{i}]", affine, perm, int(shape[1]))
                 affine = perm = None
                 self.steps.append(_Linear(w, b))
                 shape = ("flat", w.shape[1])  # type: ignore[assignment]
             elif kind == "layer_norm":
                 self._flush(affine)
                 affine = None
-                w, b, eps = _layer_norm_arrays(op, arrays, f"{where}[{i}]")
                 units = int(shape[-1])  # the channels of a (B, L, C) map, or the features
+                w, b, eps = _layer_norm_arrays(op, arrays, f"{where}[{i}]", units)
                 self.steps.append(_LayerNorm(w, b, eps, [units]))
             elif kind == "relu":
                 self._flush(affine)
                 affine = None
                 self.steps.append(_relu)
             elif kind == "conv1d":
-                w = _get(arrays, op.get("weight"), f"{where}[{i}]")
-                b = _get(arrays, op.get("bias"), f"{where}[{i}]")
+                in_ch = int(shape[2]) if shape[0] == "seq" else 1  # (B, L): one channel
+                w = _get(arrays, op.get("weight"), f"{where}[{i}].weight", (None, in_ch, None))
+                b = _get(arrays, op.get("bias"), f"{where}[{i}].bias", (w.shape[0],))
                 pad = int(op["padding"])
                 # the previous conv (through a relu) may already pad for this one
                 padded = prev_conv is not None and only_relu_since and pad > 0
@@ -294,7 +319,9 @@ class CompiledNet:
         if prev_conv is not None:
             prev_conv.finish(out_pad=0)
         self._flush(affine)
-        self.head = self._fuse_heads(spec, arrays, perm)
+        if shape[0] != "flat":
+            raise DaacInputError("the trunk ends in a conv map", field=where, expected="a flatten")
+        self.head = self._fuse_heads(spec, arrays, perm, int(shape[1]))
         self.num_actions = self.head.w.shape[1] - 1
 
     # -- building ------------------------------------------------------------------
@@ -315,10 +342,12 @@ class CompiledNet:
         where: str,
         affine: tuple[np.ndarray, np.ndarray] | None,
         perm: np.ndarray | None,
+        fan_in: int,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(W (in, out), b) in float64 with a pending scale and flatten order folded in."""
-        w = _get(arrays, op.get("weight"), where)  # torch layout (out, in)
-        b = _get(arrays, op.get("bias"), where)
+        """(W (in, out), b) in float64 with a pending scale and flatten order folded in;
+        the weight must read ``fan_in`` features."""
+        w = _get(arrays, op.get("weight"), f"{where}.weight", (None, fan_in))  # (out, in)
+        b = _get(arrays, op.get("bias"), f"{where}.bias", (w.shape[0],))
         if perm is not None:
             w = w[:, perm]
         if affine is not None:
@@ -328,9 +357,14 @@ class CompiledNet:
         return w.T, b
 
     def _fuse_heads(
-        self, spec: Mapping[str, Any], arrays: Mapping[str, np.ndarray], perm: np.ndarray | None
+        self,
+        spec: Mapping[str, Any],
+        arrays: Mapping[str, np.ndarray],
+        perm: np.ndarray | None,
+        features: int,
     ) -> _Linear:
-        """Value and advantage streams as one stream whose last layer gives [V, Q]."""
+        """Value and advantage streams (reading the trunk's ``features``) as one stream
+        whose last layer gives [V, Q]."""
         streams = []
         for key in ("value", "advantage"):
             ops = spec.get(key, [])
@@ -349,6 +383,7 @@ class CompiledNet:
             )
         layers: list[tuple[np.ndarray, np.ndarray] | Step] = []
         halves: list[int] = []  # units of the value and advantage streams at this point
+        where_v, where_a = f"networks.{self.name}.value", f"networks.{self.name}.advantage"
         for j, (ov, oa) in enumerate(zip(value, adv, strict=True)):
             if ov["op"] == "relu":
                 layers.append(_relu)
@@ -358,8 +393,8 @@ class CompiledNet:
                     raise DaacInputError(
                         "a stream cannot start with a layer_norm", field=f"networks.{self.name}"
                     )
-                wv, bv, ev = _layer_norm_arrays(ov, arrays, f"networks.{self.name}.value[{j}]")
-                wa, ba, ea = _layer_norm_arrays(oa, arrays, f"networks.{self.name}.advantage[{j}]")
+                wv, bv, ev = _layer_norm_arrays(ov, arrays, f"{where_v}[{j}]", halves[0])
+                wa, ba, ea = _layer_norm_arrays(oa, arrays, f"{where_a}[{j}]", halves[1])
                 if ev != ea:  # one eps per step keeps the fused norm one call
                     raise DaacInputError(
                         f"value and advantage layer_norm eps differ ({ev} vs {ea})",
@@ -368,12 +403,12 @@ class CompiledNet:
                 w_ln, b_ln = np.concatenate([wv, wa]), np.concatenate([bv, ba])
                 layers.append(_LayerNorm(w_ln, b_ln, ev, halves))
                 continue
-            p = perm if j == 0 else None
-            wv, bv = self._linear_arrays(ov, arrays, f"networks.{self.name}.value[{j}]", None, p)
-            wa, ba = self._linear_arrays(
-                oa, arrays, f"networks.{self.name}.advantage[{j}]", None, p
-            )
-            if j == 0:
+            first = not halves  # the first linear reads the trunk's features
+            p = perm if first else None
+            fan_v, fan_a = halves or [features, features]
+            wv, bv = self._linear_arrays(ov, arrays, f"{where_v}[{j}]", None, p, fan_v)
+            wa, ba = self._linear_arrays(oa, arrays, f"{where_a}[{j}]", None, p, fan_a)
+            if first:
                 w = np.concatenate([wv, wa], axis=1)  # both read the trunk's features
             else:
                 w = np.zeros((wv.shape[0] + wa.shape[0], wv.shape[1] + wa.shape[1]))
@@ -384,10 +419,12 @@ class CompiledNet:
         last = layers[-1]
         assert isinstance(last, tuple)  # the streams end in a linear (checked above)
         w_last, b_last = last
-        n_act = w_last.shape[1] - 1
-        if w_last.shape[1] - n_act != 1 or n_act < 1:
+        n_act = halves[1]
+        if halves[0] != 1 or n_act < 1:
             raise DaacInputError(
-                "the value stream must end in 1 output", field=f"networks.{self.name}.value"
+                f"the streams end in {halves[0]} and {halves[1]} outputs",
+                field=f"networks.{self.name}",
+                expected="1 (value) and the action count (advantage)",
             )
         mix = np.zeros((n_act + 1, n_act + 1))  # [V, A] @ mix = [V, V + A - mean A]
         mix[0, :] = 1.0
@@ -407,11 +444,24 @@ class CompiledNet:
 
 
 def compile_network(
-    spec: Mapping[str, Any], arrays: Mapping[str, np.ndarray], name: str
+    spec: Mapping[str, Any],
+    arrays: Mapping[str, np.ndarray],
+    name: str,
+    array_file: str | None = None,
 ) -> CompiledNet:
-    """A :class:`CompiledNet`; a layer list it cannot read is one DaacInputError."""
+    """A :class:`CompiledNet`; a layer list it cannot read is one DaacInputError.
+
+    An array that is missing or of the wrong shape is reported against
+    ``array_file`` (the network's safetensors file) when given.
+    """
     try:
         return CompiledNet(spec, arrays, name)
+    except ArrayError as exc:
+        if array_file is None:
+            raise
+        raise ArrayError(
+            exc.problem, file=array_file, field=exc.field, expected=exc.expected, hint=exc.hint
+        ) from None
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         if isinstance(exc, DaacInputError):
             raise

@@ -6,6 +6,9 @@ The graph is built from the same layer lists and arrays as the numpy networks
     inputs  scan (B, beams) float32 -- already clipped to d_l --, goal (B, 2) float32
     outputs q_g (B, A), q_o (B, A), v_o (B,)
 
+An ensemble entry (``members``, :mod:`daac.runtime.ensemble`) becomes one subgraph
+per member on the same input and ONNX ``Mean`` nodes over their Q and V.
+
 Building needs the ``onnx`` package (``daac export`` only); running needs
 ``onnxruntime``. Neither is needed by the numpy backend.
 """
@@ -106,20 +109,32 @@ def build_onnx(
             x = y
         return x
 
-    outputs: dict[str, str] = {}
-    for net, x in (("goal", "goal"), ("avoid", "scan")):
-        spec = specs[net]
-        conv_input = [False]
-        conv_map = [False]  # the current tensor is a (B, C, L) conv map
+    conv_input = [False]  # the current tensor already has a channel axis
+    conv_map = [False]  # the current tensor is a (B, C, L) conv map
+
+    def dueling(net: str, spec: Mapping[str, Any], x: str, q: str) -> str:
+        """Q = V + A - mean A into ``q``, eqs. (8), (9), (11); returns V's (B, 1) name."""
+        conv_input[0] = conv_map[0] = False
         h = run(net, list(spec["layers"]), x)
         v = run(net, list(spec["value"]), h)
         a = run(net, list(spec["advantage"]), h)
         mean, centred = fresh(f"{net}_mean"), fresh(f"{net}_centred")
         nodes.append(helper.make_node("ReduceMean", [a], [mean], axes=[1], keepdims=1))
         nodes.append(helper.make_node("Sub", [a, mean], [centred]))
+        nodes.append(helper.make_node("Add", [v, centred], [q]))
+        return v
+
+    for net, x in (("goal", "goal"), ("avoid", "scan")):
+        spec = specs[net]
         q = "q_g" if net == "goal" else "q_o"
-        nodes.append(helper.make_node("Add", [v, centred], [q]))  # eqs. (8), (9), (11)
-        outputs[net] = q
+        if "members" in spec:  # an ensemble: the mean of its members' Q and of their V
+            qs = [fresh(f"{net}_q") for _ in spec["members"]]
+            vs = [dueling(net, m, x, qk) for m, qk in zip(spec["members"], qs, strict=True)]
+            v = fresh(f"{net}_v")
+            nodes.append(helper.make_node("Mean", qs, [q]))
+            nodes.append(helper.make_node("Mean", vs, [v]))
+        else:
+            v = dueling(net, spec, x, q)
         if net == "avoid":
             axes = literal(np.array([1], np.int64), "axes")
             nodes.append(helper.make_node("Squeeze", [v, axes], ["v_o"]))
