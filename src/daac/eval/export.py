@@ -289,19 +289,25 @@ def export_navigator(
 
 
 FORMAT_README = """\
-# A DAAC navigator (format `daac-navigator`, version 1)
+# A DAAC navigator (format `daac-navigator`, versions 1 and 2)
 
 Written by `daac export`; read by `daac.runtime.Navigator.load` (numpy only),
 or by any tool that follows this page.
+
+`format_version` is 1 when each network is one network, and 2 when one of them
+is an ensemble (`members`, below); nothing else differs. A reader that knows only
+version 1 must refuse a version-2 folder (it would run one member, or none).
 
 ## Files
 
 * `navigator.json`: everything below.
 * `goal.safetensors`, `avoid.safetensors`: the arrays of each network, float32,
-  named as in `networks.<name>` (their SHA-256 is in `networks.<name>.sha256`).
+  named as in `networks.<name>` (their SHA-256 is in `networks.<name>.sha256`);
+  an ensemble's members all keep theirs in its one file.
 * `networks.onnx` (when `onnx` is not null): both networks as one ONNX graph
   (opset 17) built from the same arrays: inputs `scan` (B, beams) -- already
-  clipped to `d_l` -- and `goal` (B, 2), outputs `q_g`, `q_o` (B, A) and `v_o` (B,).
+  clipped to `d_l` -- and `goal` (B, 2), outputs `q_g`, `q_o` (B, A) and `v_o` (B,)
+  (of an ensemble: its members' means, one subgraph per member and `Mean` nodes).
   The rule below is not in the graph.
 
 ## Inputs
@@ -336,6 +342,22 @@ the last layer's output, and `combine: dueling-mean` gives
 
 These are exactly torch's `nn.Linear`, `nn.LayerNorm` (on a conv map: applied to
 its (B, L, C) transpose), `nn.ReLU`, `nn.Conv1d` and `flatten(1)`.
+
+## Ensembles (`format_version` 2)
+
+A `networks.<name>` entry with `members` is an ensemble of K networks reading
+the same input and giving Q-values for the same actions:
+
+    {"kind": "avoid", "input_size": 108, "num_actions": 5, "combine": "mean",
+     "members": [<network>, ..., <network>], "file": "avoid.safetensors", "sha256": ...}
+
+Each member is a network entry as above (`layers`, `value`, `advantage`,
+`combine: dueling-mean`, ...; no `file` of its own) whose arrays are named
+`members.<k>.<name>` (k = 0 .. K-1) in the entry's file. `combine: mean`:
+run every member on the input, then `Q = (Q_0 + ... + Q_{K-1}) / K` and
+`V = (V_0 + ... + V_{K-1}) / K` (the mean of dueling networks is again
+dueling, eq. 8). The rule below reads `V_o` and `Q_o` from these means.
+`source.avoid_members` lists the members' checkpoint folders and weight hashes.
 
 ## Decision (`rule`, eqs. 14-17)
 

@@ -217,7 +217,8 @@ def _get(
         )
     arr = np.asarray(arrays[name], dtype=np.float64)
     if shape and (
-        arr.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, arr.shape))
+        arr.ndim != len(shape)
+        or any(n is not None and n != m for n, m in zip(shape, arr.shape, strict=True))
     ):
         want = ", ".join("*" if n is None else str(n) for n in shape)
         raise ArrayError(
@@ -277,7 +278,9 @@ class CompiledNet:
             elif kind == "linear":
                 if shape[0] != "flat":
                     raise DaacInputError(
-                        "a linear reads a conv map", field=f"{where}[{i}]", expected="a flatten first"
+                        "a linear reads a conv map",
+                        field=f"{where}[{i}]",
+                        expected="a flatten first",
                     )
                 w, b = self._linear_arrays(op, arrays, f"{where}[{i}]", affine, perm, int(shape[1]))
                 affine = perm = None
