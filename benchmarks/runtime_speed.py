@@ -2,6 +2,7 @@
 
     python benchmarks/runtime_speed.py [--random 100000] [--episodes 40] [--calls 3000]
     python benchmarks/runtime_speed.py --layer-norm [--calls 3000]
+    python benchmarks/runtime_speed.py --ensemble [--random 20000] [--calls 3000]
 
 For every composition rule (daac, qd, goal, avoid, fixed; setup seek, plus
 daac with the paper setup) the policy is exported (`daac export`) and the
@@ -20,6 +21,12 @@ Then the median wall time of ``Navigator.act`` (batch 1) and ``act_batch``
 ``pqn_avoid_ln`` shape (Fig. 2 trunk, 128-wide streams, a LayerNorm before every
 ReLU; random weights) beside the same network without the norms (fast_avoid's
 shape), both exported with the seek setup.
+
+``--ensemble`` exports the seek setup with its Avoidance network (avoid-seek) alone
+and as ensembles (``daac ensemble``) of 2 members (avoid-seek, avoid-robust) and 4
+(the two twice: the time does not depend on the weights), compares each with the
+torch ensemble policy on ``--random`` observations, and times ``Navigator.act``
+(batch 1) and ``act_batch`` (batch 64) per backend.
 """
 
 from __future__ import annotations
@@ -133,16 +140,54 @@ def layer_norm_timing(calls: int) -> None:
             print(f"Navigator {label:10s} ({backend:11s}) {b1:9.4f} {b64:9.4f}")
 
 
+def ensemble_timing(calls: int, n_random: int) -> None:
+    """Decision time of exported 2- and 4-member Avoidance ensembles vs the single network."""
+    from daac.agents.ensemble import write_ensemble
+    from daac.agents.pretrained import weights_path
+
+    tmp = Path(tempfile.mkdtemp(prefix="daac-runtime-ens-"))
+    a, b = weights_path("avoid-seek"), weights_path("avoid-robust")
+    rs, rg = random_obs(n_random)
+    s, g = rs[:64], rg[:64]
+    rows = []
+    for label, members in (("single", None), ("2 members", [a, b]), ("4 members", [a, b, a, b])):
+        ref = (
+            str(write_ensemble(tmp / label.replace(" ", "-"), members, "avoid"))
+            if members
+            else None
+        )
+        folder = export_navigator(
+            tmp / f"nav-{label.replace(' ', '-')}", setup_named("seek"), avoid_weights=ref
+        )
+        policy = make_policy("daac", setup="seek", avoid_weights=ref)
+        times = []
+        for backend in ("numpy", "onnxruntime"):
+            nav = Navigator.load(folder, backend=backend)
+            print(f"{label:9s} {backend:11s} random   {agreement(nav, policy, rs, rg)}")
+            b1 = median_ms(lambda nav=nav: nav.act(s[0], g[0]), calls)
+            b64 = median_ms(lambda nav=nav: nav.act_batch(s, g), calls // 4)
+            times += [b1, b64]
+        rows.append((label, times))
+    print(f"\ndecision time, median ms ({os.cpu_count()} cores, shared with other work):")
+    print(f"{'':10s} {'b1 numpy':>9s} {'b64 numpy':>9s} {'b1 ort':>9s} {'b64 ort':>9s}")
+    for label, t in rows:
+        print(f"{label:10s} " + " ".join(f"{x:9.4f}" for x in t))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--random", type=int, default=100_000)
     ap.add_argument("--episodes", type=int, default=40, help="cluttered episodes recorded")
     ap.add_argument("--calls", type=int, default=3000)
     ap.add_argument("--layer-norm", action="store_true", help="LN vs plain decision time only")
+    ap.add_argument("--ensemble", action="store_true", help="ensembles vs single network only")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.layer_norm:
         layer_norm_timing(args.calls)
+        return
+    if args.ensemble:
+        ensemble_timing(args.calls, args.random)
         return
     rs, rg = random_obs(args.random)
     cs, cg = recorded_obs(args.episodes)
