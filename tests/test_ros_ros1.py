@@ -191,6 +191,21 @@ def navigator_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return export_navigator(tmp_path_factory.mktemp("nav") / "seek", setup_named("seek"))
 
 
+@pytest.fixture(scope="session")
+def ensemble_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An export whose Avoidance network is the ensemble of avoid-seek and avoid-robust."""
+    from daac.agents.ensemble import write_ensemble
+    from daac.agents.pretrained import weights_path
+    from daac.eval.export import export_navigator
+    from daac.eval.factory import setup_named
+
+    base = tmp_path_factory.mktemp("ens")
+    ens = write_ensemble(
+        base / "ens", [weights_path("avoid-seek"), weights_path("avoid-robust")], "avoid"
+    )
+    return export_navigator(base / "nav", setup_named("seek"), avoid_weights=str(ens))
+
+
 class Nodes:
     """Processes started for one test, stopped by pid at the end."""
 
@@ -311,6 +326,17 @@ def test_the_shield_with_recovery_actions_drives_open_corner(
     params = ("_shield:=true", "_shield_actions:=spin-stop")
     _start_pair(nodes, navigator_dir, "open-corner", seed=0, lockstep=True, nav_params=params)
     _arrive(observer, nodes, [(3.5, 3.5)], 150.0)
+
+
+def test_an_ensemble_export_drives_open_corner(
+    nodes: Nodes, observer: Observer, ensemble_dir: Path
+) -> None:
+    """A folder whose Avoidance network is an ensemble (format version 2): the node says
+    so at start-up and drives the robot to the goal."""
+    _start_pair(nodes, ensemble_dir, "open-corner", seed=0, lockstep=True)
+    _arrive(observer, nodes, [(3.5, 3.5)], 150.0)
+    said = [msg for _, _, msg in list(observer.rosout)] + [nodes.log("nav")]
+    assert any("avoid: mean of 2 networks" in m for m in said)
 
 
 def test_bad_scan_refused_and_watchdog(

@@ -100,7 +100,8 @@ def test_same_decisions_as_the_torch_ensemble(
 ) -> None:
     nav = Navigator.load(ensembles[f"nav-{label}"], backend=backend)
     assert nav.backend == backend and isinstance(nav.avoid_net, MeanNet)
-    assert len(nav.avoid_net.members) == (2 if label == "two" else 3)
+    assert nav.avoid_members == len(nav.avoid_net.members) == (2 if label == "two" else 3)
+    assert nav.summary() == f"daac, {backend}, avoid: mean of {nav.avoid_members} networks"
     composer = make_policy("daac", avoid_weights=str(ensembles[label])).composer  # type: ignore[attr-defined]
     rs, rg = _obs(3000)
     for scan, goal in ((rs, rg), recorded):
@@ -134,6 +135,8 @@ def test_format(ensembles: dict[str, Path]) -> None:
     """Version 2 only for an ensemble; one file per skill; member k's arrays members.k.*."""
     single = json.loads((ensembles["nav-single"] / META_FILE).read_text())
     assert single["format_version"] == 1 and "members" not in single["networks"]["avoid"]
+    nav = Navigator.load(ensembles["nav-single"], backend="numpy")
+    assert nav.avoid_members == 1 and nav.summary() == "daac, numpy"
     meta = json.loads((ensembles["nav-two"] / META_FILE).read_text())
     assert meta["format_version"] == 2 and FORMAT_VERSIONS == (1, 2)
     entry = meta["networks"]["avoid"]
@@ -286,3 +289,17 @@ def test_a_tampered_single_network_names_the_file_too(
     bad = _tampered(ensembles["nav-single"], tmp_path / "bad", short_bias)
     with pytest.raises(DaacInputError, match=r"avoid\.safetensors: networks\.avoid\.advantage"):
         Navigator.load(bad, backend="numpy")
+
+
+@pytest.mark.parametrize("scenario", ["open-corner", "three-goals"])
+def test_the_robot_bridge_drives_an_ensemble_to_every_goal(
+    ensembles: dict[str, Path], scenario: str
+) -> None:
+    """The ROS nodes' bridge (daac.bridge, ROS-free) with the 2-member export: the
+    simulated robot reaches every goal without a collision (as test_bridge.py's single one)."""
+    from test_bridge import drive
+
+    nav = Navigator.load(ensembles["nav-two"])
+    robot, bridge, _ = drive(nav, scenario, seed=0, steps=1200)
+    assert not robot.collided
+    assert bridge.reached == len(robot.goals), (robot.pose, bridge.goals)

@@ -96,7 +96,7 @@ class Ros1Navigator:
         rospy.Timer(rospy.Duration(1.0 / float(p("watchdog_rate", 20.0))), self.on_watchdog)
         rospy.on_shutdown(lambda: self.cmd_pub.publish(Twist()))
         rospy.loginfo(
-            f"daac: navigator {folder} ({self.nav.rule.name}, {self.nav.backend}), "
+            f"daac: navigator {folder} ({self.nav.summary()}), "
             f"{rate:g} Hz, scan {scan_topic}, goals queued: {len(self.bridge.goals)}"
         )
 

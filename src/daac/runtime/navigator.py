@@ -18,7 +18,7 @@ import numpy as np
 from daac.errors import DaacInputError, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
-from daac.runtime.ensemble import Network, compile_entry
+from daac.runtime.ensemble import MeanNet, Network, compile_entry
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
@@ -193,6 +193,18 @@ class Navigator:
     @property
     def num_actions(self) -> int:
         return len(self.actions)
+
+    @property
+    def avoid_members(self) -> int:
+        """How many Avoidance networks V_o and Q_o are the mean of (1: a single network)."""
+        return len(self.avoid_net.members) if isinstance(self.avoid_net, MeanNet) else 1
+
+    def summary(self) -> str:
+        """``rule, backend`` (+ ``avoid: mean of K networks``), for a node's start-up log."""
+        k = self.avoid_members
+        return f"{self.rule.name}, {self.backend}" + (
+            f", avoid: mean of {k} networks" if k > 1 else ""
+        )
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
