@@ -26,7 +26,7 @@ shape), both exported with the seek setup.
 and as ensembles (``daac ensemble``) of 2 members (avoid-seek, avoid-robust) and 4
 (the two twice: the time does not depend on the weights), compares each with the
 torch ensemble policy on ``--random`` observations, and times ``Navigator.act``
-(batch 1) and ``act_batch`` (batch 64) per backend.
+(batch 1) and ``act_batch`` (batch 64) per backend, all cases in interleaved rounds.
 """
 
 from __future__ import annotations
@@ -140,8 +140,13 @@ def layer_norm_timing(calls: int) -> None:
             print(f"Navigator {label:10s} ({backend:11s}) {b1:9.4f} {b64:9.4f}")
 
 
-def ensemble_timing(calls: int, n_random: int) -> None:
-    """Decision time of exported 2- and 4-member Avoidance ensembles vs the single network."""
+def ensemble_timing(calls: int, n_random: int, rounds: int = 5) -> None:
+    """Decision time of exported 2- and 4-member Avoidance ensembles vs the single network.
+
+    The cases are timed in interleaved rounds (each round times every case once,
+    ``calls / rounds`` calls each; the figure is the median over rounds of each
+    round's median), so a change in the machine's load falls on all of them alike.
+    """
     from daac.agents.ensemble import write_ensemble
     from daac.agents.pretrained import weights_path
 
@@ -149,28 +154,38 @@ def ensemble_timing(calls: int, n_random: int) -> None:
     a, b = weights_path("avoid-seek"), weights_path("avoid-robust")
     rs, rg = random_obs(n_random)
     s, g = rs[:64], rg[:64]
-    rows = []
+    cases: dict[tuple[str, str, int], object] = {}
     for label, members in (("single", None), ("2 members", [a, b]), ("4 members", [a, b, a, b])):
-        ref = (
-            str(write_ensemble(tmp / label.replace(" ", "-"), members, "avoid"))
-            if members
-            else None
-        )
-        folder = export_navigator(
-            tmp / f"nav-{label.replace(' ', '-')}", setup_named("seek"), avoid_weights=ref
-        )
+        stem = label.replace(" ", "-")
+        ref = str(write_ensemble(tmp / stem, members, "avoid")) if members else None
+        folder = export_navigator(tmp / f"nav-{stem}", setup_named("seek"), avoid_weights=ref)
         policy = make_policy("daac", setup="seek", avoid_weights=ref)
-        times = []
         for backend in ("numpy", "onnxruntime"):
             nav = Navigator.load(folder, backend=backend)
             print(f"{label:9s} {backend:11s} random   {agreement(nav, policy, rs, rg)}")
-            b1 = median_ms(lambda nav=nav: nav.act(s[0], g[0]), calls)
-            b64 = median_ms(lambda nav=nav: nav.act_batch(s, g), calls // 4)
-            times += [b1, b64]
-        rows.append((label, times))
+            cases[(label, backend, 1)] = lambda nav=nav: nav.act(s[0], g[0])
+            cases[(label, backend, 64)] = lambda nav=nav: nav.act_batch(s, g)
+    meds: dict[tuple[str, str, int], list[float]] = {k: [] for k in cases}
+    for fn in cases.values():
+        for _ in range(100):
+            fn()  # type: ignore[operator]
+    for _ in range(rounds):
+        for key, fn in cases.items():
+            n = (calls if key[2] == 1 else calls // 4) // rounds
+            ts = []
+            for _ in range(n):
+                t0 = time.perf_counter()
+                fn()  # type: ignore[operator]
+                ts.append(time.perf_counter() - t0)
+            meds[key].append(statistics.median(ts) * 1e3)
     print(f"\ndecision time, median ms ({os.cpu_count()} cores, shared with other work):")
     print(f"{'':10s} {'b1 numpy':>9s} {'b64 numpy':>9s} {'b1 ort':>9s} {'b64 ort':>9s}")
-    for label, t in rows:
+    for label in ("single", "2 members", "4 members"):
+        t = [
+            statistics.median(meds[(label, be, n)])
+            for be in ("numpy", "onnxruntime")
+            for n in (1, 64)
+        ]
         print(f"{label:10s} " + " ".join(f"{x:9.4f}" for x in t))
 
 
