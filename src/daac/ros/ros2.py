@@ -88,8 +88,7 @@ def make_node(**overrides: Any) -> Any:
             self.create_timer(1.0 / rate, self.on_decide)
             self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), self.on_watchdog)
             self.get_logger().info(
-                f"daac: navigator {folder} ({self.nav.summary()}), "
-                f"{rate:g} Hz, scan {scan_topic}"
+                f"daac: navigator {folder} ({self.nav.summary()}), {rate:g} Hz, scan {scan_topic}"
             )
 
         def now(self) -> float:
