@@ -3,7 +3,10 @@
 :class:`daac.safety.shield.Shield` precomputes each action's paths (the step, the
 escape legs, the sharpest turn's ring) in the robot frame; :func:`shield_kernel`
 moves the scan's returns into that frame once per robot and checks them (the tiers
-and the fallback are described in :mod:`daac.safety.shield`). Compiled, torch-free.
+and the fallback are described in :mod:`daac.safety.shield`). Where the policy's pick
+is forbidden, the kernel also orders the recovery actions (:func:`recovery_row`, the
+one implementation :class:`daac.safety.recovery.RecoveryRank` shows too) and keeps
+each robot's held turn (:func:`recovery_held`). Compiled, torch-free.
 """
 
 from __future__ import annotations
@@ -244,13 +247,94 @@ def _elements(scan, cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy):  
     return m
 
 
+def unit_velocities(actions: np.ndarray) -> np.ndarray:
+    """The (K, 2) table as (v / v_max, w / w_max): where the shield measures nearness."""
+    acts = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+    vmax = max(float(np.abs(acts[:, 0]).max()), 1e-9)
+    wmax = max(float(np.abs(acts[:, 1]).max()), 1e-9)
+    return np.ascontiguousarray(acts / np.array([vmax, wmax]))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _d2(vw, a, p):  # pragma: no cover - compiled
+    """Squared distance of actions a and p in ``vw`` (:func:`unit_velocities`)."""
+    return (vw[a, 0] - vw[p, 0]) ** 2 + (vw[a, 1] - vw[p, 1]) ** 2
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _max_nan(acc, x):  # pragma: no cover - compiled
+    """max(acc, x), NaN if either is (as numpy's max)."""
+    if np.isnan(acc) or np.isnan(x):
+        return np.nan
+    return max(acc, x)
+
+
+@nb.njit(cache=True, nogil=True)
+def recovery_row(q, has_q, p, kp, vw, turn, spin, stop, held, out):  # pragma: no cover
+    """One robot's ranking ``out`` (K,) of its policy's kp actions and the K - kp recovery ones.
+
+    Higher is better. ``out[:kp]`` is ``q[:kp]`` (the policy's ranking) or, without one
+    (``has_q`` False), the shield's own rule: nearer the pick ``p`` in ``vw`` is better.
+    The recovery actions rank below the worst finite policy rank (ten below it, or
+    below -10): the in-place turn (``spin`` +1 left, -1 right) on the ``held`` side
+    first, then the other turns, then any other extra action, ``stop`` last. With no
+    held side (0), the side of the policy's best-ranked turning action (``turn`` +1
+    left, -1 right), left where they tie (a NaN among the left turns: right).
+    """
+    left = -np.inf
+    right = -np.inf
+    low = np.inf
+    for a in range(kp):
+        x = q[a] if has_q else -_d2(vw, a, p)
+        out[a] = x
+        if turn[a] > 0.0:
+            left = _max_nan(left, x)
+        elif turn[a] < 0.0:
+            right = _max_nan(right, x)
+        if np.isfinite(x):
+            low = min(low, x)
+    side = held if held != 0.0 else (1.0 if left >= right else -1.0)
+    floor = (low if np.isfinite(low) else 0.0) - 10.0
+    for a in range(kp, out.shape[0]):
+        order = 1.0 if spin[a] == 0.0 else (3.0 if spin[a] * side > 0.0 else 2.0)
+        out[a] = floor - 4.0 + (0.0 if stop[a] else order)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def recovery_held(a, kp, spin, held):  # pragma: no cover - compiled
+    """The held turn after action ``a`` ran: a policy action clears it (0), a recovery
+    turn sets its own side, stop and any other extra action keep it."""
+    if a < kp:
+        return 0.0
+    return spin[a] if spin[a] != 0.0 else held
+
+
+@nb.njit(cache=True, nogil=True)
+def recovery_ranks(q, has_q, proposed, kp, vw, turn, spin, stop, held, out):  # pragma: no cover
+    """:func:`recovery_row` for each of N robots: ``out`` (N, K)."""
+    for i in range(out.shape[0]):
+        recovery_row(q[i], has_q, proposed[i], kp, vw, turn, spin, stop, held[i], out[i])
+
+
+@nb.njit(cache=True, nogil=True)
+def recovery_ran(actions, kp, spin, held):  # pragma: no cover - compiled
+    """:func:`recovery_held` for each of N robots, ``held`` (N,) updated in place."""
+    for i in range(actions.shape[0]):
+        held[i] = recovery_held(actions[i], kp, spin, held[i])
+
+
 @nb.njit(cache=True, nogil=True)
 def shield_kernel(
     scan, cos, sin, range_max, reach, link, shadow, first, pre, pre_j, pre_n, cen, ring_r,
     t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
-    has_rank, nearest, vw, action, allowed, berth, tier,
+    has_rank, nearest, vw, kp, turn, spin, stop, held, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
-    """Check every action of every robot and pick the one that runs (see :class:`Shield`)."""
+    """Check every action of every robot and pick the one that runs (see :class:`Shield`).
+
+    ``kp`` < K: actions kp.. are recovery actions (:func:`recovery_row` ranks them from
+    ``rank`` (N, kp), ``turn``, ``spin``, ``stop`` and each robot's ``held`` turn, which
+    :func:`recovery_held` then updates in place); kp = K: none, ``rank`` (N, K).
+    """
     n, beams = scan.shape
     k = first.shape[0]
     ox = np.empty(2 * beams)
@@ -260,6 +344,8 @@ def shield_kernel(
     score = np.empty(k)
     hit = np.empty(k)
     esc = np.empty((k, 3), dtype=np.int64)  # each action's tier-1 escape (p, j, e)
+    rk = np.empty(k)  # the robot's ranking of the K actions, where its pick is forbidden
+    ranked = has_rank or kp < k
     safe2 = (radius + margin) ** 2
     for i in range(n):
         m = _elements(scan[i], cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy)
@@ -322,6 +408,10 @@ def shield_kernel(
         if score[p] >= s_best - tl:
             action[i] = p
             continue
+        if kp < k:
+            recovery_row(rank[i], has_rank, p, kp, vw, turn, spin, stop, held[i], rk)
+        elif has_rank:
+            rk[:] = rank[i]
         pick = -1
         for a in range(k):
             if score[a] < s_best - tl:
@@ -329,18 +419,19 @@ def shield_kernel(
             if pick < 0:
                 pick = a
                 continue
-            da = (vw[a, 0] - vw[p, 0]) ** 2 + (vw[a, 1] - vw[p, 1]) ** 2
-            dp = (vw[pick, 0] - vw[p, 0]) ** 2 + (vw[pick, 1] - vw[p, 1]) ** 2
+            da = _d2(vw, a, p)
+            dp = _d2(vw, pick, p)
             if nearest and abs(da - dp) > 1e-12:  # the least change to the pick first
                 if da < dp:
                     pick = a
-            elif has_rank:
-                if rank[i, a] > rank[i, pick] or (
-                    np.isnan(rank[i, pick]) and not np.isnan(rank[i, a])
-                ):
+            elif ranked:
+                if rk[a] > rk[pick] or (np.isnan(rk[pick]) and not np.isnan(rk[a])):
                     pick = a
             elif da < dp:
                 pick = a
         action[i] = pick
         if tier[i] == 1 and not can_stay:
             _shift(plan, i, pick, esc[pick, 0], esc[pick, 1], esc[pick, 2], esc_act)
+    if kp < k:  # the actions ran: each robot's held recovery turn
+        for i in range(n):
+            held[i] = recovery_held(action[i], kp, spin, held[i])

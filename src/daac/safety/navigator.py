@@ -66,19 +66,15 @@ def navigator_shield(
 def recovery_rank(nav: Navigator, shield: Shield) -> RecoveryRank | None:
     """The ranking of the shield's extra actions, if its table extends the navigator's."""
     n = len(nav.actions)
-    return RecoveryRank(shield.actions, n) if len(shield.actions) > n else None
+    return shield.recovery(n) if len(shield.actions) > n else None
 
 
 def recovery_decide(
     shield: Shield, rec: RecoveryRank | None, scan: np.ndarray, proposed: int, q: np.ndarray
 ) -> int:
-    """One robot's shielded action; with recovery actions, ranked and remembered by ``rec``."""
-    if rec is None:
-        return shield.decide_one(scan, proposed, q)
-    rank = rec.rank(np.asarray(q, dtype=np.float64)[None], np.array([proposed]))[0]
-    action = shield.decide_one(scan, proposed, rank)
-    rec.ran(np.array([action]))
-    return action
+    """One robot's shielded action; with recovery actions, ranked and remembered by ``rec``
+    (its held turn, in the shield's kernel)."""
+    return shield.decide_one(scan, proposed, q, rec)
 
 
 class ShieldedNavigator:
@@ -145,11 +141,7 @@ class ShieldedNavigator:
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
         self.plan = self.shield.plan_for(self.plan, len(sc))
         rank = d.q_g if self.shield.config.rank == "goal" else d.q
-        if self._rec is not None:
-            rank = self._rec.rank(rank, d.action)
-        action = self.shield.decide(sc, d.action, rank, plan=self.plan).action
-        if self._rec is not None:
-            self._rec.ran(action)
+        action = self.shield.decide_with_recovery(sc, d.action, rank, self.plan, self._rec).action
         return d, action
 
     def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:

@@ -84,7 +84,7 @@ class ShieldedPolicy:
             check_extends(np.asarray(acts, dtype=np.float64), robot.action_array, field)
         self.recovery: RecoveryRank | None = None  # the shield's own extra actions, if any
         if len(robot.actions) != own:
-            self.recovery = RecoveryRank(robot.action_array, own)
+            self.recovery = self.shield.recovery(own)
         self.n_policy = own  # the inner policy's actions: the first n_policy of the robot's
         self.name = f"{getattr(inner, 'name', type(inner).__name__)}+shield"
         self.last: dict[str, np.ndarray] = {}
@@ -146,11 +146,7 @@ class ShieldedPolicy:
         n = len(proposed)
         self.plan = self.shield.plan_for(self.plan, n)  # driven without reset: no plans yet
         rank = policy_rank(self.inner, n, self.n_policy, self.shield.config.rank)
-        if self.recovery is not None:
-            rank = self.recovery.rank(rank, proposed)
-        d = self.shield.decide(scan, proposed, rank, plan=self.plan)
-        if self.recovery is not None:
-            self.recovery.ran(d.action)
+        d = self.shield.decide_with_recovery(scan, proposed, rank, self.plan, self.recovery)
         self.executed(d.action)
         self.last = {
             **(getattr(self.inner, "last", None) or {}),

@@ -14,7 +14,11 @@ ranking to the robot's whole table so the shield's kernel can order them:
   the planner finds a path); a new recovery turns to the side of the policy's
   best-ranked turning action.
 
-Imports: numpy only (a robot's computer runs it beside the runtime).
+The order itself is computed in the shield's kernel
+(:func:`daac.safety.kernels.recovery_row`), only where the policy's pick is
+forbidden; a :class:`RecoveryRank` holds what it reads: the table's recovery
+kinds and each robot's held turn (``Shield.decide_with_recovery``,
+``Shield.decide_one``). Imports: numpy and the shield's kernels (numba).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.safety.kernels import recovery_ran, recovery_ranks, unit_velocities
 
 
 def check_extends(policy_actions: np.ndarray, robot_actions: np.ndarray, field: str) -> None:
@@ -42,11 +47,15 @@ def check_extends(policy_actions: np.ndarray, robot_actions: np.ndarray, field: 
 
 
 class RecoveryRank:
-    """The policy's ranking (N, Kp) extended to the robot's K >= Kp actions, per robot.
+    """What the shield's kernel needs to rank the robot's K >= Kp actions, per robot.
 
-    ``rank`` builds the (N, K) ranking the shield reads; ``ran`` is told the
-    actions that ran (it keeps each robot's held turn direction); ``forget``
-    clears it for robots that start anew.
+    The first ``kp`` actions are the policy's; ``turn`` (K,) is the side of each of
+    them (+1 left, -1 right, 0 straight; 0 for the extra actions), ``spin`` (K,) that
+    of each extra in-place turn (v = 0), ``stop`` (K,) marks the extra stop. ``held``
+    (N,) is each robot's held turn direction (0 = none): the kernel reads it and
+    updates it after every decision; ``reset`` / ``forget`` clear it for robots that
+    start anew. ``rank`` and ``ran`` run the kernel's own functions outside a
+    decision (the ranking a decision would use; the held turn after given actions).
     """
 
     def __init__(self, robot_actions: np.ndarray, n_policy: int) -> None:
@@ -56,12 +65,10 @@ class RecoveryRank:
         self.k, self.kp = len(acts), n_policy
         v, w = acts[:, 0], acts[:, 1]
         extra = np.arange(self.k) >= n_policy
-        self._spin = np.where(extra & (v == 0.0), np.sign(w), 0.0)  # +1 left, -1 right
-        self._stop = extra & (v == 0.0) & (w == 0.0)
-        self._turn_w = w[:n_policy]  # the policy's turning actions: their side
-        vmax = max(float(np.abs(v).max()), 1e-9)
-        wmax = max(float(np.abs(w).max()), 1e-9)
-        self._vw = acts / np.array([vmax, wmax])
+        self.spin = np.where(extra & (v == 0.0), np.sign(w), 0.0)  # +1 left, -1 right
+        self.stop = extra & (v == 0.0) & (w == 0.0)
+        self.turn = np.where(extra, 0.0, np.sign(w))  # the policy's turning actions: their side
+        self.vw = unit_velocities(acts)  # the shield's measure of nearness (rank's own use)
         self.held = np.zeros(0)  # (N,) the recovery turn's direction, 0 = none
 
     def reset(self, n: int) -> None:
@@ -74,42 +81,40 @@ class RecoveryRank:
             self.held = np.zeros(len(mask))
         self.held[mask] = 0.0
 
-    def rank(self, policy_rank: np.ndarray | None, proposed: np.ndarray) -> np.ndarray:
-        """The (N, K) ranking: the policy's, then the recovery actions' order.
-
-        ``policy_rank`` (N, Kp), higher is better, or None: then the policy's
-        actions rank by nearness to its pick in (v / v_max, w / w_max), the
-        shield's own rule for a policy without a ranking.
-        """
-        prop = np.asarray(proposed, dtype=np.int64).reshape(-1)
-        n = len(prop)
+    def held_for(self, n: int) -> np.ndarray:
+        """``held`` for N robots: itself, or N robots with none if the batch size changed."""
         if self.held.shape != (n,):
             self.held = np.zeros(n)
-        if policy_rank is None:
-            d = self._vw[None, : self.kp, :] - self._vw[prop][:, None, :]
-            q = -np.hypot(d[..., 0], d[..., 1])
-        else:
-            q = np.asarray(policy_rank, dtype=np.float64).reshape(n, self.kp)
-        left = np.where(self._turn_w > 0, q, -np.inf).max(axis=1, initial=-np.inf)
-        right = np.where(self._turn_w < 0, q, -np.inf).max(axis=1, initial=-np.inf)
-        side = np.where(self.held != 0, self.held, np.where(left >= right, 1.0, -1.0))
-        # recovery order: held turn 3, other turns 2, other extras 1, stop 0 (below all of q)
-        order = np.where(self._spin[None, :] == 0.0, 1.0, 2.0) + (
-            self._spin[None, :] * side[:, None] > 0
+        return self.held
+
+    def rank(self, policy_rank: np.ndarray | None, proposed: np.ndarray) -> np.ndarray:
+        """The (N, K) ranking the kernel would use: the policy's, then the recovery order.
+
+        ``policy_rank`` (N, Kp), higher is better, or None: then the policy's actions
+        rank by nearness to its pick in (v / v_max, w / w_max), the shield's own rule
+        for a policy without a ranking (as minus the squared distance).
+        """
+        prop = np.ascontiguousarray(proposed, dtype=np.int64).reshape(-1)
+        n = len(prop)
+        if n and (prop.min() < 0 or prop.max() >= self.k):
+            raise ValueError(f"proposed must be actions in [0, {self.k})")
+        has_q = policy_rank is not None
+        q = (
+            np.ascontiguousarray(policy_rank, dtype=np.float64).reshape(n, self.kp)
+            if has_q
+            else np.zeros((n, self.kp))
         )
-        order = np.where(self._stop[None, :], 0.0, order)
-        low = np.where(np.isfinite(q), q, np.inf).min(axis=1)  # the worst finite policy rank
-        floor = np.where(np.isfinite(low), low, 0.0) - 10.0
         out = np.empty((n, self.k))
-        out[:, : self.kp] = q
-        out[:, self.kp :] = floor[:, None] - 4.0 + order[:, self.kp :]
+        recovery_ranks(
+            q, has_q, prop, self.kp, self.vw, self.turn, self.spin, self.stop,
+            self.held_for(n), out,
+        )  # fmt: skip
         return out
 
     def ran(self, actions: np.ndarray) -> None:
         """The actions (N,) that ran: a recovery turn sets the held direction, a policy
         action clears it (stop and other extras keep it)."""
-        a = np.asarray(actions, dtype=np.int64).reshape(-1)
-        if self.held.shape != a.shape:
-            self.held = np.zeros(len(a))
-        spin = self._spin[a]
-        self.held = np.where(a < self.kp, 0.0, np.where(spin != 0.0, spin, self.held))
+        a = np.ascontiguousarray(actions, dtype=np.int64).reshape(-1)
+        if a.size and (a.min() < 0 or a.max() >= self.k):
+            raise ValueError(f"actions must be in [0, {self.k})")
+        recovery_ran(a, self.kp, self.spin, self.held_for(len(a)))

@@ -30,6 +30,9 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
   tier-2 turn) touches a point latest stand in for the allowed ones, and among
   them those keeping the widest berth over the step and the turn's first
   second (``BERTH_WINDOW``), within ``BERTH_TOL`` = 1 mm; then the ranking.
+  With recovery actions (:meth:`Shield.recovery`, the table's last actions
+  the policy never picks) the kernel ranks those below the policy's own
+  (:class:`~daac.safety.recovery.RecoveryRank`).
 * **Scan only.** The obstacles are the scan's returns, read as a polyline
   (``polyline``, the default): neighbouring returns closer than
   2 (radius + margin) are joined by a segment (the disc could not pass
@@ -50,7 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from daac.safety.kernels import shield_kernel
+from daac.safety.kernels import shield_kernel, unit_velocities
+from daac.safety.recovery import RecoveryRank
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -277,9 +281,9 @@ class Shield:
         self.link = 2.0 * (float(robot.radius) + cfg.margin) if cfg.polyline else 0.0
         self._cos = np.cos(lidar.angles)
         self._sin = np.sin(lidar.angles)
-        vmax = max(float(np.abs(acts[:, 0]).max()), 1e-9)
-        wmax = max(float(np.abs(acts[:, 1]).max()), 1e-9)
-        self._vw = np.ascontiguousarray(acts / np.array([vmax, wmax]))
+        self._vw = unit_velocities(acts)
+        # no recovery actions: the kernel's recovery arguments (turn, spin, stop, held)
+        self._no_rec = (np.zeros(k), np.zeros(k), np.zeros(k, dtype=np.bool_), np.zeros(0))
         self._esc_act = np.array(esc if esc else [0], dtype=np.int64)
         self._one: tuple[np.ndarray, ...] | None = None  # decide_one's buffers
 
@@ -287,6 +291,10 @@ class Shield:
     def reach(self) -> float:
         """Metres: obstacle points farther from the robot than this cannot matter."""
         return self._reach
+
+    def recovery(self, n_policy: int) -> RecoveryRank:
+        """The recovery ranking where the policy ranks only the first ``n_policy`` actions."""
+        return RecoveryRank(self.actions, n_policy)
 
     def decide(
         self,
@@ -302,6 +310,18 @@ class Shield:
         read and updated in place; :meth:`new_plan` makes one. Without it
         every decision starts with no plan (tier 2 never runs).
         """
+        return self.decide_with_recovery(scan, proposed, rank, plan, None)
+
+    def decide_with_recovery(
+        self,
+        scan: np.ndarray,
+        proposed: np.ndarray,
+        rank: np.ndarray | None,
+        plan: np.ndarray | None,
+        recovery: RecoveryRank | None,
+    ) -> ShieldDecision:
+        """:meth:`decide`; with ``recovery`` (:meth:`recovery`), the policy's ranking
+        ``rank`` is (N, ``recovery.kp``) and ``recovery.held`` is read and updated."""
         scan = np.ascontiguousarray(scan, dtype=np.float64)
         if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
             raise ValueError(f"scan must be (N, {self.lidar.beams}), got {scan.shape}")
@@ -309,14 +329,15 @@ class Shield:
         prop = np.asarray(proposed, dtype=np.int64).reshape(-1)
         if prop.shape != (n,) or (n and (prop.min() < 0 or prop.max() >= k)):
             raise ValueError(f"proposed must be ({n},) actions in [0, {k})")
+        kp = k if recovery is None else self._check(recovery)
         has_rank = rank is not None
         r = (
             np.ascontiguousarray(rank, dtype=np.float64)
             if has_rank
-            else np.zeros((n, k), dtype=np.float64)
+            else np.zeros((n, kp), dtype=np.float64)
         )
-        if r.shape != (n, k):
-            raise ValueError(f"rank must be ({n}, {k}), got {r.shape}")
+        if r.shape != (n, kp):
+            raise ValueError(f"rank must be ({n}, {kp}), got {r.shape}")
         action = np.empty(n, dtype=np.int64)
         allowed = np.empty((n, k), dtype=np.bool_)
         berth = np.empty((n, k))
@@ -325,7 +346,7 @@ class Shield:
             plan = self.new_plan(n)
         elif plan.shape != (n, 4) or plan.dtype != np.int64 or not plan.flags.c_contiguous:
             raise ValueError(f"plan must be a C-contiguous ({n}, 4) int64 array (Shield.new_plan)")
-        self._run(scan, prop, r, has_rank, plan, (action, allowed, berth, tier))
+        self._run(scan, prop, r, has_rank, plan, recovery, (action, allowed, berth, tier))
         return ShieldDecision(action, action != prop, allowed, tier, berth, tier == 0)
 
     @staticmethod
@@ -345,6 +366,15 @@ class Shield:
         """
         return plan if len(plan) == n else Shield.new_plan(n)
 
+    def _check(self, recovery: RecoveryRank) -> int:
+        """The policy's share of the table (recovery.kp), if ``recovery`` is for this table."""
+        if recovery.k != len(self.actions) or not 0 < recovery.kp < recovery.k:
+            raise ValueError(
+                f"recovery ranks {recovery.k} actions, the shield has {len(self.actions)}"
+                " (Shield.recovery makes one)"
+            )
+        return recovery.kp
+
     def _run(
         self,
         scan: np.ndarray,
@@ -352,9 +382,15 @@ class Shield:
         r: np.ndarray,
         has_rank: bool,
         plan: np.ndarray,
+        recovery: RecoveryRank | None,
         out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     ) -> None:
         action, allowed, berth, tier = out
+        if recovery is None:
+            kp, (turn, spin, stop, held) = len(self.actions), self._no_rec
+        else:
+            kp, turn, spin, stop = recovery.kp, recovery.turn, recovery.spin, recovery.stop
+            held = recovery.held_for(len(prop))
         shield_kernel(
             scan, self._cos, self._sin, float(self.lidar.range_max), self._reach, self.link,
             float(self.config.shadow),
@@ -362,7 +398,7 @@ class Shield:
             self._t1, self._cont, self._t2, float(self.never), self._near_s,
             bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
             float(self.config.keep), BERTH_TOL, self._esc_act, plan, prop, r, has_rank,
-            bool(self.config.nearest), self._vw,
+            bool(self.config.nearest), self._vw, kp, turn, spin, stop, held,
             action, allowed, berth, tier,
         )  # fmt: skip
 
@@ -371,32 +407,39 @@ class Shield:
         scan: np.ndarray,
         proposed: int,
         rank: np.ndarray | None = None,
+        recovery: RecoveryRank | None = None,
     ) -> int:
         """The action that runs for one robot: :meth:`decide` at batch 1 without its overhead.
 
-        ``scan`` (beams,) float64 metres, ``rank`` (K,) or None. The same
-        kernel and result as :meth:`decide`;
+        ``scan`` (beams,) float64 metres, ``rank`` (K,) or None; with ``recovery``
+        (:meth:`decide_with_recovery`, one robot's held turn) ``rank`` is
+        (``recovery.kp``,). The same kernel and result as :meth:`decide`;
         the buffers are the shield's own, so one thread per Shield, and so is
         the one robot's plan (tier 2): :meth:`reset_one` at a new episode.
         """
         k = len(self.actions)
+        kp = k if recovery is None else self._check(recovery)
         buf = self._one
-        if buf is None:
+        if buf is None or buf[2].shape[1] != kp:
+            plan1 = self.new_plan(1) if buf is None else buf[-1]
             buf = self._one = (
                 np.empty((1, self.lidar.beams)), np.zeros(1, dtype=np.int64),
-                np.zeros((1, k)), np.empty(1, dtype=np.int64), np.empty((1, k), dtype=np.bool_),
-                np.empty((1, k)), np.empty(1, dtype=np.int64), self.new_plan(1),
+                np.zeros((1, kp)), np.empty(1, dtype=np.int64), np.empty((1, k), dtype=np.bool_),
+                np.empty((1, k)), np.empty(1, dtype=np.int64), plan1,
             )  # fmt: skip
         sc, prop, r, action, allowed, berth, tier, plan = buf
         if scan.shape != (self.lidar.beams,) or not 0 <= proposed < k:
             rk = None if rank is None else np.atleast_2d(rank)
-            return int(self.decide(np.atleast_2d(scan), np.array([proposed]), rk, plan).action[0])
+            d = self.decide_with_recovery(
+                np.atleast_2d(scan), np.array([proposed]), rk, plan, recovery
+            )
+            return int(d.action[0])
         sc[0] = scan
         prop[0] = proposed
         has_rank = rank is not None
         if has_rank:
             r[0] = rank
-        self._run(sc, prop, r, has_rank, plan, (action, allowed, berth, tier))
+        self._run(sc, prop, r, has_rank, plan, recovery, (action, allowed, berth, tier))
         return int(action[0])
 
     def reset_one(self) -> None:
