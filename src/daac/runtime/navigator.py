@@ -9,6 +9,7 @@ v, w = nav.velocity(a)               # m/s, rad/s, held for nav.dt seconds
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -280,10 +281,15 @@ class Navigator:
 
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""
-        if not 0 <= int(action) < len(self._velocities):
-            raise DaacInputError(
-                f"action {action} is out of range",
-                field="action",
-                expected=f"0 .. {len(self._velocities) - 1}",
-            )
-        return self._velocities[int(action)]
+        return table_velocity(self._velocities, action)
+
+
+def table_velocity(velocities: Sequence[tuple[float, float]], action: int) -> tuple[float, float]:
+    """(v, w) of an action index in a table; one error naming the range if it is not in it."""
+    if not 0 <= int(action) < len(velocities):
+        raise DaacInputError(
+            f"action {action} is out of range",
+            field="action",
+            expected=f"0 .. {len(velocities) - 1}",
+        )
+    return velocities[int(action)]

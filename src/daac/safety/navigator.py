@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from daac.errors import DaacInputError
-from daac.runtime.navigator import Decision, Navigator
+from daac.runtime.navigator import Decision, Navigator, table_velocity
 from daac.safety.recovery import RecoveryRank, check_extends
 from daac.safety.shield import Shield, ShieldConfig
 from daac.sim import constants as C
@@ -98,6 +98,7 @@ class ShieldedNavigator:
         self.nav = nav
         self.shield = navigator_shield(nav, config, actions)
         self.actions = self.shield.actions
+        self._velocities = [(float(v), float(w)) for v, w in self.actions]
         self.dt = nav.dt
         self.plan = self.shield.new_plan(0)
         self._rec_one = recovery_rank(nav, self.shield)  # act's held turn
@@ -150,11 +151,4 @@ class ShieldedNavigator:
 
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (of the shield's table: recovery included)."""
-        if not 0 <= int(action) < len(self.actions):
-            raise DaacInputError(
-                f"action {action} is out of range",
-                field="action",
-                expected=f"0 .. {len(self.actions) - 1}",
-            )
-        v, w = self.actions[int(action)]
-        return float(v), float(w)
+        return table_velocity(self._velocities, action)
