@@ -83,8 +83,11 @@ class RecoveryRank:
 
     def held_for(self, n: int) -> np.ndarray:
         """``held`` for N robots: itself, or N robots with none if the batch size changed."""
-        if self.held.shape != (n,):
+        held = self.held
+        if held.shape != (n,):
             self.held = np.zeros(n)
+        elif held.dtype != np.float64 or not held.flags.c_contiguous:  # set by hand
+            self.held = np.ascontiguousarray(held, dtype=np.float64)
         return self.held
 
     def rank(self, policy_rank: np.ndarray | None, proposed: np.ndarray) -> np.ndarray:
