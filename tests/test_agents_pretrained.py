@@ -23,10 +23,11 @@ def test_shipped_weights_load_with_their_provenance(name: str) -> None:
     folder = WEIGHTS_DIR / name
     _model, meta = load_weights(name)
     assert meta["kind"] == SHIPPED[name]
-    assert sum(p.stat().st_size for p in folder.iterdir()) < 5 * 2**20  # a few MB at most
+    assert sum(p.stat().st_size for p in folder.rglob("*")) < 5 * 2**20  # a few MB at most
     notes = (folder / "TRAINING.md").read_text()
     assert "daac train" in notes and "seed" in notes
-    assert json.loads((folder / "model.json").read_text())["config"]["seed"] is not None
+    metas = sorted(folder.rglob("model.json"))  # an ensemble: one per member
+    assert metas and all(json.loads(m.read_text())["config"]["seed"] is not None for m in metas)
 
 
 def test_goal_network_reduced_bar() -> None:

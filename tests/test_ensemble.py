@@ -99,6 +99,19 @@ def test_bad_member_named(ens: Path) -> None:
         load_checkpoint(ens)
 
 
+def test_members_may_differ_in_their_reward_constants(ens: Path) -> None:
+    """A newer trainer records more task constants (motion_weight); the input read is the same."""
+    meta_file = ens / "m1" / "model.json"
+    doc = json.loads(meta_file.read_text())
+    doc["input"]["task"]["motion_weight"] = 1.0
+    meta_file.write_text(json.dumps(doc))
+    load_checkpoint(ens)
+    doc["input"]["scan"]["beams"] = 54
+    meta_file.write_text(json.dumps(doc))
+    with pytest.raises(DaacInputError, match=r"m1/model\.json: input"):
+        load_checkpoint(ens)
+
+
 def test_write_refuses_an_existing_folder(ens: Path) -> None:
     with pytest.raises(DaacInputError, match="already exists"):
         write_ensemble(ens, [A, B], "avoid")

@@ -126,8 +126,9 @@ def combine_members(
 ) -> tuple[EnsembleNet, dict[str, Any]]:
     """The ensemble of loaded members and its meta: member 0's, plus ``ensemble``.
 
-    Every member must read the same input and drive the same action table, so
-    the meta's ``input`` / ``actions`` (what eval and export check) hold for all.
+    Every member must read the same observations (``input``, its training ``task``
+    constants aside) and drive the same action table, so the meta's ``input`` /
+    ``actions`` (what eval and export check) hold for all.
     ``weights.sha256`` is the SHA-256 of the members' weight hashes in order
     (one id per ensemble for provenance).
 
@@ -139,7 +140,7 @@ def combine_members(
     first = metas[0]
     for path, meta in zip(paths[1:], metas[1:], strict=True):
         for key in ("input", "actions"):
-            if meta.get(key) != first.get(key):
+            if _read(meta, key) != _read(first, key):
                 raise DaacInputError(
                     f"this member's {key!r} field differs from the first member's"
                     f" ({paths[0].name})",
@@ -164,6 +165,15 @@ def combine_members(
     }
     net.eval()
     return net, meta
+
+
+def _read(meta: Mapping[str, Any], key: str) -> Any:
+    """What a network reads (``input`` without its training ``task`` constants, which
+    shape the rewards, not the observation) or drives (``actions``)."""
+    value = meta.get(key)
+    if key == "input" and isinstance(value, Mapping):
+        return {k: v for k, v in value.items() if k != "task"}
+    return value
 
 
 def write_ensemble(out: str | Path, members: Sequence[str | Path], kind: str) -> Path:

@@ -23,6 +23,8 @@ SHIPPED: dict[str, str] = {
     "avoid-margin": "avoid",
     "avoid-seek": "avoid",
     "avoid-robust": "avoid",  # the `robust` setup's skill (training-worlds)
+    # the `ensemble` setup's skill: avoid-seek's recipe over seeds, their mean (ensemble.json)
+    "avoid-seek-ensemble": "avoid",
     "e2e": "nav",
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",

@@ -46,6 +46,9 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `ensemble` setup: the mean of avoid-seek's seeds that pass the skill bar
+    "daac-ensemble",
+    "daac-ensemble+shield-spin-stop",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
@@ -121,6 +124,12 @@ SETUPS: dict[str, Setup] = {
     # clutter, U-shapes, real-map crops), picked by the skill-level rule declared in
     # docs/TRAINING.md; the seek constants, not re-tuned (declared before the runs).
     "robust": Setup("avoid-robust", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G),
+    # the mean of avoid-seek's recipe over the seeds that pass the skill bar (an ensemble,
+    # daac.agents.ensemble); seek's constants, not re-tuned (declared before the runs,
+    # docs/TRAINING.md "An ensemble of Avoidance networks").
+    "ensemble": Setup(
+        "avoid-seek-ensemble", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
