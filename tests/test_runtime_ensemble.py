@@ -303,3 +303,16 @@ def test_the_robot_bridge_drives_an_ensemble_to_every_goal(
     robot, bridge, _ = drive(nav, scenario, seed=0, steps=1200)
     assert not robot.collided
     assert bridge.reached == len(robot.goals), (robot.pose, bridge.goals)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_shipped_ensemble_setup_exports(tmp_path: Path, backend: str) -> None:
+    """`daac export --setup ensemble` (avoid-seek-ensemble): the torch setup's decisions."""
+    from daac.cli import main
+
+    assert main(["export", "--out", str(tmp_path / "nav"), "--setup", "ensemble"]) == 0
+    nav = Navigator.load(tmp_path / "nav", backend=backend)
+    assert nav.meta["format_version"] == 2 and nav.avoid_members >= 2
+    scan, goal = _obs(1000, seed=6)
+    composer = make_policy("daac", setup="ensemble").composer  # type: ignore[attr-defined]
+    _assert_same(nav.decide(scan, goal), composer.decide(scan, goal))
