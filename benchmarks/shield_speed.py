@@ -1,7 +1,7 @@
 """Decision time with the safety shield, at batch 1 and 64 (a benchmark, not a test).
 
     python benchmarks/shield_speed.py [--calls 2000] [--repeats 5] [--models points polyline] \
-        [--shield-actions spin-stop]
+        [--shield-actions spin-stop] [--setup ensemble]
 
 Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
@@ -69,18 +69,22 @@ def main() -> None:
         "--batches", type=int, nargs="+", default=[1, 64], help="batch sizes of the eval-path rows"
     )
     ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
+    ap.add_argument("--setup", default="seek", help="composition setup (seek, ensemble, ...)")
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
-        frozen_episodes("cluttered", 20, 200_000), make_policy("daac"), seed=200_000, record=True
+        frozen_episodes("cluttered", 20, 200_000),
+        make_policy("daac", setup=args.setup),
+        seed=200_000,
+        record=True,
     )
     scans = np.concatenate([r.trace.scan[:-1] for r in res if r.trace]).astype(np.float32)
     goals = np.concatenate([r.trace.goal[:-1] for r in res if r.trace]).astype(np.float32)
     rng = np.random.default_rng(0)
     worst = rng.uniform(0.06, 4.0, scans.shape).astype(np.float32)
-    folder = export_navigator(Path(tempfile.mkdtemp()) / "seek", setup_named("seek"))
+    folder = export_navigator(Path(tempfile.mkdtemp()) / args.setup, setup_named(args.setup))
     backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
-    daac = make_policy("daac")
+    daac = make_policy("daac", setup=args.setup)
     for model in args.models:
         config = ShieldConfig(polyline=model == "polyline")
         print(f"\n=== the scan as {model}")
@@ -101,7 +105,7 @@ def measure(
     acts = args.shield_actions
     robot = RobotConfig() if acts is None else RobotConfig(actions=ACTION_SETS[acts])
     shield = Shield(robot, LidarConfig(), config)
-    shielded = make_policy("daac", shield=config, shield_actions=acts)
+    shielded = make_policy("daac", setup=args.setup, shield=config, shield_actions=acts)
     cfg = shield.config
     print(f"{len(scans)} recorded decisions; margin {cfg.margin:g} m, lead {cfg.lead:g} s,"
           f" tier-3 horizon {cfg.horizon:.3f} s")  # fmt: skip

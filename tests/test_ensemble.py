@@ -8,6 +8,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -72,6 +73,11 @@ def _edit(ens: Path, **changes: object) -> None:
         ({"members": []}, ("members",)),
         ({"members": ["m0", "nope"]}, ("'nope' is not a folder",)),
         ({"kind": "goal"}, ("'goal' ensemble", "kind")),
+        ({"format_version": True}, ("format_version",)),
+        ({"members": ["m0", "m0"]}, ("'m0' is listed twice",)),
+        ({"members": ["m0", "../m1"]}, ("'../m1' is not a folder inside",)),
+        ({"members": ["m0", "/tmp"]}, ("'/tmp' is not a folder inside",)),
+        ({"members": ["m0", "."]}, ("'.' is an ensemble itself",)),  # no recursion
     ],
 )
 def test_bad_ensemble_json(ens: Path, changes: dict[str, object], needles: tuple[str, ...]) -> None:
@@ -112,6 +118,20 @@ def test_members_may_differ_in_their_reward_constants(ens: Path) -> None:
         load_checkpoint(ens)
 
 
+def test_an_ensemble_of_ensembles_is_refused(ens: Path) -> None:
+    write_ensemble(ens / "inner", [A, B], "avoid")
+    _edit(ens, members=["m0", "inner"])
+    with pytest.raises(DaacInputError, match="'inner' is an ensemble itself"):
+        load_checkpoint(ens)
+
+
+def test_a_scan_of_the_wrong_width_is_one_clear_error(ens: Path) -> None:
+    """As for a single network: the composer reads the ensemble's input width."""
+    policy = make_policy("daac", avoid_weights=str(ens))
+    with pytest.raises(DaacInputError, match=r"shape \(N, 108\)"):
+        policy.composer.decide(np.ones((2, 54)), np.ones((2, 2)))
+
+
 def test_write_refuses_an_existing_folder(ens: Path) -> None:
     with pytest.raises(DaacInputError, match="already exists"):
         write_ensemble(ens, [A, B], "avoid")
@@ -129,5 +149,7 @@ def test_cli(tmp_path: Path) -> None:
     one_line_error(run("ensemble", "--out", "g", "avoid-seek", "goal"), "members", "goal network")
     one_line_error(run("ensemble", "--out", "h", "avoid-seek", "avoid-spin"), "m1", "actions")
     assert not (tmp_path / "h").exists()  # a refused ensemble leaves nothing behind
-    ev = run("eval", "open-corner", "--policy", "daac", "--avoid-weights", "e", "--episodes", "1")
-    assert ev.returncode == 0, ev.stderr
+    for ref in ("e", "e/ensemble.json"):
+        args = ("--policy", "daac", "--avoid-weights", ref, "--episodes", "1")
+        ev = run("eval", "open-corner", *args)
+        assert ev.returncode == 0, ev.stderr

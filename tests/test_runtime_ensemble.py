@@ -36,23 +36,6 @@ def _obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return scan, goal.astype(np.float32)
 
 
-class _Recorder:
-    """A policy that keeps every observation it is asked about."""
-
-    def __init__(self, inner: object) -> None:
-        self.inner, self.name, self.last = inner, "recorder", {}
-        self.scans: list[np.ndarray] = []
-        self.goals: list[np.ndarray] = []
-
-    def reset(self, num: int) -> None:
-        self.inner.reset(num)  # type: ignore[attr-defined]
-
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        self.scans.append(np.array(obs["scan"], np.float32))
-        self.goals.append(np.array(obs["goal"], np.float32))
-        return self.inner.act(obs)  # type: ignore[attr-defined]
-
-
 @pytest.fixture(scope="module")
 def ensembles(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Ensemble folders (2 members; 3 with B twice, so the mean is not a midpoint) and
@@ -72,9 +55,11 @@ def ensembles(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def recorded(ensembles: dict[str, Path]) -> tuple[np.ndarray, np.ndarray]:
     """Observations met while the torch ensemble policy drove cluttered episodes."""
-    rec = _Recorder(make_policy("daac", avoid_weights=str(ensembles["two"])))
-    run_episodes("cluttered", rec, episodes=4, seed=7, batch=4)  # type: ignore[arg-type]
-    return np.concatenate(rec.scans), np.concatenate(rec.goals)
+    policy = make_policy("daac", avoid_weights=str(ensembles["two"]))
+    res = run_episodes("cluttered", policy, episodes=4, seed=7, batch=4, record=True)
+    traces = [r.trace for r in res if r.trace is not None]
+    scans = np.concatenate([t.scan[:-1] for t in traces]).astype(np.float32)
+    return scans, np.concatenate([t.goal[:-1] for t in traces]).astype(np.float32)
 
 
 def _assert_same(got: object, want: object) -> None:
@@ -257,6 +242,23 @@ def _shrink(key: str) -> object:
             None,
             lambda m: m.__setitem__("format_version", 3),
             ("navigator.json", "format_version", "expected 1 or 2", "newer daac"),
+        ),
+        (  # a member deleted from navigator.json: numpy would run K-1 of onnx's K networks
+            None,
+            lambda m: m["networks"]["avoid"]["members"].pop(1),
+            ("avoid.safetensors", "networks.avoid.members", "missing from navigator.json"),
+        ),
+        (  # member 1 pointed at member 0's arrays: member 0 counted twice
+            None,
+            lambda m: m["networks"]["avoid"]["members"].__setitem__(
+                1, m["networks"]["avoid"]["members"][0]
+            ),
+            ("networks.avoid.members[1]", "not one of its own", "members.1.*"),
+        ),
+        (
+            None,
+            lambda m: m["networks"]["avoid"].__setitem__("memebrs", []),
+            ("networks.avoid.memebrs", "did you mean 'members'"),
         ),
     ],
 )

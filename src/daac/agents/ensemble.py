@@ -30,7 +30,7 @@ from torch import nn
 
 from daac._io import atomic_write_json
 from daac.agents.networks import DuelingNet, Obs
-from daac.errors import DaacInputError, did_you_mean
+from daac.errors import DaacInputError, reject_unknown_keys
 
 ENSEMBLE_META = "ensemble.json"
 ENSEMBLE_FORMAT_VERSION = 1
@@ -56,6 +56,10 @@ class EnsembleNet(DuelingNet):
             raise ValueError(f"members differ: kinds {kinds}, action counts {actions}")
         self.members = nn.ModuleList(members)
         self._nets: list[DuelingNet] = list(members)  # the same modules, typed
+        # member 0's input scaling, as plain attributes (not state): what callers read to
+        # check an observation's width (daac.compose.composer); members share the input
+        self.obs_offset = members[0].obs_offset
+        self.obs_scale = members[0].obs_scale
         self.kind = members[0].kind
         self.num_actions = members[0].num_actions
         self.layer_norm = any(m.layer_norm for m in members)
@@ -77,16 +81,9 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
         DaacInputError: naming ``file`` and the field (unknown keys, a wrong
             version, an unknown combine rule, no members, a member that is no folder).
     """
-    for key in doc:
-        if key not in _KEYS:
-            raise DaacInputError(
-                f"unknown key {key!r}",
-                file=file,
-                field=key,
-                expected=", ".join(_KEYS),
-                hint=did_you_mean(key, _KEYS),
-            )
-    if doc.get("format_version") != ENSEMBLE_FORMAT_VERSION:
+    reject_unknown_keys(doc, _KEYS, file=file)
+    version = doc.get("format_version")
+    if type(version) is not int or version != ENSEMBLE_FORMAT_VERSION:
         raise DaacInputError(
             f"unsupported format_version {doc.get('format_version')!r}",
             file=file,
@@ -109,16 +106,25 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
             field="members",
             expected='e.g. ["m0", "m1"]: checkpoint folders beside ensemble.json',
         )
-    paths = [file.parent / m for m in members]
-    for m, p in zip(members, paths, strict=True):
-        if not p.is_dir():
+    where = "checkpoint folders (model.json + model.safetensors) inside the ensemble's folder"
+    for m in members:
+        p = Path(m)
+        problem = (
+            "is not a folder inside the ensemble's"
+            if p.is_absolute() or ".." in p.parts or not m.strip()
+            else "is listed twice"
+            if members.count(m) > 1
+            else "is not a folder"
+            if not (file.parent / p).is_dir()
+            else "is an ensemble itself"
+            if (file.parent / p / ENSEMBLE_META).exists()
+            else None
+        )
+        if problem:
             raise DaacInputError(
-                f"member {m!r} is not a folder",
-                file=file,
-                field="members",
-                expected="checkpoint folders (model.json + model.safetensors) beside ensemble.json",
+                f"member {m!r} {problem}", file=file, field="members", expected=where
             )
-    return kind, paths
+    return kind, [file.parent / m for m in members]
 
 
 def combine_members(

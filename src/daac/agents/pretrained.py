@@ -90,6 +90,8 @@ def resolve_weights(
             )
         return weights_path(text, weights_dir)
     p = Path(text).expanduser()
+    if p.name in ("model.json", ENSEMBLE_META):  # the folder's own file named instead
+        p = p.parent
     for candidate in (p, p / "model"):
         if (candidate / "model.json").is_file() or (candidate / ENSEMBLE_META).is_file():
             return candidate
@@ -100,7 +102,8 @@ def resolve_weights(
         file=p,
         field=field,
         expected=f"a shipped {kind} network ({' | '.join(shipped)}), a model folder"
-        " (model.json + model.safetensors) or a `daac train` run folder",
+        " (model.json + model.safetensors), an ensemble folder (ensemble.json)"
+        " or a `daac train` run folder",
     )
 
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from daac.errors import DaacInputError
-from daac.runtime.nets import F32, CompiledNet, compile_network
+from daac.errors import DaacInputError, reject_unknown_keys
+from daac.runtime.nets import F32, CompiledNet, compile_network, layer_names
 
 COMBINE = ("mean",)
 ENTRY_KEYS = ("kind", "input_size", "num_actions", "combine", "members", "file", "sha256")
@@ -80,13 +80,12 @@ def compile_entry(
     if not is_ensemble(entry):
         return compile_network(entry, arrays, name, array_file)
     where = f"networks.{name}"
-    for key in entry:
-        if key not in ENTRY_KEYS:
-            raise DaacInputError(
-                f"unknown key {key!r} in an ensemble entry",
-                field=f"{where}.{key}",
-                expected=", ".join(ENTRY_KEYS),
-            )
+    try:
+        reject_unknown_keys(entry, ENTRY_KEYS)
+    except DaacInputError as e:
+        raise DaacInputError(
+            e.problem, field=f"{where}.{e.field}", expected=e.expected, hint=e.hint
+        ) from None
     if entry.get("combine") not in COMBINE:
         raise DaacInputError(
             f"combine is {entry.get('combine')!r}",
@@ -99,6 +98,7 @@ def compile_entry(
             "members is not a non-empty list", field=f"{where}.members", expected="network entries"
         )
     nets = []
+    used: set[str] = set()
     for k, spec in enumerate(members):
         if not isinstance(spec, Mapping) or is_ensemble(spec):
             raise DaacInputError(
@@ -107,6 +107,24 @@ def compile_entry(
                 expected='{"layers": [...], "value": [...], "advantage": [...], ...}',
             )
         nets.append(compile_network(spec, arrays, f"{name}.members[{k}]", array_file))
+        names = set(layer_names(spec))
+        foreign = sorted(n for n in names if not n.startswith(f"members.{k}."))
+        if foreign:  # each member reads its own arrays: none counted twice, none left out
+            raise DaacInputError(
+                f"member {k} reads array {foreign[0]!r}, not one of its own",
+                field=f"{where}.members[{k}]",
+                expected=f"arrays named members.{k}.*",
+            )
+        used |= names
+    unread = sorted(set(arrays) - used)
+    if unread:
+        raise DaacInputError(
+            f"no member reads {len(unread)} of the network file's arrays ({unread[0]!r}, ...):"
+            " a member is missing from navigator.json",
+            file=array_file,
+            field=f"{where}.members",
+            expected="one entry per member the file holds",
+        )
     for k, net in enumerate(nets):
         got = (net.input_size, net.num_actions)
         want = (entry.get("input_size"), entry.get("num_actions"))
