@@ -27,6 +27,7 @@ from daac.agents.pretrained import load_weights_ref
 from daac.errors import DaacInputError, unknown_choice
 from daac.eval.factory import Setup, composition_rule
 from daac.runtime.bundle import FORMAT_NAME, format_version, write_bundle
+from daac.runtime.nets import ARRAY_KEYS
 from daac.runtime.onnx_graph import ONNX_FILE, build_onnx
 from daac.runtime.rules import MAX_EXPONENT, RULE_NAMES
 from daac.sim import constants as C
@@ -103,12 +104,9 @@ def _prefixed(spec: dict[str, Any], prefix: str) -> dict[str, Any]:
     out = dict(spec)
     for key in ("layers", "value", "advantage"):
         out[key] = [
-            {k: prefix + v if k in _ARRAY_KEYS else v for k, v in op.items()} for op in spec[key]
+            {k: prefix + v if k in ARRAY_KEYS else v for k, v in op.items()} for op in spec[key]
         ]
     return out
-
-
-_ARRAY_KEYS = ("weight", "bias", "scale", "offset")
 
 
 def _single_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

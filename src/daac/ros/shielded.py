@@ -19,7 +19,6 @@ from daac.safety import ShieldConfig
 from daac.safety.navigator import (
     ShieldActions,
     navigator_shield,
-    recovery_decide,
     recovery_rank,
 )
 
@@ -45,7 +44,7 @@ class ShieldFilter:
     def __call__(self, scan: np.ndarray, d: Decision) -> int:
         sc = np.asarray(scan, dtype=np.float64)
         q = d.q_g if self.shield.config.rank == "goal" else d.q
-        return recovery_decide(self.shield, self._rec, sc, int(d.action[0]), q[0])
+        return self.shield.decide_one(sc, int(d.action[0]), q[0], self._rec)
 
     def reset(self) -> None:
         self.shield.reset_one()

@@ -473,10 +473,14 @@ def compile_network(
         ) from None
 
 
+ARRAY_KEYS = ("weight", "bias", "scale", "offset")
+"""The keys of an op whose values name arrays of the network's file."""
+
+
 def layer_names(spec: Mapping[str, Any]) -> Sequence[str]:
     """Every array name a network spec refers to (for checks and docs)."""
     names: list[str] = []
     for key in ("layers", "value", "advantage"):
         for op in spec.get(key, []):
-            names += [op[k] for k in ("weight", "bias", "scale", "offset") if k in op]
+            names += [op[k] for k in ARRAY_KEYS if k in op]
     return names

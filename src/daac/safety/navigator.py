@@ -69,14 +69,6 @@ def recovery_rank(nav: Navigator, shield: Shield) -> RecoveryRank | None:
     return shield.recovery(n) if len(shield.actions) > n else None
 
 
-def recovery_decide(
-    shield: Shield, rec: RecoveryRank | None, scan: np.ndarray, proposed: int, q: np.ndarray
-) -> int:
-    """One robot's shielded action; with recovery actions, ranked and remembered by ``rec``
-    (its held turn, in the shield's kernel)."""
-    return shield.decide_one(scan, proposed, q, rec)
-
-
 class ShieldedNavigator:
     """A :class:`~daac.runtime.Navigator` with every action checked by the shield.
 
@@ -132,9 +124,9 @@ class ShieldedNavigator:
         sc = np.asarray(scan, dtype=np.float64)
         if self.shield.config.rank == "goal":
             d = self.nav.decide(scan, np.asarray(goal))
-            return recovery_decide(self.shield, self._rec_one, sc, int(d.action[0]), d.q_g[0])
+            return self.shield.decide_one(sc, int(d.action[0]), d.q_g[0], self._rec_one)
         q = self.nav.q_one(scan, goal)
-        return recovery_decide(self.shield, self._rec_one, sc, int(np.argmax(q)), q)
+        return self.shield.decide_one(sc, int(np.argmax(q)), q, self._rec_one)
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
