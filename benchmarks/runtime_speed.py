@@ -2,7 +2,7 @@
 
     python benchmarks/runtime_speed.py [--random 100000] [--episodes 40] [--calls 3000]
     python benchmarks/runtime_speed.py --layer-norm [--calls 3000]
-    python benchmarks/runtime_speed.py --ensemble [--random 20000] [--calls 3000]
+    python benchmarks/runtime_speed.py --ensemble [--random 20000] [--calls 3000] [--members 3 5]
 
 For every composition rule (daac, qd, goal, avoid, fixed; setup seek, plus
 daac with the paper setup) the policy is exported (`daac export`) and the
@@ -27,11 +27,16 @@ and as ensembles (``daac ensemble``) of 2 members (avoid-seek, avoid-robust) and
 (the two twice: the time does not depend on the weights), compares each with the
 torch ensemble policy on ``--random`` observations, and times ``Navigator.act``
 (batch 1) and ``act_batch`` (batch 64) per backend, all cases in interleaved rounds.
+``--members K ...`` times ensembles of K members instead: the shipped
+avoid-seek-ensemble's members, cycled, the copies beyond the first pass perturbed by
+seeded noise (:func:`perturbed_ensemble`; K = 3 is the shipped ensemble itself).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import os
 import statistics
 import tempfile
@@ -140,8 +145,44 @@ def layer_norm_timing(calls: int) -> None:
             print(f"Navigator {label:10s} ({backend:11s}) {b1:9.4f} {b64:9.4f}")
 
 
-def ensemble_timing(calls: int, n_random: int, rounds: int = 5) -> None:
-    """Decision time of exported 2- and 4-member Avoidance ensembles vs the single network.
+def perturbed_ensemble(out: Path, k: int, seed: int = 0, noise: float = 0.1) -> Path:
+    """An ensemble folder of ``k`` members: avoid-seek-ensemble's, cycled; member i >= 3 is
+    member i % 3 with seeded Gaussian noise of ``noise`` times each array's spread added."""
+    import safetensors.numpy
+
+    from daac.agents.ensemble import write_ensemble
+    from daac.agents.pretrained import weights_path
+
+    shipped = weights_path("avoid-seek-ensemble")
+    srcs = sorted(p.parent for p in shipped.glob("m*/model.json"))
+    rng = np.random.default_rng(seed)
+    members = []
+    for i in range(k):
+        src = srcs[i % len(srcs)]
+        if i < len(srcs):
+            members.append(src)
+            continue
+        m = out.parent / f".{out.name}-m{i}"
+        m.mkdir(parents=True)
+        arrays = safetensors.numpy.load_file(str(src / "model.safetensors"))
+        for name, a in arrays.items():
+            if a.dtype.kind == "f" and not name.startswith("obs_"):  # not the input scale
+                d = noise * (float(a.std()) or 1.0) * rng.standard_normal(a.shape)
+                arrays[name] = (a + d).astype(a.dtype)
+        raw = safetensors.numpy.save(arrays)
+        (m / "model.safetensors").write_bytes(raw)
+        meta = json.loads((src / "model.json").read_text())
+        meta["weights"]["sha256"] = hashlib.sha256(raw).hexdigest()  # the pair stays one save
+        (m / "model.json").write_text(json.dumps(meta))
+        members.append(m)
+    return write_ensemble(out, members, "avoid")
+
+
+def ensemble_timing(
+    calls: int, n_random: int, members: list[int] | None = None, rounds: int = 5
+) -> None:
+    """Decision time of exported 2- and 4-member Avoidance ensembles (or ``members``-member
+    ones, :func:`perturbed_ensemble`) vs the single network.
 
     The cases are timed in interleaved rounds (each round times every case once,
     ``calls / rounds`` calls each; the figure is the median over rounds of each
@@ -155,9 +196,17 @@ def ensemble_timing(calls: int, n_random: int, rounds: int = 5) -> None:
     rs, rg = random_obs(n_random)
     s, g = rs[:64], rg[:64]
     cases: dict[tuple[str, str, int], object] = {}
-    for label, members in (("single", None), ("2 members", [a, b]), ("4 members", [a, b, a, b])):
+    builds: list[tuple[str, object]] = [("single", None)]
+    if members:
+        builds += [(f"{k} members", k) for k in members]
+    else:
+        builds += [("2 members", [a, b]), ("4 members", [a, b, a, b])]
+    for label, what in builds:
         stem = label.replace(" ", "-")
-        ref = str(write_ensemble(tmp / stem, members, "avoid")) if members else None
+        if isinstance(what, int):
+            ref: str | None = str(perturbed_ensemble(tmp / stem, what))
+        else:
+            ref = str(write_ensemble(tmp / stem, what, "avoid")) if what else None
         folder = export_navigator(tmp / f"nav-{stem}", setup_named("seek"), avoid_weights=ref)
         policy = make_policy("daac", setup="seek", avoid_weights=ref)
         for backend in ("numpy", "onnxruntime"):
@@ -180,7 +229,7 @@ def ensemble_timing(calls: int, n_random: int, rounds: int = 5) -> None:
             meds[key].append(statistics.median(ts) * 1e3)
     print(f"\ndecision time, median ms ({os.cpu_count()} cores, shared with other work):")
     print(f"{'':10s} {'b1 numpy':>9s} {'b64 numpy':>9s} {'b1 ort':>9s} {'b64 ort':>9s}")
-    for label in ("single", "2 members", "4 members"):
+    for label, _ in builds:
         t = [
             statistics.median(meds[(label, be, n)])
             for be in ("numpy", "onnxruntime")
@@ -196,13 +245,16 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=3000)
     ap.add_argument("--layer-norm", action="store_true", help="LN vs plain decision time only")
     ap.add_argument("--ensemble", action="store_true", help="ensembles vs single network only")
+    ap.add_argument(
+        "--members", type=int, nargs="+", help="with --ensemble: K-member ensembles (perturbed)"
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.layer_norm:
         layer_norm_timing(args.calls)
         return
     if args.ensemble:
-        ensemble_timing(args.calls, args.random)
+        ensemble_timing(args.calls, args.random, args.members)
         return
     rs, rg = random_obs(args.random)
     cs, cg = recorded_obs(args.episodes)

@@ -1,7 +1,7 @@
 """Decision time with the safety shield, at batch 1 and 64 (a benchmark, not a test).
 
     python benchmarks/shield_speed.py [--calls 2000] [--repeats 5] [--models points polyline] \
-        [--shield-actions spin-stop] [--setup ensemble]
+        [--shield-actions spin-stop] [--setup ensemble] [--members 5]
 
 Scans and goals are the ones DAAC met on 20 validation ``cluttered`` rooms
 (seed 200000, recorded), so the shield sees real clutter (and its fallback
@@ -20,6 +20,11 @@ through the first ``--calls`` recorded decisions: 2028 covers them all):
 (``ShieldConfig.polyline``, session 3), each measured in turn in one run.
 ``--shield-actions spin-stop``: the shield may also stop and rotate in place
 behind the Table 1 policy (recovery actions, session 5).
+
+``--members K``: the runtime rows run an exported ensemble of K Avoidance networks
+(``runtime_speed.perturbed_ensemble``: avoid-seek-ensemble's members, cycled, the
+copies perturbed) with the setup's constants; the scans, the eval-path rows and
+the shield stay the setup's.
 
 Target (issue 9): a decision with the shield <= 0.3 ms at batch 1.
 """
@@ -70,6 +75,7 @@ def main() -> None:
     )
     ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
     ap.add_argument("--setup", default="seek", help="composition setup (seek, ensemble, ...)")
+    ap.add_argument("--members", type=int, help="runtime rows: a K-member avoid ensemble")
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
@@ -82,7 +88,14 @@ def main() -> None:
     goals = np.concatenate([r.trace.goal[:-1] for r in res if r.trace]).astype(np.float32)
     rng = np.random.default_rng(0)
     worst = rng.uniform(0.06, 4.0, scans.shape).astype(np.float32)
-    folder = export_navigator(Path(tempfile.mkdtemp()) / args.setup, setup_named(args.setup))
+    tmp = Path(tempfile.mkdtemp())
+    avoid = None
+    if args.members:
+        from runtime_speed import perturbed_ensemble
+
+        avoid = str(perturbed_ensemble(tmp / "ensemble", args.members))
+    folder = export_navigator(tmp / args.setup, setup_named(args.setup), avoid_weights=avoid)
+    print(f"runtime: {Navigator.load(folder).summary()}")
     backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
     daac = make_policy("daac", setup=args.setup)
     for model in args.models:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from daac.errors import DaacInputError, reject_unknown_keys
+from daac.runtime.fused import FusedNet, fuse
 from daac.runtime.nets import F32, CompiledNet, compile_network, layer_names
 
 COMBINE = ("mean",)
@@ -30,8 +31,10 @@ ENTRY_KEYS = ("kind", "input_size", "num_actions", "combine", "members", "file",
 class MeanNet:
     """K compiled networks answered as one: ``q_and_v(x) -> (mean Q (B, A), mean V (B,))``.
 
-    The sums run in float32 member by member and are divided by K once, as
-    torch's ``stack(...).mean(0)`` does.
+    Members of one architecture (every shipped one) run fused as one stream
+    (:mod:`daac.runtime.fused`: ~one network's cost at batch 1, not K); members
+    that differ in architecture run one by one (:meth:`q_and_v_members`), their
+    float32 sums divided by K once, as torch's ``stack(...).mean(0)`` does.
     """
 
     def __init__(self, members: list[CompiledNet], name: str) -> None:
@@ -40,9 +43,16 @@ class MeanNet:
         self.input_size = members[0].input_size
         self.num_actions = members[0].num_actions
         self._k = F32(len(members))
+        self.fused: FusedNet | None = fuse(members)
 
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Q (B, A) and V (B,) for raw inputs (B, input_size): the members' means."""
+        if self.fused is not None:
+            return self.fused.q_and_v(x)
+        return self.q_and_v_members(x)
+
+    def q_and_v_members(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`q_and_v`, member by member (the path for members that differ)."""
         h = np.asarray(x, dtype=F32)
         q, v = self.members[0].q_and_v(h)
         q, v = q.copy(), v.copy()  # views of the first member's output buffer

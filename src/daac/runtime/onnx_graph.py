@@ -6,8 +6,10 @@ The graph is built from the same layer lists and arrays as the numpy networks
     inputs  scan (B, beams) float32 -- already clipped to d_l --, goal (B, 2) float32
     outputs q_g (B, A), q_o (B, A), v_o (B,)
 
-An ensemble entry (``members``, :mod:`daac.runtime.ensemble`) becomes one subgraph
-per member on the same input and ONNX ``Mean`` nodes over their Q and V.
+An ensemble entry (``members``, :mod:`daac.runtime.ensemble`) becomes one stream
+for all members (:mod:`daac.runtime.onnx_fused`: stacked and grouped weights, the
+mean folded into the last layer) or, for members it cannot stack, one subgraph per
+member on the same input and ONNX ``Mean`` nodes over their Q and V.
 
 Building needs the ``onnx`` package (``daac export`` only); running needs
 ``onnxruntime``. Neither is needed by the numpy backend.
@@ -21,14 +23,23 @@ from typing import Any
 
 import numpy as np
 
+from daac.runtime.onnx_fused import fused_members
+
 ONNX_FILE = "networks.onnx"
 OPSET = 17
 
 
 def build_onnx(
-    specs: Mapping[str, Mapping[str, Any]], arrays: Mapping[str, Mapping[str, np.ndarray]]
+    specs: Mapping[str, Mapping[str, Any]],
+    arrays: Mapping[str, Mapping[str, np.ndarray]],
+    fuse_members: bool = True,
 ) -> bytes:
-    """Serialized ONNX model of the goal and avoid networks (see the module docstring)."""
+    """Serialized ONNX model of the goal and avoid networks (see the module docstring).
+
+    ``fuse_members=False`` keeps an ensemble as one subgraph per member and ``Mean``
+    nodes even where :func:`~daac.runtime.onnx_fused.fused_members` could stack them
+    (for comparisons: benchmarks/runtime_speed.py).
+    """
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
@@ -127,9 +138,15 @@ def build_onnx(
     for net, x in (("goal", "goal"), ("avoid", "scan")):
         spec = specs[net]
         q = "q_g" if net == "goal" else "q_o"
-        if "members" in spec:  # an ensemble: the mean of its members' Q and of their V
-            qs = [fresh(f"{net}_q") for _ in spec["members"]]
-            vs = [dueling(net, m, x, qk) for m, qk in zip(spec["members"], qs, strict=True)]
+        members = spec.get("members")
+        fused = None
+        if members and fuse_members:  # an ensemble as one stream (onnx_fused)
+            fused = fused_members(nodes, inits, fresh, net, members, arrays[net], x, q)
+        if fused is not None:
+            v = fused
+        elif members:  # one subgraph per member: the mean of their Q and of their V
+            qs = [fresh(f"{net}_q") for _ in members]
+            vs = [dueling(net, m, x, qk) for m, qk in zip(members, qs, strict=True)]
             v = fresh(f"{net}_v")
             nodes.append(helper.make_node("Mean", qs, [q]))
             nodes.append(helper.make_node("Mean", vs, [v]))
