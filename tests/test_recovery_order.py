@@ -19,6 +19,7 @@ from daac.safety import Shield, ShieldConfig
 from daac.safety.recovery import RecoveryRank
 from daac.sim.action_sets import ACTION_SETS
 from daac.sim.config import LidarConfig, RobotConfig
+from test_shield import wall_scan
 
 Table = tuple[tuple[float, float], ...]
 # Table 1 + stop, spin left, spin right (the shipped set)
@@ -182,3 +183,48 @@ def test_a_recovery_for_another_table_is_refused() -> None:
         shield.decide_with_recovery(
             scan, np.zeros(1, dtype=np.int64), np.zeros((1, 8)), None, shield.recovery(5)
         )
+
+
+def test_a_planned_recovery_turn_sets_the_held_turn_and_the_next_decision_honours_it() -> None:
+    """Tier 2 (the rest of a certified escape, the plan) may run a recovery turn: the held
+    turn is updated on that exit too, and the next override turns to the held side, not to
+    the side of the policy's best-ranked turn.
+
+    On spin-stop the shield leaves no plan of its own (a table that can stay put needs only
+    the step for tier 1), so the plans are set by hand, as a caller that keeps plans may:
+    ``plan`` is read and updated in place."""
+    lidar = LidarConfig()
+    shield = Shield(RobotConfig(actions=SPIN_STOP), lidar)
+    kp, left, right = 5, 6, 7
+    e_left, e_right = 0, 1  # shield.escapes: the sharpest left turn's circle, the right's
+    assert [SPIN_STOP[e][1] > 0 for e in shield.escapes] == [True, False]
+    # robot 0: one return 0.19 m to its right; robot 1: the same to its left. The disc
+    # (radius 0.177) is 0.013 m from it, inside the 0.02 m margin: no step is safe for ever
+    side = np.full((2, lidar.beams), lidar.range_max)  # nothing else there
+    b = int(np.argmin(np.abs(lidar.angles + math.pi / 2)))
+    side[0, b] = side[1, lidar.beams - 1 - b] = 0.19
+    # each plan: turn in place away from the return, then circle away from it (clear)
+    plan = np.array([[left, left, 0, e_left], [right, right, 0, e_right]], dtype=np.int64)
+    rec = shield.recovery(kp)
+    rec.reset(2)
+    straight = np.zeros(2, dtype=np.int64)
+    planned = shield.decide_with_recovery(side, straight, None, plan, rec)
+    np.testing.assert_array_equal(planned.tier, [2, 2])
+    np.testing.assert_array_equal(planned.action, [left, right])
+    np.testing.assert_array_equal(rec.held, [1.0, -1.0])  # set by the planned turns
+    # what is left of each plan: its circle's own action
+    np.testing.assert_array_equal(plan[:, 0], [shield.escapes[e_left], shield.escapes[e_right]])
+    assert (shield.decide(side, straight).tier == 0).all()  # without the plans: the fallback
+
+    # next: a wall 0.2 m ahead, every policy action forbidden, stop and both turns allowed.
+    # Robot 0's policy ranks its right turns best, robot 1's its left turns.
+    ahead = np.repeat(wall_scan(0.2), 2, axis=0)
+    q = np.array([[0.0, 1.0, 3.0, 1.0, 3.0], [0.0, 3.0, 1.0, 3.0, 1.0]])
+    held = shield.decide_with_recovery(ahead, straight, q, plan, rec)
+    np.testing.assert_array_equal(held.tier, [1, 1])
+    assert not held.allowed[:, :kp].any() and held.allowed[:, kp:].all()
+    np.testing.assert_array_equal(held.action, [left, right])  # the held sides
+    np.testing.assert_array_equal(rec.held, [1.0, -1.0])
+    fresh = shield.recovery(kp)  # no held turn: the side of the policy's best-ranked turn
+    unheld = shield.decide_with_recovery(ahead, straight, q, Shield.new_plan(2), fresh)
+    np.testing.assert_array_equal(unheld.action, [right, left])
