@@ -18,8 +18,10 @@ from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
 from daac.eval.factory import make_policy
 from daac.eval.runner import run_episodes
+from daac.sim.action_sets import TABLE1
 
 A, B = weights_path("avoid-seek"), weights_path("avoid-robust")  # same input and actions
+TABLE1_LISTS = [list(a) for a in TABLE1]
 
 
 @pytest.fixture
@@ -103,6 +105,49 @@ def test_bad_member_named(ens: Path) -> None:
     (ens / "m1" / "model.safetensors").write_bytes(bytes(raw))
     with pytest.raises(DaacInputError, match=r"m1/model\.safetensors"):
         load_checkpoint(ens)
+
+
+def _set_actions(member: Path, actions: object) -> None:
+    meta_file = member / "model.json"
+    doc = json.loads(meta_file.read_text())
+    doc["actions"] = actions
+    meta_file.write_text(json.dumps(doc))
+
+
+@pytest.mark.parametrize("null_member", ["m0", "m1"])
+def test_a_member_recording_no_table_drives_table_1(ens: Path, null_member: str) -> None:
+    """``actions`` null (a checkpoint of before tables were recorded) is the env's default,
+    Table 1: one with it and one with Table 1 written out drive one table, either way round."""
+    assert json.loads((ens / "m0" / "model.json").read_text())["actions"] == TABLE1_LISTS
+    _set_actions(ens / null_member, None)
+    net, _ = load_checkpoint(ens, expect_kind="avoid")
+    assert net.num_actions == 5
+    load_checkpoint(ens, expect_actions=np.array(TABLE1))  # each member against the env
+
+
+@pytest.mark.parametrize(
+    ("m0", "m1", "own", "first"),
+    [
+        (None, "other", "[(0.4, 0), (0.2, 0.2), (0.2, -0.2), (0.1, 0.3), (0.1, -0.25)]",
+         "[(0.4, 0), (0.2, 0.2), (0.2, -0.2), (0.1, 0.3), (0.1, -0.3)]"),
+        ("other", None, "[(0.4, 0), (0.2, 0.2), (0.2, -0.2), (0.1, 0.3), (0.1, -0.3)]",
+         "[(0.4, 0), (0.2, 0.2), (0.2, -0.2), (0.1, 0.3), (0.1, -0.25)]"),
+    ],
+    ids=["null-then-other", "other-then-null"],
+)  # fmt: skip
+def test_members_of_different_tables_are_one_error_naming_both(
+    ens: Path, m0: str | None, m1: str | None, own: str, first: str
+) -> None:
+    """A table that is not Table 1 against one that records none (Table 1) is still refused:
+    one error, on the second member's file, with both tables."""
+    other = [list(a) for a in TABLE1[:4]] + [[0.1, -0.25]]
+    _set_actions(ens / "m0", other if m0 == "other" else None)
+    _set_actions(ens / "m1", other if m1 == "other" else None)
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(ens)
+    text = str(e.value)
+    assert "m1/model.json: actions" in text and "first member's (m0)" in text, text
+    assert f"action table {own} differs from the first member's (m0) {first}" in text, text
 
 
 def test_members_may_differ_in_their_reward_constants(ens: Path) -> None:

@@ -3,6 +3,8 @@
 A network picks action *indices*; on a robot with another table the same index
 is another motion, so a checkpoint is refused at load with one error naming
 both tables (issue 9: "a checkpoint whose action table differs from the env's").
+The members of an ensemble must drive one table (:func:`recorded_table`,
+:func:`same_table`): ``actions`` null there is the env's default table.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.sim.action_sets import ACTION_SETS, DEFAULT_ACTION_SET
 
 
 def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Path) -> None:
@@ -43,15 +46,39 @@ def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Pa
     )
     if not same:
         raise DaacInputError(
-            f"the checkpoint's action table {_table_text(ckpt)} differs from the env's"
-            f" {_table_text(env)}",
+            f"the checkpoint's action table {table_text(ckpt)} differs from the env's"
+            f" {table_text(env)}",
             file=file,
             field="actions",
             expected="a checkpoint trained on the env's action set (--action-set / robot.actions)",
         )
 
 
-def _table_text(table: np.ndarray | None) -> str:
+def recorded_table(meta: Mapping[str, Any]) -> np.ndarray | None:
+    """The table a checkpoint drives: its ``actions`` ((K, 2) pairs, or (K,) plain action
+    numbers), or for ``actions`` null the env's default table (Table 1: what checkpoints
+    written before tables were recorded drive) if the network's action count fits it;
+    None (unknown) if not. ``meta`` is a loaded checkpoint's (``actions`` already checked)."""
+    stored = meta.get("actions")
+    if stored is not None:
+        return np.asarray(stored, dtype=np.float64)
+    default = np.asarray(ACTION_SETS[DEFAULT_ACTION_SET], dtype=np.float64)
+    net = meta.get("network")
+    num = net.get("num_actions") if isinstance(net, Mapping) else None
+    return default if num in (None, len(default)) else None
+
+
+def same_table(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Two :func:`recorded_table` results are one table (within 1e-9; two unknowns are)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.shape == b.shape and bool(np.allclose(a, b, atol=1e-9, rtol=0.0))
+
+
+def table_text(table: np.ndarray | None) -> str:
+    """A table for an error message: ``[(v, w), ...]``, plain action numbers as they are."""
     if table is None:
         return "(none recorded)"
+    if table.ndim != 2:
+        return "[" + ", ".join(f"{a:g}" for a in table.reshape(-1)) + "]"
     return "[" + ", ".join(f"({v:g}, {w:g})" for v, w in table) + "]"

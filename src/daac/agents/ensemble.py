@@ -29,6 +29,7 @@ import torch
 from torch import nn
 
 from daac._io import atomic_write_json
+from daac.agents.action_table import recorded_table, same_table, table_text
 from daac.agents.networks import DuelingNet, Obs
 from daac.errors import DaacInputError, reject_unknown_keys
 
@@ -133,27 +134,37 @@ def combine_members(
     """The ensemble of loaded members and its meta: member 0's, plus ``ensemble``.
 
     Every member must read the same observations (``input``, its training ``task``
-    constants aside) and drive the same action table, so the meta's ``input`` /
-    ``actions`` (what eval and export check) hold for all.
+    constants aside) and drive the same action table (``actions`` null: the env's
+    default, Table 1), so the meta's ``input`` / ``actions`` (what eval and export
+    check) hold for all.
     ``weights.sha256`` is the SHA-256 of the members' weight hashes in order
     (one id per ensemble for provenance).
 
     Raises:
-        DaacInputError: naming the member whose input or actions differ from member 0's.
+        DaacInputError: naming the member whose input or actions differ from member 0's
+            (for actions, both tables).
     """
     nets = [net for net, _ in loaded]
     metas = [meta for _, meta in loaded]
     first = metas[0]
+    table = recorded_table(first)
     for path, meta in zip(paths[1:], metas[1:], strict=True):
-        for key in ("input", "actions"):
-            if _read(meta, key) != _read(first, key):
-                raise DaacInputError(
-                    f"this member's {key!r} field differs from the first member's"
-                    f" ({paths[0].name})",
-                    file=path / "model.json",
-                    field=key,
-                    expected="members trained on the same observations and action table",
-                )
+        if _read(meta) != _read(first):
+            raise DaacInputError(
+                f"this member's 'input' field differs from the first member's ({paths[0].name})",
+                file=path / "model.json",
+                field="input",
+                expected="members trained on the same observations and action table",
+            )
+        own = recorded_table(meta)
+        if not same_table(own, table):
+            raise DaacInputError(
+                f"this member's action table {table_text(own)} differs from the first"
+                f" member's ({paths[0].name}) {table_text(table)}",
+                file=path / "model.json",
+                field="actions",
+                expected="members trained on the same observations and action table",
+            )
     try:
         net = EnsembleNet(nets)
     except ValueError as exc:
@@ -173,11 +184,11 @@ def combine_members(
     return net, meta
 
 
-def _read(meta: Mapping[str, Any], key: str) -> Any:
-    """What a network reads (``input`` without its training ``task`` constants, which
-    shape the rewards, not the observation) or drives (``actions``)."""
-    value = meta.get(key)
-    if key == "input" and isinstance(value, Mapping):
+def _read(meta: Mapping[str, Any]) -> Any:
+    """What a network reads: ``input`` without its training ``task`` constants (they
+    shape the rewards, not the observation)."""
+    value = meta.get("input")
+    if isinstance(value, Mapping):
         return {k: v for k, v in value.items() if k != "task"}
     return value
 
