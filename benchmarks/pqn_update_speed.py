@@ -2,10 +2,11 @@
 
     python benchmarks/pqn_update_speed.py [--preset pqn_avoid_ln] [--repeats 5] [--updates 40]
 
-The update is ``PQNRun.learn``'s inner step, on the preset's network and minibatch
-(pqn_avoid_ln: the Fig. 2 trunk with LayerNorms, 128-wide streams, 512 samples): forward,
-gather, Huber loss, backward, global-norm clipping, fused Adam. Inputs are scans drawn
-from the preset's own envs (random actions), targets random returns of the same scale.
+The update is the inner step of ``daac.agents.pqn_update.fit_returns``, on the preset's
+network and minibatch (pqn_avoid_ln: the Fig. 2 trunk with LayerNorms, 128-wide streams,
+512 samples): forward, gather, Huber loss, backward, global-norm clipping, fused Adam.
+Inputs are scans drawn from the preset's own envs (random actions), targets random returns
+of the same scale.
 Variants: ``fp32`` (what the trainer runs), ``bf16`` (forward and loss under
 ``torch.autocast("cpu", torch.bfloat16)``; weights, gradients and Adam stay fp32),
 ``compile`` (``torch.compile`` of the network, fp32) and ``compile+bf16``. Each variant is

@@ -11,6 +11,9 @@ Every network:
   scale`` inside ``forward``, so a checkpoint is used exactly as trained;
 * describes itself with ``spec``, a JSON-able dict that
   :func:`build_network` turns back into the same architecture.
+
+The blocks they are built of (and the input scales, ``Obs``, ``dueling_combine``) live in
+:mod:`daac.agents.network_blocks`; they are importable from here as before.
 """
 
 from __future__ import annotations
@@ -24,62 +27,21 @@ import torch
 from torch import nn
 
 from daac.agents.layernorm import with_layer_norm
+from daac.agents.network_blocks import (
+    DEFAULT_CONVS,
+    GOAL_ANGLE_SCALE,
+    GOAL_DIST_SCALE,
+    SCAN_SCALE,
+    Obs,
+    ObsShape,
+    ScanConv,
+    dueling_combine,
+    floats,
+    mlp,
+)
 from daac.agents.network_sizes import check_sizes
 from daac.errors import DaacInputError, did_you_mean
 from daac.sim import constants as C
-
-Obs = torch.Tensor | Mapping[str, torch.Tensor]
-ObsShape = tuple[int, ...] | dict[str, tuple[int, ...]]  # per-env shape; a dict for Dict spaces
-
-# Input scales (not in the paper; chosen so typical inputs land in about [-1, 1]).
-GOAL_DIST_SCALE: float = 5.0  # metres; sec. 4.1 goals lie in a 10 x 10 m square around the start
-GOAL_ANGLE_SCALE: float = math.pi  # radians; phi_g in [-pi, pi]
-SCAN_SCALE: float = C.LIDAR_RANGE_MAX  # metres; sec. 4.1 range [0.06, 4.0] m
-
-# (out_channels, kernel, stride, padding) per Conv1d: 108 -> 54 -> 27 beams, 32 channels.
-DEFAULT_CONVS: tuple[tuple[int, int, int, int], ...] = ((16, 5, 2, 2), (32, 3, 2, 1))
-
-
-def dueling_combine(value: torch.Tensor, advantage: torch.Tensor) -> torch.Tensor:
-    """``Q = V + (A - mean_a A)`` (eqs. 8, 9, 11); value (B, 1), advantage (B, A)."""
-    return value + advantage - advantage.mean(dim=1, keepdim=True)
-
-
-def _mlp(in_dim: int, widths: Sequence[int], out_dim: int | None) -> tuple[nn.Sequential, int]:
-    """FC + ReLU layers of ``widths``, then an optional linear output; returns (net, out width)."""
-    layers: list[nn.Module] = []
-    d = in_dim
-    for w in widths:
-        layers += [nn.Linear(d, int(w)), nn.ReLU()]
-        d = int(w)
-    if out_dim is not None:
-        layers.append(nn.Linear(d, out_dim))
-        d = out_dim
-    return nn.Sequential(*layers), d
-
-
-def _conv_stack(beams: int, convs: Sequence[Sequence[int]]) -> tuple[nn.Sequential, int, int]:
-    """1-D conv + ReLU layers over a (B, 1, beams) scan; returns (net, channels, length)."""
-    layers: list[nn.Module] = []
-    ch, length = 1, beams
-    for spec in convs:
-        out, k, s, p = (int(x) for x in spec)
-        layers += [nn.Conv1d(ch, out, kernel_size=k, stride=s, padding=p), nn.ReLU()]
-        length = (length + 2 * p - k) // s + 1
-        if length < 1:
-            raise ValueError(f"conv stack {list(convs)} shrinks {beams} beams to nothing")
-        ch = out
-    return nn.Sequential(*layers), ch, length
-
-
-def _floats(values: Any, n: int, name: str) -> list[float]:
-    """``values`` as a list of ``n`` floats (a scalar is broadcast)."""
-    if isinstance(values, (int, float)):
-        return [float(values)] * n
-    out = [float(v) for v in values]
-    if len(out) != n:
-        raise ValueError(f"{name} needs {n} values, got {len(out)}")
-    return out
 
 
 class DuelingNet(nn.Module):
@@ -110,8 +72,8 @@ class DuelingNet(nn.Module):
         self.advantage_widths = [int(w) for w in advantage]
         self.register_buffer("obs_offset", torch.tensor(list(obs_offset), dtype=torch.float32))
         self.register_buffer("obs_scale", scale)
-        self.value, _ = _mlp(feature_dim, self.value_widths, 1)
-        self.advantage, _ = _mlp(feature_dim, self.advantage_widths, self.num_actions)
+        self.value, _ = mlp(feature_dim, self.value_widths, 1)
+        self.advantage, _ = mlp(feature_dim, self.advantage_widths, self.num_actions)
 
     # -- to be provided by subclasses ---------------------------------------------
     def flat_input(self, obs: Obs) -> torch.Tensor:
@@ -200,14 +162,14 @@ class MLPNet(DuelingNet):
     ) -> None:
         self.obs_dim = int(obs_dim)
         self.shared_widths = [int(w) for w in shared]
-        body, feat = _mlp(self.obs_dim, self.shared_widths, None)
+        body, feat = mlp(self.obs_dim, self.shared_widths, None)
         super().__init__(
             feature_dim=feat,
             num_actions=num_actions,
             value=value,
             advantage=advantage,
-            obs_offset=_floats(obs_offset, self.obs_dim, "obs_offset"),
-            obs_scale=_floats(obs_scale, self.obs_dim, "obs_scale"),
+            obs_offset=floats(obs_offset, self.obs_dim, "obs_offset"),
+            obs_scale=floats(obs_scale, self.obs_dim, "obs_scale"),
         )
         self.shared = body
         if layer_norm:
@@ -268,18 +230,6 @@ class GoalNet(MLPNet):
         return {"num_actions": int(num_actions)}
 
 
-class _ScanConv(nn.Module):
-    """Shared 1-D conv stack of the Avoidance and Nav networks: (B, beams) -> (B, C * L)."""
-
-    def __init__(self, beams: int, convs: Sequence[Sequence[int]]) -> None:
-        super().__init__()
-        self.net, self.channels, self.length = _conv_stack(beams, convs)
-        self.out_dim = self.channels * self.length
-
-    def forward(self, scan: torch.Tensor) -> torch.Tensor:
-        return self.net(scan.unsqueeze(1)).flatten(1)
-
-
 class AvoidNet(DuelingNet):
     """Avoidance network (Fig. 2, eq. 11): 108-beam scan [m] -> Q over the actions.
 
@@ -311,14 +261,14 @@ class AvoidNet(DuelingNet):
     ) -> None:
         self.beams = int(beams)
         self.convs = [[int(x) for x in c] for c in convs]
-        conv = _ScanConv(self.beams, self.convs)
+        conv = ScanConv(self.beams, self.convs)
         super().__init__(
             feature_dim=conv.out_dim,
             num_actions=num_actions,
             value=value,
             advantage=advantage,
-            obs_offset=_floats(obs_offset, self.beams, "obs_offset"),
-            obs_scale=_floats(obs_scale, self.beams, "obs_scale"),
+            obs_offset=floats(obs_offset, self.beams, "obs_offset"),
+            obs_scale=floats(obs_scale, self.beams, "obs_scale"),
         )
         self.conv = conv
         if layer_norm:
@@ -377,9 +327,9 @@ class NavNet(DuelingNet):
         self.convs = [[int(x) for x in c] for c in convs]
         self.goal_widths = [int(w) for w in goal_layers]
         self.shared_widths = [int(w) for w in shared]
-        conv = _ScanConv(self.beams, self.convs)
-        goal_net, goal_dim = _mlp(2, self.goal_widths, None)
-        shared_net, feat = _mlp(conv.out_dim + goal_dim, self.shared_widths, None)
+        conv = ScanConv(self.beams, self.convs)
+        goal_net, goal_dim = mlp(2, self.goal_widths, None)
+        shared_net, feat = mlp(conv.out_dim + goal_dim, self.shared_widths, None)
         if obs_scale is None:
             obs_scale = [SCAN_SCALE] * self.beams + [GOAL_DIST_SCALE, GOAL_ANGLE_SCALE]
         n = self.beams + 2
@@ -388,8 +338,8 @@ class NavNet(DuelingNet):
             num_actions=num_actions,
             value=value,
             advantage=advantage,
-            obs_offset=_floats(obs_offset, n, "obs_offset"),
-            obs_scale=_floats(obs_scale, n, "obs_scale"),
+            obs_offset=floats(obs_offset, n, "obs_offset"),
+            obs_scale=floats(obs_scale, n, "obs_scale"),
         )
         self.conv = conv
         self.goal_net = goal_net

@@ -26,6 +26,9 @@ Episodes cut at a checkpoint are not logged.
 Files in ``run_dir``: ``config.json``, ``episodes.csv`` (the DQN trainer's columns),
 ``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` (the same
 checkpoint format as the DQN trainer) and ``result.json``.
+
+Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`;
+``lambda_returns`` is importable from here as before.
 """
 
 from __future__ import annotations
@@ -41,7 +44,6 @@ from typing import Any
 import gymnasium
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from daac.agents import state_fields as fields
 from daac.agents.checkpoint import (
@@ -58,6 +60,7 @@ from daac.agents.checkpoint import (
 from daac.agents.config import DQNConfig
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
+from daac.agents.pqn_update import fit_returns, lambda_returns
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
 from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
@@ -114,32 +117,6 @@ def env_config(cfg: PQNConfig, num_envs: int) -> DQNConfig:
         buffer_size=max(10_000, num_envs),
         network=dict(cfg.network),
     )
-
-
-def lambda_returns(
-    rewards: np.ndarray,
-    next_q: np.ndarray,
-    terminated: np.ndarray,
-    done: np.ndarray,
-    gamma: float,
-    lam: float,
-) -> np.ndarray:
-    """Peng's Q(lambda) returns of a (T, N) rollout, computed backwards.
-
-    ``next_q[t]`` is ``max_a Q`` of step t's true successor (the final observation where
-    an episode ended); ``terminated`` zeroes it; after a ``done`` step (or the rollout's
-    last) the return does not continue into the next step.
-    """
-    T = rewards.shape[0]
-    out = np.empty_like(rewards)
-    boot = np.where(terminated, 0.0, next_q)
-    g = rewards[T - 1] + gamma * boot[T - 1]
-    out[T - 1] = g
-    for t in range(T - 2, -1, -1):
-        mixed = (1.0 - lam) * boot[t] + lam * g
-        g = rewards[t] + gamma * np.where(done[t], boot[t], mixed)
-        out[t] = g
-    return out
 
 
 # Counters saved in the training state (whole numbers >= 0; restored on resume).
@@ -341,30 +318,12 @@ class _PQN:
             self.ep_length[i] = 0
 
     def learn(self, obs: np.ndarray, act: np.ndarray, g: np.ndarray) -> tuple[float, float]:
-        cfg = self.cfg
+        """Eq. (6)'s updates on one rollout (:func:`daac.agents.pqn_update.fit_returns`)."""
         t0 = time.perf_counter()
-        x, a, y = torch.from_numpy(obs), torch.from_numpy(act), torch.from_numpy(g)
-        size = len(act) // cfg.minibatches
-        loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
-        bf16 = cfg.update_dtype == "bfloat16"
-        losses, qs = [], []
-        for _ in range(cfg.epochs):
-            order = torch.from_numpy(self.rng.permutation(len(act)))
-            for k in range(cfg.minibatches):
-                idx = order[k * size : (k + 1) * size]
-                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-                    q = self.model(x[idx]).gather(1, a[idx].unsqueeze(1)).squeeze(1)
-                    loss = loss_fn(q.float(), y[idx])
-                self.opt.zero_grad(set_to_none=True)
-                loss.backward()
-                if cfg.max_grad_norm is not None:
-                    torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-                self.opt.step()
-                self.updates += 1
-                losses.append(loss.detach())
-                qs.append(q.detach().mean())
+        loss, mean_q, n = fit_returns(self.model, self.opt, self.rng, obs, act, g, self.cfg)
+        self.updates += n
         self.update_time += time.perf_counter() - t0
-        return float(torch.stack(losses).mean()), float(torch.stack(qs).mean())
+        return loss, mean_q
 
     # -- evaluation ------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float]:

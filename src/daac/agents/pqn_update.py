@@ -1,0 +1,78 @@
+"""The fast trainer's learning step: lambda-returns of a rollout, eq. (6)'s loss on them.
+
+:func:`lambda_returns` spreads eq. (7)'s target over a rollout (Peng's Q(lambda));
+:func:`fit_returns` runs ``epochs`` passes of ``minibatches`` updates on the rollout's
+``(s_t, a_t, G_t)``. :mod:`daac.agents.pqn` (the loop: acting, logging, evaluation,
+resume) calls both; apart from it so each file stays one subject.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from daac.agents.pqn_config import PQNConfig
+
+
+def lambda_returns(
+    rewards: np.ndarray,
+    next_q: np.ndarray,
+    terminated: np.ndarray,
+    done: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> np.ndarray:
+    """Peng's Q(lambda) returns of a (T, N) rollout, computed backwards.
+
+    ``next_q[t]`` is ``max_a Q`` of step t's true successor (the final observation where
+    an episode ended); ``terminated`` zeroes it; after a ``done`` step (or the rollout's
+    last) the return does not continue into the next step.
+    """
+    T = rewards.shape[0]
+    out = np.empty_like(rewards)
+    boot = np.where(terminated, 0.0, next_q)
+    g = rewards[T - 1] + gamma * boot[T - 1]
+    out[T - 1] = g
+    for t in range(T - 2, -1, -1):
+        mixed = (1.0 - lam) * boot[t] + lam * g
+        g = rewards[t] + gamma * np.where(done[t], boot[t], mixed)
+        out[t] = g
+    return out
+
+
+def fit_returns(
+    model: nn.Module,
+    opt: torch.optim.Optimizer,
+    rng: np.random.Generator,
+    obs: np.ndarray,
+    act: np.ndarray,
+    g: np.ndarray,
+    cfg: PQNConfig,
+) -> tuple[float, float, int]:
+    """Eq. (6)'s loss (``cfg.loss``: Huber or squared) of ``Q(s, a)`` against the returns
+    ``g``, minimised over ``cfg.epochs`` passes of ``cfg.minibatches`` minibatches (an
+    order drawn from ``rng`` per pass), global-norm clipping, bf16 autocast if
+    ``cfg.update_dtype`` says so. Returns (mean loss, mean Q of the taken actions, updates).
+    """
+    x, a, y = torch.from_numpy(obs), torch.from_numpy(act), torch.from_numpy(g)
+    size = len(act) // cfg.minibatches
+    loss_fn = F.smooth_l1_loss if cfg.loss == "huber" else F.mse_loss
+    bf16 = cfg.update_dtype == "bfloat16"
+    losses, qs = [], []
+    for _ in range(cfg.epochs):
+        order = torch.from_numpy(rng.permutation(len(act)))
+        for k in range(cfg.minibatches):
+            idx = order[k * size : (k + 1) * size]
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                q = model(x[idx]).gather(1, a[idx].unsqueeze(1)).squeeze(1)
+                loss = loss_fn(q.float(), y[idx])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            if cfg.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+            opt.step()
+            losses.append(loss.detach())
+            qs.append(q.detach().mean())
+    return float(torch.stack(losses).mean()), float(torch.stack(qs).mean()), len(losses)
