@@ -5,16 +5,18 @@ STAMP  := $(VENV)/.daac-installed
 PYTHON ?= python3
 # CPU wheel of torch (a plain `torch` would pull a multi-GB CUDA build).
 TORCH  := torch==2.13.0
+# The venv's numpy, pinned for make lint (numpy ships its stubs); users' range stays open.
+CONSTRAINTS := dev-constraints.txt
 
 .PHONY: demo test test-all test-ros lint bench-sim venv clean
 ROS_APT := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-nav-msgs
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q $(TORCH) -e ".[dev]"
+	$(VENV)/bin/pip install -q $(TORCH) -e ".[dev]" -c $(CONSTRAINTS)
 	touch $(STAMP)
 
 demo: $(STAMP)  ## the main job: the composed agent drives the paper's scenarios
