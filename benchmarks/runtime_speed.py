@@ -30,6 +30,9 @@ torch ensemble policy on ``--random`` observations, and times ``Navigator.act``
 ``--members K ...`` times ensembles of K members instead: the shipped
 avoid-seek-ensemble's members, cycled, the copies beyond the first pass perturbed by
 seeded noise (:func:`perturbed_ensemble`; K = 3 is the shipped ensemble itself).
+Every ensemble is also timed ``unfused``: member by member on numpy, and on a graph
+of one subgraph per member and ``Mean`` nodes on onnxruntime (what ran before
+daac.runtime.fused / onnx_fused), in the same rounds.
 """
 
 from __future__ import annotations
@@ -178,6 +181,22 @@ def perturbed_ensemble(out: Path, k: int, seed: int = 0, noise: float = 0.1) -> 
     return write_ensemble(out, members, "avoid")
 
 
+def unfused(nav: Navigator, folder: Path) -> Navigator:
+    """``nav`` with its ensemble answered member by member: numpy without the fused stream,
+    onnxruntime on a graph of one subgraph per member and ``Mean`` nodes (as before
+    daac.runtime.fused / onnx_fused)."""
+    from daac.runtime.bundle import read_bundle
+    from daac.runtime.onnx_graph import OrtNetworks, build_onnx
+
+    nav.avoid_net.fused = None  # type: ignore[union-attr]
+    if nav.onnx is not None:
+        meta, arrays = read_bundle(folder)
+        path = folder.parent / f"{folder.name}-mean.onnx"
+        path.write_bytes(build_onnx(meta["networks"], arrays, fuse_members=False))
+        nav.onnx = OrtNetworks(path)
+    return nav
+
+
 def ensemble_timing(
     calls: int, n_random: int, members: list[int] | None = None, rounds: int = 5
 ) -> None:
@@ -214,6 +233,11 @@ def ensemble_timing(
             print(f"{label:9s} {backend:11s} random   {agreement(nav, policy, rs, rg)}")
             cases[(label, backend, 1)] = lambda nav=nav: nav.act(s[0], g[0])
             cases[(label, backend, 64)] = lambda nav=nav: nav.act_batch(s, g)
+            if ref is not None:  # the same ensemble member by member (before fusing)
+                slow = unfused(Navigator.load(folder, backend=backend), folder)
+                print(f"{label:9s} {backend:11s} unfused  {agreement(slow, policy, rs, rg)}")
+                cases[(f"{label} unfused", backend, 1)] = lambda nav=slow: nav.act(s[0], g[0])
+                cases[(f"{label} unfused", backend, 64)] = lambda nav=slow: nav.act_batch(s, g)
     meds: dict[tuple[str, str, int], list[float]] = {k: [] for k in cases}
     for fn in cases.values():
         for _ in range(100):
@@ -229,7 +253,7 @@ def ensemble_timing(
             meds[key].append(statistics.median(ts) * 1e3)
     print(f"\ndecision time, median ms ({os.cpu_count()} cores, shared with other work):")
     print(f"{'':10s} {'b1 numpy':>9s} {'b64 numpy':>9s} {'b1 ort':>9s} {'b64 ort':>9s}")
-    for label, _ in builds:
+    for label in dict.fromkeys(key[0] for key in cases):
         t = [
             statistics.median(meds[(label, be, n)])
             for be in ("numpy", "onnxruntime")

@@ -21,10 +21,12 @@ through the first ``--calls`` recorded decisions: 2028 covers them all):
 ``--shield-actions spin-stop``: the shield may also stop and rotate in place
 behind the Table 1 policy (recovery actions, session 5).
 
-``--members K``: the runtime rows run an exported ensemble of K Avoidance networks
-(``runtime_speed.perturbed_ensemble``: avoid-seek-ensemble's members, cycled, the
-copies perturbed) with the setup's constants; the scans, the eval-path rows and
-the shield stay the setup's.
+``--unfused``: the runtime rows also with the ensemble answered member by member
+(``runtime_speed.unfused``: what ran before daac.runtime.fused). ``--batches`` with no
+value skips the eval-path rows. ``--members K``: the runtime rows run an exported
+ensemble of K Avoidance networks (``runtime_speed.perturbed_ensemble``:
+avoid-seek-ensemble's members, cycled, the copies perturbed) with the setup's
+constants; the scans, the eval-path rows and the shield stay the setup's.
 
 Target (issue 9): a decision with the shield <= 0.3 ms at batch 1.
 """
@@ -71,11 +73,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--models", nargs="+", default=["points"], choices=["points", "polyline"])
     ap.add_argument(
-        "--batches", type=int, nargs="+", default=[1, 64], help="batch sizes of the eval-path rows"
+        "--batches", type=int, nargs="*", default=[1, 64], help="batch sizes of the eval-path rows"
     )
     ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
     ap.add_argument("--setup", default="seek", help="composition setup (seek, ensemble, ...)")
     ap.add_argument("--members", type=int, help="runtime rows: a K-member avoid ensemble")
+    ap.add_argument(
+        "--unfused", action="store_true", help="runtime rows also member by member (as before)"
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
@@ -93,7 +98,7 @@ def main() -> None:
     if args.members:
         from runtime_speed import perturbed_ensemble
 
-        avoid = str(perturbed_ensemble(tmp / "ensemble", args.members))
+        avoid = str(perturbed_ensemble(tmp / f"avoid-{args.members}", args.members))
     folder = export_navigator(tmp / args.setup, setup_named(args.setup), avoid_weights=avoid)
     print(f"runtime: {Navigator.load(folder).summary()}")
     backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
@@ -129,8 +134,15 @@ def measure(
               f" no action allowed {tiers[0]:.1%}")  # fmt: skip
         sc64 = sc.astype(np.float64)
         n1 = len(sc)
-        for backend in backends:
+        variants = [(b, False) for b in backends]
+        if args.unfused:
+            variants += [(b, True) for b in backends]
+        for backend, slow in variants:
             nav = Navigator.load(folder, backend=backend)
+            if slow:
+                from runtime_speed import unfused
+
+                nav = unfused(nav, folder)
             snav = ShieldedNavigator(nav, config, acts)
 
             def run_nav(j: int, nav: Navigator = nav, sc: np.ndarray = sc) -> object:
@@ -141,7 +153,8 @@ def measure(
 
             t_nav = median_ms(run_nav, n1, args.calls, args.repeats)
             t_snav = median_ms(run_snav, n1, args.calls, args.repeats)
-            print(f"  runtime ({backend}), batch  1: Navigator.act {t_nav:.3f} ms,"
+            how = ", member by member" if slow else ""
+            print(f"  runtime ({backend}{how}), batch  1: Navigator.act {t_nav:.3f} ms,"
                   f" ShieldedNavigator.act {t_snav:.3f} ms per decision")  # fmt: skip
 
         def run_one(j: int, sc64: np.ndarray = sc64) -> object:
