@@ -8,7 +8,8 @@ are fused step by step at load time:
 
 * the first step reads the input all members share: a linear's weights, or a
   small first conv's dense form (scale folded in), concatenated along outputs:
-  one product for all members;
+  one product for all members (a first conv of more members: the patches gathered
+  once, the members' kernels side by side);
 * later steps run on a member axis first, ``(K, B, ...)``: a linear as stacked
   ``(K, in, out)`` weights and one batched ``np.matmul``; a conv as one gather
   (im2col) and one batched product; a layer norm per member (stacked weights);
@@ -30,6 +31,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from daac.runtime.nets import (
+    DENSE_LIMIT,
     DENSE_MAX,
     F32,
     CompiledNet,
@@ -147,21 +149,44 @@ class _StackedConv:
 
 
 class _FirstConv:
-    """K first convs on the shared input: at small batches one product of their dense
-    forms side by side; else the input per member and a :class:`_StackedConv`."""
+    """K first convs on the shared input.
+
+    At small batches, while their dense forms side by side stay small
+    (``nets.DENSE_LIMIT`` entries: K <= 2 for Fig. 2's first conv; a dense form is
+    mostly zeros and its cost grows with K), one product of those. Else, when the
+    members scale their input alike (the shipped ones do), the patches are gathered
+    once and multiplied by all members' kernels side by side; else the input per
+    member and a :class:`_StackedConv`.
+    """
 
     def __init__(self, convs: Sequence[_Conv1d]) -> None:
+        c = convs[0]
         self.k = len(convs)
         self.stacked = _StackedConv(convs)
-        self.rows = convs[0].out_len + 2 * convs[0].out_pad
-        self.tail = (self.rows, convs[0].out_ch)
+        self.rows = c.out_len + 2 * c.out_pad
+        self.tail = (self.rows, c.out_ch)
         self.dense: tuple[np.ndarray, np.ndarray] | None = None
-        if self.stacked.dense is not None:
-            dense = [c.dense for c in convs if c.dense is not None]
+        size = sum(s.dense[0].size for s in convs if s.dense is not None)
+        if self.stacked.dense is not None and size <= DENSE_LIMIT:
+            dense = [s.dense for s in convs if s.dense is not None]
             self.dense = (
                 np.ascontiguousarray(np.concatenate([d[0] for d in dense], axis=1)),
                 np.concatenate([d[1] for d in dense]),
             )
+        same_scale = all(
+            (s.affine is None and c.affine is None)
+            or (
+                s.affine is not None
+                and c.affine is not None
+                and all(np.array_equal(a, b) for a, b in zip(s.affine, c.affine, strict=True))
+            )
+            for s in convs
+        )
+        self.shared = same_scale and not c.in_padded
+        self.affine = c.affine
+        self.w = np.ascontiguousarray(np.concatenate([s.w for s in convs], axis=1))
+        self.b = np.concatenate([s.b for s in convs])
+        self.c = c
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         n = x.shape[0]
@@ -169,7 +194,19 @@ class _FirstConv:
             y = x.reshape(n, -1) @ self.dense[0]
             y += self.dense[1]
             return _members_first(y, self.k, self.tail)
-        return self.stacked(np.broadcast_to(x, (self.k, *x.shape)))
+        if not self.shared:
+            return self.stacked(np.broadcast_to(x, (self.k, *x.shape)))
+        c = self.c
+        if self.affine is not None:
+            x = x * self.affine[0] + self.affine[1]
+        xp = np.zeros((n, c.length + 2 * c.pad, c.in_ch), dtype=F32)
+        xp[:, c.pad : c.pad + c.length] = x.reshape(n, c.length, c.in_ch)
+        y = xp[:, c.idx].reshape(n * c.out_len, -1) @ self.w  # (B * L', K * out)
+        y += self.b
+        y4 = y.reshape(n, c.out_len, self.k, c.out_ch).transpose(2, 0, 1, 3)
+        out = np.zeros((self.k, n, self.rows, c.out_ch), dtype=F32)
+        out[:, :, c.out_pad : c.out_pad + c.out_len] = y4
+        return out
 
 
 def _norm(g: np.ndarray, eps: np.ndarray) -> np.ndarray:
