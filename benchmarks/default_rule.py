@@ -13,6 +13,14 @@ wins only with a mean success at least 5 points above the default's. ``SETUP:WEI
 is that setup with another Avoidance network (a shipped name or a model/run folder),
 e.g. ``seek:runs/seek-seed3/model`` for a new seed of the default's skill;
 ``SETUP:goal=W`` swaps its Goal network instead (``avoid=W`` is the long form of the first).
+
+``--second``: session 7's second test (docs/TRAINING.md) instead, on
+``SECOND_SETS`` (620 new episodes, seeds 300000-300005): a challenger wins with a
+pooled success at least 3 points higher and a pooled collision rate no higher; if
+several win, the highest pooled success, a tie within 1 point going to the one
+listed first (list the smaller ensemble first). ``--shield``: every setup behind the
+recovery shield (``--shield-actions spin-stop``), reported only: the rule judges
+the unshielded runs.
 """
 
 from __future__ import annotations
@@ -22,7 +30,17 @@ from dataclasses import replace
 from typing import Any
 
 from daac.eval.factory import make_policy, setup_named
-from daac.eval.validation import DEFAULT_RULE, VALIDATION_SETS, mean_success, validate
+from daac.eval.validation import (
+    DEFAULT_RULE,
+    SECOND_RULE,
+    SECOND_SETS,
+    VALIDATION_SETS,
+    mean_success,
+    pooled,
+    validate,
+)
+
+TIE: float = 0.01  # --second: challengers within this of the best pooled success tie
 
 
 def _setup(name: str) -> Any:
@@ -37,10 +55,55 @@ def _setup(name: str) -> Any:
     return replace(setup_named(base), avoid_weights=weights)
 
 
+def _second(setups: list[str], shield: bool) -> None:
+    """Session 7's pooled test on the second validation sets (module docstring)."""
+    sets = SECOND_RULE.sets
+    cols = " | ".join(f"{n} ({SECOND_SETS[n].episodes}, seed {SECOND_SETS[n].seed})" for n in sets)
+    print(f"| setup | {cols} | pooled success / collision |")
+    print("|---" * (2 + len(sets)) + "|")
+    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
+    rates = {}
+    for name in setups:
+        policy = make_policy("daac", setup=_setup(name), **kw)
+        summaries = validate(policy, sets, SECOND_SETS)
+        cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
+        rates[name] = pooled(summaries)
+        s, c = rates[name]
+        print(f"| {name} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
+    if shield:
+        print("(behind the shield: reported only, the rule judges the unshielded runs)")
+        return
+    default, *challengers = setups
+    winners = []
+    for name in challengers:
+        wins = SECOND_RULE.verdict(rates[default], rates[name])
+        s, c = rates[name]
+        print(
+            f"{name}: {s:.1%} / {c:.1%} vs {default} {rates[default][0]:.1%} /"
+            f" {rates[default][1]:.1%}: {'wins' if wins else 'does not win'}"
+            f" (needs +{SECOND_RULE.margin:.0%} success and no more collisions)"
+        )
+        if wins:
+            winners.append(name)
+    if not winners:
+        print(f"the default stays {default}")
+        return
+    best = max(rates[w][0] for w in winners)
+    chosen = next(w for w in winners if rates[w][0] >= best - TIE)  # the first within the tie
+    print(f"the new default: {chosen}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
+    ap.add_argument("--second", action="store_true", help="session 7's pooled second test")
+    ap.add_argument("--shield", action="store_true", help="with --second: behind the shield")
     args = ap.parse_args()
+    if args.shield and not args.second:
+        ap.error("--shield goes with --second")
+    if args.second:
+        _second(args.setups, args.shield)
+        return
     sets = DEFAULT_RULE.sets
     cols = " | ".join(
         f"{n} ({VALIDATION_SETS[n].episodes}, seed {VALIDATION_SETS[n].seed})" for n in sets

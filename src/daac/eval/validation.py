@@ -11,6 +11,8 @@ so only their noise is held out.
 :data:`DEFAULT_RULE` is the rule declared in docs/TRAINING.md ("Default: kept at
 ``seek``") before any later recipe was run: a setup replaces the default only if DAAC's
 mean success over the five sets beats the default's by at least 5 points.
+:data:`SECOND_RULE` (docs/TRAINING.md, "Session 7") is a second test on 620 episodes
+no choice had used (:data:`SECOND_SETS`), each episode weighing the same.
 """
 
 from __future__ import annotations
@@ -45,6 +47,17 @@ VALIDATION_SETS: dict[str, ValidationSet] = {
 """The sets by name (the name is the scenario's; docs/TRAINING.md lists them)."""
 
 
+SECOND_SETS: dict[str, ValidationSet] = {
+    "cluttered": ValidationSet("cluttered", 300_000, 200),
+    "turtlebot3-world": ValidationSet("turtlebot3-world", 300_001, 100),
+    "three-goals": ValidationSet("three-goals", 300_002, 10),
+    "open-corner": ValidationSet("open-corner", 300_003, 10),
+    "bookstore": ValidationSet("bookstore", 300_004, 100),
+    "cluttered-dense": ValidationSet("cluttered-dense", 300_005, 200),
+}
+"""Session 7's second validation sets (docs/TRAINING.md): new seeds, 620 episodes."""
+
+
 @dataclass(frozen=True)
 class DefaultRule:
     """A challenger replaces the default setup if its mean success is ``margin`` higher."""
@@ -61,17 +74,38 @@ DEFAULT_RULE = DefaultRule()
 """Declared in docs/TRAINING.md before the recipes it judges were run."""
 
 
+@dataclass(frozen=True)
+class PooledRule:
+    """A challenger replaces the default if, pooled over every episode of the sets, its
+    success is ``margin`` higher and its collision rate not higher."""
+
+    sets: tuple[str, ...] = tuple(SECOND_SETS)
+    margin: float = 0.03
+
+    def verdict(self, default: tuple[float, float], challenger: tuple[float, float]) -> bool:
+        """True if the challenger wins; each argument is a :func:`pooled` (success, collision)."""
+        (s_d, c_d), (s_c, c_c) = default, challenger
+        return s_c >= s_d + self.margin - 1e-12 and c_c <= c_d + 1e-12
+
+
+SECOND_RULE = PooledRule()
+"""Declared in docs/TRAINING.md ("Session 7") before the runs it judges."""
+
+
 def validate(
-    policy: Policy, sets: Iterable[str] = VALIDATION_SETS, **run_kwargs: Any
+    policy: Policy,
+    sets: Iterable[str] = VALIDATION_SETS,
+    table: Mapping[str, ValidationSet] = VALIDATION_SETS,
+    **run_kwargs: Any,
 ) -> dict[str, dict[str, Any]]:
-    """Run ``policy`` on each named set; ``{set: daac.eval.metrics.summarize(...)}``.
+    """Run ``policy`` on each named set of ``table``; ``{set: daac.eval.metrics.summarize(...)}``.
 
     ``run_kwargs`` go to :func:`~daac.eval.runner.run_episodes` (``batch``, ``progress``, ...).
     An unknown set name is a KeyError naming it: the names are code, not user input.
     """
     out: dict[str, dict[str, Any]] = {}
     for name in sets:
-        v = VALIDATION_SETS[name]
+        v = table[name]
         results = run_episodes(v.scenario, policy, episodes=v.episodes, seed=v.seed, **run_kwargs)
         out[name] = summarize(results)
     return out
@@ -81,3 +115,11 @@ def mean_success(summaries: Mapping[str, Mapping[str, Any]]) -> float:
     """The mean of the sets' success rates (each set weighs the same)."""
     rates = [float(s["success_rate"]) for s in summaries.values()]
     return sum(rates) / len(rates)
+
+
+def pooled(summaries: Mapping[str, Mapping[str, Any]]) -> tuple[float, float]:
+    """(success, collision) rates over every episode of the sets (each episode weighs the same)."""
+    n = sum(int(s["episodes"]) for s in summaries.values())
+    succ = sum(float(s["success_rate"]) * int(s["episodes"]) for s in summaries.values())
+    coll = sum(float(s["collision_rate"]) * int(s["episodes"]) for s in summaries.values())
+    return succ / n, coll / n
