@@ -16,6 +16,7 @@ from daac.envs.config import TaskConfig
 from daac.errors import DaacInputError
 from daac.eval.factory import make_policy
 from daac.eval.runner import run_episodes
+from daac.eval.setups import DEFAULT_SETUP, SETUPS
 
 GOAL_ID, AVOID_ID = "daac/GoalReaching-v0", "daac/ObstacleAvoidance-v0"
 
@@ -123,7 +124,8 @@ def test_avoid_weights_of_the_wrong_kind() -> None:
 def test_lidar_beams_checked_before_the_run() -> None:
     from daac.sim.config import LidarConfig
 
-    with pytest.raises(DaacInputError, match="360 beams but the avoid-seek network takes 108"):
+    avoid = SETUPS[DEFAULT_SETUP].avoid_weights
+    with pytest.raises(DaacInputError, match=f"360 beams but the {avoid} network takes 108"):
         make_policy("daac", lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):
         make_policy("daac", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))

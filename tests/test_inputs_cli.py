@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from daac.eval.setups import DEFAULT_SETUP, SETUPS
+
 DAAC = [sys.executable, "-m", "daac.cli"]
 
 
@@ -193,8 +195,9 @@ def test_a_daac_warning_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path
     res = in_process(capsys, "eval", str(wide), "--policy", "daac", "--episodes", "1")
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
+    avoid = SETUPS[DEFAULT_SETUP].avoid_weights
     assert lines == [
-        "daac: warning: the avoid-seek network will see a 360 deg field of view (trained: 270);"
+        f"daac: warning: the {avoid} network will see a 360 deg field of view (trained: 270);"
         " its decisions may be poor"
     ], res.stderr
 

@@ -6,15 +6,17 @@ import pytest
 
 from daac.eval.factory import policy_for_row
 from daac.eval.provenance import policy_provenance, provenance
+from daac.eval.setups import DEFAULT_SETUP
 
 
 @pytest.mark.parametrize(
     ("row", "base", "setup"),
     [
-        ("daac+shield", "daac", "seek"),
-        ("qd+shield", "qd", "seek"),
+        ("daac+shield", "daac", DEFAULT_SETUP),
+        ("qd+shield", "qd", DEFAULT_SETUP),
         ("daac-paper+shield", "daac-paper", "paper"),
-        ("daac+planner+shield", "daac", "seek"),
+        ("daac-seek+shield", "daac-seek", "seek"),
+        ("daac+planner+shield", "daac", DEFAULT_SETUP),
     ],
 )
 def test_wrapped_rows_carry_the_setup_and_weights_of_the_policy_they_wrap(

@@ -25,6 +25,7 @@ SHIPPED: dict[str, str] = {
     "avoid-robust": "avoid",  # the `robust` setup's skill (training-worlds)
     # the `ensemble` setup's skill: avoid-seek's recipe over seeds, their mean (ensemble.json)
     "avoid-seek-ensemble": "avoid",
+    "avoid-seek-ensemble5": "avoid",  # the default `ensemble5`: five seeds (session 7)
     "e2e": "nav",
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",

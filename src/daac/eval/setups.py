@@ -46,9 +46,13 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
-    # the `ensemble` setup: the mean of avoid-seek's seeds that pass the skill bar
+    # the `ensemble` setup: the mean of the three of avoid-seek's first five seeds that pass
+    # the skill bar (session 6)
     "daac-ensemble",
     "daac-ensemble+shield-spin-stop",
+    # the `seek` setup, the default until session 7 (one Avoidance network, the same constants)
+    "daac-seek",
+    "daac-seek+shield-spin-stop",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
@@ -130,12 +134,21 @@ SETUPS: dict[str, Setup] = {
     "ensemble": Setup(
         "avoid-seek-ensemble", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
     ),
+    # the same with every seed of 0-8 that passes the skill bar (0, 2, 3, 6, 8), declared
+    # before seeds 5-8 were trained (docs/TRAINING.md "Session 7"); seek's constants
+    "ensemble5": Setup(
+        "avoid-seek-ensemble5", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
 # seeds 200003 / 200002) 6/10 and 3/10 against seek's 10/10 and 10/10, so it is not
-# better and seek stays the default (docs/TRAINING.md, "robust").
-DEFAULT_SETUP = "seek"
+# better and seek stayed the default (docs/TRAINING.md, "robust"). `ensemble5` replaced
+# seek by session 7's second test, declared before its runs (pooled over 620 new
+# validation episodes: 85.3% success / 11.5% collisions against seek's 73.9% / 24.2% and
+# the 3-member ensemble's 83.1% / 13.5%; daac.eval.validation.SECOND_RULE,
+# docs/TRAINING.md "Session 7").
+DEFAULT_SETUP = "ensemble5"
 
 
 def setup_named(name: str) -> Setup:
