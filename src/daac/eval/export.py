@@ -305,7 +305,8 @@ version 1 must refuse a version-2 folder (it would run one member, or none).
 * `networks.onnx` (when `onnx` is not null): both networks as one ONNX graph
   (opset 17) built from the same arrays: inputs `scan` (B, beams) -- already
   clipped to `d_l` -- and `goal` (B, 2), outputs `q_g`, `q_o` (B, A) and `v_o` (B,)
-  (of an ensemble: its members' means, one subgraph per member and `Mean` nodes).
+  (of an ensemble: its members' means, as one stream where the members share an
+  architecture, else one subgraph per member and `Mean` nodes).
   The rule below is not in the graph.
 
 ## Inputs
