@@ -245,3 +245,43 @@ def test_an_mlp_ensemble_fuses(tmp_path: Path, k: int) -> None:
         q_ref, v_ref = reference(entry, arrays, x[:n])
         np.testing.assert_allclose(q, q_ref, **TOL)
         np.testing.assert_allclose(v, v_ref, **TOL)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"value": [64], "advantage": [64]},  # narrower dueling streams
+        {"convs": [[16, 3, 2, 1], [32, 3, 2, 1]]},  # another first-conv kernel
+    ],
+)
+def test_members_of_other_widths_export_and_run_one_by_one(
+    tmp_path: Path, changes: dict[str, Any]
+) -> None:
+    """The same layer kinds at other sizes cannot stack: the export keeps one subgraph per
+    member (no ValueError) and both backends still give the members' mean."""
+    from daac.agents.checkpoint import save_checkpoint
+    from daac.agents.networks import build_network
+
+    src = weights_path("avoid-seek")
+    meta = json.loads((src / "model.json").read_text())
+    spec = {**meta["network"], **changes}
+    torch.manual_seed(1)
+    other = save_checkpoint(
+        tmp_path / "other",
+        build_network(spec),
+        {key: meta[key] for key in ("input", "actions", "config", "metrics")},
+    )
+    ens = write_ensemble(tmp_path / "ens", [src, other], "avoid")
+    nav_dir = export_navigator(
+        tmp_path / "nav", _setup("seek"), avoid_weights=str(ens), onnx="require"
+    )
+    entry, arrays = _read(nav_dir)
+    assert compile_entry(entry, arrays, "avoid").fused is None
+    scan = _scans(64, seed=4)
+    goal = np.column_stack([np.linspace(0.2, 6, 64), np.linspace(-3, 3, 64)]).astype(np.float32)
+    for backend in ("numpy", "onnxruntime"):
+        nav = Navigator.load(nav_dir, backend=backend)
+        d = nav.decide(scan, goal)
+        q_ref, v_ref = reference(entry, arrays, np.minimum(scan, np.float32(nav.d_l)))
+        np.testing.assert_allclose(d.q_o, q_ref, **TOL)
+        np.testing.assert_allclose(d.v_o, v_ref, **TOL)

@@ -8,9 +8,10 @@ one folder. Each run is printed again with DAAC behind the safety shield
 shield changes: its clearance, goals and the crashes over 10 seeds; and once
 more behind the shield with recovery actions (``--shield-actions spin-stop``:
 the shield may also stop and turn in place, the policy still picks among
-Table 1's five). No training; about 10-12 CPU s once numba's kernels are cached.
+Table 1's five). No training; about 17 CPU s once numba's kernels are cached.
 The composed policies use the default composition setup
-(``daac.eval.factory.SETUPS``): the shipped goal and avoid-seek networks.
+(``daac.eval.factory.SETUPS``, ``ensemble5``): the shipped goal network and the
+mean of five avoid-seek seeds.
 """
 
 from __future__ import annotations

@@ -32,7 +32,8 @@ class MeanNet:
     """K compiled networks answered as one: ``q_and_v(x) -> (mean Q (B, A), mean V (B,))``.
 
     Members of one architecture (every shipped one) run fused as one stream
-    (:mod:`daac.runtime.fused`: ~one network's cost at batch 1, not K); members
+    (:mod:`daac.runtime.fused`: at batch 1 about 1.6x one network for K = 3 and
+    2.1x for K = 5, not K x; docs/PERFORMANCE.md); members
     that differ in architecture run one by one (:meth:`q_and_v_members`), their
     float32 sums divided by K once, as torch's ``stack(...).mean(0)`` does.
     """

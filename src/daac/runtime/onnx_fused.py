@@ -15,8 +15,8 @@ Tensors along the way, for input ``x`` (B, D) shared by all members:
   1/K of the mean folded in, as one ``Gemm`` of (B, K * H) -> (B, 1 + A) = [V, Q].
 
 :func:`fused_members` returns None for members it cannot stack (architectures that
-differ, value and advantage streams of different widths under a layer norm, a
-scale that is not first): the graph then keeps one subgraph per member and ``Mean``.
+differ, layers of different widths or kernels, value and advantage streams of
+different widths under a layer norm, a scale that is not first): the graph then keeps one subgraph per member and ``Mean``.
 """
 
 from __future__ import annotations
@@ -31,6 +31,21 @@ Spec = Mapping[str, Any]
 
 def _kinds(ops: Sequence[Mapping[str, Any]]) -> list[str]:
     return [str(op["op"]) for op in ops]
+
+
+def _shapes(member: Spec, arrays: Mapping[str, np.ndarray]) -> list[Any]:
+    """Each op's kind, numeric attributes and the shapes of the arrays it names, in order:
+    members with equal lists stack into one stream, others cannot."""
+    out: list[Any] = []
+    for part in ("layers", "value", "advantage"):
+        for op in member[part]:
+            for key in sorted(op):
+                v = op[key]
+                if isinstance(v, str) and key != "op" and v in arrays:
+                    out.append((part, key, tuple(np.shape(arrays[v]))))
+                else:
+                    out.append((part, key, repr(v) if key != "eps" else "eps"))
+    return out
 
 
 def _block(blocks: Sequence[np.ndarray]) -> np.ndarray:
@@ -66,6 +81,9 @@ def fused_members(
     for m in members:
         if _kinds(m["layers"]) != trunk or _kinds(m["value"]) != vk or _kinds(m["advantage"]) != ak:
             return None
+    first = _shapes(members[0], arrays)
+    if any(_shapes(m, arrays) != first for m in members[1:]):  # widths, kernels, padding
+        return None
     if vk != ak or not vk or vk[-1] != "linear" or "scale" in trunk[1:]:
         return None
     new_nodes: list[Any] = []
