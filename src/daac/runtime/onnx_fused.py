@@ -16,7 +16,8 @@ Tensors along the way, for input ``x`` (B, D) shared by all members:
 
 :func:`fused_members` returns None for members it cannot stack (architectures that
 differ, layers of different widths or kernels, value and advantage streams of
-different widths under a layer norm, a scale that is not first): the graph then keeps one subgraph per member and ``Mean``.
+different widths under a layer norm, a scale that is not first): the graph then
+keeps one subgraph per member and ``Mean``.
 """
 
 from __future__ import annotations

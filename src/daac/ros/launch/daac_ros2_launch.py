@@ -16,7 +16,10 @@ from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.substitutions import LaunchConfiguration
 
 ARGS = {
-    "navigator": ("default", "folder written by `daac export` (default: the shipped default setup, ensemble5)"),
+    "navigator": (
+        "default",
+        "folder written by `daac export` (default: the shipped default setup, ensemble5)",
+    ),
     "backend": ("auto", "auto | numpy | onnxruntime"),
     "scan": ("scan", "sensor_msgs/LaserScan topic"),
     "odom": ("odom", "nav_msgs/Odometry topic"),
