@@ -285,3 +285,15 @@ def test_members_of_other_widths_export_and_run_one_by_one(
         q_ref, v_ref = reference(entry, arrays, np.minimum(scan, np.float32(nav.d_l)))
         np.testing.assert_allclose(d.q_o, q_ref, **TOL)
         np.testing.assert_allclose(d.v_o, v_ref, **TOL)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "onnxruntime"])
+def test_an_empty_batch_decides_nothing(
+    folders: dict[tuple[str, int], tuple[Path, Path]], backend: str
+) -> None:
+    """N = 0 robots: empty decisions on both backends, not a reshape error."""
+    _, nav_dir = folders[("plain", 3)]
+    nav = Navigator.load(nav_dir, backend=backend)
+    d = nav.decide(np.zeros((0, 108), np.float32), np.zeros((0, 2), np.float32))
+    assert d.action.shape == (0,) and d.q_o.shape == (0, nav.actions.shape[0])
+    assert nav.act_batch(np.zeros((0, 108)), np.zeros((0, 2))).shape == (0,)

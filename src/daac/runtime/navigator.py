@@ -241,6 +241,13 @@ class Navigator:
         self, scans: np.ndarray, goals: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Q_g, Q_o, V_o) in float32 from clipped scans (N, beams) and goals (N, 2)."""
+        if scans.shape[0] == 0:  # no robot: nothing to run (a reshape can't size N = 0)
+            a = self.actions.shape[0]
+            return (
+                np.zeros((0, a), np.float32),
+                np.zeros((0, a), np.float32),
+                np.zeros(0, np.float32),
+            )
         if self.onnx is not None:
             return self.onnx.run(scans, goals)
         q_o, v_o = self.avoid_net.q_and_v(scans)
