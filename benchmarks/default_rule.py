@@ -17,8 +17,8 @@ e.g. ``seek:runs/seek-seed3/model`` for a new seed of the default's skill;
 ``--second``: session 7's second test (docs/TRAINING.md) instead, on
 ``SECOND_SETS`` (620 new episodes, seeds 300000-300005): a challenger wins with a
 pooled success at least 3 points higher and a pooled collision rate no higher; if
-several win, the highest pooled success, a tie within 1 point going to the one
-listed first (list the smaller ensemble first). ``--shield``: every setup behind the
+several win, the highest pooled success, a tie within 1 point going to the smaller
+ensemble (fewer Avoidance networks; then the one listed first). ``--shield``: every setup behind the
 recovery shield (``--shield-actions spin-stop``), reported only: the rule judges
 the unshielded runs.
 """
@@ -62,12 +62,14 @@ def _second(setups: list[str], shield: bool) -> None:
     print(f"| setup | {cols} | pooled success / collision |")
     print("|---" * (2 + len(sets)) + "|")
     kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
-    rates = {}
+    rates, members = {}, {}
     for name in setups:
-        policy = make_policy("daac", setup=_setup(name), **kw)
+        policy: Any = make_policy("daac", setup=_setup(name), **kw)
+        composed = getattr(policy, "inner", policy)  # behind the shield: what it wraps
         summaries = validate(policy, sets, SECOND_SETS)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name] = pooled(summaries)
+        members[name] = len(getattr(composed.composer.avoid.module, "members", [None]))
         s, c = rates[name]
         print(f"| {name} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
     if shield:
@@ -89,7 +91,8 @@ def _second(setups: list[str], shield: bool) -> None:
         print(f"the default stays {default}")
         return
     best = max(rates[w][0] for w in winners)
-    chosen = next(w for w in winners if rates[w][0] >= best - TIE)  # the first within the tie
+    tied = [w for w in winners if rates[w][0] >= best - TIE]
+    chosen = min(tied, key=lambda w: (members[w], tied.index(w)))  # the smaller ensemble
     print(f"the new default: {chosen}")
 
 
