@@ -40,6 +40,7 @@ from daac.runtime.nets import (
     _LayerNorm,
     _Linear,
     _relu,
+    normalize,
 )
 
 Step = Callable[[np.ndarray], np.ndarray]
@@ -209,20 +210,6 @@ class _FirstConv:
         return out
 
 
-def _norm(g: np.ndarray, eps: np.ndarray) -> np.ndarray:
-    """(g - mean) / sqrt(var + eps) over the last axis, a new array (as nets._LayerNorm)."""
-    inv_n = F32(1.0 / g.shape[-1])
-    mean = g.sum(axis=-1, keepdims=True)
-    mean *= inv_n
-    xc = g - mean
-    var = np.square(xc).sum(axis=-1, keepdims=True)
-    var *= inv_n
-    var += eps
-    np.sqrt(var, out=var)
-    xc /= var
-    return xc
-
-
 class _StackedLayerNorm:
     """K layer norms (one per member, each its own weights and eps) over the last axis of
     (K, B, D) features or (K, B, L, C) conv maps, in the members' groups of units."""
@@ -238,10 +225,10 @@ class _StackedLayerNorm:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if self.equal:
             g = x.reshape(*x.shape[:-1], len(self.sizes), self.sizes[0])
-            y = _norm(g, self.eps[..., None]).reshape(x.shape)
+            y = normalize(g, self.eps[..., None]).reshape(x.shape)
         else:
             bounds = itertools.pairwise(np.cumsum([0, *self.sizes]))
-            y = np.concatenate([_norm(x[..., a:b], self.eps) for a, b in bounds], axis=-1)
+            y = np.concatenate([normalize(x[..., a:b], self.eps) for a, b in bounds], axis=-1)
         y *= self.w
         y += self.b
         return y

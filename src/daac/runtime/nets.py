@@ -68,18 +68,23 @@ class _LayerNorm:
         return y
 
     def _norm(self, g: np.ndarray) -> np.ndarray:
-        """(g - mean) / sqrt(var + eps) over the last axis, a new array (sums: no np.mean
-        overhead, which is most of the cost at batch 1)."""
-        inv_n = F32(1.0 / g.shape[-1])
-        mean = g.sum(axis=-1, keepdims=True)
-        mean *= inv_n
-        xc = g - mean
-        var = np.square(xc).sum(axis=-1, keepdims=True)
-        var *= inv_n
-        var += self.eps
-        np.sqrt(var, out=var)
-        xc /= var
-        return xc
+        return normalize(g, self.eps)
+
+
+def normalize(g: np.ndarray, eps: np.floating[Any] | np.ndarray) -> np.ndarray:
+    """(g - mean) / sqrt(var + eps) over the last axis, a new float32 array; ``eps`` a scalar
+    or an array broadcasting against the (..., 1) variance (sums: no np.mean overhead,
+    which is most of the cost at batch 1)."""
+    inv_n = F32(1.0 / g.shape[-1])
+    mean = g.sum(axis=-1, keepdims=True)
+    mean *= inv_n
+    xc = g - mean
+    var = np.square(xc).sum(axis=-1, keepdims=True)
+    var *= inv_n
+    var += eps
+    np.sqrt(var, out=var)
+    xc /= var
+    return xc
 
 
 def _layer_norm_arrays(
