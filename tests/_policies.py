@@ -1,4 +1,5 @@
-"""Shared test helpers: scripted Policies (straight ahead; a scan-blind goal-seeker); a walk."""
+"""Shared test helpers: scripted Policies (straight ahead; a scan-blind goal-seeker); a walk;
+random runtime inputs."""
 
 from __future__ import annotations
 
@@ -55,3 +56,13 @@ def random_walk(env: Any, steps: int, seed: int) -> Iterator[Step]:
         yield a, float(reward), terminated, info
         if terminated or truncated:
             env.reset()
+
+
+def random_obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` random 108-beam scans (a quarter with every beam within 0.6 m: close obstacles,
+    high lambda) and goals (d_g, phi_g), float32, for the runtime's parity tests."""
+    rng = np.random.default_rng(seed)
+    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
+    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))
+    goal = np.column_stack([rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)])
+    return scan, goal.astype(np.float32)

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from _policies import random_obs
 from daac.compose import DAAC, AvoidOnly, FixedLambda, GoalOnly, QDecomposition
 from daac.compose.rules import MAX_EXPONENT
 from daac.errors import DaacInputError
@@ -21,14 +22,6 @@ from daac.runtime.rules import MAX_EXPONENT as RUNTIME_MAX_EXPONENT
 
 RULES = ("daac", "qd", "goal", "avoid", "fixed")
 BACKENDS = ("numpy", "onnxruntime")
-
-
-def _obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
-    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))  # close obstacles: high lambda
-    goal = np.column_stack([rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)])
-    return scan, goal.astype(np.float32)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +59,7 @@ def test_same_decisions_as_torch(
     assert nav.backend == backend
     torch_policy = make_policy(rule, setup=setup, lam=0.5)
     composer = torch_policy.composer  # type: ignore[attr-defined]
-    scan, goal = _obs(3000)
+    scan, goal = random_obs(3000)
     want = composer.decide(scan, goal)
     got = nav.decide(scan, goal)
     # The export always holds both networks; the torch policy builds only the skills its
@@ -282,7 +275,7 @@ def test_layer_norm_avoid_net_runs_on_numpy_and_onnxruntime(batch: int, tmp_path
     for name, net in (("avoid", avoid), ("goal", goal)):
         specs[name], arrays[name] = network_spec(net)
     assert "layer_norm" in [o["op"] for o in specs["avoid"]["layers"]]
-    scan, goals = _obs(max(batch, 4), seed=batch)
+    scan, goals = random_obs(max(batch, 4), seed=batch)
     scan, goals = scan[:batch], goals[:batch]
     with torch.no_grad():
         q_t, v_t = (t.numpy() for t in avoid.q_and_v(torch.from_numpy(scan)))
@@ -322,7 +315,7 @@ def test_layer_norm_padding_and_grouped_stream_norm_matter() -> None:
     assert convs == [(0, False), (0, False)]
     grouped = [s for s in net.steps if isinstance(s, _LayerNorm) and len(s.sizes) == 2]
     assert len(grouped) == 1 and grouped[0].sizes == [128, 128]
-    scan, _ = _obs(8, seed=5)
+    scan, _ = random_obs(8, seed=5)
     with torch.no_grad():
         q_t = avoid(torch.from_numpy(scan)).numpy()
     grouped[0].sizes, grouped[0].equal = [256], True  # one norm over both streams: wrong
@@ -343,7 +336,7 @@ def test_a_layer_norm_checkpoint_exports_and_decides_as_torch(tmp_path: Path, ba
     setup = setup_named("seek")
     out = export_navigator(tmp_path / "nav", setup, avoid_weights=str(model), onnx="require")
     nav = Navigator.load(out, backend=backend)
-    scan, goal = _obs(64, seed=3)
+    scan, goal = random_obs(64, seed=3)
     got = nav.decide(scan, goal)
     seen = np.minimum(scan, setup.d_l) if setup.d_l is not None else scan  # eq. (18) clip
     with torch.no_grad():
@@ -405,7 +398,7 @@ def test_a_layer_norm_goal_net_runs_on_numpy_and_onnxruntime(tmp_path: Path) -> 
     for name, net in (("avoid", AvoidNet().eval()), ("goal", goal)):
         specs[name], arrays[name] = network_spec(net)
     assert [o["op"] for o in specs["goal"]["layers"]].count("layer_norm") == 2
-    scan, goals = _obs(5, seed=9)
+    scan, goals = random_obs(5, seed=9)
     with torch.no_grad():
         qg_t = goal(torch.from_numpy(goals)).numpy()
     q, _ = compile_network(specs["goal"], arrays["goal"], "goal").q_and_v(goals)

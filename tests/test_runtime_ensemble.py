@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import safetensors.numpy
 
+from _policies import random_obs
 from daac.agents.ensemble import write_ensemble
 from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
@@ -25,15 +26,6 @@ from daac.runtime.nets import CompiledNet
 
 BACKENDS = ("numpy", "onnxruntime")
 A, B = weights_path("avoid-seek"), weights_path("avoid-robust")  # same input and actions
-
-
-def _obs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """As test_runtime's: a quarter of the scans with every beam within 0.6 m."""
-    rng = np.random.default_rng(seed)
-    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
-    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))
-    goal = np.column_stack([rng.uniform(0, 6, n), rng.uniform(-np.pi, np.pi, n)])
-    return scan, goal.astype(np.float32)
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +80,7 @@ def test_same_decisions_as_the_torch_ensemble(
     assert nav.avoid_members == len(nav.avoid_net.members) == (2 if label == "two" else 3)
     assert nav.summary() == f"daac, {backend}, avoid: mean of {nav.avoid_members} networks"
     composer = make_policy("daac", avoid_weights=str(ensembles[label])).composer  # type: ignore[attr-defined]
-    rs, rg = _obs(3000)
+    rs, rg = random_obs(3000)
     for scan, goal in ((rs, rg), recorded):
         want = composer.decide(scan, goal)
         got = nav.decide(scan, goal)
@@ -103,7 +95,7 @@ def test_every_member_counts(ensembles: dict[str, Path], backend: str) -> None:
     """The ensemble's V_o is the mean of its members' (not one member's): the single
     avoid-seek export and the avoid-robust export give V_A and V_B, and the
     2-member export gives (V_A + V_B) / 2 and the 3-member one (V_A + 2 V_B) / 3."""
-    scan, goal = _obs(500, seed=3)
+    scan, goal = random_obs(500, seed=3)
     v_a = Navigator.load(ensembles["nav-single"], backend=backend).decide(scan, goal).v_o
     robust = export_navigator(
         ensembles["two"].parent / "nav-robust", setup_named("seek"), avoid_weights=str(B)
@@ -145,7 +137,7 @@ def test_a_setup_naming_an_ensemble_exports_it(ensembles: dict[str, Path], tmp_p
     setup = dataclasses.replace(setup_named("seek"), avoid_weights=str(ensembles["two"]))
     nav = Navigator.load(export_navigator(tmp_path / "nav", setup), backend="numpy")
     assert isinstance(nav.avoid_net, MeanNet) and isinstance(nav.goal_net, CompiledNet)
-    scan, goal = _obs(200, seed=4)
+    scan, goal = random_obs(200, seed=4)
     _assert_same(
         nav.decide(scan, goal), make_policy("daac", setup=setup).composer.decide(scan, goal)
     )  # type: ignore[attr-defined]
@@ -315,6 +307,6 @@ def test_the_shipped_ensemble_setup_exports(tmp_path: Path, backend: str) -> Non
     assert main(["export", "--out", str(tmp_path / "nav"), "--setup", "ensemble"]) == 0
     nav = Navigator.load(tmp_path / "nav", backend=backend)
     assert nav.meta["format_version"] == 2 and nav.avoid_members >= 2
-    scan, goal = _obs(1000, seed=6)
+    scan, goal = random_obs(1000, seed=6)
     composer = make_policy("daac", setup="ensemble").composer  # type: ignore[attr-defined]
     _assert_same(nav.decide(scan, goal), composer.decide(scan, goal))

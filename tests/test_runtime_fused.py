@@ -14,6 +14,7 @@ import pytest
 import safetensors.numpy
 import torch
 
+from _policies import random_obs
 from daac.agents.checkpoint import load_checkpoint
 from daac.agents.ensemble import write_ensemble
 from daac.agents.pretrained import weights_path
@@ -83,11 +84,8 @@ def _setup(name: str) -> Setup:
 
 
 def _scans(n: int, seed: int) -> np.ndarray:
-    """As test_runtime's: a quarter of the scans with every beam within 0.6 m."""
-    rng = np.random.default_rng(seed)
-    scan = rng.uniform(0.06, 4.0, (n, 108)).astype(np.float32)
-    scan[: n // 4] = rng.uniform(0.06, 0.6, (n // 4, 108))
-    return scan
+    """The scans of :func:`random_obs` (its first draws, so the same values as before)."""
+    return random_obs(n, seed)[0]
 
 
 def _read(nav_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
