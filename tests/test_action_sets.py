@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import daac.envs  # noqa: F401  (registers the envs)
-from daac.agents.checkpoint import load_checkpoint, save_checkpoint
+from daac.agents.checkpoint import load_checkpoint, read_json, save_checkpoint
 from daac.agents.config import PRESETS
 from daac.agents.networks import GoalNet
 from daac.errors import DaacInputError
@@ -73,6 +73,24 @@ def test_checkpoint_of_another_action_table_is_refused_naming_both(tmp_path: Pat
     # the shipped Table 1 skills refuse to drive a spin-stop robot
     with pytest.raises(DaacInputError, match="differs from the env's"):
         make_policy("daac", robot=RobotConfig(actions=ACTION_SETS["spin-stop"]))
+
+
+def test_a_checkpoint_recording_no_table_drives_table1_only(tmp_path: Path) -> None:
+    """``actions: null`` (older checkpoints) means Table 1, not "any table of its size"."""
+    save_checkpoint(tmp_path / "old5", GoalNet(num_actions=5), {})  # actions stored as null
+    save_checkpoint(tmp_path / "old8", GoalNet(num_actions=8), {})
+    assert read_json(tmp_path / "old5" / "model.json", "meta")["actions"] is None
+    load_checkpoint(tmp_path / "old5", expect_actions=C.ACTIONS)  # Table 1: loads
+    custom = [[0.3, 0.0], [0.2, 0.5], [0.2, -0.5], [0.0, 1.0], [0.0, -1.0]]  # 5, not Table 1
+    for ckpt, table in (("old5", custom), ("old8", ACTION_SETS["spin-stop"])):
+        with pytest.raises(DaacInputError) as e:
+            load_checkpoint(tmp_path / ckpt, expect_actions=table)
+        msg = str(e.value)
+        assert f"{ckpt}/model.json" in msg and "actions" in msg and "Table 1" in msg
+        assert f"({table[-1][0]:g}, {table[-1][1]:g})]" in msg  # the env's table
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(tmp_path / "old5", expect_actions=custom)
+    assert "[(0.4, 0), " in str(e.value) and "(0.1, -0.3)]" in str(e.value)  # and Table 1
 
 
 class Stopper:

@@ -22,8 +22,9 @@ from daac.sim.action_sets import ACTION_SETS, DEFAULT_ACTION_SET
 def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Path) -> None:
     """One error naming both tables if the checkpoint's action table is not the env's.
 
-    A checkpoint without a table (``actions`` null) of the env's size is
-    accepted as Table 1 only if the env's table is Table 1's size.
+    A checkpoint without a table (``actions`` null: written before tables were
+    recorded) drives Table 1 (:func:`recorded_table`), so it is accepted only
+    by an env whose table is Table 1 -- not by any table of Table 1's size.
     """
     env = np.asarray(env_actions, dtype=np.float64).reshape(-1, 2)
     stored = meta.get("actions")
@@ -34,17 +35,25 @@ def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Pa
             f"malformed action table {stored!r}", file=file, field="actions",
             expected="a list of [v m/s, w rad/s] pairs",
         ) from None  # fmt: skip
-    num = (
-        meta.get("network", {}).get("num_actions")
-        if isinstance(meta.get("network"), dict)
-        else None
-    )
-    same = (
-        ckpt.shape == env.shape and bool(np.allclose(ckpt, env, atol=1e-9))
-        if ckpt is not None
-        else num in (None, len(env))
-    )
-    if not same:
+    if ckpt is None:
+        implied = recorded_table(meta)  # Table 1, or None if the network's size does not fit it
+        if implied is not None and _same(implied.reshape(-1, 2), env):
+            return
+        problem = (
+            f"the checkpoint records no action table (null: Table 1,"
+            f" {table_text(implied)}), which differs from the env's {table_text(env)}"
+            if implied is not None
+            else f"the checkpoint records no action table (null: Table 1) but has"
+            f" {_num_actions(meta)} actions; the env's table is {table_text(env)}"
+        )
+        raise DaacInputError(
+            problem,
+            file=file,
+            field="actions",
+            expected=f"a checkpoint recording the env's table {table_text(env)}"
+            " (--action-set / robot.actions); null is read as Table 1",
+        )
+    if not _same(ckpt, env):
         raise DaacInputError(
             f"the checkpoint's action table {table_text(ckpt)} differs from the env's"
             f" {table_text(env)}",
@@ -52,6 +61,17 @@ def check_action_table(meta: Mapping[str, Any], env_actions: Any, file: str | Pa
             field="actions",
             expected="a checkpoint trained on the env's action set (--action-set / robot.actions)",
         )
+
+
+def _same(ckpt: np.ndarray, env: np.ndarray) -> bool:
+    """A checkpoint's (K, 2) table is the env's (within 1e-9)."""
+    return ckpt.shape == env.shape and bool(np.allclose(ckpt, env, atol=1e-9))
+
+
+def _num_actions(meta: Mapping[str, Any]) -> Any:
+    """The network's recorded action count (None if it records none)."""
+    net = meta.get("network")
+    return net.get("num_actions") if isinstance(net, Mapping) else None
 
 
 def recorded_table(meta: Mapping[str, Any]) -> np.ndarray | None:
@@ -63,9 +83,7 @@ def recorded_table(meta: Mapping[str, Any]) -> np.ndarray | None:
     if stored is not None:
         return np.asarray(stored, dtype=np.float64)
     default = np.asarray(ACTION_SETS[DEFAULT_ACTION_SET], dtype=np.float64)
-    net = meta.get("network")
-    num = net.get("num_actions") if isinstance(net, Mapping) else None
-    return default if num in (None, len(default)) else None
+    return default if _num_actions(meta) in (None, len(default)) else None
 
 
 def same_table(a: np.ndarray | None, b: np.ndarray | None) -> bool:
