@@ -5,8 +5,11 @@
 
 For each folder of ``.npz`` traces: episodes, collisions, then the collisions
 by geometry x controller (lambda), with the median time from "danger seen"
-(nearest return under 0.5 m) to the crash. Then one markdown table over all
-the folders.
+(nearest return under 0.5 m) to the crash, the median of the crashes' median
+lambda over that time, how many had danger in view from the first scan, and how
+many crashed within the policy's D_g of the goal (where eq. 15 sets lambda = 0).
+One markdown table over all the folders, then (``--by-geometry``) one row per
+geometry pooled over them.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import argparse
 import statistics
 from pathlib import Path
 
-from daac.eval.crashes import GEOMETRIES, Crash, classify
+from daac.eval.crashes import CONTROLLERS, GEOMETRIES, Crash, classify
 from daac.eval.trace import load_trace
 
 
@@ -23,6 +26,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="+", help="folders of recorded traces (daac eval --record)")
     ap.add_argument("--list", action="store_true", help="also print every crash")
+    ap.add_argument("--by-geometry", action="store_true", help="also pool by geometry")
     args = ap.parse_args()
     table: dict[str, list[Crash]] = {}
     totals: dict[str, int] = {}
@@ -35,20 +39,39 @@ def main() -> None:
             for c in crashes:
                 print(
                     f"  {c.scenario} #{c.index}: {c.geometry}, {c.controller} (lambda"
-                    f" {c.lam:.2g}), danger seen {c.ttc_s:.1f} s before,"
+                    f" {c.lam:.2g}, median {c.lam_median:.2g}), danger seen {c.ttc_s:.1f} s"
+                    f" before{' (from the start)' if c.from_start else ''}, goal"
+                    f" {c.goal_m:.2f} m{' (within D_g)' if c.near_goal else ''},"
                     f" overrides {c.overrides}"
                 )
-    ctrl = ("goal", "mixed", "avoid", "n/a")
     head = ["suite", "episodes", "collisions", *GEOMETRIES]
-    head += ["lambda: goal / mixed / avoid", "median s from danger seen"]
+    head += ["lambda: goal / mixed / avoid", "median s from danger seen", "median lambda"]
+    head += ["danger from the start", "within D_g of the goal"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for name, crashes in table.items():
         geo = [sum(c.geometry == g for c in crashes) for g in GEOMETRIES]
-        ctl = [sum(c.controller == k for c in crashes) for k in ctrl[:3]]
-        med = statistics.median(c.ttc_s for c in crashes) if crashes else float("nan")
         print(f"| {name} | {totals[name]} | {len(crashes)} | " + " | ".join(map(str, geo))
-              + f" | {' / '.join(map(str, ctl))} | {med:.1f} |")  # fmt: skip
+              + f" | {_tail(crashes)} |")  # fmt: skip
+    if args.by_geometry:
+        pooled = [c for crashes in table.values() for c in crashes]
+        print()
+        print("| geometry | collisions | lambda: goal / mixed / avoid | median s from danger seen"
+              " | median lambda | danger from the start | within D_g of the goal |")  # fmt: skip
+        print("|" + "---|" * 7)
+        for g in GEOMETRIES:
+            these = [c for c in pooled if c.geometry == g]
+            print(f"| {g} | {len(these)} | {_tail(these)} |")
+
+
+def _tail(crashes: list[Crash]) -> str:
+    """The controller counts, medians and counts that end a row of the table."""
+    ctl = [sum(c.controller == k for c in crashes) for k in CONTROLLERS]
+    med = statistics.median(c.ttc_s for c in crashes) if crashes else float("nan")
+    lam = statistics.median(c.lam_median for c in crashes) if crashes else float("nan")
+    start = sum(c.from_start for c in crashes)
+    near = sum(c.near_goal for c in crashes)
+    return f"{' / '.join(map(str, ctl))} | {med:.1f} | {lam:.3g} | {start} | {near}"
 
 
 if __name__ == "__main__":

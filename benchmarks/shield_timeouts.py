@@ -31,7 +31,11 @@ it collided is a crash the shield traded for a timeout).
 After the classes, each folder's timeouts and successes are compared over
 whole episodes (added after the first lists were read, docs/shield.md): the
 share of decisions the shield overrode and, of those, the share where it
-turned the robot the other way from the policy's pick (opposite signs of w).
+turned the robot the other way from the policy's pick (opposite signs of w),
+and lambda (eq. 16) at the overridden decisions and at the others
+(``daac.eval.crashes.lambda_split``: who ranks the allowed actions there). Each
+listed timeout also gives the median lambda over its stall and the share of the
+stall's steps with lambda > 1 (the Avoidance network weighing more).
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from daac.eval.crashes import lambda_split, lambda_text
 from daac.eval.trace import load_trace
 from daac.records import Trace
 from daac.sim.action_sets import ACTION_SETS
@@ -94,6 +99,7 @@ def stall_of(tr: Trace) -> dict[str, Any]:
     n = max(stall, 1)
     ov = np.asarray(data.get("override", np.zeros(steps, bool)), dtype=bool)[s:steps]
     tiers = np.asarray(data.get("shield_tier", np.ones(steps, np.int64)))[s:steps]
+    lam = np.asarray(data.get("lam", np.full(steps, np.nan)), dtype=np.float64)[s:steps]
     goal = np.asarray(tr.goals, dtype=np.float64)[min(int(gi[-1]), len(tr.goals) - 1)]
     world = tr.world.to_world()
     return {
@@ -110,6 +116,8 @@ def stall_of(tr: Trace) -> dict[str, Any]:
         "alternate": float(np.count_nonzero(ov[1:] != ov[:-1]) / n),
         "tier": {int(k): float(np.mean(tiers == k)) for k in (1, 2, 3, 0)} if stall else {},
         "min_clear": float(np.asarray(tr.clearance[s:]).min()),
+        "lam": float(np.median(lam)) if stall else math.nan,
+        "lam_avoid": float(np.mean(lam > 1.0)) if stall else math.nan,
     }
 
 
@@ -168,7 +176,8 @@ def breakdown(dirs: list[str], bare: list[str] | None = None, show: bool = False
                       f" steps, best {d['best']:.2f} m, end {d['end']:.2f} m, goal clear"
                       f" {d['goal_clear']:.2f} m, loops {d['loops']:.1f}, spread"
                       f" {d['spread']:.2f} m, override {d['override']:.0%}, alternate"
-                      f" {d['alternate']:.0%}, {tiers}, min clear {d['min_clear']:.2f} m"
+                      f" {d['alternate']:.0%}, {tiers}, min clear {d['min_clear']:.2f} m,"
+                      f" stall lambda median {d['lam']:.3g} (> 1 on {d['lam_avoid']:.0%})"
                       f"{alone}")  # fmt: skip
         counts.update(here)
         name = traces[0].scenario if traces else folder
@@ -178,10 +187,13 @@ def breakdown(dirs: list[str], bare: list[str] | None = None, show: bool = False
         if traces:
             acts = _table(max(traces, key=lambda t: int(np.max(t.action, initial=0))))
             for o in ("timeout", "success"):
-                share, back = overrides([t for t in traces if t.outcome == o], acts)
+                these = [t for t in traces if t.outcome == o]
+                share, back = overrides(these, acts)
+                at, rest = lambda_split(these)
                 label = "successes" if o == "success" else "timeouts"
                 print(f"    {label}: overridden {share:.1%} of decisions, {back:.0%} of those"
-                      " turning against the policy's pick")  # fmt: skip
+                      " turning against the policy's pick; lambda at the overrides"
+                      f" {lambda_text(at)}, elsewhere {lambda_text(rest)}")  # fmt: skip
         if bare:
             alone = Counter(other.get(t.index, "?") for t in traces if t.outcome == "timeout")
             print("    the timeouts without the shield: "

@@ -5,17 +5,34 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import _policies
-from daac.eval.crashes import breakdown, classify, turning_width
+from daac.eval.crashes import breakdown, classify, lambda_split, lambda_text, turning_width
 from daac.eval.runner import run_episodes
+from daac.safety.policy import ShieldedPolicy
 from daac.sim import constants as C
+from daac.sim.config import LidarConfig, RobotConfig
 
 
 class Straight(_policies.Straight):
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         self.last = {"lam": np.full(len(obs["scan"]), 2.0)}  # as if avoidance steered
         return super().act(obs)
+
+
+class NearestLam(_policies.Straight):
+    """Straight ahead, reporting the nearest return as its lambda (large far from walls)."""
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        self.last = {"lam": obs["scan"].min(axis=1).astype(np.float64)}
+        return super().act(obs)
+
+
+class WithDg(Straight):
+    def __init__(self) -> None:
+        super().__init__()
+        self.params = {"d_close": 10.0}  # as DAAC records D_g: every goal here is within it
 
 
 def room(tmp: Path, name: str, bounds: str, obstacles: str, goal: str) -> Path:
@@ -55,6 +72,44 @@ def test_head_on_wall_and_narrow_corridor(tmp_path: Path) -> None:
     assert c3 is not None and c3.geometry == "goal near a wall"
     counts = breakdown([c, c2, c3])
     assert counts["geometry"]["head-on wall"] == 1 and counts["controller"]["avoid"] == 3
+    # the open room: a clear first scan, the goal (5, 2) far beyond the wall at x = 2.45
+    assert not c.from_start and c.lam_median == 2.0 and not c.near_goal
+    x, y = r.trace.pose[-1, :2] if r.trace is not None else (np.nan, np.nan)
+    assert abs(c.goal_m - np.hypot(5.0 - x, 2.0 - y)) < 0.05 and c.goal_m > 2.0
+
+
+def test_danger_from_the_start_and_within_d_g(tmp_path: Path) -> None:
+    # the wall's face 0.35 m ahead of the start: danger (< 0.5 m) on the very first scan
+    wall = "    - wall: {from: [1.0, -2.5], to: [1.0, 2.5], thickness: 0.1}\n"
+    close = room(tmp_path, "close", "[0.0, -2.5, 6.0, 2.5]", wall, "[5.0, 2.0]")
+    (r,) = run_episodes(close, Straight(), episodes=1, record=True)
+    c = classify(r)
+    assert c is not None and c.from_start and not c.near_goal
+    (r2,) = run_episodes(close, WithDg(), episodes=1, record=True)
+    c2 = classify(r2)
+    assert c2 is not None and c2.near_goal and c2.goal_m < 10.0
+
+
+def test_lambda_at_the_shield_overrides(tmp_path: Path) -> None:
+    wall = "    - wall: {from: [3.0, -2.5], to: [3.0, 2.5], thickness: 0.1}\n"
+    path = room(tmp_path, "toward", "[0.0, -2.5, 6.0, 2.5]", wall, "[5.0, 0.0]")
+    shielded = ShieldedPolicy(NearestLam(), RobotConfig(), LidarConfig())
+    results = run_episodes(path, shielded, episodes=1, record=True)
+    traces = [r.trace for r in results if r.trace is not None]
+    at, rest = lambda_split(traces)
+    steps = sum(len(t.action) for t in traces)
+    overridden = sum(int(np.sum(t.policy_data["override"])) for t in traces)
+    assert len(at) == overridden > 0 and len(at) + len(rest) == steps
+    # the shield steps in only near the wall, where this policy's lambda (the nearest
+    # return) is under 1 m; the decisions it left alone include the clear start
+    assert at.max() < 1.0 < rest.max()
+    assert lambda_split([]) == (pytest.approx(np.zeros(0)), pytest.approx(np.zeros(0)))
+
+
+def test_lambda_text() -> None:
+    text = lambda_text(np.array([0.0, 0.5, 2.0, 3.0]))
+    assert text == "median 1.25 (goal / mixed / avoid: 1 / 1 / 2)"
+    assert lambda_text(np.zeros(0)) == "-"
 
 
 def test_successes_are_not_crashes(tmp_path: Path) -> None:

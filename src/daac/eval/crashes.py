@@ -11,7 +11,15 @@ classified alike. For each collision:
 * **controller**: lambda (w_o / w_g, eq. 14) averaged over the steps from
   danger seen to the collision: ``goal`` (< 0.1: the Goal network steers;
   eq. 15 sets lambda = 0 within D_g of the goal), ``avoid`` (> 1) or
-  ``mixed``; ``n/a`` for policies without a lambda.
+  ``mixed``; ``n/a`` for policies without a lambda. (Lambda is heavy-tailed,
+  up to ~1e6 where V_o is very low, so the median over the same steps is kept too.)
+* **from the start**: danger was already in view on the first scan (the
+  final danger run begins at step 0): the robot never had a clear view.
+* **goal distance** at the collision, and whether it was within the policy's
+  D_g (``policy_params["d_close"]``), where eq. 15 hands the robot to the Goal network.
+
+:func:`lambda_split` pools lambda over decisions the shield overrode and the
+others (why a shielded robot turns away: at overrides, who ranks the allowed actions).
 * **geometry** (first that applies, from the scans):
 
   - ``goal near a wall``: the goal being driven to lies within
@@ -34,16 +42,18 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
-from daac.records import EpisodeResult
+from daac.records import EpisodeResult, Trace
 
 DANGER_RANGE = 0.5  # m, the paper's c_danger (section 4.1)
 GOAL_WALL = 0.45  # m
 NEAR = 0.35  # m from the robot centre
 THIN = 0.15  # m sideways
+CONTROLLERS = ("goal", "mixed", "avoid")
 GEOMETRIES = (
     "goal near a wall",
     "gap < turning circle",
@@ -66,6 +76,15 @@ class Crash:
     lam: float  # mean lambda from danger seen to the crash (nan: no lambda)
     ttc_s: float  # seconds from danger first seen to the crash
     overrides: int  # shield overrides in the episode
+    lam_median: float = math.nan  # median lambda from danger seen to the crash
+    from_start: bool = False  # danger already in view on the first scan
+    goal_m: float = math.nan  # distance to the goal at the crash, metres
+    near_goal: bool = False  # goal_m under the policy's D_g (eq. 15: lambda = 0 there)
+
+
+def controller_of(lam: float) -> str:
+    """Who steers at lambda ``lam``: ``goal`` (< 0.1), ``avoid`` (> 1), else ``mixed``."""
+    return "goal" if lam < 0.1 else "avoid" if lam > 1.0 else "mixed"
 
 
 def _points(scan: np.ndarray, angles: np.ndarray, range_max: float) -> np.ndarray:
@@ -102,9 +121,10 @@ def classify(result: EpisodeResult, actions: np.ndarray | None = None) -> Crash 
     if lam_arr is not None and len(lam_arr):
         window = np.asarray(lam_arr[seen:steps], dtype=np.float64)
         lam = float(np.mean(np.minimum(window, 1e6))) if len(window) else math.nan
-        controller = "goal" if lam < 0.1 else "avoid" if lam > 1.0 else "mixed"
+        lam_med = float(np.median(window)) if len(window) else math.nan
+        controller = controller_of(lam)
     else:
-        lam, controller = math.nan, "n/a"
+        lam, lam_med, controller = math.nan, math.nan, "n/a"
     over = t.policy_data.get("override")
 
     last = t.scan[-1]
@@ -133,6 +153,10 @@ def classify(result: EpisodeResult, actions: np.ndarray | None = None) -> Crash 
         lam=lam,
         ttc_s=float(ttc),
         overrides=int(np.sum(over)) if over is not None else 0,
+        lam_median=lam_med,
+        from_start=j == 0,
+        goal_m=d_g,
+        near_goal=d_g < float(t.policy_params.get("d_close", -math.inf)),
     )
 
 
@@ -167,6 +191,35 @@ def _thin(scan: np.ndarray, angles: np.ndarray, c: int) -> bool:
     width = r0 * abs(angles[hi] - angles[lo])
     beside = [scan[k] for k in (lo - 1, hi + 1) if 0 <= k < len(scan)]
     return width < THIN and len(beside) == 2 and min(beside) > r0 + 0.3
+
+
+def lambda_split(traces: Iterable[Trace]) -> tuple[np.ndarray, np.ndarray]:
+    """Lambda at the decisions the shield overrode, and at the others, pooled over ``traces``.
+
+    Traces without a ``lam`` add nothing; without an ``override`` every decision counts
+    as not overridden.
+    """
+    at: list[np.ndarray] = []
+    rest: list[np.ndarray] = []
+    for t in traces:
+        lam = t.policy_data.get("lam")
+        if lam is None:
+            continue
+        lam = np.asarray(lam, dtype=np.float64)
+        ov = np.asarray(t.policy_data.get("override", np.zeros(len(lam), bool)), dtype=bool)
+        at.append(lam[ov])
+        rest.append(lam[~ov])
+    empty = np.zeros(0)
+    return (np.concatenate(at) if at else empty, np.concatenate(rest) if rest else empty)
+
+
+def lambda_text(lam: np.ndarray) -> str:
+    """``median M (goal / mixed / avoid: a / b / c)`` for an array of lambdas (``-`` if empty)."""
+    if not len(lam):
+        return "-"
+    goal, avoid = int(np.sum(lam < 0.1)), int(np.sum(lam > 1.0))
+    bins = [goal, len(lam) - goal - avoid, avoid]
+    return f"median {np.median(lam):.3g} (goal / mixed / avoid: {' / '.join(map(str, bins))})"
 
 
 def breakdown(crashes: list[Crash]) -> dict[str, Counter[str]]:
