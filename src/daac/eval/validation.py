@@ -13,6 +13,8 @@ so only their noise is held out.
 mean success over the five sets beats the default's by at least 5 points.
 :data:`SECOND_RULE` (docs/TRAINING.md, "Session 7") is a second test on 620 episodes
 no choice had used (:data:`SECOND_SETS`), each episode weighing the same.
+:data:`ROOM_RULE` ("Session 8") puts a floor on the paper's two rooms
+(:data:`ROOM_SETS`, 100 new noise draws each).
 """
 
 from __future__ import annotations
@@ -58,6 +60,13 @@ SECOND_SETS: dict[str, ValidationSet] = {
 """Session 7's second validation sets (docs/TRAINING.md): new seeds, 620 episodes."""
 
 
+ROOM_SETS: dict[str, ValidationSet] = {
+    "three-goals": ValidationSet("three-goals", 400_002, 100),
+    "open-corner": ValidationSet("open-corner", 400_003, 100),
+}
+"""Session 8's room sets (docs/TRAINING.md): 100 new lidar-noise draws of each paper room."""
+
+
 @dataclass(frozen=True)
 class DefaultRule:
     """A challenger replaces the default setup if its mean success is ``margin`` higher."""
@@ -90,6 +99,42 @@ class PooledRule:
 
 SECOND_RULE = PooledRule()
 """Declared in docs/TRAINING.md ("Session 7") before the runs it judges."""
+
+
+@dataclass(frozen=True)
+class RoomRule:
+    """Session 8's floor on the paper's rooms (docs/TRAINING.md, "Session 8").
+
+    The default is floored when a candidate beats it by ``floor`` on some room; such
+    a candidate replaces it if it loses no more than ``floor`` on the other room and
+    stays, on the second test, within ``pooled_margin`` of the default's pooled
+    success with at most ``collision_margin`` more pooled collisions.
+    """
+
+    sets: tuple[str, ...] = tuple(ROOM_SETS)
+    floor: float = 0.10
+    pooled_margin: float = 0.03
+    collision_margin: float = 0.02
+
+    def verdict(
+        self,
+        default_rooms: Mapping[str, float],
+        challenger_rooms: Mapping[str, float],
+        default_pooled: tuple[float, float],
+        challenger_pooled: tuple[float, float],
+    ) -> bool:
+        """True if the challenger replaces the default; rooms map set name -> success."""
+        eps = 1e-12
+        gains = [challenger_rooms[r] - default_rooms[r] for r in self.sets]
+        floored = max(gains) >= self.floor - eps
+        holds = min(gains) >= -self.floor - eps
+        (s_d, c_d), (s_c, c_c) = default_pooled, challenger_pooled
+        near = s_c >= s_d - self.pooled_margin - eps and c_c <= c_d + self.collision_margin + eps
+        return floored and holds and near
+
+
+ROOM_RULE = RoomRule()
+"""Declared in docs/TRAINING.md ("Session 8") before the runs it judges."""
 
 
 def validate(
