@@ -21,6 +21,11 @@ several win, the highest pooled success, a tie within 1 point going to the small
 ensemble (fewer Avoidance networks; then the one listed first). ``--shield``: every setup behind the
 recovery shield (``--shield-actions spin-stop``), reported only: the rule judges
 the unshielded runs.
+
+``--rooms``: session 8's floor on the paper's rooms (docs/TRAINING.md) instead, on
+``ROOM_SETS`` (100 new noise draws of three-goals and open-corner), with each setup's
+second test run again for its pooled figures (``ROOM_RULE``). ``--rooms --shield``
+reports the rooms behind the recovery shield.
 """
 
 from __future__ import annotations
@@ -32,15 +37,19 @@ from typing import Any
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.validation import (
     DEFAULT_RULE,
+    ROOM_RULE,
+    ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
     VALIDATION_SETS,
     mean_success,
+    pick,
     pooled,
     validate,
 )
 
 TIE: float = 0.01  # --second: challengers within this of the best pooled success tie
+ROOM_TIE: float = 0.02  # --rooms: within this of the best summed room success tie
 
 
 def _setup(name: str) -> Any:
@@ -65,11 +74,10 @@ def _second(setups: list[str], shield: bool) -> None:
     rates, members = {}, {}
     for name in setups:
         policy: Any = make_policy("daac", setup=_setup(name), **kw)
-        composed = getattr(policy, "inner", policy)  # behind the shield: what it wraps
         summaries = validate(policy, sets, SECOND_SETS)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name] = pooled(summaries)
-        members[name] = len(getattr(composed.composer.avoid.module, "members", [None]))
+        members[name] = _members(policy)
         s, c = rates[name]
         print(f"| {name} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
     if shield:
@@ -90,20 +98,66 @@ def _second(setups: list[str], shield: bool) -> None:
     if not winners:
         print(f"the default stays {default}")
         return
-    best = max(rates[w][0] for w in winners)
-    tied = [w for w in winners if rates[w][0] >= best - TIE]
-    chosen = min(tied, key=lambda w: (members[w], tied.index(w)))  # the smaller ensemble
-    print(f"the new default: {chosen}")
+    success = {w: rates[w][0] for w in winners}
+    print(f"the new default: {pick(winners, success, members, TIE)}")
+
+
+def _members(policy: Any) -> int:
+    """How many Avoidance networks a (possibly shielded) composed policy runs."""
+    composed = getattr(policy, "inner", policy)
+    return len(getattr(composed.composer.avoid.module, "members", [None]))
+
+
+def _rooms(setups: list[str], shield: bool) -> None:
+    """Session 8's floor on the paper's rooms (module docstring)."""
+    sets = ROOM_RULE.sets
+    cols = " | ".join(f"{n} ({ROOM_SETS[n].episodes}, seed {ROOM_SETS[n].seed})" for n in sets)
+    tail = "" if shield else " | second test pooled success / collision"
+    print(f"| setup | {cols}{tail} |")
+    print("|---" * (1 + len(sets) + (not shield)) + "|")
+    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
+    rooms, second, members = {}, {}, {}
+    for name in setups:
+        policy: Any = make_policy("daac", setup=_setup(name), **kw)
+        summaries = validate(policy, sets, ROOM_SETS)
+        rooms[name] = {n: float(s["success_rate"]) for n, s in summaries.items()}
+        members[name] = _members(policy)
+        cells = [f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}" for s in summaries.values()]
+        if not shield:
+            second[name] = pooled(validate(policy, SECOND_RULE.sets, SECOND_SETS))
+            cells.append(f"{second[name][0]:.1%} / {second[name][1]:.1%}")
+        print(f"| {name} | {' | '.join(cells)} |", flush=True)
+    if shield:
+        print("(behind the shield: reported only, the rule judges the unshielded runs)")
+        return
+    default, *challengers = setups
+    winners = []
+    for name in challengers:
+        wins = ROOM_RULE.verdict(rooms[default], rooms[name], second[default], second[name])
+        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+        if wins:
+            winners.append(name)
+    if not winners:
+        print(f"the default stays {default}")
+        return
+    summed = {w: sum(rooms[w].values()) for w in winners}
+    print(f"the new default: {pick(winners, summed, members, ROOM_TIE)}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
     ap.add_argument("--second", action="store_true", help="session 7's pooled second test")
-    ap.add_argument("--shield", action="store_true", help="with --second: behind the shield")
+    ap.add_argument("--rooms", action="store_true", help="session 8's floor on the paper rooms")
+    ap.add_argument("--shield", action="store_true", help="with --second / --rooms: shielded")
     args = ap.parse_args()
-    if args.shield and not args.second:
-        ap.error("--shield goes with --second")
+    if args.shield and not (args.second or args.rooms):
+        ap.error("--shield goes with --second or --rooms")
+    if args.second and args.rooms:
+        ap.error("--second and --rooms are two tests: run one at a time")
+    if args.rooms:
+        _rooms(args.setups, args.shield)
+        return
     if args.second:
         _second(args.setups, args.shield)
         return

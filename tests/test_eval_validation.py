@@ -10,10 +10,13 @@ from daac.eval.metrics import summarize
 from daac.eval.runner import run_episodes
 from daac.eval.validation import (
     DEFAULT_RULE,
+    ROOM_RULE,
+    ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
     VALIDATION_SETS,
     mean_success,
+    pick,
     pooled,
     validate,
 )
@@ -36,6 +39,45 @@ def test_the_second_sets_are_new_seeds() -> None:
     assert len({v.seed for v in SECOND_SETS.values()}) == len(SECOND_SETS)
     assert sum(v.episodes for v in SECOND_SETS.values()) == 620  # as declared
     assert SECOND_RULE.sets == tuple(SECOND_SETS)
+
+
+def test_the_room_sets_are_new_noise_draws_of_the_paper_rooms() -> None:
+    used = (
+        {v.seed for v in VALIDATION_SETS.values()}
+        | {v.seed for v in SECOND_SETS.values()}
+        | {s.seed for s in SUITES.values()}
+    )
+    assert set(ROOM_SETS) == {"three-goals", "open-corner"}
+    for name, v in ROOM_SETS.items():
+        assert v.scenario == name and v.episodes == 100, name  # as declared
+        assert v.seed not in used, name
+    assert ROOM_RULE.sets == tuple(ROOM_SETS)
+
+
+def test_the_room_rule_needs_a_floor_a_hold_and_a_near_second_test() -> None:
+    d_rooms = {"three-goals": 0.60, "open-corner": 1.00}
+    near, far = (0.85, 0.11), (0.83, 0.13)
+    # 10 points better on one room, no worse on the other, near on the second test
+    assert ROOM_RULE.verdict(d_rooms, {"three-goals": 0.70, "open-corner": 1.00}, near, far)
+    # under the floor
+    assert not ROOM_RULE.verdict(d_rooms, {"three-goals": 0.69, "open-corner": 1.0}, near, far)
+    # better on one room, more than 10 points worse on the other
+    assert not ROOM_RULE.verdict(d_rooms, {"three-goals": 1.0, "open-corner": 0.89}, near, far)
+    # better on the rooms, but more than 3 points behind on the second test's success ...
+    better = {"three-goals": 1.0, "open-corner": 1.0}
+    assert not ROOM_RULE.verdict(d_rooms, better, near, (0.819, 0.11))
+    # ... or more than 2 points more collisions
+    assert not ROOM_RULE.verdict(d_rooms, better, near, (0.85, 0.131))
+    assert ROOM_RULE.verdict(d_rooms, better, near, (0.82, 0.13))
+
+
+def test_pick_takes_the_best_and_a_tie_goes_to_the_smaller_ensemble() -> None:
+    size = {"e5": 5, "e3": 3, "one": 1}
+    assert pick(["e5", "e3"], {"e5": 0.853, "e3": 0.831}, size, 0.01) == "e5"
+    assert pick(["e5", "e3"], {"e5": 0.853, "e3": 0.845}, size, 0.01) == "e3"
+    assert pick(["e3", "e5"], {"e5": 0.853, "e3": 0.845}, size, 0.01) == "e3"  # not the order
+    assert pick(["e5", "one"], {"e5": 0.853, "one": 0.853}, size, 0.0) == "one"
+    assert pick(["e5"], {"e5": 0.1}, size, 0.01) == "e5"
 
 
 def test_pooled_weighs_each_episode() -> None:

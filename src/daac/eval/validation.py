@@ -137,6 +137,16 @@ ROOM_RULE = RoomRule()
 """Declared in docs/TRAINING.md ("Session 8") before the runs it judges."""
 
 
+def pick(
+    winners: list[str], score: Mapping[str, float], size: Mapping[str, int], tie: float
+) -> str:
+    """The winner the declared rules take: the highest ``score``; a tie within ``tie`` of
+    it goes to the smallest ``size`` (fewer Avoidance networks), then to the first listed."""
+    best = max(score[w] for w in winners)
+    tied = [w for w in winners if score[w] >= best - tie - 1e-12]
+    return min(tied, key=lambda w: (size[w], tied.index(w)))
+
+
 def validate(
     policy: Policy,
     sets: Iterable[str] = VALIDATION_SETS,
