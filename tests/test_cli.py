@@ -82,7 +82,10 @@ def test_bad_input_is_one_clear_line_and_exit_2(args: tuple[str, ...], needle: s
 
 def test_eval_on_avoid_training_runs_the_avoidance_task(tmp_path: Path) -> None:
     out = tmp_path / "a.json"
-    res = run("eval", "avoid-training", "--policy", "avoid", "--episodes", "4", "--json", str(out))
+    res = run(
+        "eval", "avoid-training", "--policy", "avoid", "--setup", "seek", "--episodes", "4",
+        "--json", str(out),
+    )  # fmt: skip
     assert res.returncode == 0, res.stderr
     doc = json.loads(out.read_text())
     assert doc["summary"]["episodes"] == 4

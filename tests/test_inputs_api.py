@@ -16,7 +16,7 @@ from daac.envs.config import TaskConfig
 from daac.errors import DaacInputError
 from daac.eval.factory import make_policy
 from daac.eval.runner import run_episodes
-from daac.eval.setups import DEFAULT_SETUP, SETUPS
+from daac.eval.setups import SETUPS
 
 GOAL_ID, AVOID_ID = "daac/GoalReaching-v0", "daac/ObstacleAvoidance-v0"
 
@@ -70,7 +70,7 @@ def test_composer_decide_wrong_shapes(scan: object, goal: object) -> None:
 
 
 def test_scan_of_another_beam_count_is_refused_not_a_torch_error() -> None:
-    composer = make_policy("daac").composer  # type: ignore[attr-defined]
+    composer = make_policy("daac", setup="seek").composer  # type: ignore[attr-defined]
     with pytest.raises(DaacInputError, match=r"avoid network input: got shape \(2, 50\)"):
         composer.decide(np.ones((2, 50)), np.ones((2, 2)))
 
@@ -124,11 +124,11 @@ def test_avoid_weights_of_the_wrong_kind() -> None:
 def test_lidar_beams_checked_before_the_run() -> None:
     from daac.sim.config import LidarConfig
 
-    avoid = SETUPS[DEFAULT_SETUP].avoid_weights
+    avoid = SETUPS["seek"].avoid_weights  # one Avoidance network, not the default's five
     with pytest.raises(DaacInputError, match=f"360 beams but the {avoid} network takes 108"):
-        make_policy("daac", lidar=LidarConfig(beams=360))
+        make_policy("daac", setup="seek", lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):
-        make_policy("daac", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
+        make_policy("daac", setup="seek", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
 
 
 # -- a rule that weighs one skill loads only that one ----------------------------------------
@@ -147,7 +147,7 @@ def test_goal_policy_loads_no_avoidance_network() -> None:
 
 
 def test_avoid_policy_loads_no_goal_network() -> None:
-    policy = make_policy("avoid", goal_weights="/no/such/goal-net")
+    policy = make_policy("avoid", setup="seek", goal_weights="/no/such/goal-net")
     assert policy.composer.goal is None  # type: ignore[attr-defined]
     assert set(policy.weights) == {"avoid"}  # type: ignore[attr-defined]
     with pytest.raises(DaacInputError, match="--goal-weights"):
@@ -155,7 +155,7 @@ def test_avoid_policy_loads_no_goal_network() -> None:
 
 
 def test_goal_only_without_avoid_net_decides_as_with_it() -> None:
-    both = make_policy("qd").composer  # type: ignore[attr-defined]
+    both = make_policy("qd", setup="seek").composer  # type: ignore[attr-defined]
     alone = make_policy("goal").composer  # type: ignore[attr-defined]
     with_avoid = Composer(both.goal, both.avoid, GoalOnly(), d_l=alone.d_l)
     rng = np.random.default_rng(0)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from daac.eval.setups import DEFAULT_SETUP, SETUPS
+from daac.eval.setups import SETUPS
 
 DAAC = [sys.executable, "-m", "daac.cli"]
 
@@ -137,7 +137,8 @@ def test_one_skill_policy_ignores_the_other_weights(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, policy: str, flag: str, skill: str
 ) -> None:
     out = tmp_path / "r.json"
-    res = in_process(capsys, *EVAL, "--policy", policy, flag, "/no/such/net", "--json", str(out))
+    args = ("--policy", policy, "--setup", "seek", flag, "/no/such/net", "--json", str(out))
+    res = in_process(capsys, *EVAL, *args)
     assert res.returncode == 0, res.stderr
     assert f"note: --policy {policy} uses no {skill} network; {flag} is ignored" in res.stderr
     weights = json.loads(out.read_text())["provenance"]["policies"][policy]["weights"]
@@ -167,7 +168,7 @@ def test_eval_policy_module_callable(tmp_path: Path) -> None:
 
 def test_eval_json_carries_provenance(tmp_path: Path) -> None:
     out = tmp_path / "r.json"
-    res = run(*EVAL, "--policy", "daac", "--json", str(out), "--seed", "3")
+    res = run(*EVAL, "--policy", "daac", "--setup", "seek", "--json", str(out), "--seed", "3")
     assert res.returncode == 0, res.stderr
     prov = json.loads(out.read_text())["provenance"]
     assert prov["seed"] == 3 and prov["noise_std"] == 0.01 and prov["daac_version"]
@@ -192,10 +193,11 @@ def test_a_daac_warning_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path
     text = (SCENARIO_DIR / "open-corner.yaml").read_text()
     wide = tmp_path / "wide.yaml"
     wide.write_text(text + "lidar: {fov_deg: 360, range: [0.06, 30]}\n")
-    res = in_process(capsys, "eval", str(wide), "--policy", "daac", "--episodes", "1")
+    args = ("--policy", "daac", "--setup", "seek", "--episodes", "1")  # one Avoidance network
+    res = in_process(capsys, "eval", str(wide), *args)
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
-    avoid = SETUPS[DEFAULT_SETUP].avoid_weights
+    avoid = SETUPS["seek"].avoid_weights
     assert lines == [
         f"daac: warning: the {avoid} network will see a 360 deg field of view (trained: 270);"
         " its decisions may be poor"
@@ -215,18 +217,20 @@ def test_shield_actions_rows_and_refusals(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     """``bench --shield --shield-actions spin-stop`` adds ROW+shield-spin-stop rows (never a
-    second shield on a shielded row); ``--shield-actions`` without ``--shield`` is refused."""
+    second shield on a shielded row); ``--shield-actions`` without ``--shield`` is refused.
+    The rows of the seek setup: one Avoidance network, not the default's five."""
     out = tmp_path / "b"
     res = in_process(
-        capsys, "bench", "--policies", "daac", "qd+shield", "--suites", "open-corner",
+        capsys, "bench", "--policies", "daac-seek", "qd-seek+shield", "--suites", "open-corner",
         "--shield", "--shield-actions", "spin-stop", "--out", str(out), "--quiet",
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     rows = json.loads((out / "results.json").read_text())["table"]
-    assert list(rows) == ["daac", "qd+shield", "daac+shield-spin-stop"]
+    assert list(rows) == ["daac-seek", "qd-seek+shield", "daac-seek+shield-spin-stop"]
     bench = ("bench", "--policies", "daac", "--out", str(tmp_path / "c"))
     for cmd in (bench, ("eval", "open-corner", "--policy", "daac")):
         res = in_process(capsys, *cmd, "--shield-actions", "spin-stop")
         one_line_error(res, "--shield-actions", "--shield")
-    res = in_process(capsys, *EVAL, "--policy", "daac", "--shield", "--shield-actions", "spin-stp")
+    shield = ("--shield", "--shield-actions", "spin-stp")
+    res = in_process(capsys, *EVAL, "--policy", "daac", "--setup", "seek", *shield)
     one_line_error(res, "--shield-actions", "spin-stop")  # the nearest set named

@@ -36,7 +36,7 @@ def test_a_blind_seeker_tours_the_turtlebot3_pillars_only_with_the_planner() -> 
 
 
 def test_daac_reaches_goals_on_the_turtlebot3_map_with_the_planner() -> None:
-    policy = make_policy("daac", planner="astar")
+    policy = make_policy("daac", setup="seek", planner="astar")  # one Avoidance network
     assert policy.name == "daac+planner"
     res = run_episodes("turtlebot3-world", policy, episodes=8, seed=31, batch=8, noise_std=0)
     s = summarize(res)
@@ -118,7 +118,10 @@ def test_planner_rows_drive_the_inner_policys_action_set_and_shield_it() -> None
     assert [tuple(a) for a in planned.actions] == spin
     shielded = policy_for_row("daac-spin+planner+shield")
     assert [tuple(a) for a in shielded.shield.actions] == spin
-    assert shielded.needs_map and make_policy("daac", planner="astar", shield=True).needs_map
+    assert (
+        shielded.needs_map
+        and make_policy("daac", setup="seek", planner="astar", shield=True).needs_map
+    )
     for row in ("daac+planner+shield", "daac-robust+planner+shield", "daac-spin+planner+shield"):
         assert policy_for_row(row).name == row
 

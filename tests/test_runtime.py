@@ -230,7 +230,8 @@ def test_export_takes_run_folders_and_refuses_mixed_action_tables(
 
     run = tmp_path / "my-goal-run"
     shutil.copytree(weights_path("goal"), run / "model")
-    assert main(["export", "--out", str(tmp_path / "nav"), "--goal-weights", str(run)]) == 0
+    seek = ["--setup", "seek"]  # one Avoidance network, not the default's five
+    assert main(["export", "--out", str(tmp_path / "nav"), *seek, "--goal-weights", str(run)]) == 0
     assert Navigator.load(tmp_path / "nav").meta["source"]["goal_weights"] == str(run)
     other = tmp_path / "avoid-other-table"
     shutil.copytree(weights_path("avoid-seek"), other)

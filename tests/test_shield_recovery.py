@@ -116,21 +116,23 @@ def test_a_shield_table_that_does_not_extend_the_policys_is_refused() -> None:
 
 
 def test_make_policy_and_rows_build_the_recovery_shield() -> None:
-    pol = make_policy("daac", shield=True, shield_actions="spin-stop")
+    # one Avoidance network (seek), not the default's five: what is built is the same
+    pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
     assert isinstance(pol, ShieldedPolicy) and pol.n_policy == 5 and len(pol.actions) == 8
-    row = policy_for_row("qd+shield-spin-stop")
-    assert isinstance(row, ShieldedPolicy) and row.name == "qd+shield-spin-stop"
+    row = policy_for_row("qd-seek+shield-spin-stop")
+    assert isinstance(row, ShieldedPolicy) and row.name == "qd-seek+shield-spin-stop"
     assert len(row.actions) == 8 and row.recovery is not None
     with pytest.raises(DaacInputError, match="spin-stop"):  # a typo: the nearest set named
-        policy_for_row("daac+shield-spin-stp")
+        policy_for_row("daac-seek+shield-spin-stp")
     with pytest.raises(DaacInputError, match="--shield"):
         make_policy("daac", shield_actions="spin-stop")
 
 
 def test_daac_behind_the_recovery_shield_is_seeded_and_batch_independent() -> None:
     """The same seed, the same episodes; without lidar noise (its draws follow the batch's
-    order) the batch size changes nothing: the held turn is per robot."""
-    pol = make_policy("daac", shield=True, shield_actions="spin-stop")
+    order) the batch size changes nothing: the held turn is per robot. One Avoidance
+    network (seek), not the default's five: the check does not depend on the setup."""
+    pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
 
     def key(batch: int, noise: float | None) -> list[tuple[str, int, int, int]]:
         out = run_episodes(
