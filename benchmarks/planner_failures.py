@@ -24,7 +24,9 @@ something the robot sees), first that applies:
 * ``slow``: anything else (still making progress when time ran out).
 
 With ``--doomed``, a collision whose start no action sequence survives for
-20 decisions (``benchmarks/doomed_starts.py``, the true map) is ``doomed start``.
+20 decisions (:func:`daac.eval.doomed.check_start`, the true map, the episode's
+goals) is ``doomed start`` (an exhaustive search's proof; a start whose search
+ran out stays in its class above).
 
 Per failure (``--list``): outcome, class, steps, the net motion of the last
 quarter, the shield override share, the final distance to the goal.
@@ -33,22 +35,19 @@ quarter, the shield override share, the final distance to the goal.
 from __future__ import annotations
 
 import argparse
-import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from daac.eval.crashes import classify, turning_width
+from daac.eval.doomed import check_start
 from daac.eval.runner import frozen_episodes
 from daac.eval.trace import load_trace
 from daac.planning import Costmap, PlannerConfig
 from daac.records import EpisodeResult
 from daac.sim.action_sets import action_table
 from daac.sim.config import RobotConfig
-
-sys.path.insert(0, str(Path(__file__).parent))
-from doomed_starts import survives
 
 START_STEPS = 10  # decisions: a collision this early is the start pose's
 NEAR_GOAL = 1.0  # m: the seek setup's D_g
@@ -126,7 +125,10 @@ def main() -> None:
             cls, figs = classify_failure(r, cm, acts)
             if args.doomed and r.outcome == "collision":
                 robot = RobotConfig(actions=tuple(map(tuple, acts.tolist())))
-                if survives(ep.world, ep.start, robot, 20) is False:
+                found = check_start(
+                    ep.world, ep.start, robot, 20, ep.goals, goal_cap=sc.max_steps_per_goal
+                )
+                if found.status == "doomed":
                     cls = "collision: doomed start"
             counts[cls] += 1
             if args.list:

@@ -1,0 +1,124 @@
+"""Doomed starts (daac.eval.doomed): the search answers what the simulator would do."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from daac.errors import DaacInputError
+from daac.eval.doomed import check_start, check_suite, search_start
+from daac.sim.batch import BatchSim
+from daac.sim.builtin import load_scenario
+from daac.sim.config import LidarConfig, RobotConfig
+from daac.sim.kernels import clearance_batch
+from daac.sim.world import Box, Circle, World
+
+TABLE1 = RobotConfig()
+BOX_ROOM = World(bounds=(-0.3, -0.25, 0.25, 0.25))  # 0.073 m each side, 0.123 behind
+
+
+def sim_survivors(world: World, start, robot: RobotConfig, steps: int) -> list[tuple[int, ...]]:
+    """Every action sequence of ``steps`` decisions the simulator itself ends without a
+    collision (brute force: one robot per sequence in a BatchSim)."""
+    seqs = list(itertools.product(range(len(robot.actions)), repeat=steps))
+    sim = BatchSim(len(seqs), robot, LidarConfig(noise_std=0.0))
+    for i in range(len(seqs)):
+        sim.set_world(i, world)
+        sim.pose[i] = start
+    acts = np.array(seqs, dtype=np.int64)
+    alive = np.ones(len(seqs), dtype=bool)
+    for t in range(steps):
+        sim.step(acts[:, t], None)
+        alive &= ~sim.collided
+    return [s for s, ok in zip(seqs, alive, strict=True) if ok]
+
+
+def test_a_step_that_ends_clear_is_no_collision_even_if_the_disc_grazed_mid_step() -> None:
+    """The simulator tests the disc after each 0.2 s step only. A pin 0.175 m beside
+    the middle of a straight 0.08 m step is inside the disc at mid-step but 0.1795 m
+    from both ends: the step is no collision, so the start is not doomed (the old search
+    sampled the arc every 2 cm and called it doomed)."""
+    world = World(obstacles=(Circle((0.04, 0.175), 1e-6),))
+    straight = RobotConfig(actions=((0.4, 0.0),))
+    assert sim_survivors(world, (0.0, 0.0, 0.0), straight, 1) == [(0,)]
+    r = search_start(world, (0.0, 0.0, 0.0), straight, 1)
+    assert r.status == "survives" and r.witness == (0,)
+
+
+def test_the_search_agrees_with_the_simulator_on_every_short_horizon_start() -> None:
+    """Random poses close to obstacles (a box, discs, walls): survives for 3 decisions
+    exactly when some one of the 125 sequences survives in the simulator, and the
+    witness is one of those."""
+    world = World(
+        obstacles=(Box((0.5, 0.0), (0.3, 0.6), 0.4), Circle((-0.4, 0.3), 0.12)),
+        bounds=(-1.0, -0.8, 1.0, 0.8),
+    )
+    rng = np.random.default_rng(7)
+    starts = []
+    while len(starts) < 40:
+        p = np.array([rng.uniform(-0.85, 0.85), rng.uniform(-0.65, 0.65), rng.uniform(-3, 3)])
+        c = clearance_batch(p[None, :2], world)[0] - TABLE1.radius
+        if 0.0 < c < 0.1:
+            starts.append(p)
+    kinds = set()
+    for p in starts:
+        truth = sim_survivors(world, p, TABLE1, 3)
+        r = search_start(world, p, TABLE1, 3)
+        assert r.status == ("survives" if truth else "doomed")
+        if truth:
+            assert r.witness in truth
+        kinds.add(r.status)
+    assert kinds == {"survives", "doomed"}  # both answers are exercised
+
+
+def test_a_box_smaller_than_the_turning_circle_dooms_every_start() -> None:
+    """Table 1 never stops and turns no tighter than 0.33 m: in a 0.55 x 0.5 m box
+    every sequence collides, which only the exhaustive search can say."""
+    r = check_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40)
+    assert r.status == "doomed" and r.witness == ()
+    assert 1 <= r.deepest < 40
+    assert not sim_survivors(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, r.deepest + 1)
+    # the search ran out: unknown, never doomed
+    assert search_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, budget=3).status == "unknown"
+
+
+def test_reaching_the_last_goal_before_any_collision_is_surviving() -> None:
+    """In the same box a goal 0.32 m ahead is within c_reach (0.3 m) after one gentle
+    turn, before the wall: the episode ends as a success, so the start is not doomed."""
+    r = check_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, goals=[(0.32, 0.0)])
+    assert r.status == "survives" and len(r.witness) == 1
+    assert check_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, goals=[(2.0, 0.0)]).status == (
+        "doomed"
+    )
+    # a per-goal step cap reached first is a timeout, not a collision
+    assert search_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, goal_cap=1).status == "survives"
+
+
+def test_bookstore_300004_42_is_not_doomed_and_its_witness_survives_the_simulator() -> None:
+    """The old search (2 cm / 3 degree merging, Table 1's order) called this start
+    doomed for 40 steps although DAAC's episode reached its goal in 73 steps."""
+    sc = load_scenario("bookstore")
+    ep = sc.episode(42, np.random.default_rng([300004, 42]))
+    r = check_start(ep.world, ep.start, sc.robot, 40, ep.goals, goal_cap=sc.max_steps_per_goal)
+    assert r.status == "survives" and len(r.witness) == 40
+    sim = BatchSim(1, sc.robot, LidarConfig(noise_std=0.0), grid=sc.grid)
+    sim.set_world(0, ep.world)
+    sim.pose[0] = ep.start
+    for a in r.witness:
+        sim.step(np.array([a]), None)
+        assert not sim.collided[0]
+
+
+def test_a_listed_scenario_checks_its_one_start_for_all_its_noise_repeats() -> None:
+    """three-goals lists one episode; 10 runs repeat it with other noise (the old tool
+    raised IndexError at run 1)."""
+    res = check_suite("three-goals", 10, 300002, 5)
+    assert res.listed == 1 and res.runs == tuple(range(10))
+    assert set(res.episode_of.values()) == {0} and list(res.results) == [0]
+    assert res.runs_with("survives") == list(range(10))
+    line = res.summary()
+    assert "listed" in line and "noise" in line and "0 of 10 runs doomed" in line
+    with pytest.raises(DaacInputError, match="only"):
+        check_suite("three-goals", 10, 300002, 5, only=[10])
