@@ -8,7 +8,8 @@ For each run's start (as ``daac eval SCENARIO --seed S --episodes N`` draws it),
 collision within ``--steps`` decisions: the simulator's own arc and collision
 test (the disc touching an obstacle after a step), and reaching the last goal
 (or the per-goal step cap) first counts as surviving. Quick searches that merge
-nearby poses look for a witness first; a start none of them clears is searched
+nearby poses look for a witness first; a start none of them clears is proven
+doomed by pushing boxes of poses forward (:mod:`daac.eval.doomed_sets`) or searched
 exhaustively, so *doomed* is a proof: every policy collides there, whatever it
 sees, and the suite's collision rate cannot go below the doomed share for this
 action set. A start whose exhaustive search exceeds ``--budget`` poses is listed
@@ -51,8 +52,12 @@ def main() -> None:
         for j, r in res.results.items():
             if r.status != "survives":
                 runs = [k for k, e in res.episode_of.items() if e == j]
-                print(f"  episode {j} (runs {runs}): {r.status}, {r.nodes} poses searched,"
-                      f" longest survival {r.deepest} decisions")  # fmt: skip
+                how = f"proof: {r.proof}, " if r.status == "doomed" else ""
+                print(f"  episode {j} (runs {runs}): {r.status} ({how}{r.nodes} poses searched),"
+                      f" every sequence collides by decision {r.deepest + 1}"
+                      if r.status == "doomed" else
+                      f"  episode {j} (runs {runs}): {r.status} ({r.nodes} poses searched),"
+                      f" longest survival found {r.deepest} decisions")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ import pytest
 
 from daac.errors import DaacInputError
 from daac.eval.doomed import check_start, check_suite, search_start
+from daac.eval.doomed_sets import heading_quanta, prove_doomed
 from daac.sim.batch import BatchSim
 from daac.sim.builtin import load_scenario
 from daac.sim.config import LidarConfig, RobotConfig
@@ -63,6 +64,7 @@ def test_the_search_agrees_with_the_simulator_on_every_short_horizon_start() -> 
         if 0.0 < c < 0.1:
             starts.append(p)
     kinds = set()
+    proofs = 0
     for p in starts:
         truth = sim_survivors(world, p, TABLE1, 3)
         r = search_start(world, p, TABLE1, 3)
@@ -70,7 +72,12 @@ def test_the_search_agrees_with_the_simulator_on_every_short_horizon_start() -> 
         if truth:
             assert r.witness in truth
         kinds.add(r.status)
+        by = prove_doomed(world, p, TABLE1, 3, c_reach=0.3)
+        if by is not None:  # the set proof is sound: never for a start that survives
+            assert not truth and by <= 3
+            proofs += 1
     assert kinds == {"survives", "doomed"}  # both answers are exercised
+    assert proofs >= 1
 
 
 def test_a_box_smaller_than_the_turning_circle_dooms_every_start() -> None:
@@ -82,6 +89,20 @@ def test_a_box_smaller_than_the_turning_circle_dooms_every_start() -> None:
     assert not sim_survivors(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, r.deepest + 1)
     # the search ran out: unknown, never doomed
     assert search_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, budget=3).status == "unknown"
+
+
+def test_the_set_proof_finds_the_box_room_doomed_and_never_a_survivor() -> None:
+    """Headings are yaw0 + m * 0.02 rad exactly with Table 1, so boxes of positions move
+    as wholes; in the box room they all collide, as the exhaustive search says."""
+    q, k = heading_quanta(TABLE1.action_array, TABLE1.dt)  # type: ignore[misc]
+    assert q == pytest.approx(0.02) and k.tolist() == [0, 2, -2, 3, -3]
+    assert heading_quanta(np.array([[0.1, 0.3], [0.1, 0.3 * np.sqrt(2)]]), 0.2) is None
+    exact = search_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40)
+    by = prove_doomed(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, c_reach=0.3)
+    assert exact.status == "doomed" and by is not None and by >= exact.deepest + 1
+    # a goal the robot may reach, or a start that survives: no proof
+    assert prove_doomed(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 40, [(0.32, 0.0)], c_reach=0.3) is None
+    assert prove_doomed(World(), (0.0, 0.0, 0.0), TABLE1, 5, c_reach=0.3) is None
 
 
 def test_reaching_the_last_goal_before_any_collision_is_surviving() -> None:

@@ -11,7 +11,10 @@ step cap) counts as survived. The search is exhaustive (depth first, the cleares
 child first, no merging of nearby poses), so its answer is exact; it gives up only
 after ``budget`` expanded poses, and then says so (``unknown``). A *doomed* start
 is one where every sequence collides: every policy with that action set collides
-there, whatever it sees.
+there, whatever it sees. :func:`check_start` (what the tools call) first lets
+merged searches look for a witness (a witness is exact however it was found),
+then tries the set-based proof of :mod:`daac.eval.doomed_sets` (boxes of poses
+pushed forward; exact headings), then the exhaustive search.
 
 Why no merging: the search this replaces merged poses in 2 cm / 3 degree cells and
 also sampled the disc every 2 cm along each arc (a stricter test than the
@@ -31,6 +34,7 @@ import numba as nb
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.eval.doomed_sets import prove_doomed
 from daac.eval.runner import frozen_episodes
 from daac.sim import constants as C
 from daac.sim.builtin import load_scenario
@@ -59,12 +63,15 @@ class StartSearch:
             when it survives by ending the episode; for a doomed start every
             sequence collides by decision ``deepest + 1``).
         witness: action indices of a surviving sequence (empty unless ``survives``).
+        proof: how ``doomed`` was shown: ``search`` (exhaustive) or ``sets``
+            (:func:`daac.eval.doomed_sets.prove_doomed`; ``deepest`` is then a bound).
     """
 
     status: Status
     nodes: int
     deepest: int
     witness: tuple[int, ...] = ()
+    proof: str = "search"
 
 
 @nb.njit(**JIT)
@@ -223,10 +230,12 @@ def check_start(
     goal_cap: int | None = None,
     budget: int = DEFAULT_BUDGET,
 ) -> StartSearch:
-    """:func:`search_start`, fast: merged searches look for a witness, then the exact one.
+    """:func:`search_start`, fast: merged searches look for a witness, then proofs.
 
-    ``survives`` comes with a witness; ``doomed`` is the exhaustive search's proof;
-    ``unknown``: no merged search found a witness and the exhaustive one ran out.
+    ``survives`` comes with a witness (found by a search that merges nearby poses,
+    which is exact when it finds one). Otherwise :func:`prove_doomed` pushes boxes of
+    poses forward (a proof when they all collide), then the exhaustive search decides.
+    ``doomed`` is a proof either way; ``unknown``: neither finished.
     """
     kw: dict[str, Any] = {"c_reach": c_reach, "goal_cap": goal_cap, "budget": budget}
     nodes = 0
@@ -235,6 +244,10 @@ def check_start(
         nodes += r.nodes
         if r.status == "survives":
             return StartSearch(r.status, nodes, r.deepest, r.witness)
+    if goal_cap is None or steps < goal_cap:  # the proof has no timeouts
+        by = prove_doomed(world, start, robot, steps, goals, c_reach=c_reach)
+        if by is not None:
+            return StartSearch("doomed", nodes, by - 1, proof="sets")
     r = search_start(world, start, robot, steps, goals, **kw)
     return StartSearch(r.status, nodes + r.nodes, r.deepest, r.witness)
 
