@@ -26,6 +26,11 @@ the unshielded runs.
 ``ROOM_SETS`` (100 new noise draws of three-goals and open-corner), with each setup's
 second test run again for its pooled figures (``ROOM_RULE``). ``--rooms --shield``
 reports the rooms behind the recovery shield.
+
+``--third``: session 8's test of a selected ensemble (docs/TRAINING.md, "members chosen
+by what they add"), pooled over ``THIRD_SETS`` (800 new episodes; ``THIRD_RULE``: +3
+points and no more collisions, or fewer members, at most 1 point less and no more
+collisions). ``--third --shield`` reports them behind the recovery shield.
 """
 
 from __future__ import annotations
@@ -41,6 +46,8 @@ from daac.eval.validation import (
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    THIRD_RULE,
+    THIRD_SETS,
     VALIDATION_SETS,
     mean_success,
     pick,
@@ -144,17 +151,45 @@ def _rooms(setups: list[str], shield: bool) -> None:
     print(f"the new default: {pick(winners, summed, members, ROOM_TIE)}")
 
 
+def _third(setups: list[str], shield: bool) -> None:
+    """Session 8's test of a selected ensemble on the third sets (module docstring)."""
+    sets = THIRD_RULE.sets
+    cols = " | ".join(f"{n} ({THIRD_SETS[n].episodes}, seed {THIRD_SETS[n].seed})" for n in sets)
+    print(f"| setup | members | {cols} | pooled success / collision |")
+    print("|---" * (3 + len(sets)) + "|")
+    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
+    rates, members = {}, {}
+    for name in setups:
+        policy: Any = make_policy("daac", setup=_setup(name), **kw)
+        summaries = validate(policy, sets, THIRD_SETS)
+        cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
+        rates[name], members[name] = pooled(summaries), _members(policy)
+        s, c = rates[name]
+        print(f"| {name} | {members[name]} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
+    if shield:
+        print("(behind the shield: reported only, the rule judges the unshielded runs)")
+        return
+    default, *challengers = setups
+    for name in challengers:
+        wins = THIRD_RULE.verdict(rates[default], rates[name], members[default], members[name])
+        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
     ap.add_argument("--second", action="store_true", help="session 7's pooled second test")
     ap.add_argument("--rooms", action="store_true", help="session 8's floor on the paper rooms")
-    ap.add_argument("--shield", action="store_true", help="with --second / --rooms: shielded")
+    ap.add_argument("--third", action="store_true", help="session 8's third sets")
+    ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    if args.shield and not (args.second or args.rooms):
-        ap.error("--shield goes with --second or --rooms")
-    if args.second and args.rooms:
-        ap.error("--second and --rooms are two tests: run one at a time")
+    if args.shield and not (args.second or args.rooms or args.third):
+        ap.error("--shield goes with --second, --rooms or --third")
+    if args.second + args.rooms + args.third > 1:
+        ap.error("--second, --rooms and --third are separate tests: run one at a time")
+    if args.third:
+        _third(args.setups, args.shield)
+        return
     if args.rooms:
         _rooms(args.setups, args.shield)
         return

@@ -14,6 +14,8 @@ from daac.eval.validation import (
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    THIRD_RULE,
+    THIRD_SETS,
     VALIDATION_SETS,
     mean_success,
     pick,
@@ -69,6 +71,30 @@ def test_the_room_rule_needs_a_floor_a_hold_and_a_near_second_test() -> None:
     # ... or more than 2 points more collisions
     assert not ROOM_RULE.verdict(d_rooms, better, near, (0.85, 0.131))
     assert ROOM_RULE.verdict(d_rooms, better, near, (0.82, 0.13))
+
+
+def test_the_third_sets_are_new_seeds() -> None:
+    used = (
+        {v.seed for v in VALIDATION_SETS.values()}
+        | {v.seed for v in SECOND_SETS.values()}
+        | {v.seed for v in ROOM_SETS.values()}
+        | {s.seed for s in SUITES.values()}
+    )
+    assert {v.seed for v in THIRD_SETS.values()}.isdisjoint(used)
+    assert len({v.seed for v in THIRD_SETS.values()}) == len(THIRD_SETS)
+    assert sum(v.episodes for v in THIRD_SETS.values()) == 800  # as declared
+    assert THIRD_SETS["three-goals"].episodes == THIRD_SETS["open-corner"].episodes == 100
+    assert THIRD_RULE.sets == tuple(THIRD_SETS)
+
+
+def test_the_third_rule_better_or_as_good_and_cheaper() -> None:
+    d = (0.85, 0.11)
+    assert THIRD_RULE.verdict(d, (0.88, 0.11), 5, 5)  # (a) +3 points
+    assert not THIRD_RULE.verdict(d, (0.879, 0.10), 5, 5)
+    assert not THIRD_RULE.verdict(d, (0.95, 0.111), 5, 3)  # more collisions: never
+    assert THIRD_RULE.verdict(d, (0.84, 0.11), 5, 3)  # (b) cheaper, at most 1 point less
+    assert not THIRD_RULE.verdict(d, (0.839, 0.10), 5, 3)
+    assert not THIRD_RULE.verdict(d, (0.85, 0.11), 5, 5)  # not cheaper, not better
 
 
 def test_pick_takes_the_best_and_a_tie_goes_to_the_smaller_ensemble() -> None:

@@ -67,6 +67,18 @@ ROOM_SETS: dict[str, ValidationSet] = {
 """Session 8's room sets (docs/TRAINING.md): 100 new lidar-noise draws of each paper room."""
 
 
+THIRD_SETS: dict[str, ValidationSet] = {
+    "cluttered": ValidationSet("cluttered", 500_000, 200),
+    "turtlebot3-world": ValidationSet("turtlebot3-world", 500_001, 100),
+    "three-goals": ValidationSet("three-goals", 500_002, 100),
+    "open-corner": ValidationSet("open-corner", 500_003, 100),
+    "bookstore": ValidationSet("bookstore", 500_004, 100),
+    "cluttered-dense": ValidationSet("cluttered-dense", 500_005, 200),
+}
+"""Session 8's third sets (docs/TRAINING.md, "members chosen by what they add"): 800
+episodes on seeds no run had used, the paper rooms with 100 noise draws each."""
+
+
 @dataclass(frozen=True)
 class DefaultRule:
     """A challenger replaces the default setup if its mean success is ``margin`` higher."""
@@ -135,6 +147,37 @@ class RoomRule:
 
 ROOM_RULE = RoomRule()
 """Declared in docs/TRAINING.md ("Session 8") before the runs it judges."""
+
+
+@dataclass(frozen=True)
+class ThirdRule:
+    """Session 8's test of the selected ensemble, pooled over :data:`THIRD_SETS`: it wins
+    with ``margin`` more success and no more collisions, or, with fewer members, with at
+    most ``cheaper`` less success and no more collisions."""
+
+    sets: tuple[str, ...] = tuple(THIRD_SETS)
+    margin: float = 0.03
+    cheaper: float = 0.01
+
+    def verdict(
+        self,
+        default: tuple[float, float],
+        challenger: tuple[float, float],
+        default_members: int,
+        challenger_members: int,
+    ) -> bool:
+        """True if the challenger replaces the default (arguments: :func:`pooled` pairs)."""
+        (s_d, c_d), (s_c, c_c) = default, challenger
+        eps = 1e-12
+        if c_c > c_d + eps:
+            return False
+        better = s_c >= s_d + self.margin - eps
+        cheap = challenger_members < default_members and s_c >= s_d - self.cheaper - eps
+        return better or cheap
+
+
+THIRD_RULE = ThirdRule()
+"""Declared in docs/TRAINING.md ("Session 8: members chosen ...") before its runs."""
 
 
 def pick(
