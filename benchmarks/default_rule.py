@@ -30,7 +30,9 @@ reports the rooms behind the recovery shield.
 ``--third``: session 8's test of a selected ensemble (docs/TRAINING.md, "members chosen
 by what they add"), pooled over ``THIRD_SETS`` (800 new episodes; ``THIRD_RULE``: +3
 points and no more collisions, or fewer members, at most 1 point less and no more
-collisions). ``--third --shield`` reports them behind the recovery shield.
+collisions). ``--third --shield`` reports them behind the recovery shield. ``--fourth``:
+the same test on ``FOURTH_SETS`` (seeds 600000-600005), session 8's last head-to-head
+of ``ensemble5`` and ``ensemble``.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ from typing import Any
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.validation import (
     DEFAULT_RULE,
+    FOURTH_RULE,
+    FOURTH_SETS,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
@@ -49,6 +53,8 @@ from daac.eval.validation import (
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
+    ThirdRule,
+    ValidationSet,
     mean_success,
     pick,
     pooled,
@@ -151,17 +157,23 @@ def _rooms(setups: list[str], shield: bool) -> None:
     print(f"the new default: {pick(winners, summed, members, ROOM_TIE)}")
 
 
-def _third(setups: list[str], shield: bool) -> None:
-    """Session 8's test of a selected ensemble on the third sets (module docstring)."""
-    sets = THIRD_RULE.sets
-    cols = " | ".join(f"{n} ({THIRD_SETS[n].episodes}, seed {THIRD_SETS[n].seed})" for n in sets)
+def _third(
+    setups: list[str],
+    shield: bool,
+    rule: ThirdRule = THIRD_RULE,
+    table: dict[str, ValidationSet] = THIRD_SETS,
+) -> None:
+    """Session 8's test of a selected ensemble on the third sets (module docstring), or,
+    with ``rule`` / ``table`` the fourth ones, its head-to-head of the shipped ensembles."""
+    sets = rule.sets
+    cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
     print(f"| setup | members | {cols} | pooled success / collision |")
     print("|---" * (3 + len(sets)) + "|")
     kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
     rates, members = {}, {}
     for name in setups:
         policy: Any = make_policy("daac", setup=_setup(name), **kw)
-        summaries = validate(policy, sets, THIRD_SETS)
+        summaries = validate(policy, sets, table)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name], members[name] = pooled(summaries), _members(policy)
         s, c = rates[name]
@@ -171,7 +183,7 @@ def _third(setups: list[str], shield: bool) -> None:
         return
     default, *challengers = setups
     for name in challengers:
-        wins = THIRD_RULE.verdict(rates[default], rates[name], members[default], members[name])
+        wins = rule.verdict(rates[default], rates[name], members[default], members[name])
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
@@ -181,12 +193,16 @@ def main() -> None:
     ap.add_argument("--second", action="store_true", help="session 7's pooled second test")
     ap.add_argument("--rooms", action="store_true", help="session 8's floor on the paper rooms")
     ap.add_argument("--third", action="store_true", help="session 8's third sets")
+    ap.add_argument("--fourth", action="store_true", help="session 8's fourth sets")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    if args.shield and not (args.second or args.rooms or args.third):
-        ap.error("--shield goes with --second, --rooms or --third")
-    if args.second + args.rooms + args.third > 1:
-        ap.error("--second, --rooms and --third are separate tests: run one at a time")
+    if args.shield and not (args.second or args.rooms or args.third or args.fourth):
+        ap.error("--shield goes with --second, --rooms, --third or --fourth")
+    if args.second + args.rooms + args.third + args.fourth > 1:
+        ap.error("--second, --rooms, --third and --fourth are separate tests: one at a time")
+    if args.fourth:
+        _third(args.setups, args.shield, FOURTH_RULE, FOURTH_SETS)
+        return
     if args.third:
         _third(args.setups, args.shield)
         return

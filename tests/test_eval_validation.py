@@ -10,6 +10,8 @@ from daac.eval.metrics import summarize
 from daac.eval.runner import run_episodes
 from daac.eval.validation import (
     DEFAULT_RULE,
+    FOURTH_RULE,
+    FOURTH_SETS,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
@@ -85,6 +87,23 @@ def test_the_third_sets_are_new_seeds() -> None:
     assert sum(v.episodes for v in THIRD_SETS.values()) == 800  # as declared
     assert THIRD_SETS["three-goals"].episodes == THIRD_SETS["open-corner"].episodes == 100
     assert THIRD_RULE.sets == tuple(THIRD_SETS)
+
+
+def test_the_fourth_sets_are_new_seeds_of_the_third_sizes() -> None:
+    used = (
+        {v.seed for v in VALIDATION_SETS.values()}
+        | {v.seed for v in SECOND_SETS.values()}
+        | {v.seed for v in ROOM_SETS.values()}
+        | {v.seed for v in THIRD_SETS.values()}
+        | {s.seed for s in SUITES.values()}
+    )
+    assert [v.seed for v in FOURTH_SETS.values()] == list(range(600_000, 600_006))
+    assert {v.seed for v in FOURTH_SETS.values()}.isdisjoint(used)
+    assert {n: v.episodes for n, v in FOURTH_SETS.items()} == {
+        n: v.episodes for n, v in THIRD_SETS.items()
+    }
+    assert FOURTH_RULE.sets == tuple(FOURTH_SETS)
+    assert (FOURTH_RULE.margin, FOURTH_RULE.cheaper) == (THIRD_RULE.margin, THIRD_RULE.cheaper)
 
 
 def test_the_third_rule_better_or_as_good_and_cheaper() -> None:

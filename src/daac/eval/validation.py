@@ -79,6 +79,13 @@ THIRD_SETS: dict[str, ValidationSet] = {
 episodes on seeds no run had used, the paper rooms with 100 noise draws each."""
 
 
+FOURTH_SETS: dict[str, ValidationSet] = {
+    name: ValidationSet(v.scenario, v.seed + 100_000, v.episodes) for name, v in THIRD_SETS.items()
+}
+"""Session 8's fourth sets (docs/TRAINING.md, "a last head-to-head"): the third sets'
+sizes on seeds 600000-600005."""
+
+
 @dataclass(frozen=True)
 class DefaultRule:
     """A challenger replaces the default setup if its mean success is ``margin`` higher."""
@@ -178,6 +185,11 @@ class ThirdRule:
 
 THIRD_RULE = ThirdRule()
 """Declared in docs/TRAINING.md ("Session 8: members chosen ...") before its runs."""
+
+
+FOURTH_RULE = ThirdRule(sets=tuple(FOURTH_SETS))
+"""Declared in docs/TRAINING.md ("a last head-to-head") before its runs: the third rule's
+thresholds on the fourth sets."""
 
 
 def pick(
