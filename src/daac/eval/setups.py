@@ -46,10 +46,10 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
-    # the `ensemble` setup: the mean of the three of avoid-seek's first five seeds that pass
-    # the skill bar (session 6)
-    "daac-ensemble",
-    "daac-ensemble+shield-spin-stop",
+    # the `ensemble5` setup, the default in session 7: the mean of the five of avoid-seek's
+    # nine seeds that pass the skill bar (`daac-ensemble` is the default's since session 8)
+    "daac-ensemble5",
+    "daac-ensemble5+shield-spin-stop",
     # the `seek` setup, the default until session 7 (one Avoidance network, the same constants)
     "daac-seek",
     "daac-seek+shield-spin-stop",
@@ -147,8 +147,10 @@ SETUPS: dict[str, Setup] = {
 # seek by session 7's second test, declared before its runs (pooled over 620 new
 # validation episodes: 85.3% success / 11.5% collisions against seek's 73.9% / 24.2% and
 # the 3-member ensemble's 83.1% / 13.5%; daac.eval.validation.SECOND_RULE,
-# docs/TRAINING.md "Session 7").
-DEFAULT_SETUP = "ensemble5"
+# docs/TRAINING.md "Session 7"). `ensemble` (3 members) replaced `ensemble5` by session
+# 8's head-to-head on 800 new episodes, declared before its runs (87.0% / 10.5% against
+# 84.1% / 12.9%; daac.eval.validation.FOURTH_RULE, docs/TRAINING.md "Session 8").
+DEFAULT_SETUP = "ensemble"
 
 
 def setup_named(name: str) -> Setup:
