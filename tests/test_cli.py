@@ -182,7 +182,7 @@ def test_cli_default_setup_is_the_factory_default() -> None:
     assert args.setup == DEFAULT_SETUP
     assert _setup_from_args(args) == SETUPS[DEFAULT_SETUP]  # no override laid over it
     res = run("eval", "--help")
-    assert f"{DEFAULT_SETUP} (default)" in res.stdout
+    assert f"{DEFAULT_SETUP} (default)" in " ".join(res.stdout.split())  # argparse wraps lines
 
 
 @pytest.mark.parametrize("cmd", ["eval", "bench", "demo", "export"])
