@@ -124,7 +124,7 @@ def test_avoid_weights_of_the_wrong_kind() -> None:
 def test_lidar_beams_checked_before_the_run() -> None:
     from daac.sim.config import LidarConfig
 
-    avoid = SETUPS["seek"].avoid_weights  # one Avoidance network, not the default's five
+    avoid = SETUPS["seek"].avoid_weights  # one Avoidance network, not the default's three
     with pytest.raises(DaacInputError, match=f"360 beams but the {avoid} network takes 108"):
         make_policy("daac", setup="seek", lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):

@@ -218,7 +218,7 @@ def test_shield_actions_rows_and_refusals(
 ) -> None:
     """``bench --shield --shield-actions spin-stop`` adds ROW+shield-spin-stop rows (never a
     second shield on a shielded row); ``--shield-actions`` without ``--shield`` is refused.
-    The rows of the seek setup: one Avoidance network, not the default's five."""
+    The rows of the seek setup: one Avoidance network, not the default's three."""
     out = tmp_path / "b"
     res = in_process(
         capsys, "bench", "--policies", "daac-seek", "qd-seek+shield", "--suites", "open-corner",

@@ -230,7 +230,7 @@ def test_export_takes_run_folders_and_refuses_mixed_action_tables(
 
     run = tmp_path / "my-goal-run"
     shutil.copytree(weights_path("goal"), run / "model")
-    seek = ["--setup", "seek"]  # one Avoidance network, not the default's five
+    seek = ["--setup", "seek"]  # one Avoidance network, not the default's three
     assert main(["export", "--out", str(tmp_path / "nav"), *seek, "--goal-weights", str(run)]) == 0
     assert Navigator.load(tmp_path / "nav").meta["source"]["goal_weights"] == str(run)
     other = tmp_path / "avoid-other-table"

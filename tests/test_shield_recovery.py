@@ -116,7 +116,7 @@ def test_a_shield_table_that_does_not_extend_the_policys_is_refused() -> None:
 
 
 def test_make_policy_and_rows_build_the_recovery_shield() -> None:
-    # one Avoidance network (seek), not the default's five: what is built is the same
+    # one Avoidance network (seek), not the default's three: what is built is the same
     pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
     assert isinstance(pol, ShieldedPolicy) and pol.n_policy == 5 and len(pol.actions) == 8
     row = policy_for_row("qd-seek+shield-spin-stop")
@@ -131,7 +131,7 @@ def test_make_policy_and_rows_build_the_recovery_shield() -> None:
 def test_daac_behind_the_recovery_shield_is_seeded_and_batch_independent() -> None:
     """The same seed, the same episodes; without lidar noise (its draws follow the batch's
     order) the batch size changes nothing: the held turn is per robot. One Avoidance
-    network (seek), not the default's five: the check does not depend on the setup."""
+    network (seek), not the default's three: the check does not depend on the setup."""
     pol = make_policy("daac", setup="seek", shield=True, shield_actions="spin-stop")
 
     def key(batch: int, noise: float | None) -> list[tuple[str, int, int, int]]:

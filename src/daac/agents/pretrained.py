@@ -23,9 +23,10 @@ SHIPPED: dict[str, str] = {
     "avoid-margin": "avoid",
     "avoid-seek": "avoid",
     "avoid-robust": "avoid",  # the `robust` setup's skill (training-worlds)
-    # the `ensemble` setup's skill: avoid-seek's recipe over seeds, their mean (ensemble.json)
+    # the `ensemble` setup's skill, the default's since session 8: avoid-seek's recipe over
+    # three seeds, their mean (ensemble.json)
     "avoid-seek-ensemble": "avoid",
-    "avoid-seek-ensemble5": "avoid",  # the default `ensemble5`: five seeds (session 7)
+    "avoid-seek-ensemble5": "avoid",  # `ensemble5`: five seeds (the default in session 7)
     "e2e": "nav",
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",

@@ -10,7 +10,7 @@ scan refused, watchdog). Every decision is logged with its lambda and action.
 Private parameters (``_name:=value`` on the command line, or a launch file):
 
     navigator      folder written by `daac export` (default: export the shipped
-                   default setup, ensemble5, once, which needs torch)
+                   default setup, ensemble, once, which needs torch)
     backend        auto | numpy | onnxruntime
     rate           decisions per second (default 1 / the export's dt = 5)
     watchdog_rate  staleness checks per second (20)
