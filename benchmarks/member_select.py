@@ -8,10 +8,11 @@ Each ``NAME=WEIGHTS`` is a candidate (a shipped name or a model folder). Startin
 no member, each step adds the candidate whose addition gives DAAC (the ``seek``
 setup's constants, unshielded) the highest pooled success over session 7's second
 sets (``SECOND_SETS``, 620 episodes); additions within ``--min-gain`` of the best go
-to fewer pooled collisions, then to the candidate listed first. It stops when the best
-addition gains less than ``--min-gain`` over the current ensemble, or at ``--max``
-members. Every evaluated ensemble is printed; the chosen one is written to
-``DIR/chosen`` (``ensemble.json`` + members) and its member names to ``DIR/chosen.json``.
+to fewer pooled collisions, then to the candidate listed first
+(``daac.eval.validation.next_member``). It stops when the best addition gains less than
+``--min-gain`` over the current ensemble, or at ``--max`` members. Every evaluated
+ensemble is printed; the chosen one is written to ``DIR/chosen`` (``ensemble.json`` +
+members) and its member names to ``DIR/chosen.json``.
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ from pathlib import Path
 from daac._io import atomic_open
 from daac.agents.ensemble import write_ensemble
 from daac.agents.pretrained import resolve_weights
+from daac.errors import DaacInputError
 from daac.eval.factory import make_policy, setup_named
-from daac.eval.validation import SECOND_SETS, pooled, validate
+from daac.eval.validation import SECOND_SETS, next_member, pooled, validate
 
 
 def _score(weights: list[str], work: Path, tag: str) -> tuple[float, float]:
@@ -56,11 +58,9 @@ def select(
             for name, names, score in zip(left, sets, scores, strict=True):
                 trials[name] = score
                 print(f"| {' + '.join(names)} | {score[0]:.1%} | {score[1]:.1%} |", flush=True)
-        best = max(s for s, _ in trials.values())
-        near = [n for n in trials if trials[n][0] >= best - min_gain - 1e-12]
-        add = min(near, key=lambda n: (trials[n][1], list(candidates).index(n)))
-        if chosen and trials[add][0] < current[0] + min_gain - 1e-12:
-            print(f"stop: adding {add} gains {trials[add][0] - current[0]:+.1%}")
+        add = next_member(trials, current[0] if chosen else None, min_gain)
+        if add is None:
+            print(f"stop: the best addition gains less than {min_gain:.1%}")
             break
         chosen.append(add)
         current = trials[add]
@@ -76,12 +76,17 @@ def main() -> None:
     ap.add_argument("--min-gain", type=float, default=0.005, help="smallest gain worth a member")
     ap.add_argument("--jobs", type=int, default=1, help="ensembles evaluated at once")
     args = ap.parse_args()
+    if args.max < 1 or args.jobs < 1 or args.min_gain < 0:
+        ap.error("--max and --jobs must be >= 1 and --min-gain >= 0")
     candidates = {}
     for item in args.candidates:
         name, sep, weights = item.partition("=")
         if not sep or not name or not weights:
             ap.error(f"candidate {item!r}: expected NAME=WEIGHTS")
-        candidates[name] = str(resolve_weights(weights, kind="avoid"))
+        try:
+            candidates[name] = str(resolve_weights(weights, kind="avoid"))
+        except DaacInputError as e:
+            ap.error(f"candidate {name}: {e}")
     print("| members | pooled success | pooled collision |\n|---|---|---|")
     chosen = select(candidates, args.out / "trials", args.max, args.min_gain, args.jobs)
     write_ensemble(args.out / "chosen", [candidates[n] for n in chosen], "avoid")

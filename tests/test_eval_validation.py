@@ -20,6 +20,7 @@ from daac.eval.validation import (
     THIRD_SETS,
     VALIDATION_SETS,
     mean_success,
+    next_member,
     pick,
     pooled,
     validate,
@@ -123,6 +124,44 @@ def test_pick_takes_the_best_and_a_tie_goes_to_the_smaller_ensemble() -> None:
     assert pick(["e3", "e5"], {"e5": 0.853, "e3": 0.845}, size, 0.01) == "e3"  # not the order
     assert pick(["e5", "one"], {"e5": 0.853, "one": 0.853}, size, 0.0) == "one"
     assert pick(["e5"], {"e5": 0.1}, size, 0.01) == "e5"
+
+
+def test_next_member_replays_session_8s_selection() -> None:
+    """The recorded pooled figures of session 8's run (docs/TRAINING.md) give its pick."""
+    singles = {"s0": 0.739, "s1": 0.610, "s2": 0.727, "s3": 0.735, "s4": 0.498}
+    singles |= {"s5": 0.718, "s6": 0.713, "s7": 0.684, "s8": 0.769}
+    step1 = {n: (s, 0.2) for n, s in singles.items()}
+    assert next_member(step1, None, 0.005) == "s8"  # no member yet: the best joins
+    step2 = {"s0": (0.848, 0.134), "s1": (0.726, 0.227), "s2": (0.802, 0.132)}
+    assert next_member(step2, 0.769, 0.005) == "s0"
+    step3 = {"s1": (0.819, 0.152), "s2": (0.855, 0.119), "s7": (0.848, 0.124)}
+    assert next_member(step3, 0.848, 0.005) == "s2"
+    step4 = {"s1": (0.837, 0.118), "s3": (0.848, 0.135), "s7": (0.848, 0.111)}
+    assert next_member(step4, 0.855, 0.005) is None  # the best loses 0.7 points: stop
+
+
+def test_next_member_near_ties_go_to_fewer_collisions_then_the_first_listed() -> None:
+    trials = {"a": (0.850, 0.12), "b": (0.847, 0.10), "c": (0.840, 0.01)}
+    assert next_member(trials, 0.80, 0.005) == "b"  # c is 1 point below: not a tie
+    assert next_member({"a": (0.85, 0.1), "b": (0.85, 0.1)}, 0.8, 0.005) == "a"
+    # the stop looks at the best addition, not the tie-broken one
+    assert next_member({"a": (0.856, 0.2), "b": (0.852, 0.1)}, 0.850, 0.005) == "b"
+    assert next_member({"a": (0.854, 0.2)}, 0.850, 0.005) is None
+    assert next_member({}, 0.5, 0.005) is None
+
+
+def test_session_8s_deciding_verdicts() -> None:
+    """The counts behind session 8's verdicts (docs/TRAINING.md), each decided as reported."""
+    rooms_d, rooms_e = (
+        {"three-goals": 0.78, "open-corner": 1.0},
+        {"three-goals": 1.0, "open-corner": 1.0},
+    )
+    # the room test: ensemble misses by its 84 against 71 collisions of 620 (2.10 points)
+    assert not ROOM_RULE.verdict(rooms_d, rooms_e, (529 / 620, 71 / 620), (515 / 620, 84 / 620))
+    # the fourth test: ensemble (3 members) against ensemble5 (5), 800 episodes
+    e5, e3 = (673 / 800, 103 / 800), (696 / 800, 84 / 800)
+    assert FOURTH_RULE.verdict(e5, e3, 5, 3)  # clause (b): fewer members, as good
+    assert not FOURTH_RULE.verdict(e5, e3, 5, 5)  # clause (a) alone: +2.875 < 3 points
 
 
 def test_pooled_weighs_each_episode() -> None:

@@ -156,7 +156,7 @@ def classify(result: EpisodeResult, actions: np.ndarray | None = None) -> Crash 
         lam_median=lam_med,
         from_start=j == 0,
         goal_m=d_g,
-        near_goal=d_g < float(t.policy_params.get("d_close", -math.inf)),
+        near_goal=d_g <= float(t.policy_params.get("d_close", -math.inf)),  # eq. (15)
     )
 
 

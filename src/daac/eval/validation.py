@@ -14,7 +14,9 @@ mean success over the five sets beats the default's by at least 5 points.
 :data:`SECOND_RULE` (docs/TRAINING.md, "Session 7") is a second test on 620 episodes
 no choice had used (:data:`SECOND_SETS`), each episode weighing the same.
 :data:`ROOM_RULE` ("Session 8") puts a floor on the paper's two rooms
-(:data:`ROOM_SETS`, 100 new noise draws each).
+(:data:`ROOM_SETS`, 100 new noise draws each); :data:`THIRD_RULE` tests a selected
+ensemble (:func:`next_member`) on :data:`THIRD_SETS`, and :data:`FOURTH_RULE` the two
+shipped ensembles on :data:`FOURTH_SETS` (800 new episodes each).
 """
 
 from __future__ import annotations
@@ -200,6 +202,30 @@ def pick(
     best = max(score[w] for w in winners)
     tied = [w for w in winners if score[w] >= best - tie - 1e-12]
     return min(tied, key=lambda w: (size[w], tied.index(w)))
+
+
+def next_member(
+    trials: Mapping[str, tuple[float, float]],
+    current: float | None,
+    min_gain: float,
+) -> str | None:
+    """One step of session 8's greedy member selection (docs/TRAINING.md): which candidate
+    to add, or None to stop.
+
+    ``trials`` maps each candidate, in the order listed, to the pooled (success,
+    collision) of the ensemble with it added; ``current`` is the ensemble's own success
+    (None: no member yet, so the best always joins). It stops when the best addition
+    gains less than ``min_gain``; otherwise the additions within ``min_gain`` of the best
+    go to fewer collisions, then to the candidate listed first.
+    """
+    if not trials:
+        return None
+    best = max(s for s, _ in trials.values())
+    if current is not None and best < current + min_gain - 1e-12:
+        return None
+    order = list(trials)
+    near = [n for n in order if trials[n][0] >= best - min_gain - 1e-12]
+    return min(near, key=lambda n: (trials[n][1], order.index(n)))
 
 
 def validate(
