@@ -32,8 +32,16 @@ from daac.sim.world import World
 SLACK = 1e-9  # m added to each shifted box: the simulator's own float rounding
 
 
+TURN_TOL = 1e-13  # rad: a turn this close to k * q is exact; over 40 steps << SLACK
+M_BITS = 13  # bits of the heading index in a cell key (indices mod 2**13)
+
+
 def heading_quanta(actions: np.ndarray, dt: float) -> tuple[float, np.ndarray] | None:
-    """(q, k): each action's turn ``w dt`` is ``k[a] * q``; None if no such q (1e-9 rad)."""
+    """(q, k): each action's turn ``w dt`` is ``k[a] * q``; None if no such q (1e-13 rad).
+
+    The tolerance is far below what moves a box by ``SLACK`` over a horizon: a
+    heading off by ``t * tol`` after t steps shifts a step's arc by about that
+    times the step length, so a looser one would make the shifted boxes unsound."""
     turns = actions[:, 1] * dt
     nz = np.abs(turns[np.abs(turns) > 1e-12])
     if nz.size == 0:
@@ -41,7 +49,7 @@ def heading_quanta(actions: np.ndarray, dt: float) -> tuple[float, np.ndarray] |
     for n in range(1, 13):
         q = float(nz.min()) / n
         k = np.round(turns / q)
-        if np.all(np.abs(k * q - turns) < 1e-9):
+        if np.all(np.abs(k * q - turns) < TURN_TOL):
             return q, k.astype(np.int64)
     return None
 
@@ -88,7 +96,7 @@ def _prove(start, acts, kq, q, dt, radius, world_t, goals, c_reach, steps, eps, 
                             return 0, layer + 1
                 m = ms[b] + kq[a]
                 key = (
-                    ((m & 0x1FFF) << 48)
+                    ((m & ((1 << M_BITS) - 1)) << 48)
                     | ((math.floor(cx / eps) & 0xFFFFFF) << 24)
                     | (math.floor(cy / eps) & 0xFFFFFF)
                 )
@@ -134,6 +142,8 @@ def prove_doomed(
     if quanta is None:
         return None
     q, kq = quanta
+    if steps * int(np.abs(kq).max(initial=0)) >= 1 << (M_BITS - 1):
+        return None  # heading indices 2**M_BITS apart would share a cell key: no proof
     ok, layer = _prove(
         np.asarray(start, dtype=np.float64)[:3].copy(),
         acts,
