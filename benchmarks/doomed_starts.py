@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from daac.errors import DaacInputError
 from daac.eval.doomed import DEFAULT_BUDGET, check_suite
 from daac.eval.runner import frozen_episodes
 from daac.sim.action_sets import action_table
@@ -41,12 +42,19 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="poses per start")
     ap.add_argument("--list", action="store_true", help="one line per start not surviving")
     args = ap.parse_args()
-    robot = frozen_episodes(args.scenario, 0, args.seed).robot
-    robot = dataclasses.replace(robot, actions=action_table(args.action_set, field="--action-set"))
-    res = check_suite(
-        args.scenario, args.episodes, args.seed, args.steps,
-        only=args.only, robot=robot, budget=args.budget,
-    )  # fmt: skip
+    if args.steps < 1:
+        ap.error(f"--steps: {args.steps} decisions to search (expected >= 1)")
+    try:
+        robot = frozen_episodes(args.scenario, 0, args.seed).robot
+        robot = dataclasses.replace(
+            robot, actions=action_table(args.action_set, field="--action-set")
+        )
+        res = check_suite(
+            args.scenario, args.episodes, args.seed, args.steps,
+            only=args.only, robot=robot, budget=args.budget,
+        )  # fmt: skip
+    except DaacInputError as e:  # bad input: one line, no traceback
+        ap.error(str(e))
     print(res.summary())
     if args.list:
         for j, r in res.results.items():

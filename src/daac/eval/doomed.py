@@ -193,7 +193,7 @@ def search_start(
     only ``steps`` counts.
     """
     if steps < 1:
-        raise ValueError(f"steps must be >= 1, got {steps}")
+        raise DaacInputError(f"{steps} decisions to search", field="steps", expected=">= 1")
     g = np.ascontiguousarray(np.asarray(goals, dtype=np.float64).reshape(-1, 2))
     path = np.zeros(steps, dtype=np.int64)
     status, nodes, deepest, n = _search(
