@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import itertools
+import runpy
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +13,7 @@ import pytest
 from daac.errors import DaacInputError
 from daac.eval.doomed import check_start, check_suite, search_start
 from daac.eval.doomed_sets import heading_quanta, prove_doomed
+from daac.sim.action_sets import action_table
 from daac.sim.batch import BatchSim
 from daac.sim.builtin import load_scenario
 from daac.sim.config import LidarConfig, RobotConfig
@@ -143,3 +147,47 @@ def test_a_listed_scenario_checks_its_one_start_for_all_its_noise_repeats() -> N
     assert "listed" in line and "noise" in line and "0 of 10 runs doomed" in line
     with pytest.raises(DaacInputError, match="only"):
         check_suite("three-goals", 10, 300002, 5, only=[10])
+
+
+def test_a_horizon_whose_heading_indices_could_collide_in_a_key_gets_no_set_proof() -> None:
+    """A cell key holds the heading index mod 2**13: past 4096 / max|k| decisions two
+    headings could share a box (and one be dropped), so the proof declines and the
+    exhaustive search decides; Table 1's largest turn is 3 quanta."""
+    start = (0.0, 0.0, 0.0)
+    assert prove_doomed(BOX_ROOM, start, TABLE1, 1365, c_reach=0.3) is not None  # 4095 < 4096
+    assert prove_doomed(BOX_ROOM, start, TABLE1, 1366, c_reach=0.3) is None
+    spin = RobotConfig(actions=action_table("spin-stop"))
+    _, k = heading_quanta(spin.action_array, spin.dt)  # type: ignore[misc]
+    assert prove_doomed(BOX_ROOM, start, spin, 4096 // int(abs(k).max()) + 1, c_reach=0.3) is None
+    r = check_start(BOX_ROOM, start, TABLE1, 1366)
+    assert r.status == "doomed" and r.proof == "search"
+
+
+def test_a_turn_off_the_quantum_by_1e_10_rad_is_not_exact() -> None:
+    """Over 40 steps 1e-10 rad per step moves a box by more than SLACK (1e-9 m): no quanta,
+    so no set proof; the shipped tables stay exact."""
+    dt = TABLE1.dt
+    off = np.array([[0.1, 0.02 / dt], [0.1, (0.04 + 1e-10) / dt]])
+    assert heading_quanta(off, dt) is None
+    robot = RobotConfig(actions=tuple(map(tuple, off.tolist())))
+    assert prove_doomed(BOX_ROOM, (0.0, 0.0, 0.0), robot, 40, c_reach=0.3) is None
+    spin = RobotConfig(actions=action_table("spin-stop"))
+    assert heading_quanta(spin.action_array, spin.dt) is not None
+
+
+def test_steps_below_1_is_one_input_error_in_the_library_and_the_script(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``steps < 1`` is a DaacInputError naming the field; benchmarks/doomed_starts.py
+    prints a library DaacInputError (here ``--only`` out of range) as one usage error."""
+    with pytest.raises(DaacInputError, match=r"steps: .*\(expected >= 1\)"):
+        search_start(BOX_ROOM, (0.0, 0.0, 0.0), TABLE1, 0)
+    script = str(Path(__file__).parents[1] / "benchmarks" / "doomed_starts.py")
+    for extra, says in ((["--steps", "0"], "--steps"), (["--only", "7"], "only: runs [7]")):
+        argv = [script, "three-goals", "--seed", "1", "--episodes", "2", *extra]
+        monkeypatch.setattr(sys, "argv", argv)
+        with pytest.raises(SystemExit) as ex:
+            runpy.run_path(script, run_name="__main__")
+        err = capsys.readouterr().err
+        last = err.strip().splitlines()[-1]
+        assert ex.value.code == 2 and "error: " in last and says in last, err
