@@ -35,6 +35,7 @@ quarter, the shield override share, the final distance to the goal.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections import Counter
 from pathlib import Path
 
@@ -47,7 +48,6 @@ from daac.eval.trace import load_trace
 from daac.planning import Costmap, PlannerConfig
 from daac.records import EpisodeResult
 from daac.sim.action_sets import action_table
-from daac.sim.config import RobotConfig
 
 START_STEPS = 10  # decisions: a collision this early is the start pose's
 NEAR_GOAL = 1.0  # m: the seek setup's D_g
@@ -124,7 +124,7 @@ def main() -> None:
             ep = sc.episodes[r.index]
             cls, figs = classify_failure(r, cm, acts)
             if args.doomed and r.outcome == "collision":
-                robot = RobotConfig(actions=tuple(map(tuple, acts.tolist())))
+                robot = dataclasses.replace(sc.robot, actions=tuple(map(tuple, acts.tolist())))
                 found = check_start(
                     ep.world, ep.start, robot, 20, ep.goals, goal_cap=sc.max_steps_per_goal
                 )
