@@ -69,8 +69,9 @@ def test_composer_decide_wrong_shapes(scan: object, goal: object) -> None:
         c.decide(scan, goal)  # type: ignore[arg-type]
 
 
-def test_scan_of_another_beam_count_is_refused_not_a_torch_error() -> None:
-    composer = make_policy("daac", setup="seek").composer  # type: ignore[attr-defined]
+@pytest.mark.parametrize("setup", ["seek", "ensemble"])  # one network; the default's three
+def test_scan_of_another_beam_count_is_refused_not_a_torch_error(setup: str) -> None:
+    composer = make_policy("daac", setup=setup).composer  # type: ignore[attr-defined]
     with pytest.raises(DaacInputError, match=r"avoid network input: got shape \(2, 50\)"):
         composer.decide(np.ones((2, 50)), np.ones((2, 2)))
 
@@ -121,14 +122,15 @@ def test_avoid_weights_of_the_wrong_kind() -> None:
         make_policy("daac", avoid_weights="goal")
 
 
-def test_lidar_beams_checked_before_the_run() -> None:
+@pytest.mark.parametrize("setup", ["seek", "ensemble"])  # one network; the default's three
+def test_lidar_beams_checked_before_the_run(setup: str) -> None:
     from daac.sim.config import LidarConfig
 
-    avoid = SETUPS["seek"].avoid_weights  # one Avoidance network, not the default's three
+    avoid = SETUPS[setup].avoid_weights
     with pytest.raises(DaacInputError, match=f"360 beams but the {avoid} network takes 108"):
-        make_policy("daac", setup="seek", lidar=LidarConfig(beams=360))
+        make_policy("daac", setup=setup, lidar=LidarConfig(beams=360))
     with pytest.warns(UserWarning, match="field of view"):
-        make_policy("daac", setup="seek", lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
+        make_policy("daac", setup=setup, lidar=LidarConfig(fov=2 * math.pi, range_max=30.0))
 
 
 # -- a rule that weighs one skill loads only that one ----------------------------------------

@@ -186,18 +186,22 @@ def test_help_lists_real_choices_and_defaults(capsys: pytest.CaptureFixture[str]
     assert "fast_avoid_seek" in train and "..." not in train
 
 
-def test_a_daac_warning_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    """The 360 deg / 30 m lidar warning, as a CLI user sees it (not Python's file:line form)."""
+@pytest.mark.parametrize("setup", ["seek", "ensemble"])  # one network; the default's three
+def test_a_daac_warning_is_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, setup: str
+) -> None:
+    """The 360 deg / 30 m lidar warning, as a CLI user sees it (not Python's file:line form),
+    once, for one Avoidance network or an ensemble of them."""
     from daac.sim.builtin import SCENARIO_DIR
 
     text = (SCENARIO_DIR / "open-corner.yaml").read_text()
     wide = tmp_path / "wide.yaml"
     wide.write_text(text + "lidar: {fov_deg: 360, range: [0.06, 30]}\n")
-    args = ("--policy", "daac", "--setup", "seek", "--episodes", "1")  # one Avoidance network
+    args = ("--policy", "daac", "--setup", setup, "--episodes", "1")
     res = in_process(capsys, "eval", str(wide), *args)
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
-    avoid = SETUPS["seek"].avoid_weights
+    avoid = SETUPS[setup].avoid_weights
     assert lines == [
         f"daac: warning: the {avoid} network will see a 360 deg field of view (trained: 270);"
         " its decisions may be poor"
