@@ -13,7 +13,8 @@ bounding box of what landed there; a box is dropped only when *every* point of i
 collides (its centre's clearance plus its half-diagonal is within the robot
 radius: clearance is 1-Lipschitz). When no box is left, no sequence survives:
 the start is doomed, a proof. Any box that may reach the last goal, reaches the
-horizon, or a layer over ``max_states`` ends the attempt with no answer.
+horizon, or a layer over ``max_states`` ends the attempt with no answer; so does a
+horizon long enough for two heading indices to share a cell key (``M_BITS``).
 """
 
 from __future__ import annotations
