@@ -77,24 +77,38 @@ def _setup(name: str) -> Any:
     return replace(setup_named(base), avoid_weights=weights)
 
 
-def _second(setups: list[str], shield: bool) -> None:
-    """Session 7's pooled test on the second validation sets (module docstring)."""
-    sets = SECOND_RULE.sets
-    cols = " | ".join(f"{n} ({SECOND_SETS[n].episodes}, seed {SECOND_SETS[n].seed})" for n in sets)
-    print(f"| setup | {cols} | pooled success / collision |")
-    print("|---" * (2 + len(sets)) + "|")
+def _pooled_table(
+    setups: list[str],
+    sets: tuple[str, ...],
+    table: dict[str, ValidationSet],
+    shield: bool,
+    *,
+    show_members: bool = False,
+) -> tuple[dict[str, tuple[float, float]], dict[str, int]]:
+    """Run DAAC with each setup on ``sets`` of ``table`` and print one markdown row each
+    (success / collision per set, then pooled); the pooled rates and member counts."""
+    cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
+    print(f"| setup |{' members |' if show_members else ''} {cols} | pooled success / collision |")
+    print("|---" * (2 + show_members + len(sets)) + "|")
     kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
     rates, members = {}, {}
     for name in setups:
         policy: Any = make_policy("daac", setup=_setup(name), **kw)
-        summaries = validate(policy, sets, SECOND_SETS)
+        summaries = validate(policy, sets, table)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
-        rates[name] = pooled(summaries)
-        members[name] = _members(policy)
+        rates[name], members[name] = pooled(summaries), _members(policy)
         s, c = rates[name]
-        print(f"| {name} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
+        size = f" {members[name]} |" if show_members else ""
+        print(f"| {name} |{size} {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
     if shield:
         print("(behind the shield: reported only, the rule judges the unshielded runs)")
+    return rates, members
+
+
+def _second(setups: list[str], shield: bool) -> None:
+    """Session 7's pooled test on the second validation sets (module docstring)."""
+    rates, members = _pooled_table(setups, SECOND_RULE.sets, SECOND_SETS, shield)
+    if shield:
         return
     default, *challengers = setups
     winners = []
@@ -165,21 +179,8 @@ def _third(
 ) -> None:
     """Session 8's test of a selected ensemble on the third sets (module docstring), or,
     with ``rule`` / ``table`` the fourth ones, its head-to-head of the shipped ensembles."""
-    sets = rule.sets
-    cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
-    print(f"| setup | members | {cols} | pooled success / collision |")
-    print("|---" * (3 + len(sets)) + "|")
-    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
-    rates, members = {}, {}
-    for name in setups:
-        policy: Any = make_policy("daac", setup=_setup(name), **kw)
-        summaries = validate(policy, sets, table)
-        cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
-        rates[name], members[name] = pooled(summaries), _members(policy)
-        s, c = rates[name]
-        print(f"| {name} | {members[name]} | {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
+    rates, members = _pooled_table(setups, rule.sets, table, shield, show_members=True)
     if shield:
-        print("(behind the shield: reported only, the rule judges the unshielded runs)")
         return
     default, *challengers = setups
     for name in challengers:
