@@ -195,3 +195,21 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
     assert same == {k: v for k, v in want.items() if k not in timing}
     assert got["open-corner"]["episodes"] == v.episodes
     assert mean_success(got) == pytest.approx(want["success_rate"])
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["--shield", "seek"], ["--second", "--rooms", "seek"], ["--third", "--fourth", "seek"]],
+)
+def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> None:
+    """benchmarks/default_rule.py: one argparse error (exit 2) before any episode runs."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "default_rule.py"
+    res = subprocess.run(
+        [sys.executable, str(script), *argv], capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 2, res.stderr
+    assert "error:" in res.stderr and "Traceback" not in res.stderr
