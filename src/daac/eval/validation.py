@@ -88,6 +88,11 @@ FOURTH_SETS: dict[str, ValidationSet] = {
 sizes on seeds 600000-600005."""
 
 
+EPS: float = 1e-12
+"""Rounding slack of every rule's "at least" and "no more than": rates are sums of
+per-episode fractions, so an exact tie may differ in the last bits."""
+
+
 @dataclass(frozen=True)
 class DefaultRule:
     """A challenger replaces the default setup if its mean success is ``margin`` higher."""
@@ -97,7 +102,7 @@ class DefaultRule:
 
     def verdict(self, default_mean: float, challenger_mean: float) -> bool:
         """True if the challenger wins (a tie within the margin keeps the default)."""
-        return challenger_mean >= default_mean + self.margin - 1e-12
+        return challenger_mean >= default_mean + self.margin - EPS
 
 
 DEFAULT_RULE = DefaultRule()
@@ -115,7 +120,7 @@ class PooledRule:
     def verdict(self, default: tuple[float, float], challenger: tuple[float, float]) -> bool:
         """True if the challenger wins; each argument is a :func:`pooled` (success, collision)."""
         (s_d, c_d), (s_c, c_c) = default, challenger
-        return s_c >= s_d + self.margin - 1e-12 and c_c <= c_d + 1e-12
+        return s_c >= s_d + self.margin - EPS and c_c <= c_d + EPS
 
 
 SECOND_RULE = PooledRule()
@@ -145,12 +150,11 @@ class RoomRule:
         challenger_pooled: tuple[float, float],
     ) -> bool:
         """True if the challenger replaces the default; rooms map set name -> success."""
-        eps = 1e-12
         gains = [challenger_rooms[r] - default_rooms[r] for r in self.sets]
-        floored = max(gains) >= self.floor - eps
-        holds = min(gains) >= -self.floor - eps
+        floored = max(gains) >= self.floor - EPS
+        holds = min(gains) >= -self.floor - EPS
         (s_d, c_d), (s_c, c_c) = default_pooled, challenger_pooled
-        near = s_c >= s_d - self.pooled_margin - eps and c_c <= c_d + self.collision_margin + eps
+        near = s_c >= s_d - self.pooled_margin - EPS and c_c <= c_d + self.collision_margin + EPS
         return floored and holds and near
 
 
@@ -177,11 +181,10 @@ class ThirdRule:
     ) -> bool:
         """True if the challenger replaces the default (arguments: :func:`pooled` pairs)."""
         (s_d, c_d), (s_c, c_c) = default, challenger
-        eps = 1e-12
-        if c_c > c_d + eps:
+        if c_c > c_d + EPS:
             return False
-        better = s_c >= s_d + self.margin - eps
-        cheap = challenger_members < default_members and s_c >= s_d - self.cheaper - eps
+        better = s_c >= s_d + self.margin - EPS
+        cheap = challenger_members < default_members and s_c >= s_d - self.cheaper - EPS
         return better or cheap
 
 
@@ -200,7 +203,7 @@ def pick(
     """The winner the declared rules take: the highest ``score``; a tie within ``tie`` of
     it goes to the smallest ``size`` (fewer Avoidance networks), then to the first listed."""
     best = max(score[w] for w in winners)
-    tied = [w for w in winners if score[w] >= best - tie - 1e-12]
+    tied = [w for w in winners if score[w] >= best - tie - EPS]
     return min(tied, key=lambda w: (size[w], tied.index(w)))
 
 
@@ -221,10 +224,10 @@ def next_member(
     if not trials:
         return None
     best = max(s for s, _ in trials.values())
-    if current is not None and best < current + min_gain - 1e-12:
+    if current is not None and best < current + min_gain - EPS:
         return None
     order = list(trials)
-    near = [n for n in order if trials[n][0] >= best - min_gain - 1e-12]
+    near = [n for n in order if trials[n][0] >= best - min_gain - EPS]
     return min(near, key=lambda n: (trials[n][1], order.index(n)))
 
 
