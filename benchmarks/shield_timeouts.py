@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from daac.eval.crashes import lambda_split, lambda_text
+from daac.eval.crashes import AVOID_LAMBDA, lambda_split, lambda_text
 from daac.eval.trace import load_trace
 from daac.records import Trace
 from daac.sim.action_sets import ACTION_SETS
@@ -117,7 +117,7 @@ def stall_of(tr: Trace) -> dict[str, Any]:
         "tier": {int(k): float(np.mean(tiers == k)) for k in (1, 2, 3, 0)} if stall else {},
         "min_clear": float(np.asarray(tr.clearance[s:]).min()),
         "lam": float(np.median(lam)) if stall else math.nan,
-        "lam_avoid": float(np.mean(lam > 1.0)) if stall else math.nan,
+        "lam_avoid": float(np.mean(lam > AVOID_LAMBDA)) if stall else math.nan,
     }
 
 

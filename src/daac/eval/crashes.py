@@ -54,6 +54,8 @@ GOAL_WALL = 0.45  # m
 NEAR = 0.35  # m from the robot centre
 THIN = 0.15  # m sideways
 CONTROLLERS = ("goal", "mixed", "avoid")
+GOAL_LAMBDA: float = 0.1  # lambda below this: the Goal network steers
+AVOID_LAMBDA: float = 1.0  # lambda above this: the Avoidance network weighs more
 GEOMETRIES = (
     "goal near a wall",
     "gap < turning circle",
@@ -83,8 +85,9 @@ class Crash:
 
 
 def controller_of(lam: float) -> str:
-    """Who steers at lambda ``lam``: ``goal`` (< 0.1), ``avoid`` (> 1), else ``mixed``."""
-    return "goal" if lam < 0.1 else "avoid" if lam > 1.0 else "mixed"
+    """Who steers at lambda ``lam``: ``goal`` (< GOAL_LAMBDA), ``avoid`` (> AVOID_LAMBDA),
+    else ``mixed``."""
+    return "goal" if lam < GOAL_LAMBDA else "avoid" if lam > AVOID_LAMBDA else "mixed"
 
 
 def _points(scan: np.ndarray, angles: np.ndarray, range_max: float) -> np.ndarray:
@@ -217,7 +220,7 @@ def lambda_text(lam: np.ndarray) -> str:
     """``median M (goal / mixed / avoid: a / b / c)`` for an array of lambdas (``-`` if empty)."""
     if not len(lam):
         return "-"
-    goal, avoid = int(np.sum(lam < 0.1)), int(np.sum(lam > 1.0))
+    goal, avoid = int(np.sum(lam < GOAL_LAMBDA)), int(np.sum(lam > AVOID_LAMBDA))
     bins = [goal, len(lam) - goal - avoid, avoid]
     return f"median {np.median(lam):.3g} (goal / mixed / avoid: {' / '.join(map(str, bins))})"
 
