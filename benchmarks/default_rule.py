@@ -77,6 +77,31 @@ def _setup(name: str) -> Any:
     return replace(setup_named(base), avoid_weights=weights)
 
 
+def _policy(name: str, shield: bool) -> Any:
+    """DAAC with setup ``name`` (``_setup``), behind the recovery shield if ``shield``."""
+    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
+    return make_policy("daac", setup=_setup(name), **kw)
+
+
+def _members(policy: Any) -> int:
+    """How many Avoidance networks a (possibly shielded) composed policy runs."""
+    composed = getattr(policy, "inner", policy)
+    return len(getattr(composed.composer.avoid.module, "members", [None]))
+
+
+SHIELD_NOTE = "(behind the shield: reported only, the rule judges the unshielded runs)"
+
+
+def _announce(
+    default: str, winners: list[str], score: dict[str, float], members: dict[str, int], tie: float
+) -> None:
+    """Print the verdict: the default stays, or the winner ``pick`` takes."""
+    if not winners:
+        print(f"the default stays {default}")
+        return
+    print(f"the new default: {pick(winners, score, members, tie)}")
+
+
 def _pooled_table(
     setups: list[str],
     sets: tuple[str, ...],
@@ -90,10 +115,9 @@ def _pooled_table(
     cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
     print(f"| setup |{' members |' if show_members else ''} {cols} | pooled success / collision |")
     print("|---" * (2 + show_members + len(sets)) + "|")
-    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
     rates, members = {}, {}
     for name in setups:
-        policy: Any = make_policy("daac", setup=_setup(name), **kw)
+        policy = _policy(name, shield)
         summaries = validate(policy, sets, table)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name], members[name] = pooled(summaries), _members(policy)
@@ -101,7 +125,7 @@ def _pooled_table(
         size = f" {members[name]} |" if show_members else ""
         print(f"| {name} |{size} {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
     if shield:
-        print("(behind the shield: reported only, the rule judges the unshielded runs)")
+        print(SHIELD_NOTE)
     return rates, members
 
 
@@ -122,17 +146,7 @@ def _second(setups: list[str], shield: bool) -> None:
         )
         if wins:
             winners.append(name)
-    if not winners:
-        print(f"the default stays {default}")
-        return
-    success = {w: rates[w][0] for w in winners}
-    print(f"the new default: {pick(winners, success, members, TIE)}")
-
-
-def _members(policy: Any) -> int:
-    """How many Avoidance networks a (possibly shielded) composed policy runs."""
-    composed = getattr(policy, "inner", policy)
-    return len(getattr(composed.composer.avoid.module, "members", [None]))
+    _announce(default, winners, {w: rates[w][0] for w in winners}, members, TIE)
 
 
 def _rooms(setups: list[str], shield: bool) -> None:
@@ -142,10 +156,9 @@ def _rooms(setups: list[str], shield: bool) -> None:
     tail = "" if shield else " | second test pooled success / collision"
     print(f"| setup | {cols}{tail} |")
     print("|---" * (1 + len(sets) + (not shield)) + "|")
-    kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
     rooms, second, members = {}, {}, {}
     for name in setups:
-        policy: Any = make_policy("daac", setup=_setup(name), **kw)
+        policy = _policy(name, shield)
         summaries = validate(policy, sets, ROOM_SETS)
         rooms[name] = {n: float(s["success_rate"]) for n, s in summaries.items()}
         members[name] = _members(policy)
@@ -155,7 +168,7 @@ def _rooms(setups: list[str], shield: bool) -> None:
             cells.append(f"{second[name][0]:.1%} / {second[name][1]:.1%}")
         print(f"| {name} | {' | '.join(cells)} |", flush=True)
     if shield:
-        print("(behind the shield: reported only, the rule judges the unshielded runs)")
+        print(SHIELD_NOTE)
         return
     default, *challengers = setups
     winners = []
@@ -164,11 +177,7 @@ def _rooms(setups: list[str], shield: bool) -> None:
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
         if wins:
             winners.append(name)
-    if not winners:
-        print(f"the default stays {default}")
-        return
-    summed = {w: sum(rooms[w].values()) for w in winners}
-    print(f"the new default: {pick(winners, summed, members, ROOM_TIE)}")
+    _announce(default, winners, {w: sum(rooms[w].values()) for w in winners}, members, ROOM_TIE)
 
 
 def _third(
@@ -221,7 +230,7 @@ def main() -> None:
     print("|---" * (2 + len(sets)) + "|")
     means = {}
     for name in args.setups:
-        summaries = validate(make_policy("daac", setup=_setup(name)), sets)
+        summaries = validate(_policy(name, shield=False), sets)
         cells = [f"{s['success_rate']:.0%} / {s['collision_rate']:.0%}" for s in summaries.values()]
         means[name] = mean_success(summaries)
         print(f"| {name} | {' | '.join(cells)} | {means[name]:.1%} |", flush=True)
