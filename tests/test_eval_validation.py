@@ -19,12 +19,18 @@ from daac.eval.validation import (
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
+    ValidationSet,
     mean_success,
     next_member,
     pick,
     pooled,
     validate,
 )
+
+
+def _seeds_before(*tables: dict[str, ValidationSet]) -> set[int]:
+    """Every seed the benchmark and the given earlier validation tables use."""
+    return {s.seed for s in SUITES.values()} | {v.seed for tab in tables for v in tab.values()}
 
 
 def test_no_validation_set_reuses_a_benchmark_seed() -> None:
@@ -37,7 +43,7 @@ def test_no_validation_set_reuses_a_benchmark_seed() -> None:
 
 def test_the_second_sets_are_new_seeds() -> None:
     bench = {(s.scenario, s.seed) for s in SUITES.values()}
-    used = {v.seed for v in VALIDATION_SETS.values()} | {s.seed for s in SUITES.values()}
+    used = _seeds_before(VALIDATION_SETS)
     for name, v in SECOND_SETS.items():
         assert (v.scenario, v.seed) not in bench, name
         assert v.seed not in used, name
@@ -47,11 +53,7 @@ def test_the_second_sets_are_new_seeds() -> None:
 
 
 def test_the_room_sets_are_new_noise_draws_of_the_paper_rooms() -> None:
-    used = (
-        {v.seed for v in VALIDATION_SETS.values()}
-        | {v.seed for v in SECOND_SETS.values()}
-        | {s.seed for s in SUITES.values()}
-    )
+    used = _seeds_before(VALIDATION_SETS, SECOND_SETS)
     assert set(ROOM_SETS) == {"three-goals", "open-corner"}
     for name, v in ROOM_SETS.items():
         assert v.scenario == name and v.episodes == 100, name  # as declared
@@ -77,12 +79,7 @@ def test_the_room_rule_needs_a_floor_a_hold_and_a_near_second_test() -> None:
 
 
 def test_the_third_sets_are_new_seeds() -> None:
-    used = (
-        {v.seed for v in VALIDATION_SETS.values()}
-        | {v.seed for v in SECOND_SETS.values()}
-        | {v.seed for v in ROOM_SETS.values()}
-        | {s.seed for s in SUITES.values()}
-    )
+    used = _seeds_before(VALIDATION_SETS, SECOND_SETS, ROOM_SETS)
     assert {v.seed for v in THIRD_SETS.values()}.isdisjoint(used)
     assert len({v.seed for v in THIRD_SETS.values()}) == len(THIRD_SETS)
     assert sum(v.episodes for v in THIRD_SETS.values()) == 800  # as declared
@@ -91,13 +88,7 @@ def test_the_third_sets_are_new_seeds() -> None:
 
 
 def test_the_fourth_sets_are_new_seeds_of_the_third_sizes() -> None:
-    used = (
-        {v.seed for v in VALIDATION_SETS.values()}
-        | {v.seed for v in SECOND_SETS.values()}
-        | {v.seed for v in ROOM_SETS.values()}
-        | {v.seed for v in THIRD_SETS.values()}
-        | {s.seed for s in SUITES.values()}
-    )
+    used = _seeds_before(VALIDATION_SETS, SECOND_SETS, ROOM_SETS, THIRD_SETS)
     assert [v.seed for v in FOURTH_SETS.values()] == list(range(600_000, 600_006))
     assert {v.seed for v in FOURTH_SETS.values()}.isdisjoint(used)
     assert {n: v.episodes for n, v in FOURTH_SETS.items()} == {
