@@ -84,7 +84,20 @@ def _cell_key(x: float, y: float, yaw: float, size: float, turn: float) -> int:
 
 
 @nb.njit(**JIT)
-def _search(start, acts, dt, radius, world_t, goals, c_reach, goal_cap, steps, budget, cell, path):
+def _search(
+    start: np.ndarray,
+    acts: np.ndarray,
+    dt: float,
+    radius: float,
+    world_t: tuple[np.ndarray, ...],
+    goals: np.ndarray,
+    c_reach: float,
+    goal_cap: int,
+    steps: int,
+    budget: int,
+    cell: np.ndarray,
+    path: np.ndarray,
+) -> tuple[int, int, int, int]:
     """Depth-first over action sequences; returns (status, nodes, deepest, witness length).
 
     ``cell`` = (metres, radians) > 0 merges poses in such cells (a cell that failed is

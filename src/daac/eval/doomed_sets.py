@@ -56,7 +56,20 @@ def heading_quanta(actions: np.ndarray, dt: float) -> tuple[float, np.ndarray] |
 
 
 @nb.njit(**JIT)
-def _prove(start, acts, kq, q, dt, radius, world_t, goals, c_reach, steps, eps, max_states):
+def _prove(
+    start: np.ndarray,
+    acts: np.ndarray,
+    kq: np.ndarray,
+    q: float,
+    dt: float,
+    radius: float,
+    world_t: tuple[np.ndarray, ...],
+    goals: np.ndarray,
+    c_reach: float,
+    steps: int,
+    eps: float,
+    max_states: int,
+) -> tuple[int, int]:
     """(1, layer) if every box is gone after ``layer`` decisions, else (0, layer reached)."""
     world = WorldSlots(*world_t)
     reach = CLEARANCE_CAP + radius
