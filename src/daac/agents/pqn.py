@@ -63,6 +63,7 @@ from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
 from daac.agents.pqn_update import fit_returns, lambda_returns
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
+from daac.agents.seeker import WaypointSeeker, load_seeker
 from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
 from daac.errors import DaacInputError
 
@@ -149,6 +150,11 @@ class _PQN:
         space = self.envs.single_action_space
         assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env checks it
         self.num_actions = int(space.n)
+        self.seeker: WaypointSeeker | None = None
+        if cfg.seek_prob > 0:
+            table = action_table(self.envs, self.num_actions)
+            self.seeker = load_seeker(cfg.seek_weights, table, cfg.seek_extent, cfg.seek_reach)
+        self.pose = np.zeros((cfg.num_envs, 3))
         shape = obs_shape(self.envs.single_observation_space)
         self.spec = network_spec_for(cfg.network, shape, self.num_actions)
         self.model = build_network(self.spec)
@@ -182,8 +188,11 @@ class _PQN:
         }
 
     def _fresh_episodes(self) -> None:
-        self.obs, _ = self.envs.reset(seed=self.reset_seed)
+        self.obs, infos = self.envs.reset(seed=self.reset_seed)
         n = self.cfg.num_envs
+        if self.seeker is not None:  # waypoints from the reset seed: a resume redraws them
+            self.pose = _poses(infos, n)
+            self.seeker.reset(n, np.random.default_rng([self.reset_seed, 1]))
         self.ep_return = np.zeros(n)
         self.ep_length = np.zeros(n, dtype=np.int64)
 
@@ -265,6 +274,7 @@ class _PQN:
         done = np.empty((T, n), dtype=bool)
         qmax = np.empty((T + 1, n), dtype=np.float32)  # max Q of s_t as acted
         final_q = np.zeros((T, n), dtype=np.float32)  # max Q of final_obs where truncated
+        seek = np.zeros((T, n), dtype=bool)  # the seeker chose step t's action
         for t in range(T):
             eps = cfg.epsilon(self.env_steps)
             t0 = time.perf_counter()
@@ -275,6 +285,9 @@ class _PQN:
             coin = self.rng.random(n) < eps
             rand = self.rng.integers(0, self.num_actions, size=n)
             a = np.where(coin, rand, greedy)
+            if self.seeker is not None:
+                seek[t] = ~coin & (self.rng.random(n) < cfg.seek_prob)
+                a = np.where(seek[t], self.seeker.actions(self.pose), a)
             obs_buf[t] = self.obs
             act[t] = a
             t0 = time.perf_counter()
@@ -287,11 +300,18 @@ class _PQN:
                 final = np.asarray(infos["final_obs"], dtype=np.float32)[cut]
                 final_q[t, cut] = self._q(final).max(dim=1).values.numpy()
             self._log_episodes(np.asarray(r, dtype=np.float64), done[t], infos, eps)
+            if self.seeker is not None:
+                self.pose = _poses(infos, n)
+                self.seeker.update(self.pose, done[t], self.rng)
             self.obs = nxt
             self.env_steps += n
         qmax[T] = self._q(self.obs).max(dim=1).values.numpy()
         next_q = np.where(done, final_q, qmax[1:])
-        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam)
+        cut = None
+        if cfg.seek_trace == "cut":  # G_t stops where step t+1 was the seeker's
+            cut = np.zeros_like(seek)
+            cut[:-1] = seek[1:]
+        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam, cut)
         return obs_buf.reshape(T * n, *obs_buf.shape[2:]), act.reshape(-1), g.reshape(-1)
 
     def _log_episodes(self, r: np.ndarray, done: np.ndarray, infos: dict, eps: float) -> None:
@@ -451,6 +471,17 @@ class _PQN:
                 log.close()
         self.envs.close()
         self.eval_envs.close()
+
+
+def _poses(infos: dict[str, Any], n: int) -> np.ndarray:
+    """The (n, 3) robot poses an env step reports (waypoint seeking needs them)."""
+    if "pose" not in infos:
+        raise DaacInputError(
+            "the env reports no info['pose']",
+            field="seek_prob",
+            expected="0 for environments without poses (seeking needs them)",
+        )
+    return np.asarray(infos["pose"], dtype=np.float64).reshape(n, 3)
 
 
 def train_pqn(

@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
 from daac.agents.network_fit import kind_misfit
+from daac.agents.pretrained import SHIPPED
 from daac.errors import DaacInputError, reject_unknown_keys
 from daac.sim import constants as C
 
@@ -86,6 +87,23 @@ class PQNConfig(BaseModel):
     """Env steps over which epsilon falls linearly to epsilon_end."""
     network: dict[str, Any] = Field(default_factory=lambda: {"kind": "goal"})
     """Network spec for ``build_network`` minus what the env fixes."""
+    seek_prob: float = Field(default=0.0, ge=0, le=1)
+    """Share of the non-random steps where a Goal network heading for random waypoints
+    picks the action (``daac.agents.seeker``; the DQN trainer's field of the same name;
+    not in the paper). 0 = plain epsilon-greedy."""
+    seek_weights: str = "goal"
+    """Shipped Goal network the waypoint seeker drives with (``seek_prob`` > 0)."""
+    seek_extent: float = Field(default=3.0, gt=0)
+    """Waypoints are uniform in [-seek_extent, seek_extent]^2 metres around the room centre."""
+    seek_reach: float = Field(default=0.5, gt=0)
+    """A robot within this many metres of its waypoint gets the next one."""
+    seek_trace: Literal["cut", "peng"] = "cut"
+    """What a seeker's step does to the lambda-return of the step before it. ``cut``
+    (Watkins's Q(lambda) at those steps): the return stops there and bootstraps on
+    ``max_a Q``, so what is learned is the greedy Avoidance skill's value, as in the DQN
+    trainer's targets; ``peng``: Peng's Q(lambda) runs on through them, as through
+    epsilon-random steps, and the seeker's returns leak into the values. Open; ``cut``
+    because the seeker is another policy, not exploration noise around this one."""
     seed: int = 0
     """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches)."""
     torch_threads: int = Field(default=1, ge=1)
@@ -114,6 +132,16 @@ class PQNConfig(BaseModel):
                 "checkpoint_every x rollout_steps must be >= 2 x max_episode_steps"
                 " (episodes restart at each checkpoint)"
             )
+        if self.seek_prob > 0 and self.env_id != AVOID_ENV_ID:
+            problem = f"invalid value {self.seek_prob!r}"
+            ctx = {"problem": problem, "field": "seek_prob", "expected": f"0 off {AVOID_ENV_ID}"}
+            raise PydanticCustomError("daac", "{problem}", ctx)
+        goals = [name for name, kind in SHIPPED.items() if kind == "goal"]
+        if self.seek_weights not in goals:
+            problem = f"invalid value {self.seek_weights!r}"
+            expected = "a shipped Goal network: " + " | ".join(goals)
+            ctx = {"problem": problem, "field": "seek_weights", "expected": expected}
+            raise PydanticCustomError("daac", "{problem}", ctx)
         misfit = kind_misfit(self.env_id, self.network)
         if misfit is not None:
             problem = f"invalid value {self.network.get('kind')!r}"
@@ -236,11 +264,26 @@ PQN_AVOID_SPIN_MOVE = PQN_AVOID_SPIN.model_copy(
 under eq. (12) stop is only c_t + (1 - gamma) V below the best action, so the skill learns
 to wait; doubling the pay for v cos(w) dt widens that gap (docs/TRAINING.md)."""
 
+PQN_AVOID_SEEK = PQN_AVOID_LN.model_copy(
+    update={
+        "env_kwargs": {
+            "scenario": "cluttered-dense",  # fast_avoid_seek's rooms
+            "lidar_range": C.D_L,  # the 2 m scan eq. (18) feeds it when composed
+        },
+        "seek_prob": 0.6,  # fast_avoid_seek's share of waypoint-seeking steps
+        "max_env_steps": 2_000_000,
+    }
+)
+"""fast_avoid_seek's recipe (Table 1, cluttered-dense rooms, 2 m lidar, 60% of the steps
+driven by the Goal network towards random waypoints) on the fast trainer with
+pqn_avoid_ln's network, the seeker's steps cutting the lambda-returns (``seek_trace``)."""
+
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn_goal": PQN_GOAL,
     "pqn_avoid": PQN_AVOID,
     "pqn_goal_spin": PQN_GOAL_SPIN,
     "pqn_avoid_ln": PQN_AVOID_LN,
+    "pqn_avoid_seek": PQN_AVOID_SEEK,
     "pqn_avoid_spin": PQN_AVOID_SPIN,
     "pqn_avoid_spin_move": PQN_AVOID_SPIN_MOVE,
 }

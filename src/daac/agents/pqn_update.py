@@ -23,21 +23,24 @@ def lambda_returns(
     done: np.ndarray,
     gamma: float,
     lam: float,
+    cut: np.ndarray | None = None,
 ) -> np.ndarray:
     """Peng's Q(lambda) returns of a (T, N) rollout, computed backwards.
 
     ``next_q[t]`` is ``max_a Q`` of step t's true successor (the final observation where
     an episode ended); ``terminated`` zeroes it; after a ``done`` step (or the rollout's
-    last) the return does not continue into the next step.
+    last) the return does not continue into the next step, nor where ``cut[t]`` is set
+    (step t+1's action was another policy's: Watkins's cut, ``PQNConfig.seek_trace``).
     """
     T = rewards.shape[0]
     out = np.empty_like(rewards)
     boot = np.where(terminated, 0.0, next_q)
+    stop = done if cut is None else done | cut
     g = rewards[T - 1] + gamma * boot[T - 1]
     out[T - 1] = g
     for t in range(T - 2, -1, -1):
         mixed = (1.0 - lam) * boot[t] + lam * g
-        g = rewards[t] + gamma * np.where(done[t], boot[t], mixed)
+        g = rewards[t] + gamma * np.where(stop[t], boot[t], mixed)
         out[t] = g
     return out
 
