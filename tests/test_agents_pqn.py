@@ -135,8 +135,9 @@ class Killed(Exception):
     pass
 
 
-def test_resume_after_a_kill_continues_bit_for_bit(tmp_path: Path) -> None:
-    cfg = build_config("avoid", "pqn_avoid", {**TINY, "seed": 3})
+@pytest.mark.parametrize("preset", ["pqn_avoid", "pqn_avoid_seek"])
+def test_resume_after_a_kill_continues_bit_for_bit(tmp_path: Path, preset: str) -> None:
+    cfg = build_config("avoid", preset, {**TINY, "seed": 3})
     straight = run_training(cfg, tmp_path / "a", progress=False)
     assert straight["stopped_by"] == "max_env_steps"
 
