@@ -307,11 +307,11 @@ class _PQN:
             self.env_steps += n
         qmax[T] = self._q(self.obs).max(dim=1).values.numpy()
         next_q = np.where(done, final_q, qmax[1:])
-        cut = None
+        seeker_next = None
         if cfg.seek_trace == "cut":  # G_t stops where step t+1 was the seeker's
-            cut = np.zeros_like(seek)
-            cut[:-1] = seek[1:]
-        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam, cut)
+            seeker_next = np.zeros_like(seek)
+            seeker_next[:-1] = seek[1:]
+        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam, seeker_next)
         return obs_buf.reshape(T * n, *obs_buf.shape[2:]), act.reshape(-1), g.reshape(-1)
 
     def _log_episodes(self, r: np.ndarray, done: np.ndarray, infos: dict, eps: float) -> None:
