@@ -32,7 +32,13 @@ by what they add"), pooled over ``THIRD_SETS`` (800 new episodes; ``THIRD_RULE``
 points and no more collisions, or fewer members, at most 1 point less and no more
 collisions). ``--third --shield`` reports them behind the recovery shield. ``--fourth``:
 the same test on ``FOURTH_SETS`` (seeds 600000-600005), session 8's last head-to-head
-of ``ensemble5`` and ``ensemble``.
+of ``ensemble5`` and ``ensemble``. ``--fifth``: the same test on ``FIFTH_SETS`` (seeds
+700000-700005), session 9's new recipe against the default.
+
+``--tune-ct SETUP``: session 9's c_T choice for a skill from another trainer: SETUP at
+each c_T of ``C_T_GRID`` on the second sets (tuning sets since session 8), and the value
+``pick_threshold`` takes (the highest pooled success; within 1 point the fewer
+collisions, then 5).
 """
 
 from __future__ import annotations
@@ -43,7 +49,10 @@ from typing import Any
 
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.validation import (
+    C_T_GRID,
     DEFAULT_RULE,
+    FIFTH_RULE,
+    FIFTH_SETS,
     FOURTH_RULE,
     FOURTH_SETS,
     ROOM_RULE,
@@ -57,6 +66,7 @@ from daac.eval.validation import (
     ValidationSet,
     mean_success,
     pick,
+    pick_threshold,
     pooled,
     validate,
 )
@@ -65,16 +75,28 @@ TIE: float = 0.01  # --second: challengers within this of the best pooled succes
 ROOM_TIE: float = 0.02  # --rooms: within this of the best summed room success tie
 
 
+NUMBERS = ("c_t", "k_d", "d_close")  # the setup's constants a name may override
+
+
 def _setup(name: str) -> Any:
     """``seek`` -> the named setup; ``seek:W`` / ``seek:avoid=W`` -> it with Avoidance
-    network ``W``; ``seek:goal=W`` -> it with Goal network ``W``."""
+    network ``W``; ``seek:goal=W`` -> it with Goal network ``W``; ``seek:avoid=W,c_t=4``
+    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close`` likewise)."""
     if ":" not in name:
         return name
-    base, weights = name.split(":", 1)
-    field, sep, value = weights.partition("=")
-    if sep and field in ("avoid", "goal"):
-        return replace(setup_named(base), **{f"{field}_weights": value})
-    return replace(setup_named(base), avoid_weights=weights)
+    base, spec = name.split(":", 1)
+    changes: dict[str, Any] = {}
+    for part in spec.split(","):  # a part without "=" is the Avoidance network
+        field, sep, value = part.partition("=")
+        if not sep:
+            changes["avoid_weights"] = part
+        elif field in NUMBERS:
+            changes[field] = float(value)
+        elif field in ("avoid", "goal"):
+            changes[f"{field}_weights"] = value
+        else:
+            raise SystemExit(f"default_rule.py: {name}: {part!r} is not avoid=, goal= or {NUMBERS}")
+    return replace(setup_named(base), **changes)
 
 
 def _policy(name: str, shield: bool) -> Any:
@@ -197,6 +219,15 @@ def _third(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
+def _tune_c_t(setup: str) -> None:
+    """Session 9's c_T choice: ``setup`` at each c_T of ``C_T_GRID`` on the second sets
+    (tuning sets since session 8), unshielded, and the value ``pick_threshold`` takes."""
+    names = [f"{setup}{',' if ':' in setup else ':'}c_t={c:g}" for c in C_T_GRID]
+    rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
+    chosen = pick_threshold({c: rates[n] for c, n in zip(C_T_GRID, names, strict=True)})
+    print(f"c_T chosen: {chosen:g}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
@@ -204,12 +235,24 @@ def main() -> None:
     ap.add_argument("--rooms", action="store_true", help="session 8's floor on the paper rooms")
     ap.add_argument("--third", action="store_true", help="session 8's third sets")
     ap.add_argument("--fourth", action="store_true", help="session 8's fourth sets")
+    ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
+    ap.add_argument("--tune-ct", action="store_true", help="session 9's c_T grid, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    if args.shield and not (args.second or args.rooms or args.third or args.fourth):
-        ap.error("--shield goes with --second, --rooms, --third or --fourth")
-    if args.second + args.rooms + args.third + args.fourth > 1:
-        ap.error("--second, --rooms, --third and --fourth are separate tests: one at a time")
+    tests = ("second", "rooms", "third", "fourth", "fifth", "tune_ct")
+    chosen = [t for t in tests if getattr(args, t)]
+    if args.shield and (not chosen or args.tune_ct):
+        ap.error("--shield goes with --second, --rooms, --third, --fourth or --fifth")
+    if len(chosen) > 1:
+        ap.error("--second, --rooms, --third, --fourth, --fifth and --tune-ct are separate tests")
+    if args.tune_ct:
+        if len(args.setups) != 1:
+            ap.error("--tune-ct takes one setup")
+        _tune_c_t(args.setups[0])
+        return
+    if args.fifth:
+        _third(args.setups, args.shield, FIFTH_RULE, FIFTH_SETS)
+        return
     if args.fourth:
         _third(args.setups, args.shield, FOURTH_RULE, FOURTH_SETS)
         return

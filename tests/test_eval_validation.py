@@ -9,7 +9,10 @@ from daac.eval.factory import make_policy
 from daac.eval.metrics import summarize
 from daac.eval.runner import run_episodes
 from daac.eval.validation import (
+    C_T_GRID,
     DEFAULT_RULE,
+    FIFTH_RULE,
+    FIFTH_SETS,
     FOURTH_RULE,
     FOURTH_SETS,
     ROOM_RULE,
@@ -23,6 +26,7 @@ from daac.eval.validation import (
     mean_success,
     next_member,
     pick,
+    pick_threshold,
     pooled,
     validate,
 )
@@ -155,6 +159,28 @@ def test_session_8s_deciding_verdicts() -> None:
     assert not FOURTH_RULE.verdict(e5, e3, 5, 5)  # clause (a) alone: +2.875 < 3 points
 
 
+def test_the_fifth_sets_are_new_seeds_of_the_third_sizes() -> None:
+    used = _seeds_before(VALIDATION_SETS, SECOND_SETS, ROOM_SETS, THIRD_SETS, FOURTH_SETS)
+    assert [v.seed for v in FIFTH_SETS.values()] == list(range(700_000, 700_006))
+    assert {v.seed for v in FIFTH_SETS.values()}.isdisjoint(used)
+    assert {n: (v.scenario, v.episodes) for n, v in FIFTH_SETS.items()} == {
+        n: (v.scenario, v.episodes) for n, v in THIRD_SETS.items()
+    }
+    assert FIFTH_RULE.sets == tuple(FIFTH_SETS)
+    assert (FIFTH_RULE.margin, FIFTH_RULE.cheaper) == (THIRD_RULE.margin, THIRD_RULE.cheaper)
+
+
+def test_pick_threshold_takes_the_best_then_fewer_collisions_then_5() -> None:
+    assert C_T_GRID == (3.0, 4.0, 5.0, 6.0, 7.0)
+    grid = dict.fromkeys(C_T_GRID, (0.80, 0.10))
+    assert pick_threshold(grid) == 5.0  # all tied: seek's c_T
+    assert pick_threshold({**grid, 7.0: (0.811, 0.12)}) == 7.0  # more than 1 point better
+    assert pick_threshold({**grid, 7.0: (0.81, 0.12)}) == 5.0  # within 1 point: collisions
+    assert pick_threshold({**grid, 4.0: (0.795, 0.09)}) == 4.0  # tied, fewer collisions
+    two = {3.0: (0.8, 0.1), 6.0: (0.8, 0.1), 7.0: (0.7, 0.0)}
+    assert pick_threshold(two) == 3.0  # no 5 among the tied: the smaller
+
+
 def test_pooled_weighs_each_episode() -> None:
     summaries = {
         "a": {"episodes": 10, "success_rate": 1.0, "collision_rate": 0.0},
@@ -190,7 +216,14 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
 
 @pytest.mark.parametrize(
     "argv",
-    [["--shield", "seek"], ["--second", "--rooms", "seek"], ["--third", "--fourth", "seek"]],
+    [
+        ["--shield", "seek"],
+        ["--second", "--rooms", "seek"],
+        ["--third", "--fourth", "seek"],
+        ["--fifth", "--tune-ct", "seek"],
+        ["--tune-ct", "seek", "ensemble"],
+        ["--tune-ct", "--shield", "seek"],
+    ],
 )
 def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> None:
     """benchmarks/default_rule.py: one argparse error (exit 2) before any episode runs."""
@@ -204,3 +237,26 @@ def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> 
     )
     assert res.returncode == 2, res.stderr
     assert "error:" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_default_rule_names_a_setup_with_other_constants() -> None:
+    """``SETUP:avoid=W,c_t=4``: the named setup with another network and threshold."""
+    import importlib.util
+    from pathlib import Path
+
+    from daac.eval.factory import setup_named
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "default_rule.py"
+    spec = importlib.util.spec_from_file_location("default_rule", script)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    seek = setup_named("seek")
+    got = mod._setup("seek:avoid=avoid-robust,c_t=4,k_d=0.5")
+    assert (got.avoid_weights, got.c_t, got.k_d) == ("avoid-robust", 4.0, 0.5)
+    assert (got.d_close, got.goal_weights) == (seek.d_close, seek.goal_weights)
+    assert mod._setup("seek:avoid-robust").avoid_weights == "avoid-robust"
+    assert mod._setup("seek:c_t=6").c_t == 6.0
+    assert mod._setup("seek:avoid-robust,c_t=6").avoid_weights == "avoid-robust"
+    with pytest.raises(SystemExit, match="c_x=4"):
+        mod._setup("seek:c_t=4,c_x=4")

@@ -16,7 +16,9 @@ no choice had used (:data:`SECOND_SETS`), each episode weighing the same.
 :data:`ROOM_RULE` ("Session 8") puts a floor on the paper's two rooms
 (:data:`ROOM_SETS`, 100 new noise draws each); :data:`THIRD_RULE` tests a selected
 ensemble (:func:`next_member`) on :data:`THIRD_SETS`, and :data:`FOURTH_RULE` the two
-shipped ensembles on :data:`FOURTH_SETS` (800 new episodes each).
+shipped ensembles on :data:`FOURTH_SETS` (800 new episodes each). :data:`FIFTH_RULE`
+("Session 9") tests a new recipe's ensemble, its c_T chosen by :func:`pick_threshold` on
+the second sets, on :data:`FIFTH_SETS`.
 """
 
 from __future__ import annotations
@@ -86,6 +88,13 @@ FOURTH_SETS: dict[str, ValidationSet] = {
 }
 """Session 8's fourth sets (docs/TRAINING.md, "a last head-to-head"): the third sets'
 sizes on seeds 600000-600005."""
+
+
+FIFTH_SETS: dict[str, ValidationSet] = {
+    name: ValidationSet(v.scenario, v.seed + 200_000, v.episodes) for name, v in THIRD_SETS.items()
+}
+"""Session 9's fifth sets (docs/TRAINING.md, "the seek recipe on the fast trainer"): the
+third sets' sizes on seeds 700000-700005."""
 
 
 EPS: float = 1e-12
@@ -195,6 +204,28 @@ THIRD_RULE = ThirdRule()
 FOURTH_RULE = ThirdRule(sets=tuple(FOURTH_SETS))
 """Declared in docs/TRAINING.md ("a last head-to-head") before its runs: the third rule's
 thresholds on the fourth sets."""
+
+
+FIFTH_RULE = ThirdRule(sets=tuple(FIFTH_SETS))
+"""Declared in docs/TRAINING.md ("Session 9") before its runs: the third rule's thresholds
+on the fifth sets, a new recipe's ensemble against the default."""
+
+
+C_T_GRID: tuple[float, ...] = (3.0, 4.0, 5.0, 6.0, 7.0)
+"""Session 9's c_T grid for a skill from another trainer (docs/TRAINING.md)."""
+
+
+def pick_threshold(
+    trials: Mapping[float, tuple[float, float]], tie: float = 0.01, prefer: float = 5.0
+) -> float:
+    """Session 9's c_T choice on the tuning sets: the highest pooled success; a tie within
+    ``tie`` of it goes to the fewer pooled collisions, then to ``prefer`` (seek's c_T),
+    then to the smaller c_T. ``trials`` maps each c_T to its pooled (success, collision)."""
+    best = max(s for s, _ in trials.values())
+    near = [c for c, (s, _) in trials.items() if s >= best - tie - EPS]
+    fewest = min(trials[c][1] for c in near)
+    tied = [c for c in near if trials[c][1] <= fewest + EPS]
+    return prefer if prefer in tied else min(tied)
 
 
 def pick(
