@@ -233,3 +233,36 @@ def test_an_ensemble_member_of_another_layer_layout_is_refused(
     path.write_text(json.dumps(doc))
     with pytest.raises(DaacInputError, match=r"m1/model\.safetensors: tensor"):
         load_checkpoint(ens)
+
+
+def test_the_ros_nodes_default_export_follows_the_default_setup(
+    ln: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Without a `navigator` parameter the ROS nodes export the default setup once into a
+    cache folder; a default whose networks or constants change (a new ensemble shipped
+    under the same setup name) is exported anew, not driven from the old cache."""
+    import tempfile
+
+    from daac.eval import setups
+    from daac.ros.ros1 import default_navigator
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the cache's home for this test
+    first = default_navigator()
+    assert default_navigator() == first  # cached: exported once
+    old = Navigator.load(first, backend="numpy")
+    new_setup = dataclasses.replace(
+        setups.setup_named(setups.DEFAULT_SETUP), avoid_weights=str(ln["ens"])
+    )
+    monkeypatch.setitem(setups.SETUPS, setups.DEFAULT_SETUP, new_setup)
+    second = default_navigator()
+    nav = Navigator.load(second, backend="numpy")
+    assert second != first and nav.avoid_members == K
+    scan, goal = random_obs(200, seed=8)
+    assert np.abs(nav.decide(scan, goal).v_o - old.decide(scan, goal).v_o).max() > 1e-2
+    _assert_same(
+        nav.decide(scan, goal), make_policy("daac", setup=new_setup).composer.decide(scan, goal)
+    )  # type: ignore[attr-defined]
+    monkeypatch.setitem(
+        setups.SETUPS, setups.DEFAULT_SETUP, dataclasses.replace(new_setup, c_t=new_setup.c_t + 1)
+    )
+    assert default_navigator() not in (first, second)  # new constants: a new export

@@ -34,7 +34,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from daac.bridge import Command, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
@@ -42,16 +42,46 @@ from daac.ros._ros1 import import_rospy
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 
+if TYPE_CHECKING:
+    from daac.eval.setups import Setup
+
 
 def default_navigator() -> Path:
-    """Export the shipped default setup once into a cache folder (needs torch)."""
+    """Export the shipped default setup once into a cache folder (needs torch).
+
+    The folder's name carries :func:`setup_digest`, so a default whose networks or
+    constants changed (new weights shipped under the same setup name, another daac) is
+    exported anew instead of the old cache being driven.
+    """
     from daac.eval.export import export_navigator
     from daac.eval.setups import DEFAULT_SETUP, setup_named
 
-    out = Path(tempfile.gettempdir()) / f"daac-navigator-{DEFAULT_SETUP}"
+    setup = setup_named(DEFAULT_SETUP)
+    name = f"daac-navigator-{DEFAULT_SETUP}-{setup_digest(setup)}"
+    out = Path(tempfile.gettempdir()) / name
     if not (out / "navigator.json").exists():
-        export_navigator(out, setup_named(DEFAULT_SETUP), setup_name=DEFAULT_SETUP)
+        export_navigator(out, setup, setup_name=DEFAULT_SETUP)
     return out
+
+
+def setup_digest(setup: Setup) -> str:
+    """12 hex digits of SHA-256 over the daac version, the setup's fields and its two
+    networks' JSON files (model.json, ensemble.json and the members': they hold the
+    weights' SHA-256), read as files (no network is loaded)."""
+    import dataclasses
+    import hashlib
+
+    from daac import __version__
+    from daac.agents.pretrained import resolve_weights
+
+    h = hashlib.sha256(__version__.encode())
+    h.update(json.dumps(dataclasses.asdict(setup), sort_keys=True).encode())
+    for ref, kind in ((setup.goal_weights, "goal"), (setup.avoid_weights, "avoid")):
+        folder = resolve_weights(ref, kind=kind)
+        for f in sorted(folder.rglob("*.json")):
+            h.update(f.relative_to(folder).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 class Ros1Navigator:
