@@ -175,6 +175,9 @@ def test_the_export_decides_as_torch(
     policy.reset(len(scans))
     want = policy.act({"scan": scans, "goal": goals})
     assert np.isin(got, [6, 7]).any() and got.max() < 8
+    for i in range(0, len(scans), 10):  # the one-robot path (the ROS nodes' batch of 1)
+        shielded.reset()
+        assert shielded.act(scans[i], goals[i]) == got[i]
     assert np.mean(got == want) > 0.99
 
 
