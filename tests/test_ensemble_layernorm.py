@@ -123,12 +123,18 @@ def test_members_that_read_other_scans_are_one_error_naming_both(
 
 
 def test_daac_eval_composes_the_ensemble_behind_the_recovery_shield(
-    ln: dict[str, Path], capsys: pytest.CaptureFixture[str]
+    ln: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    args = ["eval", "open-corner", "--policy", "daac", "--avoid-weights", str(ln["ens"])]
+    import json
+
+    args = ["eval", "cluttered", "--policy", "daac", "--avoid-weights", str(ln["ens"])]
     capsys.readouterr()
-    assert main([*args, *SHIELD, "--episodes", "1"]) == 0
-    assert "daac+shield-spin-stop on open-corner" in capsys.readouterr().out
+    assert main([*args, *SHIELD, "--episodes", "1", "--json", str(tmp_path / "e.json")]) == 0
+    assert "daac+shield-spin-stop on cluttered" in capsys.readouterr().out
+    ran = json.loads((tmp_path / "e.json").read_text())["provenance"]["policies"]
+    ens_sha = load_checkpoint(ln["ens"])[1]["weights"]["sha256"]  # the members' hashes' hash
+    assert ran["daac+shield-spin-stop"]["weights"]["avoid"] == f"{ln['ens']} sha256:{ens_sha}"
+    assert ran["daac+shield-spin-stop"]["params"]["shield_recovery"] == 3.0
     policy = make_policy(
         "daac", avoid_weights=str(ln["ens"]), shield=True, shield_actions="spin-stop"
     )
