@@ -38,7 +38,9 @@ of ``ensemble5`` and ``ensemble``. ``--fifth``: the same test on ``FIFTH_SETS`` 
 ``--tune-ct SETUP``: session 9's c_T choice for a skill from another trainer: SETUP at
 each c_T of ``C_T_GRID`` on the second sets (tuning sets since session 8), and the value
 ``pick_threshold`` takes (the highest pooled success; within 1 point the fewer
-collisions, then 5).
+collisions, then 5). ``--tune-kd-ct SETUP``: session 9's second look, the same on
+``K_D_C_T_GRID`` (ties: fewer collisions, then the point listed first); ``--sixth``: its
+verdict, the third rule's thresholds on ``SIXTH_SETS`` (seeds 800000-800005).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from dataclasses import replace
 from typing import Any
 
 from daac.eval.factory import make_policy, setup_named
+from daac.eval.setups import SEEK_C_T
 from daac.eval.validation import (
     C_T_GRID,
     DEFAULT_RULE,
@@ -55,10 +58,13 @@ from daac.eval.validation import (
     FIFTH_SETS,
     FOURTH_RULE,
     FOURTH_SETS,
+    K_D_C_T_GRID,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    SIXTH_RULE,
+    SIXTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
@@ -219,13 +225,20 @@ def _third(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
-def _tune_c_t(setup: str) -> None:
-    """Session 9's c_T choice: ``setup`` at each c_T of ``C_T_GRID`` on the second sets
-    (tuning sets since session 8), unshielded, and the value ``pick_threshold`` takes."""
-    names = [f"{setup}{',' if ':' in setup else ':'}c_t={c:g}" for c in C_T_GRID]
+def _tune(setup: str, both: bool) -> None:
+    """Session 9's constant choice: ``setup`` at each c_T of ``C_T_GRID`` (``both``: each
+    (k_D, c_T) of ``K_D_C_T_GRID``) on the second sets (tuning sets since session 8),
+    unshielded, and the point ``pick_threshold`` takes."""
+    sep = "," if ":" in setup else ":"
+    grid: list[Any] = list(K_D_C_T_GRID if both else C_T_GRID)
+    if both:
+        names = [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in grid]
+    else:
+        names = [f"{setup}{sep}c_t={c:g}" for c in grid]
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
-    chosen = pick_threshold({c: rates[n] for c, n in zip(C_T_GRID, names, strict=True)})
-    print(f"c_T chosen: {chosen:g}")
+    trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
+    chosen = pick_threshold(trials) if both else pick_threshold(trials, prefer=SEEK_C_T)
+    print(f"chosen: {'k_D, c_T' if both else 'c_T'} = {chosen}")
 
 
 def main() -> None:
@@ -237,21 +250,33 @@ def main() -> None:
     ap.add_argument("--fourth", action="store_true", help="session 8's fourth sets")
     ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
     ap.add_argument("--tune-ct", action="store_true", help="session 9's c_T grid, one setup")
+    ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
+    ap.add_argument(
+        "--tune-kd-ct", action="store_true", help="session 9's (k_D, c_T) grid, one setup"
+    )
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", "third", "fourth", "fifth", "tune_ct")
+    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "tune_ct", "tune_kd_ct")
     chosen = [t for t in tests if getattr(args, t)]
-    if args.shield and (not chosen or args.tune_ct):
-        ap.error("--shield goes with --second, --rooms, --third, --fourth or --fifth")
+    if args.shield and (not chosen or args.tune_ct or args.tune_kd_ct):
+        ap.error("--shield goes with --second, --rooms, --third, --fourth, --fifth or --sixth")
     if len(chosen) > 1:
-        ap.error("--second, --rooms, --third, --fourth, --fifth and --tune-ct are separate tests")
+        ap.error("the tests (--second ... --sixth, --tune-ct, --tune-kd-ct) run one at a time")
     if args.tune_ct:
         if len(args.setups) != 1:
             ap.error("--tune-ct takes one setup")
-        _tune_c_t(args.setups[0])
+        _tune(args.setups[0], both=False)
+        return
+    if args.tune_kd_ct:
+        if len(args.setups) != 1:
+            ap.error("--tune-kd-ct takes one setup")
+        _tune(args.setups[0], both=True)
         return
     if args.fifth:
         _third(args.setups, args.shield, FIFTH_RULE, FIFTH_SETS)
+        return
+    if args.sixth:
+        _third(args.setups, args.shield, SIXTH_RULE, SIXTH_SETS)
         return
     if args.fourth:
         _third(args.setups, args.shield, FOURTH_RULE, FOURTH_SETS)

@@ -15,10 +15,13 @@ from daac.eval.validation import (
     FIFTH_SETS,
     FOURTH_RULE,
     FOURTH_SETS,
+    K_D_C_T_GRID,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    SIXTH_RULE,
+    SIXTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
@@ -173,12 +176,30 @@ def test_the_fifth_sets_are_new_seeds_of_the_third_sizes() -> None:
 def test_pick_threshold_takes_the_best_then_fewer_collisions_then_5() -> None:
     assert C_T_GRID == (3.0, 4.0, 5.0, 6.0, 7.0)
     grid = dict.fromkeys(C_T_GRID, (0.80, 0.10))
-    assert pick_threshold(grid) == 5.0  # all tied: seek's c_T
-    assert pick_threshold({**grid, 7.0: (0.811, 0.12)}) == 7.0  # more than 1 point better
-    assert pick_threshold({**grid, 7.0: (0.81, 0.12)}) == 5.0  # within 1 point: collisions
-    assert pick_threshold({**grid, 4.0: (0.795, 0.09)}) == 4.0  # tied, fewer collisions
+    assert pick_threshold(grid, prefer=5.0) == 5.0  # all tied: seek's c_T
+    assert pick_threshold(grid) == 3.0  # no preference: the first listed
+    assert (
+        pick_threshold({**grid, 7.0: (0.811, 0.12)}, prefer=5.0) == 7.0
+    )  # more than 1 point better
+    assert (
+        pick_threshold({**grid, 7.0: (0.81, 0.12)}, prefer=5.0) == 5.0
+    )  # within 1 point: collisions
+    assert pick_threshold({**grid, 4.0: (0.795, 0.09)}, prefer=5.0) == 4.0  # tied, fewer collisions
     two = {3.0: (0.8, 0.1), 6.0: (0.8, 0.1), 7.0: (0.7, 0.0)}
-    assert pick_threshold(two) == 3.0  # no 5 among the tied: the smaller
+    assert pick_threshold(two, prefer=5.0) == 3.0  # no 5 among the tied: the smaller
+
+
+def test_the_second_look_is_new_sets_and_a_k_d_c_t_grid() -> None:
+    used = _seeds_before(
+        VALIDATION_SETS, SECOND_SETS, ROOM_SETS, THIRD_SETS, FOURTH_SETS, FIFTH_SETS
+    )
+    assert [v.seed for v in SIXTH_SETS.values()] == list(range(800_000, 800_006))
+    assert {v.seed for v in SIXTH_SETS.values()}.isdisjoint(used)
+    assert SIXTH_RULE.sets == tuple(SIXTH_SETS)
+    assert len(K_D_C_T_GRID) == 8 and K_D_C_T_GRID[0] == (1.0, 7.5)
+    trials = dict.fromkeys(K_D_C_T_GRID, (0.5, 0.4))
+    assert pick_threshold({**trials, (2.5, 8.0): (0.6, 0.3)}) == (2.5, 8.0)
+    assert pick_threshold(trials) == (1.0, 7.5)  # all tied: the first point
 
 
 def test_pooled_weighs_each_episode() -> None:

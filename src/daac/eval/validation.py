@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from daac.eval.metrics import summarize
 from daac.eval.runner import run_episodes
@@ -211,21 +211,41 @@ FIFTH_RULE = ThirdRule(sets=tuple(FIFTH_SETS))
 on the fifth sets, a new recipe's ensemble against the default."""
 
 
+SIXTH_SETS: dict[str, ValidationSet] = {
+    name: ValidationSet(v.scenario, v.seed + 300_000, v.episodes) for name, v in THIRD_SETS.items()
+}
+"""Session 9's sixth sets (its second look): the third sets' sizes on seeds 800000-800005."""
+
+SIXTH_RULE = ThirdRule(sets=tuple(SIXTH_SETS))
+"""Declared in docs/TRAINING.md ("Session 9: a second look") before its runs."""
+
+
 C_T_GRID: tuple[float, ...] = (3.0, 4.0, 5.0, 6.0, 7.0)
 """Session 9's c_T grid for a skill from another trainer (docs/TRAINING.md)."""
 
 
+K = TypeVar("K")
+
+
+K_D_C_T_GRID: tuple[tuple[float, float], ...] = tuple(
+    (k, c) for k in (1.0, 2.5) for c in (7.5, 8.0, 8.5, 9.0)
+)
+"""Session 9's second look (docs/TRAINING.md): (k_D, c_T) points scaled to the fast-trainer
+skill's V_o, whose range on the tuning scans is ~2.3x narrower and ~3 higher."""
+
+
 def pick_threshold(
-    trials: Mapping[float, tuple[float, float]], tie: float = 0.01, prefer: float = 5.0
-) -> float:
-    """Session 9's c_T choice on the tuning sets: the highest pooled success; a tie within
-    ``tie`` of it goes to the fewer pooled collisions, then to ``prefer`` (seek's c_T),
-    then to the smaller c_T. ``trials`` maps each c_T to its pooled (success, collision)."""
+    trials: Mapping[K, tuple[float, float]], tie: float = 0.01, prefer: K | None = None
+) -> K:
+    """Session 9's constant choice on the tuning sets: the highest pooled success; a tie
+    within ``tie`` of it goes to the fewer pooled collisions, then to ``prefer`` (seek's
+    c_T, 5, for :data:`C_T_GRID`), then to the point listed first. ``trials`` maps each
+    point (a c_T, or a (k_D, c_T) pair) to its pooled (success, collision), in grid order."""
     best = max(s for s, _ in trials.values())
     near = [c for c, (s, _) in trials.items() if s >= best - tie - EPS]
     fewest = min(trials[c][1] for c in near)
     tied = [c for c in near if trials[c][1] <= fewest + EPS]
-    return prefer if prefer in tied else min(tied)
+    return prefer if prefer is not None and prefer in tied else tied[0]
 
 
 def pick(
