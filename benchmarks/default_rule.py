@@ -35,12 +35,13 @@ the same test on ``FOURTH_SETS`` (seeds 600000-600005), session 8's last head-to
 of ``ensemble5`` and ``ensemble``. ``--fifth``: the same test on ``FIFTH_SETS`` (seeds
 700000-700005), session 9's new recipe against the default.
 
-``--tune-ct SETUP``: session 9's c_T choice for a skill from another trainer: SETUP at
-each c_T of ``C_T_GRID`` on the second sets (tuning sets since session 8), and the value
-``pick_threshold`` takes (the highest pooled success; within 1 point the fewer
-collisions, then 5). ``--tune-kd-ct SETUP``: session 9's second look, the same on
-``K_D_C_T_GRID`` (ties: fewer collisions, then the point listed first); ``--sixth``: its
-verdict, the third rule's thresholds on ``SIXTH_SETS`` (seeds 800000-800005).
+``--tune ct|kd-ct|wide SETUP``: session 9's constant choice for a skill from another
+trainer: SETUP at each point of ``C_T_GRID`` / ``K_D_C_T_GRID`` / ``WIDE_GRID`` on the
+second sets (tuning sets since session 8), and the point ``pick_threshold`` takes (the
+highest pooled success; within 1 point the fewer collisions, then, for ``ct``, 5, else
+the point listed first). ``--sixth`` and ``--seventh``: the third rule's thresholds on
+``SIXTH_SETS`` / ``SEVENTH_SETS`` (seeds 800000-5 / 900000-5), session 9's second and
+third recipes against the default.
 """
 
 from __future__ import annotations
@@ -63,11 +64,14 @@ from daac.eval.validation import (
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    SEVENTH_RULE,
+    SEVENTH_SETS,
     SIXTH_RULE,
     SIXTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
+    WIDE_GRID,
     ThirdRule,
     ValidationSet,
     mean_success,
@@ -225,20 +229,24 @@ def _third(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
-def _tune(setup: str, both: bool) -> None:
-    """Session 9's constant choice: ``setup`` at each c_T of ``C_T_GRID`` (``both``: each
-    (k_D, c_T) of ``K_D_C_T_GRID``) on the second sets (tuning sets since session 8),
-    unshielded, and the point ``pick_threshold`` takes."""
+GRIDS: dict[str, tuple[Any, ...]] = {"ct": C_T_GRID, "kd-ct": K_D_C_T_GRID, "wide": WIDE_GRID}
+
+
+def _tune(setup: str, grid_name: str) -> None:
+    """Session 9's constant choice: ``setup`` at each point of ``GRIDS[grid_name]`` (a c_T,
+    or a (k_D, c_T) pair) on the second sets (tuning sets since session 8), unshielded,
+    and the point ``pick_threshold`` takes (``ct``: a tie goes to seek's c_T, 5)."""
     sep = "," if ":" in setup else ":"
-    grid: list[Any] = list(K_D_C_T_GRID if both else C_T_GRID)
-    if both:
+    grid = GRIDS[grid_name]
+    pairs = grid_name != "ct"
+    if pairs:
         names = [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in grid]
     else:
         names = [f"{setup}{sep}c_t={c:g}" for c in grid]
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
     trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
-    chosen = pick_threshold(trials) if both else pick_threshold(trials, prefer=SEEK_C_T)
-    print(f"chosen: {'k_D, c_T' if both else 'c_T'} = {chosen}")
+    chosen = pick_threshold(trials) if pairs else pick_threshold(trials, prefer=SEEK_C_T)
+    print(f"chosen: {'k_D, c_T' if pairs else 'c_T'} = {chosen}")
 
 
 def main() -> None:
@@ -249,28 +257,24 @@ def main() -> None:
     ap.add_argument("--third", action="store_true", help="session 8's third sets")
     ap.add_argument("--fourth", action="store_true", help="session 8's fourth sets")
     ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
-    ap.add_argument("--tune-ct", action="store_true", help="session 9's c_T grid, one setup")
     ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
-    ap.add_argument(
-        "--tune-kd-ct", action="store_true", help="session 9's (k_D, c_T) grid, one setup"
-    )
+    ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
+    ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "tune_ct", "tune_kd_ct")
+    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "tune")
     chosen = [t for t in tests if getattr(args, t)]
-    if args.shield and (not chosen or args.tune_ct or args.tune_kd_ct):
-        ap.error("--shield goes with --second, --rooms, --third, --fourth, --fifth or --sixth")
+    if args.shield and (not chosen or args.tune):
+        ap.error("--shield goes with one of --second ... --seventh")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --sixth, --tune-ct, --tune-kd-ct) run one at a time")
-    if args.tune_ct:
+        ap.error("the tests (--second ... --seventh, --tune) run one at a time")
+    if args.tune:
         if len(args.setups) != 1:
-            ap.error("--tune-ct takes one setup")
-        _tune(args.setups[0], both=False)
+            ap.error("--tune takes one setup")
+        _tune(args.setups[0], args.tune)
         return
-    if args.tune_kd_ct:
-        if len(args.setups) != 1:
-            ap.error("--tune-kd-ct takes one setup")
-        _tune(args.setups[0], both=True)
+    if args.seventh:
+        _third(args.setups, args.shield, SEVENTH_RULE, SEVENTH_SETS)
         return
     if args.fifth:
         _third(args.setups, args.shield, FIFTH_RULE, FIFTH_SETS)

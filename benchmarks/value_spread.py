@@ -8,7 +8,9 @@ seeded Generator) on a 2 m scan, and every visited state is binned by the neares
 within ~35 deg of the heading. Prints V_o's 5th / 50th / 95th percentiles and, per
 bin, the mean of V_o = max_a Q_o and of Q_o(straight) (Table 1's a1). A network whose
 values barely change between the bins gives eq. (16)'s lambda nothing to switch on
-(docs/TRAINING.md, the spin-stop skills).
+(docs/TRAINING.md, the spin-stop skills). The last line per network is session 9's
+early-fall criterion (``daac.eval.validation.falls_early``): V_o at least 1.0 lower with an
+obstacle 0.35-0.6 m ahead than with none within 1 m.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import torch
 import daac.envs  # noqa: F401  (registers the envs)
 from daac.agents.checkpoint import load_checkpoint
 from daac.agents.pretrained import SHIPPED, load_weights
+from daac.eval.validation import EARLY_FALL, falls_early
 from daac.sim import constants as C
 from daac.sim.action_sets import ACTION_SETS
 
@@ -64,13 +67,21 @@ def main() -> None:
             f"{spec}: {len(x)} states, V_o 5th / 50th / 95th percentile "
             + " / ".join(f"{v:.2f}" for v in pct)
         )
+        means = {}
         for lo, hi in BINS:
             m = (x[:, 0] >= lo) & (x[:, 0] < hi)
             if m.any():
+                means[lo] = float(x[m, 1].mean())
                 print(
                     f"  obstacle ahead in [{lo:g}, {hi:g}) m, {int(m.sum())} states:"
-                    f" V_o {x[m, 1].mean():.2f}, Q_o(straight) {x[m, 2].mean():.2f}"
+                    f" V_o {means[lo]:.2f}, Q_o(straight) {x[m, 2].mean():.2f}"
                 )
+        if 1.0 in means and 0.35 in means:
+            early = falls_early(means[1.0], means[0.35])
+            print(
+                f"  V_o falls {means[1.0] - means[0.35]:.2f} from >= 1 m to 0.35-0.6 m:"
+                f" early fall {'yes' if early else 'no'} (session 9: >= {EARLY_FALL:g})"
+            )
         env.close()
 
 

@@ -20,12 +20,16 @@ from daac.eval.validation import (
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
+    SEVENTH_RULE,
+    SEVENTH_SETS,
     SIXTH_RULE,
     SIXTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
+    WIDE_GRID,
     ValidationSet,
+    falls_early,
     mean_success,
     next_member,
     pick,
@@ -202,6 +206,20 @@ def test_the_second_look_is_new_sets_and_a_k_d_c_t_grid() -> None:
     assert pick_threshold(trials) == (1.0, 7.5)  # all tied: the first point
 
 
+def test_the_peng_recipe_is_judged_on_new_sets_with_an_early_fall() -> None:
+    used = _seeds_before(
+        VALIDATION_SETS, SECOND_SETS, ROOM_SETS, THIRD_SETS, FOURTH_SETS, FIFTH_SETS, SIXTH_SETS
+    )
+    assert [v.seed for v in SEVENTH_SETS.values()] == list(range(900_000, 900_006))
+    assert {v.seed for v in SEVENTH_SETS.values()}.isdisjoint(used)
+    assert SEVENTH_RULE.sets == tuple(SEVENTH_SETS)
+    assert len(WIDE_GRID) == 14 and WIDE_GRID[0] == (1.0, 3.0) and WIDE_GRID[-1] == (2.5, 9.0)
+    # the figures the rule quotes: avoid-seek falls 1.74, the cut members 3.64, 0.55, 0.48
+    assert falls_early(4.70, 2.96) and falls_early(7.68, 4.04)
+    assert not falls_early(7.16, 6.61) and not falls_early(8.24, 7.76)
+    assert falls_early(2.0, 1.0) and not falls_early(2.0, 1.01)
+
+
 def test_pooled_weighs_each_episode() -> None:
     summaries = {
         "a": {"episodes": 10, "success_rate": 1.0, "collision_rate": 0.0},
@@ -241,9 +259,11 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
         ["--shield", "seek"],
         ["--second", "--rooms", "seek"],
         ["--third", "--fourth", "seek"],
-        ["--fifth", "--tune-ct", "seek"],
-        ["--tune-ct", "seek", "ensemble"],
-        ["--tune-ct", "--shield", "seek"],
+        ["--fifth", "--tune", "ct", "seek"],
+        ["--tune", "ct", "seek", "ensemble"],
+        ["--tune", "wide", "--shield", "seek"],
+        ["--tune", "nope", "seek"],
+        ["--sixth", "--seventh", "seek"],
     ],
 )
 def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> None:

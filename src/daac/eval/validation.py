@@ -234,6 +234,31 @@ K_D_C_T_GRID: tuple[tuple[float, float], ...] = tuple(
 skill's V_o, whose range on the tuning scans is ~2.3x narrower and ~3 higher."""
 
 
+WIDE_GRID: tuple[tuple[float, float], ...] = tuple(
+    (k, c) for k in (1.0, 2.5) for c in (3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0)
+)
+"""Session 9's grid for the ``seek_trace: peng`` recipe (docs/TRAINING.md)."""
+
+SEVENTH_SETS: dict[str, ValidationSet] = {
+    name: ValidationSet(v.scenario, v.seed + 400_000, v.episodes) for name, v in THIRD_SETS.items()
+}
+"""Session 9's seventh sets (the ``peng`` recipe): the third sets' sizes on seeds
+900000-900005."""
+
+SEVENTH_RULE = ThirdRule(sets=tuple(SEVENTH_SETS))
+"""Declared in docs/TRAINING.md ("Session 9: the seeker's returns kept in") before its runs."""
+
+EARLY_FALL: float = 1.0
+"""Session 9's second member criterion: V_o's mean with an obstacle 0.35-0.6 m ahead at
+least this far below its mean with none within 1 m (``benchmarks/value_spread.py``)."""
+
+
+def falls_early(clear: float, near: float, drop: float = EARLY_FALL) -> bool:
+    """Whether a skill's V_o has fallen by ``drop`` from ``clear`` (obstacle >= 1 m ahead)
+    to ``near`` (0.35-0.6 m ahead), where Table 1's turning circle must start to turn."""
+    return clear - near >= drop - EPS
+
+
 def pick_threshold(
     trials: Mapping[K, tuple[float, float]], tie: float = 0.01, prefer: K | None = None
 ) -> K:
