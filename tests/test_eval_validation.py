@@ -214,7 +214,7 @@ def test_the_peng_recipe_is_judged_on_new_sets_with_an_early_fall() -> None:
     assert {v.seed for v in SEVENTH_SETS.values()}.isdisjoint(used)
     assert SEVENTH_RULE.sets == tuple(SEVENTH_SETS)
     assert len(WIDE_GRID) == 14 and WIDE_GRID[0] == (1.0, 3.0) and WIDE_GRID[-1] == (2.5, 9.0)
-    # the figures the rule quotes: avoid-seek falls 1.74, the cut members 3.64, 0.55, 0.48
+    # the rule's figures: avoid-seek falls 1.73, the cut members 3.65, 0.54, 0.48
     assert falls_early(4.70, 2.96) and falls_early(7.68, 4.04)
     assert not falls_early(7.16, 6.61) and not falls_early(8.24, 7.76)
     assert falls_early(2.0, 1.0) and not falls_early(2.0, 1.01)
