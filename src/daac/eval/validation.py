@@ -249,13 +249,16 @@ SEVENTH_RULE = ThirdRule(sets=tuple(SEVENTH_SETS))
 """Declared in docs/TRAINING.md ("Session 9: the seeker's returns kept in") before its runs."""
 
 EARLY_FALL: float = 1.0
-"""Session 9's second member criterion: V_o's mean with an obstacle 0.35-0.6 m ahead at
-least this far below its mean with none within 1 m (``benchmarks/value_spread.py``)."""
+"""Session 9's second member criterion: the mean of max_a Q_o (what
+``benchmarks/value_spread.py`` bins; not eq. (16)'s V_o, the value stream, which the
+script prints beside it) with an obstacle 0.35-0.6 m ahead at least this far below its
+mean with none within 1 m."""
 
 
 def falls_early(clear: float, near: float, drop: float = EARLY_FALL) -> bool:
-    """Whether a skill's V_o has fallen by ``drop`` from ``clear`` (obstacle >= 1 m ahead)
-    to ``near`` (0.35-0.6 m ahead), where Table 1's turning circle must start to turn."""
+    """Whether a skill's value (max_a Q_o, as declared) has fallen by ``drop`` from
+    ``clear`` (obstacle >= 1 m ahead) to ``near`` (0.35-0.6 m ahead), where Table 1's
+    turning circle must start to turn."""
     return clear - near >= drop - EPS
 
 
