@@ -277,9 +277,10 @@ PQN_AVOID_SEEK = PQN_AVOID_LN.model_copy(
 """fast_avoid_seek's recipe (Table 1, cluttered-dense rooms, 2 m lidar, 60% of the steps
 driven by the Goal network towards random waypoints) on the fast trainer with
 pqn_avoid_ln's network, the seeker's steps cutting the lambda-returns (``seek_trace``).
-Session 9: three of six seeds pass the member test, faster than the DQN ones, but their
-V_o falls only inside ~0.35 m of an obstacle, so composed by eqs. (14)-(17) they crash
-far more than the DQN ``avoid-seek`` ensemble (docs/TRAINING.md, "Session 9")."""
+Session 9: three of six seeds pass the member test, faster than the DQN ones, but two of
+them lose little value until an obstacle is within ~0.35 m, and their ensemble's values
+sit ~3 higher; composed by eqs. (14)-(17) it crashes far more than the DQN
+``avoid-seek`` ensemble (docs/TRAINING.md, "Session 9"; shipped as setup ``pqn-seek``)."""
 
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn_goal": PQN_GOAL,

@@ -31,6 +31,9 @@ SHIPPED: dict[str, str] = {
     "goal-spin": "goal",  # the spin-stop action set's skills (setup `spin`)
     "avoid-spin": "avoid",
     "avoid-spin-pqn": "avoid",  # pqn_avoid_spin_move: wins the skill rule, not the composed one
+    # `pqn-seek` (session 9): pqn_avoid_seek over the three of six seeds that pass the
+    # member test; shipped by the declared rule, a poor partner (docs/TRAINING.md)
+    "avoid-pqn-seek-ensemble": "avoid",
 }
 
 

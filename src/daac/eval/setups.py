@@ -53,6 +53,10 @@ BENCH_ROWS = (
     # the `seek` setup, the default until session 7 (one Avoidance network, the same constants)
     "daac-seek",
     "daac-seek+shield-spin-stop",
+    # the `pqn-seek` setup (session 9): avoid-seek's recipe on the fast trainer, shipped
+    # by the declared rule though it composes poorly (docs/TRAINING.md "Session 9")
+    "daac-pqn-seek",
+    "daac-pqn-seek+shield-spin-stop",
 )
 
 # DAAC constants of the "spin" setup: the declared grid on validation episodes beat seek's
@@ -65,6 +69,9 @@ SEEK_K_D: float = 1.0
 SEEK_C_T: float = 5.0  # V_o of this skill tops out at ~7 in open space (0.07 reward / (1 - gamma))
 SEEK_D_L: float | None = C.D_L  # the skill was trained on a 2 m lidar
 SEEK_D_G: float = 1.0
+
+# c_T of the "pqn-seek" setup: session 9's declared grid on the tuning sets (its edge)
+PQN_SEEK_C_T: float = 7.0
 
 
 @dataclass(frozen=True)
@@ -138,6 +145,14 @@ SETUPS: dict[str, Setup] = {
     # before seeds 5-8 were trained (docs/TRAINING.md "Session 7"); seek's constants
     "ensemble5": Setup(
         "avoid-seek-ensemble5", k_d=SEEK_K_D, c_t=SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
+    ),
+    # session 9: avoid-seek's recipe on the fast trainer (pqn_avoid_seek), the three of six
+    # seeds that pass the member test; c_T 7 from the declared grid {3, ..., 7} on the
+    # tuning sets (daac.eval.validation.pick_threshold), seek's other constants. Shipped
+    # by the declared rule; on the fifth sets 30.5% success / 69.4% collisions against
+    # ensemble's 87.1 / 10.0 (docs/TRAINING.md "Session 9": its values fall late).
+    "pqn-seek": Setup(
+        "avoid-pqn-seek-ensemble", k_d=SEEK_K_D, c_t=PQN_SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
     ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
