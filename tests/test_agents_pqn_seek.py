@@ -8,9 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+import daac.agents.pqn as pqn
 from daac.agents.launch import build_config
 from daac.agents.pqn import _PQN, lambda_returns
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
+from daac.agents.pqn_update import seeker_cut
 from daac.errors import DaacInputError
 
 SMALL: dict[str, Any] = {
@@ -38,6 +40,22 @@ def test_a_cut_stops_the_return_where_the_next_step_was_another_policys() -> Non
     assert lambda_returns(r, nq, no, no, g, lam, no) == pytest.approx(
         lambda_returns(r, nq, no, no, g, lam)
     )
+
+
+def _shifted(seek: np.ndarray) -> np.ndarray:
+    """seek one step earlier: row t is row t+1's, the last row False (by hand, not seeker_cut)."""
+    out = np.zeros_like(seek)
+    out[:-1] = seek[1:]
+    return out
+
+
+def test_the_seeker_cut_marks_the_step_before_each_seeker_step() -> None:
+    seek = np.array([[False, True], [True, False], [False, True], [True, True]])
+    cut = seeker_cut(seek)
+    assert cut.tolist() == [[True, False], [False, True], [True, True], [False, False]]
+    assert cut.dtype == np.bool_
+    assert not seeker_cut(np.zeros((3, 2), dtype=bool)).any()
+    assert seeker_cut(np.ones((3, 2), dtype=bool)).tolist() == [[True] * 2] * 2 + [[False] * 2]
 
 
 def _trainer(tmp: Path, **over: Any) -> _PQN:
@@ -80,6 +98,32 @@ def test_seek_trace_cut_makes_every_return_one_step_when_the_seeker_drives_all(
     peng = returns("peng", seek_trace="peng")
     assert cut == pytest.approx(one_step, abs=1e-6)
     assert not np.allclose(peng, one_step, atol=1e-3)
+
+
+def test_a_rollout_cuts_its_returns_the_step_before_the_seekers_steps(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls: list[tuple[Any, ...]] = []
+    real = pqn.lambda_returns
+
+    def spy(*args: Any) -> np.ndarray:
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(pqn, "lambda_returns", spy)
+    trainer = _trainer(tmp_path, seek_prob=0.5)  # epsilon 0: the coin never overrules
+    try:
+        _, _, g = trainer.rollout()
+        seek = trainer.last_seek
+    finally:
+        trainer.close()
+    assert len(calls) == 1
+    *args, cut = calls[0]
+    assert seek.shape == (16, 8) and 0.3 < seek.mean() < 0.7  # both kinds of step
+    assert np.array_equal(cut, _shifted(seek))
+    assert not np.array_equal(cut, seek)
+    assert g.reshape(16, 8) == pytest.approx(real(*args, _shifted(seek)), abs=0.0)
+    assert not np.allclose(g.reshape(16, 8), real(*args, seek), atol=1e-4)
 
 
 def test_seek_config_errors() -> None:

@@ -5,7 +5,8 @@ In the style of PQN (Gallici et al. 2024). One iteration:
 1. act ``rollout_steps`` times in ``num_envs`` envs, epsilon-greedy on the online
    network under ``torch.inference_mode`` (no autograd on the actor side), keeping each
    step's ``max_a Q(s_t, a)``;
-2. lambda-returns, eq. (7)'s target spread over the rollout (Peng's Q(lambda)):
+2. lambda-returns, eq. (7)'s target spread over the rollout (Peng's Q(lambda); cut
+   before the seeker's steps with ``seek_trace: cut``):
    ``G_t = r_t + gamma * ((1 - lambda) max_a Q(s_{t+1}, a) + lambda G_{t+1})``, with
    ``G_t = r_t`` after a termination, the max over ``Q(final_obs)`` after a time-limit
    truncation and ``max_a Q(s_T, a)`` after the last step: values of the network as it
@@ -27,8 +28,7 @@ Files in ``run_dir``: ``config.json``, ``episodes.csv`` (the DQN trainer's colum
 ``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` (the same
 checkpoint format as the DQN trainer) and ``result.json``.
 
-Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`;
-``lambda_returns`` is importable from here as before.
+Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`.
 """
 
 from __future__ import annotations
@@ -60,10 +60,10 @@ from daac.agents.checkpoint import (
 from daac.agents.config import DQNConfig
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
-from daac.agents.pqn_update import fit_returns, lambda_returns
+from daac.agents.pqn_update import fit_returns, lambda_returns, seeker_cut
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
-from daac.agents.seeker import WaypointSeeker, load_seeker
+from daac.agents.seeker import WaypointSeeker, load_seeker, poses
 from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
 from daac.errors import DaacInputError
 
@@ -155,6 +155,7 @@ class _PQN:
             table = action_table(self.envs, self.num_actions)
             self.seeker = load_seeker(cfg.seek_weights, table, cfg.seek_extent, cfg.seek_reach)
         self.pose = np.zeros((cfg.num_envs, 3))
+        self.last_seek = np.zeros((cfg.rollout_steps, cfg.num_envs), dtype=bool)  # (T, N)
         shape = obs_shape(self.envs.single_observation_space)
         self.spec = network_spec_for(cfg.network, shape, self.num_actions)
         self.model = build_network(self.spec)
@@ -191,7 +192,7 @@ class _PQN:
         self.obs, infos = self.envs.reset(seed=self.reset_seed)
         n = self.cfg.num_envs
         if self.seeker is not None:  # waypoints from the reset seed: a resume redraws them
-            self.pose = _poses(infos, n)
+            self.pose = poses(infos, n)
             self.seeker.reset(n, np.random.default_rng([self.reset_seed, 1]))
         self.ep_return = np.zeros(n)
         self.ep_length = np.zeros(n, dtype=np.int64)
@@ -265,7 +266,7 @@ class _PQN:
             return self.model(torch.from_numpy(np.asarray(obs, dtype=np.float32)))
 
     def rollout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """T steps of every env; returns flat (obs, actions, lambda-returns)."""
+        """T steps of every env; flat (obs, actions, lambda-returns); the seeker's in last_seek."""
         cfg, n, T = self.cfg, self.cfg.num_envs, self.cfg.rollout_steps
         obs_buf = np.empty((T, n, *np.shape(self.obs)[1:]), dtype=np.float32)
         act = np.empty((T, n), dtype=np.int64)
@@ -301,17 +302,15 @@ class _PQN:
                 final_q[t, cut] = self._q(final).max(dim=1).values.numpy()
             self._log_episodes(np.asarray(r, dtype=np.float64), done[t], infos, eps)
             if self.seeker is not None:
-                self.pose = _poses(infos, n)
+                self.pose = poses(infos, n)
                 self.seeker.update(self.pose, done[t], self.rng)
             self.obs = nxt
             self.env_steps += n
         qmax[T] = self._q(self.obs).max(dim=1).values.numpy()
         next_q = np.where(done, final_q, qmax[1:])
-        seeker_next = None
-        if cfg.seek_trace == "cut":  # G_t stops where step t+1 was the seeker's
-            seeker_next = np.zeros_like(seek)
-            seeker_next[:-1] = seek[1:]
-        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam, seeker_next)
+        self.last_seek = seek
+        trace_cut = seeker_cut(seek) if cfg.seek_trace == "cut" else None
+        g = lambda_returns(rew, next_q, term, done, cfg.gamma, cfg.lam, trace_cut)
         return obs_buf.reshape(T * n, *obs_buf.shape[2:]), act.reshape(-1), g.reshape(-1)
 
     def _log_episodes(self, r: np.ndarray, done: np.ndarray, infos: dict, eps: float) -> None:
@@ -471,17 +470,6 @@ class _PQN:
                 log.close()
         self.envs.close()
         self.eval_envs.close()
-
-
-def _poses(infos: dict[str, Any], n: int) -> np.ndarray:
-    """The (n, 3) robot poses an env step reports (waypoint seeking needs them)."""
-    if "pose" not in infos:
-        raise DaacInputError(
-            "the env reports no info['pose']",
-            field="seek_prob",
-            expected="0 for environments without poses (seeking needs them)",
-        )
-    return np.asarray(infos["pose"], dtype=np.float64).reshape(n, 3)
 
 
 def train_pqn(

@@ -1,9 +1,10 @@
 """The fast trainer's learning step: lambda-returns of a rollout, eq. (6)'s loss on them.
 
-:func:`lambda_returns` spreads eq. (7)'s target over a rollout (Peng's Q(lambda));
-:func:`fit_returns` runs ``epochs`` passes of ``minibatches`` updates on the rollout's
-``(s_t, a_t, G_t)``. :mod:`daac.agents.pqn` (the loop: acting, logging, evaluation,
-resume) calls both; apart from it so each file stays one subject.
+:func:`lambda_returns` spreads eq. (7)'s target over a rollout (Peng's Q(lambda), or
+Watkins's where :func:`seeker_cut` marks the seeker's steps); :func:`fit_returns` runs
+``epochs`` passes of ``minibatches`` updates on the rollout's ``(s_t, a_t, G_t)``.
+:mod:`daac.agents.pqn` (the loop: acting, logging, evaluation, resume) calls them; apart
+from it so each file stays one subject.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def lambda_returns(
     lam: float,
     cut: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Peng's Q(lambda) returns of a (T, N) rollout, computed backwards.
+    """Q(lambda) returns of a (T, N) rollout, computed backwards: Peng's, or Watkins's with ``cut``.
 
     ``next_q[t]`` is ``max_a Q`` of step t's true successor (the final observation where
     an episode ended); ``terminated`` zeroes it; after a ``done`` step (or the rollout's
@@ -43,6 +44,19 @@ def lambda_returns(
         g = rewards[t] + gamma * np.where(stop[t], boot[t], mixed)
         out[t] = g
     return out
+
+
+def seeker_cut(seek: np.ndarray) -> np.ndarray:
+    """Watkins's cut of a (T, N) rollout whose step t the seeker drove where ``seek[t]``.
+
+    ``cut[t] = seek[t + 1]``: the return G_t stops (bootstrapping on max Q(s_{t+1}))
+    where the *next* action was the seeker's, since the trace past it would follow
+    another policy; G_t of a seeker's own step t still learns from r_t. The last row is
+    False (G_{T-1} stops at the rollout's end anyway).
+    """
+    cut = np.zeros(seek.shape, dtype=bool)
+    cut[:-1] = seek[1:]
+    return cut
 
 
 def fit_returns(

@@ -24,6 +24,17 @@ from daac.errors import DaacInputError
 from daac.sim import constants as C
 
 
+def poses(infos: dict[str, Any], n: int) -> np.ndarray:
+    """The (n, 3) robot poses an env step reports (waypoint seeking needs them)."""
+    if "pose" not in infos:
+        raise DaacInputError(
+            "the env reports no info['pose']",
+            field="seek_prob",
+            expected="0 for environments without poses (seeking needs them)",
+        )
+    return np.asarray(infos["pose"], dtype=np.float64).reshape(n, 3)
+
+
 def goal_obs(pose: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
     """(d_g, phi_g) of each waypoint in its robot's frame, as the Goal network reads them."""
     dx = waypoints[:, 0] - pose[:, 0]
