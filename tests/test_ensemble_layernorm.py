@@ -20,12 +20,15 @@ from daac.agents.checkpoint import load_checkpoint
 from daac.agents.ensemble import EnsembleNet
 from daac.agents.pretrained import weights_path
 from daac.cli import main
+from daac.compose import Composer
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
-from daac.eval.factory import make_policy, setup_named
+from daac.eval.factory import Setup, make_policy, setup_named
+from daac.eval.policy import ComposedPolicy
 from daac.runtime import Navigator
 from daac.runtime.ensemble import MeanNet
 from daac.safety.navigator import ShieldedNavigator
+from daac.safety.policy import ShieldedPolicy
 from test_runtime_ensemble import BACKENDS, _assert_same
 
 TINY = {  # tests/test_agents_pqn.py's tiny run, on the Avoidance preset
@@ -59,6 +62,13 @@ def ln(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return out
 
 
+def _composer(setup: Setup) -> Composer:
+    """The composer ``make_policy`` builds for ``setup`` (what the export must match)."""
+    policy = make_policy("daac", setup=setup)
+    assert isinstance(policy, ComposedPolicy)
+    return policy.composer
+
+
 def _ln_count(net: torch.nn.Module) -> int:
     return sum(isinstance(m, torch.nn.LayerNorm) for m in net.modules())
 
@@ -90,6 +100,7 @@ def test_a_mix_of_layer_norm_and_plain_members_is_the_mean_everywhere(tmp_path: 
     plain, normed = weights_path("avoid-spin"), weights_path("avoid-spin-pqn")
     assert main(["ensemble", "--out", str(tmp_path / "mix"), str(plain), str(normed)]) == 0
     net, _ = load_checkpoint(tmp_path / "mix")
+    assert isinstance(net, EnsembleNet)
     assert [_ln_count(m) for m in net.members] == [0, 4]
     setup = dataclasses.replace(
         setup_named("spin"), avoid_weights=str(tmp_path / "mix"), hold_turn=False
@@ -138,6 +149,7 @@ def test_daac_eval_composes_the_ensemble_behind_the_recovery_shield(
     policy = make_policy(
         "daac", avoid_weights=str(ln["ens"]), shield=True, shield_actions="spin-stop"
     )
+    assert isinstance(policy, ShieldedPolicy)
     assert len(policy.actions) == 8  # Table 1 and the shield's stop and in-place turns
     scan, goal = random_obs(50, seed=3)
     policy.reset(len(scan))
@@ -171,9 +183,7 @@ def test_the_export_decides_as_torch(
     nav = Navigator.load(nav_dir, backend=backend)
     assert isinstance(nav.avoid_net, MeanNet) and nav.avoid_members == K
     scan, goal = random_obs(2000, seed=4)
-    _assert_same(
-        nav.decide(scan, goal), make_policy("daac", setup=setup).composer.decide(scan, goal)
-    )  # type: ignore[attr-defined]
+    _assert_same(nav.decide(scan, goal), _composer(setup).decide(scan, goal))
     shielded = ShieldedNavigator(nav, actions="spin-stop")
     scans, goals = _cluttered_scans(300, nav.lidar.beams, seed=5)
     _, got = shielded.decide(scans, goals)
@@ -209,7 +219,7 @@ def test_the_robot_bridge_with_the_recovery_shield_decides_as_torch(
     robot = SimRobot("open-corner", seed=0)
     for g in robot.goals:
         bridge.add_goal(*g)
-    t, actions, agree = 0.0, [], 0
+    t, actions, agree = 0.0, list[int](), 0
     for _ in range(400):
         _feed(bridge, robot, t)
         cmd = bridge.decide(t)
@@ -217,6 +227,7 @@ def test_the_robot_bridge_with_the_recovery_shield_decides_as_torch(
             break
         assert bridge.scan is not None
         obs = {"scan": bridge.scan[None], "goal": np.array([[cmd.d_g, cmd.phi_g]], np.float32)}
+        assert cmd.action is not None  # driving
         agree += int(policy.act(obs)[0]) == cmd.action
         actions.append(cmd.action)
         robot.step(cmd.v, cmd.w, nav.dt)
@@ -268,10 +279,66 @@ def test_the_ros_nodes_default_export_follows_the_default_setup(
     assert second != first and nav.avoid_members == K
     scan, goal = random_obs(200, seed=8)
     assert np.abs(nav.decide(scan, goal).v_o - old.decide(scan, goal).v_o).max() > 1e-2
-    _assert_same(
-        nav.decide(scan, goal), make_policy("daac", setup=new_setup).composer.decide(scan, goal)
-    )  # type: ignore[attr-defined]
+    _assert_same(nav.decide(scan, goal), _composer(new_setup).decide(scan, goal))
     monkeypatch.setitem(
         setups.SETUPS, setups.DEFAULT_SETUP, dataclasses.replace(new_setup, c_t=new_setup.c_t + 1)
     )
     assert default_navigator() not in (first, second)  # new constants: a new export
+
+
+def test_the_ros_nodes_default_export_follows_new_weights_in_the_same_folder(
+    ln: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """New weights shipped under the same name and folder, the setup unchanged: the
+    digest reads the networks' JSON files (their weights' SHA-256), so a new export."""
+    import shutil
+    import tempfile
+
+    from daac.eval import setups
+    from daac.ros.ros1 import default_navigator
+
+    (tmp_path / "cache").mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "cache"))
+    weights = tmp_path / "avoid"
+    shutil.copytree(ln["m0"], weights)
+    setup = dataclasses.replace(
+        setups.setup_named(setups.DEFAULT_SETUP), avoid_weights=str(weights)
+    )
+    monkeypatch.setitem(setups.SETUPS, setups.DEFAULT_SETUP, setup)
+    first = default_navigator()
+    old = Navigator.load(first, backend="numpy")
+    shutil.rmtree(weights)
+    shutil.copytree(ln["ens"], weights)  # the same folder, other weights
+    second = default_navigator()
+    assert second != first and len(list((tmp_path / "cache").iterdir())) == 2
+    nav = Navigator.load(second, backend="numpy")
+    assert nav.avoid_members == K
+    scan, goal = random_obs(200, seed=9)
+    assert np.abs(nav.decide(scan, goal).v_o - old.decide(scan, goal).v_o).max() > 1e-2
+    _assert_same(nav.decide(scan, goal), _composer(setup).decide(scan, goal))
+
+
+def test_the_ros_cache_digest_follows_the_export_code(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A change to the export code during development (daac's version unchanged) gives
+    the default export a new cache folder."""
+    import shutil
+
+    from daac.ros import ros1
+
+    setup = setup_named("spin")
+    before = ros1.setup_digest(setup)
+    for rel in ros1.EXPORT_CODE:
+        src, dst = ros1.CODE_ROOT / rel, tmp_path / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        (shutil.copytree if src.is_dir() else shutil.copy)(src, dst)
+    monkeypatch.setattr(ros1, "CODE_ROOT", tmp_path)
+    assert ros1.setup_digest(setup) == before  # the same code: the same digest
+    with (tmp_path / "eval" / "export.py").open("a") as fh:
+        fh.write("\n# changed\n")
+    changed = ros1.setup_digest(setup)
+    (tmp_path / "eval" / "export.py").write_bytes((ros1.CODE_ROOT / "eval/export.py").read_bytes())
+    with (tmp_path / "runtime" / "bundle.py").open("a") as fh:
+        fh.write("\n# changed\n")
+    assert len({before, changed, ros1.setup_digest(setup)}) == 3

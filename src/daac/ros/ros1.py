@@ -50,8 +50,8 @@ def default_navigator() -> Path:
     """Export the shipped default setup once into a cache folder (needs torch).
 
     The folder's name carries :func:`setup_digest`, so a default whose networks or
-    constants changed (new weights shipped under the same setup name, another daac) is
-    exported anew instead of the old cache being driven.
+    constants changed (new weights shipped under the same setup name, another daac or
+    export code) is exported anew instead of the old cache being driven.
     """
     from daac.eval.export import export_navigator
     from daac.eval.setups import DEFAULT_SETUP, setup_named
@@ -64,10 +64,17 @@ def default_navigator() -> Path:
     return out
 
 
+# The daac package, and the code that writes an export (relative to it): hashed, since
+# a change there leaves __version__ as it was during development.
+CODE_ROOT = Path(__file__).resolve().parents[1]
+EXPORT_CODE = ("eval/export.py", "runtime")
+
+
 def setup_digest(setup: Setup) -> str:
-    """12 hex digits of SHA-256 over the daac version, the setup's fields and its two
-    networks' JSON files (model.json, ensemble.json and the members': they hold the
-    weights' SHA-256), read as files (no network is loaded)."""
+    """12 hex digits of SHA-256 over the daac version, the export code's source files
+    (:data:`EXPORT_CODE`), the setup's fields and its two networks' JSON files
+    (model.json, ensemble.json and the members': they hold the weights' SHA-256), read
+    as files (no network is loaded)."""
     import dataclasses
     import hashlib
 
@@ -75,6 +82,11 @@ def setup_digest(setup: Setup) -> str:
     from daac.agents.pretrained import resolve_weights
 
     h = hashlib.sha256(__version__.encode())
+    for rel in EXPORT_CODE:
+        path = CODE_ROOT / rel
+        for f in [path] if path.is_file() else sorted(path.glob("*.py")):
+            h.update(f.relative_to(CODE_ROOT).as_posix().encode())
+            h.update(f.read_bytes())
     h.update(json.dumps(dataclasses.asdict(setup), sort_keys=True).encode())
     for ref, kind in ((setup.goal_weights, "goal"), (setup.avoid_weights, "avoid")):
         folder = resolve_weights(ref, kind=kind)
