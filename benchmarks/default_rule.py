@@ -101,7 +101,12 @@ def _setup(name: str) -> Any:
         if not sep:
             changes["avoid_weights"] = part
         elif field in NUMBERS:
-            changes[field] = float(value)
+            try:
+                changes[field] = float(value)
+            except ValueError:
+                raise SystemExit(
+                    f"default_rule.py: {name}: {part!r}: {value!r} is not a number"
+                ) from None
         elif field in ("avoid", "goal"):
             changes[f"{field}_weights"] = value
         else:

@@ -301,3 +301,5 @@ def test_default_rule_names_a_setup_with_other_constants() -> None:
     assert mod._setup("seek:avoid-robust,c_t=6").avoid_weights == "avoid-robust"
     with pytest.raises(SystemExit, match="c_x=4"):
         mod._setup("seek:c_t=4,c_x=4")
+    with pytest.raises(SystemExit, match="'k_d=fast': 'fast' is not a number"):
+        mod._setup("seek:c_t=4,k_d=fast")
