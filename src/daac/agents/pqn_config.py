@@ -105,7 +105,9 @@ class PQNConfig(BaseModel):
     epsilon-random steps, and the seeker's returns leak into the values. Open; ``cut``
     because the seeker is another policy, not exploration noise around this one."""
     seed: int = 0
-    """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches)."""
+    """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches);
+    the seeker's waypoints of each fresh-episode batch come from ``default_rng([reset_seed,
+    1])``, ``reset_seed`` drawn from it, so a resume redraws them."""
     torch_threads: int = Field(default=1, ge=1)
     update_dtype: Literal["float32", "bfloat16"] = "float32"
     """Precision of an update's forward pass and loss (``torch.autocast`` on the CPU);
