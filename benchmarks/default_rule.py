@@ -278,21 +278,17 @@ def main() -> None:
             ap.error("--tune takes one setup")
         _tune(args.setups[0], args.tune)
         return
-    if args.seventh:
-        _third(args.setups, args.shield, SEVENTH_RULE, SEVENTH_SETS)
-        return
-    if args.fifth:
-        _third(args.setups, args.shield, FIFTH_RULE, FIFTH_SETS)
-        return
-    if args.sixth:
-        _third(args.setups, args.shield, SIXTH_RULE, SIXTH_SETS)
-        return
-    if args.fourth:
-        _third(args.setups, args.shield, FOURTH_RULE, FOURTH_SETS)
-        return
-    if args.third:
-        _third(args.setups, args.shield)
-        return
+    pooled_tests = {  # the tests judged by the third rule's thresholds, each on its sets
+        "third": (THIRD_RULE, THIRD_SETS),
+        "fourth": (FOURTH_RULE, FOURTH_SETS),
+        "fifth": (FIFTH_RULE, FIFTH_SETS),
+        "sixth": (SIXTH_RULE, SIXTH_SETS),
+        "seventh": (SEVENTH_RULE, SEVENTH_SETS),
+    }
+    for test, (rule, table) in pooled_tests.items():
+        if getattr(args, test):
+            _third(args.setups, args.shield, rule, table)
+            return
     if args.rooms:
         _rooms(args.setups, args.shield)
         return
