@@ -133,3 +133,13 @@ def test_resume_with_seeking_equals_straight_run(tmp_path: Path) -> None:
 
     ws, wr = weights(tmp_path / "straight"), weights(run)
     assert all(torch.equal(ws[k], wr[k]) for k in ws)
+
+
+def test_poses_reads_info_pose_or_names_the_env_without_one() -> None:
+    """One reader of ``info['pose']`` for both trainers' waypoint seeking."""
+    from daac.agents.seeker import poses
+
+    got = poses({"pose": [[1, 2, 3], [4, 5, 6]]}, 2, "daac/ObstacleAvoidance-v0")
+    assert got.dtype == np.float64 and got.shape == (2, 3) and got[1, 2] == 6.0
+    with pytest.raises(DaacInputError, match=r"seek_prob: CartPole-v1 reports no info\['pose'\]"):
+        poses({}, 2, "CartPole-v1")

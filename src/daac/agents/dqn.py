@@ -57,7 +57,7 @@ from daac.agents.runlog import (
     read_episodes_csv,
     versions,
 )
-from daac.agents.seeker import WaypointSeeker, load_seeker
+from daac.agents.seeker import WaypointSeeker, load_seeker, poses
 from daac.agents.vecenv import (
     action_table,
     final_outcome,
@@ -67,7 +67,6 @@ from daac.agents.vecenv import (
     real_next_obs,
     to_torch,
 )
-from daac.errors import DaacInputError
 
 MODEL_DIR = "model"
 
@@ -190,17 +189,8 @@ class _Trainer(S.ResumableRun):
     def _start_seeker(self, infos: Mapping[str, Any]) -> None:
         """New waypoints for fresh episodes (waypoint-seeking exploration only)."""
         if self.seeker is not None:
-            self.pose = self._infos_pose(infos)
+            self.pose = poses(infos, self.num_envs, self.config.env_id)
             self.seeker.reset(self.num_envs, self.rng)
-
-    def _infos_pose(self, infos: Mapping[str, Any]) -> np.ndarray:
-        if "pose" not in infos:
-            raise DaacInputError(
-                f"{self.config.env_id} reports no info['pose']",
-                field="seek_prob",
-                expected="0 for environments without poses (seeking needs them)",
-            )
-        return np.asarray(infos["pose"], dtype=np.float64).reshape(self.num_envs, 3)
 
     # -- learning ---------------------------------------------------------------------
     def select_actions(self, epsilon: float) -> np.ndarray:
@@ -352,7 +342,7 @@ class _Trainer(S.ResumableRun):
         # 2. store (s, a, r, s') with the true successor s' of finished episodes
         true_next = real_next_obs(next_obs, infos, done)
         if self.seeker is not None:
-            self.pose = self._infos_pose(infos)
+            self.pose = poses(infos, self.num_envs, self.config.env_id)
             self.seeker.update(self.pose, done, self.rng)
         self._store(self.nstep.push(self.obs, actions, rewards, true_next, terminated, truncated))
         self.action_log.append(actions)

@@ -192,7 +192,7 @@ class _PQN:
         self.obs, infos = self.envs.reset(seed=self.reset_seed)
         n = self.cfg.num_envs
         if self.seeker is not None:  # waypoints from the reset seed: a resume redraws them
-            self.pose = poses(infos, n)
+            self.pose = poses(infos, n, self.cfg.env_id)
             self.seeker.reset(n, np.random.default_rng([self.reset_seed, 1]))
         self.ep_return = np.zeros(n)
         self.ep_length = np.zeros(n, dtype=np.int64)
@@ -302,7 +302,7 @@ class _PQN:
                 final_q[t, cut] = self._q(final).max(dim=1).values.numpy()
             self._log_episodes(np.asarray(r, dtype=np.float64), done[t], infos, eps)
             if self.seeker is not None:
-                self.pose = poses(infos, n)
+                self.pose = poses(infos, n, cfg.env_id)
                 self.seeker.update(self.pose, done[t], self.rng)
             self.obs = nxt
             self.env_steps += n

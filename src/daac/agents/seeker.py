@@ -14,6 +14,7 @@ are unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -24,11 +25,11 @@ from daac.errors import DaacInputError
 from daac.sim import constants as C
 
 
-def poses(infos: dict[str, Any], n: int) -> np.ndarray:
+def poses(infos: Mapping[str, Any], n: int, env_id: str = "the env") -> np.ndarray:
     """The (n, 3) robot poses an env step reports (waypoint seeking needs them)."""
     if "pose" not in infos:
         raise DaacInputError(
-            "the env reports no info['pose']",
+            f"{env_id} reports no info['pose']",
             field="seek_prob",
             expected="0 for environments without poses (seeking needs them)",
         )
