@@ -83,16 +83,17 @@ THIRD_SETS: dict[str, ValidationSet] = {
 episodes on seeds no run had used, the paper rooms with 100 noise draws each."""
 
 
-FOURTH_SETS: dict[str, ValidationSet] = {
-    name: ValidationSet(v.scenario, v.seed + 100_000, v.episodes) for name, v in THIRD_SETS.items()
-}
+def _reseeded(table: Mapping[str, ValidationSet], offset: int) -> dict[str, ValidationSet]:
+    """``table``'s sets (scenario, size) on seeds ``offset`` higher: new episodes."""
+    return {n: ValidationSet(v.scenario, v.seed + offset, v.episodes) for n, v in table.items()}
+
+
+FOURTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 100_000)
 """Session 8's fourth sets (docs/TRAINING.md, "a last head-to-head"): the third sets'
 sizes on seeds 600000-600005."""
 
 
-FIFTH_SETS: dict[str, ValidationSet] = {
-    name: ValidationSet(v.scenario, v.seed + 200_000, v.episodes) for name, v in THIRD_SETS.items()
-}
+FIFTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 200_000)
 """Session 9's fifth sets (docs/TRAINING.md, "the seek recipe on the fast trainer"): the
 third sets' sizes on seeds 700000-700005."""
 
@@ -211,9 +212,7 @@ FIFTH_RULE = ThirdRule(sets=tuple(FIFTH_SETS))
 on the fifth sets, a new recipe's ensemble against the default."""
 
 
-SIXTH_SETS: dict[str, ValidationSet] = {
-    name: ValidationSet(v.scenario, v.seed + 300_000, v.episodes) for name, v in THIRD_SETS.items()
-}
+SIXTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 300_000)
 """Session 9's sixth sets (its second look): the third sets' sizes on seeds 800000-800005."""
 
 SIXTH_RULE = ThirdRule(sets=tuple(SIXTH_SETS))
@@ -239,9 +238,7 @@ WIDE_GRID: tuple[tuple[float, float], ...] = tuple(
 )
 """Session 9's grid for the ``seek_trace: peng`` recipe (docs/TRAINING.md)."""
 
-SEVENTH_SETS: dict[str, ValidationSet] = {
-    name: ValidationSet(v.scenario, v.seed + 400_000, v.episodes) for name, v in THIRD_SETS.items()
-}
+SEVENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 400_000)
 """Session 9's seventh sets (the ``peng`` recipe): the third sets' sizes on seeds
 900000-900005."""
 
