@@ -18,6 +18,7 @@ from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
 from daac.eval.factory import make_policy, setup_named
+from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import run_episodes
 from daac.runtime import Navigator
 from daac.runtime.bundle import FORMAT_VERSIONS, META_FILE
@@ -138,9 +139,9 @@ def test_a_setup_naming_an_ensemble_exports_it(ensembles: dict[str, Path], tmp_p
     nav = Navigator.load(export_navigator(tmp_path / "nav", setup), backend="numpy")
     assert isinstance(nav.avoid_net, MeanNet) and isinstance(nav.goal_net, CompiledNet)
     scan, goal = random_obs(200, seed=4)
-    _assert_same(
-        nav.decide(scan, goal), make_policy("daac", setup=setup).composer.decide(scan, goal)
-    )  # type: ignore[attr-defined]
+    policy = make_policy("daac", setup=setup)
+    assert isinstance(policy, ComposedPolicy)
+    _assert_same(nav.decide(scan, goal), policy.composer.decide(scan, goal))
 
 
 def test_cli_export(ensembles: dict[str, Path], tmp_path: Path) -> None:

@@ -54,7 +54,7 @@ class SimRobot:
         self.sim.set_world(0, ep.world)
         self.sim.pose[0] = ep.start
         self.sim.seed_noise(self.rng)
-        self.goals = [tuple(map(float, g)) for g in ep.goals]
+        self.goals: list[tuple[float, float]] = [(float(g[0]), float(g[1])) for g in ep.goals]
         self.time = 0.0
         self.path_length = 0.0
         self.min_clearance = math.inf
