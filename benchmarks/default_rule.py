@@ -42,6 +42,13 @@ highest pooled success; within 1 point the fewer collisions, then, for ``ct``, 5
 the point listed first). ``--sixth`` and ``--seventh``: the third rule's thresholds on
 ``SIXTH_SETS`` / ``SEVENTH_SETS`` (seeds 800000-5 / 900000-5), session 9's second and
 third recipes against the default.
+
+``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
+planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
+``PLANNER_C_T_GRID`` on ``PLANNER_SETS`` (the two map suites and their unmapped twins,
+seeds 1000001-1000014), behind the recovery shield and without it, then the verdict of
+``PLANNER_RULE``. The Goal network alone behind the planner and the shield is reported
+beside them.
 """
 
 from __future__ import annotations
@@ -60,6 +67,8 @@ from daac.eval.validation import (
     FOURTH_RULE,
     FOURTH_SETS,
     K_D_C_T_GRID,
+    PLANNER_RULE,
+    PLANNER_SETS,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
@@ -85,7 +94,7 @@ TIE: float = 0.01  # --second: challengers within this of the best pooled succes
 ROOM_TIE: float = 0.02  # --rooms: within this of the best summed room success tie
 
 
-NUMBERS = ("c_t", "k_d", "d_close")  # the setup's constants a name may override
+NUMBERS = ("c_t", "k_d", "d_close", "planner_c_t")  # the constants a name may override
 
 
 def _setup(name: str) -> Any:
@@ -114,10 +123,11 @@ def _setup(name: str) -> Any:
     return replace(setup_named(base), **changes)
 
 
-def _policy(name: str, shield: bool) -> Any:
-    """DAAC with setup ``name`` (``_setup``), behind the recovery shield if ``shield``."""
+def _policy(name: str, shield: bool, planner: str | None = None, policy: str = "daac") -> Any:
+    """``policy`` (DAAC) with setup ``name`` (``_setup``), behind the recovery shield if
+    ``shield`` and behind ``planner`` if given."""
     kw: dict[str, Any] = {"shield": True, "shield_actions": "spin-stop"} if shield else {}
-    return make_policy("daac", setup=_setup(name), **kw)
+    return make_policy(policy, setup=_setup(name), planner=planner, **kw)
 
 
 def _members(policy: Any) -> int:
@@ -146,22 +156,29 @@ def _pooled_table(
     shield: bool,
     *,
     show_members: bool = False,
+    planner: str | None = None,
+    policy_name: str = "daac",
+    header: bool = True,
 ) -> tuple[dict[str, tuple[float, float]], dict[str, int]]:
-    """Run DAAC with each setup on ``sets`` of ``table`` and print one markdown row each
-    (success / collision per set, then pooled); the pooled rates and member counts."""
+    """Run ``policy_name`` (DAAC) with each setup on ``sets`` of ``table`` (behind
+    ``planner`` if given) and print one markdown row each (success / collision per set,
+    then pooled; the table's head first if ``header``); the pooled rates and member counts."""
     cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
-    print(f"| setup |{' members |' if show_members else ''} {cols} | pooled success / collision |")
-    print("|---" * (2 + show_members + len(sets)) + "|")
+    if header:
+        head = f"| setup |{' members |' if show_members else ''} {cols}"
+        print(f"{head} | pooled success / collision |")
+        print("|---" * (2 + show_members + len(sets)) + "|")
     rates, members = {}, {}
     for name in setups:
-        policy = _policy(name, shield)
+        policy = _policy(name, shield, planner, policy_name)
         summaries = validate(policy, sets, table)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name], members[name] = pooled(summaries), _members(policy)
         s, c = rates[name]
         size = f" {members[name]} |" if show_members else ""
-        print(f"| {name} |{size} {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
-    if shield:
+        label = name if policy_name == "daac" else f"{policy_name} ({name})"
+        print(f"| {label} |{size} {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
+    if shield and planner is None:
         print(SHIELD_NOTE)
     return rates, members
 
@@ -254,6 +271,31 @@ def _tune(setup: str, grid_name: str) -> None:
     print(f"chosen: {'k_D, c_T' if pairs else 'c_T'} = {chosen}")
 
 
+def _planner_ct(setup: str) -> None:
+    """Session 10's planner c_T (module docstring): each grid point behind the planner,
+    shielded and bare, on the planner sets, then ``PLANNER_RULE``'s verdict."""
+    sep = "," if ":" in setup else ":"
+    rule = PLANNER_RULE
+    names = [f"{setup}{sep}planner_c_t={c:g}" for c in rule.grid]
+    runs: dict[bool, dict[float, tuple[float, float]]] = {}
+    for shield in (True, False):
+        print(f"DAAC behind the planner, {'behind the recovery shield' if shield else 'bare'}:")
+        rates, _ = _pooled_table(names, rule.sets, PLANNER_SETS, shield, planner="astar")
+        runs[shield] = {c: rates[n] for c, n in zip(rule.grid, names, strict=True)}
+        print()
+    print("Reported only: the Goal network alone behind the planner and the shield:")
+    _pooled_table([setup], rule.sets, PLANNER_SETS, True, planner="astar", policy_name="goal")
+    st = _setup(setup)
+    current = (setup_named(st) if isinstance(st, str) else st).behind_planner().c_t
+    if current not in rule.grid:
+        raise SystemExit(f"default_rule.py: {setup}: its c_T {current:g} is not in {rule.grid}")
+    chosen = rule.verdict(runs[True], runs[False], current)
+    if chosen is None:
+        print(f"planner_c_t stays unset: behind the planner {setup} keeps c_T = {current:g}")
+    else:
+        print(f"the new planner_c_t of {setup}: {chosen:g}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
@@ -265,14 +307,21 @@ def main() -> None:
     ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
     ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
+    ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
     tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "tune")
+    tests += ("planner_ct",)
     chosen = [t for t in tests if getattr(args, t)]
-    if args.shield and (not chosen or args.tune):
+    if args.shield and (not chosen or args.tune or args.planner_ct):
         ap.error("--shield goes with one of --second ... --seventh")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --seventh, --tune) run one at a time")
+        ap.error("the tests (--second ... --seventh, --tune, --planner-ct) run one at a time")
+    if args.planner_ct:
+        if len(args.setups) != 1:
+            ap.error("--planner-ct takes one setup")
+        _planner_ct(args.setups[0])
+        return
     if args.tune:
         if len(args.setups) != 1:
             ap.error("--tune takes one setup")

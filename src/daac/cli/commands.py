@@ -114,7 +114,8 @@ def _success_note(scenario: Any) -> str | None:
 
 
 def _setup_from_args(args: argparse.Namespace) -> Setup:
-    """--setup, with any of --avoid-weights / --k-d / --c-t / --d-l / --d-g laid over it."""
+    """--setup, with any of --avoid-weights / --k-d / --c-t / --planner-c-t / --d-l / --d-g
+    laid over it. A --c-t alone holds behind the planner too (it replaces planner_c_t)."""
     from daac.eval.setups import setup_named
 
     over = {
@@ -124,6 +125,8 @@ def _setup_from_args(args: argparse.Namespace) -> Setup:
         "d_close": args.d_g,
     }
     changes: dict[str, Any] = {k: v for k, v in over.items() if v is not None}
+    if args.c_t is not None or args.planner_c_t is not None:
+        changes["planner_c_t"] = args.planner_c_t
     if args.d_l is not None:
         changes["d_l"] = None if math.isinf(args.d_l) else args.d_l
     return dataclasses.replace(setup_named(args.setup), **changes)

@@ -177,7 +177,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=A.real(0, lo_open=True),
         help="k_D of eq. (16) for daac (default: the setup's)",
     )
-    e.add_argument("--c-t", type=A.real(), help="c_T of eq. (16) for daac (default: the setup's)")
+    e.add_argument(
+        "--c-t",
+        type=A.real(),
+        help="c_T of eq. (16) for daac, with or without --planner (default: the setup's)",
+    )
+    e.add_argument(
+        "--planner-c-t",
+        type=A.real(),
+        help="c_T of eq. (16) for daac behind --planner (default: the setup's planner_c_t,"
+        " else its c_T)",
+    )
     e.add_argument(
         "--d-g", type=A.real(0), help="D_g of eq. (15) for daac, metres (default: setup's)"
     )

@@ -163,11 +163,12 @@ def make_policy(
         raise DaacInputError(
             "shield actions without the shield", field="--shield-actions", expected="--shield"
         )
-    if planner is not None:
+    if planner is not None:  # the setup as it runs behind the planner (its planner_c_t)
         inner = make_policy(
-            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
-            goal_weights=goal_weights, avoid_weights=avoid_weights,
+            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st.behind_planner(),
+            lam=lam, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
+        _keep_setup_name(inner, setup)
         return with_planner(inner, planner)
     if name not in POLICY_NAMES:
         raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
@@ -217,6 +218,12 @@ def make_policy(
     return policy
 
 
+def _keep_setup_name(policy: Policy, setup: str | Setup) -> None:
+    """Record the setup's name on a composed policy built from its planner form."""
+    if isinstance(setup, str) and hasattr(policy, "setup"):
+        policy.setup = setup
+
+
 def stop_actions(robot: RobotConfig, setup: Setup) -> tuple[int, ...]:
     """The robot's stop actions (v = w = 0) if the setup leaves them out of eq. (17)."""
     if setup.may_stop:
@@ -248,15 +255,19 @@ def policy_for_row(
     *,
     goal_weights: str | Path | None = None,
     avoid_weights: str | Path | None = None,
+    behind_planner: bool = False,
 ) -> Policy:
     """The policy of a bench row: ``NAME`` (default setup) or ``NAME-SETUP`` for a composed
     one, either followed by ``+planner`` for the A* planner in front of it; a final
     ``+shield`` puts it behind the safety shield, ``+shield-ACTIONSET`` behind the shield
-    with that set's extra actions as recovery (e.g. ``daac+shield-spin-stop``)."""
-    mine = {"goal_weights": goal_weights, "avoid_weights": avoid_weights}
+    with that set's extra actions as recovery (e.g. ``daac+shield-spin-stop``).
+    ``behind_planner``: build the row's setup as it runs behind the planner
+    (:meth:`Setup.behind_planner`; ``ROW+planner`` sets it for ``ROW``)."""
     head, shield, acts = row.rpartition(SHIELD_SUFFIX)
     if shield and head and (not acts or acts.startswith("-")):
-        inner = policy_for_row(head, weights_dir, **mine)
+        inner = policy_for_row(
+            head, weights_dir, goal_weights=goal_weights, avoid_weights=avoid_weights
+        )
         if not acts:  # ROW+shield: the inner policy's own action table
             shielded = ShieldedPolicy(inner)
         else:  # ROW+shield-ACTIONSET: the shield may also run that set's extra actions
@@ -267,7 +278,11 @@ def policy_for_row(
         return shielded
     base, plus, extra = row.partition("+")
     if plus and extra == "planner":
-        return with_planner(policy_for_row(base, weights_dir, **mine), "astar")
+        inner = policy_for_row(
+            base, weights_dir, goal_weights=goal_weights, avoid_weights=avoid_weights,
+            behind_planner=True,
+        )  # fmt: skip
+        return with_planner(inner, "astar")
     if plus:
         raise DaacInputError(
             f"unknown policy '{row}'", field="--policies", expected="ROW or ROW+planner"
@@ -287,13 +302,15 @@ def policy_for_row(
         return policy
     if setup and setup not in SETUPS:
         raise unknown_choice("setup", setup, SETUPS, field=f"--policies {row}")
+    named = setup or DEFAULT_SETUP
     policy = make_policy(
         name,
         weights_dir=weights_dir,
-        setup=setup or DEFAULT_SETUP,
+        setup=setup_named(named).behind_planner() if behind_planner else named,
         goal_weights=goal_weights,
         avoid_weights=avoid_weights,
     )
+    _keep_setup_name(policy, named)
     if setup:
         policy.name = row
     return policy

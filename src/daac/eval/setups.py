@@ -7,7 +7,7 @@ importing torch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from daac.errors import unknown_choice
 from daac.sim import constants as C
@@ -96,6 +96,10 @@ class Setup:
         hold_turn: an in-place turn keeps its direction until the robot moves
             (``ComposedPolicy``; the exported runtime has no such memory).
             Both apply to the fused rules; ``goal`` / ``avoid`` run a skill as trained.
+        planner_c_t: eq. (16)'s c_T when the A* planner leads (``--planner``): the
+            path already keeps the robot off the mapped obstacles, so the Avoidance
+            network may be wanted only at nearer danger. None: ``c_t`` (docs/TRAINING.md,
+            "Session 10").
     """
 
     avoid_weights: str
@@ -107,6 +111,13 @@ class Setup:
     action_set: str = DEFAULT_ACTION_SET
     may_stop: bool = True
     hold_turn: bool = False
+    planner_c_t: float | None = None
+
+    def behind_planner(self) -> Setup:
+        """This setup as it runs behind the global planner: c_T = ``planner_c_t`` if set."""
+        if self.planner_c_t is None:
+            return self
+        return replace(self, c_t=self.planner_c_t)
 
 
 SETUPS: dict[str, Setup] = {

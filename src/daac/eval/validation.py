@@ -18,7 +18,8 @@ no choice had used (:data:`SECOND_SETS`), each episode weighing the same.
 ensemble (:func:`next_member`) on :data:`THIRD_SETS`, and :data:`FOURTH_RULE` the two
 shipped ensembles on :data:`FOURTH_SETS` (800 new episodes each). :data:`FIFTH_RULE`
 ("Session 9") tests a new recipe's ensemble, its c_T chosen by :func:`pick_threshold` on
-the second sets, on :data:`FIFTH_SETS`.
+the second sets, on :data:`FIFTH_SETS`. :data:`PLANNER_RULE` ("Session 10") chooses the
+c_T the default setup runs with behind the global planner, on :data:`PLANNER_SETS`.
 """
 
 from __future__ import annotations
@@ -244,6 +245,56 @@ SEVENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 400_000)
 
 SEVENTH_RULE = ThirdRule(sets=tuple(SEVENTH_SETS))
 """Declared in docs/TRAINING.md ("Session 9: the seeker's returns kept in") before its runs."""
+
+PLANNER_SETS: dict[str, ValidationSet] = {
+    "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
+    "bookstore": ValidationSet("bookstore", 1_000_004, 100),
+    "turtlebot3-world-unmapped": ValidationSet("turtlebot3-world-unmapped", 1_000_011, 100),
+    "bookstore-unmapped": ValidationSet("bookstore-unmapped", 1_000_014, 100),
+}
+"""Session 10's planner sets (docs/TRAINING.md, "the threshold behind the planner"): the two
+map suites and their twins with obstacles the planner's map lacks, 100 pairs each on seeds
+no run had used."""
+
+PLANNER_C_T_GRID: tuple[float, ...] = (5.0, 4.0, 3.0, 2.0, 1.0)
+"""Session 10's grid of eq. (16)'s c_T behind the planner; 5 is the setups' own c_T."""
+
+
+@dataclass(frozen=True)
+class PlannerRule:
+    """Session 10's choice of ``Setup.planner_c_t`` (docs/TRAINING.md).
+
+    Among the grid points whose unshielded pooled collision rate (``daac+planner``) is at
+    most ``collision_margin`` above the current c_T's, :func:`pick_threshold` takes the
+    shielded (``daac+planner+shield-spin-stop``) pooled success, a tie within ``tie`` going
+    to fewer collisions, then to the current c_T. The pick replaces the current c_T only
+    with a shielded pooled success at least ``margin`` higher.
+    """
+
+    sets: tuple[str, ...] = tuple(PLANNER_SETS)
+    grid: tuple[float, ...] = PLANNER_C_T_GRID
+    margin: float = 0.03
+    collision_margin: float = 0.02
+    tie: float = 0.01
+
+    def verdict(
+        self,
+        shielded: Mapping[float, tuple[float, float]],
+        bare: Mapping[float, tuple[float, float]],
+        current: float,
+    ) -> float | None:
+        """The new planner c_T, or None to keep ``current`` (arguments: :func:`pooled` pairs
+        by grid point, shielded and unshielded)."""
+        cap = bare[current][1] + self.collision_margin + EPS
+        allowed = {c: shielded[c] for c in self.grid if bare[c][1] <= cap}
+        chosen = pick_threshold(allowed, self.tie, prefer=current)
+        if chosen == current or shielded[chosen][0] < shielded[current][0] + self.margin - EPS:
+            return None
+        return chosen
+
+
+PLANNER_RULE = PlannerRule()
+"""Declared in docs/TRAINING.md ("Session 10") before its runs."""
 
 EARLY_FALL: float = 1.0
 """Session 9's second member criterion: the mean of max_a Q_o (what
