@@ -100,26 +100,77 @@ NUMBERS = ("c_t", "k_d", "d_close", "planner_c_t")  # the constants a name may o
 def _setup(name: str) -> Any:
     """``seek`` -> the named setup; ``seek:W`` / ``seek:avoid=W`` -> it with Avoidance
     network ``W``; ``seek:goal=W`` -> it with Goal network ``W``; ``seek:avoid=W,c_t=4``
-    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close`` likewise)."""
+    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close`` likewise).
+
+    Parts are split only at a ``,`` that starts another ``KEY=`` (avoid, goal, c_t, k_d,
+    d_close), so a path may hold commas (``seek:avoid=runs/a,b/model,c_t=4``). A value
+    in quotes (``avoid="runs/x,c_t=1"`` or ``'...'``) is taken as written, for a path
+    holding ``,KEY=`` itself. Anything else (``,c_x=4``, an empty value, an unclosed
+    quote) is one SystemExit naming the part, and for a typo the nearest key."""
+    import difflib
+    import re
+
     if ":" not in name:
         return name
     base, spec = name.split(":", 1)
+    keys = ("avoid", "goal", *NUMBERS)
+    quoted = re.compile(rf"(?:({'|'.join(keys)})=)?(['\"])")  # [KEY=] then a quote
+    next_key = re.compile(rf",(?=(?:{'|'.join(keys)})=)")
+    key_like = re.compile(r",([A-Za-z_]\w*)=")  # inside a value: a mistyped key?
+
+    def fail(part: str, why: str) -> SystemExit:
+        return SystemExit(f"default_rule.py: {name}: {part!r}: {why}")
+
+    def unknown(part: str, key: str) -> SystemExit:
+        near = difflib.get_close_matches(key, keys, n=1)
+        hint = f" (did you mean {near[0]}=?)" if near else ""
+        return fail(
+            part,
+            f"{key}= is not avoid=, goal= or {NUMBERS}{hint}; quote a path that holds"
+            f' ",{key}=": avoid="..."',
+        )
+
+    parts: list[tuple[str | None, str, str]] = []  # (key or None for bare, value, as written)
+    rest = spec
+    while True:
+        m = quoted.match(rest)
+        if m:  # a quoted value: up to the same quote, then "," or the end
+            close = rest.find(m.group(2), m.end())
+            if close < 0:
+                raise fail(rest, f"no closing {m.group(2)}")
+            part, value, rest = rest[: close + 1], rest[m.end() : close], rest[close + 1 :]
+            parts.append((m.group(1), value, part))
+            if rest and not rest.startswith(","):
+                raise fail(part + rest, "expected , or the end after the closing quote")
+        else:
+            cut = next_key.search(rest)
+            part, rest = (rest[: cut.start()], rest[cut.start() :]) if cut else (rest, "")
+            field, sep, value = part.partition("=")
+            if not sep:  # a part without "=" is the Avoidance network
+                field, value = "avoid", part
+            elif field not in keys:
+                raise unknown(part, field)
+            inner = key_like.search(value)
+            if inner and inner.group(1) not in keys:
+                raise unknown(part, inner.group(1))
+            parts.append((field, value, part))
+        if not rest:
+            break
+        rest = rest[1:]  # the "," before the next part
     changes: dict[str, Any] = {}
-    for part in spec.split(","):  # a part without "=" is the Avoidance network
-        field, sep, value = part.partition("=")
-        if not sep:
-            changes["avoid_weights"] = part
-        elif field in NUMBERS:
+    for field, value, part in parts:
+        field = field or "avoid"
+        if not value:
+            raise fail(part, "empty value")
+        if f"{field}_weights" in changes or field in changes:
+            raise fail(part, f"{field} given twice")
+        if field in NUMBERS:
             try:
                 changes[field] = float(value)
             except ValueError:
-                raise SystemExit(
-                    f"default_rule.py: {name}: {part!r}: {value!r} is not a number"
-                ) from None
-        elif field in ("avoid", "goal"):
-            changes[f"{field}_weights"] = value
+                raise fail(part, f"{value!r} is not a number") from None
         else:
-            raise SystemExit(f"default_rule.py: {name}: {part!r} is not avoid=, goal= or {NUMBERS}")
+            changes[f"{field}_weights"] = value
     return replace(setup_named(base), **changes)
 
 

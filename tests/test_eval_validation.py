@@ -303,3 +303,39 @@ def test_default_rule_names_a_setup_with_other_constants() -> None:
         mod._setup("seek:c_t=4,c_x=4")
     with pytest.raises(SystemExit, match="'k_d=fast': 'fast' is not a number"):
         mod._setup("seek:c_t=4,k_d=fast")
+
+
+def test_default_rule_setup_names_take_paths_with_commas() -> None:
+    """``SETUP:avoid=W,...``: a part ends only at a ``,`` that starts another key, so W
+    may hold commas; a quoted W may hold even ``,c_t=``; a mistyped key or a broken
+    quote is one SystemExit naming the part (and the nearest key)."""
+    import importlib.util
+    from pathlib import Path
+
+    from daac.eval.factory import setup_named
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "default_rule.py"
+    spec = importlib.util.spec_from_file_location("default_rule", script)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    seek = setup_named("seek")
+    got = mod._setup("seek:avoid=runs/a,b/model,c_t=4,goal=g,1")
+    assert (got.avoid_weights, got.c_t, got.goal_weights) == ("runs/a,b/model", 4.0, "g,1")
+    got = mod._setup("seek:runs/a,b,k_d=2")  # the bare form too
+    assert (got.avoid_weights, got.k_d, got.c_t) == ("runs/a,b", 2.0, seek.c_t)
+    got = mod._setup('seek:avoid="runs/x,c_t=1/m",c_t=3')
+    assert (got.avoid_weights, got.c_t) == ("runs/x,c_t=1/m", 3.0)
+    assert mod._setup("seek:'w,k_d=2'").avoid_weights == "w,k_d=2"
+    assert mod._setup("seek:goal='a,b'").goal_weights == "a,b"
+    for bad, message in [
+        ("seek:avoid=W,c_x=4", r"'avoid=W,c_x=4': c_x= is not .* \(did you mean c_t=\?\)"),
+        ("seek:c_tt=4", r"'c_tt=4': c_tt= is not .*did you mean c_t="),
+        ('seek:avoid="runs/x', 'no closing "'),
+        ("seek:avoid='a'b,c_t=1", "after the closing quote"),
+        ("seek:avoid=,c_t=1", "'avoid=': empty value"),
+        ("seek:W,avoid=V", "'avoid=V': avoid given twice"),
+        ("seek:c_t=4,c_t=5", "c_t given twice"),
+    ]:
+        with pytest.raises(SystemExit, match=message):
+            mod._setup(bad)
