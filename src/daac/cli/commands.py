@@ -312,14 +312,52 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
     from daac.agents.pretrained import resolve_weights
     from daac.errors import DaacInputError
 
-    if len(args.members) < 2:
-        raise DaacInputError("one member", field="members", expected="two or more networks")
-    paths = [resolve_weights(m, kind=args.kind, field="members") for m in args.members]
-    out = write_ensemble(args.out, paths, args.kind)
+    kind = args.kind or "avoid"
+    if args.sweep is not None:
+        kind, paths = _sweep_members(args)
+    elif args.label is not None or args.passed or args.min_success is not None:
+        raise DaacInputError(
+            "--label, --passed and --min-success choose among a sweep's trials",
+            field="--sweep",
+            expected="--sweep DIR with them",
+        )
+    elif len(args.members) < 2:
+        n = "no member" if not args.members else "one member"
+        raise DaacInputError(n, field="members", expected="two or more networks, or --sweep DIR")
+    else:
+        paths = [resolve_weights(m, kind=kind, field="members") for m in args.members]
+    out = write_ensemble(args.out, paths, kind)
     try:  # every member checked as a checkpoint, and against the first one
-        load_checkpoint(out, expect_kind=args.kind)
+        load_checkpoint(out, expect_kind=kind)
     except DaacInputError:
         shutil.rmtree(out)
         raise
-    print(f"{args.kind} ensemble of {len(paths)} networks written to {out}/")
+    print(f"{kind} ensemble of {len(paths)} networks written to {out}/")
     return 0
+
+
+def _sweep_members(args: argparse.Namespace) -> tuple[str, list[Path]]:
+    """``daac ensemble --sweep DIR``: the sweep's skill and the chosen trials' model
+    folders (each printed, and each trial left out with why)."""
+    from daac.errors import DaacInputError
+    from daac.sweep.records import ensemble_members
+
+    if args.members:
+        raise DaacInputError(
+            "members and --sweep both given", field="members", expected="one of the two"
+        )
+    skill, members, left = ensemble_members(
+        Path(args.sweep), args.label, passed=args.passed, min_success=args.min_success
+    )
+    if args.kind is not None and args.kind != skill:
+        raise DaacInputError(
+            f"--kind {args.kind}, but the sweep trained {skill} networks",
+            file=Path(args.sweep) / "sweep.json",
+            field="--kind",
+            expected=skill,
+        )
+    for key, _ in members:
+        print(f"member: {key}")
+    for line in left:
+        print(f"left out: {line}")
+    return skill, [path for _, path in members]

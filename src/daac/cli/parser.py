@@ -271,8 +271,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="combine trained networks of one kind into one, the mean of their Q and V",
     )
     en.add_argument("--out", required=True, help="new folder (use it as --avoid-weights OUT)")
-    en.add_argument("--kind", default="avoid", choices=("goal", "avoid"), help="network kind")
-    en.add_argument("members", nargs="+", help=f"two or more: {WEIGHTS_HELP}")
+    en.add_argument(
+        "--kind", choices=("goal", "avoid"), help="network kind (default avoid; --sweep: its skill)"
+    )
+    en.add_argument("members", nargs="*", help=f"two or more: {WEIGHTS_HELP}")
+    en.add_argument(
+        "--sweep", metavar="DIR", help="instead of members: the done trials of this `daac sweep`"
+    )
+    en.add_argument("--label", help="--sweep: the grid combination (sweep.md's row label)")
+    en.add_argument(
+        "--passed", action="store_true", help="--sweep: only trials that stopped at their bar"
+    )
+    en.add_argument(
+        "--min-success",
+        type=A.real(0, 1),
+        metavar="RATE",
+        help="--sweep: only trials whose eval success rate is at least RATE",
+    )
     en.set_defaults(func=_cmd_ensemble)
 
     sw = sub.add_parser(

@@ -3,6 +3,7 @@
 The run folders are the truth: a trial writes ``trial.json`` (done, or failed with its
 error) when it ends and then refreshes OUT/sweep.json and OUT/sweep.md under a file lock,
 so the reports follow the sweep while it runs and survive a kill of the driver.
+:func:`ensemble_members` reads the records back: the trials ``daac ensemble --sweep`` takes.
 """
 
 from __future__ import annotations
@@ -136,3 +137,83 @@ def run_and_record(
     )
     write_reports(spec, out)
     return res
+
+
+def ensemble_members(
+    out: Path,
+    label: str | None = None,
+    passed: bool = False,
+    min_success: float | None = None,
+) -> tuple[str, list[tuple[str, Path]], list[str]]:
+    """The trials of sweep ``out`` that make an ensemble (``daac ensemble --sweep``).
+
+    Reads ``out/sweep.json`` and takes the ``done`` trials of one grid combination
+    (``label``, as in sweep.md; needed only when the sweep has several), in the sweep's
+    order, optionally only those whose training stopped at its quality bar (``passed``:
+    ``train.stopped_by == "quality"``) or whose evaluation reached ``min_success``.
+    Returns the skill, ``(trial, OUT/runs/TRIAL/model)`` per member, and one line per
+    trial of the combination left out (why).
+
+    Raises:
+        DaacInputError: no sweep.json, an unknown label (the nearest named), a filter on
+            an evaluation the sweep did not run, or fewer than two members left.
+    """
+    from daac.errors import DaacInputError, unknown_choice
+
+    file = out / "sweep.json"
+    doc = _read(file)
+    if doc is None or not isinstance(doc.get("trials"), list):
+        raise DaacInputError(
+            "no sweep records", file=file, expected="the --out folder of a `daac sweep`"
+        )
+    skill = str((doc.get("spec") or {}).get("skill"))
+    if skill not in ("goal", "avoid"):
+        raise DaacInputError(
+            f"a {skill!r} sweep: only goal and avoid networks make ensembles",
+            file=file,
+            field="spec.skill",
+            expected="goal or avoid",
+        )
+    trials: list[dict[str, Any]] = doc["trials"]
+    labels = list(dict.fromkeys(str(t.get("label")) for t in trials))
+    if label is None and len(labels) > 1:
+        raise DaacInputError(
+            f"this sweep has {len(labels)} grid combinations",
+            file=file,
+            field="--label",
+            expected="one of " + ", ".join(labels),
+        )
+    label = labels[0] if label is None and labels else label
+    if label not in labels:
+        raise unknown_choice("grid combination", str(label), labels, field="--label", file=file)
+    if min_success is not None and all(t.get("eval") is None for t in trials):
+        raise DaacInputError(
+            "the sweep evaluated no trial", file=file, field="--min-success", expected="an eval:"
+        )
+    members: list[tuple[str, Path]] = []
+    left: list[str] = []
+    for t in (t for t in trials if t.get("label") == label):
+        key = str(t.get("trial"))
+        stopped = (t.get("train") or {}).get("stopped_by")
+        success = (t.get("eval") or {}).get("success_rate")
+        why = (
+            f"status {t.get('status')}"
+            if t.get("status") != "done"
+            else f"stopped by {stopped}, not at its quality bar"
+            if passed and stopped != "quality"
+            else f"eval success {success} < {min_success}"
+            if min_success is not None and (success is None or success < min_success)
+            else None
+        )
+        if why:
+            left.append(f"{key}: {why}")
+        else:
+            members.append((key, run_dir_of(out, key) / "model"))
+    if len(members) < 2:
+        raise DaacInputError(
+            f"{len(members)} trial(s) of {label!r} left to combine"
+            + ("".join(f"; {line}" for line in left)),
+            file=file,
+            expected="two or more done trials",
+        )
+    return skill, members, left
