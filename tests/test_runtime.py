@@ -120,6 +120,7 @@ def test_format_is_self_describing(exports: dict[tuple[str, str], Path]) -> None
         "c_t": 5.0,
         "d_close": 1.0,
         "max_exponent": MAX_EXPONENT,
+        "planner_c_t": None,  # seek has none: c_t on a path too
     }
     assert meta["d_l"] == 2.0 and meta["dt"] == 0.2
     assert meta["actions"][0] == [0.4, 0.0] and len(meta["actions"]) == 5

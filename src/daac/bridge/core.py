@@ -1,13 +1,22 @@
 """The robot loop without ROS: scans and odometry in, velocity commands out.
 
 :class:`NavBridge` holds the latest scan (already on the network's layout)
-and pose, a queue of goals, and a :class:`~daac.runtime.Navigator`. A ROS node
+and pose, a queue of goals or one global planner's path, and a
+:class:`~daac.runtime.Navigator`. A ROS node
 (``daac.ros.ros1``, ``daac.ros.ros2``) feeds it messages and publishes what
 :meth:`NavBridge.decide` returns every ``dt``; :meth:`NavBridge.stale` is the
 watchdog, polled faster, that zeroes the velocity as soon as the scan or the
 odometry is older than its timeout. All times are the caller's clock in
 seconds, taken when a message is *received* (header stamps from another
 machine's clock would make the watchdog depend on clock sync).
+
+Path following (:meth:`NavBridge.on_path`, a nav_msgs/Path from move_base or
+Nav2's planner server) is the simulator's ``--planner astar`` follower
+(``waypoint_distance: path``) without its costmap: the navigator is told the
+point ``lookahead`` metres ahead along the path from the robot's projection, at
+the distance min(lookahead, path length left), so eq. (15)'s D_g fires only near
+the path's end, its goal. There is no map on the robot, so no line-of-sight check
+pulls the carrot in at a corner: the planner's path must keep corners wide enough.
 """
 
 from __future__ import annotations
@@ -21,7 +30,9 @@ from typing import Any
 import numpy as np
 
 from daac.bridge.scan import LaserScanLike, ScanAdapter
+from daac.errors import DaacInputError
 from daac.runtime.navigator import Decision, Navigator
+from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, PathFollower, densify
 
 # Seconds: a 5 Hz lidar (LDS-01) sends every 0.2 s; one late scan is tolerated.
 SCAN_TIMEOUT: float = 0.35
@@ -55,9 +66,11 @@ class Command:
             ``waiting for scan``, ``waiting for odom`` or ``goal reached``.
         action: the action index when driving, else None.
         lam: DAAC's lambda (w_o / w_g) of the decision, else None.
-        d_g, phi_g: the current goal in the robot frame, if any.
+        d_g, phi_g: the current goal in the robot frame, if any (on a path: the
+            distance told, min(lookahead, path left), and the carrot's bearing).
         events: goals reached during this call (dicts for the status topic).
         shielded: True if a shield replaced the navigator's action.
+        carrot: on a path, the point (x, y) the navigator steered for, else None.
     """
 
     v: float
@@ -69,6 +82,7 @@ class Command:
     phi_g: float | None = None
     events: list[dict[str, Any]] = field(default_factory=list)
     shielded: bool = False
+    carrot: tuple[float, float] | None = None
 
     @property
     def is_stop(self) -> bool:
@@ -77,8 +91,9 @@ class Command:
 
 @dataclass(frozen=True)
 class GoalReply:
-    """What :meth:`NavBridge.on_goal` made of a goal message: a node logs ``log`` (as an
-    error if ``refused``) and publishes ``event`` on its status topic."""
+    """What :meth:`NavBridge.on_goal` (or :meth:`~NavBridge.on_path`) made of a goal (or
+    path) message: a node logs ``log`` (as an error if ``refused``) and publishes
+    ``event`` on its status topic."""
 
     refused: bool
     log: str
@@ -98,6 +113,13 @@ class NavBridge:
             ``actions`` table, if it has one, turns its indices into velocities).
         queue_goals: a new goal joins the queue (True, Fig. 9's successive goals)
             or replaces every pending one (False, like move_base).
+        lookahead: metres along a followed path to the carrot (default: the
+            simulator planner's, ``PlannerConfig().lookahead`` = 2 m).
+
+    A path (:meth:`on_path`) and goals exclude each other: a path clears the
+    pending goals, and a goal (:meth:`add_goal`, :meth:`on_goal`) clears the path.
+    While a path leads, the navigator decides with the export's planner c_T
+    (:meth:`~daac.runtime.Navigator.behind_planner`; its c_T where it has none).
     """
 
     def __init__(
@@ -112,8 +134,13 @@ class NavBridge:
         shield: ActionFilter | None = None,
         queue_goals: bool = True,
         scan_field: str = "scan",
+        lookahead: float = LOOKAHEAD,
     ) -> None:
+        if not (isinstance(lookahead, int | float) and math.isfinite(lookahead) and lookahead > 0):
+            raise DaacInputError(f"{lookahead!r}", field="lookahead", expected="a number > 0 (m)")
         self.nav = nav
+        self.path_nav = nav.behind_planner()
+        self.lookahead = float(lookahead)
         self.adapter = ScanAdapter(nav.lidar, yaw_offset, max_invalid, field=scan_field)
         self.scan_timeout, self.odom_timeout = float(scan_timeout), float(odom_timeout)
         self.c_reach = float(c_reach if c_reach is not None else nav.task.get("c_reach", 0.3))
@@ -128,6 +155,8 @@ class NavBridge:
         self.goals: deque[tuple[float, float]] = deque()
         self.reached = 0
         self.refused_scans = 0
+        self.path: PathFollower | None = None
+        self._path_new = False  # the next projection searches the whole path
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
@@ -145,32 +174,83 @@ class NavBridge:
         self.pose, self.odom_time = (float(x), float(y), float(yaw)), float(now)
 
     def add_goal(self, x: float, y: float) -> None:
-        """Queue a goal (or replace the pending ones, with ``queue_goals=False``)."""
+        """Queue a goal (or replace the pending ones, with ``queue_goals=False``); a path
+        being followed is dropped."""
         if not self.queue_goals:
             self.goals.clear()
+        self.path = None
         self.goals.append((float(x), float(y)))
 
     def clear_goals(self) -> None:
         self.goals.clear()
 
+    def set_path(self, points: Any) -> PathFollower | None:
+        """Follow ``points`` (M, 2), in the pose's frame, to its last point; the pending
+        goals are dropped. An empty path clears the path (the robot then stops). The
+        points are :func:`~daac.runtime.path.densify`'d, so a sparse path (three corners)
+        projects as finely as a planner's grid path."""
+        try:
+            pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        except (TypeError, ValueError):
+            raise DaacInputError(
+                "the path is not a list of (x, y) points", field="path", expected="(M, 2) numbers"
+            ) from None
+        if not np.isfinite(pts).all():
+            raise DaacInputError("a path point is NaN or inf", field="path", expected="finite x, y")
+        if len(pts) == 0:
+            self.path = None
+            return None
+        self.goals.clear()
+        self.path = PathFollower(densify(pts), self.lookahead, REPLAN_DISTANCE)
+        self._path_new = True
+        return self.path
+
     def on_goal(self, x: float, y: float, frame: str, pose_frame: str) -> GoalReply:
         """Take a goal message at (x, y) in ``frame``: queued (``add_goal``) if it is in
         ``pose_frame``, the frame of the pose the bridge drives by, else refused (the bridge
         does no tf lookup). An empty frame on either side is taken as that frame; a leading
-        ``/`` (ROS 1 style) does not count. The reply is what a node logs and publishes."""
-        if frame and pose_frame and frame.lstrip("/") != pose_frame.lstrip("/"):
-            return GoalReply(
-                True,
-                f"daac: goal refused: it is in frame '{frame}', the robot's pose in"
-                f" '{pose_frame}' (send goals in the pose's frame, or set goal_frame)",
-                {"event": "goal refused", "frame": frame, "expected": pose_frame},
-            )
+        ``/`` (ROS 1 style) does not count. The reply is what a node logs and publishes;
+        a goal that ends a path being followed says so (``"path cleared": true``)."""
+        refused = _refuse("goal", frame, pose_frame)
+        if refused is not None:
+            return refused
+        had_path = self.path is not None
         self.add_goal(x, y)
         pending = len(self.goals)
+        event: dict[str, Any] = {"event": "goal queued", "goal": [float(x), float(y)]}
+        event["pending"] = pending
+        if had_path:
+            event["path cleared"] = True
         return GoalReply(
             False,
-            f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending",
-            {"event": "goal queued", "goal": [float(x), float(y)], "pending": pending},
+            f"daac: goal ({x:.2f}, {y:.2f}) queued, {pending} pending"
+            + (" (the path is dropped)" if had_path else ""),
+            event,
+        )
+
+    def on_path(self, points: Any, frame: str, pose_frame: str) -> GoalReply:
+        """Take a path message (points (M, 2) in ``frame``; a nav_msgs/Path's poses): followed
+        (:meth:`set_path`) if it is in ``pose_frame``, else refused, by :meth:`on_goal`'s
+        frame rule. An empty path clears the path being followed (``path cleared``); a
+        path clears the pending goals. The reply is what a node logs and publishes."""
+        refused = _refuse("path", frame, pose_frame)
+        if refused is not None:
+            return refused
+        try:
+            follower = self.set_path(points)
+        except DaacInputError as exc:
+            return GoalReply(
+                True, f"daac: path refused: {exc}", {"event": "path refused", "error": str(exc)}
+            )
+        if follower is None:
+            return GoalReply(False, "daac: empty path: path cleared", {"event": "path cleared"})
+        end = [float(v) for v in follower.path[-1]]
+        n, length = np.asarray(points).size // 2, round(follower.length, 3)
+        event = {"event": "path accepted", "goal": end, "length": length, "points": n}
+        return GoalReply(
+            False,
+            f"daac: path of {n} points ({length:.2f} m) to ({end[0]:.2f}, {end[1]:.2f}) followed",
+            event,
         )
 
     # -- outputs ----------------------------------------------------------------------
@@ -194,6 +274,8 @@ class NavBridge:
             return self._halt(Command(0.0, 0.0, why))
         assert self.pose is not None and self.scan is not None
         x, y, yaw = self.pose
+        if self.path is not None:
+            return self._follow(self.path, x, y, yaw, now)
         while self.goals:
             gx, gy = self.goals[0]
             d_g, phi_g = goal_polar(x, y, yaw, gx, gy)
@@ -214,7 +296,39 @@ class NavBridge:
         if not self.goals:
             reason = "goal reached" if events else "no goal"
             return self._halt(Command(0.0, 0.0, reason, events=events))
-        d = self.nav.decide(self.scan[None], np.array([[d_g, phi_g]], dtype=np.float32))
+        return self._drive(self.nav, d_g, phi_g, events)
+
+    def _follow(self, f: PathFollower, x: float, y: float, yaw: float, now: float) -> Command:
+        """On a path: stop at its end (reached), else drive to the carrot (module docstring)."""
+        gx, gy = (float(v) for v in f.path[-1])
+        d_end = math.hypot(gx - x, gy - y)
+        if d_end <= self.c_reach:
+            self.path = None
+            self.reached += 1
+            event = {"event": "goal reached", "goal": [gx, gy], "distance": round(d_end, 3)}
+            event.update(reached=self.reached, remaining=0, path=True, time=now)
+            return self._halt(Command(0.0, 0.0, "goal reached", events=[event]))
+        xy = np.array([x, y])
+        if self._path_new:  # a new path (or the same one sent again): start where the robot is
+            if len(f.path) == 1:  # one point: the path from the robot to it
+                f = self.path = PathFollower(
+                    densify(np.vstack([xy, f.path[0]])), f.lookahead, REPLAN_DISTANCE
+                )
+            f.k = int(np.argmin(np.hypot(*(f.path - xy).T)))
+            self._path_new = False
+        carrot, _, left = f.update(xy)
+        told = min(self.lookahead, left)
+        _, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
+        cmd = self._drive(self.path_nav, told, phi, [])
+        cmd.carrot = (float(carrot[0]), float(carrot[1]))
+        return cmd
+
+    def _drive(
+        self, nav: Navigator, d_g: float, phi_g: float, events: list[dict[str, Any]]
+    ) -> Command:
+        """The navigator's (and the shield's) action for a goal at (d_g, phi_g)."""
+        assert self.scan is not None
+        d = nav.decide(self.scan[None], np.array([[d_g, phi_g]], dtype=np.float32))
         action = int(d.action[0])
         shielded = False
         if self.shield is not None:
@@ -235,3 +349,16 @@ class NavBridge:
         if callable(reset):
             reset()
         return cmd
+
+
+def _refuse(kind: str, frame: str, pose_frame: str) -> GoalReply | None:
+    """The refusal of a ``kind`` (goal, path) message in ``frame`` when the pose is in
+    ``pose_frame`` (another frame: no tf lookup here), or None when they agree."""
+    if frame and pose_frame and frame.lstrip("/") != pose_frame.lstrip("/"):
+        return GoalReply(
+            True,
+            f"daac: {kind} refused: it is in frame '{frame}', the robot's pose in"
+            f" '{pose_frame}' (send {kind}s in the pose's frame, or set goal_frame)",
+            {"event": f"{kind} refused", "frame": frame, "expected": pose_frame},
+        )
+    return None

@@ -199,6 +199,8 @@ def export_navigator(
             "c_t": setup.c_t,
             "d_close": setup.d_close,
             "max_exponent": MAX_EXPONENT,
+            # c_T while a global planner's path leads (NavBridge.on_path); null: c_t
+            "planner_c_t": setup.planner_c_t,
         }
     elif rule_name == "fixed":
         rule_json = {"name": "fixed", "lam": float(lam)}
@@ -296,6 +298,13 @@ or by any tool that follows this page.
 is an ensemble (`members`, below); nothing else differs. A reader that knows only
 version 1 must refuse a version-2 folder (it would run one member, or none).
 
+Keys added later with a default do not change the version: a reader ignores
+keys it does not know, and a folder without such a key reads as its default.
+So far that is `rule.planner_c_t` (null when absent), which only a reader that
+follows a global planner's path uses; one that does not would drive exactly as
+it did, so it need not refuse the folder. A change that an older reader would
+run wrongly (as it would an ensemble's members) takes a new version.
+
 ## Files
 
 * `navigator.json`: everything below.
@@ -366,6 +375,9 @@ the argmax of Q (lowest index on a tie) over the actions not listed in
 
 * `daac`: `w_g = 1`; `w_o = 0` if `d_g <= d_close`, else
   `exp(clip(-k_d * (V_o - c_t), -max_exponent, max_exponent))`;
+  `planner_c_t` (a number, or null / absent: `c_t`) replaces `c_t` while
+  the robot follows a global planner's path (the point `lookahead` ahead on
+  it is then the goal; `daac.bridge.NavBridge.on_path`);
 * `qd`, `goal`, `avoid`: the constants `w_g`, `w_o` given;
 * `fixed`: `w_g = 1`, `w_o = lam`.
 

@@ -12,6 +12,7 @@ import numpy as np
 from daac.errors import DaacInputError, unknown_choice
 from daac.planning.astar import astar
 from daac.planning.lattice import cost_to_go, hybrid_astar
+from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE
 from daac.sim import constants as C
 from daac.sim.kernels import clearance_batch
 from daac.sim.world import World
@@ -55,8 +56,8 @@ class PlannerConfig:
     inflation: float = 0.15  # benchmarks/ablate_planner.py on validation episodes
     cost_weight: float = 4.0
     cost_scaling: float = 3.0
-    lookahead: float = 2.0  # benchmarks/ablate_planner.py on validation episodes
-    replan_distance: float = 0.5
+    lookahead: float = LOOKAHEAD  # 2 m: benchmarks/ablate_planner.py on validation episodes
+    replan_distance: float = REPLAN_DISTANCE  # 0.5 m (the robot bridge's path follower shares both)
     resolution: float | None = None
     goal_tolerance: float = C.C_REACH
     kinematic: bool = False

@@ -8,6 +8,7 @@ v, w = nav.velocity(a)               # m/s, rad/s, held for nav.dt seconds
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -200,11 +201,25 @@ class Navigator:
         """How many Avoidance networks V_o and Q_o are the mean of (1: a single network)."""
         return len(self.avoid_net.members) if isinstance(self.avoid_net, MeanNet) else 1
 
+    def behind_planner(self) -> Navigator:
+        """This navigator as it runs on a global planner's path: its rule's c_T is the
+        export's ``rule.planner_c_t`` if set (the networks are shared), else ``self``."""
+        rule = self.rule.behind_planner()
+        if rule is self.rule:
+            return self
+        out = copy.copy(self)
+        out.rule = rule
+        return out
+
     def summary(self) -> str:
-        """``rule, backend`` (+ ``avoid: mean of K networks``), for a node's start-up log."""
+        """``rule, backend`` (+ ``avoid: mean of K networks``, + ``c_T a (b on a path)``
+        when the export has a planner c_T), for a node's start-up log."""
         k = self.avoid_members
-        return f"{self.rule.name}, {self.backend}" + (
-            f", avoid: mean of {k} networks" if k > 1 else ""
+        pc = self.rule.planner_c_t if self.rule.name == "daac" else None
+        return (
+            f"{self.rule.name}, {self.backend}"
+            + (f", avoid: mean of {k} networks" if k > 1 else "")
+            + (f", c_T {self.rule.c_t:g} ({pc:g} on a path)" if pc is not None else "")
         )
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> Decision:

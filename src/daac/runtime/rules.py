@@ -7,13 +7,16 @@ the same weights): fused ``Q = w_g Q_g + w_o Q_o`` (eq. 14), action argmax (eq. 
 * ``daac`` (eqs. 15-16): ``w_g = 1``, ``w_o = 0`` if ``d_g <= d_close`` else
   ``exp(clip(-k_d (V_o - c_t), -max_exponent, max_exponent))``;
 * ``qd``: (1, 1); ``goal``: (1, 0); ``avoid``: (0, 1); ``fixed``: (1, lam).
+
+A ``daac`` rule may carry ``planner_c_t``, the c_T it runs with behind a global
+planner (the setup's ``planner_c_t``; :meth:`RuntimeRule.behind_planner`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +40,7 @@ class RuntimeRule:
         name: daac | qd | goal | avoid | fixed.
         k_d, c_t, d_close, max_exponent: eqs. (15)-(16) constants (daac only).
         lam: the constant lambda (fixed only).
+        planner_c_t: c_T while a global planner's path leads (daac only; None: ``c_t``).
     """
 
     name: str
@@ -45,6 +49,13 @@ class RuntimeRule:
     d_close: float = 0.0
     max_exponent: float = MAX_EXPONENT
     lam: float = 1.0
+    planner_c_t: float | None = None
+
+    def behind_planner(self) -> RuntimeRule:
+        """This rule as it runs on a global planner's path: c_T = ``planner_c_t`` if set."""
+        if self.planner_c_t is None:
+            return self
+        return replace(self, c_t=self.planner_c_t)
 
     def weights(self, v_o: np.ndarray, d_g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(w_g, w_o) in float64 for V_o (N,) and d_g (N,) metres."""
@@ -82,6 +93,7 @@ class RuntimeRule:
                 "c_t": self.c_t,
                 "d_close": self.d_close,
                 "max_exponent": self.max_exponent,
+                "planner_c_t": self.planner_c_t,
             }
         if self.name == "fixed":
             return {"name": "fixed", "lam": self.lam}
@@ -96,6 +108,11 @@ def _number(entry: Mapping[str, Any], key: str) -> float:
             f"rule.{key} is {v!r}", field=f"rule.{key}", expected="a finite number"
         )
     return float(v)
+
+
+def _optional_number(entry: Mapping[str, Any], key: str) -> float | None:
+    """``entry[key]`` as a float, None when it is null or absent (an older export)."""
+    return None if entry.get(key) is None else _number(entry, key)
 
 
 def rule_from_json(entry: Any) -> RuntimeRule:
@@ -116,6 +133,7 @@ def rule_from_json(entry: Any) -> RuntimeRule:
             max_exponent=_number(entry, "max_exponent")
             if "max_exponent" in entry
             else MAX_EXPONENT,
+            planner_c_t=_optional_number(entry, "planner_c_t"),
         )
     if name == "fixed":
         return RuntimeRule("fixed", lam=_number(entry, "lam"))
