@@ -1,20 +1,36 @@
 """Draw every built-in scenario (one example episode each) into docs/img/scenario-NAME.png.
 
-python docs/scripts/scenario_pictures.py
+python docs/scripts/scenario_pictures.py [NAME ...]   (default: every scenario)
+
+Obstacles that are not on the planner's map (``unmapped``) are drawn in orange.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+from typing import Any
 
+import matplotlib.patches as mpatches
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from daac.envs.render import draw_goals, draw_robot, draw_world, frame_limits
 from daac.sim.builtin import load_scenario, scenario_names
+from daac.sim.world import Circle, Obstacle
 
 OUT = Path(__file__).resolve().parents[1] / "img"
+UNMAPPED = "tab:orange"
+
+
+def draw_unmapped(ax: Any, obstacles: tuple[Obstacle, ...]) -> None:
+    """Obstacles the planner's map does not show, over the world in orange."""
+    for o in obstacles:
+        if isinstance(o, Circle):
+            ax.add_patch(mpatches.Circle(o.center, o.radius, color=UNMAPPED, zorder=3))
+        else:
+            ax.add_patch(mpatches.Polygon(o.vertices(), closed=True, color=UNMAPPED, zorder=3))
 
 
 def draw(name: str, seed: int = 0) -> Path:
@@ -24,6 +40,8 @@ def draw(name: str, seed: int = 0) -> Path:
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.08, 0.08, 0.88, 0.84))
     draw_world(ax, ep.world)
+    if ep.known_world is not None:  # what the planner's map does not show, in orange
+        draw_unmapped(ax, ep.world.obstacles[len(ep.known_world.obstacles) :])
     pts = np.array([ep.start[:2], *ep.goals]).reshape(-1, 2)
     x0, y0, x1, y1 = frame_limits(ep.world, pts, sc.bounds_hint)
     if not ep.world.obstacles and ep.world.bounds is None and ep.world.grid is None:
@@ -49,5 +67,5 @@ def draw(name: str, seed: int = 0) -> Path:
 
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
-    for n in scenario_names():
+    for n in sys.argv[1:] or scenario_names():
         print(draw(n))

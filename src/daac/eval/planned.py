@@ -14,6 +14,9 @@ the path round the last obstacle instead of heading straight at the goal.
 On a straight last stretch this is the goal observation itself. Where no
 path exists (an unreachable goal) the controller sees the goal unchanged.
 
+The map is ``Episode.planner_world``: the world without the obstacles a
+static map misses (``unmapped:``), which only the controller's scan shows.
+
 Contract with the runner (beyond :class:`~daac.eval.policy.Policy`):
 ``obs["pose"]`` (N, 3) is each robot's world pose (a localised robot's
 estimate; the wrapped policy never sees it), ``obs["slot"]`` (N,) the slot of
@@ -116,8 +119,9 @@ class PlannedPolicy:
 
     def begin_episodes(self, slots: np.ndarray, episodes: Sequence[Episode]) -> None:
         for i, ep in zip(slots.tolist(), episodes, strict=True):
-            self._costmap(ep.world)  # build (and check) it now, not mid-episode
-            self._world[i] = ep.world
+            known = ep.planner_world  # the map: without the obstacles it does not show
+            self._costmap(known)  # build (and check) it now, not mid-episode
+            self._world[i] = known
             self._follow[i] = None
             self._goal[i] = np.nan
             self.replans[i] = 0

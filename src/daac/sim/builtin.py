@@ -2,9 +2,11 @@
 
 Generated: ``goal-training`` (Fig. 4), ``avoid-training`` (Fig. 5),
 ``cluttered`` (benchmark worlds), ``turtlebot3-world`` and ``bookstore``
-(start/goal pairs on real ROS maps), ``training-worlds`` (mixed avoidance
-training worlds). Listed (YAML files shipped in ``daac/data/scenarios``):
-``open-corner`` (Fig. 8), ``three-goals`` (Fig. 9), ``turtlebot3-tour``.
+(start/goal pairs on real ROS maps), ``turtlebot3-world-unmapped`` and
+``bookstore-unmapped`` (the same pairs among obstacles the map does not show),
+``training-worlds`` (mixed avoidance training worlds). Listed (YAML files
+shipped in ``daac/data/scenarios``): ``open-corner`` (Fig. 8), ``three-goals``
+(Fig. 9), ``turtlebot3-tour``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from daac.sim.procedural import (
 )
 from daac.sim.scenario import Episode, Scenario
 from daac.sim.training_worlds import TrainingWorldsConfig, training_world
+from daac.sim.unmapped import ClutterField, UnmappedConfig, draw_unmapped
 from daac.sim.world import World
 
 DATA = Path(__file__).resolve().parent.parent / "data"
@@ -214,6 +217,35 @@ class MapPairs(Scenario):
         return rows[:, None, 3:5].copy(), np.ones(len(idx), dtype=np.int64)
 
 
+@dataclass
+class UnmappedMapPairs(MapPairs):
+    """:class:`MapPairs` among obstacles the map does not show (``daac.sim.unmapped``).
+
+    Episode k of seed s has the plain suite's start and goal (they are drawn first,
+    from the same Generator); the clutter is drawn after them. The episode's
+    ``known_world`` is the bare map, what ``--planner astar`` plans on; the lidar
+    and collisions see the clutter too.
+    """
+
+    name: str = "turtlebot3-world-unmapped"
+    unmapped: UnmappedConfig = field(default_factory=UnmappedConfig)
+
+    @cached_property
+    def clutter_field(self) -> ClutterField:
+        """The map's clearance lattice the clutter is placed on (computed once)."""
+        return ClutterField(self.world, self.robot.radius)
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        plain = super().episode(index, rng)
+        start, goal = np.array(plain.start[:2]), np.array(plain.goals[0])
+        obs = draw_unmapped(self.unmapped, self.clutter_field, rng, start, goal)
+        world = World(obstacles=obs, grid=self.grid)
+        return Episode(world, plain.start, plain.goals, known_world=self.world)
+
+    # one episode at a time (each has its own world), as the evaluation runner draws them
+    reset_slots = Scenario.reset_slots
+
+
 def _components(cells: np.ndarray) -> np.ndarray:
     """Label 4-connected clusters of grid cells given by their integer indices (M, 2)."""
     keys = {(int(a), int(b)): k for k, (a, b) in enumerate(cells)}
@@ -238,16 +270,25 @@ def ClutteredDense(**kw: object) -> Cluttered:
     return Cluttered(**{"name": "cluttered-dense", "config": DENSE, **kw})  # type: ignore[arg-type]
 
 
-def Bookstore(**kw: object) -> MapPairs:
-    """Start/goal pairs on the AWS RoboMaker Bookstore map (~15 x 15 m of shelves and
-    tables): pairs at least 3 m apart, 1000 steps (200 s) per goal for the longer trips."""
-    defaults: dict[str, object] = {
-        "name": "bookstore",
+def _bookstore_defaults(name: str) -> dict[str, object]:
+    return {
+        "name": name,
         "map_path": str(builtin_map_path("bookstore")),
         "min_distance": 3.0,
         "max_steps_per_goal": 1000,
     }
-    return MapPairs(**{**defaults, **kw})  # type: ignore[arg-type]
+
+
+def Bookstore(**kw: object) -> MapPairs:
+    """Start/goal pairs on the AWS RoboMaker Bookstore map (~15 x 15 m of shelves and
+    tables): pairs at least 3 m apart, 1000 steps (200 s) per goal for the longer trips."""
+    return MapPairs(**{**_bookstore_defaults("bookstore"), **kw})  # type: ignore[arg-type]
+
+
+def BookstoreUnmapped(**kw: object) -> UnmappedMapPairs:
+    """``bookstore``'s pairs among obstacles the map does not show (:class:`UnmappedMapPairs`)."""
+    defaults = _bookstore_defaults("bookstore-unmapped")
+    return UnmappedMapPairs(**{**defaults, **kw})  # type: ignore[arg-type]
 
 
 GENERATED: dict[str, Callable[..., Scenario]] = {
@@ -257,6 +298,8 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "cluttered-dense": ClutteredDense,
     "turtlebot3-world": MapPairs,
     "bookstore": Bookstore,
+    "turtlebot3-world-unmapped": UnmappedMapPairs,
+    "bookstore-unmapped": BookstoreUnmapped,
     "training-worlds": TrainingWorlds,
 }
 

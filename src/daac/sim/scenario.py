@@ -21,11 +21,23 @@ from daac.sim.world import World
 
 @dataclass(frozen=True)
 class Episode:
-    """One episode: a world, a start pose (x, y, yaw) and goals reached in order."""
+    """One episode: a world, a start pose (x, y, yaw) and goals reached in order.
+
+    ``world`` is what the lidar sees and the robot can hit. ``known_world`` is
+    what a map-based global planner knows of it (``--planner astar``): the
+    world without the obstacles that are not on its map (people, boxes,
+    chairs). None means the planner knows the whole world.
+    """
 
     world: World
     start: tuple[float, float, float]
     goals: tuple[tuple[float, float], ...]
+    known_world: World | None = None
+
+    @property
+    def planner_world(self) -> World:
+        """The world a map-based planner plans on: ``known_world``, else ``world``."""
+        return self.world if self.known_world is None else self.known_world
 
 
 @dataclass

@@ -11,6 +11,8 @@ The format (docs/scenarios.md, "File format")::
         - box: {center: [x, y], size: [w, h], yaw: 0.0}
         - polygon: {points: [[x, y], [x, y], [x, y]]}
         - wall: {from: [x, y], to: [x, y], thickness: 0.1}
+      unmapped:                                 # optional, the same shapes: in the world,
+        - circle: {center: [x, y], radius: r}   # not on the planner's map
     episodes:
       - start: [x, y, yaw]                      # metres, radians
         goals: [[x, y], [x, y]]                 # reached in this order
@@ -114,10 +116,16 @@ def _fmt(p: tuple[float, ...]) -> str:
 
 
 def _check_point(
-    world: World, xy: tuple[float, float], field: str, file: str, radius: float | None
+    world: World,
+    xy: tuple[float, float],
+    field: str,
+    file: str,
+    radius: float | None,
+    names: tuple[str, ...] = (),
 ) -> None:
     """Raise if ``xy`` is outside the bounds, in a shape or on a map obstacle cell; with a
-    ``radius`` (a start), also if the robot disc there would touch an obstacle."""
+    ``radius`` (a start), also if the robot disc there would touch an obstacle. ``names``
+    are the file's names of ``world.obstacles`` (default ``world.obstacles[k]``)."""
     pt = np.array([xy], dtype=np.float64)
     here = _fmt(xy)
     if world.bounds is not None:
@@ -133,8 +141,9 @@ def _check_point(
     for k, obstacle in enumerate(world.obstacles if inside else ()):  # which one, for the message
         if World(obstacles=(obstacle,)).inside_obstacle(pt)[0]:
             kind = type(obstacle).__name__.lower()
+            name = names[k] if k < len(names) else f"world.obstacles[{k}]"
             raise DaacInputError(
-                f"{here} is inside obstacle world.obstacles[{k}] ({kind})",
+                f"{here} is inside obstacle {name} ({kind})",
                 file=file,
                 field=field,
                 expected="a point in free space",
@@ -214,20 +223,26 @@ def load_scenario_file(path: str | Path) -> ListedScenario:
 
     wspec = spec.world or WorldSpec()
     grid = _load_map(wspec.map, path, file) if wspec.map is not None else None
-    world = World(
-        obstacles=tuple(_obstacle(o) for o in wspec.obstacles or ()),
-        bounds=tuple(wspec.bounds) if wspec.bounds is not None else None,  # type: ignore[arg-type]
-        grid=grid,
+    b = wspec.bounds
+    bounds = (b[0], b[1], b[2], b[3]) if b is not None else None
+    mapped = tuple(_obstacle(o) for o in wspec.obstacles or ())
+    unmapped = tuple(_obstacle(o) for o in wspec.unmapped or ())
+    # The world holds both lists (what the lidar sees, what the robot hits); the planner's
+    # map (Episode.known_world) only the mapped ones. No unmapped list: no known_world.
+    world = World(obstacles=mapped + unmapped, bounds=bounds, grid=grid)
+    known = World(obstacles=mapped, bounds=bounds, grid=grid) if unmapped else None
+    names = tuple(f"world.obstacles[{k}]" for k in range(len(mapped))) + tuple(
+        f"world.unmapped[{k}]" for k in range(len(unmapped))
     )
 
     episodes = []
     for i, ep in enumerate(spec.episodes):
         start = (ep.start[0], ep.start[1], ep.start[2])
         goals = tuple((g[0], g[1]) for g in ep.goals)
-        _check_point(world, start[:2], f"episodes[{i}].start", file, robot.radius)
+        _check_point(world, start[:2], f"episodes[{i}].start", file, robot.radius, names)
         for j, goal in enumerate(goals):
-            _check_point(world, goal, f"episodes[{i}].goals[{j}]", file, None)
-        episodes.append(Episode(world=world, start=start, goals=goals))
+            _check_point(world, goal, f"episodes[{i}].goals[{j}]", file, None, names)
+        episodes.append(Episode(world=world, start=start, goals=goals, known_world=known))
     eps = tuple(episodes)
 
     return ListedScenario(
@@ -283,6 +298,33 @@ def _map_text(scenario: ListedScenario, grid: OccupancyGrid, base_dir: str | Pat
     return Path(os.path.relpath(os.path.abspath(grid.source), os.path.abspath(folder))).as_posix()
 
 
+def _split_unmapped(
+    scenario: ListedScenario,
+) -> tuple[tuple[Obstacle, ...], tuple[Obstacle, ...]]:
+    """The world's obstacles as (mapped, unmapped): the planner's map (every episode's
+    ``known_world``) must be the world without its last few shapes, as files load it."""
+    world = scenario.world
+    knowns = [ep.known_world for ep in scenario.episodes]
+    known = knowns[0] if knowns else None
+    for i, k in enumerate(knowns):
+        same_map = k is known or (
+            k is not None and known is not None and k == known and k.grid is known.grid
+        )
+        if not same_map:
+            raise ValueError(f"episode {i} has its own planner map; a scenario file holds one")
+    if known is None:
+        return world.obstacles, ()
+    n = len(known.obstacles)
+    same = known.bounds == world.bounds and known.grid is world.grid
+    same = same and known.edges == world.edges
+    if not same or world.obstacles[:n] != known.obstacles:
+        raise ValueError(
+            "the planner's map (known_world) is not the world without some obstacles;"
+            " a scenario file cannot express it"
+        )
+    return world.obstacles[:n], world.obstacles[n:]
+
+
 def _fov_deg(fov: float) -> float:
     """``fov`` in degrees, rounded when the rounding converts back to the same radians."""
     deg = math.degrees(fov)
@@ -302,6 +344,7 @@ def dump_scenario_yaml(scenario: ListedScenario, *, base_dir: str | Path | None 
     for i, ep in enumerate(scenario.episodes):
         if ep.world is not world and (ep.world != world or ep.world.grid is not world.grid):
             raise ValueError(f"episode {i} has its own world; a scenario file holds one world")
+    mapped, unmapped = _split_unmapped(scenario)
     data: dict[str, Any] = {"name": scenario.name}
     wdata: dict[str, Any] = {}
     if world.bounds is not None:
@@ -309,8 +352,10 @@ def dump_scenario_yaml(scenario: ListedScenario, *, base_dir: str | Path | None 
     grid = world.grid if world.grid is not None else scenario.grid
     if grid is not None:
         wdata["map"] = _map_text(scenario, grid, base_dir)
-    if world.obstacles:
-        wdata["obstacles"] = [_dump_obstacle(o) for o in world.obstacles]
+    if mapped:
+        wdata["obstacles"] = [_dump_obstacle(o) for o in mapped]
+    if unmapped:
+        wdata["unmapped"] = [_dump_obstacle(o) for o in unmapped]
     if wdata:
         data["world"] = wdata
     data["episodes"] = [

@@ -179,11 +179,13 @@ ObstacleItem = Annotated[ObstacleSpec, Expect(_OBSTACLE_EXPECT)]
 
 
 class WorldSpec(_Spec):
-    """``world:``: optional bounds, an optional ROS map and inline obstacles."""
+    """``world:``: optional bounds, an optional ROS map, inline obstacles and unmapped ones
+    (in the world, not on the map a global planner plans on)."""
 
     bounds: Bounds | None = None
     map: Text | None = None
     obstacles: list[ObstacleItem] | None = None
+    unmapped: list[ObstacleItem] | None = None
 
     @field_validator("bounds")
     @classmethod
