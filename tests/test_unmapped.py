@@ -4,6 +4,8 @@ in scenario files, and the ``*-unmapped`` suites."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -14,9 +16,11 @@ import yaml
 
 from _policies import Seeker
 from _shapes import shapely_shape as shape
+from daac.bench import EXTRA_SUITES, Suite, run_bench
+from daac.bench import SUITES as BENCH_SUITES
 from daac.errors import DaacInputError
 from daac.eval.planned import PlannedPolicy
-from daac.eval.runner import run_episodes
+from daac.eval.runner import frozen_episodes, run_episodes
 from daac.planning import Costmap, PlannerConfig
 from daac.sim.builtin import UnmappedMapPairs, load_scenario, scenario_names
 from daac.sim.scenario import Scenario
@@ -282,3 +286,18 @@ def test_the_unmapped_suites_run_behind_the_planner() -> None:
     )
     assert [r.scenario for r in res] == ["turtlebot3-world-unmapped"] * 3
     assert all(r.outcome in ("success", "collision", "timeout") for r in res)
+
+
+def test_bench_names_the_unmapped_suites_but_leaves_them_out_by_default(tmp_path: Path) -> None:
+    assert set(EXTRA_SUITES) == set(SUITES) and not set(EXTRA_SUITES) & set(BENCH_SUITES)
+    frozen = frozen_episodes("bookstore-unmapped", 2, seed=123)  # what the bench runs
+    assert all(e.known_world is not None and e.world.obstacles for e in frozen.episodes)
+    suites = [Suite("tb3-unmapped", "turtlebot3-world-unmapped", episodes=2, seed=123)]
+    table = run_bench({"seek+planner": PlannedPolicy(Seeker())}, tmp_path, suites, progress=False)
+    assert table["seek+planner"]["tb3-unmapped"]["episodes"] == 2
+    bad = subprocess.run(
+        [sys.executable, "-m", "daac.cli", "bench", "--policies", "dwa", "--suites", "bookstor"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "bookstore-unmapped" in bad.stderr, bad.stderr

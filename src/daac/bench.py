@@ -16,6 +16,10 @@ Suites (:data:`SUITES`):
   the ``cluttered`` scenario and its Generators are seeded with a single
   integer, so these worlds are disjoint from anything a skill was trained on.
 
+:data:`EXTRA_SUITES`, run only when ``--suites`` names them: ``turtlebot3-world-unmapped``
+and ``bookstore-unmapped``, the two map suites' 50 pairs (seed 0) among obstacles the
+planner's map does not show (docs/scenarios.md).
+
 Results depend on the seeds and on ``batch`` (the lidar noise is drawn slot
 by slot from one Generator); a run is reproducible for a fixed seed and batch.
 
@@ -91,6 +95,16 @@ SUITES: dict[str, Suite] = {
         Suite("bookstore", "bookstore", episodes=50, seed=0),
     )
 }
+
+EXTRA_SUITES: dict[str, Suite] = {
+    s.name: s
+    for s in (
+        Suite("turtlebot3-world-unmapped", "turtlebot3-world-unmapped", episodes=50, seed=0),
+        Suite("bookstore-unmapped", "bookstore-unmapped", episodes=50, seed=0),
+    )
+}
+"""Suites ``--suites`` can name that the default run leaves out (bench time): the map
+suites' pairs (same seed, same starts and goals) among obstacles the map does not show."""
 
 CI_COLUMNS: tuple[str, ...] = tuple(f"{k}_{end}" for k in CI_KEYS for end in ("lo", "hi"))
 """results.csv spells each ``[lo, hi]`` interval as two columns: success_ci_lo, ..."""

@@ -133,7 +133,7 @@ def _setup_from_args(args: argparse.Namespace) -> Setup:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from daac.bench import SUITES, run_bench
+    from daac.bench import EXTRA_SUITES, SUITES, run_bench
     from daac.eval.factory import policy_for_row
 
     names = args.policies or list(BENCH_ROWS)
@@ -147,10 +147,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         names = list(dict.fromkeys(names))
     mine = {"goal_weights": args.goal_weights, "avoid_weights": args.avoid_weights}
     policies = {n: policy_for_row(n, weights_dir=args.weights, **mine) for n in names}
+    known = {**SUITES, **EXTRA_SUITES}
     for k in args.suites or []:
-        if k not in SUITES:
-            raise unknown_choice("suite", k, SUITES, field="--suites")
-    suites = SUITES if not args.suites else {k: SUITES[k] for k in args.suites}
+        if k not in known:
+            raise unknown_choice("suite", k, known, field="--suites")
+    suites = SUITES if not args.suites else {k: known[k] for k in args.suites}
     run_bench(policies, args.out, suites=suites, batch=args.batch, progress=not args.quiet)
     print((Path(args.out) / "results.md").read_text())
     print(f"results in {Path(args.out).resolve()}/")

@@ -85,9 +85,9 @@ def _preset_help() -> str:
 
 
 def _suites_help() -> str:
-    from daac.bench import SUITES
+    from daac.bench import EXTRA_SUITES, SUITES
 
-    return " ".join(SUITES) + " (default: all)"
+    return " ".join(SUITES) + " (default: these), or " + " ".join(EXTRA_SUITES)
 
 
 class _Help(argparse.HelpFormatter):
