@@ -116,18 +116,21 @@ class Observer:
 
         rospy = import_rospy()
         from geometry_msgs.msg import PoseStamped, Twist
+        from nav_msgs.msg import Path as PathMsg
         from rosgraph_msgs.msg import Log
         from sensor_msgs.msg import LaserScan
         from std_msgs.msg import String
 
         rospy.init_node("daac_test_observer", anonymous=True, disable_signals=True)
         self.rospy, self.PoseStamped, self.LaserScan = rospy, PoseStamped, LaserScan
+        self.PathMsg = PathMsg
         self.lock = threading.Lock()
         self.cmd: list[tuple[float, float, float]] = []
         self.scan_times: list[float] = []
         self.status: list[dict[str, Any]] = []
         self.rosout: list[tuple[int, str, str]] = []
         self.state: dict[str, Any] = {}
+        self.poses: list[list[float]] = []
         rospy.Subscriber("/cmd_vel", Twist, self._on_cmd)
         rospy.Subscriber("/scan", LaserScan, lambda m: self.scan_times.append(time.monotonic()))
         self.status_sub = rospy.Subscriber("/daac_navigator/status", String, self._on_status)
@@ -136,6 +139,7 @@ class Observer:
         rospy.Subscriber("/daac_sim/state", String, self._on_state)
         self.goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=10)
         self.bad_scan_pub = rospy.Publisher("/scan", LaserScan, queue_size=10)
+        self.path_pub = rospy.Publisher("/plan", PathMsg, queue_size=10)
 
     def _on_cmd(self, m: Any) -> None:
         with self.lock:
@@ -151,6 +155,8 @@ class Observer:
 
     def _on_state(self, m: Any) -> None:
         self.state = json.loads(m.data)
+        with self.lock:
+            self.poses.append(self.state["pose"])
 
     def reset(self) -> None:
         with self.lock:
@@ -159,10 +165,28 @@ class Observer:
             self.status.clear()
             self.rosout.clear()
             self.state = {}
+            self.poses.clear()
 
     def events(self, name: str) -> list[dict[str, Any]]:
         with self.lock:
             return [e for e in self.status if e.get("event") == name]
+
+    def send_path(self, points: list[tuple[float, float]], frame: str, reply: str) -> None:
+        """Publish a nav_msgs/Path on /plan (as a global planner does) and wait for the
+        DAAC node's ``reply`` event (path accepted / refused) on its status topic."""
+        _wait(lambda: self.path_pub.get_num_connections() > 0, 60, "the DAAC node's path topic")
+        _wait(lambda: self.status_sub.get_num_connections() > 0, 60, "the DAAC node's status")
+        _wait(lambda: bool(self.state), 60, "the simulator's state")
+        msg = self.PathMsg()
+        msg.header.frame_id = frame
+        for x, y in points:
+            q = self.PoseStamped()
+            q.header.frame_id = frame
+            q.pose.position.x, q.pose.position.y, q.pose.orientation.w = x, y, 1.0
+            msg.poses.append(q)
+        before = len(self.events(reply))
+        self.path_pub.publish(msg)
+        _wait(lambda: len(self.events(reply)) > before, 20, f"'{reply}'")
 
     def send_goals(self, goals: list[tuple[float, float]]) -> None:
         _wait(lambda: self.goal_pub.get_num_connections() > 0, 60, "the DAAC node's goal topic")
@@ -337,6 +361,47 @@ def test_an_ensemble_export_drives_open_corner(
     _arrive(observer, nodes, [(3.5, 3.5)], 150.0)
     said = [msg for _, _, msg in list(observer.rosout)] + [nodes.log("nav")]
     assert any("avoid: mean of 2 networks" in m for m in said)
+
+
+def test_follows_a_planners_path_round_the_walls(
+    nodes: Nodes, observer: Observer, navigator_dir: Path
+) -> None:
+    """A nav_msgs/Path on /plan, as move_base or Nav2's planner server publish it: one in
+    another frame is refused; one in the odometry's frame is followed to its end, south
+    round open-corner's walls, and the robot stops there. (Given the same end as a goal,
+    DAAC drives round the walls' other end: through the bridge, lidar seeds 0-2, its
+    lowest y was its start's 0.8 m.)"""
+    path = [(0.8, 0.8), (0.8, -2.3), (3.5, -2.3), (3.5, 3.5)]
+    _start_pair(nodes, navigator_dir, "open-corner", seed=0, lockstep=True)
+    observer.send_path(path, "map", "path refused")
+    assert observer.events("path refused")[0] == {
+        "event": "path refused",
+        "frame": "map",
+        "expected": "odom",
+    }
+    observer.send_path(path, "odom", "path accepted")
+    accepted = observer.events("path accepted")[0]
+    assert accepted["goal"] == [3.5, 3.5] and accepted["points"] == 4
+    try:
+        _wait(
+            lambda: bool(observer.events("goal reached")) or observer.state.get("collided"),
+            200.0,
+            "the path's end",
+            step=0.2,
+        )
+    finally:
+        print(nodes.log("nav")[-3000:])
+    assert not observer.state["collided"], observer.state
+    reached = observer.events("goal reached")
+    assert len(reached) == 1 and reached[0]["goal"] == [3.5, 3.5] and reached[0]["path"] is True
+    time.sleep(0.6)  # the stop reaches the robot
+    x, y, _ = observer.state["pose"]
+    assert math.dist((x, y), (3.5, 3.5)) <= C_REACH + 0.1
+    with observer.lock:
+        assert observer.cmd[-1][1:] == (0.0, 0.0)
+        lowest = min(p[1] for p in observer.poses)
+    assert lowest < -1.5, lowest  # below the walls' south end: it went the path's way
+    assert any("carrot" in line for line in nodes.log("nav").splitlines())
 
 
 def test_bad_scan_refused_and_watchdog(

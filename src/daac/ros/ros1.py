@@ -1,11 +1,14 @@
 """The DAAC navigator as a ROS 1 node (rospy): ``daac-ros1`` or ``python -m daac.ros.ros1``.
 
 Subscribes ``~scan_topic`` (sensor_msgs/LaserScan, default /scan),
-``~odom_topic`` (nav_msgs/Odometry, /odom) and ``~goal_topic``
-(geometry_msgs/PoseStamped, /move_base_simple/goal: rviz's "2D Nav Goal");
-publishes ``~cmd_vel_topic`` (geometry_msgs/Twist, /cmd_vel) every ``dt``
-(5 Hz) and ``~status_topic`` (std_msgs/String, JSON events: goal reached,
-scan refused, watchdog). Every decision is logged with its lambda and action.
+``~odom_topic`` (nav_msgs/Odometry, /odom), ``~goal_topic``
+(geometry_msgs/PoseStamped, /move_base_simple/goal: rviz's "2D Nav Goal") and
+``~path_topic`` (nav_msgs/Path, plan: a global planner's path, followed to its
+end with a lookahead carrot, :meth:`daac.bridge.NavBridge.on_path`); publishes
+``~cmd_vel_topic`` (geometry_msgs/Twist, /cmd_vel) every ``dt`` (5 Hz) and
+``~status_topic`` (std_msgs/String, JSON events: goal queued / refused / reached,
+path accepted / refused / cleared, scan refused, watchdog). Every decision is
+logged with its lambda and action (and the carrot, on a path).
 
 Private parameters (``_name:=value`` on the command line, or a launch file):
 
@@ -20,11 +23,12 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     max_invalid    share of beams a scan may lack a reading for (0.25)
     queue_goals    true: goals queue up (Fig. 9); false: a new goal replaces them
     goals          [[x, y], ...] queued at start, in the odometry frame
-    goal_frame     frame goals must be in (default: the odometry's frame_id)
+    goal_frame     frame goals and paths must be in (default: the odometry's frame_id)
+    lookahead      metres along a path to the carrot (2, the simulator planner's)
     shield         true: the safety shield (daac.safety) filters every action (false)
     shield_actions with shield: an action set extending the export's whose extra actions
                    only the shield runs (recovery: spin-stop = stop, rotate in place; "")
-    scan_topic, odom_topic, goal_topic, cmd_vel_topic, status_topic
+    scan_topic, odom_topic, goal_topic, path_topic, cmd_vel_topic, status_topic
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from daac.errors import DaacInputError
 from daac.ros._ros1 import import_rospy
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
+from daac.runtime.path import LOOKAHEAD
 
 if TYPE_CHECKING:
     from daac.eval.setups import Setup
@@ -174,7 +179,7 @@ class Ros1Navigator:
     def __init__(self) -> None:
         rospy = import_rospy()
         from geometry_msgs.msg import PoseStamped, Twist
-        from nav_msgs.msg import Odometry
+        from nav_msgs.msg import Odometry, Path
         from sensor_msgs.msg import LaserScan
         from std_msgs.msg import String
 
@@ -193,6 +198,7 @@ class Ros1Navigator:
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
             shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
+            lookahead=float(p("lookahead", LOOKAHEAD)),
         )
         self.goal_frame: str = p("goal_frame", "")
         self.odom_frame = ""
@@ -205,13 +211,16 @@ class Ros1Navigator:
         rospy.Subscriber(scan_topic, LaserScan, self.on_scan, queue_size=1)
         rospy.Subscriber(p("odom_topic", "/odom"), Odometry, self.on_odom, queue_size=1)
         rospy.Subscriber(p("goal_topic", "/move_base_simple/goal"), PoseStamped, self.on_goal)
+        path_topic = p("path_topic", "plan")
+        rospy.Subscriber(path_topic, Path, self.on_path, queue_size=1)
         rate = float(p("rate", 1.0 / self.nav.dt))
         rospy.Timer(rospy.Duration(1.0 / rate), self.on_decide)
         rospy.Timer(rospy.Duration(1.0 / float(p("watchdog_rate", 20.0))), self.on_watchdog)
         rospy.on_shutdown(lambda: self.cmd_pub.publish(Twist()))
         rospy.loginfo(
             f"daac: navigator {folder} ({self.nav.summary()}), "
-            f"{rate:g} Hz, scan {scan_topic}, goals queued: {len(self.bridge.goals)}"
+            f"{rate:g} Hz, scan {scan_topic}, paths {path_topic}, goals queued:"
+            f" {len(self.bridge.goals)}"
         )
 
     # -- callbacks ---------------------------------------------------------------------
@@ -244,6 +253,14 @@ class Ros1Navigator:
         (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
         self.status(reply.event)
 
+    def on_path(self, msg: Any) -> None:
+        points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
+        with self.lock:
+            pose_frame = self.goal_frame or self.odom_frame
+            reply = self.bridge.on_path(points, msg.header.frame_id, pose_frame)
+        (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
+        self.status(reply.event)
+
     def publish(self, cmd: Command) -> None:
         t = self.Twist()
         t.linear.x, t.angular.z = cmd.v, cmd.w
@@ -262,9 +279,10 @@ class Ros1Navigator:
             self.rospy.loginfo(f"daac: goal {e['goal']} reached, {e['remaining']} to go")
             self.status(e)
         if cmd.reason == "drive":
+            carrot = "" if cmd.carrot is None else " carrot ({:.2f}, {:.2f})".format(*cmd.carrot)
             self.rospy.loginfo(
                 f"daac: action {cmd.action} (v {cmd.v:.2f}, w {cmd.w:+.2f}) lambda {cmd.lam:.4g}"
-                f" d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}"
+                f" d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}{carrot}"
             )
         elif cmd.reason != self.last_reason:
             self.rospy.loginfo(f"daac: stopped: {cmd.reason}")

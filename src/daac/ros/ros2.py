@@ -2,8 +2,10 @@
 
 The same bridge as the ROS 1 node (:mod:`daac.ros.ros1`), with ROS 2's
 names: it subscribes ``scan`` (sensor_msgs/LaserScan, sensor-data QoS),
-``odom`` (nav_msgs/Odometry) and ``goal_pose`` (geometry_msgs/PoseStamped,
-what rviz2's "2D Goal Pose" and Nav2 use), and publishes ``cmd_vel``
+``odom`` (nav_msgs/Odometry), ``goal_pose`` (geometry_msgs/PoseStamped,
+what rviz2's "2D Goal Pose" and Nav2 use) and ``plan`` (nav_msgs/Path, what
+Nav2's planner server publishes: followed to its end with a lookahead carrot,
+:meth:`daac.bridge.NavBridge.on_path`), and publishes ``cmd_vel``
 (geometry_msgs/Twist) every ``dt`` and ``~/status`` (std_msgs/String, JSON
 events). Topic names are relative, so a namespace or remapping
 (``--ros-args -r scan:=/front/scan``) applies.
@@ -12,10 +14,12 @@ Parameters (``--ros-args -p name:=value``, or the launch file
 ``daac/ros/launch/daac_ros2_launch.py``): navigator, backend, rate,
 watchdog_rate, scan_timeout, odom_timeout, c_reach (<= 0: the export's),
 lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
-ROS 2 parameters cannot be nested lists), goal_frame, and the topic names.
+ROS 2 parameters cannot be nested lists), goal_frame, lookahead (metres along a
+path to the carrot, 2), and the topic names (path_topic: ``plan``).
 
 Not run on this project's CI (no rclpy there): tests/test_ros_ros2.py runs where
-rclpy imports. docs/ROBOT.md says what was tested where.
+rclpy imports. The path subscription mirrors the ROS 1 node's (which ``make test-ros``
+runs) line for line; it has not run under rclpy. docs/ROBOT.md says what was tested where.
 """
 
 from __future__ import annotations
@@ -29,12 +33,13 @@ from daac.bridge import Command, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
+from daac.runtime.path import LOOKAHEAD
 
 
 def make_node(**overrides: Any) -> Any:
     """The rclpy Node (rclpy must be initialised); ``overrides`` set parameters (tests)."""
     from geometry_msgs.msg import PoseStamped, Twist
-    from nav_msgs.msg import Odometry
+    from nav_msgs.msg import Odometry, Path
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import qos_profile_sensor_data
@@ -68,6 +73,7 @@ def make_node(**overrides: Any) -> Any:
                 shield=bridge_shield(
                     self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
                 ),
+                lookahead=float(d("lookahead", LOOKAHEAD).value),
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):
@@ -84,11 +90,14 @@ def make_node(**overrides: Any) -> Any:
             self.create_subscription(
                 PoseStamped, d("goal_topic", "goal_pose").value, self.on_goal, 10
             )
+            path_topic = d("path_topic", "plan").value
+            self.create_subscription(Path, path_topic, self.on_path, 1)
             rate = float(d("rate", 1.0 / self.nav.dt).value)
             self.create_timer(1.0 / rate, self.on_decide)
             self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), self.on_watchdog)
             self.get_logger().info(
-                f"daac: navigator {folder} ({self.nav.summary()}), {rate:g} Hz, scan {scan_topic}"
+                f"daac: navigator {folder} ({self.nav.summary()}), {rate:g} Hz, scan {scan_topic},"
+                f" paths {path_topic}"
             )
 
         def now(self) -> float:
@@ -121,6 +130,15 @@ def make_node(**overrides: Any) -> Any:
             (log.error if reply.refused else log.info)(reply.log)
             self.status(reply.event)
 
+        def on_path(self, msg: Any) -> None:
+            points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
+            log = self.get_logger()
+            with self.lock:
+                pose_frame = self.goal_frame or self.odom_frame
+                reply = self.bridge.on_path(points, msg.header.frame_id, pose_frame)
+            (log.error if reply.refused else log.info)(reply.log)
+            self.status(reply.event)
+
         def publish(self, cmd: Command) -> None:
             t = self.Twist()
             t.linear.x, t.angular.z = float(cmd.v), float(cmd.w)
@@ -138,9 +156,10 @@ def make_node(**overrides: Any) -> Any:
                 self.get_logger().info(f"daac: goal {e['goal']} reached, {e['remaining']} to go")
                 self.status(e)
             if cmd.reason == "drive":
+                c = "" if cmd.carrot is None else " carrot ({:.2f}, {:.2f})".format(*cmd.carrot)
                 self.get_logger().info(
                     f"daac: action {cmd.action} (v {cmd.v:.2f}, w {cmd.w:+.2f}) "
-                    f"lambda {cmd.lam:.4g} d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}"
+                    f"lambda {cmd.lam:.4g} d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}{c}"
                 )
 
         def on_watchdog(self) -> None:
