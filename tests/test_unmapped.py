@@ -301,3 +301,18 @@ def test_bench_names_the_unmapped_suites_but_leaves_them_out_by_default(tmp_path
         text=True,
     )
     assert bad.returncode == 2 and "bookstore-unmapped" in bad.stderr, bad.stderr
+
+
+def test_env_resets_load_the_clutter_into_the_simulator() -> None:
+    """``reset_slots`` (the envs' path) puts each slot's own clutter in the world it scans."""
+    sc = load_scenario("turtlebot3-world-unmapped")
+    sim = sc.make_sim(6)
+    idx = np.arange(6)
+    goals, ngoals = sc.reset_slots(sim, idx, np.random.default_rng(5))
+    sim.observe(idx, np.random.default_rng(6))
+    assert (ngoals == 1).all() and not sim.collided.any() and (sim.clearance > 0).all()
+    for i in idx:
+        world = sim.world(int(i))
+        assert world.obstacles and world.grid is sc.grid and sim.use_grid[i]
+        assert sim.ncirc[i] == sum(isinstance(o, Circle) for o in world.obstacles)
+        assert not world.inside_obstacle(goals[i, :1]).any()
