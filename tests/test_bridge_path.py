@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -57,6 +59,30 @@ def test_the_bridge_and_the_planner_share_one_follower_and_lookahead(nav: Naviga
     for bad in (0.0, -1.0, math.inf, math.nan):
         with pytest.raises(DaacInputError, match="lookahead"):
             NavBridge(nav, lookahead=bad)
+
+
+def test_following_a_path_on_the_robot_needs_no_numba_torch_or_shapely(
+    exports: dict[str, Path],
+) -> None:
+    """A fresh interpreter: the bridge follows a path with the navigator on numpy alone."""
+    code = (
+        "import sys, numpy as np\n"
+        "from types import SimpleNamespace\n"
+        "from daac.bridge import NavBridge, layout_scan\n"
+        "from daac.runtime import Navigator\n"
+        f"b = NavBridge(Navigator.load({str(exports['seek2'])!r}))\n"
+        "b.on_path([(0, 0), (3, 0), (3, 3)], 'odom', 'odom')\n"
+        "lay = b.nav.lidar\n"
+        "b.on_scan(SimpleNamespace(**layout_scan(lay, np.full(lay.beams, 2.0))), 0.0)\n"
+        "b.on_odom(2.0, 0.0, 0.0, 0.0)\n"
+        "c = b.decide(0.0)\n"
+        "bad = [m for m in ('torch', 'numba', 'gymnasium', 'shapely', 'daac.planning')"
+        " if m in sys.modules]\n"
+        "print(c.reason, c.carrot, bad)\n"
+        "sys.exit(1 if bad or np.hypot(c.carrot[0] - 3, c.carrot[1] - 1) > 1e-9 else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
 
 
 def test_densify_keeps_corners_and_drops_repeats() -> None:
