@@ -45,10 +45,13 @@ def nav(exports: dict[str, Path]) -> Navigator:
     return Navigator.load(exports["default"])
 
 
-def _at(bridge: NavBridge, x: float, y: float, yaw: float, now: float) -> None:
-    """An open scan (nothing in sight) and the pose (x, y, yaw) at time ``now``."""
+def _at(
+    bridge: NavBridge, x: float, y: float, yaw: float, now: float, ranges: float | None = None
+) -> None:
+    """A scan (open, nothing in sight, or every beam at ``ranges`` m) and the pose (x, y,
+    yaw) at time ``now``."""
     lay = bridge.nav.lidar
-    scan = layout_scan(lay, np.full(lay.beams, lay.range_max))
+    scan = layout_scan(lay, np.full(lay.beams, lay.range_max if ranges is None else ranges))
     bridge.on_scan(SimpleNamespace(**scan), now)
     bridge.on_odom(x, y, yaw, now)
 
@@ -121,10 +124,13 @@ def test_carrot_round_an_l_shaped_path_and_the_distance_told_near_its_end(
     assert cmd.carrot == pytest.approx((3.0, 1.0)) and cmd.d_g == pytest.approx(2.0)
     assert cmd.phi_g == pytest.approx(math.pi / 4)
     assert cmd.lam is not None and cmd.lam > 0.0  # 4 m of path left: eq. (15) leaves lambda
-    # 1.5 m of path left: the carrot is the end, told at 1.5 m (the path left, not 2 m)
+    # 1.5 m of path left: the carrot is the end, told at 1.5 m (the path left, not 2 m;
+    # 5 cm off the path, the straight distance to the end is a hair longer)
     _at(bridge, 3.05, 1.5, math.pi / 2, 0.2)
     cmd = bridge.decide(0.2)
-    assert cmd.carrot == pytest.approx((3.0, 3.0)) and cmd.d_g == pytest.approx(1.5)
+    assert cmd.carrot == pytest.approx((3.0, 3.0)) and cmd.d_g == pytest.approx(
+        math.hypot(0.05, 1.5)
+    )
     # within D_g (1 m) of the end along the path: eq. (15) sets lambda to 0
     _at(bridge, 3.0, 2.4, math.pi / 2, 0.4)
     cmd = bridge.decide(0.4)
@@ -137,12 +143,12 @@ def test_carrot_round_an_l_shaped_path_and_the_distance_told_near_its_end(
 def test_projection_past_the_end_and_arrival(nav: Navigator) -> None:
     bridge = NavBridge(nav)
     bridge.on_path(L_PATH, "odom", "odom")
-    # beyond the end, 0.6 m from it (more than c_reach): steer back to the end, told 0 m
-    # of path left, as the simulator's follower does (min(lookahead, path left))
+    # beyond the end, 0.6 m from it (more than c_reach): steer back to the end, told its
+    # real distance, 0.6 m, though no path is left (the simulator would replan here)
     _at(bridge, 3.0, 3.6, 0.0, 0.0)
     cmd = bridge.decide(0.0)
     assert cmd.reason == "drive" and cmd.carrot == pytest.approx((3.0, 3.0))
-    assert cmd.d_g == pytest.approx(0.0) and cmd.phi_g == pytest.approx(-math.pi / 2)
+    assert cmd.d_g == pytest.approx(0.6) and cmd.phi_g == pytest.approx(-math.pi / 2)
     # within c_reach of the last point: goal reached, stopped, the path cleared
     _at(bridge, 3.1, 2.85, 0.0, 0.2)
     done = bridge.decide(0.2)
@@ -151,6 +157,29 @@ def test_projection_past_the_end_and_arrival(nav: Navigator) -> None:
     assert event["goal"] == [3.0, 3.0] and event["path"] is True and event["remaining"] == 0
     assert bridge.reached == 1
     assert bridge.decide(0.3).reason == "no goal"
+
+
+def test_beside_the_end_of_a_path_avoidance_stays_on(nav: Navigator) -> None:
+    """Projected onto the path's end (no path left) from 1.2 m beside it, with obstacles
+    close all round: told the end's real distance, as a goal there would be, so eq. (15)
+    keeps lambda > 0 (told 0 m, it would set lambda to 0 and drive at the end blind).
+    0.6 m past the end, inside D_g (1 m), lambda is 0 as it is for a goal there."""
+    bridge = NavBridge(nav)
+    bridge.on_path([(0.0, 0.0), (3.0, 0.0)], "odom", "odom")
+    _at(bridge, 0.0, 0.0, 0.0, 0.0)
+    bridge.decide(0.0)
+    for now, (x, y, avoiding) in enumerate([(3.0, 1.2, True), (3.6, 0.0, False)], start=1):
+        _at(bridge, x, y, -math.pi / 2, float(now), ranges=0.4)
+        on_path = bridge.decide(float(now))
+        assert on_path.carrot == pytest.approx((3.0, 0.0))
+        assert on_path.d_g == pytest.approx(math.hypot(3.0 - x, y))
+        assert on_path.lam is not None and (on_path.lam > 0.0) is avoiding
+        as_goal = NavBridge(nav)
+        as_goal.add_goal(3.0, 0.0)
+        _at(as_goal, x, y, -math.pi / 2, 0.0, ranges=0.4)
+        goal = as_goal.decide(0.0)
+        assert (on_path.d_g, on_path.phi_g) == pytest.approx((goal.d_g, goal.phi_g))
+        assert on_path.lam == pytest.approx(goal.lam)
 
 
 def test_a_path_sent_again_is_picked_up_where_the_robot_is(nav: Navigator) -> None:
@@ -177,6 +206,13 @@ def test_frames_and_goals_and_paths_exclude_each_other(nav: Navigator) -> None:
     assert nan.refused and nan.event["event"] == "path refused" and bridge.path is None
     odd = bridge.on_path([0.0, 1.0, 2.0], "odom", "odom")
     assert odd.refused and "(x, y) points" in odd.event["error"]
+    # poses with z are refused, not reshaped into other points (6 of them, ending at 0, 0)
+    for bad_shape in ([(0, 0, 0), (1, 0, 0), (2, 0, 0), (3, 0, 0)], [0.0, 1.0], [[[0, 0]]]):
+        xyz = bridge.on_path(bad_shape, "odom", "odom")
+        assert xyz.refused and xyz.event["event"] == "path refused" and bridge.path is None
+        assert "(x, y) points" in xyz.event["error"]
+        with pytest.raises(DaacInputError, match=r"\(M, 2\)"):
+            bridge.set_path(bad_shape)
     # a path drops the pending goals...
     bridge.on_goal(1.0, 1.0, "odom", "odom")
     assert bridge.on_path(L_PATH, "", "odom").event["event"] == "path accepted"

@@ -14,8 +14,10 @@ Path following (:meth:`NavBridge.on_path`, a nav_msgs/Path from move_base or
 Nav2's planner server) is the simulator's ``--planner astar`` follower
 (``waypoint_distance: path``) without its costmap: the navigator is told the
 point ``lookahead`` metres ahead along the path from the robot's projection, at
-the distance min(lookahead, path length left), so eq. (15)'s D_g fires only near
-the path's end, its goal. There is no map on the robot, so no line-of-sight check
+the distance min(lookahead, max(path length left, straight distance to the end)),
+so eq. (15)'s D_g fires only near the path's end, its goal, and not where the robot
+merely projects onto the end from afar (the simulator replans there, this bridge
+does not). There is no map on the robot, so no line-of-sight check
 pulls the carrot in at a corner: the planner's path must keep corners wide enough.
 """
 
@@ -67,7 +69,8 @@ class Command:
         action: the action index when driving, else None.
         lam: DAAC's lambda (w_o / w_g) of the decision, else None.
         d_g, phi_g: the current goal in the robot frame, if any (on a path: the
-            distance told, min(lookahead, path left), and the carrot's bearing).
+            distance told, min(lookahead, max(path left, distance to the end)), and
+            the carrot's bearing).
         events: goals reached during this call (dicts for the status topic).
         shielded: True if a shield replaced the navigator's action.
         carrot: on a path, the point (x, y) the navigator steered for, else None.
@@ -188,13 +191,19 @@ class NavBridge:
         """Follow ``points`` (M, 2), in the pose's frame, to its last point; the pending
         goals are dropped. An empty path clears the path (the robot then stops). The
         points are :func:`~daac.runtime.path.densify`'d, so a sparse path (three corners)
-        projects as finely as a planner's grid path."""
+        projects as finely as a planner's grid path. Anything but M rows of two numbers
+        (x, y) is refused: (x, y, z) poses are not silently reshaped into other points."""
+        bad = DaacInputError(
+            "the path is not a list of (x, y) points", field="path", expected="(M, 2) numbers"
+        )
         try:
-            pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+            pts = np.asarray(points, dtype=np.float64)
         except (TypeError, ValueError):
-            raise DaacInputError(
-                "the path is not a list of (x, y) points", field="path", expected="(M, 2) numbers"
-            ) from None
+            raise bad from None
+        if pts.size == 0:
+            pts = pts.reshape(0, 2)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise bad
         if not np.isfinite(pts).all():
             raise DaacInputError("a path point is NaN or inf", field="path", expected="finite x, y")
         if len(pts) == 0:
@@ -245,7 +254,7 @@ class NavBridge:
         if follower is None:
             return GoalReply(False, "daac: empty path: path cleared", {"event": "path cleared"})
         end = [float(v) for v in follower.path[-1]]
-        n, length = np.asarray(points).size // 2, round(follower.length, 3)
+        n, length = len(np.asarray(points)), round(follower.length, 3)
         event = {"event": "path accepted", "goal": end, "length": length, "points": n}
         return GoalReply(
             False,
@@ -317,7 +326,9 @@ class NavBridge:
             f.k = int(np.argmin(np.hypot(*(f.path - xy).T)))
             self._path_new = False
         carrot, _, left = f.update(xy)
-        told = min(self.lookahead, left)
+        # the path left, but never less than the end's real distance: a robot beside or
+        # past the end (projected onto it, left 0) must not have eq. (15) drop avoidance
+        told = min(self.lookahead, max(left, d_end))
         _, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
         cmd = self._drive(self.path_nav, told, phi, [])
         cmd.carrot = (float(carrot[0]), float(carrot[1]))
