@@ -155,7 +155,18 @@ def test_goal_messages_are_queued_in_the_pose_frame_and_refused_in_another(nav: 
     assert not ok.refused and ok.log == "daac: goal (1.00, 2.00) queued, 1 pending"
     assert ok.event == {"event": "goal queued", "goal": [1.0, 2.0], "pending": 1}
     assert bridge.on_goal(3.0, 4.0, "", "odom").event["pending"] == 2  # no frame: the pose's
-    assert bridge.on_goal(5.0, 6.0, "map", "").event["pending"] == 3  # no odometry frame yet
+    # no odometry yet, so no pose frame: a goal naming a frame is refused (it might be
+    # followed in another frame); once odometry came, an empty frame_id is taken as any
+    early = bridge.on_goal(5.0, 6.0, "map", "")
+    assert early.refused and "no odometry has come yet" in early.log
+    assert early.event == {
+        "event": "goal refused",
+        "frame": "map",
+        "expected": "",
+        "reason": "no odometry",
+    }
+    bridge.on_odom(0.0, 0.0, 0.0, 0.0)
+    assert bridge.on_goal(5.0, 6.0, "map", "").event["pending"] == 3  # odometry without frame
     bad = bridge.on_goal(7.0, 8.0, "map", "odom")
     assert bad.refused and "frame 'map', the robot's pose in 'odom'" in bad.log
     assert bad.event == {"event": "goal refused", "frame": "map", "expected": "odom"}

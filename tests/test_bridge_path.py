@@ -194,6 +194,64 @@ def test_a_path_sent_again_is_picked_up_where_the_robot_is(nav: Navigator) -> No
     assert cmd.carrot == pytest.approx((3.0, 3.5)) and cmd.d_g == pytest.approx(2.0)
 
 
+def test_a_new_path_is_picked_up_on_its_nearby_leg_not_a_later_one(nav: Navigator) -> None:
+    """A hairpin: 3 m east, 0.6 m north, 3 m back west. A robot near the first leg's start,
+    a little nearer the last leg, picks the path up on the first leg (not 6 m on, at
+    the end, across whatever parts the legs)."""
+    bridge = NavBridge(nav)
+    _at(bridge, 0.5, 0.32, 0.0, 0.0)
+    bridge.on_path([(0.0, 0.0), (3.0, 0.0), (3.0, 0.6), (0.0, 0.6)], "odom", "odom")
+    cmd = bridge.decide(0.0)
+    assert cmd.carrot == pytest.approx((2.5, 0.0))  # 2 m on from (0.5, 0)
+    assert cmd.d_g == pytest.approx(2.0)
+    # far from every vertex (more than replan_distance): the nearest one still
+    _at(bridge, 1.0, 3.0, 0.0, 0.1)
+    bridge.on_path([(0.0, 0.0), (3.0, 0.0), (3.0, 0.6), (0.0, 0.6)], "odom", "odom")
+    assert bridge.decide(0.1).carrot == pytest.approx((0.0, 0.6))  # from (1, 0.6), 1 m left
+
+
+def test_a_path_republished_after_arrival_is_not_reached_again(nav: Navigator) -> None:
+    bridge = NavBridge(nav)
+    _at(bridge, 3.0, 2.9, math.pi / 2, 0.0)
+    bridge.on_path(L_PATH, "odom", "odom")
+    assert bridge.decide(0.0).events[0]["reached"] == 1
+    again = bridge.on_path(L_PATH, "odom", "odom")  # a planner's last publication, late
+    assert not again.refused and bridge.path is None
+    assert again.event == {"event": "path ignored", "goal": [3.0, 3.0], "reason": "reached already"}
+    _at(bridge, 3.05, 2.95, math.pi / 2, 0.2)  # still there
+    assert bridge.set_path(L_PATH) is None and bridge.path is None
+    still = bridge.decide(0.2)
+    assert still.reason == "no goal" and not still.events and bridge.reached == 1
+    # once the robot has left, the same path is a new one, and its end is reached anew
+    _at(bridge, 3.0, 2.0, math.pi / 2, 0.4)
+    assert bridge.on_path(L_PATH, "odom", "odom").event["event"] == "path accepted"
+    _at(bridge, 3.0, 2.9, math.pi / 2, 0.6)
+    assert bridge.decide(0.6).events[0]["reached"] == 2
+    # another path's end is not "reached already"
+    assert bridge.on_path([(3.0, 2.9), (5.0, 2.9)], "odom", "odom").event["event"] == (
+        "path accepted"
+    )
+
+
+def test_paths_in_a_frame_before_any_odometry_are_refused(nav: Navigator) -> None:
+    """Goals' rule: before the first odometry the pose's frame is not known (unless
+    goal_frame gives it), so a path naming a frame is refused, not followed in odom."""
+    bridge = NavBridge(nav)
+    early = bridge.on_path(L_PATH, "map", "")
+    assert early.refused and bridge.path is None
+    assert early.event == {
+        "event": "path refused",
+        "frame": "map",
+        "expected": "",
+        "reason": "no odometry",
+    }
+    assert "send the path again once odometry arrives, or set goal_frame" in early.log
+    assert not bridge.on_path(L_PATH, "", "").refused  # no frame: the pose's, whatever it is
+    assert not bridge.on_path(L_PATH, "map", "map").refused  # goal_frame set
+    bridge.on_odom(0.0, 0.0, 0.0, 0.0)
+    assert not bridge.on_path(L_PATH, "map", "").refused  # odometry without a frame_id
+
+
 def test_frames_and_goals_and_paths_exclude_each_other(nav: Navigator) -> None:
     bridge = NavBridge(nav)
     bad = bridge.on_path(L_PATH, "map", "odom")

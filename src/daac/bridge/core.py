@@ -160,6 +160,7 @@ class NavBridge:
         self.refused_scans = 0
         self.path: PathFollower | None = None
         self._path_new = False  # the next projection searches the whole path
+        self._reached_end: tuple[float, float] | None = None  # the last path's, while there
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
@@ -175,6 +176,10 @@ class NavBridge:
     def on_odom(self, x: float, y: float, yaw: float, now: float) -> None:
         """Take the robot's pose (x, y metres, yaw radians) in the goals' frame."""
         self.pose, self.odom_time = (float(x), float(y), float(yaw)), float(now)
+        if self._reached_end is not None:  # left the last path's end: it may be reached anew
+            rx, ry = self._reached_end
+            if math.hypot(self.pose[0] - rx, self.pose[1] - ry) > self.c_reach:
+                self._reached_end = None
 
     def add_goal(self, x: float, y: float) -> None:
         """Queue a goal (or replace the pending ones, with ``queue_goals=False``); a path
@@ -182,6 +187,7 @@ class NavBridge:
         if not self.queue_goals:
             self.goals.clear()
         self.path = None
+        self._reached_end = None
         self.goals.append((float(x), float(y)))
 
     def clear_goals(self) -> None:
@@ -189,38 +195,43 @@ class NavBridge:
 
     def set_path(self, points: Any) -> PathFollower | None:
         """Follow ``points`` (M, 2), in the pose's frame, to its last point; the pending
-        goals are dropped. An empty path clears the path (the robot then stops). The
-        points are :func:`~daac.runtime.path.densify`'d, so a sparse path (three corners)
-        projects as finely as a planner's grid path. Anything but M rows of two numbers
-        (x, y) is refused: (x, y, z) poses are not silently reshaped into other points."""
-        bad = DaacInputError(
-            "the path is not a list of (x, y) points", field="path", expected="(M, 2) numbers"
-        )
-        try:
-            pts = np.asarray(points, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise bad from None
-        if pts.size == 0:
-            pts = pts.reshape(0, 2)
-        if pts.ndim != 2 or pts.shape[1] != 2:
-            raise bad
-        if not np.isfinite(pts).all():
-            raise DaacInputError("a path point is NaN or inf", field="path", expected="finite x, y")
+        goals are dropped. An empty path clears the path (the robot then stops) and
+        returns None; a path whose end the robot has just reached
+        (:meth:`already_reached`) changes nothing and returns None too. The points are :func:`~daac.runtime.path.densify`'d, so a
+        sparse path (three corners) projects as finely as a planner's grid path. Anything
+        but M rows of two numbers (x, y) is refused: (x, y, z) poses are not silently
+        reshaped into other points."""
+        pts = _path_points(points)
         if len(pts) == 0:
             self.path = None
+            return None
+        if self.already_reached(pts[-1]):
             return None
         self.goals.clear()
         self.path = PathFollower(densify(pts), self.lookahead, REPLAN_DISTANCE)
         self._path_new = True
         return self.path
 
+    def already_reached(self, end: Any) -> bool:
+        """True if ``end`` is (within c_reach) the end of the last path reached and the
+        robot has stayed within c_reach of it since: a planner that republishes its path
+        after the arrival does not have it reached (and counted) again."""
+        if self._reached_end is None or self.pose is None:
+            return False
+        ex, ey = (float(v) for v in end)
+        rx, ry = self._reached_end
+        near_pose = math.hypot(self.pose[0] - rx, self.pose[1] - ry) <= self.c_reach
+        return near_pose and math.hypot(ex - rx, ey - ry) <= self.c_reach
+
     def on_goal(self, x: float, y: float, frame: str, pose_frame: str) -> GoalReply:
         """Take a goal message at (x, y) in ``frame``: queued (``add_goal``) if it is in
         ``pose_frame``, the frame of the pose the bridge drives by, else refused (the bridge
-        does no tf lookup). An empty frame on either side is taken as that frame; a leading
+        does no tf lookup). An empty frame on either side is taken as that frame, except
+        that before the first odometry a goal naming a frame is refused when
+        ``pose_frame`` is empty (the odometry's frame is not known yet); a leading
         ``/`` (ROS 1 style) does not count. The reply is what a node logs and publishes;
         a goal that ends a path being followed says so (``"path cleared": true``)."""
-        refused = _refuse("goal", frame, pose_frame)
+        refused = _refuse("goal", frame, pose_frame, self.pose is not None)
         if refused is not None:
             return refused
         had_path = self.path is not None
@@ -242,19 +253,27 @@ class NavBridge:
         (:meth:`set_path`) if it is in ``pose_frame``, else refused, by :meth:`on_goal`'s
         frame rule. An empty path clears the path being followed (``path cleared``); a
         path clears the pending goals. The reply is what a node logs and publishes."""
-        refused = _refuse("path", frame, pose_frame)
+        refused = _refuse("path", frame, pose_frame, self.pose is not None)
         if refused is not None:
             return refused
         try:
-            follower = self.set_path(points)
+            pts = _path_points(points)
         except DaacInputError as exc:
             return GoalReply(
                 True, f"daac: path refused: {exc}", {"event": "path refused", "error": str(exc)}
             )
+        if len(pts) and self.already_reached(pts[-1]):
+            end = [float(v) for v in pts[-1]]
+            return GoalReply(
+                False,
+                f"daac: path to ({end[0]:.2f}, {end[1]:.2f}) ignored: reached already",
+                {"event": "path ignored", "goal": end, "reason": "reached already"},
+            )
+        follower = self.set_path(pts)
         if follower is None:
             return GoalReply(False, "daac: empty path: path cleared", {"event": "path cleared"})
         end = [float(v) for v in follower.path[-1]]
-        n, length = len(np.asarray(points)), round(follower.length, 3)
+        n, length = len(pts), round(follower.length, 3)
         event = {"event": "path accepted", "goal": end, "length": length, "points": n}
         return GoalReply(
             False,
@@ -313,6 +332,7 @@ class NavBridge:
         d_end = math.hypot(gx - x, gy - y)
         if d_end <= self.c_reach:
             self.path = None
+            self._reached_end = (gx, gy)
             self.reached += 1
             event = {"event": "goal reached", "goal": [gx, gy], "distance": round(d_end, 3)}
             event.update(reached=self.reached, remaining=0, path=True, time=now)
@@ -323,7 +343,7 @@ class NavBridge:
                 f = self.path = PathFollower(
                     densify(np.vstack([xy, f.path[0]])), f.lookahead, REPLAN_DISTANCE
                 )
-            f.k = int(np.argmin(np.hypot(*(f.path - xy).T)))
+            f.k = pick_up(f.path, xy, REPLAN_DISTANCE)
             self._path_new = False
         carrot, _, left = f.update(xy)
         # the path left, but never less than the end's real distance: a robot beside or
@@ -362,9 +382,53 @@ class NavBridge:
         return cmd
 
 
-def _refuse(kind: str, frame: str, pose_frame: str) -> GoalReply | None:
+def pick_up(path: np.ndarray, xy: np.ndarray, near: float) -> int:
+    """The vertex at which a newly received ``path`` is picked up by a robot at ``xy``:
+    going forward from vertex 0, the first local minimum of the distance to the robot
+    among the vertices within ``near`` of it, so a path that doubles back close by (a
+    hairpin) is not short-cut to its later leg; the nearest vertex of all when none is
+    within ``near``."""
+    d = np.hypot(*(path - xy).T)
+    close = np.flatnonzero(d <= near)
+    if len(close) == 0:
+        return int(np.argmin(d))
+    k = int(close[0])
+    while k + 1 < len(d) and d[k + 1] < d[k]:
+        k += 1
+    return k
+
+
+def _path_points(points: Any) -> np.ndarray:
+    """``points`` as an (M, 2) float array (M may be 0), or one DaacInputError."""
+    bad = DaacInputError(
+        "the path is not a list of (x, y) points", field="path", expected="(M, 2) numbers"
+    )
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise bad from None
+    if pts.size == 0:
+        pts = pts.reshape(0, 2)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise bad
+    if not np.isfinite(pts).all():
+        raise DaacInputError("a path point is NaN or inf", field="path", expected="finite x, y")
+    return pts
+
+
+def _refuse(kind: str, frame: str, pose_frame: str, has_pose: bool) -> GoalReply | None:
     """The refusal of a ``kind`` (goal, path) message in ``frame`` when the pose is in
-    ``pose_frame`` (another frame: no tf lookup here), or None when they agree."""
+    ``pose_frame`` (another frame: no tf lookup here), or None when they agree. Before
+    the first odometry (``has_pose`` False) with no ``pose_frame`` (no goal_frame set)
+    the pose's frame is not known yet, so a message naming a frame is refused too."""
+    if frame and not pose_frame and not has_pose:
+        return GoalReply(
+            True,
+            f"daac: {kind} refused: it is in frame '{frame}' and no odometry has come yet,"
+            f" so the robot's pose frame is not known (send the {kind} again once odometry"
+            " arrives, or set goal_frame)",
+            {"event": f"{kind} refused", "frame": frame, "expected": "", "reason": "no odometry"},
+        )
     if frame and pose_frame and frame.lstrip("/") != pose_frame.lstrip("/"):
         return GoalReply(
             True,

@@ -7,7 +7,7 @@ Subscribes ``~scan_topic`` (sensor_msgs/LaserScan, default /scan),
 end with a lookahead carrot, :meth:`daac.bridge.NavBridge.on_path`); publishes
 ``~cmd_vel_topic`` (geometry_msgs/Twist, /cmd_vel) every ``dt`` (5 Hz) and
 ``~status_topic`` (std_msgs/String, JSON events: goal queued / refused / reached,
-path accepted / refused / cleared, scan refused, watchdog). Every decision is
+path accepted / refused / cleared / ignored, scan refused, watchdog). Every decision is
 logged with its lambda and action (and the carrot, on a path).
 
 Private parameters (``_name:=value`` on the command line, or a launch file):
