@@ -197,10 +197,10 @@ class NavBridge:
         """Follow ``points`` (M, 2), in the pose's frame, to its last point; the pending
         goals are dropped. An empty path clears the path (the robot then stops) and
         returns None; a path whose end the robot has just reached
-        (:meth:`already_reached`) changes nothing and returns None too. The points are :func:`~daac.runtime.path.densify`'d, so a
-        sparse path (three corners) projects as finely as a planner's grid path. Anything
-        but M rows of two numbers (x, y) is refused: (x, y, z) poses are not silently
-        reshaped into other points."""
+        (:meth:`already_reached`) changes nothing and returns None too. The points are
+        :func:`~daac.runtime.path.densify`'d, so a sparse path (three corners) projects
+        as finely as a planner's grid path. Anything but M rows of two numbers (x, y) is
+        refused: (x, y, z) poses are not silently reshaped into other points."""
         pts = _path_points(points)
         if len(pts) == 0:
             self.path = None
