@@ -59,9 +59,11 @@ def _at(
 def test_the_bridge_and_the_planner_share_one_follower_and_lookahead(nav: Navigator) -> None:
     assert PlanningFollower is PathFollower
     assert NavBridge(nav).lookahead == PlannerConfig().lookahead == 2.0
-    for bad in (0.0, -1.0, math.inf, math.nan):
+    # the ROS nodes hand the raw parameter over: a bool or a string is one clear error
+    for bad in (0.0, -1.0, math.inf, math.nan, True, "2", None):
         with pytest.raises(DaacInputError, match="lookahead"):
-            NavBridge(nav, lookahead=bad)
+            NavBridge(nav, lookahead=bad)  # type: ignore[arg-type]
+    assert NavBridge(nav, lookahead=3).lookahead == 3.0  # an int, as rosparam may give
 
 
 def test_following_a_path_on_the_robot_needs_no_numba_torch_or_shapely(

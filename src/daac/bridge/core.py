@@ -139,7 +139,8 @@ class NavBridge:
         scan_field: str = "scan",
         lookahead: float = LOOKAHEAD,
     ) -> None:
-        if not (isinstance(lookahead, int | float) and math.isfinite(lookahead) and lookahead > 0):
+        number = isinstance(lookahead, int | float) and not isinstance(lookahead, bool)
+        if not (number and math.isfinite(lookahead) and lookahead > 0):
             raise DaacInputError(f"{lookahead!r}", field="lookahead", expected="a number > 0 (m)")
         self.nav = nav
         self.path_nav = nav.behind_planner()

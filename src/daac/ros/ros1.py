@@ -198,7 +198,7 @@ class Ros1Navigator:
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
             shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
-            lookahead=float(p("lookahead", LOOKAHEAD)),
+            lookahead=p("lookahead", LOOKAHEAD),  # NavBridge checks it: one clear error
         )
         self.goal_frame: str = p("goal_frame", "")
         self.odom_frame = ""

@@ -73,7 +73,7 @@ def make_node(**overrides: Any) -> Any:
                 shield=bridge_shield(
                     self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
                 ),
-                lookahead=float(d("lookahead", LOOKAHEAD).value),
+                lookahead=d("lookahead", LOOKAHEAD).value,  # NavBridge checks it
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):
