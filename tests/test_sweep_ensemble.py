@@ -145,3 +145,33 @@ def test_bad_sweep_invocations_are_one_error(
     _error(capsys, [*e, "avoid-seek", "avoid-robust", "--passed"], "--sweep")
     _error(capsys, e, "members", "no member")
     assert not (tmp_path / "e").exists()
+
+
+def test_a_malformed_sweep_json_is_one_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """sweep.json is user input to `daac ensemble --sweep`: each way it can be wrong is one
+    line naming the file and the field (it was a TypeError or AttributeError traceback)."""
+    out = tmp_path / "sweep"
+    _sweep(out, [0, 1], {0: "quality", 1: "quality"})
+    file = out / "sweep.json"
+    good = json.loads(file.read_text())
+    e = ["ensemble", "--out", str(tmp_path / "e"), "--sweep", str(out)]
+
+    def broken(doc: Any, *needles: str) -> None:
+        file.write_text(json.dumps(doc))
+        _error(capsys, e, str(file), *needles)
+
+    broken([good], "not a sweep's records", "a JSON object with a trials list")
+    broken({**good, "trials": {"0": 1}}, "json: trials: ", "a trials list")
+    broken({**good, "trials": [good["trials"][0], 7]}, "trials[1]", "a trial record")
+    bad_train = {**good["trials"][0], "train": "quality"}
+    broken({**good, "trials": [bad_train]}, "trials[0].train", "an object or null")
+    broken({**good, "trials": []}, "the sweep has recorded no trials yet")
+    broken({**good, "spec": [1]}, "spec.skill", "goal or avoid")
+    rated = [{**t, "eval": {"success_rate": "high"}} for t in good["trials"]]
+    file.write_text(json.dumps({**good, "trials": rated}))
+    _error(capsys, [*e, "--min-success", "0.5"], "trials[0].eval.success_rate", "a number")
+    file.write_text("{not json")
+    _error(capsys, e, "not a sweep's records")
+    assert not (tmp_path / "e").exists()

@@ -39,10 +39,12 @@ SESSION_KEYS = (
 
 
 def _read(path: Path) -> dict[str, Any] | None:
+    """The JSON object in ``path``, or None (no file, not JSON, or not an object)."""
     try:
-        return dict(json.loads(path.read_text()))
+        doc = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+    return doc if isinstance(doc, dict) else None
 
 
 def record(
@@ -161,12 +163,39 @@ def ensemble_members(
     from daac.errors import DaacInputError, unknown_choice
 
     file = out / "sweep.json"
-    doc = _read(file)
-    if doc is None or not isinstance(doc.get("trials"), list):
+    if not file.is_file():
         raise DaacInputError(
             "no sweep records", file=file, expected="the --out folder of a `daac sweep`"
         )
-    skill = str((doc.get("spec") or {}).get("skill"))
+    doc = _read(file)
+    if doc is None or not isinstance(doc.get("trials"), list):
+        raise DaacInputError(
+            "not a sweep's records",
+            file=file,
+            field="trials" if doc is not None else None,
+            expected="a JSON object with a trials list (as `daac sweep` writes)",
+        )
+    for k, t in enumerate(doc["trials"]):
+        sub = {f: t.get(f) for f in ("train", "eval")} if isinstance(t, Mapping) else {}
+        bad = next(
+            (f for f, v in sub.items() if v is not None and not isinstance(v, Mapping)), None
+        )
+        if not isinstance(t, Mapping) or bad is not None:
+            raise DaacInputError(
+                f"{t!r:.60}" if bad is None else f"{sub[bad]!r:.60}",
+                file=file,
+                field=f"trials[{k}]" + ("" if bad is None else f".{bad}"),
+                expected="a trial record (an object)" if bad is None else "an object or null",
+            )
+    if not doc["trials"]:
+        raise DaacInputError(
+            "the sweep has recorded no trials yet",
+            file=file,
+            field="trials",
+            expected="a sweep with done trials",
+        )
+    spec = doc.get("spec")
+    skill = str(spec.get("skill") if isinstance(spec, Mapping) else None)
     if skill not in ("goal", "avoid"):
         raise DaacInputError(
             f"a {skill!r} sweep: only goal and avoid networks make ensembles",
@@ -192,10 +221,19 @@ def ensemble_members(
         )
     members: list[tuple[str, Path]] = []
     left: list[str] = []
-    for t in (t for t in trials if t.get("label") == label):
+    for k, t in enumerate(trials):
+        if t.get("label") != label:
+            continue
         key = str(t.get("trial"))
         stopped = (t.get("train") or {}).get("stopped_by")
         success = (t.get("eval") or {}).get("success_rate")
+        if min_success is not None and not isinstance(success, int | float | None):
+            raise DaacInputError(
+                f"{success!r:.60}",
+                file=file,
+                field=f"trials[{k}].eval.success_rate",
+                expected="a number",
+            )
         why = (
             f"status {t.get('status')}"
             if t.get("status") != "done"
