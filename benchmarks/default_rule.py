@@ -183,8 +183,10 @@ def _policy(name: str, shield: bool, planner: str | None = None, policy: str = "
 
 def _members(policy: Any) -> int:
     """How many Avoidance networks a (possibly shielded) composed policy runs."""
-    composed = getattr(policy, "inner", policy)
-    return len(getattr(composed.composer.avoid.module, "members", [None]))
+    while hasattr(policy, "inner"):  # the shield's and the planner's wrappers
+        policy = policy.inner
+    avoid = policy.composer.avoid
+    return 0 if avoid is None else len(getattr(avoid.module, "members", [None]))
 
 
 SHIELD_NOTE = "(behind the shield: reported only, the rule judges the unshielded runs)"

@@ -123,3 +123,15 @@ def test_default_rule_planner_ct_refuses_flags_that_do_not_go_together(argv: lis
     )
     assert res.returncode == 2, res.stderr
     assert "error:" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_default_rule_counts_members_through_the_planner_and_shield() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("default_rule", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod._members(mod._policy("ensemble", True, "astar")) == 3
+    assert mod._members(mod._policy("ensemble", False, "astar")) == 3
+    assert mod._members(mod._policy("ensemble", True, "astar", "goal")) == 0
