@@ -100,10 +100,10 @@ NUMBERS = ("c_t", "k_d", "d_close", "planner_c_t")  # the constants a name may o
 def _setup(name: str) -> Any:
     """``seek`` -> the named setup; ``seek:W`` / ``seek:avoid=W`` -> it with Avoidance
     network ``W``; ``seek:goal=W`` -> it with Goal network ``W``; ``seek:avoid=W,c_t=4``
-    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close`` likewise).
+    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close``, ``planner_c_t`` likewise).
 
     Parts are split only at a ``,`` that starts another ``KEY=`` (avoid, goal, c_t, k_d,
-    d_close), so a path may hold commas (``seek:avoid=runs/a,b/model,c_t=4``). A value
+    d_close, planner_c_t), so a path may hold commas (``seek:avoid=runs/a,b/model,c_t=4``). A value
     in quotes (``avoid="runs/x,c_t=1"`` or ``'...'``) is taken as written, for a path
     holding ``,KEY=`` itself. Anything else (``,c_x=4``, an empty value, an unclosed
     quote) is one SystemExit naming the part, and for a typo the nearest key."""
@@ -329,6 +329,10 @@ def _planner_ct(setup: str) -> None:
     shielded and bare, on the planner sets, then ``PLANNER_RULE``'s verdict."""
     sep = "," if ":" in setup else ":"
     rule = PLANNER_RULE
+    st = _setup(setup)
+    current = (setup_named(st) if isinstance(st, str) else st).behind_planner().c_t
+    if current not in rule.grid:  # before any episode runs
+        raise SystemExit(f"default_rule.py: {setup}: its c_T {current:g} is not in {rule.grid}")
     names = [f"{setup}{sep}planner_c_t={c:g}" for c in rule.grid]
     runs: dict[bool, dict[float, tuple[float, float]]] = {}
     for shield in (True, False):
@@ -338,10 +342,6 @@ def _planner_ct(setup: str) -> None:
         print()
     print("Reported only: the Goal network alone behind the planner and the shield:")
     _pooled_table([setup], rule.sets, PLANNER_SETS, True, planner="astar", policy_name="goal")
-    st = _setup(setup)
-    current = (setup_named(st) if isinstance(st, str) else st).behind_planner().c_t
-    if current not in rule.grid:
-        raise SystemExit(f"default_rule.py: {setup}: its c_T {current:g} is not in {rule.grid}")
     chosen = rule.verdict(runs[True], runs[False], current)
     if chosen is None:
         print(f"planner_c_t stays unset: behind the planner {setup} keeps c_T = {current:g}")

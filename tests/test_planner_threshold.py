@@ -48,6 +48,10 @@ def test_make_policy_uses_planner_c_t_only_behind_the_planner(ensemble_at_2: str
         "daac", setup=ensemble_at_2, planner="astar", shield=True, shield_actions="spin-stop"
     )
     assert _c_t(shielded) == 2.0
+    composed = shielded
+    while hasattr(composed, "inner"):
+        composed = composed.inner
+    assert composed.setup == "ensemble"  # type: ignore[attr-defined]  # through the shield too
 
 
 def test_bench_rows_use_planner_c_t_only_behind_the_planner(ensemble_at_2: str) -> None:
@@ -135,3 +139,10 @@ def test_default_rule_counts_members_through_the_planner_and_shield() -> None:
     assert mod._members(mod._policy("ensemble", True, "astar")) == 3
     assert mod._members(mod._policy("ensemble", False, "astar")) == 3
     assert mod._members(mod._policy("ensemble", True, "astar", "goal")) == 0
+
+
+def test_cli_planner_c_t_without_the_planner_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    from test_inputs_cli import in_process, one_line_error
+
+    res = in_process(capsys, "eval", "cluttered", "--policy", "daac", "--planner-c-t", "3")
+    one_line_error(res, "--planner-c-t", "--planner astar")

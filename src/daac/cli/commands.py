@@ -51,6 +51,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         from daac.eval.planned import require_map
 
         require_map(scenario, args.planner)
+    elif args.planner_c_t is not None:
+        raise DaacInputError(
+            "a planner threshold without the planner", field="--planner-c-t",
+            expected="--planner astar",
+        )  # fmt: skip
     setup = _setup_from_args(args)
     acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
     if acts is not None:  # the robot drives with this action set

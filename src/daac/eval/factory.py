@@ -149,7 +149,7 @@ def make_policy(
     robot = robot or RobotConfig()
     if shield is not False:
         inner = make_policy(
-            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=st, lam=lam,
+            name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=setup, lam=lam,
             planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
