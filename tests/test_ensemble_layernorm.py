@@ -264,7 +264,7 @@ def test_the_ros_nodes_default_export_follows_the_default_setup(
     import tempfile
 
     from daac.eval import setups
-    from daac.ros.ros1 import default_navigator
+    from daac.ros.cache import default_navigator
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the cache's home for this test
     first = default_navigator()
@@ -295,7 +295,7 @@ def test_the_ros_nodes_default_export_follows_new_weights_in_the_same_folder(
     import tempfile
 
     from daac.eval import setups
-    from daac.ros.ros1 import default_navigator
+    from daac.ros.cache import default_navigator
 
     (tmp_path / "cache").mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "cache"))
@@ -325,20 +325,20 @@ def test_the_ros_cache_digest_follows_the_export_code(
     the default export a new cache folder."""
     import shutil
 
-    from daac.ros import ros1
+    from daac.ros import cache
 
     setup = setup_named("spin")
-    before = ros1.setup_digest(setup)
-    for rel in ros1.EXPORT_CODE:
-        src, dst = ros1.CODE_ROOT / rel, tmp_path / rel
+    before = cache.setup_digest(setup)
+    for rel in cache.EXPORT_CODE:
+        src, dst = cache.CODE_ROOT / rel, tmp_path / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
         (shutil.copytree if src.is_dir() else shutil.copy)(src, dst)
-    monkeypatch.setattr(ros1, "CODE_ROOT", tmp_path)
-    assert ros1.setup_digest(setup) == before  # the same code: the same digest
+    monkeypatch.setattr(cache, "CODE_ROOT", tmp_path)
+    assert cache.setup_digest(setup) == before  # the same code: the same digest
     with (tmp_path / "eval" / "export.py").open("a") as fh:
         fh.write("\n# changed\n")
-    changed = ros1.setup_digest(setup)
-    (tmp_path / "eval" / "export.py").write_bytes((ros1.CODE_ROOT / "eval/export.py").read_bytes())
+    changed = cache.setup_digest(setup)
+    (tmp_path / "eval" / "export.py").write_bytes((cache.CODE_ROOT / "eval/export.py").read_bytes())
     with (tmp_path / "runtime" / "bundle.py").open("a") as fh:
         fh.write("\n# changed\n")
-    assert len({before, changed, ros1.setup_digest(setup)}) == 3
+    assert len({before, changed, cache.setup_digest(setup)}) == 3

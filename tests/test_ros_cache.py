@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from daac.ros import ros1
+from daac.ros import cache
 
 DAY = 86400.0
 
@@ -51,7 +51,7 @@ def test_prune_keeps_the_newest_the_recent_and_what_is_not_the_caches(tmp_path: 
     )
     writing = _digest(tmp_path, f".{cur.name}.tmp-k2j3h4g5", 60, export=False)  # being written
 
-    removed = ros1.prune_cache(cur, keep=2, grace=3600.0, stale=DAY)
+    removed = cache.prune_cache(cur, keep=2, grace=3600.0, stale=DAY)
 
     assert sorted(removed) == sorted([*old, stale_tmp])
     for gone in (*old, stale_tmp):
@@ -60,7 +60,7 @@ def test_prune_keeps_the_newest_the_recent_and_what_is_not_the_caches(tmp_path: 
         assert (kept / "goal.safetensors").exists()
     assert link.is_symlink() and file_named.is_file()
     assert not [p for p in tmp_path.iterdir() if ".old-" in p.name]  # nothing half-removed
-    assert ros1.prune_cache(cur, keep=2, grace=3600.0, stale=DAY) == []
+    assert cache.prune_cache(cur, keep=2, grace=3600.0, stale=DAY) == []
 
 
 def test_prune_keeps_the_newest_k_even_when_old(tmp_path: Path) -> None:
@@ -69,7 +69,7 @@ def test_prune_keeps_the_newest_k_even_when_old(tmp_path: Path) -> None:
     by_age = [
         _digest(tmp_path, f"daac-navigator-ensemble-{_hex(2 + i)}", (2 + i) * DAY) for i in range(4)
     ]
-    removed = ros1.prune_cache(cur, keep=3, grace=3600.0)
+    removed = cache.prune_cache(cur, keep=3, grace=3600.0)
     assert sorted(removed) == sorted(by_age[2:])
     assert all(p.exists() for p in by_age[:2]) and cur.exists()
 
@@ -86,11 +86,11 @@ def test_a_new_default_export_prunes_the_old_ones(
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     old = [_digest(tmp_path, f"daac-navigator-ensemble-{_hex(i)}", (3 + i) * DAY) for i in range(4)]
     lookalike = _digest(tmp_path, f"daac-navigator-ensemble-{_hex(99)}", 9 * DAY, export=False)
-    first = ros1.default_navigator()
+    first = cache.default_navigator()
     assert Navigator.load(first, backend="numpy").avoid_members >= 1
-    kept = old[: ros1.CACHE_KEEP - 1]  # the newest others, up to CACHE_KEEP with the new one
+    kept = old[: cache.CACHE_KEEP - 1]  # the newest others, up to CACHE_KEEP with the new one
     assert sorted(p for p in tmp_path.iterdir()) == sorted([first, *kept, lookalike])
     t = time.time() - 5 * DAY
     os.utime(first, (t, t))
-    assert ros1.default_navigator() == first
+    assert cache.default_navigator() == first
     assert time.time() - first.stat().st_mtime < 600  # used now

@@ -55,7 +55,7 @@ def make_node(**overrides: Any) -> Any:
             d = self.declare_parameter
             folder = d("navigator", "default").value
             if not folder or folder == "default":
-                from daac.ros.ros1 import default_navigator
+                from daac.ros.cache import default_navigator
 
                 folder = str(default_navigator())
             self.nav = Navigator.load(folder, backend=d("backend", "auto").value)
