@@ -9,6 +9,7 @@ steps each), so they are what `daac train avoid --preset pqn_avoid_ln` writes.
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 import numpy as np
@@ -310,7 +311,8 @@ def test_the_ros_nodes_default_export_follows_new_weights_in_the_same_folder(
     shutil.rmtree(weights)
     shutil.copytree(ln["ens"], weights)  # the same folder, other weights
     second = default_navigator()
-    assert second != first and len(list((tmp_path / "cache").iterdir())) == 2
+    home = tmp_path / "cache" / f"daac-{os.getuid()}"  # the cache's private folder
+    assert second != first and len(list(home.iterdir())) == 2
     nav = Navigator.load(second, backend="numpy")
     assert nav.avoid_members == K
     scan, goal = random_obs(200, seed=9)

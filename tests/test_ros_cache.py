@@ -77,20 +77,67 @@ def test_prune_keeps_the_newest_k_even_when_old(tmp_path: Path) -> None:
 def test_a_new_default_export_prunes_the_old_ones(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """default_navigator: writing a new digest folder removes stale siblings; a cache hit
-    only marks its folder used (its mtime), so the pruning of another node keeps it."""
+    """default_navigator: writing a new digest folder removes stale siblings (and this
+    user's stale folders where the cache lived before, the temporary folder itself); a
+    cache hit only marks its folder used (its mtime), so the pruning of another node
+    keeps it."""
     import tempfile
 
     from daac.runtime import Navigator
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    old = [_digest(tmp_path, f"daac-navigator-ensemble-{_hex(i)}", (3 + i) * DAY) for i in range(4)]
-    lookalike = _digest(tmp_path, f"daac-navigator-ensemble-{_hex(99)}", 9 * DAY, export=False)
+    home = tmp_path / f"daac-{os.getuid()}"
+    home.mkdir(mode=0o700)
+    old = [_digest(home, f"daac-navigator-ensemble-{_hex(i)}", (3 + i) * DAY) for i in range(4)]
+    lookalike = _digest(home, f"daac-navigator-ensemble-{_hex(99)}", 9 * DAY, export=False)
+    legacy = _digest(tmp_path, f"daac-navigator-ensemble-{_hex(50)}", 2 * DAY)
+    legacy_recent = _digest(tmp_path, f"daac-navigator-ensemble-{_hex(51)}", 60)
     first = cache.default_navigator()
+    assert first.parent == home
     assert Navigator.load(first, backend="numpy").avoid_members >= 1
     kept = old[: cache.CACHE_KEEP - 1]  # the newest others, up to CACHE_KEEP with the new one
-    assert sorted(p for p in tmp_path.iterdir()) == sorted([first, *kept, lookalike])
+    assert sorted(p for p in home.iterdir()) == sorted([first, *kept, lookalike])
+    assert not legacy.exists() and legacy_recent.exists()
     t = time.time() - 5 * DAY
     os.utime(first, (t, t))
     assert cache.default_navigator() == first
     assert time.time() - first.stat().st_mtime < 600  # used now
+
+
+def test_the_cache_lives_in_a_private_folder_that_no_one_else_can_plant(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The cache's home is made 0700; one another user can write into (or, run as root,
+    one another user owns, or a symlink) is not used: the default setup is exported
+    afresh into a new private folder each time, and a planted export is not driven."""
+    import stat
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    home = cache.cache_home()
+    assert home == tmp_path / f"daac-{os.getuid()}"
+    assert stat.S_IMODE(home.stat().st_mode) == 0o700
+    assert cache.cache_home() == home  # there already, and fine
+    first = cache.default_navigator()
+    assert first.parent == home
+
+    # another user's planted export under the cache's very name, in an open home
+    home.chmod(0o777)
+    assert cache.cache_home() is None
+    (first / "navigator.json").write_text('{"planted": true}')
+    with pytest.warns(UserWarning, match="not this user's private folder"):
+        fresh = cache.default_navigator()
+    assert fresh.name == first.name and fresh.parent != home and fresh.parent.parent == tmp_path
+    assert stat.S_IMODE(fresh.parent.stat().st_mode) == 0o700
+    assert "planted" not in (fresh / "navigator.json").read_text()
+
+    home.chmod(0o700)
+    elsewhere = tmp_path / "elsewhere"
+    home.rename(elsewhere)
+    home.symlink_to(elsewhere, target_is_directory=True)  # a symlink, even to one's own
+    assert cache.cache_home() is None
+    home.unlink()
+    if os.getuid() == 0:  # root can make the folder another user's
+        home.mkdir(mode=0o700)
+        os.chown(home, 12345, 12345)
+        assert cache.cache_home() is None

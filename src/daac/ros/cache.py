@@ -12,6 +12,7 @@ import shutil
 import stat
 import tempfile
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,20 +25,55 @@ def default_navigator() -> Path:
 
     The folder's name carries :func:`setup_digest`, so a default whose networks or
     constants changed (new weights shipped under the same setup name, another daac or
-    export code) is exported anew instead of the old cache being driven.
+    export code) is exported anew instead of the old cache being driven. The cache is
+    this user's private folder (:func:`cache_home`): a folder in the shared /tmp under
+    the predictable name could be planted by another local user, and the node would
+    drive their networks. When that folder is not safe to use, the setup is exported
+    afresh into a new private temporary folder (not cached).
     """
     from daac.eval.export import export_navigator
     from daac.eval.setups import DEFAULT_SETUP, setup_named
 
     setup = setup_named(DEFAULT_SETUP)
     name = f"{CACHE_PREFIX}{DEFAULT_SETUP}-{setup_digest(setup)}"
-    out = Path(tempfile.gettempdir()) / name
+    home = cache_home()
+    if home is None:
+        warnings.warn(
+            f"daac: {Path(tempfile.gettempdir()) / CACHE_HOME.format(uid=os.getuid())} is not"
+            " this user's private folder; exporting the default setup afresh (not cached)",
+            stacklevel=2,
+        )
+        out = Path(tempfile.mkdtemp(prefix=CACHE_PREFIX)) / name
+        export_navigator(out, setup, setup_name=DEFAULT_SETUP)
+        return out
+    out = home / name
     with contextlib.suppress(OSError):  # used now: the pruning of another node keeps it
         os.utime(out)
     if not (out / "navigator.json").exists():
         export_navigator(out, setup, setup_name=DEFAULT_SETUP)
         prune_cache(out)
+        # the cache's home before session 10 was the temporary folder itself: this user's
+        # folders there go once unused for CACHE_GRACE
+        prune_cache(Path(tempfile.gettempdir()) / name, keep=1)
     return out
+
+
+CACHE_HOME = "daac-{uid}"  # the cache's folder in tempfile.gettempdir(), mode 0700
+
+
+def cache_home() -> Path | None:
+    """This user's cache folder, ``daac-UID`` in the temporary folder, made with mode
+    0700 if missing; None unless it is a real folder (no symlink) owned by this user
+    that no other user can read or write."""
+    home = Path(tempfile.gettempdir()) / CACHE_HOME.format(uid=os.getuid())
+    with contextlib.suppress(OSError):  # there already (checked below), or not makeable
+        home.mkdir(mode=0o700)
+    try:
+        st = os.lstat(home)
+    except OSError:
+        return None
+    private = stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+    return home if private and st.st_mode & 0o077 == 0 else None
 
 
 # The default exports' cache: folders CACHE_PREFIX + setup name + "-" + 12 hex digits
