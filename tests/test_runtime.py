@@ -219,6 +219,31 @@ def test_cli_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "nope: --goal-weights: no such weights folder" in capsys.readouterr().err
 
 
+def test_cli_export_planner_c_t(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--planner-c-t C: the export's rule.planner_c_t, what the robot decides with on a
+    followed path (its c_T unchanged); daac's rule only."""
+    from daac.cli import main
+
+    seek = ["--setup", "seek"]
+    assert main(["export", "--out", str(tmp_path / "nav"), *seek, "--planner-c-t", "2.5"]) == 0
+    nav = Navigator.load(tmp_path / "nav")
+    assert nav.rule.planner_c_t == 2.5 and nav.behind_planner().rule.c_t == 2.5
+    assert (
+        nav.rule.c_t == json.loads((tmp_path / "nav" / "navigator.json").read_text())["rule"]["c_t"]
+    )
+    assert main(["export", "--out", str(tmp_path / "plain"), *seek]) == 0
+    assert Navigator.load(tmp_path / "plain").rule.planner_c_t is None  # seek has none
+    bad = ["export", "--out", str(tmp_path / "qd"), "--rule", "qd", "--planner-c-t", "2"]
+    capsys.readouterr()
+    assert main(bad) == 2
+    err = capsys.readouterr().err
+    assert "--planner-c-t: a planner c_T with --rule qd" in err and "--rule daac" in err
+    assert not (tmp_path / "qd").exists()
+    with pytest.raises(SystemExit):  # argparse's one line
+        main(["export", "--out", str(tmp_path / "z"), "--planner-c-t", "x"])
+    assert "--planner-c-t: 'x' is not a number" in capsys.readouterr().err
+
+
 def test_export_takes_run_folders_and_refuses_mixed_action_tables(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -292,10 +292,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from daac.errors import DaacInputError
     from daac.eval.export import export_navigator
     from daac.eval.setups import setup_named
 
     setup = setup_named(args.setup)
+    if args.planner_c_t is not None:  # the robot's path mode decides with it (ROBOT.md)
+        if args.rule != "daac":
+            raise DaacInputError(
+                f"a planner c_T with --rule {args.rule}",
+                field="--planner-c-t",
+                expected="--rule daac (eq. (16)'s threshold)",
+            )
+        setup = dataclasses.replace(setup, planner_c_t=args.planner_c_t)
     out = export_navigator(
         args.out,
         setup,

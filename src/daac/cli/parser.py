@@ -261,6 +261,13 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--setup", default=DEFAULT_SETUP, help=f"avoid net + constants: {setups}")
     x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
     x.add_argument("--lam", type=A.real(0), default=1.0, help="lambda of --rule fixed")
+    x.add_argument(
+        "--planner-c-t",
+        type=A.real(),
+        metavar="C",
+        help="--rule daac: c_T of eq. (16) on a followed path, rule.planner_c_t (default:"
+        " the setup's planner_c_t; null: its c_T)",
+    )
     _weights_args(x)
     x.add_argument("--weights", help="folder the shipped names are looked up in")
     x.set_defaults(func=_cmd_export)
