@@ -196,6 +196,7 @@ def draw(name: str | Scenario, n: int, seed: int) -> list[Any]:
 def test_unmapped_suites_keep_the_plain_pairs_and_are_deterministic(name: str) -> None:
     assert name in scenario_names()
     sc = load_scenario(name)
+    assert isinstance(sc, UnmappedMapPairs)
     eps, again = draw(sc, 20, 7), draw(name, 20, 7)
     plain = draw(name.removesuffix("-unmapped"), 20, 7)
     assert [(e.start, e.goals) for e in eps] == [(p.start, p.goals) for p in plain]
@@ -281,11 +282,16 @@ class Lattice:
 
 def test_the_unmapped_suites_run_behind_the_planner() -> None:
     """The runner's episodes carry the bare map to the planner; the clutter is in the world."""
-    res = run_episodes(
-        "turtlebot3-world-unmapped", PlannedPolicy(Seeker()), episodes=3, seed=123, batch=3
-    )
+    sc = load_scenario("turtlebot3-world-unmapped")
+    assert isinstance(sc, UnmappedMapPairs)
+    policy = PlannedPolicy(Seeker())
+    res = run_episodes(sc, policy, episodes=3, seed=123, batch=3)
     assert [r.scenario for r in res] == ["turtlebot3-world-unmapped"] * 3
-    assert all(r.outcome in ("success", "collision", "timeout") for r in res)
+    # every robot planned on the suite's bare map, one costmap for all of them...
+    assert len(policy._world) == 3 and all(w is sc.world for w in policy._world)
+    assert [w for w, _ in policy._maps.values()] == [sc.world] and sc.world.obstacles == ()
+    # ...while the episodes it ran had clutter in their worlds
+    assert all(e.world.obstacles and e.known_world is sc.world for e in draw(sc, 3, 123))
 
 
 def test_bench_names_the_unmapped_suites_but_leaves_them_out_by_default(tmp_path: Path) -> None:
