@@ -43,8 +43,16 @@ class UnmappedConfig:
             at least the robot's diameter + this, metres.
         spawn_clear: no obstacle comes within this of the start or goal, metres.
         path_margin: the goal counts as reachable along cells with clearance
-            > robot radius + this, metres (half ``wall_gap``: a gap the clearance
-            rule leaves is a way through).
+            > robot radius + this, metres (half ``wall_gap``). This is tight: in a
+            gap of exactly the minimum width (diameter + ``wall_gap``) only its
+            midline has that clearance, which the map-resolution lattice may miss,
+            so the check can call such a gap closed and redraw a legal clutter,
+            which conditions the draws slightly (a pathological map could even run
+            out of ``max_draws``). Measured: no redraw at all on episodes 0-199 of
+            seeds 0 and 123 of both unmapped suites (800 checks,
+            ``ClutterField.reachable`` counted). It is kept as it is: a looser
+            margin could change a draw that is redrawn now, and the suites'
+            episodes are pinned by validation and the bench.
         tries: placements tried per candidate before it is dropped.
         max_draws: redraws of the whole clutter before giving up (never seen).
     """
