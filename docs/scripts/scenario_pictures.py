@@ -9,28 +9,16 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
-import matplotlib.patches as mpatches
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from daac.envs.render import draw_goals, draw_robot, draw_world, frame_limits
 from daac.sim.builtin import load_scenario, scenario_names
-from daac.sim.world import Circle, Obstacle
+from daac.viz.unmapped import draw_unmapped
 
 OUT = Path(__file__).resolve().parents[1] / "img"
-UNMAPPED = "tab:orange"
-
-
-def draw_unmapped(ax: Any, obstacles: tuple[Obstacle, ...]) -> None:
-    """Obstacles the planner's map does not show, over the world in orange."""
-    for o in obstacles:
-        if isinstance(o, Circle):
-            ax.add_patch(mpatches.Circle(o.center, o.radius, color=UNMAPPED, zorder=3))
-        else:
-            ax.add_patch(mpatches.Polygon(o.vertices(), closed=True, color=UNMAPPED, zorder=3))
 
 
 def draw(name: str, seed: int = 0) -> Path:

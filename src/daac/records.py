@@ -39,6 +39,10 @@ class WorldGeometry:
         polygons: the filled shapes (boxes, walls, polygons) as vertex arrays (K_i, 2).
         bounds: (xmin, ymin, xmax, ymax) of the enclosing wall, or None.
         map_source: path of the ROS map YAML the world's occupancy grid came from.
+        unmapped: (discs, polygons): how many of the last ``circles`` rows and the
+            last ``polygons`` are obstacles the planner's map did not show
+            (``Episode.known_world``); (0, 0) when none are, or for a trace
+            recorded before it was kept.
     """
 
     segments: np.ndarray
@@ -46,15 +50,20 @@ class WorldGeometry:
     polygons: list[np.ndarray] = field(default_factory=list)
     bounds: tuple[float, float, float, float] | None = None
     map_source: str | None = None
+    unmapped: tuple[int, int] = (0, 0)
 
     @classmethod
-    def from_world(cls, world: World) -> WorldGeometry:
-        """The geometry of ``world`` (its grid is kept by source path only)."""
+    def from_world(cls, world: World, known: World | None = None) -> WorldGeometry:
+        """The geometry of ``world`` (its grid is kept by source path only). ``known``,
+        the planner's map (``Episode.known_world``), holds the first of its obstacles;
+        the rest, which come last, are counted in ``unmapped``."""
         polys = [
             np.asarray(o.vertices(), dtype=np.float64)
             for o in world.obstacles
             if not isinstance(o, Circle)
         ]
+        extra = world.obstacles[len(known.obstacles) :] if known is not None else ()
+        n_disc = sum(isinstance(o, Circle) for o in extra)
         src = None
         if world.grid is not None and world.grid.source:
             src = str(Path(world.grid.source).resolve())
@@ -65,7 +74,16 @@ class WorldGeometry:
             polygons=polys,
             bounds=bounds,  # type: ignore[arg-type]
             map_source=src,
+            unmapped=(n_disc, len(extra) - n_disc),
         )
+
+    def unmapped_obstacles(self) -> tuple[Obstacle, ...]:
+        """The obstacles the planner's map did not show (see ``unmapped``)."""
+        n_disc, n_poly = self.unmapped
+        discs = self.circles[len(self.circles) - n_disc :] if n_disc else self.circles[:0]
+        polys = self.polygons[len(self.polygons) - n_poly :] if n_poly else []
+        out: list[Obstacle] = [Circle((float(x), float(y)), float(r)) for x, y, r in discs]
+        return (*out, *(Polygon(tuple(map(tuple, p.tolist()))) for p in polys))
 
     def to_world(self) -> World:
         """Rebuild a drawable World: shapes and bounds, and the occupancy map from its file.

@@ -419,7 +419,7 @@ def _make_trace(
         reward=rec.arrays("reward", np.float64).reshape(t),
         clearance=rec.arrays("clearance", np.float64).reshape(t + 1),
         goals=np.asarray(ep.goals, dtype=np.float64).reshape(-1, 2),
-        world=WorldGeometry.from_world(ep.world),
+        world=WorldGeometry.from_world(ep.world, ep.known_world),
         policy_data={k: np.asarray(v) for k, v in rec.last.items() if len(v) == t},
         policy_params=dict(params),
         dt=float(sim.robot.dt),

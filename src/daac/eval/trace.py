@@ -56,6 +56,7 @@ def save_trace(result: EpisodeResult, path: str | Path) -> Path:
             "c_reach": tr.c_reach,
             "bounds": list(geo.bounds) if geo.bounds is not None else None,
             "map_source": geo.map_source,
+            "unmapped": [int(v) for v in geo.unmapped],
             "scenario": tr.scenario,
             "policy": tr.policy,
             "outcome": tr.outcome,
@@ -115,6 +116,7 @@ def _read_trace(path: Path) -> EpisodeResult:
         polygons=polygons,
         bounds=tuple(tm["bounds"]) if tm["bounds"] is not None else None,
         map_source=tm["map_source"],
+        unmapped=_unmapped(tm.get("unmapped", [0, 0]), len(data["circles"]), len(sizes), path),
     )
     trace = Trace(
         **{k: data[k] for k in CORE_ARRAYS},
@@ -133,3 +135,17 @@ def _read_trace(path: Path) -> EpisodeResult:
         index=int(tm["index"]),
     )
     return EpisodeResult.from_dict(meta["result"], trace=trace)
+
+
+def _unmapped(value: Any, discs: int, polygons: int, path: Path) -> tuple[int, int]:
+    """The trace's ``unmapped`` counts (absent in older traces: none marked), checked."""
+    ok = isinstance(value, list) and len(value) == 2
+    ok = ok and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)
+    if not ok or value[0] > discs or value[1] > polygons:
+        raise DaacInputError(
+            f"{value!r}",
+            file=path,
+            field="meta.trace.unmapped",
+            expected=f"[discs <= {discs}, polygons <= {polygons}]",
+        )
+    return int(value[0]), int(value[1])

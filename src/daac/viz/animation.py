@@ -17,6 +17,7 @@ from matplotlib.animation import PillowWriter
 from daac._io import atomic_path
 from daac.envs.render import ROBOT, draw_goals, draw_robot, draw_scan, draw_world, frame_limits
 from daac.viz._common import as_trace, new_figure
+from daac.viz.unmapped import draw_unmapped
 
 
 def frame_indices(num_poses: int, max_frames: int) -> np.ndarray:
@@ -44,6 +45,7 @@ def save_gif(
     ax.set_xticks([])
     ax.set_yticks([])
     draw_world(ax, world)
+    draw_unmapped(ax, tr.world.unmapped_obstacles())
     pts = np.vstack([tr.pose[:, :2], tr.goals.reshape(-1, 2)])
     x0, y0, x1, y1 = frame_limits(world, pts, None)
     ax.set_xlim(x0, x1)

@@ -1,7 +1,8 @@
 """Trajectory pictures of recorded episodes (Fig. 8: DAAC vs QD; Fig. 9: three goals).
 
 The world is rebuilt from the trace's geometry (and its occupancy map from
-the map file it came from) and drawn with :func:`daac.envs.render.draw_world`.
+the map file it came from) and drawn with :func:`daac.envs.render.draw_world`;
+obstacles the planner's map did not show are drawn over it in orange.
 A trajectory whose trace has ``lam`` (composed policies) is coloured by the
 Avoidance network's weight lambda on a log scale (lambda = 0, within D_g of
 the goal, is drawn at 1e-3); others are plain lines, one colour per policy.
@@ -28,6 +29,7 @@ from daac.viz._common import (
     outcome_label,
     save_figure,
 )
+from daac.viz.unmapped import draw_unmapped
 
 _STYLES = ("-", "--", ":", "-.")
 _COLORS = ("#264653", "#e76f51", "#6a4c93", "#2a9d8f", "#e9c46a", "#8d99ae")
@@ -57,6 +59,7 @@ def plot_trajectories(
     ax = fig.add_subplot(1, 1, 1)
     ax.set_aspect("equal")
     draw_world(ax, world)
+    draw_unmapped(ax, first.world.unmapped_obstacles())
     draw_goals(ax, first.goals, None, first.c_reach)
 
     coloured = [t for t in trs if color_by and color_by in t.policy_data]

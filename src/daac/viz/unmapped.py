@@ -1,0 +1,23 @@
+"""Obstacles the planner's map does not show (``Episode.known_world``), drawn in orange
+over the world, in trace pictures (``daac render``, the bench's traces/SUITE.png) and
+docs/scripts/scenario_pictures.py alike."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib.patches as mpatches
+
+from daac.sim.world import Circle, Obstacle
+
+UNMAPPED = "tab:orange"
+
+
+def draw_unmapped(ax: Any, obstacles: Sequence[Obstacle]) -> None:
+    """Draw ``obstacles`` (the unmapped ones) over the world in :data:`UNMAPPED`."""
+    for o in obstacles:
+        if isinstance(o, Circle):
+            ax.add_patch(mpatches.Circle(o.center, o.radius, color=UNMAPPED, zorder=3))
+        else:
+            ax.add_patch(mpatches.Polygon(o.vertices(), closed=True, color=UNMAPPED, zorder=3))
