@@ -7,7 +7,8 @@
 Collisions are classified by :func:`daac.eval.crashes.classify` (geometry x the
 controller in charge) plus *when*: ``start`` if within the first
 ``START_STEPS`` decisions. Timeouts are classified from the trace and the
-true map (the planner's costmap, rebuilt from the scenario; a diagnosis, not
+true map (a costmap of each episode's whole world, rebuilt from the scenario, with
+any obstacles the planner's map lacks; a diagnosis, not
 something the robot sees), first that applies:
 
 * ``no path``: the planner handed out no waypoint for most of the episode;
@@ -48,6 +49,7 @@ from daac.eval.trace import load_trace
 from daac.planning import Costmap, PlannerConfig
 from daac.records import EpisodeResult
 from daac.sim.action_sets import action_table
+from daac.sim.world import World
 
 START_STEPS = 10  # decisions: a collision this early is the start pose's
 NEAR_GOAL = 1.0  # m: the seek setup's D_g
@@ -99,6 +101,14 @@ def classify_failure(
     return "timeout: slow", figs
 
 
+def true_costmap(world: World, cache: dict[int, tuple[World, Costmap]]) -> Costmap:
+    """The costmap of ``world`` itself (the unmapped suites' clutter included: each of
+    their episodes has its own), built once per world in ``cache``."""
+    if id(world) not in cache or cache[id(world)][0] is not world:
+        cache[id(world)] = (world, Costmap(world, PlannerConfig()))
+    return cache[id(world)][1]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="+", help="folders of recorded traces (daac eval --record)")
@@ -113,7 +123,7 @@ def main() -> None:
         results = [load_trace(f) for f in files]
         n = max((r.index for r in results), default=-1) + 1
         sc = frozen_episodes(args.scenario, n, args.seed)
-        cm = Costmap(sc.episodes[0].world, PlannerConfig())
+        maps: dict[int, tuple[World, Costmap]] = {}  # one per world: a map suite shares one
         acts = action_table(args.action_set, field="--action-set")
         acts = np.asarray(acts, dtype=np.float64)
         counts: Counter[str] = Counter()
@@ -122,7 +132,7 @@ def main() -> None:
             if r.outcome == "success":
                 continue
             ep = sc.episodes[r.index]
-            cls, figs = classify_failure(r, cm, acts)
+            cls, figs = classify_failure(r, true_costmap(ep.world, maps), acts)
             if args.doomed and r.outcome == "collision":
                 robot = dataclasses.replace(sc.robot, actions=tuple(map(tuple, acts.tolist())))
                 found = check_start(
