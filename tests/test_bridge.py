@@ -155,18 +155,18 @@ def test_goal_messages_are_queued_in_the_pose_frame_and_refused_in_another(nav: 
     assert not ok.refused and ok.log == "daac: goal (1.00, 2.00) queued, 1 pending"
     assert ok.event == {"event": "goal queued", "goal": [1.0, 2.0], "pending": 1}
     assert bridge.on_goal(3.0, 4.0, "", "odom").event["pending"] == 2  # no frame: the pose's
-    # no odometry yet, so no pose frame: a goal naming a frame is refused (it might be
-    # followed in another frame); once odometry came, an empty frame_id is taken as any
+    # no odometry yet, so no pose frame: a goal naming a frame is held (it might be
+    # followed in another frame) and judged once odometry comes; an empty frame_id then
+    # is taken as any
     early = bridge.on_goal(5.0, 6.0, "map", "")
-    assert early.refused and "no odometry has come yet" in early.log
-    assert early.event == {
-        "event": "goal refused",
-        "frame": "map",
-        "expected": "",
-        "reason": "no odometry",
-    }
+    assert not early.refused and "held until the first odometry" in early.log
+    assert early.event == {"event": "goal held", "frame": "map", "reason": "no odometry yet"}
+    assert list(bridge.goals) == [(1.0, 2.0), (3.0, 4.0)]  # held, not queued
+    assert bridge.release_held("") == [] and bridge.held  # still no odometry: kept
     bridge.on_odom(0.0, 0.0, 0.0, 0.0)
-    assert bridge.on_goal(5.0, 6.0, "map", "").event["pending"] == 3  # odometry without frame
+    (late,) = bridge.release_held("")  # odometry without a frame_id
+    assert late.event == {"event": "goal queued", "goal": [5.0, 6.0], "pending": 3}
+    assert not bridge.held and bridge.release_held("") == []
     bad = bridge.on_goal(7.0, 8.0, "map", "odom")
     assert bad.refused and "frame 'map', the robot's pose in 'odom'" in bad.log
     assert bad.event == {"event": "goal refused", "frame": "map", "expected": "odom"}
@@ -290,3 +290,32 @@ def test_bridge_with_recovery_actions_turns_in_place_and_drives_open_corner(
     assert held.shape == (1,) and held[0] != 0.0
     assert bridge.decide(10.0).reason == "stale scan"  # the bridge stops the robot...
     assert bridge.shield._rec.held.shape == (0,)  # type: ignore[union-attr]  # ...and it forgets
+
+
+def test_held_messages_are_judged_in_order_against_the_odometry_frame(nav: Navigator) -> None:
+    """What came before the first odometry is judged by the frame rule once the pose's
+    frame is known: the right frame queued, another refused, a path followed; at most
+    HELD_MAX are kept."""
+    from daac.bridge.core import HELD_MAX
+
+    bridge = NavBridge(nav)
+    bridge.on_goal(1.0, 0.0, "odom", "")
+    bridge.on_goal(2.0, 0.0, "map", "")
+    assert not bridge.goals and len(bridge.held) == 2
+    bridge.on_odom(0.0, 0.0, 0.0, 0.0)
+    ok, bad = bridge.release_held("odom")
+    assert ok.event["event"] == "goal queued" and list(bridge.goals) == [(1.0, 0.0)]
+    assert bad.refused and bad.event == {
+        "event": "goal refused",
+        "frame": "map",
+        "expected": "odom",
+    }
+    many = NavBridge(nav)
+    for k in range(HELD_MAX + 3):
+        many.on_goal(float(k), 0.0, "odom", "")
+    assert [m[1][0] for m in many.held] == [float(k) for k in range(3, HELD_MAX + 3)]
+    path = NavBridge(nav)
+    assert path.on_path([(0.0, 0.0), (1.0, 0.0)], "odom", "").event["event"] == "path held"
+    path.on_odom(0.0, 0.0, 0.0, 0.0)
+    (followed,) = path.release_held("odom")
+    assert followed.event["event"] == "path accepted" and path.path is not None

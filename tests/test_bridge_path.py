@@ -235,22 +235,24 @@ def test_a_path_republished_after_arrival_is_not_reached_again(nav: Navigator) -
     )
 
 
-def test_paths_in_a_frame_before_any_odometry_are_refused(nav: Navigator) -> None:
+def test_paths_in_a_frame_before_any_odometry_are_held(nav: Navigator) -> None:
     """Goals' rule: before the first odometry the pose's frame is not known (unless
-    goal_frame gives it), so a path naming a frame is refused, not followed in odom."""
+    goal_frame gives it), so a path naming a frame is held, not followed in odom, and
+    judged against the odometry's frame once it comes."""
     bridge = NavBridge(nav)
     early = bridge.on_path(L_PATH, "map", "")
-    assert early.refused and bridge.path is None
-    assert early.event == {
-        "event": "path refused",
-        "frame": "map",
-        "expected": "",
-        "reason": "no odometry",
-    }
-    assert "send the path again once odometry arrives, or set goal_frame" in early.log
+    assert not early.refused and bridge.path is None
+    assert early.event == {"event": "path held", "frame": "map", "reason": "no odometry yet"}
+    assert "held until the first odometry" in early.log
     assert not bridge.on_path(L_PATH, "", "").refused  # no frame: the pose's, whatever it is
     assert not bridge.on_path(L_PATH, "map", "map").refused  # goal_frame set
     bridge.on_odom(0.0, 0.0, 0.0, 0.0)
+    (late,) = bridge.release_held("odom")  # the held map path meets an odom pose: refused
+    assert late.refused and late.event == {
+        "event": "path refused",
+        "frame": "map",
+        "expected": "odom",
+    }
     assert not bridge.on_path(L_PATH, "map", "").refused  # odometry without a frame_id
 
 

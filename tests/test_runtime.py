@@ -239,6 +239,10 @@ def test_cli_export_planner_c_t(tmp_path: Path, capsys: pytest.CaptureFixture[st
     err = capsys.readouterr().err
     assert "--planner-c-t: a planner c_T with --rule qd" in err and "--rule daac" in err
     assert not (tmp_path / "qd").exists()
+    typo = ["export", "--out", str(tmp_path / "t"), "--rule", "daak", "--planner-c-t", "2"]
+    assert main(typo) == 2  # the unknown rule is the error, with the nearest name
+    err = capsys.readouterr().err
+    assert "--rule" in err and "daak" in err and "daac" in err and "planner c_T" not in err
     with pytest.raises(SystemExit):  # argparse's one line
         main(["export", "--out", str(tmp_path / "z"), "--planner-c-t", "x"])
     assert "--planner-c-t: 'x' is not a number" in capsys.readouterr().err

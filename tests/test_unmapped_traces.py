@@ -83,3 +83,15 @@ def test_a_world_without_a_known_map_marks_nothing_and_bad_counts_are_refused(
     path = save_trace(res, tmp_path / "bad.npz")
     with pytest.raises(DaacInputError, match=r"meta\.trace\.unmapped"):
         load_trace(path)
+
+
+def test_a_known_map_that_is_not_the_worlds_first_obstacles_marks_nothing() -> None:
+    """A Python-built Episode may list its obstacles in any order: when the planner's
+    obstacles are not the world's first ones, no obstacle is marked as unmapped (rather
+    than the wrong ones)."""
+    from daac.sim.world import Circle, World
+
+    a, b = Circle((0.0, 0.0), 0.3), Circle((3.0, 0.0), 0.3)
+    both = World(obstacles=(a, b))
+    assert WorldGeometry.from_world(both, World(obstacles=(a,))).unmapped == (1, 0)  # b: a disc
+    assert WorldGeometry.from_world(both, World(obstacles=(b,))).unmapped == (0, 0)

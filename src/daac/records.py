@@ -62,7 +62,11 @@ class WorldGeometry:
             for o in world.obstacles
             if not isinstance(o, Circle)
         ]
-        extra = world.obstacles[len(known.obstacles) :] if known is not None else ()
+        extra: tuple[Obstacle, ...] = ()
+        if known is not None:  # the planner's map must be the world's first obstacles
+            head = world.obstacles[: len(known.obstacles)]
+            if head == known.obstacles:  # else mark nothing rather than the wrong ones
+                extra = world.obstacles[len(known.obstacles) :]
         n_disc = sum(isinstance(o, Circle) for o in extra)
         src = None
         if world.grid is not None and world.grid.source:

@@ -39,6 +39,7 @@ from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, PathFollower, densify
 # Seconds: a 5 Hz lidar (LDS-01) sends every 0.2 s; one late scan is tolerated.
 SCAN_TIMEOUT: float = 0.35
 ODOM_TIMEOUT: float = 0.35
+HELD_MAX: int = 16  # goals / paths kept while waiting for the first odometry
 # A shield: (scan on the layout (beams,), the decision of one robot) -> action to run. It
 # may carry ``actions``, the (v, w) table its indices refer to (a shield with recovery
 # actions returns indices beyond the navigator's), and ``reset()``, its memory of the
@@ -162,6 +163,7 @@ class NavBridge:
         self.path: PathFollower | None = None
         self._path_new = False  # the next projection searches the whole path
         self._reached_end: tuple[float, float] | None = None  # the last path's, while there
+        self.held: list[tuple[str, Any, str]] = []  # messages waiting for the first odometry
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
@@ -228,11 +230,14 @@ class NavBridge:
         """Take a goal message at (x, y) in ``frame``: queued (``add_goal``) if it is in
         ``pose_frame``, the frame of the pose the bridge drives by, else refused (the bridge
         does no tf lookup). An empty frame on either side is taken as that frame, except
-        that before the first odometry a goal naming a frame is refused when
-        ``pose_frame`` is empty (the odometry's frame is not known yet); a leading
-        ``/`` (ROS 1 style) does not count. The reply is what a node logs and publishes;
-        a goal that ends a path being followed says so (``"path cleared": true``)."""
-        refused = _refuse("goal", frame, pose_frame, self.pose is not None)
+        that before the first odometry a goal naming a frame is held when ``pose_frame``
+        is empty (the odometry's frame is not known yet) and judged by
+        :meth:`release_held` once it is; a leading ``/`` (ROS 1 style) does not count.
+        The reply is what a node logs and publishes; a goal that ends a path being
+        followed says so (``"path cleared": true``)."""
+        if _early(frame, pose_frame, self.pose is not None):
+            return self._hold("goal", (float(x), float(y)), frame)
+        refused = _refuse("goal", frame, pose_frame)
         if refused is not None:
             return refused
         had_path = self.path is not None
@@ -249,12 +254,39 @@ class NavBridge:
             event,
         )
 
+    def _hold(self, kind: str, payload: Any, frame: str) -> GoalReply:
+        """Keep a ``kind`` message naming ``frame`` until the first odometry says the
+        pose's frame (the last :data:`HELD_MAX` are kept, in order)."""
+        self.held = [*self.held, (kind, payload, frame)][-HELD_MAX:]
+        return GoalReply(
+            False,
+            f"daac: {kind} in frame '{frame}' held until the first odometry (the pose's frame"
+            " is not known yet)",
+            {"event": f"{kind} held", "frame": frame, "reason": "no odometry yet"},
+        )
+
+    def release_held(self, pose_frame: str) -> list[GoalReply]:
+        """Once odometry has come, judge the held goals and paths in arrival order by the
+        frame rule against ``pose_frame``; their replies, for the node to publish."""
+        if self.pose is None or not self.held:
+            return []
+        held, self.held = self.held, []
+        out = []
+        for kind, payload, frame in held:
+            if kind == "goal":
+                out.append(self.on_goal(payload[0], payload[1], frame, pose_frame))
+            else:
+                out.append(self.on_path(payload, frame, pose_frame))
+        return out
+
     def on_path(self, points: Any, frame: str, pose_frame: str) -> GoalReply:
         """Take a path message (points (M, 2) in ``frame``; a nav_msgs/Path's poses): followed
         (:meth:`set_path`) if it is in ``pose_frame``, else refused, by :meth:`on_goal`'s
         frame rule. An empty path clears the path being followed (``path cleared``); a
         path clears the pending goals. The reply is what a node logs and publishes."""
-        refused = _refuse("path", frame, pose_frame, self.pose is not None)
+        if _early(frame, pose_frame, self.pose is not None):
+            return self._hold("path", points, frame)
+        refused = _refuse("path", frame, pose_frame)
         if refused is not None:
             return refused
         try:
@@ -417,19 +449,15 @@ def _path_points(points: Any) -> np.ndarray:
     return pts
 
 
-def _refuse(kind: str, frame: str, pose_frame: str, has_pose: bool) -> GoalReply | None:
+def _early(frame: str, pose_frame: str, has_pose: bool) -> bool:
+    """Whether a message naming ``frame`` came before the pose's frame is known: no
+    odometry yet (``has_pose`` False) and no ``pose_frame`` (no goal_frame set)."""
+    return bool(frame) and not pose_frame and not has_pose
+
+
+def _refuse(kind: str, frame: str, pose_frame: str) -> GoalReply | None:
     """The refusal of a ``kind`` (goal, path) message in ``frame`` when the pose is in
-    ``pose_frame`` (another frame: no tf lookup here), or None when they agree. Before
-    the first odometry (``has_pose`` False) with no ``pose_frame`` (no goal_frame set)
-    the pose's frame is not known yet, so a message naming a frame is refused too."""
-    if frame and not pose_frame and not has_pose:
-        return GoalReply(
-            True,
-            f"daac: {kind} refused: it is in frame '{frame}' and no odometry has come yet,"
-            f" so the robot's pose frame is not known (send the {kind} again once odometry"
-            " arrives, or set goal_frame)",
-            {"event": f"{kind} refused", "frame": frame, "expected": "", "reason": "no odometry"},
-        )
+    ``pose_frame`` (another frame: no tf lookup here), or None when they agree."""
     if frame and pose_frame and frame.lstrip("/") != pose_frame.lstrip("/"):
         return GoalReply(
             True,

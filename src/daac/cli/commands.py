@@ -298,6 +298,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     setup = setup_named(args.setup)
     if args.planner_c_t is not None:  # the robot's path mode decides with it (ROBOT.md)
+        from daac.runtime.rules import RULE_NAMES
+
+        if args.rule not in RULE_NAMES:  # an unknown rule is that error, not this one
+            raise unknown_choice("rule", args.rule, RULE_NAMES, field="--rule")
         if args.rule != "daac":
             raise DaacInputError(
                 f"a planner c_T with --rule {args.rule}",

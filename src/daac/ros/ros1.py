@@ -118,6 +118,10 @@ class Ros1Navigator:
             self.bridge.on_odom(
                 pos.x, pos.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), self.rospy.get_time()
             )
+            replies = self.bridge.release_held(self.goal_frame or self.odom_frame)
+        for reply in replies:  # goals / paths that came before the first odometry
+            (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
+            self.status(reply.event)
 
     def on_goal(self, msg: Any) -> None:
         p = msg.pose.position

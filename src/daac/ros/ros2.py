@@ -121,6 +121,11 @@ def make_node(**overrides: Any) -> Any:
             with self.lock:
                 self.odom_frame = msg.header.frame_id
                 self.bridge.on_odom(pos.x, pos.y, yaw, self.now())
+                replies = self.bridge.release_held(self.goal_frame or self.odom_frame)
+            log = self.get_logger()
+            for reply in replies:  # goals / paths that came before the first odometry
+                (log.error if reply.refused else log.info)(reply.log)
+                self.status(reply.event)
 
         def on_goal(self, msg: Any) -> None:
             p, log = msg.pose.position, self.get_logger()
