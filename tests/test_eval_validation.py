@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from _scripts import load_script
 from daac.bench import SUITES
 from daac.eval.factory import make_policy
 from daac.eval.metrics import summarize
@@ -282,16 +283,9 @@ def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> 
 
 def test_default_rule_names_a_setup_with_other_constants() -> None:
     """``SETUP:avoid=W,c_t=4``: the named setup with another network and threshold."""
-    import importlib.util
-    from pathlib import Path
-
     from daac.eval.factory import setup_named
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "default_rule.py"
-    spec = importlib.util.spec_from_file_location("default_rule", script)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("default_rule")
     seek = setup_named("seek")
     got = mod._setup("seek:avoid=avoid-robust,c_t=4,k_d=0.5")
     assert (got.avoid_weights, got.c_t, got.k_d) == ("avoid-robust", 4.0, 0.5)
@@ -309,16 +303,9 @@ def test_default_rule_setup_names_take_paths_with_commas() -> None:
     """``SETUP:avoid=W,...``: a part ends only at a ``,`` that starts another key, so W
     may hold commas; a quoted W may hold even ``,c_t=``; a mistyped key or a broken
     quote is one SystemExit naming the part (and the nearest key)."""
-    import importlib.util
-    from pathlib import Path
-
     from daac.eval.factory import setup_named
 
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "default_rule.py"
-    spec = importlib.util.spec_from_file_location("default_rule", script)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("default_rule")
     seek = setup_named("seek")
     got = mod._setup("seek:avoid=runs/a,b/model,c_t=4,goal=g,1")
     assert (got.avoid_weights, got.c_t, got.goal_weights) == ("runs/a,b/model", 4.0, "g,1")

@@ -2,27 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-from types import ModuleType
-
 import numpy as np
 
+from _scripts import load_script
 from daac.eval.runner import frozen_episodes
-
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "planner_failures.py"
-
-
-def _script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("planner_failures", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_each_unmapped_episode_is_judged_on_its_own_clutter() -> None:
-    mod = _script()
+    mod = load_script("planner_failures")
     sc = frozen_episodes("turtlebot3-world-unmapped", 2, 123)
     a, b = sc.episodes
     assert a.world is not b.world

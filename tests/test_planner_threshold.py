@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from _scripts import load_script
 from daac.eval import setups as setups_mod
 from daac.eval.factory import make_policy, policy_for_row, setup_named
 from daac.eval.validation import PLANNER_C_T_GRID, PLANNER_RULE, PLANNER_SETS
@@ -130,12 +131,7 @@ def test_default_rule_planner_ct_refuses_flags_that_do_not_go_together(argv: lis
 
 
 def test_default_rule_counts_members_through_the_planner_and_shield() -> None:
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("default_rule", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("default_rule")
     assert mod._members(mod._policy("ensemble", True, "astar")) == 3
     assert mod._members(mod._policy("ensemble", False, "astar")) == 3
     assert mod._members(mod._policy("ensemble", True, "astar", "goal")) == 0
