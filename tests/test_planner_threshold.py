@@ -142,3 +142,16 @@ def test_cli_planner_c_t_without_the_planner_is_refused(capsys: pytest.CaptureFi
 
     res = in_process(capsys, "eval", "cluttered", "--policy", "daac", "--planner-c-t", "3")
     one_line_error(res, "--planner-c-t", "--planner astar")
+
+
+@pytest.mark.parametrize("flag", ["--c-t", "--k-d", "--d-g", "--planner-c-t"])
+def test_cli_daac_constants_with_another_policy_are_refused(
+    capsys: pytest.CaptureFixture[str], flag: str
+) -> None:
+    """eqs. (15)-(16)'s constants change only DAAC: with another policy they would be
+    silently ignored, so they are one error naming the flag."""
+    from test_inputs_cli import in_process, one_line_error
+
+    extra = ("--planner", "astar") if flag == "--planner-c-t" else ()
+    res = in_process(capsys, "eval", "turtlebot3-world", "--policy", "goal", flag, "1", *extra)
+    one_line_error(res, flag, "--policy daac")

@@ -42,6 +42,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from daac.sim.action_sets import action_table
     from daac.sim.builtin import load_scenario
 
+    daac_only = (("--k-d", args.k_d), ("--c-t", args.c_t), ("--d-g", args.d_g))
+    for flag, value in (*daac_only, ("--planner-c-t", args.planner_c_t)):
+        if value is not None and args.policy != "daac":  # eqs. (15)-(16) are DAAC's only
+            raise DaacInputError(
+                f"{flag} with --policy {args.policy}", field=flag,
+                expected="--policy daac (a constant of eqs. (15)-(16), which only DAAC runs)",
+            )  # fmt: skip
     if args.json:
         check_output_path(args.json)
     if args.record:
