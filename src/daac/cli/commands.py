@@ -39,6 +39,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from daac.eval.metrics import summarize, summary_lines, write_json
     from daac.eval.runner import run_episodes
     from daac.eval.trace import save_trace
+    from daac.planning import PlannerConfig
     from daac.sim.action_sets import action_table
     from daac.sim.builtin import load_scenario
 
@@ -63,6 +64,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             "a planner threshold without the planner", field="--planner-c-t",
             expected="--planner astar",
         )  # fmt: skip
+    elif args.planner_mark_scan:
+        raise DaacInputError(
+            "scan marking without the planner", field="--planner-mark-scan",
+            expected="--planner astar",
+        )  # fmt: skip
     setup = _setup_from_args(args)
     acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
     if acts is not None:  # the robot drives with this action set
@@ -81,6 +87,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             setup=setup,
             lam=args.lam,
             planner=args.planner,
+            planner_config=PlannerConfig(mark_scan=True) if args.planner_mark_scan else None,
             shield=args.shield,
             shield_actions=args.shield_actions,
             goal_weights=args.goal_weights,

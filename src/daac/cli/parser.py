@@ -214,6 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="plan on the scenario's map (A*, inflated by the robot radius) and feed the"
         " policy the path's waypoints (scenarios with a map only)",
     )
+    e.add_argument(
+        "--planner-mark-scan",
+        action="store_true",
+        help="with --planner: mark each scan's returns in the robot's own costmap for the"
+        " episode (an obstacle layer, so obstacles the map lacks enter its plans)",
+    )
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser(

@@ -29,6 +29,7 @@ from daac.eval.setups import (
     Setup,
     setup_named,
 )
+from daac.planning import PlannerConfig
 from daac.safety import ShieldConfig
 from daac.safety.policy import ShieldedPolicy
 from daac.sim.action_sets import ACTION_SETS, action_table
@@ -114,6 +115,7 @@ def make_policy(
     setup: str | Setup = DEFAULT_SETUP,
     lam: float = 1.0,
     planner: str | None = None,
+    planner_config: PlannerConfig | None = None,
     shield: bool | ShieldConfig = False,
     shield_actions: str | None = None,
     goal_weights: str | Path | None = None,
@@ -130,6 +132,8 @@ def make_policy(
         setup: the Avoidance network and DAAC constants of composed policies, by
             name (SETUPS) or as a Setup (``dataclasses.replace`` one to vary it).
         lam: the constant lambda of ``fixed``.
+        planner / planner_config: the global planner in front (``"astar"``) and its
+            PlannerConfig (None: the default; e.g. ``mark_scan=True``).
         shield: put the policy behind the safety shield (:mod:`daac.safety`;
             True = the default ShieldConfig) for ``robot`` and ``lidar``.
         shield_actions: an action set extending the policy's (e.g. ``spin-stop``
@@ -150,7 +154,8 @@ def make_policy(
     if shield is not False:
         inner = make_policy(
             name, weights_dir=weights_dir, robot=robot, lidar=lidar, setup=setup, lam=lam,
-            planner=planner, goal_weights=goal_weights, avoid_weights=avoid_weights,
+            planner=planner, planner_config=planner_config, goal_weights=goal_weights,
+            avoid_weights=avoid_weights,
         )  # fmt: skip
         config = shield if isinstance(shield, ShieldConfig) else None
         flag = "--shield-actions"
@@ -169,7 +174,7 @@ def make_policy(
             lam=lam, goal_weights=goal_weights, avoid_weights=avoid_weights,
         )  # fmt: skip
         _keep_setup_name(inner, setup)
-        return with_planner(inner, planner)
+        return with_planner(inner, planner, planner_config, lidar)
     if name not in POLICY_NAMES:
         raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
     if name == "dwa":

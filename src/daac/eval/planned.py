@@ -16,6 +16,10 @@ path exists (an unreachable goal) the controller sees the goal unchanged.
 
 The map is ``Episode.planner_world``: the world without the obstacles a
 static map misses (``unmapped:``), which only the controller's scan shows.
+With ``PlannerConfig.mark_scan`` each robot plans on its own copy of that
+costmap for the episode, with every scan's returns marked in it
+(:mod:`daac.planning.marking`, Nav2's obstacle layer), and replans when its
+path crosses a cell a scan just made lethal.
 
 Contract with the runner (beyond :class:`~daac.eval.policy.Policy`):
 ``obs["pose"]`` (N, 3) is each robot's world pose (a localised robot's
@@ -36,7 +40,9 @@ from daac.errors import DaacInputError
 from daac.eval.policy import Policy
 from daac.planning import Costmap, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
+from daac.planning.marking import ScanMarks
 from daac.sim import constants as C
+from daac.sim.config import LidarConfig
 from daac.sim.scenario import Episode, Scenario
 from daac.sim.world import World
 
@@ -67,9 +73,12 @@ class PlannedPolicy:
 
     needs_map = True
 
-    def __init__(self, inner: Policy, config: PlannerConfig | None = None) -> None:
+    def __init__(
+        self, inner: Policy, config: PlannerConfig | None = None, lidar: LidarConfig | None = None
+    ) -> None:
         self.inner = inner
         self.config = config or PlannerConfig()
+        self.lidar = lidar or LidarConfig()  # the layout of obs["scan"] (mark_scan)
         self.name = f"{inner.name}+planner"
         self.last: dict[str, np.ndarray] = {}
         self._maps: dict[int, tuple[World, Costmap]] = {}
@@ -97,6 +106,7 @@ class PlannedPolicy:
             self.inner.reset(num)
         self._world: list[World | None] = [None] * num
         self._follow: list[PathFollower | None] = [None] * num
+        self._marks: list[ScanMarks | None] = [None] * num
         self._goal = np.full((num, 2), np.nan)
         self.replans = np.zeros(num, dtype=np.int64)
         self._replanned = np.zeros(num, dtype=bool)
@@ -108,6 +118,7 @@ class PlannedPolicy:
             fn(mask)
         for i in np.flatnonzero(mask):
             self._follow[i] = None
+            self._marks[i] = None
             self._goal[i] = np.nan
             self.replans[i] = 0
 
@@ -123,6 +134,7 @@ class PlannedPolicy:
             self._costmap(known)  # build (and check) it now, not mid-episode
             self._world[i] = known
             self._follow[i] = None
+            self._marks[i] = None  # a new episode: its own marks, from the map alone
             self._goal[i] = np.nan
             self.replans[i] = 0
 
@@ -135,6 +147,15 @@ class PlannedPolicy:
             self._maps.pop(next(iter(self._maps)))
         self._maps[id(world)] = (world, cm)
         return cm
+
+    def _robot_costmap(self, i: int, world: World) -> Costmap:
+        """Slot ``i``'s costmap: the map's, or with mark_scan its own marked copy."""
+        if not self.config.mark_scan:
+            return self._costmap(world)
+        marks = self._marks[i]
+        if marks is None:
+            marks = self._marks[i] = ScanMarks(self._costmap(world), self.lidar)
+        return marks.costmap
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         if "pose" not in obs:
@@ -151,6 +172,7 @@ class PlannedPolicy:
         waypoint = np.full((n, 2), np.nan)
         self._replanned = np.zeros(len(self._world), dtype=bool)
         cfg = self.config
+        scan = np.asarray(obs["scan"]) if cfg.mark_scan else None
         for row, i in enumerate(slots.tolist()):
             world = self._world[i]
             if world is None:
@@ -159,11 +181,18 @@ class PlannedPolicy:
             d, phi = float(obs["goal"][row, 0]), float(obs["goal"][row, 1])
             goal = np.array([x + d * math.cos(yaw + phi), y + d * math.sin(yaw + phi)])
             f = self._follow[i]
-            if f is None or not np.all(np.abs(goal - self._goal[i]) <= _GOAL_MOVED):
+            blocked = False
+            if scan is not None:
+                self._robot_costmap(i, world)  # this episode's marks, made on first use
+                marks = self._marks[i]
+                assert marks is not None
+                if marks.mark(pose[row], scan[row]) and f is not None:
+                    blocked = marks.crosses_fresh(f.path[f.k :])
+            if blocked or f is None or not np.all(np.abs(goal - self._goal[i]) <= _GOAL_MOVED):
                 f = self._plan(i, world, pose[row], goal)
             if f is None:
                 continue  # no path: the controller sees the goal itself
-            visible = self._costmap(world).visible
+            visible = self._robot_costmap(i, world).visible
             carrot, strayed, left = f.update(pose[row, :2], visible)
             if strayed:
                 f = self._plan(i, world, pose[row], goal)
@@ -185,7 +214,7 @@ class PlannedPolicy:
         return acts
 
     def _plan(self, i: int, world: World, pose: np.ndarray, goal: np.ndarray) -> Any:
-        cm = self._costmap(world)
+        cm = self._robot_costmap(i, world)
         cfg = self.config
         self._goal[i] = goal
         self.replans[i] += 1
@@ -210,13 +239,17 @@ class PlannedPolicy:
 
 
 def with_planner(
-    policy: Policy, planner: str | None, config: PlannerConfig | None = None
+    policy: Policy,
+    planner: str | None,
+    config: PlannerConfig | None = None,
+    lidar: LidarConfig | None = None,
 ) -> Policy:
-    """``policy`` behind the named global planner (None: unchanged)."""
+    """``policy`` behind the named global planner (None: unchanged); ``lidar`` is the
+    layout of the scans it sees (read only with ``config.mark_scan``)."""
     if planner is None:
         return policy
     if planner not in PLANNERS:
         from daac.errors import unknown_choice
 
         raise unknown_choice("planner", planner, PLANNERS, field="--planner")
-    return PlannedPolicy(policy, config)
+    return PlannedPolicy(policy, config, lidar)

@@ -50,6 +50,13 @@ class PlannerConfig:
             the real goal; or ``"carrot"``, the straight distance to the carrot,
             so D_g also fires where the carrot is drawn in (a corner cuts the
             line of sight, a sharp turn) and the Goal network steers round it.
+        mark_scan: an obstacle layer (off by default): each robot plans on its
+            own copy of the costmap for the episode, in which every scan's
+            returns (short of the lidar's range_max) are marked as obstacles,
+            inflated as the map's are (lethal within ``robot_radius +
+            inflation``), so obstacles the map lacks enter its plans; it replans
+            when its path crosses a cell a scan just made lethal. Marks are never
+            cleared (the clutter is static). :mod:`daac.planning.marking`.
     """
 
     robot_radius: float = C.ROBOT_RADIUS
@@ -63,6 +70,7 @@ class PlannerConfig:
     kinematic: bool = False
     turn_limit: float = math.pi / 2  # a point past a quarter turn lies beside or behind
     waypoint_distance: str = "path"
+    mark_scan: bool = False
 
     def __post_init__(self) -> None:
         positive = ("robot_radius", "lookahead", "replan_distance", "resolution")
@@ -75,10 +83,10 @@ class PlannerConfig:
                     raise unknown_choice("waypoint distance", v, WAYPOINT_DISTANCES,
                                          field="planner.waypoint_distance")  # fmt: skip
                 continue
-            if f.name == "kinematic":
+            if f.name in ("kinematic", "mark_scan"):
                 if not isinstance(v, bool):
                     raise DaacInputError(
-                        f"{v!r}", field="planner.kinematic", expected="true or false"
+                        f"{v!r}", field=f"planner.{f.name}", expected="true or false"
                     )
                 continue
             strict = f.name in positive
