@@ -3,6 +3,7 @@
 python benchmarks/ablate_planner.py [--lookahead 1.2 1.5 2 3] [--inflation 0.05 0.15]
 python benchmarks/ablate_planner.py --shield --lookahead 2 --replan-distance 0.5 1.0
 python benchmarks/ablate_planner.py --shield --kinematic --waypoint-distance path carrot
+python benchmarks/ablate_planner.py --shield --mark-scan   # the obstacle layer on
 
 DAAC (default setup) behind the A* planner on 50 turtlebot3-world pairs of
 seed 200001 and 50 bookstore pairs of seed 200004 (the bench uses seed 0).
@@ -36,6 +37,7 @@ def main() -> None:
     ap.add_argument("--replan-distance", type=float, nargs="+", default=[0.5])
     ap.add_argument("--waypoint-distance", nargs="+", default=["path"])
     ap.add_argument("--kinematic", action="store_true", help="the kinematic planner")
+    ap.add_argument("--mark-scan", action="store_true", help="mark scans in the costmap")
     ap.add_argument("--shield", action="store_true", help="DAAC+planner behind the shield")
     ap.add_argument("--setup", default="seek")
     args = ap.parse_args()
@@ -53,7 +55,7 @@ def main() -> None:
     for la, infl, rd, told in grid:
         cfg = dataclasses.replace(
             PlannerConfig(), lookahead=la, inflation=infl, replan_distance=rd,
-            waypoint_distance=told, kinematic=args.kinematic,
+            waypoint_distance=told, kinematic=args.kinematic, mark_scan=args.mark_scan,
         )  # fmt: skip
         policy: Any = PlannedPolicy(inner, cfg)
         if args.shield:

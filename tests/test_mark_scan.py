@@ -68,7 +68,8 @@ def test_marks_come_only_from_the_scan(tmp_path: Path) -> None:
         short = dataclasses.replace(sc, lidar=dataclasses.replace(sc.lidar, range_max=range_max))
         scan = true_scan(short, ep, pose)
         marks = ScanMarks(base, short.lidar)
-        marks.mark(np.array(pose), scan)
+        newly = marks.mark(np.array(pose), scan)
+        assert (newly > 0) is seen  # returns on the map's own obstacles mark nothing new
         cm = marks.costmap
         assert bool(cm.lethal_at(at)[0]) is seen
         pts = marks.points(np.array(pose), scan)
@@ -106,7 +107,7 @@ def test_a_blind_policy_gets_a_path_round_an_unmapped_wall_once_it_sees_it(
         (res,) = run_episodes(path, policy, episodes=1, noise_std=0, record=True)
         assert res.trace is not None
         runs[on] = (res, res.trace.policy_data["replan"], res.trace.policy_data["waypoint"])
-    (off, _, off_wp), (on, on_replan, on_wp) = runs[False], runs[True]
+    (off, off_replan, off_wp), (on, on_replan, on_wp) = runs[False], runs[True]
     np.testing.assert_array_equal(on_wp[0], off_wp[0])  # the first plan: through the wall
     assert abs(on_wp[0, 1] + 0.55) < 0.1 and on_wp[0, 0] > START[0] + 0.5
     assert off.outcome == "collision" and on.outcome == "success"
@@ -114,7 +115,8 @@ def test_a_blind_policy_gets_a_path_round_an_unmapped_wall_once_it_sees_it(
     x, y = off.trace.pose[-1, :2]  # type: ignore[union-attr]
     assert abs(x) < 0.05 + 0.177 + 0.05 and -0.85 < y < -0.25  # it hit the wall
     seen = int(np.flatnonzero(on_replan)[1])  # the replan once the wall is in view
-    assert 0 < seen < len(off_wp)
+    strays = np.flatnonzero(off_replan)[1:]  # off: replans only as it strays (turning round)
+    assert 0 < seen < int(strays[0])  # on: the wall in view, not a stray, made it replan
     assert float(np.abs(on_wp[seen:, 1] + 0.55).max()) > 0.5  # a path round the wall
     assert not on_replan[seen + 1 : seen + 5].any()  # and not a new plan every step
 

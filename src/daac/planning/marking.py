@@ -3,7 +3,12 @@
 Nav2's global costmap marks what the lidar sees on top of the static map; here
 each robot behind ``--planner astar`` with ``PlannerConfig.mark_scan`` gets its
 own copy of the map's :class:`~daac.planning.costmap.Costmap` for one episode,
-and every scan marks its returns in it. A return marks the cell holding it;
+and every scan marks its returns in it. A return within ``map_tolerance`` of
+one of the map's own obstacles (its cell's map clearance; half a cell
+diagonal plus three noise deviations) is the map's and marks nothing: the map
+holds that obstacle exactly, and marking it again would only grow it by the
+cell rounding (and take ~9x the time). Any other return marks the cell
+holding it;
 every cell within ``robot_radius + inflation`` of that cell's centre becomes
 lethal, and the cells beyond keep the map's decaying cost measured from the
 nearer of the map's obstacles and the marked cells (the costmap's clearance is
@@ -38,6 +43,8 @@ def _mark(
     ci: np.ndarray,
     cj: np.ndarray,
     stamp: int,
+    known: np.ndarray,
+    tol: float,
     res: float,
     lethal: float,
     hard: float,
@@ -46,13 +53,14 @@ def _mark(
     reach: float,
 ) -> int:
     """Mark cells (ci, cj); return how many cells became lethal. ``fresh`` gets ``stamp``
-    on each of them; ``hit`` remembers marked cells so a return is marked once."""
+    on each of them; ``hit`` remembers marked cells so a return is marked once; a cell
+    whose map clearance ``known`` is at most ``tol`` is the map's and not marked."""
     h, w = clear.shape
     k = int(math.ceil(reach / res))
     newly = 0
     for m in range(len(ci)):
         pi, pj = ci[m], cj[m]
-        if pi < 0 or pi >= h or pj < 0 or pj >= w or hit[pi, pj]:
+        if pi < 0 or pi >= h or pj < 0 or pj >= w or hit[pi, pj] or known[pi, pj] <= tol:
             continue
         hit[pi, pj] = True
         for i in range(max(0, pi - k), min(h, pi + k + 1)):
@@ -79,7 +87,8 @@ class ScanMarks:
     ``costmap`` is a copy of the map's (its arrays are this robot's own); the
     map's costmap is never written. ``stamp`` counts :meth:`mark` calls, and
     ``fresh`` holds, per cell, the stamp of the call that made it lethal
-    (0: the map's lethal cells and cells never made lethal).
+    (0: the map's lethal cells and cells never made lethal). ``map_tolerance``
+    (metres): returns this close to the map's obstacles are the map's.
     """
 
     def __init__(self, base: Costmap, lidar: LidarConfig) -> None:
@@ -90,6 +99,8 @@ class ScanMarks:
         cm._to_go = {}
         self.costmap = cm
         self.lidar = lidar
+        self._known = base.clearance  # the map's own clearance (read only)
+        self.map_tolerance = base.resolution * math.sqrt(0.5) + 3.0 * lidar.noise_std
         self._cos, self._sin = np.cos(lidar.angles), np.sin(lidar.angles)
         self.fresh = np.zeros(cm.shape, dtype=np.int64)
         self.hit = np.zeros(cm.shape, dtype=np.bool_)
@@ -121,8 +132,8 @@ class ScanMarks:
         newly = int(
             _mark(
                 cm.clearance, cm.cost, cm.kinematic_cost, self.fresh, self.hit, ci, cj,
-                self.stamp, res, cfg.lethal_distance, hard, cfg.cost_weight,
-                cfg.cost_scaling, cfg.lethal_distance + MARK_REACH,
+                self.stamp, self._known, self.map_tolerance, res, cfg.lethal_distance, hard,
+                cfg.cost_weight, cfg.cost_scaling, cfg.lethal_distance + MARK_REACH,
             )
         )  # fmt: skip
         if newly:
