@@ -220,6 +220,8 @@ def test_a_path_republished_after_arrival_is_not_reached_again(nav: Navigator) -
     again = bridge.on_path(L_PATH, "odom", "odom")  # a planner's last publication, late
     assert not again.refused and bridge.path is None
     assert again.event == {"event": "path ignored", "goal": [3.0, 3.0], "reason": "reached already"}
+    assert not again.quiet  # said once; a planner republishing each cycle is not repeated
+    assert bridge.on_path(L_PATH, "odom", "odom").quiet
     _at(bridge, 3.05, 2.95, math.pi / 2, 0.2)  # still there
     assert bridge.set_path(L_PATH) is None and bridge.path is None
     still = bridge.decide(0.2)
@@ -229,6 +231,7 @@ def test_a_path_republished_after_arrival_is_not_reached_again(nav: Navigator) -
     assert bridge.on_path(L_PATH, "odom", "odom").event["event"] == "path accepted"
     _at(bridge, 3.0, 2.9, math.pi / 2, 0.6)
     assert bridge.decide(0.6).events[0]["reached"] == 2
+    assert not bridge.on_path(L_PATH, "odom", "odom").quiet  # a new arrival: said again
     # another path's end is not "reached already"
     assert bridge.on_path([(3.0, 2.9), (5.0, 2.9)], "odom", "odom").event["event"] == (
         "path accepted"

@@ -97,11 +97,13 @@ class Command:
 class GoalReply:
     """What :meth:`NavBridge.on_goal` (or :meth:`~NavBridge.on_path`) made of a goal (or
     path) message: a node logs ``log`` (as an error if ``refused``) and publishes
-    ``event`` on its status topic."""
+    ``event`` on its status topic, unless ``quiet`` (nothing new: the same path ignored
+    again while the robot waits at its end)."""
 
     refused: bool
     log: str
     event: dict[str, Any]
+    quiet: bool = False
 
 
 class NavBridge:
@@ -164,6 +166,7 @@ class NavBridge:
         self._path_new = False  # the next projection searches the whole path
         self._reached_end: tuple[float, float] | None = None  # the last path's, while there
         self.held: list[tuple[str, Any, str]] = []  # messages waiting for the first odometry
+        self._ignored_at: tuple[float, float] | None = None  # the end a path was ignored at
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
@@ -297,10 +300,13 @@ class NavBridge:
             )
         if len(pts) and self.already_reached(pts[-1]):
             end = [float(v) for v in pts[-1]]
+            said = self._ignored_at is not None  # said once per arrival, not every cycle
+            self._ignored_at = self._reached_end
             return GoalReply(
                 False,
                 f"daac: path to ({end[0]:.2f}, {end[1]:.2f}) ignored: reached already",
                 {"event": "path ignored", "goal": end, "reason": "reached already"},
+                quiet=said,
             )
         follower = self.set_path(pts)
         if follower is None:
@@ -365,7 +371,7 @@ class NavBridge:
         d_end = math.hypot(gx - x, gy - y)
         if d_end <= self.c_reach:
             self.path = None
-            self._reached_end = (gx, gy)
+            self._reached_end, self._ignored_at = (gx, gy), None  # a new arrival
             self.reached += 1
             event = {"event": "goal reached", "goal": [gx, gy], "distance": round(d_end, 3)}
             event.update(reached=self.reached, remaining=0, path=True, time=now)

@@ -38,7 +38,7 @@ import sys
 import threading
 from typing import Any
 
-from daac.bridge import Command, NavBridge, yaw_from_quaternion
+from daac.bridge import Command, GoalReply, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
 from daac.ros._ros1 import import_rospy
 from daac.ros.cache import default_navigator
@@ -101,6 +101,12 @@ class Ros1Navigator:
     def status(self, event: dict[str, Any]) -> None:
         self.status_pub.publish(self.String(data=json.dumps(event)))
 
+    def report(self, reply: GoalReply) -> None:
+        """Log and publish what the bridge made of a goal or path (nothing if quiet)."""
+        if not reply.quiet:
+            (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
+            self.status(reply.event)
+
     def on_scan(self, msg: Any) -> None:
         now = self.rospy.get_time()
         try:
@@ -120,24 +126,21 @@ class Ros1Navigator:
             )
             replies = self.bridge.release_held(self.goal_frame or self.odom_frame)
         for reply in replies:  # goals / paths that came before the first odometry
-            (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
-            self.status(reply.event)
+            self.report(reply)
 
     def on_goal(self, msg: Any) -> None:
         p = msg.pose.position
         with self.lock:
             pose_frame = self.goal_frame or self.odom_frame
             reply = self.bridge.on_goal(p.x, p.y, msg.header.frame_id, pose_frame)
-        (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
-        self.status(reply.event)
+        self.report(reply)
 
     def on_path(self, msg: Any) -> None:
         points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
         with self.lock:
             pose_frame = self.goal_frame or self.odom_frame
             reply = self.bridge.on_path(points, msg.header.frame_id, pose_frame)
-        (self.rospy.logerr if reply.refused else self.rospy.loginfo)(reply.log)
-        self.status(reply.event)
+        self.report(reply)
 
     def publish(self, cmd: Command) -> None:
         t = self.Twist()

@@ -29,7 +29,7 @@ import sys
 import threading
 from typing import Any
 
-from daac.bridge import Command, NavBridge, yaw_from_quaternion
+from daac.bridge import Command, GoalReply, NavBridge, yaw_from_quaternion
 from daac.errors import DaacInputError
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
@@ -106,6 +106,13 @@ def make_node(**overrides: Any) -> Any:
         def status(self, event: dict[str, Any]) -> None:
             self.status_pub.publish(self.String(data=json.dumps(event)))
 
+        def report(self, reply: GoalReply) -> None:
+            """Log and publish what the bridge made of a goal or path (nothing if quiet)."""
+            if not reply.quiet:
+                log = self.get_logger()
+                (log.error if reply.refused else log.info)(reply.log)
+                self.status(reply.event)
+
         def on_scan(self, msg: Any) -> None:
             now = self.now()
             try:
@@ -122,27 +129,22 @@ def make_node(**overrides: Any) -> Any:
                 self.odom_frame = msg.header.frame_id
                 self.bridge.on_odom(pos.x, pos.y, yaw, self.now())
                 replies = self.bridge.release_held(self.goal_frame or self.odom_frame)
-            log = self.get_logger()
             for reply in replies:  # goals / paths that came before the first odometry
-                (log.error if reply.refused else log.info)(reply.log)
-                self.status(reply.event)
+                self.report(reply)
 
         def on_goal(self, msg: Any) -> None:
-            p, log = msg.pose.position, self.get_logger()
+            p = msg.pose.position
             with self.lock:
                 pose_frame = self.goal_frame or self.odom_frame
                 reply = self.bridge.on_goal(p.x, p.y, msg.header.frame_id, pose_frame)
-            (log.error if reply.refused else log.info)(reply.log)
-            self.status(reply.event)
+            self.report(reply)
 
         def on_path(self, msg: Any) -> None:
             points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
-            log = self.get_logger()
             with self.lock:
                 pose_frame = self.goal_frame or self.odom_frame
                 reply = self.bridge.on_path(points, msg.header.frame_id, pose_frame)
-            (log.error if reply.refused else log.info)(reply.log)
-            self.status(reply.event)
+            self.report(reply)
 
         def publish(self, cmd: Command) -> None:
             t = self.Twist()
