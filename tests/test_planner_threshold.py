@@ -155,3 +155,14 @@ def test_cli_daac_constants_with_another_policy_are_refused(
     extra = ("--planner", "astar") if flag == "--planner-c-t" else ()
     res = in_process(capsys, "eval", "turtlebot3-world", "--policy", "goal", flag, "1", *extra)
     one_line_error(res, flag, "--policy daac")
+
+
+def test_session_10s_recorded_figures_keep_the_threshold() -> None:
+    """The pooled figures of session 10's run (docs/TRAINING.md, "Session 10"): no lower
+    c_T qualifies (each raises bare collisions by more than 2 points), so the rule keeps 5;
+    without the collision guard the best shielded gain (+2.5) is still under 3 points."""
+    shielded = _rates((0.815, 0.0), (0.8325, 0.0), (0.84, 0.0), (0.788, 0.0), (0.84, 0.0))
+    bare = _rates((0.688, 0.245), (0.648, 0.312), (0.558, 0.418), (0.50, 0.498), (0.507, 0.492))
+    assert PLANNER_RULE.verdict(shielded, bare, 5.0) is None
+    unguarded = {c: (s, 0.245) for c, (s, _) in bare.items()}
+    assert PLANNER_RULE.verdict(shielded, unguarded, 5.0) is None
