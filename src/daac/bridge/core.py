@@ -166,7 +166,7 @@ class NavBridge:
         self._path_new = False  # the next projection searches the whole path
         self._reached_end: tuple[float, float] | None = None  # the last path's, while there
         self.held: list[tuple[str, Any, str]] = []  # messages waiting for the first odometry
-        self._ignored_at: tuple[float, float] | None = None  # the end a path was ignored at
+        self._ignore_said = False  # a path was ignored since the last arrival
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
@@ -300,8 +300,7 @@ class NavBridge:
             )
         if len(pts) and self.already_reached(pts[-1]):
             end = [float(v) for v in pts[-1]]
-            said = self._ignored_at is not None  # said once per arrival, not every cycle
-            self._ignored_at = self._reached_end
+            said, self._ignore_said = self._ignore_said, True  # once per arrival
             return GoalReply(
                 False,
                 f"daac: path to ({end[0]:.2f}, {end[1]:.2f}) ignored: reached already",
@@ -371,7 +370,7 @@ class NavBridge:
         d_end = math.hypot(gx - x, gy - y)
         if d_end <= self.c_reach:
             self.path = None
-            self._reached_end, self._ignored_at = (gx, gy), None  # a new arrival
+            self._reached_end, self._ignore_said = (gx, gy), False  # a new arrival
             self.reached += 1
             event = {"event": "goal reached", "goal": [gx, gy], "distance": round(d_end, 3)}
             event.update(reached=self.reached, remaining=0, path=True, time=now)

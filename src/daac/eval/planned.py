@@ -148,14 +148,18 @@ class PlannedPolicy:
         self._maps[id(world)] = (world, cm)
         return cm
 
+    def _scan_marks(self, i: int, world: World) -> ScanMarks:
+        """Slot ``i``'s marked copy of the map's costmap for this episode (mark_scan)."""
+        marks = self._marks[i]
+        if marks is None:
+            marks = self._marks[i] = ScanMarks(self._costmap(world), self.lidar)
+        return marks
+
     def _robot_costmap(self, i: int, world: World) -> Costmap:
         """Slot ``i``'s costmap: the map's, or with mark_scan its own marked copy."""
         if not self.config.mark_scan:
             return self._costmap(world)
-        marks = self._marks[i]
-        if marks is None:
-            marks = self._marks[i] = ScanMarks(self._costmap(world), self.lidar)
-        return marks.costmap
+        return self._scan_marks(i, world).costmap
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         if "pose" not in obs:
@@ -183,9 +187,7 @@ class PlannedPolicy:
             f = self._follow[i]
             blocked = False
             if scan is not None:
-                self._robot_costmap(i, world)  # this episode's marks, made on first use
-                marks = self._marks[i]
-                assert marks is not None
+                marks = self._scan_marks(i, world)  # this episode's, made on first use
                 if marks.mark(pose[row], scan[row]) and f is not None:
                     blocked = marks.crosses_fresh(f.path[f.k :])
             if blocked or f is None or not np.all(np.abs(goal - self._goal[i]) <= _GOAL_MOVED):

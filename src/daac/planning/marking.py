@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from daac.planning.costmap import Costmap
+from daac.runtime.path import densify
 from daac.sim.config import LidarConfig
 
 MARK_REACH = 1.5
@@ -147,13 +148,7 @@ class ScanMarks:
         if len(p) == 0 or self.stamp == 0:
             return False
         cm = self.costmap
-        if len(p) > 1:
-            seg = np.hypot(*np.diff(p, axis=0).T)
-            k = np.maximum(1, np.ceil(2 * seg / cm.resolution).astype(np.int64))
-            f = np.concatenate([np.arange(n) / n for n in k.tolist()])
-            a = np.repeat(p[:-1], k, axis=0)
-            b = np.repeat(p[1:], k, axis=0)
-            p = np.vstack([a + f[:, None] * (b - a), p[-1:]])
+        p = densify(p, cm.resolution / 2)
         h, w = cm.shape
         j = np.clip(np.floor((p[:, 0] - cm.origin[0]) / cm.resolution), 0, w - 1).astype(np.intp)
         i = np.clip(np.floor((p[:, 1] - cm.origin[1]) / cm.resolution), 0, h - 1).astype(np.intp)

@@ -222,7 +222,7 @@ def ensemble_members(
     members: list[tuple[str, Path]] = []
     left: list[str] = []
     for k, t in enumerate(trials):
-        if t.get("label") != label:
+        if str(t.get("label")) != label:  # as ``labels`` names them
             continue
         key = str(t.get("trial"))
         stopped = (t.get("train") or {}).get("stopped_by")
