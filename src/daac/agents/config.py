@@ -39,6 +39,7 @@ from daac.sim import constants as C
 LossKind = Literal["huber", "mse"]
 EpsilonSchedule = Literal["linear", "exponential"]
 OptimizerImpl = Literal["fused", "foreach", "for-loop"]
+SeekTarget = Literal["greedy", "composed"]
 Vectorization = Literal["auto", "vector_entry_point", "sync"]
 
 Count = Annotated[int, Field(ge=1)]
@@ -239,6 +240,18 @@ class DQNConfig:
     """Waypoints are uniform in [-seek_extent, seek_extent]^2 metres around the room centre."""
     seek_reach: Positive = 0.5
     """A robot within this many metres of its waypoint gets the next one."""
+    seek_target: SeekTarget = "greedy"
+    """What the TD target bootstraps on (not in the paper): 'greedy' is eq. (7)'s
+    max_a Q_o(s', a), the skill's own value; 'composed' is the action DAAC would take in
+    s' with the seeker's Goal network and the ``partner_*`` constants, so the values are
+    the composed robot's (``daac.agents.partner``). 'composed' also makes the seeking
+    steps composed actions instead of the Goal network's. Needs ``seek_prob`` > 0."""
+    partner_k_d: Positive = 1.0
+    """k_D of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_K_D)."""
+    partner_c_t: float = 5.0
+    """c_T of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_C_T)."""
+    partner_d_g: Annotated[float, Field(ge=0)] = 1.0
+    """D_g of eq. (15), metres, for ``seek_target: composed`` (the ``seek`` setup's, SEEK_D_G)."""
 
     # -- network ----------------------------------------------------------------------
     network: dict[str, Any] = field(default_factory=lambda: {"kind": "goal"})
@@ -279,6 +292,8 @@ class DQNConfig:
             raise _invalid(
                 "seek_weights", self.seek_weights, "a shipped Goal network: " + " | ".join(goals)
             )
+        if self.seek_target == "composed" and self.seek_prob == 0:
+            raise _invalid("seek_target", self.seek_target, "'greedy' when seek_prob is 0")
         misfit = kind_misfit(self.env_id, self.network)
         if misfit is not None:
             raise _invalid("network.kind", self.network["kind"], misfit)
@@ -425,6 +440,16 @@ the one eq. (18) feeds it at composition time. Touching-only crashes, eq. (12)
 reward, same network and budget (500k env steps). The Avoidance network the default composition
 setup uses (docs/TRAINING.md, docs/RESULTS.md)."""
 
+FAST_AVOID_PARTNER = dataclasses.replace(
+    FAST_AVOID_SEEK,
+    seek_prob=1.0,  # every non-random step is the composed robot's
+    seek_target="composed",  # values of the composed robot (daac.agents.partner)
+)
+"""fast_avoid_seek, but the skill learns as a DAAC partner: every non-random step is
+the action DAAC takes (the seeker's Goal network + this network, the ``seek``
+constants), and the TD target bootstraps on that composed action, so V_o is the
+composed robot's value. Same rooms, lidar, reward, network and budget (session 11)."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -458,6 +483,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid": FAST_AVOID,
     "fast_avoid_margin": FAST_AVOID_MARGIN,
     "fast_avoid_seek": FAST_AVOID_SEEK,
+    "fast_avoid_partner": FAST_AVOID_PARTNER,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

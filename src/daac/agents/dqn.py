@@ -45,7 +45,15 @@ from daac.agents import state as S
 from daac.agents.checkpoint import atomic_write_json, save_checkpoint
 from daac.agents.config import DQNConfig
 from daac.agents.networks import build_network, network_spec_for
-from daac.agents.replay import Batch, NStepAccumulator, ReplayBuffer
+from daac.agents.partner import (
+    NO_GOAL,
+    SCAN,
+    PartnerRule,
+    partner_targets,
+    stored_obs,
+    stored_shape,
+)
+from daac.agents.replay import Batch, NStepAccumulator, ObsShape, ReplayBuffer
 from daac.agents.runlog import (
     EPISODE_FIELDS,
     UPDATE_FIELDS,
@@ -67,6 +75,7 @@ from daac.agents.vecenv import (
     real_next_obs,
     to_torch,
 )
+from daac.errors import DaacInputError
 
 MODEL_DIR = "model"
 
@@ -142,8 +151,20 @@ class _Trainer(S.ResumableRun):
             self.model.parameters(), lr=config.learning_rate, **opt_kw
         )
         self.loss_fn = F.smooth_l1_loss if config.loss == "huber" else F.mse_loss
-        self.buffer = ReplayBuffer(config.buffer_size, shape, gamma=config.gamma)
-        self.nstep = NStepAccumulator(config.n_step, config.gamma, self.num_envs, shape)
+        self.obs_is_dict = isinstance(shape, Mapping)
+        self.partner: PartnerRule | None = None
+        stored: ObsShape = shape
+        if config.seek_target == "composed":
+            if isinstance(shape, Mapping):
+                raise DaacInputError(
+                    f"{config.env_id} has dict observations",
+                    field="seek_target",
+                    expected="'greedy' (composed targets read a scan-only Avoidance env)",
+                )
+            self.partner = PartnerRule(config.partner_k_d, config.partner_c_t, config.partner_d_g)
+            stored = stored_shape(shape, self.num_actions)
+        self.buffer = ReplayBuffer(config.buffer_size, stored, gamma=config.gamma)
+        self.nstep = NStepAccumulator(config.n_step, config.gamma, self.num_envs, stored)
 
         # Counters (all saved in the training state).
         self.env_steps = 0
@@ -171,6 +192,14 @@ class _Trainer(S.ResumableRun):
             self.seeker = load_seeker(
                 config.seek_weights, table, config.seek_extent, config.seek_reach
             )
+            goal_actions = self.seeker.net.num_actions
+            if self.partner is not None and goal_actions != self.num_actions:
+                raise DaacInputError(
+                    f"the Goal network '{config.seek_weights}' has {goal_actions} actions,"
+                    f" the env {self.num_actions}",
+                    field="seek_target",
+                    expected="'greedy', or an env whose actions are the Goal network's",
+                )
         self.session_start = time.perf_counter()
         self.update_time = 0.0
         self.env_time = 0.0
@@ -194,12 +223,18 @@ class _Trainer(S.ResumableRun):
 
     # -- learning ---------------------------------------------------------------------
     def select_actions(self, epsilon: float) -> np.ndarray:
-        """Epsilon-greedy over the N sub-envs, with waypoint seeking if ``seek_prob`` > 0.
+        """Epsilon-greedy over the N sub-envs, with waypoint seeking if ``seek_prob`` > 0
+        (composed actions on the seeking steps with ``seek_target: composed``).
 
         RNG draws do not depend on the network.
         """
         explore = self.rng.random(self.num_envs) < epsilon
         random_actions = self.rng.integers(0, self.num_actions, size=self.num_envs)
+        if self.seeker is not None and self.partner is not None:
+            seek = self.rng.random(self.num_envs) < self.config.seek_prob
+            if explore.all():
+                return random_actions
+            return np.where(explore, random_actions, self._partner_actions(seek))
         if self.seeker is not None:
             seek = self.rng.random(self.num_envs) < self.config.seek_prob
             random_actions = np.where(
@@ -211,6 +246,25 @@ class _Trainer(S.ResumableRun):
         with torch.inference_mode():
             greedy = self.model(to_torch(self.obs)).argmax(dim=1).numpy()
         return np.where(explore, random_actions, greedy)
+
+    def _partner_actions(self, seek: np.ndarray) -> np.ndarray:
+        """DAAC's action where ``seek``, the greedy Avoidance action elsewhere."""
+        assert self.seeker is not None and self.partner is not None
+        q_g, d_g = self.seeker.q_values(self.pose)
+        with torch.inference_mode():
+            q_o, v_o = self.model.q_and_v(to_torch(self.obs))
+            composed = self.partner.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d_g))
+            greedy = q_o.argmax(dim=1)
+        return np.where(seek, composed.numpy(), greedy.numpy())
+
+    def _stored_obs(self, obs: Any, known: np.ndarray | None) -> Any:
+        """``obs`` as the replay holds it: with the composed target's inputs for
+        ``seek_target: composed`` (rows not ``known`` get NO_GOAL), else as is."""
+        if self.partner is None:
+            return obs
+        assert self.seeker is not None
+        q_g, d_g = self.seeker.q_values(self.pose)
+        return stored_obs(obs, q_g, np.where(known if known is not None else False, d_g, NO_GOAL))
 
     def _store(self, transitions: Batch) -> None:
         """Append what the n-step accumulator released to the replay."""
@@ -224,9 +278,16 @@ class _Trainer(S.ResumableRun):
         Returns (loss, mean Q of the batch).
         """
         cfg = self.config
-        target = td_targets(batch, self.target, self.model if cfg.double_dqn else None)
+        obs = batch.obs
+        if self.partner is not None:
+            assert isinstance(obs, Mapping)
+            obs = obs[SCAN]
+            picker = self.model if cfg.double_dqn else self.target
+            target = partner_targets(batch, self.target, picker, self.partner)
+        else:
+            target = td_targets(batch, self.target, self.model if cfg.double_dqn else None)
         actions = torch.from_numpy(batch.actions).unsqueeze(1)
-        q = self.model(to_torch(batch.obs)).gather(1, actions).squeeze(1)  # Q(s, a)
+        q = self.model(to_torch(obs)).gather(1, actions).squeeze(1)  # Q(s, a)
         loss = self.loss_fn(q, target)  # eq. (6)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -341,10 +402,13 @@ class _Trainer(S.ResumableRun):
 
         # 2. store (s, a, r, s') with the true successor s' of finished episodes
         true_next = real_next_obs(next_obs, infos, done)
+        before = self._stored_obs(self.obs, np.ones(self.num_envs, dtype=bool))
         if self.seeker is not None:
             self.pose = poses(infos, self.num_envs, self.config.env_id)
             self.seeker.update(self.pose, done, self.rng)
-        self._store(self.nstep.push(self.obs, actions, rewards, true_next, terminated, truncated))
+        # a finished episode's final pose is not reported: its successor has no waypoint
+        after = self._stored_obs(true_next, ~done)
+        self._store(self.nstep.push(before, actions, rewards, after, terminated, truncated))
         self.action_log.append(actions)
         self.obs = next_obs
         self.vector_steps += 1

@@ -70,6 +70,16 @@ class WaypointSeeker:
             x = torch.as_tensor(goal_obs(pose, self.waypoints), dtype=torch.float32)
             return self.net(x).argmax(dim=1).numpy()
 
+    def q_values(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Goal network's Q-values (N, K) for each robot's waypoint, and its distance (N,).
+
+        What a composed robot heading for the waypoint fuses (``daac.agents.partner``).
+        """
+        obs = goal_obs(pose, self.waypoints)
+        with torch.inference_mode():
+            q = self.net(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+        return q, obs[:, 0]
+
     def update(self, pose: np.ndarray, done: np.ndarray, rng: np.random.Generator) -> None:
         """Redraw the waypoints that were reached, and those of episodes that ended."""
         d = np.hypot(*(self.waypoints - pose[:, :2]).T)

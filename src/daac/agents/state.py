@@ -297,6 +297,7 @@ class ResumableRun:
     rng: np.random.Generator
     reset_seed: int
     obs: Any
+    obs_is_dict: bool
     seeker: WaypointSeeker | None
     pose: np.ndarray
     action_log: ActionLog
@@ -320,6 +321,9 @@ class ResumableRun:
 
     def _start_seeker(self, infos: Mapping[str, Any]) -> None:
         raise NotImplementedError  # the trainer's: waypoints for fresh episodes
+
+    def _stored_obs(self, obs: Any, known: np.ndarray | None) -> Any:
+        raise NotImplementedError  # the trainer's: an env observation as the replay holds it
 
     def _write_config_json(self, resumes: list[Any]) -> None:
         atomic_write_json(
@@ -366,7 +370,7 @@ class ResumableRun:
             self.pose = arrays["seek.pose"].astype(np.float64).copy()
         log = arrays["action_log"].astype(np.int64)
         self.action_log.extend(log)
-        saved_obs = state.obs(self.buffer.is_dict)
+        saved_obs = state.obs(self.obs_is_dict)
         obs = replay_envs(self.envs, self.reset_seed, log, saved_obs)
         self.obs = obs if obs is not None else self._abandon_episodes(len(log), saved_obs)
         kept = cut_logs(self.run_dir, {EPISODES_CSV: self.episodes, UPDATES_CSV: self.update_rows})
@@ -388,7 +392,8 @@ class ResumableRun:
             "checkpointed observation (did the environment change?); starting fresh episodes",
             stacklevel=3,
         )
-        self._store(self.nstep.flush(saved_obs))  # the abandoned episodes end by truncation
+        # the abandoned episodes end by truncation
+        self._store(self.nstep.flush(self._stored_obs(saved_obs, None)))
         self.ep_return[:] = 0.0
         self.ep_length[:] = 0
         self.reset_seed = int(self.rng.integers(0, 2**31 - 1))

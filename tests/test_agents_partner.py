@@ -1,0 +1,182 @@
+"""Composed targets (``seek_target: composed``): the rule, the targets, behaviour, replay rows, resume."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import safetensors.torch
+import torch
+
+from daac.agents.config import PRESETS, DQNConfig
+from daac.agents.dqn import TrainProgress, _Trainer, td_targets, train
+from daac.agents.networks import build_network
+from daac.agents.partner import (
+    GOAL_D,
+    GOAL_Q,
+    NO_GOAL,
+    SCAN,
+    PartnerRule,
+    partner_targets,
+    stored_obs,
+)
+from daac.agents.replay import Batch
+from daac.compose.rules import daac_lambda
+from daac.errors import DaacInputError
+from daac.eval.setups import SEEK_C_T, SEEK_D_G, SEEK_K_D
+
+RULE = PartnerRule(k_d=1.0, c_t=5.0, d_close=1.0)
+
+
+def test_the_torch_rule_is_the_composition_rule() -> None:
+    """A copy of eqs. (15)-(16) must not drift from daac.compose.rules.daac_lambda."""
+    rng = np.random.default_rng(0)
+    v = np.concatenate([rng.normal(4.0, 3.0, 200), [np.nan, -1e9, 1e9]])
+    d = rng.uniform(0.0, 3.0, v.size)
+    for k_d, c_t, d_close in [(1.0, 5.0, 1.0), (4.0, 1.0, 1.5), (2.5, 8.5, 0.0)]:
+        rule = PartnerRule(k_d, c_t, d_close)
+        got = rule.lam(torch.from_numpy(v), torch.from_numpy(d)).numpy()
+        np.testing.assert_allclose(got, daac_lambda(v, d, k_d, c_t, d_close), rtol=1e-12)
+        q_g, q_o = rng.normal(size=(v.size, 5)), rng.normal(size=(v.size, 5))
+        fused = q_g + daac_lambda(v, d, k_d, c_t, d_close)[:, None] * q_o
+        acts = rule.actions(*(torch.from_numpy(x) for x in (q_g, q_o, v, d))).numpy()
+        np.testing.assert_array_equal(acts, fused.argmax(axis=1))
+
+
+def test_the_seek_setups_constants_are_the_presets() -> None:
+    cfg = PRESETS["fast_avoid_partner"]
+    assert (cfg.partner_k_d, cfg.partner_c_t, cfg.partner_d_g) == (SEEK_K_D, SEEK_C_T, SEEK_D_G)
+    assert cfg.seek_target == "composed" and cfg.seek_prob == 1.0
+
+
+def _net() -> torch.nn.Module:
+    torch.manual_seed(3)
+    return build_network({"kind": "avoid", "num_actions": 5, "value": [8], "advantage": [8]})
+
+
+def _batch(scan: np.ndarray, q_g: np.ndarray, d_g: np.ndarray) -> Batch:
+    n = len(scan)
+    obs = stored_obs(scan, q_g, d_g)
+    return Batch(
+        obs=obs,
+        actions=np.zeros(n, dtype=np.int64),
+        rewards=np.full(n, 0.5, dtype=np.float32),
+        next_obs=obs,
+        terminated=np.zeros(n, dtype=np.float32),
+        discount=np.full(n, 0.9, dtype=np.float32),
+    )
+
+
+def test_targets_bootstrap_on_the_composed_action() -> None:
+    net = _net()
+    rng = np.random.default_rng(1)
+    scan = rng.uniform(0.2, 2.0, size=(64, 108)).astype(np.float32)
+    with torch.no_grad():
+        q_o, v_o = net.q_and_v(torch.from_numpy(scan))  # type: ignore[operator]
+    greedy = q_o.argmax(dim=1)
+    # a Goal network that strongly prefers the Avoidance network's worst action
+    q_g = np.zeros((64, 5), dtype=np.float32)
+    q_g[np.arange(64), q_o.argmin(dim=1).numpy()] = 100.0
+    far, near = np.full(64, 3.0), np.full(64, 0.5)
+    rule = PartnerRule(k_d=1.0, c_t=float(v_o.mean()), d_close=1.0)
+
+    def composed(d: np.ndarray) -> torch.Tensor:
+        return rule.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d))
+
+    def expected(act: torch.Tensor) -> torch.Tensor:
+        return 0.5 + 0.9 * q_o.gather(1, act.unsqueeze(1)).squeeze(1)
+
+    got = partner_targets(_batch(scan, q_g, far), net, net, rule)
+    torch.testing.assert_close(got, expected(composed(far)))
+    # within D_g the composed robot only seeks the goal: the Goal network's pick
+    got = partner_targets(_batch(scan, q_g, near), net, net, rule)
+    torch.testing.assert_close(got, expected(torch.from_numpy(q_g.argmax(axis=1))))
+    # no known waypoint: the greedy target, exactly eq. (7)'s (double DQN form)
+    none = np.full(64, NO_GOAL)
+    got = partner_targets(_batch(scan, q_g, none), net, net, rule)
+    torch.testing.assert_close(got, expected(greedy))
+    plain = _batch(scan, q_g, none)
+    plain = dataclasses.replace(plain, next_obs=scan)
+    torch.testing.assert_close(got, td_targets(plain, net, net))
+    assert not torch.equal(composed(far), greedy)  # the test can tell the two apart
+
+
+def _config(**kw: object) -> DQNConfig:
+    return dataclasses.replace(
+        PRESETS["fast_avoid_partner"],
+        num_envs=4,
+        buffer_size=4000,
+        learning_starts=200,
+        exploration_steps=400,
+        network={"kind": "avoid", "value": [16], "advantage": [16]},
+        max_env_steps=1600,
+        checkpoint_every_updates=100,
+        log_every_updates=50,
+        **{"n_step": 1, **kw},
+    )
+
+
+def test_behaviour_is_the_composed_robot_and_rows_carry_the_goal(tmp_path: Path) -> None:
+    trainer = _Trainer(_config(), tmp_path / "run", resume=False, progress=False)
+    try:
+        seeker, rule = trainer.seeker, trainer.partner
+        assert seeker is not None and rule is not None
+        ended = 0
+        for _ in range(120):
+            q_g, d_g = seeker.q_values(trainer.pose)
+            with torch.no_grad():
+                q_o, v_o = trainer.model.q_and_v(torch.from_numpy(trainer.obs).float())
+            want = rule.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d_g)).numpy()
+            np.testing.assert_array_equal(trainer.select_actions(0.0), want)
+            pos = trainer.buffer.pos
+            trainer.step()
+            rows = (pos + np.arange(4)) % trainer.buffer.capacity
+            nxt = trainer.buffer.next_obs
+            assert isinstance(nxt, dict)
+            d_next = nxt[GOAL_D][rows, 0]
+            done = d_next == NO_GOAL  # only an ended episode's successor has no waypoint
+            ended += int(done.sum())
+            q_now, d_now = seeker.q_values(trainer.pose)
+            np.testing.assert_allclose(d_next[~done], d_now[~done], rtol=1e-6)
+            np.testing.assert_allclose(nxt[GOAL_Q][rows][~done], q_now[~done], rtol=1e-6)
+            np.testing.assert_array_equal(nxt[SCAN][rows].shape, (4, 108))
+        assert ended > 0  # the untrained robots crash within 120 steps
+    finally:
+        trainer.close()
+
+
+def test_composed_needs_seeking_and_the_goal_networks_actions(tmp_path: Path) -> None:
+    with pytest.raises(DaacInputError, match="seek_target.*'greedy' when seek_prob is 0"):
+        DQNConfig(seek_target="composed")
+    with pytest.raises(DaacInputError, match="seek_target"):
+        DQNConfig(seek_target="composed-ish", seek_prob=0.5)  # type: ignore[arg-type]
+    spin = _config(env_kwargs={"scenario": "cluttered-dense", "action_set": "spin-stop"})
+    with pytest.raises(DaacInputError, match=r"seek_target: the Goal network 'goal' has 5 actions"):
+        _Trainer(spin, tmp_path / "spin", resume=False, progress=False)
+
+
+class _Kill(Exception):
+    pass
+
+
+def test_resume_with_composed_targets_equals_straight_run(tmp_path: Path) -> None:
+    cfg = _config(n_step=3)
+    straight = train(cfg, tmp_path / "straight", progress=False)
+
+    def kill(p: TrainProgress) -> None:
+        if p.updates >= 250:  # between checkpoints 200 and 300
+            raise _Kill
+
+    run = tmp_path / "killed"
+    with pytest.raises(_Kill):
+        train(cfg, run, progress=False, callback=kill)
+    resumed = train(cfg, run, resume=True, progress=False)
+    assert (resumed.env_steps, resumed.updates) == (straight.env_steps, straight.updates)
+
+    def weights(d: Path) -> dict[str, torch.Tensor]:
+        return safetensors.torch.load((d / "model" / "model.safetensors").read_bytes())
+
+    ws, wr = weights(tmp_path / "straight"), weights(run)
+    assert all(torch.equal(ws[k], wr[k]) for k in ws)
