@@ -1,4 +1,4 @@
-"""Composed targets (``seek_target: composed``): the rule, the targets, behaviour, replay rows, resume."""
+"""Composed targets (`seek_target: composed`): rule, targets, behaviour, replay rows, resume."""
 
 from __future__ import annotations
 
@@ -148,7 +148,7 @@ def test_behaviour_is_the_composed_robot_and_rows_carry_the_goal(tmp_path: Path)
 
 
 def test_composed_needs_seeking_and_the_goal_networks_actions(tmp_path: Path) -> None:
-    with pytest.raises(DaacInputError, match="seek_target.*'greedy' when seek_prob is 0"):
+    with pytest.raises(DaacInputError, match=r"seek_target.*'greedy' when seek_prob is 0"):
         DQNConfig(seek_target="composed")
     with pytest.raises(DaacInputError, match="seek_target"):
         DQNConfig(seek_target="composed-ish", seek_prob=0.5)  # type: ignore[arg-type]
