@@ -17,20 +17,22 @@ lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
 ROS 2 parameters cannot be nested lists), goal_frame, lookahead (metres along a
 path to the carrot, 2), and the topic names (path_topic: ``plan``).
 
-Not run on this project's CI (no rclpy there): tests/test_ros_ros2.py runs where
-rclpy imports. The path subscription mirrors the ROS 1 node's (which ``make test-ros``
-runs) line for line; it has not run under rclpy. docs/ROBOT.md says what was tested where.
+What it does with each message is :class:`daac.ros.node_core.NodeCore`, the ROS 1
+node's too (run under rospy by ``make test-ros``, and on plain objects by
+tests/test_ros_node_core.py); this module is only the rclpy glue. That glue is not run
+on this project's CI (no rclpy there): tests/test_ros_ros2.py runs where rclpy imports,
+and the path subscription has not run under rclpy. docs/ROBOT.md says what was tested
+where.
 """
 
 from __future__ import annotations
 
-import json
 import sys
-import threading
 from typing import Any
 
-from daac.bridge import Command, GoalReply, NavBridge, yaw_from_quaternion
+from daac.bridge import NavBridge
 from daac.errors import DaacInputError
+from daac.ros.node_core import Logs, NodeCore
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 from daac.runtime.path import LOOKAHEAD
@@ -61,7 +63,7 @@ def make_node(**overrides: Any) -> Any:
             self.nav = Navigator.load(folder, backend=d("backend", "auto").value)
             scan_topic = d("scan_topic", "scan").value
             c_reach = float(d("c_reach", 0.0).value)
-            self.bridge = NavBridge(
+            bridge = NavBridge(
                 self.nav,
                 scan_timeout=float(d("scan_timeout", 0.35).value),
                 odom_timeout=float(d("odom_timeout", 0.35).value),
@@ -77,24 +79,30 @@ def make_node(**overrides: Any) -> Any:
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):
-                self.bridge.add_goal(float(flat[i]), float(flat[i + 1]))
-            self.goal_frame = d("goal_frame", "").value
-            self.odom_frame = ""
-            self.lock = threading.Lock()
-            self.last = Command(0.0, 0.0, "start")
-            self.Twist, self.String = Twist, String
+                bridge.add_goal(float(flat[i]), float(flat[i + 1]))
             self.cmd_pub = self.create_publisher(Twist, d("cmd_vel_topic", "cmd_vel").value, 1)
-            self.status_pub = self.create_publisher(String, d("status_topic", "~/status").value, 20)
-            self.create_subscription(LaserScan, scan_topic, self.on_scan, qos_profile_sensor_data)
-            self.create_subscription(Odometry, d("odom_topic", "odom").value, self.on_odom, 1)
+            status_pub = self.create_publisher(String, d("status_topic", "~/status").value, 20)
+            log = self.get_logger()
+            self.core = core = NodeCore(
+                bridge,
+                clock=self.now,
+                log=Logs(log.info, log.warning, log.error),
+                send=self.send,
+                status=lambda text: status_pub.publish(String(data=text)),
+                goal_frame=d("goal_frame", "").value,
+                say_stops=False,  # as this node always did: only ROS 1 logs "stopped: ..."
+            )
+            self.bridge = bridge
+            self.create_subscription(LaserScan, scan_topic, core.on_scan, qos_profile_sensor_data)
+            self.create_subscription(Odometry, d("odom_topic", "odom").value, core.on_odom, 1)
             self.create_subscription(
-                PoseStamped, d("goal_topic", "goal_pose").value, self.on_goal, 10
+                PoseStamped, d("goal_topic", "goal_pose").value, core.on_goal, 10
             )
             path_topic = d("path_topic", "plan").value
-            self.create_subscription(Path, path_topic, self.on_path, 1)
+            self.create_subscription(Path, path_topic, core.on_path, 1)
             rate = float(d("rate", 1.0 / self.nav.dt).value)
-            self.create_timer(1.0 / rate, self.on_decide)
-            self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), self.on_watchdog)
+            self.create_timer(1.0 / rate, core.on_decide)
+            self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), core.on_watchdog)
             self.get_logger().info(
                 f"daac: navigator {folder} ({self.nav.summary()}), {rate:g} Hz, scan {scan_topic},"
                 f" paths {path_topic}"
@@ -103,80 +111,13 @@ def make_node(**overrides: Any) -> Any:
         def now(self) -> float:
             return float(self.get_clock().now().nanoseconds) * 1e-9
 
-        def status(self, event: dict[str, Any]) -> None:
-            self.status_pub.publish(self.String(data=json.dumps(event)))
-
-        def report(self, reply: GoalReply) -> None:
-            """Log and publish what the bridge made of a goal or path (nothing if quiet)."""
-            if not reply.quiet:
-                log = self.get_logger()
-                (log.error if reply.refused else log.info)(reply.log)
-                self.status(reply.event)
-
-        def on_scan(self, msg: Any) -> None:
-            now = self.now()
-            try:
-                with self.lock:
-                    self.bridge.on_scan(msg, now)
-            except DaacInputError as exc:
-                self.get_logger().error(f"daac: scan refused: {exc}")
-                self.status({"event": "scan refused", "error": str(exc), "time": now})
-
-        def on_odom(self, msg: Any) -> None:
-            q, pos = msg.pose.pose.orientation, msg.pose.pose.position
-            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-            with self.lock:
-                self.odom_frame = msg.header.frame_id
-                self.bridge.on_odom(pos.x, pos.y, yaw, self.now())
-                replies = self.bridge.release_held(self.goal_frame or self.odom_frame)
-            for reply in replies:  # goals / paths that came before the first odometry
-                self.report(reply)
-
-        def on_goal(self, msg: Any) -> None:
-            p = msg.pose.position
-            with self.lock:
-                pose_frame = self.goal_frame or self.odom_frame
-                reply = self.bridge.on_goal(p.x, p.y, msg.header.frame_id, pose_frame)
-            self.report(reply)
-
-        def on_path(self, msg: Any) -> None:
-            points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
-            with self.lock:
-                pose_frame = self.goal_frame or self.odom_frame
-                reply = self.bridge.on_path(points, msg.header.frame_id, pose_frame)
-            self.report(reply)
-
-        def publish(self, cmd: Command) -> None:
-            t = self.Twist()
-            t.linear.x, t.angular.z = float(cmd.v), float(cmd.w)
+        def send(self, v: float, w: float) -> None:
+            t = Twist()
+            t.linear.x, t.angular.z = float(v), float(w)
             self.cmd_pub.publish(t)
-            if cmd.reason.startswith("stale") and cmd.reason != self.last.reason:
-                self.get_logger().warning(f"daac: watchdog: {cmd.reason}, velocity zeroed")
-                self.status({"event": "watchdog", "reason": cmd.reason, "time": self.now()})
-            self.last = cmd
-
-        def on_decide(self) -> None:
-            with self.lock:
-                cmd = self.bridge.decide(self.now())
-            self.publish(cmd)
-            for e in cmd.events:
-                self.get_logger().info(f"daac: goal {e['goal']} reached, {e['remaining']} to go")
-                self.status(e)
-            if cmd.reason == "drive":
-                c = "" if cmd.carrot is None else " carrot ({:.2f}, {:.2f})".format(*cmd.carrot)
-                self.get_logger().info(
-                    f"daac: action {cmd.action} (v {cmd.v:.2f}, w {cmd.w:+.2f}) "
-                    f"lambda {cmd.lam:.4g} d_g {cmd.d_g:.2f} phi_g {cmd.phi_g:+.2f}{c}"
-                )
-
-        def on_watchdog(self) -> None:
-            with self.lock:
-                why = self.bridge.stale(self.now())
-            if why is not None and not self.last.is_stop:
-                self.publish(Command(0.0, 0.0, why))
 
         def stop(self) -> None:
-            self.cmd_pub.publish(self.Twist())
+            self.cmd_pub.publish(Twist())
 
     return DaacNavigator()
 
