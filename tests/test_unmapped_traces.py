@@ -1,5 +1,6 @@
 """Trace pictures mark the obstacles the planner's map did not show (orange), from a count
-the trace keeps; traces recorded before it was kept load and draw as before."""
+the trace keeps, and their legends say what orange means (only when there are any);
+traces recorded before it was kept load and draw as before."""
 
 from __future__ import annotations
 
@@ -16,10 +17,12 @@ from daac.errors import DaacInputError
 from daac.eval.planned import PlannedPolicy
 from daac.eval.runner import run_episodes
 from daac.eval.trace import load_trace, save_trace
-from daac.records import WorldGeometry
+from daac.records import Trace, WorldGeometry
 from daac.sim.builtin import load_scenario
 from daac.sim.world import Circle
-from daac.viz.trajectories import plot_trajectories
+from daac.viz.animation import gif_background
+from daac.viz.trajectories import plot_trajectories, trajectory_figure
+from daac.viz.unmapped import UNMAPPED_LABEL
 
 ORANGE = np.array([1.0, 0.498, 0.055])  # matplotlib's tab:orange
 
@@ -27,6 +30,16 @@ ORANGE = np.array([1.0, 0.498, 0.055])  # matplotlib's tab:orange
 def _orange_pixels(png: Path) -> int:
     rgb = mpimg.imread(png)[..., :3]
     return int((np.abs(rgb - ORANGE).max(axis=-1) < 0.03).sum())
+
+
+def _says_unmapped(trace: Trace) -> tuple[bool, bool]:
+    """Whether the trajectory picture's legend, and the GIF's, name the orange obstacles."""
+    fig = trajectory_figure(trace)
+    in_png = UNMAPPED_LABEL in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    _, ax = gif_background(trace)
+    legend = ax.get_legend()
+    in_gif = legend is not None and UNMAPPED_LABEL in [t.get_text() for t in legend.get_texts()]
+    return in_png, in_gif
 
 
 def _without_unmapped(src: Path, dst: Path) -> Path:
@@ -61,11 +74,13 @@ def test_traces_keep_and_draw_the_unmapped_obstacles(tmp_path: Path) -> None:
     assert [type(o) for o in back.world.unmapped_obstacles()] == [type(o) for o in clutter]
     png = plot_trajectories(back, tmp_path / "ep.png")
     assert _orange_pixels(png) > 50
+    assert _says_unmapped(back) == (True, True)  # the legends say what orange is
     # the same trace without the count (an older one): it loads, nothing is marked
     old = load_trace(_without_unmapped(path, tmp_path / "old.npz")).trace
     assert old is not None and old.world.unmapped == (0, 0)
     assert old.world.unmapped_obstacles() == ()
     assert _orange_pixels(plot_trajectories(old, tmp_path / "old.png")) == 0
+    assert _says_unmapped(old) == (False, False)  # nothing orange: no legend entry
 
 
 def test_a_world_without_a_known_map_marks_nothing_and_bad_counts_are_refused(
@@ -74,6 +89,7 @@ def test_a_world_without_a_known_map_marks_nothing_and_bad_counts_are_refused(
     sc = load_scenario("turtlebot3-world")
     (res,) = run_episodes(sc, PlannedPolicy(Seeker()), episodes=1, seed=1, record=True)
     assert res.trace is not None and res.trace.world.unmapped == (0, 0)
+    assert _says_unmapped(res.trace) == (False, False)
     world = load_scenario("turtlebot3-world-unmapped").episode(0, np.random.default_rng(4)).world
     geo = WorldGeometry.from_world(world)  # no known map given: nothing counted
     assert geo.unmapped == (0, 0)

@@ -29,7 +29,9 @@ def draw(name: str, seed: int = 0) -> Path:
     ax = fig.add_axes((0.08, 0.08, 0.88, 0.84))
     draw_world(ax, ep.world)
     if ep.known_world is not None:  # what the planner's map does not show, in orange
-        draw_unmapped(ax, ep.world.obstacles[len(ep.known_world.obstacles) :])
+        unmapped = draw_unmapped(ax, ep.world.obstacles[len(ep.known_world.obstacles) :])
+        if unmapped:  # and a legend saying what orange means
+            ax.legend(handles=unmapped, loc="upper right", fontsize=7, framealpha=0.85)
     pts = np.array([ep.start[:2], *ep.goals]).reshape(-1, 2)
     x0, y0, x1, y1 = frame_limits(ep.world, pts, sc.bounds_hint)
     if not ep.world.obstacles and ep.world.bounds is None and ep.world.grid is None:

@@ -13,9 +13,12 @@ from typing import Any
 
 import numpy as np
 from matplotlib.animation import PillowWriter
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from daac._io import atomic_path
 from daac.envs.render import ROBOT, draw_goals, draw_robot, draw_scan, draw_world, frame_limits
+from daac.records import Trace
 from daac.viz._common import as_trace, new_figure
 from daac.viz.unmapped import draw_unmapped
 
@@ -31,13 +34,9 @@ def frame_indices(num_poses: int, max_frames: int) -> np.ndarray:
     return np.unique(np.linspace(0, num_poses - 1, max_frames).round().astype(np.int64))
 
 
-def save_gif(
-    trace: Any, out_gif: str | Path, fps: int = 10, max_frames: int = 200, size_in: float = 5.0
-) -> Path:
-    """Write an animation of ``trace`` (a Trace or recorded EpisodeResult) to ``out_gif``."""
-    tr = as_trace(trace)
-    if fps < 1:
-        raise ValueError(f"fps must be >= 1, got {fps}")
+def gif_background(tr: Trace, size_in: float = 5.0) -> tuple[Figure, Axes]:
+    """The figure every frame of :func:`save_gif` is drawn on: the world, the obstacles
+    the planner's map lacks in orange and then a legend saying so, the frame's limits."""
     world = tr.world.to_world()
     fig = new_figure(size_in, size_in, dpi=80)
     ax = fig.add_axes((0.02, 0.02, 0.96, 0.92))
@@ -45,11 +44,24 @@ def save_gif(
     ax.set_xticks([])
     ax.set_yticks([])
     draw_world(ax, world)
-    draw_unmapped(ax, tr.world.unmapped_obstacles())
+    unmapped = draw_unmapped(ax, tr.world.unmapped_obstacles())
+    if unmapped:
+        ax.legend(handles=unmapped, loc="upper right", fontsize=7, framealpha=0.85)
     pts = np.vstack([tr.pose[:, :2], tr.goals.reshape(-1, 2)])
     x0, y0, x1, y1 = frame_limits(world, pts, None)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
+    return fig, ax
+
+
+def save_gif(
+    trace: Any, out_gif: str | Path, fps: int = 10, max_frames: int = 200, size_in: float = 5.0
+) -> Path:
+    """Write an animation of ``trace`` (a Trace or recorded EpisodeResult) to ``out_gif``."""
+    tr = as_trace(trace)
+    if fps < 1:
+        raise ValueError(f"fps must be >= 1, got {fps}")
+    fig, ax = gif_background(tr, size_in)
     static = set(ax.get_children())
     title = ax.set_title("", fontsize=9)
 

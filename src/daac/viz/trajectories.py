@@ -2,7 +2,8 @@
 
 The world is rebuilt from the trace's geometry (and its occupancy map from
 the map file it came from) and drawn with :func:`daac.envs.render.draw_world`;
-obstacles the planner's map did not show are drawn over it in orange.
+obstacles the planner's map did not show are drawn over it in orange, and the
+legend then says what orange means.
 A trajectory whose trace has ``lam`` (composed policies) is coloured by the
 Avoidance network's weight lambda on a log scale (lambda = 0, within D_g of
 the goal, is drawn at 1e-3); others are plain lines, one colour per policy.
@@ -15,8 +16,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from daac.envs.render import draw_goals, draw_world, frame_limits
@@ -52,6 +55,13 @@ def plot_trajectories(
         color_by: the policy array that colours a trajectory (log scale) when a
             trace has it; None draws every trajectory as a plain line.
     """
+    return save_figure(trajectory_figure(traces, title, color_by), out_png)
+
+
+def trajectory_figure(
+    traces: Any, title: str | None = None, color_by: str | None = "lam"
+) -> Figure:
+    """The figure :func:`plot_trajectories` saves (same arguments, but the file)."""
     trs = as_traces(traces)
     first = trs[0]
     world = first.world.to_world()
@@ -59,7 +69,7 @@ def plot_trajectories(
     ax = fig.add_subplot(1, 1, 1)
     ax.set_aspect("equal")
     draw_world(ax, world)
-    draw_unmapped(ax, first.world.unmapped_obstacles())
+    unmapped = draw_unmapped(ax, first.world.unmapped_obstacles())
     draw_goals(ax, first.goals, None, first.c_reach)
 
     coloured = [t for t in trs if color_by and color_by in t.policy_data]
@@ -71,7 +81,7 @@ def plot_trajectories(
             lo, hi = max(LAM_FLOOR, lo / 3.16), min(LAM_CEIL, hi * 3.16)
         norm = LogNorm(vmin=lo, vmax=hi)
 
-    handles: list[Line2D] = []
+    handles: list[Artist] = []
     mappable = None
     for k, tr in enumerate(trs):
         xy = tr.pose[:, :2]
@@ -107,6 +117,7 @@ def plot_trajectories(
     handles.append(
         Line2D([], [], marker="o", mfc="white", mec="k", ls="none", label="start (heading)")
     )
+    handles += unmapped  # what orange means, when the map lacks any obstacle
 
     pts = np.vstack([t.pose[:, :2] for t in trs] + [first.goals.reshape(-1, 2)])
     x0, y0, x1, y1 = frame_limits(world, pts, None)
@@ -120,7 +131,7 @@ def plot_trajectories(
         cb.set_label("lambda (danger)")
     ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
     fig.tight_layout()
-    return save_figure(fig, out_png)
+    return fig
 
 
 def trajectory_labels(traces: Sequence[Any]) -> list[str]:
