@@ -211,3 +211,41 @@ def test_mark_scan_is_checked_and_reaches_the_cli(capsys: pytest.CaptureFixture[
     while not isinstance(inner, PlannedPolicy):
         inner = inner.inner
     assert inner.config.mark_scan and inner.lidar == sc.lidar
+
+
+@pytest.mark.parametrize("mark_scan", [False, True])
+def test_a_slot_whose_episode_has_ended_neither_replans_nor_marks(mark_scan: bool) -> None:
+    """Two episodes side by side (batch 2): the slot that arrives first is parked while the
+    other drives on, and the runner keeps stepping it on its last observation. Its replans
+    stop with its episode (the policy's count is the trace's, step for step), and with
+    mark_scan its costmap takes no scan after the last step of its episode."""
+    sc = load_scenario("turtlebot3-world-unmapped")
+    policy = PlannedPolicy(Seeker(), PlannerConfig(mark_scan=mark_scan), sc.lidar)
+    res = run_episodes(sc, policy, episodes=2, seed=123, batch=2, record=True)
+    assert [r.outcome for r in res] == ["success", "success"]
+    assert res[0].steps != res[1].steps  # one of the two slots waits for the other
+    for r in res:  # episode k ran in slot k
+        assert r.trace is not None
+        assert int(policy.replans[r.index]) == int(r.trace.policy_data["replan"].sum()) >= 1
+        marks = policy._marks[r.index]
+        assert (marks is not None) is mark_scan
+        if marks is not None:
+            assert marks.stamp == r.steps  # one scan marked per step of its episode
+
+
+def test_running_must_be_one_boolean_a_row() -> None:
+    sc = load_scenario("turtlebot3-world-unmapped")
+    ep = sc.episode(0, np.random.default_rng(0))
+    policy = PlannedPolicy(Seeker(), PlannerConfig(mark_scan=True), sc.lidar)
+    policy.reset(2)
+    policy.begin_episodes(np.array([0, 1]), [ep, ep])
+    obs = {
+        "scan": np.full((2, sc.lidar.beams), sc.lidar.range_max, dtype=np.float32),
+        "goal": np.array([[2.0, 0.0], [2.0, 0.0]], dtype=np.float32),
+        "pose": np.array([ep.start, ep.start], dtype=np.float64),
+    }
+    policy.act({**obs, "running": np.array([True, False])})
+    assert policy.replans.tolist() == [1, 0] and policy.last["replan"].tolist() == [True, False]
+    assert np.isnan(policy.last["waypoint"][1]).all()
+    with pytest.raises(ValueError, match=r"obs\['running'\] as 2 booleans"):
+        policy.act({**obs, "running": np.array([1, 0])})

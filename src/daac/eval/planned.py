@@ -24,8 +24,12 @@ path crosses a cell a scan just made lethal.
 Contract with the runner (beyond :class:`~daac.eval.policy.Policy`):
 ``obs["pose"]`` (N, 3) is each robot's world pose (a localised robot's
 estimate; the wrapped policy never sees it), ``obs["slot"]`` (N,) the slot of
-each row (default: row i is slot i), and the runner announces each new
-episode's world with :func:`begin_episodes`.
+each row (default: row i is slot i), ``obs["running"]`` (N,) bool whether each
+row's slot still runs an episode (default: all), and the runner announces each
+new episode's world with :func:`begin_episodes`. A row whose episode has ended
+(arrived, collided or timed out: the runner keeps stepping its parked robot on
+its last observation) is neither planned for nor marked: its wrapped policy
+sees the goal observation unchanged, and its action is ignored.
 """
 
 from __future__ import annotations
@@ -173,14 +177,20 @@ class PlannedPolicy:
                 f"policy '{self.name}' was reset for {len(self._world)} robots;"
                 f" got rows for slots {slots.tolist()}"
             )
+        running = np.asarray(obs.get("running", np.ones(n, dtype=bool)))
+        if running.shape != (n,) or running.dtype != np.bool_:
+            raise ValueError(
+                f"policy '{self.name}' needs obs['running'] as {n} booleans;"
+                f" got {running.dtype} shape {running.shape}"
+            )
         waypoint = np.full((n, 2), np.nan)
         self._replanned = np.zeros(len(self._world), dtype=bool)
         cfg = self.config
         scan = np.asarray(obs["scan"]) if cfg.mark_scan else None
         for row, i in enumerate(slots.tolist()):
             world = self._world[i]
-            if world is None:
-                continue
+            if world is None or not running[row]:
+                continue  # no episode here, or it has ended: nothing to plan or to mark
             x, y, yaw = pose[row]
             d, phi = float(obs["goal"][row, 0]), float(obs["goal"][row, 1])
             goal = np.array([x + d * math.cos(yaw + phi), y + d * math.sin(yaw + phi)])

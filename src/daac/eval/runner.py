@@ -23,10 +23,12 @@ is ignored), and ``episode_start(mask)`` (:func:`daac.eval.policy.episode_start`
 tells it which slots just began a new episode, so a stateful policy (DWA's
 oscillation memory) never carries one episode's memory into another and its
 results do not depend on ``batch``.
-``obs["slot"]`` (n,) names each row's slot (``arange(n)``) and ``obs["pose"]``
-(n, 3) is each robot's world pose, for map-aware wrappers (``--planner``,
-which also hears of each new episode's world through
-:func:`daac.eval.planned.begin_episodes`); the mapless policies ignore both.
+``obs["slot"]`` (n,) names each row's slot (``arange(n)``), ``obs["pose"]``
+(n, 3) is each robot's world pose and ``obs["running"]`` (n,) bool says which
+rows' slots still run an episode, for map-aware wrappers (``--planner``, which
+also hears of each new episode's world through
+:func:`daac.eval.planned.begin_episodes`, and plans nothing for a slot whose
+episode has ended); the mapless policies ignore all three.
 
 Randomness: the lidar noise comes from one ``numpy.random.Generator``
 seeded by ``seed`` and shared by all slots, so with noise on the results
@@ -336,6 +338,7 @@ def run_episodes(
                 "goal": goal_obs.copy(),
                 "pose": sim.pose.copy(),
                 "slot": np.arange(n),
+                "running": active.copy(),
             }
             t0 = time.perf_counter()
             a = policy.act(obs)
