@@ -141,3 +141,96 @@ def test_the_cache_lives_in_a_private_folder_that_no_one_else_can_plant(
         home.mkdir(mode=0o700)
         os.chown(home, 12345, 12345)
         assert cache.cache_home() is None
+
+
+def test_an_unsafe_home_exports_once_per_process_and_leaves_nothing_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With an unsafe cache home a second start in the same process reuses the one
+    uncached export, and a node process that exits removes it: starts do not pile up
+    exports in the temporary folder."""
+    import subprocess
+    import sys
+    import tempfile
+    import warnings
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    home = tmp_path / f"daac-{os.getuid()}"
+    home.mkdir()
+    home.chmod(0o777)  # another user could plant in it: not used
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        first = cache.default_navigator()
+        made = (first / "navigator.json").stat().st_mtime_ns
+        assert cache.default_navigator() == first  # reused, not exported again
+    assert (first / "navigator.json").stat().st_mtime_ns == made
+    assert first.parent.name.startswith(cache.UNCACHED_PREFIX)
+    assert [p for p in tmp_path.iterdir() if p.name.startswith(cache.UNCACHED_PREFIX)] == [
+        first.parent
+    ]
+
+    node = tmp_path / "node"
+    node.mkdir()
+    (node / f"daac-{os.getuid()}").mkdir(mode=0o700)
+    (node / f"daac-{os.getuid()}").chmod(0o777)
+    code = (
+        "from daac.ros import cache\n"
+        "p = cache.default_navigator()\n"
+        "print(p, (p / 'navigator.json').is_file())\n"
+    )
+    env = {**os.environ, "TMPDIR": str(node), "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(
+        [sys.executable, "-W", "ignore::UserWarning", "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    ).stdout.split()
+    used = Path(out[0])
+    assert out[1] == "True" and used.parent.parent == node  # it was there while it ran
+    assert not used.parent.exists()
+    assert sorted(p.name for p in node.iterdir()) == [f"daac-{os.getuid()}"]
+
+
+def test_a_cache_hit_prunes_the_stale_exports_too(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Pruning is not only for a new export: a start that finds its folder cached removes
+    the stale digests beside it (the newest CACHE_KEEP and the recent ones stay)."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    first = cache.default_navigator()
+    old = [
+        _digest(first.parent, f"daac-navigator-ensemble-{_hex(i)}", (3 + i) * DAY) for i in range(3)
+    ]
+    recent = _digest(first.parent, f"daac-navigator-seek-{_hex(7)}", 60)
+    assert cache.default_navigator() == first  # a hit
+    assert sorted(first.parent.iterdir()) == sorted([first, recent])
+    assert not any(p.exists() for p in old)
+
+
+def test_prune_uncached_removes_only_this_users_stale_folders(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The uncached exports of killed nodes go once CACHE_STALE old; a recent one (a node
+    still loading it), a symlink, a file and other names stay."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    p = cache.UNCACHED_PREFIX
+    stale = _digest(tmp_path, f"{p}ab12cd34", 2 * DAY)
+    fresh = _digest(tmp_path, f"{p}ef56gh78", 600)
+    other = _digest(tmp_path, "daac-navigator-keepme", 9 * DAY)
+    target = _digest(tmp_path, "target", 9 * DAY)
+    link = tmp_path / f"{p}linked00"
+    link.symlink_to(target, target_is_directory=True)
+    file_named = tmp_path / f"{p}afile000"
+    file_named.write_text("x")
+    t = time.time() - 9 * DAY
+    os.utime(file_named, (t, t))
+    assert cache.prune_uncached() == [stale]
+    assert not stale.exists()
+    assert fresh.exists() and other.exists() and file_named.is_file()
+    assert link.is_symlink() and (target / "goal.safetensors").exists()

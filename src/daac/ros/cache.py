@@ -4,6 +4,7 @@ prunes the stale ones. Used by :mod:`daac.ros.ros1` and :mod:`daac.ros.ros2`."""
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import json
 import os
@@ -29,7 +30,10 @@ def default_navigator() -> Path:
     this user's private folder (:func:`cache_home`): a folder in the shared /tmp under
     the predictable name could be planted by another local user, and the node would
     drive their networks. When that folder is not safe to use, the setup is exported
-    afresh into a new private temporary folder (not cached).
+    afresh into a new private temporary folder (not cached; once per process, removed
+    when the process exits). Every start prunes: the stale digest folders
+    (:func:`prune_cache`, also on a cache hit) and the uncached exports of killed
+    nodes (:func:`prune_uncached`).
     """
     from daac.eval.export import export_navigator
     from daac.eval.setups import DEFAULT_SETUP, setup_named
@@ -37,24 +41,23 @@ def default_navigator() -> Path:
     setup = setup_named(DEFAULT_SETUP)
     name = f"{CACHE_PREFIX}{DEFAULT_SETUP}-{setup_digest(setup)}"
     home = cache_home()
+    prune_uncached()
     if home is None:
         warnings.warn(
             f"daac: {Path(tempfile.gettempdir()) / CACHE_HOME.format(uid=os.getuid())} is not"
             " this user's private folder; exporting the default setup afresh (not cached)",
             stacklevel=2,
         )
-        out = Path(tempfile.mkdtemp(prefix=CACHE_PREFIX)) / name
-        export_navigator(out, setup, setup_name=DEFAULT_SETUP)
-        return out
+        return _uncached_export(name, setup)
     out = home / name
     with contextlib.suppress(OSError):  # used now: the pruning of another node keeps it
         os.utime(out)
     if not (out / "navigator.json").exists():
         export_navigator(out, setup, setup_name=DEFAULT_SETUP)
-        prune_cache(out)
-        # the cache's home before session 10 was the temporary folder itself: this user's
-        # folders there go once unused for CACHE_GRACE
-        prune_cache(Path(tempfile.gettempdir()) / name, keep=1)
+    prune_cache(out)  # on every start, not only a new export: stale digests do not linger
+    # the cache's home before session 10 was the temporary folder itself: this user's
+    # folders there go once unused for CACHE_GRACE
+    prune_cache(Path(tempfile.gettempdir()) / name, keep=1)
     return out
 
 
@@ -136,6 +139,50 @@ def prune_cache(
             continue  # gone already (another node pruned it) or not ours to move
         shutil.rmtree(doomed, ignore_errors=True)
         removed.append(entry)
+    return removed
+
+
+# This process's uncached exports (an unsafe cache home), by (temporary folder, name):
+# exported once per process and removed when it exits.
+UNCACHED_PREFIX = "daac-navigator-uncached-"
+_UNCACHED: dict[tuple[str, str], Path] = {}
+
+
+def _uncached_export(name: str, setup: Setup) -> Path:
+    """``setup`` exported into a new private temporary folder (mode 0700), once per
+    process: a second start in this process reuses it, and the folder is removed when
+    the process exits (``atexit``), so an unsafe cache home leaks nothing per start."""
+    from daac.eval.export import export_navigator
+    from daac.eval.setups import DEFAULT_SETUP
+
+    key = (tempfile.gettempdir(), name)
+    out = _UNCACHED.get(key)
+    if out is not None and (out / "navigator.json").is_file():
+        return out
+    folder = Path(tempfile.mkdtemp(prefix=UNCACHED_PREFIX))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    out = folder / name
+    export_navigator(out, setup, setup_name=DEFAULT_SETUP)
+    _UNCACHED[key] = out
+    return out
+
+
+def prune_uncached(stale: float = CACHE_STALE, now: float | None = None) -> list[Path]:
+    """Remove this user's uncached exports (:data:`UNCACHED_PREFIX` folders in the
+    temporary folder) older than ``stale`` seconds: those of nodes killed before their
+    exit could remove them. Only real folders (no symlinks) the user owns; return them."""
+    now = time.time() if now is None else now
+    removed = []
+    with contextlib.suppress(OSError):
+        for entry in Path(tempfile.gettempdir()).glob(UNCACHED_PREFIX + "*"):
+            try:
+                st = os.lstat(entry)
+            except OSError:
+                continue
+            mine = stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid()
+            if mine and now - st.st_mtime > stale:
+                shutil.rmtree(entry, ignore_errors=True)
+                removed.append(entry)
     return removed
 
 
