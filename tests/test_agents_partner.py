@@ -1,4 +1,6 @@
-"""Composed targets (`seek_target: composed`): rule, targets, behaviour, replay rows, resume."""
+"""Composed targets (`seek_target: composed`): rule, targets, behaviour, replay rows.
+
+Resume is tested with the seeker's (tests/test_agents_seeker.py)."""
 
 from __future__ import annotations
 
@@ -7,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import safetensors.torch
 import torch
 
 from daac.agents.config import PRESETS, DQNConfig
-from daac.agents.dqn import TrainProgress, _Trainer, td_targets, train
-from daac.agents.networks import build_network
+from daac.agents.dqn import _Trainer, td_targets
+from daac.agents.networks import DuelingNet, build_network
 from daac.agents.partner import (
     GOAL_D,
     GOAL_Q,
@@ -51,8 +52,8 @@ def test_the_seek_setups_constants_are_the_presets() -> None:
     assert cfg.seek_target == "composed" and cfg.seek_prob == 1.0
 
 
-def _net() -> torch.nn.Module:
-    torch.manual_seed(3)
+def _net(seed: int) -> DuelingNet:
+    torch.manual_seed(seed)
     return build_network({"kind": "avoid", "num_actions": 5, "value": [8], "advantage": [8]})
 
 
@@ -70,11 +71,13 @@ def _batch(scan: np.ndarray, q_g: np.ndarray, d_g: np.ndarray) -> Batch:
 
 
 def test_targets_bootstrap_on_the_composed_action() -> None:
-    net = _net()
+    """The online network picks (its Q_o and V_o, as at run time), the target one values."""
+    net, target = _net(3), _net(4)
     rng = np.random.default_rng(1)
     scan = rng.uniform(0.2, 2.0, size=(64, 108)).astype(np.float32)
     with torch.no_grad():
-        q_o, v_o = net.q_and_v(torch.from_numpy(scan))  # type: ignore[operator]
+        q_o, v_o = net.q_and_v(torch.from_numpy(scan))
+        q_t = target(torch.from_numpy(scan))
     greedy = q_o.argmax(dim=1)
     # a Goal network that strongly prefers the Avoidance network's worst action
     q_g = np.zeros((64, 5), dtype=np.float32)
@@ -86,21 +89,22 @@ def test_targets_bootstrap_on_the_composed_action() -> None:
         return rule.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d))
 
     def expected(act: torch.Tensor) -> torch.Tensor:
-        return 0.5 + 0.9 * q_o.gather(1, act.unsqueeze(1)).squeeze(1)
+        return 0.5 + 0.9 * q_t.gather(1, act.unsqueeze(1)).squeeze(1)
 
-    got = partner_targets(_batch(scan, q_g, far), net, net, rule)
+    got = partner_targets(_batch(scan, q_g, far), target, net, rule)
     torch.testing.assert_close(got, expected(composed(far)))
     # within D_g the composed robot only seeks the goal: the Goal network's pick
-    got = partner_targets(_batch(scan, q_g, near), net, net, rule)
+    got = partner_targets(_batch(scan, q_g, near), target, net, rule)
     torch.testing.assert_close(got, expected(torch.from_numpy(q_g.argmax(axis=1))))
     # no known waypoint: the greedy target, exactly eq. (7)'s (double DQN form)
     none = np.full(64, NO_GOAL)
-    got = partner_targets(_batch(scan, q_g, none), net, net, rule)
+    got = partner_targets(_batch(scan, q_g, none), target, net, rule)
     torch.testing.assert_close(got, expected(greedy))
-    plain = _batch(scan, q_g, none)
-    plain = dataclasses.replace(plain, next_obs=scan)
-    torch.testing.assert_close(got, td_targets(plain, net, net))
-    assert not torch.equal(composed(far), greedy)  # the test can tell the two apart
+    plain = dataclasses.replace(_batch(scan, q_g, none), next_obs=scan)
+    torch.testing.assert_close(got, td_targets(plain, target, net))
+    # the test can tell the two actions apart, and which network picks
+    assert not torch.equal(composed(far), greedy)
+    assert not torch.equal(greedy, q_t.argmax(dim=1))
 
 
 def _config(**kw: object) -> DQNConfig:
@@ -136,7 +140,8 @@ def test_behaviour_is_the_composed_robot_and_rows_carry_the_goal(tmp_path: Path)
             nxt = trainer.buffer.next_obs
             assert isinstance(nxt, dict)
             d_next = nxt[GOAL_D][rows, 0]
-            done = d_next == NO_GOAL  # only an ended episode's successor has no waypoint
+            done = trainer.ep_length == 0  # the episodes this step ended
+            np.testing.assert_array_equal(d_next == NO_GOAL, done)
             ended += int(done.sum())
             q_now, d_now = seeker.q_values(trainer.pose)
             np.testing.assert_allclose(d_next[~done], d_now[~done], rtol=1e-6)
@@ -147,36 +152,34 @@ def test_behaviour_is_the_composed_robot_and_rows_carry_the_goal(tmp_path: Path)
         trainer.close()
 
 
+def test_seek_prob_below_one_mixes_composed_and_greedy_actions(tmp_path: Path) -> None:
+    trainer = _Trainer(_config(seek_prob=0.5), tmp_path / "run", resume=False, progress=False)
+    try:
+        seeker, rule = trainer.seeker, trainer.partner
+        assert seeker is not None and rule is not None
+        seek = np.array([True, False, True, False])
+        q_g, d_g = seeker.q_values(trainer.pose)
+        with torch.no_grad():
+            q_o, v_o = trainer.model.q_and_v(torch.from_numpy(trainer.obs).float())
+        want = rule.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d_g)).numpy()
+        want = np.where(seek, want, q_o.argmax(dim=1).numpy())
+        np.testing.assert_array_equal(trainer._partner_actions(seek), want)
+    finally:
+        trainer.close()
+
+
 def test_composed_needs_seeking_and_the_goal_networks_actions(tmp_path: Path) -> None:
     with pytest.raises(DaacInputError, match=r"seek_target.*'greedy' when seek_prob is 0"):
         DQNConfig(seek_target="composed")
+    with pytest.raises(DaacInputError, match=r"partner_c_t.*nan|partner_c_t.*finite"):
+        DQNConfig(seek_target="composed", seek_prob=1.0, partner_c_t=float("nan"))
+    with pytest.raises(DaacInputError, match=r"partner_k_d: .*unset: seek_target is 'greedy'"):
+        DQNConfig(partner_k_d=2.5)
+    e2e = dataclasses.replace(PRESETS["fast_e2e"], seek_prob=0.5, seek_target="composed")
+    with pytest.raises(DaacInputError, match=r"seek_target: .* has dict observations"):
+        _Trainer(e2e, tmp_path / "e2e", resume=False, progress=False)
     with pytest.raises(DaacInputError, match="seek_target"):
         DQNConfig(seek_target="composed-ish", seek_prob=0.5)  # type: ignore[arg-type]
     spin = _config(env_kwargs={"scenario": "cluttered-dense", "action_set": "spin-stop"})
     with pytest.raises(DaacInputError, match=r"seek_target: the Goal network 'goal' has 5 actions"):
         _Trainer(spin, tmp_path / "spin", resume=False, progress=False)
-
-
-class _Kill(Exception):
-    pass
-
-
-def test_resume_with_composed_targets_equals_straight_run(tmp_path: Path) -> None:
-    cfg = _config(n_step=3)
-    straight = train(cfg, tmp_path / "straight", progress=False)
-
-    def kill(p: TrainProgress) -> None:
-        if p.updates >= 250:  # between checkpoints 200 and 300
-            raise _Kill
-
-    run = tmp_path / "killed"
-    with pytest.raises(_Kill):
-        train(cfg, run, progress=False, callback=kill)
-    resumed = train(cfg, run, resume=True, progress=False)
-    assert (resumed.env_steps, resumed.updates) == (straight.env_steps, straight.updates)
-
-    def weights(d: Path) -> dict[str, torch.Tensor]:
-        return safetensors.torch.load((d / "model" / "model.safetensors").read_bytes())
-
-    ws, wr = weights(tmp_path / "straight"), weights(run)
-    assert all(torch.equal(ws[k], wr[k]) for k in ws)

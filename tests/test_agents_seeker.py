@@ -114,8 +114,10 @@ class _Kill(Exception):
     pass
 
 
-def test_resume_with_seeking_equals_straight_run(tmp_path: Path) -> None:
-    cfg = _config()
+@pytest.mark.parametrize("target", ["greedy", "composed"])
+def test_resume_with_seeking_equals_straight_run(tmp_path: Path, target: str) -> None:
+    """Also with composed targets (daac.agents.partner), whose replay rows are dicts."""
+    cfg = _config(seek_target=target)
     straight = train(cfg, tmp_path / "straight", progress=False)
 
     def kill(p: TrainProgress) -> None:

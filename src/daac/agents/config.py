@@ -51,6 +51,18 @@ Positive = Annotated[float, Field(gt=0)]
 # -- pydantic errors as DaacInputError ----------------------------------------------------------
 
 
+# eqs. (15)-(16) for ``seek_target: composed``: the ``seek`` setup's constants
+# (daac.eval.setups SEEK_K_D, SEEK_C_T, SEEK_D_G; tests/test_agents_partner.py checks)
+PARTNER_K_D: float = 1.0
+PARTNER_C_T: float = 5.0
+PARTNER_D_G: float = 1.0  # metres
+PARTNER_DEFAULTS = {
+    "partner_k_d": PARTNER_K_D,
+    "partner_c_t": PARTNER_C_T,
+    "partner_d_g": PARTNER_D_G,
+}
+
+
 def _invalid(name: str, value: Any, expected: str) -> PydanticCustomError:
     """A cross-field failure that keeps our wording (and the field's name) through pydantic."""
     ctx = {"problem": f"invalid value {value!r}", "field": name, "expected": expected}
@@ -246,11 +258,11 @@ class DQNConfig:
     s' with the seeker's Goal network and the ``partner_*`` constants, so the values are
     the composed robot's (``daac.agents.partner``). 'composed' also makes the seeking
     steps composed actions instead of the Goal network's. Needs ``seek_prob`` > 0."""
-    partner_k_d: Positive = 1.0
+    partner_k_d: Annotated[float, Field(gt=0, allow_inf_nan=False)] = PARTNER_K_D
     """k_D of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_K_D)."""
-    partner_c_t: float = 5.0
+    partner_c_t: Annotated[float, Field(allow_inf_nan=False)] = PARTNER_C_T
     """c_T of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_C_T)."""
-    partner_d_g: Annotated[float, Field(ge=0)] = 1.0
+    partner_d_g: Annotated[float, Field(ge=0, allow_inf_nan=False)] = PARTNER_D_G
     """D_g of eq. (15), metres, for ``seek_target: composed`` (the ``seek`` setup's, SEEK_D_G)."""
 
     # -- network ----------------------------------------------------------------------
@@ -294,6 +306,10 @@ class DQNConfig:
             )
         if self.seek_target == "composed" and self.seek_prob == 0:
             raise _invalid("seek_target", self.seek_target, "'greedy' when seek_prob is 0")
+        if self.seek_target == "greedy":
+            for name, default in PARTNER_DEFAULTS.items():
+                if getattr(self, name) != default:
+                    raise _invalid(name, getattr(self, name), "unset: seek_target is 'greedy'")
         misfit = kind_misfit(self.env_id, self.network)
         if misfit is not None:
             raise _invalid("network.kind", self.network["kind"], misfit)

@@ -15,7 +15,9 @@ n-step returns (``config.n_step``, default 1 = eq. 7): an
 env's last n transitions and stores ``(s_t, a_t, sum_{k<m} gamma^k r_{t+k},
 s_{t+m}, d, gamma^m)`` with m = n, or the shorter windows left when an episode
 ends (terminated: d = 1; truncated: bootstrapped from the final observation).
-The TD target is ``R + discount * (1 - d) * max_a Q_target(s', a)``.
+The TD target is ``R + discount * (1 - d) * max_a Q_target(s', a)``; with
+``seek_target: composed`` it values the action DAAC would take in ``s'`` instead
+(:mod:`daac.agents.partner`).
 
 One RNG path: a ``numpy.random.Generator`` from ``config.seed`` draws the
 torch seed, the env reset seed, the epsilon-greedy coins/actions and the
@@ -258,13 +260,17 @@ class _Trainer(S.ResumableRun):
         return np.where(seek, composed.numpy(), greedy.numpy())
 
     def _stored_obs(self, obs: Any, known: np.ndarray | None) -> Any:
-        """``obs`` as the replay holds it: with the composed target's inputs for
-        ``seek_target: composed`` (rows not ``known`` get NO_GOAL), else as is."""
+        """``obs`` as the replay holds it: with the composed target's inputs, the Goal
+        network's Q and distance at ``self.pose``, for ``seek_target: composed`` (rows
+        not ``known``, all when None, get NO_GOAL), else as is."""
         if self.partner is None:
             return obs
         assert self.seeker is not None
+        if known is None:
+            empty = np.zeros((self.num_envs, self.num_actions))
+            return stored_obs(obs, empty, np.full(self.num_envs, NO_GOAL))
         q_g, d_g = self.seeker.q_values(self.pose)
-        return stored_obs(obs, q_g, np.where(known if known is not None else False, d_g, NO_GOAL))
+        return stored_obs(obs, q_g, np.where(known, d_g, NO_GOAL))
 
     def _store(self, transitions: Batch) -> None:
         """Append what the n-step accumulator released to the replay."""
@@ -402,11 +408,13 @@ class _Trainer(S.ResumableRun):
 
         # 2. store (s, a, r, s') with the true successor s' of finished episodes
         true_next = real_next_obs(next_obs, infos, done)
-        before = self._stored_obs(self.obs, np.ones(self.num_envs, dtype=bool))
+        # the targets read s' only: s's goal fields are left empty (NO_GOAL)
+        before = self._stored_obs(self.obs, None)
         if self.seeker is not None:
             self.pose = poses(infos, self.num_envs, self.config.env_id)
             self.seeker.update(self.pose, done, self.rng)
-        # a finished episode's final pose is not reported: its successor has no waypoint
+        # self.pose is now the next episode's start where one ended, so a final s' gets
+        # NO_GOAL: a truncated row bootstraps greedily (terminated rows do not bootstrap)
         after = self._stored_obs(true_next, ~done)
         self._store(self.nstep.push(before, actions, rewards, after, terminated, truncated))
         self.action_log.append(actions)

@@ -31,13 +31,16 @@ from typing import Any
 import numpy as np
 import torch
 
+from daac.agents.networks import DuelingNet
 from daac.agents.replay import Batch, ObsShape
 
 SCAN, GOAL_Q, GOAL_D = "scan", "goal_q", "goal_d"
 NO_GOAL: float = -1.0
-"""``goal_d`` of a row whose successor has no known waypoint (an episode's final
-observation after a truncation, or an abandoned episode): its target bootstraps
-on the greedy Avoidance action instead, as without ``seek_target: composed``."""
+"""``goal_d`` of a row whose successor's goal fields are not filled in: an episode's
+final observation (the trainer's pose is already the next episode's start, so only
+a truncated row, ~0.4% of the replay in session 11's runs, is affected; terminated
+rows do not bootstrap) or an abandoned episode's. Its target bootstraps on the
+greedy Avoidance action, as without ``seek_target: composed``."""
 MAX_EXPONENT: float = 60.0  # = daac.compose.rules.MAX_EXPONENT, eq. (16)'s bound
 
 
@@ -78,7 +81,7 @@ def stored_obs(scan: Any, goal_q: np.ndarray, goal_d: np.ndarray) -> dict[str, n
 
 
 def partner_targets(
-    batch: Batch, target: torch.nn.Module, online: torch.nn.Module, rule: PartnerRule
+    batch: Batch, target: DuelingNet, online: DuelingNet, rule: PartnerRule
 ) -> torch.Tensor:
     """n-step TD targets bootstrapped on the composed action of ``s'`` (module docstring).
 
@@ -93,7 +96,7 @@ def partner_targets(
     rewards, discount = torch.from_numpy(batch.rewards), torch.from_numpy(batch.discount)
     done = torch.from_numpy(batch.terminated)
     with torch.no_grad():
-        q_o, v_o = online.q_and_v(scan)  # type: ignore[operator]
+        q_o, v_o = online.q_and_v(scan)
         composed = rule.actions(q_g, q_o, v_o, d_g)
         best = torch.where(d_g >= 0, composed, q_o.argmax(dim=1)).unsqueeze(1)
         next_q = target(scan).gather(1, best).squeeze(1)

@@ -9,7 +9,8 @@ Goal network heading for random waypoints, so those head-on approaches fill the
 replay too. Q-learning is off-policy: the targets (eq. 7) still bootstrap on
 the greedy Avoidance action, so what is learned is the Avoidance skill's own
 value, only over a wider state distribution. Reward, termination and network
-are unchanged.
+are unchanged. (``seek_target: composed``, :mod:`daac.agents.partner`, changes
+the targets too: the seeking steps and the bootstrap become DAAC's action.)
 """
 
 from __future__ import annotations
