@@ -46,8 +46,13 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `ensemble` setup, the default in sessions 8-10: the mean of three of avoid-seek's
+    # seeds (`daac` is the `partner` setup's since session 11)
+    "daac-ensemble",
+    "daac-ensemble+shield-spin-stop",
+    "daac-ensemble+planner+shield-spin-stop",
     # the `ensemble5` setup, the default in session 7: the mean of the five of avoid-seek's
-    # nine seeds that pass the skill bar (`daac-ensemble` is the default's since session 8)
+    # nine seeds that pass the skill bar
     "daac-ensemble5",
     "daac-ensemble5+shield-spin-stop",
     # the `seek` setup, the default until session 7 (one Avoidance network, the same constants)
@@ -72,6 +77,10 @@ SEEK_D_G: float = 1.0
 
 # c_T of the "pqn-seek" setup: session 9's declared grid on the tuning sets (its edge)
 PQN_SEEK_C_T: float = 7.0
+
+# c_T of the "partner" setup: session 11's declared grid {3, ..., 7} on the tuning sets
+# (its edge; daac.eval.validation.C_T_GRID, docs/TRAINING.md "Session 11")
+PARTNER_C_T: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -165,6 +174,12 @@ SETUPS: dict[str, Setup] = {
     "pqn-seek": Setup(
         "avoid-pqn-seek-ensemble", k_d=SEEK_K_D, c_t=PQN_SEEK_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
     ),
+    # session 11: avoid-seek's recipe with the values learned as DAAC's partner
+    # (fast_avoid_partner, seek_target: composed), the mean of its four seeds (all pass the
+    # member test); c_T 3 from the declared grid, seek's other constants (docs/TRAINING.md)
+    "partner": Setup(
+        "avoid-partner-ensemble", k_d=SEEK_K_D, c_t=PARTNER_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
@@ -176,7 +191,10 @@ SETUPS: dict[str, Setup] = {
 # docs/TRAINING.md "Session 7"). `ensemble` (3 members) replaced `ensemble5` by session
 # 8's head-to-head on 800 new episodes, declared before its runs (87.0% / 10.5% against
 # 84.1% / 12.9%; daac.eval.validation.FOURTH_RULE, docs/TRAINING.md "Session 8").
-DEFAULT_SETUP = "ensemble"
+# `partner` replaced `ensemble` by session 11's test on 800 new episodes, declared before
+# its runs (90.1% / 9.9% against 87.0% / 10.4%; daac.eval.validation.SEVENTH_RULE,
+# docs/TRAINING.md "Session 11").
+DEFAULT_SETUP = "partner"
 
 
 def setup_named(name: str) -> Setup:
