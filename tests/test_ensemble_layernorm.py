@@ -24,7 +24,7 @@ from daac.cli import main
 from daac.compose import Composer
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
-from daac.eval.factory import Setup, make_policy, setup_named
+from daac.eval.factory import DEFAULT_SETUP, Setup, make_policy, setup_named
 from daac.eval.policy import ComposedPolicy
 from daac.runtime import Navigator
 from daac.runtime.ensemble import MeanNet
@@ -179,7 +179,8 @@ def test_the_export_decides_as_torch(
     """`daac export --avoid-weights ENS` and a Setup naming ENS: both backends give the
     torch composition's V_o, Q, lambda and actions, and behind the spin-stop shield the
     torch eval policy's actions (recovery actions among them)."""
-    setup = dataclasses.replace(setup_named("ensemble"), avoid_weights=str(ln["ens"]))
+    # `daac export --avoid-weights ENS` keeps the default setup's constants
+    setup = dataclasses.replace(setup_named(DEFAULT_SETUP), avoid_weights=str(ln["ens"]))
     nav_dir = ln["nav"] if route == "cli" else export_navigator(tmp_path / "nav", setup)
     nav = Navigator.load(nav_dir, backend=backend)
     assert isinstance(nav.avoid_net, MeanNet) and nav.avoid_members == K

@@ -32,11 +32,16 @@ def test_behind_planner_swaps_only_the_threshold() -> None:
     assert moved.behind_planner() == dataclasses.replace(ens, c_t=2.0, planner_c_t=2.0)
 
 
+DEFAULT_C_T = setups_mod.SETUPS[setups_mod.DEFAULT_SETUP].c_t  # 3 (partner)
+
+
 @pytest.fixture
 def ensemble_at_2(monkeypatch: pytest.MonkeyPatch) -> str:
-    """The shipped `ensemble` setup with planner_c_t 2, under its own name."""
-    moved = dataclasses.replace(setups_mod.SETUPS["ensemble"], planner_c_t=2.0)
-    monkeypatch.setitem(setups_mod.SETUPS, "ensemble", moved)
+    """The shipped `ensemble` setup and the default one with planner_c_t 2, under their
+    own names."""
+    for name in {"ensemble", setups_mod.DEFAULT_SETUP}:
+        moved = dataclasses.replace(setups_mod.SETUPS[name], planner_c_t=2.0)
+        monkeypatch.setitem(setups_mod.SETUPS, name, moved)
     return "ensemble"
 
 
@@ -56,8 +61,9 @@ def test_make_policy_uses_planner_c_t_only_behind_the_planner(ensemble_at_2: str
 
 
 def test_bench_rows_use_planner_c_t_only_behind_the_planner(ensemble_at_2: str) -> None:
-    assert _c_t(policy_for_row("daac")) == 5.0
-    assert _c_t(policy_for_row("daac+shield-spin-stop")) == 5.0
+    assert _c_t(policy_for_row("daac")) == DEFAULT_C_T
+    assert _c_t(policy_for_row("daac+shield-spin-stop")) == DEFAULT_C_T
+    assert _c_t(policy_for_row("daac-ensemble")) == 5.0
     for row in ("daac+planner", "daac+planner+shield", "daac+planner+shield-spin-stop"):
         policy = policy_for_row(row)
         assert _c_t(policy) == 2.0, row
@@ -74,8 +80,9 @@ def test_cli_c_t_holds_behind_the_planner_and_planner_c_t_sets_it() -> None:
         return _setup_from_args(args)
 
     assert setup().planner_c_t is None
-    assert setup("--planner-c-t", "3").behind_planner().c_t == 3.0
-    assert setup("--planner-c-t", "3").c_t == 5.0
+    assert setup("--planner-c-t", "2").behind_planner().c_t == 2.0
+    assert setup("--planner-c-t", "2").c_t == DEFAULT_C_T
+    assert setup("--setup", "ensemble", "--planner-c-t", "3").c_t == 5.0
     assert setup("--c-t", "4").behind_planner().c_t == 4.0
     assert setup("--c-t", "4", "--planner-c-t", "2").behind_planner().c_t == 2.0
 

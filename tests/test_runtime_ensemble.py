@@ -48,7 +48,7 @@ def ensembles(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def recorded(ensembles: dict[str, Path]) -> tuple[np.ndarray, np.ndarray]:
     """Observations met while the torch ensemble policy drove cluttered episodes."""
-    policy = make_policy("daac", avoid_weights=str(ensembles["two"]))
+    policy = make_policy("daac", setup="seek", avoid_weights=str(ensembles["two"]))
     res = run_episodes("cluttered", policy, episodes=4, seed=7, batch=4, record=True)
     traces = [r.trace for r in res if r.trace is not None]
     scans = np.concatenate([t.scan[:-1] for t in traces]).astype(np.float32)
@@ -80,7 +80,8 @@ def test_same_decisions_as_the_torch_ensemble(
     assert nav.backend == backend and isinstance(nav.avoid_net, MeanNet)
     assert nav.avoid_members == len(nav.avoid_net.members) == (2 if label == "two" else 3)
     assert nav.summary() == f"daac, {backend}, avoid: mean of {nav.avoid_members} networks"
-    composer = make_policy("daac", avoid_weights=str(ensembles[label])).composer  # type: ignore[attr-defined]
+    # the exports above are of the seek setup's constants
+    composer = make_policy("daac", setup="seek", avoid_weights=str(ensembles[label])).composer  # type: ignore[attr-defined]
     rs, rg = random_obs(3000)
     for scan, goal in ((rs, rg), recorded):
         want = composer.decide(scan, goal)
