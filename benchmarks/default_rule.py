@@ -41,7 +41,9 @@ second sets (tuning sets since session 8), and the point ``pick_threshold`` take
 highest pooled success; within 1 point the fewer collisions, then, for ``ct``, 5, else
 the point listed first). ``--sixth`` and ``--seventh``: the third rule's thresholds on
 ``SIXTH_SETS`` / ``SEVENTH_SETS`` (seeds 800000-5 / 900000-5), session 9's second and
-third recipes against the default.
+third recipes against the default. ``--tune ct-low`` and ``--eighth``: session 11's
+second look, the partner's c_T from ``LOW_C_T_GRID`` (a tie goes to 3), then the third
+rule's thresholds on ``EIGHTH_SETS`` (seeds 1100000-5).
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -58,15 +60,18 @@ from dataclasses import replace
 from typing import Any
 
 from daac.eval.factory import make_policy, setup_named
-from daac.eval.setups import SEEK_C_T
+from daac.eval.setups import PARTNER_C_T, SEEK_C_T
 from daac.eval.validation import (
     C_T_GRID,
     DEFAULT_RULE,
+    EIGHTH_RULE,
+    EIGHTH_SETS,
     FIFTH_RULE,
     FIFTH_SETS,
     FOURTH_RULE,
     FOURTH_SETS,
     K_D_C_T_GRID,
+    LOW_C_T_GRID,
     PLANNER_RULE,
     PLANNER_SETS,
     ROOM_RULE,
@@ -304,23 +309,30 @@ def _third(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
-GRIDS: dict[str, tuple[Any, ...]] = {"ct": C_T_GRID, "kd-ct": K_D_C_T_GRID, "wide": WIDE_GRID}
+GRIDS: dict[str, tuple[Any, ...]] = {
+    "ct": C_T_GRID,
+    "kd-ct": K_D_C_T_GRID,
+    "wide": WIDE_GRID,
+    "ct-low": LOW_C_T_GRID,
+}
+PREFER: dict[str, float] = {"ct": SEEK_C_T, "ct-low": PARTNER_C_T}  # a c_T grid's tie-break
 
 
 def _tune(setup: str, grid_name: str) -> None:
     """Session 9's constant choice: ``setup`` at each point of ``GRIDS[grid_name]`` (a c_T,
     or a (k_D, c_T) pair) on the second sets (tuning sets since session 8), unshielded,
-    and the point ``pick_threshold`` takes (``ct``: a tie goes to seek's c_T, 5)."""
+    and the point ``pick_threshold`` takes (a tie goes to ``PREFER``: seek's c_T, 5, for
+    ``ct``; the partner's, 3, for ``ct-low``)."""
     sep = "," if ":" in setup else ":"
     grid = GRIDS[grid_name]
-    pairs = grid_name != "ct"
+    pairs = grid_name not in PREFER
     if pairs:
         names = [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in grid]
     else:
         names = [f"{setup}{sep}c_t={c:g}" for c in grid]
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
     trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
-    chosen = pick_threshold(trials) if pairs else pick_threshold(trials, prefer=SEEK_C_T)
+    chosen = pick_threshold(trials) if pairs else pick_threshold(trials, prefer=PREFER[grid_name])
     print(f"chosen: {'k_D, c_T' if pairs else 'c_T'} = {chosen}")
 
 
@@ -359,11 +371,12 @@ def main() -> None:
     ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
     ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
+    ap.add_argument("--eighth", action="store_true", help="session 11's second look: 8th sets")
     ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "tune")
+    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "tune")
     tests += ("planner_ct",)
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
@@ -386,6 +399,7 @@ def main() -> None:
         "fifth": (FIFTH_RULE, FIFTH_SETS),
         "sixth": (SIXTH_RULE, SIXTH_SETS),
         "seventh": (SEVENTH_RULE, SEVENTH_SETS),
+        "eighth": (EIGHTH_RULE, EIGHTH_SETS),
     }
     for test, (rule, table) in pooled_tests.items():
         if getattr(args, test):

@@ -326,3 +326,27 @@ def test_default_rule_setup_names_take_paths_with_commas() -> None:
     ]:
         with pytest.raises(SystemExit, match=message):
             mod._setup(bad)
+
+
+def test_the_partner_second_look_is_new_sets_and_a_grid_below_c_t_3() -> None:
+    from daac.eval.setups import PARTNER_C_T
+    from daac.eval.validation import EIGHTH_RULE, EIGHTH_SETS, LOW_C_T_GRID, PLANNER_SETS
+
+    used = _seeds_before(
+        VALIDATION_SETS,
+        SECOND_SETS,
+        ROOM_SETS,
+        THIRD_SETS,
+        FOURTH_SETS,
+        FIFTH_SETS,
+        SIXTH_SETS,
+        SEVENTH_SETS,
+        PLANNER_SETS,
+    )
+    assert [v.seed for v in EIGHTH_SETS.values()] == list(range(1_100_000, 1_100_006))
+    assert {v.seed for v in EIGHTH_SETS.values()}.isdisjoint(used)
+    assert EIGHTH_RULE.sets == tuple(EIGHTH_SETS)
+    assert LOW_C_T_GRID[0] == PARTNER_C_T == 3.0 and min(LOW_C_T_GRID) == 1.0
+    trials = dict.fromkeys(LOW_C_T_GRID, (0.9, 0.1))
+    assert pick_threshold(trials, prefer=PARTNER_C_T) == 3.0  # all tied: the current c_T
+    assert pick_threshold({**trials, 2.0: (0.92, 0.1)}, prefer=PARTNER_C_T) == 2.0

@@ -246,6 +246,16 @@ SEVENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 400_000)
 SEVENTH_RULE = ThirdRule(sets=tuple(SEVENTH_SETS))
 """Declared in docs/TRAINING.md ("Session 9: the seeker's returns kept in") before its runs."""
 
+LOW_C_T_GRID: tuple[float, ...] = (3.0, 2.0, 1.0)
+"""Session 11's second look: the partner's c_T below the grid edge it picked (3)."""
+
+EIGHTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 600_000)
+"""Session 11's eighth sets (its second look): the third sets' sizes on seeds
+1100000-1100005 (clear of the planner sets' 1000001-1000014)."""
+
+EIGHTH_RULE = ThirdRule(sets=tuple(EIGHTH_SETS))
+"""Declared in docs/TRAINING.md ("Session 11: a second look below c_T 3") before its runs."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
