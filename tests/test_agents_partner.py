@@ -183,3 +183,30 @@ def test_composed_needs_seeking_and_the_goal_networks_actions(tmp_path: Path) ->
     spin = _config(env_kwargs={"scenario": "cluttered-dense", "action_set": "spin-stop"})
     with pytest.raises(DaacInputError, match=r"seek_target: the Goal network 'goal' has 5 actions"):
         _Trainer(spin, tmp_path / "spin", resume=False, progress=False)
+
+
+def test_td_update_values_with_the_target_and_picks_with_the_online_net(tmp_path: Path) -> None:
+    """The trainer's loss is against partner_targets(batch, target, online): not the reverse."""
+    trainer = _Trainer(_config(), tmp_path / "run", resume=False, progress=False)
+    try:
+        while len(trainer.buffer) < 256:
+            trainer.step()
+        with torch.no_grad():
+            for p in trainer.target.parameters():  # make the two networks differ
+                p.add_(0.1 * torch.randn_like(p))
+        for group in trainer.optimizer.param_groups:
+            group["lr"] = 0.0
+        batch = trainer.buffer.sample(64, np.random.default_rng(5))
+        assert trainer.partner is not None and isinstance(batch.obs, dict)
+        q = trainer.model(torch.from_numpy(batch.obs[SCAN]))
+        q = q.gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1).detach()
+
+        def loss(target: DuelingNet, online: DuelingNet) -> float:
+            y = partner_targets(batch, target, online, trainer.partner)  # type: ignore[arg-type]
+            return float(trainer.loss_fn(q, y))
+
+        got = trainer.td_update(batch)[0]
+        assert got == pytest.approx(loss(trainer.target, trainer.model), rel=1e-6)
+        assert got != pytest.approx(loss(trainer.model, trainer.target), rel=1e-3)
+    finally:
+        trainer.close()

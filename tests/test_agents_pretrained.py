@@ -64,7 +64,8 @@ def test_a_skill_fed_longer_scans_than_it_was_trained_on_warns() -> None:
 
 
 def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
-    """40 rooms no benchmark or tuning run uses: DAAC ahead of QD, and most goals reached."""
+    """The tuning sets' first 40 cluttered rooms (seed 300000; never the benchmark's): DAAC
+    ahead of QD, and most goals reached."""
     eps = frozen_episodes("cluttered", 40, 300_000)
     daac, qd = (
         summarize(run_episodes(eps, make_policy(n), episodes=40, seed=300_000))
@@ -72,8 +73,9 @@ def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
     )
     assert daac["success_rate"] >= 0.75  # measured 1.0 (`partner`; 0.90 with `ensemble`)
     assert daac["success_rate"] > qd["success_rate"]  # measured 0.95 (0.775)
-    # measured 0 and 0 (`ensemble`: 0.10 and 0.20): no more collisions than QD
+    # measured 0 and 0 (`ensemble`: 0.10 and 0.20): no more collisions than QD, and few
     assert daac["collision_rate"] <= qd["collision_rate"]
+    assert daac["collision_rate"] <= 0.05
 
 
 def test_the_robust_setup_is_the_training_worlds_skill_with_the_seek_constants() -> None:

@@ -36,7 +36,7 @@ DEFAULT_C_T = setups_mod.SETUPS[setups_mod.DEFAULT_SETUP].c_t  # 3 (partner)
 
 
 @pytest.fixture
-def ensemble_at_2(monkeypatch: pytest.MonkeyPatch) -> str:
+def planner_c_t_2(monkeypatch: pytest.MonkeyPatch) -> str:
     """The shipped `ensemble` setup and the default one with planner_c_t 2, under their
     own names."""
     for name in {"ensemble", setups_mod.DEFAULT_SETUP}:
@@ -45,13 +45,13 @@ def ensemble_at_2(monkeypatch: pytest.MonkeyPatch) -> str:
     return "ensemble"
 
 
-def test_make_policy_uses_planner_c_t_only_behind_the_planner(ensemble_at_2: str) -> None:
-    assert _c_t(make_policy("daac", setup=ensemble_at_2)) == 5.0
-    planned = make_policy("daac", setup=ensemble_at_2, planner="astar")
+def test_make_policy_uses_planner_c_t_only_behind_the_planner(planner_c_t_2: str) -> None:
+    assert _c_t(make_policy("daac", setup=planner_c_t_2)) == 5.0
+    planned = make_policy("daac", setup=planner_c_t_2, planner="astar")
     assert _c_t(planned) == 2.0
     assert planned.inner.setup == "ensemble"  # type: ignore[attr-defined]  # provenance kept
     shielded = make_policy(
-        "daac", setup=ensemble_at_2, planner="astar", shield=True, shield_actions="spin-stop"
+        "daac", setup=planner_c_t_2, planner="astar", shield=True, shield_actions="spin-stop"
     )
     assert _c_t(shielded) == 2.0
     composed = shielded
@@ -60,7 +60,7 @@ def test_make_policy_uses_planner_c_t_only_behind_the_planner(ensemble_at_2: str
     assert composed.setup == "ensemble"  # type: ignore[attr-defined]  # through the shield too
 
 
-def test_bench_rows_use_planner_c_t_only_behind_the_planner(ensemble_at_2: str) -> None:
+def test_bench_rows_use_planner_c_t_only_behind_the_planner(planner_c_t_2: str) -> None:
     assert _c_t(policy_for_row("daac")) == DEFAULT_C_T
     assert _c_t(policy_for_row("daac+shield-spin-stop")) == DEFAULT_C_T
     assert _c_t(policy_for_row("daac-ensemble")) == 5.0
@@ -68,8 +68,9 @@ def test_bench_rows_use_planner_c_t_only_behind_the_planner(ensemble_at_2: str) 
         policy = policy_for_row(row)
         assert _c_t(policy) == 2.0, row
         assert policy.name == row
-    named = policy_for_row("daac-ensemble+planner")
-    assert _c_t(named) == 2.0 and named.name == "daac-ensemble+planner"
+    for row in ("daac-ensemble+planner", "daac-ensemble+planner+shield-spin-stop"):
+        named = policy_for_row(row)
+        assert _c_t(named) == 2.0 and named.name == row
 
 
 def test_cli_c_t_holds_behind_the_planner_and_planner_c_t_sets_it() -> None:

@@ -51,15 +51,16 @@ Positive = Annotated[float, Field(gt=0)]
 # -- pydantic errors as DaacInputError ----------------------------------------------------------
 
 
-# eqs. (15)-(16) for ``seek_target: composed``: the ``seek`` setup's constants
-# (daac.eval.setups SEEK_K_D, SEEK_C_T, SEEK_D_G; tests/test_agents_partner.py checks)
-PARTNER_K_D: float = 1.0
-PARTNER_C_T: float = 5.0
-PARTNER_D_G: float = 1.0  # metres
+# eqs. (15)-(16) inside the training targets of ``seek_target: composed``: the ``seek``
+# setup's constants (daac.eval.setups SEEK_K_D, SEEK_C_T, SEEK_D_G; tests check). Not the
+# c_T the trained `partner` setup runs with (daac.eval.setups.PARTNER_C_T, 3).
+TRAIN_K_D: float = 1.0
+TRAIN_C_T: float = 5.0
+TRAIN_D_G: float = 1.0  # metres
 PARTNER_DEFAULTS = {
-    "partner_k_d": PARTNER_K_D,
-    "partner_c_t": PARTNER_C_T,
-    "partner_d_g": PARTNER_D_G,
+    "partner_k_d": TRAIN_K_D,
+    "partner_c_t": TRAIN_C_T,
+    "partner_d_g": TRAIN_D_G,
 }
 
 
@@ -258,11 +259,11 @@ class DQNConfig:
     s' with the seeker's Goal network and the ``partner_*`` constants, so the values are
     the composed robot's (``daac.agents.partner``). 'composed' also makes the seeking
     steps composed actions instead of the Goal network's. Needs ``seek_prob`` > 0."""
-    partner_k_d: Annotated[float, Field(gt=0, allow_inf_nan=False)] = PARTNER_K_D
+    partner_k_d: Annotated[float, Field(gt=0, allow_inf_nan=False)] = TRAIN_K_D
     """k_D of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_K_D)."""
-    partner_c_t: Annotated[float, Field(allow_inf_nan=False)] = PARTNER_C_T
+    partner_c_t: Annotated[float, Field(allow_inf_nan=False)] = TRAIN_C_T
     """c_T of eq. (16) for ``seek_target: composed`` (the ``seek`` setup's, SEEK_C_T)."""
-    partner_d_g: Annotated[float, Field(ge=0, allow_inf_nan=False)] = PARTNER_D_G
+    partner_d_g: Annotated[float, Field(ge=0, allow_inf_nan=False)] = TRAIN_D_G
     """D_g of eq. (15), metres, for ``seek_target: composed`` (the ``seek`` setup's, SEEK_D_G)."""
 
     # -- network ----------------------------------------------------------------------

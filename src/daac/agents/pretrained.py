@@ -23,7 +23,7 @@ SHIPPED: dict[str, str] = {
     "avoid-margin": "avoid",
     "avoid-seek": "avoid",
     "avoid-robust": "avoid",  # the `robust` setup's skill (training-worlds)
-    # the `ensemble` setup's skill, the default's since session 8: avoid-seek's recipe over
+    # the `ensemble` setup's skill, the default's in sessions 8-10: avoid-seek's recipe over
     # three seeds, their mean (ensemble.json)
     "avoid-seek-ensemble": "avoid",
     "avoid-seek-ensemble5": "avoid",  # `ensemble5`: five seeds (the default in session 7)
