@@ -27,6 +27,7 @@ from daac.agents.replay import Batch
 from daac.compose.rules import daac_lambda
 from daac.errors import DaacInputError
 from daac.eval.setups import SEEK_C_T, SEEK_D_G, SEEK_K_D
+from test_agents_seeker import _config as _tiny_config
 
 RULE = PartnerRule(k_d=1.0, c_t=5.0, d_close=1.0)
 
@@ -108,18 +109,8 @@ def test_targets_bootstrap_on_the_composed_action() -> None:
 
 
 def _config(**kw: object) -> DQNConfig:
-    return dataclasses.replace(
-        PRESETS["fast_avoid_partner"],
-        num_envs=4,
-        buffer_size=4000,
-        learning_starts=200,
-        exploration_steps=400,
-        network={"kind": "avoid", "value": [16], "advantage": [16]},
-        max_env_steps=1600,
-        checkpoint_every_updates=100,
-        log_every_updates=50,
-        **{"n_step": 1, **kw},
-    )
+    """The seeker tests' tiny run, of fast_avoid_partner, one-step returns."""
+    return _tiny_config("fast_avoid_partner", **{"seek_prob": 1.0, "n_step": 1, **kw})
 
 
 def test_behaviour_is_the_composed_robot_and_rows_carry_the_goal(tmp_path: Path) -> None:

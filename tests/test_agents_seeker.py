@@ -42,9 +42,10 @@ def test_waypoints_are_renewed_only_when_reached_or_the_episode_ends() -> None:
     assert not np.allclose(seeker.waypoints[2], before[2])
 
 
-def _config(**kw: object) -> DQNConfig:
+def _config(base: str = "fast_avoid", **kw: object) -> DQNConfig:
+    """A tiny run of preset ``base`` with waypoint seeking (also test_agents_partner's)."""
     return dataclasses.replace(
-        PRESETS["fast_avoid"],
+        PRESETS[base],
         num_envs=4,
         buffer_size=4000,
         learning_starts=200,
