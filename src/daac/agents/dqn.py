@@ -48,11 +48,11 @@ from daac.agents.checkpoint import atomic_write_json, save_checkpoint
 from daac.agents.config import DQNConfig
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.partner import (
-    NO_GOAL,
     SCAN,
     PartnerRule,
+    behaviour_actions,
     partner_targets,
-    stored_obs,
+    replay_obs,
     stored_shape,
 )
 from daac.agents.replay import Batch, NStepAccumulator, ObsShape, ReplayBuffer
@@ -252,25 +252,15 @@ class _Trainer(S.ResumableRun):
     def _partner_actions(self, seek: np.ndarray) -> np.ndarray:
         """DAAC's action where ``seek``, the greedy Avoidance action elsewhere."""
         assert self.seeker is not None and self.partner is not None
-        q_g, d_g = self.seeker.q_values(self.pose)
-        with torch.inference_mode():
-            q_o, v_o = self.model.q_and_v(to_torch(self.obs))
-            composed = self.partner.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d_g))
-            greedy = q_o.argmax(dim=1)
-        return np.where(seek, composed.numpy(), greedy.numpy())
+        return behaviour_actions(self.partner, self.seeker, self.model, self.obs, self.pose, seek)
 
     def _stored_obs(self, obs: Any, known: np.ndarray | None) -> Any:
-        """``obs`` as the replay holds it: with the composed target's inputs, the Goal
-        network's Q and distance at ``self.pose``, for ``seek_target: composed`` (rows
-        not ``known``, all when None, get NO_GOAL), else as is."""
+        """``obs`` as the replay holds it (:func:`daac.agents.partner.replay_obs` for
+        ``seek_target: composed``, else as is)."""
         if self.partner is None:
             return obs
         assert self.seeker is not None
-        if known is None:
-            empty = np.zeros((self.num_envs, self.num_actions))
-            return stored_obs(obs, empty, np.full(self.num_envs, NO_GOAL))
-        q_g, d_g = self.seeker.q_values(self.pose)
-        return stored_obs(obs, q_g, np.where(known, d_g, NO_GOAL))
+        return replay_obs(self.seeker, self.pose, obs, known, self.num_actions)
 
     def _store(self, transitions: Batch) -> None:
         """Append what the n-step accumulator released to the replay."""

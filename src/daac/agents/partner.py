@@ -33,6 +33,7 @@ import torch
 
 from daac.agents.networks import DuelingNet
 from daac.agents.replay import Batch, ObsShape
+from daac.agents.seeker import WaypointSeeker
 
 SCAN, GOAL_Q, GOAL_D = "scan", "goal_q", "goal_d"
 NO_GOAL: float = -1.0
@@ -78,6 +79,36 @@ def stored_obs(scan: Any, goal_q: np.ndarray, goal_d: np.ndarray) -> dict[str, n
         GOAL_Q: np.asarray(goal_q, dtype=np.float32),
         GOAL_D: np.asarray(goal_d, dtype=np.float32).reshape(-1, 1),
     }
+
+
+def behaviour_actions(
+    rule: PartnerRule,
+    seeker: WaypointSeeker,
+    model: DuelingNet,
+    scan: np.ndarray,
+    pose: np.ndarray,
+    seek: np.ndarray,
+) -> np.ndarray:
+    """DAAC's action (the seeker's Goal network + ``model``) where ``seek``, the greedy
+    Avoidance action elsewhere: the trainer's non-random actions (N,)."""
+    q_g, d_g = seeker.q_values(pose)
+    with torch.inference_mode():
+        q_o, v_o = model.q_and_v(torch.as_tensor(scan, dtype=torch.float32))
+        composed = rule.actions(torch.from_numpy(q_g), q_o, v_o, torch.from_numpy(d_g))
+        greedy = q_o.argmax(dim=1)
+    return np.where(seek, composed.numpy(), greedy.numpy())
+
+
+def replay_obs(
+    seeker: WaypointSeeker, pose: np.ndarray, scan: Any, known: np.ndarray | None, k: int
+) -> dict[str, np.ndarray]:
+    """``scan`` as the replay holds it: with the Goal network's Q (K = ``k`` actions) and
+    waypoint distance at ``pose``; rows not ``known`` (all when None) get NO_GOAL."""
+    n = len(pose)
+    if known is None:
+        return stored_obs(scan, np.zeros((n, k)), np.full(n, NO_GOAL))
+    q_g, d_g = seeker.q_values(pose)
+    return stored_obs(scan, q_g, np.where(known, d_g, NO_GOAL))
 
 
 def partner_targets(
