@@ -46,7 +46,7 @@ from daac.eval.crashes import classify, turning_width
 from daac.eval.doomed import check_start
 from daac.eval.runner import frozen_episodes
 from daac.eval.trace import load_trace
-from daac.planning import Costmap, PlannerConfig
+from daac.planning import Costmap, CostmapCache, PlannerConfig
 from daac.records import EpisodeResult
 from daac.sim.action_sets import action_table
 from daac.sim.world import World
@@ -101,12 +101,10 @@ def classify_failure(
     return "timeout: slow", figs
 
 
-def true_costmap(world: World, cache: dict[int, tuple[World, Costmap]]) -> Costmap:
+def true_costmap(world: World, cache: CostmapCache) -> Costmap:
     """The costmap of ``world`` itself (the unmapped suites' clutter included: each of
     their episodes has its own), built once per world in ``cache``."""
-    if id(world) not in cache or cache[id(world)][0] is not world:
-        cache[id(world)] = (world, Costmap(world, PlannerConfig()))
-    return cache[id(world)][1]
+    return cache.get(world)
 
 
 def main() -> None:
@@ -123,7 +121,7 @@ def main() -> None:
         results = [load_trace(f) for f in files]
         n = max((r.index for r in results), default=-1) + 1
         sc = frozen_episodes(args.scenario, n, args.seed)
-        maps: dict[int, tuple[World, Costmap]] = {}  # one per world: a map suite shares one
+        maps = CostmapCache(PlannerConfig())  # one per world: a map suite shares one
         acts = action_table(args.action_set, field="--action-set")
         acts = np.asarray(acts, dtype=np.float64)
         counts: Counter[str] = Counter()

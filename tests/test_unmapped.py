@@ -289,7 +289,7 @@ def test_the_unmapped_suites_run_behind_the_planner() -> None:
     assert [r.scenario for r in res] == ["turtlebot3-world-unmapped"] * 3
     # every robot planned on the suite's bare map, one costmap for all of them...
     assert len(policy._world) == 3 and all(w is sc.world for w in policy._world)
-    assert [w for w, _ in policy._maps.values()] == [sc.world] and sc.world.obstacles == ()
+    assert policy._maps.worlds() == [sc.world] and sc.world.obstacles == ()
     # ...while the episodes it ran had clutter in their worlds
     assert all(e.world.obstacles and e.known_world is sc.world for e in draw(sc, 3, 123))
 

@@ -42,7 +42,7 @@ import numpy as np
 
 from daac.errors import DaacInputError
 from daac.eval.policy import Policy
-from daac.planning import Costmap, PathFollower, PlannerConfig
+from daac.planning import Costmap, CostmapCache, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
 from daac.planning.marking import ScanMarks
 from daac.sim import constants as C
@@ -85,7 +85,7 @@ class PlannedPolicy:
         self.lidar = lidar or LidarConfig()  # the layout of obs["scan"] (mark_scan)
         self.name = f"{inner.name}+planner"
         self.last: dict[str, np.ndarray] = {}
-        self._maps: dict[int, tuple[World, Costmap]] = {}
+        self._maps = CostmapCache(self.config)
         self.reset(0)
 
     @property
@@ -143,14 +143,7 @@ class PlannedPolicy:
             self.replans[i] = 0
 
     def _costmap(self, world: World) -> Costmap:
-        hit = self._maps.get(id(world))
-        if hit is not None and hit[0] is world:
-            return hit[1]
-        cm = Costmap(world, self.config)
-        if len(self._maps) >= 8:
-            self._maps.pop(next(iter(self._maps)))
-        self._maps[id(world)] = (world, cm)
-        return cm
+        return self._maps.get(world)
 
     def _scan_marks(self, i: int, world: World) -> ScanMarks:
         """Slot ``i``'s marked copy of the map's costmap for this episode (mark_scan)."""

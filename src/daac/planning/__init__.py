@@ -6,7 +6,7 @@ numpy-only follower of ``daac.runtime.path`` (which the robot bridge shares).
 """
 
 from daac.planning.astar import astar
-from daac.planning.costmap import Costmap, PlannerConfig
+from daac.planning.costmap import Costmap, CostmapCache, PlannerConfig
 from daac.planning.follow import PathFollower
 
-__all__ = ["Costmap", "PathFollower", "PlannerConfig", "astar"]
+__all__ = ["Costmap", "CostmapCache", "PathFollower", "PlannerConfig", "astar"]

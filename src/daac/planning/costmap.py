@@ -250,3 +250,28 @@ class Costmap:
             return None
         last = np.array([[g[0], g[1], poses[-1, 2]]])
         return np.vstack([poses, last])
+
+
+class CostmapCache:
+    """Costmaps of ``config``, built once per world (by identity) and the last ``size``
+    kept: a map suite's episodes share one world, an unmapped suite's each have their own."""
+
+    def __init__(self, config: PlannerConfig, size: int = 8) -> None:
+        self.config = config
+        self.size = size
+        self._maps: dict[int, tuple[World, Costmap]] = {}
+
+    def get(self, world: World) -> Costmap:
+        """The costmap of ``world``, built on first use."""
+        hit = self._maps.get(id(world))
+        if hit is not None and hit[0] is world:
+            return hit[1]
+        cm = Costmap(world, self.config)
+        if len(self._maps) >= self.size:
+            self._maps.pop(next(iter(self._maps)))
+        self._maps[id(world)] = (world, cm)
+        return cm
+
+    def worlds(self) -> list[World]:
+        """The worlds whose costmaps are kept, oldest first."""
+        return [w for w, _ in self._maps.values()]
