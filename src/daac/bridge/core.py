@@ -208,10 +208,14 @@ class NavBridge:
         as finely as a planner's grid path. Anything but M rows of two numbers (x, y) is
         refused: (x, y, z) poses are not silently reshaped into other points."""
         pts = _path_points(points)
+        if len(pts) and self.already_reached(pts[-1]):
+            return None
+        return self._follow_points(pts)
+
+    def _follow_points(self, pts: np.ndarray) -> PathFollower | None:
+        """Follow the checked points ``pts`` (M, 2) (:func:`_path_points`); none clears."""
         if len(pts) == 0:
             self.path = None
-            return None
-        if self.already_reached(pts[-1]):
             return None
         self.goals.clear()
         self.path = PathFollower(densify(pts), self.lookahead, REPLAN_DISTANCE)
@@ -307,7 +311,7 @@ class NavBridge:
                 {"event": "path ignored", "goal": end, "reason": "reached already"},
                 quiet=said,
             )
-        follower = self.set_path(pts)
+        follower = self._follow_points(pts)  # checked and not reached already, above
         if follower is None:
             return GoalReply(False, "daac: empty path: path cleared", {"event": "path cleared"})
         end = [float(v) for v in follower.path[-1]]
