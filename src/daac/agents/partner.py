@@ -34,6 +34,7 @@ import torch
 from daac.agents.networks import DuelingNet
 from daac.agents.replay import Batch, ObsShape
 from daac.agents.seeker import WaypointSeeker
+from daac.runtime.rules import MAX_EXPONENT  # eq. (16)'s bound, as the composer's
 
 SCAN, GOAL_Q, GOAL_D = "scan", "goal_q", "goal_d"
 NO_GOAL: float = -1.0
@@ -42,7 +43,6 @@ final observation (the trainer's pose is already the next episode's start, so on
 a truncated row, ~0.4% of the replay in session 11's runs, is affected; terminated
 rows do not bootstrap) or an abandoned episode's. Its target bootstraps on the
 greedy Avoidance action, as without ``seek_target: composed``."""
-MAX_EXPONENT: float = 60.0  # = daac.compose.rules.MAX_EXPONENT, eq. (16)'s bound
 
 
 @dataclass(frozen=True)
