@@ -371,7 +371,7 @@ def main() -> None:
     ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
     ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
-    ap.add_argument("--eighth", action="store_true", help="session 11's second look: 8th sets")
+    ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
     ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")

@@ -53,6 +53,26 @@ def test_the_seek_setups_constants_are_the_presets() -> None:
     assert cfg.seek_target == "composed" and cfg.seek_prob == 1.0
 
 
+def test_the_worlds_preset_changes_only_the_worlds(tmp_path: Path) -> None:
+    """fast_avoid_partner_worlds is fast_avoid_partner in `partner-worlds` (session 12)."""
+    base, worlds = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_worlds"]
+    assert worlds.env_kwargs == {**base.env_kwargs, "scenario": "partner-worlds"}
+    assert dataclasses.replace(worlds, env_kwargs=base.env_kwargs) == base
+    trainer = _Trainer(
+        _tiny_config("fast_avoid_partner_worlds", seek_prob=1.0, n_step=1),
+        tmp_path / "run",
+        resume=False,
+        progress=False,
+    )
+    try:
+        assert trainer.partner is not None
+        for _ in range(150):
+            trainer.step()
+        assert np.isfinite(trainer.obs).all() and trainer.obs.max() <= 2.0
+    finally:
+        trainer.close()
+
+
 def _net(seed: int) -> DuelingNet:
     torch.manual_seed(seed)
     return build_network({"kind": "avoid", "num_actions": 5, "value": [8], "advantage": [8]})

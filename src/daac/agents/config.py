@@ -467,6 +467,17 @@ the action DAAC takes (the seeker's Goal network + this network, the ``seek``
 constants), and the TD target bootstraps on that composed action, so V_o is the
 composed robot's value. Same rooms, lidar, reward, network and budget (session 11)."""
 
+FAST_AVOID_PARTNER_WORLDS = dataclasses.replace(
+    FAST_AVOID_PARTNER,
+    # half cluttered-dense rooms, half corridors, doorways, thin walls, clutter, U-shapes
+    # and real-map crops (daac.sim.builtin.Mixture), seen through eq. (18)'s d_l = 2 m
+    env_kwargs={"scenario": "partner-worlds", "lidar_range": C.D_L},
+)
+"""fast_avoid_partner, with half its episodes in ``training-worlds`` instead of
+``cluttered-dense`` rooms: the corners and thin shelf ends the partner crashes on with
+real maps (docs/RESULTS.md, "Session 11"). Same targets, reward, network and budget
+(session 12)."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -501,6 +512,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_margin": FAST_AVOID_MARGIN,
     "fast_avoid_seek": FAST_AVOID_SEEK,
     "fast_avoid_partner": FAST_AVOID_PARTNER,
+    "fast_avoid_partner_worlds": FAST_AVOID_PARTNER_WORLDS,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

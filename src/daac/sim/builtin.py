@@ -4,7 +4,8 @@ Generated: ``goal-training`` (Fig. 4), ``avoid-training`` (Fig. 5),
 ``cluttered`` (benchmark worlds), ``turtlebot3-world`` and ``bookstore``
 (start/goal pairs on real ROS maps), ``turtlebot3-world-unmapped`` and
 ``bookstore-unmapped`` (the same pairs among obstacles the map does not show),
-``training-worlds`` (mixed avoidance training worlds). Listed (YAML files
+``training-worlds`` (mixed avoidance training worlds), ``partner-worlds`` (half
+``cluttered-dense`` rooms, half ``training-worlds``). Listed (YAML files
 shipped in ``daac/data/scenarios``): ``open-corner`` (Fig. 8), ``three-goals``
 (Fig. 9), ``turtlebot3-tour``.
 """
@@ -156,6 +157,61 @@ class TrainingWorlds(Scenario):
 
 
 @dataclass
+class Mixture(Scenario):
+    """Each episode drawn from one of ``parts`` (generated scenarios without a map), part k
+    with probability ``weights[k] / sum(weights)``, from the caller's Generator.
+
+    Training in more than one kind of world; the default, ``partner-worlds``, is half
+    the ``cluttered-dense`` rooms, half ``training-worlds`` draws (docs/TRAINING.md,
+    "Session 12"). The parts give worlds, starts and goals (the avoidance task ignores
+    goals); the mixture's robot and lidar are the ones the env simulates.
+    """
+
+    name: str = "partner-worlds"
+    max_steps_per_goal: int = C.AVOID_MAX_STEPS
+    parts: tuple[str, ...] = ("cluttered-dense", "training-worlds")
+    weights: tuple[float, ...] = (1.0, 1.0)
+    scenarios: tuple[Scenario, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.parts:
+            raise DaacInputError("no parts", field="parts", expected="at least one scenario")
+        scenarios = []
+        for part in self.parts:
+            if part not in GENERATED or part == self.name:
+                raise DaacInputError(
+                    f"unknown part '{part}'",
+                    field="parts",
+                    expected=f"a generated scenario: {', '.join(sorted(GENERATED))}",
+                    hint=did_you_mean(part, GENERATED),
+                )
+            sc = GENERATED[part]()
+            if sc.grid is not None:  # a BatchSim holds one occupancy grid for all slots
+                raise DaacInputError(
+                    f"part '{part}' has an occupancy map", field="parts", expected="map-free parts"
+                )
+            scenarios.append(sc)
+        w = np.asarray(self.weights, dtype=np.float64)
+        if w.shape != (len(self.parts),):
+            raise DaacInputError(
+                f"{len(self.parts)} parts, weights {list(self.weights)}",
+                field="weights",
+                expected="one weight per part",
+            )
+        if not (np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
+            raise DaacInputError(
+                f"{list(self.weights)}", field="weights", expected="finite, >= 0, some > 0"
+            )
+        self.scenarios = tuple(scenarios)
+        self.max_goals = max(sc.max_goals for sc in scenarios)
+
+    def episode(self, index: int, rng: np.random.Generator) -> Episode:
+        w = np.asarray(self.weights, dtype=np.float64)
+        k = int(rng.choice(len(self.parts), p=w / w.sum()))
+        return self.scenarios[k].episode(index, rng)
+
+
+@dataclass
 class MapPairs(Scenario):
     """Start/goal pairs drawn on a ROS occupancy map: both with ``clearance`` metres
     beyond the robot radius, in the same free region, ``min_distance`` apart."""
@@ -301,6 +357,7 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "turtlebot3-world-unmapped": UnmappedMapPairs,
     "bookstore-unmapped": BookstoreUnmapped,
     "training-worlds": TrainingWorlds,
+    "partner-worlds": Mixture,
 }
 
 
