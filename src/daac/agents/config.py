@@ -10,30 +10,26 @@ parallel environments.
 Validation is pydantic's (strict types: ``"8"`` is not a number, ``True`` not
 an integer; range constraints in the annotations); every failure, whether from
 ``DQNConfig(...)``, ``dataclasses.replace`` or :func:`config_from_dict`, is one
-:class:`~daac.errors.DaacInputError` naming the field and what was expected.
+:class:`~daac.errors.DaacInputError` naming the field and what was expected
+(:mod:`daac.agents.config_errors`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import types
-import typing
 from collections.abc import Mapping
 from dataclasses import field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import annotated_types as at
-from pydantic import ConfigDict, Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
-from pydantic.fields import FieldInfo
-from pydantic_core import ErrorDetails, PydanticCustomError
 
+from daac.agents.config_errors import daac_errors, invalid
 from daac.agents.network_fit import kind_misfit
 from daac.agents.pretrained import SHIPPED
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
-from daac.errors import DaacInputError, did_you_mean, reject_unknown_keys, unknown_choice
+from daac.errors import DaacInputError, reject_unknown_keys, unknown_choice
 from daac.sim import constants as C
 
 LossKind = Literal["huber", "mse"]
@@ -46,9 +42,6 @@ Count = Annotated[int, Field(ge=1)]
 NonNegative = Annotated[int, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 Positive = Annotated[float, Field(gt=0)]
-
-
-# -- pydantic errors as DaacInputError ----------------------------------------------------------
 
 
 # eqs. (15)-(16) inside the training targets of ``seek_target: composed``: the ``seek``
@@ -64,113 +57,7 @@ PARTNER_DEFAULTS = {
 }
 
 
-def _invalid(name: str, value: Any, expected: str) -> PydanticCustomError:
-    """A cross-field failure that keeps our wording (and the field's name) through pydantic."""
-    ctx = {"problem": f"invalid value {value!r}", "field": name, "expected": expected}
-    return PydanticCustomError("daac", "{problem}", ctx)
-
-
-def _unwrap(tp: Any) -> tuple[Any, list[Any], bool]:
-    """(base type, range constraints, may be None) of a field annotation."""
-    meta: list[Any] = []
-    optional = False
-    while True:
-        origin = typing.get_origin(tp)
-        if origin is Annotated:
-            for m in tp.__metadata__:
-                meta += m.metadata if isinstance(m, FieldInfo) else [m]
-            tp = typing.get_args(tp)[0]
-        elif origin in (typing.Union, types.UnionType):
-            args = [a for a in typing.get_args(tp) if a is not type(None)]
-            optional = optional or len(args) < len(typing.get_args(tp))
-            tp = args[0]
-        else:
-            return tp, meta, optional
-
-
-_TYPE_TEXT = {int: "a whole number", float: "a number", bool: "true or false", str: "text"}
-
-
-def _expected_type(tp: Any) -> str:
-    """A field's type as a user reads it: ``a whole number or null``."""
-    base, _, optional = _unwrap(tp)
-    text = _TYPE_TEXT.get(base) or ("a mapping" if typing.get_origin(base) is dict else str(base))
-    return text + (" or null" if optional else "")
-
-
-def _bounds(tp: Any, metadata: list[Any]) -> str:
-    """A field's range constraints as a user reads them: ``>= 1``, ``in [0, 1]``, ``in (0, 1]``."""
-    _, inner, optional = _unwrap(tp)
-    metadata = metadata + inner
-    lo = next((m for m in metadata if isinstance(m, at.Ge | at.Gt)), None)
-    hi = next((m for m in metadata if isinstance(m, at.Le)), None)
-    text = "a finite number"
-    if lo is not None:
-        closed = isinstance(lo, at.Ge)
-        lo_v = lo.ge if isinstance(lo, at.Ge) else lo.gt
-        if hi is not None:
-            text = f"in {'[' if closed else '('}{lo_v:g}, {hi.le:g}]"
-        else:
-            text = f"{'>=' if closed else '>'} {lo_v:g}"
-    return text + (" or null" if optional else "")
-
-
-def _to_daac_error(err: ErrorDetails) -> DaacInputError:
-    """One pydantic error on a DQNConfig field as a DaacInputError."""
-    kind, value, ctx = err["type"], err.get("input"), dict(err.get("ctx") or {})
-    if kind == "daac":
-        return DaacInputError(ctx["problem"], field=ctx["field"], expected=ctx["expected"])
-    name = str(err["loc"][0]) if err["loc"] else ""
-    if kind == "unexpected_keyword_argument":
-        return DaacInputError(
-            f"unknown key {name!r}",
-            field=name,
-            expected="one of " + ", ".join(FIELD_NAMES),
-            hint=did_you_mean(name, FIELD_NAMES),
-        )
-    info = DQNConfig.__pydantic_fields__.get(name)  # type: ignore[attr-defined]  # set by pydantic
-    annotation, metadata = (info.annotation, list(info.metadata)) if info else (Any, [])
-    if kind == "literal_error":
-        options = [str(a) for a in typing.get_args(_unwrap(annotation)[0])]
-        return DaacInputError(
-            f"invalid value {value!r}",
-            field=name,
-            expected=" | ".join(options),
-            hint=did_you_mean(str(value), options),
-        )
-    if kind in ("greater_than", "greater_than_equal", "less_than_equal", "finite_number"):
-        return DaacInputError(
-            f"invalid value {value!r}", field=name, expected=_bounds(annotation, metadata)
-        )
-    return DaacInputError(
-        f"wrong type {type(value).__name__}", field=name, expected=_expected_type(annotation)
-    )
-
-
-_T = typing.TypeVar("_T", bound=type)
-
-
-def _daac_errors(cls: _T) -> _T:
-    """Make the constructor (and so ``dataclasses.replace``) raise DaacInputError.
-
-    Pydantic would wrap a ``ValueError`` (which DaacInputError is) raised inside
-    validation into its own ValidationError, so the translation sits around ``__init__``.
-    """
-    init = cls.__init__  # type: ignore[misc]  # the class's own (pydantic's) __init__
-
-    @functools.wraps(init)
-    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
-        try:
-            init(self, *args, **kwargs)
-        except ValidationError as exc:
-            errors = exc.errors(include_url=False)
-            raise _to_daac_error(errors[0]) from None
-
-    cls.__init__ = __init__  # type: ignore[misc]
-    return cls
-
-
-@_daac_errors
+@daac_errors
 @dataclass(frozen=True, config=ConfigDict(strict=True, extra="forbid"))
 class DQNConfig:
     """Everything one DQN training run needs; the defaults are the paper's Goal network.
@@ -284,9 +171,9 @@ class DQNConfig:
     def _fit_together(self) -> DQNConfig:
         """Checks across fields (single fields are checked by their annotations)."""
         if self.buffer_size < max(self.batch_size, self.num_envs):
-            raise _invalid("buffer_size", self.buffer_size, ">= batch_size, num_envs")
+            raise invalid("buffer_size", self.buffer_size, ">= batch_size, num_envs")
         if self.n_step * self.num_envs > self.buffer_size:
-            raise _invalid(
+            raise invalid(
                 "n_step",
                 self.n_step,
                 "<= buffer_size / num_envs (an episode end releases up to n_step rows per env)",
@@ -295,25 +182,25 @@ class DQNConfig:
             self.epsilon_schedule == "exponential"
             and min(self.epsilon_start, self.epsilon_end) <= 0
         ):
-            raise _invalid(
+            raise invalid(
                 "epsilon_schedule", self.epsilon_schedule, "'linear' when an epsilon endpoint is 0"
             )
         if "kind" not in self.network:
-            raise _invalid("network", self.network, "a dict with 'kind'")
+            raise invalid("network", self.network, "a dict with 'kind'")
         goals = [name for name, kind in SHIPPED.items() if kind == "goal"]
         if self.seek_weights not in goals:
-            raise _invalid(
+            raise invalid(
                 "seek_weights", self.seek_weights, "a shipped Goal network: " + " | ".join(goals)
             )
         if self.seek_target == "composed" and self.seek_prob == 0:
-            raise _invalid("seek_target", self.seek_target, "'greedy' when seek_prob is 0")
+            raise invalid("seek_target", self.seek_target, "'greedy' when seek_prob is 0")
         if self.seek_target == "greedy":
             for name, default in PARTNER_DEFAULTS.items():
                 if getattr(self, name) != default:
-                    raise _invalid(name, getattr(self, name), "unset: seek_target is 'greedy'")
+                    raise invalid(name, getattr(self, name), "unset: seek_target is 'greedy'")
         misfit = kind_misfit(self.env_id, self.network)
         if misfit is not None:
-            raise _invalid("network.kind", self.network["kind"], misfit)
+            raise invalid("network.kind", self.network["kind"], misfit)
         return self
 
     def epsilon(self, episodes_done: int | float, env_steps: int | float = 0) -> float:
