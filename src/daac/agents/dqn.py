@@ -3,7 +3,8 @@
 ``train(config, run_dir)`` collects experience from ``config.num_envs``
 sub-environments with epsilon-greedy actions, stores transitions in a replay
 buffer and minimises the TD loss of eq. (6) against the target of eq. (7).
-The loop is :meth:`_Trainer.step`; the gradient step is :meth:`_Trainer.td_update`.
+The loop is :meth:`_Trainer.step`; the gradient step, the targets and Adam are
+:mod:`daac.agents.dqn_update`.
 
 Under SAME_STEP autoreset (:mod:`daac.agents.vecenv`) the stored successor of
 a transition that ended an episode is the true final observation, and only
@@ -40,21 +41,14 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from gymnasium.spaces import Discrete
 
 from daac.agents import state as S
-from daac.agents.checkpoint import atomic_write_json, save_checkpoint
 from daac.agents.config import DQNConfig
+from daac.agents.dqn_output import write_outputs
+from daac.agents.dqn_update import loss_fn, make_optimizer, sync_target, td_step, td_targets
 from daac.agents.networks import build_network, network_spec_for
-from daac.agents.partner import (
-    SCAN,
-    PartnerRule,
-    behaviour_actions,
-    partner_targets,
-    replay_obs,
-    stored_shape,
-)
+from daac.agents.partner import PartnerRule, behaviour_actions, replay_obs, stored_shape
 from daac.agents.replay import Batch, NStepAccumulator, ObsShape, ReplayBuffer
 from daac.agents.runlog import (
     EPISODE_FIELDS,
@@ -63,15 +57,12 @@ from daac.agents.runlog import (
     RunLog,
     TrainProgress,
     TrainResult,
-    git_commit,
     read_episodes_csv,
-    versions,
 )
 from daac.agents.seeker import WaypointSeeker, load_seeker, poses
 from daac.agents.vecenv import (
     action_table,
     final_outcome,
-    input_spec,
     make_vector_env,
     obs_shape,
     real_next_obs,
@@ -80,28 +71,6 @@ from daac.agents.vecenv import (
 from daac.errors import DaacInputError
 
 MODEL_DIR = "model"
-
-
-def td_targets(
-    batch: Batch, target: torch.nn.Module, online: torch.nn.Module | None = None
-) -> torch.Tensor:
-    """TD targets of eq. (7) with n-step returns: ``R + discount * (1 - d) * Q_target(s', a*)``.
-
-    ``batch.rewards`` holds ``R = sum_{k<m} gamma^k r_{t+k}`` and
-    ``batch.discount`` ``gamma^m`` (m = 1 for eq. 7 as written). ``a*`` is
-    ``argmax_a Q_target(s', a)``, or ``argmax_a Q_online(s', a)`` when
-    ``online`` is given (Double DQN).
-    """
-    next_obs = to_torch(batch.next_obs)
-    rewards, discount = torch.from_numpy(batch.rewards), torch.from_numpy(batch.discount)
-    done = torch.from_numpy(batch.terminated)
-    with torch.no_grad():
-        if online is None:
-            next_q = target(next_obs).max(dim=1).values
-        else:
-            best = online(next_obs).argmax(dim=1, keepdim=True)
-            next_q = target(next_obs).gather(1, best).squeeze(1)
-        return rewards + discount * (1.0 - done) * next_q
 
 
 class _Trainer(S.ResumableRun):
@@ -145,14 +114,8 @@ class _Trainer(S.ResumableRun):
         self.target = build_network(self.spec)
         self.target.load_state_dict(self.model.state_dict())
         self.target.requires_grad_(False)
-        impl = config.optimizer_impl
-        opt_kw: dict[str, Any] = (
-            {"fused": True} if impl == "fused" else {"foreach": impl == "foreach"}
-        )
-        self.optimizer = torch.optim.Adam(
-            self.model.parameters(), lr=config.learning_rate, **opt_kw
-        )
-        self.loss_fn = F.smooth_l1_loss if config.loss == "huber" else F.mse_loss
+        self.optimizer = make_optimizer(config, self.model.parameters())
+        self.loss_fn = loss_fn(config)
         self.obs_is_dict = isinstance(shape, Mapping)
         self.partner: PartnerRule | None = None
         stored: ObsShape = shape
@@ -269,40 +232,16 @@ class _Trainer(S.ResumableRun):
             self.buffer.add_batch(t.obs, t.actions, t.rewards, t.next_obs, t.terminated, t.discount)
 
     def td_update(self, batch: Batch) -> tuple[float, float]:
-        """One gradient step on eq. (6) against the n-step target of eq. (7).
-
-        Returns (loss, mean Q of the batch).
-        """
+        """One gradient step (:func:`~daac.agents.dqn_update.td_step`), then the target
+        refresh every ``target_update_period`` updates. Returns (loss, mean Q of the batch)."""
         cfg = self.config
-        obs = batch.obs
-        if self.partner is not None:
-            assert isinstance(obs, Mapping)
-            obs = obs[SCAN]
-            picker = self.model if cfg.double_dqn else self.target
-            target = partner_targets(batch, self.target, picker, self.partner)
-        else:
-            target = td_targets(batch, self.target, self.model if cfg.double_dqn else None)
-        actions = torch.from_numpy(batch.actions).unsqueeze(1)
-        q = self.model(to_torch(obs)).gather(1, actions).squeeze(1)  # Q(s, a)
-        loss = self.loss_fn(q, target)  # eq. (6)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        if cfg.max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-        self.optimizer.step()
+        out = td_step(
+            batch, self.model, self.target, self.optimizer, self.loss_fn, cfg, self.partner
+        )
         self.updates += 1
         if self.updates % cfg.target_update_period == 0:
-            self.sync_target()
-        return float(loss.item()), float(q.detach().mean().item())
-
-    def sync_target(self) -> None:
-        """theta_target <- tau * theta + (1 - tau) * theta_target (a copy when tau = 1)."""
-        if self.config.tau >= 1.0:
-            self.target.load_state_dict(self.model.state_dict())
-            return
-        with torch.no_grad():
-            for t, s in zip(self.target.parameters(), self.model.parameters(), strict=True):
-                t.lerp_(s, self.config.tau)
+            sync_target(self.target, self.model, cfg.tau)
+        return out
 
     # -- logging ----------------------------------------------------------------------
     def log_episode(self, i: int, infos: Mapping[str, Any], epsilon: float) -> None:
@@ -445,7 +384,7 @@ class _Trainer(S.ResumableRun):
         return False
 
     def finish(self, stopped_by: str) -> TrainResult:
-        """Final state checkpoint, final model checkpoint, result.json; closes everything."""
+        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.dqn_output`)."""
         if self.since_log:
             self.log_updates()
         self.save_state()
@@ -465,23 +404,7 @@ class _Trainer(S.ResumableRun):
             mean_return_last100=mean100,
             stopped_by=stopped_by,
         )
-        metrics = result.to_dict()
-        del metrics["run_dir"], metrics["model_dir"]
-        net = self.model.spec
-        inputs = input_spec(self.envs, net["obs_offset"], net["obs_scale"], self.config.env_id)
-        save_checkpoint(
-            self.run_dir / MODEL_DIR,
-            self.model,
-            {
-                "input": inputs,
-                "actions": action_table(self.envs, self.num_actions),
-                "config": self.config.to_dict(),
-                "metrics": metrics,
-                "versions": versions(),
-                "git_commit": git_commit(),
-            },
-        )
-        atomic_write_json(self.run_dir / "result.json", result.to_dict())
+        write_outputs(result, self.model, self.envs, self.num_actions, self.config)
         return result
 
     def close(self) -> None:
