@@ -43,7 +43,10 @@ the point listed first). ``--sixth`` and ``--seventh``: the third rule's thresho
 ``SIXTH_SETS`` / ``SEVENTH_SETS`` (seeds 800000-5 / 900000-5), session 9's second and
 third recipes against the default. ``--tune ct-low`` and ``--eighth``: session 11's
 second look, the partner's c_T from ``LOW_C_T_GRID`` (a tie goes to 3), then the third
-rule's thresholds on ``EIGHTH_SETS`` (seeds 1100000-5).
+rule's thresholds on ``EIGHTH_SETS`` (seeds 1100000-5), which session 12 used for its
+new recipe. ``--tune dg`` and ``--ninth``: session 12's look at eq. (15)'s D_g, from
+``DG_GRID`` (a tie goes to 1 m), then ``NINTH_RULE`` on ``NINTH_SETS`` (seeds 1200000-5):
+the third rule's clauses and (c), no less success with 2 points fewer collisions.
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -60,10 +63,11 @@ from dataclasses import replace
 from typing import Any
 
 from daac.eval.factory import make_policy, setup_named
-from daac.eval.setups import PARTNER_C_T, SEEK_C_T
+from daac.eval.setups import PARTNER_C_T, SEEK_C_T, SEEK_D_G
 from daac.eval.validation import (
     C_T_GRID,
     DEFAULT_RULE,
+    DG_GRID,
     EIGHTH_RULE,
     EIGHTH_SETS,
     FIFTH_RULE,
@@ -72,6 +76,8 @@ from daac.eval.validation import (
     FOURTH_SETS,
     K_D_C_T_GRID,
     LOW_C_T_GRID,
+    NINTH_RULE,
+    NINTH_SETS,
     PLANNER_RULE,
     PLANNER_SETS,
     ROOM_RULE,
@@ -314,8 +320,18 @@ GRIDS: dict[str, tuple[Any, ...]] = {
     "kd-ct": K_D_C_T_GRID,
     "wide": WIDE_GRID,
     "ct-low": LOW_C_T_GRID,
+    "dg": DG_GRID,
 }
-PREFER: dict[str, float] = {"ct": SEEK_C_T, "ct-low": PARTNER_C_T}  # a c_T grid's tie-break
+PREFER: dict[str, float] = {"ct": SEEK_C_T, "ct-low": PARTNER_C_T, "dg": SEEK_D_G}  # tie-breaks
+KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (else c_t)
+
+
+def grid_names(setup: str, grid_name: str) -> list[str]:
+    """``setup`` at each point of ``GRIDS[grid_name]``, as :func:`_setup` names them."""
+    sep = "," if ":" in setup else ":"
+    if grid_name not in PREFER:  # (k_D, c_T) pairs
+        return [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in GRIDS[grid_name]]
+    return [f"{setup}{sep}{KEY.get(grid_name, 'c_t')}={c:g}" for c in GRIDS[grid_name]]
 
 
 def _tune(setup: str, grid_name: str) -> None:
@@ -323,17 +339,13 @@ def _tune(setup: str, grid_name: str) -> None:
     or a (k_D, c_T) pair) on the second sets (tuning sets since session 8), unshielded,
     and the point ``pick_threshold`` takes (a tie goes to ``PREFER``: seek's c_T, 5, for
     ``ct``; the partner's, 3, for ``ct-low``)."""
-    sep = "," if ":" in setup else ":"
-    grid = GRIDS[grid_name]
+    grid, names = GRIDS[grid_name], grid_names(setup, grid_name)
     pairs = grid_name not in PREFER
-    if pairs:
-        names = [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in grid]
-    else:
-        names = [f"{setup}{sep}c_t={c:g}" for c in grid]
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
     trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
     chosen = pick_threshold(trials) if pairs else pick_threshold(trials, prefer=PREFER[grid_name])
-    print(f"chosen: {'k_D, c_T' if pairs else 'c_T'} = {chosen}")
+    what = "k_D, c_T" if pairs else {"d_close": "D_g"}.get(KEY.get(grid_name, ""), "c_T")
+    print(f"chosen: {what} = {chosen}")
 
 
 def _planner_ct(setup: str) -> None:
@@ -372,11 +384,13 @@ def main() -> None:
     ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
     ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
+    ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
     ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "tune")
+    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth")
+    tests += ("tune",)
     tests += ("planner_ct",)
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
@@ -400,6 +414,7 @@ def main() -> None:
         "sixth": (SIXTH_RULE, SIXTH_SETS),
         "seventh": (SEVENTH_RULE, SEVENTH_SETS),
         "eighth": (EIGHTH_RULE, EIGHTH_SETS),
+        "ninth": (NINTH_RULE, NINTH_SETS),
     }
     for test, (rule, table) in pooled_tests.items():
         if getattr(args, test):

@@ -350,3 +350,52 @@ def test_the_partner_second_look_is_new_sets_and_a_grid_below_c_t_3() -> None:
     trials = dict.fromkeys(LOW_C_T_GRID, (0.9, 0.1))
     assert pick_threshold(trials, prefer=PARTNER_C_T) == 3.0  # all tied: the current c_T
     assert pick_threshold({**trials, 2.0: (0.92, 0.1)}, prefer=PARTNER_C_T) == 2.0
+
+
+def test_the_d_g_look_is_new_sets_a_grid_down_to_c_reach_and_a_safer_clause() -> None:
+    from daac.eval.setups import SEEK_D_G
+    from daac.eval.validation import (
+        DG_GRID,
+        EIGHTH_SETS,
+        NINTH_RULE,
+        NINTH_SETS,
+        PLANNER_SETS,
+    )
+    from daac.sim.constants import C_REACH
+
+    used = _seeds_before(
+        VALIDATION_SETS,
+        SECOND_SETS,
+        ROOM_SETS,
+        THIRD_SETS,
+        FOURTH_SETS,
+        FIFTH_SETS,
+        SIXTH_SETS,
+        SEVENTH_SETS,
+        EIGHTH_SETS,
+        PLANNER_SETS,
+    )
+    assert [v.seed for v in NINTH_SETS.values()] == list(range(1_200_000, 1_200_006))
+    assert {v.seed for v in NINTH_SETS.values()}.isdisjoint(used)
+    assert NINTH_RULE.sets == tuple(NINTH_SETS)
+    assert DG_GRID[0] == SEEK_D_G == 1.0 and min(DG_GRID) == C_REACH
+    d = (0.90, 0.10)
+    assert NINTH_RULE.verdict(d, (0.90, 0.08), 4, 4)  # (c): as much success, -2 points
+    assert not NINTH_RULE.verdict(d, (0.90, 0.081), 4, 4)  # -1.9 points: not enough
+    assert not NINTH_RULE.verdict(d, (0.899, 0.05), 4, 4)  # less success: never by (c)
+    assert NINTH_RULE.verdict(d, (0.93, 0.10), 4, 4)  # (a) still holds
+    assert not THIRD_RULE.verdict(d, (0.90, 0.08), 4, 4)  # (c) is off in the older rules
+
+
+def test_tune_grids_name_the_constant_they_set() -> None:
+    from daac.eval.setups import PARTNER_C_T
+
+    mod = load_script("default_rule")
+    got = [mod._setup(n) for n in mod.grid_names("partner", "dg")]
+    assert [s.d_close for s in got] == [1.0, 0.75, 0.5, 0.3]
+    assert {s.c_t for s in got} == {PARTNER_C_T}  # the partner's c_T, untouched
+    got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "ct")]
+    assert [s.c_t for s in got] == list(C_T_GRID) and {s.avoid_weights for s in got} == {"goal"}
+    assert {s.d_close for s in got} == {1.0}
+    pairs = [mod._setup(n) for n in mod.grid_names("seek", "kd-ct")]
+    assert [(s.k_d, s.c_t) for s in pairs] == list(K_D_C_T_GRID)

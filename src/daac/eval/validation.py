@@ -182,6 +182,9 @@ class ThirdRule:
     sets: tuple[str, ...] = tuple(THIRD_SETS)
     margin: float = 0.03
     cheaper: float = 0.01
+    safer: float | None = None
+    """Session 12's clause (c), off unless set: at least the default's success and
+    ``safer`` fewer collisions (a constant of the same networks made safer)."""
 
     def verdict(
         self,
@@ -196,7 +199,8 @@ class ThirdRule:
             return False
         better = s_c >= s_d + self.margin - EPS
         cheap = challenger_members < default_members and s_c >= s_d - self.cheaper - EPS
-        return better or cheap
+        safer = self.safer is not None and s_c >= s_d - EPS and c_c <= c_d - self.safer + EPS
+        return better or cheap or safer
 
 
 THIRD_RULE = ThirdRule()
@@ -255,6 +259,19 @@ EIGHTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 600_000)
 
 EIGHTH_RULE = ThirdRule(sets=tuple(EIGHTH_SETS))
 """Declared in docs/TRAINING.md ("Session 11: a second look below c_T 3") before its runs."""
+
+DG_GRID: tuple[float, ...] = (1.0, 0.75, 0.5, 0.3)
+"""Session 12's look at eq. (15)'s D_g (metres): from the shipped 1 m down to C_REACH
+(0.3 m, where a goal counts as reached), since 15 of the default's 19 turtlebot3-world
+crashes on the seventh sets ended within D_g of the goal, where lambda is 0."""
+
+NINTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 700_000)
+"""Session 12's ninth sets (its D_g look): the third sets' sizes on seeds
+1200000-1200005."""
+
+NINTH_RULE = ThirdRule(sets=tuple(NINTH_SETS), safer=0.02)
+"""Declared in docs/TRAINING.md ("Session 12: D_g") before its runs: the third rule's
+clauses on the ninth sets, and clause (c): no less success and 2 points fewer collisions."""
 
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
