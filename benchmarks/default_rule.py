@@ -336,9 +336,9 @@ def grid_names(setup: str, grid_name: str) -> list[str]:
 
 def _tune(setup: str, grid_name: str) -> None:
     """Session 9's constant choice: ``setup`` at each point of ``GRIDS[grid_name]`` (a c_T,
-    or a (k_D, c_T) pair) on the second sets (tuning sets since session 8), unshielded,
-    and the point ``pick_threshold`` takes (a tie goes to ``PREFER``: seek's c_T, 5, for
-    ``ct``; the partner's, 3, for ``ct-low``)."""
+    a (k_D, c_T) pair, or a D_g for ``dg``) on the second sets (tuning sets since session
+    8), unshielded, and the point ``pick_threshold`` takes (a tie goes to ``PREFER``:
+    seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low``; 1 m for ``dg``)."""
     grid, names = GRIDS[grid_name], grid_names(setup, grid_name)
     pairs = grid_name not in PREFER
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
@@ -373,6 +373,17 @@ def _planner_ct(setup: str) -> None:
         print(f"the new planner_c_t of {setup}: {chosen:g}")
 
 
+POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
+    "third": (THIRD_RULE, THIRD_SETS),  # the tests judged by the third rule's clauses
+    "fourth": (FOURTH_RULE, FOURTH_SETS),
+    "fifth": (FIFTH_RULE, FIFTH_SETS),
+    "sixth": (SIXTH_RULE, SIXTH_SETS),
+    "seventh": (SEVENTH_RULE, SEVENTH_SETS),
+    "eighth": (EIGHTH_RULE, EIGHTH_SETS),
+    "ninth": (NINTH_RULE, NINTH_SETS),
+}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
@@ -385,7 +396,9 @@ def main() -> None:
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
     ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
     ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
-    ap.add_argument("--tune", choices=sorted(GRIDS), help="session 9's constant grids, one setup")
+    ap.add_argument(
+        "--tune", choices=sorted(GRIDS), help="a constant's grid on the tuning sets, one setup"
+    )
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
@@ -394,9 +407,9 @@ def main() -> None:
     tests += ("planner_ct",)
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --seventh")
+        ap.error("--shield goes with one of --second ... --ninth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --seventh, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --ninth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")
@@ -407,16 +420,7 @@ def main() -> None:
             ap.error("--tune takes one setup")
         _tune(args.setups[0], args.tune)
         return
-    pooled_tests = {  # the tests judged by the third rule's thresholds, each on its sets
-        "third": (THIRD_RULE, THIRD_SETS),
-        "fourth": (FOURTH_RULE, FOURTH_SETS),
-        "fifth": (FIFTH_RULE, FIFTH_SETS),
-        "sixth": (SIXTH_RULE, SIXTH_SETS),
-        "seventh": (SEVENTH_RULE, SEVENTH_SETS),
-        "eighth": (EIGHTH_RULE, EIGHTH_SETS),
-        "ninth": (NINTH_RULE, NINTH_SETS),
-    }
-    for test, (rule, table) in pooled_tests.items():
+    for test, (rule, table) in POOLED_TESTS.items():
         if getattr(args, test):
             _third(args.setups, args.shield, rule, table)
             return

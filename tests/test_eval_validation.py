@@ -399,3 +399,15 @@ def test_tune_grids_name_the_constant_they_set() -> None:
     assert {s.d_close for s in got} == {1.0}
     pairs = [mod._setup(n) for n in mod.grid_names("seek", "kd-ct")]
     assert [(s.k_d, s.c_t) for s in pairs] == list(K_D_C_T_GRID)
+
+
+def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
+    from daac.eval.validation import EIGHTH_RULE, EIGHTH_SETS, NINTH_RULE, NINTH_SETS
+
+    mod = load_script("default_rule")
+    assert mod.POOLED_TESTS["ninth"] == (NINTH_RULE, NINTH_SETS)
+    assert mod.POOLED_TESTS["eighth"] == (EIGHTH_RULE, EIGHTH_SETS)
+    assert mod.POOLED_TESTS["seventh"] == (SEVENTH_RULE, SEVENTH_SETS)
+    for rule, table in mod.POOLED_TESTS.values():
+        assert rule.sets == tuple(table)  # a rule pools exactly the sets it runs
+    assert [k for k, (r, _) in mod.POOLED_TESTS.items() if r.safer is not None] == ["ninth"]

@@ -176,8 +176,10 @@ ROOM_RULE = RoomRule()
 @dataclass(frozen=True)
 class ThirdRule:
     """Session 8's test of the selected ensemble, pooled over :data:`THIRD_SETS`: it wins
-    with ``margin`` more success and no more collisions, or, with fewer members, with at
-    most ``cheaper`` less success and no more collisions."""
+    (a) with ``margin`` more success and no more collisions, or (b), with fewer members,
+    with at most ``cheaper`` less success and no more collisions, or (c), only where
+    ``safer`` is set (session 12's :data:`NINTH_RULE`), with at least the default's
+    success and ``safer`` fewer collisions."""
 
     sets: tuple[str, ...] = tuple(THIRD_SETS)
     margin: float = 0.03

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
 from pathlib import Path
 
@@ -158,13 +158,16 @@ class TrainingWorlds(Scenario):
 
 @dataclass
 class Mixture(Scenario):
-    """Each episode drawn from one of ``parts`` (generated scenarios without a map), part k
-    with probability ``weights[k] / sum(weights)``, from the caller's Generator.
+    """Each episode drawn from one of ``parts`` (map-free generated scenarios, ``MIXABLE``),
+    part k with probability ``weights[k] / sum(weights)``, from the caller's Generator.
 
     Training in more than one kind of world; the default, ``partner-worlds``, is half
     the ``cluttered-dense`` rooms, half ``training-worlds`` draws (docs/TRAINING.md,
-    "Session 12"). The parts give worlds, starts and goals (the avoidance task ignores
-    goals); the mixture's robot and lidar are the ones the env simulates.
+    "Session 12"). Only the parts' worlds, starts and goals are used: the mixture's robot,
+    lidar and ``max_steps_per_goal`` are the ones the env simulates, and ``max_goals`` is
+    set from the parts. If any part has no goals, no episode has any (``max_goals`` 0),
+    so the mixture is an avoidance scenario throughout: ``daac eval`` scores survival,
+    and goal or navigation tasks refuse it with their one error.
     """
 
     name: str = "partner-worlds"
@@ -174,41 +177,42 @@ class Mixture(Scenario):
     scenarios: tuple[Scenario, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not self.parts:
-            raise DaacInputError("no parts", field="parts", expected="at least one scenario")
-        scenarios = []
+        if isinstance(self.parts, str) or not self.parts:
+            raise DaacInputError(
+                f"{self.parts!r}", field="parts", expected="a list of scenario names, at least one"
+            )
         for part in self.parts:
-            if part not in GENERATED or part == self.name:
+            if part not in MIXABLE:
+                why = "cannot be mixed (a map or a mixture)" if part in GENERATED else "unknown"
                 raise DaacInputError(
-                    f"unknown part '{part}'",
+                    f"part '{part}': {why}",
                     field="parts",
-                    expected=f"a generated scenario: {', '.join(sorted(GENERATED))}",
-                    hint=did_you_mean(part, GENERATED),
+                    expected=f"a map-free generated scenario: {', '.join(MIXABLE)}",
+                    hint=did_you_mean(part, MIXABLE),
                 )
-            sc = GENERATED[part]()
-            if sc.grid is not None:  # a BatchSim holds one occupancy grid for all slots
-                raise DaacInputError(
-                    f"part '{part}' has an occupancy map", field="parts", expected="map-free parts"
-                )
-            scenarios.append(sc)
-        w = np.asarray(self.weights, dtype=np.float64)
+        try:
+            w = np.array([float(x) for x in self.weights], dtype=np.float64)
+        except (TypeError, ValueError):
+            w = np.array([np.nan])
         if w.shape != (len(self.parts),):
             raise DaacInputError(
-                f"{len(self.parts)} parts, weights {list(self.weights)}",
+                f"{len(self.parts)} parts, weights {self.weights!r}",
                 field="weights",
-                expected="one weight per part",
+                expected="one number per part",
             )
         if not (np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
             raise DaacInputError(
                 f"{list(self.weights)}", field="weights", expected="finite, >= 0, some > 0"
             )
-        self.scenarios = tuple(scenarios)
-        self.max_goals = max(sc.max_goals for sc in scenarios)
+        self.scenarios = tuple(GENERATED[part]() for part in self.parts)
+        goals = [sc.max_goals for sc in self.scenarios]
+        self.max_goals = 0 if min(goals) == 0 else max(goals)
 
     def episode(self, index: int, rng: np.random.Generator) -> Episode:
         w = np.asarray(self.weights, dtype=np.float64)
         k = int(rng.choice(len(self.parts), p=w / w.sum()))
-        return self.scenarios[k].episode(index, rng)
+        ep = self.scenarios[k].episode(index, rng)
+        return ep if self.max_goals else replace(ep, goals=())
 
 
 @dataclass
@@ -359,6 +363,17 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "training-worlds": TrainingWorlds,
     "partner-worlds": Mixture,
 }
+
+
+MIXABLE: tuple[str, ...] = (
+    "goal-training",
+    "avoid-training",
+    "cluttered",
+    "cluttered-dense",
+    "training-worlds",
+)
+"""The generated scenarios a :class:`Mixture` may hold: map-free ones (a BatchSim holds one
+occupancy grid for all its slots), not mixtures."""
 
 
 def scenario_names() -> list[str]:

@@ -41,7 +41,7 @@ class WorldPool:
                 f"scenario '{scenario.name}' has no per-episode draws to pool",
                 field="world_pool",
                 expected="0 for listed scenarios and batched training rooms; "
-                "a depth >= 1 for cluttered, cluttered-dense or training-worlds",
+                "a depth >= 1 for cluttered, cluttered-dense, training-worlds or partner-worlds",
             )
         if depth < 0:
             raise DaacInputError(f"{depth}", field="world_pool", expected="a depth >= 0")
