@@ -133,10 +133,14 @@ def test_carrot_round_an_l_shaped_path_and_the_distance_told_near_its_end(
     assert cmd.carrot == pytest.approx((3.0, 3.0)) and cmd.d_g == pytest.approx(
         math.hypot(0.05, 1.5)
     )
-    # within D_g (1 m) of the end along the path: eq. (15) sets lambda to 0
+    # 0.6 m of path left: outside D_g (0.5 m, the default `partner`'s), lambda stays
     _at(bridge, 3.0, 2.4, math.pi / 2, 0.4)
     cmd = bridge.decide(0.4)
-    assert cmd.d_g == pytest.approx(0.6) and cmd.lam == 0.0
+    assert cmd.d_g == pytest.approx(0.6) and cmd.lam is not None and cmd.lam > 0.0
+    # within D_g of the end along the path: eq. (15) sets lambda to 0
+    _at(bridge, 3.0, 2.6, math.pi / 2, 0.5)
+    cmd = bridge.decide(0.5)
+    assert cmd.d_g == pytest.approx(0.4) and cmd.lam == 0.0
     # the projection never runs backwards along the path
     _at(bridge, 0.5, 0.0, 0.0, 0.6)
     assert bridge.decide(0.6).carrot == pytest.approx((3.0, 3.0))
@@ -165,12 +169,13 @@ def test_beside_the_end_of_a_path_avoidance_stays_on(nav: Navigator) -> None:
     """Projected onto the path's end (no path left) from 1.2 m beside it, with obstacles
     close all round: told the end's real distance, as a goal there would be, so eq. (15)
     keeps lambda > 0 (told 0 m, it would set lambda to 0 and drive at the end blind).
-    0.6 m past the end, inside D_g (1 m), lambda is 0 as it is for a goal there."""
+    0.4 m past the end, inside D_g (0.5 m, the default `partner`'s), lambda is 0 as it is
+    for a goal there."""
     bridge = NavBridge(nav)
     bridge.on_path([(0.0, 0.0), (3.0, 0.0)], "odom", "odom")
     _at(bridge, 0.0, 0.0, 0.0, 0.0)
     bridge.decide(0.0)
-    for now, (x, y, avoiding) in enumerate([(3.0, 1.2, True), (3.6, 0.0, False)], start=1):
+    for now, (x, y, avoiding) in enumerate([(3.0, 1.2, True), (3.4, 0.0, False)], start=1):
         _at(bridge, x, y, -math.pi / 2, float(now), ranges=0.4)
         on_path = bridge.decide(float(now))
         assert on_path.carrot == pytest.approx((3.0, 0.0))

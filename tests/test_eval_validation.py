@@ -388,7 +388,7 @@ def test_the_d_g_look_is_new_sets_a_grid_down_to_c_reach_and_a_safer_clause() ->
 
 
 def test_tune_grids_name_the_constant_they_set() -> None:
-    from daac.eval.setups import PARTNER_C_T
+    from daac.eval.setups import PARTNER_C_T, PARTNER_D_G
 
     mod = load_script("default_rule")
     got = [mod._setup(n) for n in mod.grid_names("partner", "dg")]
@@ -396,7 +396,7 @@ def test_tune_grids_name_the_constant_they_set() -> None:
     assert {s.c_t for s in got} == {PARTNER_C_T}  # the partner's c_T, untouched
     got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "ct")]
     assert [s.c_t for s in got] == list(C_T_GRID) and {s.avoid_weights for s in got} == {"goal"}
-    assert {s.d_close for s in got} == {1.0}
+    assert {s.d_close for s in got} == {PARTNER_D_G} == {0.5}  # session 12's D_g
     pairs = [mod._setup(n) for n in mod.grid_names("seek", "kd-ct")]
     assert [(s.k_d, s.c_t) for s in pairs] == list(K_D_C_T_GRID)
 

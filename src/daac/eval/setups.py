@@ -82,6 +82,11 @@ PQN_SEEK_C_T: float = 7.0
 # (its edge; daac.eval.validation.C_T_GRID, docs/TRAINING.md "Session 11")
 PARTNER_C_T: float = 3.0
 
+# D_g (eq. 15) of the "partner" setup: session 12's declared grid {1, 0.75, 0.5, 0.3} m on
+# the tuning sets, then NINTH_RULE's clause (c) on the ninth sets (docs/TRAINING.md
+# "Session 12: D_g"): lambda is 0 only within 0.5 m of the goal, not 1 m (seek's SEEK_D_G)
+PARTNER_D_G: float = 0.5
+
 
 @dataclass(frozen=True)
 class Setup:
@@ -176,9 +181,10 @@ SETUPS: dict[str, Setup] = {
     ),
     # session 11: avoid-seek's recipe with the values learned as DAAC's partner
     # (fast_avoid_partner, seek_target: composed), the mean of its four seeds (all pass the
-    # member test); c_T 3 from the declared grid, seek's other constants (docs/TRAINING.md)
+    # member test); c_T 3 from the declared grid, seek's k_D and d_l; D_g 0.5 m since
+    # session 12 (1 m before; docs/TRAINING.md)
     "partner": Setup(
-        "avoid-partner-ensemble", k_d=SEEK_K_D, c_t=PARTNER_C_T, d_l=SEEK_D_L, d_close=SEEK_D_G
+        "avoid-partner-ensemble", k_d=SEEK_K_D, c_t=PARTNER_C_T, d_l=SEEK_D_L, d_close=PARTNER_D_G
     ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
