@@ -75,6 +75,7 @@ def test_every_mixable_part_is_map_free_and_generated() -> None:
         ({"parts": (), "weights": ()}, "parts", "at least one"),
         ({"weights": (1.0,)}, "weights", "one number per part"),
         ({"weights": ("a", "b")}, "weights", "one number per part"),
+        ({"weights": "11"}, "weights", "one number per part"),
         ({"weights": (1.0, float("nan"))}, "weights", "finite"),
         ({"weights": (0.0, 0.0)}, "weights", "some > 0"),
     ],

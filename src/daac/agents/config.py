@@ -46,7 +46,8 @@ Positive = Annotated[float, Field(gt=0)]
 
 # eqs. (15)-(16) inside the training targets of ``seek_target: composed``: the ``seek``
 # setup's constants (daac.eval.setups SEEK_K_D, SEEK_C_T, SEEK_D_G; tests check). Not the
-# c_T the trained `partner` setup runs with (daac.eval.setups.PARTNER_C_T, 3).
+# c_T and D_g the trained `partner` setup runs with (daac.eval.setups.PARTNER_C_T, 3, and
+# PARTNER_D_G, 0.5 m: both chosen after training, on validation episodes).
 TRAIN_K_D: float = 1.0
 TRAIN_C_T: float = 5.0
 TRAIN_D_G: float = 1.0  # metres

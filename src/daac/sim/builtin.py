@@ -191,6 +191,8 @@ class Mixture(Scenario):
                     hint=did_you_mean(part, MIXABLE),
                 )
         try:
+            if isinstance(self.weights, str):  # "11" is not (1, 1)
+                raise TypeError
             w = np.array([float(x) for x in self.weights], dtype=np.float64)
         except (TypeError, ValueError):
             w = np.array([np.nan])
