@@ -45,6 +45,21 @@ def _seeds_before(*tables: dict[str, ValidationSet]) -> set[int]:
     return {s.seed for s in SUITES.values()} | {v.seed for tab in tables for v in tab.values()}
 
 
+def _seeds_to_seventh(*later: dict[str, ValidationSet]) -> set[int]:
+    """:func:`_seeds_before` of every table up to the seventh sets, and ``later``."""
+    return _seeds_before(
+        VALIDATION_SETS,
+        SECOND_SETS,
+        ROOM_SETS,
+        THIRD_SETS,
+        FOURTH_SETS,
+        FIFTH_SETS,
+        SIXTH_SETS,
+        SEVENTH_SETS,
+        *later,
+    )
+
+
 def test_no_validation_set_reuses_a_benchmark_seed() -> None:
     bench = {(s.scenario, s.seed) for s in SUITES.values()}
     for name, v in VALIDATION_SETS.items():
@@ -332,17 +347,7 @@ def test_the_partner_second_look_is_new_sets_and_a_grid_below_c_t_3() -> None:
     from daac.eval.setups import PARTNER_C_T
     from daac.eval.validation import EIGHTH_RULE, EIGHTH_SETS, LOW_C_T_GRID, PLANNER_SETS
 
-    used = _seeds_before(
-        VALIDATION_SETS,
-        SECOND_SETS,
-        ROOM_SETS,
-        THIRD_SETS,
-        FOURTH_SETS,
-        FIFTH_SETS,
-        SIXTH_SETS,
-        SEVENTH_SETS,
-        PLANNER_SETS,
-    )
+    used = _seeds_to_seventh(PLANNER_SETS)
     assert [v.seed for v in EIGHTH_SETS.values()] == list(range(1_100_000, 1_100_006))
     assert {v.seed for v in EIGHTH_SETS.values()}.isdisjoint(used)
     assert EIGHTH_RULE.sets == tuple(EIGHTH_SETS)
@@ -363,18 +368,7 @@ def test_the_d_g_look_is_new_sets_a_grid_down_to_c_reach_and_a_safer_clause() ->
     )
     from daac.sim.constants import C_REACH
 
-    used = _seeds_before(
-        VALIDATION_SETS,
-        SECOND_SETS,
-        ROOM_SETS,
-        THIRD_SETS,
-        FOURTH_SETS,
-        FIFTH_SETS,
-        SIXTH_SETS,
-        SEVENTH_SETS,
-        EIGHTH_SETS,
-        PLANNER_SETS,
-    )
+    used = _seeds_to_seventh(EIGHTH_SETS, PLANNER_SETS)
     assert [v.seed for v in NINTH_SETS.values()] == list(range(1_200_000, 1_200_006))
     assert {v.seed for v in NINTH_SETS.values()}.isdisjoint(used)
     assert NINTH_RULE.sets == tuple(NINTH_SETS)

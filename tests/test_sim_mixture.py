@@ -12,6 +12,7 @@ from daac.envs import AVOID_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError
 from daac.sim.builtin import GENERATED, MIXABLE, Mixture, load_scenario
 from daac.sim.world_pool import WorldPool
+from test_training_worlds import random_walk
 
 ROOM, WORLDS = load_scenario("cluttered-dense"), load_scenario("training-worlds")
 
@@ -106,14 +107,7 @@ def test_the_avoidance_env_runs_both_parts_and_goal_tasks_refuse_it() -> None:
         world_pool=2,
     )
     try:
-        obs, _ = env.reset(seed=0)
-        assert obs.shape == (4, 108) and obs.max() <= 2.0
-        rng = np.random.default_rng(0)
-        ends = 0
-        for _ in range(300):
-            obs, _r, term, trunc, _ = env.step(rng.integers(5, size=4))
-            ends += int((term | trunc).sum())
-        assert ends > 0 and np.isfinite(obs).all()
+        random_walk(env, 300)
         taken = env.unwrapped._pool.taken  # type: ignore[attr-defined]
         kinds = {_part(k, env.unwrapped._pool.seed)[0] for k in range(taken)}  # type: ignore[attr-defined]
         assert kinds == {0, 1}  # rooms and training worlds both ran

@@ -88,12 +88,18 @@ def test_training_worlds_scenario_runs_the_avoidance_env() -> None:
         scenario="training-worlds",
         lidar_range=2.0,
     )
+    random_walk(env, 200)
+    env.close()
+
+
+def random_walk(env: gym.vector.VectorEnv, steps: int) -> None:
+    """Reset a 4-robot avoidance env on a 2 m lidar and drive it at random for ``steps``:
+    episodes must end and every scan stay finite (also test_sim_mixture's)."""
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4, 108) and obs.max() <= 2.0
     rng = np.random.default_rng(0)
     ends = 0
-    for _ in range(200):
+    for _ in range(steps):
         obs, _r, term, trunc, _ = env.step(rng.integers(5, size=4))
         ends += int((term | trunc).sum())
     assert ends > 0 and np.isfinite(obs).all()
-    env.close()
