@@ -364,7 +364,8 @@ FAST_AVOID_PARTNER_WORLDS = dataclasses.replace(
 """fast_avoid_partner, with half its episodes in ``training-worlds`` instead of
 ``cluttered-dense`` rooms: the corners and thin shelf ends the partner crashes on with
 real maps (docs/RESULTS.md, "Session 11"). Same targets, reward, network and budget
-(session 12)."""
+(session 12). Its four seeds' mean lost session 12's declared verdict (74.5% against
+89.5% pooled success: it never leaves the open corner) and is not shipped."""
 
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
