@@ -344,7 +344,7 @@ def _tune(setup: str, grid_name: str) -> None:
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
     trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
     chosen = pick_threshold(trials) if pairs else pick_threshold(trials, prefer=PREFER[grid_name])
-    what = "k_D, c_T" if pairs else {"d_close": "D_g"}.get(KEY.get(grid_name, ""), "c_T")
+    what = "k_D, c_T" if pairs else {"dg": "D_g"}.get(grid_name, "c_T")
     print(f"chosen: {what} = {chosen}")
 
 
@@ -402,9 +402,7 @@ def main() -> None:
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth")
-    tests += ("tune",)
-    tests += ("planner_ct",)
+    tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
         ap.error("--shield goes with one of --second ... --ninth")

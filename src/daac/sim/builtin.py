@@ -175,6 +175,7 @@ class Mixture(Scenario):
     parts: tuple[str, ...] = ("cluttered-dense", "training-worlds")
     weights: tuple[float, ...] = (1.0, 1.0)
     scenarios: tuple[Scenario, ...] = field(init=False, repr=False)
+    probabilities: np.ndarray = field(init=False, repr=False)  # weights / sum(weights)
 
     def __post_init__(self) -> None:
         if isinstance(self.parts, str) or not self.parts:
@@ -206,13 +207,13 @@ class Mixture(Scenario):
             raise DaacInputError(
                 f"{list(self.weights)}", field="weights", expected="finite, >= 0, some > 0"
             )
+        self.probabilities = w / w.sum()
         self.scenarios = tuple(GENERATED[part]() for part in self.parts)
         goals = [sc.max_goals for sc in self.scenarios]
         self.max_goals = 0 if min(goals) == 0 else max(goals)
 
     def episode(self, index: int, rng: np.random.Generator) -> Episode:
-        w = np.asarray(self.weights, dtype=np.float64)
-        k = int(rng.choice(len(self.parts), p=w / w.sum()))
+        k = int(rng.choice(len(self.parts), p=self.probabilities))
         ep = self.scenarios[k].episode(index, rng)
         return ep if self.max_goals else replace(ep, goals=())
 
