@@ -47,6 +47,9 @@ rule's thresholds on ``EIGHTH_SETS`` (seeds 1100000-5), which session 12 used fo
 new recipe. ``--tune dg`` and ``--ninth``: session 12's look at eq. (15)'s D_g, from
 ``DG_GRID`` (a tie goes to 1 m), then ``NINTH_RULE`` on ``NINTH_SETS`` (seeds 1200000-5):
 the third rule's clauses and (c), no less success with 2 points fewer collisions.
+``--tune ct-deployed`` and ``--tenth``: session 13's partner trained at the deployed
+constants, its c_T from ``DEPLOYED_C_T_GRID`` (a tie goes to 3), then ``TENTH_RULE`` (the
+ninth rule's clauses) on ``TENTH_SETS`` (seeds 1300000-5).
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -67,6 +70,7 @@ from daac.eval.setups import PARTNER_C_T, SEEK_C_T, SEEK_D_G
 from daac.eval.validation import (
     C_T_GRID,
     DEFAULT_RULE,
+    DEPLOYED_C_T_GRID,
     DG_GRID,
     EIGHTH_RULE,
     EIGHTH_SETS,
@@ -88,6 +92,8 @@ from daac.eval.validation import (
     SEVENTH_SETS,
     SIXTH_RULE,
     SIXTH_SETS,
+    TENTH_RULE,
+    TENTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
     VALIDATION_SETS,
@@ -321,8 +327,14 @@ GRIDS: dict[str, tuple[Any, ...]] = {
     "wide": WIDE_GRID,
     "ct-low": LOW_C_T_GRID,
     "dg": DG_GRID,
+    "ct-deployed": DEPLOYED_C_T_GRID,
 }
-PREFER: dict[str, float] = {"ct": SEEK_C_T, "ct-low": PARTNER_C_T, "dg": SEEK_D_G}  # tie-breaks
+PREFER: dict[str, float] = {  # tie-breaks
+    "ct": SEEK_C_T,
+    "ct-low": PARTNER_C_T,
+    "dg": SEEK_D_G,
+    "ct-deployed": PARTNER_C_T,
+}
 KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (else c_t)
 
 
@@ -338,7 +350,8 @@ def _tune(setup: str, grid_name: str) -> None:
     """Session 9's constant choice: ``setup`` at each point of ``GRIDS[grid_name]`` (a c_T,
     a (k_D, c_T) pair, or a D_g for ``dg``) on the second sets (tuning sets since session
     8), unshielded, and the point ``pick_threshold`` takes (a tie goes to ``PREFER``:
-    seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low``; 1 m for ``dg``)."""
+    seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low`` and ``ct-deployed``; 1 m
+    for ``dg``)."""
     grid, names = GRIDS[grid_name], grid_names(setup, grid_name)
     pairs = grid_name not in PREFER
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
@@ -381,6 +394,7 @@ POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     "seventh": (SEVENTH_RULE, SEVENTH_SETS),
     "eighth": (EIGHTH_RULE, EIGHTH_SETS),
     "ninth": (NINTH_RULE, NINTH_SETS),
+    "tenth": (TENTH_RULE, TENTH_SETS),
 }
 
 
@@ -396,6 +410,7 @@ def main() -> None:
     ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
     ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
     ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
+    ap.add_argument("--tenth", action="store_true", help="10th sets: session 13's verdict")
     ap.add_argument(
         "--tune", choices=sorted(GRIDS), help="a constant's grid on the tuning sets, one setup"
     )
@@ -405,9 +420,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --ninth")
+        ap.error("--shield goes with one of --second ... --tenth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --ninth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --tenth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from _scripts import load_script
@@ -280,6 +282,8 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
         ["--tune", "wide", "--shield", "seek"],
         ["--tune", "nope", "seek"],
         ["--sixth", "--seventh", "seek"],
+        ["--ninth", "--tenth", "seek"],
+        ["--tune", "ct-deployed", "--tenth", "seek"],
     ],
 )
 def test_default_rule_refuses_flags_that_do_not_go_together(argv: list[str]) -> None:
@@ -381,6 +385,32 @@ def test_the_d_g_look_is_new_sets_a_grid_down_to_c_reach_and_a_safer_clause() ->
     assert not THIRD_RULE.verdict(d, (0.90, 0.08), 4, 4)  # (c) is off in the older rules
 
 
+def test_the_deployed_partner_look_is_new_sets_a_grid_around_c_t_3_and_the_ninth_clauses() -> None:
+    from daac.eval.setups import PARTNER_C_T
+    from daac.eval.validation import (
+        DEPLOYED_C_T_GRID,
+        EIGHTH_SETS,
+        NINTH_RULE,
+        NINTH_SETS,
+        PLANNER_SETS,
+        TENTH_RULE,
+        TENTH_SETS,
+    )
+
+    used = _seeds_to_seventh(EIGHTH_SETS, NINTH_SETS, PLANNER_SETS)
+    assert [v.seed for v in TENTH_SETS.values()] == list(range(1_300_000, 1_300_006))
+    assert {v.seed for v in TENTH_SETS.values()}.isdisjoint(used)
+    assert [v.episodes for v in TENTH_SETS.values()] == [v.episodes for v in THIRD_SETS.values()]
+    assert replace(NINTH_RULE, sets=tuple(TENTH_SETS)) == TENTH_RULE  # the same clauses
+    assert PARTNER_C_T in DEPLOYED_C_T_GRID and DEPLOYED_C_T_GRID == (1.0, 2.0, 3.0, 4.0, 5.0)
+    mod = load_script("default_rule")
+    got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "ct-deployed")]
+    assert [s.c_t for s in got] == list(DEPLOYED_C_T_GRID)
+    assert mod.PREFER["ct-deployed"] == PARTNER_C_T  # a tie goes to the training c_T
+    trials = dict.fromkeys(DEPLOYED_C_T_GRID, (0.9, 0.1))
+    assert pick_threshold(trials, prefer=PARTNER_C_T) == 3.0
+
+
 def test_tune_grids_name_the_constant_they_set() -> None:
     from daac.eval.setups import PARTNER_C_T, PARTNER_D_G
 
@@ -396,12 +426,23 @@ def test_tune_grids_name_the_constant_they_set() -> None:
 
 
 def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
-    from daac.eval.validation import EIGHTH_RULE, EIGHTH_SETS, NINTH_RULE, NINTH_SETS
+    from daac.eval.validation import (
+        EIGHTH_RULE,
+        EIGHTH_SETS,
+        NINTH_RULE,
+        NINTH_SETS,
+        TENTH_RULE,
+        TENTH_SETS,
+    )
 
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["ninth"] == (NINTH_RULE, NINTH_SETS)
+    assert mod.POOLED_TESTS["tenth"] == (TENTH_RULE, TENTH_SETS)
     assert mod.POOLED_TESTS["eighth"] == (EIGHTH_RULE, EIGHTH_SETS)
     assert mod.POOLED_TESTS["seventh"] == (SEVENTH_RULE, SEVENTH_SETS)
     for rule, table in mod.POOLED_TESTS.values():
         assert rule.sets == tuple(table)  # a rule pools exactly the sets it runs
-    assert [k for k, (r, _) in mod.POOLED_TESTS.items() if r.safer is not None] == ["ninth"]
+    assert [k for k, (r, _) in mod.POOLED_TESTS.items() if r.safer is not None] == [
+        "ninth",
+        "tenth",
+    ]

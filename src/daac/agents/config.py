@@ -51,6 +51,11 @@ Positive = Annotated[float, Field(gt=0)]
 TRAIN_K_D: float = 1.0
 TRAIN_C_T: float = 5.0
 TRAIN_D_G: float = 1.0  # metres
+# The constants the shipped `partner` setup runs with (daac.eval.setups PARTNER_C_T and
+# PARTNER_D_G; tests check), for session 13's partner that trains with them: the composed
+# robot in its targets is then the deployed one.
+DEPLOYED_C_T: float = 3.0
+DEPLOYED_D_G: float = 0.5  # metres
 PARTNER_DEFAULTS = {
     "partner_k_d": TRAIN_K_D,
     "partner_c_t": TRAIN_C_T,
@@ -367,6 +372,16 @@ real maps (docs/RESULTS.md, "Session 11"). Same targets, reward, network and bud
 (session 12). Its four seeds' mean lost session 12's declared verdict (74.5% against
 89.5% pooled success: it never leaves the open corner) and is not shipped."""
 
+FAST_AVOID_PARTNER_DEPLOYED = dataclasses.replace(
+    FAST_AVOID_PARTNER,
+    partner_c_t=DEPLOYED_C_T,  # eq. (16)'s c_T of the shipped `partner` setup, not seek's 5
+    partner_d_g=DEPLOYED_D_G,  # eq. (15)'s D_g of the shipped `partner` setup, not seek's 1 m
+)
+"""fast_avoid_partner, with the composed robot of its targets and exploration running the
+c_T (3) and D_g (0.5 m) the `partner` setup deploys, instead of seek's 5 and 1 m: its
+values are those of the robot that will drive (session 13). Same rooms, lidar, reward,
+network and budget."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -402,6 +417,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_seek": FAST_AVOID_SEEK,
     "fast_avoid_partner": FAST_AVOID_PARTNER,
     "fast_avoid_partner_worlds": FAST_AVOID_PARTNER_WORLDS,
+    "fast_avoid_partner_deployed": FAST_AVOID_PARTNER_DEPLOYED,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

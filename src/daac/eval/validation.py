@@ -275,6 +275,18 @@ NINTH_RULE = ThirdRule(sets=tuple(NINTH_SETS), safer=0.02)
 """Declared in docs/TRAINING.md ("Session 12: D_g") before its runs: the third rule's
 clauses on the ninth sets, and clause (c): no less success and 2 points fewer collisions."""
 
+DEPLOYED_C_T_GRID: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
+"""Session 13's c_T grid for the partner trained at the deployed constants (c_T 3, D_g
+0.5 m): two points either side of its training c_T, a tie going to 3."""
+
+TENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 800_000)
+"""Session 13's tenth sets: the third sets' sizes on seeds 1300000-1300005."""
+
+TENTH_RULE = ThirdRule(sets=tuple(TENTH_SETS), safer=0.02)
+"""Declared in docs/TRAINING.md ("Session 13") before its runs: the ninth rule's clauses
+(the third rule's, and (c): no less success and 2 points fewer collisions) on the tenth
+sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
