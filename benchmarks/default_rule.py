@@ -49,7 +49,10 @@ new recipe. ``--tune dg`` and ``--ninth``: session 12's look at eq. (15)'s D_g, 
 the third rule's clauses and (c), no less success with 2 points fewer collisions.
 ``--tune ct-deployed`` and ``--tenth``: session 13's partner trained at the deployed
 constants, its c_T from ``DEPLOYED_C_T_GRID`` (a tie goes to 3), then ``TENTH_RULE`` (the
-ninth rule's clauses) on ``TENTH_SETS`` (seeds 1300000-5).
+ninth rule's clauses) on ``TENTH_SETS`` (seeds 1300000-5). ``--tune kd-look`` and
+``--eleventh``: session 13's k_D look, ``k_d_look_grid`` round the setup's own c_T (the
+setup's point first: a tie goes to it), then ``ELEVENTH_RULE`` on ``ELEVENTH_SETS``
+(seeds 1400000-5).
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -74,6 +77,8 @@ from daac.eval.validation import (
     DG_GRID,
     EIGHTH_RULE,
     EIGHTH_SETS,
+    ELEVENTH_RULE,
+    ELEVENTH_SETS,
     FIFTH_RULE,
     FIFTH_SETS,
     FOURTH_RULE,
@@ -100,6 +105,7 @@ from daac.eval.validation import (
     WIDE_GRID,
     ThirdRule,
     ValidationSet,
+    k_d_look_grid,
     mean_success,
     pick,
     pick_threshold,
@@ -321,6 +327,7 @@ def _third(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
+LOOK: str = "kd-look"  # the grid built round the setup's own c_T (k_d_look_grid)
 GRIDS: dict[str, tuple[Any, ...]] = {
     "ct": C_T_GRID,
     "kd-ct": K_D_C_T_GRID,
@@ -328,6 +335,7 @@ GRIDS: dict[str, tuple[Any, ...]] = {
     "ct-low": LOW_C_T_GRID,
     "dg": DG_GRID,
     "ct-deployed": DEPLOYED_C_T_GRID,
+    LOOK: (),  # built per setup by grid_of
 }
 PREFER: dict[str, float] = {  # tie-breaks
     "ct": SEEK_C_T,
@@ -338,12 +346,30 @@ PREFER: dict[str, float] = {  # tie-breaks
 KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (else c_t)
 
 
+def grid_of(setup: str, grid_name: str) -> tuple[Any, ...]:
+    """The points of ``grid_name``: ``GRIDS``' tuple, or for ``kd-look`` the (k_D, c_T)
+    pairs round ``setup``'s c_T (a setup named with ``c_t=`` is refused: the look centres
+    on the constant the setup runs with)."""
+    if grid_name != LOOK:
+        return GRIDS[grid_name]
+    import re
+
+    if re.search(r"(^|,)c_t=", setup.partition(":")[2]):
+        raise SystemExit(
+            f"default_rule.py: {setup}: --tune {LOOK} centres on the c_T the setup runs"
+            " with; name the setup without c_t="
+        )
+    st = _setup(setup)
+    return k_d_look_grid((setup_named(st) if isinstance(st, str) else st).c_t)
+
+
 def grid_names(setup: str, grid_name: str) -> list[str]:
-    """``setup`` at each point of ``GRIDS[grid_name]``, as :func:`_setup` names them."""
+    """``setup`` at each point of ``grid_of(setup, grid_name)``, as :func:`_setup` names them."""
     sep = "," if ":" in setup else ":"
+    grid = grid_of(setup, grid_name)
     if grid_name not in PREFER:  # (k_D, c_T) pairs
-        return [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in GRIDS[grid_name]]
-    return [f"{setup}{sep}{KEY.get(grid_name, 'c_t')}={c:g}" for c in GRIDS[grid_name]]
+        return [f"{setup}{sep}k_d={k:g},c_t={c:g}" for k, c in grid]
+    return [f"{setup}{sep}{KEY.get(grid_name, 'c_t')}={c:g}" for c in grid]
 
 
 def _tune(setup: str, grid_name: str) -> None:
@@ -352,7 +378,7 @@ def _tune(setup: str, grid_name: str) -> None:
     8), unshielded, and the point ``pick_threshold`` takes (a tie goes to ``PREFER``:
     seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low`` and ``ct-deployed``; 1 m
     for ``dg``)."""
-    grid, names = GRIDS[grid_name], grid_names(setup, grid_name)
+    grid, names = grid_of(setup, grid_name), grid_names(setup, grid_name)
     pairs = grid_name not in PREFER
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
     trials = {p: rates[n] for p, n in zip(grid, names, strict=True)}
@@ -395,6 +421,7 @@ POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     "eighth": (EIGHTH_RULE, EIGHTH_SETS),
     "ninth": (NINTH_RULE, NINTH_SETS),
     "tenth": (TENTH_RULE, TENTH_SETS),
+    "eleventh": (ELEVENTH_RULE, ELEVENTH_SETS),
 }
 
 
@@ -411,6 +438,7 @@ def main() -> None:
     ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
     ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
     ap.add_argument("--tenth", action="store_true", help="10th sets: session 13's verdict")
+    ap.add_argument("--eleventh", action="store_true", help="11th sets: session 13's k_D look")
     ap.add_argument(
         "--tune", choices=sorted(GRIDS), help="a constant's grid on the tuning sets, one setup"
     )
@@ -420,9 +448,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --tenth")
+        ap.error("--shield goes with one of --second ... --eleventh")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --tenth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --eleventh, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

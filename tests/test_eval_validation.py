@@ -283,6 +283,7 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
         ["--tune", "nope", "seek"],
         ["--sixth", "--seventh", "seek"],
         ["--ninth", "--tenth", "seek"],
+        ["--tune", "kd-look", "--eleventh", "seek"],
         ["--tune", "ct-deployed", "--tenth", "seek"],
     ],
 )
@@ -411,6 +412,37 @@ def test_the_deployed_partner_look_is_new_sets_a_grid_around_c_t_3_and_the_ninth
     assert pick_threshold(trials, prefer=PARTNER_C_T) == 3.0
 
 
+def test_the_k_d_look_centres_on_the_setups_c_t_and_is_judged_on_new_sets() -> None:
+    from daac.eval.setups import PARTNER_C_T, SEEK_K_D
+    from daac.eval.validation import (
+        EIGHTH_SETS,
+        ELEVENTH_RULE,
+        ELEVENTH_SETS,
+        K_D_LOOK,
+        NINTH_RULE,
+        NINTH_SETS,
+        PLANNER_SETS,
+        TENTH_SETS,
+        k_d_look_grid,
+    )
+
+    used = _seeds_to_seventh(EIGHTH_SETS, NINTH_SETS, TENTH_SETS, PLANNER_SETS)
+    assert [v.seed for v in ELEVENTH_SETS.values()] == list(range(1_400_000, 1_400_006))
+    assert {v.seed for v in ELEVENTH_SETS.values()}.isdisjoint(used)
+    assert replace(NINTH_RULE, sets=tuple(ELEVENTH_SETS)) == ELEVENTH_RULE
+    grid = k_d_look_grid(3.0)
+    assert grid[0] == (SEEK_K_D, 3.0) and K_D_LOOK[0] == SEEK_K_D  # the setup's point first
+    assert sorted(grid) == sorted((k, c) for k in (0.5, 1.0, 2.0) for c in (2.0, 3.0, 4.0))
+    trials = dict.fromkeys(grid, (0.9, 0.1))
+    assert pick_threshold(trials) == (1.0, 3.0)  # all tied: the setup stays as it is
+    mod = load_script("default_rule")
+    got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "kd-look")]
+    assert [(s.k_d, s.c_t) for s in got] == list(k_d_look_grid(PARTNER_C_T))
+    assert {s.avoid_weights for s in got} == {"goal"}
+    with pytest.raises(SystemExit, match="without c_t="):
+        mod.grid_names("partner:avoid=goal,c_t=4", "kd-look")
+
+
 def test_tune_grids_name_the_constant_they_set() -> None:
     from daac.eval.setups import PARTNER_C_T, PARTNER_D_G
 
@@ -429,6 +461,8 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
     from daac.eval.validation import (
         EIGHTH_RULE,
         EIGHTH_SETS,
+        ELEVENTH_RULE,
+        ELEVENTH_SETS,
         NINTH_RULE,
         NINTH_SETS,
         TENTH_RULE,
@@ -438,6 +472,7 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["ninth"] == (NINTH_RULE, NINTH_SETS)
     assert mod.POOLED_TESTS["tenth"] == (TENTH_RULE, TENTH_SETS)
+    assert mod.POOLED_TESTS["eleventh"] == (ELEVENTH_RULE, ELEVENTH_SETS)
     assert mod.POOLED_TESTS["eighth"] == (EIGHTH_RULE, EIGHTH_SETS)
     assert mod.POOLED_TESTS["seventh"] == (SEVENTH_RULE, SEVENTH_SETS)
     for rule, table in mod.POOLED_TESTS.values():
@@ -445,4 +480,5 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
     assert [k for k, (r, _) in mod.POOLED_TESTS.items() if r.safer is not None] == [
         "ninth",
         "tenth",
+        "eleventh",
     ]

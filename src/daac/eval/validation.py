@@ -287,6 +287,26 @@ TENTH_RULE = ThirdRule(sets=tuple(TENTH_SETS), safer=0.02)
 (the third rule's, and (c): no less success and 2 points fewer collisions) on the tenth
 sets."""
 
+K_D_LOOK: tuple[float, ...] = (1.0, 0.5, 2.0)
+"""Session 13's second look: eq. (16)'s k_D (the shipped 1 first), never tuned for a
+partner skill."""
+
+
+def k_d_look_grid(c_t: float) -> tuple[tuple[float, float], ...]:
+    """Session 13's second look: (k_D, c_T) for k_D in :data:`K_D_LOOK` and c_T in
+    (c_t, c_t - 1, c_t + 1), the default's point (1, c_t) listed first, so a tie the
+    fewer collisions do not break goes to it (:func:`pick_threshold`)."""
+    return tuple((k, c) for k in K_D_LOOK for c in (c_t, c_t - 1.0, c_t + 1.0))
+
+
+ELEVENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 900_000)
+"""Session 13's eleventh sets (its k_D look): the third sets' sizes on seeds
+1400000-1400005."""
+
+ELEVENTH_RULE = ThirdRule(sets=tuple(ELEVENTH_SETS), safer=0.02)
+"""Declared in docs/TRAINING.md ("Session 13: k_D") before its runs: the ninth rule's
+clauses on the eleventh sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
