@@ -53,20 +53,23 @@ def test_the_seek_setups_constants_are_the_presets() -> None:
     assert cfg.seek_target == "composed" and cfg.seek_prob == 1.0
 
 
-def test_the_deployed_preset_trains_with_the_partner_setups_constants() -> None:
-    """fast_avoid_partner_deployed is fast_avoid_partner with the shipped `partner` setup's
-    c_T and D_g in its composed targets (session 13), seek's k_D kept."""
-    from daac.eval.setups import PARTNER_C_T, PARTNER_D_G, setup_named
-
+def test_the_deployed_preset_trains_with_session_13s_partner_constants(tmp_path: Path) -> None:
+    """fast_avoid_partner_deployed is fast_avoid_partner with the c_T (3) and D_g (0.5 m)
+    the `partner` setup deployed in session 13 in its composed targets, seek's k_D kept,
+    and the trainer's rule reads them."""
     base, deployed = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_deployed"]
-    partner = setup_named("partner")
-    assert (deployed.partner_k_d, deployed.partner_c_t, deployed.partner_d_g) == (
-        partner.k_d,
-        partner.c_t,
-        partner.d_close,
-    )
-    assert (deployed.partner_c_t, deployed.partner_d_g) == (PARTNER_C_T, PARTNER_D_G)
+    assert (deployed.partner_k_d, deployed.partner_c_t, deployed.partner_d_g) == (1.0, 3.0, 0.5)
     assert dataclasses.replace(deployed, partner_c_t=SEEK_C_T, partner_d_g=SEEK_D_G) == base
+    trainer = _Trainer(
+        _tiny_config("fast_avoid_partner_deployed", seek_prob=1.0, n_step=1),
+        tmp_path / "run",
+        resume=False,
+        progress=False,
+    )
+    try:
+        assert trainer.partner == PartnerRule(k_d=1.0, c_t=3.0, d_close=0.5)
+    finally:
+        trainer.close()
 
 
 def test_the_worlds_preset_changes_only_the_worlds(tmp_path: Path) -> None:

@@ -408,8 +408,35 @@ def test_the_deployed_partner_look_is_new_sets_a_grid_around_c_t_3_and_the_ninth
     got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "ct-deployed")]
     assert [s.c_t for s in got] == list(DEPLOYED_C_T_GRID)
     assert mod.PREFER["ct-deployed"] == PARTNER_C_T  # a tie goes to the training c_T
-    trials = dict.fromkeys(DEPLOYED_C_T_GRID, (0.9, 0.1))
-    assert pick_threshold(trials, prefer=PARTNER_C_T) == 3.0
+
+
+@pytest.mark.parametrize(
+    ("grid", "rates", "chosen"),
+    [
+        ("ct-deployed", {}, "c_T = 3.0"),  # all tied: the training c_T
+        ("ct-deployed", {"c_t=4": (0.905, 0.08)}, "c_T = 4.0"),  # within 1 point, safer
+        ("ct-deployed", {"c_t=1": (0.93, 0.2)}, "c_T = 1.0"),  # 3 points better
+        ("kd-look", {}, "k_D, c_T = (1.0, 3.0)"),  # all tied: the setup's own point
+        ("kd-look", {"k_d=2,c_t=2": (0.91, 0.05)}, "k_D, c_T = (2.0, 2.0)"),
+    ],
+)
+def test_tune_prints_the_point_the_declared_pick_takes(
+    grid: str,
+    rates: dict[str, tuple[float, float]],
+    chosen: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``--tune`` on canned pooled rates (no episode runs): the grid, the tie-break, the print."""
+    mod = load_script("default_rule")
+
+    def canned(names: list[str], *args: object, **kw: object) -> tuple[dict, dict]:
+        got = {n: next((r for k, r in rates.items() if n.endswith(k)), (0.9, 0.1)) for n in names}
+        return got, dict.fromkeys(names, 4)
+
+    monkeypatch.setattr(mod, "_pooled_table", canned)
+    mod._tune("partner", grid)
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"chosen: {chosen}"
 
 
 def test_the_k_d_look_centres_on_the_setups_c_t_and_is_judged_on_new_sets() -> None:

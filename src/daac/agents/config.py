@@ -51,9 +51,9 @@ Positive = Annotated[float, Field(gt=0)]
 TRAIN_K_D: float = 1.0
 TRAIN_C_T: float = 5.0
 TRAIN_D_G: float = 1.0  # metres
-# The constants the shipped `partner` setup runs with (daac.eval.setups PARTNER_C_T and
-# PARTNER_D_G; tests check), for session 13's partner that trains with them: the composed
-# robot in its targets is then the deployed one.
+# The c_T and D_g the `partner` setup deployed in session 13 (daac.eval.setups PARTNER_C_T
+# and PARTNER_D_G then), for session 13's partner that trains with them: the composed robot
+# in its targets is then the deployed one (docs/TRAINING.md "Session 13").
 DEPLOYED_C_T: float = 3.0
 DEPLOYED_D_G: float = 0.5  # metres
 PARTNER_DEFAULTS = {
