@@ -3,6 +3,10 @@
     daac eval cluttered --policy daac --shield --seed 200000 --episodes 200 --record rec/cluttered
     python benchmarks/shield_crashes.py rec/cluttered --seed 200000 [--list]
 
+Traces of the recovery shield (``daac eval ... --shield --shield-actions spin-stop``)
+need the same ``--shield-actions spin-stop`` here: the replayed shield must know the
+actions the robot could run, or its verdicts are a Table 1 shield's ("replay differs").
+
 For every collision among the traces, the world is rebuilt from the scenario
 and seed (``frozen_episodes``) and the shield's decisions are replayed:
 
@@ -29,9 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.eval.runner import frozen_episodes
 from daac.eval.trace import load_trace
 from daac.safety import Shield, ShieldConfig
+from daac.sim.action_sets import action_table
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels.queries import scan_world
 
@@ -124,12 +130,12 @@ def lidar_variants(lidar: LidarConfig) -> dict[str, LidarConfig]:
 
 
 def rear_angles(lidar: LidarConfig) -> np.ndarray:
-    """The 270 degree lidar's beam angles, continued at the same spacing round the back."""
+    """The 270 degree lidar's beam angles, continued at the same spacing round the back on
+    both sides up to +-pi: one evenly spaced fan (the ray kernels want that), the robot's
+    own beams unchanged inside it, only the gap across the very back left unseen."""
     step = lidar.fov / (lidar.beams - 1)
-    n = int((2 * math.pi - lidar.fov) / step - 1e-9)
-    rear = lidar.angles[-1] + step * np.arange(1, n + 1)  # past +fov/2, round the back
-    low = rear[rear > math.pi] - 2 * math.pi  # increasing angles (the ray kernels want them)
-    return np.concatenate([low, lidar.angles, rear[rear <= math.pi]])
+    m = int((math.pi - lidar.fov / 2) / step - 1e-9)  # beams added on each side
+    return -lidar.fov / 2 + step * np.arange(-m, lidar.beams + m)
 
 
 def with_rear(robot: RobotConfig, lidar: LidarConfig, cfg: ShieldConfig) -> Shield:
@@ -160,11 +166,23 @@ def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
     return f"a{a + 1} at t1 forbidden by: {', '.join(bad)}" if bad else "all exact lidars allow it"
 
 
+def robot_for(shield_actions: str | None) -> RobotConfig:
+    """The robot the replayed shield checks: Table 1, or the recovery shield's whole table."""
+    if shield_actions is None:
+        return RobotConfig()
+    return RobotConfig(actions=action_table(shield_actions, field="--shield-actions"))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dir")
     ap.add_argument("--seed", type=int, required=True, help="the seed the traces were run with")
     ap.add_argument("--margin", type=float, default=None)
+    ap.add_argument(
+        "--shield-actions",
+        default=None,
+        help="the action set the recorded shield could run (as daac eval's flag)",
+    )
     ap.add_argument("--list", action="store_true")
     ap.add_argument(
         "--why",
@@ -187,10 +205,14 @@ def main() -> None:
     if args.margin is not None:
         cfg = ShieldConfig(margin=args.margin)
     lidar = LidarConfig(noise_std=0.0)
-    shield = Shield(RobotConfig(), lidar, cfg)
-    shield360 = Shield(RobotConfig(), full_lidar(lidar), cfg)
-    variants = {k: Shield(RobotConfig(), v, cfg) for k, v in lidar_variants(lidar).items()}
-    variants["exact 270 + the rear at its spacing"] = with_rear(RobotConfig(), lidar, cfg)
+    try:
+        robot = robot_for(args.shield_actions)
+    except DaacInputError as e:
+        ap.error(str(e))
+    shield = Shield(robot, lidar, cfg)
+    shield360 = Shield(robot, full_lidar(lidar), cfg)
+    variants = {k: Shield(robot, v, cfg) for k, v in lidar_variants(lidar).items()}
+    variants["exact 270 + the rear at its spacing"] = with_rear(robot, lidar, cfg)
     causes: Counter[str] = Counter()
     breaks: Counter[str] = Counter()
     for t in crashes:
