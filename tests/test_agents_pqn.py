@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,13 @@ def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -
     assert res["stopped_by"] == "quality" and res["env_steps"] == 512  # the first evaluation
     model, meta = load_checkpoint(tmp_path / "run" / "model", expect_kind="goal")
     assert meta["config"]["trainer"] == "pqn" and model(torch.zeros(3, 2)).shape == (3, 5)
+    # the DQN trainer's writer (dqn_output): result.json is the returned dict, the
+    # checkpoint's metrics are it without the paths, its input scaling is the network's
+    assert json.loads((tmp_path / "run" / "result.json").read_text()) == res
+    assert meta["metrics"] == {k: v for k, v in res.items() if k not in ("run_dir", "model_dir")}
+    scale = [float(v) for v in model.obs_scale]
+    assert meta["input"]["obs_scale"] == meta["network"]["obs_scale"] == scale
+    assert len(meta["actions"]) == 5 and meta["config"] == cfg.to_dict()
     evals = _rows(tmp_path / "run" / "evals.csv")
     assert len(evals) == 1 and evals[0]["passed"] == "1"
     assert len(_rows(tmp_path / "run" / "episodes.csv")) == res["episodes"] > 0
@@ -94,8 +102,6 @@ def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -
 
 
 def test_a_layer_norm_goal_net_is_a_config_value_its_checkpoint_records(tmp_path: Path) -> None:
-    import json
-
     net = {"kind": "goal", "layer_norm": True}  # `daac train goal --set network.layer_norm=true`
     cfg = build_config("goal", "pqn_goal", {**TINY, "network": net, "bar": {"min_success": 0.0}})
     run_training(cfg, tmp_path / "run", progress=False)

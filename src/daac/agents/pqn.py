@@ -25,8 +25,8 @@ state (network, Adam, both RNGs, counters) is written atomically to ``state/``
 Episodes cut at a checkpoint are not logged.
 
 Files in ``run_dir``: ``config.json``, ``episodes.csv`` (the DQN trainer's columns),
-``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` (the same
-checkpoint format as the DQN trainer) and ``result.json``.
+``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` and
+``result.json`` (both by the DQN trainer's writer, :mod:`daac.agents.dqn_output`).
 
 Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`.
 """
@@ -53,18 +53,18 @@ from daac.agents.checkpoint import (
     load_training_state,
     model_tensors,
     read_json,
-    save_checkpoint,
     save_training_state,
     unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig
+from daac.agents.dqn_output import write_outputs
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
 from daac.agents.pqn_update import fit_returns, lambda_returns, seeker_cut
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
 from daac.agents.seeker import WaypointSeeker, load_seeker, poses
-from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
+from daac.agents.vecenv import action_table, make_vector_env, obs_shape
 from daac.errors import DaacInputError
 
 UPDATE_FIELDS = ("rollout", "env_steps", "updates", "loss", "mean_q", "env_steps_per_s")
@@ -423,6 +423,7 @@ class _PQN:
         return self.finish(stopped_by)
 
     def finish(self, stopped_by: str) -> dict[str, Any]:
+        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.dqn_output`)."""
         self.save_state()
         wall = self.wall_time()
         result: dict[str, Any] = {
@@ -445,22 +446,7 @@ class _PQN:
                 k: (None if not math.isfinite(v) else v) for k, v in self.last_eval.items()
             },
         }
-        metrics = {k: v for k, v in result.items() if k not in ("run_dir", "model_dir")}
-        offset = [float(v) for v in self.model.obs_offset.tolist()]
-        scale = [float(v) for v in self.model.obs_scale.tolist()]
-        save_checkpoint(
-            self.run_dir / "model",
-            self.model,
-            {
-                "input": input_spec(self.envs, offset, scale, self.cfg.env_id),
-                "actions": action_table(self.envs, self.num_actions),
-                "config": self.cfg.to_dict(),
-                "metrics": metrics,
-                "versions": versions(),
-                "git_commit": git_commit(),
-            },
-        )
-        atomic_write_json(self.run_dir / "result.json", result)
+        write_outputs(result, self.model, self.envs, self.num_actions, self.cfg)
         return result
 
     def close(self) -> None:
