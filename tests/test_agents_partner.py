@@ -4,7 +4,9 @@ Resume is tested with the seeker's (tests/test_agents_seeker.py)."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +49,21 @@ def test_the_torch_rule_is_the_composition_rule() -> None:
         np.testing.assert_array_equal(acts, fused.argmax(axis=1))
 
 
+@contextlib.contextmanager
+def _tiny_trainer(preset: str, tmp_path: Path) -> Iterator[_Trainer]:
+    """A tiny composed-target trainer of ``preset`` (closed on exit)."""
+    trainer = _Trainer(
+        _tiny_config(preset, seek_prob=1.0, n_step=1),
+        tmp_path / "run",
+        resume=False,
+        progress=False,
+    )
+    try:
+        yield trainer
+    finally:
+        trainer.close()
+
+
 def test_the_seek_setups_constants_are_the_presets() -> None:
     cfg = PRESETS["fast_avoid_partner"]
     assert (cfg.partner_k_d, cfg.partner_c_t, cfg.partner_d_g) == (SEEK_K_D, SEEK_C_T, SEEK_D_G)
@@ -60,16 +77,8 @@ def test_the_deployed_preset_trains_with_session_13s_partner_constants(tmp_path:
     base, deployed = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_deployed"]
     assert (deployed.partner_k_d, deployed.partner_c_t, deployed.partner_d_g) == (1.0, 3.0, 0.5)
     assert dataclasses.replace(deployed, partner_c_t=SEEK_C_T, partner_d_g=SEEK_D_G) == base
-    trainer = _Trainer(
-        _tiny_config("fast_avoid_partner_deployed", seek_prob=1.0, n_step=1),
-        tmp_path / "run",
-        resume=False,
-        progress=False,
-    )
-    try:
+    with _tiny_trainer("fast_avoid_partner_deployed", tmp_path) as trainer:
         assert trainer.partner == PartnerRule(k_d=1.0, c_t=3.0, d_close=0.5)
-    finally:
-        trainer.close()
 
 
 def test_the_worlds_preset_changes_only_the_worlds(tmp_path: Path) -> None:
@@ -77,19 +86,11 @@ def test_the_worlds_preset_changes_only_the_worlds(tmp_path: Path) -> None:
     base, worlds = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_worlds"]
     assert worlds.env_kwargs == {**base.env_kwargs, "scenario": "partner-worlds"}
     assert dataclasses.replace(worlds, env_kwargs=base.env_kwargs) == base
-    trainer = _Trainer(
-        _tiny_config("fast_avoid_partner_worlds", seek_prob=1.0, n_step=1),
-        tmp_path / "run",
-        resume=False,
-        progress=False,
-    )
-    try:
+    with _tiny_trainer("fast_avoid_partner_worlds", tmp_path) as trainer:
         assert trainer.partner is not None
         for _ in range(150):
             trainer.step()
         assert np.isfinite(trainer.obs).all() and trainer.obs.max() <= 2.0
-    finally:
-        trainer.close()
 
 
 def _net(seed: int) -> DuelingNet:
