@@ -52,7 +52,9 @@ constants, its c_T from ``DEPLOYED_C_T_GRID`` (a tie goes to 3), then ``TENTH_RU
 ninth rule's clauses) on ``TENTH_SETS`` (seeds 1300000-5). ``--tune kd-look`` and
 ``--eleventh``: session 13's k_D look, ``k_d_look_grid`` round the setup's own c_T (the
 setup's point first: a tie goes to it), then ``ELEVENTH_RULE`` on ``ELEVENTH_SETS``
-(seeds 1400000-5).
+(seeds 1400000-5). ``--tune ct-cautious`` and ``--twelfth``: session 13's third look, the
+partner trained at c_T 7, its c_T from ``CAUTIOUS_C_T_GRID`` (a tie goes to 7), then
+``TWELFTH_RULE`` on ``TWELFTH_SETS`` (seeds 1500000-5).
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -68,10 +70,12 @@ import argparse
 from dataclasses import replace
 from typing import Any
 
+from daac.agents.config import CAUTIOUS_C_T
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.setups import PARTNER_C_T, SEEK_C_T, SEEK_D_G
 from daac.eval.validation import (
     C_T_GRID,
+    CAUTIOUS_C_T_GRID,
     DEFAULT_RULE,
     DEPLOYED_C_T_GRID,
     DG_GRID,
@@ -101,6 +105,8 @@ from daac.eval.validation import (
     TENTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
+    TWELFTH_RULE,
+    TWELFTH_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
@@ -335,6 +341,7 @@ GRIDS: dict[str, tuple[Any, ...]] = {
     "ct-low": LOW_C_T_GRID,
     "dg": DG_GRID,
     "ct-deployed": DEPLOYED_C_T_GRID,
+    "ct-cautious": CAUTIOUS_C_T_GRID,
     LOOK: (),  # built per setup by grid_of
 }
 PREFER: dict[str, float] = {  # tie-breaks
@@ -342,6 +349,7 @@ PREFER: dict[str, float] = {  # tie-breaks
     "ct-low": PARTNER_C_T,
     "dg": SEEK_D_G,
     "ct-deployed": PARTNER_C_T,
+    "ct-cautious": CAUTIOUS_C_T,
 }
 KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (else c_t)
 
@@ -373,11 +381,12 @@ def grid_names(setup: str, grid_name: str) -> list[str]:
 
 
 def _tune(setup: str, grid_name: str) -> None:
-    """Session 9's constant choice: ``setup`` at each point of ``GRIDS[grid_name]`` (a c_T,
-    a (k_D, c_T) pair, or a D_g for ``dg``) on the second sets (tuning sets since session
+    """Session 9's constant choice: ``setup`` at each point of ``grid_of`` (a c_T, a
+    (k_D, c_T) pair, or a D_g for ``dg``) on the second sets (tuning sets since session
     8), unshielded, and the point ``pick_threshold`` takes (a tie goes to ``PREFER``:
-    seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low`` and ``ct-deployed``; 1 m
-    for ``dg``)."""
+    seek's c_T, 5, for ``ct``; the partner's, 3, for ``ct-low`` and ``ct-deployed``; the
+    training c_T, 7, for ``ct-cautious``; 1 m for ``dg``; for pairs, the point listed
+    first)."""
     grid, names = grid_of(setup, grid_name), grid_names(setup, grid_name)
     pairs = grid_name not in PREFER
     rates, _ = _pooled_table(names, SECOND_RULE.sets, SECOND_SETS, shield=False)
@@ -422,6 +431,7 @@ POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     "ninth": (NINTH_RULE, NINTH_SETS),
     "tenth": (TENTH_RULE, TENTH_SETS),
     "eleventh": (ELEVENTH_RULE, ELEVENTH_SETS),
+    "twelfth": (TWELFTH_RULE, TWELFTH_SETS),
 }
 
 
@@ -439,6 +449,7 @@ def main() -> None:
     ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
     ap.add_argument("--tenth", action="store_true", help="10th sets: session 13's verdict")
     ap.add_argument("--eleventh", action="store_true", help="11th sets: session 13's k_D look")
+    ap.add_argument("--twelfth", action="store_true", help="12th sets: session 13's third look")
     ap.add_argument(
         "--tune", choices=sorted(GRIDS), help="a constant's grid on the tuning sets, one setup"
     )
@@ -448,9 +459,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --eleventh")
+        ap.error("--shield goes with one of --second ... --twelfth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --eleventh, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --twelfth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

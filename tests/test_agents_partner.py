@@ -81,6 +81,16 @@ def test_the_deployed_preset_trains_with_session_13s_partner_constants(tmp_path:
         assert trainer.partner == PartnerRule(k_d=1.0, c_t=3.0, d_close=0.5)
 
 
+def test_the_cautious_preset_trains_at_c_t_7(tmp_path: Path) -> None:
+    """fast_avoid_partner_cautious is fast_avoid_partner with c_T 7 in its composed targets
+    (session 13's third look), and the trainer's rule reads it."""
+    base, cautious = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_cautious"]
+    assert (cautious.partner_k_d, cautious.partner_c_t, cautious.partner_d_g) == (1.0, 7.0, 1.0)
+    assert dataclasses.replace(cautious, partner_c_t=SEEK_C_T) == base
+    with _tiny_trainer("fast_avoid_partner_cautious", tmp_path) as trainer:
+        assert trainer.partner == PartnerRule(k_d=1.0, c_t=7.0, d_close=1.0)
+
+
 def test_the_worlds_preset_changes_only_the_worlds(tmp_path: Path) -> None:
     """fast_avoid_partner_worlds is fast_avoid_partner in `partner-worlds` (session 12)."""
     base, worlds = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_worlds"]

@@ -284,6 +284,7 @@ def test_validate_runs_each_set_as_daac_eval_does() -> None:
         ["--sixth", "--seventh", "seek"],
         ["--ninth", "--tenth", "seek"],
         ["--tune", "kd-look", "--eleventh", "seek"],
+        ["--tune", "ct-cautious", "--twelfth", "seek"],
         ["--tune", "ct-deployed", "--tenth", "seek"],
     ],
 )
@@ -416,6 +417,7 @@ def test_the_deployed_partner_look_is_new_sets_a_grid_around_c_t_3_and_the_ninth
         ("ct-deployed", {}, "c_T = 3.0"),  # all tied: the training c_T
         ("ct-deployed", {"c_t=4": (0.905, 0.08)}, "c_T = 4.0"),  # within 1 point, safer
         ("ct-deployed", {"c_t=1": (0.93, 0.2)}, "c_T = 1.0"),  # 3 points better
+        ("ct-cautious", {}, "c_T = 7.0"),  # all tied: the training c_T
         ("kd-look", {}, "k_D, c_T = (1.0, 3.0)"),  # all tied: the setup's own point
         ("kd-look", {"k_d=2,c_t=2": (0.91, 0.05)}, "k_D, c_T = (2.0, 2.0)"),
     ],
@@ -470,6 +472,31 @@ def test_the_k_d_look_centres_on_the_setups_c_t_and_is_judged_on_new_sets() -> N
         mod.grid_names("partner:avoid=goal,c_t=4", "kd-look")
 
 
+def test_the_cautious_partner_look_is_new_sets_and_a_grid_past_its_training_c_t() -> None:
+    from daac.agents.config import CAUTIOUS_C_T
+    from daac.eval.validation import (
+        CAUTIOUS_C_T_GRID,
+        EIGHTH_SETS,
+        ELEVENTH_SETS,
+        NINTH_RULE,
+        NINTH_SETS,
+        PLANNER_SETS,
+        TENTH_SETS,
+        TWELFTH_RULE,
+        TWELFTH_SETS,
+    )
+
+    used = _seeds_to_seventh(EIGHTH_SETS, NINTH_SETS, TENTH_SETS, ELEVENTH_SETS, PLANNER_SETS)
+    assert [v.seed for v in TWELFTH_SETS.values()] == list(range(1_500_000, 1_500_006))
+    assert {v.seed for v in TWELFTH_SETS.values()}.isdisjoint(used)
+    assert replace(NINTH_RULE, sets=tuple(TWELFTH_SETS)) == TWELFTH_RULE
+    assert CAUTIOUS_C_T == 7.0 and CAUTIOUS_C_T_GRID == (3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0)
+    mod = load_script("default_rule")
+    assert mod.PREFER["ct-cautious"] == CAUTIOUS_C_T
+    got = [mod._setup(n) for n in mod.grid_names("partner:avoid=goal", "ct-cautious")]
+    assert [s.c_t for s in got] == list(CAUTIOUS_C_T_GRID)
+
+
 def test_tune_grids_name_the_constant_they_set() -> None:
     from daac.eval.setups import PARTNER_C_T, PARTNER_D_G
 
@@ -500,6 +527,7 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
     assert mod.POOLED_TESTS["ninth"] == (NINTH_RULE, NINTH_SETS)
     assert mod.POOLED_TESTS["tenth"] == (TENTH_RULE, TENTH_SETS)
     assert mod.POOLED_TESTS["eleventh"] == (ELEVENTH_RULE, ELEVENTH_SETS)
+    assert mod.POOLED_TESTS["twelfth"][0].sets == tuple(mod.POOLED_TESTS["twelfth"][1])
     assert mod.POOLED_TESTS["eighth"] == (EIGHTH_RULE, EIGHTH_SETS)
     assert mod.POOLED_TESTS["seventh"] == (SEVENTH_RULE, SEVENTH_SETS)
     for rule, table in mod.POOLED_TESTS.values():
@@ -508,4 +536,5 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
         "ninth",
         "tenth",
         "eleventh",
+        "twelfth",
     ]

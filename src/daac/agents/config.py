@@ -56,6 +56,9 @@ TRAIN_D_G: float = 1.0  # metres
 # in its targets is then the deployed one (docs/TRAINING.md "Session 13").
 DEPLOYED_C_T: float = 3.0
 DEPLOYED_D_G: float = 0.5  # metres
+# Session 13's third look: the composed robot of the targets more cautious than seek's
+# (c_T 5), since training it at the deployed c_T 3 lost (docs/TRAINING.md "Session 13").
+CAUTIOUS_C_T: float = 7.0
 PARTNER_DEFAULTS = {
     "partner_k_d": TRAIN_K_D,
     "partner_c_t": TRAIN_C_T,
@@ -382,6 +385,15 @@ c_T (3) and D_g (0.5 m) the `partner` setup deploys, instead of seek's 5 and 1 m
 values are those of the robot that will drive (session 13). Same rooms, lidar, reward,
 network and budget."""
 
+FAST_AVOID_PARTNER_CAUTIOUS = dataclasses.replace(
+    FAST_AVOID_PARTNER,
+    partner_c_t=CAUTIOUS_C_T,  # eq. (16)'s c_T in the targets: 7, not seek's 5
+)
+"""fast_avoid_partner, with the composed robot of its targets and exploration at c_T 7
+instead of seek's 5: lambda e^2 ~ 7 times larger for the same V_o, a more cautious robot
+whose values the skill learns (session 13's third look). Same rooms, lidar, reward,
+network, D_g and budget."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -418,6 +430,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner": FAST_AVOID_PARTNER,
     "fast_avoid_partner_worlds": FAST_AVOID_PARTNER_WORLDS,
     "fast_avoid_partner_deployed": FAST_AVOID_PARTNER_DEPLOYED,
+    "fast_avoid_partner_cautious": FAST_AVOID_PARTNER_CAUTIOUS,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

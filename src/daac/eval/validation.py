@@ -307,6 +307,18 @@ ELEVENTH_RULE = ThirdRule(sets=tuple(ELEVENTH_SETS), safer=0.02)
 """Declared in docs/TRAINING.md ("Session 13: k_D") before its runs: the ninth rule's
 clauses on the eleventh sets."""
 
+CAUTIOUS_C_T_GRID: tuple[float, ...] = (3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0)
+"""Session 13's third look: c_T for the partner trained at c_T 7, from the shipped
+partner's 3 to two past its training c_T, a tie going to 7."""
+
+TWELFTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_000_000)
+"""Session 13's twelfth sets (its third look): the third sets' sizes on seeds
+1500000-1500005."""
+
+TWELFTH_RULE = ThirdRule(sets=tuple(TWELFTH_SETS), safer=0.02)
+"""Declared in docs/TRAINING.md ("Session 13: a more cautious partner") before its runs:
+the ninth rule's clauses on the twelfth sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
