@@ -35,26 +35,16 @@ the same test on ``FOURTH_SETS`` (seeds 600000-600005), session 8's last head-to
 of ``ensemble5`` and ``ensemble``. ``--fifth``: the same test on ``FIFTH_SETS`` (seeds
 700000-700005), session 9's new recipe against the default.
 
-``--tune ct|kd-ct|wide SETUP``: session 9's constant choice for a skill from another
-trainer: SETUP at each point of ``C_T_GRID`` / ``K_D_C_T_GRID`` / ``WIDE_GRID`` on the
-second sets (tuning sets since session 8), and the point ``pick_threshold`` takes (the
-highest pooled success; within 1 point the fewer collisions, then, for ``ct``, 5, else
-the point listed first). ``--sixth`` and ``--seventh``: the third rule's thresholds on
-``SIXTH_SETS`` / ``SEVENTH_SETS`` (seeds 800000-5 / 900000-5), session 9's second and
-third recipes against the default. ``--tune ct-low`` and ``--eighth``: session 11's
-second look, the partner's c_T from ``LOW_C_T_GRID`` (a tie goes to 3), then the third
-rule's thresholds on ``EIGHTH_SETS`` (seeds 1100000-5), which session 12 used for its
-new recipe. ``--tune dg`` and ``--ninth``: session 12's look at eq. (15)'s D_g, from
-``DG_GRID`` (a tie goes to 1 m), then ``NINTH_RULE`` on ``NINTH_SETS`` (seeds 1200000-5):
-the third rule's clauses and (c), no less success with 2 points fewer collisions.
-``--tune ct-deployed`` and ``--tenth``: session 13's partner trained at the deployed
-constants, its c_T from ``DEPLOYED_C_T_GRID`` (a tie goes to 3), then ``TENTH_RULE`` (the
-ninth rule's clauses) on ``TENTH_SETS`` (seeds 1300000-5). ``--tune kd-look`` and
-``--eleventh``: session 13's k_D look, ``k_d_look_grid`` round the setup's own c_T (the
-setup's point first: a tie goes to it), then ``ELEVENTH_RULE`` on ``ELEVENTH_SETS``
-(seeds 1400000-5). ``--tune ct-cautious`` and ``--twelfth``: session 13's third look, the
-partner trained at c_T 7, its c_T from ``CAUTIOUS_C_T_GRID`` (a tie goes to 7), then
-``TWELFTH_RULE`` on ``TWELFTH_SETS`` (seeds 1500000-5).
+``--tune GRID SETUP``: SETUP at each point of a grid on the second sets (tuning sets
+since session 8), and the point ``pick_threshold`` takes: the highest pooled success;
+within 1 point the fewer collisions, then ``PREFER[GRID]``, then the point listed first.
+``GRIDS``: ``ct``, ``kd-ct``, ``wide`` (session 9), ``ct-low`` (session 11), ``dg``
+(session 12, D_g), ``ct-deployed``, ``ct-cautious`` and ``kd-look`` (session 13;
+``kd-look`` round the setup's own c_T, ``k_d_look_grid``). ``--sixth`` ... ``--twelfth``
+(``POOLED_TESTS``): the third rule's thresholds, from ``--ninth`` on with clause (c) too
+(no less success, 2 points fewer collisions), on the sets of that name (seeds 800000-5,
+900000-5, then 1100000-5 to 1500000-5): session 9's second and third recipes, sessions
+11-12's looks, session 13's three looks (docs/TRAINING.md).
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -70,7 +60,7 @@ import argparse
 from dataclasses import replace
 from typing import Any
 
-from daac.agents.config import CAUTIOUS_C_T
+from daac.agents.config import CAUTIOUS_C_T, DEPLOYED_C_T
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.setups import PARTNER_C_T, SEEK_C_T, SEEK_D_G
 from daac.eval.validation import (
@@ -348,7 +338,7 @@ PREFER: dict[str, float] = {  # tie-breaks
     "ct": SEEK_C_T,
     "ct-low": PARTNER_C_T,
     "dg": SEEK_D_G,
-    "ct-deployed": PARTNER_C_T,
+    "ct-deployed": DEPLOYED_C_T,  # the c_T it trained with
     "ct-cautious": CAUTIOUS_C_T,
 }
 KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (else c_t)
@@ -356,16 +346,16 @@ KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (
 
 def grid_of(setup: str, grid_name: str) -> tuple[Any, ...]:
     """The points of ``grid_name``: ``GRIDS``' tuple, or for ``kd-look`` the (k_D, c_T)
-    pairs round ``setup``'s c_T (a setup named with ``c_t=`` is refused: the look centres
-    on the constant the setup runs with)."""
+    pairs round ``setup``'s c_T (a setup named with ``c_t=`` or ``k_d=`` is refused: the
+    look sets both, round the c_T the setup runs with)."""
     if grid_name != LOOK:
         return GRIDS[grid_name]
     import re
 
-    if re.search(r"(^|,)c_t=", setup.partition(":")[2]):
+    if re.search(r"(^|,)(c_t|k_d)=", setup.partition(":")[2]):
         raise SystemExit(
-            f"default_rule.py: {setup}: --tune {LOOK} centres on the c_T the setup runs"
-            " with; name the setup without c_t="
+            f"default_rule.py: {setup}: --tune {LOOK} sets k_D and c_T round the c_T the"
+            " setup runs with; name the setup without c_t= or k_d="
         )
     st = _setup(setup)
     return k_d_look_grid((setup_named(st) if isinstance(st, str) else st).c_t)

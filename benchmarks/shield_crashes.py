@@ -34,10 +34,10 @@ from pathlib import Path
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.eval.factory import shield_robot
 from daac.eval.runner import frozen_episodes
 from daac.eval.trace import load_trace
 from daac.safety import Shield, ShieldConfig
-from daac.sim.action_sets import action_table
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels.queries import scan_world
 
@@ -168,9 +168,7 @@ def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
 
 def robot_for(shield_actions: str | None) -> RobotConfig:
     """The robot the replayed shield checks: Table 1, or the recovery shield's whole table."""
-    if shield_actions is None:
-        return RobotConfig()
-    return RobotConfig(actions=action_table(shield_actions, field="--shield-actions"))
+    return shield_robot(RobotConfig(), shield_actions, "--shield-actions")
 
 
 def main() -> None:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from daac.agents.config import PRESETS, DQNConfig
+from daac.agents.config import DEPLOYED_C_T, DEPLOYED_D_G, PRESETS, DQNConfig
 from daac.agents.dqn import _Trainer, td_targets
 from daac.agents.networks import DuelingNet, build_network
 from daac.agents.partner import (
@@ -28,7 +28,7 @@ from daac.agents.partner import (
 from daac.agents.replay import Batch
 from daac.compose.rules import daac_lambda
 from daac.errors import DaacInputError
-from daac.eval.setups import SEEK_C_T, SEEK_D_G, SEEK_K_D
+from daac.eval.setups import PARTNER_C_T, PARTNER_D_G, SEEK_C_T, SEEK_D_G, SEEK_K_D
 from test_agents_seeker import _config as _tiny_config
 
 RULE = PartnerRule(k_d=1.0, c_t=5.0, d_close=1.0)
@@ -76,6 +76,7 @@ def test_the_deployed_preset_trains_with_session_13s_partner_constants(tmp_path:
     and the trainer's rule reads them."""
     base, deployed = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_deployed"]
     assert (deployed.partner_k_d, deployed.partner_c_t, deployed.partner_d_g) == (1.0, 3.0, 0.5)
+    assert (DEPLOYED_C_T, DEPLOYED_D_G) == (PARTNER_C_T, PARTNER_D_G)  # what `partner` deploys
     assert dataclasses.replace(deployed, partner_c_t=SEEK_C_T, partner_d_g=SEEK_D_G) == base
     with _tiny_trainer("fast_avoid_partner_deployed", tmp_path) as trainer:
         assert trainer.partner == PartnerRule(k_d=1.0, c_t=3.0, d_close=0.5)

@@ -87,7 +87,7 @@ def test_tiny_run_writes_a_loadable_model_and_stops_at_quality(tmp_path: Path) -
     assert res["stopped_by"] == "quality" and res["env_steps"] == 512  # the first evaluation
     model, meta = load_checkpoint(tmp_path / "run" / "model", expect_kind="goal")
     assert meta["config"]["trainer"] == "pqn" and model(torch.zeros(3, 2)).shape == (3, 5)
-    # the DQN trainer's writer (dqn_output): result.json is the returned dict, the
+    # the DQN trainer's writer (run_output): result.json is the returned dict, the
     # checkpoint's metrics are it without the paths, its input scaling is the network's
     assert json.loads((tmp_path / "run" / "result.json").read_text()) == res
     assert meta["metrics"] == {k: v for k, v in res.items() if k not in ("run_dir", "model_dir")}

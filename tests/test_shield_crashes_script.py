@@ -12,10 +12,11 @@ import pytest
 import _policies
 from _scripts import load_script
 from daac.errors import DaacInputError
-from daac.eval.runner import run_episodes
+from daac.eval.runner import frozen_episodes, run_episodes
 from daac.safety import Shield, ShieldConfig
 from daac.safety.policy import ShieldedPolicy
 from daac.sim.config import LidarConfig
+from daac.sim.kernels.queries import scan_world
 
 MOD = load_script("shield_crashes")
 
@@ -28,7 +29,11 @@ def test_the_rear_fan_is_evenly_spaced_and_holds_the_robots_beams() -> None:
     assert -math.pi < ang[0] and ang[-1] < math.pi and ang[0] - step < -math.pi
     i = int(np.argmin(np.abs(ang - lidar.angles[0])))
     np.testing.assert_allclose(ang[i : i + lidar.beams], lidar.angles, atol=1e-12)
-    sh = MOD.with_rear(MOD.robot_for(None), lidar, ShieldConfig())  # the kernels accept it
+    world = frozen_episodes("cluttered", 1, 0).episodes[0].world
+    pose = np.array([[0.0, 0.0, 0.0]])
+    scan = scan_world(world, pose, ang, lidar.range_max)  # the ray kernels take the fan (they
+    assert scan.shape == (1, len(ang))  # refused the old one: not evenly spaced)
+    sh = MOD.with_rear(MOD.robot_for(None), lidar, ShieldConfig())
     assert sh.decide(np.full((1, len(ang)), 3.0), np.zeros(1, np.int64)).allowed[0, 0]
 
 

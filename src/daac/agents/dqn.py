@@ -45,11 +45,11 @@ from gymnasium.spaces import Discrete
 
 from daac.agents import state as S
 from daac.agents.config import DQNConfig
-from daac.agents.dqn_output import write_outputs
 from daac.agents.dqn_update import loss_fn, make_optimizer, sync_target, td_step, td_targets
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.partner import PartnerRule, behaviour_actions, replay_obs, stored_shape
 from daac.agents.replay import Batch, NStepAccumulator, ObsShape, ReplayBuffer
+from daac.agents.run_output import write_outputs
 from daac.agents.runlog import (
     EPISODE_FIELDS,
     UPDATE_FIELDS,
@@ -384,7 +384,7 @@ class _Trainer(S.ResumableRun):
         return False
 
     def finish(self, stopped_by: str) -> TrainResult:
-        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.dqn_output`)."""
+        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.run_output`)."""
         if self.since_log:
             self.log_updates()
         self.save_state()

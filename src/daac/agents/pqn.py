@@ -26,7 +26,7 @@ Episodes cut at a checkpoint are not logged.
 
 Files in ``run_dir``: ``config.json``, ``episodes.csv`` (the DQN trainer's columns),
 ``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` and
-``result.json`` (both by the DQN trainer's writer, :mod:`daac.agents.dqn_output`).
+``result.json`` (both by the writer the DQN trainer shares, :mod:`daac.agents.run_output`).
 
 Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`.
 """
@@ -57,11 +57,11 @@ from daac.agents.checkpoint import (
     unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig
-from daac.agents.dqn_output import write_outputs
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
 from daac.agents.pqn_update import fit_returns, lambda_returns, seeker_cut
 from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
+from daac.agents.run_output import write_outputs
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
 from daac.agents.seeker import WaypointSeeker, load_seeker, poses
 from daac.agents.vecenv import action_table, make_vector_env, obs_shape
@@ -423,7 +423,7 @@ class _PQN:
         return self.finish(stopped_by)
 
     def finish(self, stopped_by: str) -> dict[str, Any]:
-        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.dqn_output`)."""
+        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.run_output`)."""
         self.save_state()
         wall = self.wall_time()
         result: dict[str, Any] = {
