@@ -383,7 +383,8 @@ FAST_AVOID_PARTNER_DEPLOYED = dataclasses.replace(
 """fast_avoid_partner, with the composed robot of its targets and exploration running the
 c_T (3) and D_g (0.5 m) the `partner` setup deploys, instead of seek's 5 and 1 m: its
 values are those of the robot that will drive (session 13). Same rooms, lidar, reward,
-network and budget."""
+network and budget. Lost session 13's declared verdict (63.5% against 92.6% pooled
+success; one seed failed the member test) and is not shipped."""
 
 FAST_AVOID_PARTNER_CAUTIOUS = dataclasses.replace(
     FAST_AVOID_PARTNER,
@@ -392,7 +393,8 @@ FAST_AVOID_PARTNER_CAUTIOUS = dataclasses.replace(
 """fast_avoid_partner, with the composed robot of its targets and exploration at c_T 7
 instead of seek's 5: lambda e^2 ~ 7 times larger for the same V_o, a more cautious robot
 whose values the skill learns (session 13's third look). Same rooms, lidar, reward,
-network, D_g and budget."""
+network, D_g and budget. Lost session 13's declared verdict (82.1% against 89.1% pooled
+success) and is not shipped."""
 
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
