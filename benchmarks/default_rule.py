@@ -38,9 +38,9 @@ of ``ensemble5`` and ``ensemble``. ``--fifth``: the same test on ``FIFTH_SETS`` 
 ``--tune GRID SETUP``: SETUP at each point of a grid on the second sets (tuning sets
 since session 8), and the point ``pick_threshold`` takes: the highest pooled success;
 within 1 point the fewer collisions, then ``PREFER[GRID]``, then the point listed first.
-``GRIDS``: ``ct``, ``kd-ct``, ``wide`` (session 9), ``ct-low`` (session 11), ``dg``
-(session 12, D_g), ``ct-deployed``, ``ct-cautious`` and ``kd-look`` (session 13;
-``kd-look`` round the setup's own c_T, ``k_d_look_grid``). ``--sixth`` ... ``--twelfth``
+Grids: ``GRIDS``' ``ct``, ``kd-ct``, ``wide`` (session 9), ``ct-low`` (session 11), ``dg``
+(session 12, D_g), ``ct-deployed`` and ``ct-cautious`` (session 13), and ``kd-look``
+(session 13, round the setup's own c_T, ``k_d_look_grid``). ``--sixth`` ... ``--twelfth``
 (``POOLED_TESTS``): the third rule's thresholds, from ``--ninth`` on with clause (c) too
 (no less success, 2 points fewer collisions), on the sets of that name (seeds 800000-5,
 900000-5, then 1100000-5 to 1500000-5): session 9's second and third recipes, sessions
@@ -57,6 +57,7 @@ beside them.
 from __future__ import annotations
 
 import argparse
+import re
 from dataclasses import replace
 from typing import Any
 
@@ -127,7 +128,6 @@ def _setup(name: str) -> Any:
     holding ``,KEY=`` itself. Anything else (``,c_x=4``, an empty value, an unclosed
     quote) is one SystemExit naming the part, and for a typo the nearest key."""
     import difflib
-    import re
 
     if ":" not in name:
         return name
@@ -332,7 +332,6 @@ GRIDS: dict[str, tuple[Any, ...]] = {
     "dg": DG_GRID,
     "ct-deployed": DEPLOYED_C_T_GRID,
     "ct-cautious": CAUTIOUS_C_T_GRID,
-    LOOK: (),  # built per setup by grid_of
 }
 PREFER: dict[str, float] = {  # tie-breaks
     "ct": SEEK_C_T,
@@ -345,13 +344,12 @@ KEY: dict[str, str] = {"dg": "d_close"}  # the constant a one-number grid sets (
 
 
 def grid_of(setup: str, grid_name: str) -> tuple[Any, ...]:
-    """The points of ``grid_name``: ``GRIDS``' tuple, or for ``kd-look`` the (k_D, c_T)
-    pairs round ``setup``'s c_T (a setup named with ``c_t=`` or ``k_d=`` is refused: the
-    look sets both, round the c_T the setup runs with)."""
+    """The points of ``grid_name``: ``GRIDS``' tuple, or for ``kd-look`` (not in ``GRIDS``:
+    it depends on the setup) the (k_D, c_T) pairs round ``setup``'s c_T (a setup named
+    with ``c_t=`` or ``k_d=`` is refused: the look sets both, round the c_T the setup
+    runs with)."""
     if grid_name != LOOK:
         return GRIDS[grid_name]
-    import re
-
     if re.search(r"(^|,)(c_t|k_d)=", setup.partition(":")[2]):
         raise SystemExit(
             f"default_rule.py: {setup}: --tune {LOOK} sets k_D and c_T round the c_T the"
@@ -441,7 +439,9 @@ def main() -> None:
     ap.add_argument("--eleventh", action="store_true", help="11th sets: session 13's k_D look")
     ap.add_argument("--twelfth", action="store_true", help="12th sets: session 13's third look")
     ap.add_argument(
-        "--tune", choices=sorted(GRIDS), help="a constant's grid on the tuning sets, one setup"
+        "--tune",
+        choices=sorted([*GRIDS, LOOK]),
+        help="a constant's grid on the tuning sets, one setup",
     )
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")

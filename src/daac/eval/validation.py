@@ -271,7 +271,10 @@ NINTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 700_000)
 """Session 12's ninth sets (its D_g look): the third sets' sizes on seeds
 1200000-1200005."""
 
-NINTH_RULE = ThirdRule(sets=tuple(NINTH_SETS), safer=0.02)
+SAFER: float = 0.02
+"""Clause (c) of the ninth rule and the rules after it: 2 points fewer pooled collisions."""
+
+NINTH_RULE = ThirdRule(sets=tuple(NINTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 12: D_g") before its runs: the third rule's
 clauses on the ninth sets, and clause (c): no less success and 2 points fewer collisions."""
 
@@ -282,7 +285,7 @@ DEPLOYED_C_T_GRID: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
 TENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 800_000)
 """Session 13's tenth sets: the third sets' sizes on seeds 1300000-1300005."""
 
-TENTH_RULE = ThirdRule(sets=tuple(TENTH_SETS), safer=0.02)
+TENTH_RULE = ThirdRule(sets=tuple(TENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 13") before its runs: the ninth rule's clauses
 (the third rule's, and (c): no less success and 2 points fewer collisions) on the tenth
 sets."""
@@ -303,7 +306,7 @@ ELEVENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 900_000)
 """Session 13's eleventh sets (its k_D look): the third sets' sizes on seeds
 1400000-1400005."""
 
-ELEVENTH_RULE = ThirdRule(sets=tuple(ELEVENTH_SETS), safer=0.02)
+ELEVENTH_RULE = ThirdRule(sets=tuple(ELEVENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 13: k_D") before its runs: the ninth rule's
 clauses on the eleventh sets."""
 
@@ -315,7 +318,7 @@ TWELFTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_000_000)
 """Session 13's twelfth sets (its third look): the third sets' sizes on seeds
 1500000-1500005."""
 
-TWELFTH_RULE = ThirdRule(sets=tuple(TWELFTH_SETS), safer=0.02)
+TWELFTH_RULE = ThirdRule(sets=tuple(TWELFTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 13: a more cautious partner") before its runs:
 the ninth rule's clauses on the twelfth sets."""
 
