@@ -62,6 +62,7 @@ from dataclasses import replace
 from typing import Any
 
 from daac.agents.config import CAUTIOUS_C_T, DEPLOYED_C_T
+from daac.eval import validation
 from daac.eval.factory import make_policy, setup_named
 from daac.eval.setups import PARTNER_C_T, SEEK_C_T, SEEK_D_G
 from daac.eval.validation import (
@@ -70,34 +71,16 @@ from daac.eval.validation import (
     DEFAULT_RULE,
     DEPLOYED_C_T_GRID,
     DG_GRID,
-    EIGHTH_RULE,
-    EIGHTH_SETS,
-    ELEVENTH_RULE,
-    ELEVENTH_SETS,
-    FIFTH_RULE,
-    FIFTH_SETS,
-    FOURTH_RULE,
-    FOURTH_SETS,
     K_D_C_T_GRID,
     LOW_C_T_GRID,
-    NINTH_RULE,
-    NINTH_SETS,
     PLANNER_RULE,
     PLANNER_SETS,
     ROOM_RULE,
     ROOM_SETS,
     SECOND_RULE,
     SECOND_SETS,
-    SEVENTH_RULE,
-    SEVENTH_SETS,
-    SIXTH_RULE,
-    SIXTH_SETS,
-    TENTH_RULE,
-    TENTH_SETS,
     THIRD_RULE,
     THIRD_SETS,
-    TWELFTH_RULE,
-    TWELFTH_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
@@ -409,17 +392,22 @@ def _planner_ct(setup: str) -> None:
         print(f"the new planner_c_t of {setup}: {chosen:g}")
 
 
+WHAT = {  # what each pooled test was declared for (--help)
+    "third": "session 8's third sets",
+    "fourth": "session 8's fourth sets",
+    "fifth": "session 9's fifth sets",
+    "sixth": "session 9's second look: sixth sets",
+    "seventh": "session 9's peng recipe: 7th sets",
+    "eighth": "8th sets: session 12's verdict",
+    "ninth": "9th sets: session 12's D_g look",
+    "tenth": "10th sets: session 13's verdict",
+    "eleventh": "11th sets: session 13's k_D look",
+    "twelfth": "12th sets: session 13's third look",
+    "thirteenth": "13th sets: session 14's two looks",
+}
 POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
-    "third": (THIRD_RULE, THIRD_SETS),  # the tests judged by the third rule's clauses
-    "fourth": (FOURTH_RULE, FOURTH_SETS),
-    "fifth": (FIFTH_RULE, FIFTH_SETS),
-    "sixth": (SIXTH_RULE, SIXTH_SETS),
-    "seventh": (SEVENTH_RULE, SEVENTH_SETS),
-    "eighth": (EIGHTH_RULE, EIGHTH_SETS),
-    "ninth": (NINTH_RULE, NINTH_SETS),
-    "tenth": (TENTH_RULE, TENTH_SETS),
-    "eleventh": (ELEVENTH_RULE, ELEVENTH_SETS),
-    "twelfth": (TWELFTH_RULE, TWELFTH_SETS),
+    test: (getattr(validation, f"{test.upper()}_RULE"), getattr(validation, f"{test.upper()}_SETS"))
+    for test in WHAT  # the tests judged by the third rule's clauses
 }
 
 
@@ -428,16 +416,8 @@ def main() -> None:
     ap.add_argument("setups", nargs="+", help="the default setup first, then challengers")
     ap.add_argument("--second", action="store_true", help="session 7's pooled second test")
     ap.add_argument("--rooms", action="store_true", help="session 8's floor on the paper rooms")
-    ap.add_argument("--third", action="store_true", help="session 8's third sets")
-    ap.add_argument("--fourth", action="store_true", help="session 8's fourth sets")
-    ap.add_argument("--fifth", action="store_true", help="session 9's fifth sets")
-    ap.add_argument("--sixth", action="store_true", help="session 9's second look: sixth sets")
-    ap.add_argument("--seventh", action="store_true", help="session 9's peng recipe: 7th sets")
-    ap.add_argument("--eighth", action="store_true", help="8th sets: session 12's verdict")
-    ap.add_argument("--ninth", action="store_true", help="9th sets: session 12's D_g look")
-    ap.add_argument("--tenth", action="store_true", help="10th sets: session 13's verdict")
-    ap.add_argument("--eleventh", action="store_true", help="11th sets: session 13's k_D look")
-    ap.add_argument("--twelfth", action="store_true", help="12th sets: session 13's third look")
+    for test, what in WHAT.items():
+        ap.add_argument(f"--{test}", action="store_true", help=what)
     ap.add_argument(
         "--tune",
         choices=sorted([*GRIDS, LOOK]),
@@ -449,9 +429,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --twelfth")
+        ap.error("--shield goes with one of --second ... --thirteenth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --twelfth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --thirteenth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

@@ -322,6 +322,15 @@ TWELFTH_RULE = ThirdRule(sets=tuple(TWELFTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 13: a more cautious partner") before its runs:
 the ninth rule's clauses on the twelfth sets."""
 
+THIRTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_100_000)
+"""Session 14's thirteenth sets (its two looks): the third sets' sizes on seeds
+1600000-1600005."""
+
+THIRTEENTH_RULE = ThirdRule(sets=tuple(THIRTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 14") before its runs: the ninth rule's clauses
+on the thirteenth sets, for a fresh draw of the partner recipe and a ``combine: min``
+ensemble alike."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
