@@ -266,9 +266,9 @@ def load_checkpoint(
             not match the spec, non-finite weights).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
-    if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as their mean
+    if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as one
         file = d / ENSEMBLE_META
-        kind, paths = member_paths(read_json(file, what=f"ensemble {ENSEMBLE_META}"), file)
+        kind, combine, paths = member_paths(read_json(file, what=f"ensemble {ENSEMBLE_META}"), file)
         if expect_kind is not None and kind != expect_kind:
             raise DaacInputError(
                 f"this is a {kind!r} ensemble", file=file, field="kind", expected=expect_kind
@@ -276,7 +276,7 @@ def load_checkpoint(
         loaded = [
             load_checkpoint(p, expect_kind=kind, expect_actions=expect_actions) for p in paths
         ]
-        return combine_members(loaded, paths, file)
+        return combine_members(loaded, paths, file, combine)
     meta_path, weights_path = d / MODEL_META, d / MODEL_WEIGHTS
     meta = read_json(meta_path, what=f"checkpoint metadata {MODEL_META}")
     missing = [k for k in REQUIRED_META_KEYS if k not in meta]

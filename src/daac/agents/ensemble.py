@@ -1,10 +1,16 @@
-"""An ensemble of same-kind dueling networks: the mean of their Q and of their V.
+"""An ensemble of same-kind dueling networks: the mean (or the minimum) of their Q and V.
 
 Several training seeds of one recipe make networks whose values differ most
 where each extrapolates, i.e. in states its training never reached (docs/TRAINING.md,
 "An ensemble of Avoidance networks"). The mean of K dueling networks is again
 eq. (8): V = mean_k V_k and A = mean_k (A_k - mean_a A_k), so Q = V + A is the mean
 of the members' Q, and a composition reads V_o from it unchanged (eqs. 14-18).
+
+``combine: min`` answers as the most pessimistic member instead: each action's Q is
+the lowest member Q, and V the lowest member V. An action then counts as safe only
+if every member says so, and eq. (16)'s lambda rises where any member sees danger
+(docs/TRAINING.md, "Session 14"). The result is no longer a dueling network (Q - V
+need not average to 0 over actions), but the rules read only Q and V.
 
 On disk an ensemble is a folder holding ``ensemble.json``::
 
@@ -35,22 +41,25 @@ from daac.errors import DaacInputError, reject_unknown_keys
 
 ENSEMBLE_META = "ensemble.json"
 ENSEMBLE_FORMAT_VERSION = 1
-COMBINE = ("mean",)
+COMBINE = ("mean", "min")
 _KEYS = ("format_version", "kind", "combine", "members")
 
 
 class EnsembleNet(DuelingNet):
-    """K dueling networks of one kind and action table, answered as their mean.
+    """K dueling networks of one kind and action table, answered as their mean or minimum.
 
     A DuelingNet to every caller (``q_and_v``, ``forward``, ``kind``,
     ``num_actions``); it has no layers of its own, so it skips the base's
     constructor and keeps the members in ``members``.
     """
 
-    def __init__(self, members: Sequence[DuelingNet]) -> None:
+    def __init__(self, members: Sequence[DuelingNet], combine: str = "mean") -> None:
         nn.Module.__init__(self)
         if not members:
             raise ValueError("an ensemble needs at least one member")
+        if combine not in COMBINE:
+            raise ValueError(f"unknown combine rule {combine!r}; expected one of {COMBINE}")
+        self.combine = combine
         kinds = {m.kind for m in members}
         actions = {m.num_actions for m in members}
         if len(kinds) > 1 or len(actions) > 1:
@@ -66,17 +75,21 @@ class EnsembleNet(DuelingNet):
         self.layer_norm = any(m.layer_norm for m in members)
 
     def q_and_v(self, obs: Obs) -> tuple[torch.Tensor, torch.Tensor]:
-        """The members' mean Q (B, A) and mean V (B,)."""
+        """The members' mean (``combine: min``: lowest) Q (B, A) and V (B,)."""
         qs, vs = zip(*(m.q_and_v(obs) for m in self._nets), strict=True)
-        return torch.stack(qs).mean(0), torch.stack(vs).mean(0)
+        q, v = torch.stack(qs), torch.stack(vs)
+        if self.combine == "min":
+            return q.amin(0), v.amin(0)
+        return q.mean(0), v.mean(0)
 
     @property
     def spec(self) -> dict[str, Any]:
-        return {"kind": self.kind, "ensemble": [m.spec for m in self._nets]}
+        spec = {"kind": self.kind, "ensemble": [m.spec for m in self._nets]}
+        return spec if self.combine == "mean" else {**spec, "combine": self.combine}
 
 
-def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
-    """The kind and the member folders an ``ensemble.json`` document names.
+def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, str, list[Path]]:
+    """The kind, the combine rule and the member folders an ``ensemble.json`` names.
 
     Raises:
         DaacInputError: naming ``file`` and the field (unknown keys, a wrong
@@ -97,7 +110,10 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
     combine = doc.get("combine", "mean")
     if combine not in COMBINE:
         raise DaacInputError(
-            f"unknown combine rule {combine!r}", file=file, field="combine", expected="mean"
+            f"unknown combine rule {combine!r}",
+            file=file,
+            field="combine",
+            expected=" or ".join(COMBINE),
         )
     members = doc.get("members")
     if not isinstance(members, list) or not members or not all(isinstance(m, str) for m in members):
@@ -125,11 +141,14 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, list[Path]]:
             raise DaacInputError(
                 f"member {m!r} {problem}", file=file, field="members", expected=where
             )
-    return kind, [file.parent / m for m in members]
+    return kind, combine, [file.parent / m for m in members]
 
 
 def combine_members(
-    loaded: Sequence[tuple[DuelingNet, dict[str, Any]]], paths: Sequence[Path], file: Path
+    loaded: Sequence[tuple[DuelingNet, dict[str, Any]]],
+    paths: Sequence[Path],
+    file: Path,
+    combine: str = "mean",
 ) -> tuple[EnsembleNet, dict[str, Any]]:
     """The ensemble of loaded members and its meta: member 0's, plus ``ensemble``.
 
@@ -137,8 +156,8 @@ def combine_members(
     constants aside) and drive the same action table (``actions`` null: the env's
     default, Table 1), so the meta's ``input`` / ``actions`` (what eval and export
     check) hold for all.
-    ``weights.sha256`` is the SHA-256 of the members' weight hashes in order
-    (one id per ensemble for provenance).
+    ``weights.sha256`` is the SHA-256 of the members' weight hashes in order, and of
+    the combine rule where it is not the mean (one id per ensemble for provenance).
 
     Raises:
         DaacInputError: naming the member whose input or actions differ from member 0's
@@ -166,7 +185,7 @@ def combine_members(
                 expected="members trained on the same observations and action table",
             )
     try:
-        net = EnsembleNet(nets)
+        net = EnsembleNet(nets, combine)
     except ValueError as exc:
         raise DaacInputError(str(exc), file=file, field="members") from None
     shas = [str((m.get("weights") or {}).get("sha256")) for m in metas]
@@ -175,10 +194,12 @@ def combine_members(
         "members": [p.name for p in paths],
         "sha256": shas,
         "metrics": [m.get("metrics") for m in metas],
+        "combine": combine,
     }
+    ident = "\n".join(shas if combine == "mean" else [*shas, f"combine {combine}"])
     meta["weights"] = {
         "file": ENSEMBLE_META,
-        "sha256": hashlib.sha256("\n".join(shas).encode()).hexdigest(),
+        "sha256": hashlib.sha256(ident.encode()).hexdigest(),
     }
     net.eval()
     return net, meta
@@ -193,15 +214,23 @@ def _read(meta: Mapping[str, Any]) -> Any:
     return value
 
 
-def write_ensemble(out: str | Path, members: Sequence[str | Path], kind: str) -> Path:
+def write_ensemble(
+    out: str | Path, members: Sequence[str | Path], kind: str, combine: str = "mean"
+) -> Path:
     """Copy the checkpoint folders ``members`` into ``out/m0``, ``out/m1``, ... and write
     ``out/ensemble.json`` last, so a reader never sees an ensemble with missing members.
+    ``combine`` is how the members answer together (:data:`COMBINE`).
 
     ``out`` must not exist yet (the folder is built beside it and moved into place).
 
     Raises:
-        DaacInputError: ``out`` exists, or a member is no checkpoint folder.
+        DaacInputError: ``out`` exists, a member is no checkpoint folder, or
+            ``combine`` is unknown.
     """
+    if combine not in COMBINE:
+        raise DaacInputError(
+            f"unknown combine rule {combine!r}", field="combine", expected=" or ".join(COMBINE)
+        )
     out = Path(out)
     if out.exists():
         raise DaacInputError("already exists", file=out, expected="a new folder")
@@ -218,7 +247,7 @@ def write_ensemble(out: str | Path, members: Sequence[str | Path], kind: str) ->
             (tmp / name).mkdir()
             for f in ("model.json", "model.safetensors"):
                 shutil.copyfile(src / f, tmp / name / f)
-        doc = {"format_version": ENSEMBLE_FORMAT_VERSION, "kind": kind, "combine": "mean"}
+        doc = {"format_version": ENSEMBLE_FORMAT_VERSION, "kind": kind, "combine": combine}
         atomic_write_json(tmp / ENSEMBLE_META, {**doc, "members": names})
         tmp.rename(out)
     except BaseException:

@@ -359,13 +359,13 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
         raise DaacInputError(n, field="members", expected="two or more networks, or --sweep DIR")
     else:
         paths = [resolve_weights(m, kind=kind, field="members") for m in args.members]
-    out = write_ensemble(args.out, paths, kind)
+    out = write_ensemble(args.out, paths, kind, args.combine)
     try:  # every member checked as a checkpoint, and against the first one
         load_checkpoint(out, expect_kind=kind)
     except DaacInputError:
         shutil.rmtree(out)
         raise
-    print(f"{kind} ensemble of {len(paths)} networks written to {out}/")
+    print(f"{kind} ensemble ({args.combine}) of {len(paths)} networks written to {out}/")
     return 0
 
 

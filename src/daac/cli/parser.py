@@ -285,6 +285,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     en.add_argument("--out", required=True, help="new folder (use it as --avoid-weights OUT)")
     en.add_argument(
+        "--combine",
+        choices=("mean", "min"),
+        default="mean",
+        help="how the members answer: their mean Q and V, or the lowest member's (pessimistic)",
+    )
+    en.add_argument(
         "--kind", choices=("goal", "avoid"), help="network kind (default avoid; --sweep: its skill)"
     )
     en.add_argument("members", nargs="*", help=f"two or more: {WEIGHTS_HELP}")

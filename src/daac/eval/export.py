@@ -73,7 +73,7 @@ def _sequential_ops(seq: nn.Sequential, prefix: str) -> list[dict[str, Any]]:
 def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The ``networks.<name>`` entry of navigator.json and the arrays it names.
 
-    An ensemble's entry is ``{"combine": "mean", "members": [entry, ...], ...}`` whose
+    An ensemble's entry is ``{"combine": "mean" | "min", "members": [entry, ...], ...}`` whose
     member ``k`` names its arrays ``members.<k>.<name>`` (the EnsembleNet's own
     state-dict names), all in one file.
     """
@@ -92,7 +92,7 @@ def network_spec(net: DuelingNet) -> tuple[dict[str, Any], dict[str, np.ndarray]
             "kind": net.kind,
             "input_size": members[0]["input_size"],
             "num_actions": net.num_actions,
-            "combine": "mean",
+            "combine": net.combine,
             "members": members,
         }
         return entry, arrays
@@ -364,7 +364,9 @@ Each member is a network entry as above (`layers`, `value`, `advantage`,
 `members.<k>.<name>` (k = 0 .. K-1) in the entry's file. `combine: mean`:
 run every member on the input, then `Q = (Q_0 + ... + Q_{K-1}) / K` and
 `V = (V_0 + ... + V_{K-1}) / K` (the mean of dueling networks is again
-dueling, eq. 8). The rule below reads `V_o` and `Q_o` from these means.
+dueling, eq. 8). `combine: min`: `Q[a] = min_k Q_k[a]` for each action and
+`V = min_k V_k` (the most pessimistic member; a reader that knows only `mean`
+refuses it). The rule below reads `V_o` and `Q_o` from these.
 `source.avoid_members` lists the members' checkpoint folders and weight hashes.
 
 ## Decision (`rule`, eqs. 14-17)

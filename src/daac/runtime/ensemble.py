@@ -1,4 +1,4 @@
-"""An exported ensemble of networks on numpy: the mean of its members' Q and V.
+"""An exported ensemble of networks on numpy: the mean (or minimum) of its members' Q and V.
 
 A ``networks.<name>`` entry of navigator.json is either one network (its
 ``layers`` / ``value`` / ``advantage``, read by :class:`~daac.runtime.nets.CompiledNet`)
@@ -11,6 +11,8 @@ whose members are network entries (without ``file`` / ``sha256``) naming their a
 ``members.<k>.<name>`` in the one safetensors file of the entry. Its Q is the mean
 of the members' Q and its V the mean of their V, as ``daac.agents.ensemble.EnsembleNet``
 (the mean of dueling networks is again eq. 8, so the rules read V_o from it unchanged).
+With ``"combine": "min"`` its Q is the lowest member Q of each action and its V the
+lowest member V, as the EnsembleNet of that rule (docs/TRAINING.md, "Session 14").
 """
 
 from __future__ import annotations
@@ -24,12 +26,13 @@ from daac.errors import DaacInputError, reject_unknown_keys
 from daac.runtime.fused import FusedNet, fuse
 from daac.runtime.nets import F32, CompiledNet, compile_network, layer_names
 
-COMBINE = ("mean",)
+COMBINE = ("mean", "min")
 ENTRY_KEYS = ("kind", "input_size", "num_actions", "combine", "members", "file", "sha256")
 
 
 class MeanNet:
-    """K compiled networks answered as one: ``q_and_v(x) -> (mean Q (B, A), mean V (B,))``.
+    """K compiled networks answered as one: ``q_and_v(x) -> (mean Q (B, A), mean V (B,))``,
+    or with ``combine="min"`` the members' lowest Q and V (member by member, never fused).
 
     Members of one architecture (every shipped one) run fused as one stream
     (:mod:`daac.runtime.fused`: at batch 1 about 1.6x one network for K = 3 and
@@ -38,13 +41,17 @@ class MeanNet:
     float32 sums divided by K once, as torch's ``stack(...).mean(0)`` does.
     """
 
-    def __init__(self, members: list[CompiledNet], name: str) -> None:
+    def __init__(self, members: list[CompiledNet], name: str, combine: str = "mean") -> None:
+        if combine not in COMBINE:
+            raise ValueError(f"unknown combine rule {combine!r}; expected one of {COMBINE}")
         self.name = name
         self.members = members
+        self.combine = combine
         self.input_size = members[0].input_size
         self.num_actions = members[0].num_actions
         self._k = F32(len(members))
-        self.fused: FusedNet | None = fuse(members)
+        # the fused head folds the mean into one product: a minimum does not fold
+        self.fused: FusedNet | None = fuse(members) if combine == "mean" else None
 
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Q (B, A) and V (B,) for raw inputs (B, input_size): the members' means."""
@@ -57,6 +64,12 @@ class MeanNet:
         h = np.asarray(x, dtype=F32)
         q, v = self.members[0].q_and_v(h)
         q, v = q.copy(), v.copy()  # views of the first member's output buffer
+        if self.combine == "min":
+            for net in self.members[1:]:
+                qk, vk = net.q_and_v(h)
+                np.minimum(q, qk, out=q)
+                np.minimum(v, vk, out=v)
+            return q, v
         for net in self.members[1:]:
             qk, vk = net.q_and_v(h)
             q += qk
@@ -101,7 +114,7 @@ def compile_entry(
         raise DaacInputError(
             f"combine is {entry.get('combine')!r}",
             field=f"{where}.combine",
-            expected="mean (the members' mean Q and V)",
+            expected="mean (the members' mean Q and V) or min (their lowest)",
         )
     members = entry.get("members")
     if not isinstance(members, list) or not members:
@@ -145,4 +158,4 @@ def compile_entry(
                 field=f"{where}.members[{k}]",
                 expected=f"the entry's input_size {want[0]} and num_actions {want[1]}",
             )
-    return MeanNet(nets, name)
+    return MeanNet(nets, name, str(entry["combine"]))

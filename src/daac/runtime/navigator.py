@@ -198,7 +198,7 @@ class Navigator:
 
     @property
     def avoid_members(self) -> int:
-        """How many Avoidance networks V_o and Q_o are the mean of (1: a single network)."""
+        """How many Avoidance networks V_o and Q_o are the mean (or minimum) of (1: one)."""
         return len(self.avoid_net.members) if isinstance(self.avoid_net, MeanNet) else 1
 
     def behind_planner(self) -> Navigator:
@@ -212,13 +212,14 @@ class Navigator:
         return out
 
     def summary(self) -> str:
-        """``rule, backend`` (+ ``avoid: mean of K networks``, + ``c_T a (b on a path)``
-        when the export has a planner c_T), for a node's start-up log."""
+        """``rule, backend`` (+ ``avoid: mean of K networks`` or ``min of``, + ``c_T a (b on
+        a path)`` when the export has a planner c_T), for a node's start-up log."""
         k = self.avoid_members
+        how = self.avoid_net.combine if isinstance(self.avoid_net, MeanNet) else "mean"
         pc = self.rule.planner_c_t if self.rule.name == "daac" else None
         return (
             f"{self.rule.name}, {self.backend}"
-            + (f", avoid: mean of {k} networks" if k > 1 else "")
+            + (f", avoid: {how} of {k} networks" if k > 1 else "")
             + (f", c_T {self.rule.c_t:g} ({pc:g} on a path)" if pc is not None else "")
         )
 

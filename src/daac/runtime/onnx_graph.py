@@ -140,16 +140,17 @@ def build_onnx(
         q = "q_g" if net == "goal" else "q_o"
         members = spec.get("members")
         fused = None
-        if members and fuse_members:  # an ensemble as one stream (onnx_fused)
+        pooling = "Min" if spec.get("combine") == "min" else "Mean"
+        if members and fuse_members and pooling == "Mean":  # one stream (onnx_fused)
             fused = fused_members(nodes, inits, fresh, net, members, arrays[net], x, q)
         if fused is not None:
             v = fused
-        elif members:  # one subgraph per member: the mean of their Q and of their V
+        elif members:  # one subgraph per member: the mean (or min) of their Q and of their V
             qs = [fresh(f"{net}_q") for _ in members]
             vs = [dueling(net, m, x, qk) for m, qk in zip(members, qs, strict=True)]
             v = fresh(f"{net}_v")
-            nodes.append(helper.make_node("Mean", qs, [q]))
-            nodes.append(helper.make_node("Mean", vs, [v]))
+            nodes.append(helper.make_node(pooling, qs, [q]))
+            nodes.append(helper.make_node(pooling, vs, [v]))
         else:
             v = dueling(net, spec, x, q)
         if net == "avoid":
