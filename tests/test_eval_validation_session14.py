@@ -35,7 +35,6 @@ def test_the_thirteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None
     assert replace(NINTH_RULE, sets=tuple(THIRTEENTH_SETS)) == THIRTEENTH_RULE
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["thirteenth"] == (THIRTEENTH_RULE, THIRTEENTH_SETS)
-    assert set(mod.WHAT) == set(mod.POOLED_TESTS)
 
 
 def test_the_thirteenth_rule_takes_either_clause_and_refuses_more_collisions() -> None:

@@ -281,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     en = sub.add_parser(
         "ensemble",
         formatter_class=_Help,
-        help="combine trained networks of one kind into one, the mean of their Q and V",
+        help="combine trained networks of one kind into one: the mean (or min) of their Q and V",
     )
     en.add_argument("--out", required=True, help="new folder (use it as --avoid-weights OUT)")
     en.add_argument(

@@ -140,7 +140,9 @@ def build_onnx(
         q = "q_g" if net == "goal" else "q_o"
         members = spec.get("members")
         fused = None
-        pooling = "Min" if spec.get("combine") == "min" else "Mean"
+        pooling = {"mean": "Mean", "min": "Min"}.get(str(spec.get("combine")), "")
+        if members and not pooling:  # compile_entry refuses it first; never a silent Mean
+            raise ValueError(f"networks.{net}.combine {spec.get('combine')!r} is not mean or min")
         if members and fuse_members and pooling == "Mean":  # one stream (onnx_fused)
             fused = fused_members(nodes, inits, fresh, net, members, arrays[net], x, q)
         if fused is not None:
