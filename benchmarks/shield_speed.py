@@ -78,6 +78,7 @@ def main() -> None:
     ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
     ap.add_argument("--setup", default="seek", help="composition setup (seek, ensemble, ...)")
     ap.add_argument("--members", type=int, help="runtime rows: a K-member avoid ensemble")
+    ap.add_argument("--avoid-weights", help="the setup with this Avoidance network (or ensemble)")
     ap.add_argument(
         "--unfused", action="store_true", help="runtime rows also member by member (as before)"
     )
@@ -85,7 +86,7 @@ def main() -> None:
     torch.set_num_threads(1)  # as the runner does: small nets, shared cores
     res = run_episodes(
         frozen_episodes("cluttered", 20, 200_000),
-        make_policy("daac", setup=args.setup),
+        make_policy("daac", setup=args.setup, avoid_weights=args.avoid_weights),
         seed=200_000,
         record=True,
     )
@@ -94,7 +95,9 @@ def main() -> None:
     rng = np.random.default_rng(0)
     worst = rng.uniform(0.06, 4.0, scans.shape).astype(np.float32)
     tmp = Path(tempfile.mkdtemp())
-    avoid = None
+    avoid = args.avoid_weights
+    if args.members and avoid:
+        ap.error("--members builds its own ensemble: give it or --avoid-weights")
     if args.members:
         from runtime_speed import perturbed_ensemble
 
@@ -102,7 +105,7 @@ def main() -> None:
     folder = export_navigator(tmp / args.setup, setup_named(args.setup), avoid_weights=avoid)
     print(f"runtime: {Navigator.load(folder).summary()}")
     backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
-    daac = make_policy("daac", setup=args.setup)
+    daac = make_policy("daac", setup=args.setup, avoid_weights=args.avoid_weights)
     for model in args.models:
         config = ShieldConfig(polyline=model == "polyline")
         print(f"\n=== the scan as {model}")
@@ -123,7 +126,10 @@ def measure(
     acts = args.shield_actions
     robot = RobotConfig() if acts is None else RobotConfig(actions=ACTION_SETS[acts])
     shield = Shield(robot, LidarConfig(), config)
-    shielded = make_policy("daac", setup=args.setup, shield=config, shield_actions=acts)
+    shielded = make_policy(
+        "daac", setup=args.setup, avoid_weights=args.avoid_weights, shield=config,
+        shield_actions=acts,
+    )  # fmt: skip
     cfg = shield.config
     print(f"{len(scans)} recorded decisions; margin {cfg.margin:g} m, lead {cfg.lead:g} s,"
           f" tier-3 horizon {cfg.horizon:.3f} s")  # fmt: skip
