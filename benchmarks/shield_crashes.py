@@ -6,6 +6,9 @@
 Traces of the recovery shield (``daac eval ... --shield --shield-actions spin-stop``)
 need the same ``--shield-actions spin-stop`` here: the replayed shield must know the
 actions the robot could run, or its verdicts are a Table 1 shield's ("replay differs").
+Traces run with the hold (``ShieldConfig.hold_margin``, ``benchmarks/shield_hold.py``)
+need the same ``--hold-margin``: each replayed decision is then held as the recorded
+one was (read off the recorded tiers and actions, :func:`held_plan`).
 
 For every collision among the traces, the world is rebuilt from the scenario
 and seed (``frozen_episodes``) and the shield's decisions are replayed:
@@ -29,6 +32,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +52,24 @@ def full_lidar(lidar: LidarConfig) -> LidarConfig:
     beams = int(round(2 * math.pi / step))
     return LidarConfig(beams=beams, fov=2 * math.pi * (beams - 1) / beams,
                        range_max=lidar.range_max, noise_std=0.0)  # fmt: skip
+
+
+def held_plan(tr, shield: Shield, t: int) -> np.ndarray:
+    """A plan (1, 5) for replaying decision t: no escape, held as the recorded shield was.
+
+    The kernel's rule: a tier-0 decision holds the robot and it stays held while the
+    action run stays put (v = 0); only with ``hold_margin`` > 0 and a set that can stay.
+    """
+    plan = Shield.new_plan(1)
+    tiers = tr.policy_data.get("shield_tier")
+    if tiers is None or not (shield.config.hold_margin > 0 and shield.can_stay):
+        return plan
+    still = shield.actions[:, 0] == 0.0
+    held = False
+    for s in range(t):
+        held = bool(still[int(tr.action[s])]) and (int(tiers[s]) == 0 or held)
+    plan[0, 4] = int(held)
+    return plan
 
 
 def diagnose(tr, world, shield: Shield, shield360: Shield) -> dict:
@@ -77,9 +99,10 @@ def diagnose(tr, world, shield: Shield, shield360: Shield) -> dict:
     rec = tr.scan[t_star].astype(np.float64)
     ex270 = scan_world(world, pose, shield.lidar.angles, shield.lidar.range_max)
     ex360 = scan_world(world, pose, shield360.lidar.angles, shield360.lidar.range_max)
-    ok_rec = shield.decide(rec[None], np.array([a])).allowed[0, a]
-    ok_270 = shield.decide(ex270, np.array([a])).allowed[0, a]
-    ok_360 = shield360.decide(ex360, np.array([a])).allowed[0, a]
+    plan = held_plan(tr, shield, t_star)
+    ok_rec = shield.decide(rec[None], np.array([a]), plan=plan.copy()).allowed[0, a]
+    ok_270 = shield.decide(ex270, np.array([a]), plan=plan.copy()).allowed[0, a]
+    ok_360 = shield360.decide(ex360, np.array([a]), plan=plan.copy()).allowed[0, a]
     out.update(allowed_recorded=bool(ok_rec), allowed_exact270=bool(ok_270),
                allowed_exact360=bool(ok_360))  # fmt: skip
     if not ok_rec:
@@ -102,7 +125,8 @@ def _break(tr, world, shield: Shield, shield360: Shield, t1: int) -> str:
     ex270 = scan_world(world, pose, shield.lidar.angles, shield.lidar.range_max)
     ex360 = scan_world(world, pose, shield360.lidar.angles, shield360.lidar.range_max)
     zero = np.zeros(1, dtype=np.int64)
-    tiers = [int(sh.decide(sc, zero).tier[0]) for sh, sc in
+    plan = held_plan(tr, shield, t1 + 1)
+    tiers = [int(sh.decide(sc, zero, plan=plan.copy()).tier[0]) for sh, sc in
              ((shield, rec), (shield, ex270), (shield360, ex360))]  # fmt: skip
     if tiers[0] == 1:
         return "replay differs"
@@ -158,9 +182,10 @@ def why_certified_wrong(tr, world, shields: dict[str, Shield], t1: int) -> str:
     a = int(tr.action[t1])
     pose = tr.pose[t1 : t1 + 1]
     verdict = []
+    plan = held_plan(tr, next(iter(shields.values())), t1)
     for name, sh in shields.items():
         sc = scan_world(world, pose, getattr(sh, "angles", sh.lidar.angles), sh.lidar.range_max)
-        d = sh.decide(sc, np.array([a]))
+        d = sh.decide(sc, np.array([a]), plan=plan.copy())
         verdict.append((name, bool(d.tier[0] == 1 and d.allowed[0, a])))
     bad = [n for n, ok in verdict if not ok]
     return f"a{a + 1} at t1 forbidden by: {', '.join(bad)}" if bad else "all exact lidars allow it"
@@ -176,6 +201,10 @@ def main() -> None:
     ap.add_argument("dir")
     ap.add_argument("--seed", type=int, required=True, help="the seed the traces were run with")
     ap.add_argument("--margin", type=float, default=None)
+    ap.add_argument(
+        "--hold-margin", type=float, default=None,
+        help="m: the recorded shield's ShieldConfig.hold_margin (default: the default's)",
+    )  # fmt: skip
     ap.add_argument(
         "--shield-actions",
         default=None,
@@ -201,7 +230,12 @@ def main() -> None:
         eps = tuple(eps[i % len(eps)] for i in range(n_eps))
     cfg = ShieldConfig()
     if args.margin is not None:
-        cfg = ShieldConfig(margin=args.margin)
+        cfg = replace(cfg, margin=args.margin)
+    if args.hold_margin is not None:
+        try:
+            cfg = replace(cfg, hold_margin=args.hold_margin)
+        except ValueError as e:
+            ap.error(str(e))
     lidar = LidarConfig(noise_std=0.0)
     try:
         robot = robot_for(args.shield_actions)

@@ -76,6 +76,12 @@ def main() -> None:
         "--batches", type=int, nargs="*", default=[1, 64], help="batch sizes of the eval-path rows"
     )
     ap.add_argument("--shield-actions", help="recovery actions: an action set (spin-stop)")
+    ap.add_argument(
+        "--hold-margin",
+        type=float,
+        default=ShieldConfig().hold_margin,
+        help="m: ShieldConfig.hold_margin (the held robot's extra clearance; default the default)",
+    )
     ap.add_argument("--setup", default="seek", help="composition setup (seek, ensemble, ...)")
     ap.add_argument("--members", type=int, help="runtime rows: a K-member avoid ensemble")
     ap.add_argument("--avoid-weights", help="the setup with this Avoidance network (or ensemble)")
@@ -107,7 +113,7 @@ def main() -> None:
     backends = ["numpy"] + (["onnxruntime"] if Navigator.load(folder).backend != "numpy" else [])
     daac = make_policy("daac", setup=args.setup, avoid_weights=args.avoid_weights)
     for model in args.models:
-        config = ShieldConfig(polyline=model == "polyline")
+        config = ShieldConfig(polyline=model == "polyline", hold_margin=args.hold_margin)
         print(f"\n=== the scan as {model}")
         measure(config, daac, folder, backends, scans, goals, worst, args)
 

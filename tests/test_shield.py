@@ -18,6 +18,7 @@ from _policies import Seeker, Straight
 from daac.eval.runner import frozen_episodes, run_episodes
 from daac.safety import Shield, ShieldConfig
 from daac.safety.policy import ShieldedPolicy, policy_rank
+from daac.safety.shield import PLAN_COLS
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -320,15 +321,15 @@ def test_one_shield_method_resizes_the_plans_when_the_batch_changes() -> None:
     plan[:, 0] = 3
     assert Shield.plan_for(plan, 2) is plan
     fresh = Shield.plan_for(plan, 3)
-    assert fresh.shape == (3, 4) and (fresh[:, 0] == -1).all() and (plan[:, 0] == 3).all()
+    assert fresh.shape == (3, PLAN_COLS) and (fresh[:, 0] == -1).all() and (plan[:, 0] == 3).all()
     pol = ShieldedPolicy(Straight(), ROBOT, LIDAR)
     pol.act({"scan": np.repeat(wall_scan(1.5), 2, axis=0).astype(np.float32)})  # no reset
-    assert pol.plan.shape == (2, 4) and (pol.plan[:, 0] >= 0).all()
+    assert pol.plan.shape == (2, PLAN_COLS) and (pol.plan[:, 0] >= 0).all()
     kept = pol.plan
     pol.episode_start(np.array([True, False]))
     assert pol.plan is kept and pol.plan[0, 0] == -1 and pol.plan[1, 0] >= 0
     pol.episode_start(np.array([False, False, False]))  # three robots now: none has a plan
-    assert pol.plan.shape == (3, 4) and (pol.plan[:, 0] == -1).all()
+    assert pol.plan.shape == (3, PLAN_COLS) and (pol.plan[:, 0] == -1).all()
 
 
 def test_polyline_joins_returns_the_disc_could_not_pass_between() -> None:

@@ -326,10 +326,16 @@ def recovery_ran(actions, kp, spin, held):  # pragma: no cover - compiled
 @nb.njit(cache=True, nogil=True)
 def shield_kernel(
     scan, cos, sin, range_max, reach, link, shadow, first, pre, pre_j, pre_n, cen, ring_r,
-    t1, cont, t2, never, near_s, can_stay, radius, margin, keep, tol, esc_act, plan, proposed, rank,
-    has_rank, nearest, vw, kp, turn, spin, stop, held, action, allowed, berth, tier,
+    t1, cont, t2, never, near_s, can_stay, radius, margin, keep, hold, tol, esc_act, plan, proposed,
+    rank, has_rank, nearest, vw, kp, turn, spin, stop, held, action, allowed, berth, tier,
 ):  # fmt: skip  # pragma: no cover - compiled
     """Check every action of every robot and pick the one that runs (see :class:`Shield`).
+
+    ``plan[i, 4]`` = 1: robot i is *held*: tier 1 needs ``margin + hold``. With
+    ``can_stay`` and ``hold`` > 0, a decision that allows nothing (tier 0) holds the
+    robot, and it stays held while the action that runs stays put (v = 0: stop, turn in
+    place), since its next scan is a redraw from the same place; an action that moves
+    ends the hold.
 
     ``kp`` < K: actions kp.. are recovery actions (:func:`recovery_row` ranks them from
     ``rank`` (N, kp), ``turn``, ``spin``, ``stop`` and each robot's ``held`` turn, which
@@ -349,14 +355,15 @@ def shield_kernel(
     safe2 = (radius + margin) ** 2
     for i in range(n):
         m = _elements(scan[i], cos, sin, range_max, reach, link, shadow, ox, oy, dx, dy)
+        need = margin + hold if plan[i, 4] != 0 else margin  # held: leaving needs the extra
         any_ok = False
         for a in range(k):  # tier 1: safe for ever
             c, ep, ej, ee = _berth(a, first, pre, pre_j, pre_n, cen, ring_r, can_stay, radius,
-                                   ox, oy, dx, dy, m, margin, margin)  # fmt: skip
+                                   ox, oy, dx, dy, m, need, need)  # fmt: skip
             berth[i, a] = c
             esc[a, 0], esc[a, 1], esc[a, 2] = ep, ej, ee
-            allowed[i, a] = c > margin
-            any_ok = any_ok or c > margin
+            allowed[i, a] = c > need
+            any_ok = any_ok or c > need
         tier[i] = 1
         pa, pp, pj, pe = plan[i, 0], plan[i, 1], plan[i, 2], plan[i, 3]
         plan[i, 0] = -1
@@ -432,6 +439,12 @@ def shield_kernel(
         action[i] = pick
         if tier[i] == 1 and not can_stay:
             _shift(plan, i, pick, esc[pick, 0], esc[pick, 1], esc[pick, 2], esc_act)
+    last = first.shape[1] - 1
+    for i in range(n):  # the hold: set in tier 0, kept while the robot stays where it is
+        a = action[i]
+        stays = first[a, last, 0] == 0.0 and first[a, last, 1] == 0.0
+        on = can_stay and hold > 0.0 and stays and (tier[i] == 0 or plan[i, 4] != 0)
+        plan[i, 4] = 1 if on else 0
     if kp < k:  # the actions ran: each robot's held recovery turn
         for i in range(n):
             held[i] = recovery_held(action[i], kp, spin, held[i])

@@ -49,8 +49,8 @@ class ShieldedPolicy:
     replaced it), ``shield_fallback`` (no action was allowed) and
     ``shield_tier`` (1 safe for ever, 2 the certified escape, 3 clear for the
     horizon, 0 fallback). Traces keep them; ``EpisodeResult.overrides``
-    counts the overridden steps. ``plan`` (N, 4) is each robot's certified
-    escape (tier 2), cleared at ``reset`` and ``episode_start``. After every
+    counts the overridden steps. ``plan`` (N, 5) is each robot's certified
+    escape (tier 2) and hold flag, cleared at ``reset`` and ``episode_start``. After every
     decision the inner policy is told the actions that ran (``executed``, if
     it has one), so a memory of the robot's motion (``hold_turn``) follows
     the shield's override.
@@ -108,6 +108,7 @@ class ShieldedPolicy:
         out["shield_shadow"] = float(cfg.shadow)
         out["shield_rank_goal"] = float(cfg.rank == "goal")  # 1: allowed actions ranked by Q_g
         out["shield_nearest"] = float(cfg.nearest)  # 1: the allowed action nearest the pick first
+        out["shield_hold_margin"] = float(cfg.hold_margin)  # m: a held robot's extra clearance
         out["shield_recovery"] = float(len(self.actions) - self.n_policy)  # extra actions
         return out
 

@@ -40,8 +40,15 @@ of :func:`daac.sim.kernels.integrate_arc`, the robot a disc of
   beam for ``shadow`` metres; returns at or beyond ``range_max`` and
   non-finite ones are "nothing there". Nothing else is read: no map, no
   pose; the only memory is tier 2's plan, the rest of an escape the shield
-  itself certified (an action sequence, not a map). What a 270 degree lidar
-  cannot see (behind the robot) is covered only by ``margin``.
+  itself certified (an action sequence, not a map), and one flag, *held*
+  (below). What a 270 degree lidar cannot see (behind the robot) is covered
+  only by ``margin``.
+* **The hold** (``hold_margin``, session 14). With an action set that can
+  stay put, a robot whose last decision allowed nothing stayed put or turned
+  in place, so its next scan is a redraw of the same surroundings: waiting
+  for one noisy draw to read clear would be selection on noise. While held,
+  tier 1 needs ``margin + hold_margin``; it stays held while what runs stays
+  put (v = 0), and the first action that moves ends the hold.
 
 The core is one numba kernel over a batch, torch-free. Imports: ``daac.sim`` only.
 """
@@ -55,6 +62,7 @@ import numpy as np
 
 from daac.safety.kernels import shield_kernel, unit_velocities
 from daac.safety.recovery import RecoveryRank
+from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -77,8 +85,15 @@ SHIELD_SHADOW: float = 0.25
 SHIELD_RANK: str = "fused"
 SHIELD_NEAREST: bool = False
 RANKS: tuple[str, ...] = ("fused", "goal")
+# session 14 (docs/shield.md, "Session 14"): the extra clearance a *held* robot's tier-1
+# check needs (its last decision allowed nothing, so it stayed put or turned in place and
+# this scan is a redraw from the same place). HOLD_MARGIN is the value the rule declared
+# from the lidar's noise (one standard deviation); SHIELD_HOLD_MARGIN the default.
+HOLD_MARGIN: float = C.LIDAR_NOISE_STD
+SHIELD_HOLD_MARGIN: float = 0.0
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
+PLAN_COLS: int = 5  # a robot's plan: the escape left (p, j, e and its action), held or not
 
 
 @dataclass(frozen=True)
@@ -110,6 +125,10 @@ class ShieldConfig:
             the Goal network's Q; a policy without one keeps its own ranking).
         nearest: the allowed action nearest the policy's pick in
             (v / v_max, w / w_max) runs, the ranking only breaking ties.
+        hold_margin: metres; with an action set that can stay put, a robot whose
+            last decision allowed no action (tier 0) is held: its tier-1 check
+            needs ``margin + hold_margin`` until an action that moves runs (0:
+            off). One flag per robot in the plan (column 4), cleared with it.
     """
 
     margin: float = SHIELD_MARGIN
@@ -121,6 +140,7 @@ class ShieldConfig:
     shadow: float = SHIELD_SHADOW
     rank: str = SHIELD_RANK
     nearest: bool = SHIELD_NEAREST
+    hold_margin: float = SHIELD_HOLD_MARGIN
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.margin) and self.margin >= 0):
@@ -135,6 +155,8 @@ class ShieldConfig:
             raise ValueError(f"shield shadow must be > 0 m (inf: no limit), got {self.shadow}")
         if self.rank not in RANKS:
             raise ValueError(f"shield rank must be one of {RANKS}, got {self.rank!r}")
+        if not (math.isfinite(self.hold_margin) and self.hold_margin >= 0):
+            raise ValueError(f"shield hold_margin must be >= 0 m, got {self.hold_margin}")
         if not (math.isfinite(self.sample_spacing) and self.sample_spacing > 0):
             raise ValueError(f"shield sample_spacing must be > 0 m, got {self.sample_spacing}")
 
@@ -305,10 +327,11 @@ class Shield:
     ) -> ShieldDecision:
         """Shield the policy's ``proposed`` actions (N,) given scans (N, beams) in metres.
 
-        ``plan``: (N, 4) int64, each robot's
-        escape left from its last decision (row ``[-1, 0, 0, 0]``: none),
-        read and updated in place; :meth:`new_plan` makes one. Without it
-        every decision starts with no plan (tier 2 never runs).
+        ``plan``: (N, 5) int64, each robot's
+        escape left from its last decision (columns 0-3, ``[-1, 0, 0, 0]``: none)
+        and whether it is held (column 4, ``ShieldConfig.hold_margin``), read and
+        updated in place; :meth:`new_plan` makes one. Without it every decision
+        starts with no plan (tier 2 never runs) and unheld.
         """
         return self.decide_with_recovery(scan, proposed, rank, plan, None)
 
@@ -344,15 +367,17 @@ class Shield:
         tier = np.empty(n, dtype=np.int64)
         if plan is None:
             plan = self.new_plan(n)
-        elif plan.shape != (n, 4) or plan.dtype != np.int64 or not plan.flags.c_contiguous:
-            raise ValueError(f"plan must be a C-contiguous ({n}, 4) int64 array (Shield.new_plan)")
+        elif plan.shape != (n, PLAN_COLS) or plan.dtype != np.int64 or not plan.flags.c_contiguous:
+            raise ValueError(
+                f"plan must be a C-contiguous ({n}, {PLAN_COLS}) int64 array (Shield.new_plan)"
+            )
         self._run(scan, prop, r, has_rank, plan, recovery, (action, allowed, berth, tier))
         return ShieldDecision(action, action != prop, allowed, tier, berth, tier == 0)
 
     @staticmethod
     def new_plan(n: int) -> np.ndarray:
-        """Plans (N, 4) for N robots that have none yet (a new episode)."""
-        plan = np.zeros((n, 4), dtype=np.int64)
+        """Plans (N, 5) for N robots that have none yet (a new episode): no escape, not held."""
+        plan = np.zeros((n, PLAN_COLS), dtype=np.int64)
         plan[:, 0] = -1
         return plan
 
@@ -397,9 +422,9 @@ class Shield:
             self._first, self._pre, self._pre_j, self._pre_n, self._cen, self._ring_r,
             self._t1, self._cont, self._t2, float(self.never), self._near_s,
             bool(self.can_stay), float(self.robot.radius), float(self.config.margin),
-            float(self.config.keep), BERTH_TOL, self._esc_act, plan, prop, r, has_rank,
-            bool(self.config.nearest), self._vw, kp, turn, spin, stop, held,
-            action, allowed, berth, tier,
+            float(self.config.keep), float(self.config.hold_margin), BERTH_TOL, self._esc_act,
+            plan, prop, r, has_rank, bool(self.config.nearest), self._vw, kp, turn, spin, stop,
+            held, action, allowed, berth, tier,
         )  # fmt: skip
 
     def decide_one(
@@ -443,6 +468,6 @@ class Shield:
         return int(action[0])
 
     def reset_one(self) -> None:
-        """Forget :meth:`decide_one`'s plan (a new episode, the robot moved by hand)."""
+        """Forget :meth:`decide_one`'s plan and hold (a new episode, the robot moved by hand)."""
         if self._one is not None:
             self._one[-1][:] = self.new_plan(1)
