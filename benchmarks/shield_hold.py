@@ -55,7 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("what", choices=("rule", "eval"), help="default_rule.py or daac eval")
     ap.add_argument("rest", nargs=argparse.REMAINDER, help="their own arguments")
     args = ap.parse_args(argv)
-    ShieldConfig(hold_margin=args.hold_margin)  # one clear error for a bad value
+    try:
+        ShieldConfig(hold_margin=args.hold_margin)
+    except ValueError as e:  # one clear error for a bad value
+        ap.error(str(e))
     print(f"shield hold_margin = {args.hold_margin:g} m", flush=True)
     if args.what == "rule":
         mod = _default_rule()

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from _policies import Straight
+from _scripts import load_script
+from daac.eval.factory import make_policy
 from daac.safety import Shield, ShieldConfig
 from daac.safety.policy import ShieldedPolicy
 from daac.safety.shield import HOLD_MARGIN, PLAN_COLS
@@ -163,3 +165,20 @@ def test_held_or_not_the_shield_reads_nothing_but_the_scan() -> None:
         pol.act(obs)
         assert obs.read == {"scan"}
     assert pol.plan[0, 4] == 1
+
+
+def test_shield_hold_script_changes_only_the_hold_of_shielded_policies() -> None:
+    """benchmarks/shield_hold.py: ``shield=True`` becomes the default config plus the hold;
+    unshielded calls and explicit configs pass through as they are."""
+    mod = load_script("shield_hold")
+    seen: list[object] = []
+    make = mod.with_hold(lambda name, **kw: seen.append(kw.get("shield")), 0.01)
+    make("daac", shield=True)
+    make("daac")
+    mine = ShieldConfig(margin=0.03)
+    make("daac", shield=mine)
+    assert seen[0] == ShieldConfig(hold_margin=0.01) and seen[1] is None and seen[2] is mine
+    policy = mod.with_hold(make_policy, 0.01)("fixed", shield=True, shield_actions="spin-stop")
+    assert policy.shield.config.hold_margin == 0.01 and policy.recovery is not None
+    with pytest.raises(SystemExit):
+        mod.main(["--hold-margin", "-1", "rule"])
