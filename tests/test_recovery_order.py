@@ -204,7 +204,7 @@ def test_a_planned_recovery_turn_sets_the_held_turn_and_the_next_decision_honour
     b = int(np.argmin(np.abs(lidar.angles + math.pi / 2)))
     side[0, b] = side[1, lidar.beams - 1 - b] = 0.19
     # each plan: turn in place away from the return, then circle away from it (clear)
-    plan = np.array([[left, left, 0, e_left], [right, right, 0, e_right]], dtype=np.int64)
+    plan = np.array([[left, left, 0, e_left, 0], [right, right, 0, e_right, 0]], dtype=np.int64)
     rec = shield.recovery(kp)
     rec.reset(2)
     straight = np.zeros(2, dtype=np.int64)

@@ -62,7 +62,6 @@ import numpy as np
 
 from daac.safety.kernels import shield_kernel, unit_velocities
 from daac.safety.recovery import RecoveryRank
-from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -89,7 +88,7 @@ RANKS: tuple[str, ...] = ("fused", "goal")
 # check needs (its last decision allowed nothing, so it stayed put or turned in place and
 # this scan is a redraw from the same place). HOLD_MARGIN is the value the rule declared
 # from the lidar's noise (one standard deviation); SHIELD_HOLD_MARGIN the default.
-HOLD_MARGIN: float = C.LIDAR_NOISE_STD
+HOLD_MARGIN: float = LidarConfig().noise_std  # the simulator's (LIDAR_NOISE_STD)
 SHIELD_HOLD_MARGIN: float = 0.0
 BERTH_TOL: float = 0.001  # metres: berths this close are equal (the ranking decides)
 BERTH_WINDOW: float = 1.0  # seconds of the tier-2 turn the fallback's berth looks at
