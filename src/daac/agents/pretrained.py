@@ -37,6 +37,9 @@ SHIPPED: dict[str, str] = {
     # the `partner` setup's skill, the default's since session 11: fast_avoid_partner (values
     # learned as DAAC's partner, seek_target: composed) over four seeds, their mean
     "avoid-partner-ensemble": "avoid",
+    # the `partner-min` setup's skill, the default's since session 14: the same four
+    # networks answered by their most pessimistic member (ensemble.json combine: min)
+    "avoid-partner-min": "avoid",
 }
 
 

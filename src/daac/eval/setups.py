@@ -46,8 +46,13 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `partner` setup, the default in sessions 11-13: the mean of its four networks
+    # (`daac` is the `partner-min` setup's since session 14)
+    "daac-partner",
+    "daac-partner+shield-spin-stop",
+    "daac-partner+planner+shield-spin-stop",
     # the `ensemble` setup, the default in sessions 8-10: the mean of three of avoid-seek's
-    # seeds (`daac` is the `partner` setup's since session 11)
+    # seeds
     "daac-ensemble",
     "daac-ensemble+shield-spin-stop",
     "daac-ensemble+planner+shield-spin-stop",
@@ -86,6 +91,10 @@ PARTNER_C_T: float = 3.0
 # the tuning sets, then NINTH_RULE's clause (c) on the ninth sets (docs/TRAINING.md
 # "Session 12: D_g"): lambda is 0 only within 0.5 m of the goal, not 1 m (seek's SEEK_D_G)
 PARTNER_D_G: float = 0.5
+
+# c_T of the "partner-min" setup: session 14's declared grid {1, ..., 5} on the tuning sets
+# (daac.eval.validation.DEPLOYED_C_T_GRID; 87.3 / 10.5 pooled, docs/TRAINING.md "Session 14")
+PARTNER_MIN_C_T: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -186,6 +195,12 @@ SETUPS: dict[str, Setup] = {
     "partner": Setup(
         "avoid-partner-ensemble", k_d=SEEK_K_D, c_t=PARTNER_C_T, d_l=SEEK_D_L, d_close=PARTNER_D_G
     ),
+    # session 14: partner's four networks answered by their most pessimistic member
+    # (combine: min: each action's lowest Q, the lowest V); c_T 3 chosen again from the
+    # declared grid {1, ..., 5} on the tuning sets, partner's other constants
+    "partner-min": Setup(
+        "avoid-partner-min", k_d=SEEK_K_D, c_t=PARTNER_MIN_C_T, d_l=SEEK_D_L, d_close=PARTNER_D_G
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
@@ -199,8 +214,10 @@ SETUPS: dict[str, Setup] = {
 # 84.1% / 12.9%; daac.eval.validation.FOURTH_RULE, docs/TRAINING.md "Session 8").
 # `partner` replaced `ensemble` by session 11's test on 800 new episodes, declared before
 # its runs (90.1% / 9.9% against 87.0% / 10.4%; daac.eval.validation.SEVENTH_RULE,
-# docs/TRAINING.md "Session 11").
-DEFAULT_SETUP = "partner"
+# docs/TRAINING.md "Session 11"). `partner-min` replaced `partner` by session 14's test on
+# 800 new episodes, declared before its runs (92.0% / 6.8% against 90.5% / 9.2%, clause
+# (c); daac.eval.validation.THIRTEENTH_RULE, docs/TRAINING.md "Session 14").
+DEFAULT_SETUP = "partner-min"
 
 
 def setup_named(name: str) -> Setup:
