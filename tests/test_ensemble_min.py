@@ -69,7 +69,7 @@ def test_the_export_decides_as_the_torch_min_ensemble(
 ) -> None:
     nav = Navigator.load(folders["nav"], backend=backend)
     assert isinstance(nav.avoid_net, MeanNet) and nav.avoid_net.combine == "min"
-    assert nav.avoid_net.fused is None  # the minimum does not fold into one head product
+    assert nav.avoid_net.fused is not None  # one stream, its head a min over members
     assert nav.summary() == f"daac, {backend}, avoid: min of 3 networks"
     composer = make_policy("daac", setup="seek", avoid_weights=str(folders["min"])).composer  # type: ignore[attr-defined]
     scan, goal = random_obs(2000, seed=5)
@@ -96,3 +96,20 @@ def test_cli_combine_min(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert "ensemble (min) of 2 networks" in done.stdout
     assert json.loads((out / ENSEMBLE_META).read_text())["combine"] == "min"
+
+
+def test_the_fused_min_is_the_member_by_member_min(folders: dict[str, Path]) -> None:
+    """numpy's one-stream path (the members' heads, then their minimum) against the
+    members run one by one, at batch 1 (the robot's) and 64."""
+    net = Navigator.load(folders["nav"], backend="numpy").avoid_net
+    assert isinstance(net, MeanNet) and net.fused is not None
+    scan, _ = random_obs(64, seed=8)
+    for x in (scan[:1], scan):
+        (q, v), (q1, v1) = net.q_and_v(x), net.q_and_v_members(x)
+        np.testing.assert_allclose(q, q1, atol=1e-5, rtol=1e-5)
+        np.testing.assert_allclose(v, v1, atol=1e-5, rtol=1e-5)
+    mean = Navigator.load(export_navigator(
+        folders["nav"].parent / "nav-mean", setup_named("seek"),
+        avoid_weights=str(folders["mean"]),
+    ), backend="numpy").avoid_net  # fmt: skip
+    assert float(np.abs(mean.q_and_v(scan)[1] - net.q_and_v(scan)[1]).max()) > 0.1

@@ -32,7 +32,7 @@ ENTRY_KEYS = ("kind", "input_size", "num_actions", "combine", "members", "file",
 
 class MeanNet:
     """K compiled networks answered as one: ``q_and_v(x) -> (mean Q (B, A), mean V (B,))``,
-    or with ``combine="min"`` the members' lowest Q and V (member by member, never fused).
+    or with ``combine="min"`` the members' lowest Q and V.
 
     Members of one architecture (every shipped one) run fused as one stream
     (:mod:`daac.runtime.fused`: at batch 1 about 1.6x one network for K = 3 and
@@ -50,8 +50,7 @@ class MeanNet:
         self.input_size = members[0].input_size
         self.num_actions = members[0].num_actions
         self._k = F32(len(members))
-        # the fused head folds the mean into one product: a minimum does not fold
-        self.fused: FusedNet | None = fuse(members) if combine == "mean" else None
+        self.fused: FusedNet | None = fuse(members, combine)
 
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Q (B, A) and V (B,) for raw inputs (B, input_size): the members' means."""

@@ -265,6 +265,22 @@ class _MeanHead:
         return y
 
 
+class _MinHead:
+    """The members' last layers and, per output, their minimum (``combine: min``):
+    (K, B, H) -> (B, 1 + A), one batched product then a min over members (a minimum
+    does not fold into one product as the mean does)."""
+
+    def __init__(self, heads: Sequence[_Linear], shared_input: bool) -> None:
+        self.shared = shared_input  # no step before the head: all read the same (B, H)
+        self.w = np.ascontiguousarray(np.stack([s.w for s in heads]), dtype=F32)  # (K, H, O)
+        self.b = np.stack([s.b for s in heads])[:, None, :].astype(F32)  # (K, 1, O)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y = np.matmul(x[None] if self.shared else x, self.w)
+        y += self.b
+        return y.min(axis=0)
+
+
 def _same(values: Sequence[object]) -> bool:
     return all(v == values[0] for v in values[1:])
 
@@ -284,9 +300,10 @@ def _conv_geometry(c: _Conv1d) -> tuple[object, ...]:
 
 
 class FusedNet:
-    """K members' mean Q (B, A) and V (B,) as one stream: ``q_and_v`` as CompiledNet's."""
+    """K members' mean (or minimum) Q (B, A) and V (B,) as one stream: ``q_and_v`` as
+    CompiledNet's."""
 
-    def __init__(self, steps: list[Step], head: _MeanHead) -> None:
+    def __init__(self, steps: list[Step], head: _MeanHead | _MinHead) -> None:
         self.steps, self.head = steps, head
 
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -297,9 +314,10 @@ class FusedNet:
         return out[:, 1:], out[:, 0]
 
 
-def fuse(members: Sequence[CompiledNet]) -> FusedNet | None:
-    """The members as one :class:`FusedNet`, or None when they differ in architecture
-    (step kinds or shapes) or hold a step it does not know (e.g. an unfolded scale)."""
+def fuse(members: Sequence[CompiledNet], combine: str = "mean") -> FusedNet | None:
+    """The members as one :class:`FusedNet` answering their mean (``combine="min"``:
+    their minimum), or None when they differ in architecture (step kinds or shapes) or
+    hold a step it does not know (e.g. an unfolded scale)."""
     nets = list(members)
     if not nets or not _same([len(m.steps) for m in nets]):
         return None
@@ -348,4 +366,5 @@ def fuse(members: Sequence[CompiledNet]) -> FusedNet | None:
             ndim = 3
         else:  # a pending scale applied on its own (a closure): not fused
             return None
-    return FusedNet(steps, _MeanHead([m.head for m in nets], shared_input=not steps))
+    head = _MinHead if combine == "min" else _MeanHead
+    return FusedNet(steps, head([m.head for m in nets], shared_input=not steps))
