@@ -113,3 +113,35 @@ def test_the_fused_min_is_the_member_by_member_min(folders: dict[str, Path]) -> 
         avoid_weights=str(folders["mean"]),
     ), backend="numpy").avoid_net  # fmt: skip
     assert float(np.abs(mean.q_and_v(scan)[1] - net.q_and_v(scan)[1]).max()) > 0.1
+
+
+def test_the_default_is_partner_min_the_partners_networks_by_their_minimum() -> None:
+    """Session 14's verdict as shipped: the default setup is `partner-min`, `partner`'s
+    constants, and its folder holds `avoid-partner-ensemble`'s members byte for byte with
+    combine: min."""
+    from daac.eval.setups import DEFAULT_SETUP, PARTNER_D_G, PARTNER_MIN_C_T
+
+    assert DEFAULT_SETUP == "partner-min"
+    new, old = setup_named("partner-min"), setup_named("partner")
+    assert new.avoid_weights == "avoid-partner-min" and new.c_t == PARTNER_MIN_C_T == 3.0
+    assert (new.k_d, new.d_l, new.d_close) == (old.k_d, old.d_l, old.d_close)
+    assert new.d_close == PARTNER_D_G and new.planner_c_t is None
+    folder, mean = weights_path("avoid-partner-min"), weights_path("avoid-partner-ensemble")
+    doc = json.loads((folder / ENSEMBLE_META).read_text())
+    assert doc["combine"] == "min" and doc["members"] == ["m0", "m1", "m2", "m3"]
+    for m in doc["members"]:
+        for f in ("model.json", "model.safetensors"):
+            assert (folder / m / f).read_bytes() == (mean / m / f).read_bytes()
+    net, meta = load_checkpoint(folder, expect_kind="avoid")
+    assert net.combine == "min" and meta["ensemble"]["combine"] == "min"
+
+
+@pytest.mark.parametrize("backend", ["numpy", "onnxruntime"])
+def test_daac_export_of_the_default_answers_by_the_minimum(tmp_path: Path, backend: str) -> None:
+    from daac.cli import main
+
+    assert main(["export", "--out", str(tmp_path / "nav"), "--setup", "partner-min"]) == 0
+    doc = json.loads((tmp_path / "nav" / "navigator.json").read_text())
+    assert doc["networks"]["avoid"]["combine"] == "min"
+    nav = Navigator.load(tmp_path / "nav", backend=backend)
+    assert nav.summary().startswith(f"daac, {backend}, avoid: min of 4 networks")

@@ -63,7 +63,7 @@ def run(shield: Shield, scans: list[np.ndarray], plan: np.ndarray) -> list[tuple
 
 def test_the_rule_reads_the_hold_from_the_lidar_noise() -> None:
     assert HOLD_MARGIN == C.LIDAR_NOISE_STD == LidarConfig().noise_std
-    assert ShieldConfig().hold_margin in (0.0, HOLD_MARGIN)  # off, or shipped at the rule's value
+    assert ShieldConfig().hold_margin == 0.0  # off: its declared verdict failed (docs/shield.md)
     with pytest.raises(ValueError, match="hold_margin"):
         ShieldConfig(hold_margin=-0.01)
 

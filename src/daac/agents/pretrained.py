@@ -34,7 +34,7 @@ SHIPPED: dict[str, str] = {
     # `pqn-seek` (session 9): pqn_avoid_seek over the three of six seeds that pass the
     # member test; shipped by the declared rule, a poor partner (docs/TRAINING.md)
     "avoid-pqn-seek-ensemble": "avoid",
-    # the `partner` setup's skill, the default's since session 11: fast_avoid_partner (values
+    # the `partner` setup's skill, the default's in sessions 11-13: fast_avoid_partner (values
     # learned as DAAC's partner, seek_target: composed) over four seeds, their mean
     "avoid-partner-ensemble": "avoid",
     # the `partner-min` setup's skill, the default's since session 14: the same four

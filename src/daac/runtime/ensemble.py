@@ -53,7 +53,7 @@ class MeanNet:
         self.fused: FusedNet | None = fuse(members, combine)
 
     def q_and_v(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Q (B, A) and V (B,) for raw inputs (B, input_size): the members' means."""
+        """Q (B, A) and V (B,) for raw inputs (B, input_size): the members' means (or minima)."""
         if self.fused is not None:
             return self.fused.q_and_v(x)
         return self.q_and_v_members(x)

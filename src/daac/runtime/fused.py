@@ -1,4 +1,5 @@
-"""K compiled networks of one architecture run as one stream on numpy (the ensemble's mean).
+"""K compiled networks of one architecture run as one stream on numpy (the ensemble's
+mean, or its minimum for ``combine: min``).
 
 :class:`~daac.runtime.ensemble.MeanNet` answers K members; asked one by one they
 cost ~K networks at batch 1, where most of a network's time is numpy's per-call
@@ -16,7 +17,8 @@ are fused step by step at load time:
   relu and flatten as they are;
 * the head: ``[V, Q]`` is linear in the last hidden units, so the mean over
   members is one product of their hidden units side by side ``(B, K * H)`` with
-  their head weights stacked and divided by K.
+  their head weights stacked and divided by K (``combine: min``: the members' heads
+  as one batched product ``(K, B, H) @ (K, H, 1 + A)``, then the minimum over members).
 
 :func:`fuse` returns None when the members' steps are not all of one
 architecture (different widths, an unfolded scale): MeanNet then runs them

@@ -78,7 +78,7 @@ class Navigator:
 
     Attributes:
         goal_net, avoid_net: the compiled networks (an ensemble is a
-            :class:`~daac.runtime.ensemble.MeanNet`: its members' mean Q and V).
+            :class:`~daac.runtime.ensemble.MeanNet`: its members' mean, or minimum, Q and V).
         rule: the composition rule.
         d_l: eq. (18) clip of the scan (metres) before the Avoidance network; None = raw.
         lidar: the beam layout the Avoidance network expects.
