@@ -11,28 +11,18 @@ from test_eval_validation import _seeds_to_seventh
 
 
 def test_the_thirteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
-    from daac.eval.validation import (
-        EIGHTH_SETS,
-        ELEVENTH_SETS,
-        NINTH_RULE,
-        NINTH_SETS,
-        PLANNER_SETS,
-        TENTH_SETS,
-        THIRTEENTH_RULE,
-        THIRTEENTH_SETS,
-        TWELFTH_SETS,
-    )
+    from daac.eval import validation as v
+    from daac.eval.validation import THIRTEENTH_RULE, THIRTEENTH_SETS
 
-    used = _seeds_to_seventh(
-        EIGHTH_SETS, NINTH_SETS, TENTH_SETS, ELEVENTH_SETS, TWELFTH_SETS, PLANNER_SETS
-    )
-    seeds = [v.seed for v in THIRTEENTH_SETS.values()]
+    earlier = (v.EIGHTH_SETS, v.NINTH_SETS, v.TENTH_SETS, v.ELEVENTH_SETS, v.TWELFTH_SETS)
+    used = _seeds_to_seventh(*earlier, v.PLANNER_SETS)
+    seeds = [s.seed for s in THIRTEENTH_SETS.values()]
     assert seeds == list(range(1_600_000, 1_600_006))
     assert set(seeds).isdisjoint(used)
-    assert [v.episodes for v in THIRTEENTH_SETS.values()] == [
-        v.episodes for v in THIRD_SETS.values()
+    assert [s.episodes for s in THIRTEENTH_SETS.values()] == [
+        s.episodes for s in THIRD_SETS.values()
     ]
-    assert replace(NINTH_RULE, sets=tuple(THIRTEENTH_SETS)) == THIRTEENTH_RULE
+    assert replace(v.NINTH_RULE, sets=tuple(THIRTEENTH_SETS)) == THIRTEENTH_RULE
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["thirteenth"] == (THIRTEENTH_RULE, THIRTEENTH_SETS)
 
