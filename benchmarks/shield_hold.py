@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import importlib.util
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -41,14 +40,6 @@ def with_hold(make: Callable[..., Any], hold_margin: float) -> Callable[..., Any
     return make_policy
 
 
-def _default_rule() -> Any:
-    spec = importlib.util.spec_from_file_location("default_rule", HERE / "default_rule.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hold-margin", type=float, required=True, help="metres (0: off)")
@@ -61,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(str(e))
     print(f"shield hold_margin = {args.hold_margin:g} m", flush=True)
     if args.what == "rule":
-        mod = _default_rule()
+        import default_rule as mod  # a sibling script, as seed_select imports goal_select
+
         mod.make_policy = with_hold(mod.make_policy, args.hold_margin)
         sys.argv = [str(HERE / "default_rule.py"), *args.rest]
         mod.main()
