@@ -404,6 +404,7 @@ WHAT = {  # what each pooled test was declared for (--help)
     "eleventh": "11th sets: session 13's k_D look",
     "twelfth": "12th sets: session 13's third look",
     "thirteenth": "13th sets: session 14's two looks",
+    "fourteenth": "14th sets: session 15's berth look",
 }
 POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     test: (getattr(validation, f"{test.upper()}_RULE"), getattr(validation, f"{test.upper()}_SETS"))
@@ -429,9 +430,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --thirteenth")
+        ap.error("--shield goes with one of --second ... --fourteenth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --thirteenth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --fourteenth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

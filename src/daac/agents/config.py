@@ -59,6 +59,10 @@ DEPLOYED_D_G: float = 0.5  # metres
 # Session 13's third look: the composed robot of the targets more cautious than seek's
 # (c_T 5), since training it at the deployed c_T 3 lost (docs/TRAINING.md "Session 13").
 CAUTIOUS_C_T: float = 7.0
+# Session 15: the berth a skill's training asks for. A beam closer than the robot radius
+# plus this ends the episode as a crash: the 3-5 cm near misses issue 9 saw in scenario
+# runs count as crashes in training, not only touching (docs/TRAINING.md "Session 15").
+BERTH_MARGIN: float = 0.05  # metres
 PARTNER_DEFAULTS = {
     "partner_k_d": TRAIN_K_D,
     "partner_c_t": TRAIN_C_T,
@@ -396,6 +400,17 @@ whose values the skill learns (session 13's third look). Same rooms, lidar, rewa
 network, D_g and budget. Lost session 13's declared verdict (82.1% against 89.1% pooled
 success) and is not shipped."""
 
+FAST_AVOID_PARTNER_BERTH = dataclasses.replace(
+    FAST_AVOID_PARTNER,
+    # the partner's rooms and 2 m lidar; a beam under radius + 5 cm is a crash (eq. (12)'s
+    # R_crash), where the partner counts only the disc touching
+    env_kwargs={**FAST_AVOID_PARTNER.env_kwargs, "crash_range": C.ROBOT_RADIUS + BERTH_MARGIN},
+)
+"""fast_avoid_partner, but its training ends an episode as a crash when any beam reads
+under the robot radius + :data:`BERTH_MARGIN` (0.227 m), not only when the disc touches:
+the skill learns to keep a 5 cm berth from what it passes (session 15). Same rooms,
+lidar, targets, reward, network and budget."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -433,6 +448,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner_worlds": FAST_AVOID_PARTNER_WORLDS,
     "fast_avoid_partner_deployed": FAST_AVOID_PARTNER_DEPLOYED,
     "fast_avoid_partner_cautious": FAST_AVOID_PARTNER_CAUTIOUS,
+    "fast_avoid_partner_berth": FAST_AVOID_PARTNER_BERTH,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

@@ -331,6 +331,14 @@ THIRTEENTH_RULE = ThirdRule(sets=tuple(THIRTEENTH_SETS), safer=SAFER)
 on the thirteenth sets, for a fresh draw of the partner recipe and a ``combine: min``
 ensemble alike."""
 
+FOURTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_200_000)
+"""Session 15's fourteenth sets (its look): the third sets' sizes on seeds
+1700000-1700005."""
+
+FOURTEENTH_RULE = ThirdRule(sets=tuple(FOURTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 15") before its runs: the ninth rule's clauses
+on the fourteenth sets, for the partner trained to keep a berth."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),

@@ -1,0 +1,65 @@
+"""Session 15's berth preset (docs/TRAINING.md "Session 15"): the partner recipe whose
+training counts a beam under the robot radius + 5 cm as a crash."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from daac.agents.config import BERTH_MARGIN, PRESETS
+from daac.envs import ObstacleAvoidanceEnv
+from daac.sim import constants as C
+
+WALL_X = 1.0  # the near face of a wall across the robot's path, metres ahead
+
+
+def _wall(tmp_path: Path) -> Path:
+    spec = {
+        "name": "wall-ahead",
+        "world": {
+            "obstacles": [
+                {"polygon": {"points": [[WALL_X, -1.0], [1.2, -1.0], [1.2, 1.0], [WALL_X, 1.0]]}}
+            ]
+        },
+        "episodes": [{"start": [0.0, 0.0, 0.0], "goals": [[-3.0, 0.0]]}],
+    }
+    path = tmp_path / "wall.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def _drive_straight(env: ObstacleAvoidanceEnv) -> tuple[dict, float]:
+    """Table 1's straight action until the episode ends: the last info, min beam seen."""
+    env.reset(seed=0)
+    while True:
+        obs, reward, terminated, truncated, info = env.step(0)
+        if terminated or truncated:
+            return info, float(np.min(obs))
+
+
+def test_the_berth_preset_is_the_partner_with_a_crash_range() -> None:
+    base, berth = PRESETS["fast_avoid_partner"], PRESETS["fast_avoid_partner_berth"]
+    assert BERTH_MARGIN == 0.05
+    assert berth.env_kwargs == {**base.env_kwargs, "crash_range": C.ROBOT_RADIUS + 0.05}
+    assert dataclasses.replace(berth, env_kwargs=base.env_kwargs) == base
+
+
+def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> None:
+    """Head-on at a wall: the berth preset's env ends it as a crash with the disc still
+    clear of the wall; the partner's own env only when the disc reaches it."""
+    kept = ("crash_range",)  # the preset's rooms are not this scripted wall
+    world = _wall(tmp_path)
+    runs = {}
+    for name in ("fast_avoid_partner", "fast_avoid_partner_berth"):
+        kw = {k: v for k, v in PRESETS[name].env_kwargs.items() if k in kept}
+        env = ObstacleAvoidanceEnv(world, noise_std=0.0, **kw)
+        runs[name] = _drive_straight(env)
+    info, _ = runs["fast_avoid_partner"]
+    assert info["outcome"] == "collision" and info["pose"][0] + C.ROBOT_RADIUS >= WALL_X - 1e-9
+    info, _ = runs["fast_avoid_partner_berth"]
+    gap = WALL_X - (info["pose"][0] + C.ROBOT_RADIUS)  # the disc's distance to the wall
+    assert info["outcome"] == "collision" and info["reward_crash"] == C.R_CRASH
+    assert 0.0 < gap < BERTH_MARGIN

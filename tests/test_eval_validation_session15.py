@@ -1,0 +1,27 @@
+"""Session 15's look (docs/TRAINING.md "Session 15"): its new sets and rule, as
+benchmarks/default_rule.py runs them."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from _scripts import load_script
+from daac.eval.validation import THIRD_SETS
+from test_eval_validation import _seeds_to_seventh
+
+
+def test_the_fourteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
+    from daac.eval import validation as v
+    from daac.eval.validation import FOURTEENTH_RULE, FOURTEENTH_SETS
+
+    earlier = (v.EIGHTH_SETS, v.NINTH_SETS, v.TENTH_SETS, v.ELEVENTH_SETS, v.TWELFTH_SETS)
+    used = _seeds_to_seventh(*earlier, v.THIRTEENTH_SETS, v.PLANNER_SETS)
+    seeds = [s.seed for s in FOURTEENTH_SETS.values()]
+    assert seeds == list(range(1_700_000, 1_700_006))
+    assert set(seeds).isdisjoint(used)
+    assert [s.episodes for s in FOURTEENTH_SETS.values()] == [
+        s.episodes for s in THIRD_SETS.values()
+    ]
+    assert replace(v.NINTH_RULE, sets=tuple(FOURTEENTH_SETS)) == FOURTEENTH_RULE
+    mod = load_script("default_rule")
+    assert mod.POOLED_TESTS["fourteenth"] == (FOURTEENTH_RULE, FOURTEENTH_SETS)
