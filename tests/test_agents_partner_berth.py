@@ -35,7 +35,7 @@ def _drive_straight(env: ObstacleAvoidanceEnv) -> tuple[dict, float]:
     """Table 1's straight action until the episode ends: the last info, min beam seen."""
     env.reset(seed=0)
     while True:
-        obs, reward, terminated, truncated, info = env.step(0)
+        obs, _, terminated, truncated, info = env.step(0)
         if terminated or truncated:
             return info, float(np.min(obs))
 
@@ -50,7 +50,7 @@ def test_the_berth_preset_is_the_partner_with_a_crash_range() -> None:
 def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> None:
     """Head-on at a wall: the berth preset's env ends it as a crash with the disc still
     clear of the wall; the partner's own env only when the disc reaches it."""
-    kept = ("crash_range",)  # the preset's rooms are not this scripted wall
+    kept = ("crash_range",)  # the scripted wall, not the preset's rooms
     world = _wall(tmp_path)
     runs = {}
     for name in ("fast_avoid_partner", "fast_avoid_partner_berth"):
