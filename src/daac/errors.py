@@ -82,3 +82,31 @@ def reject_unknown_keys(
                 expected="one of " + ", ".join(names),
                 hint=did_you_mean(str(key), names),
             )
+
+
+def reject_misspelt_keys(
+    keys: Iterable[object],
+    known: Iterable[str],
+    *,
+    file: str | Path | None = None,
+    prefix: str = "",
+) -> None:
+    """Raise for a key that is not ``known`` but is close to a known key that is absent.
+
+    For formats whose readers ignore keys they do not know (added later with a
+    default): such a key passes, but a typo of an optional key would read as its
+    default without a word, so it gets :func:`reject_unknown_keys`' error.
+    ``prefix`` is the field path of the mapping (``rule.``).
+    """
+    present = [str(k) for k in keys]
+    names = tuple(known)
+    absent = [k for k in names if k not in present]
+    for key in present:
+        if key not in names and nearest(key, absent):
+            raise DaacInputError(
+                f"unknown key {key!r}",
+                file=file,
+                field=prefix + key,
+                expected="one of " + ", ".join(names),
+                hint=did_you_mean(key, absent),
+            )

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import safetensors.numpy
 
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, reject_misspelt_keys
 
 FORMAT_NAME = "daac-navigator"
 FORMAT_VERSION = 2  # the newest version this reader reads
@@ -43,6 +43,7 @@ META_FILE = "navigator.json"
 README_FILE = "README.md"
 NETWORK_FILES = {"goal": "goal.safetensors", "avoid": "avoid.safetensors"}
 REQUIRED_KEYS = ("format", "format_version", "rule", "actions", "dt", "lidar", "goal", "networks")
+OPTIONAL_KEYS = ("d_l", "exclude_actions", "task", "source", "onnx")  # absent: their defaults
 
 
 def _sha256(data: bytes) -> str:
@@ -146,6 +147,7 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
         raise DaacInputError(f"unreadable JSON: {exc}", file=meta_path) from None
     if not isinstance(meta, dict):
         raise DaacInputError("top level is not a JSON object", file=meta_path)
+    reject_misspelt_keys(meta, (*REQUIRED_KEYS, *OPTIONAL_KEYS), file=meta_path)
     missing = [k for k in REQUIRED_KEYS if k not in meta]
     if missing:
         raise DaacInputError(
@@ -201,7 +203,15 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
             if not np.isfinite(arr).all():
                 raise DaacInputError(f"array {key!r} holds NaN or inf", file=path)
         arrays[name] = tensors
+    _check_actions(meta["actions"], meta_path)
     onnx = meta.get("onnx")
+    if onnx is not None and not (isinstance(onnx, dict) and isinstance(onnx.get("file"), str)):
+        raise DaacInputError(
+            f"onnx is {onnx!r}",
+            file=meta_path,
+            field="onnx",
+            expected='{"file": "networks.onnx", "sha256": ...} or null',
+        )
     if onnx is not None:
         path = d / str(onnx.get("file"))
         if not path.is_file() or _sha256(path.read_bytes()) != onnx.get("sha256"):
@@ -212,3 +222,24 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
         if not (isinstance(meta[key], (int, float)) and math.isfinite(meta[key]) and meta[key] > 0):
             raise DaacInputError(f"{key} must be a positive number", file=meta_path, field=key)
     return meta, arrays
+
+
+def _check_actions(actions: Any, file: Path) -> None:
+    """``actions`` is a non-empty list of finite [v m/s, w rad/s] pairs."""
+    expected = "a non-empty list of finite [v m/s, w rad/s] pairs"
+    if not isinstance(actions, list) or not actions:
+        raise DaacInputError(
+            f"actions is {actions!r}", file=file, field="actions", expected=expected
+        )
+    for i, a in enumerate(actions):
+        if not (
+            isinstance(a, list)
+            and len(a) == 2
+            and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in a
+            )
+        ):
+            raise DaacInputError(
+                f"actions[{i}] is {a!r}", file=file, field="actions", expected=expected
+            )

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from daac.errors import DaacInputError, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
@@ -223,15 +224,15 @@ class Navigator:
             + (f", c_T {self.rule.c_t:g} ({pc:g} on a path)" if pc is not None else "")
         )
 
-    def decide(self, scans: np.ndarray, goals: np.ndarray) -> Decision:
+    def decide(self, scans: npt.ArrayLike, goals: npt.ArrayLike) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
-        scans = np.asarray(scans, dtype=np.float32)
-        goals = np.asarray(goals, dtype=np.float32)
+        scans = _floats(scans, "scan")
+        goals = _floats(goals, "goal")
         if scans.ndim == 1:
             scans = scans[None]
         if goals.ndim == 1:
             goals = goals[None]
-        n = scans.shape[0]
+        n = scans.shape[0] if scans.ndim else 1
         if scans.shape != (n, self.lidar.beams) or goals.shape != (n, 2):
             raise DaacInputError(
                 f"got scans of shape {scans.shape} and goals of shape {goals.shape}",
@@ -244,6 +245,7 @@ class Navigator:
                 field="scan/goal",
                 expected="finite ranges (daac.bridge.scan_to_layout maps a LaserScan's inf/NaN)",
             )
+        _no_negative(scans, goals)
         q_g, q_o, v_o = self._networks(np.minimum(scans, self._clip), goals)  # eq. (18)
         v_o64 = v_o.astype(np.float64)
         w_g, w_o = self.rule.weights(v_o64, goals[:, 0].astype(np.float64))
@@ -287,12 +289,12 @@ class Navigator:
 
         A shield ranks the allowed actions by them (``daac.safety.navigator``).
         """
-        scan = np.asarray(scan, dtype=np.float32)
-        g = np.asarray(goal, dtype=np.float32)
+        scan = _floats(scan, "scan")
+        g = _floats(goal, "goal")
         if scan.shape != (self.lidar.beams,) or g.size != 2:
             return self.decide(scan, g).q[0]  # the batched path explains the error
         d_g, phi_g = float(g.flat[0]), float(g.flat[1])
-        if not math.isfinite(float(scan.sum()) + d_g + phi_g):
+        if not math.isfinite(float(scan.sum()) + d_g + phi_g) or scan.min() < 0 or d_g < 0:
             return self.decide(scan, g).q[0]
         q_g, q_o, v_o = self._networks(
             np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
@@ -305,6 +307,41 @@ class Navigator:
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""
         return table_velocity(self._velocities, action)
+
+
+def _floats(x: object, what: str) -> np.ndarray:
+    """``x`` as a float32 array; one DaacInputError if it is not real numbers (a string,
+    a mapping, complex values: numpy would raise, or drop the imaginary part)."""
+    try:
+        if isinstance(x, np.ndarray | np.generic) and x.dtype.kind == "c":
+            raise TypeError("complex values")
+        return np.asarray(x, dtype=np.float32)
+    except (TypeError, ValueError) as exc:
+        why = str(exc) if len(str(exc)) <= 80 else str(exc)[:77] + "..."
+        raise DaacInputError(
+            f"{what} is not real numbers ({why})",
+            field=what,
+            expected="ranges in metres (beams,)" if what == "scan" else "(d_g m, phi_g rad)",
+        ) from None
+
+
+def _no_negative(scans: np.ndarray, goals: np.ndarray) -> None:
+    """One DaacInputError naming the first negative range or goal distance (no sensor or
+    odometry gives one; the networks would answer it without complaint)."""
+    if scans.size and scans.min() < 0:
+        row, beam = (int(i) for i in np.argwhere(scans < 0)[0])
+        raise DaacInputError(
+            f"scan {row} beam {beam} reads {float(scans[row, beam]):g} m",
+            field="scan",
+            expected="ranges >= 0 m (daac.bridge.scan_to_layout clips a LaserScan to the lidar's)",
+        )
+    if goals.size and goals[:, 0].min() < 0:
+        row = int(np.argmax(goals[:, 0] < 0))
+        raise DaacInputError(
+            f"goal {row} has d_g {float(goals[row, 0]):g} m",
+            field="goal",
+            expected="d_g >= 0 m, the distance to the goal",
+        )
 
 
 def table_velocity(velocities: Sequence[tuple[float, float]], action: int) -> tuple[float, float]:

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.runtime.onnx_fused import fused_members
 
 ONNX_FILE = "networks.onnx"
@@ -190,7 +191,14 @@ class OrtNetworks:
         opts.intra_op_num_threads = 1
         opts.inter_op_num_threads = 1
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        try:
+            self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own types (InvalidProtobuf, Fail, ...)
+            raise DaacInputError(
+                f"onnxruntime cannot load it: {str(exc).splitlines()[0][:160]}",
+                file=path,
+                hint="re-export it with `daac export`, or use backend='numpy'",
+            ) from None
 
     def run(
         self, scans: np.ndarray, goals: np.ndarray

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from daac.errors import DaacInputError, unknown_choice
+from daac.errors import DaacInputError, reject_misspelt_keys, unknown_choice
 
 MAX_EXPONENT: float = 60.0  # same bound as daac.compose.rules.MAX_EXPONENT
 CONSTANT_WEIGHTS: dict[str, tuple[float, float]] = {
@@ -30,6 +30,11 @@ CONSTANT_WEIGHTS: dict[str, tuple[float, float]] = {
     "avoid": (0.0, 1.0),
 }
 RULE_NAMES = ("daac", "qd", "goal", "avoid", "fixed")
+RULE_KEYS: dict[str, tuple[str, ...]] = {  # what RuntimeRule.to_json writes for each rule
+    "daac": ("name", "k_d", "c_t", "d_close", "max_exponent", "planner_c_t"),
+    "fixed": ("name", "lam"),
+    **{name: ("name", "w_g", "w_o") for name in CONSTANT_WEIGHTS},
+}
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,7 @@ def rule_from_json(entry: Any) -> RuntimeRule:
     name = entry["name"]
     if name not in RULE_NAMES:
         raise unknown_choice("rule", name, RULE_NAMES, field="rule.name")
+    reject_misspelt_keys(entry, RULE_KEYS[name], prefix="rule.")  # e.g. planner_c_t misspelt
     if name == "daac":
         return RuntimeRule(
             "daac",

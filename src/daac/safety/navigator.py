@@ -121,11 +121,12 @@ class ShieldedNavigator:
         With ``ShieldConfig.rank = "goal"`` the allowed actions are ranked by the
         Goal network's Q, which only the batched path returns.
         """
-        sc = np.asarray(scan, dtype=np.float64)
         if self.shield.config.rank == "goal":
-            d = self.nav.decide(scan, np.asarray(goal))
+            d = self.nav.decide(scan, goal)
+            sc = np.asarray(scan, dtype=np.float64)  # after the navigator checked it
             return self.shield.decide_one(sc, int(d.action[0]), d.q_g[0], self._rec_one)
         q = self.nav.q_one(scan, goal)
+        sc = np.asarray(scan, dtype=np.float64)
         return self.shield.decide_one(sc, int(np.argmax(q)), q, self._rec_one)
 
     def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:

@@ -1,0 +1,184 @@
+"""Bad input to an exported navigator (session 15's audit, docs/ROBOT.md): a hand-edited
+navigator.json, a damaged networks.onnx, and act() given what no lidar or odometry
+gives. Each is one DaacInputError naming the file and the field, never a numpy or
+onnxruntime traceback, and never a decision made on it without a word."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.setups import setup_named
+from daac.runtime import Navigator
+from daac.safety.navigator import ShieldedNavigator
+
+BACKENDS = ("numpy", "onnxruntime")
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return export_navigator(tmp_path_factory.mktemp("nav") / "seek", setup_named("seek"))
+
+
+def _edited(folder: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None]) -> Path:
+    out = tmp_path / "edited"
+    shutil.copytree(folder, out)
+    meta = json.loads((out / "navigator.json").read_text())
+    edit(meta)
+    (out / "navigator.json").write_text(json.dumps(meta))
+    return out
+
+
+def _rename(path: tuple[str, ...], new: str) -> Callable[[dict[str, Any]], None]:
+    def edit(meta: dict[str, Any]) -> None:
+        for key in path[:-1]:
+            meta = meta[key]
+        meta[new] = meta.pop(path[-1])
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("path", "typo", "field", "best"),
+    [
+        (("d_l",), "d_L", "d_L", "d_l"),  # would drive on the raw scan, eq. (18) dropped
+        (("exclude_actions",), "exclude_action", "exclude_action", "exclude_actions"),
+        (("rule", "planner_c_t"), "planner_ct", "rule.planner_ct", "planner_c_t"),
+        (("rule", "max_exponent"), "max_exp", "rule.max_exp", "max_exponent"),
+        (("rule", "k_d"), "kd", "rule.kd", "k_d"),  # before: "rule.k_d is None"
+        (("dt",), "dt_s", "dt_s", "dt"),  # before: "missing key(s) dt", no nearest key
+    ],
+)
+def test_a_misspelt_key_names_the_nearest_one(
+    folder: Path, tmp_path: Path, path: tuple[str, ...], typo: str, field: str, best: str
+) -> None:
+    bad = _edited(folder, tmp_path, _rename(path, typo))
+    for backend in BACKENDS:
+        with pytest.raises(DaacInputError) as e:
+            Navigator.load(bad, backend=backend)
+        text = str(e.value)
+        assert f"navigator.json: {field}: unknown key '{typo}'" in text, text
+        assert f"did you mean '{best}'?" in text, text
+
+
+def test_keys_it_does_not_know_are_still_ignored(folder: Path, tmp_path: Path) -> None:
+    """The format's promise (README.md): a key added later, unlike any known one, is ignored."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        meta["comment"] = "mine"
+        meta["rule"]["origin"] = "session 15"
+
+    nav = Navigator.load(_edited(folder, tmp_path, edit), backend="numpy")
+    ref = Navigator.load(folder, backend="numpy")
+    scan = np.full(108, 1.5, np.float32)
+    assert nav.act(scan, (2.0, 0.4)) == ref.act(scan, (2.0, 0.4))
+
+
+def _set(key: str, value: object) -> Callable[[dict[str, Any]], None]:
+    return lambda meta: meta.__setitem__(key, value)
+
+
+@pytest.mark.parametrize(
+    ("edit", "needles"),
+    [
+        (_set("actions", "table1"), ("actions: actions is 'table1'", "[v m/s, w rad/s]")),
+        (_set("actions", [[0.4, 0.0], [float("nan"), 0.2]]), ("actions[1] is [nan, 0.2]",)),
+        (_set("actions", [[0.4, 0.0, 1.0]]), ("actions[0] is [0.4, 0.0, 1.0]",)),
+        (_set("actions", []), ("actions: actions is []",)),
+        (_set("onnx", "networks.onnx"), ("onnx: onnx is 'networks.onnx'", "or null")),
+    ],
+)
+def test_a_malformed_entry_is_one_error(
+    folder: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None], needles: tuple[str, ...]
+) -> None:
+    bad = _edited(folder, tmp_path, edit)
+    with pytest.raises(DaacInputError) as e:
+        Navigator.load(bad, backend="numpy")
+    text = str(e.value)
+    assert "navigator.json: " in text, text
+    for n in needles:
+        assert n in text, text
+
+
+def test_a_damaged_onnx_graph_with_its_checksum_is_one_error(folder: Path, tmp_path: Path) -> None:
+    """The checksum guards against a half-copied file; one rewritten with its checksum (or
+    written by a broken tool) still gets onnxruntime's complaint as daac's one error."""
+    junk = b"not an onnx graph"
+
+    def edit(meta: dict[str, Any]) -> None:
+        meta["onnx"]["sha256"] = hashlib.sha256(junk).hexdigest()
+
+    bad = _edited(folder, tmp_path, edit)
+    (bad / "networks.onnx").write_bytes(junk)
+    with pytest.raises(DaacInputError, match=r"networks\.onnx: onnxruntime cannot load it"):
+        Navigator.load(bad, backend="onnxruntime")
+    Navigator.load(bad, backend="numpy")  # the numpy backend does not read it
+
+
+SCAN = np.full(108, 1.5)
+
+
+def _with(i: int, value: float) -> np.ndarray:
+    scan = SCAN.copy()
+    scan[i] = value
+    return scan
+
+
+@pytest.mark.parametrize(
+    ("scan", "goal", "needles"),
+    [
+        (_with(7, -0.5), (2.0, 0.4), ("scan: scan 0 beam 7 reads -0.5 m", "ranges >= 0 m")),
+        (SCAN, (-1.0, 0.4), ("goal: goal 0 has d_g -1 m", "d_g >= 0 m")),
+        (SCAN, "2.0, 0.4", ("goal: goal is not real numbers",)),
+        (SCAN, {"d_g": 2.0, "phi_g": 0.4}, ("goal: goal is not real numbers",)),
+        (SCAN, np.array([2.0 + 1j, 0.4]), ("goal: goal is not real numbers (complex values)",)),
+        (" ".join(["1.5"] * 108), (2.0, 0.4), ("scan: scan is not real numbers",)),
+        (None, (2.0, 0.4), ("got scans of shape ()",)),
+    ],
+    ids=["negative-range", "negative-d_g", "goal-str", "goal-dict", "goal-complex", "scan-str",
+         "scan-none"],
+)  # fmt: skip
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_act_on_what_no_sensor_gives_is_one_error(
+    folder: Path, backend: str, scan: Any, goal: Any, needles: tuple[str, ...]
+) -> None:
+    """Navigator.act / act_batch and the ShieldedNavigator's: before, a negative range or d_g
+    was driven on, a string or a dict raised numpy's ValueError / TypeError, a complex goal
+    lost its imaginary part with a warning, and None an IndexError."""
+    nav = Navigator.load(folder, backend=backend)
+    shielded = ShieldedNavigator(nav)
+    calls: list[Callable[[], object]] = [
+        lambda: nav.act(scan, goal),
+        lambda: shielded.act(scan, goal),
+    ]
+    if isinstance(scan, np.ndarray) and isinstance(goal, tuple):  # as a batch of two robots
+        scans, goals = np.stack([SCAN, scan]), np.array([(2.0, 0.4), goal])
+        calls += [lambda: nav.act_batch(scans, goals), lambda: shielded.act_batch(scans, goals)]
+    for call in calls:
+        with pytest.raises(DaacInputError) as e:
+            call()
+        text = (
+            str(e.value).replace("scan 1 beam", "scan 0 beam").replace("goal 1 has", "goal 0 has")
+        )
+        for n in needles:
+            assert n in text, text
+
+
+def test_valid_scans_and_goals_decide_as_before(folder: Path) -> None:
+    """Zero ranges and d_g = 0 are valid (a beam on the disc's edge, a robot on its goal);
+    lists, ints and a (1, beams) scan still work, both paths agree."""
+    nav = Navigator.load(folder, backend="numpy")
+    scan = np.linspace(0.0, 3.5, 108)
+    for goal in ((0.0, 0.3), (2.0, -1.0), [3, 0]):
+        a = nav.act(scan, goal)
+        assert a == nav.act(list(scan), goal) == nav.act(scan[None], goal)
+        assert a == int(nav.act_batch(scan[None], np.asarray(goal, float)[None])[0])
