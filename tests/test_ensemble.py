@@ -92,6 +92,17 @@ def test_bad_ensemble_json(ens: Path, changes: dict[str, object], needles: tuple
         assert n in text, text
 
 
+def test_a_misspelt_kind_is_the_ensemble_files_error_not_a_members(ens: Path) -> None:
+    """Before: each member was loaded as an 'avoidd' network, and the error blamed
+    m0/model.json ("this is a 'avoid' checkpoint (expected avoidd)")."""
+    _edit(ens, kind="avoidd")
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(ens)
+    text = str(e.value)
+    assert f"{ENSEMBLE_META}: kind: unknown network kind 'avoidd'" in text, text
+    assert "did you mean 'avoid'?" in text and "m0" not in text, text
+
+
 def test_bad_member_named(ens: Path) -> None:
     """A member of another action table, or with broken weights: the error names that member."""
     shutil.rmtree(ens / "m1")

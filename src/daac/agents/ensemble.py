@@ -36,8 +36,8 @@ from torch import nn
 
 from daac._io import atomic_write_json
 from daac.agents.action_table import recorded_table, same_table, table_text
-from daac.agents.networks import DuelingNet, Obs
-from daac.errors import DaacInputError, reject_unknown_keys
+from daac.agents.networks import NETWORKS, DuelingNet, Obs
+from daac.errors import DaacInputError, reject_unknown_keys, unknown_choice
 
 ENSEMBLE_META = "ensemble.json"
 ENSEMBLE_FORMAT_VERSION = 1
@@ -107,6 +107,8 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, str, list[Pat
     kind = doc.get("kind")
     if not isinstance(kind, str):
         raise DaacInputError("no network kind", file=file, field="kind", expected="e.g. avoid")
+    if kind not in NETWORKS:  # else each member would be blamed for not being of this kind
+        raise unknown_choice("network kind", kind, NETWORKS, field="kind", file=file)
     combine = doc.get("combine", "mean")
     if combine not in COMBINE:
         raise DaacInputError(
