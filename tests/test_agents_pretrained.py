@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from daac.agents.pretrained import SHIPPED, WEIGHTS_DIR, load_weights
+from daac.agents.pretrained import SHIPPED, WEIGHTS_DIR, load_weights, resolve_weights
+from daac.errors import DaacInputError
 from daac.eval.factory import SETUPS, make_policy
 from daac.eval.metrics import summarize
 from daac.eval.runner import frozen_episodes, run_episodes
@@ -28,6 +30,18 @@ def test_shipped_weights_load_with_their_provenance(name: str) -> None:
     assert "daac train" in notes and "seed" in notes
     metas = sorted(folder.rglob("model.json"))  # an ensemble: one per member
     assert metas and all(json.loads(m.read_text())["config"]["seed"] is not None for m in metas)
+
+
+def test_a_misspelt_shipped_name_gets_the_nearest_one(tmp_path: Path) -> None:
+    """A bare name that is no shipped network and no folder: the nearest shipped name of
+    the kind asked for; a path that does not exist gets no guess."""
+    with pytest.raises(DaacInputError) as e:
+        resolve_weights("avoid-partner-mn", kind="avoid", field="--avoid-weights")
+    assert "--avoid-weights: no such weights folder" in str(e.value)
+    assert "did you mean 'avoid-partner-min'?" in str(e.value), e.value
+    with pytest.raises(DaacInputError) as e:
+        resolve_weights(f"{tmp_path}/avoid-partner-mn", kind="avoid")
+    assert "did you mean" not in str(e.value), e.value
 
 
 def test_goal_network_reduced_bar() -> None:

@@ -13,7 +13,7 @@ from typing import Any
 from daac.agents.checkpoint import load_checkpoint
 from daac.agents.ensemble import ENSEMBLE_META
 from daac.agents.networks import DuelingNet
-from daac.errors import DaacInputError, unknown_choice
+from daac.errors import DaacInputError, did_you_mean, unknown_choice
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "data" / "weights"
 # shipped name -> network kind stored in its model.json
@@ -108,6 +108,7 @@ def resolve_weights(
             return candidate
     shipped = [n for n, k in SHIPPED.items() if k == kind]
     problem = "no such weights folder" if not p.exists() else "holds no model.json (nor model/)"
+    bare = not p.exists() and len(p.parts) == 1  # a name, not a path: a misspelt shipped one?
     raise DaacInputError(
         problem,
         file=p,
@@ -115,6 +116,7 @@ def resolve_weights(
         expected=f"a shipped {kind} network ({' | '.join(shipped)}), a model folder"
         " (model.json + model.safetensors), an ensemble folder (ensemble.json)"
         " or a `daac train` run folder",
+        hint=did_you_mean(text, shipped) if bare else None,
     )
 
 
