@@ -100,7 +100,7 @@ def test_a_misspelt_kind_is_the_ensemble_files_error_not_a_members(ens: Path) ->
         load_checkpoint(ens)
     text = str(e.value)
     assert f"{ENSEMBLE_META}: kind: unknown network kind 'avoidd'" in text, text
-    assert "did you mean 'avoid'?" in text and "m0" not in text, text
+    assert "did you mean 'avoid'?" in text and Path(str(e.value.file)).name == ENSEMBLE_META, text
 
 
 def test_bad_member_named(ens: Path) -> None:

@@ -1,4 +1,4 @@
-"""Bad input to an exported navigator (session 15's audit, docs/ROBOT.md): a hand-edited
+"""Bad input to an exported navigator (docs/ROBOT.md, section 2): a hand-edited
 navigator.json, a damaged networks.onnx, and act() given what no lidar or odometry
 gives. Each is one DaacInputError naming the file and the field, never a numpy or
 onnxruntime traceback, and never a decision made on it without a word."""
@@ -51,6 +51,7 @@ def _rename(path: tuple[str, ...], new: str) -> Callable[[dict[str, Any]], None]
     ("path", "typo", "field", "best"),
     [
         (("d_l",), "d_L", "d_L", "d_l"),  # would drive on the raw scan, eq. (18) dropped
+        (("d_l",), "D_L", "D_L", "d_l"),  # another case: unlike d_l to difflib, still its typo
         (("exclude_actions",), "exclude_action", "exclude_action", "exclude_actions"),
         (("rule", "planner_c_t"), "planner_ct", "rule.planner_ct", "planner_c_t"),
         (("rule", "max_exponent"), "max_exp", "rule.max_exp", "max_exponent"),
@@ -91,10 +92,12 @@ def _set(key: str, value: object) -> Callable[[dict[str, Any]], None]:
     ("edit", "needles"),
     [
         (_set("actions", "table1"), ("actions: actions is 'table1'", "[v m/s, w rad/s]")),
-        (_set("actions", [[0.4, 0.0], [float("nan"), 0.2]]), ("actions[1] is [nan, 0.2]",)),
-        (_set("actions", [[0.4, 0.0, 1.0]]), ("actions[0] is [0.4, 0.0, 1.0]",)),
+        (_set("actions", [[0.4, 0.0], [float("nan"), 0.2]]), ("actions[1]: is [nan, 0.2]",)),
+        (_set("actions", [[0.4, 0.0, 1.0]]), ("actions[0]: is [0.4, 0.0, 1.0]",)),
         (_set("actions", []), ("actions: actions is []",)),
         (_set("onnx", "networks.onnx"), ("onnx: onnx is 'networks.onnx'", "or null")),
+        (_set("exclude_actions", [9]), ("exclude_actions: exclude_actions is [9]", "below 5")),
+        (_set("d_l", True), ("d_l: d_l is True", "> 0 or null")),  # bool is an int: a 1 m clip
     ],
 )
 def test_a_malformed_entry_is_one_error(
@@ -175,10 +178,17 @@ def test_act_on_what_no_sensor_gives_is_one_error(
 
 def test_valid_scans_and_goals_decide_as_before(folder: Path) -> None:
     """Zero ranges and d_g = 0 are valid (a beam on the disc's edge, a robot on its goal);
-    lists, ints and a (1, beams) scan still work, both paths agree."""
+    lists, ints, float32, a (1, beams) scan and ranges past the lidar's 3.5 m still work,
+    both paths agree; inf (a ROS LaserScan's no-return) is still refused, pointing to the
+    bridge that maps it."""
     nav = Navigator.load(folder, backend="numpy")
+    far = np.full(108, 10.0)  # past range_max: clipped at d_l like any far range (eq. 18)
+    assert nav.act(far, (2.0, 0.4)) == nav.act(np.full(108, 3.5, np.float32), (2.0, 0.4))
+    with pytest.raises(DaacInputError, match=r"daac\.bridge\.ScanAdapter"):
+        nav.act(np.full(108, np.inf), (2.0, 0.4))
     scan = np.linspace(0.0, 3.5, 108)
     for goal in ((0.0, 0.3), (2.0, -1.0), [3, 0]):
         a = nav.act(scan, goal)
         assert a == nav.act(list(scan), goal) == nav.act(scan[None], goal)
+        assert a == nav.act(scan.astype(np.float32), goal)
         assert a == int(nav.act_batch(scan[None], np.asarray(goal, float)[None])[0])

@@ -100,13 +100,17 @@ def reject_misspelt_keys(
     """
     present = [str(k) for k in keys]
     names = tuple(known)
-    absent = [k for k in names if k not in present]
+    absent = {k.casefold(): k for k in names if k not in present}  # D_L is d_l's typo too
     for key in present:
-        if key not in names and nearest(key, absent):
+        if key in names:
+            continue
+        folded = key.casefold()
+        match = folded if folded in absent else nearest(folded, absent)
+        if match:
             raise DaacInputError(
                 f"unknown key {key!r}",
                 file=file,
                 field=prefix + key,
                 expected="one of " + ", ".join(names),
-                hint=did_you_mean(key, absent),
+                hint=f"did you mean '{absent[match]}'?",
             )

@@ -93,7 +93,8 @@ def member_paths(doc: Mapping[str, Any], file: Path) -> tuple[str, str, list[Pat
 
     Raises:
         DaacInputError: naming ``file`` and the field (unknown keys, a wrong
-            version, an unknown combine rule, no members, a member that is no folder).
+            version, an unknown network kind or combine rule, no members, a member that
+            is no folder).
     """
     reject_unknown_keys(doc, _KEYS, file=file)
     version = doc.get("format_version")

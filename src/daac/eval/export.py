@@ -300,6 +300,9 @@ version 1 must refuse a version-2 folder (it would run one member, or none).
 
 Keys added later with a default do not change the version: a reader ignores
 keys it does not know, and a folder without such a key reads as its default.
+(This reader refuses one key it does not know: a near-spelling of a known key
+the folder lacks, such as `D_L` or `planner_ct`, named with the nearest key; a
+typo would otherwise read as the key's default without a word.)
 So far that is `rule.planner_c_t` (null when absent), which only a reader that
 follows a global planner's path uses; one that does not would drive exactly as
 it did, so it need not refuse the folder. A change that an older reader would

@@ -240,6 +240,4 @@ def _check_actions(actions: Any, file: Path) -> None:
                 for x in a
             )
         ):
-            raise DaacInputError(
-                f"actions[{i}] is {a!r}", file=file, field="actions", expected=expected
-            )
+            raise DaacInputError(f"is {a!r}", file=file, field=f"actions[{i}]", expected=expected)

@@ -168,7 +168,9 @@ class Navigator:
             ) from None
         goal, avoid = nets["goal"], nets["avoid"]
         d_l = meta.get("d_l")
-        if d_l is not None and not (isinstance(d_l, (int, float)) and d_l > 0):
+        if d_l is not None and not (
+            isinstance(d_l, (int, float)) and not isinstance(d_l, bool) and d_l > 0
+        ):
             raise DaacInputError(f"d_l is {d_l!r}", file=file, field="d_l", expected="> 0 or null")
         actions = np.asarray(meta["actions"], dtype=np.float64)
         onnx = None
@@ -190,7 +192,16 @@ class Navigator:
                         field="backend",
                         hint="pip install onnxruntime",
                     ) from None
-        return cls(goal, avoid, rule, d_l, _layout(meta, file), actions, meta["dt"], meta, onnx)
+        try:
+            return cls(goal, avoid, rule, d_l, _layout(meta, file), actions, meta["dt"], meta, onnx)
+        except DaacInputError as exc:  # exclude_actions, the table against the networks
+            raise DaacInputError(
+                exc.problem,
+                file=exc.file or file,
+                field=exc.field,
+                expected=exc.expected,
+                hint=exc.hint,
+            ) from None
 
     # -- decisions -------------------------------------------------------------------
     @property
@@ -243,7 +254,7 @@ class Navigator:
             raise DaacInputError(
                 "scan or goal holds NaN or inf",
                 field="scan/goal",
-                expected="finite ranges (daac.bridge.scan_to_layout maps a LaserScan's inf/NaN)",
+                expected="finite ranges (daac.bridge.ScanAdapter maps a LaserScan's inf/NaN)",
             )
         _no_negative(scans, goals)
         q_g, q_o, v_o = self._networks(np.minimum(scans, self._clip), goals)  # eq. (18)
@@ -333,7 +344,7 @@ def _no_negative(scans: np.ndarray, goals: np.ndarray) -> None:
         raise DaacInputError(
             f"scan {row} beam {beam} reads {float(scans[row, beam]):g} m",
             field="scan",
-            expected="ranges >= 0 m (daac.bridge.scan_to_layout clips a LaserScan to the lidar's)",
+            expected="ranges >= 0 m (daac.bridge.ScanAdapter clips a LaserScan to the lidar's)",
         )
     if goals.size and goals[:, 0].min() < 0:
         row = int(np.argmax(goals[:, 0] < 0))

@@ -194,8 +194,9 @@ class OrtNetworks:
         try:
             self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
         except Exception as exc:  # onnxruntime raises its own types (InvalidProtobuf, Fail, ...)
+            first = (str(exc).splitlines() or [type(exc).__name__])[0]  # may be empty
             raise DaacInputError(
-                f"onnxruntime cannot load it: {str(exc).splitlines()[0][:160]}",
+                f"onnxruntime cannot load it: {first[:160]}",
                 file=path,
                 hint="re-export it with `daac export`, or use backend='numpy'",
             ) from None
