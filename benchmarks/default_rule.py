@@ -405,6 +405,7 @@ WHAT = {  # what each pooled test was declared for (--help)
     "twelfth": "12th sets: session 13's third look",
     "thirteenth": "13th sets: session 14's two looks",
     "fourteenth": "14th sets: session 15's berth look",
+    "fifteenth": "15th sets: session 16's look at the berth members' mean",
 }
 POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     test: (getattr(validation, f"{test.upper()}_RULE"), getattr(validation, f"{test.upper()}_SETS"))
@@ -430,9 +431,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --fourteenth")
+        ap.error("--shield goes with one of --second ... --fifteenth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --fourteenth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --fifteenth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

@@ -428,4 +428,6 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
         "eleventh",
         "twelfth",
         "thirteenth",
+        "fourteenth",
+        "fifteenth",
     ]

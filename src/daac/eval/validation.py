@@ -339,6 +339,14 @@ FOURTEENTH_RULE = ThirdRule(sets=tuple(FOURTEENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 15") before its runs: the ninth rule's clauses
 on the fourteenth sets, for the partner trained to keep a berth."""
 
+FIFTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_300_000)
+"""Session 16's fifteenth sets (its look): the third sets' sizes on seeds
+1800000-1800005."""
+
+FIFTEENTH_RULE = ThirdRule(sets=tuple(FIFTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 16") before its runs: the ninth rule's clauses
+on the fifteenth sets, for the berth members' mean."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
