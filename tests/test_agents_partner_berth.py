@@ -63,3 +63,30 @@ def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> No
     gap = WALL_X - (info["pose"][0] + C.ROBOT_RADIUS)  # the disc's distance to the wall
     assert info["outcome"] == "collision" and info["reward_crash"] == C.R_CRASH
     assert 0.0 < gap < BERTH_MARGIN
+
+
+def test_the_default_is_partner_berth_the_berth_members_by_their_mean() -> None:
+    """Session 16's verdict as shipped: the default setup is `partner-berth`, `partner`'s
+    constants but its own c_T, and its folder holds three members by their mean, each
+    trained by the berth preset as declared (seeds 1-3; seed 0 failed the member test)."""
+    import json
+
+    from daac.agents.checkpoint import load_checkpoint
+    from daac.agents.ensemble import ENSEMBLE_META
+    from daac.agents.pretrained import weights_path
+    from daac.eval.setups import DEFAULT_SETUP, PARTNER_BERTH_C_T, PARTNER_D_G, setup_named
+
+    assert DEFAULT_SETUP == "partner-berth"
+    new, old = setup_named("partner-berth"), setup_named("partner-min")
+    assert new.avoid_weights == "avoid-partner-berth" and new.c_t == PARTNER_BERTH_C_T == 3.0
+    assert (new.k_d, new.d_l, new.d_close) == (old.k_d, old.d_l, old.d_close)
+    assert new.d_close == PARTNER_D_G and new.planner_c_t is None
+    folder = weights_path("avoid-partner-berth")
+    doc = json.loads((folder / ENSEMBLE_META).read_text())
+    assert doc["combine"] == "mean" and doc["members"] == ["m0", "m1", "m2"]
+    preset = dataclasses.asdict(PRESETS["fast_avoid_partner_berth"])
+    for m, seed in zip(doc["members"], (1, 2, 3), strict=True):
+        config = json.loads((folder / m / "model.json").read_text())["config"]
+        assert config == json.loads(json.dumps(preset | {"seed": seed})), m
+    net, _meta = load_checkpoint(folder, expect_kind="avoid")
+    assert net.combine == "mean" and len(net.members) == 3

@@ -85,7 +85,7 @@ def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
         summarize(run_episodes(eps, make_policy(n), episodes=40, seed=300_000))
         for n in ("daac", "qd")
     )
-    assert daac["success_rate"] >= 0.75  # measured 1.0 (`partner-min`, `partner`; `ensemble` 0.90)
+    assert daac["success_rate"] >= 0.75  # measured 1.0 (`partner-berth`, `partner-min`, `partner`)
     assert daac["success_rate"] > qd["success_rate"]  # QD measured 0.875 (`partner`: 0.95)
     # measured 0 and 0.025 (`partner`: 0 and 0; `ensemble`: 0.10 and 0.20): no more
     # collisions than QD, and few

@@ -115,13 +115,12 @@ def test_the_fused_min_is_the_member_by_member_min(folders: dict[str, Path]) -> 
     assert float(np.abs(mean.q_and_v(scan)[1] - net.q_and_v(scan)[1]).max()) > 0.1
 
 
-def test_the_default_is_partner_min_the_partners_networks_by_their_minimum() -> None:
-    """Session 14's verdict as shipped: the default setup is `partner-min`, `partner`'s
-    constants, and its folder holds `avoid-partner-ensemble`'s members byte for byte with
-    combine: min."""
-    from daac.eval.setups import DEFAULT_SETUP, PARTNER_D_G, PARTNER_MIN_C_T
+def test_partner_min_is_the_partners_networks_by_their_minimum() -> None:
+    """Session 14's verdict as shipped (the default in sessions 14-15): `partner-min` has
+    `partner`'s constants, and its folder holds `avoid-partner-ensemble`'s members byte for
+    byte with combine: min."""
+    from daac.eval.setups import PARTNER_D_G, PARTNER_MIN_C_T
 
-    assert DEFAULT_SETUP == "partner-min"
     new, old = setup_named("partner-min"), setup_named("partner")
     assert new.avoid_weights == "avoid-partner-min" and new.c_t == PARTNER_MIN_C_T == 3.0
     assert (new.k_d, new.d_l, new.d_close) == (old.k_d, old.d_l, old.d_close)
@@ -137,7 +136,7 @@ def test_the_default_is_partner_min_the_partners_networks_by_their_minimum() -> 
 
 
 @pytest.mark.parametrize("backend", ["numpy", "onnxruntime"])
-def test_daac_export_of_the_default_answers_by_the_minimum(tmp_path: Path, backend: str) -> None:
+def test_daac_export_of_partner_min_answers_by_the_minimum(tmp_path: Path, backend: str) -> None:
     from daac.cli import main
 
     assert main(["export", "--out", str(tmp_path / "nav"), "--setup", "partner-min"]) == 0

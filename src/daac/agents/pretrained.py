@@ -37,9 +37,13 @@ SHIPPED: dict[str, str] = {
     # the `partner` setup's skill, the default's in sessions 11-13: fast_avoid_partner (values
     # learned as DAAC's partner, seek_target: composed) over four seeds, their mean
     "avoid-partner-ensemble": "avoid",
-    # the `partner-min` setup's skill, the default's since session 14: the same four
+    # the `partner-min` setup's skill, the default's in sessions 14-15: the same four
     # networks answered by their most pessimistic member (ensemble.json combine: min)
     "avoid-partner-min": "avoid",
+    # the `partner-berth` setup's skill, the default's since session 16: fast_avoid_partner
+    # trained to keep a 5 cm berth (crash_range = radius + BERTH_MARGIN), seeds 1-3 (the
+    # three that pass the member test), their mean
+    "avoid-partner-berth": "avoid",
 }
 
 

@@ -46,8 +46,12 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `partner-min` setup, the default in sessions 14-15: the partner's four networks by
+    # their minimum (`daac` is the `partner-berth` setup's since session 16)
+    "daac-partner-min",
+    "daac-partner-min+shield-spin-stop",
+    "daac-partner-min+planner+shield-spin-stop",
     # the `partner` setup, the default in sessions 11-13: the mean of its four networks
-    # (`daac` is the `partner-min` setup's since session 14)
     "daac-partner",
     "daac-partner+shield-spin-stop",
     "daac-partner+planner+shield-spin-stop",
@@ -95,6 +99,11 @@ PARTNER_D_G: float = 0.5
 # c_T of the "partner-min" setup: session 14's declared grid {1, ..., 5} on the tuning sets
 # (daac.eval.validation.DEPLOYED_C_T_GRID; 87.3 / 10.5 pooled, docs/TRAINING.md "Session 14")
 PARTNER_MIN_C_T: float = 3.0
+
+# c_T of the "partner-berth" setup: session 16's declared grid {1, ..., 5} on the tuning
+# sets (daac.eval.validation.DEPLOYED_C_T_GRID; 93.1 / 5.3 pooled, docs/TRAINING.md
+# "Session 16")
+PARTNER_BERTH_C_T: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -201,6 +210,16 @@ SETUPS: dict[str, Setup] = {
     "partner-min": Setup(
         "avoid-partner-min", k_d=SEEK_K_D, c_t=PARTNER_MIN_C_T, d_l=SEEK_D_L, d_close=PARTNER_D_G
     ),
+    # session 16: the partner recipe trained to keep a 5 cm berth (fast_avoid_partner_berth),
+    # the mean of the three seeds that pass the member test; c_T 3 from the declared grid
+    # {1, ..., 5} on the tuning sets, partner's other constants
+    "partner-berth": Setup(
+        "avoid-partner-berth",
+        k_d=SEEK_K_D,
+        c_t=PARTNER_BERTH_C_T,
+        d_l=SEEK_D_L,
+        d_close=PARTNER_D_G,
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
@@ -217,7 +236,10 @@ SETUPS: dict[str, Setup] = {
 # docs/TRAINING.md "Session 11"). `partner-min` replaced `partner` by session 14's test on
 # 800 new episodes, declared before its runs (92.0% / 6.8% against 90.5% / 9.2%, clause
 # (c); daac.eval.validation.THIRTEENTH_RULE, docs/TRAINING.md "Session 14").
-DEFAULT_SETUP = "partner-min"
+# `partner-berth` replaced `partner-min` by session 16's test on 800 new episodes, declared
+# before its runs (95.6% / 2.8% against 90.8% / 7.6%, clause (a);
+# daac.eval.validation.FIFTEENTH_RULE, docs/TRAINING.md "Session 16").
+DEFAULT_SETUP = "partner-berth"
 
 
 def setup_named(name: str) -> Setup:
