@@ -1,5 +1,5 @@
 """Session 15's berth preset (docs/TRAINING.md "Session 15"): the partner recipe whose
-training counts a beam under the robot radius + 5 cm as a crash."""
+training counts a beam under the robot radius + 5 cm as a crash; session 17's, + 10 cm."""
 
 from __future__ import annotations
 
@@ -9,11 +9,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from daac.agents.config import BERTH_MARGIN, PRESETS
+from daac.agents.config import BERTH_MARGIN, PRESETS, WIDE_BERTH_MARGIN
 from daac.envs import ObstacleAvoidanceEnv
 from daac.sim import constants as C
 
-WALL_X = 1.0  # the near face of a wall across the robot's path, metres ahead
+# The near face of a wall across the robot's path, metres ahead. Table 1's straight
+# action moves 8 cm a step: 0.99 puts one step's end 0.27 m from the wall (the wide berth
+# ends there, 9.3 cm clear) and the next 0.19 m (the 5 cm berth ends there, 1.3 cm clear).
+WALL_X = 0.99
 
 
 def _wall(tmp_path: Path) -> Path:
@@ -47,13 +50,20 @@ def test_the_berth_preset_is_the_partner_with_a_crash_range() -> None:
     assert dataclasses.replace(berth, env_kwargs=base.env_kwargs) == base
 
 
+def test_the_wide_berth_preset_is_the_berth_preset_with_twice_the_margin() -> None:
+    berth, wide = PRESETS["fast_avoid_partner_berth"], PRESETS["fast_avoid_partner_wide_berth"]
+    assert WIDE_BERTH_MARGIN == 0.10
+    assert wide.env_kwargs == {**berth.env_kwargs, "crash_range": C.ROBOT_RADIUS + 0.10}
+    assert dataclasses.replace(wide, env_kwargs=berth.env_kwargs) == berth
+
+
 def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> None:
     """Head-on at a wall: the berth preset's env ends it as a crash with the disc still
     clear of the wall; the partner's own env only when the disc reaches it."""
     kept = ("crash_range",)  # the scripted wall, not the preset's rooms
     world = _wall(tmp_path)
     runs = {}
-    for name in ("fast_avoid_partner", "fast_avoid_partner_berth"):
+    for name in ("fast_avoid_partner", "fast_avoid_partner_berth", "fast_avoid_partner_wide_berth"):
         kw = {k: v for k, v in PRESETS[name].env_kwargs.items() if k in kept}
         env = ObstacleAvoidanceEnv(world, noise_std=0.0, **kw)
         runs[name] = _drive_straight(env)
@@ -63,6 +73,10 @@ def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> No
     gap = WALL_X - (info["pose"][0] + C.ROBOT_RADIUS)  # the disc's distance to the wall
     assert info["outcome"] == "collision" and info["reward_crash"] == C.R_CRASH
     assert 0.0 < gap < BERTH_MARGIN
+    info, _ = runs["fast_avoid_partner_wide_berth"]
+    wide_gap = WALL_X - (info["pose"][0] + C.ROBOT_RADIUS)
+    assert info["outcome"] == "collision" and BERTH_MARGIN <= wide_gap < WIDE_BERTH_MARGIN
+    assert info["pose"][0] < runs["fast_avoid_partner_berth"][0]["pose"][0]  # a step sooner
 
 
 def test_the_default_is_partner_berth_the_berth_members_by_their_mean() -> None:

@@ -1,5 +1,5 @@
-"""Sessions 15 and 16's looks (docs/TRAINING.md "Session 15", "Session 16"): their new
-sets and rules, as benchmarks/default_rule.py runs them."""
+"""Sessions 15-17's looks (docs/TRAINING.md "Session 15", "Session 16", "Session 17"):
+their new sets and rules, as benchmarks/default_rule.py runs them."""
 
 from __future__ import annotations
 
@@ -42,3 +42,21 @@ def test_the_fifteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
     assert replace(v.NINTH_RULE, sets=tuple(FIFTEENTH_SETS)) == FIFTEENTH_RULE
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["fifteenth"] == (FIFTEENTH_RULE, FIFTEENTH_SETS)
+
+
+def test_the_sixteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
+    from daac.eval import validation as v
+    from daac.eval.validation import SIXTEENTH_RULE, SIXTEENTH_SETS
+
+    earlier = (v.EIGHTH_SETS, v.NINTH_SETS, v.TENTH_SETS, v.ELEVENTH_SETS, v.TWELFTH_SETS)
+    later = (v.THIRTEENTH_SETS, v.FOURTEENTH_SETS, v.FIFTEENTH_SETS, v.PLANNER_SETS)
+    used = _seeds_to_seventh(*earlier, *later)
+    seeds = [s.seed for s in SIXTEENTH_SETS.values()]
+    assert seeds == list(range(1_900_000, 1_900_006))
+    assert set(seeds).isdisjoint(used)
+    assert [s.episodes for s in SIXTEENTH_SETS.values()] == [
+        s.episodes for s in THIRD_SETS.values()
+    ]
+    assert replace(v.NINTH_RULE, sets=tuple(SIXTEENTH_SETS)) == SIXTEENTH_RULE
+    mod = load_script("default_rule")
+    assert mod.POOLED_TESTS["sixteenth"] == (SIXTEENTH_RULE, SIXTEENTH_SETS)

@@ -63,6 +63,9 @@ CAUTIOUS_C_T: float = 7.0
 # plus this ends the episode as a crash: the 3-5 cm near misses issue 9 saw in scenario
 # runs count as crashes in training, not only touching (docs/TRAINING.md "Session 15").
 BERTH_MARGIN: float = 0.05  # metres
+# Session 17: twice that berth, the same question asked further out (docs/TRAINING.md
+# "Session 17").
+WIDE_BERTH_MARGIN: float = 0.10  # metres
 PARTNER_DEFAULTS = {
     "partner_k_d": TRAIN_K_D,
     "partner_c_t": TRAIN_C_T,
@@ -411,6 +414,17 @@ under the robot radius + :data:`BERTH_MARGIN` (0.227 m), not only when the disc 
 the skill learns to keep a 5 cm berth from what it passes (session 15). Same rooms,
 lidar, targets, reward, network and budget."""
 
+FAST_AVOID_PARTNER_WIDE_BERTH = dataclasses.replace(
+    FAST_AVOID_PARTNER,
+    env_kwargs={
+        **FAST_AVOID_PARTNER.env_kwargs,
+        "crash_range": C.ROBOT_RADIUS + WIDE_BERTH_MARGIN,
+    },
+)
+"""fast_avoid_partner_berth with a 10 cm berth (:data:`WIDE_BERTH_MARGIN`, a crash at
+any beam under 0.277 m): session 17's look at whether a wider berth keeps more of the
+5 cm berth's gain on corners. Everything else is the partner's."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -449,6 +463,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner_deployed": FAST_AVOID_PARTNER_DEPLOYED,
     "fast_avoid_partner_cautious": FAST_AVOID_PARTNER_CAUTIOUS,
     "fast_avoid_partner_berth": FAST_AVOID_PARTNER_BERTH,
+    "fast_avoid_partner_wide_berth": FAST_AVOID_PARTNER_WIDE_BERTH,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

@@ -347,6 +347,14 @@ FIFTEENTH_RULE = ThirdRule(sets=tuple(FIFTEENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 16") before its runs: the ninth rule's clauses
 on the fifteenth sets, for the berth members' mean."""
 
+SIXTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_400_000)
+"""Session 17's sixteenth sets (its look): the third sets' sizes on seeds
+1900000-1900005."""
+
+SIXTEENTH_RULE = ThirdRule(sets=tuple(SIXTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 17") before its runs: the ninth rule's clauses
+on the sixteenth sets, for the wide berth's members' mean."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
