@@ -85,9 +85,9 @@ def test_default_daac_composes_the_shipped_skills_better_than_qd() -> None:
         summarize(run_episodes(eps, make_policy(n), episodes=40, seed=300_000))
         for n in ("daac", "qd")
     )
-    assert daac["success_rate"] >= 0.75  # measured 1.0 (`partner-berth`, `partner-min`, `partner`)
-    assert daac["success_rate"] > qd["success_rate"]  # QD measured 0.875 (`partner`: 0.95)
-    # measured 0 and 0.025 (`partner`: 0 and 0; `ensemble`: 0.10 and 0.20): no more
+    assert daac["success_rate"] >= 0.75  # 0.975 (`partner-berth`; `partner-min` 1.0)
+    assert daac["success_rate"] > qd["success_rate"]  # QD 0.825 (`partner-min` 0.875)
+    # measured 0 and 0 (`partner-min`: 0 and 0.025; `ensemble`: 0.10 and 0.20): no more
     # collisions than QD, and few
     assert daac["collision_rate"] <= qd["collision_rate"]
     assert daac["collision_rate"] <= 0.05

@@ -18,6 +18,7 @@ from daac.compose import (
     daac_lambda,
 )
 from daac.compose.rules import MAX_EXPONENT
+from daac.errors import DaacInputError
 
 
 class TableModel:
@@ -110,6 +111,26 @@ def test_composer_rejects_non_finite_observations() -> None:
     comp = Composer(TableModel(np.zeros(5)), TableModel(np.zeros(5)), QDecomposition())
     with pytest.raises(ValueError, match="finite"):
         comp.decide(np.full((1, 108), np.nan), np.array([[1.0, 0.0]]))
+
+
+@pytest.mark.parametrize(
+    ("scan", "goal", "match"),
+    [
+        (np.full((1, 108), -0.1), [[1.0, 0.0]], "scan holds a negative range"),
+        (np.full((1, 108), 1.0), [[-1.0, 0.0]], "goal_obs holds a negative d_g"),
+        (np.ones((1, 108), bool), [[1.0, 0.0]], "scan: got ndarray"),
+        ([["1.5"] * 108], [[1.0, 0.0]], "scan: got list"),
+        (np.full((1, 108), 1.0), [[1.0 + 1j, 0.0]], "goal_obs: got list"),
+    ],
+    ids=["negative-range", "negative-d_g", "bool-scan", "str-scan", "complex-goal"],
+)
+def test_composer_rejects_what_no_sensor_gives(scan: object, goal: object, match: str) -> None:
+    """Before, the torch path drove on a negative range or d_g, read booleans as 1 / 0 m,
+    parsed strings and dropped an imaginary part; the exported Navigator refused them."""
+    comp = Composer(TableModel(np.zeros(5)), TableModel(np.zeros(5)), QDecomposition())
+    with pytest.raises(DaacInputError, match=match):
+        comp.decide(scan, goal)  # type: ignore[arg-type]
+    comp.decide(np.zeros((1, 108)), [[0.0, 0.0]])  # a zero range and d_g 0 are valid
 
 
 def test_torch_adapter_matches_the_networks() -> None:

@@ -72,9 +72,13 @@ def test_a_misspelt_key_names_the_nearest_one(
 
 
 def test_keys_it_does_not_know_are_still_ignored(folder: Path, tmp_path: Path) -> None:
-    """The format's promise (README.md): a key added later, unlike any known one, is ignored."""
+    """The format's promise (README.md): a key added later, unlike any known one, is ignored,
+    also where optional keys are absent (an older export), so that the misspelling check
+    has absent names to compare it with."""
 
     def edit(meta: dict[str, Any]) -> None:
+        meta.pop("task")
+        meta["rule"].pop("planner_c_t")
         meta["comment"] = "mine"
         meta["rule"]["origin"] = "session 15"
 
@@ -144,11 +148,14 @@ def _with(i: int, value: float) -> np.ndarray:
         (SCAN, "2.0, 0.4", ("goal: goal is not real numbers",)),
         (SCAN, {"d_g": 2.0, "phi_g": 0.4}, ("goal: goal is not real numbers",)),
         (SCAN, np.array([2.0 + 1j, 0.4]), ("goal: goal is not real numbers (complex values)",)),
+        (SCAN, [np.complex64(2 + 1j), 0.4], ("goal: goal is not real numbers (complex",)),
         (" ".join(["1.5"] * 108), (2.0, 0.4), ("scan: scan is not real numbers",)),
-        (None, (2.0, 0.4), ("got scans of shape ()",)),
+        (["1.5"] * 108, (2.0, 0.4), ("scan: scan is not real numbers (strings)",)),
+        (np.ones(108, bool), (2.0, 0.4), ("scan: scan is not real numbers (booleans)",)),
+        (None, (2.0, 0.4), ("scan: scan is not real numbers (objects)",)),
     ],
-    ids=["negative-range", "negative-d_g", "goal-str", "goal-dict", "goal-complex", "scan-str",
-         "scan-none"],
+    ids=["negative-range", "negative-d_g", "goal-str", "goal-dict", "goal-complex",
+         "goal-complex-list", "scan-str", "scan-str-list", "scan-bool", "scan-none"],
 )  # fmt: skip
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_act_on_what_no_sensor_gives_is_one_error(
@@ -163,7 +170,8 @@ def test_act_on_what_no_sensor_gives_is_one_error(
         lambda: nav.act(scan, goal),
         lambda: shielded.act(scan, goal),
     ]
-    if isinstance(scan, np.ndarray) and isinstance(goal, tuple):  # as a batch of two robots
+    # as a batch of two robots (stacking beside a float scan would hide a bool or str one)
+    if isinstance(scan, np.ndarray) and scan.dtype.kind == "f" and isinstance(goal, tuple):
         scans, goals = np.stack([SCAN, scan]), np.array([(2.0, 0.4), goal])
         calls += [lambda: nav.act_batch(scans, goals), lambda: shielded.act_batch(scans, goals)]
     for call in calls:
@@ -174,6 +182,17 @@ def test_act_on_what_no_sensor_gives_is_one_error(
         )
         for n in needles:
             assert n in text, text
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_batch_of_booleans_or_strings_is_one_error(folder: Path, backend: str) -> None:
+    nav = Navigator.load(folder, backend=backend)
+    goals = np.array([(2.0, 0.4), (1.0, 0.0)])
+    bad = ((np.ones((2, 108), bool), "booleans"), (np.full((2, 108), "1.5"), "strings"))
+    for scans, kind in bad:
+        for call in (nav.act_batch, ShieldedNavigator(nav).act_batch):
+            with pytest.raises(DaacInputError, match=f"scan is not real numbers \\({kind}\\)"):
+                call(scans, goals)
 
 
 def test_valid_scans_and_goals_decide_as_before(folder: Path) -> None:

@@ -61,12 +61,17 @@ class TorchQModel:
 
 
 def _batch(name: str, x: np.ndarray) -> np.ndarray:
-    """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted)."""
+    """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted); real
+    numbers only (numpy would parse strings, read booleans as 1 / 0 and drop an
+    imaginary part)."""
     try:
-        a = np.asarray(x, dtype=np.float32)
+        raw = np.asarray(x)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(raw.dtype)
+        a = raw.astype(np.float32)
     except (TypeError, ValueError):
         raise DaacInputError(
-            f"got {type(x).__name__}", field=name, expected="a numeric array"
+            f"got {type(x).__name__}", field=name, expected="a numeric array of real numbers"
         ) from None
     if a.ndim == 1:
         a = a[None, :]
@@ -132,6 +137,13 @@ class Composer:
         if not (np.isfinite(scan).all() and np.isfinite(goal_obs).all()):
             raise DaacInputError(
                 "scan and goal observations must be finite (got NaN or inf)", field="scan"
+            )
+        if scan.min() < 0 or goal_obs[:, 0].min() < 0:  # no sensor or odometry gives one
+            neg = "scan" if scan.min() < 0 else "goal_obs"
+            raise DaacInputError(
+                f"{neg} holds a negative {'range' if neg == 'scan' else 'd_g'}",
+                field=neg,
+                expected="ranges >= 0 m" if neg == "scan" else "d_g >= 0 m, the goal distance",
             )
         n = scan.shape[0]
         if self.avoid is not None:

@@ -283,11 +283,11 @@ class Navigator:
         q_g, _ = self.goal_net.q_and_v(goals)
         return q_g, q_o, v_o
 
-    def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    def act_batch(self, scans: npt.ArrayLike, goals: npt.ArrayLike) -> np.ndarray:
         """Actions (N,) int64 for N robots."""
         return self.decide(scans, goals).action.astype(np.int64)
 
-    def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
+    def act(self, scan: npt.ArrayLike, goal: npt.ArrayLike) -> int:
         """The action index for one robot: a scan of ``lidar.beams`` ranges and (d_g, phi_g).
 
         The same arithmetic as :meth:`decide` (float32 networks, float64
@@ -295,7 +295,7 @@ class Navigator:
         """
         return int(np.argmax(self.q_one(scan, goal)))  # eq. (17)
 
-    def q_one(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> np.ndarray:
+    def q_one(self, scan: npt.ArrayLike, goal: npt.ArrayLike) -> np.ndarray:
         """The fused Q-values (A,) float64 of one robot (eq. 14), :meth:`act`'s fast path.
 
         A shield ranks the allowed actions by them (``daac.safety.navigator``).
@@ -320,13 +320,18 @@ class Navigator:
         return table_velocity(self._velocities, action)
 
 
+_KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
+
+
 def _floats(x: object, what: str) -> np.ndarray:
-    """``x`` as a float32 array; one DaacInputError if it is not real numbers (a string,
-    a mapping, complex values: numpy would raise, or drop the imaginary part)."""
+    """``x`` as a float32 array; one DaacInputError if it is not real numbers: strings
+    (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
+    the imaginary part), a mapping or None."""
     try:
-        if isinstance(x, np.ndarray | np.generic) and x.dtype.kind == "c":
-            raise TypeError("complex values")
-        return np.asarray(x, dtype=np.float32)
+        a = np.asarray(x)
+        if a.dtype.kind not in "iuf":
+            raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
+        return a.astype(np.float32)
     except (TypeError, ValueError) as exc:
         why = str(exc) if len(str(exc)) <= 80 else str(exc)[:77] + "..."
         raise DaacInputError(

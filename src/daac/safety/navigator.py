@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from daac.errors import DaacInputError
 from daac.runtime.navigator import Decision, Navigator, table_velocity
@@ -115,7 +116,7 @@ class ShieldedNavigator:
         """Read a ``daac export`` folder (:meth:`Navigator.load`) and put the shield in front."""
         return cls(Navigator.load(folder, backend), config, actions)
 
-    def act(self, scan: np.ndarray, goal: np.ndarray | tuple[float, float]) -> int:
+    def act(self, scan: npt.ArrayLike, goal: npt.ArrayLike) -> int:
         """The action that runs for one robot (the navigator's fast path, then the shield).
 
         With ``ShieldConfig.rank = "goal"`` the allowed actions are ranked by the
@@ -129,7 +130,7 @@ class ShieldedNavigator:
         sc = np.asarray(scan, dtype=np.float64)
         return self.shield.decide_one(sc, int(np.argmax(q)), q, self._rec_one)
 
-    def decide(self, scans: np.ndarray, goals: np.ndarray) -> tuple[Decision, np.ndarray]:
+    def decide(self, scans: npt.ArrayLike, goals: npt.ArrayLike) -> tuple[Decision, np.ndarray]:
         """The navigator's decisions (N robots) and the actions (N,) the shield lets run."""
         d = self.nav.decide(scans, goals)
         sc = np.asarray(scans, dtype=np.float64).reshape(len(d.action), -1)
@@ -138,7 +139,7 @@ class ShieldedNavigator:
         action = self.shield.decide_with_recovery(sc, d.action, rank, self.plan, self._rec).action
         return d, action
 
-    def act_batch(self, scans: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    def act_batch(self, scans: npt.ArrayLike, goals: npt.ArrayLike) -> np.ndarray:
         """Actions (N,) int64 that run for N robots."""
         return self.decide(scans, goals)[1]
 
