@@ -431,4 +431,5 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
         "fourteenth",
         "fifteenth",
         "sixteenth",
+        "seventeenth",
     ]

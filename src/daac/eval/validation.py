@@ -355,6 +355,14 @@ SIXTEENTH_RULE = ThirdRule(sets=tuple(SIXTEENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 17") before its runs: the ninth rule's clauses
 on the sixteenth sets, for the wide berth's members' mean."""
 
+SEVENTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_500_000)
+"""Session 17's seventeenth sets (its second rule): the third sets' sizes on seeds
+2000000-2000005."""
+
+SEVENTEENTH_RULE = ThirdRule(sets=tuple(SEVENTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 17: D_g for the berth, and all seven berth
+networks") before its runs: the ninth rule's clauses on the seventeenth sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
