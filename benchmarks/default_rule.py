@@ -41,9 +41,9 @@ within 1 point the fewer collisions, then ``PREFER[GRID]``, then the point liste
 Grids: ``GRIDS``' ``ct``, ``kd-ct``, ``wide`` (session 9), ``ct-low`` (session 11), ``dg``
 (session 12, D_g), ``ct-deployed`` and ``ct-cautious`` (session 13), and ``kd-look``
 (session 13, round the setup's own c_T, ``k_d_look_grid``). ``--sixth`` ...
-``--seventeenth`` (``POOLED_TESTS``): the third rule's thresholds, from ``--ninth`` on
+``--eighteenth`` (``POOLED_TESTS``): the third rule's thresholds, from ``--ninth`` on
 with clause (c) too (no less success, 2 points fewer collisions), on the sets of that name
-(seeds 800000-5, 900000-5, then 1100000-5 to 2000000-5): session 9's second and third
+(seeds 800000-5, 900000-5, then 1100000-5 to 2100000-5): session 9's second and third
 recipes, sessions 11-12's looks, session 13's three looks, then sessions 14-17's
 (``WHAT``; docs/TRAINING.md).
 
@@ -409,6 +409,7 @@ WHAT = {  # what each pooled test was declared for (--help)
     "fifteenth": "15th sets: session 16's look at the berth members' mean",
     "sixteenth": "16th sets: session 17's wide-berth look",
     "seventeenth": "17th sets: session 17's D_g and seven-network looks",
+    "eighteenth": "18th sets: session 17's look at more 5 cm berth seeds",
 }
 POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     test: (getattr(validation, f"{test.upper()}_RULE"), getattr(validation, f"{test.upper()}_SETS"))
@@ -434,9 +435,9 @@ def main() -> None:
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --seventeenth")
+        ap.error("--shield goes with one of --second ... --eighteenth")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --seventeenth, --tune, --planner-ct) run one at a time")
+        ap.error("the tests (--second ... --eighteenth, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")

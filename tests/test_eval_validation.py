@@ -432,4 +432,5 @@ def test_each_pooled_test_flag_runs_its_own_rule_on_its_own_sets() -> None:
         "fifteenth",
         "sixteenth",
         "seventeenth",
+        "eighteenth",
     ]

@@ -78,3 +78,21 @@ def test_the_seventeenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> Non
     assert replace(v.NINTH_RULE, sets=tuple(SEVENTEENTH_SETS)) == SEVENTEENTH_RULE
     mod = load_script("default_rule")
     assert mod.POOLED_TESTS["seventeenth"] == (SEVENTEENTH_RULE, SEVENTEENTH_SETS)
+
+
+def test_the_eighteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
+    from daac.eval import validation as v
+    from daac.eval.validation import EIGHTEENTH_RULE, EIGHTEENTH_SETS
+
+    earlier = (v.EIGHTH_SETS, v.NINTH_SETS, v.TENTH_SETS, v.ELEVENTH_SETS, v.TWELFTH_SETS)
+    later = (v.THIRTEENTH_SETS, v.FOURTEENTH_SETS, v.FIFTEENTH_SETS, v.SIXTEENTH_SETS)
+    used = _seeds_to_seventh(*earlier, *later, v.SEVENTEENTH_SETS, v.PLANNER_SETS)
+    seeds = [s.seed for s in EIGHTEENTH_SETS.values()]
+    assert seeds == list(range(2_100_000, 2_100_006))
+    assert set(seeds).isdisjoint(used)
+    assert [s.episodes for s in EIGHTEENTH_SETS.values()] == [
+        s.episodes for s in THIRD_SETS.values()
+    ]
+    assert replace(v.NINTH_RULE, sets=tuple(EIGHTEENTH_SETS)) == EIGHTEENTH_RULE
+    mod = load_script("default_rule")
+    assert mod.POOLED_TESTS["eighteenth"] == (EIGHTEENTH_RULE, EIGHTEENTH_SETS)

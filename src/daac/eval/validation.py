@@ -363,6 +363,14 @@ SEVENTEENTH_RULE = ThirdRule(sets=tuple(SEVENTEENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 17: D_g for the berth, and all seven berth
 networks") before its runs: the ninth rule's clauses on the seventeenth sets."""
 
+EIGHTEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_600_000)
+"""Session 17's eighteenth sets (its third rule): the third sets' sizes on seeds
+2100000-2100005."""
+
+EIGHTEENTH_RULE = ThirdRule(sets=tuple(EIGHTEENTH_SETS), safer=SAFER)
+"""Declared in docs/TRAINING.md ("Session 17: more seeds of the 5 cm berth") before its
+runs: the ninth rule's clauses on the eighteenth sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
