@@ -1,30 +1,7 @@
-"""Session 14's two looks (docs/TRAINING.md "Session 14"): their new sets and rule, as
-benchmarks/default_rule.py runs them."""
+"""Session 14's rule (docs/TRAINING.md "Session 14"): its clauses, as
+benchmarks/default_rule.py runs them (its sets: tests/test_eval_validation_session15.py)."""
 
 from __future__ import annotations
-
-from dataclasses import replace
-
-from _scripts import load_script
-from daac.eval.validation import THIRD_SETS
-from test_eval_validation import _seeds_to_seventh
-
-
-def test_the_thirteenth_sets_are_new_seeds_judged_by_the_ninth_clauses() -> None:
-    from daac.eval import validation as v
-    from daac.eval.validation import THIRTEENTH_RULE, THIRTEENTH_SETS
-
-    earlier = (v.EIGHTH_SETS, v.NINTH_SETS, v.TENTH_SETS, v.ELEVENTH_SETS, v.TWELFTH_SETS)
-    used = _seeds_to_seventh(*earlier, v.PLANNER_SETS)
-    seeds = [s.seed for s in THIRTEENTH_SETS.values()]
-    assert seeds == list(range(1_600_000, 1_600_006))
-    assert set(seeds).isdisjoint(used)
-    assert [s.episodes for s in THIRTEENTH_SETS.values()] == [
-        s.episodes for s in THIRD_SETS.values()
-    ]
-    assert replace(v.NINTH_RULE, sets=tuple(THIRTEENTH_SETS)) == THIRTEENTH_RULE
-    mod = load_script("default_rule")
-    assert mod.POOLED_TESTS["thirteenth"] == (THIRTEENTH_RULE, THIRTEENTH_SETS)
 
 
 def test_the_thirteenth_rule_takes_either_clause_and_refuses_more_collisions() -> None:

@@ -36,6 +36,17 @@ class DaacInputError(ValueError):
             msg += f"; {hint}"
         super().__init__(msg)
 
+    def in_file(self, file: str | Path) -> DaacInputError:
+        """This error naming ``file`` if it names none yet (a field's check that does not
+        know which file it reads)."""
+        return DaacInputError(
+            self.problem,
+            file=self.file or file,
+            field=self.field,
+            expected=self.expected,
+            hint=self.hint,
+        )
+
 
 def nearest(name: str, options: Iterable[str]) -> str | None:
     """The closest valid key to a misspelt ``name``, or None if nothing is close."""

@@ -159,13 +159,7 @@ class Navigator:
             }
             rule = rule_from_json(meta["rule"])
         except DaacInputError as exc:  # an array's error names its file, the rest navigator.json
-            raise DaacInputError(
-                exc.problem,
-                file=exc.file or file,
-                field=exc.field,
-                expected=exc.expected,
-                hint=exc.hint,
-            ) from None
+            raise exc.in_file(file) from None
         goal, avoid = nets["goal"], nets["avoid"]
         d_l = meta.get("d_l")
         if d_l is not None and not (
@@ -195,13 +189,7 @@ class Navigator:
         try:
             return cls(goal, avoid, rule, d_l, _layout(meta, file), actions, meta["dt"], meta, onnx)
         except DaacInputError as exc:  # exclude_actions, the table against the networks
-            raise DaacInputError(
-                exc.problem,
-                file=exc.file or file,
-                field=exc.field,
-                expected=exc.expected,
-                hint=exc.hint,
-            ) from None
+            raise exc.in_file(file) from None
 
     # -- decisions -------------------------------------------------------------------
     @property
