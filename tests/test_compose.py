@@ -118,7 +118,7 @@ def test_composer_rejects_non_finite_observations() -> None:
     [
         (np.full((1, 108), -0.1), [[1.0, 0.0]], "scan holds a negative range"),
         (np.full((1, 108), 1.0), [[-1.0, 0.0]], "goal_obs holds a negative d_g"),
-        (np.ones((1, 108), bool), [[1.0, 0.0]], "scan: got ndarray"),
+        (np.ones((1, 108), bool), [[1.0, 0.0]], "scan: got ndarray of bool"),
         ([["1.5"] * 108], [[1.0, 0.0]], "scan: got list"),
         (np.full((1, 108), 1.0), [[1.0 + 1j, 0.0]], "goal_obs: got list"),
     ],

@@ -1,5 +1,5 @@
 """Session 14's rule (docs/TRAINING.md "Session 14"): its clauses, as
-benchmarks/default_rule.py runs them (its sets: tests/test_eval_validation_session15.py)."""
+benchmarks/default_rule.py runs them (its sets: tests/test_eval_validation_looks.py)."""
 
 from __future__ import annotations
 

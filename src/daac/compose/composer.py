@@ -13,6 +13,7 @@ import math
 from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 import torch
 
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
@@ -60,19 +61,18 @@ class TorchQModel:
         return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
 
 
-def _batch(name: str, x: np.ndarray) -> np.ndarray:
+def _batch(name: str, x: npt.ArrayLike) -> np.ndarray:
     """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted); real
     numbers only (numpy would parse strings, read booleans as 1 / 0 and drop an
     imaginary part)."""
     try:
         raw = np.asarray(x)
-        if raw.dtype.kind not in "iuf":
-            raise TypeError(raw.dtype)
-        a = raw.astype(np.float32)
-    except (TypeError, ValueError):
-        raise DaacInputError(
-            f"got {type(x).__name__}", field=name, expected="a numeric array of real numbers"
-        ) from None
+    except (TypeError, ValueError):  # ragged rows
+        raw = np.asarray(None)
+    if raw.dtype.kind not in "iuf":
+        what = type(x).__name__ + ("" if raw.dtype.kind == "O" else f" of {raw.dtype}")
+        raise DaacInputError(f"got {what}", field=name, expected="a numeric array of real numbers")
+    a = raw.astype(np.float32)
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
@@ -125,7 +125,7 @@ class Composer:
         self.d_l = d_l
         self.exclude = tuple(int(i) for i in exclude)
 
-    def decide(self, scan: np.ndarray, goal_obs: np.ndarray) -> Decision:
+    def decide(self, scan: npt.ArrayLike, goal_obs: npt.ArrayLike) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
         scan, goal_obs = _batch("scan", scan), _batch("goal_obs", goal_obs)
         if goal_obs.shape[1] != 2 or goal_obs.shape[0] != scan.shape[0]:
