@@ -116,17 +116,18 @@ def test_composer_rejects_non_finite_observations() -> None:
 @pytest.mark.parametrize(
     ("scan", "goal", "match"),
     [
-        (np.full((1, 108), -0.1), [[1.0, 0.0]], "scan holds a negative range"),
-        (np.full((1, 108), 1.0), [[-1.0, 0.0]], "goal_obs holds a negative d_g"),
-        (np.ones((1, 108), bool), [[1.0, 0.0]], "scan: got ndarray of bool"),
-        ([["1.5"] * 108], [[1.0, 0.0]], "scan: got list"),
-        (np.full((1, 108), 1.0), [[1.0 + 1j, 0.0]], "goal_obs: got list"),
+        (np.full((1, 108), -0.1), [[1.0, 0.0]], r"scan: scan 0 beam 0 reads -0\.1 m"),
+        (np.full((1, 108), 1.0), [[-1.0, 0.0]], "goal_obs: goal 0 has d_g -1 m"),
+        (np.ones((1, 108), bool), [[1.0, 0.0]], r"scan: scan is not real numbers \(booleans"),
+        ([["1.5"] * 108], [[1.0, 0.0]], r"scan: scan is not real numbers \(strings"),
+        (np.full((1, 108), 1.0), [[1.0 + 1j, 0.0]], r"goal_obs is not real numbers \(complex"),
     ],
     ids=["negative-range", "negative-d_g", "bool-scan", "str-scan", "complex-goal"],
 )
 def test_composer_rejects_what_no_sensor_gives(scan: object, goal: object, match: str) -> None:
     """Before, the torch path drove on a negative range or d_g, read booleans as 1 / 0 m,
-    parsed strings and dropped an imaginary part; the exported Navigator refused them."""
+    parsed strings and dropped an imaginary part; now it refuses them as the exported
+    Navigator does, by the same checks (daac.runtime.inputs)."""
     comp = Composer(TableModel(np.zeros(5)), TableModel(np.zeros(5)), QDecomposition())
     with pytest.raises(DaacInputError, match=match):
         comp.decide(scan, goal)  # type: ignore[arg-type]

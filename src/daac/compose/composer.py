@@ -19,6 +19,7 @@ import torch
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError
 from daac.runtime.decision import Decision
+from daac.runtime.inputs import real_floats, reject_negative
 from daac.sim import constants as C
 
 
@@ -63,16 +64,8 @@ class TorchQModel:
 
 def _batch(name: str, x: npt.ArrayLike) -> np.ndarray:
     """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted); real
-    numbers only (numpy would parse strings, read booleans as 1 / 0 and drop an
-    imaginary part)."""
-    try:
-        raw = np.asarray(x)
-    except (TypeError, ValueError):  # ragged rows
-        raw = np.asarray(None)
-    if raw.dtype.kind not in "iuf":
-        what = type(x).__name__ + ("" if raw.dtype.kind == "O" else f" of {raw.dtype}")
-        raise DaacInputError(f"got {what}", field=name, expected="a numeric array of real numbers")
-    a = raw.astype(np.float32)
+    numbers only (:func:`daac.runtime.inputs.real_floats`, as the exported Navigator)."""
+    a = real_floats(x, name)
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
@@ -138,13 +131,7 @@ class Composer:
             raise DaacInputError(
                 "scan and goal observations must be finite (got NaN or inf)", field="scan"
             )
-        if scan.min() < 0 or goal_obs[:, 0].min() < 0:  # no sensor or odometry gives one
-            neg = "scan" if scan.min() < 0 else "goal_obs"
-            raise DaacInputError(
-                f"{neg} holds a negative {'range' if neg == 'scan' else 'd_g'}",
-                field=neg,
-                expected="ranges >= 0 m" if neg == "scan" else "d_g >= 0 m, the goal distance",
-            )
+        reject_negative(scan, goal_obs, goal_field="goal_obs")
         n = scan.shape[0]
         if self.avoid is not None:
             seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)

@@ -22,6 +22,7 @@ from daac.errors import DaacInputError, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
 from daac.runtime.ensemble import MeanNet, Network, compile_entry
+from daac.runtime.inputs import real_floats, reject_negative
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
@@ -225,8 +226,8 @@ class Navigator:
 
     def decide(self, scans: npt.ArrayLike, goals: npt.ArrayLike) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
-        scans = _floats(scans, "scan")
-        goals = _floats(goals, "goal")
+        scans = real_floats(scans, "scan")
+        goals = real_floats(goals, "goal")
         if scans.ndim == 1:
             scans = scans[None]
         if goals.ndim == 1:
@@ -244,7 +245,7 @@ class Navigator:
                 field="scan/goal",
                 expected="finite ranges (daac.bridge.ScanAdapter maps a LaserScan's inf/NaN)",
             )
-        _no_negative(scans, goals)
+        reject_negative(scans, goals)
         q_g, q_o, v_o = self._networks(np.minimum(scans, self._clip), goals)  # eq. (18)
         v_o64 = v_o.astype(np.float64)
         w_g, w_o = self.rule.weights(v_o64, goals[:, 0].astype(np.float64))
@@ -288,8 +289,8 @@ class Navigator:
 
         A shield ranks the allowed actions by them (``daac.safety.navigator``).
         """
-        scan = _floats(scan, "scan")
-        g = _floats(goal, "goal")
+        scan = real_floats(scan, "scan")
+        g = real_floats(goal, "goal")
         if scan.shape != (self.lidar.beams,) or g.size != 2:
             return self.decide(scan, g).q[0]  # the batched path explains the error
         d_g, phi_g = float(g.flat[0]), float(g.flat[1])
@@ -306,46 +307,6 @@ class Navigator:
     def velocity(self, action: int) -> tuple[float, float]:
         """(v m/s, w rad/s) of an action index (Table 1 for the shipped networks)."""
         return table_velocity(self._velocities, action)
-
-
-_KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
-
-
-def _floats(x: object, what: str) -> np.ndarray:
-    """``x`` as a float32 array; one DaacInputError if it is not real numbers: strings
-    (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
-    the imaginary part), a mapping or None."""
-    try:
-        a = np.asarray(x)
-        if a.dtype.kind not in "iuf":
-            raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
-        return a.astype(np.float32)
-    except (TypeError, ValueError) as exc:
-        why = str(exc) if len(str(exc)) <= 80 else str(exc)[:77] + "..."
-        raise DaacInputError(
-            f"{what} is not real numbers ({why})",
-            field=what,
-            expected="ranges in metres (beams,)" if what == "scan" else "(d_g m, phi_g rad)",
-        ) from None
-
-
-def _no_negative(scans: np.ndarray, goals: np.ndarray) -> None:
-    """One DaacInputError naming the first negative range or goal distance (no sensor or
-    odometry gives one; the networks would answer it without complaint)."""
-    if scans.size and scans.min() < 0:
-        row, beam = (int(i) for i in np.argwhere(scans < 0)[0])
-        raise DaacInputError(
-            f"scan {row} beam {beam} reads {float(scans[row, beam]):g} m",
-            field="scan",
-            expected="ranges >= 0 m (daac.bridge.ScanAdapter clips a LaserScan to the lidar's)",
-        )
-    if goals.size and goals[:, 0].min() < 0:
-        row = int(np.argmax(goals[:, 0] < 0))
-        raise DaacInputError(
-            f"goal {row} has d_g {float(goals[row, 0]):g} m",
-            field="goal",
-            expected="d_g >= 0 m, the distance to the goal",
-        )
 
 
 def table_velocity(velocities: Sequence[tuple[float, float]], action: int) -> tuple[float, float]:

@@ -1,0 +1,50 @@
+"""What the navigators accept as a scan and a goal: real numbers (no strings, booleans
+or complex values), no negative range or goal distance. Shared by the torch-free
+``Navigator`` and the torch ``daac.compose.Composer``, so both refuse the same input
+with the same error."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from daac.errors import DaacInputError
+
+_KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
+
+
+def real_floats(x: object, what: str) -> np.ndarray:
+    """``x`` as a float32 array; one DaacInputError if it is not real numbers: strings
+    (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
+    the imaginary part), a mapping or None."""
+    try:
+        a = np.asarray(x)
+        if a.dtype.kind not in "iuf":
+            raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
+        return a.astype(np.float32)
+    except (TypeError, ValueError) as exc:
+        why = str(exc) if len(str(exc)) <= 80 else str(exc)[:77] + "..."
+        raise DaacInputError(
+            f"{what} is not real numbers ({why})",
+            field=what,
+            expected="ranges in metres (beams,)" if what == "scan" else "(d_g m, phi_g rad)",
+        ) from None
+
+
+def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goal") -> None:
+    """One DaacInputError naming the first negative range or goal distance (no sensor or
+    odometry gives one; the networks would answer it without complaint); ``scans`` (N,
+    beams) and ``goals`` (N, 2) as :func:`real_floats` returns them."""
+    if scans.size and scans.min() < 0:
+        row, beam = (int(i) for i in np.argwhere(scans < 0)[0])
+        raise DaacInputError(
+            f"scan {row} beam {beam} reads {float(scans[row, beam]):g} m",
+            field="scan",
+            expected="ranges >= 0 m (daac.bridge.ScanAdapter clips a LaserScan to the lidar's)",
+        )
+    if goals.size and goals[:, 0].min() < 0:
+        row = int(np.argmax(goals[:, 0] < 0))
+        raise DaacInputError(
+            f"goal {row} has d_g {float(goals[row, 0]):g} m",
+            field=goal_field,
+            expected="d_g >= 0 m, the distance to the goal",
+        )
