@@ -434,10 +434,11 @@ def main() -> None:
     args = ap.parse_args()
     tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
+    last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
     if args.shield and (not chosen or args.tune or args.planner_ct):
-        ap.error("--shield goes with one of --second ... --eighteenth")
+        ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
-        ap.error("the tests (--second ... --eighteenth, --tune, --planner-ct) run one at a time")
+        ap.error(f"the tests (--second ... {last}, --tune, --planner-ct) run one at a time")
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")
