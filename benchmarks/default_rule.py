@@ -74,6 +74,8 @@ from daac.eval.validation import (
     DG_GRID,
     K_D_C_T_GRID,
     LOW_C_T_GRID,
+    NINETEENTH_RULE,
+    NINETEENTH_SETS,
     PLANNER_RULE,
     PLANNER_SETS,
     ROOM_RULE,
@@ -215,10 +217,14 @@ def _pooled_table(
     planner: str | None = None,
     policy_name: str = "daac",
     header: bool = True,
+    parts: dict[str, dict[str, Any]] | None = None,
+    note: bool = True,
 ) -> tuple[dict[str, tuple[float, float]], dict[str, int]]:
     """Run ``policy_name`` (DAAC) with each setup on ``sets`` of ``table`` (behind
     ``planner`` if given) and print one markdown row each (success / collision per set,
-    then pooled; the table's head first if ``header``); the pooled rates and member counts."""
+    then pooled; the table's head first if ``header``); the pooled rates and member counts.
+    ``parts``, if given, receives each setup's per-set summaries; ``note``: print
+    ``SHIELD_NOTE`` under a shielded table without the planner."""
     cols = " | ".join(f"{n} ({table[n].episodes}, seed {table[n].seed})" for n in sets)
     if header:
         head = f"| setup |{' members |' if show_members else ''} {cols}"
@@ -230,11 +236,13 @@ def _pooled_table(
         summaries = validate(policy, sets, table)
         cells = [f"{s['success_rate']:.1%} / {s['collision_rate']:.1%}" for s in summaries.values()]
         rates[name], members[name] = pooled(summaries), _members(policy)
+        if parts is not None:
+            parts[name] = summaries
         s, c = rates[name]
         size = f" {members[name]} |" if show_members else ""
         label = name if policy_name == "daac" else f"{policy_name} ({name})"
         print(f"| {label} |{size} {' | '.join(cells)} | {s:.1%} / {c:.1%} |", flush=True)
-    if shield and planner is None:
+    if shield and planner is None and note:
         print(SHIELD_NOTE)
     return rates, members
 
@@ -393,6 +401,32 @@ def _planner_ct(setup: str) -> None:
         print(f"the new planner_c_t of {setup}: {chosen:g}")
 
 
+def _nineteenth(setups: list[str]) -> None:
+    """Session 18's test (``NINETEENTH_RULE``): each setup behind the recovery shield, then
+    without it, on the nineteenth sets; each challenger's verdict against the first."""
+    rule = NINETEENTH_RULE
+    runs: dict[bool, dict[str, tuple[float, float]]] = {}
+    parts: dict[str, dict[str, Any]] = {}
+    for shield in (True, False):
+        print(f"DAAC {'behind the recovery shield' if shield else 'without a shield'}:")
+        runs[shield], _ = _pooled_table(
+            setups, rule.sets, NINETEENTH_SETS, shield, show_members=True,
+            parts=parts if shield else None, note=False,
+        )  # fmt: skip
+        print()
+    maps = {n: pooled({k: parts[n][k] for k in rule.map_sets}) for n in setups}
+    for n in setups:
+        print(f"{n}: the map suites behind the shield {maps[n][0]:.1%} / {maps[n][1]:.1%}")
+    default, *challengers = setups
+    for name in challengers:
+        wins = rule.verdict(
+            (runs[True][default], runs[True][name]),
+            (maps[default], maps[name]),
+            (runs[False][default], runs[False][name]),
+        )
+        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+
+
 WHAT = {  # what each pooled test was declared for (--help)
     "third": "session 8's third sets",
     "fourth": "session 8's fourth sets",
@@ -430,15 +464,20 @@ def main() -> None:
         help="a constant's grid on the tuning sets, one setup",
     )
     ap.add_argument("--planner-ct", action="store_true", help="session 10's planner c_T, one setup")
+    ap.add_argument(
+        "--nineteenth", action="store_true", help="19th sets: session 18's test behind the shield"
+    )
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", *POOLED_TESTS, "tune", "planner_ct")
+    tests = ("second", "rooms", *POOLED_TESTS, "nineteenth", "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
-    if args.shield and (not chosen or args.tune or args.planner_ct):
+    if args.shield and (not chosen or args.tune or args.planner_ct or args.nineteenth):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
-        ap.error(f"the tests (--second ... {last}, --tune, --planner-ct) run one at a time")
+        ap.error(
+            f"the tests (--second ... {last}, --nineteenth, --tune, --planner-ct) run one at a time"
+        )
     if args.planner_ct:
         if len(args.setups) != 1:
             ap.error("--planner-ct takes one setup")
@@ -448,6 +487,9 @@ def main() -> None:
         if len(args.setups) != 1:
             ap.error("--tune takes one setup")
         _tune(args.setups[0], args.tune)
+        return
+    if args.nineteenth:
+        _nineteenth(args.setups)
         return
     for test, (rule, table) in POOLED_TESTS.items():
         if getattr(args, test):

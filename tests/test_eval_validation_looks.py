@@ -31,3 +31,89 @@ def test_each_looks_sets_are_new_seeds_judged_by_the_ninth_clauses(name: str) ->
     assert [s.episodes for s in sets.values()] == [s.episodes for s in THIRD_SETS.values()]
     assert replace(v.NINTH_RULE, sets=tuple(sets)) == rule
     assert load_script("default_rule").POOLED_TESTS[name] == (rule, sets)
+
+
+def test_the_nineteenth_sets_are_new_seeds_and_judge_behind_the_shield() -> None:
+    """Session 18's sets follow the eighteenth (2200000-5, never used), and its rule is
+    the shielded one, over the map suites the benchmark names."""
+    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS)]
+    used = _seeds_to_seventh(*earlier, v.PLANNER_SETS)
+    seeds = [s.seed for s in v.NINETEENTH_SETS.values()]
+    assert seeds == list(range(2_200_000, 2_200_006))
+    assert set(seeds).isdisjoint(used)
+    assert [s.episodes for s in v.NINETEENTH_SETS.values()] == [
+        s.episodes for s in THIRD_SETS.values()
+    ]
+    rule = v.NINETEENTH_RULE
+    assert rule.sets == tuple(v.NINETEENTH_SETS)
+    assert set(rule.map_sets) <= set(rule.sets) and set(rule.map_sets) == {
+        "turtlebot3-world",
+        "bookstore",
+    }
+
+
+BASE = ((0.97, 0.0), (0.925, 0.0), (0.946, 0.038))  # shielded, maps, bare: the default's
+WIN = ((0.975, 0.0), (0.96, 0.0), (0.946, 0.034))  # the challenger's, a winner
+
+
+def _judge(
+    shielded: tuple[float, float], maps: tuple[float, float], bare: tuple[float, float]
+) -> bool:
+    return v.NINETEENTH_RULE.verdict((BASE[0], shielded), (BASE[1], maps), (BASE[2], bare))
+
+
+def test_the_shielded_rule_takes_a_challenger_ahead_on_the_maps_and_no_worse_elsewhere() -> None:
+    assert _judge(*WIN)
+    assert not v.NINETEENTH_RULE.verdict((BASE[0], BASE[0]), (BASE[1], BASE[1]), (BASE[2], BASE[2]))
+
+
+@pytest.mark.parametrize(
+    ("part", "value", "why"),
+    [
+        (0, (0.975, 0.00125), "one shielded collision more"),
+        (0, (0.965, 0.0), "less shielded success"),
+        (1, (0.95, 0.0), "the maps 2.5 points ahead, under 3"),
+        (2, (0.935, 0.034), "1.1 points less success without the shield"),
+        (2, (0.946, 0.044), "0.6 points more collisions without the shield"),
+    ],
+)
+def test_the_shielded_rule_refuses_a_challenger_short_of_any_clause(
+    part: int, value: tuple[float, float], why: str
+) -> None:
+    args = list(WIN)
+    args[part] = value
+    assert not _judge(*args), why
+
+
+def test_the_shielded_rule_accepts_each_clause_at_its_bound() -> None:
+    assert _judge((0.97, 0.0), (0.955, 0.0), (0.936, 0.043))
+
+
+def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--nineteenth`` on canned per-set runs (no episode runs): the map suites' pooled
+    rates come from the shielded runs only, and the rule's verdict is printed."""
+    mod = load_script("default_rule")
+    calls: list[bool] = []
+
+    def canned(names: list[str], sets: tuple[str, ...], table: object, shield: bool, **kw: object):
+        calls.append(shield)
+        parts = kw.get("parts")
+        maps = {"default": 0.9, "new": 0.95 if shield else 0.5}  # bare map runs must not count
+        rates = {}
+        for n in names:
+            s = {k: maps[n] if k in v.MAP_SETS else 0.98 for k in sets}
+            if isinstance(parts, dict):
+                parts[n] = {
+                    k: {"episodes": 100, "success_rate": s[k], "collision_rate": 0.0} for k in sets
+                }
+            rates[n] = (0.96 if n == "new" else 0.955, 0.0) if shield else (0.94, 0.03)
+        return rates, dict.fromkeys(names, 3)
+
+    monkeypatch.setattr(mod, "_pooled_table", canned)
+    mod._nineteenth(["default", "new"])
+    out = capsys.readouterr().out
+    assert calls == [True, False]
+    assert "new: the map suites behind the shield 95.0% / 0.0%" in out
+    assert out.strip().splitlines()[-1] == "new against default: replaces it"

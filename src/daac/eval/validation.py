@@ -371,6 +371,52 @@ EIGHTEENTH_RULE = ThirdRule(sets=tuple(EIGHTEENTH_SETS), safer=SAFER)
 """Declared in docs/TRAINING.md ("Session 17: more seeds of the 5 cm berth") before its
 runs: the ninth rule's clauses on the eighteenth sets."""
 
+NINETEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_700_000)
+"""Session 18's nineteenth sets: the third sets' sizes on seeds 2200000-2200005."""
+
+MAP_SETS: tuple[str, ...] = ("turtlebot3-world", "bookstore")
+"""The map suites' validation sets, where the default is weakest behind the shield."""
+
+Rates = tuple[float, float]  # a pooled (success, collision) pair, as :func:`pooled` gives
+
+
+@dataclass(frozen=True)
+class ShieldedRule:
+    """Session 18's test (docs/TRAINING.md "Session 18"): a challenger judged behind the
+    recovery shield, the way a robot would run it, with a floor without the shield.
+
+    It replaces the default only if, behind the shield, it has no more pooled collisions,
+    at least the default's pooled success and ``map_margin`` more success pooled over
+    ``map_sets``; and, without the shield, at most ``bare_slack`` less pooled success and
+    at most ``bare_collision_slack`` more pooled collisions."""
+
+    sets: tuple[str, ...] = tuple(NINETEENTH_SETS)
+    map_sets: tuple[str, ...] = MAP_SETS
+    map_margin: float = 0.03
+    bare_slack: float = 0.01
+    bare_collision_slack: float = 0.005
+
+    def verdict(
+        self, shielded: tuple[Rates, Rates], maps: tuple[Rates, Rates], bare: tuple[Rates, Rates]
+    ) -> bool:
+        """True if the challenger replaces the default; each argument is the pair
+        (default's, challenger's) of :func:`pooled` rates: behind the shield over
+        ``sets``, behind the shield over ``map_sets``, and without it over ``sets``."""
+        (s_d, c_d), (s_c, c_c) = shielded
+        (m_d, _), (m_c, _) = maps
+        (b_d, bc_d), (b_c, bc_c) = bare
+        return (
+            c_c <= c_d + EPS
+            and s_c >= s_d - EPS
+            and m_c >= m_d + self.map_margin - EPS
+            and b_c >= b_d - self.bare_slack - EPS
+            and bc_c <= bc_d + self.bare_collision_slack + EPS
+        )
+
+
+NINETEENTH_RULE = ShieldedRule()
+"""Declared in docs/TRAINING.md ("Session 18: judged behind the shield") before its runs."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
