@@ -108,6 +108,9 @@ def test_refused_scans() -> None:
     bad_inc = scan_msg(-math.radians(135), 0.0, np.ones(271))
     with pytest.raises(DaacInputError, match="increment"):
         adapter.convert(bad_inc)
+    below_zero = scan_msg(-math.radians(135), math.radians(1.0), np.ones(271), rmin=-0.5)
+    with pytest.raises(DaacInputError, match=r"/scan.range_max: range_min -0.5.*0 <= range_min"):
+        adapter.convert(below_zero)  # before, a -0.3 m reading passed as valid
 
 
 def test_geometry() -> None:

@@ -121,8 +121,9 @@ def test_composer_rejects_non_finite_observations() -> None:
         (np.ones((1, 108), bool), [[1.0, 0.0]], r"scan: scan is not real numbers \(booleans"),
         ([["1.5"] * 108], [[1.0, 0.0]], r"scan: scan is not real numbers \(strings"),
         (np.full((1, 108), 1.0), [[1.0 + 1j, 0.0]], r"goal_obs is not real numbers \(complex"),
+        (np.full((1, 108), 1e300), [[1.0, 0.0]], r"scan holds 1e\+300, beyond float32's range"),
     ],
-    ids=["negative-range", "negative-d_g", "bool-scan", "str-scan", "complex-goal"],
+    ids=["negative-range", "negative-d_g", "bool-scan", "str-scan", "complex-goal", "scan-1e300"],
 )
 def test_composer_rejects_what_no_sensor_gives(scan: object, goal: object, match: str) -> None:
     """Before, the torch path drove on a negative range or d_g, read booleans as 1 / 0 m,
@@ -132,6 +133,14 @@ def test_composer_rejects_what_no_sensor_gives(scan: object, goal: object, match
     with pytest.raises(DaacInputError, match=match):
         comp.decide(scan, goal)  # type: ignore[arg-type]
     comp.decide(np.zeros((1, 108)), [[0.0, 0.0]])  # a zero range and d_g 0 are valid
+
+
+def test_composer_reads_a_tensor_that_requires_grad() -> None:
+    """Before, torch's RuntimeError (np.asarray refuses such a tensor); it is read detached."""
+    comp = Composer(TableModel([0.0, 0.0, 1.0, 0.0, 0.0]), None, GoalOnly())
+    scan = torch.full((1, 108), 1.5, requires_grad=True)
+    goal = torch.tensor([[1.0, 0.0]], requires_grad=True)
+    assert comp.decide(scan, goal).action[0] == 2
 
 
 def test_torch_adapter_matches_the_networks() -> None:

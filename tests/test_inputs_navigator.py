@@ -153,9 +153,12 @@ def _with(i: int, value: float) -> np.ndarray:
         (["1.5"] * 108, (2.0, 0.4), ("scan: scan is not real numbers (strings)",)),
         (np.ones(108, bool), (2.0, 0.4), ("scan: scan is not real numbers (booleans)",)),
         (None, (2.0, 0.4), ("scan: scan is not real numbers (objects)",)),
+        (_with(3, 1e300), (2.0, 0.4), ("scan: scan holds 1e+300, beyond float32's range",)),
+        (SCAN, (1e300, 0.4), ("goal: goal holds 1e+300, beyond float32's range",)),
     ],
     ids=["negative-range", "negative-d_g", "goal-str", "goal-dict", "goal-complex",
-         "goal-complex-list", "scan-str", "scan-str-list", "scan-bool", "scan-none"],
+         "goal-complex-list", "scan-str", "scan-str-list", "scan-bool", "scan-none",
+         "scan-1e300", "goal-1e300"],
 )  # fmt: skip
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_act_on_what_no_sensor_gives_is_one_error(

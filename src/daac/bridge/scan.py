@@ -131,7 +131,7 @@ class ScanAdapter:
         """The network's ranges (beams,) float32 for one scan; DaacInputError if refused."""
         r = np.asarray(scan.ranges, dtype=np.float64)
         rmin, rmax = float(scan.range_min), float(scan.range_max)
-        if not (math.isfinite(rmax) and rmax > 0 and math.isfinite(rmin) and rmin < rmax):
+        if not (math.isfinite(rmax) and math.isfinite(rmin) and 0 <= rmin < rmax):
             raise DaacInputError(
                 f"range_min {rmin}, range_max {rmax}",
                 field=f"{self.field}.range_max",

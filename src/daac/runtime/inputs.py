@@ -15,19 +15,36 @@ _KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", 
 def real_floats(x: object, what: str) -> np.ndarray:
     """``x`` as a float32 array; one DaacInputError if it is not real numbers: strings
     (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
-    the imaginary part), a mapping or None."""
+    the imaginary part), a mapping or None, or a finite value beyond float32's range
+    (the cast would make it inf). A torch tensor is read detached, on the CPU."""
+    detach = getattr(x, "detach", None)
+    if callable(detach):  # a torch tensor (one that requires grad refuses np.asarray)
+        x = detach().cpu().numpy()
     try:
         a = np.asarray(x)
         if a.dtype.kind not in "iuf":
             raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
-        return a.astype(np.float32)
+        with np.errstate(over="raise"):
+            return a.astype(np.float32)
+    except FloatingPointError:
+        big = float(np.max(np.abs(a[np.isfinite(a)])))
+        raise DaacInputError(
+            f"{what} holds {big:g}, beyond float32's range",
+            field=what,
+            expected=_expected(what),
+        ) from None
     except (TypeError, ValueError) as exc:
         why = str(exc) if len(str(exc)) <= 80 else str(exc)[:77] + "..."
         raise DaacInputError(
             f"{what} is not real numbers ({why})",
             field=what,
-            expected="ranges in metres (beams,)" if what == "scan" else "(d_g m, phi_g rad)",
+            expected=_expected(what),
         ) from None
+
+
+def _expected(what: str) -> str:
+    """What a scan or a goal should hold, for the errors above."""
+    return "ranges in metres (beams,)" if what == "scan" else "(d_g m, phi_g rad)"
 
 
 def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goal") -> None:
