@@ -79,18 +79,18 @@ def test_the_berth_ends_an_episode_before_the_disc_touches(tmp_path: Path) -> No
     assert info["pose"][0] < runs["fast_avoid_partner_berth"][0]["pose"][0]  # a step sooner
 
 
-def test_the_default_is_partner_berth_the_berth_members_by_their_mean() -> None:
-    """Session 16's verdict as shipped: the default setup is `partner-berth`, `partner`'s
-    constants but its own c_T, and its folder holds three members by their mean, each
-    trained by the berth preset as declared (seeds 1-3; seed 0 failed the member test)."""
+def test_partner_berth_is_the_berth_members_by_their_mean() -> None:
+    """Session 16's verdict as shipped (the default in sessions 16-17): `partner-berth` has
+    `partner`'s constants but its own c_T, and its folder holds three members by their
+    mean, each trained by the berth preset as declared (seeds 1-3; seed 0 failed the
+    member test)."""
     import json
 
     from daac.agents.checkpoint import load_checkpoint
     from daac.agents.ensemble import ENSEMBLE_META
     from daac.agents.pretrained import weights_path
-    from daac.eval.setups import DEFAULT_SETUP, PARTNER_BERTH_C_T, PARTNER_D_G, setup_named
+    from daac.eval.setups import PARTNER_BERTH_C_T, PARTNER_D_G, setup_named
 
-    assert DEFAULT_SETUP == "partner-berth"
     new, old = setup_named("partner-berth"), setup_named("partner-min")
     assert new.avoid_weights == "avoid-partner-berth" and new.c_t == PARTNER_BERTH_C_T == 3.0
     assert (new.k_d, new.d_l, new.d_close) == (old.k_d, old.d_l, old.d_close)
@@ -104,3 +104,32 @@ def test_the_default_is_partner_berth_the_berth_members_by_their_mean() -> None:
         assert config == json.loads(json.dumps(preset | {"seed": seed})), m
     net, _meta = load_checkpoint(folder, expect_kind="avoid")
     assert net.combine == "mean" and len(net.members) == 3
+
+
+def test_the_default_is_partner_berths_seven_berth_members_by_their_mean() -> None:
+    """Session 18's verdict as shipped: the default setup is `partner-berths`,
+    `partner-berth`'s constants, and its folder holds `partner-berth`'s three members byte
+    for byte and seeds 4-7 of the same preset, as declared, by their mean."""
+    import json
+
+    from daac.agents.checkpoint import load_checkpoint
+    from daac.agents.ensemble import ENSEMBLE_META
+    from daac.agents.pretrained import weights_path
+    from daac.eval.setups import DEFAULT_SETUP, PARTNER_BERTHS_C_T, setup_named
+
+    assert DEFAULT_SETUP == "partner-berths"
+    new, old = setup_named("partner-berths"), setup_named("partner-berth")
+    assert new.avoid_weights == "avoid-partner-berths" and new.c_t == PARTNER_BERTHS_C_T == 3.0
+    assert dataclasses.replace(new, avoid_weights=old.avoid_weights) == old
+    folder, three = weights_path("avoid-partner-berths"), weights_path("avoid-partner-berth")
+    doc = json.loads((folder / ENSEMBLE_META).read_text())
+    assert doc["combine"] == "mean" and doc["members"] == [f"m{i}" for i in range(7)]
+    for m in ("m0", "m1", "m2"):
+        for f in ("model.json", "model.safetensors"):
+            assert (folder / m / f).read_bytes() == (three / m / f).read_bytes(), (m, f)
+    preset = dataclasses.asdict(PRESETS["fast_avoid_partner_berth"])
+    for m, seed in zip(doc["members"], range(1, 8), strict=True):
+        config = json.loads((folder / m / "model.json").read_text())["config"]
+        assert config == json.loads(json.dumps(preset | {"seed": seed})), m
+    net, _meta = load_checkpoint(folder, expect_kind="avoid")
+    assert net.combine == "mean" and len(net.members) == 7

@@ -25,7 +25,8 @@ def test_shipped_weights_load_with_their_provenance(name: str) -> None:
     folder = WEIGHTS_DIR / name
     _model, meta = load_weights(name)
     assert meta["kind"] == SHIPPED[name]
-    assert sum(p.stat().st_size for p in folder.rglob("*")) < 5 * 2**20  # a few MB at most
+    # a few MB at most (a network is 0.9 MB; the default since session 18 has seven)
+    assert sum(p.stat().st_size for p in folder.rglob("*")) < 8 * 2**20
     notes = (folder / "TRAINING.md").read_text()
     assert "daac train" in notes and "seed" in notes
     metas = sorted(folder.rglob("model.json"))  # an ensemble: one per member

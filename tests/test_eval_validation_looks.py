@@ -103,7 +103,7 @@ def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
         maps = {"default": 0.9, "new": 0.95 if shield else 0.5}  # bare map runs must not count
         rates = {}
         for n in names:
-            s = {k: maps[n] if k in v.MAP_SETS else 0.98 for k in sets}
+            s = {k: maps[n] if k in v.MAP_SET_NAMES else 0.98 for k in sets}
             if isinstance(parts, dict):
                 parts[n] = {
                     k: {"episodes": 100, "success_rate": s[k], "collision_rate": 0.0} for k in sets

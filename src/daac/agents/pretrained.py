@@ -40,10 +40,13 @@ SHIPPED: dict[str, str] = {
     # the `partner-min` setup's skill, the default's in sessions 14-15: the same four
     # networks answered by their most pessimistic member (ensemble.json combine: min)
     "avoid-partner-min": "avoid",
-    # the `partner-berth` setup's skill, the default's since session 16: fast_avoid_partner
+    # the `partner-berth` setup's skill, the default's in sessions 16-17: fast_avoid_partner
     # trained to keep a 5 cm berth (crash_range = radius + BERTH_MARGIN), seeds 1-3 (the
     # three that pass the member test), their mean
     "avoid-partner-berth": "avoid",
+    # the `partner-berths` setup's skill, the default's since session 18: the same recipe's
+    # seven networks that pass the member test (seeds 1-7), their mean
+    "avoid-partner-berths": "avoid",
 }
 
 

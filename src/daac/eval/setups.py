@@ -46,8 +46,13 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `partner-berth` setup, the default in sessions 16-17: three networks of the 5 cm
+    # berth by their mean (`daac` is the `partner-berths` setup's since session 18)
+    "daac-partner-berth",
+    "daac-partner-berth+shield-spin-stop",
+    "daac-partner-berth+planner+shield-spin-stop",
     # the `partner-min` setup, the default in sessions 14-15: the partner's four networks by
-    # their minimum (`daac` is the `partner-berth` setup's since session 16)
+    # their minimum
     "daac-partner-min",
     "daac-partner-min+shield-spin-stop",
     "daac-partner-min+planner+shield-spin-stop",
@@ -104,6 +109,11 @@ PARTNER_MIN_C_T: float = 3.0
 # sets (daac.eval.validation.DEPLOYED_C_T_GRID; 93.1 / 5.3 pooled, docs/TRAINING.md
 # "Session 16")
 PARTNER_BERTH_C_T: float = 3.0
+
+# c_T of the "partner-berths" setup: session 17's declared grid {1, ..., 5} on the tuning
+# sets (daac.eval.validation.DEPLOYED_C_T_GRID; 93.5 / 4.2 pooled, docs/TRAINING.md
+# "Session 17, rule 3")
+PARTNER_BERTHS_C_T: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -220,6 +230,16 @@ SETUPS: dict[str, Setup] = {
         d_l=SEEK_D_L,
         d_close=PARTNER_D_G,
     ),
+    # session 18: seven networks of the same recipe (partner-berth's three and seeds 4-7, all
+    # pass the member test), their mean; c_T 3 from the declared grid on the tuning sets,
+    # partner-berth's other constants; chosen behind the recovery shield (NINETEENTH_RULE)
+    "partner-berths": Setup(
+        "avoid-partner-berths",
+        k_d=SEEK_K_D,
+        c_t=PARTNER_BERTHS_C_T,
+        d_l=SEEK_D_L,
+        d_close=PARTNER_D_G,
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
@@ -239,7 +259,12 @@ SETUPS: dict[str, Setup] = {
 # `partner-berth` replaced `partner-min` by session 16's test on 800 new episodes, declared
 # before its runs (95.6% / 2.8% against 90.8% / 7.6%, clause (a);
 # daac.eval.validation.FIFTEENTH_RULE, docs/TRAINING.md "Session 16").
-DEFAULT_SETUP = "partner-berth"
+# `partner-berths` replaced `partner-berth` by session 18's test on 800 new episodes,
+# declared before its runs, judged behind the recovery shield with a floor without it
+# (98.1% / 0.0% against 97.0% / 0.0% shielded, the map suites 98.5 against 94.0; bare
+# 96.2% / 2.1% against 94.8% / 2.9%; daac.eval.validation.NINETEENTH_RULE,
+# docs/TRAINING.md "Session 18").
+DEFAULT_SETUP = "partner-berths"
 
 
 def setup_named(name: str) -> Setup:

@@ -374,7 +374,7 @@ runs: the ninth rule's clauses on the eighteenth sets."""
 NINETEENTH_SETS: dict[str, ValidationSet] = _reseeded(THIRD_SETS, 1_700_000)
 """Session 18's nineteenth sets: the third sets' sizes on seeds 2200000-2200005."""
 
-MAP_SETS: tuple[str, ...] = ("turtlebot3-world", "bookstore")
+MAP_SET_NAMES: tuple[str, ...] = ("turtlebot3-world", "bookstore")
 """The map suites' validation sets, where the default is weakest behind the shield."""
 
 Rates = tuple[float, float]  # a pooled (success, collision) pair, as :func:`pooled` gives
@@ -391,7 +391,7 @@ class ShieldedRule:
     at most ``bare_collision_slack`` more pooled collisions."""
 
     sets: tuple[str, ...] = tuple(NINETEENTH_SETS)
-    map_sets: tuple[str, ...] = MAP_SETS
+    map_sets: tuple[str, ...] = MAP_SET_NAMES
     map_margin: float = 0.03
     bare_slack: float = 0.01
     bare_collision_slack: float = 0.005
