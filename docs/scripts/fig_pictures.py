@@ -38,13 +38,13 @@ def draw(setup: str = DEFAULT_SETUP, out: Path = OUT) -> list[Path]:
         plot_trajectories(
             corner,
             out / "fig8-open-corner-daac-vs-qd.png",
-            title=f"open-corner (Fig. 8): DAAC vs QD ({setup}), 10 lidar-noise seeds each",
+            title=f"open-corner (Fig. 8): DAAC vs QD ({setup}),\n10 lidar-noise seeds each",
             color_by=None,
         ),
         plot_trajectories(
             [three],
             out / "fig9-three-goals-daac.png",
-            title=f"three-goals (Fig. 9): DAAC ({setup}), coloured by lambda",
+            title=f"three-goals (Fig. 9): DAAC ({setup}),\ncoloured by lambda",
         ),
         plot_timeline(
             three,
