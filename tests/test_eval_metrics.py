@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from _policies import Straight
 from daac import _io as _atomic
 from daac.agents.networks import AvoidNet, GoalNet
 from daac.compose import Composer, QDecomposition, TorchQModel
+from daac.errors import DaacInputError
 from daac.eval.metrics import EPISODE_KEYS, SUMMARY_KEYS, summarize, write_json
 from daac.eval.policy import ComposedPolicy
 from daac.eval.runner import EpisodeResult, run_episodes
@@ -152,6 +154,47 @@ def test_trace_round_trip(tmp_path: Path) -> None:
     assert (b.scenario, b.policy, b.outcome) == ("three-goals", "qd", r.outcome)
     world = b.world.to_world()
     np.testing.assert_allclose(world.segments, a.world.segments)
+
+
+def _edited_trace(src: Path, out: Path, **arrays: np.ndarray) -> Path:
+    """``src``'s arrays with ``arrays`` put in their place, written to ``out``."""
+    with np.load(src, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    np.savez_compressed(out, **(data | arrays))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (lambda d: {"pose": d["pose"][:, :2]}, "pose: shape (T, 2)"),
+        (lambda d: {"scan": d["scan"][:5]}, "scan: shape (5, 108)"),
+        (lambda d: {"last.lam": d["last.lam"][:-1]}, "last.lam: shape"),
+        (lambda d: {"goals": d["goals"].reshape(-1)}, "goals: shape"),
+        (lambda d: {"pose": np.where(np.arange(len(d["pose"]))[:, None] == 3, np.nan, d["pose"])},
+         "pose: holds NaN or inf"),
+    ],
+    ids=["pose-2-columns", "scan-5-rows", "policy-row-short", "goals-flat", "pose-nan"],
+)  # fmt: skip
+def test_an_edited_trace_is_one_error_naming_the_array(
+    tmp_path: Path, edit: Any, needle: str
+) -> None:
+    """Before, `daac render` failed deep in matplotlib (x and y must have the same first
+    dimension) or drew a NaN pose without a word."""
+    torch.manual_seed(1)
+    pol = ComposedPolicy(
+        Composer(TorchQModel(GoalNet()), TorchQModel(AvoidNet()), QDecomposition())
+    )
+    (r,) = run_episodes("open-corner", pol, episodes=1, record=True)
+    src = save_trace(r, tmp_path / "ok.npz")
+    load_trace(src)  # the unedited file reads
+    with np.load(src, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    bad = _edited_trace(src, tmp_path / "bad.npz", **edit(data))
+    with pytest.raises(DaacInputError) as e:
+        load_trace(bad)
+    text = str(e.value).replace(f"({len(data['pose'])}, 2)", "(T, 2)")
+    assert "bad.npz" in text and needle in text, text
 
 
 def test_trace_keeps_the_map_source(tmp_path: Path) -> None:

@@ -134,7 +134,45 @@ def _read_trace(path: Path) -> EpisodeResult:
         outcome=tm["outcome"],
         index=int(tm["index"]),
     )
+    _check_shapes(trace, path)
     return EpisodeResult.from_dict(meta["result"], trace=trace)
+
+
+def _check_shapes(tr: Trace, path: Path) -> None:
+    """One DaacInputError naming the first array whose shape does not fit the others
+    (T decisions: T + 1 poses, scans, goal observations and clearances, T actions,
+    rewards and policy rows) or whose poses are not finite; an edited or foreign file
+    would otherwise fail deep inside a plot."""
+    t, beams = len(tr.action), len(tr.angles)
+    want: dict[str, tuple[int | None, ...]] = {
+        "pose": (t + 1, 3),
+        "action": (t,),
+        "scan": (t + 1, beams),
+        "goal": (t + 1, 2),
+        "goal_index": (t + 1,),
+        "reward": (t,),
+        "clearance": (t + 1,),
+        "goals": (None, 2),
+        "segments": (None, 4),
+        "circles": (None, 3),
+    }
+    arrays = {k: getattr(tr, k) for k in (*CORE_ARRAYS, "goals")}
+    arrays |= {"segments": tr.world.segments, "circles": tr.world.circles}
+    for k, v in tr.policy_data.items():
+        want[_LAST + k], arrays[_LAST + k] = (t, *np.shape(v)[1:]), v
+    for name, shape in want.items():
+        got = np.shape(arrays[name])
+        if len(got) != len(shape) or any(
+            w is not None and g != w for g, w in zip(got, shape, strict=True)
+        ):
+            rows = "one row per decision" if shape[:1] == (t,) else "one row per pose"
+            expected = "(" + ", ".join("N" if w is None else str(w) for w in shape) + ")"
+            why = "" if None in shape[:1] else f"; {t} decisions: {rows}"
+            raise DaacInputError(
+                f"shape {got}", file=path, field=name, expected=f"shape {expected}{why}"
+            )
+    if not np.isfinite(tr.pose).all():
+        raise DaacInputError("holds NaN or inf", file=path, field="pose", expected="finite poses")
 
 
 def _unmapped(value: Any, discs: int, polygons: int, path: Path) -> tuple[int, int]:
