@@ -203,8 +203,16 @@ def test_cli(tmp_path: Path) -> None:
     assert ok.returncode == 0 and (tmp_path / "e" / ENSEMBLE_META).is_file(), ok.stderr
     one_line_error(run("ensemble", "--out", "f", "avoid-seek"), "members", "two or more")
     one_line_error(run("ensemble", "--out", "g", "avoid-seek", "goal"), "members", "goal network")
-    one_line_error(run("ensemble", "--out", "h", "avoid-seek", "avoid-spin"), "m1", "actions")
+    spin = run("ensemble", "--out", "h", "avoid-seek", "avoid-spin")
+    one_line_error(spin, "avoid-spin/model.json", "actions")  # the user's folder, not a copy
     assert not (tmp_path / "h").exists()  # a refused ensemble leaves nothing behind
+    twice = run("ensemble", "--out", "i", "avoid-seek", "avoid-seek")
+    one_line_error(twice, "weights.sha256", "the same weights as")
+    nested = run("ensemble", "--out", "j", "avoid-seek", "avoid-seek-ensemble")
+    one_line_error(nested, "avoid-seek-ensemble", "is an ensemble (ensemble.json)")
+    other_scan = run("ensemble", "--out", "k", "avoid", "avoid-seek")  # a 4 m and a 2 m lidar
+    one_line_error(other_scan, "avoid-seek/model.json: input.observation_space", "(avoid)")
+    assert not any((tmp_path / n).exists() for n in "ijk")
     for ref in ("e", "e/ensemble.json"):
         args = ("--policy", "daac", "--avoid-weights", ref, "--episodes", "1")
         ev = run("eval", "open-corner", *args)

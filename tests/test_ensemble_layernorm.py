@@ -130,7 +130,7 @@ def test_members_that_read_other_scans_are_one_error_naming_both(
     assert main(["ensemble", "--out", str(tmp_path / "e"), "avoid-seek", str(ln["m0"])]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err
-    assert "e/m1/model.json: input" in err and "first member's (m0)" in err, err
+    assert f"{ln['m0']}/model.json: input" in err and "first member (avoid-seek)" in err, err
     assert not (tmp_path / "e").exists()
 
 

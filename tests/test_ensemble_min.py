@@ -22,12 +22,13 @@ from daac.runtime import Navigator
 from daac.runtime.ensemble import MeanNet
 
 A, B = weights_path("avoid-seek"), weights_path("avoid-robust")  # same input and actions
+C = weights_path("avoid-seek-ensemble") / "m2"  # a third seed of avoid-seek's recipe
 
 
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     base = tmp_path_factory.mktemp("ensmin")
-    out = {c: write_ensemble(base / c, [A, B, B], "avoid", c) for c in ("mean", "min")}
+    out = {c: write_ensemble(base / c, [A, B, C], "avoid", c) for c in ("mean", "min")}
     out["nav"] = export_navigator(
         base / "nav", setup_named("seek"), avoid_weights=str(out["min"]), onnx="require"
     )
@@ -39,10 +40,12 @@ def test_min_is_each_actions_lowest_member_q_and_the_lowest_v(folders: dict[str,
     mean, mean_meta = load_checkpoint(folders["mean"], expect_kind="avoid")
     a, _ = load_checkpoint(A)
     b, _ = load_checkpoint(B)
+    c, _ = load_checkpoint(C)
     x = torch.rand(64, 108) * 2.0
     q, v = net.q_and_v(x)
-    (qa, va), (qb, vb) = a.q_and_v(x), b.q_and_v(x)
-    assert torch.equal(q, torch.minimum(qa, qb)) and torch.equal(v, torch.minimum(va, vb))
+    (qa, va), (qb, vb), (qc, vc) = a.q_and_v(x), b.q_and_v(x), c.q_and_v(x)
+    assert torch.equal(q, torch.minimum(torch.minimum(qa, qb), qc))
+    assert torch.equal(v, torch.minimum(torch.minimum(va, vb), vc))
     # the members disagree, so the test can fail: the min is below the mean somewhere
     qm, vm = mean.q_and_v(x)
     assert bool((v < vm - 0.1).any()) and bool((q <= qm + 1e-6).all())

@@ -36,7 +36,7 @@ def ensembles(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     base = tmp_path_factory.mktemp("ens")
     out: dict[str, Path] = {}
     for label, members in (("two", [A, B]), ("three", [A, B, B])):
-        out[label] = write_ensemble(base / label, members, "avoid")
+        out[label] = write_ensemble(base / label, members, "avoid", repeats=True)
         out[f"nav-{label}"] = export_navigator(
             base / f"nav-{label}", setup_named("seek"), avoid_weights=str(out[label]),
             onnx="require",

@@ -172,10 +172,11 @@ def combine_members(
     table = recorded_table(first)
     for path, meta in zip(paths[1:], metas[1:], strict=True):
         if _read(meta) != _read(first):
+            where, here, there = _first_difference(_read(meta), _read(first), "input")
             raise DaacInputError(
-                f"this member's 'input' field differs from the first member's ({paths[0].name})",
+                f"{here} here, {there} in the first member ({paths[0].name})",
                 file=path / "model.json",
-                field="input",
+                field=where,
                 expected="members trained on the same observations and action table",
             )
         own = recorded_table(meta)
@@ -208,6 +209,18 @@ def combine_members(
     return net, meta
 
 
+def _first_difference(a: Any, b: Any, where: str) -> tuple[str, str, str]:
+    """The first field path (``input.scan.range_max``) where ``a`` and ``b`` differ, with
+    each side's value as text (``missing`` for a key only the other has)."""
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        for k in [*a, *(k for k in b if k not in a)]:
+            if k not in a or k not in b:
+                return f"{where}.{k}", repr(a.get(k, "missing")), repr(b.get(k, "missing"))
+            if a[k] != b[k]:
+                return _first_difference(a[k], b[k], f"{where}.{k}")
+    return where, repr(a), repr(b)
+
+
 def _read(meta: Mapping[str, Any]) -> Any:
     """What a network reads: ``input`` without its training ``task`` constants (they
     shape the rewards, not the observation)."""
@@ -218,17 +231,25 @@ def _read(meta: Mapping[str, Any]) -> Any:
 
 
 def write_ensemble(
-    out: str | Path, members: Sequence[str | Path], kind: str, combine: str = "mean"
+    out: str | Path,
+    members: Sequence[str | Path],
+    kind: str,
+    combine: str = "mean",
+    *,
+    repeats: bool = False,
 ) -> Path:
     """Copy the checkpoint folders ``members`` into ``out/m0``, ``out/m1``, ... and write
     ``out/ensemble.json`` last, so a reader never sees an ensemble with missing members.
     ``combine`` is how the members answer together (:data:`COMBINE`).
 
     ``out`` must not exist yet (the folder is built beside it and moved into place).
+    ``repeats``: a network may be listed more than once (it then weighs more in the
+    mean); off, a repeat is refused as the slip it usually is.
 
     Raises:
-        DaacInputError: ``out`` exists, a member is no checkpoint folder, or
-            ``combine`` is unknown.
+        DaacInputError: ``out`` exists, a member is no checkpoint folder (or an
+            ensemble), members read other observations or drive other actions, a
+            network is repeated without ``repeats``, or ``combine`` is unknown.
     """
     if combine not in COMBINE:
         raise DaacInputError(
@@ -237,16 +258,13 @@ def write_ensemble(
     out = Path(out)
     if out.exists():
         raise DaacInputError("already exists", file=out, expected="a new folder")
+    _check_members([Path(m) for m in members], kind, out / ENSEMBLE_META, combine, repeats)
     names = [f"m{i}" for i in range(len(members))]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
         for name, src in zip(names, members, strict=True):
             src = Path(src)
-            if not (src / "model.json").is_file():
-                raise DaacInputError(
-                    "holds no model.json", file=src, expected="a model checkpoint folder"
-                )
             (tmp / name).mkdir()
             for f in ("model.json", "model.safetensors"):
                 shutil.copyfile(src / f, tmp / name / f)
@@ -257,3 +275,39 @@ def write_ensemble(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _check_members(
+    srcs: Sequence[Path], kind: str, file: Path, combine: str, repeats: bool
+) -> None:
+    """Each member loads as a ``kind`` checkpoint and reads what the first reads, checked
+    on the user's own folders before anything is copied (so an error names them, not a
+    copy about to be deleted); an ensemble is no member, nor (unless ``repeats``) is a
+    network given twice (it would only weigh double)."""
+    from daac.agents.checkpoint import load_checkpoint  # checkpoint imports this module
+
+    seen: dict[str, Path] = {}
+    loaded = []
+    for src in srcs:
+        if (src / ENSEMBLE_META).is_file():
+            raise DaacInputError(
+                f"is an ensemble ({ENSEMBLE_META}), not one network",
+                file=src,
+                expected="its member folders (m0, m1, ...) listed one by one",
+            )
+        if not (src / "model.json").is_file():
+            raise DaacInputError(
+                "holds no model.json", file=src, expected="a model checkpoint folder"
+            )
+        net, meta = load_checkpoint(src, expect_kind=kind)
+        sha = str((meta.get("weights") or {}).get("sha256"))
+        if sha in seen and not repeats:
+            raise DaacInputError(
+                f"the same weights as {seen[sha]}",
+                file=src / "model.json",
+                field="weights.sha256",
+                expected="different networks (one given twice would only weigh double)",
+            )
+        seen[sha] = src
+        loaded.append((net, meta))
+    combine_members(loaded, srcs, file, combine)
