@@ -115,12 +115,18 @@ def test_the_default_is_partner_berths_seven_berth_members_by_their_mean() -> No
     from daac.agents.checkpoint import load_checkpoint
     from daac.agents.ensemble import ENSEMBLE_META
     from daac.agents.pretrained import weights_path
-    from daac.eval.setups import DEFAULT_SETUP, PARTNER_BERTHS_C_T, setup_named
+    from daac.eval.setups import (
+        DEFAULT_SETUP,
+        PARTNER_BERTHS_C_T,
+        PARTNER_BERTHS_PLANNER_C_T,
+        setup_named,
+    )
 
     assert DEFAULT_SETUP == "partner-berths"
     new, old = setup_named("partner-berths"), setup_named("partner-berth")
     assert new.avoid_weights == "avoid-partner-berths" and new.c_t == PARTNER_BERTHS_C_T == 3.0
-    assert dataclasses.replace(new, avoid_weights=old.avoid_weights) == old
+    assert new.planner_c_t == PARTNER_BERTHS_PLANNER_C_T == 2.0  # session 10's rule on it
+    assert dataclasses.replace(new, avoid_weights=old.avoid_weights, planner_c_t=None) == old
     folder, three = weights_path("avoid-partner-berths"), weights_path("avoid-partner-berth")
     doc = json.loads((folder / ENSEMBLE_META).read_text())
     assert doc["combine"] == "mean" and doc["members"] == [f"m{i}" for i in range(7)]

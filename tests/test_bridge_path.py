@@ -181,7 +181,7 @@ def test_beside_the_end_of_a_path_avoidance_stays_on(nav: Navigator) -> None:
         assert on_path.carrot == pytest.approx((3.0, 0.0))
         assert on_path.d_g == pytest.approx(math.hypot(3.0 - x, y))
         assert on_path.lam is not None and (on_path.lam > 0.0) is avoiding
-        as_goal = NavBridge(nav)
+        as_goal = NavBridge(nav.behind_planner())  # the rule a path runs (its planner c_T)
         as_goal.add_goal(3.0, 0.0)
         _at(as_goal, x, y, -math.pi / 2, 0.0, ranges=0.4)
         goal = as_goal.decide(0.0)

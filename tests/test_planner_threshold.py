@@ -80,7 +80,7 @@ def test_cli_c_t_holds_behind_the_planner_and_planner_c_t_sets_it() -> None:
         args = build_parser().parse_args(["eval", "cluttered", "--policy", "daac", *extra])
         return _setup_from_args(args)
 
-    assert setup().planner_c_t is None
+    assert setup().planner_c_t == setups_mod.SETUPS[setups_mod.DEFAULT_SETUP].planner_c_t
     assert setup("--planner-c-t", "2").behind_planner().c_t == 2.0
     assert setup("--planner-c-t", "2").c_t == DEFAULT_C_T
     assert setup("--setup", "ensemble", "--planner-c-t", "3").c_t == 5.0

@@ -115,6 +115,12 @@ PARTNER_BERTH_C_T: float = 3.0
 # "Session 17, rule 3")
 PARTNER_BERTHS_C_T: float = 3.0
 
+# c_T of the "partner-berths" setup behind the A* planner: session 10's planner rule
+# (daac.eval.validation.PLANNER_RULE, grid {5, ..., 1} on PLANNER_SETS) run on it in
+# session 18: behind the recovery shield 98.0 / 0.0 pooled against 94.8 / 0.0 at its own
+# c_T 3, bare collisions 10.0 against 9.8 (docs/TRAINING.md "Session 18: result")
+PARTNER_BERTHS_PLANNER_C_T: float = 2.0
+
 
 @dataclass(frozen=True)
 class Setup:
@@ -232,13 +238,15 @@ SETUPS: dict[str, Setup] = {
     ),
     # session 18: seven networks of the same recipe (partner-berth's three and seeds 4-7, all
     # pass the member test), their mean; c_T 3 from the declared grid on the tuning sets,
-    # partner-berth's other constants; chosen behind the recovery shield (NINETEENTH_RULE)
+    # partner-berth's other constants; chosen behind the recovery shield (NINETEENTH_RULE);
+    # c_T 2 behind the planner (session 10's planner rule)
     "partner-berths": Setup(
         "avoid-partner-berths",
         k_d=SEEK_K_D,
         c_t=PARTNER_BERTHS_C_T,
         d_l=SEEK_D_L,
         d_close=PARTNER_D_G,
+        planner_c_t=PARTNER_BERTHS_PLANNER_C_T,
     ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
