@@ -417,6 +417,23 @@ def test_missing_map_names_field_and_resolved_path(tmp_path: Path) -> None:
     assert str((tmp_path / "maps" / "nowhere" / "map.yaml").resolve()) in msg
 
 
+def test_a_folder_as_map_image_and_an_image_as_map_say_so(tmp_path: Path) -> None:
+    """Before: a folder as ``image:`` read "not found", an image given as ``world.map``
+    "not UTF-8 text" (nothing about images)."""
+    (tmp_path / "pics").mkdir()
+    (tmp_path / "map.yaml").write_text(
+        "image: pics\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    path = write(tmp_path, patched(setting(("world", "map"), "map.yaml")))
+    with pytest.raises(DaacInputError, match=r"image: map image .*pics' is a folder, not an image"):
+        load_scenario_file(path)
+    (tmp_path / "map.pgm").write_bytes(b"P5\n2 2\n255\n\xff\x00\xfe\x80")
+    path = write(tmp_path, patched(setting(("world", "map"), "map.pgm")))
+    with pytest.raises(DaacInputError, match=r"looks like an image .*image: key"):
+        load_scenario_file(path)
+
+
 def test_bad_map_file_is_wrapped(tmp_path: Path) -> None:
     (tmp_path / "map.yaml").write_text("image: map.pgm\nresolution: -1\n")
     path = write(tmp_path, patched(setting(("world", "map"), "map.yaml")))
@@ -526,6 +543,8 @@ def test_packaged_map_loads_relative_to_file() -> None:
         ("start", [-9.0, -9.0, 0.0], "occupied or unknown cell"),  # unknown space
         ("goal", [1.1, 1.1], "occupied or unknown cell"),
         ("start", [-2.0, -1.25, 0.0], "robot disc overlaps"),
+        ("goal", [50.0, 50.0], "is outside the map image (world.map covers [-10"),
+        ("start", [-40.0, 0.0, 0.0], "is outside the map image"),
     ],
 )
 def test_map_obstacles_reject_starts_and_goals(

@@ -104,6 +104,9 @@ def parse_yaml(text: str, *, file: str | Path | None = None, field: str | None =
         raise DaacInputError("invalid YAML: nested too deeply", file=file, field=field) from None
 
 
+IMAGE_SUFFIXES = (".pgm", ".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
 def read_yaml_mapping(path: str | Path, *, what: str, expected: str) -> dict[str, Any]:
     """The top-level mapping of YAML file ``path``, or a DaacInputError saying why not.
 
@@ -120,8 +123,13 @@ def read_yaml_mapping(path: str | Path, *, what: str, expected: str) -> dict[str
     try:
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError as e:
+        image = p.suffix.lower() in IMAGE_SUFFIXES
         raise DaacInputError(
-            f"cannot read the file: not UTF-8 text ({e.reason})", file=file
+            f"cannot read the file: not UTF-8 text ({e.reason})"
+            + ("; it looks like an image" if image else ""),
+            file=file,
+            expected=f"a YAML {what}"
+            + (" (a map image goes in a map YAML's image: key)" if image else ""),
         ) from None
     except OSError as e:
         raise DaacInputError(f"cannot read the file: {e.strerror or e}", file=file) from None

@@ -336,6 +336,13 @@ def _check_params(meta: dict[Any, Any], yaml_path: Path) -> dict[str, Any]:
 def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """The image as (shade, alpha): mean of RGB in 0..255 (H, W) float64, and alpha
     0..255 if the image has transparency, else None. Row 0 is the TOP of the image."""
+    if image_path.is_dir():
+        raise DaacInputError(
+            f"map image {str(image_path.absolute())!r} is a folder, not an image",
+            file=yaml_path,
+            field="image",
+            expected="an image file (PGM or PNG), relative to the YAML file's folder or absolute",
+        )
     if not image_path.is_file():
         raise DaacInputError(
             f"map image {str(image_path.absolute())!r} not found",
