@@ -44,6 +44,16 @@ README_FILE = "README.md"
 NETWORK_FILES = {"goal": "goal.safetensors", "avoid": "avoid.safetensors"}
 REQUIRED_KEYS = ("format", "format_version", "rule", "actions", "dt", "lidar", "goal", "networks")
 OPTIONAL_KEYS = ("d_l", "exclude_actions", "task", "source", "onnx")  # absent: their defaults
+# dt is how long each action is held before the next decision; the shipped networks
+# decide every 0.2 s. 10 s between decisions is far past any reactive controller (a
+# robot at 0.4 m/s would drive 4 m blind), so a larger dt is a typo (ms for s, 1e6).
+MAX_DT: float = 10.0  # seconds
+# The bound an action's speeds must stay within. Table 1 tops out at 0.4 m/s and
+# 0.3 rad/s, and the paper's Kobuki base at about 0.7 m/s and 3 rad/s; 10 m/s and
+# 10 rad/s are past any indoor mobile robot, so a table beyond them was mistyped
+# (mm/s for m/s, deg/s for rad/s, 1e6) and would be sent to the motors as it is.
+MAX_SPEED: float = 10.0  # m/s, |v|
+MAX_TURN_RATE: float = 10.0  # rad/s, |w|
 
 
 def _sha256(data: bytes) -> str:
@@ -218,14 +228,29 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
             raise DaacInputError(
                 f"missing, or its checksum does not match onnx.sha256 in {META_FILE}", file=path
             )
-    for key in ("dt",):
-        if not (isinstance(meta[key], (int, float)) and math.isfinite(meta[key]) and meta[key] > 0):
-            raise DaacInputError(f"{key} must be a positive number", file=meta_path, field=key)
+    dt = meta["dt"]
+    if not (
+        isinstance(dt, int | float) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0
+    ):
+        raise DaacInputError(
+            "dt must be a positive number",
+            file=meta_path,
+            field="dt",
+            expected=f"seconds in (0, {MAX_DT:g}]",
+        )
+    if dt > MAX_DT:
+        raise DaacInputError(
+            f"dt is {dt!r} s, longer than any decision period",
+            file=meta_path,
+            field="dt",
+            expected=f"seconds in (0, {MAX_DT:g}], the time each action is held",
+        )
     return meta, arrays
 
 
 def _check_actions(actions: Any, file: Path) -> None:
-    """``actions`` is a non-empty list of finite [v m/s, w rad/s] pairs."""
+    """``actions`` is a non-empty list of finite [v m/s, w rad/s] pairs within the
+    :data:`MAX_SPEED` / :data:`MAX_TURN_RATE` bounds (a robot would be sent them)."""
     expected = "a non-empty list of finite [v m/s, w rad/s] pairs"
     if not isinstance(actions, list) or not actions:
         raise DaacInputError(
@@ -241,3 +266,11 @@ def _check_actions(actions: Any, file: Path) -> None:
             )
         ):
             raise DaacInputError(f"is {a!r}", file=file, field=f"actions[{i}]", expected=expected)
+        v, w = a
+        if abs(v) > MAX_SPEED or abs(w) > MAX_TURN_RATE:
+            raise DaacInputError(
+                f"is {a!r}, beyond what a robot drives",
+                file=file,
+                field=f"actions[{i}]",
+                expected=f"[v, w] with |v| <= {MAX_SPEED:g} m/s and |w| <= {MAX_TURN_RATE:g} rad/s",
+            )

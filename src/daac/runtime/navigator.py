@@ -13,12 +13,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 import numpy.typing as npt
 
-from daac.errors import DaacInputError, unknown_choice
+from daac.errors import DaacInputError, reject_misspelt_keys, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
 from daac.runtime.ensemble import MeanNet, Network, compile_entry
@@ -29,12 +29,35 @@ from daac.runtime.rules import RuntimeRule, rule_from_json
 BACKENDS = ("auto", "numpy", "onnxruntime")
 
 
+# How far the redundant angles of a lidar entry (fov, angle_max) may differ from what
+# beams, angle_min and angle_increment give: the exporter writes all of them from one
+# linspace (they agree to ~1e-15 rad), and 1e-4 rad (0.006 deg) lets a value rounded
+# to four decimals pass, while a layout edited in one place only is refused.
+ANGLE_TOLERANCE: float = 1e-4  # radians
+LIDAR_KEYS = (  # what daac export writes in navigator.json's lidar entry
+    "beams",
+    "fov",
+    "angle_min",
+    "angle_max",
+    "angle_increment",
+    "range_min",
+    "range_max",
+    "frame",
+)
+LIDAR_REQUIRED = ("beams", "angle_min", "angle_increment", "range_min", "range_max")
+TASK_KEYS = ("c_reach", "robot_radius")  # navigator.json's task entry, each optional
+
+
 @dataclass(frozen=True)
 class LidarLayout:
     """The beams the Avoidance network reads: ``angle_min + i * angle_increment``, i < beams.
 
     Angles are radians in the robot frame, counter-clockwise, 0 = ahead (beam 0
-    is the rightmost). ``range_min``/``range_max`` bound what it was trained on.
+    is the rightmost, so ``angle_increment`` > 0), all within [-pi, pi].
+    ``range_min``/``range_max`` bound what it was trained on. One DaacInputError
+    (naming ``lidar.<field>``) for a layout no lidar has: the bridge would build the
+    network's scan from it without a word (a zero increment reads every beam as
+    range_max; range_min > range_max clips every beam to one value).
     """
 
     beams: int
@@ -42,6 +65,53 @@ class LidarLayout:
     angle_increment: float
     range_min: float
     range_max: float
+
+    def __post_init__(self) -> None:
+        whole = isinstance(self.beams, (int, np.integer)) and not isinstance(self.beams, bool)
+        if not whole or self.beams < 1:
+            raise DaacInputError(
+                f"lidar.beams is {self.beams!r}", field="lidar.beams", expected="a whole number > 0"
+            )
+        for key in ("angle_min", "angle_increment", "range_min", "range_max"):
+            if not math.isfinite(getattr(self, key)):
+                raise DaacInputError(
+                    f"lidar.{key} is {getattr(self, key)!r}",
+                    field=f"lidar.{key}",
+                    expected="a finite number",
+                )
+        if not self.angle_increment > 0:
+            raise DaacInputError(
+                f"lidar.angle_increment is {self.angle_increment!r}",
+                field="lidar.angle_increment",
+                expected="a finite angle > 0 rad (beam 0 is the rightmost; "
+                "beams x increment spans the field of view)",
+            )
+        tol = ANGLE_TOLERANCE
+        if not -math.pi - tol <= self.angle_min <= math.pi + tol:
+            raise DaacInputError(
+                f"lidar.angle_min is {self.angle_min!r}",
+                field="lidar.angle_min",
+                expected="an angle in [-pi, pi] rad, the rightmost beam's",
+            )
+        if not self.angle_max <= math.pi + tol:
+            raise DaacInputError(
+                f"{self.beams} beams from lidar.angle_min {self.angle_min:g} by "
+                f"{self.angle_increment:g} end at {self.angle_max:g} rad, past pi",
+                field="lidar.angle_increment",
+                expected="angle_min + (beams - 1) * angle_increment <= pi (at most 360 deg)",
+            )
+        if not self.range_min >= 0:
+            raise DaacInputError(
+                f"lidar.range_min is {self.range_min!r}",
+                field="lidar.range_min",
+                expected="0 <= range_min < range_max, finite metres",
+            )
+        if not self.range_min < self.range_max:
+            raise DaacInputError(
+                f"{self.range_min!r} is not below lidar.range_max {self.range_max!r}",
+                field="lidar.range_min",
+                expected="0 <= range_min < range_max, finite metres",
+            )
 
     @property
     def angles(self) -> np.ndarray:
@@ -52,23 +122,90 @@ class LidarLayout:
         return self.angle_min + self.angle_increment * (self.beams - 1)
 
 
+def _real(value: object) -> TypeGuard[int | float]:
+    """``value`` is a JSON number (not a boolean, which Python counts as an int)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _layout(meta: dict[str, Any], file: Path) -> LidarLayout:
+    """navigator.json's ``lidar`` entry, checked (:class:`LidarLayout`): its keys (a typo of
+    one is named with the nearest), whole beams, and ``fov`` / ``angle_max``, when given,
+    agreeing with the beams they describe; one DaacInputError naming the file."""
     lidar = meta["lidar"]
+    expected = ", ".join(LIDAR_REQUIRED)
+    if not isinstance(lidar, dict):
+        raise DaacInputError(f"lidar is {lidar!r}", file=file, field="lidar", expected=expected)
+    reject_misspelt_keys(lidar, LIDAR_KEYS, file=file, prefix="lidar.")
+    missing = [k for k in LIDAR_REQUIRED if k not in lidar]
+    if missing:
+        raise DaacInputError(
+            f"lidar entry is incomplete (no {', '.join(missing)})",
+            file=file,
+            field="lidar",
+            expected=expected,
+        )
+    for key in (*LIDAR_REQUIRED, "fov", "angle_max"):
+        if key in lidar and not _real(lidar[key]):
+            raise DaacInputError(
+                f"lidar.{key} is {lidar[key]!r}",
+                file=file,
+                field=f"lidar.{key}",
+                expected="a number",
+            )
+    beams = lidar["beams"]
+    if isinstance(beams, float) and beams.is_integer():
+        beams = int(beams)  # 108.0: a whole number all the same
     try:
-        return LidarLayout(
-            beams=int(lidar["beams"]),
+        layout = LidarLayout(
+            beams=beams,
             angle_min=float(lidar["angle_min"]),
             angle_increment=float(lidar["angle_increment"]),
             range_min=float(lidar["range_min"]),
             range_max=float(lidar["range_max"]),
         )
-    except (KeyError, TypeError, ValueError) as exc:
+    except DaacInputError as exc:
+        raise exc.in_file(file) from None
+    span = layout.angle_increment * (layout.beams - 1)
+    for key, want, what in (
+        ("fov", span, "(beams - 1) x angle_increment"),
+        ("angle_max", layout.angle_max, "angle_min + (beams - 1) x angle_increment"),
+    ):
+        if key in lidar and not abs(float(lidar[key]) - want) <= ANGLE_TOLERANCE:
+            raise DaacInputError(
+                f"lidar.{key} is {lidar[key]!r} but {layout.beams} beams from angle_min "
+                f"{layout.angle_min:g} by {layout.angle_increment:g} give {want:.6g}",
+                file=file,
+                field=f"lidar.{key}",
+                expected=f"{key} = {what}; edit them together",
+            )
+    return layout
+
+
+def _task(meta: dict[str, Any], file: Path) -> dict[str, Any]:
+    """navigator.json's optional ``task`` entry, checked: ``c_reach`` (the bridge's arrival
+    radius) and ``robot_radius`` (the shield's disc) are finite lengths > 0 when given; a
+    typo of either is named with the nearest key."""
+    task = meta.get("task")
+    if task is None:
+        return {}
+    if not isinstance(task, dict):
         raise DaacInputError(
-            f"lidar entry is incomplete ({exc})",
+            f"task is {task!r}",
             file=file,
-            field="lidar",
-            expected="beams, angle_min, angle_increment, range_min, range_max",
-        ) from None
+            field="task",
+            expected='{"c_reach": m, "robot_radius": m} or absent',
+        )
+    reject_misspelt_keys(task, TASK_KEYS, file=file, prefix="task.")
+    for key in TASK_KEYS:
+        v = task.get(key)
+        if key in task and not (_real(v) and math.isfinite(v) and v > 0):
+            raise DaacInputError(
+                f"task.{key} is {v!r}",
+                file=file,
+                field=f"task.{key}",
+                expected="a finite distance > 0 m",
+            )
+    return dict(task)
 
 
 class Navigator:
@@ -188,7 +325,9 @@ class Navigator:
                         hint="pip install onnxruntime",
                     ) from None
         try:
-            return cls(goal, avoid, rule, d_l, _layout(meta, file), actions, meta["dt"], meta, onnx)
+            layout = _layout(meta, file)
+            _task(meta, file)
+            return cls(goal, avoid, rule, d_l, layout, actions, meta["dt"], meta, onnx)
         except DaacInputError as exc:  # exclude_actions, the table against the networks
             raise exc.in_file(file) from None
 

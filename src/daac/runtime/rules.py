@@ -106,18 +106,52 @@ class RuntimeRule:
         return {"name": self.name, "w_g": w_g, "w_o": w_o}
 
 
-def _number(entry: Mapping[str, Any], key: str) -> float:
+# exp(700) ~ 1e304 is near float64's largest number: past it lambda is inf and the
+# fused Q (eq. 14) inf or NaN, so an exported max_exponent must stay below it.
+MAX_EXPONENT_LIMIT: float = 700.0
+
+
+def _number(
+    entry: Mapping[str, Any],
+    key: str,
+    expected: str = "a finite number",
+    *,
+    lo: float | None = None,
+    lo_open: float | None = None,
+    hi: float | None = None,
+) -> float:
+    """``entry[key]`` as a float: finite, >= ``lo``, > ``lo_open`` and <= ``hi`` (those
+    given), else one DaacInputError naming ``rule.<key>`` and ``expected``; the same
+    bounds as :mod:`daac.compose.rules`, so an edited export is refused as the CLI is."""
     v = entry.get(key)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise DaacInputError(
-            f"rule.{key} is {v!r}", field=f"rule.{key}", expected="a finite number"
-        )
+    if not (
+        isinstance(v, (int, float))
+        and not isinstance(v, bool)
+        and math.isfinite(v)
+        and (lo is None or v >= lo)
+        and (lo_open is None or v > lo_open)
+        and (hi is None or v <= hi)
+    ):
+        raise DaacInputError(f"rule.{key} is {v!r}", field=f"rule.{key}", expected=expected)
     return float(v)
 
 
 def _optional_number(entry: Mapping[str, Any], key: str) -> float | None:
     """``entry[key]`` as a float, None when it is null or absent (an older export)."""
     return None if entry.get(key) is None else _number(entry, key)
+
+
+def _constant_weights(entry: Mapping[str, Any], name: str) -> None:
+    """A ``qd`` / ``goal`` / ``avoid`` entry's ``w_g`` and ``w_o``, when given, are the rule's
+    constants: they are written for other readers and not read here, so an edited one
+    would be ignored without a word."""
+    for key, want in zip(("w_g", "w_o"), CONSTANT_WEIGHTS[name], strict=True):
+        if key in entry and entry[key] != want:
+            raise DaacInputError(
+                f"rule.{key} is {entry[key]!r}",
+                field=f"rule.{key}",
+                expected=f"{want:g} for rule {name!r} (another weight: rule 'fixed' with lam)",
+            )
 
 
 def rule_from_json(entry: Any) -> RuntimeRule:
@@ -133,14 +167,24 @@ def rule_from_json(entry: Any) -> RuntimeRule:
     if name == "daac":
         return RuntimeRule(
             "daac",
-            k_d=_number(entry, "k_d"),
-            c_t=_number(entry, "c_t"),
-            d_close=_number(entry, "d_close"),
-            max_exponent=_number(entry, "max_exponent")
+            k_d=_number(entry, "k_d", "a decay factor > 0 (eq. 16)", lo_open=0.0),
+            c_t=_number(entry, "c_t", "a finite threshold in units of V_o (eq. 16)"),
+            d_close=_number(entry, "d_close", "a distance >= 0 m (D_g, eq. 15)", lo=0.0),
+            max_exponent=_number(
+                entry,
+                "max_exponent",
+                f"an exponent bound in (0, {MAX_EXPONENT_LIMIT:g}] (eq. 16; daac writes "
+                f"{MAX_EXPONENT:g})",
+                lo_open=0.0,
+                hi=MAX_EXPONENT_LIMIT,
+            )
             if "max_exponent" in entry
             else MAX_EXPONENT,
             planner_c_t=_optional_number(entry, "planner_c_t"),
         )
     if name == "fixed":
-        return RuntimeRule("fixed", lam=_number(entry, "lam"))
+        return RuntimeRule(
+            "fixed", lam=_number(entry, "lam", "a weight >= 0 of the Avoidance network", lo=0.0)
+        )
+    _constant_weights(entry, name)
     return RuntimeRule(name)

@@ -1,0 +1,195 @@
+"""Out-of-range numbers in a hand-edited navigator.json (review 18, item 1).
+
+navigator.json has no checksum of its own, and the bridge builds the network's scan
+from its lidar entry, so before these an edited export loaded and drove wrongly
+without a word: a zero angle_increment hid every obstacle, range_min > range_max
+clipped every beam to one value, k_d < 0 raised lambda with V_o, a negative c_reach
+never arrived, and an action of 1e6 m/s was sent to the motors. Each is now one
+DaacInputError naming navigator.json, the field and what was expected."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.setups import setup_named
+from daac.runtime import Navigator
+
+BACKENDS = ("numpy", "onnxruntime")
+Edit = Callable[[dict[str, Any]], None]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return export_navigator(tmp_path_factory.mktemp("nav") / "seek", setup_named("seek"))
+
+
+def _edited(folder: Path, tmp_path: Path, edit: Edit) -> Path:
+    out = tmp_path / "edited"
+    shutil.copytree(folder, out)
+    meta = json.loads((out / "navigator.json").read_text())
+    edit(meta)
+    (out / "navigator.json").write_text(json.dumps(meta))  # NaN / Infinity as JSON5 tokens
+    return out
+
+
+def _set(path: str, value: object) -> Edit:
+    """Set ``meta[a][b]...`` for ``path`` "a.b" (the last key may be new; a number indexes
+    a list: "actions.0")."""
+    *parents, last = path.split(".")
+
+    def edit(meta: dict[str, Any]) -> None:
+        node: Any = meta
+        for key in parents:
+            node = node[key]
+        node[int(last) if isinstance(node, list) else last] = value
+
+    return edit
+
+
+def _both(*edits: Edit) -> Edit:
+    def edit(meta: dict[str, Any]) -> None:
+        for e in edits:
+            e(meta)
+
+    return edit
+
+
+NAN, INF = float("nan"), float("inf")
+DAAC_RULE = {"name": "daac", "k_d": 1.0, "c_t": 3.0, "d_close": 0.5, "max_exponent": 60.0}
+
+# (edit, field, needles): the message reads "<folder>/navigator.json: <field>: ..."
+OUT_OF_RANGE: list[tuple[str, Edit, str, tuple[str, ...]]] = [
+    ("beams-fraction", _set("lidar.beams", 108.7), "lidar.beams", ("108.7", "a whole number > 0")),
+    ("beams-zero", _set("lidar.beams", 0), "lidar.beams", ("a whole number > 0",)),
+    ("beams-bool", _set("lidar.beams", True), "lidar.beams", ("True", "a number")),
+    ("beams-str", _set("lidar.beams", "108"), "lidar.beams", ("'108'", "a number")),
+    ("inc-zero", _set("lidar.angle_increment", 0.0), "lidar.angle_increment", ("> 0 rad",)),
+    ("inc-nan", _set("lidar.angle_increment", NAN), "lidar.angle_increment", ("finite",)),
+    ("inc-neg", _set("lidar.angle_increment", -0.044), "lidar.angle_increment", ("> 0 rad",)),
+    ("inc-wide", _set("lidar.angle_increment", 0.06), "lidar.angle_increment", ("past pi",)),
+    ("amin-100", _set("lidar.angle_min", 100.0), "lidar.angle_min", ("in [-pi, pi] rad",)),
+    ("amin-inf", _set("lidar.angle_min", -INF), "lidar.angle_min", ("finite",)),
+    (
+        "range-inverted",
+        _both(_set("lidar.range_min", 3.0), _set("lidar.range_max", 1.0)),
+        "lidar.range_min",
+        ("3.0 is not below lidar.range_max 1.0", "0 <= range_min < range_max"),
+    ),
+    ("rmin-neg", _set("lidar.range_min", -5), "lidar.range_min", ("-5", "0 <= range_min")),
+    ("rmax-inf", _set("lidar.range_max", INF), "lidar.range_max", ("inf", "finite")),
+    ("rmax-nan", _set("lidar.range_max", NAN), "lidar.range_max", ("finite",)),
+    ("fov", _set("lidar.fov", 7.0), "lidar.fov", ("7.0", "(beams - 1) x angle_increment")),
+    ("angle-max", _set("lidar.angle_max", 3.0), "lidar.angle_max", ("3.0", "angle_min + ")),
+    ("lidar-list", _set("lidar", [108]), "lidar", ("lidar is [108]", "beams, angle_min")),
+    ("kd-neg", _set("rule.k_d", -1), "rule.k_d", ("rule.k_d is -1", "> 0 (eq. 16)")),
+    ("kd-zero", _set("rule.k_d", 0), "rule.k_d", ("> 0 (eq. 16)",)),
+    ("dclose-neg", _set("rule.d_close", -1), "rule.d_close", (">= 0 m",)),
+    ("maxexp-neg", _set("rule.max_exponent", -5), "rule.max_exponent", ("in (0, 700]",)),
+    ("maxexp-zero", _set("rule.max_exponent", 0), "rule.max_exponent", ("in (0, 700]",)),
+    ("maxexp-huge", _set("rule.max_exponent", 1000), "rule.max_exponent", ("in (0, 700]",)),
+    ("lam-neg", _set("rule", {"name": "fixed", "lam": -0.5}), "rule.lam", (">= 0",)),
+    (
+        "qd-weight",
+        _set("rule", {"name": "qd", "w_g": 1.0, "w_o": 0.5}),
+        "rule.w_o",
+        ("0.5", "1 for rule 'qd'", "rule 'fixed' with lam"),
+    ),
+    ("creach-neg", _set("task.c_reach", -1), "task.c_reach", ("-1", "> 0 m")),
+    ("creach-nan", _set("task.c_reach", NAN), "task.c_reach", ("> 0 m",)),
+    ("radius-zero", _set("task.robot_radius", 0), "task.robot_radius", ("> 0 m",)),
+    ("task-list", _set("task", [0.3]), "task", ("task is [0.3]", "c_reach")),
+    ("dt-huge", _set("dt", 1e6), "dt", ("1000000.0 s", "(0, 10]")),
+    ("dt-11", _set("dt", 11), "dt", ("(0, 10]",)),
+    ("dt-bool", _set("dt", True), "dt", ("(0, 10]",)),
+    ("v-huge", _set("actions.0", [1e6, 0.0]), "actions[0]", ("|v| <= 10 m/s",)),
+    ("w-huge", _set("actions.4", [0.1, -20.0]), "actions[4]", ("|w| <= 10 rad/s",)),
+]
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "needles"),
+    [case[1:] for case in OUT_OF_RANGE],
+    ids=[case[0] for case in OUT_OF_RANGE],
+)
+def test_an_out_of_range_number_is_one_error(
+    folder: Path, tmp_path: Path, edit: Edit, field: str, needles: tuple[str, ...]
+) -> None:
+    """Before, each of these loaded and ran (int() truncated 108.7, np.clip(out, 3, 1)
+    read every beam as 1 m, k_d <= 0 inverted eq. 16, ...)."""
+    bad = _edited(folder, tmp_path, edit)
+    with pytest.raises(DaacInputError) as e:
+        Navigator.load(bad, backend="numpy")
+    text = str(e.value)
+    assert text.startswith(f"{bad / 'navigator.json'}: {field}: "), text
+    for n in needles:
+        assert n in text, text
+
+
+def _rename(section: str, old: str, new: str) -> Edit:
+    return lambda meta: meta[section].__setitem__(new, meta[section].pop(old))
+
+
+@pytest.mark.parametrize(
+    ("section", "old", "typo"),
+    [
+        ("lidar", "range_max", "range_mx"),  # before: "lidar entry is incomplete ('range_max')"
+        ("lidar", "fov", "fow"),  # before: ignored, the fov unchecked
+        ("lidar", "angle_max", "Angle_Max"),
+        ("task", "c_reach", "c_rech"),  # before: ignored, the bridge's 0.3 m default
+        ("task", "robot_radius", "robot_raduis"),  # before: the shield's default radius
+    ],
+)
+def test_a_misspelt_lidar_or_task_key_names_the_nearest_one(
+    folder: Path, tmp_path: Path, section: str, old: str, typo: str
+) -> None:
+    bad = _edited(folder, tmp_path, _rename(section, old, typo))
+    for backend in BACKENDS:
+        with pytest.raises(DaacInputError) as e:
+            Navigator.load(bad, backend=backend)
+        text = str(e.value)
+        assert f"navigator.json: {section}.{typo}: unknown key '{typo}'" in text, text
+        assert f"did you mean '{old}'?" in text, text
+
+
+def test_keys_unlike_any_known_one_are_still_ignored(folder: Path, tmp_path: Path) -> None:
+    """The format's promise (README.md): a key added later, unlike any known one, is ignored
+    in lidar and task too; a whole-number float of beams (108.0) and bounds at their
+    limits (dt 10 s, |w| 10 rad/s, range_min 0) are valid; and task may be absent."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        meta["lidar"]["model"] = "LDS-02"
+        meta["lidar"]["beams"] = 108.0
+        meta["lidar"]["range_min"] = 0
+        meta["task"]["notes"] = "measured in the lab"
+        meta["comment"] = "mine"
+        meta["dt"] = 10
+        meta["actions"][4] = [0.1, -10.0]
+
+    nav = Navigator.load(_edited(folder, tmp_path, edit), backend="numpy")
+    ref = Navigator.load(folder, backend="numpy")
+    assert nav.lidar.beams == 108 and type(nav.lidar.beams) is int
+    assert nav.task["c_reach"] == ref.task["c_reach"] and nav.dt == 10.0
+    scan = np.full(108, 1.5, np.float32)
+    assert nav.act(scan, (2.0, 0.4)) == ref.act(scan, (2.0, 0.4))
+    shutil.rmtree(tmp_path / "edited")
+    no_task = Navigator.load(_edited(folder, tmp_path, lambda m: m.pop("task")), backend="numpy")
+    assert no_task.task == {}
+
+
+def test_a_fresh_export_loads_with_its_layout_unchanged(folder: Path) -> None:
+    """The exporter's own numbers pass the new checks: 108 beams over 270 deg, centred."""
+    nav = Navigator.load(folder, backend="numpy")
+    meta = json.loads((folder / "navigator.json").read_text())
+    assert nav.lidar.angle_min == pytest.approx(-math.radians(135))
+    assert nav.lidar.angle_max == pytest.approx(meta["lidar"]["angle_max"], abs=1e-12)
+    assert nav.lidar.angle_increment * 107 == pytest.approx(meta["lidar"]["fov"], abs=1e-12)
