@@ -1,4 +1,5 @@
-"""Out-of-range numbers in a hand-edited navigator.json (review 18, item 1).
+"""Out-of-range numbers in a hand-edited navigator.json (review 18, item 1), and goal
+bearings outside [-pi, pi] given to act (item 12, at the end).
 
 navigator.json has no checksum of its own, and the bridge builds the network's scan
 from its lidar entry, so before these an edited export loaded and drove wrongly
@@ -19,10 +20,12 @@ from typing import Any
 import numpy as np
 import pytest
 
+from daac.compose import Composer, QDecomposition
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
 from daac.eval.setups import setup_named
 from daac.runtime import Navigator
+from daac.safety.navigator import ShieldedNavigator
 
 BACKENDS = ("numpy", "onnxruntime")
 Edit = Callable[[dict[str, Any]], None]
@@ -193,3 +196,54 @@ def test_a_fresh_export_loads_with_its_layout_unchanged(folder: Path) -> None:
     assert nav.lidar.angle_min == pytest.approx(-math.radians(135))
     assert nav.lidar.angle_max == pytest.approx(meta["lidar"]["angle_max"], abs=1e-12)
     assert nav.lidar.angle_increment * 107 == pytest.approx(meta["lidar"]["fov"], abs=1e-12)
+
+
+# -- item 12: phi_g outside [-pi, pi] -----------------------------------------------------
+@pytest.mark.parametrize("phi", [10.0, 30.0, -4.0, 2 * math.pi])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_bearing_outside_minus_pi_pi_is_one_error(folder: Path, backend: str, phi: float) -> None:
+    """Before, act((2, 30)) decided on 30 rad (degrees by mistake) without a word; now act,
+    act_batch, decide and the ShieldedNavigator's name the goal row and radians."""
+    nav = Navigator.load(folder, backend=backend)
+    shielded = ShieldedNavigator(nav)
+    scan = np.full(108, 1.5)
+    scans, goals = np.stack([scan, scan]), np.array([(2.0, 0.4), (2.0, phi)])
+    calls: list[tuple[Callable[[], object], int]] = [
+        (lambda: nav.act(scan, (2.0, phi)), 0),
+        (lambda: nav.q_one(scan, (2.0, phi)), 0),
+        (lambda: shielded.act(scan, (2.0, phi)), 0),
+        (lambda: nav.act_batch(scans, goals), 1),
+        (lambda: nav.decide(scans, goals), 1),
+        (lambda: shielded.act_batch(scans, goals), 1),
+    ]
+    for call, row in calls:
+        with pytest.raises(DaacInputError) as e:
+            call()
+        text = str(e.value)
+        assert f"goal: goal {row} has phi_g {phi:g} rad, outside [-pi, pi]" in text, text
+        assert "(expected radians; degrees?" in text, text
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bearings_at_plus_minus_pi_still_decide(folder: Path, backend: str) -> None:
+    """pi and -pi (atan2's ends), float32's pi (9e-8 rad above) and 5e-4 rad of slack pass."""
+    nav = Navigator.load(folder, backend=backend)
+    scan = np.full(108, 1.5)
+    for phi in (math.pi, -math.pi, float(np.float32(math.pi)), math.pi + 5e-4, 0.0):
+        a = nav.act(scan, (2.0, phi))
+        assert a == int(nav.act_batch(scan[None], np.array([[2.0, phi]]))[0])
+
+
+class _Zeros:
+    """A QModel answering zeros (the Composer's check comes before any network)."""
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((len(obs), 5)), np.zeros(len(obs))
+
+
+def test_the_torch_composer_refuses_the_same_bearings() -> None:
+    """Composer shares daac.runtime.inputs with the Navigator, so it refuses them too."""
+    comp = Composer(_Zeros(), _Zeros(), QDecomposition())
+    with pytest.raises(DaacInputError, match=r"goal_obs: goal 0 has phi_g 30 rad, outside"):
+        comp.decide(np.ones((1, 108)), [[2.0, 30.0]])
+    comp.decide(np.ones((2, 108)), [[2.0, math.pi], [2.0, -math.pi]])

@@ -1,13 +1,23 @@
 """What the navigators accept as a scan and a goal: real numbers (no strings, booleans
-or complex values), no negative range or goal distance. Shared by the torch-free
+or complex values), no negative range or goal distance, a goal bearing phi_g in
+radians within [-pi, pi] (:data:`PHI_G_BOUND`). Shared by the torch-free
 ``Navigator`` and the torch ``daac.compose.Composer``, so both refuse the same input
 with the same error."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from daac.errors import DaacInputError
+
+# |phi_g| beyond which a goal bearing is refused. A bearing wrapped as the envs and
+# the bridge wrap it (atan2(sin a, cos a)) is within [-pi, pi], and float32 rounds pi
+# up by 9e-8 rad; 1e-3 rad (0.06 deg) of slack is far above that and far below any
+# real mistake: an unwrapped angle (up to 2 pi) or degrees (30 for 0.52 rad), which
+# the Goal network, trained on (-pi, pi], would answer without complaint.
+PHI_G_BOUND: float = math.pi + 1e-3
 
 _KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
 
@@ -48,9 +58,10 @@ def _expected(what: str) -> str:
 
 
 def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goal") -> None:
-    """One DaacInputError naming the first negative range or goal distance (no sensor or
-    odometry gives one; the networks would answer it without complaint); ``scans`` (N,
-    beams) and ``goals`` (N, 2) as :func:`real_floats` returns them."""
+    """One DaacInputError naming the first negative range or goal distance, or the first
+    bearing phi_g outside [-pi, pi] (:data:`PHI_G_BOUND`: no sensor or odometry gives
+    one; the networks would answer it without complaint); ``scans`` (N, beams) and
+    ``goals`` (N, 2), finite, as :func:`real_floats` returns them."""
     if scans.size and scans.min() < 0:
         row, beam = (int(i) for i in np.argwhere(scans < 0)[0])
         raise DaacInputError(
@@ -64,4 +75,12 @@ def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goa
             f"goal {row} has d_g {float(goals[row, 0]):g} m",
             field=goal_field,
             expected="d_g >= 0 m, the distance to the goal",
+        )
+    if goals.size and np.abs(goals[:, 1]).max() > PHI_G_BOUND:
+        row = int(np.argmax(np.abs(goals[:, 1]) > PHI_G_BOUND))
+        raise DaacInputError(
+            f"goal {row} has phi_g {float(goals[row, 1]):g} rad, outside [-pi, pi]",
+            field=goal_field,
+            expected="radians; degrees? the bearing in the robot frame, wrapped to (-pi, pi] "
+            "as atan2(sin a, cos a) does",
         )

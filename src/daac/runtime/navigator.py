@@ -22,7 +22,7 @@ from daac.errors import DaacInputError, reject_misspelt_keys, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
 from daac.runtime.ensemble import MeanNet, Network, compile_entry
-from daac.runtime.inputs import real_floats, reject_negative
+from daac.runtime.inputs import PHI_G_BOUND, real_floats, reject_negative
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
@@ -433,8 +433,13 @@ class Navigator:
         if scan.shape != (self.lidar.beams,) or g.size != 2:
             return self.decide(scan, g).q[0]  # the batched path explains the error
         d_g, phi_g = float(g.flat[0]), float(g.flat[1])
-        if not math.isfinite(float(scan.sum()) + d_g + phi_g) or scan.min() < 0 or d_g < 0:
-            return self.decide(scan, g).q[0]
+        if (
+            not math.isfinite(float(scan.sum()) + d_g + phi_g)
+            or scan.min() < 0
+            or d_g < 0
+            or abs(phi_g) > PHI_G_BOUND
+        ):
+            return self.decide(scan, g).q[0]  # the batched path explains the error
         q_g, q_o, v_o = self._networks(
             np.minimum(scan, self._clip)[None], np.array([[d_g, phi_g]], dtype=np.float32)
         )  # eq. (18)
