@@ -100,11 +100,27 @@ def _target_kind(path: Path) -> str:
     )
 
 
-def ensure_dir(path: str | Path, what: str = "output folder") -> Path:
-    """Create folder ``path`` (and parents); a DaacInputError if a file is in the way."""
+def check_dir(path: str | Path, what: str = "output folder") -> Path:
+    """Fail now (before a long run) if folder ``path`` could not be created or used:
+    a file at the path, or a file as one of its parents. Creates nothing."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise DaacInputError(f"is a file, not an {what}", file=p, expected="a folder")
+    for parent in p.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise DaacInputError(
+                    f"cannot create the {what}: a parent is a file",
+                    file=p,
+                    expected="a folder path",
+                )
+            break
+    return p
+
+
+def ensure_dir(path: str | Path, what: str = "output folder") -> Path:
+    """Create folder ``path`` (and parents); a DaacInputError if a file is in the way."""
+    p = check_dir(path, what)
     try:
         p.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):

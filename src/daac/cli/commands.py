@@ -178,13 +178,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from daac._io import ensure_dir
     from daac.eval.trace import load_trace
     from daac.viz.animation import save_gif
     from daac.viz.timeline import plot_timeline
     from daac.viz.trajectories import plot_trajectories
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(args.out, "--out folder")
     traces = []
     for p in args.traces:
         if not Path(p).is_file():
@@ -215,13 +215,16 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
+    from daac._io import check_dir
     from daac.agents.launch import build_config, default_preset, resume_preset, run_training
     from daac.overrides import config_overrides, saved_run_config
 
     preset = args.preset or default_preset(args.skill)
     base = build_config(args.skill, preset, {})  # an unknown --preset fails here
     seed = args.seed if args.seed is not None else base.seed
-    run_dir = Path(args.run_dir or f"runs/{args.skill}-{preset}-seed{seed}")
+    run_dir = check_dir(
+        args.run_dir or f"runs/{args.skill}-{preset}-seed{seed}", "--run-dir folder"
+    )
     origin = f"preset '{preset}'"
     base_doc = base.to_dict()
     if args.resume:
@@ -272,8 +275,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from daac._io import check_dir
     from daac.sweep.spec import load_spec
 
+    # a file in the way: one error before the spec's checks build envs (and before Ray)
+    out = check_dir(args.out or f"sweeps/{Path(args.spec).stem}", "--out folder")
     spec = load_spec(args.spec)
     try:
         from daac.sweep.ray_runner import run_sweep
@@ -281,7 +287,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise DaacInputError(
             f"daac sweep needs Ray Tune ({exc})", hint="pip install 'daac[ray]'"
         ) from None
-    out = Path(args.out or f"sweeps/{Path(args.spec).stem}")
     records = run_sweep(spec, out, address=args.address, progress=not args.quiet)
     print((out / "sweep.md").read_text())
     failed = [r["trial"] for r in records if r["status"] != "done"]

@@ -23,6 +23,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from daac._io import ensure_dir
 from daac.errors import DaacInputError
 from daac.sweep.procs import descendants, stop_pids
 from daac.sweep.records import collect, run_and_record, write_reports
@@ -219,8 +220,7 @@ def run_sweep(
     time runs from before ``import ray`` to the last Ray process stopped; ``phases`` in
     sweep.json says where it went.
     """
-    out = Path(out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(Path(out).resolve())  # a file in the way: one error, before Ray starts
     _check_same_sweep(spec, out)
     before = descendants()
     t0, started = time.perf_counter(), time.time()
