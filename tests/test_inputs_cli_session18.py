@@ -106,3 +106,66 @@ def test_run_sweep_out_onto_a_file_before_ray(afile: Path, no_ray: None, sub: bo
     with pytest.raises(DaacInputError, match="a parent is a file" if sub else "is a file"):
         run_sweep(spec, afile / "sub" if sub else afile)
     assert afile.read_text() == "x\n"
+
+
+# -- item 3: seeds out of range in configs and sweep specs -------------------------------
+
+
+# a budget of a few steps: were the seed not refused, the run would stop at once
+BUDGET = {"fast_goal": ("--episodes", "1"), "pqn_goal": ("--set", "max_env_steps=1")}
+
+
+@pytest.mark.parametrize("preset", ["fast_goal", "pqn_goal"])
+@pytest.mark.parametrize("seed", ["-5", str(2**63)])
+def test_train_set_seed_out_of_range(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str, seed: str
+) -> None:
+    run_dir = tmp_path / "runs" / "p5"
+    args = ("train", "goal", "--preset", preset, "--set", f"seed={seed}", "--run-dir", str(run_dir))
+    res = in_process(capsys, *args, *BUDGET[preset], "--quiet", "--no-plot")
+    one_line_error(res, f"seed: {seed} is out of range {SEED_RANGE}")
+    assert not (tmp_path / "runs").exists()  # refused at load: no run folder is left behind
+
+
+@pytest.mark.parametrize("preset", ["fast_goal", "pqn_goal"])
+def test_train_config_file_seed_out_of_range(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str
+) -> None:
+    cfg = tmp_path / "seed.yaml"
+    cfg.write_text("seed: -5\n")
+    run_dir = tmp_path / "run"
+    args = ("train", "goal", "--preset", preset, "--config", str(cfg), "--run-dir", str(run_dir))
+    res = in_process(capsys, *args, *BUDGET[preset], "--quiet", "--no-plot")
+    one_line_error(res, f"{cfg}: seed: -5 is out of range {SEED_RANGE}")
+    assert not run_dir.exists()
+
+
+def test_config_seed_range_is_the_cli_one() -> None:
+    """The largest seed the CLI takes is accepted by both trainers' configs."""
+    from daac.agents.config import config_from_dict
+    from daac.agents.pqn_config import pqn_config_from_dict
+
+    for load in (config_from_dict, pqn_config_from_dict):
+        assert load({"seed": 2**63 - 1}).seed == 2**63 - 1
+        with pytest.raises(DaacInputError, match=r"^c.yaml: seed: -1 is out of range"):
+            load({"seed": -1}, file="c.yaml")
+
+
+@pytest.mark.parametrize(
+    ("doc", "field", "value"),
+    [
+        ({"seeds": [0, -1]}, "seeds[1]", "-1"),
+        ({"seeds": [2**63]}, "seeds[0]", str(2**63)),
+        ({"eval": {"scenario": "goal-training", "episodes": 5, "seed": -3}}, "eval.seed", "-3"),
+    ],
+)
+def test_sweep_spec_seed_out_of_range(
+    tmp_path: Path, no_ray: None, doc: dict, field: str, value: str
+) -> None:
+    from daac.sweep.spec import load_spec
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(repr({"skill": "goal", "preset": "fast_goal", **doc}).replace("'", '"'))
+    with pytest.raises(DaacInputError) as err:
+        load_spec(spec)
+    assert str(err.value) == f"{spec}: {field}: {value} is out of range {SEED_RANGE}"

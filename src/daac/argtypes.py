@@ -57,5 +57,15 @@ def real(
     return parse
 
 
-SEED = integer(0, 2**63 - 1, "a seed ")
+SEED_MAX = 2**63 - 1
+"""The largest seed anywhere (CLI, training configs, sweep specs): the range of a 64-bit
+signed integer, what ``torch.manual_seed`` takes; numpy's generators take any int >= 0."""
+SEED_EXPECTED = f"a seed in 0..{SEED_MAX}"
+"""What a seed out of range is told it should be (the same words everywhere)."""
+SEED = integer(0, SEED_MAX, "a seed ")
 COUNT = integer(1, what="a count ")
+
+
+def seed_problem(value: int) -> str | None:
+    """Why a whole number is not a seed (``'-5 is out of range'``), or None if it is one."""
+    return None if 0 <= value <= SEED_MAX else f"{value} is out of range"

@@ -25,7 +25,7 @@ from typing import Annotated, Any, Literal
 from pydantic import ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
 
-from daac.agents.config_errors import daac_errors, invalid
+from daac.agents.config_errors import Seed, daac_errors, invalid
 from daac.agents.network_fit import kind_misfit
 from daac.agents.pretrained import SHIPPED
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
@@ -174,7 +174,7 @@ class DQNConfig:
     """Network spec for ``build_network`` minus what the env fixes (num_actions, input size)."""
 
     # -- run control ------------------------------------------------------------------
-    seed: int = 0
+    seed: Seed = 0
     """Seeds the single numpy Generator that drives everything (env, epsilon, replay, torch)."""
     torch_threads: Count = 1
     """``torch.set_num_threads``; 1 keeps runs bit-reproducible and leaves a core for envs."""

@@ -15,19 +15,33 @@ import typing
 from typing import Annotated, Any
 
 import annotated_types as at
-from pydantic import ValidationError
+from pydantic import AfterValidator, ValidationError, ValidationInfo
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from daac.argtypes import SEED_EXPECTED, seed_problem
 from daac.errors import DaacInputError, did_you_mean
 
-__all__ = ["daac_errors", "invalid"]
+__all__ = ["Seed", "daac_errors", "invalid"]
 
 
 def invalid(name: str, value: Any, expected: str) -> PydanticCustomError:
     """A cross-field failure that keeps our wording (and the field's name) through pydantic."""
     ctx = {"problem": f"invalid value {value!r}", "field": name, "expected": expected}
     return PydanticCustomError("daac", "{problem}", ctx)
+
+
+def _seed(value: int, info: ValidationInfo) -> int:
+    """A seed field's range: the CLI's ``--seed`` one, in its words."""
+    problem = seed_problem(value)
+    if problem is not None:
+        ctx = {"problem": problem, "field": info.field_name or "seed", "expected": SEED_EXPECTED}
+        raise PydanticCustomError("daac", "{problem}", ctx)
+    return value
+
+
+Seed = Annotated[int, AfterValidator(_seed)]
+"""A config's seed: a whole number in 0..2**63-1, refused at load as ``--seed`` is."""
 
 
 def _unwrap(tp: Any) -> tuple[Any, list[Any], bool]:

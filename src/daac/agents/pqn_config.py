@@ -26,6 +26,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
+from daac.agents.config_errors import Seed
 from daac.agents.network_fit import kind_misfit
 from daac.agents.pretrained import SHIPPED
 from daac.errors import DaacInputError, reject_unknown_keys
@@ -104,7 +105,7 @@ class PQNConfig(BaseModel):
     trainer's targets; ``peng``: Peng's Q(lambda) runs on through them, as through
     epsilon-random steps, and the seeker's returns leak into the values. Open; ``cut``
     because the seeker is another policy, not exploration noise around this one."""
-    seed: int = 0
+    seed: Seed = 0
     """Seeds the one numpy Generator behind everything (torch, envs, epsilon, minibatches);
     the seeker's waypoints of each fresh-episode batch come from ``default_rng([reset_seed,
     1])``, ``reset_seed`` drawn from it, so a resume redraws them."""

@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from daac.argtypes import SEED_EXPECTED, seed_problem
 from daac.errors import DaacInputError, did_you_mean, unknown_choice
 
 SKILLS = ("goal", "avoid", "e2e")
@@ -127,6 +128,12 @@ def _is_int(x: Any) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
+def _check_seed(value: int, file: str, key: str) -> None:
+    """A seed in the CLI's ``--seed`` range, in its words (before any trial trains)."""
+    problem = seed_problem(value)
+    _need(problem is None, file, key, problem or "", SEED_EXPECTED)
+
+
 def _fields(mapping: Any, file: str, where: str, preset: str) -> dict[str, Any]:
     """Config overrides with aliases resolved and every key a field of the preset's config."""
     from daac.agents.launch import config_fields
@@ -167,6 +174,7 @@ def _eval_spec(data: Any, file: str) -> EvalSpec:
     )
     seed = data.get("seed", 0)
     _need(_is_int(seed), file, "eval.seed", f"invalid value {seed!r}", "an integer")
+    _check_seed(seed, file, "eval.seed")
     d_l = data.get("d_l")
     if isinstance(d_l, str) and d_l.lower() == "none":
         d_l = None
@@ -233,6 +241,8 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         f"invalid value {seeds!r}",
         "a list of integers",
     )
+    for i, value in enumerate(seeds):  # each trial's config would refuse it, naming no seeds[i]
+        _check_seed(value, f, f"seeds[{i}]")
     _need(len(set(seeds)) == len(seeds), f, "seeds", "repeated seeds", "distinct integers")
     grid_in = _fields(data.get("grid") or {}, f, "grid", preset)
     grid: dict[str, tuple[Any, ...]] = {}
