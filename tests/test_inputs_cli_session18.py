@@ -169,3 +169,65 @@ def test_sweep_spec_seed_out_of_range(
     with pytest.raises(DaacInputError) as err:
         load_spec(spec)
     assert str(err.value) == f"{spec}: {field}: {value} is out of range {SEED_RANGE}"
+
+
+# -- item 4: a replay larger than the machine; more torch threads than CPUs ---------------
+
+
+def test_replay_bytes_and_the_limit_in_gb(tmp_path: Path) -> None:
+    from daac.agents.replay import check_replay_fits, memory_total, replay_bytes
+
+    assert replay_bytes(10, (2,)) == 10 * (2 * 4 * 2 + 20)  # obs, next_obs; a, r, d, discount
+    assert replay_bytes(1, {"scan": (108,), "q": (5,)}) == 2 * 4 * 113 + 20
+    meminfo = tmp_path / "meminfo"
+    meminfo.write_text("MemTotal:        2000000 kB\nMemFree:  1 kB\n")
+    assert memory_total(meminfo) == 2_048_000_000
+    check_replay_fits(10_000, (108,), total=2_048_000_000)  # 8.8 MB: fits
+    with pytest.raises(DaacInputError) as err:
+        check_replay_fits(10**9, (108,), total=2_048_000_000)
+    assert str(err.value) == (
+        "buffer_size: 1000000000 rows of (108,) observations need 884.0 GB of replay memory,"
+        " more than this machine's 2.0 GB (expected <= 2316742 rows on this machine); the"
+        " replay is preallocated, all of it at the start"
+    )
+
+
+def test_a_replay_larger_than_any_machine_is_refused_before_numpy_allocates() -> None:
+    from daac.agents.replay import ReplayBuffer
+
+    with pytest.raises(DaacInputError, match=r"^buffer_size: 100000000000000 rows .* GB"):
+        ReplayBuffer(10**14, (2,))
+
+
+def test_train_with_a_huge_buffer_is_one_error_and_leaves_no_folder(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    cfg = tmp_path / "bufhuge.yaml"
+    cfg.write_text("buffer_size: 100000000000000\n")
+    run_dir = tmp_path / "runs" / "x"
+    args = ("train", "goal", "--preset", "fast_goal", "--config", str(cfg), "--run-dir")
+    res = in_process(capsys, *args, str(run_dir), "--episodes", "1", "--quiet", "--no-plot")
+    one_line_error(res, "buffer_size: 100000000000000 rows", "GB of replay memory", "machine's")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_sweep_check_refuses_a_replay_larger_than_the_machine(no_ray: None) -> None:
+    from daac.sweep.spec import parse_spec
+
+    doc = {"skill": "goal", "preset": "fast_goal", "set": {"buffer_size": 10**14}}
+    with pytest.raises(DaacInputError, match=r"^s.yaml: set.buffer_size: .* GB of replay memory"):
+        parse_spec(doc, "s.yaml")
+
+
+def test_more_torch_threads_than_cpus_is_refused_at_load(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    import os
+
+    cpus = os.cpu_count() or 1
+    run_dir = tmp_path / "run"
+    for preset, budget in BUDGET.items():
+        args = ("train", "goal", "--preset", preset, "--set", f"torch_threads={cpus + 1}")
+        res = in_process(capsys, *args, *budget, "--run-dir", str(run_dir), "--quiet", "--no-plot")
+        one_line_error(res, f"torch_threads: {cpus + 1} is more than this machine's {cpus} CPUs")
+        assert not run_dir.exists()

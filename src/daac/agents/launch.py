@@ -8,6 +8,7 @@ paper's Table 2 presets and the earlier fast_* ones) and the fast Q(lambda) trai
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -102,8 +103,9 @@ def build_config(
     ``origin`` names the base in errors (default ``preset 'NAME'``; a resumed run's folder).
 
     Raises:
-        DaacInputError: unknown preset or key, a bad value, a preset for another env, or a
-            network kind the skill does not train (``network.kind``).
+        DaacInputError: unknown preset or key, a bad value, a preset for another env, a
+            network kind the skill does not train (``network.kind``), or more
+            ``torch_threads`` than this machine has CPUs.
     """
     name = preset or default_preset(skill)
     config: TrainConfig
@@ -120,6 +122,14 @@ def build_config(
             file=file,
             field="preset",
             expected="a preset of the skill: " + ", ".join(skill_presets(skill)),
+        )
+    cpus = os.cpu_count()
+    if cpus is not None and config.torch_threads > cpus:  # a saved run resumes with --set
+        raise DaacInputError(
+            f"{config.torch_threads} is more than this machine's {cpus} CPUs",
+            file=file,
+            field="torch_threads",
+            expected=f"1..{cpus}: more threads than cores only slow the updates",
         )
     kind = config.network.get("kind")
     if kind != SKILL_NETWORKS[skill]:

@@ -15,11 +15,16 @@ transitions of a vector env into n-step ones (``DQNConfig.n_step``).
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from daac.errors import DaacInputError
 
 ObsShape = tuple[int, ...] | Mapping[str, tuple[int, ...]]
 ObsArray = np.ndarray | dict[str, np.ndarray]
@@ -50,6 +55,60 @@ def _zeros(lead: tuple[int, ...], obs_shape: ObsShape) -> ObsArray:
     return np.zeros((*lead, *obs_shape), dtype=np.float32)
 
 
+ROW_EXTRA_BYTES = 8 + 3 * 4
+"""Bytes of a replay row besides its two observations: the int64 action and the float32
+reward, terminated flag and discount."""
+
+
+def replay_bytes(capacity: int, obs_shape: ObsShape) -> int:
+    """Bytes a :class:`ReplayBuffer` of ``capacity`` rows preallocates: ``obs`` and
+    ``next_obs`` as float32, plus :data:`ROW_EXTRA_BYTES` a row."""
+    shapes = obs_shape.values() if isinstance(obs_shape, Mapping) else [obs_shape]
+    numbers = sum(math.prod(int(d) for d in s) for s in shapes)
+    return int(capacity) * (2 * 4 * numbers + ROW_EXTRA_BYTES)
+
+
+def memory_total(meminfo: str | Path = "/proc/meminfo") -> int | None:
+    """This machine's memory in bytes (``MemTotal`` of /proc/meminfo, else ``os.sysconf``);
+    None where neither tells."""
+    try:
+        for line in Path(meminfo).read_text().splitlines():
+            if line.startswith("MemTotal:"):
+                return int(line.split()[1]) * 1024  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _gb(n: float) -> str:
+    return f"{n / 1e9:,.1f} GB"
+
+
+def check_replay_fits(capacity: int, obs_shape: ObsShape, total: int | None = None) -> None:
+    """Refuse a replay larger than the machine's memory (``total`` bytes; default
+    :func:`memory_total`): numpy would reserve it, and paging it in could wake the OOM killer.
+
+    Raises:
+        DaacInputError: on ``buffer_size``, naming the need and the limit in GB.
+    """
+    limit = memory_total() if total is None else total
+    need = replay_bytes(capacity, obs_shape)
+    if limit is None or need <= limit:
+        return
+    shape = dict(obs_shape) if isinstance(obs_shape, Mapping) else tuple(obs_shape)
+    rows = limit // replay_bytes(1, obs_shape)
+    raise DaacInputError(
+        f"{capacity} rows of {shape} observations need {_gb(need)} of replay memory, more than"
+        f" this machine's {_gb(limit)}",
+        field="buffer_size",
+        expected=f"<= {rows} rows on this machine",
+        hint="the replay is preallocated, all of it at the start",
+    )
+
+
 def _rows_of(obs: Any, idx: Any) -> ObsArray:
     """``obs[idx]`` as float32 (per key for dict observations)."""
     if isinstance(obs, Mapping):
@@ -67,6 +126,7 @@ class ReplayBuffer:
     def __init__(self, capacity: int, obs_shape: ObsShape, *, gamma: float = 0.99) -> None:
         if capacity < 1:
             raise ValueError(f"replay capacity must be >= 1, got {capacity}")
+        check_replay_fits(capacity, obs_shape)
         self.capacity = int(capacity)
         self.gamma = float(gamma)
         self.is_dict = isinstance(obs_shape, Mapping)

@@ -263,7 +263,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
             )
         overrides["total_episodes"] = args.episodes
     config = build_config(args.skill, preset, overrides, file=args.config, origin=origin)
-    result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
+    new_dirs = [d for d in (run_dir, *run_dir.parents) if not d.exists()]
+    try:
+        result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
+    except DaacInputError:  # refused while setting up (e.g. the replay): no empty folder left
+        _remove_empty(new_dirs)
+        raise
     print(json.dumps(result, indent=2))
     if not args.no_plot:
         from daac.viz.curves import plot_curves
@@ -272,6 +277,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
         plot_curves(run_dir, out)
         print(f"learning curve: {out}")
     return 0
+
+
+def _remove_empty(dirs: list[Path]) -> None:
+    """Remove those of ``dirs`` (innermost first) that exist and are empty."""
+    for d in dirs:
+        try:
+            d.rmdir()
+        except OSError:  # not empty (or gone): leave it and its parents
+            return
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

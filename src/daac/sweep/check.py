@@ -15,6 +15,7 @@ import dataclasses
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, TypeVar
 
 import numpy as np
@@ -93,7 +94,9 @@ def build_shape(config: Any, sweep: Sweep, trial: Trial) -> TrialShape:
 
     from daac.agents.config import DQNConfig
     from daac.agents.networks import build_network, network_spec_for
+    from daac.agents.partner import stored_shape
     from daac.agents.pqn import env_config
+    from daac.agents.replay import check_replay_fits
     from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
 
     one = (
@@ -107,6 +110,11 @@ def build_shape(config: Any, sweep: Sweep, trial: Trial) -> TrialShape:
         assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
         n = int(space.n)
         shape = obs_shape(envs.single_observation_space)
+        if isinstance(config, DQNConfig):  # its replay is preallocated: it must fit here
+            composed = config.seek_target == "composed"
+            stored = stored_shape(shape, n) if composed and isinstance(shape, tuple) else shape
+            fits = partial(check_replay_fits, config.buffer_size, stored)
+            _attempt(fits, sweep, trial, "buffer_size")
         net = _attempt(lambda: network_spec_for(config.network, shape, n), sweep, trial, "network")
         model = _attempt(lambda: build_network(net), sweep, trial, "network")
         actions = np.asarray(action_table(envs, n), dtype=np.float64).reshape(n, -1)
