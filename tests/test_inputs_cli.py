@@ -124,6 +124,8 @@ def test_existing_run_hint_names_the_cli_flag(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     (tmp_path / "episodes.csv").write_text("episode,return\n")
+    (tmp_path / "state").mkdir()
+    (tmp_path / "state" / "state.json").write_text("{}")  # without it: nothing to resume
     res = in_process(capsys, "train", "goal", "--run-dir", str(tmp_path))
     one_line_error(res, "--resume")
     assert "resume=True" not in res.stderr

@@ -231,3 +231,53 @@ def test_more_torch_threads_than_cpus_is_refused_at_load(
         res = in_process(capsys, *args, *budget, "--run-dir", str(run_dir), "--quiet", "--no-plot")
         one_line_error(res, f"torch_threads: {cpus + 1} is more than this machine's {cpus} CPUs")
         assert not run_dir.exists()
+
+
+# -- item 6: a run stopped before its first checkpoint ------------------------------------
+
+
+def _killed_run(run_dir: Path) -> Path:
+    """What a run killed before its first training checkpoint leaves: logs, no state/."""
+    (run_dir / "tb").mkdir(parents=True)
+    (run_dir / "config.json").write_text("{}")
+    (run_dir / "episodes.csv").write_text("episode,return\n0,1.0\n")
+    (run_dir / "updates.csv").write_text("update,loss\n")
+    return run_dir
+
+
+@pytest.mark.parametrize("resume", [False, True])
+def test_a_run_without_a_checkpoint_gets_one_way_out(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, resume: bool
+) -> None:
+    """--resume and a fresh start used to send the user to each other."""
+    run_dir = _killed_run(tmp_path / "thr")
+    args = ("train", "goal", "--preset", "fast_goal", "--run-dir", str(run_dir), "--episodes", "1")
+    res = in_process(capsys, *args, *(("--resume",) if resume else ()), "--quiet", "--no-plot")
+    line = one_line_error(res)
+    assert line == (
+        f"daac: error: {run_dir}: holds a run with no training checkpoint (stopped before its"
+        " first one): nothing to resume; delete it or choose a new --run-dir"
+    )
+    assert sorted(p.name for p in run_dir.iterdir()) == [
+        "config.json", "episodes.csv", "tb", "updates.csv"
+    ]  # fmt: skip
+
+
+def test_resume_and_continue_advice_keep_the_preset(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    run_dir = tmp_path / "run"
+    (run_dir / "state").mkdir(parents=True)
+    (run_dir / "state" / "state.json").write_text("{}")
+    args = ("train", "goal", "--preset", "fast_goal", "--run-dir", str(run_dir))
+    one_line_error(
+        in_process(capsys, *args),
+        f"continue it with `daac train goal --preset fast_goal --run-dir {run_dir} --resume`",
+    )
+    empty = tmp_path / "empty"
+    res = in_process(
+        capsys, "train", "goal", "--preset", "fast_goal", "--run-dir", str(empty), "--resume"
+    )
+    one_line_error(
+        res, f"start the run with `daac train goal --preset fast_goal --run-dir {empty}`"
+    )

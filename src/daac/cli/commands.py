@@ -227,24 +227,31 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     origin = f"preset '{preset}'"
     base_doc = base.to_dict()
+    state = run_dir / "state" / "state.json"
+    again = f"daac train {args.skill}" + (f" --preset {args.preset}" if args.preset else "")
+    if not state.is_file() and (run_dir / "episodes.csv").exists():  # --resume or not
+        raise DaacInputError(
+            "holds a run with no training checkpoint (stopped before its first one):"
+            " nothing to resume",
+            file=run_dir,
+            hint="delete it or choose a new --run-dir",
+        )
     if args.resume:
-        state = run_dir / "state" / "state.json"
         if not state.is_file():
-            again = f" --preset {args.preset}" if args.preset else ""
             raise DaacInputError(
                 "nothing to resume: no training state",
                 file=state,
-                hint=f"start the run with `daac train {args.skill}{again} --run-dir {run_dir}`",
+                hint=f"start the run with `{again} --run-dir {run_dir}`",
             )
         # the run's own saved config (budget included) is the base; CLI flags the only changes
         base_doc = saved_run_config(run_dir)
         preset = resume_preset(args.skill, base_doc, args.preset, run_dir / "config.json")
         origin = f"the run in {run_dir}"
-    elif (run_dir / "state" / "state.json").exists() or (run_dir / "episodes.csv").exists():
+    elif state.exists():
         raise DaacInputError(
             "run directory already holds a run",
             file=run_dir,
-            hint=f"continue it with `daac train {args.skill} --run-dir {run_dir} --resume`,"
+            hint=f"continue it with `{again} --run-dir {run_dir} --resume`,"
             " or choose a new --run-dir",
         )
     overrides = config_overrides(base_doc, args.config, args.set or [])
