@@ -133,18 +133,17 @@ def test_existing_run_hint_names_the_cli_flag(
 
 @pytest.mark.parametrize(
     ("policy", "flag", "skill"),
-    [("goal", "--avoid-weights", "avoid"), ("avoid", "--goal-weights", "goal")],
+    [("goal", "--avoid-weights", "Avoidance"), ("avoid", "--goal-weights", "Goal")],
 )
-def test_one_skill_policy_ignores_the_other_weights(
+def test_one_skill_policy_refuses_the_other_weights(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, policy: str, flag: str, skill: str
 ) -> None:
+    """They would be ignored (the policy loads no such network): one error, not a note."""
     out = tmp_path / "r.json"
     args = ("--policy", policy, "--setup", "seek", flag, "/no/such/net", "--json", str(out))
     res = in_process(capsys, *EVAL, *args)
-    assert res.returncode == 0, res.stderr
-    assert f"note: --policy {policy} uses no {skill} network; {flag} is ignored" in res.stderr
-    weights = json.loads(out.read_text())["provenance"]["policies"][policy]["weights"]
-    assert set(weights) == {"goal", "avoid"} - {skill}
+    one_line_error(res, f"{flag} with --policy {policy}", f"runs no {skill} network")
+    assert not out.exists()
 
 
 def test_eval_policy_module_callable(tmp_path: Path) -> None:

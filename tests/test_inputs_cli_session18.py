@@ -281,3 +281,120 @@ def test_resume_and_continue_advice_keep_the_preset(
     one_line_error(
         res, f"start the run with `daac train goal --preset fast_goal --run-dir {empty}`"
     )
+
+
+# -- item 7: options that do nothing for the chosen policy --------------------------------
+
+EVAL = ("eval", "three-goals", "--episodes", "1")
+COMPOSED = "daac | qd | goal | avoid | fixed"
+
+
+@pytest.mark.parametrize(
+    ("args", "head", "rest"),
+    [
+        (("--policy", "daac", "--lam", "0.5"), "--lam: --lam with --policy daac", "fixed"),
+        (("--policy", "goal", "--lam", "1"), "--lam: --lam with --policy goal", "fixed"),
+        (("--policy", "dwa", "--d-l", "2"), "--d-l: --d-l with --policy dwa", COMPOSED),
+        (("--policy", "dwa", "--setup", "paper"), "--setup: --setup with --policy dwa", COMPOSED),
+        (("--policy", "dwa", "--goal-weights", "goal"), "--goal-weights with --policy", COMPOSED),
+        (("--policy", "dwa", "--avoid-weights", "adir"), "--avoid-weights with --policy", COMPOSED),
+        (("--policy", "e2e", "--setup", "seek"), "--setup: --setup with --policy e2e", COMPOSED),
+        (("--policy", "e2e", "--setup", "partner-berths"), "--setup with --policy e2e", "Goal or"),
+        (("--policy", "e2e", "--avoid-weights", "avoid"), "--avoid-weights with", COMPOSED),
+        (("--policy", "goal", "--avoid-weights", "adir"), "--avoid-weights with --policy goal",
+         "--policy goal runs no Avoidance network"),
+        (("--policy", "avoid", "--goal-weights", "goal"), "--goal-weights with --policy avoid",
+         "--policy avoid runs no Goal network"),
+        (("--policy", "fixed", "--lam", "0", "--avoid-weights", "adir"),
+         "--avoid-weights with --policy fixed --lam 0", "runs no Avoidance network"),
+    ],
+)  # fmt: skip
+def test_eval_refuses_options_the_policy_does_not_use(
+    capsys: pytest.CaptureFixture[str], args: tuple[str, ...], head: str, rest: str
+) -> None:
+    one_line_error(in_process(capsys, *EVAL, *args), head, rest)
+
+
+def test_eval_options_the_policy_uses_still_run(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """--lam for fixed, --setup and --d-l for goal, the default --setup left out for dwa."""
+    import json
+
+    from daac.cli import build_parser
+
+    assert build_parser().parse_args([*EVAL, "--policy", "fixed"]).lam is None
+    out = tmp_path / "r.json"
+    for args in (
+        ("--policy", "fixed", "--lam", "0.5", "--goal-weights", "goal"),
+        ("--policy", "fixed"),  # lambda 1.0 when --lam is not given, as before
+        ("--policy", "goal", "--setup", "seek", "--d-l", "2"),
+        ("--policy", "dwa"),
+    ):
+        res = in_process(capsys, *EVAL, *args, "--json", str(out))
+        assert res.returncode == 0, (args, res.stderr)
+    fixed = in_process(capsys, *EVAL, "--policy", "fixed", "--json", str(out))
+    assert fixed.returncode == 0 and "fixed1 on three-goals" in fixed.stdout
+    assert json.loads(out.read_text())["summary"]["episodes"] == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (("--rule", "fixed", "--lam", "3"), ("--lam", "3 is out of range (expected [0, 1])")),
+        (("--rule", "daac", "--lam", "0.5"), ("--lam: --lam with --rule daac", "--rule fixed")),
+        (("--lam", "0.5"), ("--lam with --rule daac",)),  # the default rule
+        (("--rule", "fixd", "--lam", "0.5"), ("--rule", "did you mean 'fixed'")),
+    ],
+)
+def test_export_lam_is_eval_s_range_and_for_the_fixed_rule_only(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, args: tuple[str, ...], needles: tuple
+) -> None:
+    out = tmp_path / "nav"
+    one_line_error(in_process(capsys, "export", "--out", str(out), *args), *needles)
+    assert not out.exists()
+
+
+def test_eval_and_export_lam_are_one_range(capsys: pytest.CaptureFixture[str]) -> None:
+    """Both take [0, 1] (argtypes.LAM) and default to None (not given: lambda 1.0)."""
+    from daac.cli import build_parser
+
+    parser = build_parser()
+    commands = (("eval", "open-corner", "--policy", "fixed"), ("export", "--out", "x"))
+    for cmd in commands:
+        assert parser.parse_args(cmd).lam is None
+        assert parser.parse_args([*cmd, "--lam", "1"]).lam == 1.0
+    errors = [one_line_error(in_process(capsys, *cmd, "--lam", "1.5")) for cmd in commands]
+    assert [e.split(" (see ")[0] for e in errors] == [
+        "daac: error: --lam: 1.5 is out of range (expected [0, 1])"
+    ] * 2
+
+
+@pytest.fixture(scope="module")
+def trace(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One recorded DAAC episode (a trace holding lam, v_o, q_g, ...)."""
+    from daac.cli import main
+
+    rec = tmp_path_factory.mktemp("rec")
+    assert (
+        main(["eval", "open-corner", "--policy", "daac", "--episodes", "1", "--record", str(rec)])
+        == 0
+    )
+    return next(rec.glob("*.npz"))
+
+
+def test_render_color_names_an_array_of_the_trace(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, trace: Path
+) -> None:
+    out = tmp_path / "rout"
+    res = in_process(capsys, "render", str(trace), "--out", str(out), "--color", "lamm")
+    line = one_line_error(res, f"{trace}: --color: the trace has no array 'lamm'")
+    assert "(expected one of lam," in line and ", none)" in line
+    assert line.endswith("did you mean 'lam'?")
+    assert not out.exists()  # refused before the output folder is made
+    res = in_process(capsys, "render", str(trace), str(trace), "--out", str(out), "--color", "qq")
+    one_line_error(res, "--color: no trace has an array 'qq'")
+    for color in ("v_o", "none", None):
+        extra = ("--color", color) if color else ()
+        res = in_process(capsys, "render", str(trace), "--out", str(out), "--no-timeline", *extra)
+        assert res.returncode == 0, res.stderr

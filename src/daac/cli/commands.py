@@ -8,11 +8,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from daac.errors import DaacInputError, unknown_choice
+from daac import argtypes as A
+from daac.errors import DaacInputError, did_you_mean, unknown_choice
 from daac.eval.setups import BENCH_ROWS
 
 if TYPE_CHECKING:
@@ -50,6 +50,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                 f"{flag} with --policy {args.policy}", field=flag,
                 expected="--policy daac (a constant of eqs. (15)-(16), which only DAAC runs)",
             )  # fmt: skip
+    _refuse_idle_options(args)
     if args.json:
         check_output_path(args.json)
     if args.record:
@@ -85,7 +86,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             robot=scenario.robot,
             lidar=scenario.lidar,
             setup=setup,
-            lam=args.lam,
+            lam=A.LAM_DEFAULT if args.lam is None else args.lam,
             planner=args.planner,
             planner_config=PlannerConfig(mark_scan=True) if args.planner_mark_scan else None,
             shield=args.shield,
@@ -93,12 +94,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             goal_weights=args.goal_weights,
         )
     )
-    loaded = getattr(policy, "weights", None)  # the networks it loaded (None: unknown)
-    for skill in ("goal", "avoid"):  # e.g. --policy goal loads no Avoidance network
-        if getattr(args, f"{skill}_weights") and loaded is not None and skill not in loaded:
-            flag = f"--{skill}-weights"
-            print(f"note: --policy {args.policy} uses no {skill} network; {flag} is ignored",
-                  file=sys.stderr)  # fmt: skip
     results = run_episodes(
         scenario,
         policy,
@@ -123,6 +118,56 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     print(f"{policy.name} on {scenario.name}:")
     print(summary_lines(summary, note=_success_note(scenario)))
     return 0
+
+
+def _refuse_idle_options(args: argparse.Namespace) -> None:
+    """An option the chosen policy would not use is one error, as --k-d is for a policy
+    that does not run eq. (16): --lam outside --policy fixed; --setup, --d-l and the
+    skill weights with a policy built from no skill networks (dwa, e2e, your own); and
+    the weights of a skill the rule gives no weight (--avoid-weights with --policy goal)."""
+    from daac.compose.rules import weighs_avoid, weighs_goal
+    from daac.eval.factory import COMPOSED, composition_rule
+    from daac.eval.setups import DEFAULT_SETUP, SETUPS
+
+    policy = args.policy
+    if args.lam is not None and policy != "fixed":
+        raise DaacInputError(
+            f"--lam with --policy {policy}",
+            field="--lam",
+            expected="--policy fixed (its constant lambda)",
+        )
+    skill_options = {
+        "--setup": "setup" in getattr(args, "given", ()),
+        "--d-l": args.d_l is not None,
+        "--goal-weights": args.goal_weights is not None,
+        "--avoid-weights": args.avoid_weights is not None,
+    }
+    if policy not in COMPOSED:
+        for flag, given in skill_options.items():
+            if given:
+                raise DaacInputError(
+                    f"{flag} with --policy {policy}",
+                    field=flag,
+                    expected="a policy composed of a Goal and an Avoidance network: "
+                    + " | ".join(COMPOSED),
+                    hint=f"--policy {policy} runs no Goal or Avoidance network",
+                )
+        return
+    lam = A.LAM_DEFAULT if args.lam is None else args.lam
+    rule = composition_rule(policy, SETUPS[DEFAULT_SETUP], lam=lam)  # which skills it weighs
+    named = f"--policy {policy}" + (f" --lam {lam:g}" if policy == "fixed" else "")
+    for flag, skill, weighs in (
+        ("--goal-weights", "Goal", weighs_goal),
+        ("--avoid-weights", "Avoidance", weighs_avoid),
+    ):
+        if skill_options[flag] and not weighs(rule):
+            users = [p for p in COMPOSED if weighs(composition_rule(p, SETUPS[DEFAULT_SETUP]))]
+            raise DaacInputError(
+                f"{flag} with {named}",
+                field=flag,
+                expected=f"a policy that runs a {skill} network: " + " | ".join(users),
+                hint=f"{named} runs no {skill} network",
+            )
 
 
 def _success_note(scenario: Any) -> str | None:
@@ -178,13 +223,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from daac._io import ensure_dir
+    from daac._io import check_dir, ensure_dir
     from daac.eval.trace import load_trace
     from daac.viz.animation import save_gif
     from daac.viz.timeline import plot_timeline
     from daac.viz.trajectories import plot_trajectories
 
-    out = ensure_dir(args.out, "--out folder")
+    check_dir(args.out, "--out folder")  # a file in the way: refused before the traces load
     traces = []
     for p in args.traces:
         if not Path(p).is_file():
@@ -195,7 +240,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
             )
         traces.append(load_trace(p))
     stem = Path(args.traces[0]).stem
-    color = None if args.color == "none" else args.color
+    color = _trace_color(args.color, traces, args.traces)
+    out = ensure_dir(args.out, "--out folder")
     written = [plot_trajectories(traces, out / f"{stem}-trajectory.png", color_by=color)]
     if not args.no_timeline:
         written += [
@@ -210,6 +256,25 @@ def _cmd_render(args: argparse.Namespace) -> int:
     for w in written:
         print(w)
     return 0
+
+
+def _trace_color(name: str | None, traces: list[Any], paths: list[str]) -> str | None:
+    """``--color``: an array some trace holds (default ``lam`` where a trace has it), or
+    None for plain colours ('none'); a name no trace holds is one error, with a did-you-mean."""
+    if name == "none":
+        return None
+    held = [set(getattr(t.trace, "policy_data", ())) for t in traces]  # lam, v_o, q_g, ...
+    if name is None or any(name in h for h in held):
+        return name or "lam"
+    arrays = sorted(set().union(*held))
+    one = len(traces) == 1
+    raise DaacInputError(
+        f"the trace has no array {name!r}" if one else f"no trace has an array {name!r}",
+        file=paths[0] if one else None,
+        field="--color",
+        expected="one of " + ", ".join([*arrays, "none"]),
+        hint=did_you_mean(name, arrays),
+    )
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -335,13 +400,17 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from daac.errors import DaacInputError
     from daac.eval.export import export_navigator
     from daac.eval.setups import setup_named
+    from daac.runtime.rules import RULE_NAMES
 
     setup = setup_named(args.setup)
+    given = args.lam is not None or args.planner_c_t is not None
+    if given and args.rule not in RULE_NAMES:  # an unknown rule is that error, not these
+        raise unknown_choice("rule", args.rule, RULE_NAMES, field="--rule")
+    if args.lam is not None and args.rule != "fixed":
+        raise DaacInputError(
+            f"--lam with --rule {args.rule}", field="--lam", expected="--rule fixed (its lambda)"
+        )
     if args.planner_c_t is not None:  # the robot's path mode decides with it (ROBOT.md)
-        from daac.runtime.rules import RULE_NAMES
-
-        if args.rule not in RULE_NAMES:  # an unknown rule is that error, not this one
-            raise unknown_choice("rule", args.rule, RULE_NAMES, field="--rule")
         if args.rule != "daac":
             raise DaacInputError(
                 f"a planner c_T with --rule {args.rule}",
@@ -353,7 +422,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         args.out,
         setup,
         rule_name=args.rule,
-        lam=args.lam,
+        lam=A.LAM_DEFAULT if args.lam is None else args.lam,
         goal_weights=args.goal_weights or "goal",
         avoid_weights=args.avoid_weights,
         weights_dir=args.weights,

@@ -90,6 +90,21 @@ def _suites_help() -> str:
     return " ".join(SUITES) + " (default: these), or " + " ".join(EXTRA_SUITES)
 
 
+class _Given(argparse.Action):
+    """Store the value and note that it was given (``args.given``), for an option whose
+    default is a value (``--setup``) but which is refused where it would do nothing."""
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.given = {*getattr(namespace, "given", ()), self.dest}
+
+
 class _Help(argparse.HelpFormatter):
     """Help that shows each option's default (unless None/False or the help already says)."""
 
@@ -168,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--setup",
         default=DEFAULT_SETUP,
+        action=_Given,
         help=f"avoidance network + DAAC constants of composed policies: {setups}"
         " (daac.eval.setups.SETUPS)",
     )
@@ -198,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan;"
         " default: the setup's)",
     )
-    e.add_argument("--lam", type=A.real(0, 1), default=1.0, help="lambda of --policy fixed")
+    e.add_argument("--lam", type=A.LAM, help=f"lambda of --policy fixed (default: {A.LAM_DEFAULT})")
     e.add_argument("--shield", action="store_true", help="check every action (daac.safety)")
     e.add_argument(
         "--shield-actions",
@@ -254,7 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="render-out", help="output folder")
     r.add_argument("--gif", action="store_true", help="also write an animation per trace")
     r.add_argument("--fps", type=A.integer(1, 100), default=10, help="frames a second")
-    r.add_argument("--color", default="lam", help="trace array to colour by ('none' = plain)")
+    r.add_argument(
+        "--color",
+        help="trace array to colour by ('none' = plain; default: lam, where a trace has it)",
+    )
     r.add_argument("--no-timeline", action="store_true", help="skip the timeline pictures")
     r.set_defaults(func=_cmd_render)
 
@@ -266,7 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out", required=True, help="folder to write (daac.runtime.Navigator.load)")
     x.add_argument("--setup", default=DEFAULT_SETUP, help=f"avoid net + constants: {setups}")
     x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
-    x.add_argument("--lam", type=A.real(0), default=1.0, help="lambda of --rule fixed")
+    x.add_argument("--lam", type=A.LAM, help=f"lambda of --rule fixed (default: {A.LAM_DEFAULT})")
     x.add_argument(
         "--planner-c-t",
         type=A.real(),
