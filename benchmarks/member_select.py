@@ -24,7 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from daac._io import atomic_open
-from daac.agents.ensemble import write_ensemble
+from daac.agents.ensemble_write import write_ensemble
 from daac.agents.pretrained import resolve_weights
 from daac.errors import DaacInputError
 from daac.eval.factory import make_policy, setup_named

@@ -153,7 +153,7 @@ def perturbed_ensemble(out: Path, k: int, seed: int = 0, noise: float = 0.1) -> 
     member i % 3 with seeded Gaussian noise of ``noise`` times each array's spread added."""
     import safetensors.numpy
 
-    from daac.agents.ensemble import write_ensemble
+    from daac.agents.ensemble_write import write_ensemble
     from daac.agents.pretrained import weights_path
 
     shipped = weights_path("avoid-seek-ensemble")
@@ -207,7 +207,7 @@ def ensemble_timing(
     ``calls / rounds`` calls each; the figure is the median over rounds of each
     round's median), so a change in the machine's load falls on all of them alike.
     """
-    from daac.agents.ensemble import write_ensemble
+    from daac.agents.ensemble_write import write_ensemble
     from daac.agents.pretrained import weights_path
 
     tmp = Path(tempfile.mkdtemp(prefix="daac-runtime-ens-"))

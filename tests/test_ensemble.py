@@ -13,7 +13,8 @@ import pytest
 import torch
 
 from daac.agents.checkpoint import load_checkpoint
-from daac.agents.ensemble import ENSEMBLE_META, write_ensemble
+from daac.agents.ensemble import ENSEMBLE_META
+from daac.agents.ensemble_write import write_ensemble
 from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
 from daac.eval.factory import make_policy

@@ -218,7 +218,7 @@ def navigator_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def ensemble_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """An export whose Avoidance network is the ensemble of avoid-seek and avoid-robust."""
-    from daac.agents.ensemble import write_ensemble
+    from daac.agents.ensemble_write import write_ensemble
     from daac.agents.pretrained import weights_path
     from daac.eval.export import export_navigator
     from daac.eval.factory import setup_named

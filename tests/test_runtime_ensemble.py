@@ -13,7 +13,7 @@ import pytest
 import safetensors.numpy
 
 from _policies import random_obs
-from daac.agents.ensemble import write_ensemble
+from daac.agents.ensemble_write import write_ensemble
 from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator

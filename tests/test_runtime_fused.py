@@ -16,7 +16,7 @@ import torch
 
 from _policies import random_obs
 from daac.agents.checkpoint import load_checkpoint
-from daac.agents.ensemble import write_ensemble
+from daac.agents.ensemble_write import write_ensemble
 from daac.agents.pretrained import weights_path
 from daac.eval.export import export_navigator
 from daac.eval.factory import setup_named

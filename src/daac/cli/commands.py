@@ -436,7 +436,7 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
     import shutil
 
     from daac.agents.checkpoint import load_checkpoint
-    from daac.agents.ensemble import write_ensemble
+    from daac.agents.ensemble_write import write_ensemble
     from daac.agents.pretrained import resolve_weights
     from daac.errors import DaacInputError
 
