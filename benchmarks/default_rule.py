@@ -47,6 +47,12 @@ with clause (c) too (no less success, 2 points fewer collisions), on the sets of
 recipes, sessions 11-12's looks, session 13's three looks, then sessions 14-17's
 (``WHAT``; docs/TRAINING.md).
 
+``--nineteenth``: session 18's test (``NINETEENTH_RULE``, ``ShieldedRule``): each setup
+behind the recovery shield and without it on ``NINETEENTH_SETS`` (seeds 2200000-5); a
+challenger replaces the default only with no more shielded collisions, at least its
+shielded success, 3 points more shielded success on the two map suites, and without the
+shield at most 1 point less success and 0.5 points more collisions.
+
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
 ``PLANNER_C_T_GRID`` on ``PLANNER_SETS`` (the two map suites and their unmapped twins,
@@ -418,6 +424,8 @@ def _nineteenth(setups: list[str]) -> None:
     for n in setups:
         print(f"{n}: the map suites behind the shield {maps[n][0]:.1%} / {maps[n][1]:.1%}")
     default, *challengers = setups
+    if not challengers:
+        print(f"no challenger: {default}'s figures only, nothing to judge")
     for name in challengers:
         wins = rule.verdict(
             (runs[True][default], runs[True][name]),

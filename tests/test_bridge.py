@@ -111,6 +111,8 @@ def test_refused_scans() -> None:
     below_zero = scan_msg(-math.radians(135), math.radians(1.0), np.ones(271), rmin=-0.5)
     with pytest.raises(DaacInputError, match=r"/scan.range_max: range_min -0.5.*0 <= range_min"):
         adapter.convert(below_zero)  # before, a -0.3 m reading passed as valid
+    at_zero = scan_msg(-math.radians(135), math.radians(1.0), np.ones(271), rmin=0.0)
+    assert (adapter.convert(at_zero) == 1.0).all()  # range_min 0 is a valid limit
 
 
 def test_geometry() -> None:

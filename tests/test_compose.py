@@ -141,6 +141,12 @@ def test_composer_reads_a_tensor_that_requires_grad() -> None:
     scan = torch.full((1, 108), 1.5, requires_grad=True)
     goal = torch.tensor([[1.0, 0.0]], requires_grad=True)
     assert comp.decide(scan, goal).action[0] == 2
+    half = comp.decide(scan.to(torch.bfloat16), goal.to(torch.float16))  # no numpy bfloat16
+    assert half.action[0] == 2
+    with pytest.raises(DaacInputError, match=r"scan is not real numbers \(booleans"):
+        comp.decide(torch.ones((1, 108), dtype=torch.bool), goal)
+    with pytest.raises(DaacInputError, match=r"scan holds -1e\+300, beyond float32's range"):
+        comp.decide(torch.full((1, 108), -1e300, dtype=torch.float64), goal)
 
 
 def test_torch_adapter_matches_the_networks() -> None:

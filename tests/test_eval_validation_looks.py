@@ -98,6 +98,7 @@ def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
     calls: list[bool] = []
 
     def canned(names: list[str], sets: tuple[str, ...], table: object, shield: bool, **kw: object):
+        assert table is v.NINETEENTH_SETS and sets == v.NINETEENTH_RULE.sets
         calls.append(shield)
         parts = kw.get("parts")
         maps = {"default": 0.9, "new": 0.95 if shield else 0.5}  # bare map runs must not count
@@ -108,7 +109,10 @@ def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
                 parts[n] = {
                     k: {"episodes": 100, "success_rate": s[k], "collision_rate": 0.0} for k in sets
                 }
-            rates[n] = (0.96 if n == "new" else 0.955, 0.0) if shield else (0.94, 0.03)
+            # shielded: new ahead; bare: new 0.5 points behind, inside the floor; swapped,
+            # the bare rates would fail the shielded clause (less success) and flip it
+            shielded = (0.96 if n == "new" else 0.955, 0.0)
+            rates[n] = shielded if shield else (0.935 if n == "new" else 0.94, 0.03)
         return rates, dict.fromkeys(names, 3)
 
     monkeypatch.setattr(mod, "_pooled_table", canned)
@@ -117,3 +121,36 @@ def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
     assert calls == [True, False]
     assert "new: the map suites behind the shield 95.0% / 0.0%" in out
     assert out.strip().splitlines()[-1] == "new against default: replaces it"
+
+
+def _rates(successes: int, collisions: int, episodes: int = 800) -> tuple[float, float]:
+    """Pooled rates as :func:`pooled` builds them from episode counts (float rounding
+    included), so the bounds below are the bounds a verdict meets."""
+    return v.pooled(
+        {"s": {"episodes": episodes, "success_rate": successes / episodes,
+               "collision_rate": collisions / episodes}}
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("shielded", "maps", "bare", "wins"),
+    [
+        ((776, 0), (194, 0), (749, 34), True),  # every clause at its bound
+        ((775, 0), (194, 0), (749, 34), False),  # one shielded success fewer than the default
+        ((776, 1), (194, 0), (749, 34), False),  # one shielded collision more
+        ((776, 0), (193, 0), (749, 34), False),  # the maps 2.5 points ahead, under 3
+        ((776, 0), (194, 0), (748, 34), False),  # bare: one success past the 1-point floor
+        ((776, 0), (194, 0), (749, 35), False),  # bare: one collision past the 0.5-point floor
+    ],
+)
+def test_the_shielded_rule_at_its_bounds_by_episode_counts(
+    shielded: tuple[int, int], maps: tuple[int, int], bare: tuple[int, int], wins: bool
+) -> None:
+    """The default: 776 / 0 of 800 shielded, the maps 188 / 0 of 200, bare 757 / 30."""
+    rule = v.NINETEENTH_RULE
+    got = rule.verdict(
+        (_rates(776, 0), _rates(*shielded)),
+        (_rates(188, 0, 200), _rates(*maps, 200)),
+        (_rates(757, 30), _rates(*bare)),
+    )
+    assert got is wins

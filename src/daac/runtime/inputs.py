@@ -27,17 +27,21 @@ def real_floats(x: object, what: str) -> np.ndarray:
     (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
     the imaginary part), a mapping or None, or a finite value beyond float32's range
     (the cast would make it inf). A torch tensor is read detached, on the CPU."""
-    detach = getattr(x, "detach", None)
-    if callable(detach):  # a torch tensor (one that requires grad refuses np.asarray)
-        x = detach().cpu().numpy()
     try:
+        detach = getattr(x, "detach", None)
+        if callable(detach):  # a torch tensor (one that requires grad refuses np.asarray)
+            t = detach().cpu()
+            if t.dtype.is_floating_point and t.dtype.itemsize == 2:  # bfloat16: no numpy
+                t = t.float()  # type; float32 holds any 16-bit float exactly
+            x = t.numpy()
         a = np.asarray(x)
         if a.dtype.kind not in "iuf":
             raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
         with np.errstate(over="raise"):
             return a.astype(np.float32)
     except FloatingPointError:
-        big = float(np.max(np.abs(a[np.isfinite(a)])))
+        finite = a[np.isfinite(a)]
+        big = float(finite[np.argmax(np.abs(finite))])  # with its sign
         raise DaacInputError(
             f"{what} holds {big:g}, beyond float32's range",
             field=what,
