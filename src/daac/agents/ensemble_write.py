@@ -97,7 +97,9 @@ def _check_members(
                 f"the same weights as {seen[sha]}",
                 file=src / "model.json",
                 field="weights.sha256",
-                expected="different networks (one given twice would only weigh double)",
+                expected="different networks (one given twice would only weigh double;"
+                " daac.agents.ensemble_write.write_ensemble(..., repeats=True) weighs one on"
+                " purpose)",
             )
         seen[sha] = src
         loaded.append((net, meta))
