@@ -195,6 +195,21 @@ def test_bad_network_spec(tmp_path: Path) -> None:
     _expect(d, MODEL_META, "unknown key 'valu'")
 
 
+
+@pytest.mark.parametrize("name", ["../../../etc/passwd", "other.safetensors", "/tmp/x", None])
+def test_weights_file_must_be_model_safetensors(tmp_path: Path, name: str | None) -> None:
+    """weights.file is checked, not followed: even a valid file of that name is not read."""
+    d = _saved(tmp_path)
+    (d / "other.safetensors").write_bytes((d / MODEL_WEIGHTS).read_bytes())
+    _edit_meta(d, lambda m: m["weights"].update(file=name))
+    with pytest.raises(DaacInputError) as info:
+        load_checkpoint(d)
+    msg = str(info.value)
+    assert msg == (
+        f"{d / MODEL_META}: weights.file: got {name!r} "
+        f"(expected 'model.safetensors', the weights file beside {MODEL_META})"
+    ), msg
+
 def test_optimizer_state_round_trip() -> None:
     net = GoalNet()
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)

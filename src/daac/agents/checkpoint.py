@@ -262,8 +262,9 @@ def load_checkpoint(
     Raises:
         DaacInputError: naming the file and the problem (missing files, bad
             JSON, missing keys, wrong format version or kind, unparsable
-            safetensors, checksum mismatch, tensor names/shapes/dtypes that do
-            not match the spec, non-finite weights).
+            safetensors, ``weights.file`` other than ``model.safetensors``,
+            checksum mismatch, tensor names/shapes/dtypes that do not match the
+            spec, non-finite weights).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
     if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as one
@@ -319,6 +320,13 @@ def load_checkpoint(
             file=meta_path,
             field="weights",
             expected='{"file": ..., "sha256": ...}',
+        )
+    if weights.get("file") != MODEL_WEIGHTS:  # never a path to open: the pair is one folder
+        raise DaacInputError(
+            f"got {weights.get('file')!r}",
+            file=meta_path,
+            field="weights.file",
+            expected=f"{MODEL_WEIGHTS!r}, the weights file beside {MODEL_META}",
         )
     raw = _read_bytes(weights_path, f"checkpoint weights {MODEL_WEIGHTS}")
     tensors = _parse_safetensors_torch(raw, weights_path)
