@@ -210,6 +210,33 @@ def test_weights_file_must_be_model_safetensors(tmp_path: Path, name: str | None
         f"(expected 'model.safetensors', the weights file beside {MODEL_META})"
     ), msg
 
+
+def _rename(meta: dict[str, Any], old: str, new: str) -> None:
+    meta[new] = meta.pop(old, None)
+
+
+@pytest.mark.parametrize(
+    ("old", "typo"),
+    [("metrics", "metircs"), ("kind", "Kind"), ("git_commit", "git_comit"), ("versions", "version")],
+)
+def test_misspelt_top_level_key_gets_did_you_mean(tmp_path: Path, old: str, typo: str) -> None:
+    """Required (else "missing key") and optional (else silently dropped) keys alike."""
+    d = _saved(tmp_path)
+    _edit_meta(d, lambda m: _rename(m, old, typo))
+    with pytest.raises(DaacInputError) as info:
+        load_checkpoint(d)
+    msg = str(info.value)
+    assert msg.startswith(f"{d / MODEL_META}: {typo}: unknown key {typo!r} (expected one of "), msg
+    assert msg.endswith(f"; did you mean '{old}'?"), msg
+
+
+def test_top_level_key_unlike_any_known_one_is_ignored(tmp_path: Path) -> None:
+    """model.json is open like navigator.json: save_checkpoint stores a caller's extra keys."""
+    d = save_checkpoint(tmp_path / "x", AvoidNet(), {**META, "notes": "by hand"})
+    _edit_meta(d, lambda m: m.update(foo=1))
+    _, meta = load_checkpoint(d)
+    assert meta["notes"] == "by hand" and meta["foo"] == 1
+
 def test_optimizer_state_round_trip() -> None:
     net = GoalNet()
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)

@@ -6,7 +6,8 @@ A model checkpoint is a directory holding
   scaling ``obs_offset`` / ``obs_scale``), float32;
 * ``model.json``: format version, kind, network spec, input spec, action
   table, training config, metrics and the SHA-256 of the weights file (so a
-  half-replaced pair is detected).
+  half-replaced pair is detected); keys it does not know are ignored unless
+  spelt like a known one (:data:`OPTIONAL_META_KEYS`).
 
 Nothing is ever unpickled: no ``torch.load``, no ``pickle``. Every problem
 found on loading raises one :class:`daac.errors.DaacInputError` naming the
@@ -36,7 +37,7 @@ from daac._json_safe import json_safe
 from daac.agents.action_table import check_action_table
 from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
 from daac.agents.networks import DuelingNet, build_network
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, reject_misspelt_keys
 
 FORMAT_VERSION = 1
 MODEL_WEIGHTS = "model.safetensors"
@@ -51,6 +52,10 @@ REQUIRED_META_KEYS: tuple[str, ...] = (
     "config",
     "metrics",
 )
+OPTIONAL_META_KEYS: tuple[str, ...] = ("versions", "git_commit")  # what training adds
+"""Other top-level keys are ignored (``save_checkpoint`` stores a caller's extra ``meta``
+keys as they are), but one spelt like a known key that is absent is refused: a
+misspelt ``metrics`` would otherwise read as a missing one, or pass unnoticed."""
 STATE_META = "state.json"
 STATE_FORMAT_VERSION = 1
 
@@ -261,7 +266,7 @@ def load_checkpoint(
 
     Raises:
         DaacInputError: naming the file and the problem (missing files, bad
-            JSON, missing keys, wrong format version or kind, unparsable
+            JSON, missing or misspelt keys, wrong format version or kind, unparsable
             safetensors, ``weights.file`` other than ``model.safetensors``,
             checksum mismatch, tensor names/shapes/dtypes that do not match the
             spec, non-finite weights).
@@ -280,6 +285,7 @@ def load_checkpoint(
         return combine_members(loaded, paths, file, combine)
     meta_path, weights_path = d / MODEL_META, d / MODEL_WEIGHTS
     meta = read_json(meta_path, what=f"checkpoint metadata {MODEL_META}")
+    reject_misspelt_keys(meta, (*REQUIRED_META_KEYS, *OPTIONAL_META_KEYS), file=meta_path)
     missing = [k for k in REQUIRED_META_KEYS if k not in meta]
     if missing:
         raise DaacInputError(
