@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,9 @@ from daac.agents.checkpoint import (
     save_checkpoint,
     unflatten_optimizer_state,
 )
-from daac.agents.networks import AvoidNet, GoalNet, NavNet
+from daac.agents.networks import AvoidNet, GoalNet, MLPNet, NavNet
+from daac.agents.pretrained import weights_path
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError
 
 META = {"input": {"beams": 108}, "actions": [[0.4, 0.0]], "config": {"lr": 1e-5}, "metrics": {}}
@@ -236,6 +239,58 @@ def test_top_level_key_unlike_any_known_one_is_ignored(tmp_path: Path) -> None:
     _edit_meta(d, lambda m: m.update(foo=1))
     _, meta = load_checkpoint(d)
     assert meta["notes"] == "by hand" and meta["foo"] == 1
+
+
+def _set_env_id(meta: dict[str, Any], env_id: Any) -> None:
+    meta["input"] = {**(meta["input"] or {}), "env_id": env_id}
+
+
+@pytest.mark.parametrize(
+    ("env_id", "expected"),
+    [
+        ("daac/Avoidance-v0", GOAL_ENV_ID),  # no such daac env
+        (AVOID_ENV_ID, GOAL_ENV_ID),  # another skill's env
+        (NAV_ENV_ID, GOAL_ENV_ID),
+        (5, "a string"),
+    ],
+)
+def test_shipped_goal_checkpoint_with_another_env_id(
+    tmp_path: Path, env_id: Any, expected: str
+) -> None:
+    d = tmp_path / "goal"
+    shutil.copytree(weights_path("goal"), d)
+    _edit_meta(d, lambda m: _set_env_id(m, env_id))
+    with pytest.raises(DaacInputError) as info:
+        load_checkpoint(d, expect_kind="goal")
+    msg = str(info.value)
+    assert msg == (
+        f"{d / MODEL_META}: input.env_id: {env_id!r} is not an env a 'goal' network reads "
+        f"(expected {expected})"
+    ), msg
+
+
+@pytest.mark.parametrize(
+    ("net", "env_id", "ok"),
+    [
+        (AvoidNet(), GOAL_ENV_ID, False),
+        (NavNet(), AVOID_ENV_ID, False),
+        (MLPNet(obs_dim=2, num_actions=5), NAV_ENV_ID, False),
+        (AvoidNet(), AVOID_ENV_ID, True),
+        (NavNet(), NAV_ENV_ID, True),
+        (MLPNet(obs_dim=2, num_actions=5), GOAL_ENV_ID, True),
+        (NavNet(), "daac_test/VecCorridor-v0", True),  # envs outside daac/ are not checked
+        (GoalNet(), "CartPole-v1", True),
+    ],
+    ids=lambda v: getattr(v, "kind", v),
+)
+def test_env_id_must_be_one_the_kind_reads(
+    tmp_path: Path, net: torch.nn.Module, env_id: str, ok: bool
+) -> None:
+    d = save_checkpoint(tmp_path / "c", net, {"input": {"env_id": env_id}})
+    if ok:
+        assert load_checkpoint(d)[1]["input"]["env_id"] == env_id
+    else:
+        _expect(d, MODEL_META, f"input.env_id: '{env_id}' is not an env a '{net.kind}'")
 
 def test_optimizer_state_round_trip() -> None:
     net = GoalNet()

@@ -28,3 +28,17 @@ def kind_misfit(env_id: str, network: Mapping[str, Any]) -> str | None:
     if kinds is None or network.get("kind") in kinds:
         return None
     return " | ".join(repr(k) for k in kinds) + f" for {env_id}"
+
+
+def env_misfit(env_id: str, kind: Any) -> str | None:
+    """The daac env(s) a ``kind`` network reads, if ``env_id`` is a daac env it cannot read.
+
+    The inverse of :data:`ENV_NETWORKS`, for a checkpoint's ``input.env_id``: a goal
+    network's model.json edited to ``daac/ObstacleAvoidance-v0`` (or to a daac id that
+    does not exist) gets ``'daac/GoalReaching-v0'``. Env ids outside ``daac/`` (CartPole,
+    the tests' toy envs) and kinds no daac env reads are not checked, as above.
+    """
+    fits = [env for env, kinds in ENV_NETWORKS.items() if kind in kinds]
+    if not env_id.startswith("daac/") or not fits or env_id in fits:
+        return None
+    return " | ".join(fits)
