@@ -36,7 +36,7 @@ from daac._io import atomic_write_json as atomic_write_json
 from daac._json_safe import json_safe
 from daac.agents.action_table import check_action_table
 from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
-from daac.agents.network_fit import env_misfit
+from daac.agents.network_fit import check_env_id
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError, reject_misspelt_keys
 
@@ -222,16 +222,7 @@ def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], p
     inp = meta.get("input")
     if inp is not None and not isinstance(inp, Mapping):
         raise DaacInputError(f"got {inp!r}", file=path, field="input", expected="an object or null")
-    env_id = (inp or {}).get("env_id")
-    if env_id is not None:
-        fits = env_misfit(env_id, spec.get("kind")) if isinstance(env_id, str) else "a string"
-        if fits is not None:
-            raise DaacInputError(
-                f"{env_id!r} is not an env a {spec.get('kind')!r} network reads",
-                file=path,
-                field="input.env_id",
-                expected=fits,
-            )
+    check_env_id((inp or {}).get("env_id"), spec.get("kind"), path)
     scan = (inp or {}).get("scan")
     if scan is not None:
         if not isinstance(scan, Mapping):

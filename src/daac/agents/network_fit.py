@@ -10,9 +10,11 @@ daac's (CartPole, the tests' toy envs) are not checked here: their shape check i
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
+from daac.errors import DaacInputError
 
 ENV_NETWORKS: dict[str, tuple[str, ...]] = {
     GOAL_ENV_ID: ("goal", "mlp"),  # (d_g, phi_g): Fig. 1's net, or a generic MLP
@@ -42,3 +44,18 @@ def env_misfit(env_id: str, kind: Any) -> str | None:
     if not env_id.startswith("daac/") or not fits or env_id in fits:
         return None
     return " | ".join(fits)
+
+
+def check_env_id(env_id: Any, kind: Any, file: str | Path) -> None:
+    """One error if a checkpoint's ``input.env_id`` (None: not recorded) is not a string or
+    is a daac env a ``kind`` network cannot read (:func:`env_misfit`)."""
+    if env_id is None:
+        return
+    fits = env_misfit(env_id, kind) if isinstance(env_id, str) else "a string"
+    if fits is not None:
+        raise DaacInputError(
+            f"{env_id!r} is not an env a {kind!r} network reads",
+            file=file,
+            field="input.env_id",
+            expected=fits,
+        )
