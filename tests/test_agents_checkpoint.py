@@ -13,6 +13,7 @@ import safetensors.torch
 import torch
 
 from daac.agents.checkpoint import (
+    MAX_ABS_WEIGHT,
     MODEL_META,
     MODEL_WEIGHTS,
     atomic_write_bytes,
@@ -198,7 +199,6 @@ def test_bad_network_spec(tmp_path: Path) -> None:
     _expect(d, MODEL_META, "unknown key 'valu'")
 
 
-
 @pytest.mark.parametrize("name", ["../../../etc/passwd", "other.safetensors", "/tmp/x", None])
 def test_weights_file_must_be_model_safetensors(tmp_path: Path, name: str | None) -> None:
     """weights.file is checked, not followed: even a valid file of that name is not read."""
@@ -220,7 +220,12 @@ def _rename(meta: dict[str, Any], old: str, new: str) -> None:
 
 @pytest.mark.parametrize(
     ("old", "typo"),
-    [("metrics", "metircs"), ("kind", "Kind"), ("git_commit", "git_comit"), ("versions", "version")],
+    [
+        ("metrics", "metircs"),
+        ("kind", "Kind"),
+        ("git_commit", "git_comit"),
+        ("versions", "version"),
+    ],
 )
 def test_misspelt_top_level_key_gets_did_you_mean(tmp_path: Path, old: str, typo: str) -> None:
     """Required (else "missing key") and optional (else silently dropped) keys alike."""
@@ -291,6 +296,47 @@ def test_env_id_must_be_one_the_kind_reads(
         assert load_checkpoint(d)[1]["input"]["env_id"] == env_id
     else:
         _expect(d, MODEL_META, f"input.env_id: '{env_id}' is not an env a '{net.kind}'")
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "ok"),
+    [
+        ("value.2.bias", 1e38, False),  # the review's case: finite, yet goal rate 100% -> 0%
+        ("advantage.0.weight", -2e6, False),
+        ("obs_scale", 1e7, False),  # buffers too
+        ("value.2.bias", MAX_ABS_WEIGHT, True),
+    ],
+)
+def test_weights_beyond_the_bound_are_refused(
+    tmp_path: Path, name: str, value: float, ok: bool
+) -> None:
+    d = tmp_path / "goal"
+    shutil.copytree(weights_path("goal"), d)
+    tensors = safetensors.torch.load((d / MODEL_WEIGHTS).read_bytes())
+    tensors[name].view(-1)[0] = value
+    if name == "obs_scale":  # keep network.obs_scale agreeing, so only the size is wrong
+        _edit_meta(d, lambda m: m["network"]["obs_scale"].__setitem__(0, value))
+    _rewrite_weights(d, tensors)
+    if ok:
+        load_checkpoint(d, expect_kind="goal")
+        return
+    with pytest.raises(DaacInputError) as info:
+        load_checkpoint(d, expect_kind="goal")
+    msg = str(info.value)
+    assert msg == (
+        f"{d / MODEL_WEIGHTS}: tensor {name!r} holds a value of size {abs(value):g} "
+        "(expected |w| <= 1e+06; trained weights are O(1))"
+    ), msg
+
+
+def test_shipped_weights_are_far_inside_the_bound() -> None:
+    """The bound leaves >= 1e5 headroom over every shipped tensor (ensemble members too)."""
+    files = sorted(weights_path("goal").parent.rglob(MODEL_WEIGHTS))
+    assert len(files) > 10
+    for f in files:
+        for name, t in safetensors.torch.load(f.read_bytes()).items():
+            assert float(t.abs().max()) * 1e5 < MAX_ABS_WEIGHT, (f, name)
+
 
 def test_optimizer_state_round_trip() -> None:
     net = GoalNet()

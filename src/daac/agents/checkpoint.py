@@ -54,9 +54,12 @@ REQUIRED_META_KEYS: tuple[str, ...] = (
     "metrics",
 )
 OPTIONAL_META_KEYS: tuple[str, ...] = ("versions", "git_commit")  # what training adds
-"""Other top-level keys are ignored (``save_checkpoint`` stores a caller's extra ``meta``
-keys as they are), but one spelt like a known key that is absent is refused: a
-misspelt ``metrics`` would otherwise read as a missing one, or pass unnoticed."""
+"""Other top-level keys are ignored (``save_checkpoint`` stores a caller's extra ones), but
+one spelt like an absent known key is refused: ``metircs`` must not pass for ``metrics``."""
+# Trained tensors are O(1): the largest |w| shipped (data/weights, members and obs_* buffers
+# too) is 6.0. Beyond 1e6 is damage or a hand edit that silently changes behaviour: a finite
+# bias of 1e38 absorbs every other float32 term (~7 digits), so all actions tie.
+MAX_ABS_WEIGHT = 1e6
 STATE_META = "state.json"
 STATE_FORMAT_VERSION = 1
 
@@ -122,7 +125,7 @@ def _shape(t: torch.Tensor | tuple[int, ...]) -> str:
 def check_tensors(
     expected: Mapping[str, torch.Tensor], found: Mapping[str, torch.Tensor], path: Path
 ) -> None:
-    """Names, shapes, dtypes and finiteness of ``found`` against ``expected``.
+    """Names, shapes, dtypes, finiteness and size (:data:`MAX_ABS_WEIGHT`) of ``found``.
 
     Raises:
         DaacInputError: naming ``path``, the tensor and both shapes on a mismatch.
@@ -157,6 +160,12 @@ def check_tensors(
             )
         if got.is_floating_point() and not bool(torch.isfinite(got).all()):
             raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=path)
+        if got.is_floating_point() and bool((got.abs() > MAX_ABS_WEIGHT).any()):
+            raise DaacInputError(
+                f"tensor {name!r} holds a value of size {float(got.abs().max()):g}",
+                file=path,
+                expected=f"|w| <= {MAX_ABS_WEIGHT:g}; trained weights are O(1)",
+            )
 
 
 # -- model checkpoints -----------------------------------------------------------------------
@@ -271,7 +280,7 @@ def load_checkpoint(
             JSON, missing or misspelt keys, wrong format version or kind, unparsable
             safetensors, ``weights.file`` other than ``model.safetensors``,
             checksum mismatch, tensor names/shapes/dtypes that do not match the
-            spec, non-finite weights).
+            spec, non-finite weights or |w| > MAX_ABS_WEIGHT).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
     if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as one
