@@ -201,6 +201,16 @@ BAD: list[tuple[str, Any, list[str]]] = [
     ("map-a-number", patched(setting(("world", "map"), 3)), ["world.map", "text"]),
     # --- non-finite numbers
     (
+        "start-yaw-huge",  # the yaw's bound is said in radians, the coordinates' in metres
+        patched(setting(("episodes", 0, "start", 2), 1e9)),
+        ["episodes[0].start[2]", "expected a yaw in [-1e+06, 1e+06] rad)"],
+    ),
+    (
+        "start-x-huge",
+        patched(setting(("episodes", 0, "start", 0), 1e9)),
+        ["episodes[0].start[0]", "expected a number in [-1e+06, 1e+06] m)"],
+    ),
+    (
         "start-nan",
         patched(setting(("episodes", 0, "start", 0), math.nan)),
         ["episodes[0].start[0]", "finite"],

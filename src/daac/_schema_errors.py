@@ -24,9 +24,14 @@ __all__ = ["Expect", "custom_error", "field_path", "translate"]
 
 @dataclass(frozen=True)
 class Expect:
-    """Annotation metadata: how to describe a field's expected value to a user."""
+    """Annotation metadata: how to describe a field's expected value to a user.
+
+    ``items`` (for a list of fixed meaning per position, such as a pose's x, y and yaw)
+    describes its items by index, over what their own type says.
+    """
 
     text: str
+    items: tuple[str, ...] = ()
 
 
 def custom_error(problem: str, expected: str) -> PydanticCustomError:
@@ -72,7 +77,9 @@ def _resolve(root: type[BaseModel], loc: tuple[int | str, ...]) -> tuple[Any, li
                 return None, []
             tp, meta = fields[part].annotation, list(fields[part].metadata)
         elif isinstance(part, int) and get_origin(tp) is list:
-            tp, meta = get_args(tp)[0], []
+            by_index = next((m.items for m in meta if isinstance(m, Expect) and m.items), ())
+            tp = get_args(tp)[0]
+            meta = [Expect(by_index[part])] if 0 <= part < len(by_index) else []
         else:
             return None, []
     tp, more = _unwrap(tp)

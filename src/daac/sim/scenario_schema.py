@@ -57,11 +57,8 @@ def check_name(name: str) -> str:
 
 
 Num = Annotated[float, Strict(), AllowInfNan(False)]
-Coord = Annotated[
-    Num,
-    Field(ge=-COORD_MAX, le=COORD_MAX),
-    Expect(f"a number in [-{COORD_MAX:g}, {COORD_MAX:g}] m"),
-]
+COORD_EXPECT = f"a number in [-{COORD_MAX:g}, {COORD_MAX:g}] m"
+Coord = Annotated[Num, Field(ge=-COORD_MAX, le=COORD_MAX), Expect(COORD_EXPECT)]
 Pos = Annotated[Num, Field(gt=0, le=2 * COORD_MAX)]
 Int = Annotated[int, Strict()]
 Point = Annotated[
@@ -70,7 +67,11 @@ Point = Annotated[
 Pose = Annotated[
     list[Coord],
     Field(min_length=3, max_length=3),
-    Expect("a pose [x, y, yaw] in metres and radians"),
+    Expect(
+        "a pose [x, y, yaw] in metres and radians",
+        # the yaw shares the coordinates' bound (any finite angle is a heading), in radians
+        items=(COORD_EXPECT, COORD_EXPECT, f"a yaw in [-{COORD_MAX:g}, {COORD_MAX:g}] rad"),
+    ),
 ]
 Size = Annotated[
     list[Pos], Field(min_length=2, max_length=2), Expect("[width, height] in metres, both > 0")
