@@ -8,7 +8,6 @@ misspelt key or choice). Apart from the config so that file holds the fields onl
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import types
 import typing
@@ -19,10 +18,11 @@ from pydantic import AfterValidator, ValidationError, ValidationInfo
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from daac._schema_errors import field_path
 from daac.argtypes import SEED_EXPECTED, seed_problem
 from daac.errors import DaacInputError, did_you_mean
 
-__all__ = ["Seed", "daac_errors", "invalid"]
+__all__ = ["Seed", "config_error", "daac_errors", "invalid"]
 
 
 def invalid(name: str, value: Any, expected: str) -> PydanticCustomError:
@@ -69,6 +69,8 @@ def _expected_type(tp: Any) -> str:
     """A field's type as a user reads it: ``a whole number or null``."""
     base, _, optional = _unwrap(tp)
     text = _TYPE_TEXT.get(base) or ("a mapping" if typing.get_origin(base) is dict else str(base))
+    if _fields(base):  # a nested model (the PQN config's bar)
+        text = "a mapping with keys " + ", ".join(_fields(base))
     return text + (" or null" if optional else "")
 
 
@@ -89,21 +91,48 @@ def _bounds(tp: Any, metadata: list[Any]) -> str:
     return text + (" or null" if optional else "")
 
 
-def _to_daac_error(err: ErrorDetails, cls: type) -> DaacInputError:
-    """One pydantic error on a field of the dataclass ``cls`` as a DaacInputError."""
+def _fields(owner: Any) -> dict[str, FieldInfo]:
+    """The fields of a pydantic dataclass or model (none for anything else)."""
+    fields = getattr(owner, "__pydantic_fields__", None)
+    return fields if isinstance(fields, dict) else {}
+
+
+def _deepest(cls: type, loc: tuple[int | str, ...]) -> tuple[int, Any, FieldInfo | None]:
+    """How many keys of ``loc`` name fields under ``cls`` (nested models walked into:
+    ``bar.min_success``), the class holding the last of them and its FieldInfo."""
+    owner: Any = cls
+    info: FieldInfo | None = None
+    for depth, part in enumerate(loc):
+        found = _fields(owner).get(part) if isinstance(part, str) else None
+        if found is None:
+            return depth, owner, info
+        info = found
+        if depth < len(loc) - 1:
+            owner = _unwrap(found.annotation)[0]
+    return len(loc), owner, info
+
+
+def config_error(err: ErrorDetails, cls: type) -> DaacInputError:
+    """One pydantic error on a field of the config class ``cls`` (a pydantic dataclass or
+    model) as a DaacInputError in the package's words, never pydantic's."""
     kind, value, ctx = err["type"], err.get("input"), dict(err.get("ctx") or {})
     if kind == "daac":
         return DaacInputError(ctx["problem"], field=ctx["field"], expected=ctx["expected"])
-    name = str(err["loc"][0]) if err["loc"] else ""
-    if kind == "unexpected_keyword_argument":
-        names = [f.name for f in dataclasses.fields(cls)]
+    loc = tuple(err["loc"])
+    name = field_path(loc)
+    if kind == "value_error":  # a check across fields (a model validator's ValueError)
+        return DaacInputError(str(ctx.get("error", err["msg"])), field=name or None)
+    depth, owner, info = _deepest(cls, loc)
+    if kind in ("unexpected_keyword_argument", "extra_forbidden"):
+        names = list(_fields(owner))
+        key = str(loc[-1]) if loc else ""
         return DaacInputError(
-            f"unknown key {name!r}",
+            f"unknown key {key!r}",
             field=name,
             expected="one of " + ", ".join(names),
-            hint=did_you_mean(name, names),
+            hint=did_you_mean(key, names),
         )
-    info = cls.__pydantic_fields__.get(name)  # type: ignore[attr-defined]  # set by pydantic
+    name = field_path(loc[: max(depth, 1)])  # the field, not a key inside its mapping
     annotation, metadata = (info.annotation, list(info.metadata)) if info else (Any, [])
     if kind == "literal_error":
         options = [str(a) for a in typing.get_args(_unwrap(annotation)[0])]
@@ -139,7 +168,7 @@ def daac_errors(cls: _T) -> _T:
             init(self, *args, **kwargs)
         except ValidationError as exc:
             errors = exc.errors(include_url=False)
-            raise _to_daac_error(errors[0], cls) from None
+            raise config_error(errors[0], cls) from None
 
     cls.__init__ = __init__  # type: ignore[misc]
     return cls

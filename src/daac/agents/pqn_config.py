@@ -26,10 +26,10 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
-from daac.agents.config_errors import Seed
+from daac.agents.config_errors import Seed, config_error
 from daac.agents.network_fit import kind_misfit
 from daac.agents.pretrained import SHIPPED
-from daac.errors import DaacInputError, reject_unknown_keys
+from daac.errors import reject_unknown_keys
 from daac.sim import constants as C
 
 GOAL_ENV_ID = "daac/GoalReaching-v0"
@@ -182,17 +182,9 @@ def pqn_config_from_dict(
     merged = {**base.model_dump(), **dict(data)}
     try:
         return PQNConfig.model_validate(merged)
-    except pydantic.ValidationError as exc:
-        err = exc.errors()[0]
-        if err["type"] == "daac":  # a cross-field check that names its own field
-            ctx = dict(err.get("ctx") or {})
-            raise DaacInputError(
-                ctx["problem"], file=file, field=ctx["field"], expected=ctx["expected"]
-            ) from None
-        where = ".".join(str(p) for p in err["loc"]) or "(config)"
-        raise DaacInputError(
-            f"invalid value {err.get('input')!r}", file=file, field=where, expected=err["msg"]
-        ) from None
+    except pydantic.ValidationError as exc:  # in the DQN config's words (config_errors)
+        err = config_error(exc.errors(include_url=False)[0], PQNConfig)
+        raise (err.in_file(file) if file is not None else err) from None
 
 
 # -- presets ------------------------------------------------------------------------------

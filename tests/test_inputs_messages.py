@@ -1,0 +1,93 @@
+"""Review 18, item 10: each bad input is one error naming the file, the full field path and
+what was expected, in the package's words (never pydantic's).
+
+Config files' ``env_kwargs`` and ``network``, the PQN preset's wrong types, a config's
+unknown ``env_id``, a scenario whose lidar the network cannot take, bench's ``--policies``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from daac.errors import DaacInputError
+
+
+def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.CompletedProcess[str]:
+    """``daac ARGS`` run by :func:`daac.cli.main` in this process (no interpreter start)."""
+    from daac.cli import main
+
+    try:
+        rc = main(list(args))
+    except SystemExit as e:  # argparse
+        rc = int(e.code or 0)
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(list(args), rc, out.out, out.err)
+
+
+def error_line(res: subprocess.CompletedProcess[str]) -> str:
+    """The one ``daac: error:`` line of a refused command (exit 2), without its prefix."""
+    assert res.returncode == 2, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("daac: error: "), res.stderr
+    return lines[0].removeprefix("daac: error: ")
+
+
+BUDGET = {"fast_goal": ("--episodes", "1"), "pqn_goal": ("--set", "max_env_steps=1")}
+
+
+def train(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str, *args: str
+) -> subprocess.CompletedProcess[str]:
+    """``daac train goal --preset PRESET ARGS`` into a fresh run folder (a refused start)."""
+    run_dir = tmp_path / "run"
+    base = ("train", "goal", "--preset", preset, "--run-dir", str(run_dir), *BUDGET[preset])
+    res = in_process(capsys, *base, *args, "--quiet", "--no-plot")
+    assert not run_dir.exists()  # refused before the run folder is made
+    return res
+
+
+# -- the PQN trainer's config errors are the DQN one's ---------------------------------
+
+
+@pytest.mark.parametrize("preset", ["fast_goal", "pqn_goal"])
+def test_a_learning_rate_that_is_no_number_says_a_number(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str
+) -> None:
+    res = train(capsys, tmp_path, preset, "--set", "learning_rate=abc")
+    assert error_line(res) == "learning_rate: wrong type str (expected a number)"
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"learning_rate": "abc"}, "c.yaml: learning_rate: wrong type str (expected a number)"),
+        ({"num_envs": 1.5}, "c.yaml: num_envs: wrong type float (expected a whole number)"),
+        ({"loss": "hubr"}, "c.yaml: loss: invalid value 'hubr' (expected huber | mse);"),
+        (
+            {"bar": {"min_success": "x"}},
+            "c.yaml: bar.min_success: wrong type str (expected a number or null)",
+        ),
+        (
+            {"bar": 3},
+            "c.yaml: bar: wrong type int (expected a mapping with keys min_success,",
+        ),
+        (
+            {"bar": {"min_sucess": 1}},
+            "c.yaml: bar.min_sucess: unknown key 'min_sucess' (expected one of min_success,",
+        ),
+        ({"minibatches": 3}, "c.yaml: num_envs x rollout_steps must divide into minibatches"),
+    ],
+)
+def test_pqn_config_errors_are_in_the_package_s_words(data: dict, message: str) -> None:
+    from daac.agents.pqn_config import pqn_config_from_dict
+
+    with pytest.raises(DaacInputError) as err:
+        pqn_config_from_dict(data, base="pqn_goal", file="c.yaml")
+    text = str(err.value)
+    assert text.startswith(message), text
+    for pydantic_words in ("Input should", "Value error", "Field required", "<class"):
+        assert pydantic_words not in text
