@@ -91,3 +91,39 @@ def test_pqn_config_errors_are_in_the_package_s_words(data: dict, message: str) 
     assert text.startswith(message), text
     for pydantic_words in ("Input should", "Value error", "Field required", "<class"):
         assert pydantic_words not in text
+
+
+# -- a config's env_id that is not the skill's ----------------------------------------
+
+
+@pytest.mark.parametrize("preset", ["fast_goal", "pqn_goal"])
+def test_an_unknown_env_id_in_a_config_names_the_file_and_field(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str
+) -> None:
+    cfg = tmp_path / "envid.yaml"
+    cfg.write_text("env_id: Foo-v0\n")
+    res = train(capsys, tmp_path, preset, "--config", str(cfg))
+    assert error_line(res) == (
+        f"{cfg}: env_id: unknown env 'Foo-v0' (expected daac/GoalReaching-v0 for the goal skill)"
+    )
+
+
+def test_an_env_id_of_another_skill_or_a_misspelt_one_says_so() -> None:
+    from daac.agents.launch import build_config
+
+    other = {"env_id": "daac/ObstacleAvoidance-v0", "network": {"kind": "avoid"}}
+    with pytest.raises(DaacInputError) as err:
+        build_config("goal", "fast_goal", other, file="c.yaml", given=set(other))
+    assert str(err.value) == (
+        "c.yaml: env_id: daac/ObstacleAvoidance-v0 is the avoid skill's env, not the goal"
+        " skill's (expected daac/GoalReaching-v0 for the goal skill)"
+    )
+    typo = {"env_id": "daac/GoalReachin-v0"}
+    with pytest.raises(DaacInputError, match=r"^env_id: unknown env .*'daac/GoalReaching-v0'\?$"):
+        build_config("goal", "pqn_goal", typo, given=set(typo))
+    gym = {"env_id": "CartPole-v1", "network": {"kind": "goal"}}
+    with pytest.raises(DaacInputError, match=r"^env_id: CartPole-v1 is not the env of a daac"):
+        build_config("goal", "fast_goal", gym, given=set(gym))
+    # the env of a resumed run (not written by the user) still blames the run
+    with pytest.raises(DaacInputError, match=r"^preset: the run in r trains daac/Obstacle"):
+        build_config("goal", "fast_goal", other, origin="the run in r", given=())

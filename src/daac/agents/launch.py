@@ -9,7 +9,7 @@ paper's Table 2 presets and the earlier fast_* ones) and the fast Q(lambda) trai
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ from daac.agents.config import FIELD_NAMES, PRESETS, DQNConfig, config_from_dict
 from daac.agents.pqn_config import FIELD_NAMES as PQN_FIELDS
 from daac.agents.pqn_config import PQN_PRESETS, PQNConfig, pqn_config_from_dict
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
-from daac.errors import DaacInputError, unknown_choice
+from daac.errors import DaacInputError, did_you_mean, unknown_choice
 
 SKILL_ENVS: dict[str, str] = {"goal": GOAL_ENV_ID, "avoid": AVOID_ENV_ID, "e2e": NAV_ENV_ID}
 """The env each skill trains on; a preset of another env is refused."""
@@ -97,10 +97,13 @@ def build_config(
     *,
     file: str | Path | None = None,
     origin: str | None = None,
+    given: Collection[str] | None = None,
 ) -> TrainConfig:
     """The config of ``preset`` (default: the skill's) with ``overrides`` laid over it.
 
     ``origin`` names the base in errors (default ``preset 'NAME'``; a resumed run's folder).
+    ``given``: the keys of ``overrides`` the user wrote (--config, --set), so a wrong
+    ``env_id`` among them is named as theirs, not blamed on the base (None: not known).
 
     Raises:
         DaacInputError: unknown preset or key, a bad value, a preset for another env, a
@@ -116,6 +119,8 @@ def build_config(
     else:
         raise unknown_choice("preset", name, preset_names(), field="preset")
     want = SKILL_ENVS[skill]
+    if config.env_id != want and "env_id" in (given or ()):
+        raise env_id_error(config.env_id, skill, file)
     if config.env_id != want:
         raise DaacInputError(
             f"{origin or f'preset {name!r}'} trains {config.env_id}, not the {skill} skill",
@@ -140,6 +145,34 @@ def build_config(
             expected=repr(SKILL_NETWORKS[skill]),
         )
     return config
+
+
+def env_id_error(env_id: str, skill: str, file: str | Path | None) -> DaacInputError:
+    """The error for a config's ``env_id`` that is not ``skill``'s env."""
+    want = SKILL_ENVS[skill]
+    others = {env: name for name, env in SKILL_ENVS.items()}
+    if env_id in others:
+        problem = f"{env_id} is the {others[env_id]} skill's env, not the {skill} skill's"
+    elif _registered(env_id):
+        problem = f"{env_id} is not the env of a daac skill"
+    else:
+        problem = f"unknown env {env_id!r}"
+    return DaacInputError(
+        problem,
+        file=file,
+        field="env_id",
+        expected=f"{want} for the {skill} skill",
+        hint=None if env_id in others else did_you_mean(env_id, others),
+    )
+
+
+def _registered(env_id: str) -> bool:
+    """Whether ``env_id`` is a Gymnasium env (the daac ones registered first)."""
+    import gymnasium
+
+    import daac.envs  # noqa: F401  # registers the daac/* ids
+
+    return env_id in gymnasium.envs.registry
 
 
 def run_training(

@@ -320,6 +320,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             " or choose a new --run-dir",
         )
     overrides = config_overrides(base_doc, args.config, args.set or [])
+    given = set(overrides)  # the keys the user wrote (not the resumed run's own)
     if args.resume:
         overrides = {**base_doc, **overrides}
     if args.seed is not None:
@@ -334,7 +335,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 " (e.g. --preset fast_goal)",
             )
         overrides["total_episodes"] = args.episodes
-    config = build_config(args.skill, preset, overrides, file=args.config, origin=origin)
+    config = build_config(
+        args.skill, preset, overrides, file=args.config, origin=origin, given=given
+    )
     new_dirs = [d for d in (run_dir, *run_dir.parents) if not d.exists()]
     try:
         result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
