@@ -127,3 +127,63 @@ def test_an_env_id_of_another_skill_or_a_misspelt_one_says_so() -> None:
     # the env of a resumed run (not written by the user) still blames the run
     with pytest.raises(DaacInputError, match=r"^preset: the run in r trains daac/Obstacle"):
         build_config("goal", "fast_goal", other, origin="the run in r", given=())
+
+
+# -- env_kwargs and network entries of a --config file ---------------------------------
+
+ENV_NETWORK = [
+    (
+        "env_kwargs: {scenario: nope}",
+        "env_kwargs.scenario: unknown scenario 'nope' (expected a YAML path or one of ",
+    ),
+    ("env_kwargs: {noise_std: -1}", "env_kwargs.noise_std: got -1 (expected >= 0 m)"),
+    (
+        "env_kwargs: {scenari: foo}",
+        "env_kwargs.scenari: unknown option 'scenari' (expected one of scenario, ",
+    ),
+    ("env_kwargs: {noise_std: abc}", "env_kwargs: refused by the env: "),
+    ("network: {kind: goal, hiden: 64}", "network.hiden: unknown key 'hiden' for a 'goal' network"),
+    (
+        "network: {kind: goal, shared: [0]}",
+        "network.shared[0]: 0 is out of range (expected a size in 1..4096)",
+    ),
+]
+
+
+@pytest.mark.parametrize("preset", ["fast_goal", "pqn_goal"])
+@pytest.mark.parametrize(("doc", "message"), ENV_NETWORK, ids=[m[:22] for _, m in ENV_NETWORK])
+def test_env_kwargs_and_network_errors_name_the_file_and_the_key(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, preset: str, doc: str, message: str
+) -> None:
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(doc + "\n")
+    line = error_line(train(capsys, tmp_path, preset, "--config", str(cfg)))
+    assert line.startswith(f"{cfg}: {message}"), line
+
+
+def test_env_kwargs_errors_without_a_config_file_still_name_the_key(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    line = error_line(train(capsys, tmp_path, "fast_goal", "--set", "env_kwargs.scenari=x"))
+    assert line.startswith("env_kwargs.scenari: unknown option 'scenari'"), line
+    assert line.endswith("did you mean 'scenario'?"), line
+
+
+def test_a_scenario_file_of_env_kwargs_keeps_its_own_file_and_field(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    scen = tmp_path / "s.yaml"
+    scen.write_text("name: t\nepisodes:\n  - start: [1, 1, 1e9]\n    goals: [[4, 4]]\n")
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"env_kwargs: {{scenario: '{scen}'}}\n")
+    line = error_line(train(capsys, tmp_path, "fast_goal", "--config", str(cfg)))
+    assert line.startswith(f"{scen}: episodes[0].start[2]: "), line
+
+
+def test_every_preset_passes_the_pre_training_build() -> None:
+    """The check before a run folder builds what each shipped preset trains, without a word."""
+    from daac.agents.launch import SKILL_ENVS, build_config, check_buildable, skill_presets
+
+    for skill in SKILL_ENVS:
+        for preset in skill_presets(skill):
+            check_buildable(build_config(skill, preset, {}))

@@ -175,6 +175,69 @@ def _registered(env_id: str) -> bool:
     return env_id in gymnasium.envs.registry
 
 
+def check_buildable(config: TrainConfig, *, file: str | Path | None = None) -> None:
+    """Build ``config``'s env (one sub-env) and network once, as training would first.
+
+    Run before a run folder is made; what the env or the network refuses is one error
+    naming ``file`` (the --config file) and the key as written there: ``env_kwargs.KEY``
+    or ``network.KEY``.
+
+    Raises:
+        DaacInputError: an ``env_kwargs`` entry the env refuses, or a ``network`` entry
+            the network refuses (an error naming a file of its own, such as a
+            scenario file, is passed on unchanged).
+    """
+    import dataclasses
+
+    import gymnasium
+
+    from daac.agents.networks import build_network, network_spec_for
+    from daac.agents.vecenv import make_vector_env, obs_shape
+
+    if isinstance(config, DQNConfig):
+        one = dataclasses.replace(config, num_envs=1)
+    else:
+        from daac.agents.pqn import env_config
+
+        one = env_config(config, 1)
+    try:
+        envs = make_vector_env(one)
+    except (DaacInputError, TypeError, ValueError) as exc:
+        raise _under("env_kwargs", exc, config.env_kwargs, file) from None
+    try:
+        space = envs.single_action_space
+        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
+        shape = obs_shape(envs.single_observation_space)
+        try:
+            build_network(network_spec_for(config.network, shape, int(space.n)))
+        except (DaacInputError, TypeError, ValueError) as exc:
+            raise _under("network", exc, config.network, file) from None
+    finally:
+        envs.close()
+
+
+def _under(
+    top: str, exc: Exception, given: Mapping[str, Any], file: str | Path | None
+) -> DaacInputError:
+    """``exc``, raised building the config field ``top``, at the key the user wrote under it:
+    the env's ``lidar.noise_std`` is ``env_kwargs.noise_std``; ``network.hiden`` stays."""
+    if not isinstance(exc, DaacInputError):  # an env or layer that checks no types itself
+        what = "the env" if top == "env_kwargs" else "the network"
+        return DaacInputError(f"refused by {what}: {exc}", file=file, field=top)
+    if exc.file is not None:  # the error of a file named there (a scenario file)
+        return exc
+    field = exc.field or ""
+    parts = field.split(".")
+    key = next((k for k in (field, parts[-1], parts[0]) if k in given), None)
+    if key is not None:
+        field = f"{top}.{key}"
+    elif field in FIELD_NAMES or field in PQN_FIELDS:  # from another config field
+        pass
+    elif not (field == top or field.startswith((f"{top}.", f"{top}["))):
+        field = f"{top}.{field}" if field else top
+    return DaacInputError(exc.problem, file=file, field=field, expected=exc.expected, hint=exc.hint)
+
+
 def run_training(
     config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True
 ) -> dict[str, Any]:

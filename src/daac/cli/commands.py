@@ -281,7 +281,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
     import json
 
     from daac._io import check_dir
-    from daac.agents.launch import build_config, default_preset, resume_preset, run_training
+    from daac.agents.launch import (
+        build_config,
+        check_buildable,
+        default_preset,
+        resume_preset,
+        run_training,
+    )
     from daac.overrides import config_overrides, saved_run_config
 
     preset = args.preset or default_preset(args.skill)
@@ -338,6 +344,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     config = build_config(
         args.skill, preset, overrides, file=args.config, origin=origin, given=given
     )
+    check_buildable(config, file=args.config)  # a bad env_kwargs / network: before any folder
     new_dirs = [d for d in (run_dir, *run_dir.parents) if not d.exists()]
     try:
         result = run_training(config, run_dir, resume=args.resume, progress=not args.quiet)
