@@ -187,3 +187,19 @@ def test_every_preset_passes_the_pre_training_build() -> None:
     for skill in SKILL_ENVS:
         for preset in skill_presets(skill):
             check_buildable(build_config(skill, preset, {}))
+
+
+# -- a scenario file whose lidar the Avoidance network cannot take ----------------------
+
+
+def test_a_lidar_beam_mismatch_names_the_scenario_file(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    scen = tmp_path / "lid50.yaml"
+    scen.write_text(
+        "name: t\nworld: {bounds: [0, 0, 5, 5]}\n"
+        "episodes:\n  - start: [1, 1, 0]\n    goals: [[4, 4]]\n"
+        "max_steps_per_goal: 50\nlidar: {beams: 50}\n"
+    )
+    line = error_line(in_process(capsys, "eval", str(scen), "--policy", "daac"))
+    assert line.startswith(f"{scen}: lidar.beams: the scenario's lidar has 50 beams but "), line

@@ -77,23 +77,29 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             scenario.robot, actions=action_table(acts, field="--action-set")
         )
         scenario = dataclasses.replace(scenario, robot=robot)
-    policy = (
-        load_user_policy(args.policy)
-        if ":" in args.policy
-        else make_policy(
-            args.policy,
-            weights_dir=args.weights,
-            robot=scenario.robot,
-            lidar=scenario.lidar,
-            setup=setup,
-            lam=A.LAM_DEFAULT if args.lam is None else args.lam,
-            planner=args.planner,
-            planner_config=PlannerConfig(mark_scan=True) if args.planner_mark_scan else None,
-            shield=args.shield,
-            shield_actions=args.shield_actions,
-            goal_weights=args.goal_weights,
+    try:
+        policy = (
+            load_user_policy(args.policy)
+            if ":" in args.policy
+            else make_policy(
+                args.policy,
+                weights_dir=args.weights,
+                robot=scenario.robot,
+                lidar=scenario.lidar,
+                setup=setup,
+                lam=A.LAM_DEFAULT if args.lam is None else args.lam,
+                planner=args.planner,
+                planner_config=PlannerConfig(mark_scan=True) if args.planner_mark_scan else None,
+                shield=args.shield,
+                shield_actions=args.shield_actions,
+                goal_weights=args.goal_weights,
+            )
         )
-    )
+    except DaacInputError as exc:  # the scenario's lidar the network cannot take: its file
+        file = _scenario_file(args.scenario)
+        if file is None or not (exc.field or "").startswith("lidar."):
+            raise
+        raise exc.in_file(file) from None
     results = run_episodes(
         scenario,
         policy,
@@ -118,6 +124,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     print(f"{policy.name} on {scenario.name}:")
     print(summary_lines(summary, note=_success_note(scenario)))
     return 0
+
+
+def _scenario_file(name: str) -> str | None:
+    """``daac eval SCENARIO``'s file, or None for a built-in scenario."""
+    from daac.sim.builtin import scenario_names
+
+    return None if name in scenario_names() else name
 
 
 def _refuse_idle_options(args: argparse.Namespace) -> None:
