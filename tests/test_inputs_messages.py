@@ -203,3 +203,49 @@ def test_a_lidar_beam_mismatch_names_the_scenario_file(
     )
     line = error_line(in_process(capsys, "eval", str(scen), "--policy", "daac"))
     assert line.startswith(f"{scen}: lidar.beams: the scenario's lidar has 50 beams but "), line
+
+
+# -- daac bench --policies and --shield-actions ----------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("row", "message", "near"),
+    [
+        ("daak", "--policies: unknown policy 'daak' (expected daac | qd | goal |", "daac"),
+        ("daak-paper", "--policies: unknown policy 'daak' (", "daac"),
+        ("daak+planner", "--policies: unknown policy 'daak' (", "daac"),
+        ("dwa+planer", "--policies: unknown policy 'dwa+planer' (expected ROW,", "dwa+planner"),
+        ("daac+sheild", "--policies: unknown policy 'daac+sheild' (", "daac+shield"),
+    ],
+)
+def test_a_bench_row_names_policies_with_a_did_you_mean(row: str, message: str, near: str) -> None:
+    from daac.eval.factory import policy_for_row
+
+    with pytest.raises(DaacInputError) as err:
+        policy_for_row(row)
+    text = str(err.value)
+    assert text.startswith(message), text
+    assert text.endswith(f"; did you mean '{near}'?"), text
+
+
+def test_bench_shield_actions_is_named_as_written(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    args = ("bench", "--policies", "dwa", "--shield", "--shield-actions", "spin-stp")
+    line = error_line(in_process(capsys, *args, "--out", str(tmp_path / "b")))
+    assert line == (
+        "--shield-actions: unknown action set 'spin-stp' (expected table1 | spin-stop);"
+        " did you mean 'spin-stop'?"
+    )
+    assert not (tmp_path / "b").exists()
+
+
+def test_eval_shield_actions_has_a_did_you_mean(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A near miss is named; 'bogus' is near nothing, so only the sets are listed."""
+    base = ("eval", "open-corner", "--policy", "daac", "--shield", "--shield-actions")
+    line = error_line(in_process(capsys, *base, "spin-stp"))
+    assert line.endswith("(expected table1 | spin-stop); did you mean 'spin-stop'?"), line
+    line = error_line(in_process(capsys, *base, "bogus"))
+    assert line == "--shield-actions: unknown action set 'bogus' (expected table1 | spin-stop)"

@@ -218,6 +218,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         raise DaacInputError(
             "shield actions without the shield", field="--shield-actions", expected="--shield"
         )
+    if args.shield_actions:  # named as the user wrote it, not as the rows it makes
+        from daac.sim.action_sets import action_table
+
+        action_table(args.shield_actions, field="--shield-actions")
     if args.shield:  # every unshielded row also behind the shield (with its recovery actions)
         suffix = "+shield" + (f"-{args.shield_actions}" if args.shield_actions else "")
         names += [n + suffix for n in names if "+shield" not in n]

@@ -17,7 +17,7 @@ from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
 from daac.compose.composer import TorchQModel
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
-from daac.errors import DaacInputError, unknown_choice
+from daac.errors import DaacInputError, nearest, unknown_choice
 from daac.eval.planned import with_planner
 from daac.eval.policy import ComposedPolicy, Policy
 from daac.eval.setups import (
@@ -288,11 +288,17 @@ def policy_for_row(
             behind_planner=True,
         )  # fmt: skip
         return with_planner(inner, "astar")
-    if plus:
+    if plus:  # a misspelt suffix: the row as it would read with the nearest one
+        suffix = nearest(extra, ("planner", SHIELD_SUFFIX[1:]))
         raise DaacInputError(
-            f"unknown policy '{row}'", field="--policies", expected="ROW or ROW+planner"
+            f"unknown policy '{row}'",
+            field="--policies",
+            expected="ROW, ROW+planner or ROW+shield",
+            hint=f"did you mean '{base}+{suffix}'?" if suffix else None,
         )
     name, _, setup = row.partition("-")
+    if name not in POLICY_NAMES:  # the field the user wrote, not make_policy's --policy
+        raise unknown_choice("policy", name, POLICY_NAMES, field="--policies")
     if setup and not (name in COMPOSED or (name == "dwa" and setup in ACTION_SETS)):
         raise DaacInputError(
             f"unknown policy '{row}'",
