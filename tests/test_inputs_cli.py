@@ -31,13 +31,15 @@ def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.Com
     return subprocess.CompletedProcess(list(args), rc, out.out, out.err)
 
 
-def one_line_error(res: subprocess.CompletedProcess[str], *needles: str) -> None:
+def one_line_error(res: subprocess.CompletedProcess[str], *needles: str) -> str:
+    """The one ``daac: error:`` line of a refused command (exit 2), holding every needle."""
     assert res.returncode == 2, (res.returncode, res.stderr)
     assert "Traceback" not in res.stderr, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("daac: error: "), res.stderr
     for needle in needles:
         assert needle in lines[0], lines[0]
+    return lines[0]
 
 
 EVAL = ("eval", "open-corner", "--episodes", "1")

@@ -7,38 +7,15 @@ its first checkpoint, and options that do nothing for the chosen policy.
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
 from daac.errors import DaacInputError
+from test_inputs_cli import in_process, one_line_error
 
 SEED_RANGE = "(expected a seed in 0..9223372036854775807)"
-
-
-def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.CompletedProcess[str]:
-    """``daac ARGS`` run by :func:`daac.cli.main` in this process (no interpreter start)."""
-    from daac.cli import main
-
-    try:
-        rc = main(list(args))
-    except SystemExit as e:  # argparse
-        rc = int(e.code or 0)
-    out = capsys.readouterr()
-    return subprocess.CompletedProcess(list(args), rc, out.out, out.err)
-
-
-def one_line_error(res: subprocess.CompletedProcess[str], *needles: str) -> str:
-    """The one ``daac: error:`` line of a refused command (exit 2), holding every needle."""
-    assert res.returncode == 2, (res.returncode, res.stderr)
-    assert "Traceback" not in res.stderr, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("daac: error: "), res.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture

@@ -13,27 +13,12 @@ from pathlib import Path
 import pytest
 
 from daac.errors import DaacInputError
-
-
-def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> subprocess.CompletedProcess[str]:
-    """``daac ARGS`` run by :func:`daac.cli.main` in this process (no interpreter start)."""
-    from daac.cli import main
-
-    try:
-        rc = main(list(args))
-    except SystemExit as e:  # argparse
-        rc = int(e.code or 0)
-    out = capsys.readouterr()
-    return subprocess.CompletedProcess(list(args), rc, out.out, out.err)
+from test_inputs_cli import in_process, one_line_error
 
 
 def error_line(res: subprocess.CompletedProcess[str]) -> str:
     """The one ``daac: error:`` line of a refused command (exit 2), without its prefix."""
-    assert res.returncode == 2, (res.returncode, res.stderr)
-    assert "Traceback" not in res.stderr, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("daac: error: "), res.stderr
-    return lines[0].removeprefix("daac: error: ")
+    return one_line_error(res).removeprefix("daac: error: ")
 
 
 BUDGET = {"fast_goal": ("--episodes", "1"), "pqn_goal": ("--set", "max_env_steps=1")}

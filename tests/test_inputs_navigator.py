@@ -57,6 +57,13 @@ def _rename(path: tuple[str, ...], new: str) -> Callable[[dict[str, Any]], None]
         (("rule", "max_exponent"), "max_exp", "rule.max_exp", "max_exponent"),
         (("rule", "k_d"), "kd", "rule.kd", "k_d"),  # before: "rule.k_d is None"
         (("dt",), "dt_s", "dt_s", "dt"),  # before: "missing key(s) dt", no nearest key
+        (("lidar", "range_max"), "range_mx", "lidar.range_mx", "range_max"),  # before: "lidar
+        # entry is incomplete ('range_max')"
+        (("lidar", "fov"), "fow", "lidar.fow", "fov"),  # before: ignored, the fov unchecked
+        (("lidar", "angle_max"), "Angle_Max", "lidar.Angle_Max", "angle_max"),
+        (("task", "c_reach"), "c_rech", "task.c_rech", "c_reach"),  # before: ignored, the
+        # bridge's 0.3 m default
+        (("task", "robot_radius"), "robot_raduis", "task.robot_raduis", "robot_radius"),
     ],
 )
 def test_a_misspelt_key_names_the_nearest_one(

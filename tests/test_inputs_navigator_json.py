@@ -138,32 +138,6 @@ def test_an_out_of_range_number_is_one_error(
         assert n in text, text
 
 
-def _rename(section: str, old: str, new: str) -> Edit:
-    return lambda meta: meta[section].__setitem__(new, meta[section].pop(old))
-
-
-@pytest.mark.parametrize(
-    ("section", "old", "typo"),
-    [
-        ("lidar", "range_max", "range_mx"),  # before: "lidar entry is incomplete ('range_max')"
-        ("lidar", "fov", "fow"),  # before: ignored, the fov unchecked
-        ("lidar", "angle_max", "Angle_Max"),
-        ("task", "c_reach", "c_rech"),  # before: ignored, the bridge's 0.3 m default
-        ("task", "robot_radius", "robot_raduis"),  # before: the shield's default radius
-    ],
-)
-def test_a_misspelt_lidar_or_task_key_names_the_nearest_one(
-    folder: Path, tmp_path: Path, section: str, old: str, typo: str
-) -> None:
-    bad = _edited(folder, tmp_path, _rename(section, old, typo))
-    for backend in BACKENDS:
-        with pytest.raises(DaacInputError) as e:
-            Navigator.load(bad, backend=backend)
-        text = str(e.value)
-        assert f"navigator.json: {section}.{typo}: unknown key '{typo}'" in text, text
-        assert f"did you mean '{old}'?" in text, text
-
-
 def test_keys_unlike_any_known_one_are_still_ignored(folder: Path, tmp_path: Path) -> None:
     """The format's promise (README.md): a key added later, unlike any known one, is ignored
     in lidar and task too; a whole-number float of beams (108.0) and bounds at their
