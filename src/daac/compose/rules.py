@@ -12,13 +12,13 @@ A rule maps the Avoidance network's value ``V_o`` and the goal distance
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.runtime.inputs import finite_number
 from daac.sim import constants as C
 
 # Exponent bound of eq. (16): exp(60) ~ 1e26 is already "only avoidance counts",
@@ -36,14 +36,7 @@ def _check(
     lo_open: float | None = None,
 ) -> None:
     """A finite real ``value`` (>= lo, or > lo_open), else a DaacInputError naming ``name``."""
-    ok = (
-        isinstance(value, int | float | np.floating)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (lo is None or value >= lo)
-        and (lo_open is None or value > lo_open)
-    )
-    if not ok:
+    if not finite_number(value, lo=lo, lo_open=lo_open):
         raise DaacInputError(f"got {value!r}", field=name, expected=expected)
 
 

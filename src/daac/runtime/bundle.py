@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -34,6 +33,7 @@ import numpy as np
 import safetensors.numpy
 
 from daac.errors import DaacInputError, reject_misspelt_keys
+from daac.runtime.inputs import finite_number
 
 FORMAT_NAME = "daac-navigator"
 FORMAT_VERSION = 2  # the newest version this reader reads
@@ -229,9 +229,7 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
                 f"missing, or its checksum does not match onnx.sha256 in {META_FILE}", file=path
             )
     dt = meta["dt"]
-    if not (
-        isinstance(dt, int | float) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0
-    ):
+    if not finite_number(dt, lo_open=0.0):
         raise DaacInputError(
             "dt must be a positive number",
             file=meta_path,
@@ -257,14 +255,7 @@ def _check_actions(actions: Any, file: Path) -> None:
             f"actions is {actions!r}", file=file, field="actions", expected=expected
         )
     for i, a in enumerate(actions):
-        if not (
-            isinstance(a, list)
-            and len(a) == 2
-            and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-                for x in a
-            )
-        ):
+        if not (isinstance(a, list) and len(a) == 2 and all(finite_number(x) for x in a)):
             raise DaacInputError(f"is {a!r}", file=file, field=f"actions[{i}]", expected=expected)
         v, w = a
         if abs(v) > MAX_SPEED or abs(w) > MAX_TURN_RATE:

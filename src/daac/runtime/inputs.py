@@ -2,11 +2,13 @@
 or complex values), no negative range or goal distance, a goal bearing phi_g in
 radians within [-pi, pi] (:data:`PHI_G_BOUND`). Shared by the torch-free
 ``Navigator`` and the torch ``daac.compose.Composer``, so both refuse the same input
-with the same error."""
+with the same error; :func:`finite_number` is the one test of a single constant
+(a rule's, or a navigator.json entry's) both paths make."""
 
 from __future__ import annotations
 
 import math
+from typing import TypeGuard
 
 import numpy as np
 
@@ -18,6 +20,31 @@ from daac.errors import DaacInputError
 # real mistake: an unwrapped angle (up to 2 pi) or degrees (30 for 0.52 rad), which
 # the Goal network, trained on (-pi, pi], would answer without complaint.
 PHI_G_BOUND: float = math.pi + 1e-3
+
+
+def real_number(value: object) -> TypeGuard[int | float]:
+    """``value`` is a real number: an int or a float (numpy's included), not a boolean,
+    which Python counts as an int."""
+    return isinstance(value, int | float | np.floating) and not isinstance(value, bool)
+
+
+def finite_number(
+    value: object,
+    *,
+    lo: float | None = None,
+    lo_open: float | None = None,
+    hi: float | None = None,
+) -> TypeGuard[int | float]:
+    """``value`` is a finite :func:`real_number`, >= ``lo``, > ``lo_open`` and <= ``hi``
+    (those given)."""
+    return (
+        real_number(value)
+        and math.isfinite(value)
+        and (lo is None or value >= lo)
+        and (lo_open is None or value > lo_open)
+        and (hi is None or value <= hi)
+    )
+
 
 _KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
 

@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeGuard
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +22,13 @@ from daac.errors import DaacInputError, reject_misspelt_keys, unknown_choice
 from daac.runtime.bundle import META_FILE, read_bundle
 from daac.runtime.decision import Decision
 from daac.runtime.ensemble import MeanNet, Network, compile_entry
-from daac.runtime.inputs import PHI_G_BOUND, real_floats, reject_negative
+from daac.runtime.inputs import (
+    PHI_G_BOUND,
+    finite_number,
+    real_floats,
+    real_number,
+    reject_negative,
+)
 from daac.runtime.onnx_graph import OrtNetworks
 from daac.runtime.rules import RuntimeRule, rule_from_json
 
@@ -122,11 +128,6 @@ class LidarLayout:
         return self.angle_min + self.angle_increment * (self.beams - 1)
 
 
-def _real(value: object) -> TypeGuard[int | float]:
-    """``value`` is a JSON number (not a boolean, which Python counts as an int)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
 def _layout(meta: dict[str, Any], file: Path) -> LidarLayout:
     """navigator.json's ``lidar`` entry, checked (:class:`LidarLayout`): its keys (a typo of
     one is named with the nearest), whole beams, and ``fov`` / ``angle_max``, when given,
@@ -145,7 +146,7 @@ def _layout(meta: dict[str, Any], file: Path) -> LidarLayout:
             expected=expected,
         )
     for key in (*LIDAR_REQUIRED, "fov", "angle_max"):
-        if key in lidar and not _real(lidar[key]):
+        if key in lidar and not real_number(lidar[key]):
             raise DaacInputError(
                 f"lidar.{key} is {lidar[key]!r}",
                 file=file,
@@ -198,7 +199,7 @@ def _task(meta: dict[str, Any], file: Path) -> dict[str, Any]:
     reject_misspelt_keys(task, TASK_KEYS, file=file, prefix="task.")
     for key in TASK_KEYS:
         v = task.get(key)
-        if key in task and not (_real(v) and math.isfinite(v) and v > 0):
+        if key in task and not finite_number(v, lo_open=0.0):
             raise DaacInputError(
                 f"task.{key} is {v!r}",
                 file=file,
@@ -300,9 +301,7 @@ class Navigator:
             raise exc.in_file(file) from None
         goal, avoid = nets["goal"], nets["avoid"]
         d_l = meta.get("d_l")
-        if d_l is not None and not (
-            isinstance(d_l, (int, float)) and not isinstance(d_l, bool) and d_l > 0
-        ):
+        if d_l is not None and not (real_number(d_l) and d_l > 0):
             raise DaacInputError(f"d_l is {d_l!r}", file=file, field="d_l", expected="> 0 or null")
         actions = np.asarray(meta["actions"], dtype=np.float64)
         onnx = None

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from daac.errors import DaacInputError, reject_misspelt_keys, unknown_choice
+from daac.runtime.inputs import finite_number
 
 MAX_EXPONENT: float = 60.0  # same bound as daac.compose.rules.MAX_EXPONENT
 CONSTANT_WEIGHTS: dict[str, tuple[float, float]] = {
@@ -124,14 +125,7 @@ def _number(
     given), else one DaacInputError naming ``rule.<key>`` and ``expected``; the same
     bounds as :mod:`daac.compose.rules`, so an edited export is refused as the CLI is."""
     v = entry.get(key)
-    if not (
-        isinstance(v, (int, float))
-        and not isinstance(v, bool)
-        and math.isfinite(v)
-        and (lo is None or v >= lo)
-        and (lo_open is None or v > lo_open)
-        and (hi is None or v <= hi)
-    ):
+    if not finite_number(v, lo=lo, lo_open=lo_open, hi=hi):
         raise DaacInputError(f"rule.{key} is {v!r}", field=f"rule.{key}", expected=expected)
     return float(v)
 
