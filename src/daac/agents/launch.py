@@ -8,8 +8,9 @@ paper's Table 2 presets and the earlier fast_* ones) and the fast Q(lambda) trai
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -175,6 +176,54 @@ def _registered(env_id: str) -> bool:
     return env_id in gymnasium.envs.registry
 
 
+Refuse = Callable[[str, Exception], DaacInputError]
+"""How a build before training names what it refuses: (the config field being built,
+``env_kwargs`` or ``network``, and the error raised) -> the error to raise instead."""
+
+_BUILD_ERRORS = (DaacInputError, TypeError, ValueError)  # what an env or a layer raises
+
+
+@contextlib.contextmanager
+def one_sub_env(config: TrainConfig, refuse: Refuse) -> Iterator[tuple[Any, Any, int, Any]]:
+    """``config``'s env with one sub-env, built as training builds it first and closed on
+    exit: (the envs, their one-env config, the action count, the observation shape). What
+    building it refuses is raised as ``refuse("env_kwargs", exc)``. ``daac train`` checks a
+    config with it before a run folder is made, the sweep's check before Ray starts."""
+    import dataclasses
+
+    import gymnasium
+
+    from daac.agents.pqn import env_config
+    from daac.agents.vecenv import make_vector_env, obs_shape
+
+    one = (
+        dataclasses.replace(config, num_envs=1)
+        if isinstance(config, DQNConfig)
+        else env_config(config, 1)
+    )
+    try:
+        envs = make_vector_env(one)
+    except _BUILD_ERRORS as exc:
+        raise refuse("env_kwargs", exc) from None
+    try:
+        space = envs.single_action_space
+        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
+        yield envs, one, int(space.n), obs_shape(envs.single_observation_space)
+    finally:
+        envs.close()
+
+
+def config_network(config: TrainConfig, shape: Any, actions: int, refuse: Refuse) -> Any:
+    """``config.network`` built for observations of ``shape`` and ``actions`` outputs; what
+    it refuses is raised as ``refuse("network", exc)``."""
+    from daac.agents.networks import build_network, network_spec_for
+
+    try:
+        return build_network(network_spec_for(config.network, shape, actions))
+    except _BUILD_ERRORS as exc:
+        raise refuse("network", exc) from None
+
+
 def check_buildable(config: TrainConfig, *, file: str | Path | None = None) -> None:
     """Build ``config``'s env (one sub-env) and network once, as training would first.
 
@@ -187,33 +236,12 @@ def check_buildable(config: TrainConfig, *, file: str | Path | None = None) -> N
             the network refuses (an error naming a file of its own, such as a
             scenario file, is passed on unchanged).
     """
-    import dataclasses
 
-    import gymnasium
+    def refuse(top: str, exc: Exception) -> DaacInputError:
+        return _under(top, exc, getattr(config, top), file)
 
-    from daac.agents.networks import build_network, network_spec_for
-    from daac.agents.vecenv import make_vector_env, obs_shape
-
-    if isinstance(config, DQNConfig):
-        one = dataclasses.replace(config, num_envs=1)
-    else:
-        from daac.agents.pqn import env_config
-
-        one = env_config(config, 1)
-    try:
-        envs = make_vector_env(one)
-    except (DaacInputError, TypeError, ValueError) as exc:
-        raise _under("env_kwargs", exc, config.env_kwargs, file) from None
-    try:
-        space = envs.single_action_space
-        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
-        shape = obs_shape(envs.single_observation_space)
-        try:
-            build_network(network_spec_for(config.network, shape, int(space.n)))
-        except (DaacInputError, TypeError, ValueError) as exc:
-            raise _under("network", exc, config.network, file) from None
-    finally:
-        envs.close()
+    with one_sub_env(config, refuse) as (_envs, _one, actions, shape):
+        config_network(config, shape, actions, refuse)
 
 
 def _under(

@@ -11,7 +11,6 @@ training, is one :class:`DaacInputError` naming the sweep file and the key the u
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -77,50 +76,42 @@ def _refused(
     return DaacInputError(problem, file=sweep.file, field=field, expected=expected, hint=hint)
 
 
+def _refusal(sweep: Sweep, trial: Trial, key: str, exc: Exception) -> DaacInputError:
+    """``exc``, raised building config field ``key``, as an error on the sweep file's key."""
+    sub = getattr(exc, "field", None)
+    if isinstance(sub, str) and sub.startswith(f"{key}."):
+        sub = sub[len(key) + 1 :]  # network.sharde -> sharde
+    return _refused(sweep, trial, key, sub if sub and sub != key else None, exc)
+
+
 def _attempt(fn: Callable[[], T], sweep: Sweep, trial: Trial, key: str) -> T:
     """``fn()``, its input errors re-raised against the sweep file's key for ``key``."""
     try:
         return fn()
     except (DaacInputError, TypeError, ValueError) as exc:
-        sub = getattr(exc, "field", None)
-        if isinstance(sub, str) and sub.startswith(f"{key}."):
-            sub = sub[len(key) + 1 :]  # network.sharde -> sharde
-        raise _refused(sweep, trial, key, sub if sub and sub != key else None, exc) from None
+        raise _refusal(sweep, trial, key, exc) from None
 
 
 def build_shape(config: Any, sweep: Sweep, trial: Trial) -> TrialShape:
     """Build ``config``'s env (one sub-env) and network once, then close the env."""
-    import gymnasium
-
     from daac.agents.config import DQNConfig
-    from daac.agents.networks import build_network, network_spec_for
+    from daac.agents.launch import config_network, one_sub_env
     from daac.agents.partner import stored_shape
-    from daac.agents.pqn import env_config
     from daac.agents.replay import check_replay_fits
-    from daac.agents.vecenv import action_table, input_spec, make_vector_env, obs_shape
+    from daac.agents.vecenv import action_table, input_spec
 
-    one = (
-        dataclasses.replace(config, num_envs=1)
-        if isinstance(config, DQNConfig)
-        else env_config(config, 1)
-    )
-    envs = _attempt(lambda: make_vector_env(one), sweep, trial, "env_kwargs")
-    try:
-        space = envs.single_action_space
-        assert isinstance(space, gymnasium.spaces.Discrete)  # make_vector_env refuses any other
-        n = int(space.n)
-        shape = obs_shape(envs.single_observation_space)
+    def refuse(key: str, exc: Exception) -> DaacInputError:
+        return _refusal(sweep, trial, key, exc)
+
+    with one_sub_env(config, refuse) as (envs, one, n, shape):
         if isinstance(config, DQNConfig):  # its replay is preallocated: it must fit here
             composed = config.seek_target == "composed"
             stored = stored_shape(shape, n) if composed and isinstance(shape, tuple) else shape
             fits = partial(check_replay_fits, config.buffer_size, stored)
             _attempt(fits, sweep, trial, "buffer_size")
-        net = _attempt(lambda: network_spec_for(config.network, shape, n), sweep, trial, "network")
-        model = _attempt(lambda: build_network(net), sweep, trial, "network")
+        model = config_network(config, shape, n, refuse)
         actions = np.asarray(action_table(envs, n), dtype=np.float64).reshape(n, -1)
         inputs = input_spec(envs, model.spec["obs_offset"], model.spec["obs_scale"], one.env_id)
-    finally:
-        envs.close()
     return TrialShape(network=model.spec, actions=actions, input=inputs)
 
 
