@@ -460,9 +460,6 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_ensemble(args: argparse.Namespace) -> int:
-    import shutil
-
-    from daac.agents.checkpoint import load_checkpoint
     from daac.agents.ensemble_write import write_ensemble
     from daac.agents.pretrained import resolve_weights
     from daac.errors import DaacInputError
@@ -481,12 +478,7 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
         raise DaacInputError(n, field="members", expected="two or more networks, or --sweep DIR")
     else:
         paths = [resolve_weights(m, kind=kind, field="members") for m in args.members]
-    out = write_ensemble(args.out, paths, kind, args.combine)
-    try:  # every member checked as a checkpoint, and against the first one
-        load_checkpoint(out, expect_kind=kind)
-    except DaacInputError:
-        shutil.rmtree(out)
-        raise
+    out = write_ensemble(args.out, paths, kind, args.combine)  # members checked before copying
     print(f"{kind} ensemble ({args.combine}) of {len(paths)} networks written to {out}/")
     return 0
 
