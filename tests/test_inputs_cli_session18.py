@@ -284,6 +284,8 @@ COMPOSED = "daac | qd | goal | avoid | fixed"
          "--policy avoid runs no Goal network"),
         (("--policy", "fixed", "--lam", "0", "--avoid-weights", "adir"),
          "--avoid-weights with --policy fixed --lam 0", "runs no Avoidance network"),
+        (("--policy", "goal", "--d-l", "2"), "--d-l: --d-l with --policy goal",
+         "--policy goal runs no Avoidance network"),  # d_l clips the Avoidance scan only
     ],
 )  # fmt: skip
 def test_eval_refuses_options_the_policy_does_not_use(
@@ -295,7 +297,8 @@ def test_eval_refuses_options_the_policy_does_not_use(
 def test_eval_options_the_policy_uses_still_run(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    """--lam for fixed, --setup and --d-l for goal, the default --setup left out for dwa."""
+    """--lam for fixed, --setup for goal, --d-l for avoid, the default --setup left out for
+    dwa."""
     import json
 
     from daac.cli import build_parser
@@ -305,7 +308,8 @@ def test_eval_options_the_policy_uses_still_run(
     for args in (
         ("--policy", "fixed", "--lam", "0.5", "--goal-weights", "goal"),
         ("--policy", "fixed"),  # lambda 1.0 when --lam is not given, as before
-        ("--policy", "goal", "--setup", "seek", "--d-l", "2"),
+        ("--policy", "goal", "--setup", "seek"),
+        ("--policy", "avoid", "--d-l", "2"),
         ("--policy", "dwa"),
     ):
         res = in_process(capsys, *EVAL, *args, "--json", str(out))
@@ -318,7 +322,7 @@ def test_eval_options_the_policy_uses_still_run(
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
-        (("--rule", "fixed", "--lam", "3"), ("--lam", "3 is out of range (expected [0, 1])")),
+        (("--rule", "fixed", "--lam", "-3"), ("--lam", "-3 is out of range (expected >= 0)")),
         (("--rule", "daac", "--lam", "0.5"), ("--lam: --lam with --rule daac", "--rule fixed")),
         (("--lam", "0.5"), ("--lam with --rule daac",)),  # the default rule
         (("--rule", "fixd", "--lam", "0.5"), ("--rule", "did you mean 'fixed'")),
@@ -333,7 +337,8 @@ def test_export_lam_is_eval_s_range_and_for_the_fixed_rule_only(
 
 
 def test_eval_and_export_lam_are_one_range(capsys: pytest.CaptureFixture[str]) -> None:
-    """Both take [0, 1] (argtypes.LAM) and default to None (not given: lambda 1.0)."""
+    """Both take a finite weight >= 0 (argtypes.LAM, as FixedLambda and a navigator.json's
+    rule.lam) and default to None (not given: lambda 1.0)."""
     from daac.cli import build_parser
 
     parser = build_parser()
@@ -341,10 +346,12 @@ def test_eval_and_export_lam_are_one_range(capsys: pytest.CaptureFixture[str]) -
     for cmd in commands:
         assert parser.parse_args(cmd).lam is None
         assert parser.parse_args([*cmd, "--lam", "1"]).lam == 1.0
-    errors = [one_line_error(in_process(capsys, *cmd, "--lam", "1.5")) for cmd in commands]
+        assert parser.parse_args([*cmd, "--lam", "12.5"]).lam == 12.5  # eq. (14) has no bound
+    errors = [one_line_error(in_process(capsys, *cmd, "--lam", "-0.5")) for cmd in commands]
+    errors += [one_line_error(in_process(capsys, *cmd, "--lam", "inf")) for cmd in commands]
     assert [e.split(" (see ")[0] for e in errors] == [
-        "daac: error: --lam: 1.5 is out of range (expected [0, 1])"
-    ] * 2
+        "daac: error: --lam: -0.5 is out of range (expected >= 0)"
+    ] * 2 + ["daac: error: --lam: inf is not a finite number"] * 2
 
 
 @pytest.fixture(scope="module")

@@ -78,6 +78,21 @@ def test_a_misspelt_key_names_the_nearest_one(
         assert f"did you mean '{best}'?" in text, text
 
 
+@pytest.mark.parametrize(("key", "typo"), [("k_d", "kd"), ("c_t", "C-T"), ("d_l", "D_L")])
+def test_a_key_spelt_again_beside_itself_is_refused(
+    folder: Path, tmp_path: Path, key: str, typo: str
+) -> None:
+    """``rule.kd: 5`` beside ``rule.k_d: 1`` was dropped while k_d 1 held, without a word."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        where = meta if key == "d_l" else meta["rule"]
+        where[typo] = 5.0
+
+    with pytest.raises(DaacInputError) as e:
+        Navigator.load(_edited(folder, tmp_path, edit), backend="numpy")
+    assert f"unknown key '{typo}'" in str(e.value) and f"did you mean '{key}'?" in str(e.value)
+
+
 def test_keys_it_does_not_know_are_still_ignored(folder: Path, tmp_path: Path) -> None:
     """The format's promise (README.md): a key added later, unlike any known one, is ignored,
     also where optional keys are absent (an older export), so that the misspelling check

@@ -64,9 +64,11 @@ SEED_EXPECTED = f"a seed in 0..{SEED_MAX}"
 """What a seed out of range is told it should be (the same words everywhere)."""
 SEED = integer(0, SEED_MAX, "a seed ")
 COUNT = integer(1, what="a count ")
-LAM = real(0, 1)
-"""lambda of the fixed rule, in [0, 1]: ``daac eval --lam`` (--policy fixed) and
-``daac export --lam`` (--rule fixed) take the same range."""
+LAM = real(0)
+"""lambda of the fixed rule, a finite weight >= 0: ``daac eval --lam`` (--policy fixed)
+and ``daac export --lam`` (--rule fixed) take the range ``FixedLambda`` and a
+navigator.json's ``rule.lam`` take. Eq. (14) does not bound lambda, and DAAC's own
+lambda (eq. 16) is often far above 1, so a fixed rule may be compared at such weights."""
 LAM_DEFAULT = 1.0
 """lambda of the fixed rule when --lam is not given."""
 

@@ -106,22 +106,32 @@ def reject_misspelt_keys(
 
     For formats whose readers ignore keys they do not know (added later with a
     default): such a key passes, but a typo of an optional key would read as its
-    default without a word, so it gets :func:`reject_unknown_keys`' error.
+    default without a word, so it gets :func:`reject_unknown_keys`' error. So does a
+    known key spelt another way beside the key itself (``kd`` beside ``k_d``), which
+    the reader would otherwise drop while the reader's own ``k_d`` holds.
     ``prefix`` is the field path of the mapping (``rule.``).
     """
     present = [str(k) for k in keys]
     names = tuple(known)
     absent = {k.casefold(): k for k in names if k not in present}  # D_L is d_l's typo too
+    spelled = {_spelling(k): k for k in names}  # kd, K-D: k_d's spellings, present or not
     for key in present:
         if key in names:
             continue
         folded = key.casefold()
-        match = folded if folded in absent else nearest(folded, absent)
+        match = absent.get(folded) or absent.get(nearest(folded, absent) or "")
+        match = match or spelled.get(_spelling(key))  # "kd" beside a "k_d" read as it
         if match:
             raise DaacInputError(
                 f"unknown key {key!r}",
                 file=file,
                 field=prefix + key,
                 expected="one of " + ", ".join(names),
-                hint=f"did you mean '{absent[match]}'?",
+                hint=f"did you mean '{match}'?",
             )
+
+
+def _spelling(key: str) -> str:
+    """A key without case, '_' or '-': two keys alike in it are one key spelt two ways
+    (no format adds a key that differs from another only so)."""
+    return key.casefold().replace("_", "").replace("-", "")

@@ -137,7 +137,8 @@ def _refuse_idle_options(args: argparse.Namespace) -> None:
     """An option the chosen policy would not use is one error, as --k-d is for a policy
     that does not run eq. (16): --lam outside --policy fixed; --setup, --d-l and the
     skill weights with a policy built from no skill networks (dwa, e2e, your own); and
-    the weights of a skill the rule gives no weight (--avoid-weights with --policy goal)."""
+    the weights of a skill the rule gives no weight (--avoid-weights with --policy goal),
+    or --d-l, which clips only the Avoidance network's scan."""
     from daac.compose.rules import weighs_avoid, weighs_goal
     from daac.eval.factory import COMPOSED, composition_rule
     from daac.eval.setups import DEFAULT_SETUP, SETUPS
@@ -172,6 +173,7 @@ def _refuse_idle_options(args: argparse.Namespace) -> None:
     for flag, skill, weighs in (
         ("--goal-weights", "Goal", weighs_goal),
         ("--avoid-weights", "Avoidance", weighs_avoid),
+        ("--d-l", "Avoidance", weighs_avoid),  # d_l clips the Avoidance network's scan only
     ):
         if skill_options[flag] and not weighs(rule):
             users = [p for p in COMPOSED if weighs(composition_rule(p, SETUPS[DEFAULT_SETUP]))]
