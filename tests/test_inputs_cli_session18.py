@@ -184,7 +184,9 @@ def test_train_with_a_huge_buffer_is_one_error_and_leaves_no_folder(
     run_dir = tmp_path / "runs" / "x"
     args = ("train", "goal", "--preset", "fast_goal", "--config", str(cfg), "--run-dir")
     res = in_process(capsys, *args, str(run_dir), "--episodes", "1", "--quiet", "--no-plot")
-    one_line_error(res, "buffer_size: 100000000000000 rows", "GB of replay memory", "machine's")
+    one_line_error(
+        res, "bufhuge.yaml: buffer_size: 100000000000000 rows", "GB of replay", "machine's"
+    )
     assert not (tmp_path / "runs").exists()
 
 

@@ -73,6 +73,10 @@ def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) 
         {"skill": "avoid", "eval": {**ev, "policy": "goal"}},
         r"eval\.policy: policy 'goal' does not run the avoid network.*daac \| qd \| avoid",
     )
+    refused(  # d_l clips the Avoidance scan only, as daac eval --d-l
+        {"skill": "goal", "eval": {"scenario": "goal-training", "policy": "goal", "d_l": 2}},
+        r"s\.yaml: eval\.d_l: d_l with policy 'goal', which runs no Avoidance network",
+    )
     refused(
         {
             "skill": "goal",
@@ -298,7 +302,9 @@ def test_a_trial_is_evaluated_on_its_own_action_set(
     from daac.sweep.records import run_and_record
     from daac.sweep.trial import run_dir_of
 
-    ev = {"scenario": "goal-training", "episodes": 4, "seed": 200000, "policy": policy, "d_l": 2.0}
+    d_l = () if policy == "goal" else ("--d-l", "2")  # it clips the Avoidance scan only
+    ev = {"scenario": "goal-training", "episodes": 4, "seed": 200000, "policy": policy}
+    ev |= {"d_l": 2.0} if d_l else {}
     spec = parse_spec({"skill": skill, "preset": preset, "eval": ev}, "s.yaml")
     trial = spec.trials()[0]
     run = run_dir_of(tmp_path, trial["key"])
@@ -309,7 +315,7 @@ def test_a_trial_is_evaluated_on_its_own_action_set(
     got = run_and_record(spec, tmp_path, trial)["eval"]
     want = tmp_path / "want.json"
     args = ["eval", "goal-training", "--policy", policy, "--episodes", "4", "--seed", "200000"]
-    assert main([*args, "--d-l", "2", *cli, "--json", str(want)]) == 0
+    assert main([*args, *d_l, *cli, "--json", str(want)]) == 0
     expected = json.loads(want.read_text())["summary"]
     timing = ("mean_decision_ms",)
     assert {k: v for k, v in got.items() if k not in timing} == {

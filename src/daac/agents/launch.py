@@ -224,23 +224,41 @@ def config_network(config: TrainConfig, shape: Any, actions: int, refuse: Refuse
         raise refuse("network", exc) from None
 
 
+def config_replay(config: TrainConfig, shape: Any, actions: int, refuse: Refuse) -> None:
+    """A DQN config's replay must fit in this machine's memory (it is preallocated, all
+    of it at the start); one that does not is raised as ``refuse("buffer_size", exc)``.
+    The Q(lambda) trainer keeps no replay."""
+    from daac.agents.partner import stored_shape
+    from daac.agents.replay import check_replay_fits
+
+    if not isinstance(config, DQNConfig):
+        return
+    composed = config.seek_target == "composed" and isinstance(shape, tuple)
+    stored = stored_shape(shape, actions) if composed else shape  # what its rows hold
+    try:
+        check_replay_fits(config.buffer_size, stored)
+    except DaacInputError as exc:
+        raise refuse("buffer_size", exc) from None
+
+
 def check_buildable(config: TrainConfig, *, file: str | Path | None = None) -> None:
     """Build ``config``'s env (one sub-env) and network once, as training would first.
 
-    Run before a run folder is made; what the env or the network refuses is one error
-    naming ``file`` (the --config file) and the key as written there: ``env_kwargs.KEY``
-    or ``network.KEY``.
+    Run before a run folder is made; what the env or the network refuses, and a replay
+    too large for this machine, is one error naming ``file`` (the --config file) and the
+    key as written there: ``env_kwargs.KEY``, ``network.KEY`` or ``buffer_size``.
 
     Raises:
-        DaacInputError: an ``env_kwargs`` entry the env refuses, or a ``network`` entry
+        DaacInputError: an ``env_kwargs`` entry the env refuses, a ``network`` entry
             the network refuses (an error naming a file of its own, such as a
-            scenario file, is passed on unchanged).
+            scenario file, is passed on unchanged), or a ``buffer_size`` too large.
     """
 
     def refuse(top: str, exc: Exception) -> DaacInputError:
         return _under(top, exc, getattr(config, top), file)
 
     with one_sub_env(config, refuse) as (_envs, _one, actions, shape):
+        config_replay(config, shape, actions, refuse)
         config_network(config, shape, actions, refuse)
 
 
@@ -249,6 +267,8 @@ def _under(
 ) -> DaacInputError:
     """``exc``, raised building the config field ``top``, at the key the user wrote under it:
     the env's ``lidar.noise_std`` is ``env_kwargs.noise_std``; ``network.hiden`` stays."""
+    if not isinstance(given, Mapping):  # a scalar field (buffer_size): the field itself
+        given = {}
     if not isinstance(exc, DaacInputError):  # an env or layer that checks no types itself
         what = "the env" if top == "env_kwargs" else "the network"
         return DaacInputError(f"refused by {what}: {exc}", file=file, field=top)

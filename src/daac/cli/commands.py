@@ -180,7 +180,7 @@ def _refuse_idle_options(args: argparse.Namespace) -> None:
             raise DaacInputError(
                 f"{flag} with {named}",
                 field=flag,
-                expected=f"a policy that runs a {skill} network: " + " | ".join(users),
+                expected=f"a policy that runs the {skill} network: " + " | ".join(users),
                 hint=f"{named} runs no {skill} network",
             )
 

@@ -12,16 +12,13 @@ training, is one :class:`DaacInputError` naming the sweep file and the key the u
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
 from daac.errors import DaacInputError, did_you_mean, unknown_choice
-
-T = TypeVar("T")
 
 ENV_KEYS = ("env_id", "env_kwargs", "max_episode_steps", "vectorization")
 """The config fields that decide what env (hence what network input and action table) a
@@ -84,31 +81,16 @@ def _refusal(sweep: Sweep, trial: Trial, key: str, exc: Exception) -> DaacInputE
     return _refused(sweep, trial, key, sub if sub and sub != key else None, exc)
 
 
-def _attempt(fn: Callable[[], T], sweep: Sweep, trial: Trial, key: str) -> T:
-    """``fn()``, its input errors re-raised against the sweep file's key for ``key``."""
-    try:
-        return fn()
-    except (DaacInputError, TypeError, ValueError) as exc:
-        raise _refusal(sweep, trial, key, exc) from None
-
-
 def build_shape(config: Any, sweep: Sweep, trial: Trial) -> TrialShape:
     """Build ``config``'s env (one sub-env) and network once, then close the env."""
-    from daac.agents.config import DQNConfig
-    from daac.agents.launch import config_network, one_sub_env
-    from daac.agents.partner import stored_shape
-    from daac.agents.replay import check_replay_fits
+    from daac.agents.launch import config_network, config_replay, one_sub_env
     from daac.agents.vecenv import action_table, input_spec
 
     def refuse(key: str, exc: Exception) -> DaacInputError:
         return _refusal(sweep, trial, key, exc)
 
     with one_sub_env(config, refuse) as (envs, one, n, shape):
-        if isinstance(config, DQNConfig):  # its replay is preallocated: it must fit here
-            composed = config.seek_target == "composed"
-            stored = stored_shape(shape, n) if composed and isinstance(shape, tuple) else shape
-            fits = partial(check_replay_fits, config.buffer_size, stored)
-            _attempt(fits, sweep, trial, "buffer_size")
+        config_replay(config, shape, n, refuse)
         model = config_network(config, shape, n, refuse)
         actions = np.asarray(action_table(envs, n), dtype=np.float64).reshape(n, -1)
         inputs = input_spec(envs, model.spec["obs_offset"], model.spec["obs_scale"], one.env_id)
@@ -150,6 +132,15 @@ def check_eval(sweep: Sweep, policy: str, scenario_name: str, shape: TrialShape)
             field="eval.policy",
             expected=" | ".join(users),
             hint=did_you_mean(policy, users),
+        )
+    if d_l is not None and not _uses(policy, "avoid"):  # as daac eval --d-l: one error
+        raise DaacInputError(
+            f"d_l with policy '{policy}', which runs no Avoidance network",
+            file=f,
+            field="eval.d_l",
+            expected="none, or a policy that runs one: "
+            + " | ".join(p for p in POLICY_NAMES if _uses(p, "avoid")),
+            hint="d_l clips only the Avoidance network's scan (eq. 18)",
         )
     scenario = load_scenario(scenario_name)  # its robot drives the trained network's actions
     beside = beside_skills(policy, skill)
