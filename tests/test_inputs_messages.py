@@ -114,6 +114,34 @@ def test_an_env_id_of_another_skill_or_a_misspelt_one_says_so() -> None:
         build_config("goal", "fast_goal", other, origin="the run in r", given=())
 
 
+def test_an_env_id_alone_is_named_before_the_network_is_checked_on_it() -> None:
+    """Without a network of that env beside it, the preset's network kind used to be the
+    error (``network.kind: invalid value 'goal' (expected 'avoid' | 'mlp' ...)``)."""
+    from daac.agents.launch import build_config
+
+    other = {"env_id": "daac/ObstacleAvoidance-v0"}
+    with pytest.raises(DaacInputError, match=r"^env_id: daac/ObstacleAvoidance-v0 is the avoid"):
+        build_config("goal", "fast_goal", other, given=set(other))
+
+
+@pytest.mark.parametrize(
+    ("doc", "head"),
+    [
+        ({"set": {"env_id": "daac/ObstacleAvoidance-v0"}}, "s.yaml: set.env_id: daac/Obstacle"),
+        ({"set": {"env_id": "daac/GoalReachin-v0"}}, "s.yaml: set.env_id: unknown env"),
+        ({"grid": {"env_id": ["daac/GoalReaching-v0", "Nope-v0"]}}, "s.yaml: grid.env_id: "),
+    ],
+)
+def test_a_sweep_s_env_id_is_its_key_not_the_preset(doc: dict, head: str) -> None:
+    """It used to read ``preset: preset 'fast_goal' trains daac/GoalReachin-v0``."""
+    from daac.sweep.spec import parse_spec
+
+    with pytest.raises(DaacInputError) as err:
+        parse_spec({"skill": "goal", "preset": "fast_goal", **doc}, "s.yaml")
+    assert str(err.value).startswith(head), str(err.value)
+    assert "expected daac/GoalReaching-v0 for the goal skill" in str(err.value)
+
+
 # -- env_kwargs and network entries of a --config file ---------------------------------
 
 ENV_NETWORK = [

@@ -112,6 +112,10 @@ def build_config(
             ``torch_threads`` than this machine has CPUs.
     """
     name = preset or default_preset(skill)
+    want = SKILL_ENVS[skill]
+    env_id = overrides.get("env_id", want)
+    if "env_id" in (given or ()) and env_id != want:  # before the network is checked on it
+        raise env_id_error(str(env_id), skill, file)
     config: TrainConfig
     if name in PQN_PRESETS:
         config = pqn_config_from_dict(dict(overrides), base=name, file=file)
@@ -119,9 +123,6 @@ def build_config(
         config = config_from_dict(dict(overrides), base=name, file=file)
     else:
         raise unknown_choice("preset", name, preset_names(), field="preset")
-    want = SKILL_ENVS[skill]
-    if config.env_id != want and "env_id" in (given or ()):
-        raise env_id_error(config.env_id, skill, file)
     if config.env_id != want:
         raise DaacInputError(
             f"{origin or f'preset {name!r}'} trains {config.env_id}, not the {skill} skill",
@@ -163,7 +164,7 @@ def env_id_error(env_id: str, skill: str, file: str | Path | None) -> DaacInputE
         file=file,
         field="env_id",
         expected=f"{want} for the {skill} skill",
-        hint=None if env_id in others else did_you_mean(env_id, others),
+        hint=None if env_id in others else did_you_mean(env_id, [want]),  # the only right one
     )
 
 

@@ -198,7 +198,14 @@ def check_trials(sweep: Sweep) -> None:
 
     seen: set[str] = set()
     for trial in sweep.trials:
-        config = build_config(sweep.skill, sweep.preset, trial.overrides, file=sweep.file)
+        try:  # what the user wrote: an env_id of theirs is theirs, not the preset's
+            config = build_config(
+                sweep.skill, sweep.preset, trial.overrides, file=sweep.file, given=trial.overrides
+            )
+        except DaacInputError as exc:
+            if exc.field != "env_id":
+                raise
+            raise _refusal(sweep, trial, "env_id", exc) from None
         key = _env_key(config)
         if key in seen:
             continue
