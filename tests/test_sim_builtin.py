@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import shapely
 
+from _maps import write_map
 from _shapes import shapely_shape as shape
 from daac.errors import DaacInputError
 from daac.sim.builtin import load_scenario, scenario_names
@@ -226,18 +227,6 @@ def test_bookstore_is_the_shipped_bookstore_map() -> None:
     # the episodes span the store, not one aisle
     starts = np.array([ep.start[:2] for ep in draw(sc, 50)])
     assert np.ptp(starts[:, 0]) > 8 and np.ptp(starts[:, 1]) > 8
-
-
-def write_map(folder: Path, rows: list[str], resolution: float, origin: list[float]) -> Path:
-    """A ROS map (PGM + YAML): '#' occupied, '.' free; ``rows`` top row first."""
-    pix = np.array([[0 if ch == "#" else 254 for ch in row] for row in rows], dtype=np.uint8)
-    (folder / "map.pgm").write_bytes(b"P5\n%d %d\n255\n" % pix.shape[::-1] + pix.tobytes())
-    meta = (
-        f"image: map.pgm\nresolution: {resolution}\norigin: {origin}\nnegate: 0\n"
-        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
-    )
-    (folder / "map.yaml").write_text(meta)
-    return folder / "map.yaml"
 
 
 @pytest.mark.parametrize("origin", [[-1.0, -1.0, 0.0], [0.3, -0.7, 0.0], [0.5, 0.2, 0.8]])

@@ -575,6 +575,28 @@ def test_map_obstacles_reject_starts_and_goals(
     assert field in str(info.value) and needle in str(info.value)
 
 
+def test_a_point_off_a_rotated_map_image_is_refused_though_in_its_bounding_box(
+    tmp_path: Path,
+) -> None:
+    """A 2 x 2 m free map turned 45 degrees is a diamond; (1.2, 0.3) is in its axis-aligned
+    box but off the image, where the grid reads free: it used to be accepted."""
+    from _maps import write_map
+
+    path = write_map(tmp_path, ["." * 20] * 20, 0.1, [0.0, 0.0, math.pi / 4])
+    doc = {
+        "name": "diamond",
+        "world": {"map": str(path)},
+        "episodes": [{"start": [0.0, 1.4, 0.0], "goals": [[0.0, 2.2]]}],
+    }
+    assert len(load_scenario_file(write(tmp_path, doc)).episodes) == 1  # on the image: fine
+    doc["episodes"][0]["goals"] = [[1.2, 0.3]]
+    with pytest.raises(DaacInputError) as info:
+        load_scenario_file(write(tmp_path, doc))
+    text = str(info.value)
+    assert "episodes[0].goals[0]" in text and "is outside the map image" in text, text
+    assert "turned by its yaw 0.785398 rad within [-1.41" in text, text
+
+
 def _same(a: ListedScenario, b: ListedScenario) -> None:
     assert a.name == b.name
     assert a.world == b.world

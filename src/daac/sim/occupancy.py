@@ -109,6 +109,16 @@ class OccupancyGrid:
         out[inside] = self.occupied[i[inside].astype(np.intp), j[inside].astype(np.intp)]
         return out
 
+    def on_image(self, points: np.ndarray) -> np.ndarray:
+        """True (M,) where a world point (M, 2) lies on the grid's image, rotated by the
+        origin's yaw (the axis-aligned :meth:`extent` of a rotated map holds more)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        with np.errstate(invalid="ignore"):
+            g = self._to_grid(pts)
+        h, w = self.shape
+        size = np.array([w, h], dtype=np.float64) * self.resolution
+        return np.all((g >= 0.0) & (g <= size), axis=1)  # NaN compares False: off it
+
     def extent(self) -> tuple[float, float, float, float]:
         """World-frame axis-aligned bounding box (xmin, ymin, xmax, ymax) of the whole grid."""
         h, w = self.shape

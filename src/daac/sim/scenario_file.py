@@ -148,15 +148,16 @@ def _check_point(
                 field=field,
                 expected="a point in free space",
             )
-    if world.grid is not None:  # a map world has no bounds (the schema refuses both)
-        x0, y0, x1, y1 = world.grid.extent()
-        if not (x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1):  # a wrong frame or origin, likely
-            raise DaacInputError(
-                f"{here} is outside the map image (world.map covers {_fmt((x0, y0, x1, y1))})",
-                file=file,
-                field=field,
-                expected="a point on the map image (its free cells)",
-            )
+    grid = world.grid  # a map world has no bounds (the schema refuses both)
+    if grid is not None and not grid.on_image(pt)[0]:  # a wrong frame or origin, likely
+        box, yaw = _fmt(grid.extent()), grid.origin[2]
+        where = f"covers {box}" if not yaw else f"is turned by its yaw {yaw:g} rad within {box}"
+        raise DaacInputError(
+            f"{here} is outside the map image (world.map {where})",
+            file=file,
+            field=field,
+            expected="a point on the map image (its free cells)",
+        )
     if world.grid is not None and world.grid.occupied_at(pt)[0]:
         raise DaacInputError(
             f"{here} is on an occupied or unknown cell of the map (world.map)",
