@@ -114,6 +114,18 @@ def _set(key: str, value: object) -> Callable[[dict[str, Any]], None]:
     return lambda meta: meta.__setitem__(key, value)
 
 
+def _in(path: tuple[str | int, ...], value: object) -> Callable[[dict[str, Any]], None]:
+    """Set ``meta[path[0]][path[1]]...`` to ``value``."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        where: Any = meta
+        for key in path[:-1]:
+            where = where[key]
+        where[path[-1]] = value
+
+    return edit
+
+
 @pytest.mark.parametrize(
     ("edit", "needles"),
     [
@@ -124,8 +136,25 @@ def _set(key: str, value: object) -> Callable[[dict[str, Any]], None]:
         (_set("onnx", "networks.onnx"), ("onnx: onnx is 'networks.onnx'", "or null")),
         (_set("exclude_actions", [9]), ("exclude_actions: exclude_actions is [9]", "below 5")),
         (_set("d_l", True), ("d_l: d_l is True", "> 0 or null")),  # bool is an int: a 1 m clip
+        # session 19: each of these loaded, and drove as the arrays said, not as declared
+        (_set("exclude_actions", [1, 1]), ("exclude_actions is [1, 1]", "distinct")),
+        (_in(("networks", "goal", "file"), "../seek/goal.safetensors"),
+         ("networks.goal.file: got '../seek/goal.safetensors'", "in the export's folder")),
+        (_in(("networks", "avoid", "file"), "/etc/passwd"), ("networks.avoid.file: got '/etc",)),
+        (_in(("onnx", "file"), "../networks.onnx"), ("onnx.file: got '../networks.onnx'",)),
+        (_in(("networks", "goal", "kind"), "avoid"), ("networks.goal.kind: kind is 'avoid'",)),
+        (_in(("networks", "avoid", "num_actions"), 6),
+         ("networks.avoid.num_actions: num_actions is 6, its head computes 5",)),
+        (_in(("goal", "units"), ["m", "deg"]), ("goal.units: units is ['m', 'deg']", "'rad'")),
+        (_in(("goal", "fields"), ["phi_g", "d_g"]), ("goal.fields: fields is ['phi_g', 'd_g']",)),
+        (_in(("networks", "avoid", "layers", 1, "stride"), 0),  # divided by zero
+         ("networks.avoid.layers[1].stride: got 0", "a whole number in 1..108")),
+        (_in(("networks", "avoid", "layers", 1, "padding"), 10**9),  # allocated 37 GiB
+         ("networks.avoid.layers[1].padding: got 1000000000", "0..108")),
+        (_in(("networks", "avoid", "layers", 1, "stride"), "2"), ("layers[1].stride: got '2'",)),
+        (_in(("networks", "avoid", "layers", 1, "padding"), 2.5), ("layers[1].padding: got 2.5",)),
     ],
-)
+)  # fmt: skip
 def test_a_malformed_entry_is_one_error(
     folder: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None], needles: tuple[str, ...]
 ) -> None:
@@ -151,6 +180,50 @@ def test_a_damaged_onnx_graph_with_its_checksum_is_one_error(folder: Path, tmp_p
     with pytest.raises(DaacInputError, match=r"networks\.onnx: onnxruntime cannot load it"):
         Navigator.load(bad, backend="onnxruntime")
     Navigator.load(bad, backend="numpy")  # the numpy backend does not read it
+
+
+@pytest.mark.parametrize("backend", ["onnxruntime", "auto"])
+def test_an_onnx_graph_that_computes_other_networks_than_the_json_is_refused(
+    folder: Path, tmp_path: Path, backend: str
+) -> None:
+    """navigator.json edited after export (a relu taken out of the Goal trunk): numpy
+    follows the file, the checksummed graph does not; the two backends drove differently
+    and nothing said so. Now the graph is run against the file's networks at load."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        layers = meta["networks"]["goal"]["layers"]
+        layers.remove({"op": "relu"})
+
+    bad = _edited(folder, tmp_path, edit)
+    with pytest.raises(DaacInputError) as e:
+        Navigator.load(bad, backend=backend)
+    text = str(e.value)
+    assert "networks.onnx: its Q_g differs from navigator.json's networks by" in text, text
+    assert "re-export, or backend='numpy'" in text, text
+    assert Navigator.load(bad, backend="numpy").backend == "numpy"  # it runs the file's nets
+    assert Navigator.load(folder, backend=backend).backend == "onnxruntime"  # as exported
+
+
+def test_velocity_takes_an_action_index_only(folder: Path) -> None:
+    """int() turned 1.7 into action 1 and True into 1; None and NaN were Python errors."""
+    nav = Navigator.load(folder, backend="numpy")
+    assert nav.velocity(np.int64(2)) == nav.velocity(2)
+    for bad in (None, float("nan"), 1.7, "2", True, 5, -1):
+        with pytest.raises(DaacInputError, match=r"^action: action .* \(expected a whole"):
+            nav.velocity(bad)  # type: ignore[arg-type]
+
+
+def test_huge_finite_ranges_are_not_called_nan_and_goals_keep_one_shape(folder: Path) -> None:
+    """3e38 m is a finite float32 range (clipped at d_l like any far one): a float32 sum
+    overflowed and called it "NaN or inf". A (2, 1) goal was taken by act, refused by
+    decide: both refuse it now."""
+    nav = Navigator.load(folder, backend="numpy")
+    far = np.full(108, 3e38, np.float32)
+    assert nav.act(far, (2.0, 0.4)) == nav.act(np.full(108, 3.5), (2.0, 0.4))
+    assert nav.decide(far, (2.0, 0.4)).action[0] == nav.act(far, (2.0, 0.4))
+    for call in (nav.act, nav.decide):
+        with pytest.raises(DaacInputError, match=r"goals of shape \(2, 1\)"):
+            call(SCAN, np.array([[2.0], [0.3]]))
 
 
 SCAN = np.full(108, 1.5)

@@ -196,6 +196,7 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
                 field=f"networks.{name}.members",
                 expected=f"format_version {ENSEMBLE_VERSION} or later for an ensemble",
             )
+        _plain_name(entry["file"], f"networks.{name}.file", meta_path)
         path = d / entry["file"]
         try:
             raw = path.read_bytes()
@@ -223,6 +224,7 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
             expected='{"file": "networks.onnx", "sha256": ...} or null',
         )
     if onnx is not None:
+        _plain_name(onnx["file"], "onnx.file", meta_path)
         path = d / str(onnx.get("file"))
         if not path.is_file() or _sha256(path.read_bytes()) != onnx.get("sha256"):
             raise DaacInputError(
@@ -244,6 +246,15 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
             expected=f"seconds in (0, {MAX_DT:g}], the time each action is held",
         )
     return meta, arrays
+
+
+def _plain_name(name: str, field: str, file: Path) -> None:
+    """A file named in navigator.json lies in its folder: a path out of it (``../x``, an
+    absolute one) would load another export's weights, or any file, as this one's."""
+    if name in ("", ".", "..") or Path(name).name != name or "\\" in name:
+        raise DaacInputError(
+            f"got {name!r}", file=file, field=field, expected="a file name in the export's folder"
+        )
 
 
 def _check_actions(actions: Any, file: Path) -> None:

@@ -254,7 +254,7 @@ class Navigator:
         if not (
             isinstance(ex, list)
             and all(type(i) is int and 0 <= i < len(self.actions) for i in ex)
-            and len(set(ex)) < len(self.actions)
+            and len(set(ex)) == len(ex) < len(self.actions)
         ):
             raise DaacInputError(
                 f"exclude_actions is {ex!r}",
@@ -299,6 +299,7 @@ class Navigator:
             rule = rule_from_json(meta["rule"])
         except DaacInputError as exc:  # an array's error names its file, the rest navigator.json
             raise exc.in_file(file) from None
+        _declared(meta, nets, file)
         goal, avoid = nets["goal"], nets["avoid"]
         d_l = meta.get("d_l")
         if d_l is not None and not (real_number(d_l) and d_l > 0):
@@ -326,9 +327,12 @@ class Navigator:
         try:
             layout = _layout(meta, file)
             _task(meta, file)
-            return cls(goal, avoid, rule, d_l, layout, actions, meta["dt"], meta, onnx)
+            nav = cls(goal, avoid, rule, d_l, layout, actions, meta["dt"], meta, onnx)
         except DaacInputError as exc:  # exclude_actions, the table against the networks
             raise exc.in_file(file) from None
+        if onnx is not None:
+            _onnx_agrees(nav, folder / meta["onnx"]["file"])
+        return nav
 
     # -- decisions -------------------------------------------------------------------
     @property
@@ -377,7 +381,7 @@ class Navigator:
                 field="scan/goal",
                 expected=f"({n}, {self.lidar.beams}) ranges in metres and ({n}, 2) (d_g, phi_g)",
             )
-        if not np.isfinite(scans.sum() + goals.sum()):
+        if not np.isfinite(scans.sum(dtype=np.float64) + goals.sum(dtype=np.float64)):
             raise DaacInputError(
                 "scan or goal holds NaN or inf",
                 field="scan/goal",
@@ -429,11 +433,11 @@ class Navigator:
         """
         scan = real_floats(scan, "scan")
         g = real_floats(goal, "goal")
-        if scan.shape != (self.lidar.beams,) or g.size != 2:
+        if scan.shape != (self.lidar.beams,) or g.shape not in ((2,), (1, 2)):
             return self.decide(scan, g).q[0]  # the batched path explains the error
         d_g, phi_g = float(g.flat[0]), float(g.flat[1])
         if (
-            not math.isfinite(float(scan.sum()) + d_g + phi_g)
+            not math.isfinite(float(scan.sum(dtype=np.float64)) + d_g + phi_g)
             or scan.min() < 0
             or d_g < 0
             or abs(phi_g) > PHI_G_BOUND
@@ -452,12 +456,76 @@ class Navigator:
         return table_velocity(self._velocities, action)
 
 
+GOAL_FIELDS = {"fields": ["d_g", "phi_g"], "units": ["m", "rad"]}
+"""What navigator.json's ``goal`` says the Goal network reads, in this order (README.md
+of an export); other tools trust it, so a different order or unit is refused."""
+
+
+def _declared(meta: dict[str, Any], nets: dict[str, Network], file: Path) -> None:
+    """What navigator.json declares of its networks matches them: each entry's ``kind`` is
+    its name, its ``num_actions`` the rows its head computes, and ``goal`` the inputs."""
+    for name, net in nets.items():
+        entry = meta["networks"][name]
+        if entry.get("kind", name) != name:
+            raise DaacInputError(
+                f"kind is {entry.get('kind')!r}", file=file, field=f"networks.{name}.kind",
+                expected=repr(name),
+            )  # fmt: skip
+        if entry.get("num_actions", net.num_actions) != net.num_actions:
+            raise DaacInputError(
+                f"num_actions is {entry.get('num_actions')!r}, its head computes"
+                f" {net.num_actions}",
+                file=file, field=f"networks.{name}.num_actions", expected=str(net.num_actions),
+            )  # fmt: skip
+    goal = meta["goal"]
+    for key, want in GOAL_FIELDS.items():
+        if isinstance(goal, dict) and goal.get(key, want) != want:
+            raise DaacInputError(
+                f"{key} is {goal.get(key)!r}", file=file, field=f"goal.{key}", expected=str(want)
+            )
+
+
+ONNX_PROBES = 16
+"""Inputs both backends run at load (:func:`_onnx_agrees`), drawn from a fixed seed."""
+ONNX_TOLERANCE = 1e-3
+"""How far the graph's float32 Q and V may be from numpy's on them, relative to their size
+(the two differ by float rounding, ~1e-6; an edited layer or ``combine`` by far more)."""
+
+
+def _onnx_agrees(nav: Navigator, path: Path) -> None:
+    """Refuse a networks.onnx that computes other values than navigator.json's networks.
+
+    The graph is checked against its own checksum only, so a navigator.json edited after
+    export (another ``combine``, a layer taken out) would run one network on onnxruntime
+    and another on numpy, with nothing said: both run :data:`ONNX_PROBES` inputs here."""
+    rng = np.random.default_rng(0)
+    top = float(min(nav._clip, nav.lidar.range_max))  # the scans it reads, clipped (eq. 18)
+    scans = rng.uniform(0.0, top, (ONNX_PROBES, nav.lidar.beams)).astype(np.float32)
+    goals = np.stack(
+        [rng.uniform(0.0, 5.0, ONNX_PROBES), rng.uniform(-np.pi, np.pi, ONNX_PROBES)], axis=1
+    ).astype(np.float32)
+    graph = nav.onnx.run(scans, goals) if nav.onnx is not None else ()
+    q_o, v_o = nav.avoid_net.q_and_v(scans)
+    q_g, _ = nav.goal_net.q_and_v(goals)
+    for name, got, want in zip(("Q_g", "Q_o", "V_o"), graph, (q_g, q_o, v_o), strict=True):
+        gap = float(np.max(np.abs(np.asarray(got, np.float64) - want)))
+        if not gap <= ONNX_TOLERANCE * (1.0 + float(np.max(np.abs(want)))):
+            raise DaacInputError(
+                f"its {name} differs from navigator.json's networks by {gap:.3g} on test inputs",
+                file=path,
+                expected="the graph daac export wrote beside these networks",
+                hint="navigator.json was edited after export: re-export, or backend='numpy'",
+            )
+
+
 def table_velocity(velocities: Sequence[tuple[float, float]], action: int) -> tuple[float, float]:
-    """(v, w) of an action index in a table; one error naming the range if it is not in it."""
-    if not 0 <= int(action) < len(velocities):
+    """(v, w) of an action index in a table; one error naming the range if it is not in it
+    (or not a whole number: int() would turn 1.7 into action 1, True into 1)."""
+    whole = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
+    if not whole or not 0 <= int(action) < len(velocities):
         raise DaacInputError(
-            f"action {action} is out of range",
+            f"action {action!r} is " + ("out of range" if whole else "not an action index"),
             field="action",
-            expected=f"0 .. {len(velocities) - 1}",
+            expected=f"a whole number in 0 .. {len(velocities) - 1}",
         )
     return velocities[int(action)]

@@ -232,6 +232,15 @@ def _get(
     return arr
 
 
+def _whole(value: Any, field: str, lo: int, hi: int) -> int:
+    """A layer's whole-number field in [lo, hi]: int() would take "2" or 2.5 without a word,
+    a stride of 0 divides by zero, and a padding of 1e9 allocates that many rows."""
+    if type(value) is not int or not lo <= value <= hi:
+        expected = f"a whole number in {lo}..{hi}"
+        raise DaacInputError(f"got {value!r}", field=field, expected=expected)
+    return value
+
+
 def _check_op(op: Any, where: str) -> str:
     kind = op.get("op") if isinstance(op, dict) else None
     if kind not in OPS:
@@ -305,12 +314,14 @@ class CompiledNet:
                 in_ch = int(shape[2]) if shape[0] == "seq" else 1  # (B, L): one channel
                 w = _get(arrays, op.get("weight"), f"{where}[{i}].weight", (None, in_ch, None))
                 b = _get(arrays, op.get("bias"), f"{where}[{i}].bias", (w.shape[0],))
-                pad = int(op["padding"])
+                length = int(shape[1])
+                pad = _whole(op.get("padding"), f"{where}[{i}].padding", 0, length)
+                stride = _whole(op.get("stride"), f"{where}[{i}].stride", 1, length)
                 # the previous conv (through a relu) may already pad for this one
                 padded = prev_conv is not None and only_relu_since and pad > 0
                 if prev_conv is not None:
                     prev_conv.finish(out_pad=pad if padded else 0)
-                conv = _Conv1d(w, b, int(shape[1]), int(op["stride"]), pad, affine, padded)
+                conv = _Conv1d(w, b, length, stride, pad, affine, padded)
                 affine = None
                 self.steps.append(conv)
                 shape = ("seq", conv.out_len, conv.out_ch)  # type: ignore[assignment]
