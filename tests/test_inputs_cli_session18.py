@@ -338,6 +338,29 @@ def test_export_lam_is_eval_s_range_and_for_the_fixed_rule_only(
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (("--rule", "goal", "--avoid-weights", "avoid-seek"),
+         ("--avoid-weights with --rule goal", "--rule goal runs no Avoidance network")),
+        (("--rule", "fixed", "--lam", "0", "--avoid-weights", "avoid-seek"),
+         ("--avoid-weights with --rule fixed --lam 0",)),
+        (("--rule", "avoid", "--goal-weights", "goal"), ("--goal-weights with --rule avoid",)),
+        # the user's Goal network of another action set is the one named, not the setup's
+        (("--goal-weights", "goal-spin"),
+         ("--goal-weights: goal-spin drives 8 actions", "avoid-partner-berths another table")),
+    ],
+)  # fmt: skip
+def test_export_refuses_weights_its_rule_does_not_run_as_eval_does(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, args: tuple[str, ...], needles: tuple
+) -> None:
+    """Session 19: export took them (rc 0), and blamed the setup's avoid model.json when the
+    user's --goal-weights had another action table."""
+    out = tmp_path / "nav"
+    one_line_error(in_process(capsys, "export", "--out", str(out), *args), *needles)
+    assert not out.exists()
+
+
 def test_eval_and_export_lam_are_one_range(capsys: pytest.CaptureFixture[str]) -> None:
     """Both take a finite weight >= 0 (argtypes.LAM, as FixedLambda and a navigator.json's
     rule.lam) and default to None (not given: lambda 1.0)."""

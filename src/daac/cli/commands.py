@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -139,9 +140,7 @@ def _refuse_idle_options(args: argparse.Namespace) -> None:
     skill weights with a policy built from no skill networks (dwa, e2e, your own); and
     the weights of a skill the rule gives no weight (--avoid-weights with --policy goal),
     or --d-l, which clips only the Avoidance network's scan."""
-    from daac.compose.rules import weighs_avoid, weighs_goal
-    from daac.eval.factory import COMPOSED, composition_rule
-    from daac.eval.setups import DEFAULT_SETUP, SETUPS
+    from daac.eval.factory import COMPOSED
 
     policy = args.policy
     if args.lam is not None and policy != "fixed":
@@ -167,20 +166,34 @@ def _refuse_idle_options(args: argparse.Namespace) -> None:
                     hint=f"--policy {policy} runs no Goal or Avoidance network",
                 )
         return
-    lam = A.LAM_DEFAULT if args.lam is None else args.lam
-    rule = composition_rule(policy, SETUPS[DEFAULT_SETUP], lam=lam)  # which skills it weighs
-    named = f"--policy {policy}" + (f" --lam {lam:g}" if policy == "fixed" else "")
+    _refuse_unweighed(policy, args.lam, skill_options, "--policy")
+
+
+def _refuse_unweighed(
+    name: str, lam: float | None, given: Mapping[str, bool], option: str = "--policy"
+) -> None:
+    """--goal-weights, --avoid-weights or --d-l (it clips only the Avoidance network's scan)
+    given for a composition rule ``name`` (``daac eval --policy``, ``daac export --rule``)
+    that gives that network no weight, as --avoid-weights with goal or fixed --lam 0."""
+    from daac.compose.rules import weighs_avoid, weighs_goal
+    from daac.eval.factory import COMPOSED, composition_rule
+    from daac.eval.setups import DEFAULT_SETUP, SETUPS
+
+    lam = A.LAM_DEFAULT if lam is None else lam
+    rule = composition_rule(name, SETUPS[DEFAULT_SETUP], lam=lam)  # which skills it weighs
+    named = f"{option} {name}" + (f" --lam {lam:g}" if name == "fixed" else "")
+    what = "a policy" if option == "--policy" else "a rule"
     for flag, skill, weighs in (
         ("--goal-weights", "Goal", weighs_goal),
         ("--avoid-weights", "Avoidance", weighs_avoid),
-        ("--d-l", "Avoidance", weighs_avoid),  # d_l clips the Avoidance network's scan only
+        ("--d-l", "Avoidance", weighs_avoid),
     ):
-        if skill_options[flag] and not weighs(rule):
+        if given.get(flag) and not weighs(rule):
             users = [p for p in COMPOSED if weighs(composition_rule(p, SETUPS[DEFAULT_SETUP]))]
             raise DaacInputError(
                 f"{flag} with {named}",
                 field=flag,
-                expected=f"a policy that runs the {skill} network: " + " | ".join(users),
+                expected=f"{what} that runs the {skill} network: " + " | ".join(users),
                 hint=f"{named} runs no {skill} network",
             )
 
@@ -439,6 +452,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
         raise DaacInputError(
             f"--lam with --rule {args.rule}", field="--lam", expected="--rule fixed (its lambda)"
         )
+    if args.rule in RULE_NAMES:  # the weights of a network its rule gives no weight: as eval
+        weights = {"--goal-weights": args.goal_weights, "--avoid-weights": args.avoid_weights}
+        given_weights = {flag: value is not None for flag, value in weights.items()}
+        _refuse_unweighed(args.rule, args.lam, given_weights, "--rule")
     if args.planner_c_t is not None:  # the robot's path mode decides with it (ROBOT.md)
         if args.rule != "daac":
             raise DaacInputError(

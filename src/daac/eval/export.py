@@ -190,7 +190,22 @@ def export_navigator(
     goal, gmeta = _load("goal", goal_weights, weights_dir)
     avoid_ref = avoid_weights or setup.avoid_weights
     actions = gmeta.get("actions") or C.ACTIONS  # both skills must share one action table
-    avoid, ameta = _load("avoid", avoid_ref, weights_dir, np.asarray(actions, dtype=np.float64))
+    try:
+        avoid, ameta = _load("avoid", avoid_ref, weights_dir, np.asarray(actions, np.float64))
+    except DaacInputError as exc:
+        if (
+            exc.field != "actions"
+            or avoid_weights is not None
+            or goal_weights == setup.goal_weights
+        ):
+            raise
+        raise DaacInputError(  # the user's Goal network set the table: it is the odd one
+            f"{goal_weights} drives {len(actions)} actions, the setup's Avoidance network"
+            f" {avoid_ref} another table",
+            field="--goal-weights",
+            expected="a Goal and an Avoidance network of one action table: --avoid-weights"
+            " of the same set",
+        ) from None
     rule = composition_rule(rule_name, setup, lam=lam)
     if rule_name == "daac":
         rule_json: dict[str, Any] = {
