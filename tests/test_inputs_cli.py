@@ -241,3 +241,22 @@ def test_shield_actions_rows_and_refusals(
     shield = ("--shield", "--shield-actions", "spin-stp")
     res = in_process(capsys, *EVAL, "--policy", "daac", "--setup", "seek", *shield)
     one_line_error(res, "--shield-actions", "spin-stop")  # the nearest set named
+
+
+@pytest.mark.parametrize(
+    ("args", "hint"),
+    [
+        (("evl",), "did you mean 'eval'?"),
+        (("eval", "three-goals", "--planner", "astr"), "did you mean 'astar'?"),
+        (("ensemble", "--out", "x", "--kind", "gaol", "a", "b"), "did you mean 'goal'?"),
+        (("plot", "curves", "r", "--x", "wall_tim"), "did you mean 'wall_time'?"),
+    ],
+)
+def test_a_typo_of_a_choice_gets_the_nearest_one(
+    capsys: pytest.CaptureFixture[str], args: tuple[str, ...], hint: str
+) -> None:
+    """argparse's own choices said only 'invalid choice' (session 19's review)."""
+    line = one_line_error(in_process(capsys, *args), "invalid choice")
+    assert hint in line, line
+    far = one_line_error(in_process(capsys, "eval", "three-goals", "--planner", "zzzz"))
+    assert "did you mean" not in far, far

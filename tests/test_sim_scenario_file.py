@@ -597,6 +597,25 @@ def test_a_point_off_a_rotated_map_image_is_refused_though_in_its_bounding_box(
     assert "turned by its yaw 0.785398 rad within [-1.41" in text, text
 
 
+@pytest.mark.parametrize(
+    ("goals", "field", "after"),
+    [
+        ([[0.1, 0.2]], "episodes[0].goals[0]", "the start"),  # a success at once, SPL 0
+        ([[3.0, 3.0], [3.2, 3.1]], "episodes[0].goals[1]", "goals[0]"),
+    ],
+)
+def test_a_goal_within_reach_of_the_start_or_the_goal_before_is_refused(
+    tmp_path: Path, goals: list[list[float]], field: str, after: str
+) -> None:
+    doc = {"name": "near", "episodes": [{"start": [0.0, 0.0, 0.0], "goals": goals}]}
+    with pytest.raises(DaacInputError) as info:
+        load_scenario_file(write(tmp_path, doc))
+    text = str(info.value)
+    assert f"{field}: is " in text and f"m from {after}, within the reach distance 0.3 m" in text
+    doc["episodes"][0]["goals"] = [[0.31, 0.0]]  # just beyond it: an episode to drive
+    assert load_scenario_file(write(tmp_path, doc)).episodes[0].goals == ((0.31, 0.0),)
+
+
 def _same(a: ListedScenario, b: ListedScenario) -> None:
     assert a.name == b.name
     assert a.world == b.world

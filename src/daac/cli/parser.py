@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from typing import Any, NoReturn
 
 from daac import argtypes as A
@@ -18,6 +19,7 @@ from daac.cli.commands import (
     _cmd_sweep,
     _cmd_train,
 )
+from daac.errors import did_you_mean
 from daac.eval.setups import BENCH_ROWS, DEFAULT_SETUP, POLICY_NAMES, SETUPS
 
 SKILLS = ("goal", "avoid", "e2e")  # what `daac train` trains: the two skills and the baseline
@@ -126,7 +128,16 @@ class _Parser(argparse.ArgumentParser):
         message = (
             message.replace("argument ", "", 1) if message.startswith("argument ") else message
         )
+        choice = _INVALID_CHOICE.search(message)  # a typo of a subcommand or a choices option
+        if choice is not None:
+            options = re.findall(r"'([^']*)'", choice["options"]) or choice["options"].split(", ")
+            hint = did_you_mean(choice["value"], options)
+            message += f"; {hint}" if hint else ""
         self.exit(2, f"daac: error: {message} (see {self.prog} --help)\n")
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: '(?P<value>[^']*)' \(choose from (?P<options>.*)\)")
+"""argparse's words for a value not among an option's choices (Python 3.11-3.13)."""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -38,6 +38,7 @@ import math
 import os
 import sys
 import weakref
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ from pydantic import ValidationError
 from daac._schema_errors import translate
 from daac._yaml import FlowDict, FlowList, ScenarioDumper, read_yaml_mapping
 from daac.errors import DaacInputError
+from daac.sim import constants as C
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.occupancy import OccupancyGrid, load_ros_map
 from daac.sim.scenario import Episode, ListedScenario
@@ -113,6 +115,24 @@ def _load_map(text: str, path: Path, file: str) -> OccupancyGrid:
 
 def _fmt(p: tuple[float, ...]) -> str:
     return "[" + ", ".join(f"{v:g}" for v in p) + "]"
+
+
+def _check_leg(
+    before: Sequence[float], goal: Sequence[float], i: int, j: int, file: str | Path | None
+) -> None:
+    """A goal farther than the reach distance c_reach^g (eq. 10, ``C.C_REACH``) from the start, or
+    from the goal before it: nearer, it counts as reached without a step driven (an
+    episode that succeeds at once, with SPL 0)."""
+    gap = math.dist(before[:2], goal)
+    if gap <= C.C_REACH:
+        after = "the start" if j == 0 else f"goals[{j - 1}]"
+        raise DaacInputError(
+            f"is {gap:.3g} m from {after}, within the reach distance {C.C_REACH:g} m: it"
+            " would count as reached at once",
+            file=file,
+            field=f"episodes[{i}].goals[{j}]",
+            expected=f"a goal more than {C.C_REACH:g} m from {after}",
+        )
 
 
 def _check_point(
@@ -252,6 +272,7 @@ def load_scenario_file(path: str | Path) -> ListedScenario:
         _check_point(world, start[:2], f"episodes[{i}].start", file, robot.radius, names)
         for j, goal in enumerate(goals):
             _check_point(world, goal, f"episodes[{i}].goals[{j}]", file, None, names)
+            _check_leg(goals[j - 1] if j else start[:2], goal, i, j, file)
         episodes.append(Episode(world=world, start=start, goals=goals, known_world=known))
     eps = tuple(episodes)
 
