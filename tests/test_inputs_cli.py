@@ -215,7 +215,7 @@ def test_export_help_shows_defaults_and_lam_is_checked(capsys: pytest.CaptureFix
     res = in_process(capsys, "export", "--help")
     assert (
         res.returncode == 0
-        and "--lam LAM             lambda of --rule fixed (default: 1.0)" in res.stdout
+        and "--lam LAM             lambda >= 0 of --rule fixed (default: 1.0)" in res.stdout
     )
     one_line_error(in_process(capsys, "export", "--out", "x", "--lam", "nan"), "--lam", "finite")
 

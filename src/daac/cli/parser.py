@@ -225,7 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="eq. (18): clip the Avoidance network's scan to this (metres; 'none' = raw scan;"
         " default: the setup's)",
     )
-    e.add_argument("--lam", type=A.LAM, help=f"lambda of --policy fixed (default: {A.LAM_DEFAULT})")
+    e.add_argument(
+        "--lam", type=A.LAM, help=f"lambda >= 0 of --policy fixed (default: {A.LAM_DEFAULT})"
+    )
     e.add_argument("--shield", action="store_true", help="check every action (daac.safety)")
     e.add_argument(
         "--shield-actions",
@@ -296,7 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out", required=True, help="folder to write (daac.runtime.Navigator.load)")
     x.add_argument("--setup", default=DEFAULT_SETUP, help=f"avoid net + constants: {setups}")
     x.add_argument("--rule", default="daac", help="daac | qd | goal | avoid | fixed")
-    x.add_argument("--lam", type=A.LAM, help=f"lambda of --rule fixed (default: {A.LAM_DEFAULT})")
+    x.add_argument(
+        "--lam", type=A.LAM, help=f"lambda >= 0 of --rule fixed (default: {A.LAM_DEFAULT})"
+    )
     x.add_argument(
         "--planner-c-t",
         type=A.real(),
