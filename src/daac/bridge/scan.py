@@ -36,7 +36,13 @@ from typing import Protocol
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.runtime.inputs import finite_number
 from daac.runtime.navigator import LidarLayout
+
+# |yaw_offset| beyond which a lidar's heading is refused: one turn either way, with the
+# slack PHI_G_BOUND has (1e-3 rad) so that a rounded 6.2832 passes. A heading in degrees
+# (180 for a lidar facing backwards) is beyond it unless it is a few degrees.
+LIDAR_YAW_BOUND: float = 2.0 * math.pi + 1e-3
 
 
 class LaserScanLike(Protocol):
@@ -60,8 +66,10 @@ class ScanAdapter:
     Args:
         layout: the beams the network reads (``Navigator.lidar``).
         yaw_offset: the lidar's heading in the robot frame, radians (0 = facing
-            ahead; pi for a lidar mounted backwards).
-        max_invalid: largest share of network beams allowed to lack a valid reading.
+            ahead; pi for a lidar mounted backwards), within [-2 pi, 2 pi]
+            (:data:`LIDAR_YAW_BOUND`); refused as ``lidar_yaw``, the nodes' parameter.
+        max_invalid: largest share of network beams allowed to lack a valid reading,
+            in [0, 1) (1 would take a scan with one valid beam).
         field: how errors name the input (e.g. the ROS topic).
     """
 
@@ -73,7 +81,13 @@ class ScanAdapter:
         field: str = "scan",
     ) -> None:
         self.layout = layout
-        self.yaw_offset = float(yaw_offset)
+        self.yaw_offset = _lidar_yaw(yaw_offset)
+        if not (finite_number(max_invalid, lo=0.0) and max_invalid < 1.0):
+            raise DaacInputError(
+                f"{max_invalid!r}",
+                field="max_invalid",
+                expected="a share in [0, 1) of the network's beams (0.25: a quarter)",
+            )
         self.max_invalid = float(max_invalid)
         self.field = field
         self._key: tuple[float, float, int, float] | None = None
@@ -160,6 +174,26 @@ class ScanAdapter:
             out = _fill_gaps(out, bad)
         lo, hi = self.layout.range_min, self.layout.range_max
         return np.clip(out, lo, hi).astype(np.float32)
+
+
+def _lidar_yaw(value: object) -> float:
+    """The lidar's heading ``value`` in radians, or one DaacInputError naming ``lidar_yaw``:
+    NaN or inf would make every beam read free (no reading is near a NaN angle), and
+    degrees would turn the scan silently."""
+    if not finite_number(value):
+        raise DaacInputError(
+            f"{value!r}",
+            field="lidar_yaw",
+            expected="the lidar's heading on the robot, a finite number of radians",
+        )
+    if abs(value) > LIDAR_YAW_BOUND:
+        raise DaacInputError(
+            f"{value:g} rad is outside [-2 pi, 2 pi]",
+            field="lidar_yaw",
+            expected=f"radians; degrees? {value:g} deg is {math.radians(value):.4f} rad"
+            " (pi: a lidar facing backwards)",
+        )
+    return float(value)
 
 
 def _fill_gaps(out: np.ndarray, bad: np.ndarray) -> np.ndarray:
