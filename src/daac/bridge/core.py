@@ -33,6 +33,7 @@ import numpy as np
 
 from daac.bridge.scan import LaserScanLike, ScanAdapter
 from daac.errors import DaacInputError
+from daac.runtime.inputs import finite_number, real_number
 from daac.runtime.navigator import Decision, Navigator
 from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, PathFollower, densify
 
@@ -40,6 +41,9 @@ from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, PathFollower, densify
 SCAN_TIMEOUT: float = 0.35
 ODOM_TIMEOUT: float = 0.35
 HELD_MAX: int = 16  # goals / paths kept while waiting for the first odometry
+# Metres: the largest coordinate of a goal, path point or pose. The networks read float32,
+# so a goal beyond float32's range reaches them as inf, and every decision is refused.
+COORD_MAX: float = float(np.finfo(np.float32).max)
 # A shield: (scan on the layout (beams,), the decision of one robot) -> action to run. It
 # may carry ``actions``, the (v, w) table its indices refer to (a shield with recovery
 # actions returns indices beyond the navigator's), and ``reset()``, its memory of the
@@ -111,10 +115,13 @@ class NavBridge:
 
     Args:
         nav: the exported navigator.
-        scan_timeout / odom_timeout: seconds after which a message is stale.
-        c_reach: metres at which a goal counts as reached (default: the export's task.c_reach).
-        yaw_offset: the lidar's heading in the robot frame, radians.
-        max_invalid: share of network beams a scan may lack a valid reading for.
+        scan_timeout / odom_timeout: seconds after which a message is stale (> 0: NaN
+            or inf would turn the watchdog off).
+        c_reach: metres at which a goal counts as reached, > 0 (default: the export's
+            task.c_reach).
+        yaw_offset: the lidar's heading in the robot frame, radians within [-2 pi, 2 pi]
+            (``lidar_yaw``, :class:`~daac.bridge.scan.ScanAdapter`).
+        max_invalid: share of network beams a scan may lack a valid reading for, in [0, 1).
         shield: optional :data:`ActionFilter` run on every decision (its
             ``actions`` table, if it has one, turns its indices into velocities).
         queue_goals: a new goal joins the queue (True, Fig. 9's successive goals)
@@ -126,6 +133,11 @@ class NavBridge:
     pending goals, and a goal (:meth:`add_goal`, :meth:`on_goal`) clears the path.
     While a path leads, the navigator decides with the export's planner c_T
     (:meth:`~daac.runtime.Navigator.behind_planner`; its c_T where it has none).
+
+    A parameter out of its range is one DaacInputError naming it, at construction; a
+    goal, path point or pose that is not finite (or is beyond float32's range,
+    :data:`COORD_MAX`) and a time ``now`` that is not finite are refused where they come
+    in, so the watchdog and the goal test never compare against NaN.
     """
 
     def __init__(
@@ -142,15 +154,18 @@ class NavBridge:
         scan_field: str = "scan",
         lookahead: float = LOOKAHEAD,
     ) -> None:
-        number = isinstance(lookahead, int | float) and not isinstance(lookahead, bool)
-        if not (number and math.isfinite(lookahead) and lookahead > 0):
-            raise DaacInputError(f"{lookahead!r}", field="lookahead", expected="a number > 0 (m)")
+        self.lookahead = _positive(lookahead, "lookahead", "m")
+        self.scan_timeout = _positive(scan_timeout, "scan_timeout", "s")
+        self.odom_timeout = _positive(odom_timeout, "odom_timeout", "s")
+        if c_reach is None:
+            self.c_reach = float(nav.task.get("c_reach", 0.3))
+        else:
+            self.c_reach = _positive(
+                c_reach, "c_reach", "m", ", or none for the export's task.c_reach"
+            )
         self.nav = nav
         self.path_nav = nav.behind_planner()
-        self.lookahead = float(lookahead)
         self.adapter = ScanAdapter(nav.lidar, yaw_offset, max_invalid, field=scan_field)
-        self.scan_timeout, self.odom_timeout = float(scan_timeout), float(odom_timeout)
-        self.c_reach = float(c_reach if c_reach is not None else nav.task.get("c_reach", 0.3))
         self.shield = shield
         table = getattr(shield, "actions", None)  # the shield's (v, w) table, if its own
         self.shield_actions = None if table is None else tuple(map(tuple, table))
@@ -170,18 +185,27 @@ class NavBridge:
 
     # -- inputs -----------------------------------------------------------------------
     def on_scan(self, msg: LaserScanLike, now: float) -> np.ndarray:
-        """Take a scan; raises DaacInputError (and keeps the previous one) if it is refused."""
+        """Take a scan received at ``now``; raises DaacInputError (and keeps the previous
+        one) if it is refused."""
         try:
+            when = _time(now)
             ranges = self.adapter.convert(msg)
         except Exception:
             self.refused_scans += 1
             raise
-        self.scan, self.scan_time = ranges, float(now)
+        self.scan, self.scan_time = ranges, when
         return ranges
 
     def on_odom(self, x: float, y: float, yaw: float, now: float) -> None:
-        """Take the robot's pose (x, y metres, yaw radians) in the goals' frame."""
-        self.pose, self.odom_time = (float(x), float(y), float(yaw)), float(now)
+        """Take the robot's pose (x, y metres, yaw radians) in the goals' frame, received at
+        ``now``. A pose that is not finite (or beyond :data:`COORD_MAX`) is one
+        DaacInputError naming ``odom``, and the previous pose is kept with its time, so the
+        watchdog stops the robot if the odometry stays bad (a NaN pose would have had
+        every goal count as reached)."""
+        when = _time(now)
+        pose = (_coordinate(x, "x", "odom"), _coordinate(y, "y", "odom"))
+        heading = _coordinate(yaw, "yaw", "odom", "a finite heading in radians")
+        self.pose, self.odom_time = (*pose, heading), when
         if self._reached_end is not None:  # left the last path's end: it may be reached anew
             rx, ry = self._reached_end
             if math.hypot(self.pose[0] - rx, self.pose[1] - ry) > self.c_reach:
@@ -189,12 +213,16 @@ class NavBridge:
 
     def add_goal(self, x: float, y: float) -> None:
         """Queue a goal (or replace the pending ones, with ``queue_goals=False``); a path
-        being followed is dropped."""
+        being followed is dropped. A goal that is not finite, or is beyond float32's
+        range (:data:`COORD_MAX`), is one DaacInputError naming ``goal``, and nothing
+        changes: queued, it would have had every decision refused (inf) or been reached
+        at once (NaN)."""
+        goal = (_coordinate(x, "x", "goal"), _coordinate(y, "y", "goal"))
         if not self.queue_goals:
             self.goals.clear()
         self.path = None
         self._reached_end = None
-        self.goals.append((float(x), float(y)))
+        self.goals.append(goal)
 
     def clear_goals(self) -> None:
         self.goals.clear()
@@ -241,9 +269,17 @@ class NavBridge:
         is empty (the odometry's frame is not known yet) and judged by
         :meth:`release_held` once it is; a leading ``/`` (ROS 1 style) does not count.
         The reply is what a node logs and publishes; a goal that ends a path being
-        followed says so (``"path cleared": true``)."""
+        followed says so (``"path cleared": true``). A goal :meth:`add_goal` refuses (NaN,
+        inf, beyond float32) is refused in any frame, as :meth:`on_path` refuses such
+        points (``{"event": "goal refused", "error": ...}``)."""
+        try:
+            x, y = _coordinate(x, "x", "goal"), _coordinate(y, "y", "goal")
+        except DaacInputError as exc:
+            return GoalReply(
+                True, f"daac: goal refused: {exc}", {"event": "goal refused", "error": str(exc)}
+            )
         if _early(frame, pose_frame, self.pose is not None):
-            return self._hold("goal", (float(x), float(y)), frame)
+            return self._hold("goal", (x, y), frame)
         refused = _refuse("goal", frame, pose_frame)
         if refused is not None:
             return refused
@@ -325,7 +361,9 @@ class NavBridge:
 
     # -- outputs ----------------------------------------------------------------------
     def stale(self, now: float) -> str | None:
-        """The watchdog: why the robot must not move now, or None."""
+        """The watchdog: why the robot must not move now, or None; a ``now`` that is not
+        finite is one DaacInputError (a NaN time would never be stale)."""
+        now = _time(now)
         if self.scan is None:
             return "waiting for scan"
         if self.pose is None:
@@ -454,8 +492,50 @@ def _path_points(points: Any) -> np.ndarray:
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise bad
     if not np.isfinite(pts).all():
-        raise DaacInputError("a path point is NaN or inf", field="path", expected="finite x, y")
+        raise DaacInputError("a path point is NaN or inf", field="path", expected=_COORDS)
+    if pts.size and np.abs(pts).max() > COORD_MAX:
+        raise DaacInputError(
+            f"a path point holds {np.abs(pts).max():g}, beyond float32's range",
+            field="path",
+            expected=_COORDS,
+        )
     return pts
+
+
+_COORDS = f"finite x, y in metres, within float32's range (|x|, |y| <= {COORD_MAX:.4g})"
+
+
+def _coordinate(value: object, name: str, field: str, expected: str = _COORDS) -> float:
+    """``value``, the ``name`` (x, y, yaw) of a goal or pose, as a float; one DaacInputError
+    naming ``field`` unless it is a real number, finite and within :data:`COORD_MAX`."""
+    if isinstance(value, np.integer):
+        value = int(value)
+    if not real_number(value):
+        problem = f"{name} is {value!r}, not a number"
+    elif not math.isfinite(value):
+        problem = f"{name} is {value}"
+    elif abs(value) > COORD_MAX:
+        problem = f"{name} is {value:g}, beyond float32's range"
+    else:
+        return float(value)
+    raise DaacInputError(problem, field=field, expected=expected)
+
+
+def _positive(value: object, field: str, unit: str, default: str = "") -> float:
+    """The parameter ``field`` as a float, or one DaacInputError: a finite number > 0."""
+    if not finite_number(value, lo_open=0.0):
+        raise DaacInputError(f"{value!r}", field=field, expected=f"a number > 0 ({unit}){default}")
+    return float(value)
+
+
+def _time(now: object) -> float:
+    """A time ``now`` (the caller's clock, seconds) as a float, or one DaacInputError:
+    a NaN or infinite time would keep every message fresh, the watchdog off."""
+    if not finite_number(now):
+        raise DaacInputError(
+            f"{now!r}", field="now", expected="a finite time in seconds (the node's clock)"
+        )
+    return float(now)
 
 
 def _early(frame: str, pose_frame: str, has_pose: bool) -> bool:
