@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from daac.bridge import NavBridge, layout_scan
+from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
 from daac.eval.factory import setup_named
-from daac.ros.node_core import Logs, NodeCore
+from daac.ros.node_core import Logs, NodeCore, c_reach_param, rate_param
 from daac.runtime import Navigator
 
 
@@ -28,6 +29,11 @@ from daac.runtime import Navigator
 def nav(tmp_path_factory: pytest.TempPathFactory) -> Navigator:
     folder: Path = tmp_path_factory.mktemp("nav") / "seek"
     return Navigator.load(export_navigator(folder, setup_named("seek")), backend="numpy")
+
+
+def strict(constant: str) -> None:
+    """json.loads' hook for NaN / Infinity: strict JSON (rosbridge, JavaScript) has none."""
+    raise AssertionError(f"status JSON holds a bare {constant}")
 
 
 class Node:
@@ -47,7 +53,7 @@ class Node:
             clock=lambda: self.t,
             log=Logs(logger("info"), logger("warning"), logger("error")),
             send=lambda v, w: self.sent.append((v, w)),
-            status=lambda text: self.events.append(json.loads(text)),
+            status=lambda text: self.events.append(json.loads(text, parse_constant=strict)),
             goal_frame=goal_frame,
             say_stops=say_stops,
         )
@@ -194,3 +200,158 @@ def test_a_bad_scan_is_refused_and_the_watchdog_stops_once(nav: Navigator) -> No
     assert node.lines("warning") == ["daac: watchdog: stale scan, velocity zeroed"]
     core.on_decide()  # the decision timer stops too, without a second watchdog event
     assert node.sent[-1] == (0.0, 0.0) and node.kinds().count("watchdog") == 1
+
+
+def test_a_goal_at_inf_is_refused_and_the_robot_drives_on_to_the_one_before(nav: Navigator) -> None:
+    """Before, the inf goal was queued: once it was next, every decision raised, nothing was
+    published and the robot kept its 0.4 m/s (the watchdog saw fresh scans)."""
+    node = Node(nav)
+    core = node.core
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    core.on_goal(goal(3.0, 0.0))
+    for x in (math.inf, 1e39, math.nan):
+        core.on_goal(goal(x, 0.0))
+        refused = node.events[-1]
+        assert refused["event"] == "goal refused" and refused["error"].startswith("goal: x is ")
+        assert node.lines("error")[-1].startswith("daac: goal refused: goal: x is ")
+    assert list(core.bridge.goals) == [(3.0, 0.0)]
+    core.on_decide()
+    assert node.sent[-1][0] > 0.0 and node.kinds().count("goal reached") == 0
+
+
+def test_a_refused_decision_publishes_a_stop_said_once(
+    nav: Navigator, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Before, the DaacInputError left on_decide: the last velocity stayed on."""
+    node = Node(nav)
+    core = node.core
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    core.on_goal(goal(3.0, 0.0))
+    core.on_decide()
+    assert node.sent[-1][0] > 0.0
+    real = core.bridge.decide
+
+    def refuse(now: float) -> Any:
+        raise DaacInputError("scan or goal holds NaN or inf", field="scan/goal")
+
+    monkeypatch.setattr(core.bridge, "decide", refuse)
+    core.on_decide()
+    core.on_decide()
+    assert node.sent[-2:] == [(0.0, 0.0)] * 2
+    assert node.events[-1] == {
+        "event": "decision refused",
+        "error": "scan/goal: scan or goal holds NaN or inf",
+        "time": 0.0,
+    }
+    assert node.kinds().count("decision refused") == 1
+    assert node.lines("error") == [
+        "daac: decision refused, velocity zeroed: scan/goal: scan or goal holds NaN or inf"
+    ]
+    monkeypatch.setattr(core.bridge, "decide", real)
+    core.on_decide()  # decides again: drives, and a later refusal is said anew
+    assert node.sent[-1][0] > 0.0
+    monkeypatch.setattr(core.bridge, "decide", refuse)
+    core.on_decide()
+    assert node.sent[-1] == (0.0, 0.0) and node.kinds().count("decision refused") == 2
+
+
+def test_any_other_exception_in_a_decision_stops_the_robot_first(
+    nav: Navigator, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    node = Node(nav)
+    core = node.core
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    core.on_goal(goal(3.0, 0.0))
+    core.on_decide()
+    assert node.sent[-1][0] > 0.0
+
+    def crash(now: float) -> Any:
+        raise RuntimeError("onnxruntime failed")
+
+    monkeypatch.setattr(core.bridge, "decide", crash)
+    with pytest.raises(RuntimeError, match="onnxruntime"):
+        core.on_decide()
+    assert node.sent[-1] == (0.0, 0.0) and core.last.reason == "decision failed"
+
+
+def test_a_nan_pose_is_refused_and_the_watchdog_stops_the_robot(nav: Navigator) -> None:
+    """Before, a NaN odometry pose had the goal at (3, 0) "reached" at once and dropped, and
+    the status topic got '"distance": NaN', which strict JSON parsers refuse."""
+    node = Node(nav)
+    core = node.core
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    core.on_goal(goal(3.0, 0.0))
+    node.t = 0.1
+    core.on_odom(odom(math.nan, 0.0, 0.0))
+    assert node.events[-1] == {
+        "event": "odom refused",
+        "error": node.events[-1]["error"],
+        "time": 0.1,
+    }
+    assert node.events[-1]["error"].startswith("odom: x is nan (expected finite x, y in metres")
+    assert node.lines("error")[-1].startswith("daac: odometry refused: odom: x is nan")
+    core.on_scan(scan(nav))
+    core.on_decide()
+    assert node.sent[-1][0] > 0.0 and list(core.bridge.goals) == [(3.0, 0.0)]
+    node.t = 0.5
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, math.nan))  # a NaN quaternion: its yaw is refused too
+    core.on_watchdog()
+    assert node.sent[-1] == (0.0, 0.0)
+    assert node.events[-1] == {"event": "watchdog", "reason": "stale odom", "time": 0.5}
+
+
+def test_status_events_are_strict_json(nav: Navigator) -> None:
+    texts: list[str] = []
+    core = NodeCore(
+        NavBridge(nav),
+        clock=lambda: 0.0,
+        log=Logs(print, print, print),
+        send=lambda v, w: None,
+        status=texts.append,
+    )
+    core.status({"event": "x", "goal": [math.nan, 1.0], "time": math.inf, "d": np.float32(2)})
+    assert texts == ['{"event": "x", "goal": [null, 1.0], "time": null, "d": 2.0}']
+
+
+def test_a_clock_that_is_not_finite_stops_the_robot(nav: Navigator) -> None:
+    """Before, a NaN time kept the scan and odometry fresh: the watchdog never fired."""
+    node = Node(nav)
+    core = node.core
+    core.on_scan(scan(nav))
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    core.on_goal(goal(3.0, 0.0))
+    core.on_decide()
+    assert node.sent[-1][0] > 0.0
+    node.t = math.nan
+    core.on_watchdog()
+    core.on_watchdog()
+    assert node.sent[-1] == (0.0, 0.0) and core.last.reason == "decision refused"
+    refused = node.events[-1]
+    assert refused["event"] == "decision refused" and refused["time"] is None
+    assert refused["error"].startswith("now: nan (expected a finite time in seconds")
+    core.on_scan(scan(nav))  # the scan and odometry are refused too, not taken as fresh
+    core.on_odom(odom(0.0, 0.0, 0.0))
+    assert node.kinds()[-2:] == ["scan refused", "odom refused"]
+    core.on_decide()
+    assert node.sent[-1] == (0.0, 0.0) and node.kinds().count("decision refused") == 1
+
+
+def test_both_nodes_read_c_reach_and_the_rates_by_one_rule(nav: Navigator) -> None:
+    """ROS 2 took c_reach <= 0 as the export's, ROS 1 passed it on (a goal never reached):
+    now unset or 0 is the export's in both, and below 0 (or NaN) one error naming it."""
+    for unset in (None, 0, 0.0):
+        assert NavBridge(nav, c_reach=c_reach_param(unset)).c_reach == nav.task["c_reach"]
+    assert NavBridge(nav, c_reach=c_reach_param(0.5)).c_reach == 0.5
+    for bad in (-1.0, math.nan, math.inf, "0.3"):
+        with pytest.raises(DaacInputError, match=r"^c_reach: "):
+            NavBridge(nav, c_reach=c_reach_param(bad))
+    assert rate_param(5, "rate") == 5.0
+    for bad in (0.0, -20.0, math.nan, math.inf, "20"):
+        with pytest.raises(DaacInputError) as err:
+            rate_param(bad, "watchdog_rate")
+        assert str(err.value) == f"watchdog_rate: {bad!r} (expected a number > 0 (per second))"

@@ -70,7 +70,8 @@ class Command:
     Attributes:
         v, w: linear (m/s) and angular (rad/s) velocity.
         reason: ``drive``, ``no goal``, ``stale scan``, ``stale odom``,
-            ``waiting for scan``, ``waiting for odom`` or ``goal reached``.
+            ``waiting for scan``, ``waiting for odom`` or ``goal reached``
+            (a node's own stops: ``decision refused``, ``decision failed``).
         action: the action index when driving, else None.
         lam: DAAC's lambda (w_o / w_g) of the decision, else None.
         d_g, phi_g: the current goal in the robot frame, if any (on a path: the
@@ -154,13 +155,13 @@ class NavBridge:
         scan_field: str = "scan",
         lookahead: float = LOOKAHEAD,
     ) -> None:
-        self.lookahead = _positive(lookahead, "lookahead", "m")
-        self.scan_timeout = _positive(scan_timeout, "scan_timeout", "s")
-        self.odom_timeout = _positive(odom_timeout, "odom_timeout", "s")
+        self.lookahead = positive_number(lookahead, "lookahead", "m")
+        self.scan_timeout = positive_number(scan_timeout, "scan_timeout", "s")
+        self.odom_timeout = positive_number(odom_timeout, "odom_timeout", "s")
         if c_reach is None:
             self.c_reach = float(nav.task.get("c_reach", 0.3))
         else:
-            self.c_reach = _positive(
+            self.c_reach = positive_number(
                 c_reach, "c_reach", "m", ", or none for the export's task.c_reach"
             )
         self.nav = nav
@@ -379,7 +380,7 @@ class NavBridge:
         events: list[dict[str, Any]] = []
         why = self.stale(now)
         if why is not None:
-            return self._halt(Command(0.0, 0.0, why))
+            return self.halt(Command(0.0, 0.0, why))
         assert self.pose is not None and self.scan is not None
         x, y, yaw = self.pose
         if self.path is not None:
@@ -403,7 +404,7 @@ class NavBridge:
             )
         if not self.goals:
             reason = "goal reached" if events else "no goal"
-            return self._halt(Command(0.0, 0.0, reason, events=events))
+            return self.halt(Command(0.0, 0.0, reason, events=events))
         return self._drive(self.nav, d_g, phi_g, events)
 
     def _follow(self, f: PathFollower, x: float, y: float, yaw: float, now: float) -> Command:
@@ -416,7 +417,7 @@ class NavBridge:
             self.reached += 1
             event = {"event": "goal reached", "goal": [gx, gy], "distance": round(d_end, 3)}
             event.update(reached=self.reached, remaining=0, path=True, time=now)
-            return self._halt(Command(0.0, 0.0, "goal reached", events=[event]))
+            return self.halt(Command(0.0, 0.0, "goal reached", events=[event]))
         xy = np.array([x, y])
         if self._path_new:  # a new path (or the same one sent again): start where the robot is
             if len(f.path) == 1:  # one point: the path from the robot to it
@@ -454,8 +455,9 @@ class NavBridge:
             v, w, "drive", action, float(d.lam[0]), d_g, phi_g, events, shielded=shielded
         )
 
-    def _halt(self, cmd: Command) -> Command:
-        """A stop: the shield's memory of the robot's motion (if it has one) is stale now."""
+    def halt(self, cmd: Command) -> Command:
+        """``cmd``, a stop: the shield's memory of the robot's motion (if it has one) is
+        stale now. A node stopping the robot on its own (a refused decision) calls it too."""
         reset = getattr(self.shield, "reset", None)
         if callable(reset):
             reset()
@@ -521,8 +523,9 @@ def _coordinate(value: object, name: str, field: str, expected: str = _COORDS) -
     raise DaacInputError(problem, field=field, expected=expected)
 
 
-def _positive(value: object, field: str, unit: str, default: str = "") -> float:
-    """The parameter ``field`` as a float, or one DaacInputError: a finite number > 0."""
+def positive_number(value: object, field: str, unit: str, default: str = "") -> float:
+    """The parameter ``field`` (in ``unit``) as a float, or one DaacInputError naming it:
+    a finite number > 0 (a NaN or infinite timeout, or rate, turns the watchdog off)."""
     if not finite_number(value, lo_open=0.0):
         raise DaacInputError(f"{value!r}", field=field, expected=f"a number > 0 ({unit}){default}")
     return float(value)

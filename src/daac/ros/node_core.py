@@ -7,6 +7,11 @@ velocity commands, log lines and JSON status events. The nodes (:mod:`daac.ros.r
 :mod:`daac.ros.ros2`) keep only their glue: parameters, topics, timers, and the clock,
 logger and publishers handed in here. No rospy or rclpy is imported, so
 tests/test_ros_node_core.py runs this on plain Python objects.
+
+No callback lets an exception leave the last velocity standing: a decision the bridge
+refuses (:class:`~daac.errors.DaacInputError`) publishes a stop, logged and put on the
+status topic; any other exception publishes a stop before it propagates. Status events
+are strict JSON (:func:`daac._json_safe.json_safe`: NaN and inf are null).
 """
 
 from __future__ import annotations
@@ -17,8 +22,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from daac._json_safe import json_safe
 from daac.bridge import Command, GoalReply, NavBridge, yaw_from_quaternion
+from daac.bridge.core import positive_number
 from daac.errors import DaacInputError
+from daac.runtime.inputs import real_number
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,7 @@ class NodeCore:
         self.lock = threading.Lock()
         self.last = Command(0.0, 0.0, "start")
         self.last_reason = ""
+        self.refusal = ""  # the last refused decision's error, said once until it changes
 
     @property
     def pose_frame(self) -> str:
@@ -71,8 +80,9 @@ class NodeCore:
         return self.goal_frame or self.odom_frame
 
     def status(self, event: dict[str, Any]) -> None:
-        """Publish ``event`` on the status topic as JSON."""
-        self.publish_status(json.dumps(event))
+        """Publish ``event`` on the status topic as strict JSON (no bare NaN or Infinity,
+        which rosbridge and JavaScript parsers refuse)."""
+        self.publish_status(json.dumps(json_safe(event), allow_nan=False))
 
     def report(self, reply: GoalReply) -> None:
         """Log and publish what the bridge made of a goal or path (nothing if quiet)."""
@@ -91,13 +101,21 @@ class NodeCore:
             self.status({"event": "scan refused", "error": str(exc), "time": now})
 
     def on_odom(self, msg: Any) -> None:
-        """An Odometry: the pose and its frame; goals / paths held until now are judged."""
+        """An Odometry: the pose and its frame; goals / paths held until now are judged. A
+        pose the bridge refuses (NaN, inf) is logged and put on the status topic; the
+        previous pose stays, so the watchdog stops the robot if the odometry stays bad."""
+        now = self.clock()
         q, pos = msg.pose.pose.orientation, msg.pose.pose.position
         yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        with self.lock:
-            self.odom_frame = msg.header.frame_id
-            self.bridge.on_odom(pos.x, pos.y, yaw, self.clock())
-            replies = self.bridge.release_held(self.pose_frame)
+        try:
+            with self.lock:
+                self.bridge.on_odom(pos.x, pos.y, yaw, now)
+                self.odom_frame = msg.header.frame_id
+                replies = self.bridge.release_held(self.pose_frame)
+        except DaacInputError as exc:
+            self.log.error(f"daac: odometry refused: {exc}")
+            self.status({"event": "odom refused", "error": str(exc), "time": now})
+            return
         for reply in replies:  # goals / paths that came before the first odometry
             self.report(reply)
 
@@ -124,10 +142,21 @@ class NodeCore:
         self.last = cmd
 
     def on_decide(self, _event: Any = None) -> None:
-        """The decision timer: one command, goals reached, and the decision's log line."""
+        """The decision timer: one command, goals reached, and the decision's log line. A
+        decision the bridge refuses is a stop (:meth:`refused`); any other exception
+        publishes a stop first, then propagates (a rospy timer that raises never ticks
+        again, and the last velocity must not stay on)."""
         now = self.clock()
-        with self.lock:
-            cmd = self.bridge.decide(now)
+        try:
+            with self.lock:
+                cmd = self.bridge.decide(now)
+        except DaacInputError as exc:
+            self.refused(exc, now)
+            return
+        except Exception:
+            self.publish(Command(0.0, 0.0, "decision failed"))
+            raise
+        self.refusal = ""
         self.publish(cmd)
         for e in cmd.events:
             self.log.info(f"daac: goal {e['goal']} reached, {e['remaining']} to go")
@@ -145,7 +174,42 @@ class NodeCore:
     def on_watchdog(self, _event: Any = None) -> None:
         """The watchdog timer: zero the velocity once the scan or odometry is stale."""
         now = self.clock()
-        with self.lock:
-            why = self.bridge.stale(now)
+        try:
+            with self.lock:
+                why = self.bridge.stale(now)
+        except DaacInputError as exc:  # the clock is not finite
+            if not self.last.is_stop:
+                self.refused(exc, now)
+            return
         if why is not None and not self.last.is_stop:
             self.publish(Command(0.0, 0.0, why))
+
+    def refused(self, exc: DaacInputError, now: float) -> None:
+        """Stop the robot for a decision the bridge refused (``exc``): the stop is sent every
+        time, the error logged and put on the status topic once until it changes."""
+        with self.lock:
+            cmd = self.bridge.halt(Command(0.0, 0.0, "decision refused"))
+        self.publish(cmd)
+        if str(exc) != self.refusal:
+            self.log.error(f"daac: decision refused, velocity zeroed: {exc}")
+            self.status({"event": "decision refused", "error": str(exc), "time": now})
+        self.refusal = str(exc)
+        self.last_reason = cmd.reason
+
+
+def c_reach_param(value: Any) -> Any:
+    """The nodes' ``c_reach`` parameter as :class:`~daac.bridge.NavBridge` takes it, one rule
+    for both nodes: unset (ROS 1's default) or 0 (ROS 2's, since a ROS 2 parameter needs a
+    typed default) is the export's task.c_reach (None); anything else is passed on, and
+    the bridge refuses all but a finite number > 0 (a negative value is an error in both
+    nodes: ROS 2 took the export's, ROS 1 never reached a goal)."""
+    if value is None or (real_number(value) and value == 0):
+        return None
+    return value
+
+
+def rate_param(value: Any, name: str) -> float:
+    """A node's timer rate ``name`` (``rate``, ``watchdog_rate``; per second) as a float, or
+    one DaacInputError naming it: a finite number > 0 (0 would divide by zero, NaN or inf
+    leave the timer, the watchdog's too, without a period)."""
+    return positive_number(value, name, "per second")
