@@ -19,10 +19,10 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     backend        auto | numpy | onnxruntime
     rate           decisions per second (default 1 / the export's dt = 5)
     watchdog_rate  staleness checks per second (20)
-    scan_timeout / odom_timeout   seconds (0.35)
-    c_reach        metres at which a goal is reached (the export's, 0.3)
-    lidar_yaw      the lidar's heading on the robot, radians (0)
-    max_invalid    share of beams a scan may lack a reading for (0.25)
+    scan_timeout / odom_timeout   seconds, > 0 (0.35)
+    c_reach        metres at which a goal is reached, > 0 (unset or 0: the export's, 0.3)
+    lidar_yaw      the lidar's heading on the robot, radians in [-2 pi, 2 pi] (0)
+    max_invalid    share of beams a scan may lack a reading for, in [0, 1) (0.25)
     queue_goals    true: goals queue up (Fig. 9); false: a new goal replaces them
     goals          [[x, y], ...] queued at start, in the odometry frame
     goal_frame     frame goals and paths must be in (default: the odometry's frame_id)
@@ -31,17 +31,20 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     shield_actions with shield: an action set extending the export's whose extra actions
                    only the shield runs (recovery: spin-stop = stop, rotate in place; "")
     scan_topic, odom_topic, goal_topic, path_topic, cmd_vel_topic, status_topic
+
+A parameter out of its range stops the node at start with one error naming it
+(:class:`~daac.bridge.NavBridge` checks the bridge's, :func:`rate_param` the rates).
 """
 
 from __future__ import annotations
 
 import sys
 
-from daac.bridge import NavBridge
+from daac.bridge import ODOM_TIMEOUT, SCAN_TIMEOUT, NavBridge
 from daac.errors import DaacInputError
 from daac.ros._ros1 import import_rospy
 from daac.ros.cache import default_navigator
-from daac.ros.node_core import Logs, NodeCore
+from daac.ros.node_core import Logs, NodeCore, c_reach_param, rate_param
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 from daac.runtime.path import LOOKAHEAD
@@ -62,20 +65,20 @@ class Ros1Navigator:
         folder = p("navigator", "") or str(default_navigator())
         self.nav = Navigator.load(folder, backend=p("backend", "auto"))
         scan_topic = p("scan_topic", "/scan")
-        bridge = NavBridge(
+        bridge = NavBridge(  # it checks the numbers as given: one error naming the parameter
             self.nav,
-            scan_timeout=float(p("scan_timeout", 0.35)),
-            odom_timeout=float(p("odom_timeout", 0.35)),
-            c_reach=p("c_reach", None),
-            yaw_offset=float(p("lidar_yaw", 0.0)),
-            max_invalid=float(p("max_invalid", 0.25)),
+            scan_timeout=p("scan_timeout", SCAN_TIMEOUT),
+            odom_timeout=p("odom_timeout", ODOM_TIMEOUT),
+            c_reach=c_reach_param(p("c_reach", None)),
+            yaw_offset=p("lidar_yaw", 0.0),
+            max_invalid=p("max_invalid", 0.25),
             queue_goals=bool(p("queue_goals", True)),
             scan_field=scan_topic,
             shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
-            lookahead=p("lookahead", LOOKAHEAD),  # NavBridge checks it: one clear error
+            lookahead=p("lookahead", LOOKAHEAD),
         )
         for g in p("goals", []) or []:
-            bridge.add_goal(float(g[0]), float(g[1]))
+            bridge.add_goal(g[0], g[1])  # NaN, inf, a string: refused
         cmd_pub = rospy.Publisher(p("cmd_vel_topic", "/cmd_vel"), Twist, queue_size=1)
         status_pub = rospy.Publisher(p("status_topic", "~status"), String, queue_size=20)
 
@@ -98,9 +101,10 @@ class Ros1Navigator:
         rospy.Subscriber(p("goal_topic", "/move_base_simple/goal"), PoseStamped, core.on_goal)
         path_topic = p("path_topic", "plan")
         rospy.Subscriber(path_topic, Path, core.on_path, queue_size=1)
-        rate = float(p("rate", 1.0 / self.nav.dt))
+        rate = rate_param(p("rate", 1.0 / self.nav.dt), "rate")
+        watchdog_rate = rate_param(p("watchdog_rate", 20.0), "watchdog_rate")
         rospy.Timer(rospy.Duration(1.0 / rate), core.on_decide)
-        rospy.Timer(rospy.Duration(1.0 / float(p("watchdog_rate", 20.0))), core.on_watchdog)
+        rospy.Timer(rospy.Duration(1.0 / watchdog_rate), core.on_watchdog)
         rospy.on_shutdown(lambda: cmd_pub.publish(Twist()))
         rospy.loginfo(
             f"daac: navigator {folder} ({self.nav.summary()}), "

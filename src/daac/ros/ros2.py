@@ -12,10 +12,12 @@ events). Topic names are relative, so a namespace or remapping
 
 Parameters (``--ros-args -p name:=value``, or the launch file
 ``daac/ros/launch/daac_ros2_launch.py``): navigator, backend, rate,
-watchdog_rate, scan_timeout, odom_timeout, c_reach (<= 0: the export's),
-lidar_yaw, max_invalid, queue_goals, goals (flat [x1, y1, x2, y2, ...], since
-ROS 2 parameters cannot be nested lists), goal_frame, lookahead (metres along a
-path to the carrot, 2), and the topic names (path_topic: ``plan``).
+watchdog_rate, scan_timeout, odom_timeout, c_reach (0: the export's, as an unset
+c_reach in ROS 1; below 0 an error in both), lidar_yaw, max_invalid, queue_goals,
+goals (flat [x1, y1, x2, y2, ...], since ROS 2 parameters cannot be nested lists),
+goal_frame, lookahead (metres along a path to the carrot, 2), and the topic names
+(path_topic: ``plan``). A value out of its range (the ROS 1 node's docstring gives the
+ranges) stops the node at start with one error naming the parameter.
 
 What it does with each message is :class:`daac.ros.node_core.NodeCore`, the ROS 1
 node's too (run under rospy by ``make test-ros``, and on plain objects by
@@ -30,9 +32,9 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from daac.bridge import NavBridge
+from daac.bridge import ODOM_TIMEOUT, SCAN_TIMEOUT, NavBridge
 from daac.errors import DaacInputError
-from daac.ros.node_core import Logs, NodeCore
+from daac.ros.node_core import Logs, NodeCore, c_reach_param, rate_param
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
 from daac.runtime.path import LOOKAHEAD
@@ -62,24 +64,23 @@ def make_node(**overrides: Any) -> Any:
                 folder = str(default_navigator())
             self.nav = Navigator.load(folder, backend=d("backend", "auto").value)
             scan_topic = d("scan_topic", "scan").value
-            c_reach = float(d("c_reach", 0.0).value)
-            bridge = NavBridge(
+            bridge = NavBridge(  # it checks the numbers: one error naming the parameter
                 self.nav,
-                scan_timeout=float(d("scan_timeout", 0.35).value),
-                odom_timeout=float(d("odom_timeout", 0.35).value),
-                c_reach=c_reach if c_reach > 0 else None,
-                yaw_offset=float(d("lidar_yaw", 0.0).value),
-                max_invalid=float(d("max_invalid", 0.25).value),
+                scan_timeout=d("scan_timeout", SCAN_TIMEOUT).value,
+                odom_timeout=d("odom_timeout", ODOM_TIMEOUT).value,
+                c_reach=c_reach_param(d("c_reach", 0.0).value),
+                yaw_offset=d("lidar_yaw", 0.0).value,
+                max_invalid=d("max_invalid", 0.25).value,
                 queue_goals=bool(d("queue_goals", True).value),
                 scan_field=scan_topic,
                 shield=bridge_shield(
                     self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
                 ),
-                lookahead=d("lookahead", LOOKAHEAD).value,  # NavBridge checks it
+                lookahead=d("lookahead", LOOKAHEAD).value,
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):
-                bridge.add_goal(float(flat[i]), float(flat[i + 1]))
+                bridge.add_goal(flat[i], flat[i + 1])  # NaN, inf: refused
             self.cmd_pub = self.create_publisher(Twist, d("cmd_vel_topic", "cmd_vel").value, 1)
             status_pub = self.create_publisher(String, d("status_topic", "~/status").value, 20)
             log = self.get_logger()
@@ -100,9 +101,10 @@ def make_node(**overrides: Any) -> Any:
             )
             path_topic = d("path_topic", "plan").value
             self.create_subscription(Path, path_topic, core.on_path, 1)
-            rate = float(d("rate", 1.0 / self.nav.dt).value)
+            rate = rate_param(d("rate", 1.0 / self.nav.dt).value, "rate")
+            watchdog_rate = rate_param(d("watchdog_rate", 20.0).value, "watchdog_rate")
             self.create_timer(1.0 / rate, core.on_decide)
-            self.create_timer(1.0 / float(d("watchdog_rate", 20.0).value), core.on_watchdog)
+            self.create_timer(1.0 / watchdog_rate, core.on_watchdog)
             self.get_logger().info(
                 f"daac: navigator {folder} ({self.nav.summary()}), {rate:g} Hz, scan {scan_topic},"
                 f" paths {path_topic}"
