@@ -27,7 +27,10 @@ ARGS = {
     "path": ("plan", "nav_msgs/Path topic (a global planner's path, followed to its end)"),
     "lookahead": ("2.0", "metres along a path to the point steered for"),
     "cmd_vel": ("cmd_vel", "geometry_msgs/Twist output topic"),
-    "lidar_yaw": ("0.0", "the lidar's heading on the robot, radians"),
+    "lidar_yaw": (
+        "0.0",
+        "the lidar's heading on the robot, radians in [-2 pi, 2 pi] (3.1416: facing backwards)",
+    ),
     "queue_goals": ("true", "true: successive goals queue up; false: a new goal replaces them"),
 }
 
