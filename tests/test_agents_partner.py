@@ -217,9 +217,8 @@ def test_composed_needs_seeking_and_the_goal_networks_actions(tmp_path: Path) ->
         DQNConfig(seek_target="composed", seek_prob=1.0, partner_c_t=float("nan"))
     with pytest.raises(DaacInputError, match=r"partner_k_d: .*unset: seek_target is 'greedy'"):
         DQNConfig(partner_k_d=2.5)
-    e2e = dataclasses.replace(PRESETS["fast_e2e"], seek_prob=0.5, seek_target="composed")
-    with pytest.raises(DaacInputError, match=r"seek_target: .* has dict observations"):
-        _Trainer(e2e, tmp_path / "e2e", resume=False, progress=False)
+    with pytest.raises(DaacInputError, match=r"seek_prob: .*expected 0 off daac/ObstacleAvoid"):
+        dataclasses.replace(PRESETS["fast_e2e"], seek_prob=0.5, seek_target="composed")
     with pytest.raises(DaacInputError, match="seek_target"):
         DQNConfig(seek_target="composed-ish", seek_prob=0.5)  # type: ignore[arg-type]
     spin = _config(env_kwargs={"scenario": "cluttered-dense", "action_set": "spin-stop"})

@@ -81,6 +81,19 @@ def test_seek_prob_is_validated() -> None:
         DQNConfig(seek_prob=1.5)
 
 
+@pytest.mark.parametrize("preset", ["fast_goal", "fast_e2e", "pqn_goal"])
+def test_seek_prob_is_refused_off_the_avoidance_env(preset: str) -> None:
+    """The DQN trainer used to mix the shipped Goal network into a Goal or e2e run's
+    behaviour; the rule is the PQN config's (one check, daac.agents.network_fit)."""
+    from daac.agents.launch import build_config
+
+    with pytest.raises(DaacInputError) as err:
+        build_config(preset.split("_")[1], preset, {"seek_prob": 0.5})
+    assert str(err.value) == (
+        "seek_prob: invalid value 0.5 (expected 0 off daac/ObstacleAvoidance-v0)"
+    )
+
+
 @pytest.mark.parametrize("name", ["gaol", "avoid", "e2e"])
 def test_seek_weights_must_name_a_shipped_goal_network(name: str) -> None:
     """An avoid network as the seeker used to fail deep in torch at the first step."""

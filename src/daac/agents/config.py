@@ -26,7 +26,7 @@ from pydantic import ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
 
 from daac.agents.config_errors import Seed, daac_errors, invalid
-from daac.agents.network_fit import kind_misfit
+from daac.agents.network_fit import kind_misfit, seek_misfit
 from daac.agents.pretrained import SHIPPED
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError, reject_unknown_keys, unknown_choice
@@ -149,7 +149,8 @@ class DQNConfig:
     """Share of steps where a Goal network heading for random waypoints picks the action
     instead of the greedy network (behaviour only; ``daac.agents.seeker``; not in the
     paper): the Avoidance replay then holds the head-on approaches a composed robot makes.
-    Epsilon-random actions still take precedence. 0 = plain epsilon-greedy."""
+    Epsilon-random actions still take precedence. 0 = plain epsilon-greedy; > 0 only on
+    daac/ObstacleAvoidance-v0 (``daac.agents.network_fit.seek_misfit``, the PQN config's rule)."""
     seek_weights: str = "goal"
     """Shipped Goal network the waypoint seeker drives with (``seek_prob`` > 0)."""
     seek_extent: Positive = 3.0
@@ -208,6 +209,9 @@ class DQNConfig:
             raise invalid(
                 "seek_weights", self.seek_weights, "a shipped Goal network: " + " | ".join(goals)
             )
+        seek = seek_misfit(self.env_id, self.seek_prob)
+        if seek is not None:
+            raise invalid("seek_prob", self.seek_prob, seek)
         if self.seek_target == "composed" and self.seek_prob == 0:
             raise invalid("seek_target", self.seek_target, "'greedy' when seek_prob is 0")
         if self.seek_target == "greedy":

@@ -1,4 +1,5 @@
-"""Which network kinds can read each daac env's observations, checked when a config is built.
+"""Which network kinds can read each daac env's observations, and which env waypoint seeking
+fits, checked when a config (either trainer's) is built.
 
 Without this check a Goal-env config with ``network.kind: avoid`` trains a conv net over
 the two goal inputs (a "2-beam scan"), and nothing says so; an Avoidance-env config with
@@ -30,6 +31,20 @@ def kind_misfit(env_id: str, network: Mapping[str, Any]) -> str | None:
     if kinds is None or network.get("kind") in kinds:
         return None
     return " | ".join(repr(k) for k in kinds) + f" for {env_id}"
+
+
+SEEK_ENV_ID = AVOID_ENV_ID
+"""The one env waypoint seeking (``seek_prob`` > 0, :mod:`daac.agents.seeker`) trains in: it
+mixes a shipped Goal network into the behaviour, so in the Goal or Navigation env it would
+drive the task being learned with a network already trained on it."""
+
+
+def seek_misfit(env_id: str, seek_prob: float) -> str | None:
+    """What ``seek_prob`` should be for ``env_id`` (``0 off daac/ObstacleAvoidance-v0``), or
+    None if it fits. Both trainers' configs check it."""
+    if seek_prob > 0 and env_id != SEEK_ENV_ID:
+        return f"0 off {SEEK_ENV_ID}"
+    return None
 
 
 def env_misfit(env_id: str, kind: Any) -> str | None:

@@ -26,8 +26,8 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
-from daac.agents.config_errors import Seed, config_error
-from daac.agents.network_fit import kind_misfit
+from daac.agents.config_errors import Seed, config_error, invalid
+from daac.agents.network_fit import kind_misfit, seek_misfit
 from daac.agents.pretrained import SHIPPED
 from daac.errors import reject_unknown_keys
 from daac.sim import constants as C
@@ -135,10 +135,9 @@ class PQNConfig(BaseModel):
                 "checkpoint_every x rollout_steps must be >= 2 x max_episode_steps"
                 " (episodes restart at each checkpoint)"
             )
-        if self.seek_prob > 0 and self.env_id != AVOID_ENV_ID:
-            problem = f"invalid value {self.seek_prob!r}"
-            ctx = {"problem": problem, "field": "seek_prob", "expected": f"0 off {AVOID_ENV_ID}"}
-            raise PydanticCustomError("daac", "{problem}", ctx)
+        seek = seek_misfit(self.env_id, self.seek_prob)
+        if seek is not None:
+            raise invalid("seek_prob", self.seek_prob, seek)
         goals = [name for name, kind in SHIPPED.items() if kind == "goal"]
         if self.seek_weights not in goals:
             problem = f"invalid value {self.seek_weights!r}"
