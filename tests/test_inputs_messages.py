@@ -154,7 +154,11 @@ ENV_NETWORK = [
         "env_kwargs: {scenari: foo}",
         "env_kwargs.scenari: unknown option 'scenari' (expected one of scenario, ",
     ),
-    ("env_kwargs: {noise_std: abc}", "env_kwargs: refused by the env: "),
+    # the env compares them with numbers unchecked: a bare TypeError ("refused by the env")
+    ("env_kwargs: {noise_std: abc}", "env_kwargs.noise_std: got 'abc' (expected a number >= 0 m)"),
+    ("env_kwargs: {noise_std: nan}", "env_kwargs.noise_std: got 'nan' (expected a number >= 0 m)"),
+    ("env_kwargs: {lidar_range: nan}", "env_kwargs.lidar_range: got 'nan' (expected a number of"),
+    ("env_kwargs: {noise_std: true}", "env_kwargs.noise_std: got True (expected a number >= 0 m)"),
     ("network: {kind: goal, hiden: 64}", "network.hiden: unknown key 'hiden' for a 'goal' network"),
     (
         "network: {kind: goal, shared: [0]}",
@@ -180,6 +184,22 @@ def test_env_kwargs_errors_without_a_config_file_still_name_the_key(
     line = error_line(train(capsys, tmp_path, "fast_goal", "--set", "env_kwargs.scenari=x"))
     assert line.startswith("env_kwargs.scenari: unknown option 'scenari'"), line
     assert line.endswith("did you mean 'scenario'?"), line
+
+
+@pytest.mark.parametrize("key", ["noise_std", "lidar_range"])
+def test_a_lidar_option_of_text_is_named_as_c_p_is(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, key: str
+) -> None:
+    """``--set env_kwargs.noise_std=nan`` (YAML's ``nan`` is text) used to read
+    ``env_kwargs: refused by the env: '>=' not supported between instances of 'str' and 'int'``;
+    ``env_kwargs.c_p=nan`` already read ``env_kwargs.c_p: got 'nan' (expected a number)``."""
+    line = error_line(train(capsys, tmp_path, "fast_goal", "--set", f"env_kwargs.{key}=nan"))
+    assert line.startswith(f"env_kwargs.{key}: got 'nan' (expected a number "), line
+    from daac.sweep.spec import parse_spec
+
+    with pytest.raises(DaacInputError) as err:
+        parse_spec({"skill": "avoid", "set": {"env_kwargs": {key: "nan"}}}, "s.yaml")
+    assert str(err.value).startswith(f"s.yaml: set.env_kwargs.{key}: got 'nan' (expected"), err
 
 
 def test_a_scenario_file_of_env_kwargs_keeps_its_own_file_and_field(
