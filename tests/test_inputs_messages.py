@@ -129,7 +129,7 @@ def test_an_env_id_alone_is_named_before_the_network_is_checked_on_it() -> None:
     [
         ({"set": {"env_id": "daac/ObstacleAvoidance-v0"}}, "s.yaml: set.env_id: daac/Obstacle"),
         ({"set": {"env_id": "daac/GoalReachin-v0"}}, "s.yaml: set.env_id: unknown env"),
-        ({"grid": {"env_id": ["daac/GoalReaching-v0", "Nope-v0"]}}, "s.yaml: grid.env_id: "),
+        ({"grid": {"env_id": ["daac/GoalReaching-v0", "Nope-v0"]}}, "s.yaml: grid.env_id[1]: "),
     ],
 )
 def test_a_sweep_s_env_id_is_its_key_not_the_preset(doc: dict, head: str) -> None:

@@ -45,8 +45,8 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
         parse_spec({"skill": "goal", "grid": {"lrr": [1e-3]}}, "s.yaml")
     with pytest.raises(DaacInputError, match=r"eval\.episdes.*did you mean 'episodes'"):
         parse_spec({"skill": "goal", "eval": {"scenario": "goal-training", "episdes": 3}})
-    with pytest.raises(DaacInputError, match=r"learning_rate: invalid value"):
-        parse_spec({"skill": "goal", "grid": {"lr": [1e-3, -1.0]}})
+    with pytest.raises(DaacInputError, match=r"^s\.yaml: grid\.lr\[1\]: invalid value -1\.0 "):
+        parse_spec({"skill": "goal", "grid": {"lr": [1e-3, -1.0]}}, "s.yaml")
     with pytest.raises(DaacInputError, match=r"preset: .*trains daac/ObstacleAvoidance"):
         parse_spec({"skill": "goal", "preset": "fast_avoid"})
     with pytest.raises(DaacInputError, match=r"skill: invalid skill 'gaol'.*'goal'"):
@@ -87,16 +87,16 @@ def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) 
     )
     refused(
         {"skill": "goal", "grid": {"network": [{"kind": "goal"}, {"kind": "goal", "shard": [3]}]}},
-        r"grid\.network\.shard: .*grid point network=.*'shared'",
+        r"s\.yaml: grid\.network\[1\]\.shard: unknown key.*'shared'",
     )
     # a conv net over the Goal env's 2 inputs, and an MLP where the goal skill needs Fig. 1's
     refused(
         {"skill": "goal", "preset": "pqn_goal", "set": {"network": {"kind": "avoid"}}},
-        r"s\.yaml: network\.kind: invalid value 'avoid' \(expected 'goal' \| 'mlp' for daac/Goal",
+        r"s\.yaml: set\.network\.kind: invalid value 'avoid' \(expected 'goal' \| 'mlp' for daac",
     )
     refused(
         {"skill": "goal", "grid": {"network": [{"kind": "goal"}, {"kind": "mlp"}]}},
-        r"s\.yaml: network\.kind: network kind 'mlp' does not fit the goal skill.*'goal'",
+        r"s\.yaml: grid\.network\[1\]\.kind: network kind 'mlp' does not fit the goal skill",
     )
     refused(
         {"skill": "avoid", "set": {"env_kwargs": {"lidar_rnge": 2.0}}},
@@ -141,6 +141,75 @@ def test_spec_expands_grid_times_seeds() -> None:
         "learning_rate": 3e-4,
         "seed": 1,
     }
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        # two trials of one value shared a run folder (seeds already refused repeats)
+        (
+            {"grid": {"lr": [1e-3, 1e-3]}},
+            "grid.lr: repeated value 0.001 (expected distinct values)",
+        ),
+        ({"grid": {"lr": [1, 1.0]}}, "grid.lr: repeated value 1.0 (expected distinct values)"),
+        (
+            {"grid": {"network": [{"kind": "goal"}, {"kind": "goal"}]}},
+            'grid.network: repeated value {"kind": "goal"} (expected distinct values)',
+        ),
+        # an alias beside its field: one of them was dropped without a word
+        (
+            {"grid": {"lr": [1e-3], "learning_rate": [2e-3]}},
+            "grid: lr and learning_rate are the same field (expected one of them)",
+        ),
+        (
+            {"set": {"lr": 1e-3, "learning_rate": 0.5}},
+            "set: lr and learning_rate are the same field (expected one of them)",
+        ),
+        (
+            {"grid": {"lr": [1e-3, 2e-3]}, "set": {"learning_rate": 0.5}},
+            "set.learning_rate: the same field as grid.lr (expected each key in one of grid and"
+            " set)",
+        ),
+    ],
+)
+def test_a_grid_value_or_field_given_twice_is_refused(doc: dict, message: str) -> None:
+    with pytest.raises(DaacInputError) as err:
+        parse_spec({"skill": "goal", "preset": "fast_goal", "seeds": [0, 1], **doc}, "s.yaml")
+    assert str(err.value) == f"s.yaml: {message}"
+
+
+def test_distinct_values_alike_as_folder_names_are_refused(tmp_path: Path) -> None:
+    """``a b.yaml`` and ``a_b.yaml`` are two scenarios but one trial key (one run folder)."""
+    room = "name: t\nworld: {bounds: [0, 0, 5, 5]}\nepisodes:\n  - start: [1, 1, 0]\n"
+    paths = [tmp_path / "a b.yaml", tmp_path / "a_b.yaml"]
+    for p in paths:
+        p.write_text(room + "    goals: [[4, 4]]\n")
+    grid = {"env_kwargs": [{"scenario": str(p)} for p in paths]}
+    with pytest.raises(DaacInputError, match=r"^s\.yaml: grid: grid points .* share the run"):
+        parse_spec({"skill": "goal", "preset": "fast_goal", "grid": grid}, "s.yaml")
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        ({"grid": {"lr": [1e-3, -1]}}, "grid.lr[1]: invalid value -1 (expected > 0)"),
+        ({"grid": {"gamma": [0.9, 1.5]}}, "grid.gamma[1]: invalid value 1.5 (expected in [0, 1])"),
+        ({"set": {"total_episodes": -1}}, "set.total_episodes: invalid value -1 (expected >= 1)"),
+        ({"set": {"lr": "abc"}}, "set.lr: wrong type str (expected a number)"),
+        # a check across fields names the field, and the grid point that broke it
+        (
+            {"grid": {"batch_size": [64, 20000]}},
+            "buffer_size: invalid value 10000 (grid point batch_size=20000) (expected >= "
+            "batch_size, num_envs)",
+        ),
+    ],
+)
+def test_a_bad_value_names_the_key_as_written_and_the_grid_point(doc: dict, message: str) -> None:
+    """It used to name the config field only (``learning_rate: invalid value -1``), where
+    docs/SWEEP.md promises the key as written."""
+    with pytest.raises(DaacInputError) as err:
+        parse_spec({"skill": "goal", "preset": "fast_goal", **doc}, "s.yaml")
+    assert str(err.value) == f"s.yaml: {message}"
 
 
 def test_markdown_groups_seeds_with_intervals() -> None:

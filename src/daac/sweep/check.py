@@ -12,8 +12,9 @@ training, is one :class:`DaacInputError` naming the sweep file and the key the u
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -53,24 +54,71 @@ class Sweep:
     policy: str | None = None  # the eval's policy; None: no eval
     scenario: str | None = None
     d_l: float | None = None
+    grid: Mapping[str, Sequence[Any]] = field(default_factory=dict)  # each field's values
+    written: Mapping[str, str] = field(default_factory=dict)  # field -> key as written (lr)
+
+
+def sweep_field(sweep: Sweep, trial: Trial, path: str) -> str | None:
+    """Config field ``path`` (``learning_rate``, ``network.shard``) at the key the sweep file
+    writes it: ``grid.lr[1]`` (the grid point's value), ``set.network.shard``; None when
+    neither ``grid`` nor ``set`` gives it (the preset's, or the trial's seed)."""
+    from daac.sweep.spec import same_value
+
+    top = re.match(r"[^.\[]*", path)
+    key = top.group(0) if top else path
+    rest, name = path[len(key) :], sweep.written.get(key, key)
+    if key in trial.grid:
+        values = list(sweep.grid.get(key, ()))
+        at = next((i for i, v in enumerate(values) if same_value(v, trial.grid[key])), None)
+        return f"grid.{name}" + ("" if at is None else f"[{at}]") + rest
+    if key in trial.overrides and key != "seed":
+        return f"set.{name}{rest}"
+    return None
+
+
+def _point(trial: Trial) -> str:
+    """`` (grid point lr=0.001,...)``, or nothing for a sweep without a grid."""
+    if not trial.grid:
+        return ""
+    point = ",".join(f"{k}={json.dumps(v, sort_keys=True)}" for k, v in trial.grid.items())
+    return f" (grid point {point})"
 
 
 def _refused(
     sweep: Sweep, trial: Trial, key: str, sub: str | None, exc: Exception
 ) -> DaacInputError:
     """``exc`` (raised while building config field ``key``, at ``key.sub``) as an error on
-    the sweep file, at the key the user wrote (``grid.KEY``, ``set.KEY`` or ``preset``)."""
-    where = "grid" if key in trial.grid else "set" if key in trial.overrides else "preset"
-    field = where if where == "preset" else f"{where}.{key}.{sub}" if sub else f"{where}.{key}"
+    the sweep file, at the key the user wrote (``grid.KEY[i]``, ``set.KEY`` or ``preset``)."""
+    field = sweep_field(sweep, trial, f"{key}.{sub}" if sub else key)
     problem = exc.problem if isinstance(exc, DaacInputError) else str(exc)
-    if trial.grid:
-        point = ",".join(f"{k}={json.dumps(v, sort_keys=True)}" for k, v in trial.grid.items())
-        problem += f" (grid point {point})"
-    if where == "preset":
+    if field is None or not field.startswith("grid."):  # a grid key's index names the point
+        problem += _point(trial)
+    if field is None:
+        field = "preset"
         problem += f" (preset {sweep.preset}'s {key})"
     expected = exc.expected if isinstance(exc, DaacInputError) else None
     hint = exc.hint if isinstance(exc, DaacInputError) else None
     return DaacInputError(problem, file=sweep.file, field=field, expected=expected, hint=hint)
+
+
+def _config_refused(sweep: Sweep, trial: Trial, exc: DaacInputError) -> DaacInputError:
+    """A trial's config error (a bad value, a check across fields) at the key the sweep
+    file writes: ``grid.lr[1]: invalid value -1``, ``set.total_episodes: ...``; a field the
+    file does not give (the preset's, named by a check across fields) keeps its name, with
+    the grid point."""
+    if exc.file not in (None, sweep.file) or not exc.field:
+        return exc
+    field = sweep_field(sweep, trial, exc.field)
+    problem = exc.problem
+    if field is None or not field.startswith("grid."):
+        problem += _point(trial)
+    return DaacInputError(
+        problem,
+        file=sweep.file,
+        field=field or exc.field,
+        expected=exc.expected,
+        hint=exc.hint,
+    )
 
 
 def _refusal(sweep: Sweep, trial: Trial, key: str, exc: Exception) -> DaacInputError:
@@ -203,9 +251,7 @@ def check_trials(sweep: Sweep) -> None:
                 sweep.skill, sweep.preset, trial.overrides, file=sweep.file, given=trial.overrides
             )
         except DaacInputError as exc:
-            if exc.field != "env_id":
-                raise
-            raise _refusal(sweep, trial, "env_id", exc) from None
+            raise _config_refused(sweep, trial, exc) from None
         key = _env_key(config)
         if key in seen:
             continue

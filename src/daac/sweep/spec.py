@@ -75,6 +75,9 @@ class SweepSpec:
     """One Ray worker process runs trial after trial (Tune's ``reuse_actors``), so torch,
     numba and daac are imported once per worker instead of once per trial."""
     file: str | None = None
+    written: dict[str, str] = field(default_factory=dict)
+    """The config field of each ``grid`` / ``set`` key -> the key as the file writes it
+    (``learning_rate`` -> ``lr``), for errors."""
 
     def combos(self) -> list[dict[str, Any]]:
         """Every combination of the grid values (one empty dict without a grid)."""
@@ -134,15 +137,27 @@ def _check_seed(value: int, file: str, key: str) -> None:
     _need(problem is None, file, key, problem or "", SEED_EXPECTED)
 
 
-def _fields(mapping: Any, file: str, where: str, preset: str) -> dict[str, Any]:
-    """Config overrides with aliases resolved and every key a field of the preset's config."""
+def _fields(
+    mapping: Any, file: str, where: str, preset: str
+) -> tuple[dict[str, Any], dict[str, str]]:
+    """Config overrides with aliases resolved and every key a field of the preset's config,
+    and each field's key as written (an alias beside its field is refused: one would be
+    dropped)."""
     from daac.agents.launch import config_fields
 
     _need(isinstance(mapping, Mapping), file, where, "not a mapping", "KEY: VALUE pairs")
     fields = config_fields(preset)
     out: dict[str, Any] = {}
+    written: dict[str, str] = {}
     for k, v in mapping.items():
         name = ALIASES.get(str(k), str(k))
+        if name in written:
+            raise DaacInputError(
+                f"{written[name]} and {k} are the same field",
+                file=file,
+                field=where,
+                expected="one of them",
+            )
         if name == "seed":
             raise DaacInputError(
                 "the seed is set per trial", file=file, field=f"{where}.seed", expected="seeds:"
@@ -156,7 +171,22 @@ def _fields(mapping: Any, file: str, where: str, preset: str) -> dict[str, Any]:
                 hint=did_you_mean(str(k), [*fields, *ALIASES]),
             )
         out[name] = v
-    return out
+        written[name] = str(k)
+    return out, written
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Two config values that train the same run (``1`` and ``1.0``; not ``1`` and ``true``,
+    which the config reads as two types)."""
+    return isinstance(a, bool) == isinstance(b, bool) and bool(a == b)
+
+
+def _distinct(values: list[Any], file: str, key: str) -> None:
+    """No value of a grid list twice: the two trials would share one run folder."""
+    for i, value in enumerate(values):
+        if any(same_value(value, earlier) for earlier in values[:i]):
+            shown = json.dumps(value, sort_keys=True, default=str)
+            _need(False, file, key, f"repeated value {shown}", "distinct values")
 
 
 def _eval_spec(data: Any, file: str) -> EvalSpec:
@@ -244,20 +274,27 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
     for i, value in enumerate(seeds):  # each trial's config would refuse it, naming no seeds[i]
         _check_seed(value, f, f"seeds[{i}]")
     _need(len(set(seeds)) == len(seeds), f, "seeds", "repeated seeds", "distinct integers")
-    grid_in = _fields(data.get("grid") or {}, f, "grid", preset)
+    grid_in, in_grid = _fields(data.get("grid") or {}, f, "grid", preset)
     grid: dict[str, tuple[Any, ...]] = {}
     for k, vals in grid_in.items():
         _need(
             isinstance(vals, list) and len(vals) >= 1,
             f,
-            f"grid.{k}",
+            f"grid.{in_grid[k]}",
             f"invalid value {vals!r}",
             "a non-empty list of values",
         )
+        _distinct(vals, f, f"grid.{in_grid[k]}")
         grid[k] = tuple(vals)
-    fixed = _fields(data.get("set") or {}, f, "set", preset)
-    both = sorted(set(grid) & set(fixed))
-    _need(not both, f, "grid", f"{both} in both grid and set", "each key in one of them")
+    fixed, in_set = _fields(data.get("set") or {}, f, "set", preset)
+    for k in grid:
+        _need(
+            k not in fixed,
+            f,
+            f"set.{in_set.get(k)}",
+            f"the same field as grid.{in_grid[k]}",
+            "each key in one of grid and set",
+        )
     cpus = data.get("cpus_per_trial", 1)
     _need(
         isinstance(cpus, (int, float)) and not isinstance(cpus, bool) and cpus > 0,
@@ -296,6 +333,7 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
         max_concurrent=conc,
         reuse_workers=reuse,
         file=f,
+        written={**in_grid, **in_set},
     )
     from daac.sweep.check import Sweep, Trial, check_trials
 
@@ -307,9 +345,27 @@ def parse_spec(data: Any, file: str | Path = "<sweep spec>") -> SweepSpec:
             policy=None if ev is None else ev.policy or DEFAULT_POLICY[skill],
             scenario=None if ev is None else ev.scenario,
             d_l=None if ev is None else ev.d_l,
+            grid=grid, written=spec.written,
         )
     )  # fmt: skip
+    _own_folders(spec)
     return spec
+
+
+def _own_folders(spec: SweepSpec) -> None:
+    """Every trial has a run folder of its own (distinct values whose names are alike once
+    made file-name safe, ``a/b`` and ``a_b``, would share one)."""
+    seen: dict[str, dict[str, Any]] = {}
+    for t in spec.trials():
+        if t["key"] in seen:
+            raise DaacInputError(
+                f"grid points {config_label(seen[t['key']])} and {config_label(t['grid'])}"
+                f" would share the run folder runs/{t['key']}",
+                file=spec.file,
+                field="grid",
+                expected="values that differ in more than characters a file name cannot hold",
+            )
+        seen[t["key"]] = t["grid"]
 
 
 def load_spec(path: str | Path) -> SweepSpec:
