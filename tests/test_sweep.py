@@ -57,6 +57,17 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
     assert parse_spec({"skill": "goal", "reuse_workers": False}).reuse_workers is False
 
 
+def test_the_spec_file_is_read_as_a_config_file_is(tmp_path: Path) -> None:
+    """``lr: [1e-3]`` was the text '1e-3' (YAML 1.1 wants a dot), refused as ``wrong type
+    str``; a key written twice kept the last without a word."""
+    f = tmp_path / "s.yaml"
+    f.write_text("skill: goal\npreset: fast_goal\ngrid: {lr: [1e-3, 3e-4]}\n")
+    assert load_spec(f).grid == {"learning_rate": (1e-3, 3e-4)}
+    f.write_text("skill: goal\npreset: fast_goal\ngrid: {lr: [1e-3]}\ngrid: {lr: [3e-4]}\n")
+    with pytest.raises(DaacInputError, match=r"s\.yaml: invalid YAML at line 4.*duplicate key"):
+        load_spec(f)
+
+
 def test_spec_builds_every_trial_and_checks_the_eval_before_ray(tmp_path: Path) -> None:
     """What used to pass the spec check and fail in every Ray worker after training."""
 

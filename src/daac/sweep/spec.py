@@ -20,8 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from daac.argtypes import SEED_EXPECTED, seed_problem
 from daac.errors import DaacInputError, did_you_mean, unknown_choice
 
@@ -369,12 +367,9 @@ def _own_folders(spec: SweepSpec) -> None:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check a sweep YAML file."""
-    p = Path(path)
-    if not p.is_file():
-        raise DaacInputError("file not found", file=p, expected="a sweep spec YAML file")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise DaacInputError(f"not valid YAML: {exc}", file=p) from None
-    return parse_spec(data, p)
+    """Read and check a sweep YAML file, with the package's one strict YAML reader (as a
+    ``--config`` file: ``1e-3`` is a number, a key written twice is refused)."""
+    from daac._yaml import read_yaml_mapping
+
+    expected = "a mapping of skill, preset, seeds, grid, set, eval, ..."
+    return parse_spec(read_yaml_mapping(path, what="sweep spec", expected=expected), path)
