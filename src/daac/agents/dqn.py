@@ -28,7 +28,9 @@ for bit, and a resumed run equals an uninterrupted one (:mod:`daac.agents.state`
 Files written in ``run_dir``: ``config.json``, ``episodes.csv``,
 ``updates.csv``, ``tb/`` (TensorBoard; all three via :mod:`daac.agents.runlog`),
 ``state/`` (resume checkpoint), ``model/`` (final model checkpoint, see
-:mod:`daac.agents.checkpoint`) and ``result.json``.
+:mod:`daac.agents.checkpoint`) and ``result.json``. A loss or weights that stop being
+finite end the run with :class:`~daac.agents.divergence.TrainingDiverged`, before any of
+them is saved (no ``model/``; the last finite ``state/`` stays).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from gymnasium.spaces import Discrete
 
 from daac.agents import state as S
 from daac.agents.config import DQNConfig
+from daac.agents.divergence import diverged, finite_loss, finite_weights
 from daac.agents.dqn_update import loss_fn, make_optimizer, sync_target, td_step, td_targets
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.partner import PartnerRule, behaviour_actions, replay_obs, stored_shape
@@ -239,9 +242,23 @@ class _Trainer(S.ResumableRun):
             batch, self.model, self.target, self.optimizer, self.loss_fn, cfg, self.partner
         )
         self.updates += 1
+        if not finite_loss(out[0]):  # a float already: no extra work per update
+            raise diverged(f"the loss is {out[0]}", self.updates, cfg.learning_rate, self.run_dir)
         if self.updates % cfg.target_update_period == 0:
             sync_target(self.target, self.model, cfg.tau)
         return out
+
+    def save_state(self) -> None:
+        """The training-state checkpoint (:meth:`ResumableRun.save_state`), never of weights
+        that are not finite (a finite loss can still end in a step that made them so)."""
+        if not finite_weights(self.model):
+            raise diverged(
+                "the network's weights are not finite",
+                self.updates,
+                self.config.learning_rate,
+                self.run_dir,
+            )
+        super().save_state()
 
     # -- logging ----------------------------------------------------------------------
     def log_episode(self, i: int, infos: Mapping[str, Any], epsilon: float) -> None:
@@ -384,7 +401,8 @@ class _Trainer(S.ResumableRun):
         return False
 
     def finish(self, stopped_by: str) -> TrainResult:
-        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.run_output`)."""
+        """Final state checkpoint, then model/ and result.json (:mod:`daac.agents.run_output`);
+        weights that are not finite stop it first (:mod:`daac.agents.divergence`)."""
         if self.since_log:
             self.log_updates()
         self.save_state()

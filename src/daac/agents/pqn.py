@@ -27,6 +27,8 @@ Episodes cut at a checkpoint are not logged.
 Files in ``run_dir``: ``config.json``, ``episodes.csv`` (the DQN trainer's columns),
 ``updates.csv`` (one row per rollout), ``evals.csv``, ``state/``, ``model/`` and
 ``result.json`` (both by the writer the DQN trainer shares, :mod:`daac.agents.run_output`).
+A loss or weights that stop being finite end the run before either is written
+(:mod:`daac.agents.divergence`; the last finite ``state/`` stays).
 
 Steps 2 and 3 (the returns, the loss and its minibatches) are :mod:`daac.agents.pqn_update`.
 """
@@ -57,6 +59,7 @@ from daac.agents.checkpoint import (
     unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig
+from daac.agents.divergence import diverged, finite_weights
 from daac.agents.networks import build_network, network_spec_for
 from daac.agents.pqn_config import PQNConfig, pqn_config_from_dict
 from daac.agents.pqn_update import fit_returns, lambda_returns, seeker_cut
@@ -214,6 +217,7 @@ class _PQN:
         }
 
     def save_state(self) -> None:
+        self._check_weights()
         for log in (self.ep_log, self.up_log, self.ev_log):
             log.flush()
         opt_t, opt_doc = flatten_optimizer_state(self.opt.state_dict())
@@ -339,14 +343,25 @@ class _PQN:
     def learn(self, obs: np.ndarray, act: np.ndarray, g: np.ndarray) -> tuple[float, float]:
         """Eq. (6)'s updates on one rollout (:func:`daac.agents.pqn_update.fit_returns`)."""
         t0 = time.perf_counter()
-        loss, mean_q, n = fit_returns(self.model, self.opt, self.rng, obs, act, g, self.cfg)
+        loss, mean_q, n, bad = fit_returns(self.model, self.opt, self.rng, obs, act, g, self.cfg)
+        if bad is not None:  # a NaN or infinite loss in one of this rollout's updates
+            update = self.updates + bad + 1
+            raise diverged("the loss is not finite", update, self.cfg.learning_rate, self.run_dir)
         self.updates += n
         self.update_time += time.perf_counter() - t0
         return loss, mean_q
 
+    def _check_weights(self) -> None:
+        """Weights that are not finite stop the run (before a checkpoint, an evaluation
+        or the final model): a finite loss can still end in a step that made them so."""
+        if not finite_weights(self.model):
+            what = "the network's weights are not finite"
+            raise diverged(what, self.updates, self.cfg.learning_rate, self.run_dir)
+
     # -- evaluation ------------------------------------------------------------------------
     def evaluate(self) -> dict[str, float]:
         """Greedy episodes, one per eval env, from seed EVAL_SEED_BASE + k; logged."""
+        self._check_weights()
         t0 = time.perf_counter()
 
         def act(obs: np.ndarray) -> np.ndarray:

@@ -9,6 +9,8 @@ from it so each file stays one subject.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -67,11 +69,12 @@ def fit_returns(
     act: np.ndarray,
     g: np.ndarray,
     cfg: PQNConfig,
-) -> tuple[float, float, int]:
+) -> tuple[float, float, int, int | None]:
     """Eq. (6)'s loss (``cfg.loss``: Huber or squared) of ``Q(s, a)`` against the returns
     ``g``, minimised over ``cfg.epochs`` passes of ``cfg.minibatches`` minibatches (an
     order drawn from ``rng`` per pass), global-norm clipping, bf16 autocast if
-    ``cfg.update_dtype`` says so. Returns (mean loss, mean Q of the taken actions, updates).
+    ``cfg.update_dtype`` says so. Returns (mean loss, mean Q of the taken actions, updates,
+    the index among them of the first whose loss was not finite, or None).
     """
     x, a, y = torch.from_numpy(obs), torch.from_numpy(act), torch.from_numpy(g)
     size = len(act) // cfg.minibatches
@@ -92,4 +95,7 @@ def fit_returns(
             opt.step()
             losses.append(loss.detach())
             qs.append(q.detach().mean())
-    return float(torch.stack(losses).mean()), float(torch.stack(qs).mean()), len(losses)
+    stacked = torch.stack(losses)
+    mean = float(stacked.mean())  # one sync per rollout, as before
+    bad = None if math.isfinite(mean) else int(torch.nonzero(~torch.isfinite(stacked))[0, 0])
+    return mean, float(torch.stack(qs).mean()), len(losses), bad
