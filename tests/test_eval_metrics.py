@@ -172,7 +172,7 @@ def _edited_trace(src: Path, out: Path, **arrays: np.ndarray) -> Path:
         (lambda d: {"last.lam": d["last.lam"][:-1]}, "last.lam: shape"),
         (lambda d: {"goals": d["goals"].reshape(-1)}, "goals: shape"),
         (lambda d: {"pose": np.where(np.arange(len(d["pose"]))[:, None] == 3, np.nan, d["pose"])},
-         "pose: holds NaN or inf"),
+         "pose: holds NaN at row 3, column 0 (expected finite poses)"),
     ],
     ids=["pose-2-columns", "scan-5-rows", "policy-row-short", "goals-flat", "pose-nan"],
 )  # fmt: skip
