@@ -401,7 +401,9 @@ def test_render_color_names_an_array_of_the_trace(
     assert "(expected one of lam," in line and ", none)" in line
     assert line.endswith("did you mean 'lam'?")
     assert not out.exists()  # refused before the output folder is made
-    res = in_process(capsys, "render", str(trace), str(trace), "--out", str(out), "--color", "qq")
+    other = tmp_path / "other.npz"  # two traces: their names must differ
+    other.write_bytes(trace.read_bytes())
+    res = in_process(capsys, "render", str(trace), str(other), "--out", str(out), "--color", "qq")
     one_line_error(res, "--color: no trace has an array 'qq'")
     for color in ("v_o", "none", None):
         extra = ("--color", color) if color else ()

@@ -257,11 +257,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from daac._io import check_dir, ensure_dir
     from daac.eval.trace import load_trace
+    from daac.viz._common import distinct_stems
     from daac.viz.animation import save_gif
     from daac.viz.timeline import plot_timeline
-    from daac.viz.trajectories import plot_trajectories
+    from daac.viz.trajectories import check_color, plot_trajectories
 
     check_dir(args.out, "--out folder")  # a file in the way: refused before the traces load
+    distinct_stems(args.traces)  # pictures are named after their traces: none overwritten
     traces = []
     for p in args.traces:
         if not Path(p).is_file():
@@ -273,6 +275,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         traces.append(load_trace(p))
     stem = Path(args.traces[0]).stem
     color = _trace_color(args.color, traces, args.traces)
+    check_color(traces, color, args.traces)  # one value a step to colour it by
     out = ensure_dir(args.out, "--out folder")
     written = [plot_trajectories(traces, out / f"{stem}-trajectory.png", color_by=color)]
     if not args.no_timeline:

@@ -11,6 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from daac._io import atomic_path
+from daac.errors import DaacInputError
 from daac.records import Trace
 
 LAM_FLOOR = 1e-3  # lambda = 0 (close to the goal) is drawn at this value on log axes
@@ -37,6 +38,26 @@ def as_traces(items: Any) -> list[Trace]:
     if not out:
         raise ValueError("no traces to draw")
     return out
+
+
+def distinct_stems(paths: Sequence[str | Path]) -> list[str]:
+    """The file stems the pictures of the traces at ``paths`` are named after; one
+    DaacInputError if two traces share one (the same file twice, or same-named files
+    in two folders), whose pictures would overwrite each other."""
+    seen: dict[str, Path] = {}
+    for p in map(Path, paths):
+        first = seen.setdefault(p.stem, p)
+        if first is not p:
+            twice = first.resolve() == p.resolve()
+            raise DaacInputError(
+                "given twice" if twice else f"named like {first}",
+                file=p,
+                field="traces",
+                expected=f"traces of distinct file names: pictures are named after them"
+                f" ({p.stem}-timeline.png, {p.stem}.gif)",
+                hint=None if twice else "copy or link one of them under another name",
+            )
+    return list(seen)
 
 
 def clip_lambda(lam: np.ndarray) -> np.ndarray:
