@@ -58,12 +58,16 @@ class Sweep:
     written: Mapping[str, str] = field(default_factory=dict)  # field -> key as written (lr)
 
 
+def same_value(a: Any, b: Any) -> bool:
+    """Two config values that train the same run (``1`` and ``1.0``; not ``1`` and ``true``,
+    which the config reads as two types)."""
+    return isinstance(a, bool) == isinstance(b, bool) and bool(a == b)
+
+
 def sweep_field(sweep: Sweep, trial: Trial, path: str) -> str | None:
     """Config field ``path`` (``learning_rate``, ``network.shard``) at the key the sweep file
     writes it: ``grid.lr[1]`` (the grid point's value), ``set.network.shard``; None when
     neither ``grid`` nor ``set`` gives it (the preset's, or the trial's seed)."""
-    from daac.sweep.spec import same_value
-
     top = re.match(r"[^.\[]*", path)
     key = top.group(0) if top else path
     rest, name = path[len(key) :], sweep.written.get(key, key)

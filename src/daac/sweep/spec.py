@@ -22,6 +22,7 @@ from typing import Any
 
 from daac.argtypes import SEED_EXPECTED, seed_problem
 from daac.errors import DaacInputError, did_you_mean, unknown_choice
+from daac.sweep.check import same_value
 
 SKILLS = ("goal", "avoid", "e2e")
 DEFAULT_POLICY = {"goal": "goal", "avoid": "avoid", "e2e": "e2e"}
@@ -171,12 +172,6 @@ def _fields(
         out[name] = v
         written[name] = str(k)
     return out, written
-
-
-def same_value(a: Any, b: Any) -> bool:
-    """Two config values that train the same run (``1`` and ``1.0``; not ``1`` and ``true``,
-    which the config reads as two types)."""
-    return isinstance(a, bool) == isinstance(b, bool) and bool(a == b)
 
 
 def _distinct(values: list[Any], file: str, key: str) -> None:
