@@ -17,21 +17,12 @@ import torch
 from daac.agents.checkpoint import load_training_state
 from daac.agents.divergence import TrainingDiverged
 from daac.agents.launch import build_config, run_training
+from test_agents_pqn import TINY as PQN_TINY
 from test_inputs_cli import in_process, one_line_error
 
 # a learning rate that makes every weight NaN within two updates; a tiny DQN run
 HUGE = "1e10"
 DQN_TINY = {"learning_starts": 64, "batch_size": 32, "num_envs": 1, "max_episode_steps": 30}
-PQN_TINY = {
-    "num_envs": 8,
-    "rollout_steps": 8,
-    "minibatches": 2,
-    "max_env_steps": 1024,
-    "eval_every": 512,
-    "eval_episodes": 8,
-    "max_episode_steps": 40,
-    "checkpoint_every": 10,
-}
 
 
 def _nothing_finished(run: Path) -> None:

@@ -202,14 +202,24 @@ def test_a_bad_scan_is_refused_and_the_watchdog_stops_once(nav: Navigator) -> No
     assert node.sent[-1] == (0.0, 0.0) and node.kinds().count("watchdog") == 1
 
 
-def test_a_goal_at_inf_is_refused_and_the_robot_drives_on_to_the_one_before(nav: Navigator) -> None:
-    """Before, the inf goal was queued: once it was next, every decision raised, nothing was
-    published and the robot kept its 0.4 m/s (the watchdog saw fresh scans)."""
+def heading_east(nav: Navigator, *, driving: bool = False) -> tuple[Node, NodeCore]:
+    """A node with a fresh scan, the pose at the origin and a goal 3 m ahead; ``driving``:
+    after one decision, which drives."""
     node = Node(nav)
     core = node.core
     core.on_scan(scan(nav))
     core.on_odom(odom(0.0, 0.0, 0.0))
     core.on_goal(goal(3.0, 0.0))
+    if driving:
+        core.on_decide()
+        assert node.sent[-1][0] > 0.0
+    return node, core
+
+
+def test_a_goal_at_inf_is_refused_and_the_robot_drives_on_to_the_one_before(nav: Navigator) -> None:
+    """Before, the inf goal was queued: once it was next, every decision raised, nothing was
+    published and the robot kept its 0.4 m/s (the watchdog saw fresh scans)."""
+    node, core = heading_east(nav)
     for x in (math.inf, 1e39, math.nan):
         core.on_goal(goal(x, 0.0))
         refused = node.events[-1]
@@ -224,13 +234,7 @@ def test_a_refused_decision_publishes_a_stop_said_once(
     nav: Navigator, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Before, the DaacInputError left on_decide: the last velocity stayed on."""
-    node = Node(nav)
-    core = node.core
-    core.on_scan(scan(nav))
-    core.on_odom(odom(0.0, 0.0, 0.0))
-    core.on_goal(goal(3.0, 0.0))
-    core.on_decide()
-    assert node.sent[-1][0] > 0.0
+    node, core = heading_east(nav, driving=True)
     real = core.bridge.decide
 
     def refuse(now: float) -> Any:
@@ -260,13 +264,7 @@ def test_a_refused_decision_publishes_a_stop_said_once(
 def test_any_other_exception_in_a_decision_stops_the_robot_first(
     nav: Navigator, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    node = Node(nav)
-    core = node.core
-    core.on_scan(scan(nav))
-    core.on_odom(odom(0.0, 0.0, 0.0))
-    core.on_goal(goal(3.0, 0.0))
-    core.on_decide()
-    assert node.sent[-1][0] > 0.0
+    node, core = heading_east(nav, driving=True)
 
     def crash(now: float) -> Any:
         raise RuntimeError("onnxruntime failed")
@@ -280,11 +278,7 @@ def test_any_other_exception_in_a_decision_stops_the_robot_first(
 def test_a_nan_pose_is_refused_and_the_watchdog_stops_the_robot(nav: Navigator) -> None:
     """Before, a NaN odometry pose had the goal at (3, 0) "reached" at once and dropped, and
     the status topic got '"distance": NaN', which strict JSON parsers refuse."""
-    node = Node(nav)
-    core = node.core
-    core.on_scan(scan(nav))
-    core.on_odom(odom(0.0, 0.0, 0.0))
-    core.on_goal(goal(3.0, 0.0))
+    node, core = heading_east(nav)
     node.t = 0.1
     core.on_odom(odom(math.nan, 0.0, 0.0))
     assert node.events[-1] == {
@@ -320,13 +314,7 @@ def test_status_events_are_strict_json(nav: Navigator) -> None:
 
 def test_a_clock_that_is_not_finite_stops_the_robot(nav: Navigator) -> None:
     """Before, a NaN time kept the scan and odometry fresh: the watchdog never fired."""
-    node = Node(nav)
-    core = node.core
-    core.on_scan(scan(nav))
-    core.on_odom(odom(0.0, 0.0, 0.0))
-    core.on_goal(goal(3.0, 0.0))
-    core.on_decide()
-    assert node.sent[-1][0] > 0.0
+    node, core = heading_east(nav, driving=True)
     node.t = math.nan
     core.on_watchdog()
     core.on_watchdog()
