@@ -51,14 +51,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from daac._io import atomic_open, ensure_dir
+from daac._io import atomic_open, check_dir, ensure_dir
 from daac._json_safe import json_safe
+from daac.errors import DaacInputError
 from daac.eval.metrics import CI_KEYS, SUMMARY_KEYS, format_rate, summarize
 from daac.eval.runner import EpisodeResult, frozen_episodes, run_episodes, with_noise
 from daac.eval.trace import save_trace
 
 if TYPE_CHECKING:
     from daac.eval.policy import Policy
+    from daac.sim.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,7 @@ def run_bench(
     Returns:
         The table: ``{policy label: {suite name: summary dict}}``.
     """
-    out = ensure_dir(out_dir)
+    check_dir(out_dir)  # a file in the way: refused before the suites are drawn
     suite_list = _suite_list(suites)
     table: dict[str, dict[str, dict[str, Any]]] = {label: {} for label in policies}
     episodes: dict[str, dict[str, list[dict[str, Any]]]] = {label: {} for label in policies}
@@ -149,6 +151,8 @@ def run_bench(
         s.name: with_noise(frozen_episodes(s.scenario, s.episodes, s.seed), s.noise_std)
         for s in suite_list
     }
+    _check_planner_rows(policies, scenarios)
+    out = ensure_dir(out_dir)
     bar, tick = _progress_bar(progress)
     with bar:
         for label, policy in policies.items():
@@ -190,6 +194,22 @@ def run_bench(
         for name, recs in traced.items():
             plot_trajectories(recs, out / "traces" / f"{_slug(name)}.png", title=name)
     return table
+
+
+def _check_planner_rows(policies: Mapping[str, Policy], scenarios: Mapping[str, Scenario]) -> None:
+    """A row that plans on a map (``ROW+planner``) needs a suite with one: on suites
+    without a map it runs nothing, and its whole row would read ``-``."""
+    if any(sc.grid is not None for sc in scenarios.values()):
+        return
+    for label, policy in policies.items():
+        if getattr(policy, "needs_map", False):
+            raise DaacInputError(
+                f"row {label} plans on a map, and none of the suites has one"
+                f" ({', '.join(scenarios)}): its every cell would be empty",
+                field="--policies",
+                expected="a suite with a map in --suites (turtlebot3-world, bookstore, ...)"
+                " or a row without +planner",
+            )
 
 
 def _relabel(r: EpisodeResult, label: str) -> EpisodeResult:
