@@ -8,9 +8,14 @@ from pathlib import Path
 
 import pytest
 
+from _maps import write_map
 from _policies import Seeker
 from daac.bench import Suite, run_bench
 from daac.errors import DaacInputError
+from daac.planning import Costmap
+from daac.planning.costmap import MAX_COSTMAP_CELLS
+from daac.sim.occupancy import builtin_map_path, load_ros_map
+from daac.sim.world import Circle, World
 from test_inputs_cli import in_process, one_line_error
 
 
@@ -43,3 +48,36 @@ def test_bench_cli_planner_row_without_a_map_suite(
         "--out", str(tmp_path / "b"), "--quiet",
     )  # fmt: skip
     one_line_error(res, "--policies", "goal+planner", "open-corner")
+
+
+def test_costmap_over_a_far_obstacle_is_refused_before_allocating(tmp_path: Path) -> None:
+    """A map plus a circle 1e5 m away (every coordinate is within the files' +-1e6 m)
+    made --planner astar allocate 2e6 x 123 cells: a MemoryError traceback, or an OOM
+    kill; now one error naming the planner's grid, before any array is made."""
+    grid = load_ros_map(write_map(tmp_path, ["...", "..."], 0.05, [0.0, 0.0, 0.0]))
+    world = World(obstacles=(Circle((1e5, 0.0), 0.1),), grid=grid)
+    with pytest.raises(DaacInputError, match="too many to plan on") as err:
+        Costmap(world)
+    assert err.value.field == "planner"
+    assert str(MAX_COSTMAP_CELLS) in str(err.value)
+
+
+FAR_SCENARIO = """name: far
+world:
+  map: {map}
+  obstacles:
+    - circle: {{center: [100000.0, 0.0], radius: 0.1}}
+episodes:
+  - start: [-2.0, -0.5, 0.0]
+    goals: [[-0.5, -1.6]]
+max_steps_per_goal: 20
+"""
+
+
+def test_eval_planner_on_a_far_obstacle(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    far = tmp_path / "far.yaml"
+    far.write_text(FAR_SCENARIO.format(map=builtin_map_path("turtlebot3_world")))
+    res = in_process(
+        capsys, "eval", str(far), "--policy", "goal", "--planner", "astar", "--episodes", "1"
+    )
+    one_line_error(res, "planner", "too many to plan on")

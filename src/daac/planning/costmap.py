@@ -104,6 +104,27 @@ class PlannerConfig:
         return self.robot_radius + self.inflation
 
 
+#: Most cells of a costmap: building one takes ~100 bytes a cell, so the cap keeps it
+#: under ~3.4 GB (and ~20 s); an obstacle far off the map would widen it without bound.
+MAX_COSTMAP_CELLS = 2**25
+
+
+def lattice_shape(extent: tuple[float, float, float, float], resolution: float) -> tuple[int, int]:
+    """(W, H) cells of ``resolution`` covering ``extent``; one error over MAX_COSTMAP_CELLS."""
+    x0, y0, x1, y1 = extent
+    w = max(1, math.ceil((x1 - x0) / resolution))
+    h = max(1, math.ceil((y1 - y0) / resolution))
+    if w * h > MAX_COSTMAP_CELLS:
+        box = ", ".join(f"{v:g}" for v in extent)
+        raise DaacInputError(
+            f"the world spans [{box}] m: {w} x {h} cells of {resolution:g} m, too many to plan on",
+            field="planner",
+            expected=f"at most {MAX_COSTMAP_CELLS} cells (obstacles near the map: one far off"
+            " it widens the planner's grid to reach it)",
+        )
+    return w, h
+
+
 class Costmap:
     """Per-metre traversal costs on a world-frame lattice over a map world.
 
@@ -124,8 +145,7 @@ class Costmap:
         self.config = cfg = config or PlannerConfig()
         self.resolution = res = float(cfg.resolution or world.grid.resolution)
         x0, y0, x1, y1 = world.extent()
-        w = max(1, int(math.ceil((x1 - x0) / res)))
-        h = max(1, int(math.ceil((y1 - y0) / res)))
+        w, h = lattice_shape((x0, y0, x1, y1), res)
         self.origin = (float(x0), float(y0))
         jj, ii = np.meshgrid(np.arange(w), np.arange(h))
         pts = np.column_stack([x0 + (jj.ravel() + 0.5) * res, y0 + (ii.ravel() + 0.5) * res])
