@@ -13,7 +13,6 @@ from _policies import Seeker
 from daac.bench import Suite, run_bench
 from daac.errors import DaacInputError
 from daac.planning import Costmap
-from daac.planning.costmap import MAX_COSTMAP_CELLS
 from daac.sim.occupancy import builtin_map_path, load_ros_map
 from daac.sim.world import Circle, World
 from test_inputs_cli import in_process, one_line_error
@@ -54,6 +53,8 @@ def test_costmap_over_a_far_obstacle_is_refused_before_allocating(tmp_path: Path
     """A map plus a circle 1e5 m away (every coordinate is within the files' +-1e6 m)
     made --planner astar allocate 2e6 x 123 cells: a MemoryError traceback, or an OOM
     kill; now one error naming the planner's grid, before any array is made."""
+    from daac.planning.costmap import MAX_COSTMAP_CELLS
+
     grid = load_ros_map(write_map(tmp_path, ["...", "..."], 0.05, [0.0, 0.0, 0.0]))
     world = World(obstacles=(Circle((1e5, 0.0), 0.1),), grid=grid)
     with pytest.raises(DaacInputError, match="too many to plan on") as err:
@@ -81,3 +82,46 @@ def test_eval_planner_on_a_far_obstacle(capsys: pytest.CaptureFixture[str], tmp_
         capsys, "eval", str(far), "--policy", "goal", "--planner", "astar", "--episodes", "1"
     )
     one_line_error(res, "planner", "too many to plan on")
+
+
+def _run(folder: Path, returns: str = "1.0 2.0 1.5") -> Path:
+    """A run folder whose episodes.csv logs ``returns`` (one episode each)."""
+    folder.mkdir(parents=True)
+    lines = ["episode,return,env_steps,wall_time"]
+    lines += [f"{k + 1},{r},{10 * (k + 1)},{0.1 * (k + 1)}" for k, r in enumerate(returns.split())]
+    (folder / "episodes.csv").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        # a file given as a run: NotADirectoryError traceback in the band's reader
+        (("FILE", "GOOD"), ("is a file, not a run folder",)),
+        # a NaN return: drawn into the band without a word (one run's plot refused it)
+        (("NAN", "GOOD"), ("NaN",)),
+        # one run twice: a band of 2 "seeds", each the same run
+        (("GOOD", "GOOD/"), ("runs", "given twice")),
+        # --out dropped: --each wrote RUN/curve.png for each run
+        (("GOOD", "OTHER", "--each"), ("--out",)),
+        # --x wall_time ignored: one run's curve is drawn by episode
+        (("GOOD", "--x", "wall_time"), ("--x", "wall_time")),
+    ],
+)
+def test_plot_curves_bad_runs_and_idle_options(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    args: tuple[str, ...],
+    needles: tuple[str, ...],
+) -> None:
+    """GOOD and OTHER stand for two runs, NAN for a run logging a NaN return, FILE for a
+    plain file."""
+    good, other = _run(tmp_path / "good"), _run(tmp_path / "other")
+    nan = _run(tmp_path / "nan", "1.0 nan 2.0")
+    (tmp_path / "a-file").write_text("")
+    where = {"GOOD": str(good), "OTHER": str(other), "NAN": str(nan)}
+    where["FILE"] = str(tmp_path / "a-file")
+    typed = [where.get(a, a.replace("GOOD", str(good))) for a in args]
+    out = tmp_path / "band.png"
+    one_line_error(in_process(capsys, "plot", "curves", *typed, "--out", str(out)), *needles)
+    assert not out.exists() and not (good / "curve.png").exists()

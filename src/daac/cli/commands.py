@@ -428,6 +428,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from daac.viz.curves import plot_curves
 
+    _refuse_idle_plot_options(args)
     if len(args.runs) > 1 and not args.each:  # several seeds: their mean and a 95% band
         from daac.viz.seed_curves import plot_seed_curves
 
@@ -439,6 +440,26 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         plot_curves(run, out, window=args.window)
         print(out)
     return 0
+
+
+def _refuse_idle_plot_options(args: argparse.Namespace) -> None:
+    """``daac plot curves``: --x sets the axis of the band over several runs and --out
+    names one picture; where no band is drawn (one run, --each) each curve is drawn by
+    episode, so another --x did nothing, and
+    with --each over several runs --out was dropped (each run got its curve.png)."""
+    band = len(args.runs) > 1 and not args.each
+    if args.x != "episode" and not band:
+        raise DaacInputError(
+            f"--x {args.x} without a band over runs",
+            field="--x",
+            expected="two or more runs without --each (one run's curve is drawn by episode)",
+        )
+    if args.out is not None and args.each and len(args.runs) > 1:
+        raise DaacInputError(
+            "one picture named with --each over several runs",
+            field="--out",
+            expected="no --out: --each writes RUN/curve.png for each run",
+        )
 
 
 def _cmd_export(args: argparse.Namespace) -> int:

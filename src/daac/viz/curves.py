@@ -31,11 +31,13 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
     return (csum[idx] - csum[lo]) / (idx - lo)
 
 
-def read_returns(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(episode numbers, returns) from ``run_dir/episodes.csv``.
+def read_returns(run_dir: str | Path, x: str = "episode") -> tuple[np.ndarray, np.ndarray]:
+    """(x, return) of each finished episode in ``run_dir/episodes.csv``: the episode
+    number, or another column of it (``env_steps``, ``wall_time``) as the x axis.
 
     Raises:
-        DaacInputError: the file is missing or lacks the episode/return columns.
+        DaacInputError: the file is missing or unreadable, lacks the x/return columns,
+            holds no finished episode, or a number that is not finite.
     """
     path = Path(run_dir) / "episodes.csv"
     try:
@@ -45,24 +47,28 @@ def read_returns(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
             columns = set(reader.fieldnames or ())
     except FileNotFoundError:
         raise DaacInputError("missing episode log", file=path) from None
+    except NotADirectoryError:
+        raise DaacInputError(
+            "is a file, not a run folder", file=run_dir, expected="a folder from daac train"
+        ) from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise DaacInputError(f"cannot read the episode log: {exc}", file=path) from None
-    if not {"episode", "return"} <= columns:
+    if not {x, "return"} <= columns:
         raise DaacInputError(
-            "no 'episode'/'return' columns", file=path, expected="episodes.csv from daac train"
+            f"no '{x}'/'return' columns", file=path, expected="episodes.csv from daac train"
         )
     try:
-        episodes = np.asarray([float(r["episode"]) for r in rows if r.get("return")])
+        xs = np.asarray([float(r[x]) for r in rows if r.get("return")])
         returns = np.asarray([float(r["return"]) for r in rows if r.get("return")])
     except (ValueError, TypeError) as exc:
         raise DaacInputError(f"unreadable number: {exc}", file=path) from None
-    if episodes.size == 0:
+    if xs.size == 0:
         raise DaacInputError(
             "no episodes logged yet", file=path, expected="at least one finished episode"
         )
-    if not (np.isfinite(episodes).all() and np.isfinite(returns).all()):
-        raise DaacInputError("NaN or infinite episode/return values", file=path)
-    return episodes, returns
+    if not (np.isfinite(xs).all() and np.isfinite(returns).all()):
+        raise DaacInputError(f"NaN or infinite {x}/return values", file=path)
+    return xs, returns
 
 
 def plot_curves(

@@ -9,7 +9,6 @@ show each run.
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
@@ -21,30 +20,32 @@ from matplotlib.figure import Figure
 from daac._io import atomic_path
 from daac.errors import DaacInputError
 from daac.stats import t975
-from daac.viz.curves import moving_average
+from daac.viz.curves import moving_average, read_returns
 
 XAxis = Literal["episode", "env_steps", "wall_time"]
 X_LABELS = {"episode": "episode", "env_steps": "env steps", "wall_time": "wall time (s)"}
 
 
 def read_curve(run_dir: str | Path, x: XAxis) -> tuple[np.ndarray, np.ndarray]:
-    """(x, return) per finished episode from ``run_dir/episodes.csv``."""
-    path = Path(run_dir) / "episodes.csv"
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.DictReader(fh) if r.get("return")]
-    except FileNotFoundError:
-        raise DaacInputError("missing episode log", file=path) from None
-    if rows and not {x, "return"} <= set(rows[0]):
-        raise DaacInputError(
-            f"no '{x}'/'return' columns", file=path, expected="episodes.csv from daac train"
-        )
-    try:
-        xs = np.asarray([float(r[x]) for r in rows])
-        ys = np.asarray([float(r["return"]) for r in rows])
-    except ValueError as exc:
-        raise DaacInputError(f"unreadable number: {exc}", file=path) from None
-    return xs, ys
+    """(x, return) per finished episode from ``run_dir/episodes.csv`` (the checks of
+    :func:`daac.viz.curves.read_returns`: a file for a folder, NaN, a missing column)."""
+    return read_returns(run_dir, x)
+
+
+def _distinct(run_dirs: Sequence[str | Path]) -> None:
+    """Refuse a run given twice: the band would count one seed as two (narrower, and
+    the mean weighted towards it) without a word."""
+    seen: dict[Path, str | Path] = {}
+    for run in run_dirs:
+        key = Path(run).resolve()
+        if key in seen:
+            raise DaacInputError(
+                f"given twice (also as {seen[key]})",
+                file=run,
+                field="runs",
+                expected="distinct run folders: a band over seeds counts each run once",
+            )
+        seen[key] = run
 
 
 def mean_band(
@@ -75,11 +76,12 @@ def plot_seed_curves(
     """Mean return (``window``-episode moving average) over ``run_dirs`` with its 95% band.
 
     Raises:
-        DaacInputError: fewer than two runs, a missing or empty episodes.csv, or runs
-            whose x ranges do not overlap.
+        DaacInputError: fewer than two runs, a run given twice, a missing, empty or
+            non-finite episodes.csv, or runs whose x ranges do not overlap.
     """
     if len(run_dirs) < 2:
         raise DaacInputError("a band over seeds needs at least two runs", field="runs")
+    _distinct(run_dirs)
     curves = []
     for run in run_dirs:
         xs, ys = read_curve(run, x)
