@@ -125,3 +125,39 @@ def test_plot_curves_bad_runs_and_idle_options(
     out = tmp_path / "band.png"
     one_line_error(in_process(capsys, "plot", "curves", *typed, "--out", str(out)), *needles)
     assert not out.exists() and not (good / "curve.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("resolution", "origin", "field", "needle"),
+    [
+        # 384 x 1e308 overflowed: a RuntimeWarning, then "the start is on an occupied cell"
+        (1e308, [-10.0, -10.0, 0.0], "resolution", "1e+308"),
+        # the map lay at 1e308 m: "the start is outside the map image covering [1e+308, ...]"
+        (0.05, [1e308, 1e308, 0.0], "origin", "[1e+308, 1e+308, 0]"),
+        (100.0, [0.0, 0.0, 0.0], "resolution", "100"),  # 3 x 2 cells of 100 m: 360 m, fine
+    ],
+)
+def test_map_reaching_past_the_coordinate_bound(
+    tmp_path: Path, resolution: float, origin: list[float], field: str, needle: str
+) -> None:
+    """A map is held to the +-1e6 m bound every scenario coordinate is held to."""
+    yaml_path = write_map(tmp_path, ["...", "..."], 0.05, [0.0, 0.0, 0.0])
+    text = yaml_path.read_text().replace("resolution: 0.05", f"resolution: {resolution!r}")
+    yaml_path.write_text(text.replace("[0.0, 0.0, 0.0]", repr(origin)))
+    if resolution == 100.0:
+        assert load_ros_map(yaml_path).resolution == 100.0
+        return
+    with pytest.raises(DaacInputError, match=r"1e\+06 m of \(0, 0\)") as err:
+        load_ros_map(yaml_path)
+    assert err.value.field == field and err.value.file == str(yaml_path)
+    assert needle in str(err.value)
+
+
+def test_grid_reaching_past_the_coordinate_bound() -> None:
+    """OccupancyGrid itself (what every map, trace and API grid passes) holds the bound."""
+    import numpy as np
+
+    from daac.sim.occupancy import OccupancyGrid
+
+    with pytest.raises(DaacInputError, match="origin"):
+        OccupancyGrid(np.zeros((2, 2), bool), 0.05, (2e6, 0.0, 0.0))

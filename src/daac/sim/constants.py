@@ -60,3 +60,8 @@ D_L: float = 2.0  # eq. (18) clip distance for the Avoidance network input, metr
 # Eq. (15) D_g, metres: the paper gives no value. Ours for the paper setup, chosen with
 # benchmarks/ablate_compose.py on validation episodes (docs/RESULTS.md).
 D_G: float = 1.5
+
+# Not from the paper: the largest |x| or |y| of any point of a world, metres (a 2 000 km
+# square: far beyond any room, small enough that float32 geometry and squared distances
+# stay finite). Scenario files (daac.sim.scenario_schema) and map images are held to it.
+COORD_MAX: float = 1e6

@@ -24,6 +24,7 @@ from PIL import Image
 
 from daac._yaml import read_yaml_mapping
 from daac.errors import DaacInputError, did_you_mean
+from daac.sim import constants as C
 
 __all__ = ["OccupancyGrid", "builtin_map_path", "load_ros_map"]
 
@@ -74,6 +75,7 @@ class OccupancyGrid:
             raise DaacInputError(
                 f"{self.origin!r}", file=self.source, field="origin", expected="3 finite numbers"
             )
+        _check_span(occ.shape, res, origin, self.source)
         object.__setattr__(self, "occupied", occ)
         object.__setattr__(self, "resolution", res)
         object.__setattr__(self, "origin", origin)
@@ -190,6 +192,27 @@ class OccupancyGrid:
         i, j = np.nonzero(~blocked)
         centres = (np.column_stack([j, i]).astype(np.float64) + 0.5) * self.resolution
         return self._to_world(centres)
+
+
+def _check_span(
+    shape: tuple[int, ...], resolution: float, origin: tuple[float, ...], source: str | None
+) -> None:
+    """Refuse a map reaching past +-COORD_MAX metres, the bound of every world coordinate
+    (a resolution of 1e308 overflowed to an infinite map; an origin of 1e308 put it
+    where no start can be): names the resolution when the image's size alone is too big."""
+    h, w = shape
+    size = max(h, w) * resolution
+    reach = math.hypot(origin[0], origin[1]) + math.hypot(h, w) * resolution
+    if reach <= C.COORD_MAX:
+        return
+    field, value = ("resolution", f"{resolution:g}") if size > C.COORD_MAX else ("origin", "")
+    value = value or "[" + ", ".join(f"{v:g}" for v in origin) + "]"
+    raise DaacInputError(
+        f"{value}: the {w} x {h} map reaches {reach:.3g} m from (0, 0)",
+        file=source,
+        field=field,
+        expected=f"a map within {C.COORD_MAX:g} m of (0, 0), the bound of every world coordinate",
+    )
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:

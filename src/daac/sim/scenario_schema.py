@@ -25,10 +25,10 @@ from pydantic import (
 )
 
 from daac._schema_errors import Expect, custom_error
+from daac.sim import constants as C
 
-#: Largest |x| or |y| of any point, metres (a 2 000 km square: far beyond any room,
-#: small enough that float32 geometry and squared distances stay finite).
-COORD_MAX = 1e6
+#: Largest |x| or |y| of any point, metres (daac.sim.constants.COORD_MAX).
+COORD_MAX = C.COORD_MAX
 #: Most decisions allowed per goal (at dt = 0.2 s, about 5.5 hours).
 MAX_STEPS_PER_GOAL = 100_000
 #: Most lidar beams (real 2-D lidars have a few hundred to ~2 000).
