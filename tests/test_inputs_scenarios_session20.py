@@ -161,3 +161,22 @@ def test_grid_reaching_past_the_coordinate_bound() -> None:
 
     with pytest.raises(DaacInputError, match="origin"):
         OccupancyGrid(np.zeros((2, 2), bool), 0.05, (2e6, 0.0, 0.0))
+
+
+def test_32_bit_integer_map_image_is_refused(tmp_path: Path) -> None:
+    """Pillow opens a 32-bit integer image in the 16-bit mode: its 0..254000 values read
+    as shades past 255, so nearly every wall cell came out free (795 of 139517 occupied)."""
+    import numpy as np
+    from PIL import Image
+
+    yaml_path = write_map(tmp_path, ["#.", ".."], 0.05, [0.0, 0.0, 0.0])
+    wide = np.array([[0, 254], [254, 254]], dtype=np.int32) * 1000
+    Image.fromarray(wide).save(tmp_path / "map.tif")
+    yaml_path.write_text(yaml_path.read_text().replace("map.pgm", "map.tif"))
+    with pytest.raises(DaacInputError, match="not 16-bit") as err:
+        load_ros_map(yaml_path)
+    assert err.value.field == "image"
+    sixteen = (wide // 1000).astype(np.uint16) * 257  # the same map at 16 bits: read as 8
+    Image.fromarray(sixteen).save(tmp_path / "map.png")
+    yaml_path.write_text(yaml_path.read_text().replace("map.tif", "map.png"))
+    assert load_ros_map(yaml_path).occupied.tolist() == [[False, False], [True, False]]

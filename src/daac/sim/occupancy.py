@@ -394,7 +394,7 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             if img.mode == "F":
                 raise ValueError("floating-point images are not supported")
             if img.mode == "I" or img.mode.startswith("I;16"):
-                return np.asarray(img, dtype=np.float64) / 257.0, None  # 16-bit to 0..255
+                return _sixteen_bit(np.asarray(img, dtype=np.float64)), None
             has_alpha = "A" in img.getbands() or "transparency" in img.info
             if img.mode == "L":
                 return np.asarray(img, dtype=np.float64), None
@@ -409,6 +409,18 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             expected="a PGM, PNG or BMP image",
         ) from None
     return rgba[..., :3].mean(axis=2), (rgba[..., 3] if has_alpha else None)
+
+
+def _sixteen_bit(pixels: np.ndarray) -> np.ndarray:
+    """A 16-bit grey image's shades on the 0..255 scale. Pillow opens 32-bit integer
+    images in the same mode: their values past 0..65535 would read as shades past 255
+    (free, whatever they mean), so they are refused (a ValueError, named by the caller)."""
+    if pixels.size and not (pixels.min() >= 0 and pixels.max() <= 65535):
+        raise ValueError(
+            f"pixel values {pixels.min():.0f}..{pixels.max():.0f} are not 16-bit"
+            " (a 32-bit integer image?)"
+        )
+    return pixels / 257.0
 
 
 def _check_image_size(img: Image.Image, image_path: Path, yaml_path: Path) -> None:
