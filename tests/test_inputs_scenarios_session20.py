@@ -180,3 +180,52 @@ def test_32_bit_integer_map_image_is_refused(tmp_path: Path) -> None:
     Image.fromarray(sixteen).save(tmp_path / "map.png")
     yaml_path.write_text(yaml_path.read_text().replace("map.tif", "map.png"))
     assert load_ros_map(yaml_path).occupied.tolist() == [[False, False], [True, False]]
+
+
+def _polygon_file(tmp_path: Path, points: list[list[float]]) -> Path:
+    path = tmp_path / "poly.yaml"
+    path.write_text(
+        f"name: poly\nworld:\n  obstacles:\n    - polygon: {{points: {points}}}\n"
+        "episodes:\n  - start: [0, 0, 0]\n    goals: [[0, 2]]\n"
+    )
+    return path
+
+
+def test_a_long_polygon_outline_loads_in_seconds(tmp_path: Path) -> None:
+    """Every edge pair of a polygon was tested in Python: 3000 points took 18 s to load,
+    10^4 about 200 s. Only pairs whose boxes overlap are tested now (numpy)."""
+    import math
+    import time
+
+    from daac.sim.scenario_file import load_scenario_file
+
+    n = 10_000
+    ring = [[3 + math.cos(2 * math.pi * k / n), math.sin(2 * math.pi * k / n)] for k in range(n)]
+    t0 = time.perf_counter()
+    load_scenario_file(_polygon_file(tmp_path, ring))
+    assert time.perf_counter() - t0 < 30
+    bowtie = [[2.0, 0.0], [3.0, 1.0], [3.0, 0.0], [2.0, 1.0]]
+    with pytest.raises(DaacInputError, match="edges 0 and 2 cross or touch"):
+        load_scenario_file(_polygon_file(tmp_path, bowtie))
+
+
+def test_first_crossing_is_the_pairwise_test() -> None:
+    """The sweep finds the same first crossing as testing every pair (segments_meet),
+    on random polygons, touching and collinear ones included (integer points)."""
+    import numpy as np
+
+    from daac.sim.scenario_schema import first_crossing, segments_meet
+
+    def every_pair(xy: np.ndarray) -> tuple[int, int] | None:
+        n = len(xy)
+        for i in range(n):
+            for j in range(i + 2, n - (i == 0)):
+                if segments_meet(xy[i], xy[(i + 1) % n], xy[j], xy[(j + 1) % n]):
+                    return (i, j)
+        return None
+
+    rng = np.random.default_rng(20)
+    for t in range(1500):
+        n = int(rng.integers(3, 12))
+        xy = rng.integers(0, 4, (n, 2)).astype(float) if t % 2 else rng.normal(size=(n, 2))
+        assert first_crossing(xy) == every_pair(xy), xy

@@ -11,6 +11,7 @@ part: no folder separators, no ``..``, no control characters.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from typing import Annotated
 
 import numpy as np
@@ -122,13 +123,9 @@ class PolygonSpec(_Spec):
     def _simple(cls, points: list[list[float]]) -> list[list[float]]:
         expected = "the vertices of a simple polygon, in order"
         xy = np.asarray(points, dtype=np.float64)
-        n = len(xy)
-        for i in range(n):
-            for j in range(i + 2, n):
-                if i == 0 and j == n - 1:
-                    continue  # adjacent through the closing edge
-                if segments_meet(xy[i], xy[(i + 1) % n], xy[j], xy[(j + 1) % n]):
-                    raise custom_error(f"edges {i} and {j} cross or touch", expected)
+        crossing = first_crossing(xy)
+        if crossing is not None:
+            raise custom_error(f"edges {crossing[0]} and {crossing[1]} cross or touch", expected)
         x, y = xy[:, 0], xy[:, 1]
         area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
         if not area > 1e-12:
@@ -272,6 +269,68 @@ class ScenarioSpec(_Spec):
     @classmethod
     def _file_safe(cls, name: str) -> str:
         return check_name(name)
+
+
+#: Edge pairs tested at once by :func:`first_crossing` (a few 32 MB temporary arrays).
+_PAIRS_AT_ONCE = 2**22
+
+
+def first_crossing(xy: np.ndarray) -> tuple[int, int] | None:
+    """The first pair (i, j), i < j, of non-adjacent edges of the closed polygon ``xy``
+    (N, 2) that cross or touch, or None. Edge i runs from point i to point i + 1.
+
+    Only edges whose bounding boxes overlap can meet: a sweep over x (edges sorted by
+    their lowest x) lists those pairs, and numpy tests them in blocks. An outline's
+    edges are short, so that is about N pairs, not N^2 / 2 (a 10^4-point polygon took
+    minutes to load when every pair was tested in Python).
+    """
+    n = len(xy)
+    ends = np.roll(xy, -1, axis=0)
+    lo, hi = np.minimum(xy, ends), np.maximum(xy, ends)
+    order = np.argsort(lo[:, 0], kind="stable")
+    stop = np.searchsorted(lo[order, 0], hi[order, 0], side="right")  # x overlaps end here
+    best = None
+    for k, m in _sweep_pairs(stop - np.arange(n) - 1):
+        e, f = order[k], order[m]
+        i, j = np.minimum(e, f), np.maximum(e, f)
+        keep = (j - i >= 2) & ~((i == 0) & (j == n - 1))  # edges 0 and n - 1 share point 0
+        keep &= (lo[i, 1] <= hi[j, 1]) & (lo[j, 1] <= hi[i, 1])
+        i, j = i[keep], j[keep]
+        meet = segments_meet_many(xy[i], ends[i], xy[j], ends[j])
+        if meet.any():
+            key = int((i[meet] * n + j[meet]).min())
+            best = key if best is None else min(best, key)
+    return None if best is None else (best // n, best % n)
+
+
+def _sweep_pairs(counts: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Blocks of at most _PAIRS_AT_ONCE pairs (k, k + 1 + o), o < counts[k]: each sorted
+    edge k with the ``counts[k]`` edges after it."""
+    total = np.cumsum(counts)
+    pairs = int(total[-1]) if len(total) else 0
+    for done in range(0, pairs, _PAIRS_AT_ONCE):
+        p = np.arange(done, min(done + _PAIRS_AT_ONCE, pairs))
+        k = np.searchsorted(total, p, side="right")
+        yield k, k + 1 + p - (total[k] - counts[k])
+
+
+def segments_meet_many(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Does closed segment ab share a point with segment cd? :func:`segments_meet` over
+    arrays of points (..., 2) that broadcast together; the answer has their shape."""
+
+    def orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+            r[..., 0] - p[..., 0]
+        )
+
+    def on(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:  # r on pq, if collinear
+        lo, hi = np.minimum(p, q), np.maximum(p, q)
+        return np.all((lo <= r) & (r <= hi), axis=-1)
+
+    o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+    cross = (o1 * o2 < 0) & (o3 * o4 < 0)
+    touch = (o1 == 0) & on(a, b, c) | (o2 == 0) & on(a, b, d)
+    return cross | touch | (o3 == 0) & on(c, d, a) | (o4 == 0) & on(c, d, b)
 
 
 def segments_meet(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
