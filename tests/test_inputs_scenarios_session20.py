@@ -229,3 +229,28 @@ def test_first_crossing_is_the_pairwise_test() -> None:
         n = int(rng.integers(3, 12))
         xy = rng.integers(0, 4, (n, 2)).astype(float) if t % 2 else rng.normal(size=(n, 2))
         assert first_crossing(xy) == every_pair(xy), xy
+
+
+def test_starts_and_goals_meet_the_obstacles_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each start and goal was tested against every obstacle in its own pass over them
+    (a Python loop a point): 10^4 circles and 50 two-goal episodes took 9 s of a 12.7 s
+    load. Now the points meet the obstacles in one pass (and the starts' clearance in
+    one more), and an error still names the obstacle a goal is in."""
+    from daac.sim.scenario_file import load_scenario_file
+
+    circles = "\n".join(f"    - circle: {{center: [{10 + k}, 5], radius: 0.2}}" for k in range(40))
+    episodes = "\n".join(
+        f"  - start: [{-5 - 0.1 * k:.1f}, 0, 0]\n    goals: [[-5, 3], [-5, -3]]" for k in range(30)
+    )
+    path = tmp_path / "many.yaml"
+    path.write_text(f"name: many\nworld:\n  obstacles:\n{circles}\nepisodes:\n{episodes}\n")
+    calls = []
+    real = World.inside_obstacle
+    monkeypatch.setattr(World, "inside_obstacle", lambda w, p: calls.append(len(p)) or real(w, p))
+    assert len(load_scenario_file(path).episodes) == 30
+    assert len(calls) <= 2, calls  # it was 120: 90 points, and again for each of 30 starts
+    path.write_text(path.read_text().replace("goals: [[-5, 3], [-5, -3]]", "goals: [[27, 5]]", 1))
+    with pytest.raises(DaacInputError, match=r"goals\[0\]: \[27, 5\] is inside obstacle world"):
+        load_scenario_file(path)

@@ -142,10 +142,15 @@ def _check_point(
     file: str,
     radius: float | None,
     names: tuple[str, ...] = (),
+    *,
+    in_shape: bool,
+    clearance: float = math.inf,
 ) -> None:
-    """Raise if ``xy`` is outside the bounds, in a shape or on a map obstacle cell; with a
-    ``radius`` (a start), also if the robot disc there would touch an obstacle. ``names``
-    are the file's names of ``world.obstacles`` (default ``world.obstacles[k]``)."""
+    """Raise if ``xy`` is outside the bounds, in a shape (``in_shape``) or on a map obstacle
+    cell; with a ``radius`` (a start), also if the robot disc there would touch an obstacle
+    (its ``clearance``). ``names`` are the file's names of ``world.obstacles`` (default
+    ``world.obstacles[k]``). The shapes are tested for every point at once by the caller
+    (:func:`_shape_tests`): one pass over 10^4 obstacles, not one a point."""
     pt = np.array([xy], dtype=np.float64)
     here = _fmt(xy)
     if world.bounds is not None:
@@ -157,8 +162,7 @@ def _check_point(
                 field=field,
                 expected="a point strictly inside world.bounds",
             )
-    inside = bool(world.obstacles) and World(obstacles=world.obstacles).inside_obstacle(pt)[0]
-    for k, obstacle in enumerate(world.obstacles if inside else ()):  # which one, for the message
+    for k, obstacle in enumerate(world.obstacles if in_shape else ()):  # which one, for the message
         if World(obstacles=(obstacle,)).inside_obstacle(pt)[0]:
             kind = type(obstacle).__name__.lower()
             name = names[k] if k < len(names) else f"world.obstacles[{k}]"
@@ -185,16 +189,23 @@ def _check_point(
             field=field,
             expected="a point on a free map cell",
         )
-    if radius is not None:
-        clearance = float(world.clearance(pt)[0])
-        if clearance <= radius:
-            raise DaacInputError(
-                f"the robot disc overlaps an obstacle: clearance {clearance:.3f} m at {here}"
-                f" is not more than the robot radius {radius:g} m",
-                file=file,
-                field=field,
-                expected="a start farther than the robot radius from every obstacle",
-            )
+    if radius is not None and clearance <= radius:
+        raise DaacInputError(
+            f"the robot disc overlaps an obstacle: clearance {clearance:.3f} m at {here}"
+            f" is not more than the robot radius {radius:g} m",
+            file=file,
+            field=field,
+            expected="a start farther than the robot radius from every obstacle",
+        )
+
+
+def _shape_tests(
+    world: World, points: np.ndarray, starts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(in a shape? (M,) for ``points``, clearance (S,) for ``starts``), each in one call."""
+    shapes = World(obstacles=world.obstacles)
+    in_shape = shapes.inside_obstacle(points) if world.obstacles else np.zeros(len(points), bool)
+    return in_shape, world.clearance(starts)
 
 
 def _bounds_hint(world: World, episodes: tuple[Episode, ...]) -> tuple[float, float, float, float]:
@@ -265,14 +276,21 @@ def load_scenario_file(path: str | Path) -> ListedScenario:
         f"world.unmapped[{k}]" for k in range(len(unmapped))
     )
 
-    episodes = []
-    for i, ep in enumerate(spec.episodes):
-        start = (ep.start[0], ep.start[1], ep.start[2])
-        goals = tuple((g[0], g[1]) for g in ep.goals)
-        _check_point(world, start[:2], f"episodes[{i}].start", file, robot.radius, names)
+    starts = [(ep.start[0], ep.start[1], ep.start[2]) for ep in spec.episodes]
+    legs = [tuple((g[0], g[1]) for g in ep.goals) for ep in spec.episodes]
+    points = [xy for start, goals in zip(starts, legs, strict=True) for xy in (start[:2], *goals)]
+    in_shape, clear = _shape_tests(world, np.array(points), np.array(starts)[:, :2])
+    episodes, k = [], 0  # k: the next of ``points`` (each start, then its goals)
+    for i, (start, goals) in enumerate(zip(starts, legs, strict=True)):
+        field, inside, gap = f"episodes[{i}].start", bool(in_shape[k]), float(clear[i])
+        _check_point(
+            world, start[:2], field, file, robot.radius, names, in_shape=inside, clearance=gap
+        )
         for j, goal in enumerate(goals):
-            _check_point(world, goal, f"episodes[{i}].goals[{j}]", file, None, names)
+            field, inside = f"episodes[{i}].goals[{j}]", bool(in_shape[k + 1 + j])
+            _check_point(world, goal, field, file, None, names, in_shape=inside)
             _check_leg(goals[j - 1] if j else start[:2], goal, i, j, file)
+        k += 1 + len(goals)
         episodes.append(Episode(world=world, start=start, goals=goals, known_world=known))
     eps = tuple(episodes)
 
