@@ -254,3 +254,27 @@ def test_starts_and_goals_meet_the_obstacles_once(
     path.write_text(path.read_text().replace("goals: [[-5, 3], [-5, -3]]", "goals: [[27, 5]]", 1))
     with pytest.raises(DaacInputError, match=r"goals\[0\]: \[27, 5\] is inside obstacle world"):
         load_scenario_file(path)
+
+
+@pytest.mark.parametrize("policy", ["dwa", "_policies:Seeker"])
+def test_eval_weights_with_a_policy_that_loads_none(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, policy: str
+) -> None:
+    """--weights with dwa or your own policy ran (exit 0) with the folder unread, even a
+    folder that does not exist."""
+    res = in_process(
+        capsys, "eval", "three-goals", "--policy", policy, "--episodes", "1",
+        "--weights", str(tmp_path / "no-such-folder"),
+    )  # fmt: skip
+    one_line_error(res, "--weights", f"--policy {policy} loads no weights")
+
+
+def test_demo_with_bad_weights_leaves_no_empty_folder(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "demo-out"
+    res = in_process(
+        capsys, "demo", "--weights", str(tmp_path / "no-such"), "--out", str(out), "--no-gif"
+    )
+    one_line_error(res, "no-such", "no such weights folder")
+    assert not out.exists()

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from daac._io import ensure_dir
+from daac._io import check_dir, ensure_dir
 from daac.eval.factory import DEFAULT_SETUP, SETUPS, make_policy
 from daac.eval.metrics import format_rate, summarize
 from daac.eval.policy import Policy
@@ -62,8 +62,8 @@ def run_demo(
     from daac.viz.trajectories import plot_trajectories
 
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    ensure_dir(out)
+    out = check_dir(out_dir)  # a file in the way: refused now; the folder made once the
+    # networks load, so a bad --weights leaves no empty folder behind
 
     def policy(name: str, shield: bool = False, actions: str | None = None) -> Policy:
         return make_policy(
@@ -73,6 +73,7 @@ def run_demo(
 
     daac, qd, shielded = policy("daac"), policy("qd"), policy("daac", shield=True)
     recovering = policy("daac", shield=True, actions=RECOVERY)
+    ensure_dir(out)
 
     three, three_shielded, three_recovering = (
         run_episodes("three-goals", p, seed=seed, batch=1, record=True)[0]

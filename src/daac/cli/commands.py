@@ -136,13 +136,21 @@ def _scenario_file(name: str) -> str | None:
 
 def _refuse_idle_options(args: argparse.Namespace) -> None:
     """An option the chosen policy would not use is one error, as --k-d is for a policy
-    that does not run eq. (16): --lam outside --policy fixed; --setup, --d-l and the
+    that does not run eq. (16): --weights with a policy that loads none (dwa, your own);
+    --lam outside --policy fixed; --setup, --d-l and the
     skill weights with a policy built from no skill networks (dwa, e2e, your own); and
     the weights of a skill the rule gives no weight (--avoid-weights with --policy goal),
     or --d-l, which clips only the Avoidance network's scan."""
     from daac.eval.factory import COMPOSED
 
     policy = args.policy
+    if args.weights is not None and (policy == "dwa" or ":" in policy):
+        raise DaacInputError(
+            f"--weights with --policy {policy}",
+            field="--weights",
+            expected="a policy built from checkpoints: " + " | ".join((*COMPOSED, "e2e")),
+            hint=f"--policy {policy} loads no weights",
+        )
     if args.lam is not None and policy != "fixed":
         raise DaacInputError(
             f"--lam with --policy {policy}",
