@@ -278,3 +278,9 @@ def test_demo_with_bad_weights_leaves_no_empty_folder(
     )
     one_line_error(res, "no-such", "no such weights folder")
     assert not out.exists()
+
+
+def test_eval_of_a_map_yaml_says_it_is_a_map(capsys: pytest.CaptureFixture[str]) -> None:
+    """``daac eval map.yaml`` listed 'image: unknown key' and '7 more problems'."""
+    res = in_process(capsys, "eval", str(builtin_map_path("turtlebot3_world")), "--policy", "goal")
+    one_line_error(res, "map.yaml", "is a ROS map YAML", "world.map")

@@ -224,6 +224,18 @@ def _bounds_hint(world: World, episodes: tuple[Episode, ...]) -> tuple[float, fl
     )
 
 
+def _refuse_map_yaml(data: dict[Any, Any], file: str) -> None:
+    """A ROS map YAML given where a scenario file goes (``daac eval map.yaml``) is named as
+    one: its keys are not the scenario's, and eight 'unknown key' problems said nothing."""
+    if "episodes" not in data and {"image", "resolution"} <= set(data):
+        raise DaacInputError(
+            "is a ROS map YAML (image, resolution, origin, ...), not a scenario file",
+            file=file,
+            expected="a scenario file whose world.map names this map, with episodes"
+            " (docs/scenarios.md), or the built-in turtlebot3-world / bookstore",
+        )
+
+
 def load_scenario_file(path: str | Path) -> ListedScenario:
     """Load and check a scenario YAML file.
 
@@ -243,6 +255,7 @@ def load_scenario_file(path: str | Path) -> ListedScenario:
     data = read_yaml_mapping(
         path, what="scenario file", expected="a mapping with keys name, world, episodes, ..."
     )
+    _refuse_map_yaml(data, file)
     try:
         spec = ScenarioSpec.model_validate(data)
     except ValidationError as e:
