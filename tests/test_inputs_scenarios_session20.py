@@ -284,3 +284,20 @@ def test_eval_of_a_map_yaml_says_it_is_a_map(capsys: pytest.CaptureFixture[str])
     """``daac eval map.yaml`` listed 'image: unknown key' and '7 more problems'."""
     res = in_process(capsys, "eval", str(builtin_map_path("turtlebot3_world")), "--policy", "goal")
     one_line_error(res, "map.yaml", "is a ROS map YAML", "world.map")
+
+
+def test_eval_json_onto_its_own_scenario_file(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """``--json`` naming the scenario file replaced it with the results (exit 0)."""
+    scenario = tmp_path / "mine.yaml"
+    text = (
+        "name: mine\nepisodes:\n  - start: [0, 0, 0]\n    goals: [[2, 0]]\nmax_steps_per_goal: 5\n"
+    )
+    scenario.write_text(text)
+    other = tmp_path / "." / "mine.yaml"  # the same file spelt another way
+    res = in_process(
+        capsys, "eval", str(scenario), "--policy", "goal", "--episodes", "1", "--json", str(other)
+    )
+    one_line_error(res, "--json", "is the scenario file")
+    assert scenario.read_text() == text

@@ -132,6 +132,25 @@ def ensure_dir(path: str | Path, what: str = "output folder") -> Path:
     return p
 
 
+def check_not_an_input(path: str | Path, inputs: dict[str, str | Path], field: str) -> None:
+    """Refuse an output ``path`` that is one of the command's input files (``inputs``:
+    what each is -> its path), as ``daac eval my.yaml --json my.yaml``, which replaced the
+    scenario file with the results without a word."""
+    out = Path(path)
+    for what, source in inputs.items():
+        try:
+            same = out.exists() and Path(source).is_file() and os.path.samefile(out, source)
+        except OSError:
+            continue
+        if same:
+            raise DaacInputError(
+                f"is the {what} ({source}): the results would replace it",
+                file=out,
+                field=field,
+                expected="an output path other than the command's input files",
+            )
+
+
 def check_output_path(path: str | Path) -> Path:
     """Fail now (before a long run) if ``path`` can't be written by :func:`atomic_path`.
 

@@ -35,7 +35,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from daac._io import check_output_path, ensure_dir, safe_name
+    from daac._io import check_not_an_input, check_output_path, ensure_dir, safe_name
     from daac.eval.factory import COMPOSED, load_user_policy, make_policy
     from daac.eval.metrics import summarize, summary_lines, write_json
     from daac.eval.runner import run_episodes
@@ -54,6 +54,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     _refuse_idle_options(args)
     if args.json:
         check_output_path(args.json)
+        check_not_an_input(args.json, {"scenario file": args.scenario}, "--json")
     if args.record:
         ensure_dir(args.record, "--record folder")
     scenario = load_scenario(args.scenario)
