@@ -301,3 +301,12 @@ def test_eval_json_onto_its_own_scenario_file(
     )
     one_line_error(res, "--json", "is the scenario file")
     assert scenario.read_text() == text
+
+
+def test_plot_out_onto_a_run_log(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """``--out RUN/episodes.csv`` replaced the run's episode log with the picture."""
+    run = _run(tmp_path / "run")
+    log = (run / "episodes.csv").read_text()
+    res = in_process(capsys, "plot", "curves", str(run), "--out", str(run / "episodes.csv"))
+    one_line_error(res, "--out", "episode log")
+    assert (run / "episodes.csv").read_text() == log

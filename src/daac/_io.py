@@ -28,7 +28,7 @@ import shutil
 import stat
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -132,7 +132,7 @@ def ensure_dir(path: str | Path, what: str = "output folder") -> Path:
     return p
 
 
-def check_not_an_input(path: str | Path, inputs: dict[str, str | Path], field: str) -> None:
+def check_not_an_input(path: str | Path, inputs: Mapping[str, str | Path], field: str) -> None:
     """Refuse an output ``path`` that is one of the command's input files (``inputs``:
     what each is -> its path), as ``daac eval my.yaml --json my.yaml``, which replaced the
     scenario file with the results without a word."""
@@ -144,7 +144,7 @@ def check_not_an_input(path: str | Path, inputs: dict[str, str | Path], field: s
             continue
         if same:
             raise DaacInputError(
-                f"is the {what} ({source}): the results would replace it",
+                f"is the {what} ({source}): the output would replace it",
                 file=out,
                 field=field,
                 expected="an output path other than the command's input files",

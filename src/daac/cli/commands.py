@@ -438,6 +438,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from daac.viz.curves import plot_curves
 
     _refuse_idle_plot_options(args)
+    if args.out is not None:
+        from daac._io import check_not_an_input
+
+        logs = {f"episode log of {run}": Path(run) / "episodes.csv" for run in args.runs}
+        check_not_an_input(args.out, logs, "--out")
     if len(args.runs) > 1 and not args.each:  # several seeds: their mean and a 95% band
         from daac.viz.seed_curves import plot_seed_curves
 
