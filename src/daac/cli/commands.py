@@ -138,10 +138,10 @@ def _scenario_file(name: str) -> str | None:
 def _refuse_idle_options(args: argparse.Namespace) -> None:
     """An option the chosen policy would not use is one error, as --k-d is for a policy
     that does not run eq. (16): --weights with a policy that loads none (dwa, your own);
-    --lam outside --policy fixed; --setup, --d-l and the
-    skill weights with a policy built from no skill networks (dwa, e2e, your own); and
-    the weights of a skill the rule gives no weight (--avoid-weights with --policy goal),
-    or --d-l, which clips only the Avoidance network's scan."""
+    --lam outside --policy fixed; --setup, --d-l and the skill weights with a policy
+    built from no skill networks (dwa, e2e, your own); and the weights of a skill the
+    rule gives no weight (--avoid-weights with --policy goal), or --d-l, which clips
+    only the Avoidance network's scan."""
     from daac.eval.factory import COMPOSED
 
     policy = args.policy
@@ -458,9 +458,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _refuse_idle_plot_options(args: argparse.Namespace) -> None:
     """``daac plot curves``: --x sets the axis of the band over several runs and --out
-    names one picture; where no band is drawn (one run, --each) each curve is drawn by
-    episode, so another --x did nothing, and
-    with --each over several runs --out was dropped (each run got its curve.png)."""
+    names one picture. Where no band is drawn (one run, --each) each curve is drawn by
+    episode, so another --x did nothing; with --each over several runs --out was
+    dropped (each run got its curve.png). Both are one error."""
     band = len(args.runs) > 1 and not args.each
     if args.x != "episode" and not band:
         raise DaacInputError(
