@@ -310,3 +310,19 @@ def test_plot_out_onto_a_run_log(capsys: pytest.CaptureFixture[str], tmp_path: P
     res = in_process(capsys, "plot", "curves", str(run), "--out", str(run / "episodes.csv"))
     one_line_error(res, "--out", "episode log")
     assert (run / "episodes.csv").read_text() == log
+
+
+def test_mark_scan_copies_past_the_memory_cap(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--planner-mark-scan keeps one marked costmap copy a robot (33 bytes a cell): on a
+    2000 x 2000 map --batch 64 needed 8 GB (a MemoryError traceback under a 5 GB limit).
+    The cap is shrunk here to 1 MB: turtlebot3-tour's 129 x 123 costmap is 0.5 MB a robot."""
+    import daac.planning.marking as marking
+
+    monkeypatch.setattr(marking, "MAX_MARK_BYTES", 2**20)
+    base = ("eval", "turtlebot3-tour", "--policy", "goal", "--planner", "astar")
+    res = in_process(capsys, *base, "--planner-mark-scan", "--episodes", "4", "--batch", "4")
+    one_line_error(res, "--planner-mark-scan", "4 robots", "--batch 2 or less")
+    res = in_process(capsys, *base, "--planner-mark-scan", "--episodes", "2", "--batch", "2")
+    assert res.returncode == 0, res.stderr

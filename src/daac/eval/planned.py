@@ -44,7 +44,7 @@ from daac.errors import DaacInputError
 from daac.eval.policy import Policy
 from daac.planning import Costmap, CostmapCache, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
-from daac.planning.marking import ScanMarks
+from daac.planning.marking import ScanMarks, check_marks_memory
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig
 from daac.sim.scenario import Episode, Scenario
@@ -149,7 +149,9 @@ class PlannedPolicy:
         """Slot ``i``'s marked copy of the map's costmap for this episode (mark_scan)."""
         marks = self._marks[i]
         if marks is None:
-            marks = self._marks[i] = ScanMarks(self._costmap(world), self.lidar)
+            base = self._costmap(world)
+            check_marks_memory(len(self._marks), base)  # one copy a slot: before any is made
+            marks = self._marks[i] = ScanMarks(base, self.lidar)
         return marks
 
     def _robot_costmap(self, i: int, world: World) -> Costmap:

@@ -25,9 +25,33 @@ import math
 import numba as nb
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.planning.costmap import Costmap
 from daac.runtime.path import densify
 from daac.sim.config import LidarConfig
+
+#: Bytes one robot's marked costmap copy takes a cell (three float64 arrays, an int64
+#: stamp and a bool: :class:`ScanMarks`).
+MARK_BYTES_PER_CELL = 33
+#: Most bytes the robots' marked copies may take together (one a robot stepped at once).
+MAX_MARK_BYTES = 4 * 2**30
+
+
+def check_marks_memory(robots: int, base: Costmap) -> None:
+    """Refuse ``robots`` marked copies of ``base`` past MAX_MARK_BYTES: on a large map a
+    batch of 64 copies took tens of GB (a MemoryError traceback, or the OOM killer)."""
+    h, w = base.shape
+    each = h * w * MARK_BYTES_PER_CELL
+    if robots * each <= MAX_MARK_BYTES:
+        return
+    raise DaacInputError(
+        f"{robots} robots stepped at once would each keep a marked copy of the {w} x {h}"
+        f" costmap: {robots * each / 2**30:.1f} GB",
+        field="--planner-mark-scan",
+        expected=f"--batch {max(1, MAX_MARK_BYTES // each)} or less on this map"
+        f" ({each / 2**20:.0f} MB a robot, at most {MAX_MARK_BYTES / 2**30:g} GB in all)",
+    )
+
 
 MARK_REACH = 1.5
 """Marks lower the clearance this far beyond the lethal distance, metres (the extra cost
