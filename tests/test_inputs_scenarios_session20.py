@@ -326,3 +326,9 @@ def test_mark_scan_copies_past_the_memory_cap(
     one_line_error(res, "--planner-mark-scan", "4 robots", "--batch 2 or less")
     res = in_process(capsys, *base, "--planner-mark-scan", "--episodes", "2", "--batch", "2")
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize("name", ["", " "])
+def test_eval_of_an_empty_scenario_name(capsys: pytest.CaptureFixture[str], name: str) -> None:
+    """``daac eval ''`` read the empty name as the folder '.': '.: is not a file'."""
+    one_line_error(in_process(capsys, "eval", name, "--policy", "goal"), "unknown scenario")

@@ -404,7 +404,7 @@ def load_scenario(name_or_path: str | Path | Scenario, **overrides: object) -> S
     if packaged.is_file():
         return load_scenario_file(packaged)
     path = Path(key)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if key.strip() and (path.suffix in (".yaml", ".yml") or path.exists()):  # '' reads as '.'
         return load_scenario_file(path)
     raise DaacInputError(
         f"unknown scenario '{key}'",
