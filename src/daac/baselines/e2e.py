@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from daac.agents.networks import DuelingNet
+from daac.runtime.inputs import observation_batch
 
 
 class E2EPolicy:
@@ -28,8 +29,12 @@ class E2EPolicy:
         self.last = {}
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Greedy actions (N,) for scans (N, beams) and goals (N, 2), checked as the
+        composer checks them (a NaN scan would otherwise be action 0 without a word)."""
+        beams = getattr(self.model, "beams", None)
+        scan, goal = observation_batch(obs["scan"], obs["goal"], beams=beams)
         with torch.inference_mode():
-            x = {k: torch.as_tensor(np.asarray(obs[k], dtype=np.float32)) for k in ("scan", "goal")}
+            x = {"scan": torch.as_tensor(scan), "goal": torch.as_tensor(goal)}
             q, v = self.model.q_and_v(x)
         self.last = {"v": v.numpy().astype(np.float64), "q": q.numpy().astype(np.float64)}
         return q.argmax(dim=1).numpy().astype(np.int64)

@@ -19,7 +19,7 @@ import torch
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError
 from daac.runtime.decision import Decision
-from daac.runtime.inputs import real_floats, reject_negative
+from daac.runtime.inputs import observation_batch
 from daac.sim import constants as C
 
 
@@ -60,19 +60,6 @@ class TorchQModel:
             x = torch.as_tensor(a)
             q, v = self.module.q_and_v(x)
         return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
-
-
-def _batch(name: str, x: npt.ArrayLike) -> np.ndarray:
-    """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted); real
-    numbers only (:func:`daac.runtime.inputs.real_floats`, as the exported Navigator)."""
-    a = real_floats(x, name)
-    if a.ndim == 1:
-        a = a[None, :]
-    if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
-        raise DaacInputError(
-            f"has shape {a.shape}", field=name, expected="a non-empty batch of shape (N, k)"
-        )
-    return a
 
 
 class Composer:
@@ -120,18 +107,7 @@ class Composer:
 
     def decide(self, scan: npt.ArrayLike, goal_obs: npt.ArrayLike) -> Decision:
         """Decisions for scans (N, beams) in metres and goals (N, 2) = (d_g m, phi_g rad)."""
-        scan, goal_obs = _batch("scan", scan), _batch("goal_obs", goal_obs)
-        if goal_obs.shape[1] != 2 or goal_obs.shape[0] != scan.shape[0]:
-            raise DaacInputError(
-                f"scan has shape {scan.shape} but goal_obs {goal_obs.shape}",
-                field="goal_obs",
-                expected=f"shape ({scan.shape[0]}, 2): one (d_g, phi_g) per scan row",
-            )
-        if not (np.isfinite(scan).all() and np.isfinite(goal_obs).all()):
-            raise DaacInputError(
-                "scan and goal observations must be finite (got NaN or inf)", field="scan"
-            )
-        reject_negative(scan, goal_obs, goal_field="goal_obs")
+        scan, goal_obs = observation_batch(scan, goal_obs, goal_field="goal_obs")
         n = scan.shape[0]
         if self.avoid is not None:
             seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)

@@ -115,3 +115,45 @@ def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goa
             expected="radians; degrees? the bearing in the robot frame, wrapped to (-pi, pi] "
             "as atan2(sin a, cos a) does",
         )
+
+
+def _batch(name: str, x: object) -> np.ndarray:
+    """``x`` as a float32 (N, k) batch with N >= 1 (a single row (k,) is promoted); real
+    numbers only (:func:`real_floats`)."""
+    a = real_floats(x, name)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
+        raise DaacInputError(
+            f"has shape {a.shape}", field=name, expected="a non-empty batch of shape (N, k)"
+        )
+    return a
+
+
+def observation_batch(
+    scan: object, goal: object, goal_field: str = "goal", beams: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Scans (N, beams) and goals (N, 2) as float32 batches a network may see, or one
+    DaacInputError: not real numbers, of shapes that do not pair up (or not ``beams``
+    wide, if given), NaN or inf, a negative range or distance, a bearing outside
+    [-pi, pi]. The one check of every policy that feeds networks (the composer, e2e):
+    argmax over a NaN Q would pick action 0 without a word."""
+    scans, goals = _batch("scan", scan), _batch(goal_field, goal)
+    if goals.shape[1] != 2 or goals.shape[0] != scans.shape[0]:
+        raise DaacInputError(
+            f"scan has shape {scans.shape} but {goal_field} {goals.shape}",
+            field=goal_field,
+            expected=f"shape ({scans.shape[0]}, 2): one (d_g, phi_g) per scan row",
+        )
+    if beams is not None and scans.shape[1] != beams:
+        raise DaacInputError(
+            f"got shape {scans.shape}",
+            field="scan",
+            expected=f"shape (N, {beams}): the beams the network was trained on",
+        )
+    if not (np.isfinite(scans).all() and np.isfinite(goals).all()):
+        raise DaacInputError(
+            "scan and goal observations must be finite (got NaN or inf)", field="scan"
+        )
+    reject_negative(scans, goals, goal_field=goal_field)
+    return scans, goals
