@@ -44,3 +44,60 @@ def test_e2e_act_on_good_observations_is_unchanged() -> None:
     assert a.dtype == np.int64 and a.shape == (2,)
     one = policy.act({"scan": GOOD_SCAN[0], "goal": GOOD_GOAL[0]})  # one row (k,) is promoted
     assert one.tolist() == a[:1].tolist()
+
+
+# -- reset(options=...) picks the episode asked, or says why it can't -----------------------
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"episode": 5}, r"options\.episode: got 5 .*in \[0, 1\)"),  # wrapped round to 0
+        ({"episode": -1}, r"options\.episode: got -1"),
+        ({"episode": 0.5}, r"options\.episode: got 0\.5"),  # was cut to 0
+        ({"episode": True}, r"options\.episode: got True"),
+        ({"episode": "x"}, r"options\.episode: got 'x'"),  # was int()'s ValueError
+        ({"episdoe": 0}, r"did you mean 'episode'"),  # was ignored
+        ({"episodes": [0]}, r"did you mean 'episode'"),  # the vector env's key
+        ([1], r"options: got list"),
+    ],
+)
+def test_single_env_reset_options(options: object, match: str) -> None:
+    from daac.envs import NavigationEnv
+
+    with pytest.raises(DaacInputError, match=match):
+        NavigationEnv().reset(seed=0, options=options)  # type: ignore[arg-type]
+
+
+def test_a_generated_scenario_has_no_episode_to_pick() -> None:
+    from daac.envs import GoalReachingEnv
+
+    with pytest.raises(DaacInputError, match="'goal-training' draws each episode"):
+        GoalReachingEnv().reset(seed=0, options={"episode": 3})
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"episodes": [0]}, r"got \[0\] \(expected 3 whole numbers"),  # was an IndexError
+        ({"episodes": [0, 0, 9]}, r"got \[0, 0, 9\]"),  # wrapped round
+        ({"episodes": [0.5, 0, 0]}, r"got \[0\.5, 0, 0\]"),  # was cut to 0
+        ({"episodes": [[0], [0, 0], 0]}, "episodes"),  # ragged
+        ({"episode": 0}, r"did you mean 'episodes'"),  # the single env's key, was ignored
+    ],
+)
+def test_vector_env_reset_options(options: object, match: str) -> None:
+    from daac.envs import NavigationVectorEnv
+
+    with pytest.raises(DaacInputError, match=match):
+        NavigationVectorEnv(num_envs=3).reset(seed=0, options=options)  # type: ignore[arg-type]
+
+
+def test_valid_and_unknown_options_still_reset() -> None:
+    from daac.envs import NavigationEnv, NavigationVectorEnv
+
+    a, _ = NavigationEnv().reset(seed=0, options={"episode": 0})
+    b, _ = NavigationEnv().reset(seed=0, options={"something_else": 1})
+    np.testing.assert_array_equal(a["goal"], b["goal"])
+    obs, _ = NavigationVectorEnv(num_envs=2).reset(seed=0, options={"episodes": np.array([0, 0])})
+    np.testing.assert_array_equal(obs["goal"][0], a["goal"])

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -13,7 +13,7 @@ import numpy as np
 from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, reject_misspelt_keys
 from daac.sim.action_sets import action_table
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Scenario
@@ -95,6 +95,55 @@ def check_action(action: Any, n: int) -> int:
     return int(a)
 
 
+def episode_option(
+    options: object, scenario: Scenario, num: int | None = None
+) -> np.ndarray | None:
+    """The listed episodes ``reset(options=...)`` picks, as int64 (1,) or (num,), or None.
+
+    The single env reads ``{"episode": k}``, the vector env (``num`` robots)
+    ``{"episodes": [k0, ..., k(num-1)]}``. One DaacInputError for what would run
+    another episode than asked without a word: options that are not a mapping, a
+    misspelt key (``episdoe``; the other env's key), an index that is not a whole
+    number in [0, number of listed episodes) (a listed scenario wrapped it round, a
+    float was cut), the wrong count, or a generated scenario, which lists none to pick.
+    Other keys pass, as Gymnasium's envs ignore options they do not know.
+    """
+    key = "episode" if num is None else "episodes"
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise DaacInputError(
+            f"got {type(options).__name__} {options!r}",
+            field="options",
+            expected=f"a dict such as {{'{key}': 0}}, or None",
+        )
+    reject_misspelt_keys(options, (key,), prefix="options.")
+    if key not in options:
+        return None
+    value = options[key]
+    n, count = scenario.num_episodes, 1 if num is None else num
+    what = "a whole number" if num is None else f"{count} whole numbers"
+    if not n:
+        raise DaacInputError(
+            f"scenario '{scenario.name}' draws each episode; it lists none to pick",
+            field=f"options.{key}",
+            expected="a file scenario's episode index (docs/scenarios.md), or no such option",
+        )
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):  # a ragged list
+        a = np.zeros(0)
+    if num is None:
+        a = a.reshape(1) if a.shape == () else a
+    if a.dtype.kind not in "iu" or a.shape != (count,) or a.min() < 0 or a.max() >= n:
+        raise DaacInputError(
+            f"got {value!r}",
+            field=f"options.{key}",
+            expected=f"{what} in [0, {n}): scenario '{scenario.name}' lists {n} episode(s)",
+        )
+    return a.astype(np.int64)
+
+
 class DaacEnv(gym.Env):
     """One robot doing one task in one scenario. Subclasses set the mode and spaces."""
 
@@ -157,12 +206,10 @@ class DaacEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """New episode. ``options={"episode": k}`` picks listed episode k of a file scenario."""
+        ep = episode_option(options, self.scenario)  # before the seed: an error changes nothing
         super().reset(seed=seed)
         if seed is not None:
             self.core.sim.seed_noise(self.np_random)
-        ep = None
-        if options and "episode" in options:
-            ep = np.array([int(options["episode"])])
         self.core.reset(self._idx0, self.np_random, ep)
         self._needs_reset = False
         self._trail = [self.core.sim.pose[0].copy()]

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from daac.envs.base import ResetNeeded, describe_inputs, resolve_scenario
+from daac.envs.base import ResetNeeded, describe_inputs, episode_option, resolve_scenario
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.sim.scenario import Scenario
@@ -117,6 +117,7 @@ class DaacVectorEnv(VectorEnv):
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """Reset every robot. ``options={"episodes": [k0, k1, ...]}`` picks listed episodes."""
+        ep = episode_option(options, self.scenario, self.num_envs)  # an error changes nothing
         if seed is not None or self._np_random is None:
             s = seed[0] if isinstance(seed, list) else seed
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(s)
@@ -126,9 +127,6 @@ class DaacVectorEnv(VectorEnv):
                     self._pool.close()
                 pool_seed = int(self._np_random.integers(2**63 - 1))
                 self._pool = WorldPool(self.scenario, pool_seed, self.world_pool)
-        ep = None
-        if options and "episodes" in options:
-            ep = np.asarray(options["episodes"], dtype=np.int64)
         self._start(self._all, ep)
         self._needs_reset = False
         return self._obs(), self.core.batch_info()
