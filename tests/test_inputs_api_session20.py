@@ -101,3 +101,44 @@ def test_valid_and_unknown_options_still_reset() -> None:
     np.testing.assert_array_equal(a["goal"], b["goal"])
     obs, _ = NavigationVectorEnv(num_envs=2).reset(seed=0, options={"episodes": np.array([0, 0])})
     np.testing.assert_array_equal(obs["goal"][0], a["goal"])
+
+
+# -- the native vector env's constructor and seeds ------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"num_envs": 2.5}, "num_envs"),  # ran 2 robots
+        ({"num_envs": "3"}, "num_envs"),  # ran 3
+        ({"num_envs": True}, "num_envs"),  # ran 1
+        ({"num_envs": 0}, "num_envs"),  # was BatchSim's "num must be >= 1"
+        ({"num_envs": 2, "world_pool": 2.5}, "world_pool"),
+        ({"num_envs": 2, "world_pool": -1}, "world_pool"),  # was accepted
+        ({"num_envs": 2, "parallel": "no"}, "parallel"),  # truthy: ran threaded
+    ],
+)
+def test_vector_env_arguments(kw: dict, field: str) -> None:
+    from daac.envs import ObstacleAvoidanceVectorEnv
+
+    with pytest.raises(DaacInputError, match=f"^{field}: got"):
+        ObstacleAvoidanceVectorEnv(scenario="cluttered", **kw)
+
+
+@pytest.mark.parametrize("seed", [[], [1, 2], [1, -2, 3], [1, 2.5, 3], (1, True, 3)])
+def test_vector_env_seed_lists_of_the_wrong_kind(seed: object) -> None:
+    from daac.envs import GoalReachingVectorEnv
+
+    with pytest.raises(DaacInputError, match=r"^seed: .*a list of 3 of them"):
+        GoalReachingVectorEnv(num_envs=3).reset(seed=seed)  # type: ignore[arg-type]
+
+
+def test_vector_env_seed_lists_seed_every_entry() -> None:
+    from daac.envs import GoalReachingVectorEnv
+
+    def first(seed: object, n: int = 3) -> np.ndarray:
+        return GoalReachingVectorEnv(num_envs=n).reset(seed=seed)[0]  # type: ignore[arg-type]
+
+    assert not np.array_equal(first([1, 2, 3]), first([1, 9, 9]))  # only seed[0] counted
+    np.testing.assert_array_equal(first([1, 2, 3]), first([1, 2, 3]))
+    np.testing.assert_array_equal(first([7], 1), first(7, 1))  # one robot: its seed as an int

@@ -5,6 +5,10 @@ observation of the next episode in its place, the true last observation in
 ``infos["final_obs"]`` (a batched array, rows valid where ``infos["_final_obs"]``)
 and the last step's info in ``infos["final_info"]`` (masks alike). Rewards,
 terminations and truncations are those of the step that ended the episode.
+
+Seeds: one numpy Generator steps all N robots. ``reset(seed=s)`` seeds it as Gymnasium
+does; ``reset(seed=[s0, ..., s(N-1)])`` (Gymnasium's vector signature) seeds it from all
+N entries together.
 """
 
 from __future__ import annotations
@@ -21,8 +25,41 @@ from gymnasium.vector.utils import batch_space
 from daac.envs.base import ResetNeeded, describe_inputs, episode_option, resolve_scenario
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
+from daac.errors import DaacInputError
+from daac.runtime.inputs import whole_number
 from daac.sim.scenario import Scenario
 from daac.sim.world_pool import WorldPool, poolable
+
+
+def check_vector_args(num_envs: object, world_pool: object, parallel: object) -> None:
+    """One DaacInputError for a robot count, pool depth or ``parallel`` flag that
+    ``int()`` / ``bool()`` would turn into another one (2.5 robots ran 2, "3" ran 3,
+    True ran 1, parallel="no" ran threaded)."""
+    if not whole_number(num_envs, lo=1):
+        raise DaacInputError(f"got {num_envs!r}", field="num_envs", expected="a whole number >= 1")
+    if not whole_number(world_pool, lo=0):
+        raise DaacInputError(
+            f"got {world_pool!r}", field="world_pool", expected="a whole number >= 0 (0: no pool)"
+        )
+    if not isinstance(parallel, bool | np.bool_):
+        raise DaacInputError(f"got {parallel!r}", field="parallel", expected="True or False")
+
+
+def vector_seed(seed: object, num_envs: int) -> int | np.random.SeedSequence | None:
+    """What seeds the one Generator of a native vector env: an int as Gymnasium takes it
+    (it refuses a negative or non-int one itself), or a list of ``num_envs`` seeds
+    (Gymnasium's vector signature) as one SeedSequence of them all, so two lists that
+    differ give different episodes (the list's first entry alone did: [1, 2] was [1, 9]).
+    A list of another length, or of anything but whole numbers >= 0, is a DaacInputError."""
+    if not isinstance(seed, list | tuple):
+        return seed  # type: ignore[return-value]
+    if len(seed) != num_envs or not all(whole_number(s, lo=0) for s in seed):
+        raise DaacInputError(
+            f"got {seed!r}",
+            field="seed",
+            expected=f"a whole number >= 0, or a list of {num_envs} of them (one per robot)",
+        )
+    return int(seed[0]) if num_envs == 1 else np.random.SeedSequence([int(s) for s in seed])
 
 
 class DaacVectorEnv(VectorEnv):
@@ -64,6 +101,7 @@ class DaacVectorEnv(VectorEnv):
     ) -> None:
         if render_mode is not None:
             raise ValueError("the native vector env does not render; use the single env")
+        check_vector_args(num_envs, world_pool, parallel)
         self.num_envs = int(num_envs)
         self.scenario = resolve_scenario(
             scenario or self.default_scenario, noise_std, lidar_range, action_set
@@ -118,9 +156,12 @@ class DaacVectorEnv(VectorEnv):
     ) -> tuple[Any, dict[str, Any]]:
         """Reset every robot. ``options={"episodes": [k0, k1, ...]}`` picks listed episodes."""
         ep = episode_option(options, self.scenario, self.num_envs)  # an error changes nothing
-        if seed is not None or self._np_random is None:
-            s = seed[0] if isinstance(seed, list) else seed
-            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(s)
+        s = vector_seed(seed, self.num_envs)
+        if s is not None or self._np_random is None:
+            if isinstance(s, np.random.SeedSequence):  # a list of seeds: no one int seed
+                self._np_random, self._np_random_seed = np.random.Generator(np.random.PCG64(s)), -1
+            else:
+                self._np_random, self._np_random_seed = gym.utils.seeding.np_random(s)
             self.core.sim.seed_noise(self._np_random)
             if self.world_pool:
                 if self._pool is not None:

@@ -28,6 +28,16 @@ def real_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float | np.floating) and not isinstance(value, bool)
 
 
+def whole_number(value: object, *, lo: int | None = None) -> TypeGuard[int]:
+    """``value`` is a whole number (an int, numpy's included; not a boolean, not a float
+    such as 2.5 that ``int()`` would cut), >= ``lo`` if given."""
+    return (
+        isinstance(value, int | np.integer)
+        and not isinstance(value, bool)
+        and (lo is None or bool(value >= lo))
+    )
+
+
 def finite_number(
     value: object,
     *,
