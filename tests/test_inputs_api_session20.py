@@ -142,3 +142,23 @@ def test_vector_env_seed_lists_seed_every_entry() -> None:
     assert not np.array_equal(first([1, 2, 3]), first([1, 9, 9]))  # only seed[0] counted
     np.testing.assert_array_equal(first([1, 2, 3]), first([1, 2, 3]))
     np.testing.assert_array_equal(first([7], 1), first(7, 1))  # one robot: its seed as an int
+
+
+# -- the envs' lidar options are numbers: the env checks them, not only the trainer ----------
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"noise_std": "0.1"}, r"^noise_std: got '0\.1' \(expected a number >= 0 m\)"),  # TypeError
+        ({"noise_std": True}, r"^noise_std: got True"),  # ran with 1 m of noise
+        ({"lidar_range": "2"}, r"^lidar_range: got '2' \(expected a number of metres\)"),
+        ({"lidar_range": True}, r"^lidar_range: got True"),  # ran with a 1 m lidar
+    ],
+)
+@pytest.mark.parametrize("vector", [False, True])
+def test_lidar_options_of_the_wrong_type(kw: dict, match: str, vector: bool) -> None:
+    from daac.envs import ObstacleAvoidanceEnv, ObstacleAvoidanceVectorEnv
+
+    with pytest.raises(DaacInputError, match=match):
+        ObstacleAvoidanceVectorEnv(num_envs=2, **kw) if vector else ObstacleAvoidanceEnv(**kw)

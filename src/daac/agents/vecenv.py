@@ -73,31 +73,6 @@ def _make_sync_env(config: DQNConfig) -> VectorEnv:
     )
 
 
-LIDAR_OPTIONS: dict[str, str] = {
-    "noise_std": "a number >= 0 m",
-    "lidar_range": "a number of metres",
-}
-"""The daac envs' lidar options (``env_kwargs``) and what each takes. The envs compare them
-with numbers without checking their type first, so text (``nan`` read as YAML is text) or
-true would fail there as a bare TypeError, or pass as 1."""
-
-
-def check_lidar_options(env_id: str, env_kwargs: Mapping[str, Any]) -> None:
-    """A daac env's ``noise_std`` / ``lidar_range`` must be a number (or null, the scenario's).
-
-    Raises:
-        DaacInputError: naming the option (``daac.agents.launch`` puts it under ``env_kwargs.``).
-    """
-    if not env_id.startswith("daac/"):
-        return
-    for name, expected in LIDAR_OPTIONS.items():
-        value = env_kwargs.get(name)
-        if value is not None and (
-            isinstance(value, bool) or not isinstance(value, int | float | np.number)
-        ):
-            raise DaacInputError(f"got {value!r}", field=name, expected=expected)
-
-
 def make_vector_env(config: DQNConfig) -> VectorEnv:
     """The training vector env, per ``config.vectorization``.
 
@@ -108,10 +83,10 @@ def make_vector_env(config: DQNConfig) -> VectorEnv:
 
     Raises:
         DaacInputError: unknown id, a non-Discrete action space, an autoreset
-            mode other than SAME_STEP, or a lidar option that is no number.
+            mode other than SAME_STEP, or what the env refuses (e.g. a lidar option that is
+            no number: ``daac.envs.base.resolve_scenario``).
     """
     _import_env_package(config.env_id)
-    check_lidar_options(config.env_id, config.env_kwargs)
     try:
         spec = gymnasium.spec(config.env_id)
     except gymnasium.error.Error as exc:

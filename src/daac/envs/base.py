@@ -14,9 +14,16 @@ from daac.envs import _kernel as K
 from daac.envs.config import TaskConfig
 from daac.envs.core import TaskCore
 from daac.errors import DaacInputError, reject_misspelt_keys
+from daac.runtime.inputs import real_number
 from daac.sim.action_sets import action_table
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Scenario
+
+LIDAR_OPTIONS: dict[str, str] = {
+    "noise_std": "a number >= 0 m",
+    "lidar_range": "a number of metres",
+}
+"""The envs' lidar options and what each takes (None: the scenario's)."""
 
 
 def resolve_scenario(
@@ -30,8 +37,12 @@ def resolve_scenario(
     ``lidar_range`` shortens the lidar's maximum range (metres): beams read at
     most that, as the scan the Avoidance network sees under eq. (18)'s clip.
     ``action_set`` replaces the robot's action table (a name of
-    :data:`daac.sim.action_sets.ACTION_SETS` or (v, w) pairs).
+    :data:`daac.sim.action_sets.ACTION_SETS` or (v, w) pairs). A ``noise_std`` or
+    ``lidar_range`` that is not a number (text, a bool) is one DaacInputError naming it.
     """
+    for name, value in (("noise_std", noise_std), ("lidar_range", lidar_range)):
+        if value is not None and not real_number(value):  # "0.1" / True met a comparison
+            raise DaacInputError(f"got {value!r}", field=name, expected=LIDAR_OPTIONS[name])
     sc = load_scenario(scenario)
     if action_set is not None:
         robot = dataclasses.replace(sc.robot, actions=action_table(action_set))
