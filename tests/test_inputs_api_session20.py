@@ -162,3 +162,37 @@ def test_lidar_options_of_the_wrong_type(kw: dict, match: str, vector: bool) -> 
 
     with pytest.raises(DaacInputError, match=match):
         ObstacleAvoidanceVectorEnv(num_envs=2, **kw) if vector else ObstacleAvoidanceEnv(**kw)
+
+
+# -- DWA refuses what the composed policies refuse; a beam with no return stays allowed ------
+
+
+@pytest.mark.parametrize(
+    ("scan", "goal", "match"),
+    [
+        (GOOD_SCAN, np.full((2, 2), np.nan), "^goal: .*finite"),  # was action 0
+        (GOOD_SCAN, np.array([[np.inf, 0.0], [1.0, 0.0]]), "^goal: .*finite"),
+        # was reshaped to (3, 2) without a word
+        (np.full((3, 108), 2.0), np.ones((2, 3)), r"^goal: got shape \(2, 3\) beside 3"),
+        ("x", GOOD_GOAL, "^scan: .*not real numbers"),  # was numpy's ValueError
+        (np.ones((2, 108), bool), GOOD_GOAL, "booleans"),  # ran as 1 m ranges
+        (np.full((2, 50), 2.0), GOOD_GOAL, r"^scan: got shape \(2, 50\)"),
+        (np.full((2, 108), -1.0), GOOD_GOAL, "beam 0 reads -1"),
+        (GOOD_SCAN, np.array([[3.0, 30.0], [2.0, 0.5]]), "phi_g 30 rad"),
+    ],
+)
+def test_dwa_act_refuses_bad_observations(scan: object, goal: object, match: str) -> None:
+    policy = make_policy("dwa")
+    policy.reset(len(np.asarray(goal)))
+    with pytest.raises(DaacInputError, match=match):
+        policy.act({"scan": scan, "goal": goal})  # type: ignore[dict-item]
+
+
+def test_dwa_reads_nan_and_inf_beams_as_no_return() -> None:
+    policy = make_policy("dwa")
+    policy.reset(2)
+    empty = np.where(np.arange(108) % 2, np.nan, np.inf)[None].repeat(2, 0)
+    far = np.full((2, 108), 4.0)  # the lidar's range_max: no return either
+    a = policy.act({"scan": empty, "goal": GOOD_GOAL})
+    policy.reset(2)
+    assert a.tolist() == policy.act({"scan": far, "goal": GOOD_GOAL}).tolist()

@@ -89,6 +89,7 @@ import numba as nb
 import numpy as np
 
 from daac.errors import DaacInputError
+from daac.runtime.inputs import real_floats, reject_negative
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -341,16 +342,36 @@ class DWAPolicy:
         r = np.where(valid, r, 1.0e4)
         return np.stack((r * self._cos, r * self._sin), axis=-1)
 
+    def _observation(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Scans (N, beams) and goals (N, 2) as float64, or one DaacInputError: not real
+        numbers, shapes that do not pair up, a goal that is NaN or inf (every action
+        scored NaN: action 0), a negative range or a bearing outside [-pi, pi], which
+        the composed policies refuse too. A NaN or inf beam is a beam with no return."""
+        scan = np.ascontiguousarray(real_floats(obs["scan"], "scan", np.float64))
+        goal = real_floats(obs["goal"], "goal", np.float64)
+        if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
+            raise DaacInputError(
+                f"got shape {scan.shape}", field="scan", expected=f"(N, {self.lidar.beams})"
+            )
+        n = scan.shape[0]
+        if goal.shape != (n, 2):
+            raise DaacInputError(
+                f"got shape {goal.shape} beside {n} scans", field="goal", expected=f"({n}, 2)"
+            )
+        if not np.isfinite(goal).all():
+            raise DaacInputError(
+                "goal observations must be finite (got NaN or inf)",
+                field="goal",
+                expected="(d_g m, phi_g rad)",
+            )
+        reject_negative(np.where(np.isnan(scan), np.inf, scan), goal)
+        return scan, goal
+
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The best admissible action (N,) int64 for each robot's scan and goal."""
         cfg = self.config
-        scan = np.ascontiguousarray(obs["scan"], dtype=np.float64)
-        if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
-            raise ValueError(f"scan must be (N, {self.lidar.beams}), got {scan.shape}")
-        goal = np.asarray(obs["goal"], dtype=np.float64).reshape(-1, 2)
+        scan, goal = self._observation(obs)
         n = scan.shape[0]
-        if goal.shape[0] != n:
-            raise ValueError(f"goal must be ({n}, 2), got {goal.shape}")
         if self._sign.shape[0] != n:
             self.reset(n)
         k, s, _ = self.traj.shape

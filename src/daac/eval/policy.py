@@ -5,6 +5,12 @@ A policy sees what ``daac/Navigation-v0`` observes -- ``{"scan": (N, beams),
 robot. It may explain its last decision in ``last`` (arrays of shape (N,) or
 (N, A): e.g. ``lam``, ``v_o``, ``q_g``, ``q_o``) for recordings and pictures.
 
+Bad observations: every shipped policy (composed, e2e, dwa) refuses, with one
+DaacInputError naming ``scan`` or ``goal``, what no sensor gives: values that are
+not real numbers, shapes that do not pair up, a negative range or distance, a
+bearing outside [-pi, pi] (:mod:`daac.runtime.inputs`), a NaN or inf goal. A NaN
+or inf beam is refused by the networks' policies; DWA reads it as no return.
+
 Per-robot state (the SB3 ``episode_start`` contract). Row i of every ``act``
 call is always robot slot i of the ``num`` announced by ``reset(num)``: the
 runner passes all ``num`` rows every step, also for slots whose episode has

@@ -59,11 +59,11 @@ def finite_number(
 _KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
 
 
-def real_floats(x: object, what: str) -> np.ndarray:
-    """``x`` as a float32 array; one DaacInputError if it is not real numbers: strings
-    (numpy would parse "1.5"), booleans (1 m / 0 m), complex values (numpy would drop
-    the imaginary part), a mapping or None, or a finite value beyond float32's range
-    (the cast would make it inf). A torch tensor is read detached, on the CPU."""
+def real_floats(x: object, what: str, dtype: type[np.floating] = np.float32) -> np.ndarray:
+    """``x`` as a float32 (or ``dtype``) array; one DaacInputError if it is not real
+    numbers: strings (numpy would parse "1.5"), booleans (1 m / 0 m), complex values
+    (numpy would drop the imaginary part), a mapping or None, or a finite value beyond
+    float32's range (the cast would make it inf). A torch tensor is read detached, on the CPU."""
     try:
         detach = getattr(x, "detach", None)
         if callable(detach):  # a torch tensor (one that requires grad refuses np.asarray)
@@ -75,7 +75,7 @@ def real_floats(x: object, what: str) -> np.ndarray:
         if a.dtype.kind not in "iuf":
             raise TypeError(_KINDS.get(a.dtype.kind, f"{a.dtype} values"))
         with np.errstate(over="raise"):
-            return a.astype(np.float32)
+            return a.astype(dtype)
     except FloatingPointError:
         finite = a[np.isfinite(a)]
         big = float(finite[np.argmax(np.abs(finite))])  # with its sign
