@@ -196,3 +196,31 @@ def test_dwa_reads_nan_and_inf_beams_as_no_return() -> None:
     a = policy.act({"scan": empty, "goal": GOOD_GOAL})
     policy.reset(2)
     assert a.tolist() == policy.act({"scan": far, "goal": GOOD_GOAL}).tolist()
+
+
+# -- make_policy's arguments of the wrong kind ----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"name": None}, r"unknown policy 'None'"),  # was difflib's TypeError
+        ({"name": 3}, r"unknown policy '3'"),
+        ({"name": "fixed", "lam": "1"}, r"^lam: got '1'"),  # was "Unknown format code 'g'"
+        ({"name": "daac", "shield": 0}, r"^shield: got 0"),  # was a shielded policy
+        ({"name": "daac", "shield": "no"}, r"^shield: got 'no'"),
+        ({"name": "dwa", "robot": "turtlebot"}, r"^robot: got str"),  # was an AttributeError
+        ({"name": "daac", "lidar": 108}, r"^lidar: got int 108"),
+    ],
+)
+def test_make_policy_arguments_of_the_wrong_kind(kw: dict, match: str) -> None:
+    with pytest.raises(DaacInputError, match=match):
+        make_policy(**kw)
+
+
+def test_make_policy_shield_false_and_true_still_work() -> None:
+    from daac.safety.policy import ShieldedPolicy
+
+    assert not isinstance(make_policy("goal", shield=False), ShieldedPolicy)
+    assert isinstance(make_policy("goal", shield=True), ShieldedPolicy)
+    assert make_policy("fixed", lam=0.5).name == "fixed0.5"

@@ -51,12 +51,13 @@ __all__ = [
 
 def composition_rule(name: str, setup: Setup, *, lam: float = 1.0) -> Rule:
     """The rule behind a composed policy name."""
+    fixed = FixedLambda(lam)  # checks lam before it is formatted into the name
     rules: dict[str, Rule] = {
         "daac": DAAC(k_d=setup.k_d, c_t=setup.c_t, d_close=setup.d_close),
         "qd": QDecomposition(),
         "goal": GoalOnly(),
         "avoid": AvoidOnly(),
-        "fixed": FixedLambda(lam, name=f"fixed{lam:g}"),
+        "fixed": dataclasses.replace(fixed, name=f"fixed{lam:g}"),
     }
     return rules[name]
 
@@ -147,6 +148,7 @@ def make_policy(
     """
     from daac.agents.pretrained import load_weights_ref
 
+    check_policy_args(name, robot, lidar, shield)
     st = setup_named(setup) if isinstance(setup, str) else setup
     if robot is None and name in COMPOSED:  # the robot the setup's skills were trained for
         robot = RobotConfig(actions=action_table(st.action_set))
@@ -175,8 +177,6 @@ def make_policy(
         )  # fmt: skip
         _keep_setup_name(inner, setup)
         return with_planner(inner, planner, planner_config, lidar)
-    if name not in POLICY_NAMES:
-        raise unknown_choice("policy", name, POLICY_NAMES, field="--policy")
     if name == "dwa":
         return DWAPolicy(robot, lidar or LidarConfig())
     table = robot.action_array  # checkpoints must match it
@@ -221,6 +221,26 @@ def make_policy(
     policy.weights = weights
     policy.setup = setup if isinstance(setup, str) else None
     return policy
+
+
+def check_policy_args(name: object, robot: object, lidar: object, shield: object) -> None:
+    """One DaacInputError for a :func:`make_policy` argument of the wrong kind: a name that
+    is no policy's (None or 3 were a TypeError from the did-you-mean), a robot or lidar
+    that is not its config (an AttributeError deep in DWA or the beam check), a shield
+    that is neither a bool nor a ShieldConfig (0 or "no" put the policy behind one)."""
+    if not isinstance(name, str) or name not in POLICY_NAMES:
+        raise unknown_choice("policy", str(name), POLICY_NAMES, field="--policy")
+    for field, value, kind in (("robot", robot, RobotConfig), ("lidar", lidar, LidarConfig)):
+        if value is not None and not isinstance(value, kind):
+            raise DaacInputError(
+                f"got {type(value).__name__} {value!r}",
+                field=field,
+                expected=f"a daac.sim.config.{kind.__name__}, or None (the default)",
+            )
+    if not isinstance(shield, bool | ShieldConfig):
+        raise DaacInputError(
+            f"got {shield!r}", field="shield", expected="True, False or a ShieldConfig"
+        )
 
 
 def _keep_setup_name(policy: Policy, setup: str | Setup) -> None:
