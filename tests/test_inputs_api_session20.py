@@ -224,3 +224,35 @@ def test_make_policy_shield_false_and_true_still_work() -> None:
     assert not isinstance(make_policy("goal", shield=False), ShieldedPolicy)
     assert isinstance(make_policy("goal", shield=True), ShieldedPolicy)
     assert make_policy("fixed", lam=0.5).name == "fixed0.5"
+
+
+# -- the per-robot contract: reset(num) and episode_start(mask) ------------------------------
+
+POLICIES = [("daac", {"setup": "spin"}), ("dwa", {}), ("e2e", {}), ("daac", {"shield": True})]
+
+
+@pytest.mark.parametrize(("name", "kw"), [*POLICIES, ("daac", {"planner": "astar"})])
+@pytest.mark.parametrize("num", [-1, 2.5, "2", None])
+def test_policy_reset_takes_a_robot_count(name: str, kw: dict, num: object) -> None:
+    policy = make_policy(name, **kw)
+    with pytest.raises(DaacInputError, match=r"^num: got"):  # was numpy's errors
+        policy.reset(num)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("name", "kw"), [*POLICIES, ("daac", {"planner": "astar"})])
+@pytest.mark.parametrize("mask", [np.array([2]), [0, 1, 0], np.ones((3, 1), bool)])
+def test_episode_start_takes_a_boolean_mask(name: str, kw: dict, mask: object) -> None:
+    """Slot indices cast to bool read as a mask: [2] made robot 0 forget (the planner),
+    or nobody (the composed policy), without a word."""
+    from daac.eval.policy import episode_start
+
+    policy = make_policy(name, **kw)
+    policy.reset(3)
+    with pytest.raises(DaacInputError, match=r"^mask: got"):
+        episode_start(policy, mask)  # type: ignore[arg-type]
+    fn = getattr(policy, "episode_start", None)
+    if fn is not None:  # called directly, as a wrapper calls its inner policy
+        with pytest.raises(DaacInputError, match=r"^mask: got"):
+            fn(mask)
+    episode_start(policy, np.array([False, True, False]))  # a mask still works
+    episode_start(policy, [True, False, True])

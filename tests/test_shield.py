@@ -232,6 +232,7 @@ def test_the_shield_reads_nothing_but_the_scan() -> None:
             "daac.safety.kernels",
             "daac.safety.recovery",
             "daac.errors",  # the one error type (a leaf: imports nothing of daac)
+            "daac.runtime.inputs",  # the input checks (numpy and daac.errors only)
         }
         assert "torch" not in imported
     params = inspect.signature(Shield.decide).parameters

@@ -89,7 +89,7 @@ import numba as nb
 import numpy as np
 
 from daac.errors import DaacInputError
-from daac.runtime.inputs import real_floats, reject_negative
+from daac.runtime.inputs import episode_mask, real_floats, reject_negative, robot_count
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -318,6 +318,7 @@ class DWAPolicy:
     def reset(self, num: int) -> None:
         """Forget the turn-direction memory of the oscillation rule; ``num`` robots follow."""
         self.last = {}
+        num = robot_count(num)
         self._sign = np.zeros(num)  # last non-zero turn direction taken
         self._turned = np.full(num, np.inf)  # rad turned since it last changed
         self._moved = np.full(num, np.inf)  # m travelled since it last changed
@@ -325,9 +326,12 @@ class DWAPolicy:
 
     def episode_start(self, mask: np.ndarray) -> None:
         """Forget the turn-direction memory of the slots where ``mask`` (num,) is True."""
-        m = np.asarray(mask, dtype=bool)
+        m = episode_mask(mask)
         if m.shape != self._sign.shape:
-            raise ValueError(f"mask must be ({self._sign.shape[0]},) for reset({len(self._sign)})")
+            n = len(self._sign)
+            raise DaacInputError(
+                f"got {m.shape[0]} entries for reset({n})", field="mask", expected=f"shape ({n},)"
+            )
         self._sign[m] = 0.0
         self._turned[m] = np.inf
         self._moved[m] = np.inf

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from daac.agents.networks import DuelingNet
-from daac.runtime.inputs import observation_batch
+from daac.runtime.inputs import observation_batch, robot_count
 
 
 class E2EPolicy:
@@ -26,6 +26,7 @@ class E2EPolicy:
         self.weights: dict[str, str] = {}  # network -> sha256 of its weights (provenance)
 
     def reset(self, num: int) -> None:
+        robot_count(num)  # stateless, but -1 robots is still a mistake
         self.last = {}
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:

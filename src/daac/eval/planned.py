@@ -45,6 +45,7 @@ from daac.eval.policy import Policy
 from daac.planning import Costmap, CostmapCache, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
 from daac.planning.marking import ScanMarks, check_marks_memory
+from daac.runtime.inputs import episode_mask, robot_count
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig
 from daac.sim.scenario import Episode, Scenario
@@ -106,6 +107,7 @@ class PlannedPolicy:
         return out
 
     def reset(self, num: int) -> None:
+        num = robot_count(num)
         if num:
             self.inner.reset(num)
         self._world: list[World | None] = [None] * num
@@ -117,6 +119,7 @@ class PlannedPolicy:
         self.last = {}
 
     def episode_start(self, mask: np.ndarray) -> None:
+        mask = episode_mask(mask)
         fn = getattr(self.inner, "episode_start", None)
         if fn is not None:
             fn(mask)

@@ -15,7 +15,8 @@ Per-robot state (the SB3 ``episode_start`` contract). Row i of every ``act``
 call is always robot slot i of the ``num`` announced by ``reset(num)``: the
 runner passes all ``num`` rows every step, also for slots whose episode has
 ended (their actions are ignored). When slots start a new episode the runner
-calls ``episode_start(mask)`` with a (num,) bool mask, and a stateful policy
+calls ``episode_start(mask)`` with a (num,) bool mask (slot indices are refused:
+cast to bool, [2] would read as robot 0), and a stateful policy
 forgets those slots' memory (e.g. DWA's oscillation rule) and nobody
 else's. ``episode_start`` is optional: a policy without it is stateless, and
 :func:`episode_start` is the one place that calls it.
@@ -47,6 +48,8 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from daac.runtime.inputs import episode_mask, robot_count
+
 if TYPE_CHECKING:  # the contract itself is torch-free
     from daac.compose import Composer
 
@@ -77,9 +80,10 @@ def episode_start(policy: object, mask: np.ndarray) -> None:
     Calls ``policy.episode_start(mask)`` if it has one; a policy without it is
     stateless and needs nothing.
     """
+    m = episode_mask(mask)  # a stateless policy's caller gets the same error
     fn = getattr(policy, "episode_start", None)
     if fn is not None:
-        fn(np.asarray(mask, dtype=bool))
+        fn(m)
 
 
 class ComposedPolicy:
@@ -133,12 +137,13 @@ class ComposedPolicy:
 
     def reset(self, num: int) -> None:
         self.last = {}
-        self._spin = np.zeros(num)
+        self._spin = np.zeros(robot_count(num))
 
     def episode_start(self, mask: np.ndarray) -> None:
         """Forget the turn direction of the slots where ``mask`` is True (``hold_turn``)."""
-        if self._spin.shape == np.shape(mask):
-            self._spin[np.asarray(mask, dtype=bool)] = 0.0
+        m = episode_mask(mask)
+        if self._spin.shape == m.shape:
+            self._spin[m] = 0.0
 
     def executed(self, actions: np.ndarray) -> None:
         """The actions (N,) that ran (a shield may have replaced ours): ``hold_turn``'s memory.

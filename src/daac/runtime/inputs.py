@@ -38,6 +38,28 @@ def whole_number(value: object, *, lo: int | None = None) -> TypeGuard[int]:
     )
 
 
+def robot_count(num: object) -> int:
+    """``num`` of a policy's ``reset(num)`` as an int, or one DaacInputError: a whole
+    number >= 0 (-1 was numpy's "negative dimensions", 2.5 a TypeError)."""
+    if not whole_number(num, lo=0):
+        raise DaacInputError(f"got {num!r}", field="num", expected="a whole number >= 0 of robots")
+    return int(num)
+
+
+def episode_mask(mask: object) -> np.ndarray:
+    """The (num,) mask of a policy's ``episode_start(mask)`` as a bool array, or one
+    DaacInputError: anything but booleans in one dimension. Slot indices ([2]) cast to
+    bool read as a mask ([True]: robot 0 forgot, not robot 2), so they are refused."""
+    m = np.asarray(mask)
+    if m.ndim != 1 or (m.dtype != np.bool_ and m.size):
+        raise DaacInputError(
+            f"got {m.dtype} of shape {m.shape}",
+            field="mask",
+            expected="a (num,) boolean array, True where a robot starts a new episode",
+        )
+    return m.astype(bool, copy=False)
+
+
 def finite_number(
     value: object,
     *,

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from daac.runtime.inputs import episode_mask, robot_count
 from daac.safety.recovery import RecoveryRank, check_extends
 from daac.safety.shield import Shield, ShieldConfig
 from daac.sim.config import LidarConfig, RobotConfig
@@ -113,6 +114,7 @@ class ShieldedPolicy:
         return out
 
     def reset(self, num: int) -> None:
+        num = robot_count(num)
         self.inner.reset(num)
         self.last = {}
         self.plan = self.shield.new_plan(num)
@@ -120,7 +122,7 @@ class ShieldedPolicy:
             self.recovery.reset(num)
 
     def episode_start(self, mask: np.ndarray) -> None:
-        mask = np.asarray(mask, dtype=bool)
+        mask = episode_mask(mask)
         self.plan = self.shield.plan_for(self.plan, len(mask))
         self.plan[mask] = self.shield.new_plan(int(mask.sum()))
         if self.recovery is not None:
