@@ -256,3 +256,31 @@ def test_episode_start_takes_a_boolean_mask(name: str, kw: dict, mask: object) -
             fn(mask)
     episode_start(policy, np.array([False, True, False]))  # a mask still works
     episode_start(policy, [True, False, True])
+
+
+# -- a single env's episode that ended needs a reset -----------------------------------------
+
+
+def _end_episode(env: object, action: int) -> None:
+    while True:
+        _, _, term, trunc, _ = env.step(action)  # type: ignore[attr-defined]
+        if term or trunc:
+            return
+
+
+@pytest.mark.parametrize("kind", ["collision", "timeout"])
+def test_step_after_the_episode_ended_needs_a_reset(kind: str) -> None:
+    """It drove on through the wall at -10 a step, terminated every step, without a word."""
+    import gymnasium as gym
+
+    from daac.envs import GoalReachingEnv, ObstacleAvoidanceEnv
+
+    env = ObstacleAvoidanceEnv() if kind == "collision" else GoalReachingEnv(max_episode_steps=3)
+    env.reset(seed=0)
+    _end_episode(env, 0 if kind == "collision" else 3)
+    with pytest.raises(gym.error.ResetNeeded, match="after the episode ended"):
+        env.step(0)
+    with pytest.raises(DaacInputError, match=r"call env\.reset"):
+        env.step(0)
+    env.reset()
+    env.step(0)  # a new episode steps again

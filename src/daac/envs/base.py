@@ -194,6 +194,7 @@ class DaacEnv(gym.Env):
         self._idx0 = np.zeros(1, dtype=np.int64)
         self._act = np.zeros(1, dtype=np.int64)
         self._needs_reset = True
+        self._reset_problem = "step() called before reset()"
 
     def _task_defaults(self) -> dict[str, Any]:
         return {}
@@ -231,7 +232,7 @@ class DaacEnv(gym.Env):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         core = self.core
         if self._needs_reset:
-            raise ResetNeeded("step() called before reset()")
+            raise ResetNeeded(self._reset_problem)
         self._act[0] = check_action(action, core.n_actions)
         core.step(self._act, self.np_random)
         if self.render_mode is not None:
@@ -239,6 +240,9 @@ class DaacEnv(gym.Env):
         out = int(core.out.outcome[0])
         terminated = out == K.SUCCESS or out == K.COLLISION
         truncated = out == K.TIMEOUT
+        if terminated or truncated:  # stepping on drove through the wall, -10 a step
+            self._needs_reset = True
+            self._reset_problem = "step() called after the episode ended (terminated or truncated)"
         if self.render_mode == "human":
             self.render()
         return self._obs(), float(core.out.reward[0]), terminated, truncated, core.info(0)
