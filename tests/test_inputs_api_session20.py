@@ -284,3 +284,17 @@ def test_step_after_the_episode_ended_needs_a_reset(kind: str) -> None:
         env.step(0)
     env.reset()
     env.step(0)  # a new episode steps again
+
+
+@pytest.mark.parametrize("scenario", ["", 0, False])
+@pytest.mark.parametrize("vector", [False, True])
+def test_a_falsy_scenario_is_not_the_default_one(scenario: object, vector: bool) -> None:
+    """Only None means the task's scenario; "" or 0 ran goal-training without a word."""
+    from daac.envs import GoalReachingEnv, GoalReachingVectorEnv
+
+    with pytest.raises(DaacInputError):
+        if vector:
+            GoalReachingVectorEnv(num_envs=2, scenario=scenario)  # type: ignore[arg-type]
+        else:
+            GoalReachingEnv(scenario=scenario)  # type: ignore[arg-type]
+    assert GoalReachingEnv(scenario=None).scenario.name == "goal-training"

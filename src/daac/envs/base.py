@@ -175,7 +175,10 @@ class DaacEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         self.scenario = resolve_scenario(
-            scenario or self.default_scenario, noise_std, lidar_range, action_set
+            self.default_scenario if scenario is None else scenario,
+            noise_std,
+            lidar_range,
+            action_set,
         )
         capped_outside = bool(task_kwargs.pop("time_limit_wrapper", False))
         own = ("scenario", "noise_std", "lidar_range", "action_set")  # named in a typo's hint

@@ -104,7 +104,10 @@ class DaacVectorEnv(VectorEnv):
         check_vector_args(num_envs, world_pool, parallel)
         self.num_envs = int(num_envs)
         self.scenario = resolve_scenario(
-            scenario or self.default_scenario, noise_std, lidar_range, action_set
+            self.default_scenario if scenario is None else scenario,
+            noise_std,
+            lidar_range,
+            action_set,
         )
         defaults = self.single_env._task_defaults(None)  # type: ignore[arg-type]
         own = ("scenario", "noise_std", "lidar_range", "action_set", "world_pool", "parallel")
