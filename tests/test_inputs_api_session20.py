@@ -298,3 +298,47 @@ def test_a_falsy_scenario_is_not_the_default_one(scenario: object, vector: bool)
         else:
             GoalReachingEnv(scenario=scenario)  # type: ignore[arg-type]
     assert GoalReachingEnv(scenario=None).scenario.name == "goal-training"
+
+
+# -- the shield: its config's fields, and one robot's scan -----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"margin": "0.1"}, "margin"),  # was a TypeError from math.isfinite
+        ({"margin": True}, "margin"),  # was 1 m
+        ({"shadow": "inf"}, "shadow"),  # was a TypeError from a comparison
+        ({"polyline": "no"}, "polyline"),  # truthy: turned the polyline on
+        ({"nearest": 1}, "nearest"),
+        ({"lead": float("nan")}, "lead"),
+        ({"keep": 1.0}, "keep"),  # beyond the margin
+    ],
+)
+def test_shield_config_fields(kw: dict, field: str) -> None:
+    from daac.safety import ShieldConfig
+
+    with pytest.raises(DaacInputError, match=rf"^shield\.{field}: got"):
+        ShieldConfig(**kw)
+
+
+def test_shield_config_rank_typo_names_the_rank() -> None:
+    from daac.safety import ShieldConfig
+
+    with pytest.raises(DaacInputError, match="did you mean 'fused'"):
+        ShieldConfig(rank="fusd")
+
+
+def test_the_shielded_policy_takes_one_robots_observation_as_the_composed_one_does() -> None:
+    """NavigationEnv's observation ((108,), (2,)): the composed policy took it, and the
+    same policy behind the shield was ValueError 'scan must be (N, 108), got (108,)'."""
+    from daac.envs import NavigationEnv
+
+    obs, _ = NavigationEnv().reset(seed=0)
+    plain, shielded = make_policy("daac"), make_policy("daac", shield=True)
+    plain.reset(1)
+    shielded.reset(1)
+    assert shielded.act(obs).shape == (1,)  # type: ignore[arg-type]
+    batch = {k: np.asarray(v)[None] for k, v in obs.items()}
+    assert shielded.act(batch).tolist() == shielded.act(obs).tolist()  # type: ignore[arg-type]
+    assert plain.act(obs).shape == (1,)  # type: ignore[arg-type]

@@ -145,7 +145,9 @@ class ShieldedPolicy:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
-        scan = obs["scan"]  # the only thing the shield reads
+        scan = np.asarray(obs["scan"])  # the only thing the shield reads
+        if scan.ndim == 1 and len(proposed) == 1:  # one robot's scan (beams,), as the
+            scan = scan[None]  # composed policies take it (NavigationEnv's observation)
         n = len(proposed)
         self.plan = self.shield.plan_for(self.plan, n)  # driven without reset: no plans yet
         rank = policy_rank(self.inner, n, self.n_policy, self.shield.config.rank)

@@ -60,6 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from daac.errors import DaacInputError, unknown_choice
+from daac.runtime.inputs import finite_number, real_number
 from daac.safety.kernels import shield_kernel, unit_velocities
 from daac.safety.recovery import RecoveryRank
 from daac.sim.config import LidarConfig, RobotConfig
@@ -142,22 +144,29 @@ class ShieldConfig:
     hold_margin: float = SHIELD_HOLD_MARGIN
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"shield margin must be >= 0 m, got {self.margin}")
-        if not (math.isfinite(self.lead) and 0 <= self.lead <= 60):
-            raise ValueError(f"shield lead must be in [0, 60] s, got {self.lead}")
-        if not (math.isfinite(self.keep) and 0 <= self.keep <= self.margin):
-            raise ValueError(f"shield keep must be in [0, margin] m, got {self.keep}")
-        if not (math.isfinite(self.horizon) and self.horizon >= 0):
-            raise ValueError(f"shield horizon must be >= 0 s, got {self.horizon}")
-        if not (self.shadow > 0):
-            raise ValueError(f"shield shadow must be > 0 m (inf: no limit), got {self.shadow}")
+        """One DaacInputError naming the field: a number out of range, text or a bool
+        where a number goes (a TypeError from a comparison, or True read as 1 m), a
+        flag that is not a bool ("no" turned the polyline on), an unknown rank."""
+        numbers = (
+            ("margin", self.margin, 0.0, None, None, ">= 0 m"),
+            ("lead", self.lead, 0.0, None, 60.0, "in [0, 60] s"),
+            ("keep", self.keep, 0.0, None, self.margin, f"in [0, margin = {self.margin}] m"),
+            ("horizon", self.horizon, 0.0, None, None, ">= 0 s"),
+            ("hold_margin", self.hold_margin, 0.0, None, None, ">= 0 m"),
+            ("sample_spacing", self.sample_spacing, None, 0.0, None, "> 0 m"),
+        )
+        for name, value, lo, lo_open, hi, expected in numbers:
+            if not finite_number(value, lo=lo, lo_open=lo_open, hi=hi):
+                raise DaacInputError(f"got {value!r}", field=f"shield.{name}", expected=expected)
+        if not (real_number(self.shadow) and self.shadow > 0):  # inf: no limit
+            raise DaacInputError(
+                f"got {self.shadow!r}", field="shield.shadow", expected="> 0 m (inf: no limit)"
+            )
+        for name, flag in (("polyline", self.polyline), ("nearest", self.nearest)):
+            if not isinstance(flag, bool | np.bool_):
+                raise DaacInputError(f"got {flag!r}", field=f"shield.{name}", expected="a bool")
         if self.rank not in RANKS:
-            raise ValueError(f"shield rank must be one of {RANKS}, got {self.rank!r}")
-        if not (math.isfinite(self.hold_margin) and self.hold_margin >= 0):
-            raise ValueError(f"shield hold_margin must be >= 0 m, got {self.hold_margin}")
-        if not (math.isfinite(self.sample_spacing) and self.sample_spacing > 0):
-            raise ValueError(f"shield sample_spacing must be > 0 m, got {self.sample_spacing}")
+            raise unknown_choice("rank", str(self.rank), RANKS, field="shield.rank")
 
 
 @dataclass
@@ -346,7 +355,9 @@ class Shield:
         ``rank`` is (N, ``recovery.kp``) and ``recovery.held`` is read and updated."""
         scan = np.ascontiguousarray(scan, dtype=np.float64)
         if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
-            raise ValueError(f"scan must be (N, {self.lidar.beams}), got {scan.shape}")
+            raise DaacInputError(
+                f"got shape {scan.shape}", field="scan", expected=f"(N, {self.lidar.beams})"
+            )
         n, k = scan.shape[0], len(self.actions)
         prop = np.asarray(proposed, dtype=np.int64).reshape(-1)
         if prop.shape != (n,) or (n and (prop.min() < 0 or prop.max() >= k)):
