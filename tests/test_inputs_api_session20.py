@@ -342,3 +342,18 @@ def test_the_shielded_policy_takes_one_robots_observation_as_the_composed_one_do
     batch = {k: np.asarray(v)[None] for k, v in obs.items()}
     assert shielded.act(batch).tolist() == shielded.act(obs).tolist()  # type: ignore[arg-type]
     assert plain.act(obs).shape == (1,)  # type: ignore[arg-type]
+
+
+# -- act on something that is not a Navigation observation ----------------------------------
+
+
+@pytest.mark.parametrize("name", ["daac", "avoid", "e2e", "dwa"])
+@pytest.mark.parametrize("shield", [False, True])
+def test_act_on_what_is_not_an_observation_dict(name: str, shield: bool) -> None:
+    policy = make_policy(name, shield=shield)
+    policy.reset(1)
+    scan = np.full((1, 108), 2.0)
+    with pytest.raises(DaacInputError, match=r"^obs: got ndarray"):  # was numpy's IndexError
+        policy.act(scan[0])  # type: ignore[arg-type]
+    with pytest.raises(DaacInputError, match=r"^obs: has no 'goal' .*did you mean 'goals'"):
+        policy.act({"scan": scan, "goals": np.ones((1, 2))})  # was a bare KeyError

@@ -89,7 +89,13 @@ import numba as nb
 import numpy as np
 
 from daac.errors import DaacInputError
-from daac.runtime.inputs import episode_mask, real_floats, reject_negative, robot_count
+from daac.runtime.inputs import (
+    episode_mask,
+    observation_fields,
+    real_floats,
+    reject_negative,
+    robot_count,
+)
 from daac.sim.config import LidarConfig, RobotConfig
 from daac.sim.kernels import integrate_arc
 
@@ -351,8 +357,9 @@ class DWAPolicy:
         numbers, shapes that do not pair up, a goal that is NaN or inf (every action
         scored NaN: action 0), a negative range or a bearing outside [-pi, pi], which
         the composed policies refuse too. A NaN or inf beam is a beam with no return."""
-        scan = np.ascontiguousarray(real_floats(obs["scan"], "scan", np.float64))
-        goal = real_floats(obs["goal"], "goal", np.float64)
+        raw_scan, raw_goal = observation_fields(obs)
+        scan = np.ascontiguousarray(real_floats(raw_scan, "scan", np.float64))
+        goal = real_floats(raw_goal, "goal", np.float64)
         if scan.ndim != 2 or scan.shape[1] != self.lidar.beams:
             raise DaacInputError(
                 f"got shape {scan.shape}", field="scan", expected=f"(N, {self.lidar.beams})"

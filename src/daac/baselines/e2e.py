@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from daac.agents.networks import DuelingNet
-from daac.runtime.inputs import observation_batch, robot_count
+from daac.runtime.inputs import observation_batch, observation_fields, robot_count
 
 
 class E2EPolicy:
@@ -33,7 +33,8 @@ class E2EPolicy:
         """Greedy actions (N,) for scans (N, beams) and goals (N, 2), checked as the
         composer checks them (a NaN scan would otherwise be action 0 without a word)."""
         beams = getattr(self.model, "beams", None)
-        scan, goal = observation_batch(obs["scan"], obs["goal"], beams=beams)
+        raw_scan, raw_goal = observation_fields(obs)
+        scan, goal = observation_batch(raw_scan, raw_goal, beams=beams)
         with torch.inference_mode():
             x = {"scan": torch.as_tensor(scan), "goal": torch.as_tensor(goal)}
             q, v = self.model.q_and_v(x)

@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from daac.runtime.inputs import episode_mask, robot_count
+from daac.runtime.inputs import episode_mask, observation_fields, robot_count
 
 if TYPE_CHECKING:  # the contract itself is torch-free
     from daac.compose import Composer
@@ -157,7 +157,7 @@ class ComposedPolicy:
             self._spin = np.where(inside, self._spin_sign[np.where(inside, a, 0)], 0.0)
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        d = self.composer.decide(obs["scan"], obs["goal"])
+        d = self.composer.decide(*observation_fields(obs))
         if self.hold_turn:
             if self._spin.shape != d.action.shape:
                 self._spin = np.zeros(d.action.shape)

@@ -8,11 +8,12 @@ with the same error; :func:`finite_number` is the one test of a single constant
 from __future__ import annotations
 
 import math
-from typing import TypeGuard
+from collections.abc import Mapping
+from typing import Any, TypeGuard
 
 import numpy as np
 
-from daac.errors import DaacInputError
+from daac.errors import DaacInputError, did_you_mean
 
 # |phi_g| beyond which a goal bearing is refused. A bearing wrapped as the envs and
 # the bridge wrap it (atan2(sin a, cos a)) is within [-pi, pi], and float32 rounds pi
@@ -147,6 +148,27 @@ def reject_negative(scans: np.ndarray, goals: np.ndarray, goal_field: str = "goa
             expected="radians; degrees? the bearing in the robot frame, wrapped to (-pi, pi] "
             "as atan2(sin a, cos a) does",
         )
+
+
+OBS_EXPECTED = "a dict {'scan': (N, beams), 'goal': (N, 2)}, as daac/Navigation-v0 observes"
+
+
+def observation_fields(obs: object, keys: tuple[str, ...] = ("scan", "goal")) -> tuple[Any, ...]:
+    """``obs[key]`` for each of ``keys``, or one DaacInputError: ``obs`` is not a mapping
+    (ObstacleAvoidanceEnv's bare scan array was numpy's IndexError) or lacks a key (a
+    bare KeyError; a misspelt one names the key it meant)."""
+    if not isinstance(obs, Mapping):
+        raise DaacInputError(f"got {type(obs).__name__}", field="obs", expected=OBS_EXPECTED)
+    for key in keys:
+        if key not in obs:
+            have = [str(k) for k in obs]
+            raise DaacInputError(
+                f"has no '{key}' (it has {', '.join(have) or 'no keys'})",
+                field="obs",
+                expected=OBS_EXPECTED,
+                hint=did_you_mean(key, have),
+            )
+    return tuple(obs[k] for k in keys)
 
 
 def _batch(name: str, x: object) -> np.ndarray:

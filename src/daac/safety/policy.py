@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from daac.runtime.inputs import episode_mask, robot_count
+from daac.runtime.inputs import episode_mask, observation_fields, robot_count
 from daac.safety.recovery import RecoveryRank, check_extends
 from daac.safety.shield import Shield, ShieldConfig
 from daac.sim.config import LidarConfig, RobotConfig
@@ -145,7 +145,8 @@ class ShieldedPolicy:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
-        scan = np.asarray(obs["scan"])  # the only thing the shield reads
+        (scan,) = observation_fields(obs, ("scan",))  # the only thing the shield reads
+        scan = np.asarray(scan)
         if scan.ndim == 1 and len(proposed) == 1:  # one robot's scan (beams,), as the
             scan = scan[None]  # composed policies take it (NavigationEnv's observation)
         n = len(proposed)
