@@ -357,3 +357,24 @@ def test_act_on_what_is_not_an_observation_dict(name: str, shield: bool) -> None
         policy.act(scan[0])  # type: ignore[arg-type]
     with pytest.raises(DaacInputError, match=r"^obs: has no 'goal' .*did you mean 'goals'"):
         policy.act({"scan": scan, "goals": np.ones((1, 2))})  # was a bare KeyError
+
+
+# -- the navigation task has no one step cap: max_episode_steps was ignored -----------------
+
+
+def test_navigation_max_episode_steps_is_refused_not_ignored() -> None:
+    """NavigationEnv(max_episode_steps=10) ran 64 steps to a collision: the task caps each
+    goal at the scenario's max_steps_per_goal, so the cap was dropped without a word."""
+    from daac.envs import NavigationEnv, NavigationVectorEnv
+    from daac.envs.config import TaskConfig
+    from daac.eval.runner import run_episodes
+
+    match = r"^max_episode_steps: got 10 for the navigation task"
+    with pytest.raises(DaacInputError, match=match):
+        NavigationEnv(max_episode_steps=10)
+    with pytest.raises(DaacInputError, match=match):
+        NavigationVectorEnv(num_envs=2, max_episode_steps=10)
+    with pytest.raises(DaacInputError, match=match):
+        run_episodes("three-goals", make_policy("goal"), task=TaskConfig(max_episode_steps=10))
+    NavigationEnv(max_episode_steps=None).reset(seed=0)
+

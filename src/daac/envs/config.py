@@ -36,7 +36,8 @@ class TaskConfig:
             Turtlebot envs detect crashes; ``fast_avoid`` trains with c_danger.
         max_episode_steps: step cap of the goal/avoid tasks (Table 2: 250 / 500);
             None takes the scenario's ``max_steps_per_goal``. The navigation
-            task always caps each goal at the scenario's ``max_steps_per_goal``.
+            task always caps each goal at the scenario's ``max_steps_per_goal``, and
+            its TaskCore refuses any other value than None.
     """
 
     c_reach: float = C.C_REACH

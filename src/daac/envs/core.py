@@ -37,6 +37,14 @@ class TaskCore:
                 field="scenario",
                 expected="a scenario whose episodes have goals",
             )
+        if mode == K.MODE_NAV and task.max_episode_steps is not None:
+            raise DaacInputError(  # it was ignored: the episode ran on to the per-goal cap
+                f"got {task.max_episode_steps!r} for the navigation task",
+                field="max_episode_steps",
+                expected="None: the navigation task caps each goal at the scenario's "
+                "max_steps_per_goal (a scenario file sets it; gymnasium.make(id, "
+                "max_episode_steps=N) adds a TimeLimit)",
+            )
         self.scenario = scenario
         self.mode = mode
         self.task = task

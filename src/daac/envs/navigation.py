@@ -6,7 +6,7 @@
 | Observation | ``Dict(scan=Box(0.06, 4.0, (108,)), goal=Box([0, -pi], [inf, pi], (2,)))`` |
 | Reward | ``reward_navigation``: eq. (10) towards the current goal + R_crash on a crash |
 | Termination | the last goal is reached, or a collision |
-| Truncation | ``max_steps_per_goal`` of the scenario, counted afresh for each goal |
+| Truncation | ``max_steps_per_goal`` of the scenario, counted afresh for each goal (no ``max_episode_steps``) |
 | Default scenario | ``three-goals`` (Fig. 9) |
 
 ``info["goals_reached"]`` counts goals reached so far; the observation's goal
@@ -49,7 +49,9 @@ class NavigationEnv(DaacEnv):
 
     ## Episode End
     Terminates when the last goal is reached, or on a collision. Truncates when a goal
-    takes more than the scenario's ``max_steps_per_goal`` steps (counted afresh per goal).
+    takes more than the scenario's ``max_steps_per_goal`` steps (counted afresh per goal);
+    ``max_episode_steps=`` is refused (it was ignored), ``gymnasium.make(id,
+    max_episode_steps=N)`` adds Gymnasium's TimeLimit.
 
     ## Arguments
     | argument | default | what |
