@@ -378,3 +378,10 @@ def test_navigation_max_episode_steps_is_refused_not_ignored() -> None:
         run_episodes("three-goals", make_policy("goal"), task=TaskConfig(max_episode_steps=10))
     NavigationEnv(max_episode_steps=None).reset(seed=0)
 
+
+def test_numpy_integers_are_numbers_to_task_config() -> None:
+    from daac.envs.config import TaskConfig
+
+    assert TaskConfig(c_reach=np.int64(1)).c_reach == 1  # was "got 1 (expected a number)"
+    with pytest.raises(DaacInputError, match="c_reach"):
+        TaskConfig(c_reach=np.bool_(True))  # type: ignore[arg-type]

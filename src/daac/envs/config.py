@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from daac.errors import DaacInputError, did_you_mean
+from daac.runtime.inputs import real_number
 from daac.sim import constants as C
 
 
@@ -56,7 +57,7 @@ class TaskConfig:
             if f.name == "max_episode_steps":
                 continue
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+            if not real_number(value):  # np.int64(1) is a number too
                 raise DaacInputError(f"got {value!r}", field=f.name, expected="a number")
             if not math.isfinite(value):
                 raise DaacInputError(

@@ -26,7 +26,7 @@ PHI_G_BOUND: float = math.pi + 1e-3
 def real_number(value: object) -> TypeGuard[int | float]:
     """``value`` is a real number: an int or a float (numpy's included), not a boolean,
     which Python counts as an int."""
-    return isinstance(value, int | float | np.floating) and not isinstance(value, bool)
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
 
 
 def whole_number(value: object, *, lo: int | None = None) -> TypeGuard[int]:
