@@ -385,3 +385,40 @@ def test_numpy_integers_are_numbers_to_task_config() -> None:
     assert TaskConfig(c_reach=np.int64(1)).c_reach == 1  # was "got 1 (expected a number)"
     with pytest.raises(DaacInputError, match="c_reach"):
         TaskConfig(c_reach=np.bool_(True))  # type: ignore[arg-type]
+
+
+# -- a user's skills (daac.compose.QModel) of the wrong shapes -------------------------------
+
+
+class _Skill:
+    """A QModel giving Q of ``qshape`` (default (N, a)) and V of ``vshape`` (default (N,))."""
+
+    def __init__(self, a: int = 5, qshape: tuple = (), vshape: tuple = (), rows: int = 0) -> None:
+        self.a, self.qshape, self.vshape, self.rows = a, qshape, vshape, rows
+
+    def q_and_v(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self.rows or len(obs)
+        return np.zeros(self.qshape or (n, self.a)), np.zeros(self.vshape or (n,))
+
+
+@pytest.mark.parametrize(
+    ("goal", "avoid", "match"),
+    [
+        (_Skill(5), _Skill(8), "the goal skill has 5 actions, the avoid skill 8"),  # numpy's
+        (_Skill(5), _Skill(qshape=(2,)), r"^avoid skill: q_and_v gave Q of shape \(2,\)"),
+        (_Skill(rows=1), _Skill(), r"^goal skill: .*\(1, 5\).*for 2 observations"),  # was copied
+        (_Skill(0), _Skill(0), r"^avoid skill: .*\(2, 0\)"),  # was argmax of an empty sequence
+    ],
+)
+def test_skills_of_the_wrong_shapes(goal: _Skill, avoid: _Skill, match: str) -> None:
+    from daac.compose import Composer, QDecomposition
+
+    with pytest.raises(DaacInputError, match=match):
+        Composer(goal, avoid, QDecomposition()).decide(GOOD_SCAN, GOOD_GOAL)
+
+
+def test_a_skill_value_of_shape_n_1_is_read_as_n() -> None:
+    from daac.compose import DAAC, Composer
+
+    d = Composer(_Skill(), _Skill(vshape=(2, 1)), DAAC()).decide(GOOD_SCAN, GOOD_GOAL)
+    assert d.v_o.shape == (2,) and d.action.shape == (2,)

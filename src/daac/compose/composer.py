@@ -62,6 +62,22 @@ class TorchQModel:
         return q.numpy().astype(np.float64), v.numpy().astype(np.float64).reshape(-1)
 
 
+def _skill_output(
+    name: str, out: tuple[npt.ArrayLike, npt.ArrayLike], n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """A skill's (Q (n, A), V (n,)) for ``n`` observations, A >= 1, or one DaacInputError:
+    a user's QModel of other shapes broadcast into numpy's error, or (one row for
+    n) into n copies of it without a word."""
+    q, v = np.asarray(out[0], dtype=np.float64), np.asarray(out[1], dtype=np.float64)
+    if q.ndim != 2 or q.shape[0] != n or q.shape[1] < 1 or v.size != n:
+        raise DaacInputError(
+            f"q_and_v gave Q of shape {q.shape} and V of shape {v.shape} for {n} observations",
+            field=f"{name} skill",
+            expected=f"Q of shape ({n}, A >= 1) and V of shape ({n},) (daac.compose.QModel)",
+        )
+    return q, v.reshape(n)
+
+
 class Composer:
     """Fuses a Goal and an Avoidance skill with a rule: ``Q = w_g Q_g + w_o Q_o``.
 
@@ -111,9 +127,15 @@ class Composer:
         n = scan.shape[0]
         if self.avoid is not None:
             seen = np.minimum(scan, self.d_l) if self.d_l is not None else scan  # eq. (18)
-            q_o, v_o = self.avoid.q_and_v(seen)
+            q_o, v_o = _skill_output("avoid", self.avoid.q_and_v(seen), n)
         if self.goal is not None:
-            q_g, _ = self.goal.q_and_v(goal_obs)
+            q_g, _ = _skill_output("goal", self.goal.q_and_v(goal_obs), n)
+        if self.goal is not None and self.avoid is not None and q_g.shape != q_o.shape:
+            raise DaacInputError(
+                f"the goal skill has {q_g.shape[1]} actions, the avoid skill {q_o.shape[1]}",
+                field="avoid",
+                expected="two skills over one action table (eq. 14 adds their Q per action)",
+            )
         if self.avoid is None:  # a rule that never weighs it: no Q_o, no V_o
             q_o, v_o = np.full_like(q_g, np.nan), np.full(n, np.nan)
         if self.goal is None:
