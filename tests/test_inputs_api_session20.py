@@ -207,10 +207,13 @@ def test_dwa_reads_nan_and_inf_beams_as_no_return() -> None:
         ({"name": None}, r"unknown policy 'None'"),  # was difflib's TypeError
         ({"name": 3}, r"unknown policy '3'"),
         ({"name": "fixed", "lam": "1"}, r"^lam: got '1'"),  # was "Unknown format code 'g'"
-        ({"name": "daac", "shield": 0}, r"^shield: got 0"),  # was a shielded policy
-        ({"name": "daac", "shield": "no"}, r"^shield: got 'no'"),
+        ({"name": "daac", "shield": 0}, r"^shield: got int 0"),  # was a shielded policy
+        ({"name": "daac", "shield": "no"}, r"^shield: got str 'no'"),
         ({"name": "dwa", "robot": "turtlebot"}, r"^robot: got str"),  # was an AttributeError
         ({"name": "daac", "lidar": 108}, r"^lidar: got int 108"),
+        ({"name": "daac", "setup": None}, r"^setup: got NoneType"),  # was an AttributeError
+        ({"name": "daac", "planner": "astar", "planner_config": "x"}, r"^planner_config: got"),
+        ({"name": "daac", "weights_dir": 3}, r"^weights_dir: got int 3"),  # was a TypeError
     ],
 )
 def test_make_policy_arguments_of_the_wrong_kind(kw: dict, match: str) -> None:

@@ -148,7 +148,10 @@ def make_policy(
     """
     from daac.agents.pretrained import load_weights_ref
 
-    check_policy_args(name, robot, lidar, shield)
+    check_policy_args(
+        name, robot=robot, lidar=lidar, setup=setup, planner_config=planner_config,
+        weights_dir=weights_dir, shield=shield,
+    )  # fmt: skip
     st = setup_named(setup) if isinstance(setup, str) else setup
     if robot is None and name in COMPOSED:  # the robot the setup's skills were trained for
         robot = RobotConfig(actions=action_table(st.action_set))
@@ -223,24 +226,29 @@ def make_policy(
     return policy
 
 
-def check_policy_args(name: object, robot: object, lidar: object, shield: object) -> None:
+def check_policy_args(name: object, **args: object) -> None:
     """One DaacInputError for a :func:`make_policy` argument of the wrong kind: a name that
-    is no policy's (None or 3 were a TypeError from the did-you-mean), a robot or lidar
-    that is not its config (an AttributeError deep in DWA or the beam check), a shield
-    that is neither a bool nor a ShieldConfig (0 or "no" put the policy behind one)."""
+    is no policy's (None or 3 were a TypeError from the did-you-mean), a robot, lidar,
+    setup, planner config or weights folder of another type (an AttributeError or
+    TypeError deep in DWA, the beam check or the loader; a planner config of text ran
+    until the first step), a shield that is neither a bool nor a ShieldConfig (0 or
+    "no" put the policy behind one)."""
     if not isinstance(name, str) or name not in POLICY_NAMES:
         raise unknown_choice("policy", str(name), POLICY_NAMES, field="--policy")
-    for field, value, kind in (("robot", robot, RobotConfig), ("lidar", lidar, LidarConfig)):
-        if value is not None and not isinstance(value, kind):
+    kinds: dict[str, tuple[tuple[type, ...], str]] = {
+        "robot": ((RobotConfig, type(None)), "a daac.sim.config.RobotConfig, or None"),
+        "lidar": ((LidarConfig, type(None)), "a daac.sim.config.LidarConfig, or None"),
+        "setup": ((str, Setup), f"a setup name ({' | '.join(SETUPS)}) or a Setup"),
+        "planner_config": ((PlannerConfig, type(None)), "a PlannerConfig, or None"),
+        "weights_dir": ((str, Path, type(None)), "a folder (str or Path), or None"),
+        "shield": ((bool, ShieldConfig), "True, False or a ShieldConfig"),
+    }
+    for field, value in args.items():
+        types, expected = kinds[field]
+        if not isinstance(value, types):
             raise DaacInputError(
-                f"got {type(value).__name__} {value!r}",
-                field=field,
-                expected=f"a daac.sim.config.{kind.__name__}, or None (the default)",
+                f"got {type(value).__name__} {value!r}", field=field, expected=expected
             )
-    if not isinstance(shield, bool | ShieldConfig):
-        raise DaacInputError(
-            f"got {shield!r}", field="shield", expected="True, False or a ShieldConfig"
-        )
 
 
 def _keep_setup_name(policy: Policy, setup: str | Setup) -> None:
