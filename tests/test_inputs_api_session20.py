@@ -425,3 +425,24 @@ def test_a_skill_value_of_shape_n_1_is_read_as_n() -> None:
 
     d = Composer(_Skill(), _Skill(vshape=(2, 1)), DAAC()).decide(GOOD_SCAN, GOOD_GOAL)
     assert d.v_o.shape == (2,) and d.action.shape == (2,)
+
+
+# -- run_episodes' arguments of the wrong kind -----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"policy": "daac"}, r"^policy: got str 'daac' .*make_policy\(name\)"),  # AttributeError
+        ({"noise_std": "0.1"}, r"^noise_std: got '0\.1'"),  # float() read it
+        ({"torch_threads": 0}, r"^torch_threads: got 0"),  # torch's RuntimeError
+        ({"task": "paper"}, r"^task: got str"),  # an AttributeError
+        ({"progress": 3}, r"^progress: got 3"),  # 'int' object is not callable, after a run
+    ],
+)
+def test_run_episodes_arguments_of_the_wrong_kind(kw: dict, match: str) -> None:
+    from daac.eval.runner import run_episodes
+
+    args = {"policy": make_policy("goal"), **kw}
+    with pytest.raises(DaacInputError, match=match):
+        run_episodes("open-corner", args.pop("policy"), **args)

@@ -64,6 +64,7 @@ from daac.errors import DaacInputError
 from daac.eval.planned import begin_episodes
 from daac.eval.policy import episode_start
 from daac.records import EpisodeResult, Trace, WorldGeometry
+from daac.runtime.inputs import real_number
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
 
@@ -187,6 +188,37 @@ def _check_int(name: str, value: object, lo: int, expected: str) -> None:
         raise DaacInputError(f"got {value!r}", field=name, expected=expected)
 
 
+def _check_run_args(
+    policy: object, noise_std: object, task: object, progress: object, torch_threads: object
+) -> None:
+    """One DaacInputError for a :func:`run_episodes` argument of the wrong kind: a policy
+    name for a Policy (an AttributeError on ``reset``), noise_std as text (float("0.1")
+    read it), a task or progress of another type, torch threads below 1 (torch's
+    RuntimeError after the run began)."""
+    from daac.eval.policy import Policy
+
+    if not isinstance(policy, Policy):
+        hint = "make_policy(name) builds one by name" if isinstance(policy, str) else None
+        raise DaacInputError(
+            f"got {type(policy).__name__} {policy!r}",
+            field="policy",
+            expected="a daac.eval.policy.Policy (name, last, reset(num), act(obs))",
+            hint=hint,
+        )
+    if noise_std is not None and not real_number(noise_std):
+        raise DaacInputError(f"got {noise_std!r}", field="noise_std", expected="a number >= 0 m")
+    if task is not None and not isinstance(task, TaskConfig):
+        raise DaacInputError(
+            f"got {type(task).__name__} {task!r}", field="task", expected="a TaskConfig or None"
+        )
+    if progress is not None and not callable(progress):
+        raise DaacInputError(
+            f"got {progress!r}", field="progress", expected="progress(done, total), or None"
+        )
+    if torch_threads is not None:
+        _check_int("torch_threads", torch_threads, 1, "a whole number >= 1, or None")
+
+
 def run_episodes(
     scenario: str | Path | Scenario,
     policy: Policy,
@@ -223,6 +255,7 @@ def run_episodes(
     Raises:
         DaacInputError: bad arguments.
     """
+    _check_run_args(policy, noise_std, task, progress, torch_threads)
     sc = with_actions(with_noise(load_scenario(scenario), noise_std), policy)
     # A scenario without goals (avoid-training) runs the avoidance task: eq. (12)
     # rewards, and an episode succeeds when it reaches the step cap without a crash.
