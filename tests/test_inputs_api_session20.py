@@ -446,3 +446,24 @@ def test_run_episodes_arguments_of_the_wrong_kind(kw: dict, match: str) -> None:
     args = {"policy": make_policy("goal"), **kw}
     with pytest.raises(DaacInputError, match=match):
         run_episodes("open-corner", args.pop("policy"), **args)
+
+
+# -- Composer parts of the wrong kind -------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"rule": "daac"}, r"^rule: got str 'daac'"),  # an AttributeError at the first decision
+        ({"goal": object()}, r"^goal: got object, which has no q_and_v"),
+        ({"exclude": (-1,)}, r"^exclude: got \(-1,\)"),  # left out the last action
+        ({"exclude": (0.5,)}, r"^exclude: got \(0\.5,\)"),  # left out action 0
+        ({"exclude": 3}, r"^exclude: got 3"),  # 'int' object is not iterable
+    ],
+)
+def test_composer_parts_of_the_wrong_kind(kw: dict, match: str) -> None:
+    from daac.compose import Composer, QDecomposition
+
+    args: dict = {"goal": _Skill(), "avoid": _Skill(), "rule": QDecomposition(), **kw}
+    with pytest.raises(DaacInputError, match=match):
+        Composer(args.pop("goal"), args.pop("avoid"), args.pop("rule"), **args)

@@ -19,7 +19,7 @@ import torch
 from daac.compose.rules import Rule, weighs_avoid, weighs_goal
 from daac.errors import DaacInputError
 from daac.runtime.decision import Decision
-from daac.runtime.inputs import observation_batch
+from daac.runtime.inputs import observation_batch, whole_number
 from daac.sim import constants as C
 
 
@@ -78,6 +78,33 @@ def _skill_output(
     return q, v.reshape(n)
 
 
+def _check_parts(goal: object, avoid: object, rule: object, exclude: object) -> None:
+    """One DaacInputError for a Composer part of the wrong kind: a rule without
+    ``weights`` (a name such as "daac": an AttributeError at the first decision), a
+    skill without ``q_and_v`` (a torch module: wrap it in TorchQModel), an ``exclude``
+    that is not action indices >= 0 (-1 left out the last action, 0.5 action 0)."""
+    if not callable(getattr(rule, "weights", None)):
+        raise DaacInputError(
+            f"got {type(rule).__name__} {rule!r}",
+            field="rule",
+            expected="a rule object (daac.compose: DAAC(), QDecomposition(), ...); "
+            "daac.eval.factory.make_policy builds one by name",
+        )
+    for name, model in (("goal", goal), ("avoid", avoid)):
+        if model is not None and not callable(getattr(model, "q_and_v", None)):
+            raise DaacInputError(
+                f"got {type(model).__name__}, which has no q_and_v",
+                field=name,
+                expected="a QModel (q_and_v(obs) -> (Q, V)); TorchQModel(module) adapts a "
+                "torch network",
+            )
+    items = exclude if isinstance(exclude, tuple | list) else None
+    if items is None or not all(whole_number(i, lo=0) for i in items):
+        raise DaacInputError(
+            f"got {exclude!r}", field="exclude", expected="a tuple of action indices >= 0"
+        )
+
+
 class Composer:
     """Fuses a Goal and an Avoidance skill with a rule: ``Q = w_g Q_g + w_o Q_o``.
 
@@ -108,6 +135,7 @@ class Composer:
             raise DaacInputError(
                 f"got {d_l!r}", field="d_l", expected="a clip distance > 0 m (eq. 18), or None"
             )
+        _check_parts(goal, avoid, rule, exclude)
         for skill, model, used in (("goal", goal, weighs_goal), ("avoid", avoid, weighs_avoid)):
             if model is None and used(rule):
                 raise DaacInputError(
