@@ -467,3 +467,15 @@ def test_composer_parts_of_the_wrong_kind(kw: dict, match: str) -> None:
     args: dict = {"goal": _Skill(), "avoid": _Skill(), "rule": QDecomposition(), **kw}
     with pytest.raises(DaacInputError, match=match):
         Composer(args.pop("goal"), args.pop("avoid"), args.pop("rule"), **args)
+
+
+@pytest.mark.parametrize("kw", [{"crash_range": 5.0}, {"crash_range": 2.0, "lidar_range": 1.5}])
+def test_a_crash_range_beyond_the_lidar_is_refused(kw: dict) -> None:
+    """No beam reads beyond range_max, so every episode ended as a crash on its first step."""
+    from daac.envs import ObstacleAvoidanceEnv, ObstacleAvoidanceVectorEnv
+
+    with pytest.raises(DaacInputError, match=r"^crash_range: .* beyond the lidar's range_max"):
+        ObstacleAvoidanceEnv(**kw)
+    with pytest.raises(DaacInputError, match=r"^crash_range: "):
+        ObstacleAvoidanceVectorEnv(num_envs=2, **kw)
+    ObstacleAvoidanceEnv(crash_range=0.5).reset(seed=0)  # fast_avoid's c_danger

@@ -35,6 +35,7 @@ class TaskConfig:
             true range is below this, metres; 0 = only the disc touching counts
             (the default, and always the rule of evaluation). The way gym-gazebo
             Turtlebot envs detect crashes; ``fast_avoid`` trains with c_danger.
+            Beyond the lidar's range_max it is refused (every step would crash).
         max_episode_steps: step cap of the goal/avoid tasks (Table 2: 250 / 500);
             None takes the scenario's ``max_steps_per_goal``. The navigation
             task always caps each goal at the scenario's ``max_steps_per_goal``, and

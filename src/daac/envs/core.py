@@ -45,6 +45,13 @@ class TaskCore:
                 "max_steps_per_goal (a scenario file sets it; gymnasium.make(id, "
                 "max_episode_steps=N) adds a TimeLimit)",
             )
+        if task.crash_range > scenario.lidar.range_max:  # no beam reads farther: all crash
+            raise DaacInputError(
+                f"{task.crash_range:g} m is beyond the lidar's range_max "
+                f"({scenario.lidar.range_max:g} m): every step would end as a crash",
+                field="crash_range",
+                expected=f"0 (off) or a distance <= {scenario.lidar.range_max:g} m",
+            )
         self.scenario = scenario
         self.mode = mode
         self.task = task
