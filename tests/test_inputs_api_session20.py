@@ -479,3 +479,18 @@ def test_a_crash_range_beyond_the_lidar_is_refused(kw: dict) -> None:
     with pytest.raises(DaacInputError, match=r"^crash_range: "):
         ObstacleAvoidanceVectorEnv(num_envs=2, **kw)
     ObstacleAvoidanceEnv(crash_range=0.5).reset(seed=0)  # fast_avoid's c_danger
+
+
+def test_composed_policy_parts_of_the_wrong_kind() -> None:
+    from daac.compose import Composer, QDecomposition
+    from daac.eval.policy import ComposedPolicy
+
+    with pytest.raises(DaacInputError, match=r"^composer: got str 'x'"):  # an AttributeError
+        ComposedPolicy("x")  # type: ignore[arg-type]
+    composer = Composer(_Skill(), _Skill(), QDecomposition())
+    with pytest.raises(DaacInputError, match=r"^actions: malformed action set \[\[1\]\]"):
+        ComposedPolicy(composer, actions=[[1]])  # type: ignore[arg-type]  # numpy's reshape
+    assert ComposedPolicy(composer, actions=((0.4, 0), (0.0, 0.6))).actions == (
+        (0.4, 0.0),
+        (0.0, 0.6),
+    )

@@ -48,7 +48,9 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from daac.errors import DaacInputError
 from daac.runtime.inputs import episode_mask, observation_fields, robot_count
+from daac.sim.action_sets import action_table
 
 if TYPE_CHECKING:  # the contract itself is torch-free
     from daac.compose import Composer
@@ -104,6 +106,14 @@ class ComposedPolicy:
         actions: tuple[tuple[float, float], ...] | None = None,
         hold_turn: bool = False,
     ) -> None:
+        if not callable(getattr(composer, "decide", None)) or not hasattr(composer, "rule"):
+            raise DaacInputError(  # an AttributeError on .rule, or at the first act
+                f"got {type(composer).__name__} {composer!r}",
+                field="composer",
+                expected="a daac.compose.Composer (make_policy builds one by name)",
+            )
+        if actions is not None:  # [[1]] was numpy's reshape error; a name is a set's table
+            actions = action_table(actions, field="actions")
         self.composer = composer
         self.name = name or composer.rule.name
         self.last: dict[str, np.ndarray] = {}
