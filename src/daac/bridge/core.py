@@ -43,7 +43,7 @@ ODOM_TIMEOUT: float = 0.35
 HELD_MAX: int = 16  # goals / paths kept while waiting for the first odometry
 # Metres: the largest coordinate of a goal, path point or pose. The networks read float32,
 # so a goal beyond float32's range reaches them as inf, and every decision is refused.
-COORD_MAX: float = float(np.finfo(np.float32).max)
+FLOAT32_MAX: float = float(np.finfo(np.float32).max)
 # A shield: (scan on the layout (beams,), the decision of one robot) -> action to run. It
 # may carry ``actions``, the (v, w) table its indices refer to (a shield with recovery
 # actions returns indices beyond the navigator's), and ``reset()``, its memory of the
@@ -137,7 +137,7 @@ class NavBridge:
 
     A parameter out of its range is one DaacInputError naming it, at construction; a
     goal, path point or pose that is not finite (or is beyond float32's range,
-    :data:`COORD_MAX`) and a time ``now`` that is not finite are refused where they come
+    :data:`FLOAT32_MAX`) and a time ``now`` that is not finite are refused where they come
     in, so the watchdog and the goal test never compare against NaN.
     """
 
@@ -199,7 +199,7 @@ class NavBridge:
 
     def on_odom(self, x: float, y: float, yaw: float, now: float) -> None:
         """Take the robot's pose (x, y metres, yaw radians) in the goals' frame, received at
-        ``now``. A pose that is not finite (or beyond :data:`COORD_MAX`) is one
+        ``now``. A pose that is not finite (or beyond :data:`FLOAT32_MAX`) is one
         DaacInputError naming ``odom``, and the previous pose is kept with its time, so the
         watchdog stops the robot if the odometry stays bad (a NaN pose would have had
         every goal count as reached)."""
@@ -215,7 +215,7 @@ class NavBridge:
     def add_goal(self, x: float, y: float) -> None:
         """Queue a goal (or replace the pending ones, with ``queue_goals=False``); a path
         being followed is dropped. A goal that is not finite, or is beyond float32's
-        range (:data:`COORD_MAX`), is one DaacInputError naming ``goal``, and nothing
+        range (:data:`FLOAT32_MAX`), is one DaacInputError naming ``goal``, and nothing
         changes: queued, it would have had every decision refused (inf) or been reached
         at once (NaN)."""
         goal = (_coordinate(x, "x", "goal"), _coordinate(y, "y", "goal"))
@@ -495,7 +495,7 @@ def _path_points(points: Any) -> np.ndarray:
         raise bad
     if not np.isfinite(pts).all():
         raise DaacInputError("a path point is NaN or inf", field="path", expected=_COORDS)
-    if pts.size and np.abs(pts).max() > COORD_MAX:
+    if pts.size and np.abs(pts).max() > FLOAT32_MAX:
         raise DaacInputError(
             f"a path point holds {np.abs(pts).max():g}, beyond float32's range",
             field="path",
@@ -504,19 +504,19 @@ def _path_points(points: Any) -> np.ndarray:
     return pts
 
 
-_COORDS = f"finite x, y in metres, within float32's range (|x|, |y| <= {COORD_MAX:.4g})"
+_COORDS = f"finite x, y in metres, within float32's range (|x|, |y| <= {FLOAT32_MAX:.4g})"
 
 
 def _coordinate(value: object, name: str, field: str, expected: str = _COORDS) -> float:
     """``value``, the ``name`` (x, y, yaw) of a goal or pose, as a float; one DaacInputError
-    naming ``field`` unless it is a real number, finite and within :data:`COORD_MAX`."""
+    naming ``field`` unless it is a real number, finite and within :data:`FLOAT32_MAX`."""
     if isinstance(value, np.integer):
         value = int(value)
     if not real_number(value):
         problem = f"{name} is {value!r}, not a number"
     elif not math.isfinite(value):
         problem = f"{name} is {value}"
-    elif abs(value) > COORD_MAX:
+    elif abs(value) > FLOAT32_MAX:
         problem = f"{name} is {value:g}, beyond float32's range"
     else:
         return float(value)
