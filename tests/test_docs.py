@@ -2,9 +2,9 @@
 
 Every ``daac ...`` line of a code block parses with the real argparse parser, every
 option of the README's synopsis exists, every repository path the docs name exists
-(and no link leaves the repository), every ``daac.*`` name of docs/equations.md
-resolves, docs/scenarios.md lists every built-in scenario, and docs/composition.md's
-setup table holds each setup's eq. (15)-(18) constants.
+(and no link leaves the repository), every ``daac.*`` name the docs quote (those of
+docs/equations.md above all) resolves, docs/scenarios.md lists every built-in scenario,
+and docs/composition.md's setup table holds each setup's eq. (15)-(18) constants.
 """
 
 from __future__ import annotations
@@ -132,7 +132,9 @@ def _resolve(name: str) -> bool:
     for i in range(len(parts), 0, -1):
         try:
             obj = importlib.import_module(".".join(parts[:i]))
-        except ImportError:
+        except ModuleNotFoundError as exc:
+            if exc.name and not exc.name.startswith("daac"):
+                return True  # an optional dependency (stable_baselines3, rclpy) is missing
             continue
         for attr in parts[i:]:
             if dataclasses.is_dataclass(obj) and attr in {f.name for f in dataclasses.fields(obj)}:
@@ -149,6 +151,16 @@ def test_equations_table_names_exist() -> None:
     names = sorted(set(re.findall(r"`(daac\.[\w.]+)`", text)))
     assert len(names) > 20
     assert [n for n in names if not _resolve(n)] == []
+
+
+def test_daac_names_in_docs_exist() -> None:
+    """Every `daac.module.name` the docs name in code quotes is there."""
+    missing = []
+    for doc in DOCS:
+        for name in sorted(set(re.findall(r"`(daac\.[A-Za-z_][\w.]*\w)(?:\(|`)", doc.read_text()))):
+            if not _resolve(name):
+                missing.append(f"{doc.name}: {name}")
+    assert not missing, missing
 
 
 def test_scenarios_table_lists_every_builtin() -> None:
