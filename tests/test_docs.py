@@ -186,3 +186,13 @@ def test_composition_setup_table_matches_setups() -> None:
     assert set(rows) == set(SETUPS)
     for name, setup in SETUPS.items():
         assert rows[name] == [setup.k_d, setup.c_t, setup.d_l, setup.d_close], name
+
+
+def test_every_subcommand_is_documented() -> None:
+    """docs/cli.md's command table has a row per subcommand, and `daac --help` names each."""
+    names = set(_subcommand_options())
+    text = (ROOT / "docs" / "cli.md").read_text()
+    rows = set(re.findall(r"^\| `daac ([a-z]+)", text, flags=re.M))
+    assert names - rows == set()
+    description = build_parser().description or ""
+    assert [n for n in sorted(names) if n not in re.findall(r"[a-z]+", description)] == []

@@ -1,4 +1,4 @@
-"""The ``daac`` command line: demo, train, eval, bench, render, plot, export, sweep.
+"""The ``daac`` command line: demo, train, eval, bench, render, plot, export, ensemble, sweep.
 
 :mod:`daac.cli.parser` declares the subcommands and :mod:`daac.cli.commands` runs
 them. Bad input (a scenario, a checkpoint, an option) prints one line naming the

@@ -143,7 +143,8 @@ _INVALID_CHOICE = re.compile(r"invalid choice: '(?P<value>[^']*)' \(choose from 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="daac",
-        description="The daac command line: demo, train, eval, bench, render, plot, export, sweep.",
+        description="The daac command line: demo, train, eval, bench, render, plot, export,"
+        " ensemble, sweep.",
         formatter_class=_Help,
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
