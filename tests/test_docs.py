@@ -4,7 +4,9 @@ Every ``daac ...`` line of a code block parses with the real argparse parser, ev
 option of the README's synopsis exists, every repository path the docs name exists
 (and no link leaves the repository), every ``daac.*`` name the docs quote (those of
 docs/equations.md above all) resolves, docs/scenarios.md lists every built-in scenario,
-and docs/composition.md's setup table holds each setup's eq. (15)-(18) constants.
+docs/composition.md's setup table holds each setup's eq. (15)-(18) constants, every
+subcommand has its row in docs/cli.md, and each --flag of a quoted benchmarks/X.py line
+is one X.py takes.
 """
 
 from __future__ import annotations
@@ -196,3 +198,30 @@ def test_every_subcommand_is_documented() -> None:
     assert names - rows == set()
     description = build_parser().description or ""
     assert [n for n in sorted(names) if n not in re.findall(r"[a-z]+", description)] == []
+
+
+# flags of an earlier version of a script, quoted as history ("since replaced")
+HISTORICAL_FLAGS = {("sb3_compare", "--target")}  # docs/PERFORMANCE.md, issue 3's version
+
+
+def test_benchmark_flags_in_docs_exist() -> None:
+    """Each --flag of a quoted `python benchmarks/X.py ...` is in X.py (or a benchmark it
+    imports): as "--flag", or as "flag" for flags built from names (default_rule's sets)."""
+    bad = []
+    for doc in DOCS:
+        for m in re.finditer(r"`(?:python )?benchmarks/(\w+)\.py([^`]*)`", doc.read_text()):
+            script = ROOT / "benchmarks" / f"{m.group(1)}.py"
+            if not script.exists():
+                continue  # test_repository_paths_in_docs_exist names it
+            source = script.read_text()
+            for name in re.findall(r"^\s*(?:from|import) (\w+)", source, flags=re.M):
+                if (ROOT / "benchmarks" / f"{name}.py").exists():
+                    source += (ROOT / "benchmarks" / f"{name}.py").read_text()
+            for flag in OPTION.findall(m.group(2)):
+                if (m.group(1), flag) in HISTORICAL_FLAGS:
+                    continue
+                if not any(
+                    f'"{x}"' in source for x in (flag, flag[2:], flag[2:].replace("-", "_"))
+                ):
+                    bad.append(f"{doc.name}: benchmarks/{m.group(1)}.py {flag}")
+    assert not bad, bad
