@@ -120,6 +120,9 @@ def test_repository_paths_in_docs_exist() -> None:
             found = any(ROOT.glob(path)) if "*" in path else (ROOT / path).exists()
             if not found:
                 missing.append(f"{doc.name}:{text[: m.start()].count(chr(10)) + 1}: {path}")
+        for m in re.finditer(r"(?<![\w./-])(daac/[\w/]+\.py)", text):  # a package path
+            if not (ROOT / "src" / m.group(1)).exists():
+                missing.append(f"{doc.name}: src/{m.group(1)}")
         for m in re.finditer(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text):
             if re.match(r"[a-z]+:", m.group(1)):
                 continue
