@@ -157,7 +157,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--config", help="YAML file of DQNConfig fields laid over the preset")
     t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one field")
     t.add_argument("--seed", type=A.SEED, help="run seed (default: the preset's)")
-    t.add_argument("--episodes", type=A.COUNT, help="total training episodes")
+    t.add_argument(
+        "--episodes",
+        type=A.COUNT,
+        help="total training episodes (DQN presets paper_*, fast_*; the pqn_* presets"
+        " stop at their bar or at max_env_steps: --set max_env_steps=N)",
+    )
     t.add_argument("--run-dir", help="output folder (default runs/SKILL-PRESET-seedS)")
     t.add_argument("--resume", action="store_true", help="continue a killed run in --run-dir")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
