@@ -1,12 +1,12 @@
 """The documentation against the code: cheap guards against drift.
 
-Every ``daac ...`` line of a code block parses with the real argparse parser, every
-option of the README's synopsis exists, every repository path the docs name exists
-(and no link leaves the repository), every ``daac.*`` name the docs quote (those of
-docs/equations.md above all) resolves, docs/scenarios.md lists every built-in scenario,
-docs/composition.md's setup table holds each setup's eq. (15)-(18) constants, every
-subcommand has its row in docs/cli.md, and each --flag of a quoted benchmarks/X.py line
-is one X.py takes.
+Every ``daac ...`` line of a code block parses with the real argparse parser; every
+option of a synopsis (the README's) or of an inline `daac SUB ...` is SUB's; every
+repository path the docs name exists (and no link leaves the repository); every
+``daac.*`` name the docs quote (those of docs/equations.md above all) resolves;
+docs/scenarios.md lists every built-in scenario; docs/composition.md's setup table holds
+each setup's eq. (15)-(18) constants; every subcommand has its row in docs/cli.md; and
+each --flag of a quoted benchmarks/X.py line is one X.py takes.
 """
 
 from __future__ import annotations
@@ -108,6 +108,25 @@ def test_synopsis_options_exist() -> None:
                 for o in OPTION.findall(body)
                 if o not in options.get(current, set())
             ]
+    assert not bad, bad
+
+
+def test_inline_command_options_exist() -> None:
+    """Each --option of an inline `daac SUB ...` (prose, not code blocks) is SUB's."""
+    options = _subcommand_options()
+    bad, seen = [], 0
+    for doc in DOCS:
+        text = doc.read_text()
+        for m in re.finditer(r"`daac ([a-z]+)\b([^`]*)`", text):
+            line = text[: m.start()].count("\n") + 1
+            if m.group(1) not in options:
+                bad.append(f"{doc.name}:{line}: no subcommand {m.group(1)}")
+                continue
+            for o in OPTION.findall(m.group(2)):
+                seen += 1
+                if o not in options[m.group(1)]:
+                    bad.append(f"{doc.name}:{line}: daac {m.group(1)} {o}")
+    assert seen > 100
     assert not bad, bad
 
 
