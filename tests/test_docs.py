@@ -2,7 +2,8 @@
 
 Every ``daac ...`` line of a code block parses with the real argparse parser; every
 option of a synopsis (the README's) or of an inline `daac SUB ...` is SUB's; every
-repository path the docs name exists (and no link leaves the repository); every
+repository path the docs name exists (and no link, nor a path such as /work/..., leaves
+the repository); every
 ``daac.*`` name the docs quote (those of docs/equations.md above all) resolves;
 docs/scenarios.md lists every built-in scenario; docs/composition.md's setup table holds
 each setup's eq. (15)-(18) constants; every subcommand has its row in docs/cli.md; and
@@ -149,6 +150,21 @@ def test_repository_paths_in_docs_exist() -> None:
             if not (target.is_relative_to(ROOT) and target.exists()):
                 missing.append(f"{doc.name}: link {m.group(1)}")
     assert not missing, missing
+
+
+# what lives on one machine, not in a clone: the work tree's parents, a shared folder
+MACHINE_PATH = re.compile(r"(?<![\w.-])(?:/work/|/root/|\.\./shared\b)")
+
+
+def test_docs_name_no_path_outside_the_repository() -> None:
+    """A user has the repository, not the machine it was written on."""
+    found = [
+        f"{doc.name}:{n}: {line.strip()}"
+        for doc in DOCS
+        for n, line in enumerate(doc.read_text().splitlines(), 1)
+        if MACHINE_PATH.search(line)
+    ]
+    assert not found, found
 
 
 def _resolve(name: str) -> bool:
