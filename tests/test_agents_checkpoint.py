@@ -27,7 +27,8 @@ from daac.agents.pretrained import weights_path
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID, NAV_ENV_ID
 from daac.errors import DaacInputError
 
-META = {"input": {"beams": 108}, "actions": [[0.4, 0.0]], "config": {"lr": 1e-5}, "metrics": {}}
+TABLE1 = [[0.4, 0.0], [0.2, 0.2], [0.2, -0.2], [0.1, 0.3], [0.1, -0.3]]  # one pair per output
+META = {"input": {"beams": 108}, "actions": TABLE1, "config": {"lr": 1e-5}, "metrics": {}}
 
 
 def _saved(tmp_path: Path, net: torch.nn.Module | None = None) -> Path:

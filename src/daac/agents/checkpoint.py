@@ -227,7 +227,8 @@ def _number(value: Any) -> bool:
 
 def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], path: Path) -> None:
     """``input`` is an object (or null) whose ``env_id`` is one the network reads and whose
-    scan fields are numbers; ``actions`` is null or one finite (v, w) pair per output."""
+    scan fields are numbers; ``actions`` is null or one finite (v, w) pair per output
+    (as many as ``network.num_actions``)."""
     inp = meta.get("input")
     if inp is not None and not isinstance(inp, Mapping):
         raise DaacInputError(f"got {inp!r}", file=path, field="input", expected="an object or null")
@@ -257,6 +258,17 @@ def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], p
             field="actions",
             expected="[[v, w], ...]",
         )
+    count = spec.get("num_actions")
+    if isinstance(count, int) and not isinstance(count, bool) and len(actions) != count:
+        # the network picks an index < num_actions: a shorter table has no motion for the
+        # last ones, a longer one rows the network never picks; both are a damaged pair
+        raise DaacInputError(
+            f"the action table has {len(actions)} rows but network.num_actions is {count}"
+            " (and the weights output that many Q-values)",
+            file=path,
+            field="actions",
+            expected=f"one [v, w] pair per network output: {count}",
+        )
 
 
 def load_checkpoint(
@@ -279,7 +291,8 @@ def load_checkpoint(
         DaacInputError: naming the file and the problem (missing files, bad
             JSON, missing or misspelt keys, wrong format version or kind, unparsable
             safetensors, ``weights.file`` other than ``model.safetensors``,
-            checksum mismatch, tensor names/shapes/dtypes that do not match the
+            checksum mismatch, an ``actions`` table of another length than
+            ``network.num_actions``, tensor names/shapes/dtypes that do not match the
             spec, non-finite weights or |w| > MAX_ABS_WEIGHT).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
@@ -328,7 +341,8 @@ def load_checkpoint(
         raise DaacInputError(
             f"this is a {kind!r} checkpoint", file=meta_path, field="kind", expected=expect_kind
         )
-    if expect_actions is not None:
+    _check_input_and_actions(meta, spec, meta_path)  # before the env's table: a damaged
+    if expect_actions is not None:  # one is this file's fault, not the env's
         check_action_table(meta, expect_actions, meta_path)
     weights = meta["weights"]
     if not isinstance(weights, dict) or not isinstance(weights.get("sha256"), str):
@@ -353,7 +367,6 @@ def load_checkpoint(
             "(the two files come from different saves)",
             file=weights_path,
         )
-    _check_input_and_actions(meta, spec, meta_path)
     try:
         model = build_network(spec)
     except DaacInputError as exc:

@@ -1,0 +1,64 @@
+"""Files daac wrote and is handed back, tampered with as real life does (session 20).
+
+Each case edits a copy of a shipped checkpoint (or an exported navigator folder)
+and expects one DaacInputError naming the file, the field and what was expected.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from daac.agents.checkpoint import MODEL_META, load_checkpoint
+from daac.agents.pretrained import weights_path
+from daac.errors import DaacInputError
+
+
+def _goal_copy(tmp_path: Path, edit: Callable[[dict[str, Any]], None] | None = None) -> Path:
+    """A copy of the shipped goal checkpoint, its model.json changed by ``edit``."""
+    dst = tmp_path / "goal"
+    shutil.copytree(weights_path("goal"), dst)
+    if edit is not None:
+        meta = json.loads((dst / MODEL_META).read_text())
+        edit(meta)
+        (dst / MODEL_META).write_text(json.dumps(meta))
+    return dst
+
+
+# -- an action table that disagrees with the network's action count --------------------------
+
+
+@pytest.mark.parametrize("rows", [3, 6])
+def test_an_action_table_of_another_length_than_the_outputs_is_refused(
+    tmp_path: Path, rows: int
+) -> None:
+    """3 rows for 5 outputs loaded: the network picks index 4, a motion the table lacks
+    (`daac export` of two such checkpoints wrote a navigator folder that does not load)."""
+
+    def edit(meta: dict[str, Any]) -> None:
+        meta["actions"] = (meta["actions"] * 2)[:rows]
+
+    d = _goal_copy(tmp_path, edit)
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(d)
+    msg = str(e.value)
+    assert msg.startswith(f"{d / MODEL_META}: actions: the action table has {rows} rows"), msg
+    assert "network.num_actions is 5" in msg and "(expected one [v, w] pair" in msg
+
+
+def test_the_count_is_named_before_the_envs_table(tmp_path: Path) -> None:
+    """With the env's table given, the damaged file is named, not 'differs from the env's'."""
+    d = _goal_copy(tmp_path, lambda m: m.__setitem__("actions", m["actions"][:3]))
+    with pytest.raises(DaacInputError, match=r"action table has 3 rows"):
+        load_checkpoint(d, expect_actions=json.loads((d / MODEL_META).read_text())["actions"])
+
+
+def test_every_shipped_checkpoint_still_loads() -> None:
+    root = weights_path("goal").parent
+    for meta in sorted(root.glob("*/model.json")):
+        load_checkpoint(meta.parent)
