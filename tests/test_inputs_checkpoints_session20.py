@@ -17,6 +17,9 @@ import pytest
 from daac.agents.checkpoint import MODEL_META, load_checkpoint
 from daac.agents.pretrained import weights_path
 from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.setups import setup_named
+from daac.runtime import Navigator
 
 
 def _goal_copy(tmp_path: Path, edit: Callable[[dict[str, Any]], None] | None = None) -> Path:
@@ -62,3 +65,71 @@ def test_every_shipped_checkpoint_still_loads() -> None:
     root = weights_path("goal").parent
     for meta in sorted(root.glob("*/model.json")):
         load_checkpoint(meta.parent)
+
+
+# -- JSON that json.loads itself chokes on: model.json, navigator.json, state.json, ... ------
+
+DEEP = '"x": ' + "[" * 100_000 + "]" * 100_000
+HUGE = '"x": 1' + "0" * 5000
+
+
+def _appended(path: Path, member: str) -> None:
+    """``path``'s JSON object with one more member (raw text: json.dumps could not write it)."""
+    text = path.read_text().rstrip()
+    assert text.endswith("}")
+    path.write_text(text[:-1] + ", " + member + "}")
+
+
+@pytest.mark.parametrize(
+    ("member", "needle"),
+    [
+        (DEEP, "JSON nested too deeply to read"),  # was RecursionError
+        (HUGE, "invalid JSON: Exceeds the limit (4300 digits)"),  # was ValueError
+        ('"format_version": 2', "invalid JSON: duplicate key 'format_version'"),  # 2 won
+    ],
+    ids=["deep", "huge-int", "duplicate"],
+)
+def test_json_the_parser_refuses_is_one_error_in_model_json(
+    tmp_path: Path, member: str, needle: str
+) -> None:
+    d = _goal_copy(tmp_path)
+    _appended(d / MODEL_META, member)
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(d)
+    assert str(e.value).startswith(f"{d / MODEL_META}: {needle}"), str(e.value)
+    assert "set_int_max_str_digits" not in str(e.value)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh `daac export` folder (paper setup)."""
+    out = tmp_path_factory.mktemp("nav") / "nav"
+    export_navigator(out, setup_named("paper"))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("member", "needle"),
+    [(DEEP, "JSON nested too deeply"), (HUGE, "Exceeds the limit"), ('"format": "x"', "duplicate")],
+    ids=["deep", "huge-int", "duplicate"],
+)
+def test_json_the_parser_refuses_is_one_error_in_navigator_json(
+    folder: Path, tmp_path: Path, member: str, needle: str
+) -> None:
+    """Navigator.load read navigator.json with its own json.loads: RecursionError, ValueError."""
+    d = tmp_path / "nav"
+    shutil.copytree(folder, d)
+    _appended(d / "navigator.json", member)
+    with pytest.raises(DaacInputError) as e:
+        Navigator.load(d, backend="numpy")
+    assert str(e.value).startswith(f"{d / 'navigator.json'}: "), str(e.value)
+    assert needle in str(e.value)
+
+
+def test_a_navigator_json_that_is_a_folder_is_one_error(folder: Path, tmp_path: Path) -> None:
+    d = tmp_path / "nav"
+    shutil.copytree(folder, d)
+    (d / "navigator.json").unlink()
+    (d / "navigator.json").mkdir()
+    with pytest.raises(DaacInputError, match=r"navigator\.json: cannot read navigator\.json"):
+        Navigator.load(d, backend="numpy")

@@ -16,6 +16,9 @@ hold everywhere:
 * **The umask is respected.** ``mkstemp`` creates 0600 files; a new output
   gets ``0666 & ~umask`` (0644 under umask 022), and a replaced regular file
   keeps its mode.
+
+It also holds the one reader of the JSON files daac wrote and is handed back
+(:func:`read_json`): a damaged one is a DaacInputError, never json's traceback.
 """
 
 from __future__ import annotations
@@ -259,3 +262,61 @@ def atomic_write_json(path: str | Path, obj: Any) -> Path:
     """Atomically write ``obj`` as indented JSON (NaN/inf rejected)."""
     text = json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+# -- reading what daac wrote earlier ---------------------------------------------------------
+
+
+def read_input_bytes(path: str | Path, what: str) -> bytes:
+    """The bytes of an input file; missing or unreadable (a folder, ...) is one DaacInputError."""
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise DaacInputError(f"missing {what}", file=path) from None
+    except OSError as exc:
+        raise DaacInputError(f"cannot read {what}: {exc.strerror}", file=path) from None
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object's pairs as a dict, refusing a key given twice (json keeps the last
+    silently, so a hand edit that adds ``"k": 2`` below ``"k": 1`` would win unseen)."""
+    obj: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in obj:
+            raise ValueError(f"duplicate key {key!r}")
+        obj[key] = value
+    return obj
+
+
+def read_json(path: str | Path, what: str = "JSON file") -> dict[str, Any]:
+    """A JSON object from ``path``; any problem is a DaacInputError naming the file.
+
+    Every JSON file daac reads back (model.json, state.json, config.json,
+    navigator.json, ensemble.json) comes through here, so a damaged or hand-edited
+    one is never json's traceback: not UTF-8, invalid JSON, a key given twice, a
+    number of thousands of digits (Python's int limit) or nesting deeper than the
+    parser's recursion all read ``FILE: PROBLEM``.
+    """
+    path = Path(path)
+    raw = read_input_bytes(path, what)
+    try:
+        obj = json.loads(raw.decode("utf-8"), object_pairs_hook=_no_duplicate_keys)
+    except UnicodeDecodeError as exc:
+        raise DaacInputError(f"not UTF-8 text: {exc.reason}", file=path) from None
+    except json.JSONDecodeError as exc:
+        raise DaacInputError(
+            f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", file=path
+        ) from None
+    except RecursionError:
+        raise DaacInputError(
+            "JSON nested too deeply to read", file=path, expected=f"the {what} daac wrote"
+        ) from None
+    except ValueError as exc:  # a duplicate key; an integer beyond Python's digit limit
+        problem = str(exc).split(";")[0]  # not Python's sys.set_int_max_str_digits() advice
+        raise DaacInputError(f"invalid JSON: {problem}", file=path) from None
+    if not isinstance(obj, dict):
+        raise DaacInputError(
+            f"top level is a JSON {type(obj).__name__}", file=path, expected="a JSON object"
+        )
+    return obj

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,8 @@ import torch
 
 from daac._io import atomic_write_bytes as atomic_write_bytes
 from daac._io import atomic_write_json as atomic_write_json
+from daac._io import read_input_bytes as _read_bytes
+from daac._io import read_json as read_json
 from daac._json_safe import json_safe
 from daac.agents.action_table import check_action_table
 from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
@@ -73,34 +74,6 @@ def sha256_bytes(data: bytes) -> str:
 
 
 # -- reading helpers -------------------------------------------------------------------------
-
-
-def _read_bytes(path: Path, what: str) -> bytes:
-    try:
-        return path.read_bytes()
-    except FileNotFoundError:
-        raise DaacInputError(f"missing {what}", file=path) from None
-    except OSError as exc:
-        raise DaacInputError(f"cannot read {what}: {exc.strerror}", file=path) from None
-
-
-def read_json(path: str | Path, what: str = "JSON file") -> dict[str, Any]:
-    """A JSON object from ``path``; any problem is a DaacInputError naming the file."""
-    path = Path(path)
-    raw = _read_bytes(path, what)
-    try:
-        obj = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise DaacInputError(f"not UTF-8 text: {exc.reason}", file=path) from None
-    except json.JSONDecodeError as exc:
-        raise DaacInputError(
-            f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", file=path
-        ) from None
-    if not isinstance(obj, dict):
-        raise DaacInputError(
-            f"top level is a JSON {type(obj).__name__}", file=path, expected="a JSON object"
-        )
-    return obj
 
 
 def _parse_safetensors_torch(raw: bytes, path: Path) -> dict[str, torch.Tensor]:

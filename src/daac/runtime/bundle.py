@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import safetensors.numpy
 
+from daac._io import read_json
 from daac.errors import DaacInputError, reject_misspelt_keys
 from daac.runtime.inputs import finite_number
 
@@ -147,16 +148,11 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
         raise DaacInputError(
             "no such navigator folder", file=d, expected="a folder written by `daac export`"
         )
-    try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not meta_path.exists():
         raise DaacInputError(
             f"missing {META_FILE}", file=d, expected="a folder written by `daac export`"
-        ) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DaacInputError(f"unreadable JSON: {exc}", file=meta_path) from None
-    if not isinstance(meta, dict):
-        raise DaacInputError("top level is not a JSON object", file=meta_path)
+        )
+    meta = read_json(meta_path, what=META_FILE)
     reject_misspelt_keys(meta, (*REQUIRED_KEYS, *OPTIONAL_KEYS), file=meta_path)
     missing = [k for k in REQUIRED_KEYS if k not in meta]
     if missing:
