@@ -6,13 +6,18 @@ and expects one DaacInputError naming the file, the field and what was expected.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
+import safetensors.torch
+import torch
 
 from daac.agents.checkpoint import MODEL_META, load_checkpoint
 from daac.agents.pretrained import weights_path
@@ -20,6 +25,7 @@ from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
 from daac.eval.setups import setup_named
 from daac.runtime import Navigator
+from test_inputs_cli import in_process, one_line_error
 
 
 def _goal_copy(tmp_path: Path, edit: Callable[[dict[str, Any]], None] | None = None) -> Path:
@@ -133,3 +139,108 @@ def test_a_navigator_json_that_is_a_folder_is_one_error(folder: Path, tmp_path: 
     (d / "navigator.json").mkdir()
     with pytest.raises(DaacInputError, match=r"navigator\.json: cannot read navigator\.json"):
         Navigator.load(d, backend="numpy")
+
+
+# -- training state (`daac train --resume`): the tensors file, re-saved with its checksum ----
+
+DQN = ("--preset", "fast_goal", "--episodes", "3")
+PQN = (
+    *("--set", "max_env_steps=512", "--set", "eval_every=512", "--set", "num_envs=8"),
+    *("--set", "rollout_steps=8", "--set", "eval_episodes=8"),
+)
+TRAINERS = {"dqn": DQN, "pqn": PQN}
+MORE = {"dqn": ("--episodes", "4"), "pqn": ("--set", "max_env_steps=1024")}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """One finished goal run per trainer (its state/ is the resume point)."""
+    from daac.cli import main
+
+    base = tmp_path_factory.mktemp("runs")
+    for name, args in TRAINERS.items():
+        rc = main(["train", "goal", *args, "--run-dir", str(base / name), "--quiet", "--no-plot"])
+        assert rc == 0
+    return {name: base / name for name in TRAINERS}
+
+
+def _retensored(
+    run: Path, dst: Path, edit: Callable[[dict[str, torch.Tensor]], dict[str, torch.Tensor]]
+) -> Path:
+    """A copy of ``run`` whose state tensors are ``edit``-ed and saved with a fresh sha256
+    (what a tool that rewrites the file does): only the contents are wrong."""
+    shutil.copytree(run, dst)
+    meta_file = dst / "state" / "state.json"
+    meta = json.loads(meta_file.read_text())
+    file = dst / "state" / meta["tensors"]["file"]
+    raw = safetensors.torch.save(edit(safetensors.torch.load(file.read_bytes())))
+    file.write_bytes(raw)
+    meta["tensors"]["sha256"] = hashlib.sha256(raw).hexdigest()
+    meta_file.write_text(json.dumps(meta))
+    return dst
+
+
+def _cast(prefix: str, dtype: torch.dtype) -> Callable[[dict], dict]:
+    return lambda t: {k: v.to(dtype) if k.startswith(prefix) else v for k, v in t.items()}
+
+
+def _drop(name: str) -> Callable[[dict], dict]:
+    return lambda t: {k: v for k, v in t.items() if not k.startswith(name)}
+
+
+def _cut(name: str) -> Callable[[dict], dict]:
+    return lambda t: {k: v[:1] if k == name else v for k, v in t.items()}
+
+
+STATE_CASES = [  # (trainer, edit, needle): before, each resumed or was torch's words
+    ("dqn", _cast("model.", torch.int64), "tensor 'model.obs_offset' has dtype torch.int64"),
+    ("pqn", _cast("model.", torch.int64), "tensor 'model.obs_offset' has dtype torch.int64"),
+    ("dqn", _drop("model.value.0.weight"), "tensor 'model.value.0.weight' is missing"),
+    ("dqn", _cut("target.value.0.bias"), "tensor 'target.value.0.bias' has shape (1)"),
+    ("dqn", _drop("optim.3."), "tensor 'optim.3.exp_avg' is missing"),
+    ("dqn", _cast("optim.9.exp_avg", torch.int64), "'optim.9.exp_avg' has dtype torch.int64"),
+]
+
+
+@pytest.mark.parametrize(("trainer", "edit", "needle"), STATE_CASES)
+def test_a_state_tensor_of_the_wrong_kind_is_one_error(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    trainer: str,
+    edit: Callable[[dict], dict],
+    needle: str,
+) -> None:
+    run = _retensored(runs[trainer], tmp_path / "run", edit)
+    args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
+    res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+    line = one_line_error(res, needle)
+    assert f"{run / 'state' / 'tensors-'}" in line
+
+
+@pytest.mark.parametrize("trainer", TRAINERS)
+def test_an_adam_moment_of_another_shape_is_one_error_not_a_crash(
+    tmp_path: Path, runs: dict[str, Path], trainer: str
+) -> None:
+    """optim.9.exp_avg cut to (1,) from (64,): the PQN resume died of SIGSEGV (exit 139)."""
+    run = _retensored(runs[trainer], tmp_path / "run", _cut("optim.9.exp_avg"))
+    args = ["train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume"]
+    res = subprocess.run(
+        [sys.executable, "-m", "daac.cli", *args, *MORE[trainer], "--quiet", "--no-plot"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    one_line_error(res, "tensor 'optim.9.exp_avg' has shape (1) but its parameter needs (64)")
+
+
+def test_what_the_trainers_write_still_resumes(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, runs: dict[str, Path]
+) -> None:
+    for trainer, run in runs.items():
+        dst = tmp_path / trainer
+        shutil.copytree(run, dst)
+        args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(dst), "--resume")
+        res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+        assert res.returncode == 0, res.stderr

@@ -403,6 +403,101 @@ def unflatten_optimizer_state(
 # -- training state (resume) -----------------------------------------------------------------
 
 
+def restore_module(
+    module: torch.nn.Module, tensors: Mapping[str, torch.Tensor], prefix: str, file: Path
+) -> None:
+    """Load ``prefix.*`` of a training state into ``module``, checked like a checkpoint's
+    weights (:func:`check_tensors`): torch's load_state_dict casts an int64 or bool tensor
+    into the float weights without a word and reports a missing one as a torch traceback.
+
+    Raises:
+        DaacInputError: naming ``file`` (the tensors file) and the tensor
+            (``model.value.0.weight``).
+    """
+    head = prefix + "."
+    expected = {head + k: v for k, v in module.state_dict().items()}
+    check_tensors(expected, {k: v for k, v in tensors.items() if k.startswith(head)}, file)
+    found = {k[len(head) :]: v for k, v in tensors.items() if k.startswith(head)}
+    module.load_state_dict(found, strict=True)
+
+
+def restore_optimizer(
+    optimizer: torch.optim.Optimizer,
+    tensors: Mapping[str, torch.Tensor],
+    doc: Any,
+    file: Path,
+    meta_file: Path,
+) -> None:
+    """Load a training state's optimizer part into ``optimizer``, each tensor checked first.
+
+    torch's ``Optimizer.load_state_dict`` checks nothing of the per-parameter state: an
+    Adam moment of another shape than its parameter crashed the process at the first
+    update (SIGSEGV, or the kernel's SIGKILL), an int64 one was used as is, and a
+    parameter whose state is missing silently restarted its moments. Every parameter
+    with state must have it all: the same keys as the others, float tensors, the moments
+    of its parameter's shape and a 0-d ``step``.
+
+    Raises:
+        DaacInputError: naming ``file`` (the tensors) and the tensor (``optim.9.exp_avg``),
+            or ``meta_file`` (state.json) and its ``optimizer`` entry.
+    """
+    if not isinstance(doc, Mapping) or not all(
+        isinstance(doc.get(k), list | dict) for k in ("ids", "scalars", "param_groups")
+    ):
+        raise DaacInputError(
+            "is not the optimizer state a run saved",
+            file=meta_file,
+            field="optimizer",
+            expected='{"ids": [...], "scalars": {...}, "param_groups": [...]}',
+        )
+    try:
+        state = unflatten_optimizer_state(tensors, doc)
+    except (KeyError, ValueError, TypeError, AttributeError) as exc:
+        raise DaacInputError(
+            f"does not fit the optimizer tensors: {exc!r}", file=meta_file, field="optimizer"
+        ) from None
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    per_param = state["state"]
+    if per_param and sorted(per_param) != list(range(len(params))):
+        raise DaacInputError(
+            f"optimizer state for parameters {sorted(per_param)}",
+            file=meta_file,
+            field="optimizer.ids",
+            expected=f"none or all of this run's {len(params)} parameters, 0..{len(params) - 1}",
+        )
+    keys = {k for s in per_param.values() for k in s if isinstance(s[k], torch.Tensor)}
+    for pid, pstate in per_param.items():
+        param = params[pid]
+        for key in sorted(keys):
+            name = f"optim.{pid}.{key}"
+            value = pstate.get(key)
+            if not isinstance(value, torch.Tensor):
+                raise DaacInputError(
+                    f"tensor {name!r} is missing",
+                    file=file,
+                    expected=f"the optimizer's {', '.join(sorted(keys))} of every parameter",
+                )
+            want = () if key == "step" else tuple(param.shape)
+            if tuple(value.shape) != want:
+                raise DaacInputError(
+                    f"tensor {name!r} has shape {_shape(value)} but its parameter needs"
+                    f" {_shape(want)}",
+                    file=file,
+                )
+            if value.dtype != torch.float32:
+                raise DaacInputError(
+                    f"tensor {name!r} has dtype {value.dtype}", file=file, expected="torch.float32"
+                )
+            if not bool(torch.isfinite(value).all()):
+                raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=file)
+    try:
+        optimizer.load_state_dict(state)
+    except (ValueError, KeyError, TypeError) as exc:  # param_groups of another size
+        raise DaacInputError(
+            f"does not fit this run's optimizer: {exc}", file=meta_file, field="optimizer"
+        ) from None
+
+
 def save_training_state(
     state_dir: str | Path,
     *,

@@ -55,8 +55,9 @@ from daac.agents.checkpoint import (
     load_training_state,
     model_tensors,
     read_json,
+    restore_module,
+    restore_optimizer,
     save_training_state,
-    unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig
 from daac.agents.divergence import diverged, finite_weights
@@ -254,9 +255,12 @@ class _PQN:
         self.wall_before = fields.real(c, "wall_time", file, prefix="counters.", lo=0.0)
         # strict JSON holds an infinite path ratio as null
         self.last_eval = fields.reals(c, "last_eval", file, prefix="counters.", null=math.inf)
+        tensors_file = self.state_dir / str(meta["tensors"]["file"])  # checked when read
+        restore_module(self.model, tensors, "model", tensors_file)
+        if "optimizer" not in meta:
+            raise fields.misfit(KeyError("optimizer"), file)
+        restore_optimizer(self.opt, tensors, meta["optimizer"], tensors_file, file)
         try:
-            self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k[:6] == "model."})
-            self.opt.load_state_dict(unflatten_optimizer_state(tensors, meta["optimizer"]))
             torch.set_rng_state(tensors["rng.torch"])
         except (RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise fields.misfit(exc, file) from None

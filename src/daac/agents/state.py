@@ -34,8 +34,9 @@ from daac.agents.checkpoint import (
     load_training_state,
     model_tensors,
     read_json,
+    restore_module,
+    restore_optimizer,
     save_training_state,
-    unflatten_optimizer_state,
 )
 from daac.agents.config import DQNConfig, config_from_dict
 from daac.agents.networks import DuelingNet
@@ -232,11 +233,14 @@ class LoadedState:
         Raises:
             DaacInputError: the state does not fit (shapes, missing parts).
         """
+        file = self.state_dir / str(self.meta["tensors"]["file"])  # checked by read()
+        for name, module in modules.items():
+            restore_module(module, self.tensors, name, file)
+        if "optimizer" not in self.meta:
+            raise self.misfit(KeyError("optimizer"))
+        meta_file = self.state_dir / "state.json"
+        restore_optimizer(optimizer, self.tensors, self.meta["optimizer"], file, meta_file)
         try:
-            for name, module in modules.items():
-                module.load_state_dict(strip_prefix(name, self.tensors))
-            opt_state = unflatten_optimizer_state(self.tensors, self.meta["optimizer"])
-            optimizer.load_state_dict(opt_state)
             for name, store in stores.items():
                 arrays = strip_prefix(name, self.arrays)
                 if not arrays and name in optional:
