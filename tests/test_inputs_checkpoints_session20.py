@@ -15,7 +15,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
+import safetensors.numpy
 import safetensors.torch
 import torch
 
@@ -244,3 +246,50 @@ def test_what_the_trainers_write_still_resumes(
         args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(dst), "--resume")
         res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
         assert res.returncode == 0, res.stderr
+
+
+# -- training state: the arrays file (replay, n-step windows), re-saved with its checksum ---
+
+
+def _rearrayed(
+    run: Path, dst: Path, edit: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]]
+) -> Path:
+    """A copy of ``run`` whose state arrays are ``edit``-ed and saved with a fresh sha256."""
+    shutil.copytree(run, dst)
+    meta_file = dst / "state" / "state.json"
+    meta = json.loads(meta_file.read_text())
+    file = dst / "state" / meta["arrays"]["file"]
+    raw = safetensors.numpy.save(edit(safetensors.numpy.load(file.read_bytes())))
+    file.write_bytes(raw)
+    meta["arrays"]["sha256"] = hashlib.sha256(raw).hexdigest()
+    meta_file.write_text(json.dumps(meta))
+    return dst
+
+
+def _set(name: str, fn: Callable[[np.ndarray], np.ndarray]) -> Callable[[dict], dict]:
+    return lambda a: {**a, name: fn(a[name])}
+
+
+ARRAY_CASES = [  # (trainer, edit, needle): before, numpy's words, a traceback or resumed
+    ("dqn", _set("replay.obs", lambda v: v[:100]), "'replay.obs' has shape (100, 2), expected"),
+    ("dqn", _set("replay.obs", lambda v: v.astype(np.int64)), "'replay.obs' has dtype int64"),
+    ("dqn", _set("replay.actions", lambda v: v + 0.5), "'replay.actions' has dtype float64"),
+    ("dqn", _set("replay.actions", lambda v: v + 7), "'replay.actions' holds action 11"),
+    ("dqn", _set("nstep.rewards", lambda v: v * np.nan), "'nstep.rewards' holds NaN"),
+    ("pqn", _set("recent", lambda v: np.zeros((2, 2))), "array 'recent' is not the 1-d float"),
+]
+
+
+@pytest.mark.parametrize(("trainer", "edit", "needle"), ARRAY_CASES)
+def test_a_state_array_of_the_wrong_kind_is_one_error(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    trainer: str,
+    edit: Callable[[dict], dict],
+    needle: str,
+) -> None:
+    run = _rearrayed(runs[trainer], tmp_path / "run", edit)
+    args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
+    res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+    one_line_error(res, "state.json: training state does not fit this run: ", needle)

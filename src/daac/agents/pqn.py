@@ -264,7 +264,12 @@ class _PQN:
             torch.set_rng_state(tensors["rng.torch"])
         except (RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise fields.misfit(exc, file) from None
-        self.recent.extend(float(x) for x in arrays["recent"])
+        recent = arrays.get("recent")
+        if not isinstance(recent, np.ndarray) or recent.ndim != 1 or recent.dtype.kind != "f":
+            raise fields.misfit(
+                "array 'recent' is not the 1-d float array of recent returns a run saved", file
+            )
+        self.recent.extend(float(x) for x in recent)
         resumes = [*saved.get("resumes", []), {"at_env_steps": self.env_steps}]
         atomic_write_json(path, self._config_doc(resumes))
 

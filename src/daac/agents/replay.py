@@ -116,6 +116,27 @@ def _rows_of(obs: Any, idx: Any) -> ObsArray:
     return np.asarray(obs, dtype=np.float32)[idx]
 
 
+def restore_into(store: np.ndarray, value: Any, name: str) -> None:
+    """Copy a saved array into its preallocated ``store``, refusing one of another shape or
+    kind (numpy would broadcast a (1, 2) slice over every row, or cast an int64 array into
+    float observations and float actions into int64 indices, without a word).
+
+    Raises:
+        ValueError: naming the array (``replay.obs``), as saved; the resume names the file.
+    """
+    if not isinstance(value, np.ndarray):
+        raise ValueError(f"array {name!r} is missing")
+    if value.shape != store.shape:
+        raise ValueError(
+            f"array {name!r} has shape {value.shape}, expected {store.shape} (as saved)"
+        )
+    if value.dtype.kind != store.dtype.kind:
+        raise ValueError(f"array {name!r} has dtype {value.dtype}, expected {store.dtype}")
+    if value.dtype.kind == "f" and not bool(np.isfinite(value).all()):
+        raise ValueError(f"array {name!r} holds NaN or infinite values")
+    store[...] = value
+
+
 class ReplayBuffer:
     """Fixed-capacity FIFO of transitions; the oldest rows are overwritten first.
 
@@ -257,16 +278,20 @@ class ReplayBuffer:
         n = int(scalars["size"])
         if not 0 <= n <= self.capacity or not 0 <= int(scalars["pos"]) < self.capacity:
             raise ValueError(f"replay state has size {n}, pos {scalars['pos']} out of range")
-        self.actions[:n] = arrays["actions"]
-        self.rewards[:n] = arrays["rewards"]
-        self.terminated[:n] = arrays["terminated"]
-        self.discount[:n] = arrays.get("discount", self.gamma)  # older states: all 1-step
+        restore_into(self.actions[:n], arrays.get("actions"), "replay.actions")
+        restore_into(self.rewards[:n], arrays.get("rewards"), "replay.rewards")
+        restore_into(self.terminated[:n], arrays.get("terminated"), "replay.terminated")
+        if "discount" in arrays:
+            restore_into(self.discount[:n], arrays["discount"], "replay.discount")
+        else:  # older states: all 1-step
+            self.discount[:n] = self.gamma
         for name, store in (("obs", self.obs), ("next_obs", self.next_obs)):
             if isinstance(store, dict):
                 for k in self.keys:
-                    store[k][:n] = arrays[f"{name}.{k}"]
+                    key = f"{name}.{k}"
+                    restore_into(store[k][:n], arrays.get(key), f"replay.{key}")
             else:
-                store[:n] = arrays[name]
+                restore_into(store[:n], arrays.get(name), f"replay.{name}")
         self.size = n
         self.pos = int(scalars["pos"])
 
@@ -410,10 +435,10 @@ class NStepAccumulator:
             )
         if isinstance(self.obs, dict):
             for k, store in self.obs.items():
-                store[...] = arrays[f"obs.{k}"]
+                restore_into(store, arrays.get(f"obs.{k}"), f"nstep.obs.{k}")
         else:
-            self.obs[...] = arrays["obs"]
-        self.actions[...] = arrays["actions"]
-        self.rewards[...] = arrays["rewards"]
-        self.count[...] = arrays["count"]
+            restore_into(self.obs, arrays.get("obs"), "nstep.obs")
+        restore_into(self.actions, arrays.get("actions"), "nstep.actions")
+        restore_into(self.rewards, arrays.get("rewards"), "nstep.rewards")
+        restore_into(self.count, arrays.get("count"), "nstep.count")
         self.steps = int(scalars["steps"])

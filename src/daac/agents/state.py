@@ -366,6 +366,7 @@ class ResumableRun:
             {"replay": self.buffer, "nstep": self.nstep},
             optional=frozenset({"nstep"}) if self.config.n_step == 1 else frozenset(),
         )
+        self._check_saved_actions(state)
         self.ep_return = arrays["ep_return"].astype(np.float64).copy()
         self.ep_length = arrays["ep_length"].astype(np.int64).copy()
         self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
@@ -388,6 +389,25 @@ class ResumableRun:
         resumes = list(saved.get("resumes", []))
         resumes.append({"at_updates": self.updates, "at_env_steps": self.env_steps})
         self._write_config_json(resumes)
+
+    def _check_saved_actions(self, state: LoadedState) -> None:
+        """Every saved action index is one of the network's: an index beyond it (a replay
+        copied from a run with more actions) was torch's 'index 11 is out of bounds' from
+        inside the first update."""
+        k = self.model.num_actions
+        size = self.buffer.size
+        for name, acts in (
+            ("replay.actions", self.buffer.actions[:size]),
+            ("nstep.actions", self.nstep.actions),
+            ("action_log", state.arrays.get("action_log", np.zeros(0, np.int64))),
+        ):
+            if acts.size and (int(acts.min()) < 0 or int(acts.max()) >= k):
+                raise state.misfit(
+                    f"array {name!r} holds action {int(acts.max())}, outside this run's "
+                    f"network of {k} actions (0..{k - 1})"
+                    if int(acts.max()) >= k
+                    else f"array {name!r} holds action {int(acts.min())}, outside 0..{k - 1}"
+                )
 
     def _abandon_episodes(self, replayed: int, saved_obs: Any) -> Any:
         """Env replay did not reproduce the checkpoint: end its episodes, start fresh ones."""
