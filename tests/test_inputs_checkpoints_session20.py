@@ -293,3 +293,40 @@ def test_a_state_array_of_the_wrong_kind_is_one_error(
     args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
     res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
     one_line_error(res, "state.json: training state does not fit this run: ", needle)
+
+
+# -- format_version of another type: true and 1.0 compare equal to 1 in Python -------------
+
+
+@pytest.mark.parametrize("version", [True, 1.0])
+def test_a_model_json_format_version_of_another_type_is_refused(
+    tmp_path: Path, version: object
+) -> None:
+    d = _goal_copy(tmp_path, lambda m: m.__setitem__("format_version", version))
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(d)
+    got = json.dumps(version).replace("true", "True")
+    assert str(e.value) == (
+        f"{d / MODEL_META}: format_version: unsupported format_version {got} (expected 1)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("version", "needle"), [(True, "True"), (2, "2 (written by a newer daac)")]
+)
+def test_a_state_json_format_version_of_another_type_or_newer_is_refused(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    version: object,
+    needle: str,
+) -> None:
+    run = tmp_path / "run"
+    shutil.copytree(runs["dqn"], run)
+    meta_file = run / "state" / "state.json"
+    meta = json.loads(meta_file.read_text())
+    meta["format_version"] = version
+    meta_file.write_text(json.dumps(meta))
+    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
+    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    one_line_error(res, f"state.json: format_version: unsupported format_version {needle}")

@@ -291,8 +291,8 @@ def load_checkpoint(
             expected="keys " + ", ".join(REQUIRED_META_KEYS),
         )
     version = meta["format_version"]
-    if version != FORMAT_VERSION:
-        newer = isinstance(version, int) and version > FORMAT_VERSION
+    if type(version) is not int or version != FORMAT_VERSION:  # true and 1.0 == 1 in Python
+        newer = type(version) is int and version > FORMAT_VERSION
         raise DaacInputError(
             f"unsupported format_version {version!r}"
             + (" (written by a newer daac)" if newer else ""),
@@ -547,10 +547,14 @@ def load_training_state(
     for key in ("format_version", "tensors", "arrays"):
         if key not in meta:
             raise DaacInputError(f"missing key {key!r}", file=meta_path)
-    if meta["format_version"] != STATE_FORMAT_VERSION:
+    version = meta["format_version"]
+    if type(version) is not int or version != STATE_FORMAT_VERSION:  # true == 1 in Python
+        newer = type(version) is int and version > STATE_FORMAT_VERSION
         raise DaacInputError(
-            f"unsupported format_version {meta['format_version']!r}",
+            f"unsupported format_version {version!r}"
+            + (" (written by a newer daac)" if newer else ""),
             file=meta_path,
+            field="format_version",
             expected=str(STATE_FORMAT_VERSION),
         )
     loaded: list[Any] = []
