@@ -330,3 +330,52 @@ def test_a_state_json_format_version_of_another_type_or_newer_is_refused(
     args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
     res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
     one_line_error(res, f"state.json: format_version: unsupported format_version {needle}")
+
+
+def _without(name: str) -> Callable[[dict], dict]:
+    return lambda a: {k: v for k, v in a.items() if k != name}
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (_without("ep_return"), "array 'ep_return' is missing"),  # was KeyError: 'ep_return'
+        (_without("action_log"), "array 'action_log' is missing"),
+        (_without("obs"), "array 'obs' is missing"),
+        (_set("ep_return", lambda v: v[:3]), "'ep_return' has shape (3,), expected (16,)"),
+    ],
+    ids=["ep_return", "action_log", "obs", "ep_return-short"],
+)
+def test_the_dqn_runs_own_arrays_are_checked_too(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    edit: Callable[[dict], dict],
+    needle: str,
+) -> None:
+    """Read outside the checked restore: a KeyError or numpy's broadcast traceback."""
+    run = _rearrayed(runs["dqn"], tmp_path / "run", edit)
+    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
+    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    one_line_error(res, "state.json: training state does not fit this run: ", needle)
+
+
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (_drop("rng.torch"), "tensor 'rng.torch' is missing"),
+        (_cast("rng.torch", torch.float32), "tensor 'rng.torch': RNG state must be"),
+    ],
+    ids=["missing", "float"],
+)
+def test_the_dqn_torch_rng_state_is_checked(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    edit: Callable[[dict], dict],
+    needle: str,
+) -> None:
+    run = _retensored(runs["dqn"], tmp_path / "run", edit)
+    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
+    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    one_line_error(res, "state.json: training state does not fit this run: ", needle)

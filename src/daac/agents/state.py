@@ -248,7 +248,34 @@ class LoadedState:
                 store.load_state_dict({"arrays": arrays, "scalars": self.meta[name]})
         except (RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise self.misfit(exc) from None
-        torch.set_rng_state(self.tensors["rng.torch"])
+        if "rng.torch" not in self.tensors:
+            raise self.misfit("tensor 'rng.torch' is missing")
+        try:
+            torch.set_rng_state(self.tensors["rng.torch"])
+        except (RuntimeError, TypeError) as exc:  # not a ByteTensor, another size
+            raise self.misfit(f"tensor 'rng.torch': {exc}") from None
+
+    def array(self, name: str, shape: tuple[int | None, ...] | None, kinds: str) -> np.ndarray:
+        """The saved array ``name``, of ``shape`` (None: any size there) and a dtype kind in
+        ``kinds`` ("f" float, "iu" integer): a missing or mis-shaped one was a KeyError or
+        numpy's broadcast error from inside the resume.
+
+        Raises:
+            DaacInputError: naming state.json and the array.
+        """
+        value = self.arrays.get(name)
+        if not isinstance(value, np.ndarray):
+            raise self.misfit(f"array {name!r} is missing")
+        if shape is not None and (
+            value.ndim != len(shape)
+            or any(w is not None and w != g for w, g in zip(shape, value.shape, strict=True))
+        ):
+            want = "(" + ", ".join("N" if w is None else str(w) for w in shape)
+            want += ",)" if len(shape) == 1 else ")"
+            raise self.misfit(f"array {name!r} has shape {value.shape}, expected {want}")
+        if value.dtype.kind not in kinds:
+            raise self.misfit(f"array {name!r} has dtype {value.dtype}")
+        return value
 
     def misfit(self, exc: BaseException | str) -> DaacInputError:
         """The error for a state that does not fit this run."""
@@ -256,7 +283,12 @@ class LoadedState:
 
     def obs(self, is_dict: bool) -> Any:
         """The observation the envs showed at the checkpoint."""
-        return strip_prefix("obs", self.arrays) if is_dict else self.arrays["obs"]
+        if is_dict:
+            saved = strip_prefix("obs", self.arrays)
+            if not saved:
+                raise self.misfit("array 'obs.*' is missing")
+            return saved
+        return self.array("obs", None, "f")
 
 
 def replay_envs(envs: VectorEnv, reset_seed: int, log: np.ndarray, saved_obs: Any) -> Any | None:
@@ -346,7 +378,7 @@ class ResumableRun:
         """Restore model, target, optimizer, replay, RNGs, counters, envs and logs."""
         saved = check_resumable(self.config, self.run_dir)
         state = LoadedState.read(self.state_dir)
-        arrays, meta = state.arrays, state.meta
+        meta = state.meta
         # the JSON fields first: a hand-edited state.json fails before anything is loaded
         file = self.state_dir / "state.json"
         fields.restore_rng(self.rng, meta.get("numpy_rng"), file)
@@ -367,13 +399,15 @@ class ResumableRun:
             optional=frozenset({"nstep"}) if self.config.n_step == 1 else frozenset(),
         )
         self._check_saved_actions(state)
-        self.ep_return = arrays["ep_return"].astype(np.float64).copy()
-        self.ep_length = arrays["ep_length"].astype(np.int64).copy()
-        self.recent = deque((float(x) for x in arrays["recent"]), maxlen=100)
+        n = self.num_envs
+        self.ep_return = state.array("ep_return", (n,), "f").astype(np.float64)
+        self.ep_length = state.array("ep_length", (n,), "iu").astype(np.int64)
+        self.recent = deque((float(x) for x in state.array("recent", (None,), "f")), maxlen=100)
         if self.seeker is not None:
-            self.seeker.waypoints = arrays["seek.waypoints"].astype(np.float64).copy()
-            self.pose = arrays["seek.pose"].astype(np.float64).copy()
-        log = arrays["action_log"].astype(np.int64)
+            waypoints = state.array("seek.waypoints", None, "f")
+            self.seeker.waypoints = waypoints.astype(np.float64)
+            self.pose = state.array("seek.pose", None, "f").astype(np.float64)
+        log = state.array("action_log", (None, n), "iu").astype(np.int64)
         self.action_log.extend(log)
         saved_obs = state.obs(self.obs_is_dict)
         obs = replay_envs(self.envs, self.reset_seed, log, saved_obs)
@@ -399,7 +433,7 @@ class ResumableRun:
         for name, acts in (
             ("replay.actions", self.buffer.actions[:size]),
             ("nstep.actions", self.nstep.actions),
-            ("action_log", state.arrays.get("action_log", np.zeros(0, np.int64))),
+            ("action_log", state.array("action_log", (None, self.num_envs), "iu")),
         ):
             if acts.size and (int(acts.min()) < 0 or int(acts.max()) >= k):
                 raise state.misfit(
