@@ -379,3 +379,49 @@ def test_the_dqn_torch_rng_state_is_checked(
     args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
     res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
     one_line_error(res, "state.json: training state does not fit this run: ", needle)
+
+
+# -- Navigator.load: weights arrays that are not weights ----------------------------------
+
+
+def _rearrayed_nav(folder: Path, dst: Path, net: str, edit: Callable[[np.ndarray], Any]) -> Path:
+    """A copy of ``folder`` whose ``net`` arrays are ``edit``-ed, with a fresh sha256."""
+    shutil.copytree(folder, dst)
+    meta = json.loads((dst / "navigator.json").read_text())
+    file = dst / meta["networks"][net]["file"]
+    arrays = safetensors.numpy.load(file.read_bytes())
+    raw = safetensors.numpy.save({k: edit(v) for k, v in arrays.items()})
+    file.write_bytes(raw)
+    meta["networks"][net]["sha256"] = hashlib.sha256(raw).hexdigest()
+    (dst / "navigator.json").write_text(json.dumps(meta))
+    return dst
+
+
+@pytest.mark.parametrize(
+    ("net", "edit", "needle"),
+    [
+        ("goal", lambda v: v.astype(np.int64), "has dtype int64 (expected float weights"),
+        ("goal", lambda v: v.astype(bool), "has dtype bool (expected float weights"),
+        ("avoid", lambda v: v.astype(np.int64), "has dtype int64 (expected float weights"),
+        ("goal", lambda v: (v * 1e30).astype(np.float32), "(expected |w| <= 1e+06"),
+    ],
+    ids=["goal-int64", "goal-bool", "avoid-int64", "goal-1e30"],
+)
+def test_navigator_weights_of_another_kind_or_size_are_refused(
+    folder: Path, tmp_path: Path, net: str, edit: Callable[[np.ndarray], Any], needle: str
+) -> None:
+    """Before, an int64 goal network loaded and decided (action 0 for every input)."""
+    d = _rearrayed_nav(folder, tmp_path / "nav", net, edit)
+    for backend in ("numpy", "onnxruntime"):
+        with pytest.raises(DaacInputError) as e:
+            Navigator.load(d, backend=backend)
+        assert str(e.value).startswith(f"{d / (net + '.safetensors')}: array "), str(e.value)
+        assert needle in str(e.value)
+
+
+@pytest.mark.parametrize("dtype", [np.float16, np.float64])
+def test_navigator_weights_in_float16_or_float64_still_load(
+    folder: Path, tmp_path: Path, dtype: type
+) -> None:
+    d = _rearrayed_nav(folder, tmp_path / "nav", "goal", lambda v: v.astype(dtype))
+    Navigator.load(d, backend="numpy")

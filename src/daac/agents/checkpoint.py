@@ -40,6 +40,7 @@ from daac.agents.ensemble import ENSEMBLE_META, combine_members, member_paths
 from daac.agents.network_fit import check_env_id
 from daac.agents.networks import DuelingNet, build_network
 from daac.errors import DaacInputError, reject_misspelt_keys
+from daac.runtime.inputs import MAX_ABS_WEIGHT as MAX_ABS_WEIGHT
 
 FORMAT_VERSION = 1
 MODEL_WEIGHTS = "model.safetensors"
@@ -57,10 +58,6 @@ REQUIRED_META_KEYS: tuple[str, ...] = (
 OPTIONAL_META_KEYS: tuple[str, ...] = ("versions", "git_commit")  # what training adds
 """Other top-level keys are ignored (``save_checkpoint`` stores a caller's extra ones), but
 one spelt like an absent known key is refused: ``metircs`` must not pass for ``metrics``."""
-# Trained tensors are O(1): the largest |w| shipped (data/weights, members and obs_* buffers
-# too) is 6.0. Beyond 1e6 is damage or a hand edit that silently changes behaviour: a finite
-# bias of 1e38 absorbs every other float32 term (~7 digits), so all actions tie.
-MAX_ABS_WEIGHT = 1e6
 STATE_META = "state.json"
 STATE_FORMAT_VERSION = 1
 

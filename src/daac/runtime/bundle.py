@@ -34,7 +34,7 @@ import safetensors.numpy
 
 from daac._io import read_json
 from daac.errors import DaacInputError, reject_misspelt_keys
-from daac.runtime.inputs import finite_number
+from daac.runtime.inputs import MAX_ABS_WEIGHT, finite_number
 
 FORMAT_NAME = "daac-navigator"
 FORMAT_VERSION = 2  # the newest version this reader reads
@@ -207,8 +207,20 @@ def read_bundle(folder: str | Path) -> tuple[dict[str, Any], dict[str, dict[str,
         except Exception as exc:  # safetensors raises several types
             raise DaacInputError(f"not a valid safetensors file: {exc}", file=path) from None
         for key, arr in tensors.items():
+            if arr.dtype.kind != "f":  # numpy would compute on int64 / bool weights as given
+                raise DaacInputError(
+                    f"array {key!r} has dtype {arr.dtype}",
+                    file=path,
+                    expected="float weights (float32 as exported; float16/float64 are read)",
+                )
             if not np.isfinite(arr).all():
                 raise DaacInputError(f"array {key!r} holds NaN or inf", file=path)
+            if arr.size and float(np.abs(arr).max()) > MAX_ABS_WEIGHT:
+                raise DaacInputError(
+                    f"array {key!r} holds a value of size {float(np.abs(arr).max()):g}",
+                    file=path,
+                    expected=f"|w| <= {MAX_ABS_WEIGHT:g}; trained weights are O(1)",
+                )
         arrays[name] = tensors
     _check_actions(meta["actions"], meta_path)
     onnx = meta.get("onnx")

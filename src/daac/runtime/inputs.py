@@ -79,6 +79,11 @@ def finite_number(
     )
 
 
+# Trained tensors are O(1): the largest |w| shipped (data/weights, members and obs_* buffers
+# too) is 6.0. Beyond 1e6 is damage or a hand edit that silently changes behaviour: a finite
+# bias of 1e38 absorbs every other float32 term (~7 digits), so all actions tie. One bound
+# for both readers: model checkpoints (daac.agents.checkpoint) and navigator folders.
+MAX_ABS_WEIGHT = 1e6
 _KINDS = {"b": "booleans", "c": "complex values", "U": "strings", "S": "bytes", "O": "objects"}
 
 
