@@ -425,3 +425,36 @@ def test_navigator_weights_in_float16_or_float64_still_load(
 ) -> None:
     d = _rearrayed_nav(folder, tmp_path / "nav", "goal", lambda v: v.astype(dtype))
     Navigator.load(d, backend="numpy")
+
+
+# -- model.json input.scan: the trained lidar must be one a robot can have ----------------
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "field", "expected"),
+    [
+        ("fov", -1.0, "input.scan.fov", "in (0, 2*pi] rad"),  # was lidar.fov: got -1.0
+        ("fov", 100.0, "input.scan.fov", "in (0, 2*pi] rad"),
+        ("range_min", 50.0, "input.scan", "0 <= range_min < range_max"),  # was lidar.range
+        ("range_max", 0.0, "input.scan.range_max", "> 0 m"),
+        ("beams", 107.5, "input.scan.beams", "a whole number 1..4096"),  # exported as 107
+        ("noise_std", -0.1, "input.scan.noise_std", ">= 0 m"),
+    ],
+)
+def test_a_trained_scan_no_lidar_has_is_one_error_naming_model_json(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    key: str,
+    value: float,
+    field: str,
+    expected: str,
+) -> None:
+    d = tmp_path / "avoid"
+    shutil.copytree(weights_path("avoid"), d)
+    meta = json.loads((d / MODEL_META).read_text())
+    meta["input"]["scan"][key] = value
+    (d / MODEL_META).write_text(json.dumps(meta))
+    args = ("export", "--out", str(tmp_path / "nav"), "--setup", "paper", "--avoid-weights")
+    res = in_process(capsys, *args, str(d))
+    line = one_line_error(res, f"{d / MODEL_META}: {field}: ", f"(expected {expected}")
+    assert not (tmp_path / "nav").exists(), line

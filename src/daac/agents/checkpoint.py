@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -213,6 +214,7 @@ def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], p
                 raise DaacInputError(
                     f"got {value!r}", file=path, field=f"input.scan.{key}", expected="a number"
                 )
+        _check_scan_ranges(scan, path)
     actions = meta.get("actions")
     if actions is None:
         return
@@ -238,6 +240,35 @@ def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], p
             file=path,
             field="actions",
             expected=f"one [v, w] pair per network output: {count}",
+        )
+
+
+def _check_scan_ranges(scan: Mapping[str, Any], path: Path) -> None:
+    """The lidar a network was trained on is one a robot can have: eval and export build
+    the scenario's lidar from these numbers, whose own error (``lidar.fov: got -1.0``)
+    named neither model.json nor the field, and a beam count of 107.5 exported as 107."""
+    tau = 2 * math.pi
+    checks = (
+        ("beams", lambda v: float(v).is_integer() and 1 <= v <= 4096, "a whole number 1..4096"),
+        ("fov", lambda v: 0 < v <= tau + 1e-9, "in (0, 2*pi] rad"),
+        ("range_min", lambda v: v >= 0, ">= 0 m"),
+        ("range_max", lambda v: v > 0, "> 0 m"),
+        ("range_clip", lambda v: v > 0, "> 0 m"),
+        ("noise_std", lambda v: v >= 0, ">= 0 m"),
+    )
+    for key, ok, expected in checks:
+        value = scan.get(key)
+        if value is not None and not ok(value):
+            raise DaacInputError(
+                f"got {value!r}", file=path, field=f"input.scan.{key}", expected=expected
+            )
+    lo, hi = scan.get("range_min"), scan.get("range_max")
+    if lo is not None and hi is not None and not lo < hi:
+        raise DaacInputError(
+            f"range_min {lo!r} is not below range_max {hi!r}",
+            file=path,
+            field="input.scan",
+            expected="0 <= range_min < range_max (metres)",
         )
 
 
