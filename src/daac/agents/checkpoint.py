@@ -293,8 +293,9 @@ def load_checkpoint(
             JSON, missing or misspelt keys, wrong format version or kind, unparsable
             safetensors, ``weights.file`` other than ``model.safetensors``,
             checksum mismatch, an ``actions`` table of another length than
-            ``network.num_actions``, tensor names/shapes/dtypes that do not match the
-            spec, non-finite weights or |w| > MAX_ABS_WEIGHT).
+            ``network.num_actions``, an ``input.scan`` no lidar has, tensor
+            names/shapes/dtypes that do not match the spec, non-finite weights or
+            |w| > MAX_ABS_WEIGHT).
     """
     d = _resolve_checkpoint_dir(path_dir_or_file)
     if (d / ENSEMBLE_META).is_file():  # several checkpoints answered as one
