@@ -154,6 +154,14 @@ TRAINERS = {"dqn": DQN, "pqn": PQN}
 MORE = {"dqn": ("--episodes", "4"), "pqn": ("--set", "max_env_steps=1024")}
 
 
+def _resume(
+    capsys: pytest.CaptureFixture[str], run: Path, trainer: str
+) -> subprocess.CompletedProcess[str]:
+    """``daac train goal --resume`` of ``run`` with ``trainer``'s tiny preset, in process."""
+    args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
+    return in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """One finished goal run per trainer (its state/ is the resume point)."""
@@ -214,8 +222,7 @@ def test_a_state_tensor_of_the_wrong_kind_is_one_error(
     needle: str,
 ) -> None:
     run = _retensored(runs[trainer], tmp_path / "run", edit)
-    args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
-    res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+    res = _resume(capsys, run, trainer)
     line = one_line_error(res, needle)
     assert f"{run / 'state' / 'tensors-'}" in line
 
@@ -243,8 +250,7 @@ def test_what_the_trainers_write_still_resumes(
     for trainer, run in runs.items():
         dst = tmp_path / trainer
         shutil.copytree(run, dst)
-        args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(dst), "--resume")
-        res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+        res = _resume(capsys, dst, trainer)
         assert res.returncode == 0, res.stderr
 
 
@@ -290,8 +296,7 @@ def test_a_state_array_of_the_wrong_kind_is_one_error(
     needle: str,
 ) -> None:
     run = _rearrayed(runs[trainer], tmp_path / "run", edit)
-    args = ("train", "goal", *TRAINERS[trainer], "--run-dir", str(run), "--resume")
-    res = in_process(capsys, *args, *MORE[trainer], "--quiet", "--no-plot")
+    res = _resume(capsys, run, trainer)
     one_line_error(res, "state.json: training state does not fit this run: ", needle)
 
 
@@ -327,8 +332,7 @@ def test_a_state_json_format_version_of_another_type_or_newer_is_refused(
     meta = json.loads(meta_file.read_text())
     meta["format_version"] = version
     meta_file.write_text(json.dumps(meta))
-    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
-    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    res = _resume(capsys, run, "dqn")
     one_line_error(res, f"state.json: format_version: unsupported format_version {needle}")
 
 
@@ -355,8 +359,7 @@ def test_the_dqn_runs_own_arrays_are_checked_too(
 ) -> None:
     """Read outside the checked restore: a KeyError or numpy's broadcast traceback."""
     run = _rearrayed(runs["dqn"], tmp_path / "run", edit)
-    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
-    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    res = _resume(capsys, run, "dqn")
     one_line_error(res, "state.json: training state does not fit this run: ", needle)
 
 
@@ -376,8 +379,7 @@ def test_the_dqn_torch_rng_state_is_checked(
     needle: str,
 ) -> None:
     run = _retensored(runs["dqn"], tmp_path / "run", edit)
-    args = ("train", "goal", *TRAINERS["dqn"], "--run-dir", str(run), "--resume")
-    res = in_process(capsys, *args, *MORE["dqn"], "--quiet", "--no-plot")
+    res = _resume(capsys, run, "dqn")
     one_line_error(res, "state.json: training state does not fit this run: ", needle)
 
 
