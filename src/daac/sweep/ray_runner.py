@@ -17,6 +17,7 @@ import io
 import json
 import logging
 import os
+import subprocess
 import threading
 import time
 from collections.abc import Iterator
@@ -25,7 +26,14 @@ from typing import Any
 
 from daac._io import ensure_dir
 from daac.errors import DaacInputError
-from daac.sweep.procs import descendants, stop_pids
+from daac.sweep.procs import (
+    PIDS_FILE,
+    descendants,
+    record_pids,
+    start_watchdog,
+    stop_pids,
+    stop_recorded,
+)
 from daac.sweep.records import collect, run_and_record, write_reports
 from daac.sweep.spec import SweepSpec
 from daac.sweep.trial import warm_up
@@ -210,6 +218,15 @@ def _stop_monitor() -> None:
         return
 
 
+def _stop_watchdog(dog: subprocess.Popen[bytes] | None, pid_file: Path) -> None:
+    """End this session's watchdog (by its pid) and drop its pid file: Ray is stopped."""
+    if dog is not None:
+        dog.kill()
+        dog.wait(timeout=10)
+    with contextlib.suppress(OSError):
+        pid_file.unlink()
+
+
 def run_sweep(
     spec: SweepSpec, out: str | Path, *, address: str | None = None, progress: bool = True
 ) -> list[dict[str, Any]]:
@@ -222,6 +239,13 @@ def run_sweep(
     """
     out = ensure_dir(Path(out).resolve())  # a file in the way: one error, before Ray starts
     _check_same_sweep(spec, out)
+    pid_file = out / PIDS_FILE
+    dog = None
+    if not address:
+        # an earlier session killed together with its watchdog left these; and this
+        # session's watchdog ends its Ray processes if this process is killed (SIGKILL)
+        stop_recorded(pid_file)
+        dog = start_watchdog(pid_file)
     before = descendants()
     t0, started = time.perf_counter(), time.time()
     phases: dict[str, float] = {}
@@ -243,6 +267,8 @@ def run_sweep(
     else:
         start_local(os.cpu_count() or 1, progress)
     ray_pids = descendants() - before
+    if not address:
+        record_pids(pid_file, os.getpid(), ray_pids)
     mark("ray_started")
     init_s = phases["ray_started"] - phases["ray_imported"]
     importer.join()
@@ -263,6 +289,7 @@ def run_sweep(
         mark("ray_shutdown")
         if not address:
             stop_pids(ray_pids | live | (descendants() - before))
+            _stop_watchdog(dog, pid_file)
     wall = time.perf_counter() - t0
     mine = [r for r in records if r["seconds"] is not None and (r.get("started") or 0) >= started]
     if mine:  # when this session's trials ran, from the session's start
