@@ -38,6 +38,10 @@ def _clip_distance(text: str) -> float:
     return value
 
 
+BATCH_HELP = (
+    "robots stepped together; with lidar noise on, the results depend on it (the batch's"
+    " slots draw their noise from one stream in turn)"
+)
 WEIGHTS_HELP = "a shipped name, a model folder (model.json + model.safetensors) or a training run"
 
 
@@ -192,7 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
     e.add_argument("--episodes", type=A.COUNT, help="runs (listed: repeats; generated: draws)")
     e.add_argument("--seed", type=A.SEED, default=0, help="seed of the noise and the draws")
-    e.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
+    e.add_argument(
+        "--batch",
+        type=A.COUNT,
+        default=64,
+        help=BATCH_HELP + "; with --noise 0 a deterministic policy's do not",
+    )
     e.add_argument("--json", help="write {summary, episodes} here")
     e.add_argument("--record", metavar="DIR", help="save each episode's trace (.npz) here")
     e.add_argument("--noise", type=A.real(0, 1), help="lidar noise std override, metres")
@@ -269,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--suites", nargs="+", help=_Lazy(_suites_help))  # type: ignore[arg-type]
     b.add_argument("--weights", help="folder with goal/, avoid/, e2e/ checkpoints")
-    b.add_argument("--batch", type=A.COUNT, default=64, help="robots stepped together")
+    b.add_argument("--batch", type=A.COUNT, default=64, help=BATCH_HELP)
     _weights_args(b)
     b.add_argument("--shield", action="store_true", help="add a +shield row for every policy")
     b.add_argument(
