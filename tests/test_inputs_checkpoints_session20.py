@@ -212,21 +212,6 @@ STATE_CASES = [  # (trainer, edit, needle): before, each resumed or was torch's 
 ]
 
 
-@pytest.mark.parametrize(("trainer", "edit", "needle"), STATE_CASES)
-def test_a_state_tensor_of_the_wrong_kind_is_one_error(
-    capsys: pytest.CaptureFixture[str],
-    tmp_path: Path,
-    runs: dict[str, Path],
-    trainer: str,
-    edit: Callable[[dict], dict],
-    needle: str,
-) -> None:
-    run = _retensored(runs[trainer], tmp_path / "run", edit)
-    res = _resume(capsys, run, trainer)
-    line = one_line_error(res, needle)
-    assert f"{run / 'state' / 'tensors-'}" in line
-
-
 @pytest.mark.parametrize("trainer", TRAINERS)
 def test_an_adam_moment_of_another_shape_is_one_error_not_a_crash(
     tmp_path: Path, runs: dict[str, Path], trainer: str
@@ -286,18 +271,28 @@ ARRAY_CASES = [  # (trainer, edit, needle): before, numpy's words, a traceback o
 ]
 
 
-@pytest.mark.parametrize(("trainer", "edit", "needle"), ARRAY_CASES)
-def test_a_state_array_of_the_wrong_kind_is_one_error(
+NOT_FIT = "state.json: training state does not fit this run: "
+STATE_FILE_CASES = [(t, "tensors", e, (n,)) for t, e, n in STATE_CASES] + [
+    (t, "arrays", e, (NOT_FIT, n)) for t, e, n in ARRAY_CASES
+]
+
+
+@pytest.mark.parametrize(("trainer", "file", "edit", "needles"), STATE_FILE_CASES)
+def test_a_state_tensor_or_array_of_the_wrong_kind_is_one_error(
     capsys: pytest.CaptureFixture[str],
     tmp_path: Path,
     runs: dict[str, Path],
     trainer: str,
+    file: str,
     edit: Callable[[dict], dict],
-    needle: str,
+    needles: tuple[str, ...],
 ) -> None:
-    run = _rearrayed(runs[trainer], tmp_path / "run", edit)
-    res = _resume(capsys, run, trainer)
-    one_line_error(res, "state.json: training state does not fit this run: ", needle)
+    """The tensors file's errors name it; the arrays file's say the state does not fit."""
+    copy = _retensored if file == "tensors" else _rearrayed
+    run = copy(runs[trainer], tmp_path / "run", edit)
+    line = one_line_error(_resume(capsys, run, trainer), *needles)
+    if file == "tensors":
+        assert f"{run / 'state' / 'tensors-'}" in line
 
 
 # -- format_version of another type: true and 1.0 compare equal to 1 in Python -------------
@@ -341,46 +336,34 @@ def _without(name: str) -> Callable[[dict], dict]:
 
 
 @pytest.mark.parametrize(
-    ("edit", "needle"),
+    ("file", "edit", "needle"),
     [
-        (_without("ep_return"), "array 'ep_return' is missing"),  # was KeyError: 'ep_return'
-        (_without("action_log"), "array 'action_log' is missing"),
-        (_without("obs"), "array 'obs' is missing"),
-        (_set("ep_return", lambda v: v[:3]), "'ep_return' has shape (3,), expected (16,)"),
+        ("arrays", _without("ep_return"), "array 'ep_return' is missing"),  # was a KeyError
+        ("arrays", _without("action_log"), "array 'action_log' is missing"),
+        ("arrays", _without("obs"), "array 'obs' is missing"),
+        (
+            "arrays",
+            _set("ep_return", lambda v: v[:3]),
+            "'ep_return' has shape (3,), expected (16,)",
+        ),
+        ("tensors", _drop("rng.torch"), "tensor 'rng.torch' is missing"),
+        ("tensors", _cast("rng.torch", torch.float32), "tensor 'rng.torch': RNG state must be"),
     ],
-    ids=["ep_return", "action_log", "obs", "ep_return-short"],
+    ids=["ep_return", "action_log", "obs", "ep_return-short", "rng-missing", "rng-float"],
 )
-def test_the_dqn_runs_own_arrays_are_checked_too(
+def test_the_dqn_runs_own_arrays_and_torch_rng_state_are_checked_too(
     capsys: pytest.CaptureFixture[str],
     tmp_path: Path,
     runs: dict[str, Path],
+    file: str,
     edit: Callable[[dict], dict],
     needle: str,
 ) -> None:
-    """Read outside the checked restore: a KeyError or numpy's broadcast traceback."""
-    run = _rearrayed(runs["dqn"], tmp_path / "run", edit)
-    res = _resume(capsys, run, "dqn")
-    one_line_error(res, "state.json: training state does not fit this run: ", needle)
-
-
-@pytest.mark.parametrize(
-    ("edit", "needle"),
-    [
-        (_drop("rng.torch"), "tensor 'rng.torch' is missing"),
-        (_cast("rng.torch", torch.float32), "tensor 'rng.torch': RNG state must be"),
-    ],
-    ids=["missing", "float"],
-)
-def test_the_dqn_torch_rng_state_is_checked(
-    capsys: pytest.CaptureFixture[str],
-    tmp_path: Path,
-    runs: dict[str, Path],
-    edit: Callable[[dict], dict],
-    needle: str,
-) -> None:
-    run = _retensored(runs["dqn"], tmp_path / "run", edit)
-    res = _resume(capsys, run, "dqn")
-    one_line_error(res, "state.json: training state does not fit this run: ", needle)
+    """Read outside the checked restore: a KeyError, numpy's broadcast traceback or a
+    TypeError from torch."""
+    copy = _retensored if file == "tensors" else _rearrayed
+    run = copy(runs["dqn"], tmp_path / "run", edit)
+    one_line_error(_resume(capsys, run, "dqn"), NOT_FIT, needle)
 
 
 # -- Navigator.load: weights arrays that are not weights ----------------------------------
