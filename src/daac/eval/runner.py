@@ -64,7 +64,7 @@ from daac.errors import DaacInputError
 from daac.eval.planned import begin_episodes
 from daac.eval.policy import episode_start
 from daac.records import EpisodeResult, Trace, WorldGeometry
-from daac.runtime.inputs import real_number
+from daac.runtime.inputs import real_number, whole_number
 from daac.sim.builtin import load_scenario
 from daac.sim.scenario import Episode, ListedScenario, Scenario
 
@@ -184,7 +184,7 @@ class _Recorder:
 
 def _check_int(name: str, value: object, lo: int, expected: str) -> None:
     """A whole number (not a bool) >= lo, else a DaacInputError naming the argument."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
+    if not whole_number(value, lo=lo):
         raise DaacInputError(f"got {value!r}", field=name, expected=expected)
 
 
