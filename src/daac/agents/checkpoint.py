@@ -93,6 +93,25 @@ def _shape(t: torch.Tensor | tuple[int, ...]) -> str:
     return "(" + ", ".join(str(d) for d in dims) + ")"
 
 
+def _check_tensor(
+    name: str, got: torch.Tensor, shape: tuple[int, ...], dtype: torch.dtype, file: Path, whose: str
+) -> None:
+    """One DaacInputError naming ``file`` and tensor ``name`` unless ``got`` has ``shape`` (as
+    ``whose`` needs it: " but its parameter"), ``dtype`` and, if floating, only finite values;
+    shared by the model checkpoint and the optimizer state."""
+    if tuple(got.shape) != shape:
+        raise DaacInputError(
+            f"tensor {name!r} has shape {_shape(got)}{whose} needs {_shape(shape)}",
+            file=file,
+        )
+    if got.dtype != dtype:
+        raise DaacInputError(
+            f"tensor {name!r} has dtype {got.dtype}", file=file, expected=str(dtype)
+        )
+    if got.is_floating_point() and not bool(torch.isfinite(got).all()):
+        raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=file)
+
+
 def check_tensors(
     expected: Mapping[str, torch.Tensor], found: Mapping[str, torch.Tensor], path: Path
 ) -> None:
@@ -119,18 +138,9 @@ def check_tensors(
         )
     for name, want in expected.items():
         got = found[name]
-        if tuple(got.shape) != tuple(want.shape):
-            raise DaacInputError(
-                f"tensor {name!r} has shape {_shape(got)} in the file but the network spec "
-                f"needs {_shape(want)}",
-                file=path,
-            )
-        if got.dtype != want.dtype:
-            raise DaacInputError(
-                f"tensor {name!r} has dtype {got.dtype}", file=path, expected=str(want.dtype)
-            )
-        if got.is_floating_point() and not bool(torch.isfinite(got).all()):
-            raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=path)
+        _check_tensor(
+            name, got, tuple(want.shape), want.dtype, path, " in the file but the network spec"
+        )
         if got.is_floating_point() and bool((got.abs() > MAX_ABS_WEIGHT).any()):
             raise DaacInputError(
                 f"tensor {name!r} holds a value of size {float(got.abs().max()):g}",
@@ -507,18 +517,7 @@ def restore_optimizer(
                     expected=f"the optimizer's {', '.join(sorted(keys))} of every parameter",
                 )
             want = () if key == "step" else tuple(param.shape)
-            if tuple(value.shape) != want:
-                raise DaacInputError(
-                    f"tensor {name!r} has shape {_shape(value)} but its parameter needs"
-                    f" {_shape(want)}",
-                    file=file,
-                )
-            if value.dtype != torch.float32:
-                raise DaacInputError(
-                    f"tensor {name!r} has dtype {value.dtype}", file=file, expected="torch.float32"
-                )
-            if not bool(torch.isfinite(value).all()):
-                raise DaacInputError(f"tensor {name!r} holds NaN or infinite values", file=file)
+            _check_tensor(name, value, want, torch.float32, file, " but its parameter")
     try:
         optimizer.load_state_dict(state)
     except (ValueError, KeyError, TypeError) as exc:  # param_groups of another size
