@@ -429,6 +429,18 @@ FAST_AVOID_PARTNER_WIDE_BERTH = dataclasses.replace(
 any beam under 0.277 m): session 17's look at whether a wider berth keeps more of the
 5 cm berth's gain on corners. Everything else is the partner's."""
 
+FAST_AVOID_PARTNER_BERTH_CROPS = dataclasses.replace(
+    FAST_AVOID_PARTNER_BERTH,
+    # a third of the episodes on real-map crops with clutter the maps lack (session 21)
+    env_kwargs={**FAST_AVOID_PARTNER_BERTH.env_kwargs, "scenario": "partner-crops"},
+)
+"""fast_avoid_partner_berth with a third of its episodes in ``crops-unmapped`` (crops of
+the two real maps with the ``*-unmapped`` suites' boxes and discs on them) and two thirds
+in its own ``cluttered-dense`` rooms (``partner-crops``): the aisles, corners and boxes
+bare DAAC crashes on in ``bookstore-unmapped`` (docs/RESULTS.md "Session 19"), with the
+rooms kept as the floor session 12's half-and-half lost. Same lidar, 5 cm berth,
+targets, reward, network and budget (session 21)."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -468,6 +480,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner_cautious": FAST_AVOID_PARTNER_CAUTIOUS,
     "fast_avoid_partner_berth": FAST_AVOID_PARTNER_BERTH,
     "fast_avoid_partner_wide_berth": FAST_AVOID_PARTNER_WIDE_BERTH,
+    "fast_avoid_partner_berth_crops": FAST_AVOID_PARTNER_BERTH_CROPS,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

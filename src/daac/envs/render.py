@@ -45,8 +45,8 @@ def draw_world(ax: Axes, world: World) -> None:
             ax.add_patch(mpatches.Circle(o.center, o.radius, color=OBSTACLE, zorder=2))
     for o in shapes:
         ax.add_patch(mpatches.Polygon(o.vertices(), closed=True, color=OBSTACLE, zorder=2))
-    if not shapes and len(world.segments):
-        segs = world.segments
+    if world.edges:  # bare edges, beside any shapes (a map crop with clutter on it)
+        segs = np.asarray(world.edges, dtype=np.float64).reshape(-1, 4)
         ax.plot(segs[:, [0, 2]].T, segs[:, [1, 3]].T, color=OBSTACLE, lw=2.5, zorder=2)
     if world.bounds is not None:
         x0, y0, x1, y1 = world.bounds

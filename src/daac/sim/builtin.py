@@ -34,7 +34,7 @@ from daac.sim.procedural import (
 )
 from daac.sim.scenario import Episode, Scenario
 from daac.sim.training_worlds import TrainingWorldsConfig, training_world
-from daac.sim.unmapped import ClutterField, UnmappedConfig, draw_unmapped
+from daac.sim.unmapped import UNMAPPED_DENSITY, ClutterField, UnmappedConfig, draw_unmapped
 from daac.sim.world import World
 
 DATA = Path(__file__).resolve().parent.parent / "data"
@@ -354,6 +354,19 @@ def BookstoreUnmapped(**kw: object) -> UnmappedMapPairs:
     return UnmappedMapPairs(**{**defaults, **kw})  # type: ignore[arg-type]
 
 
+def CropsUnmapped(**kw: object) -> TrainingWorlds:
+    """``training-worlds``' map crops only, with obstacles the maps do not show on them at
+    the ``*-unmapped`` suites' density (:data:`UNMAPPED_DENSITY`). No goal (session 21)."""
+    cfg = TrainingWorldsConfig(weights=(0, 0, 0, 0, 0, 1), crop_clutter=UNMAPPED_DENSITY)
+    return TrainingWorlds(**{"name": "crops-unmapped", "config": cfg, **kw})  # type: ignore[arg-type]
+
+
+def PartnerCrops(**kw: object) -> Mixture:
+    """Two thirds ``cluttered-dense`` rooms, one third ``crops-unmapped`` (session 21)."""
+    defaults = {"name": "partner-crops", "parts": ("cluttered-dense", "crops-unmapped")}
+    return Mixture(**{**defaults, "weights": (2.0, 1.0), **kw})  # type: ignore[arg-type]
+
+
 GENERATED: dict[str, Callable[..., Scenario]] = {
     "goal-training": GoalTraining,
     "avoid-training": AvoidTraining,
@@ -365,6 +378,8 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "bookstore-unmapped": BookstoreUnmapped,
     "training-worlds": TrainingWorlds,
     "partner-worlds": Mixture,
+    "crops-unmapped": CropsUnmapped,
+    "partner-crops": PartnerCrops,
 }
 
 
@@ -374,6 +389,7 @@ MIXABLE: tuple[str, ...] = (
     "cluttered",
     "cluttered-dense",
     "training-worlds",
+    "crops-unmapped",
 )
 """The generated scenarios a :class:`Mixture` may hold: map-free ones (a BatchSim holds one
 occupancy grid for all its slots), not mixtures."""

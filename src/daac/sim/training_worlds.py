@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 from daac.sim.occupancy import OccupancyGrid, builtin_map_path, load_ros_map
+from daac.sim.unmapped import ClearanceCells, UnmappedConfig, place_clutter
 from daac.sim.world import Box, Circle, Obstacle, Wall, World
 
 FAMILIES: tuple[str, ...] = ("corridor", "doorway", "thin-walls", "clutter", "u-shapes", "map-crop")
@@ -44,6 +45,10 @@ class TrainingWorldsConfig:
         robot_radius: the body the start check inflates obstacles by, metres.
         maps: built-in maps the ``map-crop`` family cuts windows from.
         crop_half: half side of a map crop window, metres.
+        crop_clutter: obstacles the map does not show, per m^2 of a crop's free space
+            (where the robot centre fits), drawn by ``daac.sim.unmapped``'s rules (every
+            gap wider than the robot by ``wall_gap``): the boxes and people of the
+            ``*-unmapped`` suites. 0 (the default) leaves the crops as the maps are.
     """
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
@@ -52,11 +57,14 @@ class TrainingWorldsConfig:
     robot_radius: float = 0.177
     maps: tuple[str, ...] = ("turtlebot3_world", "bookstore")
     crop_half: float = 3.5
+    crop_clutter: float = 0.0
 
     def __post_init__(self) -> None:
         w = np.asarray(self.weights, dtype=np.float64)
         if len(w) != len(FAMILIES) or not np.all(w >= 0) or w.sum() <= 0:
             raise ValueError(f"weights must be {len(FAMILIES)} non-negative numbers, some > 0")
+        if not (math.isfinite(self.crop_clutter) and 0 <= self.crop_clutter <= 2):
+            raise ValueError(f"crop_clutter must be in [0, 2] per m^2, not {self.crop_clutter}")
 
 
 def training_world(
@@ -225,7 +233,23 @@ def _map_crop(cfg: TrainingWorldsConfig, rng: np.random.Generator) -> tuple[Worl
     free = grid.free_points(0)
     centre = free[int(rng.integers(len(free)))]
     angle = float(rng.uniform(-math.pi, math.pi))
-    return crop_map(grid, centre, angle, cfg.crop_half)
+    world, free = crop_map(grid, centre, angle, cfg.crop_half)
+    if cfg.crop_clutter > 0:
+        world = clutter_crop(world, free, grid.resolution, cfg, rng)
+    return world, free
+
+
+def clutter_crop(
+    world: World, free: np.ndarray, resolution: float, cfg: TrainingWorldsConfig,
+    rng: np.random.Generator,
+) -> World:  # fmt: skip
+    """``world`` (a crop) with ``cfg.crop_clutter`` obstacles per m^2 of its free space
+    added on its free cell centres ``free``, by the ``*-unmapped`` suites' rules
+    (:func:`daac.sim.unmapped.place_clutter`; the start is drawn after, clear of them)."""
+    ucfg = UnmappedConfig(density=cfg.crop_clutter)
+    cells = ClearanceCells(free, world.clearance(free), resolution, cfg.robot_radius)
+    clutter = place_clutter(ucfg, cells, rng, keep_off=np.zeros((0, 2)))
+    return World(obstacles=clutter, edges=world.edges)
 
 
 def crop_map(

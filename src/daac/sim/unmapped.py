@@ -68,23 +68,17 @@ class UnmappedConfig:
     max_draws: int = 50
 
 
-class ClutterField:
-    """The map side of the draw, computed once per map: a lattice of cell centres at the
-    map's resolution and each one's exact clearance to the map (the simulator's own)."""
+class ClearanceCells:
+    """Candidate centres for clutter: points (M, 2) on a lattice of spacing ``res`` and
+    each one's clearance to the fixed world, for a robot of ``radius``."""
 
-    def __init__(self, map_world: World, robot_radius: float) -> None:
-        assert map_world.grid is not None
-        self.world = map_world
-        self.radius = float(robot_radius)
-        self.res = res = float(map_world.grid.resolution)
-        x0, y0, x1, y1 = map_world.extent()
-        w, h = max(1, math.ceil((x1 - x0) / res)), max(1, math.ceil((y1 - y0) / res))
-        self.origin = (float(x0), float(y0))
-        self.shape = (h, w)
-        jj, ii = np.meshgrid(np.arange(w), np.arange(h))
-        centres = (jj.ravel() + 0.5) * res, (ii.ravel() + 0.5) * res
-        self.points = np.column_stack([x0 + centres[0], y0 + centres[1]])
-        self.clearance = map_world.clearance(self.points)  # 0 inside an occupied cell
+    def __init__(
+        self, points: np.ndarray, clearance: np.ndarray, res: float, radius: float
+    ) -> None:
+        self.points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        self.clearance = np.asarray(clearance, dtype=np.float64).reshape(-1)
+        self.res = float(res)
+        self.radius = float(radius)
 
     @cached_property
     def free_area(self) -> float:
@@ -101,6 +95,25 @@ class ClutterField:
         """Indices of the cells whose centre has at least ``clearance`` to the map."""
         order, neg = self._by_clearance
         return order[: int(np.searchsorted(neg, -clearance, side="right"))]
+
+
+class ClutterField(ClearanceCells):
+    """The map side of the draw, computed once per map: a lattice of cell centres at the
+    map's resolution and each one's exact clearance to the map (the simulator's own)."""
+
+    def __init__(self, map_world: World, robot_radius: float) -> None:
+        assert map_world.grid is not None
+        self.world = map_world
+        res = float(map_world.grid.resolution)
+        x0, y0, x1, y1 = map_world.extent()
+        w, h = max(1, math.ceil((x1 - x0) / res)), max(1, math.ceil((y1 - y0) / res))
+        self.origin = (float(x0), float(y0))
+        self.shape = (h, w)
+        jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+        centres = (jj.ravel() + 0.5) * res, (ii.ravel() + 0.5) * res
+        points = np.column_stack([x0 + centres[0], y0 + centres[1]])
+        # 0 inside an occupied cell
+        super().__init__(points, map_world.clearance(points), res, robot_radius)
 
     def cell(self, xy: np.ndarray) -> tuple[int, int]:
         """(row, column) of the lattice cell holding ``xy``, clipped."""
@@ -139,7 +152,7 @@ def enclosing_disc(o: Obstacle) -> tuple[np.ndarray, float]:
     return c, float(np.hypot(*(v - c).T).max())
 
 
-def _candidate(cfg: UnmappedConfig, rng: np.random.Generator) -> tuple[str, tuple[float, ...]]:
+def candidate_shape(cfg: UnmappedConfig, rng: np.random.Generator) -> tuple[str, tuple[float, ...]]:
     """One shape's kind and parameters: ("circle", (r,)) or ("box", (w, h, yaw))."""
     if rng.random() < cfg.box_fraction:
         w, h = rng.uniform(*cfg.box_size, size=2)
@@ -147,17 +160,18 @@ def _candidate(cfg: UnmappedConfig, rng: np.random.Generator) -> tuple[str, tupl
     return "circle", (float(rng.uniform(*cfg.circle_radius)),)
 
 
-def _place_all(
-    cfg: UnmappedConfig, field: ClutterField, rng: np.random.Generator, keep_off: np.ndarray
+def place_clutter(
+    cfg: UnmappedConfig, field: ClearanceCells, rng: np.random.Generator, keep_off: np.ndarray
 ) -> tuple[Obstacle, ...]:
-    """One draw of the clutter (before the reachability check)."""
+    """One draw of the clutter on ``field``'s cells (before any reachability check): none
+    within ``cfg.spawn_clear`` of a point of ``keep_off`` (K, 2)."""
     count = int(round(cfg.density * field.free_area))
     gap = 2 * field.radius + cfg.wall_gap
     jitter = field.res / 2  # a centre moves at most res / sqrt(2) from its cell's centre
     placed: list[tuple[np.ndarray, float, Obstacle]] = []
     for _ in range(count):
         for _try in range(cfg.tries):
-            kind, p = _candidate(cfg, rng)
+            kind, p = candidate_shape(cfg, rng)
             reach = p[0] if kind == "circle" else 0.5 * math.hypot(p[0], p[1])
             cells = field.cells_with(reach + gap + field.res * math.sqrt(0.5))
             if len(cells) == 0:
@@ -190,7 +204,7 @@ def draw_unmapped(
     s, g = np.asarray(start, dtype=np.float64)[:2], np.asarray(goal, dtype=np.float64)[:2]
     inflate = field.radius + cfg.path_margin
     for _ in range(cfg.max_draws):
-        obs = _place_all(cfg, field, rng, np.stack([s, g]))
+        obs = place_clutter(cfg, field, rng, np.stack([s, g]))
         if field.reachable(obs, s, g, inflate):
             return obs
     raise RuntimeError("could not place unmapped obstacles that leave the goal reachable")
