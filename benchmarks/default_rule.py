@@ -53,6 +53,13 @@ challenger replaces the default only with no more shielded collisions, at least 
 shielded success, 3 points more shielded success on the two map suites, and without the
 shield at most 1 point less success and 0.5 points more collisions.
 
+``--twentieth``: session 21's test (``TWENTIETH_RULE``, ``UnmappedRule``): each setup
+behind the recovery shield and without it on ``TWENTIETH_SETS`` (seeds 2300000-5 and the
+two unmapped map suites on 2300011 and 2300014); a challenger replaces the default only
+with 5 points more bare success on the unmapped suites, at most 1 point less bare success
+and 0.5 points more bare collisions on the other sets, and behind the shield no more
+collisions and at most 1 point less success.
+
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
 ``PLANNER_C_T_GRID`` on ``PLANNER_SETS`` (the two map suites and their unmapped twins,
@@ -90,6 +97,8 @@ from daac.eval.validation import (
     SECOND_SETS,
     THIRD_RULE,
     THIRD_SETS,
+    TWENTIETH_RULE,
+    TWENTIETH_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
@@ -435,6 +444,38 @@ def _nineteenth(setups: list[str]) -> None:
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
+def _twentieth(setups: list[str]) -> None:
+    """Session 21's test (``TWENTIETH_RULE``): each setup behind the recovery shield, then
+    without it, on the twentieth sets; each challenger's verdict against the first."""
+    rule = TWENTIETH_RULE
+    runs: dict[bool, dict[str, tuple[float, float]]] = {}
+    parts: dict[str, dict[str, Any]] = {}
+    for shield in (True, False):
+        print(f"DAAC {'behind the recovery shield' if shield else 'without a shield'}:")
+        runs[shield], _ = _pooled_table(
+            setups, rule.sets, TWENTIETH_SETS, shield, show_members=True,
+            parts=None if shield else parts, note=False,
+        )  # fmt: skip
+        print()
+    unmapped = {n: pooled({k: parts[n][k] for k in rule.unmapped_sets}) for n in setups}
+    other = {n: pooled({k: parts[n][k] for k in rule.other_sets}) for n in setups}
+    for n in setups:
+        print(
+            f"{n} without a shield: the unmapped suites {unmapped[n][0]:.1%} /"
+            f" {unmapped[n][1]:.1%}, the other sets {other[n][0]:.1%} / {other[n][1]:.1%}"
+        )
+    default, *challengers = setups
+    if not challengers:
+        print(f"no challenger: {default}'s figures only, nothing to judge")
+    for name in challengers:
+        wins = rule.verdict(
+            (unmapped[default], unmapped[name]),
+            (other[default], other[name]),
+            (runs[True][default], runs[True][name]),
+        )
+        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+
+
 WHAT = {  # what each pooled test was declared for (--help)
     "third": "session 8's third sets",
     "fourth": "session 8's fourth sets",
@@ -475,16 +516,21 @@ def main() -> None:
     ap.add_argument(
         "--nineteenth", action="store_true", help="19th sets: session 18's test behind the shield"
     )
+    ap.add_argument(
+        "--twentieth", action="store_true", help="20th sets: session 21's unmapped-suite test"
+    )
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", *POOLED_TESTS, "nineteenth", "tune", "planner_ct")
+    tests = ("second", "rooms", *POOLED_TESTS, "nineteenth", "twentieth", "tune", "planner_ct")
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
-    if args.shield and (not chosen or args.tune or args.planner_ct or args.nineteenth):
+    own_shield = args.tune or args.planner_ct or args.nineteenth or args.twentieth
+    if args.shield and (not chosen or own_shield):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
         ap.error(
-            f"the tests (--second ... {last}, --nineteenth, --tune, --planner-ct) run one at a time"
+            f"the tests (--second ... {last}, --nineteenth, --twentieth, --tune, --planner-ct)"
+            " run one at a time"
         )
     if args.planner_ct:
         if len(args.setups) != 1:
@@ -498,6 +544,9 @@ def main() -> None:
         return
     if args.nineteenth:
         _nineteenth(args.setups)
+        return
+    if args.twentieth:
+        _twentieth(args.setups)
         return
     for test, (rule, table) in POOLED_TESTS.items():
         if getattr(args, test):

@@ -154,3 +154,83 @@ def test_the_shielded_rule_at_its_bounds_by_episode_counts(
         (_rates(757, 30), _rates(*bare)),
     )
     assert got is wins
+
+
+def test_the_twentieth_sets_are_new_seeds_with_the_unmapped_suites() -> None:
+    """Session 21's sets: the third sets' sizes on 2300000-5 and the two unmapped map
+    suites on 2300011 and 2300014, none used before; the rule splits them in two."""
+    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS, "nineteenth")]
+    used = _seeds_to_seventh(*earlier, v.PLANNER_SETS)
+    sets = v.TWENTIETH_SETS
+    seeds = [s.seed for s in sets.values()]
+    assert seeds == [*range(2_300_000, 2_300_006), 2_300_011, 2_300_014]
+    assert set(seeds).isdisjoint(used)
+    assert [s.episodes for s in sets.values()] == [
+        *(s.episodes for s in THIRD_SETS.values()),
+        100,
+        100,
+    ]
+    assert all(s.scenario == name for name, s in sets.items())
+    rule = v.TWENTIETH_RULE
+    assert rule.sets == tuple(sets) and rule.unmapped_sets == v.UNMAPPED_SET_NAMES
+    assert rule.other_sets == tuple(THIRD_SETS)
+
+
+@pytest.mark.parametrize(
+    ("unmapped", "other", "shielded", "wins"),
+    [
+        ((160, 30), (772, 20), (970, 0), True),  # every clause at its bound
+        ((159, 30), (772, 20), (970, 0), False),  # the unmapped suites 4.5 points ahead
+        ((160, 30), (771, 20), (970, 0), False),  # other sets: one success past 1 point
+        ((160, 30), (772, 21), (970, 0), False),  # other sets: one collision past 0.5
+        ((160, 30), (772, 20), (969, 0), False),  # shielded: one success past 1 point
+        ((160, 30), (772, 20), (970, 1), False),  # shielded: one collision more
+        ((200, 0), (800, 0), (1000, 0), True),  # better everywhere
+    ],
+)
+def test_the_unmapped_rule_at_its_bounds_by_episode_counts(
+    unmapped: tuple[int, int], other: tuple[int, int], shielded: tuple[int, int], wins: bool
+) -> None:
+    """The default: the unmapped suites 150 / 40 of 200, the other sets 780 / 16 of 800,
+    behind the shield 980 / 0 of 1000."""
+    got = v.TWENTIETH_RULE.verdict(
+        (_rates(150, 40, 200), _rates(*unmapped, 200)),
+        (_rates(780, 16), _rates(*other)),
+        (_rates(980, 0, 1000), _rates(*shielded, 1000)),
+    )
+    assert got is wins
+
+
+def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--twentieth`` on canned per-set runs (no episode runs): the unmapped and other
+    sets' rates come from the runs without the shield, the shielded floor from the
+    shielded runs, and the verdict is printed."""
+    mod = load_script("default_rule")
+    calls: list[bool] = []
+
+    def canned(names: list[str], sets: tuple[str, ...], table: object, shield: bool, **kw: object):
+        assert table is v.TWENTIETH_SETS and sets == v.TWENTIETH_RULE.sets
+        calls.append(shield)
+        parts = kw.get("parts")
+        assert (parts is None) is shield  # per-set parts only from the bare runs
+        unmapped = {"default": 0.7, "new": 0.3 if shield else 0.8}  # shielded must not count
+        for n in names if isinstance(parts, dict) else ():
+            parts[n] = {
+                k: {
+                    "episodes": 100,
+                    "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else 0.95,
+                    "collision_rate": 0.02,
+                }
+                for k in sets
+            }
+        rates = {n: (0.98, 0.0) if shield else (0.9, 0.02) for n in names}
+        return rates, dict.fromkeys(names, 4)
+
+    monkeypatch.setattr(mod, "_pooled_table", canned)
+    mod._twentieth(["default", "new"])
+    out = capsys.readouterr().out
+    assert calls == [True, False]
+    assert "new without a shield: the unmapped suites 80.0% / 2.0%, the other sets 95.0%" in out
+    assert out.strip().splitlines()[-1] == "new against default: replaces it"

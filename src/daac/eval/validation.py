@@ -20,6 +20,8 @@ shipped ensembles on :data:`FOURTH_SETS` (800 new episodes each). :data:`FIFTH_R
 ("Session 9") tests a new recipe's ensemble, its c_T chosen by :func:`pick_threshold` on
 the second sets, on :data:`FIFTH_SETS`. :data:`PLANNER_RULE` ("Session 10") chooses the
 c_T the default setup runs with behind the global planner, on :data:`PLANNER_SETS`.
+:data:`NINETEENTH_RULE` ("Session 18") judges behind the recovery shield, and
+:data:`TWENTIETH_RULE` ("Session 21") on the unmapped map suites without it.
 """
 
 from __future__ import annotations
@@ -416,6 +418,63 @@ class ShieldedRule:
 
 NINETEENTH_RULE = ShieldedRule()
 """Declared in docs/TRAINING.md ("Session 18: judged behind the shield") before its runs."""
+
+UNMAPPED_SET_NAMES: tuple[str, ...] = ("turtlebot3-world-unmapped", "bookstore-unmapped")
+"""The map suites with obstacles the map lacks, where bare DAAC trails DWA the most."""
+
+TWENTIETH_SETS: dict[str, ValidationSet] = {
+    **_reseeded(THIRD_SETS, 1_800_000),
+    "turtlebot3-world-unmapped": ValidationSet("turtlebot3-world-unmapped", 2_300_011, 100),
+    "bookstore-unmapped": ValidationSet("bookstore-unmapped", 2_300_014, 100),
+}
+"""Session 21's twentieth sets: the third sets' sizes on seeds 2300000-2300005 and the two
+unmapped map suites, 100 pairs each on seeds 2300011 and 2300014 (1,000 episodes)."""
+
+
+@dataclass(frozen=True)
+class UnmappedRule:
+    """Session 21's test (docs/TRAINING.md "Session 21"): a challenger replaces the default
+    only if, without the shield, it has ``margin`` more success pooled over
+    ``unmapped_sets`` and, pooled over the other sets, at most ``bare_slack`` less success
+    and ``bare_collision_slack`` more collisions; and, behind the recovery shield over all
+    ``sets``, no more collisions and at most ``shield_slack`` less success."""
+
+    sets: tuple[str, ...] = tuple(TWENTIETH_SETS)
+    unmapped_sets: tuple[str, ...] = UNMAPPED_SET_NAMES
+    margin: float = 0.05
+    bare_slack: float = 0.01
+    bare_collision_slack: float = 0.005
+    shield_slack: float = 0.01
+
+    @property
+    def other_sets(self) -> tuple[str, ...]:
+        """The sets clause 2 pools: ``sets`` but the unmapped ones."""
+        return tuple(n for n in self.sets if n not in self.unmapped_sets)
+
+    def verdict(
+        self,
+        unmapped: tuple[Rates, Rates],
+        other: tuple[Rates, Rates],
+        shielded: tuple[Rates, Rates],
+    ) -> bool:
+        """True if the challenger replaces the default; each argument is the pair
+        (default's, challenger's) of :func:`pooled` rates: without the shield over
+        ``unmapped_sets``, without it over :attr:`other_sets`, behind it over ``sets``."""
+        (u_d, _), (u_c, _) = unmapped
+        (o_d, oc_d), (o_c, oc_c) = other
+        (s_d, sc_d), (s_c, sc_c) = shielded
+        return (
+            u_c >= u_d + self.margin - EPS
+            and o_c >= o_d - self.bare_slack - EPS
+            and oc_c <= oc_d + self.bare_collision_slack + EPS
+            and sc_c <= sc_d + EPS
+            and s_c >= s_d - self.shield_slack - EPS
+        )
+
+
+TWENTIETH_RULE = UnmappedRule()
+"""Declared in docs/TRAINING.md ("Session 21: the partner among clutter the maps lack")
+before its runs."""
 
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
