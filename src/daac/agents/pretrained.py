@@ -44,9 +44,13 @@ SHIPPED: dict[str, str] = {
     # trained to keep a 5 cm berth (crash_range = radius + BERTH_MARGIN), seeds 1-3 (the
     # three that pass the member test), their mean
     "avoid-partner-berth": "avoid",
-    # the `partner-berths` setup's skill, the default's since session 18: the same recipe's
+    # the `partner-berths` setup's skill, the default's in sessions 18-20: the same recipe's
     # seven networks that pass the member test (seeds 1-7), their mean
     "avoid-partner-berths": "avoid",
+    # the `partner-crops` setup's skill, the default's since session 21: the berth recipe
+    # with a third of its episodes on map crops with unmapped clutter
+    # (fast_avoid_partner_berth_crops), seeds 0-3 (all pass the member test), their mean
+    "avoid-partner-crops": "avoid",
 }
 
 

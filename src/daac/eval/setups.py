@@ -46,8 +46,13 @@ BENCH_ROWS = (
     # the Goal network alone on the planner's waypoints behind the recovery shield: what the
     # declared D_g grid chose (D_g 2 m = the lookahead, so eq. 15 keeps lambda at 0)
     "goal+planner+shield-spin-stop",
+    # the `partner-berths` setup, the default in sessions 18-20: seven networks of the 5 cm
+    # berth by their mean (`daac` is the `partner-crops` setup's since session 21)
+    "daac-partner-berths",
+    "daac-partner-berths+shield-spin-stop",
+    "daac-partner-berths+planner+shield-spin-stop",
     # the `partner-berth` setup, the default in sessions 16-17: three networks of the 5 cm
-    # berth by their mean (`daac` is the `partner-berths` setup's since session 18)
+    # berth by their mean
     "daac-partner-berth",
     "daac-partner-berth+shield-spin-stop",
     "daac-partner-berth+planner+shield-spin-stop",
@@ -120,6 +125,11 @@ PARTNER_BERTHS_C_T: float = 3.0
 # session 18: behind the recovery shield 98.0 / 0.0 pooled against 94.8 / 0.0 at its own
 # c_T 3, bare collisions 10.0 against 9.8 (docs/TRAINING.md "Session 18: result")
 PARTNER_BERTHS_PLANNER_C_T: float = 2.0
+
+# c_T of the "partner-crops" setup: session 21's declared grid {1, ..., 5} on the tuning
+# sets (daac.eval.validation.DEPLOYED_C_T_GRID; 92.6 / 5.2 pooled, docs/TRAINING.md
+# "Session 21: result")
+PARTNER_CROPS_C_T: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -248,6 +258,17 @@ SETUPS: dict[str, Setup] = {
         d_close=PARTNER_D_G,
         planner_c_t=PARTNER_BERTHS_PLANNER_C_T,
     ),
+    # session 21: the berth recipe with a third of its training on real-map crops with
+    # clutter the maps lack (fast_avoid_partner_berth_crops), seeds 0-3 (all pass the member
+    # test), their mean; c_T 3 from the declared grid on the tuning sets, partner-berths'
+    # other constants; chosen on the unmapped map suites without a shield (TWENTIETH_RULE)
+    "partner-crops": Setup(
+        "avoid-partner-crops",
+        k_d=SEEK_K_D,
+        c_t=PARTNER_CROPS_C_T,
+        d_l=SEEK_D_L,
+        d_close=PARTNER_D_G,
+    ),
 }
 # `robust` passed its declared composed validation by 0.6 points (67.3% vs 66.7%, inside a
 # +-7-point interval) but escapes the validation open-corner / three-goals rooms (noise
@@ -272,7 +293,12 @@ SETUPS: dict[str, Setup] = {
 # (98.1% / 0.0% against 97.0% / 0.0% shielded, the map suites 98.5 against 94.0; bare
 # 96.2% / 2.1% against 94.8% / 2.9%; daac.eval.validation.NINETEENTH_RULE,
 # docs/TRAINING.md "Session 18").
-DEFAULT_SETUP = "partner-berths"
+# `partner-crops` replaced `partner-berths` by session 21's test on 1,000 new episodes,
+# declared before its runs (without a shield 85.0% against 77.5% success on the two
+# unmapped map suites, the other sets 94.1% / 3.2% against 94.1% / 4.4%; behind the
+# recovery shield 95.7% / 0.0% against 96.1% / 0.0%; daac.eval.validation.TWENTIETH_RULE,
+# docs/TRAINING.md "Session 21").
+DEFAULT_SETUP = "partner-crops"
 
 
 def setup_named(name: str) -> Setup:
