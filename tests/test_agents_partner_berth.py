@@ -106,23 +106,17 @@ def test_partner_berth_is_the_berth_members_by_their_mean() -> None:
     assert net.combine == "mean" and len(net.members) == 3
 
 
-def test_the_default_is_partner_berths_seven_berth_members_by_their_mean() -> None:
-    """Session 18's verdict as shipped: the default setup is `partner-berths`,
-    `partner-berth`'s constants, and its folder holds `partner-berth`'s three members byte
-    for byte and seeds 4-7 of the same preset, as declared, by their mean."""
+def test_partner_berths_is_seven_berth_members_by_their_mean() -> None:
+    """Session 18's verdict as shipped (the default in sessions 18-20): `partner-berths`
+    has `partner-berth`'s constants, and its folder holds `partner-berth`'s three members
+    byte for byte and seeds 4-7 of the same preset, as declared, by their mean."""
     import json
 
     from daac.agents.checkpoint import load_checkpoint
     from daac.agents.ensemble import ENSEMBLE_META
     from daac.agents.pretrained import weights_path
-    from daac.eval.setups import (
-        DEFAULT_SETUP,
-        PARTNER_BERTHS_C_T,
-        PARTNER_BERTHS_PLANNER_C_T,
-        setup_named,
-    )
+    from daac.eval.setups import PARTNER_BERTHS_C_T, PARTNER_BERTHS_PLANNER_C_T, setup_named
 
-    assert DEFAULT_SETUP == "partner-berths"
     new, old = setup_named("partner-berths"), setup_named("partner-berth")
     assert new.avoid_weights == "avoid-partner-berths" and new.c_t == PARTNER_BERTHS_C_T == 3.0
     assert new.planner_c_t == PARTNER_BERTHS_PLANNER_C_T == 2.0  # session 10's rule on it

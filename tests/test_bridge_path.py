@@ -133,7 +133,7 @@ def test_carrot_round_an_l_shaped_path_and_the_distance_told_near_its_end(
     assert cmd.carrot == pytest.approx((3.0, 3.0)) and cmd.d_g == pytest.approx(
         math.hypot(0.05, 1.5)
     )
-    # 0.6 m of path left: outside D_g (0.5 m, the default `partner-berths`'s), lambda stays
+    # 0.6 m of path left: outside D_g (0.5 m, the default `partner-crops`'s), lambda stays
     _at(bridge, 3.0, 2.4, math.pi / 2, 0.4)
     cmd = bridge.decide(0.4)
     assert cmd.d_g == pytest.approx(0.6) and cmd.lam is not None and cmd.lam > 0.0
@@ -169,7 +169,7 @@ def test_beside_the_end_of_a_path_avoidance_stays_on(nav: Navigator) -> None:
     """Projected onto the path's end (no path left) from 1.2 m beside it, with obstacles
     close all round: told the end's real distance, as a goal there would be, so eq. (15)
     keeps lambda > 0 (told 0 m, it would set lambda to 0 and drive at the end blind).
-    0.4 m past the end, inside D_g (0.5 m, the default `partner-berths`'s), lambda is 0 as it is
+    0.4 m past the end, inside D_g (0.5 m, the default `partner-crops`'s), lambda is 0 as it is
     for a goal there."""
     bridge = NavBridge(nav)
     bridge.on_path([(0.0, 0.0), (3.0, 0.0)], "odom", "odom")

@@ -348,7 +348,7 @@ def test_export_lam_is_eval_s_range_and_for_the_fixed_rule_only(
         (("--rule", "avoid", "--goal-weights", "goal"), ("--goal-weights with --rule avoid",)),
         # the user's Goal network of another action set is the one named, not the setup's
         (("--goal-weights", "goal-spin"),
-         ("--goal-weights: goal-spin drives 8 actions", "avoid-partner-berths another table")),
+         ("--goal-weights: goal-spin drives 8 actions", "avoid-partner-crops another table")),
     ],
 )  # fmt: skip
 def test_export_refuses_weights_its_rule_does_not_run_as_eval_does(

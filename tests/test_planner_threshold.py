@@ -32,7 +32,7 @@ def test_behind_planner_swaps_only_the_threshold() -> None:
     assert moved.behind_planner() == dataclasses.replace(ens, c_t=2.0, planner_c_t=2.0)
 
 
-DEFAULT_C_T = setups_mod.SETUPS[setups_mod.DEFAULT_SETUP].c_t  # 3 (partner-berths)
+DEFAULT_C_T = setups_mod.SETUPS[setups_mod.DEFAULT_SETUP].c_t  # 3 (partner-crops)
 
 
 @pytest.fixture

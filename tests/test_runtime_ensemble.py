@@ -302,21 +302,22 @@ def test_the_robot_bridge_drives_an_ensemble_to_every_goal(
 
 
 @pytest.mark.parametrize(
-    "setup", ["ensemble", "partner", "partner-min", "partner-berth", "partner-berths"]
+    "setup",
+    ["ensemble", "partner", "partner-min", "partner-berth", "partner-berths", "partner-crops"],
 )
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_shipped_ensemble_setup_exports(tmp_path: Path, backend: str, setup: str) -> None:
-    """`daac export --setup ensemble|partner|partner-min|partner-berth|partner-berths`
-    (avoid-seek-ensemble, 3 members; avoid-partner-ensemble, 4; avoid-partner-min, 4 by
-    their minimum; avoid-partner-berth, 3; avoid-partner-berths, the default's, 7): the
-    torch setup's decisions."""
+    """`daac export --setup ensemble|partner|partner-min|partner-berth|partner-berths|
+    partner-crops` (avoid-seek-ensemble, 3 members; avoid-partner-ensemble, 4;
+    avoid-partner-min, 4 by their minimum; avoid-partner-berth, 3; avoid-partner-berths, 7;
+    avoid-partner-crops, the default's, 4): the torch setup's decisions."""
     from daac.cli import main
 
     assert main(["export", "--out", str(tmp_path / "nav"), "--setup", setup]) == 0
     nav = Navigator.load(tmp_path / "nav", backend=backend)
     assert nav.meta["format_version"] == 2
     members = {"ensemble": 3, "partner": 4, "partner-min": 4, "partner-berth": 3}
-    members["partner-berths"] = 7
+    members["partner-berths"], members["partner-crops"] = 7, 4
     assert nav.avoid_members == members[setup]
     scan, goal = random_obs(1000, seed=6)
     composer = make_policy("daac", setup=setup).composer  # type: ignore[attr-defined]

@@ -10,8 +10,9 @@ more behind the shield with recovery actions (``--shield-actions spin-stop``:
 the shield may also stop and turn in place, the policy still picks among
 Table 1's five). No training; about 17 CPU s once numba's kernels are cached.
 The composed policies use the default composition setup
-(``daac.eval.factory.SETUPS``, ``partner-berths``): the shipped goal network and seven
-``fast_avoid_partner_berth`` seeds answered by their mean (docs/TRAINING.md, "Session 18").
+(``daac.eval.factory.SETUPS``, ``partner-crops``): the shipped goal network and four
+``fast_avoid_partner_berth_crops`` seeds answered by their mean (docs/TRAINING.md,
+"Session 21").
 """
 
 from __future__ import annotations

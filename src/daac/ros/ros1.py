@@ -15,7 +15,7 @@ rospy glue.
 Private parameters (``_name:=value`` on the command line, or a launch file):
 
     navigator      folder written by `daac export` (default: export the shipped
-                   default setup, partner-berths, once, which needs torch)
+                   default setup, partner-crops, once, which needs torch)
     backend        auto | numpy | onnxruntime
     rate           decisions per second (default 1 / the export's dt = 5)
     watchdog_rate  staleness checks per second (20)

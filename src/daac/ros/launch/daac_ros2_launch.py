@@ -18,7 +18,7 @@ from launch.substitutions import LaunchConfiguration
 ARGS = {
     "navigator": (
         "default",
-        "folder written by `daac export` (default: the shipped default setup, partner-berths)",
+        "folder written by `daac export` (default: the shipped default setup, partner-crops)",
     ),
     "backend": ("auto", "auto | numpy | onnxruntime"),
     "scan": ("scan", "sensor_msgs/LaserScan topic"),
