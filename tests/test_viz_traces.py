@@ -55,6 +55,18 @@ def test_trajectories_png(tmp_path: Path, corner: list[EpisodeResult]) -> None:
     assert [p.name for p in tmp_path.glob("*.png.*")] == []  # no temp files left
 
 
+def test_repeated_outcomes_are_one_legend_entry(corner: list[EpisodeResult]) -> None:
+    """Three draws of one outcome, then another: two entries with their counts, not four
+    (ten noise seeds each of Fig. 8 made a legend of 21 lines that covered the plot)."""
+    from daac.viz.trajectories import trajectory_figure
+
+    daac, _qd, seek = corner
+    fig = trajectory_figure([daac, daac, daac, seek])
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    first, last = trajectory_labels([daac, seek])
+    assert texts == [f"{first} x 3", last, "start (heading)"]
+
+
 def test_trajectories_on_a_map(tmp_path: Path) -> None:
     (r,) = run_episodes("turtlebot3-tour", Seeker(), episodes=1, record=True)
     assert _is_png(plot_trajectories(r, tmp_path / "map.png"))

@@ -123,6 +123,7 @@ def trajectory_figure(
     handles.append(
         Line2D([], [], marker="o", mfc="white", mec="k", ls="none", label="start (heading)")
     )
+    handles = _grouped(handles[:-1]) + handles[-1:]  # the start's entry stays last
     handles += unmapped  # what orange means, when the map lacks any obstacle
 
     pts = np.vstack([t.pose[:, :2] for t in trs] + [first.goals.reshape(-1, 2)])
@@ -138,6 +139,23 @@ def trajectory_figure(
     ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
     fig.tight_layout()
     return fig
+
+
+def _grouped(handles: list[Artist]) -> list[Artist]:
+    """One legend entry per run of equal labels, "label x N" in the run's first style: ten
+    noise seeds of one outcome are one line of the legend, not ten that cover the plot."""
+    out: list[Artist] = []
+    runs: list[int] = []
+    for h in handles:
+        if out and h.get_label() == out[-1].get_label():
+            runs[-1] += 1
+        else:
+            out.append(h)
+            runs.append(1)
+    for h, n in zip(out, runs, strict=True):
+        if n > 1:
+            h.set_label(f"{h.get_label()} x {n}")
+    return out
 
 
 def trajectory_labels(traces: Sequence[Any]) -> list[str]:
