@@ -441,6 +441,13 @@ bare DAAC crashes on in ``bookstore-unmapped`` (docs/RESULTS.md "Session 19"), w
 rooms kept as the floor session 12's half-and-half lost. Same lidar, 5 cm berth,
 targets, reward, network and budget (session 21)."""
 
+FAST_AVOID_PARTNER_CROPS_HALF = dataclasses.replace(
+    FAST_AVOID_PARTNER_BERTH_CROPS,
+    env_kwargs={**FAST_AVOID_PARTNER_BERTH_CROPS.env_kwargs, "scenario": "partner-crops-half"},
+)
+"""fast_avoid_partner_berth_crops with half its episodes on the cluttered map crops, not a
+third (``partner-crops-half``): session 21's second look. Everything else is the same."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -481,6 +488,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner_berth": FAST_AVOID_PARTNER_BERTH,
     "fast_avoid_partner_wide_berth": FAST_AVOID_PARTNER_WIDE_BERTH,
     "fast_avoid_partner_berth_crops": FAST_AVOID_PARTNER_BERTH_CROPS,
+    "fast_avoid_partner_crops_half": FAST_AVOID_PARTNER_CROPS_HALF,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

@@ -476,6 +476,14 @@ TWENTIETH_RULE = UnmappedRule()
 """Declared in docs/TRAINING.md ("Session 21: the partner among clutter the maps lack")
 before its runs."""
 
+TWENTY_FIRST_SETS: dict[str, ValidationSet] = _reseeded(TWENTIETH_SETS, 100_000)
+"""Session 21's second sets: the twentieth sets' sizes on seeds 2400000-2400005, 2400011
+and 2400014."""
+
+TWENTY_FIRST_RULE = UnmappedRule(sets=tuple(TWENTY_FIRST_SETS))
+"""Declared in docs/TRAINING.md ("Session 21, rule 2") before its runs: rule 1's clauses
+on the twenty-first sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),

@@ -367,6 +367,12 @@ def PartnerCrops(**kw: object) -> Mixture:
     return Mixture(**{**defaults, "weights": (2.0, 1.0), **kw})  # type: ignore[arg-type]
 
 
+def PartnerCropsHalf(**kw: object) -> Mixture:
+    """Half ``cluttered-dense`` rooms, half ``crops-unmapped`` (session 21, rule 2)."""
+    defaults = {"name": "partner-crops-half", "parts": ("cluttered-dense", "crops-unmapped")}
+    return Mixture(**{**defaults, "weights": (1.0, 1.0), **kw})  # type: ignore[arg-type]
+
+
 GENERATED: dict[str, Callable[..., Scenario]] = {
     "goal-training": GoalTraining,
     "avoid-training": AvoidTraining,
@@ -380,6 +386,7 @@ GENERATED: dict[str, Callable[..., Scenario]] = {
     "partner-worlds": Mixture,
     "crops-unmapped": CropsUnmapped,
     "partner-crops": PartnerCrops,
+    "partner-crops-half": PartnerCropsHalf,
 }
 
 
