@@ -60,6 +60,9 @@ with 5 points more bare success on the unmapped suites, at most 1 point less bar
 and 0.5 points more bare collisions on the other sets, and behind the shield no more
 collisions and at most 1 point less success.
 
+``--twenty-first``: session 21's rule 2, the same clauses on ``TWENTY_FIRST_SETS`` (the
+twentieth sets' sizes on seeds 2400000-5, 2400011 and 2400014).
+
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
 ``PLANNER_C_T_GRID`` on ``PLANNER_SETS`` (the two map suites and their unmapped twins,
@@ -99,9 +102,12 @@ from daac.eval.validation import (
     THIRD_SETS,
     TWENTIETH_RULE,
     TWENTIETH_SETS,
+    TWENTY_FIRST_RULE,
+    TWENTY_FIRST_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
+    UnmappedRule,
     ValidationSet,
     k_d_look_grid,
     mean_success,
@@ -444,16 +450,20 @@ def _nineteenth(setups: list[str]) -> None:
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
-def _twentieth(setups: list[str]) -> None:
-    """Session 21's test (``TWENTIETH_RULE``): each setup behind the recovery shield, then
-    without it, on the twentieth sets; each challenger's verdict against the first."""
-    rule = TWENTIETH_RULE
+def _twentieth(
+    setups: list[str],
+    rule: UnmappedRule = TWENTIETH_RULE,
+    table: dict[str, ValidationSet] = TWENTIETH_SETS,
+) -> None:
+    """Session 21's test (``TWENTIETH_RULE``, and rule 2's ``TWENTY_FIRST_RULE`` on its
+    own sets): each setup behind the recovery shield, then without it, on ``table``; each
+    challenger's verdict against the first."""
     runs: dict[bool, dict[str, tuple[float, float]]] = {}
     parts: dict[str, dict[str, Any]] = {}
     for shield in (True, False):
         print(f"DAAC {'behind the recovery shield' if shield else 'without a shield'}:")
         runs[shield], _ = _pooled_table(
-            setups, rule.sets, TWENTIETH_SETS, shield, show_members=True,
+            setups, rule.sets, table, shield, show_members=True,
             parts=None if shield else parts, note=False,
         )  # fmt: skip
         print()
@@ -519,17 +529,23 @@ def main() -> None:
     ap.add_argument(
         "--twentieth", action="store_true", help="20th sets: session 21's unmapped-suite test"
     )
+    ap.add_argument("--twenty-first", action="store_true", help="21st sets: session 21's rule 2")
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
-    tests = ("second", "rooms", *POOLED_TESTS, "nineteenth", "twentieth", "tune", "planner_ct")
+    tests = (
+        *("second", "rooms", *POOLED_TESTS, "nineteenth", "twentieth", "twenty_first"),
+        *("tune", "planner_ct"),
+    )
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
     own_shield = args.tune or args.planner_ct or args.nineteenth or args.twentieth
+    own_shield = own_shield or args.twenty_first
     if args.shield and (not chosen or own_shield):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
         ap.error(
-            f"the tests (--second ... {last}, --nineteenth, --twentieth, --tune, --planner-ct)"
+            f"the tests (--second ... {last}, --nineteenth, --twentieth, --twenty-first, --tune,"
+            " --planner-ct)"
             " run one at a time"
         )
     if args.planner_ct:
@@ -547,6 +563,9 @@ def main() -> None:
         return
     if args.twentieth:
         _twentieth(args.setups)
+        return
+    if args.twenty_first:
+        _twentieth(args.setups, TWENTY_FIRST_RULE, TWENTY_FIRST_SETS)
         return
     for test, (rule, table) in POOLED_TESTS.items():
         if getattr(args, test):

@@ -3,6 +3,7 @@ the recipe that trains in it (session 21)."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -102,3 +103,15 @@ def test_a_picture_draws_bare_edges_beside_shapes() -> None:
     draw_world(ax, World(obstacles=(Box((0.0, 0.0), (0.2, 0.2), 0.0),), edges=((1, 2, 3, 2),)))
     drawn = [(tuple(line.get_xdata()), tuple(line.get_ydata())) for line in ax.lines]
     assert ((1.0, 3.0), (2.0, 2.0)) in drawn
+
+
+def test_rule_2_trains_half_and_half_otherwise_as_rule_1() -> None:
+    sc = load_scenario("partner-crops-half")
+    assert isinstance(sc, Mixture) and sc.parts == ("cluttered-dense", "crops-unmapped")
+    np.testing.assert_allclose(sc.probabilities, [0.5, 0.5])
+    half, third = (
+        PRESETS["fast_avoid_partner_crops_half"],
+        PRESETS["fast_avoid_partner_berth_crops"],
+    )
+    assert half.env_kwargs == {**third.env_kwargs, "scenario": "partner-crops-half"}
+    assert dataclasses.replace(half, env_kwargs=third.env_kwargs) == third

@@ -234,3 +234,29 @@ def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
     assert calls == [True, False]
     assert "new without a shield: the unmapped suites 80.0% / 2.0%, the other sets 95.0%" in out
     assert out.strip().splitlines()[-1] == "new against default: replaces it"
+
+
+def test_the_twenty_first_sets_are_the_twentieth_on_new_seeds_with_its_clauses() -> None:
+    """Session 21's rule 2: the twentieth sets' sizes on 2400000-5, 2400011 and 2400014,
+    none used before (the twentieth's included), judged by rule 1's clauses."""
+    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS, "nineteenth")]
+    used = _seeds_to_seventh(*earlier, v.PLANNER_SETS, v.TWENTIETH_SETS)
+    sets = v.TWENTY_FIRST_SETS
+    assert [s.seed for s in sets.values()] == [*range(2_400_000, 2_400_006), 2_400_011, 2_400_014]
+    assert set(s.seed for s in sets.values()).isdisjoint(used)
+    assert [(n, s.episodes) for n, s in sets.items()] == [
+        (n, s.episodes) for n, s in v.TWENTIETH_SETS.items()
+    ]
+    assert replace(v.TWENTIETH_RULE, sets=tuple(sets)) == v.TWENTY_FIRST_RULE
+
+
+def test_twenty_first_runs_rule_2_on_its_own_sets(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--twenty-first`` runs the twentieth test's code with rule 2 and its sets."""
+    import sys
+
+    mod = load_script("default_rule")
+    seen: list[object] = []
+    monkeypatch.setattr(mod, "_twentieth", lambda setups, *rest: seen.append((setups, *rest)))
+    monkeypatch.setattr(sys, "argv", ["default_rule.py", "--twenty-first", "a", "b"])
+    mod.main()
+    assert seen == [(["a", "b"], v.TWENTY_FIRST_RULE, v.TWENTY_FIRST_SETS)]
