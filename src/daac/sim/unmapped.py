@@ -152,7 +152,7 @@ def enclosing_disc(o: Obstacle) -> tuple[np.ndarray, float]:
     return c, float(np.hypot(*(v - c).T).max())
 
 
-def candidate_shape(cfg: UnmappedConfig, rng: np.random.Generator) -> tuple[str, tuple[float, ...]]:
+def _candidate(cfg: UnmappedConfig, rng: np.random.Generator) -> tuple[str, tuple[float, ...]]:
     """One shape's kind and parameters: ("circle", (r,)) or ("box", (w, h, yaw))."""
     if rng.random() < cfg.box_fraction:
         w, h = rng.uniform(*cfg.box_size, size=2)
@@ -171,7 +171,7 @@ def place_clutter(
     placed: list[tuple[np.ndarray, float, Obstacle]] = []
     for _ in range(count):
         for _try in range(cfg.tries):
-            kind, p = candidate_shape(cfg, rng)
+            kind, p = _candidate(cfg, rng)
             reach = p[0] if kind == "circle" else 0.5 * math.hypot(p[0], p[1])
             cells = field.cells_with(reach + gap + field.res * math.sqrt(0.5))
             if len(cells) == 0:
