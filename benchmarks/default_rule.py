@@ -422,19 +422,29 @@ def _planner_ct(setup: str) -> None:
         print(f"the new planner_c_t of {setup}: {chosen:g}")
 
 
-def _nineteenth(setups: list[str]) -> None:
-    """Session 18's test (``NINETEENTH_RULE``): each setup behind the recovery shield, then
-    without it, on the nineteenth sets; each challenger's verdict against the first."""
-    rule = NINETEENTH_RULE
+def _both_ways(
+    setups: list[str], sets: tuple[str, ...], table: dict[str, ValidationSet], parts_of: bool
+) -> tuple[dict[bool, dict[str, tuple[float, float]]], dict[str, dict[str, Any]]]:
+    """Each setup behind the recovery shield, then without it, on ``sets`` of ``table``
+    (one table each): the pooled rates by shield, and the per-set summaries of the runs
+    with the shield if ``parts_of`` else of those without it."""
     runs: dict[bool, dict[str, tuple[float, float]]] = {}
     parts: dict[str, dict[str, Any]] = {}
     for shield in (True, False):
         print(f"DAAC {'behind the recovery shield' if shield else 'without a shield'}:")
         runs[shield], _ = _pooled_table(
-            setups, rule.sets, NINETEENTH_SETS, shield, show_members=True,
-            parts=parts if shield else None, note=False,
+            setups, sets, table, shield, show_members=True,
+            parts=parts if shield == parts_of else None, note=False,
         )  # fmt: skip
         print()
+    return runs, parts
+
+
+def _nineteenth(setups: list[str]) -> None:
+    """Session 18's test (``NINETEENTH_RULE``): each setup behind the recovery shield, then
+    without it, on the nineteenth sets; each challenger's verdict against the first."""
+    rule = NINETEENTH_RULE
+    runs, parts = _both_ways(setups, rule.sets, NINETEENTH_SETS, parts_of=True)
     maps = {n: pooled({k: parts[n][k] for k in rule.map_sets}) for n in setups}
     for n in setups:
         print(f"{n}: the map suites behind the shield {maps[n][0]:.1%} / {maps[n][1]:.1%}")
@@ -458,15 +468,7 @@ def _twentieth(
     """Session 21's test (``TWENTIETH_RULE``, and rule 2's ``TWENTY_FIRST_RULE`` on its
     own sets): each setup behind the recovery shield, then without it, on ``table``; each
     challenger's verdict against the first."""
-    runs: dict[bool, dict[str, tuple[float, float]]] = {}
-    parts: dict[str, dict[str, Any]] = {}
-    for shield in (True, False):
-        print(f"DAAC {'behind the recovery shield' if shield else 'without a shield'}:")
-        runs[shield], _ = _pooled_table(
-            setups, rule.sets, table, shield, show_members=True,
-            parts=None if shield else parts, note=False,
-        )  # fmt: skip
-        print()
+    runs, parts = _both_ways(setups, rule.sets, table, parts_of=False)
     unmapped = {n: pooled({k: parts[n][k] for k in rule.unmapped_sets}) for n in setups}
     other = {n: pooled({k: parts[n][k] for k in rule.other_sets}) for n in setups}
     for n in setups:
