@@ -366,6 +366,27 @@ def test_the_dqn_runs_own_arrays_and_torch_rng_state_are_checked_too(
     one_line_error(_resume(capsys, run, "dqn"), NOT_FIT, needle)
 
 
+@pytest.mark.parametrize(
+    ("edit", "needle"),
+    [
+        (_drop("rng.torch"), "tensor 'rng.torch' is missing"),
+        (_cast("rng.torch", torch.float32), "tensor 'rng.torch': RNG state must be"),
+    ],
+    ids=["rng-missing", "rng-float"],
+)
+def test_the_pqn_runs_torch_rng_state_is_checked_as_the_dqns(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    runs: dict[str, Path],
+    edit: Callable[[dict], dict],
+    needle: str,
+) -> None:
+    """PQN restores through the DQN's LoadedState.restore, so its RNG state gets the same
+    one error."""
+    run = _retensored(runs["pqn"], tmp_path / "run", edit)
+    one_line_error(_resume(capsys, run, "pqn"), NOT_FIT, needle)
+
+
 # -- Navigator.load: weights arrays that are not weights ----------------------------------
 
 

@@ -52,11 +52,8 @@ from daac.agents.checkpoint import (
     atomic_write_bytes,
     atomic_write_json,
     flatten_optimizer_state,
-    load_training_state,
     model_tensors,
     read_json,
-    restore_module,
-    restore_optimizer,
     save_training_state,
 )
 from daac.agents.config import DQNConfig
@@ -68,6 +65,7 @@ from daac.agents.quality import EVAL_SEED_BASE, greedy_episodes, passes
 from daac.agents.run_output import write_outputs
 from daac.agents.runlog import EPISODE_FIELDS, git_commit, versions
 from daac.agents.seeker import WaypointSeeker, load_seeker, poses
+from daac.agents.state import LoadedState
 from daac.agents.vecenv import action_table, make_vector_env, obs_shape
 from daac.errors import DaacInputError
 
@@ -246,7 +244,8 @@ class _PQN:
             raise DaacInputError(
                 f"config differs from the run being resumed in {changed}", file=path
             )
-        tensors, arrays, meta = load_training_state(self.state_dir)
+        state = LoadedState.read(self.state_dir)
+        arrays, meta = state.arrays, state.meta
         file = self.state_dir / "state.json"  # its JSON fields first, each checked
         fields.restore_rng(self.rng, meta.get("numpy_rng"), file)
         c = fields.section(meta, "counters", file)
@@ -255,15 +254,7 @@ class _PQN:
         self.wall_before = fields.real(c, "wall_time", file, prefix="counters.", lo=0.0)
         # strict JSON holds an infinite path ratio as null
         self.last_eval = fields.reals(c, "last_eval", file, prefix="counters.", null=math.inf)
-        tensors_file = self.state_dir / str(meta["tensors"]["file"])  # checked when read
-        restore_module(self.model, tensors, "model", tensors_file)
-        if "optimizer" not in meta:
-            raise fields.misfit(KeyError("optimizer"), file)
-        restore_optimizer(self.opt, tensors, meta["optimizer"], tensors_file, file)
-        try:
-            torch.set_rng_state(tensors["rng.torch"])
-        except (RuntimeError, KeyError, ValueError, TypeError) as exc:
-            raise fields.misfit(exc, file) from None
+        state.restore({"model": self.model}, self.opt, {})  # then the torch RNG state
         recent = arrays.get("recent")
         if not isinstance(recent, np.ndarray) or recent.ndim != 1 or recent.dtype.kind != "f":
             raise fields.misfit(
