@@ -61,7 +61,9 @@ and 0.5 points more bare collisions on the other sets, and behind the shield no 
 collisions and at most 1 point less success.
 
 ``--twenty-first``: session 21's rule 2, the same clauses on ``TWENTY_FIRST_SETS`` (the
-twentieth sets' sizes on seeds 2400000-5, 2400011 and 2400014).
+twentieth sets' sizes on seeds 2400000-5, 2400011 and 2400014); ``--twenty-second``:
+session 22's look, the same clauses on ``TWENTY_SECOND_SETS`` (seeds 2600000-5, 2600011
+and 2600014). These three are ``UNMAPPED_TESTS``.
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -104,6 +106,8 @@ from daac.eval.validation import (
     TWENTIETH_SETS,
     TWENTY_FIRST_RULE,
     TWENTY_FIRST_SETS,
+    TWENTY_SECOND_RULE,
+    TWENTY_SECOND_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
@@ -510,6 +514,11 @@ POOLED_TESTS: dict[str, tuple[ThirdRule, dict[str, ValidationSet]]] = {
     test: (getattr(validation, f"{test.upper()}_RULE"), getattr(validation, f"{test.upper()}_SETS"))
     for test in WHAT  # the tests judged by the third rule's clauses
 }
+UNMAPPED_TESTS: dict[str, tuple[str, UnmappedRule, dict[str, ValidationSet]]] = {
+    "twentieth": ("20th sets: session 21's unmapped-suite test", TWENTIETH_RULE, TWENTIETH_SETS),
+    "twenty_first": ("21st sets: session 21's rule 2", TWENTY_FIRST_RULE, TWENTY_FIRST_SETS),
+    "twenty_second": ("22nd sets: session 22's look", TWENTY_SECOND_RULE, TWENTY_SECOND_SETS),
+}  # the tests judged by session 21's clauses (UnmappedRule)
 
 
 def main() -> None:
@@ -528,27 +537,24 @@ def main() -> None:
     ap.add_argument(
         "--nineteenth", action="store_true", help="19th sets: session 18's test behind the shield"
     )
-    ap.add_argument(
-        "--twentieth", action="store_true", help="20th sets: session 21's unmapped-suite test"
-    )
-    ap.add_argument("--twenty-first", action="store_true", help="21st sets: session 21's rule 2")
+    for test, (what, _, _) in UNMAPPED_TESTS.items():
+        ap.add_argument(f"--{test.replace('_', '-')}", action="store_true", help=what)
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
     tests = (
-        *("second", "rooms", *POOLED_TESTS, "nineteenth", "twentieth", "twenty_first"),
+        *("second", "rooms", *POOLED_TESTS, "nineteenth", *UNMAPPED_TESTS),
         *("tune", "planner_ct"),
     )
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
-    own_shield = args.tune or args.planner_ct or args.nineteenth or args.twentieth
-    own_shield = own_shield or args.twenty_first
+    own_shield = args.tune or args.planner_ct or args.nineteenth
+    own_shield = own_shield or any(getattr(args, t) for t in UNMAPPED_TESTS)
     if args.shield and (not chosen or own_shield):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
         ap.error(
-            f"the tests (--second ... {last}, --nineteenth, --twentieth, --twenty-first, --tune,"
-            " --planner-ct)"
-            " run one at a time"
+            f"the tests (--second ... {last}, --nineteenth, --twentieth ... --twenty-second,"
+            " --tune, --planner-ct) run one at a time"
         )
     if args.planner_ct:
         if len(args.setups) != 1:
@@ -563,12 +569,10 @@ def main() -> None:
     if args.nineteenth:
         _nineteenth(args.setups)
         return
-    if args.twentieth:
-        _twentieth(args.setups)
-        return
-    if args.twenty_first:
-        _twentieth(args.setups, TWENTY_FIRST_RULE, TWENTY_FIRST_SETS)
-        return
+    for test, (_, unmapped_rule, unmapped_sets) in UNMAPPED_TESTS.items():
+        if getattr(args, test):
+            _twentieth(args.setups, unmapped_rule, unmapped_sets)
+            return
     for test, (rule, table) in POOLED_TESTS.items():
         if getattr(args, test):
             _third(args.setups, args.shield, rule, table)

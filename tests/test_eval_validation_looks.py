@@ -236,27 +236,40 @@ def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
     assert out.strip().splitlines()[-1] == "new against default: replaces it"
 
 
-def test_the_twenty_first_sets_are_the_twentieth_on_new_seeds_with_its_clauses() -> None:
-    """Session 21's rule 2: the twentieth sets' sizes on 2400000-5, 2400011 and 2400014,
-    none used before (the twentieth's included), judged by rule 1's clauses."""
-    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS, "nineteenth")]
+@pytest.mark.parametrize(
+    ("name", "start", "before"),
+    [("twenty_first", 2_400_000, ()), ("twenty_second", 2_600_000, ("twenty_first",))],
+)
+def test_the_later_unmapped_sets_are_the_twentieth_on_new_seeds_with_its_clauses(
+    name: str, start: int, before: tuple[str, ...]
+) -> None:
+    """Session 21's rule 2 and session 22's look: the twentieth sets' sizes on new seeds
+    (START-START+5, START+11 and START+14), none used before (the twentieth's and each
+    earlier look's included), judged by rule 1's clauses."""
+    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS, "nineteenth", *before)]
     used = _seeds_to_seventh(*earlier, v.PLANNER_SETS, v.TWENTIETH_SETS)
-    sets = v.TWENTY_FIRST_SETS
-    assert [s.seed for s in sets.values()] == [*range(2_400_000, 2_400_006), 2_400_011, 2_400_014]
+    sets = getattr(v, f"{name.upper()}_SETS")
+    assert [s.seed for s in sets.values()] == [*range(start, start + 6), start + 11, start + 14]
     assert set(s.seed for s in sets.values()).isdisjoint(used)
     assert [(n, s.episodes) for n, s in sets.items()] == [
         (n, s.episodes) for n, s in v.TWENTIETH_SETS.items()
     ]
-    assert replace(v.TWENTIETH_RULE, sets=tuple(sets)) == v.TWENTY_FIRST_RULE
+    assert replace(v.TWENTIETH_RULE, sets=tuple(sets)) == getattr(v, f"{name.upper()}_RULE")
 
 
-def test_twenty_first_runs_rule_2_on_its_own_sets(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``--twenty-first`` runs the twentieth test's code with rule 2 and its sets."""
+@pytest.mark.parametrize("name", ["twentieth", "twenty_first", "twenty_second"])
+def test_each_unmapped_flag_runs_the_twentieth_code_with_its_rule_and_sets(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--twentieth``, ``--twenty-first`` and ``--twenty-second`` run the twentieth test's
+    code with their own rule and sets."""
     import sys
 
     mod = load_script("default_rule")
     seen: list[object] = []
     monkeypatch.setattr(mod, "_twentieth", lambda setups, *rest: seen.append((setups, *rest)))
-    monkeypatch.setattr(sys, "argv", ["default_rule.py", "--twenty-first", "a", "b"])
+    flag = f"--{name.replace('_', '-')}"
+    monkeypatch.setattr(sys, "argv", ["default_rule.py", flag, "a", "b"])
     mod.main()
-    assert seen == [(["a", "b"], v.TWENTY_FIRST_RULE, v.TWENTY_FIRST_SETS)]
+    rule, sets = getattr(v, f"{name.upper()}_RULE"), getattr(v, f"{name.upper()}_SETS")
+    assert seen == [(["a", "b"], rule, sets)]

@@ -484,6 +484,14 @@ TWENTY_FIRST_RULE = UnmappedRule(sets=tuple(TWENTY_FIRST_SETS))
 """Declared in docs/TRAINING.md ("Session 21, rule 2") before its runs: rule 1's clauses
 on the twenty-first sets."""
 
+TWENTY_SECOND_SETS: dict[str, ValidationSet] = _reseeded(TWENTIETH_SETS, 300_000)
+"""Session 22's sets: the twentieth sets' sizes on seeds 2600000-2600005, 2600011 and
+2600014 (2500000 went to session 21's 300-pair benchmark runs)."""
+
+TWENTY_SECOND_RULE = UnmappedRule(sets=tuple(TWENTY_SECOND_SETS))
+"""Declared in docs/TRAINING.md ("Session 22") before its runs: session 21's clauses on the
+twenty-second sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
