@@ -63,7 +63,8 @@ collisions and at most 1 point less success.
 ``--twenty-first``: session 21's rule 2, the same clauses on ``TWENTY_FIRST_SETS`` (the
 twentieth sets' sizes on seeds 2400000-5, 2400011 and 2400014); ``--twenty-second``:
 session 22's look, the same clauses on ``TWENTY_SECOND_SETS`` (seeds 2600000-5, 2600011
-and 2600014). These three are ``UNMAPPED_TESTS``.
+and 2600014); ``--twenty-third``: its rule 2 on ``TWENTY_THIRD_SETS`` (2800000-5, 2800011
+and 2800014). These four are ``UNMAPPED_TESTS``.
 
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
@@ -108,6 +109,8 @@ from daac.eval.validation import (
     TWENTY_FIRST_SETS,
     TWENTY_SECOND_RULE,
     TWENTY_SECOND_SETS,
+    TWENTY_THIRD_RULE,
+    TWENTY_THIRD_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
     ThirdRule,
@@ -125,19 +128,21 @@ TIE: float = 0.01  # --second: challengers within this of the best pooled succes
 ROOM_TIE: float = 0.02  # --rooms: within this of the best summed room success tie
 
 
-NUMBERS = ("c_t", "k_d", "d_close", "planner_c_t")  # the constants a name may override
+NUMBERS = ("c_t", "k_d", "d_close", "d_l", "planner_c_t")  # the constants a name may override
 
 
 def _setup(name: str) -> Any:
     """``seek`` -> the named setup; ``seek:W`` / ``seek:avoid=W`` -> it with Avoidance
     network ``W``; ``seek:goal=W`` -> it with Goal network ``W``; ``seek:avoid=W,c_t=4``
-    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close``, ``planner_c_t`` likewise).
+    -> also with eq. (16)'s c_T = 4 (``k_d``, ``d_close``, eq. (18)'s ``d_l`` and
+    ``planner_c_t`` likewise).
 
     Parts are split only at a ``,`` that starts another ``KEY=`` (avoid, goal, c_t, k_d,
-    d_close, planner_c_t), so a path may hold commas (``seek:avoid=runs/a,b/model,c_t=4``). A value
-    in quotes (``avoid="runs/x,c_t=1"`` or ``'...'``) is taken as written, for a path
-    holding ``,KEY=`` itself. Anything else (``,c_x=4``, an empty value, an unclosed
-    quote) is one SystemExit naming the part, and for a typo the nearest key."""
+    d_close, d_l, planner_c_t), so a path may hold commas
+    (``seek:avoid=runs/a,b/model,c_t=4``). A value in quotes (``avoid="runs/x,c_t=1"`` or
+    ``'...'``) is taken as written, for a path holding ``,KEY=`` itself. Anything else
+    (``,c_x=4``, an empty value, an unclosed quote) is one SystemExit naming the part,
+    and for a typo the nearest key."""
     import difflib
 
     if ":" not in name:
@@ -518,6 +523,7 @@ UNMAPPED_TESTS: dict[str, tuple[str, UnmappedRule, dict[str, ValidationSet]]] = 
     "twentieth": ("20th sets: session 21's unmapped-suite test", TWENTIETH_RULE, TWENTIETH_SETS),
     "twenty_first": ("21st sets: session 21's rule 2", TWENTY_FIRST_RULE, TWENTY_FIRST_SETS),
     "twenty_second": ("22nd sets: session 22's look", TWENTY_SECOND_RULE, TWENTY_SECOND_SETS),
+    "twenty_third": ("23rd sets: session 22's rule 2", TWENTY_THIRD_RULE, TWENTY_THIRD_SETS),
 }  # the tests judged by session 21's clauses (UnmappedRule)
 
 
@@ -553,7 +559,7 @@ def main() -> None:
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
         ap.error(
-            f"the tests (--second ... {last}, --nineteenth, --twentieth ... --twenty-second,"
+            f"the tests (--second ... {last}, --nineteenth, --twentieth ... --twenty-third,"
             " --tune, --planner-ct) run one at a time"
         )
     if args.planner_ct:

@@ -115,3 +115,22 @@ def test_rule_2_trains_half_and_half_otherwise_as_rule_1() -> None:
     )
     assert half.env_kwargs == {**third.env_kwargs, "scenario": "partner-crops-half"}
     assert dataclasses.replace(half, env_kwargs=third.env_kwargs) == third
+
+
+def test_session_22s_long_lidar_recipe_is_rule_1s_on_a_3_m_lidar() -> None:
+    """``fast_avoid_partner_crops_long``: partner-crops' recipe, its lidar cut at 3 m, not
+    eq. (18)'s 2 m; its env's scans then read up to 3 m."""
+    long, third = (
+        PRESETS["fast_avoid_partner_crops_long"],
+        PRESETS["fast_avoid_partner_berth_crops"],
+    )
+    assert third.env_kwargs["lidar_range"] == 2.0
+    assert long.env_kwargs == {**third.env_kwargs, "lidar_range": 3.0}
+    assert dataclasses.replace(long, env_kwargs=third.env_kwargs) == third
+    env = gym.make(AVOID_ENV_ID, **long.env_kwargs)
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space.high.max() == pytest.approx(3.0)
+        assert obs.max() <= 3.0 + 1e-6
+    finally:
+        env.close()

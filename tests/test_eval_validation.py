@@ -312,6 +312,7 @@ def test_default_rule_names_a_setup_with_other_constants() -> None:
     assert mod._setup("seek:avoid-robust").avoid_weights == "avoid-robust"
     assert mod._setup("seek:c_t=6").c_t == 6.0
     assert mod._setup("seek:avoid-robust,c_t=6").avoid_weights == "avoid-robust"
+    assert mod._setup("seek:avoid=runs/k3,d_l=3").d_l == 3.0  # eq. (18)'s clip too
     with pytest.raises(SystemExit, match="c_x=4"):
         mod._setup("seek:c_t=4,c_x=4")
     with pytest.raises(SystemExit, match="'k_d=fast': 'fast' is not a number"):

@@ -238,7 +238,11 @@ def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
 
 @pytest.mark.parametrize(
     ("name", "start", "before"),
-    [("twenty_first", 2_400_000, ()), ("twenty_second", 2_600_000, ("twenty_first",))],
+    [
+        ("twenty_first", 2_400_000, ()),
+        ("twenty_second", 2_600_000, ("twenty_first",)),
+        ("twenty_third", 2_800_000, ("twenty_first", "twenty_second")),
+    ],
 )
 def test_the_later_unmapped_sets_are_the_twentieth_on_new_seeds_with_its_clauses(
     name: str, start: int, before: tuple[str, ...]
@@ -257,12 +261,12 @@ def test_the_later_unmapped_sets_are_the_twentieth_on_new_seeds_with_its_clauses
     assert replace(v.TWENTIETH_RULE, sets=tuple(sets)) == getattr(v, f"{name.upper()}_RULE")
 
 
-@pytest.mark.parametrize("name", ["twentieth", "twenty_first", "twenty_second"])
+@pytest.mark.parametrize("name", ["twentieth", "twenty_first", "twenty_second", "twenty_third"])
 def test_each_unmapped_flag_runs_the_twentieth_code_with_its_rule_and_sets(
     name: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """``--twentieth``, ``--twenty-first`` and ``--twenty-second`` run the twentieth test's
-    code with their own rule and sets."""
+    """``--twentieth`` ... ``--twenty-third`` run the twentieth test's code with their own
+    rule and sets."""
     import sys
 
     mod = load_script("default_rule")

@@ -66,6 +66,9 @@ BERTH_MARGIN: float = 0.05  # metres
 # Session 17: twice that berth, the same question asked further out (docs/TRAINING.md
 # "Session 17").
 WIDE_BERTH_MARGIN: float = 0.10  # metres
+# Session 22: the lidar a skill learns on, longer than eq. (18)'s d_l = 2 m, so the end of
+# a pocket or an aisle corner 2-3 m ahead is in view (docs/TRAINING.md "Session 22, rule 2").
+LONG_D_L: float = 3.0  # metres
 PARTNER_DEFAULTS = {
     "partner_k_d": TRAIN_K_D,
     "partner_c_t": TRAIN_C_T,
@@ -448,6 +451,16 @@ FAST_AVOID_PARTNER_CROPS_HALF = dataclasses.replace(
 """fast_avoid_partner_berth_crops with half its episodes on the cluttered map crops, not a
 third (``partner-crops-half``): session 21's second look. Everything else is the same."""
 
+FAST_AVOID_PARTNER_CROPS_LONG = dataclasses.replace(
+    FAST_AVOID_PARTNER_BERTH_CROPS,
+    env_kwargs={**FAST_AVOID_PARTNER_BERTH_CROPS.env_kwargs, "lidar_range": LONG_D_L},
+)
+"""fast_avoid_partner_berth_crops on a 3 m lidar (:data:`LONG_D_L`) instead of eq. (18)'s
+d_l = 2 m: bare DAAC's crashes among unmapped clutter are mostly pockets and corners it
+drove into for ~10 s with the Avoidance network in control, whose far end a 2 m scan
+does not show (session 22's second look). Composed with d_l = 3 m. Everything else is
+the same."""
+
 FAST_E2E = dataclasses.replace(
     FAST_AVOID,
     env_id=NAV_ENV_ID,
@@ -489,6 +502,7 @@ PRESETS: dict[str, DQNConfig] = {
     "fast_avoid_partner_wide_berth": FAST_AVOID_PARTNER_WIDE_BERTH,
     "fast_avoid_partner_berth_crops": FAST_AVOID_PARTNER_BERTH_CROPS,
     "fast_avoid_partner_crops_half": FAST_AVOID_PARTNER_CROPS_HALF,
+    "fast_avoid_partner_crops_long": FAST_AVOID_PARTNER_CROPS_LONG,
     "fast_e2e": FAST_E2E,
     "fast_goal_spin": FAST_GOAL_SPIN,
     "fast_avoid_seek_spin": FAST_AVOID_SEEK_SPIN,

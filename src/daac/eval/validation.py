@@ -492,6 +492,14 @@ TWENTY_SECOND_RULE = UnmappedRule(sets=tuple(TWENTY_SECOND_SETS))
 """Declared in docs/TRAINING.md ("Session 22") before its runs: session 21's clauses on the
 twenty-second sets."""
 
+TWENTY_THIRD_SETS: dict[str, ValidationSet] = _reseeded(TWENTIETH_SETS, 500_000)
+"""Session 22's second sets: the twentieth sets' sizes on seeds 2800000-2800005, 2800011
+and 2800014 (a diagnostic ran on 2700014)."""
+
+TWENTY_THIRD_RULE = UnmappedRule(sets=tuple(TWENTY_THIRD_SETS))
+"""Declared in docs/TRAINING.md ("Session 22, rule 2") before its runs: session 21's
+clauses on the twenty-third sets."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
