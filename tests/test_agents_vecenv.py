@@ -15,9 +15,9 @@ from daac.sim import constants as C
 @pytest.mark.parametrize(
     ("env_id", "parts"),
     [
-        (GOAL_ENV_ID, {"task", "goal"}),
-        (AVOID_ENV_ID, {"task", "scan"}),
-        (NAV_ENV_ID, {"task", "goal", "scan"}),
+        (GOAL_ENV_ID, {"task", "robot", "goal"}),
+        (AVOID_ENV_ID, {"task", "robot", "scan"}),
+        (NAV_ENV_ID, {"task", "robot", "goal", "scan"}),
     ],
 )
 def test_daac_envs_state_their_inputs(env_id: str, parts: set[str]) -> None:

@@ -225,6 +225,16 @@ def _check_input_and_actions(meta: Mapping[str, Any], spec: Mapping[str, Any], p
                     f"got {value!r}", file=path, field=f"input.scan.{key}", expected="a number"
                 )
         _check_scan_ranges(scan, path)
+    robot = (inp or {}).get("robot")
+    if robot is not None:
+        if not isinstance(robot, Mapping):
+            raise DaacInputError("is not an object", file=path, field="input.robot")
+        for key in ("radius", "dt"):
+            value = robot.get(key)
+            if value is not None and not (_number(value) and value > 0):
+                raise DaacInputError(
+                    f"got {value!r}", file=path, field=f"input.robot.{key}", expected="a number > 0"
+                )
     actions = meta.get("actions")
     if actions is None:
         return

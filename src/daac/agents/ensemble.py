@@ -220,8 +220,9 @@ def _first_difference(a: Any, b: Any, where: str) -> tuple[str, str, str]:
 
 def _read(meta: Mapping[str, Any]) -> Any:
     """What a network reads: ``input`` without its training ``task`` constants (they
-    shape the rewards, not the observation)."""
+    shape the rewards, not the observation) and its ``robot`` (the dynamics; checkpoints
+    before session 22 do not record it, and members of both kinds combine)."""
     value = meta.get("input")
     if isinstance(value, Mapping):
-        return {k: v for k, v in value.items() if k != "task"}
+        return {k: v for k, v in value.items() if k not in ("task", "robot")}
     return value

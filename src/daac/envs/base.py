@@ -62,9 +62,14 @@ def resolve_scenario(
 
 
 def describe_inputs(mode: int, task: TaskConfig, scenario: Scenario) -> dict[str, Any]:
-    """What a task's observation holds, for model.json: the task constants, the goal fields
-    (goal and nav tasks) and the lidar layout (avoid and nav tasks)."""
-    spec: dict[str, Any] = {"task": dataclasses.asdict(task)}
+    """What a task's observation holds, for model.json: the task constants, the robot whose
+    steps it learned (radius, decision period), the goal fields (goal and nav tasks) and
+    the lidar layout (avoid and nav tasks)."""
+    robot = scenario.robot
+    spec: dict[str, Any] = {
+        "task": dataclasses.asdict(task),
+        "robot": {"radius": float(robot.radius), "dt": float(robot.dt), "units": "m; s"},
+    }
     if mode in (K.MODE_GOAL, K.MODE_NAV):
         spec["goal"] = {"fields": ["d_g", "phi_g"], "units": ["m", "rad"]}
     if mode in (K.MODE_AVOID, K.MODE_NAV):

@@ -151,6 +151,31 @@ def _load(
     )
 
 
+def _trained_robot(gmeta: dict, goal_ref: str, ameta: dict, avoid_ref: str) -> dict[str, float]:
+    """The robot both networks learned on (model.json ``input.robot``; the Turtlebot2 of
+    eq. (1) and Table 1's 0.2 s step where a checkpoint does not record it): its radius
+    and decision period go into the export. Two networks that recorded different ones
+    are one error naming both."""
+    out = {"radius": float(C.ROBOT_RADIUS), "dt": float(C.DT)}
+    seen: dict[str, tuple[float, str]] = {}
+    for ref, meta in ((goal_ref, gmeta), (avoid_ref, ameta)):
+        rec = (meta.get("input") or {}).get("robot") or {}
+        for key in out:
+            if rec.get(key) is None:
+                continue
+            value = float(rec[key])
+            if key in seen and abs(seen[key][0] - value) > 1e-9:
+                raise DaacInputError(
+                    f"the networks were trained for different robots: {seen[key][1]} with"
+                    f" {key} {seen[key][0]:g}, {ref} with {value:g}",
+                    field=f"input.robot.{key}",
+                    expected="a Goal and an Avoidance network trained on one robot",
+                )
+            seen[key] = (value, ref)
+            out[key] = value
+    return out
+
+
 def export_navigator(
     out: str | Path,
     setup: Setup,
@@ -240,6 +265,7 @@ def export_navigator(
     )
     angles = lidar.angles
     task = (gmeta.get("input") or {}).get("task") or {}
+    robot = _trained_robot(gmeta, goal_weights, ameta, avoid_ref)
     g_spec, g_arrays = network_spec(goal)
     a_spec, a_arrays = network_spec(avoid)
     meta: dict[str, Any] = {
@@ -252,7 +278,7 @@ def export_navigator(
         "exclude_actions": [
             i for i, (v, w) in enumerate(actions) if not setup.may_stop and v == 0.0 and w == 0.0
         ],
-        "dt": C.DT,
+        "dt": robot["dt"],
         "lidar": {
             "beams": lidar.beams,
             "fov": lidar.fov,
@@ -270,7 +296,7 @@ def export_navigator(
         },
         "task": {
             "c_reach": float(task.get("c_reach", C.C_REACH)),
-            "robot_radius": C.ROBOT_RADIUS,
+            "robot_radius": robot["radius"],
         },
         "networks": {"goal": g_spec, "avoid": a_spec},
         "source": {
@@ -405,6 +431,8 @@ the argmax of Q (lowest index on a tie) over the actions not listed in
 
 `actions[a] = [v, w]`: linear (m/s) and angular (rad/s, counter-clockwise)
 velocity of action `a`, held for `dt` seconds, after which the next decision is
-made. `task.c_reach` (metres) is the distance at which a goal counts as
+made. `dt` and `task.robot_radius` (metres) are those of the robot the networks
+learned on (their model.json `input.robot`; a Turtlebot2's 0.2 s and 0.177 m where it
+is not recorded). `task.c_reach` (metres) is the distance at which a goal counts as
 reached. `source` says which weights and constants the folder came from.
 """

@@ -107,6 +107,25 @@ def check_lidar(meta: dict, lidar: LidarConfig, name: str, d_l: float | None) ->
         )
 
 
+def check_robot(meta: dict, robot: RobotConfig, name: str) -> None:
+    """Warn when the robot is not the one the network learned on (model.json
+    ``input.robot``; older checkpoints do not record it): a larger disc than it learned to
+    keep a berth for, or another decision period (each action held longer or shorter
+    than the steps its values count)."""
+    trained = (meta.get("input") or {}).get("robot") or {}
+    notes = []
+    radius, dt = trained.get("radius"), trained.get("dt")
+    if radius is not None and robot.radius > float(radius) + 1e-9:
+        notes.append(f"a {robot.radius:g} m robot (trained: {float(radius):g} m)")
+    if dt is not None and abs(robot.dt - float(dt)) > 1e-9:
+        notes.append(f"decisions every {robot.dt:g} s (trained: {float(dt):g} s)")
+    if notes:
+        warnings.warn(
+            f"the {name} network will drive {'; and '.join(notes)}; its decisions may be poor",
+            stacklevel=3,
+        )
+
+
 def make_policy(
     name: str,
     *,
@@ -185,6 +204,7 @@ def make_policy(
     table = robot.action_array  # checkpoints must match it
     if name == "e2e":
         model, meta = load_weights("e2e", weights_dir, expect_actions=table)
+        check_robot(meta, robot, "e2e")
         e2e = E2EPolicy(model)
         e2e.weights = {"e2e": _weights_id("e2e", meta)}
         e2e.actions = robot.actions
@@ -200,6 +220,7 @@ def make_policy(
         net, meta = load_weights_ref(
             ref, kind="goal", weights_dir=weights_dir, field="--goal-weights", expect_actions=table
         )
+        check_robot(meta, robot, str(ref))
         weights["goal"] = _weights_id(ref, meta)
         goal = TorchQModel(net)
     if weighs_avoid(rule):
@@ -212,6 +233,7 @@ def make_policy(
             expect_actions=table,
         )
         check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
+        check_robot(meta, robot, str(ref))
         weights["avoid"] = _weights_id(ref, meta)
         avoid = TorchQModel(net)
     # may_stop / hold_turn are choices of the composition: a skill alone runs as trained

@@ -1,0 +1,109 @@
+"""model.json records the robot a network learned on (session 22): the radius and decision
+period go into an export, a robot unlike it is warned about, a damaged record refused."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import warnings
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import pytest
+
+from daac.agents.checkpoint import MODEL_META, load_checkpoint
+from daac.agents.pretrained import weights_path
+from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID
+from daac.errors import DaacInputError
+from daac.eval.export import export_navigator
+from daac.eval.factory import make_policy
+from daac.eval.setups import setup_named
+from daac.sim.builtin import load_scenario
+from daac.sim.config import RobotConfig
+
+
+def _copy(tmp_path: Path, name: str, robot: dict[str, Any] | None) -> Path:
+    """A copy of the shipped network ``name`` whose model.json records ``robot``."""
+    dst = tmp_path / name
+    shutil.copytree(weights_path(name), dst)
+    meta = json.loads((dst / MODEL_META).read_text())
+    meta["input"]["robot"] = robot
+    (dst / MODEL_META).write_text(json.dumps(meta))
+    return dst
+
+
+@pytest.mark.parametrize("env_id", [GOAL_ENV_ID, AVOID_ENV_ID])
+def test_an_envs_inputs_name_its_robot(env_id: str) -> None:
+    """What a training run writes into model.json's ``input``: the scenario's robot."""
+    sc = load_scenario("cluttered-dense")
+    big = dataclasses.replace(sc, robot=RobotConfig(radius=0.25, dt=0.1))
+    env = gym.make(env_id, scenario=big)
+    try:
+        robot = env.unwrapped.input_spec()["robot"]
+    finally:
+        env.close()
+    assert (robot["radius"], robot["dt"]) == (0.25, 0.1)
+
+
+@pytest.mark.parametrize(
+    ("robot", "field"),
+    [
+        ({"radius": -0.1, "dt": 0.2}, "input.robot.radius"),
+        ({"radius": 0.177, "dt": "fast"}, "input.robot.dt"),
+        ([0.177, 0.2], "input.robot"),
+    ],
+)
+def test_a_damaged_robot_record_is_one_error_naming_model_json(
+    tmp_path: Path, robot: Any, field: str
+) -> None:
+    d = _copy(tmp_path, "goal", robot)
+    with pytest.raises(DaacInputError) as e:
+        load_checkpoint(d)
+    assert str(e.value).startswith(f"{d / MODEL_META}: {field}")
+
+
+def _warnings(**kwargs: Any) -> list[str]:
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        make_policy("daac", setup="seek", **kwargs)
+    return [str(w.message) for w in got if "network will drive" in str(w.message)]
+
+
+def test_a_robot_unlike_the_trained_one_is_warned_about_once_per_network(
+    tmp_path: Path,
+) -> None:
+    trained = {"radius": 0.177, "dt": 0.2}
+    goal, avoid = _copy(tmp_path, "goal", trained), _copy(tmp_path, "avoid-seek", trained)
+    nets = {"goal_weights": str(goal), "avoid_weights": str(avoid)}
+    assert _warnings(robot=RobotConfig(), **nets) == []  # the same robot
+    assert _warnings(robot=RobotConfig(radius=0.105), **nets) == []  # a smaller disc
+    wide = _warnings(robot=RobotConfig(radius=0.25), **nets)
+    assert wide == [
+        f"the {ref} network will drive a 0.25 m robot (trained: 0.177 m); its decisions may be poor"
+        for ref in (goal, avoid)
+    ]
+    slow = _warnings(robot=RobotConfig(dt=0.1), avoid_weights=str(avoid))
+    assert slow == [
+        f"the {avoid} network will drive decisions every 0.1 s (trained: 0.2 s); its"
+        " decisions may be poor"
+    ]  # the shipped goal network records no robot: nothing to compare
+
+
+def test_an_export_carries_the_trained_robot_and_refuses_two(tmp_path: Path) -> None:
+    setup = setup_named("seek")
+    goal = _copy(tmp_path, "goal", {"radius": 0.2, "dt": 0.25})
+    out = export_navigator(tmp_path / "nav", setup, goal_weights=str(goal), onnx=False)
+    meta = json.loads((out / "navigator.json").read_text())
+    assert (meta["dt"], meta["task"]["robot_radius"]) == (0.25, 0.2)
+    plain = export_navigator(tmp_path / "plain", setup, onnx=False)  # no record: Turtlebot2
+    meta = json.loads((plain / "navigator.json").read_text())
+    assert (meta["dt"], meta["task"]["robot_radius"]) == (0.2, 0.177)
+    avoid = _copy(tmp_path, "avoid-seek", {"radius": 0.2, "dt": 0.2})
+    with pytest.raises(DaacInputError, match=r"input\.robot\.dt") as e:
+        export_navigator(
+            tmp_path / "two", setup, goal_weights=str(goal), avoid_weights=str(avoid), onnx=False
+        )
+    assert str(goal) in str(e.value) and str(avoid) in str(e.value)
+    assert not (tmp_path / "two").exists()
