@@ -66,6 +66,12 @@ session 22's look, the same clauses on ``TWENTY_SECOND_SETS`` (seeds 2600000-5, 
 and 2600014); ``--twenty-third``: its rule 2 on ``TWENTY_THIRD_SETS`` (2800000-5, 2800011
 and 2800014). These four are ``UNMAPPED_TESTS``.
 
+``--twenty-fourth``: session 22's rule 3 (``TWENTY_FOURTH_RULE``, ``ShieldedOptionRule``):
+each setup behind the recovery shield and without it on ``TWENTY_FOURTH_SETS`` (seeds
+2900000-5, 2900011, 2900014); a challenger ships as a setup for shielded robots (not the
+default) only with no more shielded collisions, 1 point more shielded success over all
+sets and 3 points more over the two unmapped ones. The bare runs decide nothing.
+
 ``--planner-ct SETUP``: session 10's choice of the c_T SETUP runs with behind the A*
 planner (``Setup.planner_c_t``): DAAC behind the planner at each point of
 ``PLANNER_C_T_GRID`` on ``PLANNER_SETS`` (the two map suites and their unmapped twins,
@@ -107,12 +113,15 @@ from daac.eval.validation import (
     TWENTIETH_SETS,
     TWENTY_FIRST_RULE,
     TWENTY_FIRST_SETS,
+    TWENTY_FOURTH_RULE,
+    TWENTY_FOURTH_SETS,
     TWENTY_SECOND_RULE,
     TWENTY_SECOND_SETS,
     TWENTY_THIRD_RULE,
     TWENTY_THIRD_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
+    ShieldedOptionRule,
     ThirdRule,
     UnmappedRule,
     ValidationSet,
@@ -497,6 +506,33 @@ def _twentieth(
         print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
 
 
+def _twenty_fourth(
+    setups: list[str],
+    rule: ShieldedOptionRule = TWENTY_FOURTH_RULE,
+    table: dict[str, ValidationSet] = TWENTY_FOURTH_SETS,
+) -> None:
+    """Session 22's rule 3: each setup behind the recovery shield, then without it (printed,
+    deciding nothing), on ``table``; each challenger's verdict against the first."""
+    runs, parts = _both_ways(setups, rule.sets, table, parts_of=True)
+    unmapped = {n: pooled({k: parts[n][k] for k in rule.unmapped_sets}) for n in setups}
+    for n in setups:
+        print(
+            f"{n} behind the shield: the unmapped suites {unmapped[n][0]:.1%} /"
+            f" {unmapped[n][1]:.1%}"
+        )
+    default, *challengers = setups
+    if not challengers:
+        print(f"no challenger: {default}'s figures only, nothing to judge")
+    for name in challengers:
+        ships = rule.verdict(
+            (runs[True][default], runs[True][name]), (unmapped[default], unmapped[name])
+        )
+        print(
+            f"{name} against {default} behind the shield:"
+            f" {'ships as a setup' if ships else 'does not ship'}"
+        )
+
+
 WHAT = {  # what each pooled test was declared for (--help)
     "third": "session 8's third sets",
     "fourth": "session 8's fourth sets",
@@ -545,21 +581,25 @@ def main() -> None:
     )
     for test, (what, _, _) in UNMAPPED_TESTS.items():
         ap.add_argument(f"--{test.replace('_', '-')}", action="store_true", help=what)
+    ap.add_argument(
+        "--twenty-fourth", action="store_true", help="24th sets: session 22's rule 3 (shielded)"
+    )
     ap.add_argument("--shield", action="store_true", help="with a named test: shielded")
     args = ap.parse_args()
     tests = (
-        *("second", "rooms", *POOLED_TESTS, "nineteenth", *UNMAPPED_TESTS),
+        *("second", "rooms", *POOLED_TESTS, "nineteenth", *UNMAPPED_TESTS, "twenty_fourth"),
         *("tune", "planner_ct"),
     )
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
     own_shield = args.tune or args.planner_ct or args.nineteenth
+    own_shield = own_shield or args.twenty_fourth
     own_shield = own_shield or any(getattr(args, t) for t in UNMAPPED_TESTS)
     if args.shield and (not chosen or own_shield):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:
         ap.error(
-            f"the tests (--second ... {last}, --nineteenth, --twentieth ... --twenty-third,"
+            f"the tests (--second ... {last}, --nineteenth, --twentieth ... --twenty-fourth,"
             " --tune, --planner-ct) run one at a time"
         )
     if args.planner_ct:
@@ -574,6 +614,9 @@ def main() -> None:
         return
     if args.nineteenth:
         _nineteenth(args.setups)
+        return
+    if args.twenty_fourth:
+        _twenty_fourth(args.setups)
         return
     for test, (_, unmapped_rule, unmapped_sets) in UNMAPPED_TESTS.items():
         if getattr(args, test):

@@ -277,3 +277,60 @@ def test_each_unmapped_flag_runs_the_twentieth_code_with_its_rule_and_sets(
     mod.main()
     rule, sets = getattr(v, f"{name.upper()}_RULE"), getattr(v, f"{name.upper()}_SETS")
     assert seen == [(["a", "b"], rule, sets)]
+
+
+def test_the_twenty_fourth_sets_are_new_and_the_option_rule_asks_both_clauses() -> None:
+    """Session 22's rule 3: the twentieth sets' sizes on 2900000-5, 2900011 and 2900014,
+    none used before; behind the shield 1 point more pooled success with no more
+    collisions, and 3 points more on the unmapped suites."""
+    earlier = [getattr(v, f"{n.upper()}_SETS") for n in (*BEFORE, *LOOKS, "nineteenth")]
+    later = (v.TWENTY_FIRST_SETS, v.TWENTY_SECOND_SETS, v.TWENTY_THIRD_SETS)
+    used = _seeds_to_seventh(*earlier, *later, v.PLANNER_SETS, v.TWENTIETH_SETS)
+    sets = v.TWENTY_FOURTH_SETS
+    assert [s.seed for s in sets.values()] == [*range(2_900_000, 2_900_006), 2_900_011, 2_900_014]
+    assert set(s.seed for s in sets.values()).isdisjoint(used)
+    rule = v.TWENTY_FOURTH_RULE
+    assert rule.sets == tuple(sets) and rule.unmapped_sets == v.UNMAPPED_SET_NAMES
+    base = (0.95, 0.0)
+    assert rule.verdict((base, (0.96, 0.0)), ((0.87, 0.0), (0.90, 0.0)))
+    assert not rule.verdict((base, (0.955, 0.0)), ((0.87, 0.0), (0.95, 0.0)))  # +0.5 only
+    assert not rule.verdict((base, (0.97, 0.001)), ((0.87, 0.0), (0.95, 0.0)))  # a crash
+    assert not rule.verdict((base, (0.97, 0.0)), ((0.87, 0.0), (0.89, 0.0)))  # +2 unmapped
+
+
+def test_the_twenty_fourth_test_judges_the_shielded_runs_only(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--twenty-fourth`` on canned runs: the unmapped rates come from the shielded runs,
+    the bare ones decide nothing (a bare collapse still ships)."""
+    import sys
+
+    mod = load_script("default_rule")
+    calls: list[bool] = []
+
+    def canned(names: list[str], sets: tuple[str, ...], table: object, shield: bool, **kw: object):
+        assert table is v.TWENTY_FOURTH_SETS and sets == v.TWENTY_FOURTH_RULE.sets
+        calls.append(shield)
+        parts = kw.get("parts")
+        assert (parts is None) is not shield  # per-set parts from the shielded runs
+        unmapped = {"default": 0.86, "new": 0.95}
+        for n in names if isinstance(parts, dict) else ():
+            parts[n] = {
+                k: {
+                    "episodes": 100,
+                    "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else 0.97,
+                    "collision_rate": 0.0,
+                }
+                for k in sets
+            }
+        shielded = {"default": (0.95, 0.0), "new": (0.97, 0.0)}
+        bare = {"default": (0.93, 0.04), "new": (0.5, 0.5)}
+        return (shielded if shield else bare), dict.fromkeys(names, 4)
+
+    monkeypatch.setattr(mod, "_pooled_table", canned)
+    monkeypatch.setattr(sys, "argv", ["default_rule.py", "--twenty-fourth", "default", "new"])
+    mod.main()
+    out = capsys.readouterr().out
+    assert calls == [True, False]
+    assert "new behind the shield: the unmapped suites 95.0% / 0.0%" in out
+    assert out.strip().splitlines()[-1] == "new against default behind the shield: ships as a setup"

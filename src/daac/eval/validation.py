@@ -500,6 +500,39 @@ TWENTY_THIRD_RULE = UnmappedRule(sets=tuple(TWENTY_THIRD_SETS))
 """Declared in docs/TRAINING.md ("Session 22, rule 2") before its runs: session 21's
 clauses on the twenty-third sets."""
 
+TWENTY_FOURTH_SETS: dict[str, ValidationSet] = _reseeded(TWENTIETH_SETS, 600_000)
+"""Session 22's third sets: the twentieth sets' sizes on seeds 2900000-2900005, 2900011
+and 2900014."""
+
+
+@dataclass(frozen=True)
+class ShieldedOptionRule:
+    """Session 22's rule 3 (docs/TRAINING.md): whether a challenger is worth shipping as a
+    setup for robots behind the recovery shield (not as the default): behind the shield,
+    pooled over ``sets``, no more collisions and ``margin`` more success, and pooled over
+    ``unmapped_sets`` ``unmapped_margin`` more success."""
+
+    sets: tuple[str, ...] = tuple(TWENTY_FOURTH_SETS)
+    unmapped_sets: tuple[str, ...] = UNMAPPED_SET_NAMES
+    margin: float = 0.01
+    unmapped_margin: float = 0.03
+
+    def verdict(self, shielded: tuple[Rates, Rates], unmapped: tuple[Rates, Rates]) -> bool:
+        """True if the challenger ships; each argument is the pair (default's,
+        challenger's) of :func:`pooled` rates behind the shield, over ``sets`` and over
+        ``unmapped_sets``."""
+        (s_d, c_d), (s_c, c_c) = shielded
+        (u_d, _), (u_c, _) = unmapped
+        return (
+            c_c <= c_d + EPS
+            and s_c >= s_d + self.margin - EPS
+            and (u_c >= u_d + self.unmapped_margin - EPS)
+        )
+
+
+TWENTY_FOURTH_RULE = ShieldedOptionRule()
+"""Declared in docs/TRAINING.md ("Session 22, rule 3") before its runs."""
+
 PLANNER_SETS: dict[str, ValidationSet] = {
     "turtlebot3-world": ValidationSet("turtlebot3-world", 1_000_001, 100),
     "bookstore": ValidationSet("bookstore", 1_000_004, 100),
