@@ -14,7 +14,7 @@ import gymnasium as gym
 import pytest
 
 from daac.agents.checkpoint import MODEL_META, load_checkpoint
-from daac.agents.pretrained import weights_path
+from daac.agents.pretrained import SHIPPED, SHIPPED_ROBOT, weights_path
 from daac.envs import AVOID_ENV_ID, GOAL_ENV_ID
 from daac.errors import DaacInputError
 from daac.eval.export import export_navigator
@@ -86,9 +86,39 @@ def test_a_robot_unlike_the_trained_one_is_warned_about_once_per_network(
     ]
     slow = _warnings(robot=RobotConfig(dt=0.1), avoid_weights=str(avoid))
     assert slow == [
-        f"the {avoid} network will drive decisions every 0.1 s (trained: 0.2 s); its"
+        f"the {ref} network will drive decisions every 0.1 s (trained: 0.2 s); its"
         " decisions may be poor"
-    ]  # the shipped goal network records no robot: nothing to compare
+        for ref in ("goal", avoid)
+    ]  # the shipped goal network records none: it learned on SHIPPED_ROBOT
+
+
+def test_a_shipped_network_is_compared_with_the_robot_it_learned_on() -> None:
+    """The shipped networks record no robot; they learned on SHIPPED_ROBOT (the next test
+    checks it), so a larger robot is warned about for them too."""
+    assert _warnings(robot=RobotConfig()) == []
+    wide = _warnings(robot=RobotConfig(radius=0.3))
+    assert wide == [
+        f"the {ref} network will drive a 0.3 m robot (trained: 0.177 m); its decisions may be poor"
+        for ref in ("goal", "avoid-seek")
+    ]
+
+
+def test_every_shipped_network_learned_on_the_shipped_robot() -> None:
+    """SHIPPED_ROBOT is what each shipped model.json's own training env (its config's
+    env_id and env_kwargs, ensemble members included) states as its robot today."""
+    seen: dict[str, dict[str, Any]] = {}
+    for name in SHIPPED:
+        for path in sorted(weights_path(name).rglob(MODEL_META)):
+            config = json.loads(path.read_text())["config"]
+            key = json.dumps([config["env_id"], config.get("env_kwargs") or {}], sort_keys=True)
+            if key not in seen:
+                env = gym.make(config["env_id"], **(config.get("env_kwargs") or {}))
+                try:
+                    seen[key] = env.unwrapped.input_spec()["robot"]
+                finally:
+                    env.close()
+            assert {k: seen[key][k] for k in SHIPPED_ROBOT} == SHIPPED_ROBOT, path
+    assert len(seen) >= 8  # the Fig. 5 room, cluttered-dense, partner-crops, spin-stop, ...
 
 
 def test_an_export_carries_the_trained_robot_and_refuses_two(tmp_path: Path) -> None:
@@ -107,3 +137,23 @@ def test_an_export_carries_the_trained_robot_and_refuses_two(tmp_path: Path) -> 
         )
     assert str(goal) in str(e.value) and str(avoid) in str(e.value)
     assert not (tmp_path / "two").exists()
+
+
+def test_daac_eval_warns_for_a_scenario_robot_larger_than_the_networks(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """What a CLI user sees: one line a network, the run goes on."""
+    from daac.sim.builtin import SCENARIO_DIR
+    from test_inputs_cli import in_process
+
+    text = (SCENARIO_DIR / "open-corner.yaml").read_text()
+    big = tmp_path / "big.yaml"
+    big.write_text(text + "robot: {radius: 0.25}\n")
+    args = ("--policy", "daac", "--setup", "seek", "--episodes", "1")
+    res = in_process(capsys, "eval", str(big), *args)
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.strip().splitlines() == [
+        f"daac: warning: the {ref} network will drive a 0.25 m robot (trained: 0.177 m);"
+        " its decisions may be poor"
+        for ref in ("goal", "avoid-seek")
+    ]

@@ -14,6 +14,7 @@ from daac.agents.checkpoint import load_checkpoint
 from daac.agents.ensemble import ENSEMBLE_META
 from daac.agents.networks import DuelingNet
 from daac.errors import DaacInputError, did_you_mean, unknown_choice
+from daac.sim import constants as C
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "data" / "weights"
 # shipped name -> network kind stored in its model.json
@@ -52,6 +53,12 @@ SHIPPED: dict[str, str] = {
     # (fast_avoid_partner_berth_crops), seeds 0-3 (all pass the member test), their mean
     "avoid-partner-crops": "avoid",
 }
+
+
+SHIPPED_ROBOT: dict[str, float] = {"radius": C.ROBOT_RADIUS, "dt": C.DT}
+"""The robot every shipped network learned on, which their model.json (written before
+session 22) does not record: the Turtlebot2 of eq. (1), 0.177 m, at Table 1's 0.2 s step
+(no training scenario of theirs sets another; tests/test_trained_robot.py checks)."""
 
 
 def weights_path(name: str, weights_dir: str | Path | None = None) -> Path:

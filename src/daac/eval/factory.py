@@ -9,9 +9,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 
-from daac.agents.pretrained import load_weights
+from daac.agents.pretrained import SHIPPED, SHIPPED_ROBOT, load_weights
 from daac.baselines.dwa import DWAPolicy
 from daac.baselines.e2e import E2EPolicy
 from daac.compose import DAAC, AvoidOnly, Composer, FixedLambda, GoalOnly, QDecomposition
@@ -107,12 +108,14 @@ def check_lidar(meta: dict, lidar: LidarConfig, name: str, d_l: float | None) ->
         )
 
 
-def check_robot(meta: dict, robot: RobotConfig, name: str) -> None:
+def check_robot(
+    meta: dict, robot: RobotConfig, name: str, assumed: Mapping[str, float] | None = None
+) -> None:
     """Warn when the robot is not the one the network learned on (model.json
-    ``input.robot``; older checkpoints do not record it): a larger disc than it learned to
-    keep a berth for, or another decision period (each action held longer or shorter
-    than the steps its values count)."""
-    trained = (meta.get("input") or {}).get("robot") or {}
+    ``input.robot``, else ``assumed``: checkpoints before session 22 do not record it): a
+    larger disc than it learned to keep a berth for, or another decision period (each
+    action held longer or shorter than the steps its values count)."""
+    trained = (meta.get("input") or {}).get("robot") or assumed or {}
     notes = []
     radius, dt = trained.get("radius"), trained.get("dt")
     if radius is not None and robot.radius > float(radius) + 1e-9:
@@ -124,6 +127,12 @@ def check_robot(meta: dict, robot: RobotConfig, name: str) -> None:
             f"the {name} network will drive {'; and '.join(notes)}; its decisions may be poor",
             stacklevel=3,
         )
+
+
+def _assumed(ref: str | Path, weights_dir: str | Path | None) -> Mapping[str, float] | None:
+    """The robot a shipped network learned on (``SHIPPED_ROBOT``); None for the user's."""
+    shipped = weights_dir is None and isinstance(ref, str) and ref in SHIPPED
+    return SHIPPED_ROBOT if shipped else None
 
 
 def make_policy(
@@ -204,7 +213,7 @@ def make_policy(
     table = robot.action_array  # checkpoints must match it
     if name == "e2e":
         model, meta = load_weights("e2e", weights_dir, expect_actions=table)
-        check_robot(meta, robot, "e2e")
+        check_robot(meta, robot, "e2e", None if weights_dir else SHIPPED_ROBOT)
         e2e = E2EPolicy(model)
         e2e.weights = {"e2e": _weights_id("e2e", meta)}
         e2e.actions = robot.actions
@@ -220,7 +229,7 @@ def make_policy(
         net, meta = load_weights_ref(
             ref, kind="goal", weights_dir=weights_dir, field="--goal-weights", expect_actions=table
         )
-        check_robot(meta, robot, str(ref))
+        check_robot(meta, robot, str(ref), _assumed(ref, weights_dir))
         weights["goal"] = _weights_id(ref, meta)
         goal = TorchQModel(net)
     if weighs_avoid(rule):
@@ -233,7 +242,7 @@ def make_policy(
             expect_actions=table,
         )
         check_lidar(meta, lidar or LidarConfig(), str(ref), st.d_l)
-        check_robot(meta, robot, str(ref))
+        check_robot(meta, robot, str(ref), _assumed(ref, weights_dir))
         weights["avoid"] = _weights_id(ref, meta)
         avoid = TorchQModel(net)
     # may_stop / hold_turn are choices of the composition: a skill alone runs as trained
