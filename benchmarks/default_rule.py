@@ -84,6 +84,7 @@ from __future__ import annotations
 
 import argparse
 import re
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -458,6 +459,21 @@ def _both_ways(
     return runs, parts
 
 
+def _judge(
+    setups: list[str],
+    wins: Callable[[str, str], bool],
+    says: tuple[str, str] = ("replaces it", "does not replace it"),
+    where: str = "",
+) -> None:
+    """Each challenger's verdict against the first setup, ``wins(default, challenger)``,
+    printed as ``says`` (won, lost)."""
+    default, *challengers = setups
+    if not challengers:
+        print(f"no challenger: {default}'s figures only, nothing to judge")
+    for name in challengers:
+        print(f"{name} against {default}{where}: {says[0] if wins(default, name) else says[1]}")
+
+
 def _nineteenth(setups: list[str]) -> None:
     """Session 18's test (``NINETEENTH_RULE``): each setup behind the recovery shield, then
     without it, on the nineteenth sets; each challenger's verdict against the first."""
@@ -466,16 +482,12 @@ def _nineteenth(setups: list[str]) -> None:
     maps = {n: pooled({k: parts[n][k] for k in rule.map_sets}) for n in setups}
     for n in setups:
         print(f"{n}: the map suites behind the shield {maps[n][0]:.1%} / {maps[n][1]:.1%}")
-    default, *challengers = setups
-    if not challengers:
-        print(f"no challenger: {default}'s figures only, nothing to judge")
-    for name in challengers:
-        wins = rule.verdict(
-            (runs[True][default], runs[True][name]),
-            (maps[default], maps[name]),
-            (runs[False][default], runs[False][name]),
-        )
-        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+    _judge(
+        setups,
+        lambda d, c: rule.verdict(
+            (runs[True][d], runs[True][c]), (maps[d], maps[c]), (runs[False][d], runs[False][c])
+        ),
+    )
 
 
 def _twentieth(
@@ -494,16 +506,12 @@ def _twentieth(
             f"{n} without a shield: the unmapped suites {unmapped[n][0]:.1%} /"
             f" {unmapped[n][1]:.1%}, the other sets {other[n][0]:.1%} / {other[n][1]:.1%}"
         )
-    default, *challengers = setups
-    if not challengers:
-        print(f"no challenger: {default}'s figures only, nothing to judge")
-    for name in challengers:
-        wins = rule.verdict(
-            (unmapped[default], unmapped[name]),
-            (other[default], other[name]),
-            (runs[True][default], runs[True][name]),
-        )
-        print(f"{name} against {default}: {'replaces it' if wins else 'does not replace it'}")
+    _judge(
+        setups,
+        lambda d, c: rule.verdict(
+            (unmapped[d], unmapped[c]), (other[d], other[c]), (runs[True][d], runs[True][c])
+        ),
+    )
 
 
 def _twenty_fourth(
@@ -520,17 +528,12 @@ def _twenty_fourth(
             f"{n} behind the shield: the unmapped suites {unmapped[n][0]:.1%} /"
             f" {unmapped[n][1]:.1%}"
         )
-    default, *challengers = setups
-    if not challengers:
-        print(f"no challenger: {default}'s figures only, nothing to judge")
-    for name in challengers:
-        ships = rule.verdict(
-            (runs[True][default], runs[True][name]), (unmapped[default], unmapped[name])
-        )
-        print(
-            f"{name} against {default} behind the shield:"
-            f" {'ships as a setup' if ships else 'does not ship'}"
-        )
+    _judge(
+        setups,
+        lambda d, c: rule.verdict((runs[True][d], runs[True][c]), (unmapped[d], unmapped[c])),
+        ("ships as a setup", "does not ship"),
+        " behind the shield",
+    )
 
 
 WHAT = {  # what each pooled test was declared for (--help)

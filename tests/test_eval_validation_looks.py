@@ -201,6 +201,27 @@ def test_the_unmapped_rule_at_its_bounds_by_episode_counts(
     assert got is wins
 
 
+def _fill(
+    parts: object,
+    names: list[str],
+    sets: tuple[str, ...],
+    unmapped: dict[str, float],
+    other: float,
+    collisions: float,
+) -> None:
+    """Canned per-set summaries into ``parts`` (when the run was asked for them): each
+    setup's ``unmapped`` success on the unmapped suites, ``other`` elsewhere."""
+    for n in names if isinstance(parts, dict) else ():
+        parts[n] = {
+            k: {
+                "episodes": 100,
+                "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else other,
+                "collision_rate": collisions,
+            }
+            for k in sets
+        }
+
+
 def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -216,15 +237,7 @@ def test_the_twentieth_test_pools_the_unmapped_suites_of_the_bare_runs(
         parts = kw.get("parts")
         assert (parts is None) is shield  # per-set parts only from the bare runs
         unmapped = {"default": 0.7, "new": 0.3 if shield else 0.8}  # shielded must not count
-        for n in names if isinstance(parts, dict) else ():
-            parts[n] = {
-                k: {
-                    "episodes": 100,
-                    "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else 0.95,
-                    "collision_rate": 0.02,
-                }
-                for k in sets
-            }
+        _fill(parts, names, sets, unmapped, 0.95, 0.02)
         rates = {n: (0.98, 0.0) if shield else (0.9, 0.02) for n in names}
         return rates, dict.fromkeys(names, 4)
 
@@ -313,16 +326,7 @@ def test_the_twenty_fourth_test_judges_the_shielded_runs_only(
         calls.append(shield)
         parts = kw.get("parts")
         assert (parts is None) is not shield  # per-set parts from the shielded runs
-        unmapped = {"default": 0.86, "new": 0.95}
-        for n in names if isinstance(parts, dict) else ():
-            parts[n] = {
-                k: {
-                    "episodes": 100,
-                    "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else 0.97,
-                    "collision_rate": 0.0,
-                }
-                for k in sets
-            }
+        _fill(parts, names, sets, {"default": 0.86, "new": 0.95}, 0.97, 0.0)
         shielded = {"default": (0.95, 0.0), "new": (0.97, 0.0)}
         bare = {"default": (0.93, 0.04), "new": (0.5, 0.5)}
         return (shielded if shield else bare), dict.fromkeys(names, 4)
