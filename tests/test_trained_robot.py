@@ -157,3 +157,31 @@ def test_daac_eval_warns_for_a_scenario_robot_larger_than_the_networks(
         " its decisions may be poor"
         for ref in ("goal", "avoid-seek")
     ]
+
+
+def test_ensemble_members_of_two_robots_are_refused_and_one_record_stands_for_all(
+    tmp_path: Path,
+) -> None:
+    """Members without the record (the shipped ones) combine with one that has it, whose
+    robot the ensemble then states; two records that differ are one error."""
+    from daac.agents.ensemble_write import write_ensemble
+
+    plain = weights_path("avoid-seek")
+    small = _copy(tmp_path, "avoid-robust", {"radius": 0.12, "dt": 0.2})
+    ens = write_ensemble(tmp_path / "ens", [plain, small], "avoid")
+    _, meta = load_checkpoint(ens, expect_kind="avoid")
+    assert meta["input"]["robot"] == {"radius": 0.12, "dt": 0.2}
+    assert [str(w) for w in _ens_warnings(ens)] == [
+        f"the {ens} network will drive a 0.177 m robot (trained: 0.12 m); its decisions may be poor"
+    ]
+    other = _copy(tmp_path, "avoid-seek", {"radius": 0.12, "dt": 0.1})
+    with pytest.raises(DaacInputError) as e:
+        write_ensemble(tmp_path / "two", [small, other], "avoid")
+    assert "input.robot.dt" in str(e.value) and "0.1 here, 0.2 in member" in str(e.value)
+
+
+def _ens_warnings(ens: Path) -> list[str]:
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        make_policy("avoid", setup="seek", avoid_weights=str(ens))
+    return [str(w.message) for w in got if "network will drive" in str(w.message)]

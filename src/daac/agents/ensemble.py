@@ -185,12 +185,15 @@ def combine_members(
                 field="actions",
                 expected="members trained on the same observations and action table",
             )
+    robot = _one_robot(paths, metas)
     try:
         net = EnsembleNet(nets, combine)
     except ValueError as exc:
         raise DaacInputError(str(exc), file=file, field="members") from None
     shas = [str((m.get("weights") or {}).get("sha256")) for m in metas]
     meta = dict(first)
+    if robot is not None and isinstance(first.get("input"), Mapping):
+        meta["input"] = {**first["input"], "robot": robot}  # a member's record stands for all
     meta["ensemble"] = {
         "members": [p.name for p in paths],
         "sha256": shas,
@@ -204,6 +207,27 @@ def combine_members(
     }
     net.eval()
     return net, meta
+
+
+def _one_robot(paths: Sequence[Path], metas: Sequence[Mapping[str, Any]]) -> Any:
+    """The robot the members that record one (``input.robot``, from session 22) learned on;
+    members without the record are taken to agree. Two records that differ are one error
+    naming the later member and the field."""
+    seen: tuple[Path, Any] | None = None
+    for path, meta in zip(paths, metas, strict=True):
+        robot = (meta.get("input") or {}).get("robot")
+        if robot is None:
+            continue
+        if seen is not None and robot != seen[1]:
+            where, here, there = _first_difference(robot, seen[1], "input.robot")
+            raise DaacInputError(
+                f"{here} here, {there} in member {seen[0].name}",
+                file=path / "model.json",
+                field=where,
+                expected="members trained on one robot",
+            )
+        seen = seen or (path, robot)
+    return None if seen is None else seen[1]
 
 
 def _first_difference(a: Any, b: Any, where: str) -> tuple[str, str, str]:
@@ -220,8 +244,8 @@ def _first_difference(a: Any, b: Any, where: str) -> tuple[str, str, str]:
 
 def _read(meta: Mapping[str, Any]) -> Any:
     """What a network reads: ``input`` without its training ``task`` constants (they
-    shape the rewards, not the observation) and its ``robot`` (the dynamics; checkpoints
-    before session 22 do not record it, and members of both kinds combine)."""
+    shape the rewards, not the observation) and its ``robot`` (checked apart by
+    :func:`_one_robot`: checkpoints before session 22 do not record it)."""
     value = meta.get("input")
     if isinstance(value, Mapping):
         return {k: v for k, v in value.items() if k not in ("task", "robot")}
