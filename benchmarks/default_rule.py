@@ -595,9 +595,8 @@ def main() -> None:
     )
     chosen = [t for t in tests if getattr(args, t)]
     last = f"--{list(POOLED_TESTS)[-1]}"  # the newest pooled test
-    own_shield = args.tune or args.planner_ct or args.nineteenth
-    own_shield = own_shield or args.twenty_fourth
-    own_shield = own_shield or any(getattr(args, t) for t in UNMAPPED_TESTS)
+    own = ("tune", "planner_ct", "nineteenth", "twenty_fourth", *UNMAPPED_TESTS)
+    own_shield = any(getattr(args, t) for t in own)  # tests that choose the shield themselves
     if args.shield and (not chosen or own_shield):
         ap.error(f"--shield goes with one of --second ... {last}")
     if len(chosen) > 1:

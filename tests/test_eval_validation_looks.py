@@ -338,3 +338,17 @@ def test_the_twenty_fourth_test_judges_the_shielded_runs_only(
     assert calls == [True, False]
     assert "new behind the shield: the unmapped suites 95.0% / 0.0%" in out
     assert out.strip().splitlines()[-1] == "new against default behind the shield: ships as a setup"
+
+
+@pytest.mark.parametrize("flag", ["--twentieth", "--twenty-third", "--twenty-fourth"])
+def test_tests_that_run_both_ways_refuse_shield(
+    flag: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """They run each setup behind the shield and without it: ``--shield`` is an error."""
+    import sys
+
+    mod = load_script("default_rule")
+    monkeypatch.setattr(sys, "argv", ["default_rule.py", flag, "--shield", "a", "b"])
+    with pytest.raises(SystemExit) as e:
+        mod.main()
+    assert e.value.code == 2 and "--shield goes with one of" in capsys.readouterr().err

@@ -213,7 +213,7 @@ def make_policy(
     table = robot.action_array  # checkpoints must match it
     if name == "e2e":
         model, meta = load_weights("e2e", weights_dir, expect_actions=table)
-        check_robot(meta, robot, "e2e", None if weights_dir else SHIPPED_ROBOT)
+        check_robot(meta, robot, "e2e", _assumed("e2e", weights_dir))
         e2e = E2EPolicy(model)
         e2e.weights = {"e2e": _weights_id("e2e", meta)}
         e2e.actions = robot.actions

@@ -523,11 +523,8 @@ class ShieldedOptionRule:
         ``unmapped_sets``."""
         (s_d, c_d), (s_c, c_c) = shielded
         (u_d, _), (u_c, _) = unmapped
-        return (
-            c_c <= c_d + EPS
-            and s_c >= s_d + self.margin - EPS
-            and (u_c >= u_d + self.unmapped_margin - EPS)
-        )
+        more = s_c >= s_d + self.margin - EPS
+        return c_c <= c_d + EPS and more and u_c >= u_d + self.unmapped_margin - EPS
 
 
 TWENTY_FOURTH_RULE = ShieldedOptionRule()
