@@ -122,6 +122,7 @@ from daac.eval.validation import (
     TWENTY_THIRD_SETS,
     VALIDATION_SETS,
     WIDE_GRID,
+    Rates,
     ShieldedOptionRule,
     ThirdRule,
     UnmappedRule,
@@ -459,6 +460,11 @@ def _both_ways(
     return runs, parts
 
 
+def _pooled_over(parts: dict[str, dict[str, Any]], sets: tuple[str, ...]) -> dict[str, Rates]:
+    """Each setup's rates pooled over ``sets`` of its per-set summaries ``parts``."""
+    return {n: pooled({k: per[k] for k in sets}) for n, per in parts.items()}
+
+
 def _judge(
     setups: list[str],
     wins: Callable[[str, str], bool],
@@ -479,7 +485,7 @@ def _nineteenth(setups: list[str]) -> None:
     without it, on the nineteenth sets; each challenger's verdict against the first."""
     rule = NINETEENTH_RULE
     runs, parts = _both_ways(setups, rule.sets, NINETEENTH_SETS, parts_of=True)
-    maps = {n: pooled({k: parts[n][k] for k in rule.map_sets}) for n in setups}
+    maps = _pooled_over(parts, rule.map_sets)
     for n in setups:
         print(f"{n}: the map suites behind the shield {maps[n][0]:.1%} / {maps[n][1]:.1%}")
     _judge(
@@ -499,8 +505,8 @@ def _twentieth(
     own sets): each setup behind the recovery shield, then without it, on ``table``; each
     challenger's verdict against the first."""
     runs, parts = _both_ways(setups, rule.sets, table, parts_of=False)
-    unmapped = {n: pooled({k: parts[n][k] for k in rule.unmapped_sets}) for n in setups}
-    other = {n: pooled({k: parts[n][k] for k in rule.other_sets}) for n in setups}
+    unmapped = _pooled_over(parts, rule.unmapped_sets)
+    other = _pooled_over(parts, rule.other_sets)
     for n in setups:
         print(
             f"{n} without a shield: the unmapped suites {unmapped[n][0]:.1%} /"
@@ -522,7 +528,7 @@ def _twenty_fourth(
     """Session 22's rule 3: each setup behind the recovery shield, then without it (printed,
     deciding nothing), on ``table``; each challenger's verdict against the first."""
     runs, parts = _both_ways(setups, rule.sets, table, parts_of=True)
-    unmapped = {n: pooled({k: parts[n][k] for k in rule.unmapped_sets}) for n in setups}
+    unmapped = _pooled_over(parts, rule.unmapped_sets)
     for n in setups:
         print(
             f"{n} behind the shield: the unmapped suites {unmapped[n][0]:.1%} /"

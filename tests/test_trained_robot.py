@@ -64,10 +64,11 @@ def test_a_damaged_robot_record_is_one_error_naming_model_json(
     assert str(e.value).startswith(f"{d / MODEL_META}: {field}")
 
 
-def _warnings(**kwargs: Any) -> list[str]:
+def _warnings(policy: str = "daac", **kwargs: Any) -> list[str]:
+    """The robot warnings ``make_policy(policy, setup="seek", ...)`` gives."""
     with warnings.catch_warnings(record=True) as got:
         warnings.simplefilter("always")
-        make_policy("daac", setup="seek", **kwargs)
+        make_policy(policy, setup="seek", **kwargs)
     return [str(w.message) for w in got if "network will drive" in str(w.message)]
 
 
@@ -171,17 +172,10 @@ def test_ensemble_members_of_two_robots_are_refused_and_one_record_stands_for_al
     ens = write_ensemble(tmp_path / "ens", [plain, small], "avoid")
     _, meta = load_checkpoint(ens, expect_kind="avoid")
     assert meta["input"]["robot"] == {"radius": 0.12, "dt": 0.2}
-    assert [str(w) for w in _ens_warnings(ens)] == [
+    assert _warnings("avoid", avoid_weights=str(ens)) == [
         f"the {ens} network will drive a 0.177 m robot (trained: 0.12 m); its decisions may be poor"
     ]
     other = _copy(tmp_path, "avoid-seek", {"radius": 0.12, "dt": 0.1})
     with pytest.raises(DaacInputError) as e:
         write_ensemble(tmp_path / "two", [small, other], "avoid")
     assert "input.robot.dt" in str(e.value) and "0.1 here, 0.2 in member" in str(e.value)
-
-
-def _ens_warnings(ens: Path) -> list[str]:
-    with warnings.catch_warnings(record=True) as got:
-        warnings.simplefilter("always")
-        make_policy("avoid", setup="seek", avoid_weights=str(ens))
-    return [str(w.message) for w in got if "network will drive" in str(w.message)]

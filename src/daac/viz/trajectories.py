@@ -14,6 +14,7 @@ plain lines, one colour per policy.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import groupby
 from pathlib import Path
 from typing import Any
 
@@ -120,10 +121,10 @@ def trajectory_figure(
         arrowprops={"arrowstyle": "->", "lw": 1.5},
         zorder=8,
     )
+    handles = _grouped(handles)  # one entry per outcome, then the start's
     handles.append(
         Line2D([], [], marker="o", mfc="white", mec="k", ls="none", label="start (heading)")
     )
-    handles = _grouped(handles[:-1]) + handles[-1:]  # the start's entry stays last
     handles += unmapped  # what orange means, when the map lacks any obstacle
 
     pts = np.vstack([t.pose[:, :2] for t in trs] + [first.goals.reshape(-1, 2)])
@@ -145,16 +146,11 @@ def _grouped(handles: list[Artist]) -> list[Artist]:
     """One legend entry per run of equal labels, "label x N" in the run's first style: ten
     noise seeds of one outcome are one line of the legend, not ten that cover the plot."""
     out: list[Artist] = []
-    runs: list[int] = []
-    for h in handles:
-        if out and h.get_label() == out[-1].get_label():
-            runs[-1] += 1
-        else:
-            out.append(h)
-            runs.append(1)
-    for h, n in zip(out, runs, strict=True):
-        if n > 1:
-            h.set_label(f"{h.get_label()} x {n}")
+    for label, run in groupby(handles, key=lambda h: h.get_label()):
+        first, *rest = run
+        if rest:
+            first.set_label(f"{label} x {1 + len(rest)}")
+        out.append(first)
     return out
 
 
