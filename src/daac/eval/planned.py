@@ -21,6 +21,11 @@ costmap for the episode, with every scan's returns marked in it
 (:mod:`daac.planning.marking`, Nav2's obstacle layer), and replans when its
 path crosses a cell a scan just made lethal.
 
+With ``PlannerConfig.rotate_to_path`` / ``rotate_inside_turn`` (Nav2's rotation shim)
+``last["spin_request"]`` (N,) asks for an in-place turn toward the carrot (+1 left, -1
+right, 0 none); the recovery shield (``+shield-spin-stop``) runs it as the proposal, a
+robot without in-place turns ignores it (docs/TRAINING.md, "Session 23").
+
 Contract with the runner (beyond :class:`~daac.eval.policy.Policy`):
 ``obs["pose"]`` (N, 3) is each robot's world pose (a localised robot's
 estimate; the wrapped policy never sees it), ``obs["slot"]`` (N,) the slot of
@@ -46,6 +51,7 @@ from daac.planning import Costmap, CostmapCache, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
 from daac.planning.marking import ScanMarks, check_marks_memory
 from daac.runtime.inputs import episode_mask, robot_count
+from daac.runtime.path import inside_turning_circle, turning_radius
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig
 from daac.sim.scenario import Episode, Scenario
@@ -87,6 +93,7 @@ class PlannedPolicy:
         self.name = f"{inner.name}+planner"
         self.last: dict[str, np.ndarray] = {}
         self._maps = CostmapCache(self.config)
+        self._turn_radius = turning_radius(self._actions())  # rotate_inside_turn's circles
         self.reset(0)
 
     @property
@@ -116,6 +123,7 @@ class PlannedPolicy:
         self._goal = np.full((num, 2), np.nan)
         self.replans = np.zeros(num, dtype=np.int64)
         self._replanned = np.zeros(num, dtype=bool)
+        self._rotating = np.zeros(num, dtype=bool)  # asking for the in-place turn (rotate_*)
         self.last = {}
 
     def episode_start(self, mask: np.ndarray) -> None:
@@ -128,6 +136,7 @@ class PlannedPolicy:
             self._marks[i] = None
             self._goal[i] = np.nan
             self.replans[i] = 0
+            self._rotating[i] = False
 
     def executed(self, actions: np.ndarray) -> None:
         """Passed on to the inner policy (the policy contract's ``executed``)."""
@@ -144,6 +153,7 @@ class PlannedPolicy:
             self._marks[i] = None  # a new episode: its own marks, from the map alone
             self._goal[i] = np.nan
             self.replans[i] = 0
+            self._rotating[i] = False
 
     def _costmap(self, world: World) -> Costmap:
         return self._maps.get(world)
@@ -182,6 +192,7 @@ class PlannedPolicy:
                 f" got {running.dtype} shape {running.shape}"
             )
         waypoint = np.full((n, 2), np.nan)
+        spin = np.zeros(n)  # the in-place turn asked for: +1 left, -1 right, 0 none
         self._replanned = np.zeros(len(self._world), dtype=bool)
         cfg = self.config
         scan = np.asarray(obs["scan"]) if cfg.mark_scan else None
@@ -211,17 +222,38 @@ class PlannedPolicy:
                 carrot, _, left = f.update(pose[row, :2], visible)
             waypoint[row] = carrot
             a = math.atan2(carrot[1] - y, carrot[0] - x) - yaw
+            a = math.atan2(math.sin(a), math.cos(a))
             told = min(cfg.lookahead, left)
             if cfg.waypoint_distance == "carrot":
                 told = min(told, math.hypot(carrot[0] - x, carrot[1] - y))
-            goal_obs[row] = (told, math.atan2(math.sin(a), math.cos(a)))
+            goal_obs[row] = (told, a)
+            spin[row] = self._rotation(i, carrot - pose[row, :2], yaw, a)
         acts = self.inner.act({**obs, "goal": goal_obs})
         self.last = {
             **(getattr(self.inner, "last", None) or {}),
             "waypoint": waypoint,
             "replan": self._replanned[slots].copy(),
+            "spin_request": spin,
         }
         return acts
+
+    def _rotation(self, i: int, to_carrot: np.ndarray, yaw: float, bearing: float) -> float:
+        """Slot ``i``'s in-place turn request (``PlannerConfig.rotate_*``): +1 left, -1
+        right, 0 none. It starts on a new path whose carrot bears more than
+        ``rotate_to_path`` (or, with ``rotate_inside_turn``, while the carrot lies inside
+        a circle of the sharpest forward turn) and lasts until the carrot bears within
+        ``rotate_until``."""
+        cfg = self.config
+        if cfg.rotate_to_path > 0.0 and self._replanned[i] and abs(bearing) > cfg.rotate_to_path:
+            self._rotating[i] = True
+        if cfg.rotate_inside_turn and not self._rotating[i]:
+            c, s = math.cos(yaw), math.sin(yaw)
+            ahead = c * to_carrot[0] + s * to_carrot[1]
+            side = -s * to_carrot[0] + c * to_carrot[1]
+            self._rotating[i] = inside_turning_circle(ahead, side, self._turn_radius)
+        if self._rotating[i] and abs(bearing) <= cfg.rotate_until:
+            self._rotating[i] = False
+        return (1.0 if bearing > 0.0 else -1.0) if self._rotating[i] else 0.0
 
     def _plan(self, i: int, world: World, pose: np.ndarray, goal: np.ndarray) -> Any:
         cm = self._robot_costmap(i, world)

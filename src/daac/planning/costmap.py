@@ -14,10 +14,14 @@ from daac.planning.astar import astar
 from daac.planning.lattice import cost_to_go, hybrid_astar
 from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE
 from daac.sim import constants as C
+from daac.sim.action_sets import SPIN_RATE
 from daac.sim.kernels import clearance_batch
 from daac.sim.world import World
 
 WAYPOINT_DISTANCES = ("path", "carrot")
+ROTATE_UNTIL: float = SPIN_RATE * C.DT
+"""Radians: one decision of the spin-stop set's in-place turn (the rotation request ends
+within it; a further turn would overshoot by as much as it corrects)."""
 CLEARANCE_REACH = 3.0
 """Clearance is computed up to this far (metres); the cost beside walls is flat beyond it."""
 
@@ -50,6 +54,18 @@ class PlannerConfig:
             the real goal; or ``"carrot"``, the straight distance to the carrot,
             so D_g also fires where the carrot is drawn in (a corner cuts the
             line of sight, a sharp turn) and the Goal network steers round it.
+        rotate_to_path: Nav2's rotation shim, as a request: where a new path (a plan or
+            a replan) starts with its carrot more than this many radians off the heading,
+            the planner asks for an in-place turn toward the carrot until it bears within
+            ``rotate_until``; 0 = never (the default). Only a robot with in-place turns runs
+            it: behind the recovery shield (``+shield-spin-stop``) the shield checks the
+            turn as the policy's proposal; elsewhere the request is ignored.
+        rotate_inside_turn: ask for that turn also while the carrot (near the goal: the
+            goal) lies inside a circle of the policy's sharpest forward turn
+            (:func:`~daac.runtime.path.inside_turning_circle`), which the policy's
+            forward arcs can only circle.
+        rotate_until: the turn ends when the carrot bears within this, radians (default:
+            one decision of the spin-stop set's in-place turn, SPIN_RATE * DT).
         mark_scan: an obstacle layer (off by default): each robot plans on its
             own copy of the costmap for the episode, in which every scan's
             returns (short of the lidar's range_max) are marked as obstacles,
@@ -71,9 +87,12 @@ class PlannerConfig:
     turn_limit: float = math.pi / 2  # a point past a quarter turn lies beside or behind
     waypoint_distance: str = "path"
     mark_scan: bool = False
+    rotate_to_path: float = 0.0
+    rotate_inside_turn: bool = False
+    rotate_until: float = ROTATE_UNTIL
 
     def __post_init__(self) -> None:
-        positive = ("robot_radius", "lookahead", "replan_distance", "resolution")
+        positive = ("robot_radius", "lookahead", "replan_distance", "resolution", "rotate_until")
         for f in fields(self):
             v = getattr(self, f.name)
             if v is None and f.name == "resolution":
@@ -83,7 +102,7 @@ class PlannerConfig:
                     raise unknown_choice("waypoint distance", v, WAYPOINT_DISTANCES,
                                          field="planner.waypoint_distance")  # fmt: skip
                 continue
-            if f.name in ("kinematic", "mark_scan"):
+            if f.name in ("kinematic", "mark_scan", "rotate_inside_turn"):
                 if not isinstance(v, bool):
                     raise DaacInputError(
                         f"{v!r}", field=f"planner.{f.name}", expected="true or false"

@@ -95,6 +95,26 @@ class PathFollower:
         return cand[int(np.argmax(ok))].copy() if ok.any() else cand[-1].copy()
 
 
+def turning_radius(actions: np.ndarray) -> float:
+    """The radius v / |w| of the sharpest forward turn in a (K, 2) table of (v, w) actions;
+    inf if no action both drives forward and turns (nothing but straight lines and
+    turns in place)."""
+    a = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+    arcs = (a[:, 0] > 0.0) & (a[:, 1] != 0.0)
+    return float(np.min(a[arcs, 0] / np.abs(a[arcs, 1]))) if arcs.any() else math.inf
+
+
+def inside_turning_circle(x: float, y: float, radius: float) -> bool:
+    """Whether the point (x, y) in the robot's frame (x ahead, y to the left) lies inside
+    one of the two circles of the sharpest forward turn (``radius``, centred at (0, +-radius)).
+
+    No forward arc of radius ``radius`` or more reaches such a point without first
+    driving away from it: a robot that cannot turn in place circles it (the orbit of a
+    goal beside it).
+    """
+    return x * x + (abs(y) - radius) ** 2 < radius * radius
+
+
 def densify(points: np.ndarray, step: float = PATH_STEP) -> np.ndarray:
     """``points`` (M, 2) with repeated points dropped and every segment longer than ``step``
     cut into equal pieces no longer than it (the corners kept), so projecting onto the

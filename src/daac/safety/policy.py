@@ -61,7 +61,10 @@ class ShieldedPolicy:
     Table 1 policy). The extra actions are the shield's only: the policy never
     proposes them, they rank below every policy action, in-place turns first
     in a held direction, stop last (:class:`~daac.safety.recovery.RecoveryRank`),
-    and ``actions`` (what the robot drives with) is the whole table. An index
+    and ``actions`` (what the robot drives with) is the whole table. The one exception:
+    an inner policy may ask for an in-place turn (``last["spin_request"]``, the
+    planner's rotation shim, ``PlannerConfig.rotate_to_path``), which is then its
+    proposal, checked like any other. An index
     outside the inner table reaches the inner ``executed`` as it is. A table that
     does not start with the inner policy's is one error naming ``field``.
     """
@@ -144,7 +147,7 @@ class ShieldedPolicy:
             fn(actions)
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        proposed = np.asarray(self.inner.act(obs)).astype(np.int64)
+        proposed = self._requested(np.asarray(self.inner.act(obs)).astype(np.int64))
         (scan,) = observation_fields(obs, ("scan",))  # the only thing the shield reads
         scan = np.asarray(scan)
         if scan.ndim == 1 and len(proposed) == 1:  # one robot's scan (beams,), as the
@@ -162,3 +165,13 @@ class ShieldedPolicy:
             "shield_tier": d.tier,
         }
         return d.action
+
+    def _requested(self, proposed: np.ndarray) -> np.ndarray:
+        """The inner policy's pick, or the in-place turn it asks for instead
+        (``last["spin_request"]`` (N,): +1 left, -1 right, 0 none; the planner's rotation
+        shim), where the shield has recovery turns: the request is then the proposal the
+        shield checks. Without recovery turns the request is ignored."""
+        request = (getattr(self.inner, "last", None) or {}).get("spin_request")
+        if request is None or self.recovery is None or np.shape(request) != proposed.shape:
+            return proposed
+        return self.recovery.requested(proposed, np.asarray(request))

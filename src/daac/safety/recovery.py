@@ -114,6 +114,20 @@ class RecoveryRank:
         )  # fmt: skip
         return out
 
+    def requested(self, proposed: np.ndarray, request: np.ndarray) -> np.ndarray:
+        """``proposed`` (N,) with each robot's in-place turn request (N,: +1 left, -1
+        right, 0 none) put in its place: the first extra in-place turn to that side, where
+        the table has one (else the policy's pick stays)."""
+        out = np.array(proposed, dtype=np.int64, copy=True).reshape(-1)
+        side = np.sign(np.asarray(request, dtype=np.float64).reshape(-1))
+        if side.shape != out.shape:
+            raise ValueError(f"request must be ({len(out)},), got {side.shape}")
+        for s in (1.0, -1.0):
+            turns = np.flatnonzero(self.spin == s)
+            if len(turns):
+                out[side == s] = turns[0]
+        return out
+
     def ran(self, actions: np.ndarray) -> None:
         """The actions (N,) that ran: a recovery turn sets the held direction, a policy
         action clears it (stop and other extras keep it)."""
