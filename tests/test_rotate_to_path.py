@@ -114,14 +114,15 @@ def planned_act(config: PlannerConfig, yaw: float) -> PlannedPolicy:
 
 
 def test_a_new_path_behind_the_robot_asks_for_a_turn_toward_it_and_only_then() -> None:
-    on = PlannerConfig(rotate_to_path=math.pi / 4)
+    on = PlannerConfig()  # the default: Nav2's 45 degrees (session 23's rule)
+    assert on.rotate_to_path == pytest.approx(math.pi / 4)
     start, goal = first_pose("turtlebot3-tour")
     toward = math.atan2(goal[1] - start[1], goal[0] - start[0])
     away = planned_act(on, toward + math.pi * 0.9)  # the path starts behind, to the left
     assert away.last["spin_request"].tolist() == [1.0]
     facing = planned_act(on, toward)
     assert facing.last["spin_request"].tolist() == [0.0]
-    off = planned_act(PlannerConfig(), toward + math.pi * 0.9)
+    off = planned_act(PlannerConfig(rotate_to_path=0.0), toward + math.pi * 0.9)
     assert off.last["spin_request"].tolist() == [0.0]
     assert away.params["planner_rotate_to_path"] == pytest.approx(math.pi / 4)
 
@@ -141,7 +142,10 @@ def test_daac_behind_the_planner_turns_in_place_to_the_path_and_the_bare_row_is_
     acts = np.concatenate([r.trace["action"] for r in spun if r.trace is not None])
     asked = np.concatenate([r.trace.policy_data["spin_request"] for r in spun if r.trace])
     assert (asked != 0).any() and np.isin(acts[asked != 0], [LEFT, RIGHT]).mean() > 0.9
-    bare = [make_policy("daac", planner="astar", planner_config=c) for c in (cfg, None)]
+    bare = [
+        make_policy("daac", planner="astar", planner_config=c)
+        for c in (cfg, PlannerConfig(rotate_to_path=0.0))
+    ]
     with_shim, without = (run_episodes("bookstore", p, **kw) for p in bare)
     for a, b in zip(with_shim, without, strict=True):
         assert a.trace is not None and b.trace is not None
@@ -175,3 +179,20 @@ def test_the_rotation_script_runs_each_variant_and_names_the_pick(
     ]
     assert len(rows) == 2 and all(line.count("|") == 7 for line in rows)
     assert "verdict: path45" in out
+
+
+def test_daac_eval_takes_the_rotation_threshold_and_refuses_it_without_the_planner() -> None:
+    import subprocess
+    import sys
+
+    base = [sys.executable, "-m", "daac.cli", "eval", "bookstore", "--policy", "daac"]
+    run = subprocess.run(
+        [*base, "--episodes", "1", "--planner", "astar", "--planner-rotate-to-path", "0"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    bad = subprocess.run(
+        [*base, "--planner-rotate-to-path", "0.5"], capture_output=True, text=True, check=False
+    )
+    assert bad.returncode != 0 and "--planner-rotate-to-path" in bad.stderr
+    assert "Traceback" not in bad.stderr

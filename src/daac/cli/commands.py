@@ -18,6 +18,7 @@ from daac.eval.setups import BENCH_ROWS
 
 if TYPE_CHECKING:
     from daac.eval.setups import Setup
+    from daac.planning import PlannerConfig
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -34,13 +35,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planner_config(args: argparse.Namespace) -> PlannerConfig | None:
+    """The planner's config from ``daac eval``'s --planner-* flags (None: the default)."""
+    from daac.planning import PlannerConfig
+
+    changes: dict[str, Any] = {}
+    if args.planner_mark_scan:
+        changes["mark_scan"] = True
+    if args.planner_rotate_to_path is not None:
+        changes["rotate_to_path"] = args.planner_rotate_to_path
+    return PlannerConfig(**changes) if changes else None
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from daac._io import check_not_an_input, check_output_path, ensure_dir, safe_name
     from daac.eval.factory import COMPOSED, load_user_policy, make_policy
     from daac.eval.metrics import summarize, summary_lines, write_json
     from daac.eval.runner import run_episodes
     from daac.eval.trace import save_trace
-    from daac.planning import PlannerConfig
     from daac.sim.action_sets import action_table
     from daac.sim.builtin import load_scenario
 
@@ -72,6 +84,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             "scan marking without the planner", field="--planner-mark-scan",
             expected="--planner astar",
         )  # fmt: skip
+    elif args.planner_rotate_to_path is not None:
+        raise DaacInputError(
+            "a rotation threshold without the planner", field="--planner-rotate-to-path",
+            expected="--planner astar",
+        )  # fmt: skip
     setup = _setup_from_args(args)
     acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
     if acts is not None:  # the robot drives with this action set
@@ -91,7 +108,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                 setup=setup,
                 lam=A.LAM_DEFAULT if args.lam is None else args.lam,
                 planner=args.planner,
-                planner_config=PlannerConfig(mark_scan=True) if args.planner_mark_scan else None,
+                planner_config=_planner_config(args),
                 shield=args.shield,
                 shield_actions=args.shield_actions,
                 goal_weights=args.goal_weights,

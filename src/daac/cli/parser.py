@@ -264,6 +264,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --planner: mark each scan's returns in the robot's own costmap for the"
         " episode (an obstacle layer, so obstacles the map lacks enter its plans)",
     )
+    e.add_argument(
+        "--planner-rotate-to-path",
+        type=A.real(0),
+        default=None,
+        metavar="RAD",
+        help="with --planner: on a new path whose carrot bears more than this, ask for an"
+        " in-place turn toward it (run by --shield-actions spin-stop; 0 = never; default:"
+        " pi/4, Nav2's rotation shim)",
+    )
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser(

@@ -19,6 +19,9 @@ from daac.sim.kernels import clearance_batch
 from daac.sim.world import World
 
 WAYPOINT_DISTANCES = ("path", "carrot")
+ROTATE_TO_PATH: float = math.pi / 4
+"""Radians: Nav2's default ``angular_dist_threshold``; on by default since session 23's rule
+(docs/TRAINING.md, "Session 23": 98.8 against 96.3% behind the recovery shield)."""
 ROTATE_UNTIL: float = SPIN_RATE * C.DT
 """Radians: one decision of the spin-stop set's in-place turn (the rotation request ends
 within it; a further turn would overshoot by as much as it corrects)."""
@@ -57,7 +60,8 @@ class PlannerConfig:
         rotate_to_path: Nav2's rotation shim, as a request: where a new path (a plan or
             a replan) starts with its carrot more than this many radians off the heading,
             the planner asks for an in-place turn toward the carrot until it bears within
-            ``rotate_until``; 0 = never (the default). Only a robot with in-place turns runs
+            ``rotate_until``; 0 = never. Default pi / 4 (Nav2's; session 23's rule). Only a
+            robot with in-place turns runs
             it: behind the recovery shield (``+shield-spin-stop``) the shield checks the
             turn as the policy's proposal; elsewhere the request is ignored.
         rotate_inside_turn: ask for that turn also while the carrot (near the goal: the
@@ -87,7 +91,7 @@ class PlannerConfig:
     turn_limit: float = math.pi / 2  # a point past a quarter turn lies beside or behind
     waypoint_distance: str = "path"
     mark_scan: bool = False
-    rotate_to_path: float = 0.0
+    rotate_to_path: float = ROTATE_TO_PATH  # pi / 4: session 23's rule (docs/TRAINING.md)
     rotate_inside_turn: bool = False
     rotate_until: float = ROTATE_UNTIL
 
