@@ -35,7 +35,7 @@ from daac.bridge.scan import LaserScanLike, ScanAdapter
 from daac.errors import DaacInputError
 from daac.runtime.inputs import finite_number, real_number
 from daac.runtime.navigator import Decision, Navigator
-from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, PathFollower, densify
+from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, ROTATE_TO_PATH, PathFollower, densify
 
 # Seconds: a 5 Hz lidar (LDS-01) sends every 0.2 s; one late scan is tolerated.
 SCAN_TIMEOUT: float = 0.35
@@ -129,6 +129,11 @@ class NavBridge:
             or replaces every pending one (False, like move_base).
         lookahead: metres along a followed path to the carrot (default: the
             simulator planner's, ``PlannerConfig().lookahead`` = 2 m).
+        rotate_to_path: radians, >= 0: a new path whose carrot bears more than this
+            is turned to in place first (the simulator planner's rotation shim,
+            ``PlannerConfig.rotate_to_path``, pi / 4), until the carrot bears within one
+            decision of the turn; only with a shield that has in-place turns
+            (``shield_actions`` spin-stop), which checks the turn like any action. 0: never.
 
     A path (:meth:`on_path`) and goals exclude each other: a path clears the
     pending goals, and a goal (:meth:`add_goal`, :meth:`on_goal`) clears the path.
@@ -154,8 +159,10 @@ class NavBridge:
         queue_goals: bool = True,
         scan_field: str = "scan",
         lookahead: float = LOOKAHEAD,
+        rotate_to_path: float = ROTATE_TO_PATH,
     ) -> None:
         self.lookahead = positive_number(lookahead, "lookahead", "m")
+        self.rotate_to_path = angle_number(rotate_to_path, "rotate_to_path")
         self.scan_timeout = positive_number(scan_timeout, "scan_timeout", "s")
         self.odom_timeout = positive_number(odom_timeout, "odom_timeout", "s")
         if c_reach is None:
@@ -170,6 +177,8 @@ class NavBridge:
         self.shield = shield
         table = getattr(shield, "actions", None)  # the shield's (v, w) table, if its own
         self.shield_actions = None if table is None else tuple(map(tuple, table))
+        self._spins = in_place_turns(self.shield_actions, nav.num_actions)  # side -> index
+        self._rotate = 0.0  # the in-place turn toward a new path under way: +1 left, -1 right
         self.queue_goals = queue_goals
         self.scan: np.ndarray | None = None
         self.scan_time = -math.inf
@@ -425,28 +434,48 @@ class NavBridge:
                     densify(np.vstack([xy, f.path[0]])), f.lookahead, REPLAN_DISTANCE
                 )
             f.k = pick_up(f.path, xy, REPLAN_DISTANCE)
-            self._path_new = False
+            self._path_new, new = False, True
+        else:
+            new = False
         carrot, _, left = f.update(xy)
         # the path left, but never less than the end's real distance: a robot beside or
         # past the end (projected onto it, left 0) must not have eq. (15) drop avoidance
         told = min(self.lookahead, max(left, d_end))
         _, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
-        cmd = self._drive(self.path_nav, told, phi, [])
+        if new:
+            far = self.rotate_to_path > 0.0 and abs(phi) > self.rotate_to_path
+            self._rotate = math.copysign(1.0, phi) if far and self._spins else 0.0
+        if self._rotate:  # toward the carrot's side now, until it bears within one turn
+            self._rotate = 0.0 if abs(phi) <= self._spin_step() else math.copysign(1.0, phi)
+        cmd = self._drive(self.path_nav, told, phi, [], spin=self._rotate)
         cmd.carrot = (float(carrot[0]), float(carrot[1]))
         return cmd
 
+    def _spin_step(self) -> float:
+        """Radians one decision of the shield's in-place turn toward the carrot turns."""
+        assert self.shield_actions is not None
+        i = self._spins[self._rotate]
+        return abs(self.shield_actions[i][1]) * self.nav.dt
+
     def _drive(
-        self, nav: Navigator, d_g: float, phi_g: float, events: list[dict[str, Any]]
+        self,
+        nav: Navigator,
+        d_g: float,
+        phi_g: float,
+        events: list[dict[str, Any]],
+        spin: float = 0.0,
     ) -> Command:
-        """The navigator's (and the shield's) action for a goal at (d_g, phi_g)."""
+        """The navigator's (and the shield's) action for a goal at (d_g, phi_g); ``spin``
+        (+1 left, -1 right) proposes the shield's in-place turn to that side instead."""
         assert self.scan is not None
         d = nav.decide(self.scan[None], np.array([[d_g, phi_g]], dtype=np.float32))
         action = int(d.action[0])
         shielded = False
         if self.shield is not None:
-            one = Decision(d.action, d.lam, d.v_o, d.q_g, d.q_o, d.q)
+            proposed = np.array([self._spins[spin]]) if spin else d.action
+            one = Decision(proposed, d.lam, d.v_o, d.q_g, d.q_o, d.q)
             chosen = int(self.shield(self.scan, one))
-            shielded, action = chosen != action, chosen
+            shielded, action = chosen != int(proposed[0]), chosen
         if self.shield_actions is not None and action >= self.nav.num_actions:
             v, w = self.shield_actions[action]  # a recovery action the navigator has not
         else:
@@ -462,6 +491,16 @@ class NavBridge:
         if callable(reset):
             reset()
         return cmd
+
+
+def in_place_turns(table: Any, n_nav: int) -> dict[float, int]:
+    """The shield's in-place turns beyond the navigator's ``n_nav`` actions, by side: {+1.0:
+    index of the first left turn (v = 0, w > 0), -1.0: the first right one}; {} without."""
+    out: dict[float, int] = {}
+    for i, (v, w) in enumerate(table or ()):
+        if i >= n_nav and v == 0.0 and w != 0.0:
+            out.setdefault(math.copysign(1.0, w), i)
+    return out if len(out) == 2 else {}
 
 
 def pick_up(path: np.ndarray, xy: np.ndarray, near: float) -> int:
@@ -521,6 +560,13 @@ def _coordinate(value: object, name: str, field: str, expected: str = _COORDS) -
     else:
         return float(value)
     raise DaacInputError(problem, field=field, expected=expected)
+
+
+def angle_number(value: object, field: str) -> float:
+    """``value`` as radians in [0, pi], or one DaacInputError naming ``field``."""
+    if not finite_number(value, lo=0.0, hi=math.pi):
+        raise DaacInputError(f"{value!r}", field=field, expected="radians in [0, pi] (0: never)")
+    return float(value)
 
 
 def positive_number(value: object, field: str, unit: str, default: str = "") -> float:

@@ -12,16 +12,13 @@ import numpy as np
 from daac.errors import DaacInputError, unknown_choice
 from daac.planning.astar import astar
 from daac.planning.lattice import cost_to_go, hybrid_astar
-from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE
+from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, ROTATE_TO_PATH
 from daac.sim import constants as C
 from daac.sim.action_sets import SPIN_RATE
 from daac.sim.kernels import clearance_batch
 from daac.sim.world import World
 
 WAYPOINT_DISTANCES = ("path", "carrot")
-ROTATE_TO_PATH: float = math.pi / 4
-"""Radians: Nav2's default ``angular_dist_threshold``; on by default since session 23's rule
-(docs/TRAINING.md, "Session 23": 98.8 against 96.3% behind the recovery shield)."""
 ROTATE_UNTIL: float = SPIN_RATE * C.DT
 """Radians: one decision of the spin-stop set's in-place turn (the rotation request ends
 within it; a further turn would overshoot by as much as it corrects)."""

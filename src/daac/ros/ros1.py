@@ -27,6 +27,8 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     goals          [[x, y], ...] queued at start, in the odometry frame
     goal_frame     frame goals and paths must be in (default: the odometry's frame_id)
     lookahead      metres along a path to the carrot (2, the simulator planner's)
+    rotate_to_path radians in [0, pi]: a new path whose carrot bears more than this is
+                   turned to in place first, with shield_actions spin-stop (pi/4; 0: never)
     shield         true: the safety shield (daac.safety) filters every action (false)
     shield_actions with shield: an action set extending the export's whose extra actions
                    only the shield runs (recovery: spin-stop = stop, rotate in place; "")
@@ -47,7 +49,7 @@ from daac.ros.cache import default_navigator
 from daac.ros.node_core import Logs, NodeCore, c_reach_param, rate_param
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
-from daac.runtime.path import LOOKAHEAD
+from daac.runtime.path import LOOKAHEAD, ROTATE_TO_PATH
 
 
 class Ros1Navigator:
@@ -76,6 +78,7 @@ class Ros1Navigator:
             scan_field=scan_topic,
             shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
             lookahead=p("lookahead", LOOKAHEAD),
+            rotate_to_path=p("rotate_to_path", ROTATE_TO_PATH),
         )
         for g in p("goals", []) or []:
             bridge.add_goal(g[0], g[1])  # NaN, inf, a string: refused

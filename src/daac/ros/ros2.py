@@ -15,7 +15,9 @@ Parameters (``--ros-args -p name:=value``, or the launch file
 watchdog_rate, scan_timeout, odom_timeout, c_reach (0: the export's, as an unset
 c_reach in ROS 1; below 0 an error in both), lidar_yaw, max_invalid, queue_goals,
 goals (flat [x1, y1, x2, y2, ...], since ROS 2 parameters cannot be nested lists),
-goal_frame, lookahead (metres along a path to the carrot, 2), and the topic names
+goal_frame, lookahead (metres along a path to the carrot, 2), rotate_to_path (radians,
+pi/4: a new path far off the heading is turned to in place first, with shield_actions
+spin-stop; 0: never), and the topic names
 (path_topic: ``plan``). A value out of its range (the ROS 1 node's docstring gives the
 ranges) stops the node at start with one error naming the parameter.
 
@@ -37,7 +39,7 @@ from daac.errors import DaacInputError
 from daac.ros.node_core import Logs, NodeCore, c_reach_param, rate_param
 from daac.ros.shielded import bridge_shield
 from daac.runtime import Navigator
-from daac.runtime.path import LOOKAHEAD
+from daac.runtime.path import LOOKAHEAD, ROTATE_TO_PATH
 
 
 def make_node(**overrides: Any) -> Any:
@@ -77,6 +79,7 @@ def make_node(**overrides: Any) -> Any:
                     self.nav, bool(d("shield", False).value), str(d("shield_actions", "").value)
                 ),
                 lookahead=d("lookahead", LOOKAHEAD).value,
+                rotate_to_path=d("rotate_to_path", ROTATE_TO_PATH).value,
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):

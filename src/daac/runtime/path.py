@@ -17,6 +17,10 @@ import numpy as np
 LOOKAHEAD: float = 2.0  # metres; benchmarks/ablate_planner.py on validation episodes
 REPLAN_DISTANCE: float = 0.5  # metres off the path at which the robot has strayed
 PATH_STEP: float = 0.05  # metres: densify's longest segment (a 5 cm costmap's cell)
+ROTATE_TO_PATH: float = math.pi / 4
+"""Radians: the rotation shim's threshold (Nav2's default ``angular_dist_threshold``): a new
+path whose carrot bears more than this is turned to in place first, where the robot can
+(both followers; on by default since session 23's rule, docs/TRAINING.md)."""
 
 Visible = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
