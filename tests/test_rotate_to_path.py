@@ -79,6 +79,8 @@ BAD = [
     {"rotate_until": 0.0},
     {"rotate_inside_turn": 1},
     {"rotate_to_path": math.nan},
+    {"rotate_to_path": 4.0},
+    {"rotate_to_path": True},
 ]
 
 

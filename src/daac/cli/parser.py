@@ -266,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument(
         "--planner-rotate-to-path",
-        type=A.real(0),
+        type=A.real(0, math.pi),
         default=None,
         metavar="RAD",
         help="with --planner: on a new path whose carrot bears more than this, ask for an"

@@ -57,10 +57,10 @@ class PlannerConfig:
         rotate_to_path: Nav2's rotation shim, as a request: where a new path (a plan or
             a replan) starts with its carrot more than this many radians off the heading,
             the planner asks for an in-place turn toward the carrot until it bears within
-            ``rotate_until``; 0 = never. Default pi / 4 (Nav2's; session 23's rule). Only a
-            robot with in-place turns runs
-            it: behind the recovery shield (``+shield-spin-stop``) the shield checks the
-            turn as the policy's proposal; elsewhere the request is ignored.
+            ``rotate_until``; within [0, pi], 0 = never. Default pi / 4 (Nav2's; session
+            23's rule). Only a robot with in-place turns runs it: behind the recovery
+            shield (``+shield-spin-stop``) the shield checks the turn as the policy's
+            proposal; elsewhere the request is ignored.
         rotate_inside_turn: ask for that turn also while the carrot (near the goal: the
             goal) lies inside a circle of the policy's sharpest forward turn
             (:func:`~daac.runtime.path.inside_turning_circle`), which the policy's
@@ -109,9 +109,12 @@ class PlannerConfig:
                         f"{v!r}", field=f"planner.{f.name}", expected="true or false"
                     )
                 continue
+            if f.name == "rotate_to_path" and not (_number(v) and 0.0 <= v <= math.pi):
+                raise DaacInputError(
+                    f"{v!r}", field="planner.rotate_to_path", expected="radians in [0, pi]"
+                )
             strict = f.name in positive
-            number = isinstance(v, int | float) and not isinstance(v, bool)
-            if not (number and math.isfinite(v) and (v > 0 if strict else v >= 0)):
+            if not (_number(v) and (v > 0 if strict else v >= 0)):
                 raise DaacInputError(
                     f"{v!r}",
                     field=f"planner.{f.name}",
@@ -122,6 +125,11 @@ class PlannerConfig:
     def lethal_distance(self) -> float:
         """Cells whose centre is at most this far from an obstacle are lethal, metres."""
         return self.robot_radius + self.inflation
+
+
+def _number(v: object) -> bool:
+    """A finite int or float (a bool is neither)."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 #: Most cells of a costmap: building one takes ~100 bytes a cell, so the cap keeps it

@@ -46,8 +46,8 @@ class ShieldedPolicy:
     """``inner`` with every action checked by a :class:`Shield` before it runs.
 
     ``last`` holds the inner policy's explanation plus, per robot (N,):
-    ``proposed`` (the inner policy's action), ``override`` (the shield
-    replaced it), ``shield_fallback`` (no action was allowed) and
+    ``proposed`` (the inner policy's action, or the in-place turn it asked for),
+    ``override`` (the shield replaced it), ``shield_fallback`` (no action was allowed) and
     ``shield_tier`` (1 safe for ever, 2 the certified escape, 3 clear for the
     horizon, 0 fallback). Traces keep them; ``EpisodeResult.overrides``
     counts the overridden steps. ``plan`` (N, 5) is each robot's certified
