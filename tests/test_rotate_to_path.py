@@ -198,3 +198,13 @@ def test_daac_eval_takes_the_rotation_threshold_and_refuses_it_without_the_plann
     )
     assert bad.returncode != 0 and "--planner-rotate-to-path" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_the_rules_variants_are_what_they_are_named_whatever_the_default() -> None:
+    from daac.eval.rotation_rule import ROTATION_VARIANTS as V
+
+    assert V["off"].rotate_to_path == 0.0 and not V["off"].rotate_inside_turn
+    assert V["inside"].rotate_to_path == 0.0 and V["inside"].rotate_inside_turn
+    assert V["path45"].rotate_to_path == pytest.approx(math.pi / 4)
+    assert not V["path45"].rotate_inside_turn
+    assert V["path90+inside"].rotate_to_path == pytest.approx(math.pi / 2)
