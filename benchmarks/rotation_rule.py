@@ -2,13 +2,16 @@
 
     python benchmarks/rotation_rule.py --tune      # the variants on the planner sets
     python benchmarks/rotation_rule.py VARIANT     # the verdict: VARIANT against off
+    python benchmarks/rotation_rule.py --second VARIANT  # rule 2: VARIANT against path45
 
 DAAC (the default setup) behind the A* planner and the recovery shield
 (``daac+planner+shield-spin-stop``), with each variant of ``ROTATION_VARIANTS``.
 ``--tune`` runs them all on session 10's planner sets (tuning data) and prints the one
 ``pick_threshold`` takes (the highest pooled success; within 1 point the fewer
 collisions, then the variant listed first). ``VARIANT`` runs it and the shim off on
-``ROTATION_SETS`` (600 new episodes) and prints ``ROTATION_RULE``'s verdict. Each row:
+``ROTATION_SETS`` (600 new episodes) and prints ``ROTATION_RULE``'s verdict; with
+``--second``, against ``path45`` (the shipped default) on ``SECOND_ROTATION_SETS``
+(session 23's rule 2, the same rule). Each row:
 success / collision per set, then pooled. ``--episodes N`` caps every set (a smoke run).
 """
 
@@ -19,7 +22,12 @@ import dataclasses
 from typing import Any
 
 from daac.eval.factory import make_policy
-from daac.eval.rotation_rule import ROTATION_RULE, ROTATION_SETS, ROTATION_VARIANTS
+from daac.eval.rotation_rule import (
+    ROTATION_RULE,
+    ROTATION_SETS,
+    ROTATION_VARIANTS,
+    SECOND_ROTATION_SETS,
+)
 from daac.eval.validation import PLANNER_SETS, ValidationSet, pick_threshold, pooled, validate
 
 
@@ -51,6 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("variant", nargs="?", choices=[v for v in ROTATION_VARIANTS if v != "off"])
     ap.add_argument("--tune", action="store_true", help="every variant on the planner sets")
+    ap.add_argument("--second", action="store_true", help="rule 2: against path45, new sets")
     ap.add_argument("--episodes", type=int, default=None, help="cap each set (smoke runs)")
     args = ap.parse_args(argv)
     if args.tune == (args.variant is not None):
@@ -59,8 +68,11 @@ def main(argv: list[str] | None = None) -> None:
         out = run(list(ROTATION_VARIANTS), _capped(PLANNER_SETS, args.episodes))
         print(f"pick_threshold takes: {pick_threshold({k: pooled(v) for k, v in out.items()})}")
         return
-    out = run(["off", args.variant], _capped(ROTATION_SETS, args.episodes))
-    ships = ROTATION_RULE.verdict(out["off"], out[args.variant])
+    base, sets = ("path45", SECOND_ROTATION_SETS) if args.second else ("off", ROTATION_SETS)
+    if args.variant == base:
+        ap.error(f"{base} is what VARIANT is judged against")
+    out = run([base, args.variant], _capped(sets, args.episodes))
+    ships = ROTATION_RULE.verdict(out[base], out[args.variant])
     print(f"verdict: {args.variant} {'ships on by default' if ships else 'does not ship'}")
 
 

@@ -181,6 +181,9 @@ def test_the_rotation_script_runs_each_variant_and_names_the_pick(
     ]
     assert len(rows) == 2 and all(line.count("|") == 7 for line in rows)
     assert "verdict: path45" in out
+    load_script("rotation_rule").main(["--second", "path45+inside", "--episodes", "1"])
+    out = capsys.readouterr().out
+    assert "seed 3200001" in out and "| path45 |" in out and "verdict: path45+inside" in out
 
 
 def test_daac_eval_takes_the_rotation_threshold_and_refuses_it_without_the_planner() -> None:

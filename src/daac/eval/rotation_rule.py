@@ -4,7 +4,9 @@ The shim (``PlannerConfig.rotate_to_path`` / ``rotate_inside_turn``) asks the re
 shield for an in-place turn toward the path. Its variants were looked at on session 10's
 planner sets (:data:`~daac.eval.validation.PLANNER_SETS`, tuning data), the variant
 picked there by :func:`~daac.eval.validation.pick_threshold`'s rule, and the verdict is
-taken on :data:`ROTATION_SETS`, episodes no run had used: :data:`ROTATION_RULE`.
+taken on :data:`ROTATION_SETS`, episodes no run had used: :data:`ROTATION_RULE`. The
+second look (``rotate_inside_turn`` on top of the shipped shim) uses the same rule on
+:data:`SECOND_ROTATION_SETS`, against ``path45``.
 """
 
 from __future__ import annotations
@@ -35,6 +37,13 @@ ROTATION_SETS: dict[str, ValidationSet] = {
 }
 """Session 23's verdict sets: the planner sets' four suites, 150 pairs each on seeds no run
 had used (3000000s)."""
+
+SECOND_ROTATION_SETS: dict[str, ValidationSet] = {
+    name: ValidationSet(v.scenario, v.seed + 200_000, v.episodes)
+    for name, v in ROTATION_SETS.items()
+}
+"""Session 23's second look (docs/TRAINING.md, "Session 23, rule 2"): the same suites and
+sizes on seeds 3200001, 3200004, 3200011 and 3200014, which no run had used."""
 
 
 @dataclass(frozen=True)
