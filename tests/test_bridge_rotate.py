@@ -51,6 +51,10 @@ def test_the_bridge_shares_the_planners_threshold_and_refuses_bad_ones(nav: Navi
     for bad in (-0.1, 4.0, math.nan, True, "0.7", None):
         with pytest.raises(DaacInputError, match="rotate_to_path"):
             NavBridge(nav, rotate_to_path=bad)  # type: ignore[arg-type]
+    assert NavBridge(nav).rotate_inside_turn is PlannerConfig().rotate_inside_turn is True
+    for bad in (1, "true", None):
+        with pytest.raises(DaacInputError, match="rotate_inside_turn"):
+            NavBridge(nav, rotate_inside_turn=bad)  # type: ignore[arg-type]
 
 
 def test_a_path_behind_is_turned_to_in_place_then_followed(nav: Navigator) -> None:
@@ -78,3 +82,20 @@ def test_a_path_within_the_threshold_is_not_turned_to(nav: Navigator) -> None:
     bridge = NavBridge(nav, shield=bridge_shield(nav, True, "spin-stop"))
     v, _ = drive_from(bridge, math.radians(30.0), 1)[0]
     assert v > 0.0
+
+
+def test_a_path_end_beside_the_robot_is_turned_to_in_place(nav: Navigator) -> None:
+    """Past the projection onto EAST's end, the end lies 0.3 m ahead and 0.45 m to the
+    left: inside the 0.33 m circle of Table 1's sharpest left turn."""
+    cmds = {}
+    for inside in (True, False):
+        bridge = NavBridge(
+            nav, shield=bridge_shield(nav, True, "spin-stop"), rotate_inside_turn=inside
+        )
+        bridge.on_path(EAST, "odom", "odom")
+        at(bridge, 5.0, 0.0, 0.0, 0.0)
+        assert bridge.decide(0.0).v > 0.0  # on the path, facing along it: DAAC drives
+        at(bridge, 5.7, -0.45, 0.0, 0.2)
+        cmds[inside] = bridge.decide(0.2)
+    assert cmds[True].v == 0.0 and cmds[True].w > 0.0  # the in-place turn, to the left
+    assert cmds[False].v > 0.0

@@ -96,15 +96,17 @@ def first_pose(scenario: str, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(ep.start, dtype=np.float64), np.asarray(ep.goals[0], dtype=np.float64)
 
 
-def planned_act(config: PlannerConfig, yaw: float) -> PlannedPolicy:
+def planned_act(
+    config: PlannerConfig, yaw: float, at: tuple[float, float] | None = None
+) -> PlannedPolicy:
     """A planner in front of the seeker, one decision on turtlebot3-tour's first goal from
-    its start turned to ``yaw``."""
+    its start (or ``at``) turned to ``yaw``."""
     sc = load_scenario("turtlebot3-tour")
     ep = sc.episode(0, np.random.default_rng(0))
     pol = PlannedPolicy(Table1Seeker(), config)
     pol.reset(1)
     pol.begin_episodes(np.array([0]), [ep])
-    x, y = ep.start[0], ep.start[1]
+    x, y = at if at is not None else (ep.start[0], ep.start[1])
     gx, gy = ep.goals[0]
     d = math.hypot(gx - x, gy - y)
     phi = math.atan2(gy - y, gx - x) - yaw
@@ -124,9 +126,24 @@ def test_a_new_path_behind_the_robot_asks_for_a_turn_toward_it_and_only_then() -
     assert away.last["spin_request"].tolist() == [1.0]
     facing = planned_act(on, toward)
     assert facing.last["spin_request"].tolist() == [0.0]
-    off = planned_act(PlannerConfig(rotate_to_path=0.0), toward + math.pi * 0.9)
+    never = PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=False)
+    off = planned_act(never, toward + math.pi * 0.9)
     assert off.last["spin_request"].tolist() == [0.0]
     assert away.params["planner_rotate_to_path"] == pytest.approx(math.pi / 4)
+
+
+def test_a_goal_inside_the_turning_circle_asks_for_a_turn_toward_it() -> None:
+    """A goal 0.45 m to the left, beside the heading: forward arcs of 0.33 m can only
+    circle it. Only the inside-circle trigger asks (the path trigger is off here)."""
+    _, goal = first_pose("turtlebot3-tour")
+    beside = (float(goal[0]), float(goal[1]) - 0.45)  # the goal lies 0.45 m to the north
+    inside = PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=True)
+    assert planned_act(inside, 0.0, beside).last["spin_request"].tolist() == [1.0]
+    assert PlannerConfig().rotate_inside_turn  # the default (session 23's rule 2)
+    plain = PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=False)
+    assert planned_act(plain, 0.0, beside).last["spin_request"].tolist() == [0.0]
+    far = (float(goal[0]) - 1.5, float(goal[1]))  # 1.5 m straight ahead: reachable
+    assert planned_act(inside, 0.0, far).last["spin_request"].tolist() == [0.0]
 
 
 def test_daac_behind_the_planner_turns_in_place_to_the_path_and_the_bare_row_is_unchanged() -> None:
@@ -146,7 +163,7 @@ def test_daac_behind_the_planner_turns_in_place_to_the_path_and_the_bare_row_is_
     assert (asked != 0).any() and np.isin(acts[asked != 0], [LEFT, RIGHT]).mean() > 0.9
     bare = [
         make_policy("daac", planner="astar", planner_config=c)
-        for c in (cfg, PlannerConfig(rotate_to_path=0.0))
+        for c in (cfg, PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=False))
     ]
     with_shim, without = (run_episodes("bookstore", p, **kw) for p in bare)
     for a, b in zip(with_shim, without, strict=True):

@@ -35,7 +35,15 @@ from daac.bridge.scan import LaserScanLike, ScanAdapter
 from daac.errors import DaacInputError
 from daac.runtime.inputs import finite_number, real_number
 from daac.runtime.navigator import Decision, Navigator
-from daac.runtime.path import LOOKAHEAD, REPLAN_DISTANCE, ROTATE_TO_PATH, PathFollower, densify
+from daac.runtime.path import (
+    LOOKAHEAD,
+    REPLAN_DISTANCE,
+    ROTATE_TO_PATH,
+    PathFollower,
+    densify,
+    inside_turning_circle,
+    turning_radius,
+)
 
 # Seconds: a 5 Hz lidar (LDS-01) sends every 0.2 s; one late scan is tolerated.
 SCAN_TIMEOUT: float = 0.35
@@ -134,6 +142,10 @@ class NavBridge:
             ``PlannerConfig.rotate_to_path``, pi / 4), until the carrot bears within one
             decision of the turn; only with a shield that has in-place turns
             (``shield_actions`` spin-stop), which checks the turn like any action. 0: never.
+        rotate_inside_turn: turn so also while the carrot lies inside a circle of the
+            navigator's sharpest forward turn (``PlannerConfig.rotate_inside_turn``,
+            true): forward arcs can only circle such a point (a path's end beside the
+            robot).
 
     A path (:meth:`on_path`) and goals exclude each other: a path clears the
     pending goals, and a goal (:meth:`add_goal`, :meth:`on_goal`) clears the path.
@@ -160,9 +172,16 @@ class NavBridge:
         scan_field: str = "scan",
         lookahead: float = LOOKAHEAD,
         rotate_to_path: float = ROTATE_TO_PATH,
+        rotate_inside_turn: bool = True,
     ) -> None:
         self.lookahead = positive_number(lookahead, "lookahead", "m")
         self.rotate_to_path = angle_number(rotate_to_path, "rotate_to_path")
+        if not isinstance(rotate_inside_turn, bool):
+            raise DaacInputError(
+                f"{rotate_inside_turn!r}", field="rotate_inside_turn", expected="true or false"
+            )
+        self.rotate_inside_turn = rotate_inside_turn
+        self._turn_radius = turning_radius(np.asarray(nav.actions, dtype=np.float64))
         self.scan_timeout = positive_number(scan_timeout, "scan_timeout", "s")
         self.odom_timeout = positive_number(odom_timeout, "odom_timeout", "s")
         if c_reach is None:
@@ -441,10 +460,14 @@ class NavBridge:
         # the path left, but never less than the end's real distance: a robot beside or
         # past the end (projected onto it, left 0) must not have eq. (15) drop avoidance
         told = min(self.lookahead, max(left, d_end))
-        _, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
+        d_c, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
         if new:
             far = self.rotate_to_path > 0.0 and abs(phi) > self.rotate_to_path
             self._rotate = math.copysign(1.0, phi) if far and self._spins else 0.0
+        if self.rotate_inside_turn and self._spins and not self._rotate:
+            ahead, side = d_c * math.cos(phi), d_c * math.sin(phi)
+            if inside_turning_circle(ahead, side, self._turn_radius):
+                self._rotate = math.copysign(1.0, phi)
         if self._rotate:  # toward the carrot's side now, until it bears within one turn
             self._rotate = 0.0 if abs(phi) <= self._spin_step() else math.copysign(1.0, phi)
         cmd = self._drive(self.path_nav, told, phi, [], spin=self._rotate)

@@ -19,10 +19,10 @@ from typing import Any
 from daac.eval.validation import EPS, ValidationSet, pooled
 from daac.planning import PlannerConfig
 
-ROTATION_VARIANTS: dict[str, PlannerConfig] = {  # each explicit: the default is path45 now
-    "off": PlannerConfig(rotate_to_path=0.0),
+ROTATION_VARIANTS: dict[str, PlannerConfig] = {  # each explicit: the defaults change
+    "off": PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=False),
     "inside": PlannerConfig(rotate_to_path=0.0, rotate_inside_turn=True),
-    "path45": PlannerConfig(rotate_to_path=math.pi / 4),
+    "path45": PlannerConfig(rotate_to_path=math.pi / 4, rotate_inside_turn=False),
     "path45+inside": PlannerConfig(rotate_to_path=math.pi / 4, rotate_inside_turn=True),
     "path90+inside": PlannerConfig(rotate_to_path=math.pi / 2, rotate_inside_turn=True),
 }

@@ -64,7 +64,7 @@ class PlannerConfig:
         rotate_inside_turn: ask for that turn also while the carrot (near the goal: the
             goal) lies inside a circle of the policy's sharpest forward turn
             (:func:`~daac.runtime.path.inside_turning_circle`), which the policy's
-            forward arcs can only circle.
+            forward arcs can only circle. Default true (session 23's rule 2).
         rotate_until: the turn ends when the carrot bears within this, radians (default:
             one decision of the spin-stop set's in-place turn, SPIN_RATE * DT).
         mark_scan: an obstacle layer (off by default): each robot plans on its
@@ -89,7 +89,7 @@ class PlannerConfig:
     waypoint_distance: str = "path"
     mark_scan: bool = False
     rotate_to_path: float = ROTATE_TO_PATH  # pi / 4: session 23's rule (docs/TRAINING.md)
-    rotate_inside_turn: bool = False
+    rotate_inside_turn: bool = True  # session 23's rule 2 (docs/TRAINING.md)
     rotate_until: float = ROTATE_UNTIL
 
     def __post_init__(self) -> None:

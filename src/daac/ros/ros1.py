@@ -29,6 +29,8 @@ Private parameters (``_name:=value`` on the command line, or a launch file):
     lookahead      metres along a path to the carrot (2, the simulator planner's)
     rotate_to_path radians in [0, pi]: a new path whose carrot bears more than this is
                    turned to in place first, with shield_actions spin-stop (pi/4; 0: never)
+    rotate_inside_turn  true: turn so also while the carrot lies inside the sharpest
+                   forward turn's circle (a path's end beside the robot) (true)
     shield         true: the safety shield (daac.safety) filters every action (false)
     shield_actions with shield: an action set extending the export's whose extra actions
                    only the shield runs (recovery: spin-stop = stop, rotate in place; "")
@@ -79,6 +81,7 @@ class Ros1Navigator:
             shield=bridge_shield(self.nav, bool(p("shield", False)), str(p("shield_actions", ""))),
             lookahead=p("lookahead", LOOKAHEAD),
             rotate_to_path=p("rotate_to_path", ROTATE_TO_PATH),
+            rotate_inside_turn=p("rotate_inside_turn", True),
         )
         for g in p("goals", []) or []:
             bridge.add_goal(g[0], g[1])  # NaN, inf, a string: refused

@@ -17,7 +17,8 @@ c_reach in ROS 1; below 0 an error in both), lidar_yaw, max_invalid, queue_goals
 goals (flat [x1, y1, x2, y2, ...], since ROS 2 parameters cannot be nested lists),
 goal_frame, lookahead (metres along a path to the carrot, 2), rotate_to_path (radians,
 pi/4: a new path far off the heading is turned to in place first, with shield_actions
-spin-stop; 0: never), and the topic names
+spin-stop; 0: never), rotate_inside_turn (true: also while the carrot lies inside the
+sharpest forward turn's circle), and the topic names
 (path_topic: ``plan``). A value out of its range (the ROS 1 node's docstring gives the
 ranges) stops the node at start with one error naming the parameter.
 
@@ -80,6 +81,7 @@ def make_node(**overrides: Any) -> Any:
                 ),
                 lookahead=d("lookahead", LOOKAHEAD).value,
                 rotate_to_path=d("rotate_to_path", ROTATE_TO_PATH).value,
+                rotate_inside_turn=d("rotate_inside_turn", True).value,
             )
             flat = list(d("goals", Parameter.Type.DOUBLE_ARRAY).value or [])
             for i in range(0, len(flat) - 1, 2):
