@@ -218,6 +218,12 @@ def test_daac_eval_takes_the_rotation_threshold_and_refuses_it_without_the_plann
     )
     assert bad.returncode != 0 and "--planner-rotate-to-path" in bad.stderr
     assert "Traceback" not in bad.stderr
+    off = [*base, "--planner", "astar", "--episodes", "1", "--no-planner-rotate-inside-turn"]
+    assert subprocess.run(off, capture_output=True, text=True, check=False).returncode == 0
+    alone = subprocess.run(
+        [*base, "--no-planner-rotate-inside-turn"], capture_output=True, text=True, check=False
+    )
+    assert alone.returncode != 0 and "--planner-rotate-inside-turn" in alone.stderr
 
 
 def test_the_rules_variants_are_what_they_are_named_whatever_the_default() -> None:

@@ -44,6 +44,8 @@ def _planner_config(args: argparse.Namespace) -> PlannerConfig | None:
         changes["mark_scan"] = True
     if args.planner_rotate_to_path is not None:
         changes["rotate_to_path"] = args.planner_rotate_to_path
+    if args.planner_rotate_inside_turn is not None:
+        changes["rotate_inside_turn"] = args.planner_rotate_inside_turn
     return PlannerConfig(**changes) if changes else None
 
 
@@ -84,11 +86,15 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             "scan marking without the planner", field="--planner-mark-scan",
             expected="--planner astar",
         )  # fmt: skip
-    elif args.planner_rotate_to_path is not None:
+    elif args.planner_rotate_to_path is not None or args.planner_rotate_inside_turn is not None:
+        flag = (
+            "--planner-rotate-to-path"
+            if args.planner_rotate_to_path is not None
+            else "--planner-rotate-inside-turn"
+        )
         raise DaacInputError(
-            "a rotation threshold without the planner", field="--planner-rotate-to-path",
-            expected="--planner astar",
-        )  # fmt: skip
+            "a rotation option without the planner", field=flag, expected="--planner astar"
+        )
     setup = _setup_from_args(args)
     acts = args.action_set or (setup.action_set if args.policy in COMPOSED else None)
     if acts is not None:  # the robot drives with this action set

@@ -273,6 +273,13 @@ def build_parser() -> argparse.ArgumentParser:
         " in-place turn toward it (run by --shield-actions spin-stop; 0 = never; default:"
         " pi/4, Nav2's rotation shim)",
     )
+    e.add_argument(
+        "--planner-rotate-inside-turn",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="with --planner: ask for that turn also while the carrot lies inside the"
+        " sharpest forward turn's circle (default: on)",
+    )
     e.set_defaults(func=_cmd_eval)
 
     b = sub.add_parser(
