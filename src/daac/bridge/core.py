@@ -86,7 +86,9 @@ class Command:
             distance told, min(lookahead, max(path left, distance to the end)), and
             the carrot's bearing).
         events: goals reached during this call (dicts for the status topic).
-        shielded: True if a shield replaced the navigator's action.
+        shielded: True if a shield replaced the proposal: the navigator's action, or
+            the in-place turn toward a new path (``rotate_to_path``); ``action`` is the
+            index that ran either way.
         carrot: on a path, the point (x, y) the navigator steered for, else None.
     """
 
