@@ -62,7 +62,7 @@ class Asks(Table1Seeker):
         return acts
 
 
-def test_the_recovery_shield_runs_the_request_it_allows_and_checks_it() -> None:
+def test_the_recovery_shield_runs_the_request_as_the_proposal_a_table1_robot_ignores_it() -> None:
     goal = np.array([[3.0, 0.0]])  # straight ahead: the seeker drives straight (0)
     pol = ShieldedPolicy(Asks(1.0), SPIN, LidarConfig())
     pol.reset(1)
