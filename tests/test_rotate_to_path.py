@@ -14,7 +14,7 @@ from daac.eval.factory import make_policy
 from daac.eval.planned import PlannedPolicy
 from daac.eval.runner import run_episodes
 from daac.planning import PlannerConfig
-from daac.runtime.path import inside_turning_circle, turning_radius
+from daac.runtime.path import inside_turning_circle, keep_rotating, turning_radius
 from daac.safety.policy import ShieldedPolicy
 from daac.safety.recovery import RecoveryRank
 from daac.sim.action_sets import ACTION_SETS, TABLE1
@@ -39,6 +39,21 @@ def test_the_sharpest_forward_turn_and_its_circles() -> None:
     assert not inside_turning_circle(0.0, 0.7, TURN)  # beyond the circle's far side
     assert not inside_turning_circle(0.5, 0.0, TURN)  # straight ahead: the robot drives to it
     assert not inside_turning_circle(0.0, 0.0, TURN)  # the robot's own place: on both circles
+
+
+def test_one_rotation_rule_for_both_followers() -> None:
+    kw = {"threshold": math.pi / 4, "inside_turn": True, "radius": TURN, "until": 0.12}
+
+    def step(rotating: bool, new: bool, bearing: float, d: float = 2.0) -> bool:
+        ahead, side = d * math.cos(bearing), d * math.sin(bearing)
+        return keep_rotating(rotating, new, ahead, side, bearing, **kw)  # type: ignore[arg-type]
+
+    assert step(False, True, 2.0) and not step(False, False, 2.0)  # only a new path starts it
+    assert step(True, False, 0.5)  # under way: it lasts while the carrot is off the heading
+    assert step(True, True, 0.5)  # a new path nearer the heading does not stop it
+    assert not step(True, False, 0.1)  # within `until`: done
+    assert step(False, False, math.pi / 2, d=0.45)  # beside the robot: inside the circle
+    assert not keep_rotating(False, True, -2.0, 0.0, math.pi, **{**kw, "threshold": 0.0})
 
 
 def test_the_request_names_the_shields_in_place_turn_on_that_side() -> None:

@@ -41,7 +41,7 @@ from daac.runtime.path import (
     ROTATE_TO_PATH,
     PathFollower,
     densify,
-    inside_turning_circle,
+    keep_rotating,
     turning_radius,
 )
 
@@ -199,7 +199,7 @@ class NavBridge:
         table = getattr(shield, "actions", None)  # the shield's (v, w) table, if its own
         self.shield_actions = None if table is None else tuple(map(tuple, table))
         self._spins = in_place_turns(self.shield_actions, nav.num_actions)  # side -> index
-        self._rotate = 0.0  # the in-place turn toward a new path under way: +1 left, -1 right
+        self._rotating = False  # the rotation shim's in-place turn under way
         self.queue_goals = queue_goals
         self.scan: np.ndarray | None = None
         self.scan_time = -math.inf
@@ -463,24 +463,23 @@ class NavBridge:
         # past the end (projected onto it, left 0) must not have eq. (15) drop avoidance
         told = min(self.lookahead, max(left, d_end))
         d_c, phi = goal_polar(x, y, yaw, float(carrot[0]), float(carrot[1]))
-        if new:
-            far = self.rotate_to_path > 0.0 and abs(phi) > self.rotate_to_path
-            self._rotate = math.copysign(1.0, phi) if far and self._spins else 0.0
-        if self.rotate_inside_turn and self._spins and not self._rotate:
-            ahead, side = d_c * math.cos(phi), d_c * math.sin(phi)
-            if inside_turning_circle(ahead, side, self._turn_radius):
-                self._rotate = math.copysign(1.0, phi)
-        if self._rotate:  # toward the carrot's side now, until it bears within one turn
-            self._rotate = 0.0 if abs(phi) <= self._spin_step() else math.copysign(1.0, phi)
-        cmd = self._drive(self.path_nav, told, phi, [], spin=self._rotate)
+        spin = 0.0
+        if self._spins:  # only a shield with in-place turns runs the rotation shim
+            towards = math.copysign(1.0, phi)
+            self._rotating = keep_rotating(
+                self._rotating, new, d_c * math.cos(phi), d_c * math.sin(phi), phi,
+                threshold=self.rotate_to_path, inside_turn=self.rotate_inside_turn,
+                radius=self._turn_radius, until=self._spin_step(towards),
+            )  # fmt: skip
+            spin = towards if self._rotating else 0.0
+        cmd = self._drive(self.path_nav, told, phi, [], spin=spin)
         cmd.carrot = (float(carrot[0]), float(carrot[1]))
         return cmd
 
-    def _spin_step(self) -> float:
-        """Radians one decision of the shield's in-place turn toward the carrot turns."""
+    def _spin_step(self, side: float) -> float:
+        """Radians one decision of the shield's in-place turn to ``side`` (+1 left) turns."""
         assert self.shield_actions is not None
-        i = self._spins[self._rotate]
-        return abs(self.shield_actions[i][1]) * self.nav.dt
+        return abs(self.shield_actions[self._spins[side]][1]) * self.nav.dt
 
     def _drive(
         self,

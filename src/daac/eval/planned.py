@@ -51,7 +51,7 @@ from daac.planning import Costmap, CostmapCache, PathFollower, PlannerConfig
 from daac.planning.follow import poses_to_path
 from daac.planning.marking import ScanMarks, check_marks_memory
 from daac.runtime.inputs import episode_mask, robot_count
-from daac.runtime.path import inside_turning_circle, turning_radius
+from daac.runtime.path import keep_rotating, turning_radius
 from daac.sim import constants as C
 from daac.sim.config import LidarConfig
 from daac.sim.scenario import Episode, Scenario
@@ -238,22 +238,17 @@ class PlannedPolicy:
         return acts
 
     def _rotation(self, i: int, to_carrot: np.ndarray, yaw: float, bearing: float) -> float:
-        """Slot ``i``'s in-place turn request (``PlannerConfig.rotate_*``): +1 left, -1
-        right, 0 none. It starts on a new path whose carrot bears more than
-        ``rotate_to_path`` (or, with ``rotate_inside_turn``, while the carrot lies inside
-        a circle of the sharpest forward turn) and lasts until the carrot bears within
-        ``rotate_until``."""
+        """Slot ``i``'s in-place turn request (``PlannerConfig.rotate_*``,
+        :func:`~daac.runtime.path.keep_rotating`): +1 left, -1 right, 0 none."""
         cfg = self.config
-        if cfg.rotate_to_path > 0.0 and self._replanned[i] and abs(bearing) > cfg.rotate_to_path:
-            self._rotating[i] = True
-        if cfg.rotate_inside_turn and not self._rotating[i]:
-            c, s = math.cos(yaw), math.sin(yaw)
-            ahead = c * to_carrot[0] + s * to_carrot[1]
-            side = -s * to_carrot[0] + c * to_carrot[1]
-            self._rotating[i] = inside_turning_circle(ahead, side, self._turn_radius)
-        if self._rotating[i] and abs(bearing) <= cfg.rotate_until:
-            self._rotating[i] = False
-        return (1.0 if bearing > 0.0 else -1.0) if self._rotating[i] else 0.0
+        c, s = math.cos(yaw), math.sin(yaw)
+        self._rotating[i] = keep_rotating(
+            bool(self._rotating[i]), bool(self._replanned[i]),
+            c * to_carrot[0] + s * to_carrot[1], -s * to_carrot[0] + c * to_carrot[1], bearing,
+            threshold=cfg.rotate_to_path, inside_turn=cfg.rotate_inside_turn,
+            radius=self._turn_radius, until=cfg.rotate_until,
+        )  # fmt: skip
+        return math.copysign(1.0, bearing) if self._rotating[i] else 0.0
 
     def _plan(self, i: int, world: World, pose: np.ndarray, goal: np.ndarray) -> Any:
         cm = self._robot_costmap(i, world)

@@ -119,6 +119,34 @@ def inside_turning_circle(x: float, y: float, radius: float) -> bool:
     return x * x + (abs(y) - radius) ** 2 < radius * radius
 
 
+def keep_rotating(
+    rotating: bool,
+    new_path: bool,
+    ahead: float,
+    side: float,
+    bearing: float,
+    *,
+    threshold: float,
+    inside_turn: bool,
+    radius: float,
+    until: float,
+) -> bool:
+    """The rotation shim after one decision, for both path followers (the simulator's
+    planner, ``PlannerConfig.rotate_*``, and the robot bridge): whether the robot is to
+    turn in place toward the carrot at (``ahead``, ``side``) in its frame, at ``bearing``.
+
+    The turn starts on a new path whose carrot bears more than ``threshold`` (0: never),
+    or with ``inside_turn`` while the carrot lies inside a circle of the sharpest forward
+    turn (``radius``); it lasts, ``rotating`` carried from the last decision, until the
+    carrot bears within ``until``.
+    """
+    if threshold > 0.0 and new_path and abs(bearing) > threshold:
+        rotating = True
+    if inside_turn and not rotating:
+        rotating = inside_turning_circle(ahead, side, radius)
+    return rotating and abs(bearing) > until
+
+
 def densify(points: np.ndarray, step: float = PATH_STEP) -> np.ndarray:
     """``points`` (M, 2) with repeated points dropped and every segment longer than ``step``
     cut into equal pieces no longer than it (the corners kept), so projecting onto the
