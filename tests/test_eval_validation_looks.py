@@ -102,13 +102,9 @@ def test_the_nineteenth_test_pools_the_map_suites_of_the_shielded_runs(
         calls.append(shield)
         parts = kw.get("parts")
         maps = {"default": 0.9, "new": 0.95 if shield else 0.5}  # bare map runs must not count
+        _fill(parts, names, sets, maps, 0.98, 0.0, among=v.MAP_SET_NAMES)
         rates = {}
         for n in names:
-            s = {k: maps[n] if k in v.MAP_SET_NAMES else 0.98 for k in sets}
-            if isinstance(parts, dict):
-                parts[n] = {
-                    k: {"episodes": 100, "success_rate": s[k], "collision_rate": 0.0} for k in sets
-                }
             # shielded: new ahead; bare: new 0.5 points behind, inside the floor; swapped,
             # the bare rates would fail the shielded clause (less success) and flip it
             shielded = (0.96 if n == "new" else 0.955, 0.0)
@@ -208,14 +204,16 @@ def _fill(
     unmapped: dict[str, float],
     other: float,
     collisions: float,
+    among: tuple[str, ...] = v.UNMAPPED_SET_NAMES,
 ) -> None:
     """Canned per-set summaries into ``parts`` (when the run was asked for them): each
-    setup's ``unmapped`` success on the unmapped suites, ``other`` elsewhere."""
+    setup's ``unmapped`` success on the sets ``among`` (the unmapped suites), ``other``
+    elsewhere."""
     for n in names if isinstance(parts, dict) else ():
         parts[n] = {
             k: {
                 "episodes": 100,
-                "success_rate": unmapped[n] if k in v.UNMAPPED_SET_NAMES else other,
+                "success_rate": unmapped[n] if k in among else other,
                 "collision_rate": collisions,
             }
             for k in sets
